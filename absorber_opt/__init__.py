@@ -1,15 +1,67 @@
-"""absorber_opt: dynamic vibration absorber design on vibrating structures.
+"""absorber_opt: dynamic vibration absorber (tuned mass damper) design on vibrating structures.
 
-Structural models (``absorber_opt.structures``) produce mass, damping and stiffness
-matrices (:class:`~absorber_opt.mck.MCK`); the rotor model (``absorber_opt.rotor``)
-produces the excitation; the design engine (``absorber_opt.design``) tunes absorbers on
-a 1-DOF host with IPOPT or the thesis's exterior-penalty method; ``absorber_opt.lti``
-verifies designs on the full models. All quantities are SI; frequencies are in Hz at
-the interfaces and rad/s inside.
+One flat namespace for the names a user needs (``import absorber_opt as ao``)::
+
+    model = ao.assemble(ao.load_model("test_beam"))        # M, C, K with dof labels (SI)
+    host = ao.reduce_to_host(model)                          # 1-DOF host at the attachment dof
+    prob = ao.DesignProblem(host)
+    prob.add_absorber(mass_ratio=(0.2, 0.25), damping_ratio=(0.005, 0.5), tuning_hz=20.0)
+    prob.minimize(ao.drive([20.0]))
+    sol = prob.solve("ipopt")                                # or "penalty"
+    ao.write_design("tuned", host, sol.absorbers)
+
+Structural models (:mod:`absorber_opt.structures`) give mass, damping and stiffness
+matrices (:class:`MCK`); :mod:`absorber_opt.excitation` gives rotor loads;
+:mod:`absorber_opt.design` tunes absorbers; :mod:`absorber_opt.analysis` verifies designs
+on the full models (state space, FRFs) and identifies modes; :mod:`absorber_opt.io` reads
+and writes files. SI units everywhere; frequencies are in Hz at the interfaces and rad/s
+inside. The names are loaded on first use, so ``import absorber_opt`` stays cheap.
 """
 
-from absorber_opt.errors import InputError, SolveError
-from absorber_opt.mck import MCK
+from __future__ import annotations
 
-__all__ = ["MCK", "InputError", "SolveError"]
-__version__ = "0.1.0"
+import importlib
+from typing import Any
+
+from absorber_opt.errors import InputError, SolveError
+from absorber_opt.model import MCK
+
+__version__ = "0.2.0"
+
+# name -> module that defines it (imported on first attribute access, PEP 562)
+_LAZY = {
+    "load_model": ("absorber_opt.structures", "load_structure"),
+    "load_reference": ("absorber_opt.structures", "load_reference"),
+    "assemble": ("absorber_opt.structures.assemble", "assemble"),
+    "Host": ("absorber_opt.design.absorber", "Host"),
+    "Absorber": ("absorber_opt.design.absorber", "Absorber"),
+    "DesignProblem": ("absorber_opt.design.problem", "DesignProblem"),
+    "Solution": ("absorber_opt.design.result", "Solution"),
+    "drive": ("absorber_opt.design.objectives", "drive"),
+    "hinf": ("absorber_opt.design.objectives", "hinf"),
+    "h2": ("absorber_opt.design.objectives", "h2"),
+    "reduce_to_host": ("absorber_opt.design.reduction", "reduce_to_host"),
+    "load_study": ("absorber_opt.design.study", "load_study"),
+    "attach": ("absorber_opt.analysis.lti", "attach"),
+    "frequency_response": ("absorber_opt.analysis.lti", "frequency_response"),
+    "receptance": ("absorber_opt.analysis.lti", "receptance"),
+    "state_space": ("absorber_opt.analysis.lti", "state_space"),
+    "write_design": ("absorber_opt.io.export", "write_design"),
+    "read_design": ("absorber_opt.io.export", "read_design"),
+}
+
+__all__ = ["MCK", "InputError", "SolveError", "__version__", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module, attr = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'absorber_opt' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), attr)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

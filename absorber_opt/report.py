@@ -1,18 +1,23 @@
-"""One command reproduces the thesis: run every study, write one self-contained HTML report.
+"""Case studies and their report: run every study of a case, write one self-contained HTML page.
 
-Each study in :mod:`absorber_opt.reproduce` writes into its own sub-folder of the output
-folder; the report embeds the figures (base64 PNG), shows every table beside the
-thesis's values, and gathers every discrepancy found into the section "Where the toolkit
-departs from the thesis". Studies run in separate processes (IPOPT's default linear
-solver is not thread-safe, and the machine has cores to spare); a study that fails is
-reported and the others still run.
+A *case* is a Python package in a studies folder (the shipped one is ``studies/`` at the top
+of the repository, package data in a wheel). Its ``__init__`` defines ``CASE``, a
+:class:`Case` (title, introduction, study order); each study module in it provides
+``run(out_dir: Path) -> StudyResult`` and writes its PNG figures and CSV/Markdown tables into
+``out_dir``. The report embeds the figures (base64 PNG), shows every table beside the
+reference's values, and gathers every discrepancy in one section. Studies run in separate
+processes (IPOPT's default linear solver is not thread-safe); a study that fails is
+reported and the others still run. The library never imports a case: it is found as data.
 """
 
 from __future__ import annotations
 
+import argparse
 import base64
+import csv
 import html
 import importlib
+import io
 import pkgutil
 import platform
 import sys
@@ -23,20 +28,146 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import absorber_opt.reproduce as reproduce_pkg
-from absorber_opt.files import atomic_dir, write_text_atomic
-from absorber_opt.reproduce import StudyResult
+from absorber_opt.io.files import atomic_dir, data_dir, write_text_atomic
 
-# Thesis order; studies found in the package but not listed here run after these.
-STUDY_ORDER = (
-    "beam",
-    "beam_design",
-    "beam_verification",
-    "tail_boom",
-    "rotor",
-    "tail_boom_suppression",
-    "applications",
-)
+
+@dataclass(frozen=True)
+class Figure:
+    """A PNG written by a study: file name in the output folder, caption, and the figure of the
+    reference it reproduces (``source``, empty if none)."""
+
+    file: str
+    caption: str
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table: rows of values under named columns (units in the column names)."""
+
+    name: str
+    title: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple, ...]
+    source: str = ""
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.columns)
+        w.writerows(self.rows)
+        return buf.getvalue()
+
+    def to_markdown(self) -> str:
+        def cell(v: object) -> str:
+            if isinstance(v, float):
+                return f"{v:.6g}"
+            return "" if v is None else str(v)
+
+        lines = [
+            f"**{self.title}**",
+            "",
+            "| " + " | ".join(self.columns) + " |",
+            "|" + "---|" * len(self.columns),
+        ]
+        lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in self.rows]
+        return "\n".join(lines) + "\n"
+
+    def write(self, out_dir: Path) -> None:
+        """Write ``<name>.csv`` and ``<name>.md`` into ``out_dir``."""
+        write_text_atomic(out_dir / f"{self.name}.csv", self.to_csv())
+        write_text_atomic(out_dir / f"{self.name}.md", self.to_markdown())
+
+
+@dataclass(frozen=True)
+class Discrepancy:
+    """Where the toolkit departs from the reference it reproduces, with the evidence."""
+
+    title: str
+    reference: str
+    toolkit: str
+    evidence: str
+
+
+@dataclass
+class StudyResult:
+    """What one study wrote and found."""
+
+    name: str
+    title: str
+    figures: list[Figure] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    discrepancies: list[Discrepancy] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def save_figure(fig, path: Path, dpi: int = 120) -> None:
+    """Lay out, write and close a matplotlib figure (every study's PNGs look alike)."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+def study_main(run: Callable[[Path], StudyResult], argv: Sequence[str] | None = None) -> int:
+    """Command-line entry for a study script: ``python studies/X.py --out DIR``."""
+    parser = argparse.ArgumentParser(description=(run.__doc__ or "").strip().splitlines()[0])
+    parser.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    args = parser.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no window
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = run(args.out)
+    for t in result.tables:
+        print(t.to_markdown())
+    for d in result.discrepancies:
+        print(f"DISCREPANCY {d.title}: reference {d.reference}; toolkit {d.toolkit}. {d.evidence}")
+    print(f"wrote {len(result.figures)} figures and {len(result.tables)} tables to {args.out}")
+    return 0
+
+
+@dataclass(frozen=True)
+class Case:
+    """A case study: a package of study modules and how the report presents them.
+
+    Parameters
+    ----------
+    title, intro
+        Heading and first paragraph of the report.
+    order
+        Study module names in reading order; studies found but not listed run after them.
+    departures_title, departures_intro
+        Heading and paragraph of the section that gathers the discrepancies.
+    """
+
+    title: str
+    intro: str
+    order: tuple[str, ...] = ()
+    departures_title: str = "Where the toolkit departs from the reference"
+    departures_intro: str = ""
+
+
+def case_packages(folder: Path | None = None) -> list[str]:
+    """Names of the case packages in ``folder`` (default: the shipped studies folder).
+
+    The folder is put on ``sys.path`` so that the packages import by name.
+    """
+    folder = Path(folder) if folder is not None else data_dir("studies")
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+    return sorted(m.name for m in pkgutil.iter_modules([str(folder)]) if m.ispkg)
+
+
+def load_case(name: str | None = None):
+    """Import a case package (default: the only one shipped) and return the module."""
+    names = case_packages()
+    if name is None:
+        if len(names) != 1:
+            raise LookupError(f"several case packages ({', '.join(names)}); name one")
+        name = names[0]
+    return importlib.import_module(name)
 
 
 @dataclass
@@ -55,14 +186,17 @@ class StudyRun:
         return self.error is None
 
 
-def available_studies() -> list[str]:
-    """Names of the study modules in :mod:`absorber_opt.reproduce`, in thesis order."""
-    found = {m.name for m in pkgutil.iter_modules(reproduce_pkg.__path__) if not m.ispkg}
-    ordered = [n for n in STUDY_ORDER if n in found]
+def available_studies(case: str | None = None) -> list[str]:
+    """Names of the study modules of a case package, in its stated order."""
+    pkg = load_case(case)
+    found = {m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.ispkg}
+    found = {n for n in found if not n.startswith("_")}
+    order = pkg.CASE.order
+    ordered = [n for n in order if n in found]
     return ordered + sorted(found - set(ordered))
 
 
-def run_study(name: str, out_dir: Path) -> StudyRun:
+def run_study(name: str, out_dir: Path, case: str | None = None) -> StudyRun:
     """Run one study into ``out_dir``; never raises (a failure is returned as data)."""
     import matplotlib
 
@@ -72,7 +206,7 @@ def run_study(name: str, out_dir: Path) -> StudyRun:
     try:
         # a dotted name is a study module outside the package (tests, user studies)
         module = importlib.import_module(
-            name if "." in name else f"{reproduce_pkg.__name__}.{name}"
+            name if "." in name else f"{load_case(case).__name__}.{name}"
         )
         result = module.run(out_dir)
         missing = [f.file for f in result.figures if not (out_dir / f.file).is_file()]
@@ -90,8 +224,9 @@ def run_study(name: str, out_dir: Path) -> StudyRun:
         )
 
 
-def _run_in_subprocess(name: str, out_dir: str) -> StudyRun:
-    return run_study(name, Path(out_dir))
+def _run_in_subprocess(name: str, out_dir: str, case: str | None) -> StudyRun:
+    case_packages()  # a spawned worker needs the studies folder on its path too
+    return run_study(name, Path(out_dir), case)
 
 
 def reproduce(
@@ -99,6 +234,7 @@ def reproduce(
     studies: Sequence[str] | None = None,
     jobs: int = 2,
     progress: Callable[[str], None] | None = None,
+    case: str | None = None,
 ) -> list[StudyRun]:
     """Run the studies and write ``out_dir/report.html`` (all files appear only at the end).
 
@@ -108,8 +244,10 @@ def reproduce(
     studies : names to run (default: all, see :func:`available_studies`).
     jobs : worker processes (1 runs in this process).
     progress : called with a line of text as each study starts and ends.
+    case : name of the case package (default: the only one shipped).
     """
-    names = list(studies) if studies else available_studies()
+    names = list(studies) if studies else available_studies(case)
+    info = load_case(case).CASE
     say = progress or (lambda _line: None)
     runs: dict[str, StudyRun] = {}
     t0 = time.perf_counter()
@@ -117,11 +255,11 @@ def reproduce(
         if jobs <= 1:
             for i, name in enumerate(names, 1):
                 say(f"[{i}/{len(names)}] {name} ...")
-                runs[name] = run = run_study(name, tmp / name)
+                runs[name] = run = run_study(name, tmp / name, case)
                 say(_status_line(run, i, len(names)))
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(_run_in_subprocess, n, str(tmp / n)): n for n in names}
+                futures = {pool.submit(_run_in_subprocess, n, str(tmp / n), case): n for n in names}
                 say(f"running {len(names)} studies in {jobs} processes: {', '.join(names)}")
                 for done, fut in enumerate(as_completed(futures), 1):
                     name = futures[fut]
@@ -132,8 +270,8 @@ def reproduce(
                     say(_status_line(runs[name], done, len(names)))
         ordered = [runs[n] for n in names]
         total = time.perf_counter() - t0
-        write_text_atomic(tmp / "report.html", render_html(ordered, tmp, total))
-        write_text_atomic(tmp / "discrepancies.md", render_discrepancies_md(ordered))
+        write_text_atomic(tmp / "report.html", render_html(ordered, tmp, total, info))
+        write_text_atomic(tmp / "discrepancies.md", render_discrepancies_md(ordered, info))
     return ordered
 
 
@@ -176,11 +314,7 @@ def _table_html(t) -> str:
     body = "".join(
         "<tr>" + "".join(f"<td>{_cell(v)}</td>" for v in row) + "</tr>" for row in t.rows
     )
-    ref = (
-        f" <span class='note'>(thesis {html.escape(t.thesis_table)})</span>"
-        if t.thesis_table
-        else ""
-    )
+    ref = f" <span class='note'>({html.escape(t.source)})</span>" if t.source else ""
     return (
         f"<h4>{html.escape(t.title)}{ref}</h4><table><thead><tr>{head}</tr></thead>"
         f"<tbody>{body}</tbody></table>"
@@ -189,14 +323,14 @@ def _table_html(t) -> str:
 
 def _figure_html(f, folder: Path) -> str:
     data = base64.b64encode((folder / f.file).read_bytes()).decode("ascii")
-    ref = f"Reproduces thesis {html.escape(f.thesis_figure)}. " if f.thesis_figure else ""
+    ref = f"Reproduces {html.escape(f.source)}. " if f.source else ""
     return (
         f"<figure><img alt='{html.escape(f.file)}' src='data:image/png;base64,{data}'>"
         f"<figcaption>{ref}{html.escape(f.caption)}</figcaption></figure>"
     )
 
 
-def render_html(runs: Sequence[StudyRun], out_dir: Path, total_s: float) -> str:
+def render_html(runs: Sequence[StudyRun], out_dir: Path, total_s: float, case: Case) -> str:
     """The report as one self-contained HTML page (figures embedded)."""
     from absorber_opt import __version__
 
@@ -204,13 +338,10 @@ def render_html(runs: Sequence[StudyRun], out_dir: Path, total_s: float) -> str:
     failed = [r for r in runs if not r.ok]
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        "<title>absorber_opt: reproduction of the thesis</title>",
+        f"<title>absorber_opt: {html.escape(case.title)}</title>",
         f"<style>{_CSS}</style></head><body>",
-        "<h1>Helicopter tail boom vibration analysis and suppression: reproduction</h1>",
-        "<p>Every study of <code>absorber_opt</code> run against the thesis "
-        "<em>Helicopter Tail Boom Vibration Analysis and Suppression</em> (M. E. Funnell). "
-        "Each table sets the toolkit's values beside the thesis's printed ones; each figure "
-        "names the thesis figure it reproduces. SI units throughout; frequencies in Hz.</p>",
+        f"<h1>{html.escape(case.title)}</h1>",
+        f"<p>{html.escape(case.intro)}</p>",
         f"<p class='note'>absorber_opt {__version__}, Python {platform.python_version()}, "
         f"{len(runs)} studies, {n_fig} figures, {total_s:.0f} s; "
         f"{len(failed)} failed.</p>",
@@ -233,12 +364,8 @@ def render_html(runs: Sequence[StudyRun], out_dir: Path, total_s: float) -> str:
             parts.append(f"<p>{html.escape(note)}</p>")
         parts += [_table_html(t) for t in res.tables]
         parts += [_figure_html(f, out_dir / r.name) for f in res.figures]
-    parts.append("<h2 id='departures'>Where the toolkit departs from the thesis</h2>")
-    parts.append(
-        "<p>Printed values checked against the thesis's own equations and physics, data "
-        "the thesis leaves out and how they were filled, and the printed designs against "
-        "the true optimum of their own problem.</p>"
-    )
+    parts.append(f"<h2 id='departures'>{html.escape(case.departures_title)}</h2>")
+    parts.append(f"<p>{html.escape(case.departures_intro)}</p>")
     for r in runs:
         if not r.ok or r.result is None:
             continue
@@ -246,21 +373,21 @@ def render_html(runs: Sequence[StudyRun], out_dir: Path, total_s: float) -> str:
             parts.append(
                 f"<div class='disc'><b>{html.escape(d.title)}</b> "
                 f"<span class='note'>({html.escape(r.name)})</span><br>"
-                f"Thesis: {html.escape(d.thesis)}<br>Toolkit: {html.escape(d.toolkit)}<br>"
+                f"Reference: {html.escape(d.reference)}<br>Toolkit: {html.escape(d.toolkit)}<br>"
                 f"Evidence: {html.escape(d.evidence)}</div>"
             )
     parts.append("</body></html>")
     return "\n".join(parts)
 
 
-def render_discrepancies_md(runs: Sequence[StudyRun]) -> str:
-    lines = ["# Where the toolkit departs from the thesis", ""]
+def render_discrepancies_md(runs: Sequence[StudyRun], case: Case) -> str:
+    lines = [f"# {case.departures_title}", ""]
     for r in runs:
         if r.ok and r.result:
             for d in r.result.discrepancies:
                 lines += [
                     f"## {d.title} ({r.name})",
-                    f"- thesis: {d.thesis}",
+                    f"- reference: {d.reference}",
                     f"- toolkit: {d.toolkit}",
                     f"- evidence: {d.evidence}",
                     "",

@@ -1,4 +1,5 @@
-from absorber_opt.reproduce import study_main
-from absorber_opt.reproduce.beam import run
+from thesis_case.beam import run
+
+from absorber_opt.report import study_main
 
 raise SystemExit(study_main(run))

@@ -218,7 +218,7 @@ def test_lumped_mass_matrix_eq_2_1_1_2():
     dm = BEAM.mass / 10
     np.testing.assert_allclose(np.diag(mck.M), [dm] * 9 + [dm / 2 + BEAM.tip_mass])
     assert mck.dofs == tuple(f"w{i}" for i in range(1, 11))
-    assert mck.meta["tip_dof"] == "w10"
+    assert mck.attachment_dof == "w10"
     np.testing.assert_allclose(mck.meta["x_m"], np.arange(1, 11) / 10)
 
 
@@ -258,7 +258,7 @@ def test_lumped_mass_fe_equals_lumped_parameter():
 def test_fe_dofs_and_rigid_clamp():
     mck = fem.beam_mck(BEAM, 4)
     assert mck.dofs[0] == "n0.ry" and mck.dofs[-1] == "n4.ry" and mck.n == 9
-    assert mck.meta["tip_dof"] == "n4.w"
+    assert mck.attachment_dof == "n4.w"
     rigid = fem.beam_mck(CLAMPED, 4, mass="consistent")
     assert rigid.dofs[0] == "n1.w" and rigid.n == 8
     with pytest.raises(ValueError):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from absorber_opt.identification import fit_parameter
+from absorber_opt.analysis.identification import fit_parameter
 from absorber_opt.structures import continuous, fem, load_structure, lumped, myklestad
 from absorber_opt.structures.assemble import assemble, beam_rayleigh
 from absorber_opt.structures.beam import MeasuredDamping
@@ -130,10 +130,10 @@ def test_printed_rayleigh_pair_gives_half_the_measured_damping():
 
 
 def test_study_writes_the_thesis_figures_tables_and_discrepancies(tmp_path):
-    from absorber_opt.reproduce.beam import run
+    from thesis_case.beam import run
 
     res = run(tmp_path)
-    thesis_figs = {f.thesis_figure for f in res.figures}
+    thesis_figs = {f.source for f in res.figures}
     assert {"Figure 2.1-4", "Figure 2.1-5", "Figure 2.1-6", "Figure 2.1-8"} <= thesis_figs
     for f in res.figures:
         assert (tmp_path / f.file).stat().st_size > 10_000

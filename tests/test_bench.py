@@ -43,7 +43,7 @@ def test_frf_benchmark_structure_and_accuracy(quick):
 def test_sweep_is_reported(quick):
     sweep = quick["sweep"]
     if sweep is None:
-        pytest.skip("absorber_opt.design.bench not available")
+        pytest.skip("absorber_opt.bench.sweep not available")
     assert {"solves", "ipopt_designs_per_s", "slsqp_designs_per_s", "ratio"} <= set(sweep)
     assert sweep["solves"] == 20
     assert sweep["ipopt_failures"] == 0 and sweep["slsqp_failures"] == 0

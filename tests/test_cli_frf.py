@@ -9,7 +9,7 @@ import pytest
 
 from absorber_opt.cli import main
 from absorber_opt.design.absorber import Absorber
-from absorber_opt.export import write_design
+from absorber_opt.io.export import write_design
 from absorber_opt.structures import load_structure
 from absorber_opt.structures.assemble import assemble
 
@@ -24,7 +24,7 @@ def run_json(capsys, *argv) -> dict:
 def direct_tip(mck, freqs, absorbers=()) -> np.ndarray:
     """Independent oracle: augment the matrices by hand, one dense solve per frequency."""
     n, p = mck.n, len(absorbers)
-    t = mck.index(mck.meta["tip_dof"])
+    t = mck.index(mck.attachment_dof)
     M, C, K = (np.zeros((n + p, n + p)) for _ in range(3))
     M[:n, :n], C[:n, :n], K[:n, :n] = mck.M, mck.C, mck.K
     for j, a in enumerate(absorbers):

@@ -142,7 +142,7 @@ def test_non_beam_structure_is_delegated_to_the_tail_boom(tmp_path, monkeypatch,
 
     report = {"model": "boom", "modes": [{"frequency_hz": 55.0, "kind": "vertical bending"}]}
     monkeypatch.setattr(tail_boom, "load_tail_boom", lambda root, name: root.table("tail_boom"))
-    monkeypatch.setattr(tail_boom, "modes_report", lambda structure: report)
+    monkeypatch.setattr(tail_boom, "modes_report", lambda structure, **kw: report)
     path = tmp_path / "boom.toml"
     path.write_text("[tail_boom]\n")
     assert main(["modes", str(path), "--json"]) == 0

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from absorber_opt.cli import main
-from absorber_opt.files import resolve
+from absorber_opt.io.files import resolve
 
 
 def run(capsys, *argv):

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from thesis_case import closed_form_validation as study
 
 from absorber_opt.design.closed_form import (
     den_hartog,
@@ -21,7 +22,6 @@ from absorber_opt.design.closed_form import (
     warburton_h2,
     white_noise_index,
 )
-from absorber_opt.reproduce import closed_form_validation as study
 
 TOL = 1e-3  # issue 3's must-hold tolerance (tuning ratio, damping ratio, optimum value)
 MASS_RATIOS = (0.01, 0.1, 0.5)  # the ends and the middle of the study's range

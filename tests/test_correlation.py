@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from absorber_opt.correlation import (
+from absorber_opt.analysis.correlation import (
     correlation_check,
     frequency_table,
     pair_modes_by_mac,

@@ -17,7 +17,7 @@ from absorber_opt.design.response import (
     receptance,
     receptance_parts,
 )
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 
 
 def direct_solve(f_hz, host, absorbers):
@@ -164,13 +164,13 @@ def chain(k1, k2, m1, m2, alpha=0.0, beta=0.0):
     """Two masses on springs in series (ground-k1-m1-k2-m2); tip = m2."""
     M = np.diag([m1, m2])
     K = np.array([[k1 + k2, -k2], [-k2, k2]])
-    return MCK(M, alpha * M + beta * K, K, ("x1", "x2"), (alpha, beta), {"tip_dof": "x2"})
+    return MCK(M, alpha * M + beta * K, K, ("x1", "x2"), (alpha, beta), {}, attachment_dof="x2")
 
 
 def test_reduction_thesis_on_a_hand_made_chain():
     k1, k2, m1, m2, a, b = 3e4, 2e4, 1.0, 0.5, 1.5, 2e-5
     mck = chain(k1, k2, m1, m2, a, b)
-    host = reduce_to_host(mck, method="thesis")
+    host = reduce_to_host(mck, method="static")
     k_static = 1 / (1 / k1 + 1 / k2)  # springs in series
     # lowest root of det(K - w^2 M) = 0: m1 m2 L^2 - (m1 k2 + m2 (k1 + k2)) L + k1 k2 = 0
     A, B, C = m1 * m2, -(m1 * k2 + m2 * (k1 + k2)), k1 * k2
@@ -204,7 +204,7 @@ def test_reduction_of_the_beam_model():
 
     beam = load_structure("test_beam")
     mck = assemble(beam, "lumped")
-    thesis = reduce_to_host(mck, method="thesis")
+    thesis = reduce_to_host(mck, method="static")
     modal = reduce_to_host(mck, method="modal")
     L, EI, Kt = beam.length, beam.youngs_modulus * beam.second_moment, beam.root_stiffness
     assert thesis.stiffness == pytest.approx(1 / (L**3 / (3 * EI) + L**2 / Kt), rel=1e-9)

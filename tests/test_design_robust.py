@@ -239,7 +239,7 @@ def test_robust_design_beats_the_drive_design_over_the_speed_range():
     from absorber_opt.structures.assemble import assemble
 
     mck = assemble(load_structure("tail_boom"))
-    hub = mck.index(mck.meta["tip_dof"])
+    hub = mck.index(mck.attachment_dof)
     drive = load_study("tail_boom_absorbers").solve("ipopt")
     robust = load_study("tail_boom_robust").solve("ipopt")
     assert drive.success and robust.success
@@ -260,7 +260,8 @@ def test_robust_design_beats_the_drive_design_over_the_speed_range():
 def test_robust_design_study_worst_fractions_match_the_oracle(tmp_path):
     import csv
 
-    from absorber_opt.reproduce.robust_design import run
+    from thesis_case.robust_design import run
+
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.assemble import assemble
 
@@ -269,7 +270,7 @@ def test_robust_design_study_worst_fractions_match_the_oracle(tmp_path):
         assert (tmp_path / fig.file).stat().st_size > 0
     rows = {r["design"]: r for r in csv.DictReader(open(tmp_path / "robust_worst_fractions.csv"))}
     mck = assemble(load_structure("tail_boom"))
-    hub = mck.index(mck.meta["tip_dof"])
+    hub = mck.index(mck.attachment_dof)
     sols = {
         "drive": load_study("tail_boom_absorbers").solve("ipopt").absorbers,
         "robust": load_study("tail_boom_robust").solve("ipopt").absorbers,

@@ -183,7 +183,7 @@ def test_failed_solves_are_reported_as_failed():
 
 
 def test_sweep_benchmark_small():
-    from absorber_opt.design.bench import sweep_benchmark
+    from absorber_opt.bench.sweep import sweep_benchmark
 
     r = sweep_benchmark(5)
     assert r["solves"] == 5

@@ -74,14 +74,14 @@ def test_excitation_gives_drive_frequencies(tmp_path):
 def test_model_host_with_both_reductions(tmp_path):
     base = GOOD.replace("mass = 2.0\nstiffness = 8.0e4\ndamping_ratio = 0.01\n", "")
     hosts = {}
-    for red in ("thesis", "modal"):
+    for red in ("static", "modal"):
         text = base.replace("[host]\n", f'[host]\nmodel = "test_beam"\nreduction = "{red}"\n')
         hosts[red] = load_study(write(tmp_path, text, f"{red}.toml")).host
     # same first natural frequency, different split of mass and stiffness
-    assert hosts["thesis"].natural_frequency_hz == pytest.approx(
+    assert hosts["static"].natural_frequency_hz == pytest.approx(
         hosts["modal"].natural_frequency_hz, rel=1e-12
     )
-    assert hosts["thesis"].mass != pytest.approx(hosts["modal"].mass, rel=1e-3)
+    assert hosts["static"].mass != pytest.approx(hosts["modal"].mass, rel=1e-3)
 
 
 def test_shipped_default_study_is_the_thesis_problem():
@@ -92,7 +92,7 @@ def test_shipped_default_study_is_the_thesis_problem():
     assert [s["mass_ratio"] for s in st.specs] == [(0.2, 0.25), (0.2, 0.25)]
     assert [s["damping_ratio"][0] for s in st.specs] == [0.005, 0.005]
     assert [s["tuning_hz"] for s in st.specs] == [20.0, 40.0]
-    assert st.thesis_absorbers is not None and len(st.thesis_absorbers) == 2
+    assert st.reference_absorbers is not None and len(st.reference_absorbers) == 2
 
 
 BAD = [
@@ -153,14 +153,14 @@ def test_best_prefers_the_feasible_design_on_a_tie():
 
 def test_beam_design_study_runs(tmp_path):
     """The reproduction writes its figures and tables and finds the optimum beats the print."""
-    from absorber_opt.reproduce.beam_design import run as run_study
+    from thesis_case.beam_design import run as run_study
 
     res = run_study(tmp_path)
     for fig in res.figures:
         assert (tmp_path / fig.file).stat().st_size > 1000
     for t in res.tables:
         assert (tmp_path / f"{t.name}.csv").is_file() and (tmp_path / f"{t.name}.md").is_file()
-    assert {f.thesis_figure for f in res.figures} >= {"Fig. 4.2-2", "Fig. 4.2-3"}
+    assert {f.source for f in res.figures} >= {"Fig. 4.2-2", "Fig. 4.2-3"}
     designs = {t.name: t for t in res.tables}["beam_design_absorbers"]
     objective = {row[0]: row[-1] for row in designs.rows}
     printed = objective["thesis (printed)"]

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.errors import InputError
-from absorber_opt.export import (
+from absorber_opt.io.export import (
     FORMAT,
     bdf_text,
     nastran_real,

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from absorber_opt.errors import InputError
-from absorber_opt.files import atomic_dir, load_toml, resolve
+from absorber_opt.io.files import atomic_dir, load_toml, resolve
 from absorber_opt.structures import load_structure
 
 

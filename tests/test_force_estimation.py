@@ -1,4 +1,4 @@
-"""Hub force estimation from absorber responses (absorber_opt.force_estimation).
+"""Hub force estimation from absorber responses (absorber_opt.monitoring.force_estimation).
 
 Oracle: synthetic absorber records generated here from known forces through the closed-form
 absorber responses of the thesis's 3-DOF system (Eqs. 4.2.2-2 and 4.2.2-3, host + two
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from absorber_opt.errors import InputError
-from absorber_opt.force_estimation import estimate_forces, estimate_from_record
-from absorber_opt.signals import TimeSeries, read_csv
+from absorber_opt.monitoring.force_estimation import estimate_forces, estimate_from_record
+from absorber_opt.monitoring.signals import TimeSeries, read_csv
 
 # 1-DOF effective host and two absorbers tuned near 20 and 40 Hz (kg, N/m, N s/m)
 M, K, C = 2.0, 2.0 * (2 * math.pi * 55.0) ** 2, 30.0
@@ -170,12 +170,12 @@ def _fe_absorber_response(f_hz):
     Independent of the attached model: X_hub = H / (1 + H sum Z_j) with H the bare FE hub
     receptance, then X_j = X_hub (k_j + i c_j w) / (k_j - m_j w^2 + i c_j w).
     """
-    lti = pytest.importorskip("absorber_opt.lti")
+    lti = pytest.importorskip("absorber_opt.analysis.lti")
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.tail_boom import tail_boom_mck
 
     mck = tail_boom_mck(load_structure("tail_boom"))
-    hub = mck.meta["tip_dof"]
+    hub = mck.attachment_dof
     w = 2 * np.pi * np.asarray(f_hz)
     h = np.asarray(lti.receptance(mck, f_hz, hub, [hub]))[0]
     T = [(k + 1j * c * w) / (k - m * w**2 + 1j * c * w) for m, k, c in THESIS_TB]
@@ -233,8 +233,8 @@ def test_cli_estimate_force_on_fe_tail_boom(tmp_path, capsys):
 
 
 def test_applications_study_runs(tmp_path):
-    pytest.importorskip("absorber_opt.lti")
-    from absorber_opt.reproduce.applications import run
+    pytest.importorskip("absorber_opt.analysis.lti")
+    from thesis_case.applications import run
 
     res = run(tmp_path)
     for fig in res.figures:
@@ -265,8 +265,8 @@ def test_exported_design_file_is_read_with_its_checks(tmp_path):
     import json
 
     from absorber_opt.design.absorber import Absorber
-    from absorber_opt.export import write_design
-    from absorber_opt.force_estimation import load_design
+    from absorber_opt.io.export import write_design
+    from absorber_opt.monitoring.force_estimation import load_design
 
     absorbers = [Absorber(m, k, c) for m, k, c in THESIS_TB]
     path = write_design(tmp_path / "out", None, absorbers)[0]

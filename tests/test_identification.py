@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.linalg import eigh
 
-from absorber_opt.identification import (
+from absorber_opt.analysis.identification import (
     fit_parameter,
     half_power_damping,
     mac,
@@ -288,7 +288,7 @@ def test_mac_properties():
 
 def test_static_regressors_agree_with_the_lumped_flexibility_matrix():
     # second implementation of the same influence coefficients (App. A.2)
-    from absorber_opt.identification import static_regressors
+    from absorber_opt.analysis.identification import static_regressors
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.lumped import flexibility_matrix, stations
 

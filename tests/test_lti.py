@@ -13,9 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from absorber_opt import lti
+from absorber_opt.analysis import lti
 from absorber_opt.design.absorber import Absorber
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 from absorber_opt.structures import load_structure
 from absorber_opt.structures.assemble import assemble
 
@@ -47,15 +47,15 @@ def beam_mck():
 
 @pytest.fixture(scope="module")
 def beam_with_absorbers(beam_mck):
-    return lti.attach(beam_mck, THESIS_ABSORBERS, beam_mck.meta["tip_dof"])
+    return lti.attach(beam_mck, THESIS_ABSORBERS, beam_mck.attachment_dof)
 
 
 def test_attach_augments_matrices(beam_mck):
-    tip = beam_mck.index(beam_mck.meta["tip_dof"])
+    tip = beam_mck.index(beam_mck.attachment_dof)
     a = Absorber(0.3, 5000.0, 0.4)
     m = lti.attach(beam_mck, [a], tip)
     assert m.n == beam_mck.n + 1 and m.dofs[-1] == "absorber1"
-    assert m.rayleigh is None and m.meta["tip_dof"] == beam_mck.meta["tip_dof"]
+    assert m.rayleigh is None and m.attachment_dof == beam_mck.attachment_dof
     assert m.M[-1, -1] == 0.3 and m.K[-1, -1] == 5000.0 and m.C[-1, -1] == 0.4
     assert m.K[tip, -1] == -5000.0 and m.C[-1, tip] == -0.4
     assert m.K[tip, tip] == pytest.approx(beam_mck.K[tip, tip] + 5000.0)
@@ -69,7 +69,7 @@ def test_attach_augments_matrices(beam_mck):
 @pytest.mark.parametrize("with_absorbers", [False, True])
 def test_receptance_equals_direct_solve(beam_mck, beam_with_absorbers, with_absorbers):
     mck = beam_with_absorbers if with_absorbers else beam_mck
-    tip = mck.index(mck.meta["tip_dof"])
+    tip = mck.index(mck.attachment_dof)
     outs = [tip, 0, 4] + ([mck.n - 1] if with_absorbers else [])
     H, method = lti.receptance_method(mck, FREQS_HZ, tip, outs)
     assert method == ("coupled" if with_absorbers else "modal")
@@ -79,7 +79,7 @@ def test_receptance_equals_direct_solve(beam_mck, beam_with_absorbers, with_abso
 def test_fem_and_general_paths_equal_direct_solve():
     beam = load_structure()
     fem = assemble(beam, "fem", 8)  # massless rotations: the direct path
-    tip = fem.meta["tip_dof"]
+    tip = fem.attachment_dof
     m = lti.attach(fem, THESIS_ABSORBERS, tip)
     H, method = lti.receptance_method(m, FREQS_HZ, tip, [tip, "absorber2"])
     assert method == "direct"
@@ -105,7 +105,7 @@ def test_reciprocity(beam_mck, beam_with_absorbers, with_absorbers):
 def test_state_space_matches_python_control(beam_mck, beam_with_absorbers):
     w = 2 * np.pi * FREQS_HZ
     for mck in (beam_mck, beam_with_absorbers):
-        tip = mck.meta["tip_dof"]
+        tip = mck.attachment_dof
         outs = [tip, "w5"]
         H = lti.receptance(mck, FREQS_HZ, tip, outs)
         for quantity, factor in (
@@ -135,14 +135,14 @@ def test_state_space_matches_python_control(beam_mck, beam_with_absorbers):
 def test_state_space_refuses_massless_dofs():
     fem = assemble(load_structure(), "fem", 4)
     with pytest.raises(ValueError, match="singular"):
-        lti.state_space(fem, [fem.meta["tip_dof"]], [fem.meta["tip_dof"]])
+        lti.state_space(fem, [fem.attachment_dof], [fem.attachment_dof])
 
 
 def test_undamped_absorber_gives_exact_antiresonance(beam_mck):
     f0 = 27.3
     host = beam_mck.undamped()
     a = Absorber.from_ratios(0.5, 0.1, f0, 0.0)
-    m = lti.attach(host, [a], host.meta["tip_dof"])
+    m = lti.attach(host, [a], host.attachment_dof)
     f = np.array([f0 * 0.99, f0, f0 * 1.01])
     H = lti.receptance(m, f, "w10", ["w10", "w4"])
     assert np.all(np.abs(H[:, 1]) <= 1e-12 * np.abs(H[:, [0, 2]]).min(axis=1))
@@ -228,7 +228,7 @@ def test_passivity_random_models(seed, n, kind):
 def test_beam_verification_study(tmp_path):
     """The study runs, writes its figures and tables, and its table obeys physics: a lightly
     damped absorber at its tuning pins the tip to |X/F| ~ 2 zeta_a / k_a, host-independent."""
-    from absorber_opt.reproduce.beam_verification import run
+    from thesis_case.beam_verification import run
 
     result = run(tmp_path)
     for fig in result.figures:

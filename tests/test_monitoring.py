@@ -1,4 +1,4 @@
-"""Order-amplitude monitoring against limits (absorber_opt.monitoring).
+"""Order-amplitude monitoring against limits (absorber_opt.monitoring.limits).
 
 Oracle: synthetic flight records built here with known order content and injected faults:
 a tail-rotor imbalance adds a 1/rev component (centrifugal force of the unbalance mass),
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from absorber_opt.errors import InputError
-from absorber_opt.monitoring import (
+from absorber_opt.monitoring.limits import (
     MonitorConfig,
     RegimeLimits,
     causes_for,
@@ -23,7 +23,7 @@ from absorber_opt.monitoring import (
     monitor,
     parse_order,
 )
-from absorber_opt.signals import TimeSeries, read_csv
+from absorber_opt.monitoring.signals import TimeSeries, read_csv
 
 RPM, B, FS = 1200.0, 2, 1000.0
 LIMITS = {"1/rev": 1.0, "b/rev": 2.0, "2b/rev": 1.0}

@@ -15,7 +15,7 @@ from pathlib import Path
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table
 
 def run(out_dir: Path) -> StudyResult:
     fig, ax = plt.subplots()
@@ -64,7 +64,7 @@ def test_every_shipped_study_is_listed():
     names = available_studies()
     assert names == sorted(set(names), key=names.index)  # no duplicates
     for n in names:
-        assert (Path(__file__).parents[1] / "absorber_opt" / "reproduce" / f"{n}.py").is_file()
+        assert (Path(__file__).parents[1] / "studies" / "thesis_case" / f"{n}.py").is_file()
 
 
 def test_cli_unknown_study_is_one_line(tmp_path):

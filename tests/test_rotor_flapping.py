@@ -16,12 +16,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from absorber_opt.rotor.flapping import (
+from absorber_opt.excitation.flapping import (
     closed_form_flapping,
     integrate_flapping,
     periodic_flapping,
 )
-from absorber_opt.rotor.model import Rotor, load_helicopter
+from absorber_opt.excitation.model import Rotor, load_helicopter
 
 
 def bramwell(theta, mu, lam_up, gamma):

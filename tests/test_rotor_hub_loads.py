@@ -11,14 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from absorber_opt.rotor.hub_loads import (
+from absorber_opt.excitation.hub_loads import (
     excitation,
     hub_loads,
     normalised_spectrum,
     operating_point,
 )
-from absorber_opt.rotor.model import dissimilar_blades, load_helicopter
-from absorber_opt.rotor.trim import trim
+from absorber_opt.excitation.model import dissimilar_blades, load_helicopter
+from absorber_opt.excitation.trim import trim
 
 RHO = 1.2
 
@@ -50,7 +50,7 @@ def test_identical_blades_pass_only_multiples_of_b(heli, b, offset):
 
 def test_single_blade_does_carry_every_harmonic(heli):
     loads = hub_loads(heli.tail_rotor, RHO, math.radians(8.0), 0.2, 0.02)
-    from absorber_opt.rotor.hub_loads import amplitude_spectrum
+    from absorber_opt.excitation.hub_loads import amplitude_spectrum
 
     one = amplitude_spectrum(loads.blade_force_N[0][:, 2], 4)
     assert one[1] > 0.01 * one[0]  # the 1/rev that the second blade cancels
@@ -160,12 +160,12 @@ def test_excitation_frequencies_come_from_rpm_and_blade_count(heli):
 
 
 def test_study_writes_its_figures_and_finds_the_corrections(tmp_path):
-    from absorber_opt.reproduce.rotor import run
+    from thesis_case.rotor import run
 
     res = run(tmp_path)
     for f in res.figures:
         assert (tmp_path / f.file).stat().st_size > 1000
-    assert {f.thesis_figure for f in res.figures} >= {f"Fig. 4.1-{k}" for k in range(3, 10)}
+    assert {f.source for f in res.figures} >= {f"Fig. 4.1-{k}" for k in range(3, 10)}
     titles = " ".join(d.title for d in res.discrepancies)
     assert "4.1.6-4" in titles and "4.1.6-5" in titles and "inertia" in titles
     assert (tmp_path / "rotor_trim.csv").read_text().count("\n") == 11

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from absorber_opt.errors import InputError
-from absorber_opt.rotor.model import load_helicopter
-from absorber_opt.rotor.trim import collective_pitch, glauert_inflow, trim
+from absorber_opt.excitation.model import load_helicopter
+from absorber_opt.excitation.trim import collective_pitch, glauert_inflow, trim
 
 # App. C.1, typed here independently of models/helicopter.toml
 RHO, A_SLOPE, DELTA, W = 1.2, 5.5, 0.013, 45000.0

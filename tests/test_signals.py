@@ -1,4 +1,4 @@
-"""CSV reading and rotor-order extraction (absorber_opt.signals).
+"""CSV reading and rotor-order extraction (absorber_opt.monitoring.signals).
 
 Oracles: signals built here from known sines (noise-free: exact recovery even with a
 non-integer number of periods in the record, where an FFT bin would be biased); the
@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from absorber_opt.errors import InputError
-from absorber_opt.signals import (
+from absorber_opt.monitoring.signals import (
     TimeSeries,
     check_orders,
     extract_orders,

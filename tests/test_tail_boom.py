@@ -56,7 +56,9 @@ def test_shipped_model_meets_the_correlation_rule(tb):
 
 
 def test_modes_report_contract(tb):
-    r = modes_report(tb, count=5)
+    from absorber_opt.structures import load_reference
+
+    r = modes_report(tb, count=5, reference=load_reference("tail_boom"))
     assert r["model"] == "tail_boom"
     assert len(r["modes"]) == 5
     assert all({"frequency_hz", "kind"} <= set(m) for m in r["modes"])
@@ -200,11 +202,11 @@ def test_rayleigh_damping_gives_the_measured_ratios_at_modes_1_and_torsion(tb):
 def test_tip_dof_is_the_hub_lateral_translation(tb):
     mck = tail_boom_mck(tb)
     hub = mck.meta["hub_node"]
-    assert mck.meta["tip_dof"] == f"n{hub}.uy"
+    assert mck.attachment_dof == f"n{hub}.uy"
     assert mck.meta["node_x_m"][hub] == pytest.approx(tb.length)
     # a lateral hub force moves the hub laterally, not vertically (symmetric section)
     f = np.zeros(mck.n)
-    f[mck.index(mck.meta["tip_dof"])] = 1.0
+    f[mck.index(mck.attachment_dof)] = 1.0
     u = np.linalg.solve(mck.K, f)
     assert abs(u[mck.index(f"n{hub}.uz")]) < 1e-9 * abs(u[mck.index(f"n{hub}.uy")])
 
@@ -212,7 +214,7 @@ def test_tip_dof_is_the_hub_lateral_translation(tb):
 def test_hub_host_mass_reductions_agree_with_direct_definitions(tb):
     mck = undamped_mck(tb)
     r = hub_host_mass(mck)
-    i = mck.index(mck.meta["tip_dof"])
+    i = mck.index(mck.attachment_dof)
     # static stiffness by a unit displacement: the hub force needed, others free
     Kff = np.delete(np.delete(mck.K, i, 0), i, 1)
     kfi = np.delete(mck.K[:, i], i)
@@ -273,7 +275,7 @@ def test_cli_modes_json_lists_kinds():
 
 
 def test_study_writes_its_tables_and_figures(tmp_path):
-    from absorber_opt.reproduce.tail_boom import mounting_beam_hz, run
+    from thesis_case.tail_boom import mounting_beam_hz, run
 
     res = run(tmp_path)
     for fig in res.figures:

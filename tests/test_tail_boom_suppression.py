@@ -24,7 +24,7 @@ from absorber_opt.design.absorber import Absorber
 THESIS = (Absorber(0.4618, 7292.4, 0.5803), Absorber(0.5426, 34278.0, 1.3638))
 F_CHECK = np.array([20.0, 40.0])
 
-lti = pytest.importorskip("absorber_opt.lti")
+lti = pytest.importorskip("absorber_opt.analysis.lti")
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def fe():
     from absorber_opt.structures.tail_boom import tail_boom_mck
 
     mck = tail_boom_mck(load_structure("tail_boom"))
-    return mck, mck.meta["tip_dof"]
+    return mck, mck.attachment_dof
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +67,7 @@ def test_study_design_meets_constraints(ours):
 
 
 def test_full_model_response_reduced_at_20_and_40_hz(fe, ours):
-    from absorber_opt.reproduce.tail_boom_suppression import hub_receptances
+    from thesis_case.tail_boom_suppression import hub_receptances
 
     mck, hub = fe
     _, absorbers = ours
@@ -81,7 +81,7 @@ def test_full_model_response_reduced_at_20_and_40_hz(fe, ours):
 
 
 def test_modal_expansion_matches_direct_receptance(fe):
-    from absorber_opt.reproduce.tail_boom_suppression import hub_receptances, modal_split
+    from thesis_case.tail_boom_suppression import hub_receptances, modal_split
 
     mck, hub = fe
     f = np.array([5.0, 20.0, 40.0, 90.0])
@@ -101,7 +101,7 @@ def test_design_cli_json(capsys):
 
 
 def test_study_runs(tmp_path):
-    from absorber_opt.reproduce.tail_boom_suppression import run
+    from thesis_case.tail_boom_suppression import run
 
     res = run(tmp_path)
     for fig in res.figures:

@@ -1,9 +1,9 @@
 """``absorber-opt bench [--json] [--quick]``: the toolkit's speed ratios, one BLAS thread.
 
-The benchmarks run in a fresh interpreter (``python -m absorber_opt.bench``) started with
+The benchmarks run in a fresh interpreter (``python -m absorber_opt.bench.frf``) started with
 ``OPENBLAS_NUM_THREADS=1`` (and ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``) in its
 environment: BLAS reads the variable when numpy is first imported, which in this process
-has already happened. See :mod:`absorber_opt.bench` for what is measured.
+has already happened. See :mod:`absorber_opt.bench.frf` for what is measured.
 """
 
 from __future__ import annotations
@@ -34,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_benchmarks(quick: bool = False) -> dict:
-    """Run :mod:`absorber_opt.bench` in a single-threaded subprocess; its JSON result."""
-    cmd = [sys.executable, "-m", "absorber_opt.bench"] + (["--quick"] if quick else [])
+    """Run :mod:`absorber_opt.bench.frf` in a single-threaded subprocess; its JSON result."""
+    cmd = [sys.executable, "-m", "absorber_opt.bench.frf"] + (["--quick"] if quick else [])
     proc = subprocess.run(
         cmd, env={**os.environ, **SINGLE_THREAD}, capture_output=True, text=True, check=False
     )
@@ -63,7 +63,7 @@ def _text(r: dict) -> str:
     ]
     s = r.get("sweep")
     if s is None:
-        lines.append("sweep: not available (absorber_opt.design.bench missing)")
+        lines.append("sweep: not available (absorber_opt.bench.sweep missing)")
     else:
         lines.append(
             "sweep: "

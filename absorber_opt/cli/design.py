@@ -11,9 +11,9 @@ from absorber_opt.errors import SolveError
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "design",
-        help="optimise absorbers on a host (default: the thesis's beam design, §4.2.4.1)",
-        description="Solve a design study (TOML) with IPOPT and/or the thesis's exterior "
-        "penalty method and compare with the thesis's printed design if the study has one. "
+        help="optimise absorbers on a host (default: the shipped beam_absorbers study)",
+        description="Solve a design study (TOML) with IPOPT and/or the exterior-"
+        "penalty method and compare with the study's reference design if it has one. "
         "Exit 1 if a requested solve fails.",
     )
     p.add_argument(
@@ -48,10 +48,12 @@ def _text(out: dict) -> str:
         + (f", reduction {h['reduction']}" if h.get("reduction") else ""),
         f"objective: {out['objective_kind']} (dimensionless amplification |X| k_host / F)",
     ]
-    if "thesis" in out:
-        lines += _fmt_row(
-            "thesis (printed)", out["thesis"]["absorbers"], out["thesis"]["objective"]
-        )
+    if "reference" in out:
+        ref = out["reference"]
+        lines += _fmt_row(ref["label"], ref["absorbers"], ref["objective"])
+        lines += [
+            f"  note: {line} (the design is evaluated as given)" for line in ref["outside_bounds"]
+        ]
     for method, s in out["solutions"].items():
         extra = (
             f" | {s['status']}, {s['iterations']} iterations, max violation "
@@ -76,7 +78,7 @@ def _run(args: argparse.Namespace) -> int:
     study = load_study(study_path(args.study))
     out, solutions = run(study)
     if args.export is not None and out["best"] is not None:
-        from absorber_opt.export import write_design
+        from absorber_opt.io.export import write_design
 
         best = solutions[out["best"]]
         meta = {

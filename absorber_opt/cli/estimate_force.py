@@ -21,7 +21,7 @@ The CSV has a header row, a time column time_s (s, uniform) and one column per a
 (or velocities m/s, accelerations m/s^2 with --quantity). The design is a JSON file with
 an "absorbers" list: the design.json of `absorber-opt design STUDY --export DIR`, or the
 output of `absorber-opt design STUDY --json` (its "best" solution is used); default: the
-thesis's printed tail-boom design (§4.2.5).
+reference design of the shipped tail_boom_absorbers study.
 
 JSON (--json): {"source", "rpm", "model", "design", "quantity", "channels", "noise_rms",
  "consistency" (reduced chi-square of the fit: ~1 when the model explains the record),
@@ -65,15 +65,15 @@ def register(subparsers) -> None:
 
 
 def handler(args) -> int:
-    from absorber_opt.force_estimation import (
+    from absorber_opt.monitoring.force_estimation import (
+        default_design,
         estimate_from_record,
         load_design,
         model_transfer_fn,
-        thesis_design,
     )
-    from absorber_opt.signals import read_csv
+    from absorber_opt.monitoring.signals import read_csv
 
-    absorbers = load_design(args.design) if args.design else thesis_design()
+    absorbers = load_design(args.design) if args.design else default_design()
     if args.columns:
         columns = [c.strip() for c in args.columns.split(",") if c.strip()]
     else:

@@ -1,9 +1,9 @@
 """``absorber-opt frf [MODEL] [--design DESIGN.json] --freq-hz F ...``: tip receptance.
 
-The driving-point receptance (m/N) at the structure's tip (``meta["tip_dof"]``: the beam's
+The driving-point receptance (m/N) at the structure's tip (``attachment_dof``: the beam's
 free end, the tail boom's hub) for a tip force, with a design's absorbers attached if one
 is given (at the design's ``attachment.dof`` if the model has that dof, else at the tip).
-Computed by :func:`absorber_opt.lti.frequency_response`.
+Computed by :func:`absorber_opt.analysis.lti.frequency_response`.
 """
 
 from __future__ import annotations
@@ -110,15 +110,15 @@ def _write_png(fig, path: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
     from absorber_opt.cli import print_json
 
     freqs = frequencies_from_args(args)
     mck, method, segments = _model(args)
-    tip = mck.meta["tip_dof"]
+    tip = mck.attachment_dof
     design = None
     if args.design is not None:
-        from absorber_opt.export import read_design
+        from absorber_opt.io.export import read_design
 
         design = read_design(args.design)
         at = design.attachment_dof if design.attachment_dof in mck.dofs else tip

@@ -12,8 +12,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "modes",
         help="natural frequencies of a structure (the test beam by four methods)",
         description="Natural frequencies of a structural model. For a beam: the lumped-"
-        "parameter, Myklestad, continuous and finite-element solutions beside the thesis's "
-        "Table 2.1-2, the tip mass, and the Rayleigh damping of the damped lumped model with "
+        "parameter, Myklestad, continuous and finite-element solutions beside the model "
+        "file's published values ([reference]), the tip mass, and the Rayleigh damping "
+        "of the damped lumped model with "
         "its modal damping ratios. For a tail boom: its modes and their kinds.",
     )
     p.add_argument(
@@ -26,46 +27,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--segments",
         type=int,
-        default=10,
+        default=None,
         metavar="N",
-        help="segments / elements of the beam models, 2..2000 (default 10, as the thesis)",
+        help="segments of the beam models, 2..2000 (default 10), or elements of the "
+        "tail boom (default: the model file's n_elements)",
     )
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
-    from absorber_opt.structures import load_structure
+    from absorber_opt.structures import load_reference, load_structure
     from absorber_opt.structures.beam import Beam
 
     # two modes are reported, and an n-segment discrete model has only n
-    if not 2 <= args.segments <= 2000:
+    if args.segments is not None and not 2 <= args.segments <= 2000:
         raise InputError(f"--segments: must be between 2 and 2000, got {args.segments}")
     structure = load_structure(args.model)
     if isinstance(structure, Beam):
         from absorber_opt.structures.assemble import beam_modes_report
 
-        report = beam_modes_report(structure, n=args.segments)
+        report = beam_modes_report(structure, n=args.segments or 10)
+        report["reference"] = load_reference(args.model)
         print_json(report) if args.json else print(_beam_text(report))
     else:
         from absorber_opt.structures.tail_boom import modes_report
 
-        report = modes_report(structure)
+        report = modes_report(
+            structure, reference=load_reference(args.model), n_elements=args.segments
+        )
         print_json(report) if args.json else print(_modes_text(report))
     return 0
 
 
 def _beam_text(r: dict) -> str:
-    from absorber_opt.thesis import TABLE_2_1_2_HZ
-
-    # the thesis's Table 2.1-2 belongs to the shipped test beam only
-    table = TABLE_2_1_2_HZ if r["model"] == "test_beam" else {}
+    # the model file's published values, if it has them (the reference is never input)
+    table = r.get("reference", {}).get("frequencies_hz", {})
     methods = list(r["frequencies_hz"])
     n_modes = min(len(v) for v in r["frequencies_hz"].values())
     lines = [
         f"{r['model']}: natural frequencies, Hz ({r['segments']} segments/elements; "
         f"tip mass {r['tip_mass_kg']:.5g} kg)",
-        f"{'mode':>4}  {'method':<11}{'toolkit':>11}{'thesis':>11}{'diff %':>9}",
+        f"{'mode':>4}  {'method':<11}{'toolkit':>11}{'reference':>11}{'diff %':>9}",
     ]
     for i in range(n_modes):
         for m in methods:

@@ -15,7 +15,7 @@ one signal of a CSV record and compare them with the limits of a flight regime; 
 each exceedance with the possible causes and actions of the thesis's Table 5.1-1.
 
 The CSV has a header row, a time column time_s (s, uniform) and signal columns (or give
---sampling-rate). Limits file format: see absorber_opt.monitoring (default: the shipped
+--sampling-rate). Limits file format: see absorber_opt.monitoring.limits (default: the shipped
 studies/monitor_limits.toml).
 
 Exit code: 0 when the record was checked, WITH OR WITHOUT exceedances (the report says
@@ -56,9 +56,9 @@ def register(subparsers) -> None:
 
 
 def handler(args) -> int:
-    from absorber_opt.files import resolve
-    from absorber_opt.monitoring import load_limits, monitor
-    from absorber_opt.signals import read_csv
+    from absorber_opt.io.files import resolve
+    from absorber_opt.monitoring.limits import load_limits, monitor
+    from absorber_opt.monitoring.signals import read_csv
 
     if args.blades is not None and args.blades < 1:
         raise InputError(f"--blades: must be >= 1, got {args.blades}")

@@ -41,8 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
-    from absorber_opt.rotor.hub_loads import DEFAULT_SPEEDS_M_S, rotor_report
-    from absorber_opt.rotor.model import load_helicopter
+    from absorber_opt.excitation.hub_loads import DEFAULT_SPEEDS_M_S, rotor_report
+    from absorber_opt.excitation.model import load_helicopter
 
     heli = load_helicopter(args.model)
     speeds = args.speeds if args.speeds is not None else DEFAULT_SPEEDS_M_S

@@ -133,11 +133,11 @@ class DesignProblem:
         """Solve with ``"ipopt"`` (CasADi, exact derivatives) or ``"penalty"`` (thesis SUMT)."""
         self.check()
         if method == "ipopt":
-            from absorber_opt.design.ipopt import solve_ipopt
+            from absorber_opt.design.solvers.ipopt import solve_ipopt
 
             return solve_ipopt(self, **options)
         if method == "penalty":
-            from absorber_opt.design.penalty import solve_penalty
+            from absorber_opt.design.solvers.penalty import solve_penalty
 
             return solve_penalty(self, **options)
         raise ValueError(f"unknown method {method!r}; use 'ipopt' or 'penalty'")

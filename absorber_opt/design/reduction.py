@@ -1,8 +1,8 @@
 """Reduce a structural model to the 1-DOF host seen at the absorbers' attachment point.
 
-Two reductions (thesis §4.2.1 and §4.2.4.1):
+Two reductions:
 
-- ``"thesis"``: stiffness from static theory, ``k = 1 / (K^-1)_pp`` (the static tip
+- ``"static"``: stiffness from static theory, ``k = 1 / (K^-1)_pp`` (the static tip
   stiffness; for the lumped beam, whose stiffness is the inverse of its flexibility matrix,
   this *is* static beam theory, root spring included), or a given ``static_stiffness``;
   mass matched to the first natural frequency, ``m = k / omega_1^2``; damping from the
@@ -14,7 +14,7 @@ Two reductions (thesis §4.2.1 and §4.2.4.1):
 
 Both have the structure's first natural frequency; they differ in how the mass (and
 stiffness) is split: the modal host reproduces the first-mode resonance peak at the
-point exactly, the thesis host the static deflection.
+point exactly, the static host the static deflection.
 """
 
 from __future__ import annotations
@@ -24,16 +24,16 @@ import math
 import numpy as np
 
 from absorber_opt.design.absorber import Host
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 from absorber_opt.structures.modal import modes
 
-METHODS = ("thesis", "modal")
+METHODS = ("static", "modal")
 
 
 def reduce_to_host(
     mck: MCK,
     dof: str | int | None = None,
-    method: str = "thesis",
+    method: str = "static",
     static_stiffness: float | None = None,
 ) -> Host:
     """The 1-DOF host (mass kg, stiffness N/m, damping N s/m) of ``mck`` at ``dof``.
@@ -41,21 +41,21 @@ def reduce_to_host(
     Parameters
     ----------
     mck
-        Damped structural model (``C`` and, for ``"thesis"``, ``rayleigh`` are used).
+        Damped structural model (``C`` and, for ``"static"``, ``rayleigh`` are used).
     dof
-        Attachment degree of freedom (label or index); default ``mck.meta["tip_dof"]``.
+        Attachment degree of freedom (label or index); default ``mck.attachment_dof``.
     method
-        ``"thesis"`` or ``"modal"`` (see the module docstring).
+        ``"static"`` or ``"modal"`` (see the module docstring).
     static_stiffness
-        ``"thesis"`` only: use this static stiffness (N/m), e.g.
+        ``"static"`` only: use this static stiffness (N/m), e.g.
         ``beam.static_tip_stiffness()``, instead of ``1/(K^-1)_pp``.
     """
     if method not in METHODS:
         raise ValueError(f"unknown reduction {method!r}; choose from {', '.join(METHODS)}")
     if dof is None:
-        dof = mck.meta.get("tip_dof")
+        dof = mck.attachment_dof
         if dof is None:
-            raise ValueError("no attachment dof given and the model has no meta['tip_dof']")
+            raise ValueError("no attachment dof given and the model has no attachment_dof")
     p = mck.index(dof)
     freqs_hz, shapes = modes(mck, count=1)
     w1 = 2 * math.pi * float(freqs_hz[0])

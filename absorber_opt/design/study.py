@@ -11,11 +11,11 @@ A study file is the contract of ``absorber-opt design``::
     damping = 4.5                 # N s/m  (or damping_ratio = 0.0147)
     # ... OR reduced from a structural model at the attachment point:
     # model = "test_beam"         # path or shipped model name
-    # reduction = "thesis"        # "thesis" | "modal"
+    # reduction = "static"        # "static" | "modal"
     # method = "lumped"           # beam models: "lumped" | "fem"
     # segments = 10               # beam models: segments / elements
     # dof = "w10"                 # default: the model's tip dof
-    # static_stiffness = "model"  # thesis reduction: "model" (1/(K^-1)_pp), "beam_theory"
+    # static_stiffness = "model"  # static reduction: "model" (1/(K^-1)_pp), "beam_theory"
     #                             # (with root spring) or "clamped_beam_theory" (3 EI / L^3)
 
     [excitation]                  # optional: drive frequencies from the rotor
@@ -48,8 +48,12 @@ A study file is the contract of ``absorber-opt design``::
     [solver.penalty]              # optional options per method
     gamma = 10.0
 
-    [thesis]                      # optional: a printed design to evaluate beside ours
-    printed = "BEAM_ABSORBERS"    # a name in absorber_opt.thesis, or [[thesis.absorbers]]
+    [reference]                   # optional: a published design to evaluate beside ours
+    label = "printed design"      # how the outputs name it
+    [[reference.absorbers]]       # one per absorber, in the study's order
+    mass_kg = 0.2248
+    stiffness_N_per_m = 3549.9
+    damping_Ns_per_m = 0.2825
 """
 
 from __future__ import annotations
@@ -66,7 +70,7 @@ from absorber_opt.design.reduction import METHODS as REDUCTIONS
 from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.result import Solution
 from absorber_opt.errors import InputError
-from absorber_opt.files import Table, load_toml, resolve
+from absorber_opt.io.files import Table, load_toml, resolve
 
 SOLVERS = ("ipopt", "penalty")
 OBJECTIVES = ("drive", "hinf", "h2")
@@ -87,7 +91,8 @@ class Study:
     budget: MassBudget | None
     methods: tuple[str, ...]
     solver_options: dict = field(default_factory=dict)
-    thesis_absorbers: tuple[Absorber, ...] | None = None
+    reference_absorbers: tuple[Absorber, ...] | None = None
+    reference_label: str = "reference"
     source: str = ""
 
     def problem(self, host: Host | None = None) -> DesignProblem:
@@ -110,7 +115,7 @@ def _host(t: Table) -> tuple[Host, dict]:
         from absorber_opt.structures.beam import Beam
 
         path = t.path("model", "models")
-        reduction = t.string("reduction", "thesis", choices=list(REDUCTIONS))
+        reduction = t.string("reduction", "static", choices=list(REDUCTIONS))
         structure = load_structure(path)
         is_beam = isinstance(structure, Beam)
         method = t.string("method", None, choices=["lumped", "fem"]) if is_beam else None
@@ -122,8 +127,8 @@ def _host(t: Table) -> tuple[Host, dict]:
         t.done()
         if source != "model" and not is_beam:
             raise t.fail("static_stiffness", f"{source!r} needs a beam model")
-        if source != "model" and reduction != "thesis":
-            raise t.fail("static_stiffness", "applies to the thesis reduction only")
+        if source != "model" and reduction != "static":
+            raise t.fail("static_stiffness", "applies to the static reduction only")
         try:
             mck = assemble(structure, method, segments)
         except ValueError as exc:
@@ -144,7 +149,7 @@ def _host(t: Table) -> tuple[Host, dict]:
             "model": str(path),
             "reduction": reduction,
             "static_stiffness": source,
-            "dof": dof if dof is not None else mck.meta.get("tip_dof"),
+            "dof": dof if dof is not None else mck.attachment_dof,
         }
         return host, info
     mass = t.number("mass", positive=True)
@@ -237,7 +242,7 @@ def _objective(root: Table) -> Objective:
         return _speed_range_objective(root)
     exc_freqs, exc_weights = None, None
     if root.has("excitation"):
-        from absorber_opt.rotor.excitation import Excitation
+        from absorber_opt.excitation.excitation import Excitation
 
         e = root.table("excitation")
         rpm = e.number("rpm", positive=True)
@@ -290,21 +295,12 @@ def _absorbers(root: Table) -> tuple[dict, ...]:
     return tuple(specs)
 
 
-def _thesis(root: Table) -> tuple[Absorber, ...] | None:
-    if not root.has("thesis"):
-        return None
-    t = root.table("thesis")
-    if t.has("printed"):
-        from absorber_opt import thesis
-
-        name = t.string("printed")
-        data = getattr(thesis, name, None)
-        if not isinstance(data, tuple) or not all(isinstance(d, dict) for d in data):
-            raise t.fail("printed", f"{name!r} is not a printed absorber design in thesis.py")
-        t.done()
-        return tuple(
-            Absorber(d["mass_kg"], d["stiffness_N_per_m"], d["damping_Ns_per_m"]) for d in data
-        )
+def _reference(root: Table) -> tuple[tuple[Absorber, ...] | None, str]:
+    """A published design to evaluate beside the optima: ``[reference]`` with its absorbers."""
+    if not root.has("reference"):
+        return None, ""
+    t = root.table("reference")
+    label = t.string("label", "reference")
     out = []
     for a in t.tables("absorbers"):
         out.append(
@@ -315,8 +311,10 @@ def _thesis(root: Table) -> tuple[Absorber, ...] | None:
             )
         )
         a.done()
+    if not out:
+        raise t.fail("absorbers", "needs at least one [[reference.absorbers]] table")
     t.done()
-    return tuple(out)
+    return tuple(out), label
 
 
 def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
@@ -375,9 +373,9 @@ def load_study(path: str | os.PathLike) -> Study:
                 f"{budget.limit:g} is below the smallest total mass ratio {fixed_total:g}",
             )
     methods, options = _solver(root)
-    printed = _thesis(root)
+    printed, label = _reference(root)
     if printed is not None and len(printed) != len(specs):
-        raise root.fail("thesis", f"has {len(printed)} absorbers, the study {len(specs)}")
+        raise root.fail("reference", f"has {len(printed)} absorbers, the study {len(specs)}")
     root.done()
     return Study(
         name=p.stem,
@@ -389,7 +387,8 @@ def load_study(path: str | os.PathLike) -> Study:
         budget=budget,
         methods=methods,
         solver_options=options,
-        thesis_absorbers=printed,
+        reference_absorbers=printed,
+        reference_label=label,
         source=str(p),
     )
 
@@ -410,8 +409,10 @@ def run(study: Study) -> tuple[dict, dict[str, Solution]]:
     """Solve a study with each of its methods.
 
     Returns the JSON-ready result of ``design --json`` -- ``{"study", "title",
-    "objective_kind", "host", "solutions": {method: S}, "thesis"?: {absorbers, objective},
-    "best": method or None}`` -- and the :class:`Solution` objects by method. Failed solves
+    "objective_kind", "host", "solutions": {method: S}, "reference"?: {label, absorbers,
+    objective, outside_bounds}, "best": method or None}`` (``"thesis"`` repeats
+    ``"reference"`` for readers of files written before 0.2) -- and the :class:`Solution`
+    objects by method. Failed solves
     are included with ``success: false``; the caller decides what a failure means.
     """
     solutions = {m: study.solve(m) for m in study.methods}
@@ -422,14 +423,39 @@ def run(study: Study) -> tuple[dict, dict[str, Solution]]:
         "host": host_dict(study.host, study.host_info),
         "solutions": {m: s.as_dict() for m, s in solutions.items()},
     }
-    if study.thesis_absorbers is not None:
+    if study.reference_absorbers is not None:
         prob = study.problem()
-        out["thesis"] = {
-            "absorbers": [a.as_dict(study.host.mass) for a in study.thesis_absorbers],
-            "objective": prob.evaluate(study.thesis_absorbers),
+        ref = study.reference_absorbers
+        out["reference"] = {
+            "label": study.reference_label,
+            "absorbers": [a.as_dict(study.host.mass) for a in ref],
+            "objective": prob.evaluate(ref),
+            "outside_bounds": outside_bounds(ref, study.specs, study.host.mass),
         }
+        out["thesis"] = out["reference"]
     out["best"] = best_method(solutions)
     return out, solutions
+
+
+def outside_bounds(
+    absorbers: tuple[Absorber, ...], specs: tuple[dict, ...], host_mass: float, rtol: float = 1e-9
+) -> list[str]:
+    """Where a given design leaves the study's bounds, one line each (empty if inside).
+
+    A published design is evaluated as printed; this says when it is not feasible for the
+    problem it is compared on (e.g. a mass ratio of 0.1971 under a lower bound of 0.2).
+    """
+    lines = []
+    for i, (a, spec) in enumerate(zip(absorbers, specs, strict=True), 1):
+        values = {"mass_ratio": a.mass / host_mass, "damping_ratio": a.damping_ratio,
+                  "tuning_hz": a.tuning_hz}  # fmt: skip
+        for q, bound in spec.items():
+            lo, hi = bound if isinstance(bound, tuple) else (bound, bound)
+            v = values[q]
+            if v < lo * (1 - rtol) or v > hi * (1 + rtol):
+                what = f"[{lo:g}, {hi:g}]" if lo != hi else f"fixed at {lo:g}"
+                lines.append(f"absorber {i}: {q} {v:.5g} outside {what}")
+    return lines
 
 
 def best_method(solutions: dict[str, Solution], rtol: float = 1e-6) -> str | None:

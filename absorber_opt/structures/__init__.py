@@ -1,9 +1,21 @@
-"""Structural models: each produces an :class:`~absorber_opt.mck.MCK`.
+"""Structural models: each produces an :class:`~absorber_opt.model.MCK`.
 
 ``load_structure(path)`` reads a model file and returns the structure it describes:
 a :class:`~absorber_opt.structures.beam.Beam` for a file with a ``[beam]`` table, a tail
 boom for a file with a ``[tail_boom]`` table. A ``[meta]`` table (title, sources, notes)
-is free-form documentation and is not interpreted.
+is free-form documentation and is not interpreted. A ``[reference]`` table holds published
+values to compare with (never model input), read by :func:`load_reference`:
+
+.. code-block:: toml
+
+    [reference]
+    source = "where the values are printed"
+    [reference.frequencies_hz]          # natural frequencies by method, Hz
+    lumped = [21.35, 144.41]
+    [[reference.correlation]]           # a rule: first mode of each kind within rtol
+    label = "measured"
+    rtol = 0.05
+    frequencies_hz = { "lateral bending" = 55.4 }
 """
 
 from __future__ import annotations
@@ -11,7 +23,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from absorber_opt.files import load_toml, resolve
+from absorber_opt.io.files import Table, load_toml, resolve
 
 DEFAULT_MODEL = "test_beam"
 
@@ -21,6 +33,7 @@ def load_structure(name: str | os.PathLike = DEFAULT_MODEL) -> Any:
     path = resolve(name, "models")
     root = load_toml(path)
     root.table("meta", {})
+    _reference(root)
     if root.has("beam"):
         from absorber_opt.structures.beam import load_beam
 
@@ -33,3 +46,42 @@ def load_structure(name: str | os.PathLike = DEFAULT_MODEL) -> Any:
         raise root.fail("beam", "model file needs a [beam] or a [tail_boom] table")
     root.done()
     return structure
+
+
+def _reference(root: Table) -> dict:
+    """The validated ``[reference]`` table of a model file (``{}`` if absent)."""
+    t = root.table("reference", {})
+    if not isinstance(t, Table):
+        return {}
+    out: dict = {"source": t.string("source", "")}
+    freqs = t.table("frequencies_hz", {})
+    if isinstance(freqs, Table):
+        out["frequencies_hz"] = {k: freqs.numbers(k, positive=True) for k in freqs.keys()}
+        freqs.done()
+    rules = []
+    for r in t.tables("correlation", []):
+        f = r.table("frequencies_hz")
+        rules.append(
+            {
+                "label": r.string("label"),
+                "rtol": r.number("rtol", positive=True, max=1.0),
+                "frequencies_hz": {k: f.number(k, positive=True) for k in f.keys()},
+            }
+        )
+        f.done()
+        r.done()
+    if rules:
+        out["correlation"] = rules
+    t.done()
+    return out
+
+
+def load_reference(name: str | os.PathLike = DEFAULT_MODEL) -> dict:
+    """Published values of a model file's ``[reference]`` table, validated.
+
+    Returns
+    -------
+    ``{"source": str, "frequencies_hz"?: {method: [Hz, ...]}, "correlation"?: [{"label",
+    "rtol", "frequencies_hz": {mode kind: Hz}}]}``; ``{}`` for a file without one.
+    """
+    return _reference(load_toml(resolve(name, "models")))

@@ -1,7 +1,7 @@
 """The damped model of a structure, as every analysis downstream uses it.
 
 :func:`assemble` turns a structure loaded by
-:func:`absorber_opt.structures.load_structure` into an :class:`~absorber_opt.mck.MCK`.
+:func:`absorber_opt.structures.load_structure` into an :class:`~absorber_opt.model.MCK`.
 For the test beam it builds the lumped-parameter (default) or finite-element matrices and
 adds Rayleigh damping ``C = alpha M + beta K`` fitted (eq. A.3-11/12) to the measured
 modal damping ratios at the model's OWN natural frequencies: with two measured modes
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from absorber_opt.identification import rayleigh_fit
-from absorber_opt.mck import MCK
+from absorber_opt.analysis.identification import rayleigh_fit
+from absorber_opt.model import MCK
 from absorber_opt.structures import modal
 from absorber_opt.structures.beam import Beam
 
@@ -47,7 +47,7 @@ def beam_rayleigh(
 ) -> tuple[float, float]:
     """Rayleigh coefficients of the damped beam model.
 
-    Fitted by :func:`absorber_opt.identification.rayleigh_fit` to the measured damping
+    Fitted by :func:`absorber_opt.analysis.identification.rayleigh_fit` to the measured damping
     ratios (``beam.damping``) at the natural frequencies of the ``method`` model with
     ``n`` segments or elements.
 
@@ -77,7 +77,7 @@ def assemble(structure: Any, method: str | None = None, n: int | None = None) ->
     -------
     MCK with ``C = alpha M + beta K`` and ``rayleigh = (alpha, beta)`` fitted so that the
     modal damping ratios equal the measured ones (undamped if the beam has no measured
-    damping). The beam's ``meta`` carries ``tip_dof`` and ``x_m`` of the model.
+    damping). The beam has ``attachment_dof`` (the tip) and ``meta["x_m"]``.
     """
     if not isinstance(structure, Beam):
         if method is not None or n is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from absorber_opt.files import Table
+from absorber_opt.io.files import Table
 
 
 @dataclass(frozen=True)

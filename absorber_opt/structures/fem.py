@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 from absorber_opt.structures import modal
 from absorber_opt.structures.beam import Beam
 
@@ -80,7 +80,7 @@ def beam_mck(
     -------
     MCK with dofs ``("n0.ry",)`` (only with a flexible root spring) followed by
     ``"n1.w", "n1.ry", ..., "n{n}.w", "n{n}.ry"`` (m, rad), and
-    ``meta = {"tip_dof": "n{n}.w", "x_m": node positions 1..n, "method": "fem",
+    ``attachment_dof = "n{n}.w"`` (the tip), ``meta = {"x_m": node positions 1..n, "method": "fem",
     "mass": mass}``.
     """
     h = beam.length / n
@@ -101,12 +101,11 @@ def beam_mck(
     labels = [f"n{i}.{q}" for i in range(n + 1) for q in ("w", "ry")]
     dofs = tuple(labels[i] for i in keep)
     meta = {
-        "tip_dof": f"n{n}.w",
         "x_m": beam.length * np.arange(1, n + 1) / n,
         "method": "fem",
         "mass": mass,
     }
-    mck = MCK(M, np.zeros_like(M), K, dofs, None, meta)
+    mck = MCK(M, np.zeros_like(M), K, dofs, None, meta, attachment_dof=f"n{n}.w")
     return mck.with_rayleigh(*rayleigh) if rayleigh is not None else mck
 
 

@@ -18,7 +18,7 @@ Local axes: ``x`` from node 1 to node 2; ``y`` in the plane of ``x`` and the ele
 (bending in the local x-y plane, deflection ``uy``); ``iy`` about local y (deflection
 ``uz``).
 
-The model is returned as an undamped :class:`~absorber_opt.mck.MCK` with dof labels
+The model is returned as an undamped :class:`~absorber_opt.model.MCK` with dof labels
 ``"n{i}.ux" ... "n{i}.rz"``; clamped dofs are removed.
 """
 
@@ -31,7 +31,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 from absorber_opt.structures.modal import modes
 
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 from absorber_opt.structures import modal
 from absorber_opt.structures.beam import Beam
 
@@ -66,14 +66,14 @@ def lumped_mck(beam: Beam, n: int = 10, rayleigh: tuple[float, float] | None = N
     Returns
     -------
     MCK with dofs ``("w1", ..., "w{n}")`` (deflections at the stations, m) and
-    ``meta = {"tip_dof": "w{n}", "x_m": stations, "method": "lumped"}``.
+    ``attachment_dof = "w{n}"`` (the tip) and ``meta = {"x_m": stations, "method": "lumped"}``.
     """
     M = np.diag(station_masses(beam, n))
     K = np.linalg.inv(flexibility_matrix(beam, n))
     K = 0.5 * (K + K.T)
     dofs = tuple(f"w{i}" for i in range(1, n + 1))
-    meta = {"tip_dof": f"w{n}", "x_m": stations(beam, n), "method": "lumped"}
-    mck = MCK(M, np.zeros_like(M), K, dofs, None, meta)
+    meta = {"x_m": stations(beam, n), "method": "lumped"}
+    mck = MCK(M, np.zeros_like(M), K, dofs, None, meta, attachment_dof=f"w{n}")
     return mck.with_rayleigh(*rayleigh) if rayleigh is not None else mck
 
 

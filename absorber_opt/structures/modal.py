@@ -1,4 +1,4 @@
-"""Modal analysis of an :class:`~absorber_opt.mck.MCK` model.
+"""Modal analysis of an :class:`~absorber_opt.model.MCK` model.
 
 Undamped natural frequencies and mass-normalised mode shapes from the generalised
 eigenproblem ``K phi = omega^2 M phi`` (thesis eq. 2.1.1-5), the shape normalisation of
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 
 TWO_PI = 2.0 * np.pi
 
@@ -63,12 +63,12 @@ def modes(mck: MCK, count: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     -------
     frequencies_hz : (count,) ascending natural frequencies, Hz.
     shapes : (n_dofs, count) columns ``phi_i`` with ``phi_i^T M phi_i = 1`` (units
-        kg^-1/2), signed so that the tip dof (``mck.meta["tip_dof"]``, else the entry of
+        kg^-1/2), signed so that the tip dof (``mck.attachment_dof``, else the entry of
         largest magnitude) is positive.
     """
     lam, V = _eig(mck, count)
     freqs = np.sqrt(np.clip(lam, 0.0, None)) / TWO_PI
-    tip = mck.meta.get("tip_dof")
+    tip = mck.attachment_dof
     for j in range(V.shape[1]):
         k = mck.index(tip) if tip is not None else None
         if k is None or abs(V[k, j]) < 1e-12 * np.max(np.abs(V[:, j])):
@@ -124,10 +124,10 @@ def receptance(
     """Receptance ``H_out,in(omega) = [(-omega^2 M + i omega C + K)^-1]_out,in``, m/N.
 
     Direct solution of the dynamic stiffness at each frequency (eq. 2.1.1-6/7). ``out``
-    and ``inp`` are dof labels or indices; both default to ``mck.meta["tip_dof"]``.
+    and ``inp`` are dof labels or indices; both default to ``mck.attachment_dof``.
     Complex array shaped like ``frequencies_hz`` (1-D).
     """
-    tip = mck.meta.get("tip_dof")
+    tip = mck.attachment_dof
     i = mck.index(out if out is not None else tip)
     j = mck.index(inp if inp is not None else tip)
     w = TWO_PI * np.atleast_1d(np.asarray(frequencies_hz, float))

@@ -14,14 +14,15 @@ along ``z``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from absorber_opt.files import Table
-from absorber_opt.identification import rayleigh_fit
-from absorber_opt.mck import MCK
+from absorber_opt.analysis.identification import rayleigh_fit
+from absorber_opt.io.files import Table
+from absorber_opt.model import MCK
 from absorber_opt.structures import frame3d
 from absorber_opt.structures.beam import MeasuredDamping
 
@@ -271,14 +272,14 @@ def undamped_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = T
     meta = {
         "name": tb.name,
         "hub_node": hub_node,
-        "tip_dof": f"n{hub_node}.uy",
         "vertical_tip_dof": f"n{hub_node}.uz",
         "node_x_m": x.tolist(),
         "node_coordinates_m": nodes.tolist(),
         "mounting": bool(springs),
         "excitation_direction": "lateral (y): tail rotor thrust",
     }
-    return frame3d.frame_mck(nodes, elements, masses, springs, clamped, fixed, meta)
+    mck = frame3d.frame_mck(nodes, elements, masses, springs, clamped, fixed, meta)
+    return dataclasses.replace(mck, attachment_dof=f"n{hub_node}.uy")
 
 
 def tail_boom_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = True) -> MCK:
@@ -297,8 +298,9 @@ def tail_boom_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = 
 
     Returns
     -------
-    MCK with ``rayleigh`` set and ``meta``: ``tip_dof`` (the hub's lateral translation, where
-    absorbers attach and the thrust acts), ``vertical_tip_dof``, ``hub_node``, ``node_x_m``,
+    MCK with ``rayleigh`` set, ``attachment_dof`` the hub's lateral translation (where
+    absorbers attach and the thrust acts), and ``meta``: ``vertical_tip_dof``, ``hub_node``,
+    ``node_x_m``,
     ``mounting``, ``damping_fit_hz``.
     """
     mck = undamped_mck(tb, n_elements, mounting)
@@ -316,8 +318,7 @@ def tail_boom_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = 
         a, b = rayleigh_fit([float(lat), float(tor)], [zetas[0], zetas[1]])
         fit = (float(lat), float(tor))
     out = mck.with_rayleigh(a, b)
-    out.meta["damping_fit_hz"] = fit
-    return out
+    return dataclasses.replace(out, meta={**out.meta, "damping_fit_hz": fit})
 
 
 # --------------------------------------------------------------------------- modes
@@ -390,7 +391,7 @@ def hub_host_mass(mck: MCK) -> dict[str, float]:
     §4.2.4.1), ``mass_modal_kg`` = 1 / phi_hub^2 (mass-normalised mode, unit hub motion),
     ``stiffness_modal_N_per_m`` = w1^2 * mass_modal.
     """
-    i = mck.index(mck.meta["tip_dof"])
+    i = mck.index(mck.attachment_dof)
     e = np.zeros(mck.n)
     e[i] = 1.0
     flex = np.linalg.solve(mck.K, e)[i]
@@ -433,18 +434,23 @@ def rigid_body_on_mounting_hz(tb: TailBoom) -> np.ndarray:
     return np.sqrt(w2) / (2 * np.pi)
 
 
-def modes_report(tb: TailBoom, count: int = 6) -> dict:
+def modes_report(
+    tb: TailBoom, count: int = 6, reference: dict | None = None, n_elements: int | None = None
+) -> dict:
     """What ``absorber-opt modes <tail boom model> --json`` prints.
+
+    Parameters
+    ----------
+    n_elements : elements of the boom (default: the model file's).
+    reference : the model file's ``[reference]`` table
+        (:func:`absorber_opt.structures.load_reference`); its correlation rules are applied.
 
     Returns
     -------
-    ``{"model", "modes": [{"frequency_hz", "kind", "energy_fractions"}], "correlation"}``;
-    the correlation part applies the rule of §3.2.1 (see
-    :func:`absorber_opt.correlation.tail_boom_correlation`).
+    ``{"model", "modes": [{"frequency_hz", "kind", "energy_fractions"}], "reference"?,
+    "correlation"?}``; the correlation is :func:`correlate` of the reference's rules.
     """
-    from absorber_opt.correlation import tail_boom_correlation
-
-    mck = undamped_mck(tb)
+    mck = undamped_mck(tb, n_elements)
     f, shapes = frame3d.natural_modes(mck, count)
     kinds = classify_modes(mck, shapes)
     fracs = energy_fractions(mck, shapes)
@@ -456,7 +462,26 @@ def modes_report(tb: TailBoom, count: int = 6) -> dict:
         }
         for fr, k, e in zip(f, kinds, fracs, strict=True)
     ]
-    return {"model": tb.name, "modes": modes, "correlation": tail_boom_correlation(tb)}
+    out = {"model": tb.name, "n_elements": tb.n_elements if n_elements is None else n_elements,
+           "modes": modes}  # fmt: skip
+    if reference:
+        out["reference"] = reference
+        if reference.get("correlation"):
+            out["correlation"] = correlate(tb, reference["correlation"])
+    return out
+
+
+def correlate(tb: TailBoom, rules: list[dict], n_elements: int | None = None) -> dict:
+    """Correlation rules applied to the mounted model's first mode of each kind.
+
+    ``rules`` as in :func:`absorber_opt.analysis.correlation.reference_correlation`; the
+    first lateral, vertical and torsion modes are found among the 8 lowest.
+    """
+    from absorber_opt.analysis.correlation import reference_correlation
+
+    mck = undamped_mck(tb, n_elements, mounting=True)
+    f, shapes = frame3d.natural_modes(mck, 8)
+    return reference_correlation(first_of_kinds(f, classify_modes(mck, shapes)), rules)
 
 
 # --------------------------------------------------------------------------- loading

@@ -8,7 +8,7 @@ inflow ratio lambda (Bramwell) is positive UP through the disc; the induced infl
 ``lambda_i = v_i / (Omega R)`` is positive DOWN, so in hover ``lambda = -lambda_i``.
 
 Corrections to the thesis's printed equations (each justified in the study
-``absorber_opt.reproduce.rotor``):
+``thesis_case.rotor``):
 
 * eq. 4.1.6-4 ``T_t = Q / (l_t R_t)`` is dimensionally a force per metre; a torque over an arm is
   a force: ``T_t = Q / l_t``.
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
-from absorber_opt.rotor.model import Helicopter, Rotor
+from absorber_opt.excitation.model import Helicopter, Rotor
 
 
 def glauert_inflow(thrust_coefficient: float, mu: float, mu_z: float = 0.0) -> float:

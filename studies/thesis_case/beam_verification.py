@@ -16,17 +16,17 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from thesis_case.printed import BEAM_ABSORBERS
 
-from absorber_opt import lti
+from absorber_opt.analysis import lti
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.response import receptance as host_receptance
 from absorber_opt.design.study import load_study
-from absorber_opt.reproduce import Figure, StudyResult, Table, save_figure
-from absorber_opt.rotor.excitation import Excitation
+from absorber_opt.excitation.excitation import Excitation
+from absorber_opt.report import Figure, StudyResult, Table, save_figure
 from absorber_opt.structures import load_structure
 from absorber_opt.structures.assemble import assemble
-from absorber_opt.thesis import BEAM_ABSORBERS
 
 STUDY = "beam_absorbers"
 RPM = 1200.0
@@ -49,7 +49,7 @@ def run(out_dir: Path) -> StudyResult:
     )
     beam = load_structure()
     mck = assemble(beam, "lumped", SEGMENTS)
-    tip = mck.meta["tip_dof"]
+    tip = mck.attachment_dof
     study = load_study(STUDY)
     printed = tuple(
         Absorber(a["mass_kg"], a["stiffness_N_per_m"], a["damping_Ns_per_m"])
@@ -69,7 +69,7 @@ def run(out_dir: Path) -> StudyResult:
 
     # ------------------------------------------------------------ Fig. 4.2-4
     hosts: dict[str, Host] = {
-        "thesis: k = 1/(K^-1)_tip, m from f1": reduce_to_host(mck, tip, "thesis"),
+        "thesis: k = 1/(K^-1)_tip, m from f1": reduce_to_host(mck, tip, "static"),
         "modal: m = 1/phi_tip^2": reduce_to_host(mck, tip, "modal"),
         "default study: k = 3EI/L^3, m from f1": study.host,
     }

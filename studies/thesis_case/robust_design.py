@@ -7,11 +7,12 @@ a real tail rotor's speed varies by a few percent (governor droop, transients), 
 rotor orders then sweep into those resonances.
 
 Three designs are compared on the FULL FE tail boom (absorbers attached at the hub's lateral
-dof with :func:`absorber_opt.lti.attach`, receptance by :func:`absorber_opt.lti.receptance`):
+dof with :func:`absorber_opt.analysis.lti.attach`, receptance by
+:func:`absorber_opt.analysis.lti.receptance`):
 
 - ``drive``: the thesis-style optimum of ``studies/tail_boom_absorbers.toml`` (tunings fixed
   at 20 and 40 Hz, response at exactly 20 and 40 Hz);
-- ``thesis``: the thesis's printed design (:data:`absorber_opt.thesis.TAIL_BOOM_ABSORBERS`);
+- ``thesis``: the thesis's printed design (:data:`thesis_case.printed.TAIL_BOOM_ABSORBERS`);
 - ``robust``: the optimum of ``studies/tail_boom_robust.toml`` (tunings free, peak of the
   hub amplification over the 1/rev and 2/rev bands of 1200 rpm +/- 5 %).
 
@@ -29,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table, save_figure
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
 
 DRIVE_STUDY = "tail_boom_absorbers"
 ROBUST_STUDY = "tail_boom_robust"
@@ -64,12 +65,12 @@ def _fe_model():
     from absorber_opt.structures.assemble import assemble
 
     mck = assemble(load_structure("tail_boom"))
-    return mck, mck.meta["tip_dof"]
+    return mck, mck.attachment_dof
 
 
 def fraction_function(mck, hub, absorbers):
     """``f(frequency_hz array) -> |X_with / X_without|`` at the hub of the FE model."""
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
     full = lti.attach(mck, list(absorbers), hub)
 
@@ -107,12 +108,12 @@ def worst_fraction(frac, order: int, rpm_lo: float, rpm_hi: float, step_rpm: flo
 def run(out_dir: Path) -> StudyResult:
     """Rotor-speed-robust tail-boom absorbers against the thesis's design, on the FE model."""
     import matplotlib.pyplot as plt
+    from thesis_case import printed as th
+    from thesis_case.tail_boom_suppression import hub_receptances
 
-    from absorber_opt import thesis as th
     from absorber_opt.design.absorber import Absorber
     from absorber_opt.design.objectives import hinf, speed_bands_hz
     from absorber_opt.design.reduction import reduce_to_host
-    from absorber_opt.reproduce.tail_boom_suppression import hub_receptances
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -121,7 +122,7 @@ def run(out_dir: Path) -> StudyResult:
     r_study, r_out, r_sols = _solve(ROBUST_STUDY)
     host = d_study.host
     mck, hub = _fe_model()
-    check = reduce_to_host(mck, hub, "thesis")
+    check = reduce_to_host(mck, hub, "static")
     if not (np.isclose(check.mass, host.mass, rtol=1e-6) and
             np.isclose(r_study.host.mass, host.mass, rtol=1e-12)):  # fmt: skip
         res.notes.append(
@@ -439,14 +440,15 @@ def run(out_dir: Path) -> StudyResult:
 
 def beam_comparison() -> list[tuple]:
     """Rows of the beam table: drive, printed and robust designs on the lumped test beam."""
-    from absorber_opt import thesis as th
+    from thesis_case import printed as th
+
     from absorber_opt.design.absorber import Absorber
     from absorber_opt.design.study import load_study
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.assemble import assemble
 
     mck = assemble(load_structure("test_beam"))
-    tip = mck.meta["tip_dof"]
+    tip = mck.attachment_dof
     printed = tuple(
         Absorber(d["mass_kg"], d["stiffness_N_per_m"], d["damping_Ns_per_m"])
         for d in th.BEAM_ABSORBERS

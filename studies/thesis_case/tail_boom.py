@@ -16,18 +16,18 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from thesis_case import printed as thesis
 
-from absorber_opt import thesis
-from absorber_opt.correlation import (
+from absorber_opt.analysis.correlation import (
     correlation_check,
     percent_difference,
-    tail_boom_correlation,
 )
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table, save_figure
-from absorber_opt.structures import frame3d, load_structure
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
+from absorber_opt.structures import frame3d, load_reference, load_structure
 from absorber_opt.structures.tail_boom import (
     TailBoom,
     classify_modes,
+    correlate,
     first_of_kinds,
     hub_host_mass,
     rigid_body_on_mounting_hz,
@@ -77,9 +77,9 @@ def mounting_beam_hz(
 
 def _frf(mck, f_hz: np.ndarray) -> np.ndarray:
     """Hub lateral receptance, m/N."""
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
-    tip = mck.meta["tip_dof"]
+    tip = mck.attachment_dof
     return np.asarray(lti.receptance(mck, f_hz, tip, [tip]))[0]
 
 
@@ -179,9 +179,9 @@ def run(out_dir: Path) -> StudyResult:
             "Table 3.2-1",
         )
     )
-    corr = tail_boom_correlation(tb)
+    corr = correlate(tb, load_reference("tail_boom")["correlation"])
     res.notes.append(
-        f"Correlation rule (§3.2.1 + issue): {'PASSED' if corr['passed'] else 'FAILED'}: "
+        f"Correlation rule (§3.2.1): {'PASSED' if corr['passed'] else 'FAILED'}: "
         f"first lateral bending {mounted['lateral bending']:.2f} Hz vs measured 55.4 Hz "
         f"({percent_difference(55.4, mounted['lateral bending']):+.2f} %, limit 5 %); "
         "lateral/vertical/torsion vs the thesis FE with mounting within 10 %."
@@ -418,7 +418,7 @@ def run(out_dir: Path) -> StudyResult:
         Discrepancy(
             "Point-mass set-up: 215.3 vs 215.4 Hz",
             "§3.2.2 text: 215.3 Hz; Table 3.2-1: 215.4 Hz",
-            "Table value used (absorber_opt.thesis)",
+            "Table value used (thesis_case.printed)",
             "A rounding slip; the 'more than 3 times 63.1 Hz' argument holds for both.",
         ),
     ]

@@ -17,9 +17,9 @@ import numpy as np
 import scipy.optimize
 
 from absorber_opt.design.absorber import Host
-from absorber_opt.design.ipopt import CompiledIpopt, polish
 from absorber_opt.design.objectives import drive
 from absorber_opt.design.problem import DesignProblem
+from absorber_opt.design.solvers.ipopt import CompiledIpopt, polish
 
 ORDERS = (1, 2)
 # IPOPT warm start: begin at the previous design and multipliers with a small barrier

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from absorber_opt.rotor.excitation import Excitation
-from absorber_opt.rotor.flapping import (
+from absorber_opt.excitation.excitation import Excitation
+from absorber_opt.excitation.flapping import (
     N_COLLOCATION,
     FlappingCoefficients,
     FlappingSolution,
@@ -42,8 +42,8 @@ from absorber_opt.rotor.flapping import (
     closed_form_flapping,
     periodic_flapping,
 )
-from absorber_opt.rotor.model import Blade, Helicopter, Rotor
-from absorber_opt.rotor.trim import TrimPoint, trim
+from absorber_opt.excitation.model import Blade, Helicopter, Rotor
+from absorber_opt.excitation.trim import TrimPoint, trim
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -21,6 +21,11 @@ class MCK:
     rayleigh
         ``(alpha, beta)`` if ``C = alpha M + beta K`` (alpha in 1/s, beta in s), else ``None``.
         Recorded so that solvers can use modal superposition and reductions can reuse it.
+    meta
+        Free-form description of the model (positions, method); never read for physics.
+    attachment_dof
+        Label of the dof where absorbers attach and the load acts by default (the beam's
+        tip deflection, the tail boom hub's lateral translation), or ``None``.
     """
 
     M: np.ndarray
@@ -29,6 +34,11 @@ class MCK:
     dofs: tuple[str, ...]
     rayleigh: tuple[float, float] | None = None
     meta: dict = field(default_factory=dict)
+    attachment_dof: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.attachment_dof is not None and self.attachment_dof not in self.dofs:
+            raise ValueError(f"attachment_dof {self.attachment_dof!r} is not one of the dofs")
 
     @property
     def n(self) -> int:
@@ -48,9 +58,9 @@ class MCK:
 
     def undamped(self) -> MCK:
         """The same model with C = 0."""
-        return MCK(self.M, np.zeros_like(self.C), self.K, self.dofs, None, dict(self.meta))
+        return replace(self, C=np.zeros_like(self.C), rayleigh=None, meta=dict(self.meta))
 
     def with_rayleigh(self, alpha: float, beta: float) -> MCK:
         """The same model with ``C = alpha M + beta K``."""
         C = alpha * self.M + beta * self.K
-        return MCK(self.M, C, self.K, self.dofs, (alpha, beta), dict(self.meta))
+        return replace(self, C=C, rayleigh=(alpha, beta), meta=dict(self.meta))

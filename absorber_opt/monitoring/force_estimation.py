@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from absorber_opt.signals import (
+from absorber_opt.monitoring.signals import (
     TimeSeries,
     _amplitude_std,
     check_orders,
@@ -48,7 +48,8 @@ from absorber_opt.signals import (
 )
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
-#: Default absorber columns of a record (the dof labels of :func:`absorber_opt.lti.attach`).
+#: Default absorber columns of a record (the dof labels that
+#: :func:`absorber_opt.analysis.lti.attach` gives).
 ABSORBER_COLUMNS = ("absorber1", "absorber2")
 
 
@@ -142,10 +143,10 @@ def absorber_transfer_functions(
     """Hub force -> absorber-mass response, complex ``(n_absorbers, n_f)``.
 
     ``mck`` is the structure without absorbers; the absorbers (:class:`Absorber`) are
-    attached at ``hub_dof`` by :func:`absorber_opt.lti.attach`. Units: m/N, (m/s)/N or
+    attached at ``hub_dof`` by :func:`absorber_opt.analysis.lti.attach`. Units: m/N, (m/s)/N or
     (m/s^2)/N for ``quantity`` displacement, velocity or acceleration (Fig. 5.2-1).
     """
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
     f = np.asarray(frequencies_hz, dtype=float)
     full = lti.attach(mck, list(absorbers), hub_dof)
@@ -256,15 +257,16 @@ def estimate_from_record(
 
 
 # --------------------------------------------------------------------------- inputs
-def thesis_design():
-    """The thesis's printed tail-boom absorbers (§4.2.5) as :class:`Absorber` objects."""
-    from absorber_opt.design.absorber import Absorber
-    from absorber_opt.thesis import TAIL_BOOM_ABSORBERS
+DEFAULT_STUDY = "tail_boom_absorbers"
 
-    return tuple(
-        Absorber(a["mass_kg"], a["stiffness_N_per_m"], a["damping_Ns_per_m"])
-        for a in TAIL_BOOM_ABSORBERS
-    )
+
+def default_design():
+    """The reference design of the shipped ``tail_boom_absorbers`` study (its
+    ``[reference]`` absorbers), as :class:`Absorber` objects: the design that
+    ``estimate-force`` assumes when no ``--design`` is given."""
+    from absorber_opt.design.study import load_study
+
+    return load_study(DEFAULT_STUDY).reference_absorbers
 
 
 def _find_absorbers(obj):
@@ -288,7 +290,7 @@ def load_design(path) -> tuple:
     """Absorbers from a JSON file: the first ``absorbers`` list in it.
 
     A file in the export format (``design --export``, with a ``format`` key) is read by
-    :func:`absorber_opt.export.read_design`, with all its checks (derived values must agree
+    :func:`absorber_opt.io.export.read_design`, with all its checks (derived values must agree
     with mass, stiffness and damping). Otherwise: the output of ``absorber-opt design STUDY
     --json`` (its best solution) or a file ``{"absorbers": [{"mass_kg": ..,
     "stiffness_N_per_m": .., "damping_Ns_per_m": ..}, ...]}``, in the order of the measured
@@ -299,7 +301,7 @@ def load_design(path) -> tuple:
 
     from absorber_opt.design.absorber import Absorber
     from absorber_opt.errors import InputError
-    from absorber_opt.export import read_design
+    from absorber_opt.io.export import read_design
 
     p = Path(path)
     try:
@@ -334,9 +336,9 @@ def load_design(path) -> tuple:
 def model_transfer_fn(model: str = "tail_boom", absorbers=None, quantity: str = "displacement"):
     """``f_hz -> H`` for absorbers on a shipped or given tail-boom model's hub.
 
-    ``absorbers`` default: the thesis's printed design (:func:`thesis_design`). The model
+    ``absorbers`` default: :func:`default_design`. The model
     is the damped FE tail boom (:func:`absorber_opt.structures.tail_boom.tail_boom_mck`),
-    absorbers attached at its ``meta["tip_dof"]`` (hub, lateral).
+    absorbers attached at its ``attachment_dof`` (hub, lateral).
     """
     from absorber_opt.errors import InputError
     from absorber_opt.structures import load_structure
@@ -346,6 +348,6 @@ def model_transfer_fn(model: str = "tail_boom", absorbers=None, quantity: str = 
     if not isinstance(tb, TailBoom):
         raise InputError(f"{model}: not a tail-boom model (needs a [tail_boom] table)")
     mck = tail_boom_mck(tb)
-    absorbers = tuple(absorbers) if absorbers is not None else thesis_design()
-    hub = mck.meta["tip_dof"]
+    absorbers = tuple(absorbers) if absorbers is not None else default_design()
+    hub = mck.attachment_dof
     return lambda f: absorber_transfer_functions(mck, absorbers, hub, f, quantity)

@@ -18,9 +18,9 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 from scipy.optimize import least_squares
+from thesis_case import printed as thesis
 
-from absorber_opt import thesis
-from absorber_opt.identification import (
+from absorber_opt.analysis.identification import (
     FitResult,
     fit_parameter,
     half_power_damping,
@@ -31,7 +31,7 @@ from absorber_opt.identification import (
     static_calibration,
     static_regressors,
 )
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table, save_figure
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
 from absorber_opt.structures import (
     continuous,
     fem,
@@ -343,7 +343,7 @@ def run(out_dir: Path) -> StudyResult:
     # stations' response to the tip force), read at its damped peaks
     f_id = np.linspace(5.0, 200.0, 7801)
     M_, C_, K_ = damped.M, damped.C, damped.K
-    tip = damped.index(damped.meta["tip_dof"])
+    tip = damped.index(damped.attachment_dof)
     column = np.stack(
         [
             np.linalg.solve(K_ - (TWO_PI * f) ** 2 * M_ + 1j * TWO_PI * f * C_, np.eye(n)[:, tip])

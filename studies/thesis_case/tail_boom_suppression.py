@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table, save_figure
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
 
 STUDY = "tail_boom_absorbers"
 CHECK_HZ = (20.0, 40.0)
@@ -49,7 +49,7 @@ def absorber_impedance(absorbers: Sequence, frequencies_hz) -> np.ndarray:
 
 def hub_receptances(mck, hub, designs: dict, frequencies_hz) -> dict[str, np.ndarray]:
     """FE hub receptance (m/N) without absorbers (``"none"``) and with each design."""
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
     f = np.asarray(frequencies_hz, dtype=float)
     out = {"none": np.asarray(lti.receptance(mck, f, hub, [hub]))[0]}
@@ -101,7 +101,7 @@ def offset_receptance(mck, hub, offset_m: float, frequencies_hz) -> np.ndarray:
     force there also twists the boom (torque ``-e F``). So
     ``H_P = H_yy - e (H_y,rx + H_rx,y) + e^2 H_rx,rx`` from the node's receptances.
     """
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
     node = hub.rsplit(".", 1)[0]
     rx = f"{node}.rx"
@@ -131,7 +131,7 @@ def _fe_model():
     from absorber_opt.structures.tail_boom import tail_boom_mck
 
     mck = tail_boom_mck(load_structure("tail_boom"))
-    return mck, mck.meta["tip_dof"]
+    return mck, mck.attachment_dof
 
 
 def run(out_dir: Path) -> StudyResult:
@@ -145,10 +145,10 @@ def run(out_dir: Path) -> StudyResult:
     out_dir.mkdir(parents=True, exist_ok=True)
     res = StudyResult("tail_boom_suppression", "Tail-boom suppression system (§4.2.5)")
     study, out, ours = _design()
-    thesis = study.thesis_absorbers
+    thesis = study.reference_absorbers
     host = study.host
     mck, hub = _fe_model()
-    check = reduce_to_host(mck, hub, "thesis")
+    check = reduce_to_host(mck, hub, "static")
     if not np.isclose(check.mass, host.mass, rtol=1e-6):
         res.notes.append(
             f"The study's host ({host.mass:.4g} kg) is not the reduction of the FE model used "

@@ -5,7 +5,7 @@ section, the flight regime is recognised, the vibration levels at the rotor orde
 compared with configurable exceedance limits per regime, and each exceedance is reported
 with the causes and corrective actions of the maintenance chart (Table 5.1-1, SAAF Oryx).
 This module is that comparison: :func:`monitor` extracts the order amplitudes of one signal
-(least squares at the exact order frequencies, :mod:`absorber_opt.signals`), checks them
+(least squares at the exact order frequencies, :mod:`absorber_opt.monitoring.signals`), checks them
 against a regime's limits and returns a :class:`MonitorReport`.
 
 Limits come from a TOML file (:func:`load_limits`, example ``studies/monitor_limits.toml``)::
@@ -36,8 +36,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from absorber_opt.errors import InputError
-from absorber_opt.files import Table, load_toml
-from absorber_opt.signals import NYQUIST_MARGIN, OrderAmplitude, TimeSeries, extract_orders
+from absorber_opt.io.files import Table, load_toml
+from absorber_opt.monitoring.signals import (
+    NYQUIST_MARGIN,
+    OrderAmplitude,
+    TimeSeries,
+    extract_orders,
+)
 
 
 @dataclass(frozen=True)
@@ -327,7 +332,7 @@ def monitor(
     Parameters
     ----------
     series
-        The record (:func:`absorber_opt.signals.read_csv`).
+        The record (:func:`absorber_opt.monitoring.signals.read_csv`).
     rpm
         Tail rotor speed, rev/min.
     config, regime

@@ -11,7 +11,7 @@ import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from absorber_opt.files import Table, load_toml, resolve
+from absorber_opt.io.files import Table, load_toml, resolve
 
 DEFAULT_MODEL = "helicopter"
 # Highest advance ratio V / (Omega R) the model is offered for: its equations keep terms to

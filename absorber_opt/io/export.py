@@ -41,7 +41,7 @@ from typing import Any
 
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.errors import InputError
-from absorber_opt.files import atomic_dir, write_text_atomic
+from absorber_opt.io.files import atomic_dir, write_text_atomic
 
 __all__ = [
     "FORMAT",

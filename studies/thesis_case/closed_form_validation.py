@@ -24,7 +24,7 @@ import numpy as np
 from absorber_opt.design import Absorber, DesignProblem, Host, h2, hinf
 from absorber_opt.design import closed_form as cf
 from absorber_opt.design.response import receptance
-from absorber_opt.reproduce import Figure, StudyResult, Table, save_figure
+from absorber_opt.report import Figure, StudyResult, Table, save_figure
 
 MASS_RATIOS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 HOST_MASS_KG = 1.0

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from absorber_opt.reproduce import Figure, StudyResult, Table, save_figure
+from absorber_opt.report import Figure, StudyResult, Table, save_figure
 
 RPM = 1200.0  # two-bladed tail rotor, 1/rev = 20 Hz (thesis §4.2)
 BLADES = 2
@@ -32,17 +32,17 @@ FORCES = {
 
 
 def _setup():
-    from absorber_opt.force_estimation import thesis_design
+    from absorber_opt.monitoring.force_estimation import default_design
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.tail_boom import tail_boom_mck
 
     mck = tail_boom_mck(load_structure("tail_boom"))
-    return mck, mck.meta["tip_dof"], thesis_design()
+    return mck, mck.attachment_dof, default_design()
 
 
 def _records(H_fn, forces, t, rng, noise=NOISE_FRACTION, disturbance=True):
     """Absorber displacement records (2, n_t) for hub force harmonics {order: phasor}."""
-    from absorber_opt.signals import synthesize
+    from absorber_opt.monitoring.signals import synthesize
 
     orders = sorted(forces)
     f = np.array([o * RPM / 60 for o in orders])
@@ -61,11 +61,19 @@ def run(out_dir: Path) -> StudyResult:
     """Fig. 5.2-1 and demonstrations of force estimation and order monitoring (ch. 5)."""
     import matplotlib.pyplot as plt
 
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
     from absorber_opt.design.absorber import Absorber
-    from absorber_opt.force_estimation import absorber_transfer_functions, estimate_forces
-    from absorber_opt.monitoring import MonitorConfig, RegimeLimits, limits_from_baseline, monitor
-    from absorber_opt.signals import TimeSeries, synthesize
+    from absorber_opt.monitoring.force_estimation import (
+        absorber_transfer_functions,
+        estimate_forces,
+    )
+    from absorber_opt.monitoring.limits import (
+        MonitorConfig,
+        RegimeLimits,
+        limits_from_baseline,
+        monitor,
+    )
+    from absorber_opt.monitoring.signals import TimeSeries, synthesize
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
-from absorber_opt.identification import mac
+from absorber_opt.analysis.identification import mac
 
 
 def percent_difference(reference: float, value: float, relative_to: str = "reference") -> float:
@@ -135,32 +135,28 @@ def pair_modes_by_mac(
     return sorted(zip(rows.tolist(), cols.tolist(), strict=True)), m
 
 
-def tail_boom_correlation(tb, n_elements: int | None = None) -> dict:
-    """The correlation rule for the tail boom model (with its mounting), as a dict.
+def reference_correlation(first_of_kind: dict[str, float], rules: Sequence[dict]) -> dict:
+    """Apply correlation rules to a model's first frequency of each mode kind.
 
-    * the first lateral bending mode within 5 % of the measured 55.4 Hz (§3.2.1);
-    * the lateral, vertical and torsion modes within 10 % of the thesis's FE values with
-      the mounting plate (Table 3.2-1: 58.1, 125.1, 240.1 Hz).
+    Parameters
+    ----------
+    first_of_kind : the model's first natural frequency (Hz) of each mode kind, e.g.
+        ``{"lateral bending": 58.1, "torsion": 240.3}``.
+    rules : ``[{"label", "rtol", "frequencies_hz": {kind: Hz}}]``, as a model file's
+        ``[[reference.correlation]]`` tables give them.
+
+    Returns
+    -------
+    ``{"passed": bool, "checks": [{"label", "rtol", **CorrelationResult.as_dict()}]}``.
     """
-    from absorber_opt import thesis
-    from absorber_opt.structures import frame3d
-    from absorber_opt.structures.tail_boom import classify_modes, first_of_kinds, undamped_mck
-
-    mck = undamped_mck(tb, n_elements, mounting=True)
-    f, shapes = frame3d.natural_modes(mck, 8)
-    first = first_of_kinds(f, classify_modes(mck, shapes))
-    kinds = ("lateral bending", "vertical bending", "torsion")
-    ours = [first.get(k) for k in kinds]
-    measured = correlation_check(
-        [thesis.TABLE_3_2_1_HZ["experimental"][0]], [ours[0]], 0.05, ["lateral bending"]
-    )
-    fe = correlation_check(
-        list(thesis.TABLE_3_2_1_HZ["fe_with_mounting_plate"]), ours, 0.10, list(kinds)
-    )
-    return {
-        "rule": "first lateral bending within 5 % of measured 55.4 Hz; lateral, vertical, "
-        "torsion within 10 % of the thesis FE with mounting plate (Table 3.2-1)",
-        "passed": measured.all_passed and fe.all_passed,
-        "vs_measured": measured.as_dict(),
-        "vs_thesis_fe": fe.as_dict(),
-    }
+    checks = []
+    for rule in rules:
+        kinds = list(rule["frequencies_hz"])
+        result = correlation_check(
+            [rule["frequencies_hz"][k] for k in kinds],
+            [first_of_kind.get(k) for k in kinds],
+            rule["rtol"],
+            kinds,
+        )
+        checks.append({"label": rule["label"], "rtol": rule["rtol"], **result.as_dict()})
+    return {"passed": all(c["all_passed"] for c in checks), "checks": checks}

@@ -11,15 +11,15 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table, save_figure
-from absorber_opt.rotor.flapping import closed_form_flapping
-from absorber_opt.rotor.hub_loads import (
+from absorber_opt.excitation.flapping import closed_form_flapping
+from absorber_opt.excitation.hub_loads import (
     excitation,
     normalised_spectrum,
     operating_point,
 )
-from absorber_opt.rotor.model import dissimilar_blades, load_helicopter
-from absorber_opt.rotor.trim import glauert_inflow
+from absorber_opt.excitation.model import dissimilar_blades, load_helicopter
+from absorber_opt.excitation.trim import glauert_inflow
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
 
 SPEEDS = tuple(float(v) for v in range(0, 46, 5))
 FIG_SPEEDS = (0.0, 15.0, 30.0, 45.0)  # Fig. 4.1-4

@@ -4,7 +4,7 @@ python-control style: plain factory functions, a ``*_response`` function returni
 object with ``.plot()``.
 
 - :func:`attach` adds absorbers (mass, spring, damper) to any degree of freedom of any
-  :class:`~absorber_opt.mck.MCK` (lumped beam, FE beam, tail boom) by augmenting M, C, K.
+  :class:`~absorber_opt.model.MCK` (lumped beam, FE beam, tail boom) by augmenting M, C, K.
 - :func:`state_space` gives the python-control :class:`control.StateSpace` with forces (N)
   at chosen dofs as inputs and displacements, velocities or accelerations as outputs.
 - :func:`receptance` is the fast FRF (m/N), vectorised over frequency. It picks, once per
@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg
 
 from absorber_opt.design.absorber import Absorber
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 
 TWO_PI = 2.0 * np.pi
 QUANTITIES = ("displacement", "velocity", "acceleration")
@@ -62,8 +62,9 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
     Returns
     -------
     MCK with ``mck.n + len(absorbers)`` dofs, the structure's first. ``rayleigh`` is
-    ``None`` (absorbers make the damping non-proportional); ``meta`` is the structure's
-    (``tip_dof`` kept) plus ``"absorbers_at"``: the attachment dof label of every absorber
+    ``None`` (absorbers make the damping non-proportional); ``attachment_dof`` and ``meta``
+    are the structure's,
+    plus ``"absorbers_at"``: the attachment dof label of every absorber
     dof.
     """
     u = _vector(mck, dof)
@@ -89,7 +90,7 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
         **meta.get("absorbers_at", {}),
         **{label: _label(mck, dof, 0) for label in labels},
     }
-    return MCK(M, C, K, tuple(mck.dofs) + tuple(labels), None, meta)
+    return MCK(M, C, K, tuple(mck.dofs) + tuple(labels), None, meta, mck.attachment_dof)
 
 
 Point = str | int | np.ndarray
@@ -440,7 +441,6 @@ def modal_coordinates(mck: MCK) -> MCK:
     if c is None:
         raise ValueError("damping is not proportional: no real modal coordinates")
     meta = dict(mck.meta, shapes=Phi, physical_dofs=tuple(mck.dofs))
-    meta.pop("tip_dof", None)
     dofs = tuple(f"mode{r + 1}" for r in range(len(lam)))
     if mck.rayleigh is not None:
         alpha, beta = mck.rayleigh

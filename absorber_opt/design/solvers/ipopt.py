@@ -3,7 +3,7 @@
 :class:`CompiledIpopt` builds the NLP once: the scaled free variables ``s in [0, 1]`` are
 the decision variables, and the host (m, c, k), the fixed absorber quantities and the
 ``drive`` frequencies and weights are *parameters*, so one compiled solver can be re-solved
-for new rotor speeds or hosts without rebuilding (see :mod:`absorber_opt.design.bench`).
+for new rotor speeds or hosts without rebuilding (see :mod:`absorber_opt.bench.sweep`).
 
 ``hinf`` is solved in epigraph form ``min t s.t. (|X(f_j)| k)^2 <= t`` on a grid; after each
 solve the true local maxima of ``|X|`` (numpy twin) are added as constraint points and the

@@ -1,6 +1,6 @@
 """The toolkit's benchmarks: speed ratios measured in one run, one BLAS thread.
 
-Run as ``python -m absorber_opt.bench [--quick]`` (prints one JSON object) or through
+Run as ``python -m absorber_opt.bench.frf [--quick]`` (prints one JSON object) or through
 ``absorber-opt bench``, which starts that module in a subprocess with
 ``OPENBLAS_NUM_THREADS=1`` (and the OpenMP/MKL equivalents) set in its environment, so that
 the variable is in place before numpy is first imported: BLAS reads it once, at load time,
@@ -8,10 +8,10 @@ and a ratio of two codes is only meaningful on the same number of threads.
 
 ``frf``: the tip receptance of the test beam (lumped, 200 segments, Rayleigh damping as
 fitted) with the thesis's two absorbers at the tip: 202 dofs, 404 states, at 2000
-frequencies (0.5 to 100 Hz). The toolkit (:func:`absorber_opt.lti.receptance`) against
+frequencies (0.5 to 100 Hz). The toolkit (:func:`absorber_opt.analysis.lti.receptance`) against
 python-control's ``frequency_response`` on the equivalent ``StateSpace``
-(:func:`absorber_opt.lti.state_space`, balanced). The model is given to both in the beam's
-mass-normalised modal coordinates (:func:`absorber_opt.lti.modal_coordinates`, all 200
+(:func:`absorber_opt.analysis.lti.state_space`, balanced). The model is given to both in the beam's
+mass-normalised modal coordinates (:func:`absorber_opt.analysis.lti.modal_coordinates`, all 200
 modes, absorbers attached through the tip's modal participation): the same system as the
 physical one, but well-conditioned. In physical coordinates the stiffness matrix (the
 inverse of a 200-point flexibility matrix) spans ~10 decades, and any two float64 methods,
@@ -19,7 +19,7 @@ python-control included, differ there by ~1e-5 near the resonances; ``frf.physic
 reports that comparison too, and ``frf.reference`` the error of each against an
 iteratively refined direct solve (residuals in extended precision) at a few frequencies.
 
-``sweep``: the design-engine benchmark, :func:`absorber_opt.design.bench.sweep_benchmark`.
+``sweep``: the design-engine benchmark, :func:`absorber_opt.bench.sweep.sweep_benchmark`.
 
 Every time is the best of a few repetitions; ``*_spread`` is (max - min) / min over them,
 the timing noise.
@@ -71,18 +71,15 @@ def frf_benchmark(
     """Toolkit FRF against python-control's on a 404-state beam with absorbers."""
     import control
 
-    from absorber_opt import lti
-    from absorber_opt.design.absorber import Absorber
+    from absorber_opt.analysis import lti
+    from absorber_opt.design.study import load_study
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.assemble import assemble
-    from absorber_opt.thesis import BEAM_ABSORBERS
 
-    absorbers = [
-        Absorber(a["mass_kg"], a["stiffness_N_per_m"], a["damping_Ns_per_m"])
-        for a in BEAM_ABSORBERS
-    ]
+    # the shipped beam study's reference design: two lightly damped absorbers on the tip
+    absorbers = list(load_study("beam_absorbers").reference_absorbers)
     beam = assemble(load_structure(), "lumped", segments)
-    tip = beam.meta["tip_dof"]
+    tip = beam.attachment_dof
     modal = lti.modal_coordinates(beam)
     u = modal.meta["shapes"][beam.index(tip)]
     model = lti.attach(modal, absorbers, u)
@@ -156,7 +153,7 @@ def sweep(n_speeds: int, repeats: int = 3) -> dict | None:
     solutions are deterministic, so the objective differences are those of any one run.
     """
     try:
-        from absorber_opt.design.bench import sweep_benchmark
+        from absorber_opt.bench.sweep import sweep_benchmark
     except ImportError:
         return None
     runs = [sweep_benchmark(n_speeds) for _ in range(repeats)]

@@ -1,5 +1,5 @@
 """Tail rotor dynamics: trim, flapping, hub loads and the excitation they give."""
 
-from absorber_opt.rotor.excitation import Excitation, Harmonic
+from absorber_opt.excitation.excitation import Excitation, Harmonic
 
 __all__ = ["Excitation", "Harmonic"]

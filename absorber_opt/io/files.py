@@ -21,7 +21,7 @@ from typing import Any
 from absorber_opt.errors import InputError
 
 _MISSING = object()
-_PACKAGE_DIR = Path(__file__).resolve().parent
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # absorber_opt/
 
 
 # --------------------------------------------------------------------------- locating files

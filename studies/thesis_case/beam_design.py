@@ -14,13 +14,13 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from thesis_case import printed as thesis
 
-from absorber_opt import thesis
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.response import amplification, receptance
 from absorber_opt.design.study import load_study
-from absorber_opt.reproduce import Discrepancy, Figure, StudyResult, Table, save_figure
+from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
 
 STUDY = "beam_absorbers"
 
@@ -36,7 +36,7 @@ def _hosts(study):
     return (
         {
             "thesis, k = 3EI/L^3 (study default)": study.host,
-            "thesis, k = 1/(K^-1)_tip (root spring)": reduce_to_host(mck, method="thesis"),
+            "thesis, k = 1/(K^-1)_tip (root spring)": reduce_to_host(mck, method="static"),
             "modal, m = 1/phi_tip^2": reduce_to_host(mck, method="modal"),
         },
         beam,
@@ -66,7 +66,7 @@ def _absorber_row(label, host, absorbers, objective):
 
 def _attach(mck, dof, absorbers, f_hz):
     """Tip receptance (m/N) of the full beam model with absorbers attached at ``dof``."""
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
     model = lti.attach(mck, absorbers, dof) if absorbers else mck
     return lti.receptance(model, f_hz, dof, [dof])[0]
@@ -276,7 +276,7 @@ def run(out_dir: Path) -> StudyResult:
 
     # Fig. 4.2-4/4.2-5 style: 1-DOF host vs full lumped beam, bare and with absorbers.
     f = np.linspace(5.0, 60.0, 2201)
-    dof = mck.meta.get("tip_dof")
+    dof = mck.attachment_dof
     fig, axx = plt.subplots(figsize=(7, 4.2))
     axx.semilogy(f, np.abs(_attach(mck, dof, (), f)), "k-", label="beam (lumped), no absorbers")
     axx.semilogy(f, np.abs(receptance(f, host)), "k:", label="1-DOF host, no absorbers")

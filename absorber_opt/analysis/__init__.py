@@ -1,0 +1,1 @@
+"""Analysis of models and measurements: state space and FRFs, identification, correlation."""

@@ -1,0 +1,1 @@
+"""Benchmarks reported by ``absorber-opt bench``: FRF kernels and the design sweep."""

@@ -1,0 +1,1 @@
+"""Solvers of a :class:`~absorber_opt.design.problem.DesignProblem`: IPOPT, exterior penalty."""

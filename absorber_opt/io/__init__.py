@@ -1,0 +1,1 @@
+"""Input and output: validated TOML files, atomic writes, design files and their exports."""

@@ -1,0 +1,1 @@
+"""Rotor-order signals, exceedance monitoring and force estimation from absorber responses."""

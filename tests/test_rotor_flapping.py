@@ -97,7 +97,7 @@ def test_flap_inertia_about_the_hinge():
     f = s**2 * 4.0 / 1.5
     numeric = float(np.sum((f[1:] + f[:-1]) / 2 * np.diff(s)))
     assert r.flap_inertia_kgm2 == pytest.approx(numeric, rel=1e-8)
-    assert r.flap_inertia_kgm2 == pytest.approx(4 * r.flap_inertia_thesis_kgm2)
+    assert r.flap_inertia_kgm2 == pytest.approx(4 * r.flap_inertia_about_centre_kgm2)
 
 
 def test_lock_number_of_the_shipped_tail_rotor():

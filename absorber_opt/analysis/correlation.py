@@ -1,10 +1,9 @@
-"""Test-analysis correlation: frequency tables, the < 5 % rule of §3.2.1, MAC pairing.
+"""Test-analysis correlation: frequency tables, tolerance rules, MAC pairing.
 
-The thesis accepts its FE model if the measured modes below 100 Hz agree within 5 % in
-frequency and the mode shapes agree (§3.2.1). Its printed "correlation factors" (4.7 %,
-17.3 % in §3.2.4; 5.7 % in Table 3.2-2) are the difference divided by the MEAN of the two
-frequencies; :func:`percent_difference` offers both that and the usual relative-to-reference
-definition.
+An FE model is commonly accepted if the measured modes agree within a tolerance in
+frequency (e.g. 5 %) and the mode shapes agree (MAC). Some published "correlation factors"
+divide the difference by the MEAN of the two frequencies; :func:`percent_difference`
+offers both that and the usual relative-to-reference definition.
 """
 
 from __future__ import annotations
@@ -99,13 +98,13 @@ def correlation_check(
     labels: Sequence[str] | None = None,
     relative_to: str = "reference",
 ) -> CorrelationResult:
-    """The frequency rule of §3.2.1: ``|f_model - f_measured| <= tolerance * base``.
+    """The frequency rule ``|f_model - f_measured| <= tolerance * base``.
 
     Parameters
     ----------
     measured_hz, model_hz : paired frequencies, Hz
     tolerance : fraction (0.05 = 5 %)
-    relative_to : ``"reference"`` (base = measured) or ``"mean"`` (the thesis's printed
+    relative_to : ``"reference"`` (base = measured) or ``"mean"`` (the published
         correlation factors)
     """
     rows = frequency_table(measured_hz, model_hz, labels, relative_to)

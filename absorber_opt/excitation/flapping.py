@@ -1,26 +1,26 @@
-"""Blade flapping of a rotor without cyclic pitch (thesis sec. 4.1.4.1, Bramwell ch. 5).
+"""Blade flapping of a rotor without cyclic pitch.
 
 Azimuth psi is measured from the downstream direction in the sense of rotation, so the blade
-advances at psi = 90 deg (``U_T = Omega R (x + mu sin psi)``, eq. 4.1.4-2); flapping beta is
-positive towards the thrust. The thesis's Fourier form (eq. 4.1.4-12) is
+advances at psi = 90 deg (``U_T = Omega R (x + mu sin psi)``); flapping beta is
+positive towards the thrust. The Fourier form used here is
 ``beta = beta0 + A1 cos psi + B1 sin psi + ...``, i.e. Bramwell's ``a0 - a1 cos psi - b1 sin psi``.
 
-The flapping equation (eq. 4.1.4-10) in azimuth, with ``' = d/dpsi`` and
+The flapping equation in azimuth, with ``' = d/dpsi`` and
 ``x = r/R`` (hinge at ``x_e = e/R``, moment arm ``x - x_e``)::
 
     beta'' + (1 + eps) beta = M_A / (I_b Omega^2)
                             = gamma/2 * int_{x_e}^1 (x - x_e) (theta u_T^2 + u_P u_T) dx
 
-with ``u_T = x + mu sin psi``, ``u_P = -lambda_i - (x - x_e) beta' - mu beta cos psi``
-(eq. 4.1.4-3), Lock number ``gamma = rho a c R^4 / I_b`` and ``eps = m r_cg e / I_b``.
-The aerodynamics are the thesis's linear blade-element forms without stall or reverse-flow
+with ``u_T = x + mu sin psi``, ``u_P = -lambda_i - (x - x_e) beta' - mu beta cos psi``, Lock
+number ``gamma = rho a c R^4 / I_b`` and ``eps = m r_cg e / I_b``.
+The aerodynamics are linear blade-element forms without stall or reverse-flow
 corrections, evaluated by Gauss-Legendre quadrature along the span.
 
 Two solutions of the periodic steady state are provided: :func:`periodic_flapping` (Fourier
 collocation: exact periodic solution of the linear periodic equation, all harmonics) and
 :func:`integrate_flapping` (time integration from rest with ``solve_ivp`` until transients die,
-then a Fourier fit of the last revolution), and the first-harmonic closed forms of the thesis
-(:func:`closed_form_flapping`, eqs 4.1.4-13 to 15).
+then a Fourier fit of the last revolution), and Bramwell's first-harmonic closed forms
+(:func:`closed_form_flapping`).
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def flap_moment_ratio(
     lock_number: float,
     x_hinge: float = 0.0,
 ) -> float:
-    """M_A / (I_b Omega^2) of eq. 4.1.4-11 by span quadrature of the blade-element lift."""
+    """M_A / (I_b Omega^2) by span quadrature of the blade-element lift."""
     x, w = _gauss(x_hinge)
     ut = x + mu * math.sin(psi)
     up = -lambda_i - (x - x_hinge) * dbeta - mu * beta * math.cos(psi)
@@ -171,7 +171,7 @@ def integrate_flapping(
     n_max: int = 4,
     rtol: float = 1e-10,
 ) -> tuple[float, np.ndarray, np.ndarray]:
-    """Flapping harmonics from a time integration of eq. 4.1.4-10 from rest.
+    """Flapping harmonics from a time integration of the flapping equation from rest.
 
     Integrates ``revolutions`` revolutions with ``solve_ivp`` (DOP853), so that the transient
     (decaying like ``exp(-gamma/16 psi)`` in hover) is gone, and Fourier-fits the last one.

@@ -1,20 +1,20 @@
-"""Tail-rotor hub loads from Newton's law for each blade (thesis sec. 4.1.3-4.1.4, 4.1.7), and
-the excitation they give the absorber design (eq. 4.1.8-1).
+"""Tail-rotor hub loads from Newton's law for each blade, and
+the excitation they give the absorber design.
 
 Frames. The non-rotating hub frame has x along the free stream (downstream, i.e. rearward:
-the thesis's X), z along the rotor shaft in the thrust direction (the lateral force on the tail
-boom: the thesis's Z-force) and y = z x x. A blade at azimuth psi (from downstream, in the sense
+X), z along the rotor shaft in the thrust direction (the lateral force on the tail
+boom: the Z-force) and y = z x x. A blade at azimuth psi (from downstream, in the sense
 of rotation) has the in-plane unit vectors ``u = (cos psi, sin psi, 0)`` (radial) and
 ``w = (-sin psi, cos psi, 0)`` (direction of motion); flapping beta tilts its span to
 ``e_s = cos beta u + sin beta z``, and the flap normal is ``e_n = -sin beta u + cos beta z``.
 
-Per blade, eq. 4.1.4-1 ``f + R = m a_cg`` gives the force the blade puts on the hub,
+Per blade, Newton's law ``f + R = m a_cg`` gives the force the blade puts on the hub,
 ``-R = f - m a_cg``, with
 
 * ``f`` the blade-element forces integrated along the span by quadrature: the lift-like force
-  ``dT`` (eq. 4.1.4-7) along ``e_n`` and the in-plane drag-like force
-  ``dD = 1/2 rho c (delta U_T^2 - a (theta U_P U_T + U_P^2)) dr`` (the integrand of eq. 4.1.4-9
-  divided by r: profile drag minus the forward tilt of the lift) against ``w``;
+  ``dT`` along ``e_n`` and the in-plane drag-like force
+  ``dD = 1/2 rho c (delta U_T^2 - a (theta U_P U_T + U_P^2)) dr`` (the in-plane force per unit
+  span: profile drag minus the forward tilt of the lift) against ``w``;
 * ``a_cg`` the exact acceleration of the centre of gravity at ``rho u + r_cg sin beta z``,
   ``rho = e + r_cg cos beta``:
   ``(rho'' - rho Omega^2) u + 2 rho' Omega w + r_cg (cos beta beta'' - sin beta beta'^2) z``
@@ -88,8 +88,7 @@ def amplitude_spectrum(values: np.ndarray, n_max: int) -> np.ndarray:
 
 
 def normalised_spectrum(amplitudes: np.ndarray) -> np.ndarray:
-    """Harmonic amplitudes 1.. divided by the largest of them (Fig. 4.1-5's normalisation;
-    the mean, harmonic 0, is left out and set to 0)."""
+    """Harmonic amplitudes 1.. divided by the largest of them."""
     out = np.array(amplitudes, dtype=float)
     out[0] = 0.0
     peak = out[1:].max()
@@ -253,12 +252,12 @@ def excitation(
     loads: HubLoads | None = None,
     label: str = "",
 ) -> Excitation:
-    """The Z-force model of eq. 4.1.8-1, ``Z = Z0 + Z1 sin psi + Zb sin b psi``, for the design.
+    """The Z-force model ``Z = Z0 + Z1 sin psi + Zb sin b psi``, for the design.
 
-    Frequencies come from the rotor: order n is at ``n rpm / 60`` Hz (thesis: 1200 rpm, b = 2
+    Frequencies come from the rotor: order n is at ``n rpm / 60`` Hz (e.g. 1200 rpm, b = 2
     -> 20 and 40 Hz). Amplitudes: ``amplitudes_N`` if given; else the harmonics of
     ``loads.z_force_N`` if ``loads`` is given (identical blades give no 1/rev; dissimilar blades
-    do); else unit amplitudes, the thesis's assumption (sec. 4.1.8).
+    do); else unit amplitudes.
     """
     orders = tuple(int(n) for n in (orders if orders is not None else (1, rotor.blades)))
     if any(n < 1 for n in orders):
@@ -270,7 +269,7 @@ def excitation(
     return Excitation.from_orders(rotor.rpm, list(orders), amps, label or f"{rotor.name} Z-force")
 
 
-DEFAULT_SPEEDS_M_S = (0.0, 15.0, 30.0, 45.0)  # the speeds of thesis Fig. 4.1-4
+DEFAULT_SPEEDS_M_S = (0.0, 15.0, 30.0, 45.0)  # hover to fast forward flight, m/s
 
 
 def rotor_report(

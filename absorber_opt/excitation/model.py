@@ -1,6 +1,7 @@
-"""Helicopter and rotor data (thesis App. C.1) as frozen dataclasses, and their loader.
+"""Helicopter and rotor data as frozen dataclasses, and their loader.
 
-Units are SI: kg, m, s, N; rotor speed in rev/min at the interface (as App. C.1 gives it) and
+Units are SI: kg, m, s, N; rotor speed in rev/min at the interface (as rotor data are usually
+given) and
 rad/s inside (:attr:`Rotor.omega_rad_s`).
 """
 
@@ -16,7 +17,7 @@ from absorber_opt.io.files import Table, load_toml, resolve
 DEFAULT_MODEL = "helicopter"
 # Highest advance ratio V / (Omega R) the model is offered for: its equations keep terms to
 # mu^2 and neglect reverse flow (inside x < mu on the retreating side), the usual limit of such
-# first-order rotor theory. The thesis's 45 m/s is mu = 0.24 on both rotors.
+# first-order rotor theory. 45 m/s is mu = 0.24 on both rotors of the shipped helicopter.
 MAX_ADVANCE_RATIO = 0.3
 
 
@@ -47,7 +48,7 @@ class Blade:
 
 @dataclass(frozen=True)
 class Rotor:
-    """A rotor of ``blades`` identical rectangular, untwisted blades (thesis App. C.1).
+    """A rotor of ``blades`` identical rectangular, untwisted blades.
 
     Parameters
     ----------
@@ -108,17 +109,17 @@ class Rotor:
         """Flap moment of inertia about the hinge, kg m^2.
 
         A rectangular lamina of length L = R - e has m L^2/12 about its own centre; the
-        parallel-axis theorem moves that to the hinge with the App. C.1 centre of gravity:
-        m L^2/12 + m r_cg^2 (= m L^2/3 when r_cg = L/2). App. C.1's B = m R^2/12 is the
+        parallel-axis theorem moves that to the hinge with the blade's centre of gravity:
+        m L^2/12 + m r_cg^2 (= m L^2/3 when r_cg = L/2). ``m R^2/12`` is the
         inertia about the blade's centre, not about the hinge it flaps about
-        (:attr:`flap_inertia_thesis_kgm2`).
+        (:attr:`flap_inertia_about_centre_kgm2`).
         """
         m, L = self.blade_mass_kg, self.blade_length_m
         return m * L**2 / 12.0 + m * self.cg_from_hinge_m**2
 
     @property
-    def flap_inertia_thesis_kgm2(self) -> float:
-        """App. C.1's B = m_b R_b^2 / 12 (about the blade centre), kg m^2, for comparison."""
+    def flap_inertia_about_centre_kgm2(self) -> float:
+        """``m_b R_b^2 / 12``, the inertia about the blade centre, kg m^2, for comparison."""
         return self.blade_mass_kg * self.radius_m**2 / 12.0
 
     def lock_number(
@@ -146,7 +147,7 @@ def dissimilar_blades(
     ``mass_factor`` with the same centre of gravity, and its pitch raised by ``pitch_offset_rad``.
 
     A uniformly heavier blade and a mis-rigged pitch link are the two classic sources of the
-    1/rev that identical blades cannot produce (thesis sec. 4.1.8).
+    1/rev that identical blades cannot produce.
     """
     blades = list(rotor.identical_blades())
     b = blades[index]
@@ -161,7 +162,7 @@ def dissimilar_blades(
 
 @dataclass(frozen=True)
 class Helicopter:
-    """Helicopter data for the trim and the tail-rotor loads (thesis sec. 4.1.6, App. C.1).
+    """Helicopter data for the trim and the tail-rotor loads.
 
     Parameters
     ----------

@@ -1,15 +1,14 @@
-"""Distributed-parameter (Euler-Bernoulli) model of the test beam (thesis §2.1.3, App. A.4).
+"""Distributed-parameter (Euler-Bernoulli) model of the test beam.
 
 The beam ``m w_tt + EI w_xxxx = f`` with a torsional root spring ``K_t`` and a tip mass
-``m_tip``. Free vibration gives ``phi = c1 cos bx + c2 cosh bx + c3 sin bx + c4 sinh bx``
-(eq. 2.1.3-2, ``b^4 = m omega^2 / EI``) and the 4x4 frequency matrix of eq. 2.1.3-7 from the
-boundary conditions 2.1.3-3 to 2.1.3-6 (every row re-derived and confirmed, see
+``m_tip``. Free vibration gives ``phi = c1 cos bx + c2 cosh bx + c3 sin bx + c4 sinh bx`` and a 4x4
+frequency matrix from the four boundary conditions (every row re-derived and confirmed, see
 :func:`frequency_matrix`).
 
 Numerics: for high modes ``cosh`` and ``sinh`` cancel catastrophically (``cosh 40 ~ 1e17``),
 so roots and eigenfunctions are computed in the equivalent, well-conditioned basis
 ``cos bx, sin bx, exp(-bx), exp(-b(L-x))``; it spans the same functions, so its determinant
-has the same zeros (it differs from that of eq. 2.1.3-7 by a positive factor). Roots are
+has the same zeros (it differs from that of the cosh/sinh basis by a positive factor). Roots are
 bracketed on a fine grid in ``beta L`` and refined with Brent's method.
 
 Mode numbers passed as ``mode_index`` are 0-based (0 = first mode).
@@ -29,17 +28,18 @@ from absorber_opt.structures.beam import Beam
 TWO_PI = 2.0 * np.pi
 _SCAN_START = 1e-3  # smallest beta L scanned (a K_t -> 0 rigid-body-like mode sits near 0)
 _SCAN_STEP = 0.01  # grid step in beta L; consecutive roots are > 2 apart
-_QUAD_POINTS = 400  # Gauss-Legendre points for the modal integrals of eq. 2.1.3-8
+_QUAD_POINTS = 400  # Gauss-Legendre points for the modal mass and stiffness integrals
 
 
 def parameters(beam: Beam) -> tuple[float, float]:
-    """Dimensionless ``(k_o, mu_L)`` of eq. 2.1.3-7: ``EI/(K_t L)`` (0 if rigid), ``m_tip/M``."""
+    """Dimensionless ``(k_o, mu_L)`` of the frequency matrix: ``EI/(K_t L)`` (0 if rigid),
+    ``m_tip/M``."""
     k_o = 0.0 if beam.rigid_clamp else beam.bending_stiffness / (beam.root_stiffness * beam.length)
     return k_o, beam.tip_mass / beam.mass
 
 
 def frequency_matrix(beam: Beam, beta_L: float) -> np.ndarray:
-    """The frequency matrix ``[D]`` of thesis eq. 2.1.3-7 at one ``beta L``, for ``c = (c1..c4)``.
+    """The frequency matrix ``[D]`` (cosh/sinh basis) at one ``beta L``, for ``c = (c1..c4)``.
 
     Rows, with ``l = beta L``, ``phi^(k)`` scaled by ``beta^-k``:
 
@@ -159,7 +159,7 @@ def _evaluate(beam: Beam, beta_L: float, a: np.ndarray, x_m, derivative: int = 0
 
 @lru_cache(maxsize=32)
 def _raw_modes(beam: Beam, count: int):
-    """beta L, coefficients (tip positive), modal masses and stiffnesses (eq. 2.1.3-8)."""
+    """beta L, coefficients (tip positive), modal masses and stiffnesses."""
     lams = frequency_parameters(beam, count)
     xg, wg = np.polynomial.legendre.leggauss(_QUAD_POINTS)
     x = 0.5 * beam.length * (xg + 1.0)
@@ -184,7 +184,7 @@ def _raw_modes(beam: Beam, count: int):
 
 
 def modal_mass_stiffness(beam: Beam, count: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Modal masses and stiffnesses of eq. 2.1.3-8 (units set by the shape scaling).
+    """Modal masses and stiffnesses (units set by the shape scaling).
 
     For the eigenfunctions scaled to a unit coefficient vector in the stable basis:
     ``m_i = m int phi_i^2 dx + m_tip phi_i(L)^2``,
@@ -207,7 +207,7 @@ def mode_function(beam: Beam, mode_index: int, x_m, derivative: int = 0) -> np.n
 
 
 def mode_shapes(beam: Beam, n: int = 10, count: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenfunctions sampled at the stations ``x_i = i L / n``, normalised as eq. A.3-6."""
+    """Eigenfunctions sampled at the stations ``x_i = i L / n``, of unit Euclidean norm."""
     x = beam.length * np.arange(1, n + 1) / n
     lams, coefs, _, _ = _raw_modes(beam, count)
     shapes = np.column_stack([_evaluate(beam, l, a, x) for l, a in zip(lams, coefs, strict=True)])
@@ -221,7 +221,7 @@ def tip_receptance(
     rayleigh: tuple[float, float] | None = None,
     n_modes: int = 20,
 ) -> np.ndarray:
-    """Tip displacement per tip force by modal summation (eq. 2.1.3-10), m/N, complex.
+    """Tip displacement per tip force by modal summation, m/N, complex.
 
     ``h = sum_i phi_i(L)^2 / (k_i - omega^2 m_i + i omega c_i)`` over ``n_modes`` modes,
     ``c_i = 2 zeta_i omega_i m_i`` with ``zeta_i = alpha / (2 omega_i) + beta omega_i / 2``

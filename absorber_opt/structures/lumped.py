@@ -1,11 +1,11 @@
-"""Lumped-parameter model of the test beam (thesis §2.1.1, App. A.2).
+"""Lumped-parameter model of the test beam.
 
 ``n`` equal masses ``dm = M_beam / n`` at the stations ``x_i = i L / n`` (the tip
-station holds ``dm/2 + m_tip``, eq. 2.1.1-2; the root half-segment sits on the clamp)
+station holds ``dm/2 + m_tip``; the root half-segment sits on the clamp)
 and the stiffness from the exact flexibility matrix of the massless beam,
-``K = A^-1`` (eq. 2.1.1-3).
+``K = A^-1``.
 
-Sign convention: App. A.2 prints negative influence coefficients (deflection upward for
+Sign convention: influence coefficients are often tabulated negative (deflection upward for
 a downward force). Here ``A`` is the physically positive flexibility, the deflection at
 ``x_i`` in the direction of a unit force at ``x_j``, so that ``K`` is positive definite;
 the two differ only by the overall sign and give the same natural frequencies once the
@@ -29,7 +29,7 @@ def stations(beam: Beam, n: int = 10) -> np.ndarray:
 
 
 def station_masses(beam: Beam, n: int = 10) -> np.ndarray:
-    """Masses at the stations, kg (eq. 2.1.1-2): ``dm`` each, ``dm/2 + m_tip`` at the tip."""
+    """Masses at the stations, kg: ``dm`` each, ``dm/2 + m_tip`` at the tip."""
     dm = beam.mass / n
     m = np.full(n, dm)
     m[-1] = 0.5 * dm + beam.tip_mass
@@ -37,12 +37,12 @@ def station_masses(beam: Beam, n: int = 10) -> np.ndarray:
 
 
 def flexibility_matrix(beam: Beam, n: int = 10) -> np.ndarray:
-    """Flexibility (influence-coefficient) matrix ``A``, m/N (App. A.2, eq. A.2-1 to A.2-4).
+    """Flexibility (influence-coefficient) matrix ``A``, m/N.
 
-    ``a_ij`` is the deflection at ``x_i`` for a unit force at ``x_j`` in the same
-    direction: the cantilever part ``x_<^2 (3 x_> - x_<) / (6 EI)`` (eq. A.2-2 with the
-    sign reversed) plus the rigid rotation about the root spring ``x_i x_j / K_t``
-    (eq. A.2-3 with the sign reversed; zero for a rigid clamp).
+     ``a_ij`` is the deflection at ``x_i`` for a unit force at ``x_j`` in the same
+     direction: the cantilever part ``x_<^2 (3 x_> - x_<) / (6 EI)`` plus the rigid rotation
+     about the root spring ``x_i x_j / K_t``
+    .
     """
     x = stations(beam, n)
     lo = np.minimum.outer(x, x)
@@ -59,8 +59,8 @@ def lumped_mck(beam: Beam, n: int = 10, rayleigh: tuple[float, float] | None = N
     Parameters
     ----------
     beam : the beam.
-    n : number of segments (stations), the thesis used 10.
-    rayleigh : ``(alpha, beta)`` (1/s, s) for ``C = alpha M + beta K`` (eq. 2.1.1-4);
+    n : number of segments (stations), default 10.
+    rayleigh : ``(alpha, beta)`` (1/s, s) for ``C = alpha M + beta K``;
         ``None`` gives ``C = 0``.
 
     Returns
@@ -83,7 +83,7 @@ def natural_frequencies(beam: Beam, n: int = 10, count: int = 2) -> np.ndarray:
 
 
 def mode_shapes(beam: Beam, n: int = 10, count: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Station positions (m) and mode shapes (n, count) normalised as eq. A.3-6."""
+    """Station positions (m) and mode shapes (n, count) of unit Euclidean norm, tip positive."""
     mck = lumped_mck(beam, n)
     _, V = modal.modes(mck, count)
     return mck.meta["x_m"], modal.normalise_shape(V)
@@ -95,7 +95,7 @@ def tip_receptance(
     n: int = 10,
     rayleigh: tuple[float, float] | None = None,
 ) -> np.ndarray:
-    """Tip displacement per tip force, m/N, complex (eq. 2.1.1-6/7).
+    """Tip displacement per tip force, m/N, complex.
 
     ``h(omega) = [(-omega^2 M + i omega C + K)^-1]_tip,tip`` with ``C = alpha M + beta K``
     if ``rayleigh`` is given, else undamped.

@@ -1,26 +1,25 @@
-"""Myklestad transfer-matrix model of the test beam (thesis §2.1.2).
+"""Myklestad transfer-matrix model of the test beam.
 
 State vector ``z = (w, theta, M, f)``: deflection (m), slope (rad), bending moment
 ``M = EI w''`` (N m) and shear ``f = -EI w'''`` (N), the sign convention that gives the
-station matrix of eq. 2.1.2-1 (``f_R = f_L - omega^2 m_i w``) and the ``-dx`` of
-eq. 2.1.2-2 (``M_R = M_L - dx f``). Massless fields of length ``dx = L / n`` with the
-influence coefficients of simple beam theory (App. A.2):
+station matrix ``f_R = f_L - omega^2 m_i w`` and the ``-dx`` of the field matrix
+(``M_R = M_L - dx f``). Massless fields of length ``dx = L / n`` with the
+influence coefficients of simple beam theory:
 ``w^M = dx^2 / (2 EI)``, ``w^f = dx^3 / (3 EI)``, ``theta^M = dx / EI``,
 ``theta^f = dx^2 / (2 EI)``.
 
-Printed-equation note: eq. 2.1.2-2 shows ``theta_i^f`` in row 2, column 3. That entry
-multiplies the moment and must be the rotation per unit moment ``theta_i^M = dx / EI``
-(``theta^f`` has the wrong units, rad/N instead of rad/(N m)); the correct field matrix
-is used here.
+The field matrix's row 2, column 3 entry multiplies the moment and must be the rotation per unit
+moment ``theta_i^M = dx / EI``
+(``theta^f`` would have the wrong units, rad/N instead of rad/(N m)).
 
 Stations 1..n+1 at ``x = (i-1) L / n`` carry the same masses as the lumped model
 (:func:`absorber_opt.structures.lumped.station_masses`; the root station's mass sits on
-the support and does not move), so this is the same discrete system as §2.1.1, solved
-by another method.
+the support and does not move), so this is the same discrete system as the lumped model,
+solved by another method.
 
-Boundary conditions (eq. 2.1.2-4 to 2.1.2-7): ``w_1 = 0``, ``theta_1 = M_1 / K_t``
+Boundary conditions: ``w_1 = 0``, ``theta_1 = M_1 / K_t``
 (``theta_1 = 0`` for a rigid clamp), ``M_{n+1} = f_{n+1} = 0``, giving the 2x2 frequency
-matrix of eq. 2.1.2-8 in the unknowns ``(M_1, f_1)``.
+matrix ``D(omega)`` in the unknowns ``(M_1, f_1)``.
 """
 
 from __future__ import annotations
@@ -38,7 +37,7 @@ TWO_PI = 2.0 * np.pi
 
 
 def field_matrix(beam: Beam, dx: float, bending_stiffness: complex | None = None) -> np.ndarray:
-    """Field transfer matrix of a massless span of length ``dx`` (eq. 2.1.2-2, corrected).
+    """Field transfer matrix of a massless span of length ``dx``.
 
     ``bending_stiffness`` overrides ``EI`` (e.g. complex, for structural damping).
     """
@@ -57,7 +56,7 @@ def field_matrix(beam: Beam, dx: float, bending_stiffness: complex | None = None
 
 
 def station_matrix(mass_kg, omega_rad_s) -> np.ndarray:
-    """Station transfer matrix of a point mass (eq. 2.1.2-1), broadcast over ``omega``.
+    """Station transfer matrix of a point mass, broadcast over ``omega``.
 
     ``mass_kg`` may be complex (mass-proportional damping). Shape ``omega.shape + (4, 4)``.
     """
@@ -75,7 +74,7 @@ def transfer_matrix(
     n: int = 10,
     rayleigh: tuple[float, float] | None = None,
 ) -> np.ndarray:
-    """Overall transfer matrix ``T = Ts_{n+1} prod_{i=n..1} Tf_i Ts_i`` (eq. 2.1.2-3).
+    """Overall transfer matrix ``T = Ts_{n+1} prod_{i=n..1} Tf_i Ts_i``.
 
     Vectorised over ``omega_rad_s``. With ``rayleigh = (alpha, beta)`` the damping
     ``C = alpha M + beta K`` enters exactly as complex parameters,
@@ -109,7 +108,7 @@ def root_flexibility(beam: Beam, omega_rad_s=0.0, rayleigh=None):
 
 
 def frequency_matrix(beam: Beam, omega_rad_s, n: int = 10) -> np.ndarray:
-    """The 2x2 frequency matrix of eq. 2.1.2-8 (rows: tip moment, tip shear; cols: M_1, f_1).
+    """The 2x2 frequency matrix ``D(omega)`` (rows: tip moment, tip shear; cols: M_1, f_1).
 
     Vectorised over ``omega_rad_s``: shape ``omega.shape + (2, 2)``.
     """
@@ -128,7 +127,7 @@ def _D(T: np.ndarray, g) -> np.ndarray:
 
 
 def frequency_determinant(beam: Beam, omega_rad_s, n: int = 10) -> np.ndarray:
-    """``det D(omega)`` of eq. 2.1.2-8 (real for the undamped model), vectorised."""
+    """``det D(omega)`` (real for the undamped model), vectorised."""
     D = frequency_matrix(beam, omega_rad_s, n)
     return D[..., 0, 0] * D[..., 1, 1] - D[..., 0, 1] * D[..., 1, 0]
 
@@ -176,7 +175,7 @@ def _sign_changes(beam: Beam, n: int, s: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def natural_frequencies(beam: Beam, n: int = 10, count: int = 2) -> np.ndarray:
-    """Lowest ``count`` natural frequencies, Hz, from ``det D(omega) = 0`` (eq. 2.1.2-8).
+    """Lowest ``count`` natural frequencies, Hz, from ``det D(omega) = 0``.
 
     Robust root search: ``det D`` (evaluated without cancellation, see
     :func:`_stable_determinant`) is scanned on a grid uniform in ``sqrt(omega)``, every
@@ -214,8 +213,8 @@ def natural_frequencies(beam: Beam, n: int = 10, count: int = 2) -> np.ndarray:
 def station_states(beam: Beam, omega_rad_s: float, n: int = 10) -> np.ndarray:
     """States ``(w, theta, M, f)`` at stations 1..n+1 (right side) for the free vibration.
 
-    The root unknowns are the null vector of ``D`` (eq. 2.1.2-9, taken from the better-
-    conditioned row), then the state is carried from station to station.
+    The root unknowns are the null vector of ``D``, then the state is carried from station to
+    station.
     """
     D = frequency_matrix(beam, omega_rad_s, n)[0]
     row = D[0] if np.abs(D[0]).sum() >= np.abs(D[1]).sum() else D[1]
@@ -232,7 +231,8 @@ def station_states(beam: Beam, omega_rad_s: float, n: int = 10) -> np.ndarray:
 
 
 def mode_shapes(beam: Beam, n: int = 10, count: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Station positions ``x_i = i L / n`` (m) and deflection shapes, normalised as eq. A.3-6."""
+    """Station positions ``x_i = i L / n`` (m) and deflection shapes of unit Euclidean norm, tip
+    positive."""
     freqs = natural_frequencies(beam, n, count)
     shapes = np.column_stack([station_states(beam, TWO_PI * f, n)[1:, 0] for f in freqs])
     x = beam.length * np.arange(1, n + 1) / n
@@ -245,12 +245,12 @@ def tip_receptance(
     n: int = 10,
     rayleigh: tuple[float, float] | None = None,
 ) -> np.ndarray:
-    """Tip displacement per tip force, m/N, complex (eq. 2.1.2-10).
+    """Tip displacement per tip force, m/N, complex.
 
     A tip force ``F`` (in the direction of ``w``) enters the tip station's shear balance,
     ``f_R = f_L - omega^2 m w - F``, so ``f_{n+1} = 0`` becomes
     ``(T42/K_t + T43) M_1 + T44 f_1 = F``, ``M_{n+1} = 0`` stays, and
-    ``h = (T12/K_t + T13) M_1 / F + T14 f_1 / F``. Undamped as in the thesis; with
+    ``h = (T12/K_t + T13) M_1 / F + T14 f_1 / F``. Undamped by default; with
     ``rayleigh = (alpha, beta)`` damping enters as complex mass and stiffness (see
     :func:`transfer_matrix`), equivalent to ``C = alpha M + beta K`` of the lumped model.
     """

@@ -39,7 +39,7 @@ def run(out_dir: Path) -> StudyResult:
     tr, mr = heli.tail_rotor, heli.main_rotor
     rho = heli.atmosphere.density_kg_per_m3
     gamma = tr.lock_number(rho)
-    gamma_thesis = tr.lock_number(rho, tr.flap_inertia_thesis_kgm2)
+    gamma_thesis = tr.lock_number(rho, tr.flap_inertia_about_centre_kgm2)
     points = {v: operating_point(heli, v) for v in SPEEDS}
     res = StudyResult("rotor", "Tail rotor trim, flapping and hub loads (thesis sec. 4.1)")
     v = np.array(SPEEDS)
@@ -307,7 +307,7 @@ def run(out_dir: Path) -> StudyResult:
                     "flap inertia (kg m^2)",
                     tr.flap_inertia_kgm2,
                     "m L^2/12 + m r_cg^2 about the hinge; App. C.1's m R^2/12 = "
-                    f"{tr.flap_inertia_thesis_kgm2:g} is about the centre",
+                    f"{tr.flap_inertia_about_centre_kgm2:g} is about the centre",
                 ),
                 (
                     "Lock number",
@@ -359,7 +359,7 @@ def run(out_dir: Path) -> StudyResult:
     d.append(
         Discrepancy(
             "Flap inertia of a lamina blade, App. C.1",
-            f"B = m_b R_b^2/12 = {tr.flap_inertia_thesis_kgm2:g} kg m^2",
+            f"B = m_b R_b^2/12 = {tr.flap_inertia_about_centre_kgm2:g} kg m^2",
             f"I_b = m L^2/12 + m r_cg^2 = {tr.flap_inertia_kgm2:g} kg m^2 about the hinge",
             f"m R^2/12 is the lamina's inertia about its own centre; the flapping equation "
             f"4.1.4-10 needs the inertia about the hinge (parallel-axis theorem; m L^2/3 = "

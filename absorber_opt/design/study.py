@@ -351,10 +351,14 @@ def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
     return tuple(dict.fromkeys(methods)), options
 
 
-def load_study(path: str | os.PathLike) -> Study:
-    """Read and validate a study file (path or shipped study name)."""
+def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
+    """Read and validate a study file (path or shipped study name).
+
+    ``overrides``: dotted keys replacing the file's values before validation (see
+    :func:`absorber_opt.io.files.load_toml`), e.g. ``{"excitation.rpm": 1150.0}``.
+    """
     p = resolve(path, "studies")
-    root = load_toml(p)
+    root = load_toml(p, overrides)
     meta = root.table("meta", {})
     title = meta.data.get("title", p.stem) if isinstance(meta, Table) else p.stem
     host, info = _host(root.table("host"))

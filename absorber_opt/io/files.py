@@ -255,8 +255,13 @@ class Table:
             raise self.fail(k, f"file {v!r} not found") from None
 
 
-def load_toml(path: str | os.PathLike) -> Table:
-    """Parse a TOML file into a validating :class:`Table`."""
+def load_toml(path: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Table:
+    """Parse a TOML file into a validating :class:`Table`.
+
+    ``overrides`` maps dotted keys (``"excitation.rpm"``, ``"absorbers.0.tuning_hz"``: a
+    number indexes an array of tables) to values that replace the file's before anything
+    is validated, so a sweep varies a study exactly as an edited file would.
+    """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: file not found")
@@ -267,7 +272,28 @@ def load_toml(path: str | os.PathLike) -> Table:
         raise InputError(f"{p}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p}: cannot read: {exc}") from None
+    for key, value in (overrides or {}).items():
+        _override(data, key, value, p)
     return Table(data, p)
+
+
+def _override(data: dict, key: str, value: Any, path: Path) -> None:
+    """Set ``data[a][b]... = value`` for the dotted ``key`` (array items by index)."""
+    *parents, last = key.split(".")
+    node: Any = data
+    for part in parents:
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict):
+            node = node.setdefault(part, {})
+        else:
+            raise InputError(f"{path}: override {key}: {part!r} is not a table or an index")
+    if isinstance(node, list) and last.isdigit() and int(last) < len(node):
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise InputError(f"{path}: override {key}: {last!r} is not a key of a table")
 
 
 # --------------------------------------------------------------------------- output

@@ -1,0 +1,75 @@
+"""``absorber-opt sweep STUDY --over KEY=a:b:n ... --out DIR``: a study solved across values.
+
+Every ``--over`` names a dotted study key (``excitation.rpm``, ``constraints.total_mass_ratio``,
+``absorbers.0.tuning_hz``) and its values; the sweep solves every combination, locally in
+worker processes (default), or on Dask (``--engine dask`` for an embedded LocalCluster,
+``--scheduler tcp://host:8786`` for an existing cluster). DIR receives ``journal.jsonl``
+(each finished task, as it finishes) and ``table.csv`` (one row per task). Run the same
+command again after a kill and it finishes what is left.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="solve a study across values of its keys (rpm, mass budget, ...): one table",
+        description=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("study", help="study file or shipped study name")
+    p.add_argument(
+        "--over",
+        action="append",
+        required=True,
+        metavar="KEY=a:b:n|KEY=v1,v2",
+        help="a study key and its values (repeat for a grid)",
+    )
+    p.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    p.add_argument("--method", default="ipopt", choices=["ipopt", "penalty"])
+    p.add_argument("--engine", default="processes", choices=["processes", "dask", "serial"])
+    p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from absorber_opt.cli import print_json
+    from absorber_opt.design.study import load_study
+    from absorber_opt.design.sweeps import design_task, design_tasks, parse_axis
+    from absorber_opt.io.files import resolve
+    from absorber_opt.sweep import TABLE, run_sweep
+
+    resolve(args.study, "studies")  # a missing study fails here, in one line
+    study = args.study  # as given: a worker resolves it as this process would
+    axes = [parse_axis(s) for s in args.over]
+    for key, values in axes:  # refuse a bad key before any solve starts
+        load_study(study, {key: values[0]})
+    tasks = design_tasks(study, args.method, axes)
+    rows = run_sweep(
+        design_task,
+        tasks,
+        args.out,
+        engine=args.engine,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=None if not args.json else False,
+    )
+    failed = sum(not r["success"] for r in rows)
+    if args.json:
+        print_json({"table": str(args.out / TABLE), "rows": _finite(rows), "failed": failed})
+    else:
+        print(f"wrote {args.out / TABLE}: {len(rows)} solves, {failed} failed")
+    return 1 if failed else 0
+
+
+def _finite(rows: list[dict]) -> list[dict]:
+    """NaN (a failed solve's design) as null, for strict JSON."""
+    return [
+        {k: (None if isinstance(v, float) and v != v else v) for k, v in r.items()} for r in rows
+    ]

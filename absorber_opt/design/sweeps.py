@@ -1,0 +1,76 @@
+"""Design sweeps: a study solved at many parameter values (:func:`absorber_opt.sweep.run_sweep`).
+
+A task is ``{"id", "study", "method", <dotted study key>: value, ...}``; every dotted key
+overrides the study file's value before validation (``"excitation.rpm": 1150.0``,
+``"constraints.total_mass_ratio": 0.3``). :func:`design_task` solves it and returns one
+flat row: success and status (a failed solve is a row that says so, with no design),
+objective, and each absorber's mass (kg), stiffness (N/m), damping (N s/m), tuning (Hz)
+and damping ratio.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+_ABSORBER_FIELDS = (
+    "mass_kg",
+    "stiffness_N_per_m",
+    "damping_Ns_per_m",
+    "tuning_hz",
+    "damping_ratio",
+)
+
+
+def overrides_of(task: dict) -> dict:
+    """The dotted study keys of a task (every key but id, study and method)."""
+    return {k: v for k, v in task.items() if k not in ("id", "study", "method")}
+
+
+def design_task(task: dict) -> dict:
+    """Solve one task's study; a flat, JSON-ready row (NaN design fields if it failed)."""
+    from absorber_opt.design.study import load_study
+
+    study = load_study(task["study"], overrides_of(task))
+    sol = study.solve(task.get("method", "ipopt"))
+    row: dict = {
+        "success": bool(sol.success),
+        "status": sol.status,
+        "objective": float(sol.objective) if sol.success else math.nan,
+        "iterations": int(sol.iterations),
+    }  # no wall time: the table must not depend on where or when it ran
+    n = len(study.specs)
+    for i in range(n):
+        a = sol.absorbers[i].as_dict(study.host.mass) if sol.success else {}
+        for f in _ABSORBER_FIELDS:
+            row[f"absorber{i + 1}_{f}"] = float(a.get(f, math.nan))
+    row["total_mass_kg"] = float(sum(a.mass for a in sol.absorbers)) if sol.success else math.nan
+    return row
+
+
+def parse_axis(spec: str) -> tuple[str, list[float]]:
+    """``KEY=a:b:n`` (n values from a to b) or ``KEY=v1,v2,...`` to ``(KEY, values)``."""
+    from absorber_opt.errors import InputError
+
+    key, sep, values = spec.partition("=")
+    if not sep or not key:
+        raise InputError(f"--over {spec!r}: expected KEY=a:b:n or KEY=v1,v2,...")
+    try:
+        if ":" in values:
+            a, b, n = values.split(":")
+            if int(n) < 1 or int(n) > 100_000:
+                raise InputError(f"--over {spec!r}: n must be 1..100000")
+            return key, [float(v) for v in np.linspace(float(a), float(b), int(n))]
+        return key, [float(v) for v in values.split(",")]
+    except ValueError:
+        raise InputError(f"--over {spec!r}: values must be numbers") from None
+
+
+def design_tasks(study: str, method: str, axes: Sequence[tuple[str, list[float]]]) -> list[dict]:
+    """Tasks for every combination of the axes' values, for one study and method."""
+    from absorber_opt.sweep import grid
+
+    tasks = grid(**dict(axes))
+    return [{"id": t["id"], "study": study, "method": method, **overrides_of(t)} for t in tasks]

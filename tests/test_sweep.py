@@ -1,0 +1,92 @@
+"""Sweeps: the same table on every engine, and a killed sweep resumes without loss.
+
+Oracles: an uninterrupted serial run of the same tasks (the table must not depend on the
+engine or on a kill), and independent solves of single tasks through the Python API.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from absorber_opt.design.study import load_study
+from absorber_opt.design.sweeps import design_task, design_tasks, parse_axis
+from absorber_opt.errors import InputError
+from absorber_opt.sweep import JOURNAL, TABLE, grid, read_journal, run_sweep
+
+AXES = [("excitation.rpm", [1150.0, 1200.0, 1250.0])]
+
+
+def square(task: dict) -> dict:
+    return {"square": task["x"] ** 2}
+
+
+def test_grid_and_axis_parsing():
+    assert [(t["id"], t["a"], t["b"]) for t in grid(a=[1, 2], b=[3])] == [("0", 1, 3), ("1", 2, 3)]
+    assert parse_axis("excitation.rpm=1100:1300:3") == ("excitation.rpm", [1100.0, 1200.0, 1300.0])
+    assert parse_axis("k=1,2.5") == ("k", [1.0, 2.5])
+    for bad in ("rpm", "=1,2", "rpm=a,b", "rpm=1:2:0"):
+        with pytest.raises(InputError):
+            parse_axis(bad)
+
+
+def test_a_task_is_the_study_solved_with_its_overrides():
+    task = design_tasks("beam_absorbers", "ipopt", AXES)[0]
+    row = design_task(task)
+    sol = load_study("beam_absorbers", {"excitation.rpm": 1150.0}).solve("ipopt")
+    assert row["success"] and row["objective"] == pytest.approx(sol.objective, rel=1e-12)
+    assert row["absorber1_mass_kg"] == pytest.approx(sol.absorbers[0].mass, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_processes_dask_and_serial_give_identical_tables(tmp_path):
+    pytest.importorskip("distributed")
+    tasks = design_tasks("beam_absorbers", "ipopt", AXES)
+    tables = {}
+    for engine in ("serial", "processes", "dask"):
+        run_sweep(design_task, tasks, tmp_path / engine, engine=engine, jobs=2, progress=False)
+        tables[engine] = (tmp_path / engine / TABLE).read_text()
+    assert tables["processes"] == tables["serial"] == tables["dask"]
+    assert tables["serial"].count("\n") == 1 + len(tasks)
+
+
+def test_a_cut_journal_line_is_run_again(tmp_path):
+    tasks = [{"id": str(i), "x": i} for i in range(4)]
+    run_sweep(square, tasks[:2], tmp_path, engine="serial", progress=False)
+    with (tmp_path / JOURNAL).open("a") as fh:
+        fh.write('{"id": "2", "res')  # killed while writing task 2
+    assert set(read_journal(tmp_path / JOURNAL)) == {"0", "1"}
+    rows = run_sweep(square, tasks, tmp_path, engine="serial", progress=False)
+    assert [r["square"] for r in rows] == [0, 1, 4, 9]
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_resumes_to_the_same_table(tmp_path):
+    cmd = [sys.executable, "-m", "absorber_opt", "sweep", "beam_absorbers", "--engine", "serial"]
+    cmd += ["--over", "excitation.rpm=1100:1300:6"]
+    full = tmp_path / "full"
+    subprocess.run([*cmd, "--out", str(full)], check=True, capture_output=True)
+    cut = tmp_path / "cut"
+    proc = subprocess.Popen([*cmd, "--out", str(cut)], stdout=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    while len(read_journal(cut / JOURNAL)) < 2 and time.monotonic() - t0 < 120:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = read_journal(cut / JOURNAL)
+    assert 2 <= len(finished) < 6 and not (cut / TABLE).exists()
+    r = subprocess.run([*cmd, "--out", str(cut), "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (cut / TABLE).read_text() == (full / TABLE).read_text()
+    assert len(json.loads(r.stdout)["rows"]) == 6
+
+
+def test_a_bad_key_is_one_line_before_any_solve(tmp_path):
+    cmd = [sys.executable, "-m", "absorber_opt", "sweep", "beam_absorbers", "--out", str(tmp_path)]
+    r = subprocess.run([*cmd, "--over", "excitation.rpmm=1,2"], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "rpmm" in r.stderr and not (tmp_path / JOURNAL).exists()

@@ -1,0 +1,121 @@
+"""``absorber-opt pareto`` and ``absorber-opt robustness``: what mass buys, what tolerances cost.
+
+``pareto STUDY --budgets a:b:n --out DIR``: the optimum against the total mass-ratio budget
+(epsilon-constraint, warm-started), with the budget's multiplier per kg; DIR receives
+``pareto.csv`` and ``pareto.png``.
+
+``robustness STUDY``: the study's optimum and its reference design (if any) under the same
+seeded Monte Carlo of host frequency, absorber tuning and damping tolerances and rotor
+speed; with ``--robust N``, also the design that minimises the worst case over N scenarios
+in one NLP, shown beside the others under the same Monte Carlo.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("pareto", help="optimum against the total added mass (table + figure)")
+    p.add_argument("study", help="study file or shipped study name")
+    p.add_argument("--budgets", required=True, metavar="a:b:n", help="total mass-ratio budgets")
+    p.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    p.add_argument("--method", default="ipopt", choices=["ipopt", "penalty"])
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=_pareto)
+    r = sub.add_parser("robustness", help="Monte Carlo of tolerances; optional robust design")
+    r.add_argument("study", help="study file or shipped study name")
+    r.add_argument("--samples", type=int, default=2000, help="Monte Carlo samples (default 2000)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--host-frequency-tol", type=float, default=0.05, help="relative, uniform")
+    r.add_argument("--tuning-tol", type=float, default=0.02, help="relative, uniform")
+    r.add_argument("--damping-tol", type=float, default=0.2, help="relative, uniform")
+    r.add_argument("--rpm-tol", type=float, default=0.0, help="relative, uniform (drive)")
+    r.add_argument("--robust", type=int, default=0, metavar="N", help="scenarios of a robust NLP")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=_robustness)
+
+
+def _pareto(args: argparse.Namespace) -> int:
+    from absorber_opt.cli import print_json
+    from absorber_opt.design.sweeps import parse_axis
+    from absorber_opt.design.tradeoffs import pareto_front
+    from absorber_opt.io.files import atomic_dir
+    from absorber_opt.sweep import table_csv
+
+    _, budgets = parse_axis(f"budget={args.budgets}")
+    rows = pareto_front(args.study, budgets, args.method)
+    with atomic_dir(args.out) as tmp:
+        (tmp / "pareto.csv").write_text(table_csv(rows))
+        _pareto_figure(rows, tmp / "pareto.png")
+    failed = sum(not r["success"] for r in rows)
+    if args.json:
+        nan = float("nan")
+        print_json([{k: (None if v is nan or v != v else v) for k, v in r.items()} for r in rows])
+    else:
+        print(f"{'budget (kg)':>12} {'objective':>11} {'d obj / d kg':>13}")
+        for r in rows:
+            print(
+                f"{r['budget_mass_kg']:12.4g} {r['objective']:11.5g} {r['multiplier_per_kg']:13.4g}"
+            )
+        print(
+            f"wrote {args.out / 'pareto.csv'} and pareto.png"
+            + (f"; {failed} failed" if failed else "")
+        )
+    return 1 if failed else 0
+
+
+def _pareto_figure(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r["success"]]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot([r["total_mass_kg"] for r in ok], [r["objective"] for r in ok], "o-")
+    ax.set_xlabel("total absorber mass (kg)")
+    ax.set_ylabel("objective (dimensionless)")
+    ax.set_title("Pareto front: objective against added mass")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    from absorber_opt.cli import print_json
+    from absorber_opt.design.study import load_study
+    from absorber_opt.design.tradeoffs import Tolerances, monte_carlo, robust_design, scenarios
+    from absorber_opt.errors import InputError, SolveError
+
+    if not 1 <= args.samples <= 1_000_000 or not 0 <= args.robust <= 2000:
+        raise InputError("--samples must be 1..1000000 and --robust 0..2000")
+    tol = Tolerances(args.host_frequency_tol, args.tuning_tol, args.damping_tol, args.rpm_tol)
+    if any(not 0 <= v < 0.5 for v in vars(tol).values()):
+        raise InputError("tolerances must be in [0, 0.5)")
+    st = load_study(args.study)
+    prob = st.problem()
+    sol = prob.solve(st.methods[0], **st.solver_options.get(st.methods[0], {}))
+    if not sol.success:
+        raise SolveError(f"the nominal design failed: {sol.status}")
+    designs = {"optimum": sol.absorbers}
+    if st.reference_absorbers is not None:
+        designs[st.reference_label] = st.reference_absorbers
+    if args.robust:
+        fac = scenarios(args.robust, len(st.specs), tol, args.seed + 1)
+        robust, _, ok, status = robust_design(prob, fac)
+        if not ok:
+            raise SolveError(f"the robust design failed: {status}")
+        designs["robust"] = robust
+    mc = monte_carlo(prob, designs, args.samples, tol, args.seed)
+    if args.json:
+        print_json({"tolerances": vars(tol), "samples": args.samples, "designs": mc})
+        return 0
+    print(f"{args.samples} scenarios (seed {args.seed}); objective percentiles and reduction")
+    print(f"{'design':<28}{'nominal':>9}{'p50':>9}{'p95':>9}{'worst':>9}{'red. p5':>9}")
+    for name, s in mc.items():
+        cols = ("objective_nominal", "objective_p50", "objective_p95", "worst_objective")
+        print(f"{name:<28}" + "".join(f"{s[c]:9.4g}" for c in cols) + f"{s['reduction_p5']:9.4f}")
+    return 0

@@ -1,0 +1,207 @@
+"""What a design costs and how far it can be trusted: Pareto fronts and Monte Carlo.
+
+:func:`pareto_front` trades total added mass against the objective by the
+epsilon-constraint method: the study is solved under an ascending sequence of budgets on
+the total mass ratio, each solve started from the previous optimum (a warm start: the next
+budget's optimum is near). Each point reports the budget's multiplier, d(objective)/d(mass)
+per kg: what the next kilogram buys.
+
+:func:`monte_carlo` evaluates designs over seeded random scenarios: host natural frequency
+off by a relative ``host_frequency_tol`` (uniform), each absorber's tuning and damping ratio
+off by ``tuning_tol`` and ``damping_tol`` (manufacturing tolerance, uniform and
+independent), and, for a drive objective, the rotor speed spread by ``rpm_tol`` (the drive
+frequencies scale with it). It gives percentiles of the objective and of the reduction
+``1 - J(with absorbers) / J(bare host)`` under the same scenario.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from absorber_opt.design.absorber import Absorber, Host
+from absorber_opt.design.problem import DesignProblem
+
+PERCENTILES = (5.0, 50.0, 95.0)
+
+
+def pareto_front(study: str, budgets: Sequence[float], method: str = "ipopt") -> list[dict]:
+    """Optimum against the total mass-ratio budget, warm-started along ascending budgets.
+
+    Returns rows ``{budget_mass_ratio, budget_mass_kg, total_mass_kg, objective, success,
+    status, multiplier_per_kg}``; ``multiplier_per_kg`` is d(objective)/d(budget mass),
+    1/kg (negative: more mass, lower objective), ``nan`` where the budget is not active.
+    """
+    from absorber_opt.design.study import load_study
+
+    rows, x0 = [], None
+    lo_total, hi_total = _mass_ratio_range(load_study(study).specs)
+    for b in sorted(float(v) for v in budgets):
+        st = load_study(study, {"constraints.total_mass_ratio": b})
+        prob = st.problem()
+        sol = prob.solve(method, x0=x0, **st.solver_options.get(method, {}))
+        if sol.success:
+            x0 = prob.scaled_from(sol.absorbers)
+        mult = next(
+            (c.multiplier for c in sol.active_constraints if c.name.startswith("total_mass")),
+            math.nan,
+        )
+        if not lo_total < b < hi_total:  # the bounds are active too: no unique multiplier
+            mult = math.nan
+        m_host = st.host.mass
+        rows.append(
+            {
+                "budget_mass_ratio": b,
+                "budget_mass_kg": b * m_host,
+                "total_mass_kg": sum(a.mass for a in sol.absorbers) if sol.success else math.nan,
+                "objective": sol.objective if sol.success else math.nan,
+                "success": bool(sol.success),
+                "status": sol.status,
+                "multiplier_per_kg": mult / m_host,
+            }
+        )
+    return rows
+
+
+def _mass_ratio_range(specs) -> tuple[float, float]:
+    """Smallest and largest total mass ratio the absorbers' own bounds allow."""
+    lo = sum(s["mass_ratio"][0] if isinstance(s["mass_ratio"], tuple) else s["mass_ratio"]
+             for s in specs)  # fmt: skip
+    hi = sum(s["mass_ratio"][1] if isinstance(s["mass_ratio"], tuple) else s["mass_ratio"]
+             for s in specs)  # fmt: skip
+    return lo, hi
+
+
+@dataclasses.dataclass(frozen=True)
+class Tolerances:
+    """Relative half-widths of the uniform scenario distributions (0.05 = +/- 5 %)."""
+
+    host_frequency_tol: float = 0.05
+    tuning_tol: float = 0.02
+    damping_tol: float = 0.2
+    rpm_tol: float = 0.0
+
+
+def scenarios(n: int, n_absorbers: int, tol: Tolerances, seed: int = 0) -> np.ndarray:
+    """(n, 2 + 2 n_absorbers) relative factors: host frequency, rpm, tunings, dampings."""
+    rng = np.random.default_rng(seed)
+    widths = [tol.host_frequency_tol, tol.rpm_tol]
+    widths += [tol.tuning_tol] * n_absorbers + [tol.damping_tol] * n_absorbers
+    return 1.0 + rng.uniform(-1.0, 1.0, (n, len(widths))) * np.array(widths)
+
+
+def perturbed(host: Host, absorbers: Sequence[Absorber], factors: np.ndarray):
+    """The host and absorbers of one scenario (masses kept; stiffness ~ frequency^2)."""
+    fh, n = factors[0], len(absorbers)
+    h = Host(host.mass, host.stiffness * fh**2, host.damping * fh)  # same damping ratio
+    out = []
+    for a, ft, fz in zip(absorbers, factors[2 : 2 + n], factors[2 + n :], strict=True):
+        out.append(Absorber(a.mass, a.stiffness * ft**2, a.damping * ft * fz))
+    return h, tuple(out)
+
+
+def _scenario_objective(problem: DesignProblem, rpm_factor: float):
+    obj = problem.objective
+    if obj.kind == "drive" and rpm_factor != 1.0:
+        return dataclasses.replace(
+            obj, frequencies_hz=tuple(f * rpm_factor for f in obj.frequencies_hz)
+        )
+    return obj
+
+
+def monte_carlo(
+    problem: DesignProblem,
+    designs: dict[str, Sequence[Absorber]],
+    n: int = 1000,
+    tol: Tolerances = Tolerances(),
+    seed: int = 0,
+) -> dict[str, dict]:
+    """Percentiles of the objective and of the reduction for each design, same scenarios.
+
+    Returns ``{name: {"objective_p5", "objective_p50", "objective_p95", "reduction_p5",
+    ..., "objective_nominal", "worst_objective"}}`` (the reduction is dimensionless).
+    """
+    n_abs = {len(d) for d in designs.values()}
+    if len(n_abs) != 1:
+        raise ValueError("every design needs the same number of absorbers")
+    factors = scenarios(n, n_abs.pop(), tol, seed)
+    out = {}
+    for name, absorbers in designs.items():
+        j, bare = np.empty(n), np.empty(n)
+        for i, fac in enumerate(factors):
+            host, absorbers_i = perturbed(problem.host, absorbers, fac)
+            obj = _scenario_objective(problem, fac[1])
+            j[i] = obj.value(host, absorbers_i)
+            bare[i] = obj.value(host, ())
+        red = 1.0 - j / bare
+        stats = {f"objective_p{p:g}": float(np.percentile(j, p)) for p in PERCENTILES}
+        stats |= {f"reduction_p{p:g}": float(np.percentile(red, p)) for p in PERCENTILES}
+        stats["objective_nominal"] = float(problem.objective.value(problem.host, absorbers))
+        stats["worst_objective"] = float(j.max())
+        out[name] = stats
+    return out
+
+
+def robust_design(
+    problem: DesignProblem, factors: np.ndarray, options: dict | None = None
+) -> tuple[tuple[Absorber, ...], float, bool, str]:
+    """Minimise the worst drive objective over a scenario set, in one NLP (IPOPT).
+
+    ``min t`` subject to ``J_i(s) <= t`` for every scenario ``i`` (rows of ``factors``, as
+    :func:`scenarios` gives them: host frequency, rpm, absorber tunings and dampings) and
+    the problem's bounds and mass budget. The absorbers' nominal values are the variables;
+    each scenario sees them mistuned by its factors.
+
+    Returns
+    -------
+    (absorbers, worst objective over the set, success, IPOPT status).
+    """
+    import casadi as cs
+
+    from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
+
+    obj = problem.objective
+    if obj.kind != "drive":
+        raise ValueError("robust_design: the scenario NLP is written for the drive objective")
+    nvar, n = len(problem.variables), len(problem.specs)
+    x = cs.SX.sym("x", nvar + 1)
+    s, t = [x[j] for j in range(nvar)], x[nvar]
+    ma, ca, ka = problem.physical(s)
+    h = problem.host
+    g = []
+    for fac in factors:
+        ft, fz = fac[2 : 2 + n], fac[2 + n :]
+        ka_i = [ka[j] * ft[j] ** 2 for j in range(n)]
+        ca_i = [ca[j] * ft[j] * fz[j] for j in range(n)]
+        freqs = [f * fac[1] for f in obj.frequencies_hz]
+        j_i = obj.symbolic(h.mass, h.damping * fac[0], h.stiffness * fac[0] ** 2,
+                           ma, ca_i, ka_i, freqs, obj.weights)  # fmt: skip
+        g.append(j_i - t)
+    lbg, ubg = [-math.inf] * len(g), [0.0] * len(g)
+    if problem.budget is not None:
+        g.append(sum(q["mass_ratio"] for q in problem.quantities(s)))
+        lbg.append(-math.inf)
+        ubg.append(problem.budget.limit)
+    opts = dict(DEFAULT_OPTIONS) | (options or {})
+    solver = cs.nlpsol("robust", "ipopt", {"x": x, "f": t, "g": cs.vertcat(*g)}, opts)
+    s0 = problem.start()
+    t0 = max(_worst(problem, problem.absorbers_at(s0), factors), 1e-12)
+    r = solver(x0=np.append(s0, t0), lbx=[0.0] * nvar + [0.0], ubx=[1.0] * nvar + [math.inf],
+               lbg=lbg, ubg=ubg)  # fmt: skip
+    stats = solver.stats()
+    sx = np.clip(np.array(r["x"]).ravel()[:nvar], 0.0, 1.0)
+    absorbers = problem.absorbers_at(sx)
+    worst = _worst(problem, absorbers, factors)
+    return absorbers, worst, bool(stats.get("success")), str(stats.get("return_status"))
+
+
+def _worst(problem: DesignProblem, absorbers: Sequence[Absorber], factors: np.ndarray) -> float:
+    """Largest objective of a design over the scenarios (numpy, independent of the NLP)."""
+    worst = -math.inf
+    for fac in factors:
+        host, absorbers_i = perturbed(problem.host, absorbers, fac)
+        worst = max(worst, _scenario_objective(problem, fac[1]).value(host, absorbers_i))
+    return worst

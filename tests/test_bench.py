@@ -54,6 +54,12 @@ def test_sweep_is_reported(quick):
     # both reach the same optimum (every bound active: the designs coincide), as in
     # test_design_solvers.test_sweep_benchmark_small
     assert sweep["max_relative_objective_diff"] < 1e-8
+    # the stacked NLP (all speeds in one solve) reaches the same optima (issue 13: 1e-8)
+    assert sweep["stacked_success"]
+    assert sweep["stacked_max_relative_objective_diff"] < 1e-8
+    assert sweep["stacked_ratio"] == pytest.approx(
+        sweep["stacked_designs_per_s"] / sweep["slsqp_designs_per_s"]
+    )
 
 
 def test_cli_text_and_json(capsys, monkeypatch, quick):

@@ -47,6 +47,53 @@ def thesis_problem(host: Host, rpm: float = 1200.0) -> DesignProblem:
     return prob
 
 
+def stacked_sweep(host: Host, rpms: np.ndarray, options: dict | None = None) -> dict:
+    """Every speed's design in ONE NLP: the sum of the per-speed objectives, solved by IPOPT.
+
+    The speeds' problems share nothing, so the stacked NLP is block-separable: its Hessian
+    is block diagonal and an IPOPT iteration costs about N times one speed's, while the
+    per-solve overhead (the Python-level call, checks, the barrier's start) is paid once
+    instead of N times. The per-speed problem is written once as a CasADi Function of its
+    scaled variables and drive frequencies and mapped over the speeds (``Function.map``,
+    with MX outside so the graph is not copied N times). Warm start: the first speed is
+    solved alone and its design and bound multipliers start every block, with the warm
+    options of the sequential sweep; IPOPT then needs a couple of iterations for all speeds.
+    Returns the scaled designs (N, n_var), bound multipliers, status and wall times (the
+    first solve and the build included in ``total_s``).
+    """
+    import casadi as cs
+
+    from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
+
+    t_start = time.perf_counter()
+    prob = thesis_problem(host, float(rpms[0]))
+    nvar, n, no = len(prob.variables), len(rpms), len(ORDERS)
+    first = CompiledIpopt(prob).solve()
+    s = cs.SX.sym("s", nvar)
+    f = cs.SX.sym("f", no)
+    fl = [f[j] for j in range(no)]
+    ma, ca, ka = prob.physical([s[j] for j in range(nvar)], None, fl)  # tunings = drive
+    h = prob.host
+    J = prob.objective.symbolic(h.mass, h.damping, h.stiffness, ma, ca, ka, fl, [1.0] * no)
+    one = cs.Function("one", [s, f], [J])
+    S = cs.MX.sym("S", nvar, n)  # MX outside: the mapped call stays one node
+    freqs = np.array([[k * r / 60.0 for r in rpms] for k in ORDERS])
+    total = cs.sum2(one.map(n)(S, freqs))
+    opts = dict(DEFAULT_OPTIONS) | WARM_START | (options or {})
+    solver = cs.nlpsol("stacked", "ipopt", {"x": cs.vec(S), "f": total}, opts)
+    r = solver(x0=np.tile(first["x"], n), lam_x0=np.tile(first["lam_x"], n),
+               lbx=np.zeros(nvar * n), ubx=np.ones(nvar * n))  # fmt: skip
+    stats = solver.stats()
+    return {
+        "x": np.array(r["x"]).reshape(n, nvar),  # vec() stacks the columns: one per speed
+        "lam_x": np.array(r["lam_x"]).reshape(n, nvar),
+        "success": bool(stats["success"]) and first["success"],
+        "status": str(stats["return_status"]),
+        "iterations": int(stats["iter_count"]) + first["iterations"],
+        "total_s": time.perf_counter() - t_start,
+    }
+
+
 def _default_host() -> Host:
     from absorber_opt.design.study import load_study
 
@@ -142,6 +189,12 @@ def sweep_benchmark(
 
     f_ip, f_sl = np.array(f_ip), np.array(f_sl)
     diff = np.abs(f_ip - f_sl)
+    st = stacked_sweep(host, rpms)
+    f_st = []
+    for rpm, xs, lam in zip(rpms, st["x"], st["lam_x"], strict=True):
+        p_rpm = thesis_problem(host, float(rpm))
+        f_st.append(p_rpm.evaluate(p_rpm.absorbers_at(polish(p_rpm, xs, lam))))
+    diff_st = np.abs(np.array(f_st) - f_sl)
     n = int(n_speeds)
     return {
         "solves": n,
@@ -151,6 +204,12 @@ def sweep_benchmark(
         "ipopt_designs_per_s": n / ipopt_s,
         "slsqp_designs_per_s": n / slsqp_s,
         "ratio": slsqp_s / ipopt_s,
+        "stacked_s": st["total_s"],
+        "stacked_iterations": st["iterations"],
+        "stacked_success": st["success"],
+        "stacked_designs_per_s": n / st["total_s"],
+        "stacked_ratio": slsqp_s / st["total_s"],
+        "stacked_max_relative_objective_diff": float(np.max(diff_st / np.abs(f_sl))),
         "max_objective_diff": float(diff.max()),
         "max_relative_objective_diff": float(np.max(diff / np.abs(f_ip))),
         "ipopt_better": int(np.sum(f_ip < f_sl - 1e-12)),
@@ -162,6 +221,9 @@ def sweep_benchmark(
         "ipopt_rebuilt_each_speed_designs_per_s": n / (ipopt_s + n * build_s),
         "ipopt": "CasADi nlpsol built once, parameters = tunings and drive frequencies, "
         "warm start from the previous speed (primal and bound multipliers)",
+        "stacked": "one IPOPT solve of all speeds at once (block-separable NLP built with "
+        "Function.map), warm-started from the first speed's design; its time includes "
+        "that first solve and building the NLP",
         "slsqp": "scipy.optimize.minimize(method='SLSQP'), numpy objective, 2-point "
         "finite-difference gradient, same bounds and starting points",
     }

@@ -1,0 +1,510 @@
+"""Experimental modal analysis of measured FRFs: LSCF/LSFD (sdypy-EMA) beside half-power.
+
+Two identifications of the same :class:`~absorber_opt.analysis.frf_estimation.FRF`:
+
+- :func:`identify_lscf`, the field's method for real data: sdypy-EMA's least-squares
+  complex-frequency (LSCF) poles at increasing model order, the stable ones picked near
+  the FRF's peaks (its stabilisation chart, :func:`plot_stabilisation`), then its
+  least-squares frequency-domain (LSFD) fit of the residues ``A_jr`` of every response
+  ``j`` with lower and upper residual terms;
+- :func:`identify_half_power`, the thesis's method (App. A.3): damping by the 3 dB
+  bandwidth of each peak of the driving-point FRF, real shapes from the imaginary part of
+  the receptances at the peaks, and the Rayleigh fit of the damping ratios
+  (:mod:`absorber_opt.identification`).
+
+Residues and mass-normalised shapes. For proportional damping a receptance is
+``H_jp = sum_r phi_jr phi_pr / (omega_r^2 - omega^2 + 2 i zeta_r omega_r omega)`` with
+mass-normalised shapes, and its partial fractions have the residue
+``A_jr = phi_jr phi_pr / (2 i omega_dr)`` at the pole ``lambda_r = -zeta_r omega_r +
+i omega_dr``. With the driving point ``p`` measured, ``phi_pr = sqrt(Re(2 i omega_dr
+A_pr))`` and ``phi_jr = Re(2 i omega_dr A_jr) / phi_pr``: the shapes are mass-normalised,
+and the mode's modal (effective) mass at ``p`` is ``1 / phi_pr^2`` (:func:`identified_host`).
+
+The pole picking needs ``f_window`` (sdypy-EMA's ``select_closest_poles``: the width of
+the windows, shrinking from ``f_window/2``, in which the stable poles near each
+approximate frequency are averaged). Its default of 50 Hz reaches down to 0 Hz for a
+low mode, where LSCF has spurious stable poles, and the pick lands there. It is chosen
+here from the data: the smallest spacing between neighbouring peaks and between the
+lowest peak and the band's lower edge, so each window stays between its neighbours. The
+band itself starts a few lines above 0 Hz (:data:`SKIP_LINES`), leaving out the DC line
+and the first lines, which the segment window's leakage of the mean corrupts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import find_peaks
+
+from absorber_opt.analysis.frf_estimation import FRF, save_figure
+from absorber_opt.analysis.records import require_lab
+from absorber_opt.errors import InputError, SolveError
+
+METHODS = ("lscf", "half-power")
+#: Frequency lines left out above 0 Hz by default (DC and the window's leakage of it).
+SKIP_LINES = 3
+#: Default highest LSCF model order (sdypy-EMA's ``pol_order_high``).
+MAX_ORDER = 30
+#: A peak is a mode if its prominence is at least this fraction of its height ...
+MIN_PROMINENCE = 0.1
+#: ... and at least this fraction of the highest peak of the band (not a noise ripple).
+MIN_RELATIVE_HEIGHT = 0.02
+#: The default band ends at the last line whose median coherence reaches this.
+MIN_COHERENCE = 0.5
+#: Stability tolerances of the chart: relative change of frequency and damping.
+STABLE_FREQUENCY, STABLE_DAMPING = 0.001, 0.05
+TWO_PI = 2 * np.pi
+
+
+@dataclass(frozen=True, eq=False)
+class Stabilisation:
+    """The LSCF stabilisation chart: poles per model order, stable ones, the picks."""
+
+    orders: np.ndarray  # (n_orders,) model orders
+    pole_frequencies_hz: tuple[np.ndarray, ...]  # all poles with positive frequency
+    stable_frequencies_hz: tuple[np.ndarray, ...]  # poles stable in frequency and damping
+    picked_order_index: np.ndarray  # (n_modes,) index into ``orders`` of each pick
+    band_hz: tuple[float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class ModalIdentification:
+    """Identified modes of one FRF set.
+
+    frequencies_hz : (n_modes,) undamped natural frequencies |lambda_r| / 2 pi (lscf), or
+        the peak frequencies of |H| (half-power), Hz
+    damping_ratios : (n_modes,) -
+    shapes : (n_points, n_modes) real shapes at the responses: mass-normalised
+        (kg^-1/2) when ``mass_normalised``, else unit norm with the last point positive
+    residues : (n_points, n_modes) complex receptance residues A_jr (lscf), m/N/s
+    """
+
+    method: str
+    frequencies_hz: np.ndarray
+    damping_ratios: np.ndarray
+    shapes: np.ndarray | None
+    points: tuple[str, ...]
+    mass_normalised: bool = False
+    residues: np.ndarray | None = None
+    driving_point: int | None = None
+    rayleigh: tuple[float, float] | None = None
+    stabilisation: Stabilisation | None = None
+    band_hz: tuple[float, float] = (0.0, 0.0)
+    options: dict = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.frequencies_hz.size)
+
+    def modal_mass(self, mode: int = 0, point: int | None = None) -> float:
+        """Modal (effective) mass of a mode at a response point, ``1 / phi_p^2``, kg."""
+        if not self.mass_normalised or self.shapes is None:
+            raise InputError(
+                f"{self.source}: the {self.method} shapes are not mass-normalised (needs "
+                "LSCF/LSFD residues with the driving point measured)"
+            )
+        p = self.driving_point if point is None else point
+        return 1.0 / float(self.shapes[p, mode]) ** 2
+
+    def as_dict(self) -> dict:
+        """``{"method", "modes": [{frequency_hz, damping_ratio, shape?...}], ...}``."""
+        modes = []
+        for r in range(self.n_modes):
+            m = {
+                "mode": r + 1,
+                "frequency_hz": float(self.frequencies_hz[r]),
+                "damping_ratio": float(self.damping_ratios[r]),
+            }
+            if self.shapes is not None:
+                m["shape"] = {p: float(self.shapes[j, r]) for j, p in enumerate(self.points)}
+                m["shape_normalisation"] = "mass" if self.mass_normalised else "unit norm"
+            if self.mass_normalised and self.driving_point is not None:
+                m["modal_mass_kg"] = self.modal_mass(r)
+            modes.append(m)
+        d = {
+            "method": self.method,
+            "band_hz": list(self.band_hz),
+            "points": list(self.points),
+            "driving_point": None
+            if self.driving_point is None
+            else self.points[self.driving_point],
+            "modes": modes,
+            "options": self.options,
+        }
+        if self.rayleigh is not None:
+            d["rayleigh"] = {"alpha_per_s": self.rayleigh[0], "beta_s": self.rayleigh[1]}
+        return d
+
+
+# --------------------------------------------------------------------------- helpers
+def _band(frf: FRF, band_hz: Sequence[float] | None) -> tuple[float, float]:
+    f = frf.frequencies_hz
+    if band_hz is None:
+        hi = f.size - 1
+        if frf.coherence is not None:  # above the excited band the FRF is noise over noise
+            ok = np.flatnonzero(np.median(frf.coherence, axis=0) >= MIN_COHERENCE)
+            hi = int(ok[-1]) if ok.size else hi
+        lo = min(SKIP_LINES, hi - 2)
+        return float(f[lo]), float(f[hi])
+    lo, hi = (float(x) for x in band_hz)
+    if not (0 <= lo < hi) or hi < f[1] or lo > f[-2]:
+        raise InputError(
+            f"{frf.source}: band [{lo:g}, {hi:g}] Hz must be increasing and overlap the "
+            f"measured {f[0]:g}-{f[-1]:g} Hz"
+        )
+    return max(lo, float(f[1])), min(hi, float(f[-1]))
+
+
+def _mode_indicator(frf: FRF) -> np.ndarray:
+    """Sum over the responses of |H| normalised per response (peaks of every point count)."""
+    mag = np.abs(frf.values)
+    scale = np.max(mag, axis=1, keepdims=True)
+    scale[scale == 0] = 1.0
+    return np.sum(mag / scale, axis=0)
+
+
+def peak_frequencies(
+    frf: FRF, band_hz: tuple[float, float], n_modes: int | None = None
+) -> np.ndarray:
+    """Approximate natural frequencies: the prominent peaks of the mode indicator, Hz.
+
+    A peak counts if its prominence is at least :data:`MIN_PROMINENCE` of its height and
+    :data:`MIN_RELATIVE_HEIGHT` of the band's maximum (noise ripples where the response
+    is small have a large relative prominence but a tiny absolute one); with ``n_modes``
+    the most prominent ones are kept (in frequency order).
+    """
+    f = frf.frequencies_hz
+    y = _mode_indicator(frf)
+    sel = (f >= band_hz[0]) & (f <= band_hz[1])
+    idx, props = find_peaks(y[sel], prominence=0.0)
+    prom = props["prominences"]
+    keep = (prom >= MIN_PROMINENCE * y[sel][idx]) & (prom >= MIN_RELATIVE_HEIGHT * y[sel].max())
+    idx, prom = idx[keep], prom[keep]
+    if n_modes is not None:
+        order = np.argsort(prom)[::-1][:n_modes]
+        idx = np.sort(idx[order])
+    if idx.size == 0:
+        raise SolveError(f"{frf.source}: no resonance peak in {band_hz[0]:g}-{band_hz[1]:g} Hz")
+    return f[sel][idx]
+
+
+def _default_f_window(approx_hz: np.ndarray, band_hz: tuple[float, float]) -> float:
+    """Smallest gap between neighbouring peaks and between the lowest peak and the band."""
+    edges = np.concatenate([[band_hz[0]], np.sort(approx_hz)])
+    return float(np.min(np.diff(edges)))
+
+
+def _mass_normalised(residues: np.ndarray, poles: np.ndarray, p: int, src: str) -> np.ndarray:
+    """``phi_jr = Re(2 i omega_d A_jr) / sqrt(Re(2 i omega_d A_pr))`` (module docstring)."""
+    prod = np.real(2j * poles.imag[None, :] * residues)
+    drive = prod[p]
+    bad = np.flatnonzero(drive <= 0)
+    if bad.size:
+        raise SolveError(
+            f"{src}: the driving-point residue of mode {int(bad[0]) + 1} is not positive "
+            "(the mode is not seen at the driving point, or the FRF sign is reversed)"
+        )
+    return prod / np.sqrt(drive)[None, :]
+
+
+# --------------------------------------------------------------------------- LSCF + LSFD
+def identify_lscf(
+    frf: FRF,
+    *,
+    band_hz: Sequence[float] | None = None,
+    approx_hz: Sequence[float] | None = None,
+    n_modes: int | None = None,
+    max_order: int = MAX_ORDER,
+    f_window_hz: float | None = None,
+) -> ModalIdentification:
+    """Poles by LSCF with a stabilisation chart, residues and shapes by LSFD (sdypy-EMA).
+
+    Parameters
+    ----------
+    frf : measured FRFs of one reference, uniform frequency axis, known form
+    band_hz : (low, high) band fitted, Hz; default from line :data:`SKIP_LINES` to the
+        last line with median coherence >= :data:`MIN_COHERENCE` (all, without coherence)
+    approx_hz : approximate natural frequencies, Hz; default the peaks
+        (:func:`peak_frequencies`)
+    n_modes : keep the ``n_modes`` most prominent peaks
+    max_order : highest LSCF model order
+    f_window_hz : sdypy-EMA's pole-picking window, Hz; default from the data (module
+        docstring)
+
+    Raises
+    ------
+    SolveError
+        No peak, a pick outside the band or far from its peak, a non-positive damping or
+        driving-point residue.
+    """
+    ema = require_lab("sdypy.EMA")
+    src = frf.source
+    if frf.form not in ("receptance", "mobility", "accelerance"):
+        raise InputError(
+            f"{src}: LSFD needs the FRF form (receptance, mobility or accelerance): the "
+            "response quantity over a force"
+        )
+    f = frf.frequencies_hz
+    df = float(np.median(np.diff(f)))
+    if np.max(np.abs(np.diff(f) - df)) > 1e-6 * df:
+        raise InputError(f"{src}: LSCF needs a uniform frequency axis")
+    band = _band(frf, band_hz)
+    approx = (
+        np.sort(np.asarray(approx_hz, dtype=float))
+        if approx_hz is not None
+        else peak_frequencies(frf, band, n_modes)
+    )
+    window = f_window_hz if f_window_hz is not None else _default_f_window(approx, band)
+    keep = f > 0  # sdypy-EMA rebuilds the axis from 0 Hz itself
+    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
+        warnings.simplefilter("ignore")  # its clamping notices and progress bars
+        model = ema.Model(
+            frf=frf.values[:, keep], freq=f[keep], lower=band[0], upper=f[-1] + 0.5 * df,
+            pol_order_high=int(max_order), frf_form=frf.form, driving_point=frf.driving_point,
+        )  # fmt: skip
+        model.get_poles(method="lscf", show_progress=False)
+        model.select_closest_poles(
+            list(approx), f_window=window, fn_temp=STABLE_FREQUENCY, xi_temp=STABLE_DAMPING
+        )
+        poles = np.array([model.all_poles[i][j] for i, j in model.pole_ind])
+        _, residues = model.get_constants(
+            method="lsfd", f_lower=band[0], f_upper=min(band[1], model.freq[-1])
+        )
+    fn = np.abs(poles) / TWO_PI
+    zeta = -poles.real / np.abs(poles)
+    for r, (fr, ar) in enumerate(zip(fn, approx, strict=True)):
+        if not (band[0] <= fr <= band[1]) or abs(fr - ar) > 0.5 * max(window, 2.0):
+            raise SolveError(
+                f"{src}: mode {r + 1}: LSCF picked a pole at {fr:.4g} Hz for the peak at "
+                f"{ar:.4g} Hz; give approximate frequencies, a band or a larger max order"
+            )
+        if not zeta[r] > 0:
+            raise SolveError(f"{src}: mode {r + 1} at {fr:.4g} Hz: non-positive damping")
+    p = frf.driving_point
+    if p is not None:
+        shapes = _mass_normalised(residues, poles, p, src)
+    else:
+        from absorber_opt.structures.modal import normalise_shape
+
+        shapes = normalise_shape(np.real(2j * poles.imag[None, :] * residues))
+    chart = _chart(model, band)
+    return ModalIdentification(
+        method="lscf",
+        frequencies_hz=fn,
+        damping_ratios=zeta,
+        shapes=shapes,
+        points=tuple(frf.names),
+        mass_normalised=p is not None,
+        residues=residues,
+        driving_point=p,
+        stabilisation=chart,
+        band_hz=band,
+        options={
+            "max_order": int(max_order),
+            "f_window_hz": float(window),
+            "approx_hz": [float(a) for a in approx],
+        },  # fmt: skip
+        source=src,
+    )
+
+
+def _chart(model, band: tuple[float, float]) -> Stabilisation:
+    """The chart's data from sdypy-EMA's model after pole selection."""
+    poles, stable = [], []
+    for j, fr in enumerate(model.pole_freq):
+        fr = np.asarray(fr, dtype=float)
+        poles.append(fr[(fr >= band[0]) & (fr <= band[1])])
+        st = np.asarray(model.f_stable[:, j], dtype=float)
+        stable.append(st[(st >= band[0]) & (st <= band[1])])
+    orders = 2 * (np.arange(len(poles)) + 1)  # LSCF orders 2, 4, ..., 2 max_order
+    return Stabilisation(
+        orders, tuple(poles), tuple(stable), np.asarray(model.pole_ind)[:, 0], band
+    )
+
+
+def plot_stabilisation(ident: ModalIdentification, frf: FRF, path: str | os.PathLike) -> Path:
+    """Write the stabilisation chart (poles per model order over the mode indicator)."""
+    chart = ident.stabilisation
+    if chart is None:
+        raise InputError("a stabilisation chart needs an LSCF identification")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 5))
+    ax = fig.subplots()
+    for k, order in enumerate(chart.orders):
+        ax.plot(chart.pole_frequencies_hz[k], np.full(chart.pole_frequencies_hz[k].size, order),
+                "o", ms=2.5, mfc="none", color="0.6")  # fmt: skip
+        ax.plot(chart.stable_frequencies_hz[k], np.full(chart.stable_frequencies_hz[k].size,
+                order), "+", ms=5, color="tab:blue")  # fmt: skip
+    ax.plot(ident.frequencies_hz, chart.orders[chart.picked_order_index], "s", ms=8, mfc="none",
+            color="tab:red", label="picked poles")  # fmt: skip
+    ax.plot([], [], "o", ms=2.5, mfc="none", color="0.6", label="poles")
+    ax.plot([], [], "+", color="tab:blue", label="stable in frequency and damping")
+    ax.set_xlabel("frequency, Hz")
+    ax.set_ylabel("LSCF model order")
+    ax.set_xlim(*chart.band_hz)
+    ax2 = ax.twinx()
+    sel = (frf.frequencies_hz >= chart.band_hz[0]) & (frf.frequencies_hz <= chart.band_hz[1])
+    ax2.semilogy(frf.frequencies_hz[sel], _mode_indicator(frf)[sel], color="k", lw=0.8)
+    ax2.set_ylabel("sum of normalised |H|")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"{Path(ident.source).name}: LSCF stabilisation chart", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+# --------------------------------------------------------------------------- half power
+def identify_half_power(
+    frf: FRF,
+    *,
+    band_hz: Sequence[float] | None = None,
+    approx_hz: Sequence[float] | None = None,
+    n_modes: int | None = None,
+    point: str | None = None,
+) -> ModalIdentification:
+    """The thesis's identification (App. A.3): 3 dB damping, quadrature shapes, Rayleigh.
+
+    The FRFs are converted to receptance; damping ratios come from the peaks of the
+    driving-point receptance (or ``point``, or the response with the largest peak),
+    shapes from the imaginary parts of all receptances at the peak frequencies
+    (:func:`absorber_opt.identification.mode_shapes_from_frf`), and with two or more
+    modes the Rayleigh coefficients from the damping ratios.
+    """
+    from absorber_opt.identification import (
+        half_power_damping,
+        mode_shapes_from_frf,
+        rayleigh_fit,
+    )
+
+    band = _band(frf, band_hz)
+    approx = (
+        np.asarray(approx_hz, dtype=float)
+        if approx_hz is not None
+        else peak_frequencies(frf, band, n_modes)
+    )
+    f, H = frf.receptance()
+    if point is not None:
+        j = frf.index(point)
+    elif frf.driving_point is not None:
+        j = frf.driving_point
+    else:
+        j = int(np.argmax(np.max(np.abs(H), axis=1)))
+    sel = (f >= band[0]) & (f <= band[1])
+    try:
+        peaks, zeta = half_power_damping(f[sel], H[j, sel], peaks_hz=approx)
+    except ValueError as exc:
+        raise SolveError(f"{frf.source}: half-power: {exc}") from None
+    shapes = mode_shapes_from_frf(f[sel], H[:, sel], peaks)
+    ray = rayleigh_fit(peaks, zeta) if peaks.size >= 2 else None
+    return ModalIdentification(
+        method="half-power",
+        frequencies_hz=peaks,
+        damping_ratios=zeta,
+        shapes=shapes,
+        points=tuple(frf.names),
+        driving_point=frf.driving_point,
+        rayleigh=ray,
+        band_hz=band,
+        options={"damping_from": frf.names[j]},
+        source=frf.source,
+    )
+
+
+def identify(frf: FRF, method: str = "lscf", **options) -> ModalIdentification:
+    """:func:`identify_lscf` or :func:`identify_half_power` by name."""
+    if method == "lscf":
+        return identify_lscf(frf, **options)
+    if method == "half-power":
+        options.pop("max_order", None)
+        options.pop("f_window_hz", None)
+        return identify_half_power(frf, **options)
+    raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+
+
+# --------------------------------------------------------------------------- comparison
+def pair_modes(shapes: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each identified shape the reference shape of largest MAC: (indices, MAC values)."""
+    from absorber_opt.identification import mac
+
+    m = mac(shapes, reference)
+    j = np.argmax(m, axis=1)
+    return j, m[np.arange(m.shape[0]), j]
+
+
+def comparison_table(
+    results: Sequence[ModalIdentification],
+    model_frequencies_hz: Sequence[float] | None = None,
+    model_shapes: np.ndarray | None = None,
+) -> list[dict]:
+    """One row per mode of the first result: frequency, damping and MAC of every method.
+
+    Modes of the other methods (and of the model) are paired with the first's by
+    frequency (the nearest) and, where the model's shapes at the same points are given,
+    the MAC against the model (``model_shapes``: (n_points, n_model_modes)).
+    """
+    if not results:
+        return []
+    base = results[0]
+    rows = []
+    for r in range(base.n_modes):
+        f0 = base.frequencies_hz[r]
+        row: dict = {"mode": r + 1}
+        for res in results:
+            k = int(np.argmin(np.abs(res.frequencies_hz - f0)))
+            key = res.method.replace("-", "_")
+            row[f"{key}_frequency_hz"] = float(res.frequencies_hz[k])
+            row[f"{key}_damping_ratio"] = float(res.damping_ratios[k])
+            if model_shapes is not None and res.shapes is not None:
+                _, macs = pair_modes(res.shapes[:, [k]], np.asarray(model_shapes))
+                row[f"{key}_mac_model"] = float(macs[0])
+        if model_frequencies_hz is not None:
+            mf = np.asarray(model_frequencies_hz, dtype=float)
+            row["model_frequency_hz"] = float(mf[np.argmin(np.abs(mf - f0))])
+        rows.append(row)
+    return rows
+
+
+def table_text(rows: list[dict]) -> str:
+    """The comparison table as aligned text."""
+    if not rows:
+        return "no modes"
+    keys = list(rows[0])
+    heads = [k.replace("_frequency_hz", " f (Hz)").replace("_damping_ratio", " zeta")
+             .replace("_mac_model", " MAC") for k in keys]  # fmt: skip
+    cells = [[f"{row[k]:.5g}" if isinstance(row[k], float) else str(row[k]) for k in keys]
+             for row in rows]  # fmt: skip
+    width = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(heads, width, strict=True))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(cs, width, strict=True)) for cs in cells]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- host
+def identified_host(ident: ModalIdentification, mode: int = 0, point: int | None = None):
+    """The 1-DOF host of one identified mode at a point (the attachment point).
+
+    Like :func:`absorber_opt.design.reduce_to_host`'s ``"modal"`` method, from measured
+    modal parameters instead of an FE model: ``m = 1 / phi_p^2`` (the residue at the
+    point, mass-normalised through the driving point), ``k = omega_n^2 m``,
+    ``c = 2 zeta omega_n m``. It reproduces that mode's resonance at the point. (A
+    multi-mode modal host is the ModalModel's job, not this function's.)
+    """
+    from absorber_opt.design.absorber import Host
+
+    if not 0 <= mode < ident.n_modes:
+        raise InputError(f"{ident.source}: mode {mode + 1} not identified ({ident.n_modes})")
+    m = ident.modal_mass(mode, point)
+    w = TWO_PI * float(ident.frequencies_hz[mode])
+    zeta = float(ident.damping_ratios[mode])
+    if not (math.isfinite(m) and m > 0):
+        raise SolveError(f"{ident.source}: mode {mode + 1}: modal mass {m} is not positive")
+    return Host(m, w * w * m, 2 * zeta * w * m)

@@ -1,0 +1,350 @@
+"""FRFs estimated from excitation and response records with pyFRF (H1, H2, coherence).
+
+:func:`estimate_frf` hands a :class:`~absorber_opt.analysis.records.Records` to pyFRF's
+dual-channel spectral analysis: the record is cut into segments of ``segment_s`` seconds
+overlapping by ``overlap``, each segment is detrended and windowed (``window``: "hann" by
+default, any pyFRF window), and the cross and auto spectra are averaged over the segments
+(Welch averaging; linear weighting). Then
+
+- ``H1 = S_fx / S_ff`` (unbiased by noise on the response),
+- ``H2 = S_xx / S_xf`` (unbiased by noise on the excitation),
+- ``coherence = H1 / H2`` (= ``|S_fx|^2 / (S_ff S_xx)``, 1 for a noise-free linear system).
+
+The FRF is in the measured form: response units per excitation unit, i.e. a receptance
+for displacement per force, mobility for velocity, accelerance for acceleration (pyFRF is
+told the response is a displacement so that it converts nothing). pyFRF takes integer
+sampling rates only; the spectra's ratios do not depend on the rate, so it is given the
+rounded rate and the frequency axis is built here from the true one.
+
+The result, :class:`FRF`, is also what a measured FRF file reads into
+(:func:`absorber_opt.analysis.records.read_uff_frf`); it plots itself (magnitude, phase,
+coherence) and writes itself back as UFF 58 (function type 4, with coherence as type 6).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from absorber_opt.analysis.records import (
+    FORMS,
+    FREQUENCY_RESPONSE,
+    SPEC_CODES,
+    Channel,
+    Records,
+    _dataset,
+    require_lab,
+    write_uff_sets,
+)
+from absorber_opt.errors import InputError
+
+ESTIMATORS = ("H1", "H2")
+#: Fewest segments averaged by default (the default segment length follows from it).
+DEFAULT_AVERAGES = 16
+#: Fewest samples per segment.
+MIN_SEGMENT = 16
+_EXPONENT = {"receptance": 0, "mobility": 1, "accelerance": 2}
+
+
+@dataclass(frozen=True, eq=False)
+class FRF:
+    """Frequency response functions of several responses to one reference.
+
+    frequencies_hz : (n_f,) Hz
+    values : (n_resp, n_f) complex, response per unit reference (SI units of each)
+    responses, reference : the channels
+    form : "receptance" (m/N), "mobility" (m/s/N), "accelerance" (m/s^2/N) or "" (other)
+    coherence : (n_resp, n_f) ordinary coherence, or None
+    estimator : "H1", "H2" or "measured" (read from a file)
+    h1, h2 : (n_resp, n_f) both estimates, when estimated here
+    window, overlap, segment_s, averages : the spectral averaging used (estimates)
+    """
+
+    frequencies_hz: np.ndarray
+    values: np.ndarray
+    responses: tuple[Channel, ...]
+    reference: Channel
+    form: str = ""
+    coherence: np.ndarray | None = None
+    estimator: str = "measured"
+    h1: np.ndarray | None = None
+    h2: np.ndarray | None = None
+    window: str = ""
+    overlap: float = 0.0
+    segment_s: float | None = None
+    averages: int = 0
+    source: str = "<array>"
+
+    @property
+    def names(self) -> list[str]:
+        return [r.name for r in self.responses]
+
+    def index(self, name: str) -> int:
+        """Index of a response channel; an :class:`InputError` naming the file if absent."""
+        if name not in self.names:
+            raise InputError(
+                f"{self.source}: response {name!r} missing (responses: {', '.join(self.names)})"
+            )
+        return self.names.index(name)
+
+    @property
+    def driving_point(self) -> int | None:
+        """Index of the response at the reference's node and direction, if measured."""
+        for i, r in enumerate(self.responses):
+            if r.same_point(self.reference) or (r.node is None and r.name == self.reference.name):
+                return i
+        return None
+
+    @property
+    def units(self) -> str:
+        """Units of the values, ``"m/N"`` for a receptance."""
+        ru = self.responses[0].units if self.responses else ""
+        return f"({ru})/{self.reference.units}" if ru and self.reference.units else ""
+
+    def receptance(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(frequencies_hz, values)`` as receptance (m/N), the 0 Hz line left out.
+
+        Mobility is divided by ``i omega``, accelerance by ``-omega^2``.
+        """
+        if self.form not in _EXPONENT:
+            raise InputError(
+                f"{self.source}: the FRF form is unknown (response {self.responses[0].quantity!r}"
+                f" per {self.reference.quantity!r}): a receptance needs displacement, velocity"
+                " or acceleration per force"
+            )
+        keep = self.frequencies_hz > 0
+        f = self.frequencies_hz[keep]
+        iw = 2j * np.pi * f
+        return f, self.values[:, keep] / iw ** _EXPONENT[self.form]
+
+    def as_dict(self) -> dict:
+        """Summary (no arrays): channels, form, averaging; the JSON of ``frf-estimate``."""
+        df = float(np.median(np.diff(self.frequencies_hz)))
+        d = {
+            "source": self.source,
+            "reference": self.reference.as_dict(),
+            "responses": [r.as_dict() for r in self.responses],
+            "form": self.form,
+            "units": self.units,
+            "estimator": self.estimator,
+            "frequency_hz": [float(self.frequencies_hz[0]), float(self.frequencies_hz[-1])],
+            "resolution_hz": df,
+            "lines": int(self.frequencies_hz.size),
+            "driving_point": None if self.driving_point is None else self.names[self.driving_point],
+        }
+        if self.estimator in ESTIMATORS:
+            d.update(
+                window=self.window,
+                overlap=self.overlap,
+                segment_s=self.segment_s,
+                averages=self.averages,
+            )
+        if self.coherence is not None:
+            d["coherence_min"] = [float(np.nanmin(c[1:])) for c in self.coherence]
+            d["coherence_median"] = [float(np.nanmedian(c[1:])) for c in self.coherence]
+        return d
+
+    # ----------------------------------------------------------------- output
+    def plot(self, path: str | os.PathLike, *, title: str | None = None) -> Path:
+        """Write magnitude, phase and (if known) coherence against frequency as a PNG."""
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        from matplotlib.figure import Figure
+
+        rows = 3 if self.coherence is not None else 2
+        fig = Figure(figsize=(8, 2.4 * rows + 0.6))
+        axes = fig.subplots(rows, 1, sharex=True)
+        f = self.frequencies_hz
+        keep = f > 0
+        for i, name in enumerate(self.names):
+            h = self.values[i]
+            axes[0].semilogy(f[keep], np.abs(h[keep]), lw=1, label=name)
+            axes[1].plot(f[keep], np.degrees(np.angle(h[keep])), lw=1)
+            if self.coherence is not None:
+                axes[2].plot(f[keep], self.coherence[i][keep], lw=1)
+        axes[0].set_ylabel(f"|H| {self.units}".strip())
+        axes[0].legend(fontsize=8)
+        axes[1].set_ylabel("phase, deg")
+        axes[1].set_ylim(-180, 180)
+        if self.coherence is not None:
+            axes[2].set_ylabel("coherence")
+            axes[2].set_ylim(0, 1.05)
+        axes[-1].set_xlabel("frequency, Hz")
+        head = title or (
+            f"{Path(self.source).name}: {self.estimator} {self.form}, reference "
+            f"{self.reference.name}"
+            + (f", {self.window} window, {self.averages} averages" if self.averages else "")
+        )
+        axes[0].set_title(head, fontsize=9)
+        for ax in axes:
+            ax.grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        return save_figure(fig, path)
+
+    def write_uff(self, path: str | os.PathLike, *, binary: bool = False) -> Path:
+        """Write the FRFs as UFF 58 (function type 4), with the coherence as type 6."""
+        f = self.frequencies_hz
+        df = float(np.median(np.diff(f)))
+        if np.max(np.abs(np.diff(f) - df)) > 1e-6 * df:
+            raise InputError(f"{path}: UFF output needs a uniform frequency axis")
+        ref = self.reference
+        common = {
+            "abscissa_spec_data_type": 18,
+            "abscissa_axis_lab": "frequency",
+            "abscissa_axis_units_lab": "Hz",
+            "ref_ent_name": ref.name[:10] or "NONE",
+            "ref_node": int(ref.node or 0),
+            "ref_dir": int(ref.direction or 0),
+            "id3": f"{self.estimator} {self.window} {self.averages} averages".strip(),
+        }
+        sets = []
+        for i, ch in enumerate(self.responses):
+            d = _dataset(ch, float(f[0]), df, np.asarray(self.values[i], complex),
+                         FREQUENCY_RESPONSE, **common)  # fmt: skip
+            d.update(
+                orddenom_spec_data_type=SPEC_CODES.get(ref.quantity, 0),
+                orddenom_axis_lab=(ref.quantity or "NONE")[:20],
+                orddenom_axis_units_lab=(ref.units or "NONE")[:20],
+            )
+            sets.append(d)
+        if self.coherence is not None:
+            for i, ch in enumerate(self.responses):
+                d = _dataset(ch, float(f[0]), df, np.asarray(self.coherence[i], float), 6,
+                             **common)  # fmt: skip
+                d.update(ordinate_spec_data_type=1, ordinate_axis_lab="coherence",
+                         ordinate_axis_units_lab="-")  # fmt: skip
+                sets.append(d)
+        return write_uff_sets(path, sets, binary=binary)
+
+
+def save_figure(fig, path: str | os.PathLike) -> Path:
+    """Save a matplotlib figure as PNG completely or not at all."""
+    p = Path(path)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{p}: cannot create the folder: {exc.strerror}") from None
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", dpi=120)
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return p
+
+
+def _form(reference: Channel, responses: Sequence[Channel], form: str | None, src: str) -> str:
+    if form is not None:
+        if form not in FORMS.values():
+            raise InputError(f"{src}: form must be one of {', '.join(FORMS.values())}")
+        return form
+    qs = {r.quantity for r in responses}
+    if reference.quantity in ("force", "") and len(qs) == 1 and next(iter(qs)) in FORMS:
+        return FORMS[next(iter(qs))]
+    return ""
+
+
+def estimate_frf(
+    records: Records,
+    reference: str,
+    responses: Sequence[str] | None = None,
+    *,
+    estimator: str = "H1",
+    window: str = "hann",
+    segment_s: float | None = None,
+    overlap: float = 0.5,
+    form: str | None = None,
+) -> FRF:
+    """H1 and H2 FRFs and coherence of ``responses`` to ``reference`` with pyFRF.
+
+    Parameters
+    ----------
+    records : measured time histories (:func:`absorber_opt.analysis.records.read_records`)
+    reference : the excitation channel (usually a force, N)
+    responses : response channels; default every other channel
+    estimator : "H1" (default) or "H2": which one is :attr:`FRF.values`
+    window : pyFRF window of each segment: "hann" (default, random excitation), "none"
+        (periodic excitation whose period is the segment), "hamming", "blackman", ...
+    segment_s : segment length, s; default the record over :data:`DEFAULT_AVERAGES`/2 so
+        that 50 % overlap gives about that many averages. Resolution = 1 / segment_s (Hz).
+    overlap : fraction of a segment shared with the next, 0 <= overlap < 1
+    form : "receptance", "mobility" or "accelerance"; default from the response quantity
+        in the file (displacement, velocity, acceleration over force), else unknown ("")
+
+    Returns
+    -------
+    :class:`FRF`
+    """
+    pyFRF = require_lab("pyFRF")
+    src = records.source
+    ref = records.channel(reference)
+    names = list(responses) if responses else [c for c in records.columns if c != reference]
+    if not names:
+        raise InputError(f"{src}: no response channels besides the reference {reference!r}")
+    if reference in names:
+        raise InputError(f"{src}: channel {reference!r} is both reference and response")
+    chans = [records.channel(n) for n in names]
+    if estimator not in ESTIMATORS:
+        raise InputError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
+    if not 0 <= overlap < 1:
+        raise InputError(f"overlap must be in [0, 1), got {overlap:g}")
+    fs = records.sampling_rate_hz
+    n = len(records.series.time_s)
+    if segment_s is None:
+        nperseg = max(MIN_SEGMENT, int(2 * n / (DEFAULT_AVERAGES + 1)))
+    else:
+        if not (math.isfinite(segment_s) and segment_s > 0):
+            raise InputError(f"segment length must be > 0 s, got {segment_s!r}")
+        nperseg = int(round(segment_s * fs))
+    if not MIN_SEGMENT <= nperseg <= n:
+        raise InputError(
+            f"{src}: segment of {nperseg} samples must hold {MIN_SEGMENT} to {n} samples "
+            f"(the record: {n / fs:g} s at {fs:g} Hz)"
+        )
+    noverlap = int(round(overlap * nperseg))
+    exc = records.column(reference)[None, None, :]
+    resp = np.vstack([records.column(c) for c in names])[None, :, :]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            est = pyFRF.FRF(
+                sampling_freq=max(int(round(fs)), 1),
+                exc=exc, resp=resp, exc_type="f", resp_type="d", window=window,
+                nperseg=nperseg, noverlap=noverlap, fft_len=nperseg, frf_estimator=estimator,
+            )  # fmt: skip
+            h1 = est.get_H1()[:, 0, :]
+            h2 = est.get_H2()[:, 0, :]
+            coh = np.real(est.get_coherence())
+    except Exception as exc_:  # pyFRF raises bare Exceptions for bad options
+        raise InputError(f"{src}: pyFRF: {exc_}") from None
+    f = np.fft.rfftfreq(nperseg, 1.0 / fs)
+    step = nperseg - noverlap
+    averages = 1 + (n - nperseg) // step
+    return FRF(
+        frequencies_hz=f,
+        values=h1 if estimator == "H1" else h2,
+        responses=tuple(chans),
+        reference=ref,
+        form=_form(ref, chans, form, src),
+        coherence=coh,
+        estimator=estimator,
+        h1=h1,
+        h2=h2,
+        window=window,
+        overlap=noverlap / nperseg,
+        segment_s=nperseg / fs,
+        averages=int(averages),
+        source=src,
+    )

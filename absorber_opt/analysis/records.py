@@ -1,0 +1,521 @@
+"""Measured records: time histories and FRFs from UFF 58 files (pyuff) and CSV files.
+
+A test lab's data arrive as universal files, dataset 58 ("function at nodal DOF"): one
+dataset per channel, each with its function type (1 time response, 4 frequency response
+function), node and direction, abscissa spacing and axis labels. This module reads them
+through pyuff (ASCII and binary alike) into
+
+- :class:`Records`: uniformly sampled time histories, a :class:`~absorber_opt.signals.
+  TimeSeries` plus a :class:`Channel` per signal (name, quantity, units, node, direction);
+- :class:`~absorber_opt.analysis.frf_estimation.FRF`: measured FRFs of one reference.
+
+CSV records are read by :func:`absorber_opt.signals.read_csv` (no node, direction or
+units in a CSV: the channels carry only their names).
+
+Everything a file can get wrong is an :class:`~absorber_opt.errors.InputError` of one line
+naming the file and the channel: not a UFF file, no dataset 58, a dataset of another
+function type, a non-finite value, a non-uniform or non-increasing abscissa, channels of
+different lengths or sampling rates, too few samples.
+
+Units: values are returned in SI. A dataset 164 (units) in the file gives the factors
+"universal file units -> SI" (divide by them); without one the file is taken as SI, the
+usual case. Channel names are the dataset's response entity name (10 characters in the
+format; when it is the truncation of ID line 1, ID line 1 is the full name, which is how
+:func:`write_uff_records` stores longer names), else node and direction (``"12+z"``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from absorber_opt.errors import InputError
+from absorber_opt.signals import MIN_SAMPLES, TIME_JITTER, TimeSeries, read_csv
+
+LAB_EXTRA = "lab"
+#: UFF 58 function types read here.
+TIME_RESPONSE, FREQUENCY_RESPONSE = 1, 4
+FUNCTION_TYPES = {
+    0: "general", 1: "time response", 2: "auto spectrum", 3: "cross spectrum",
+    4: "frequency response function", 5: "transmissibility", 6: "coherence",
+    9: "power spectral density", 12: "spectrum", 22: "eigenvalue", 23: "eigenvector",
+}  # fmt: skip
+#: UFF specific data types -> quantity name, and the SI unit and (length, force) exponents
+#: of that quantity (time is SI in every UFF unit system).
+QUANTITIES = {
+    8: ("displacement", "m", 1, 0),
+    9: ("force", "N", 0, 1),
+    11: ("velocity", "m/s", 1, 0),
+    12: ("acceleration", "m/s^2", 1, 0),
+    13: ("force", "N", 0, 1),
+    15: ("pressure", "Pa", -2, 1),
+    2: ("stress", "Pa", -2, 1),
+    3: ("strain", "-", 0, 0),
+}
+SPEC_CODES = {"displacement": 8, "velocity": 11, "acceleration": 12, "force": 13,
+              "pressure": 15, "strain": 3}  # fmt: skip
+DIRECTIONS = {0: "", 1: "+x", 2: "+y", 3: "+z", 4: "+rx", 5: "+ry", 6: "+rz",
+              -1: "-x", -2: "-y", -3: "-z", -4: "-rx", -5: "-ry", -6: "-rz"}  # fmt: skip
+#: FRF form from the response quantity (the reference being a force).
+FORMS = {"displacement": "receptance", "velocity": "mobility", "acceleration": "accelerance"}
+#: Fewest frequency lines accepted in a measured FRF.
+MIN_LINES = 3
+NAME_FIELD = 10  # characters of the entity-name fields of record 6
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One measured channel: its name and what the file says about it.
+
+    quantity : "displacement", "velocity", "acceleration", "force", ... or "" (unknown)
+    units : SI unit of the values ("m/s^2"), or the file's label for other quantities
+    node, direction : UFF node number and direction code (0 scalar, 1..3 = +x..+z
+        translations, 4..6 rotations, negative for the minus sense); None from a CSV
+    """
+
+    name: str
+    quantity: str = ""
+    units: str = ""
+    node: int | None = None
+    direction: int | None = None
+
+    @property
+    def location(self) -> str:
+        """``"12+z"`` (node and direction), or ``""`` without a node."""
+        if self.node is None:
+            return ""
+        return f"{self.node}{DIRECTIONS.get(self.direction or 0, f'dir{self.direction}')}"
+
+    def same_point(self, other: Channel) -> bool:
+        """Same node and direction (a driving point), both known."""
+        return self.node is not None and (self.node, self.direction) == (
+            other.node,
+            other.direction,
+        )
+
+    def as_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "quantity": self.quantity,
+            "units": self.units,
+            "node": self.node,
+            "direction": self.direction,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Records:
+    """Measured time histories: a :class:`TimeSeries` and one :class:`Channel` per signal."""
+
+    series: TimeSeries
+    channels: dict[str, Channel]
+
+    @property
+    def source(self) -> str:
+        return self.series.source
+
+    @property
+    def sampling_rate_hz(self) -> float:
+        return self.series.sampling_rate_hz
+
+    @property
+    def columns(self) -> list[str]:
+        return self.series.columns
+
+    def column(self, name: str) -> np.ndarray:
+        """One signal (SI); an :class:`InputError` naming the file if it is absent."""
+        return self.series.column(name)
+
+    def channel(self, name: str) -> Channel:
+        self.series.column(name)  # the error names the file and the channels
+        return self.channels[name]
+
+
+# --------------------------------------------------------------------------- pyuff access
+def require_lab(package: str = "pyuff"):
+    """Import an optional dependency of the ``lab`` extra, or one line saying what to do."""
+    import importlib
+
+    try:
+        return importlib.import_module(package)
+    except ImportError:
+        raise InputError(
+            f"{package} is not installed: install the lab extra, "
+            f"pip install 'absorber_opt[{LAB_EXTRA}]'"
+        ) from None
+
+
+def is_uff(path: str | os.PathLike) -> bool:
+    """Whether a file looks like a universal file (its first non-blank line is ``-1``)."""
+    try:
+        with open(path, "rb") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if line:
+                    return line == b"-1"
+    except OSError:
+        return False
+    return False
+
+
+def _read_uff(path: Path) -> tuple[list[dict], float, float]:
+    """All datasets 58 of a file, and the length and force factors "file units -> SI"."""
+    src = str(path)
+    if not path.is_file():
+        raise InputError(f"{src}: file not found")
+    pyuff = require_lab("pyuff")
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # pyuff prints warnings
+            uff = pyuff.UFF(src)
+            types = [int(t) for t in uff.get_set_types()]
+    except Exception as exc:  # pyuff raises bare Exceptions
+        raise InputError(f"{src}: not a universal file readable by pyuff: {exc}") from None
+    if not types:
+        raise InputError(f"{src}: no datasets found (not a universal file?)")
+    if 58 not in types:
+        kinds = ", ".join(str(t) for t in dict.fromkeys(types))
+        raise InputError(
+            f"{src}: wrong dataset type: the file holds datasets {kinds}; records need "
+            "dataset 58 (function at nodal DOF)"
+        )
+    length = force = 1.0
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            if 164 in types:
+                units = uff.read_sets(types.index(164))
+                length, force = float(units["length"]), float(units["force"])
+            idx = [i for i, t in enumerate(types) if t == 58]
+            sets = uff.read_sets(idx)
+    except Exception as exc:
+        raise InputError(f"{src}: pyuff cannot read a dataset 58: {exc}") from None
+    if isinstance(sets, dict):
+        sets = [sets]
+    if not (length > 0 and force > 0 and math.isfinite(length * force)):
+        raise InputError(f"{src}: dataset 164: unit factors must be > 0, got {length}, {force}")
+    return sets, length, force
+
+
+def _label(text) -> str:
+    s = str(text or "").strip()
+    return "" if s.upper() == "NONE" else s
+
+
+def _axis(d: dict, prefix: str) -> tuple[str, str, int, int, int]:
+    """Quantity, units label, spec code and the (length, force) exponents of an axis."""
+    code = int(d.get(f"{prefix}_spec_data_type", 0) or 0)
+    label = _label(d.get(f"{prefix}_axis_units_lab"))
+    if code in QUANTITIES:
+        q, si, le, fe = QUANTITIES[code]
+        return q, si, code, le, fe
+    le = int(d.get(f"{prefix}_len_unit_exp", 0) or 0)
+    fe = int(d.get(f"{prefix}_force_unit_exp", 0) or 0)
+    q = _label(d.get(f"{prefix}_axis_lab")).lower()
+    return q, label, code, le, fe
+
+
+def _names(sets: list[dict], entity: str, node: str, direction: str) -> list[str]:
+    """Channel names: entity names (or ID line 1 when they are its truncation), unique."""
+    names = []
+    for d in sets:
+        ent = _label(d.get(entity))
+        full = _label(d.get("id1")) if entity == "rsp_ent_name" else ""
+        if ent and len(ent) == NAME_FIELD and full.startswith(ent):
+            ent = full
+        names.append(ent)
+    if all(names) and len(set(names)) == len(names):
+        return names
+    locs = [f"{int(d.get(node, 0))}{DIRECTIONS.get(int(d.get(direction, 0)), '')}" for d in sets]
+    if len(set(locs)) == len(locs):
+        return locs
+    return [f"ch{i + 1}" for i in range(len(sets))]
+
+
+def _check_function_type(src: str, sets: list[dict], names: list[str], want: int) -> None:
+    for d, name in zip(sets, names, strict=True):
+        ft = int(d.get("func_type", 0))
+        if ft != want:
+            raise InputError(
+                f"{src}: channel {name!r}: wrong dataset type: dataset 58 of function type "
+                f"{ft} ({FUNCTION_TYPES.get(ft, 'other')}); expected {want} "
+                f"({FUNCTION_TYPES[want]})"
+            )
+
+
+def _abscissa(src: str, d: dict, name: str, what: str) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(d.get("x", []), dtype=float).ravel()
+    y = np.asarray(d.get("data", []))
+    y = y.ravel() if y.ndim else y.reshape(1)
+    need = MIN_SAMPLES if what == "time" else MIN_LINES
+    if y.size < need:
+        unit = "samples" if what == "time" else "frequency lines"
+        raise InputError(f"{src}: channel {name!r}: only {y.size} {unit}; at least {need} needed")
+    if x.size != y.size:
+        raise InputError(f"{src}: channel {name!r}: {x.size} abscissa values for {y.size} data")
+    for arr, kind in ((x, what), (y, "value")):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            j = int(bad[0])
+            raise InputError(
+                f"{src}: channel {name!r}: {kind} {j + 1} is not finite ({arr[j]}) "
+                f"({bad.size} non-finite in all)"
+            )
+    dx = np.diff(x)
+    if np.any(dx <= 0):
+        j = int(np.flatnonzero(dx <= 0)[0])
+        raise InputError(
+            f"{src}: channel {name!r}: {what} not increasing at sample {j + 2} "
+            f"({x[j]:g} then {x[j + 1]:g})"
+        )
+    return x, y
+
+
+def _check_uniform(src: str, x: np.ndarray, name: str, what: str) -> float:
+    dx = np.diff(x)
+    step = float(np.median(dx))
+    dev = np.abs(dx - step)
+    j = int(np.argmax(dev))
+    if dev[j] > TIME_JITTER * step:
+        raise InputError(
+            f"{src}: channel {name!r}: {what} not uniformly sampled at sample {j + 2} "
+            f"(step {dx[j]:g}, median step {step:g})"
+        )
+    return (len(x) - 1) / float(x[-1] - x[0])
+
+
+def _channel(d: dict, name: str, prefix: str, length: float, force: float, role: str):
+    """Channel and SI factor of the ordinate (numerator) or denominator of a dataset."""
+    q, units, _, le, fe = _axis(d, prefix)
+    factor = length**le * force**fe
+    node = int(d.get(f"{role}_node", 0) or 0)
+    direction = int(d.get(f"{role}_dir", 0) or 0)
+    if factor != 1.0 and q not in {v[0] for v in QUANTITIES.values()}:
+        units = f"SI ({units or 'unitless'} converted)"
+    return Channel(name, q, units, node, direction), factor
+
+
+# --------------------------------------------------------------------------- time records
+def read_uff_records(
+    path: str | os.PathLike,
+    columns: Sequence[str] | None = None,
+    *,
+    sampling_rate_hz: float | None = None,
+) -> Records:
+    """Time histories from a UFF file: every dataset 58 of function type 1 (ASCII or binary).
+
+    Parameters
+    ----------
+    path : the universal file
+    columns : channel names needed (others are ignored); None keeps all
+    sampling_rate_hz : if given, the file's rate must agree with it (Hz)
+
+    Raises
+    ------
+    InputError
+        One line naming the file (and channel): see the module docstring.
+    """
+    p = Path(path)
+    src = str(p)
+    sets, length, force = _read_uff(p)
+    names = _names(sets, "rsp_ent_name", "rsp_node", "rsp_dir")
+    _check_function_type(src, sets, names, TIME_RESPONSE)
+    if columns is not None:
+        for c in columns:
+            if c not in names:
+                raise InputError(f"{src}: channel {c!r} missing (channels: {', '.join(names)})")
+    keep = list(columns) if columns is not None else names
+    signals, channels = {}, {}
+    t0 = fs0 = n0 = None
+    for d, name in zip(sets, names, strict=True):
+        x, y = _abscissa(src, d, name, "time")
+        if np.iscomplexobj(y):
+            raise InputError(f"{src}: channel {name!r}: complex values in a time response")
+        fs = _check_uniform(src, x, name, "time")
+        if n0 is None:
+            t0, fs0, n0, first = x, fs, x.size, name
+        elif x.size != n0:
+            raise InputError(
+                f"{src}: channel {name!r} has {x.size} samples, channel {first!r} has {n0}: "
+                "channels of one record must have equal lengths"
+            )
+        elif abs(fs - fs0) > TIME_JITTER * fs0 or abs(x[0] - t0[0]) > 0.5 / fs0:
+            raise InputError(
+                f"{src}: channel {name!r}: sampled at {fs:g} Hz from {x[0]:g} s, channel "
+                f"{first!r} at {fs0:g} Hz from {t0[0]:g} s: channels must share one time axis"
+            )
+        if name in keep:
+            ch, factor = _channel(d, name, "ordinate", length, force, "rsp")
+            signals[name] = np.asarray(y, dtype=float) / factor
+            channels[name] = ch
+    if sampling_rate_hz is not None and abs(fs0 - sampling_rate_hz) > TIME_JITTER * fs0:
+        raise InputError(
+            f"{src}: sampling rate {fs0:g} Hz from the file disagrees with the "
+            f"{sampling_rate_hz:g} Hz given"
+        )
+    series = TimeSeries(t0, float(fs0), {c: signals[c] for c in keep}, src)
+    return Records(series, {c: channels[c] for c in keep})
+
+
+def read_records(
+    path: str | os.PathLike,
+    columns: Sequence[str] | None = None,
+    *,
+    sampling_rate_hz: float | None = None,
+) -> Records:
+    """Time histories from a UFF file (:func:`read_uff_records`) or a CSV file
+    (:func:`absorber_opt.signals.read_csv`), told apart by content, not by suffix."""
+    if is_uff(path):
+        return read_uff_records(path, columns, sampling_rate_hz=sampling_rate_hz)
+    series = read_csv(path, columns, sampling_rate_hz=sampling_rate_hz)
+    return Records(series, {c: Channel(c) for c in series.columns})
+
+
+# --------------------------------------------------------------------------- FRFs
+def read_uff_frf(path: str | os.PathLike):
+    """Measured FRFs from a UFF file: every dataset 58 of function type 4, one reference.
+
+    Returns an :class:`~absorber_opt.analysis.frf_estimation.FRF` whose form (receptance,
+    mobility, accelerance) follows the response quantity over an excitation force.
+    Datasets of function type 6 (coherence) of the same responses are attached as the
+    coherence.
+    """
+    from absorber_opt.analysis.frf_estimation import FRF
+
+    p = Path(path)
+    src = str(p)
+    sets, length, force = _read_uff(p)
+    coh_sets = [d for d in sets if int(d.get("func_type", 0)) == 6]
+    sets = [d for d in sets if int(d.get("func_type", 0)) != 6]
+    if not sets:
+        raise InputError(f"{src}: wrong dataset type: only coherence datasets, no FRF")
+    names = _names(sets, "rsp_ent_name", "rsp_node", "rsp_dir")
+    _check_function_type(src, sets, names, FREQUENCY_RESPONSE)
+    f0, values, responses, reference = None, [], [], None
+    for d, name in zip(sets, names, strict=True):
+        f, h = _abscissa(src, d, name, "frequency")
+        if f0 is None:
+            f0, first = f, name
+        elif f.size != f0.size or not np.allclose(f, f0, rtol=1e-6, atol=0):
+            raise InputError(
+                f"{src}: channel {name!r}: {f.size} frequency lines from {f[0]:g} Hz, channel "
+                f"{first!r} {f0.size} from {f0[0]:g} Hz: FRFs must share one frequency axis"
+            )
+        resp, num = _channel(d, name, "ordinate", length, force, "rsp")
+        ref_name = _label(d.get("ref_ent_name")) or "reference"
+        ref, den = _channel(d, ref_name, "orddenom", length, force, "ref")
+        if reference is None:
+            reference = ref
+        elif (ref.node, ref.direction) != (reference.node, reference.direction):
+            raise InputError(
+                f"{src}: channel {name!r}: reference {ref.location or ref.name}, channel "
+                f"{first!r} has {reference.location or reference.name}: one reference only"
+            )
+        values.append(np.asarray(h, dtype=complex) / (num / den))
+        responses.append(resp)
+    form = FORMS.get(responses[0].quantity, "") if reference.quantity == "force" else ""
+    if any(r.quantity != responses[0].quantity for r in responses):
+        form = ""
+    coherence = None
+    if coh_sets:
+        by_loc = {(int(d["rsp_node"]), int(d["rsp_dir"])): d for d in coh_sets}
+        rows = [by_loc.get((r.node, r.direction)) for r in responses]
+        if all(r is not None and np.size(r["data"]) == f0.size for r in rows):
+            coherence = np.vstack([np.real(np.asarray(r["data"])) for r in rows])
+    return FRF(
+        frequencies_hz=f0,
+        values=np.vstack(values),
+        responses=tuple(responses),
+        reference=reference,
+        form=form,
+        coherence=coherence,
+        estimator="measured",
+        source=src,
+    )
+
+
+# --------------------------------------------------------------------------- writing
+def _dataset(
+    channel: Channel, x0: float, dx: float, data: np.ndarray, func_type: int, **extra
+) -> dict:
+    name = channel.name
+    code = SPEC_CODES.get(channel.quantity, 1 if channel.quantity else 0)
+    d = {
+        "type": 58,
+        "func_type": func_type,
+        "id1": name[:80],
+        "id2": "written by absorber_opt",
+        "rsp_ent_name": name[:NAME_FIELD],
+        "rsp_node": int(channel.node or 0),
+        "rsp_dir": int(channel.direction or 0),
+        "ref_ent_name": "NONE",
+        "ref_node": 0,
+        "ref_dir": 0,
+        "abscissa_spacing": 1,
+        "abscissa_min": float(x0),
+        "abscissa_inc": float(dx),
+        "ordinate_spec_data_type": code,
+        "ordinate_axis_lab": (channel.quantity or "NONE")[:20],
+        "ordinate_axis_units_lab": (channel.units or "NONE")[:20],
+        "orddenom_spec_data_type": 0,
+        "data": data,
+        "x": x0 + dx * np.arange(len(data)),
+    }
+    d.update(extra)
+    return d
+
+
+def write_uff_sets(
+    path: str | os.PathLike, sets: list[dict], *, binary: bool = False, double: bool = True
+) -> Path:
+    """Write datasets with pyuff, completely or not at all (temporary file, then rename).
+
+    ``double=False`` writes ASCII in single precision (6 significant digits, 2/3 the size);
+    binary data are always double precision.
+    """
+    pyuff = require_lab("pyuff")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        os.unlink(tmp)  # pyuff opens the file itself
+        for d in sets:
+            d["binary"] = int(binary)
+            if not double and not binary:  # pyuff writes binary data in double precision
+                d["ord_data_type"] = 5 if np.iscomplexobj(d["data"]) else 2
+        double = double or binary
+        with contextlib.redirect_stdout(io.StringIO()):
+            # "add" to a new file: pyuff's "overwrite" truncates a binary set's own header
+            pyuff.UFF(tmp).write_sets(sets, mode="add", force_double=double)
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return p
+
+
+def write_uff_records(
+    path: str | os.PathLike, records: Records, *, binary: bool = False, double: bool = True
+) -> Path:
+    """Write time histories as UFF 58 datasets of function type 1 (one per channel)."""
+    ts = records.series
+    dt = 1.0 / ts.sampling_rate_hz
+    sets = []
+    for name in ts.columns:
+        ch = records.channels.get(name, Channel(name))
+        sets.append(
+            _dataset(
+                ch, float(ts.time_s[0]), dt, np.asarray(ts.column(name), dtype=float),
+                TIME_RESPONSE, abscissa_spec_data_type=17, abscissa_axis_lab="time",
+                abscissa_axis_units_lab="s",
+            )
+        )  # fmt: skip
+    return write_uff_sets(path, sets, binary=binary, double=double)

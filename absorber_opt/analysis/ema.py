@@ -166,7 +166,7 @@ def _band(frf: FRF, band_hz: Sequence[float] | None) -> tuple[float, float]:
 
 def _mode_indicator(frf: FRF) -> np.ndarray:
     """Sum over the responses of |H| normalised per response (peaks of every point count)."""
-    mag = np.abs(frf.values)
+    mag = np.nan_to_num(np.abs(frf.values))
     scale = np.max(mag, axis=1, keepdims=True)
     scale[scale == 0] = 1.0
     return np.sum(mag / scale, axis=0)
@@ -318,14 +318,20 @@ def identify_lscf(
 
 
 def _chart(model, band: tuple[float, float]) -> Stabilisation:
-    """The chart's data from sdypy-EMA's model after pole selection."""
+    """The chart's data from sdypy-EMA's model after pole selection.
+
+    sdypy-EMA's stability matrix holds in its column ``c`` the poles of order index
+    ``c + 1`` that agree with those of order index ``c`` (its last column is a leftover
+    of the first order), so column ``c`` is drawn at order index ``c + 1``.
+    """
     poles, stable = [], []
+    n = len(model.pole_freq)
     for j, fr in enumerate(model.pole_freq):
         fr = np.asarray(fr, dtype=float)
         poles.append(fr[(fr >= band[0]) & (fr <= band[1])])
-        st = np.asarray(model.f_stable[:, j], dtype=float)
+        st = np.asarray(model.f_stable[:, j - 1], dtype=float) if 0 < j < n else np.array([])
         stable.append(st[(st >= band[0]) & (st <= band[1])])
-    orders = 2 * (np.arange(len(poles)) + 1)  # LSCF orders 2, 4, ..., 2 max_order
+    orders = 2 * (np.arange(n) + 1)  # LSCF orders 2, 4, ..., 2 max_order
     return Stabilisation(
         orders, tuple(poles), tuple(stable), np.asarray(model.pole_ind)[:, 0], band
     )

@@ -132,10 +132,15 @@ class Records:
 
     def column(self, name: str) -> np.ndarray:
         """One signal (SI); an :class:`InputError` naming the file if it is absent."""
+        self.channel(name)
         return self.series.column(name)
 
     def channel(self, name: str) -> Channel:
-        self.series.column(name)  # the error names the file and the channels
+        """One channel's description; an :class:`InputError` naming the file if absent."""
+        if name not in self.channels:
+            raise InputError(
+                f"{self.source}: channel {name!r} missing (channels: {', '.join(self.columns)})"
+            )
         return self.channels[name]
 
 
@@ -377,6 +382,17 @@ def read_records(
     return Records(series, {c: Channel(c) for c in series.columns})
 
 
+def uff_function_types(path: str | os.PathLike) -> list[int]:
+    """Function types of the datasets 58 of a UFF file (1 time response, 4 FRF, ...)."""
+    sets, _, _ = _read_uff(Path(path))
+    return [int(d.get("func_type", 0)) for d in sets]
+
+
+def holds_frfs(path: str | os.PathLike) -> bool:
+    """Whether a file is a UFF file of FRFs (dataset 58, function type 4)."""
+    return is_uff(path) and FREQUENCY_RESPONSE in uff_function_types(path)
+
+
 # --------------------------------------------------------------------------- FRFs
 def read_uff_frf(path: str | os.PathLike):
     """Measured FRFs from a UFF file: every dataset 58 of function type 4, one reference.
@@ -519,3 +535,48 @@ def write_uff_records(
             )
         )  # fmt: skip
     return write_uff_sets(path, sets, binary=binary, double=double)
+
+
+# --------------------------------------------------------------------------- model modes
+def read_uff_modes(
+    path: str | os.PathLike, points: Sequence[Channel]
+) -> tuple[np.ndarray, np.ndarray]:
+    """A model's mode shapes (UFF 55, e.g. an FE program's export) at measured points.
+
+    Each point's node and direction (+-1..3: translation x, y, z) picks the shape's
+    entry, with the direction's sign. Returns ``(frequencies_hz (n_modes,), shapes
+    (n_points, n_modes))`` for :func:`absorber_opt.analysis.ema.comparison_table`.
+    """
+    p = Path(path)
+    src = str(p)
+    if not p.is_file():
+        raise InputError(f"{src}: file not found")
+    pyuff = require_lab("pyuff")
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            uff = pyuff.UFF(src)
+            types = [int(t) for t in uff.get_set_types()]
+            idx = [i for i, t in enumerate(types) if t == 55]
+            sets = uff.read_sets(idx) if idx else []
+    except Exception as exc:
+        raise InputError(f"{src}: not a universal file readable by pyuff: {exc}") from None
+    if not idx:
+        kinds = ", ".join(str(t) for t in dict.fromkeys(types)) or "none"
+        raise InputError(f"{src}: wrong dataset type: datasets {kinds}; mode shapes need 55")
+    sets = [sets] if isinstance(sets, dict) else sets
+    freqs, cols = [], []
+    for k, d in enumerate(sets):
+        nodes = [int(n) for n in np.atleast_1d(d["node_nums"])]
+        col = []
+        for ch in points:
+            axis = abs(int(ch.direction or 0))
+            if ch.node not in nodes or axis not in (1, 2, 3):
+                raise InputError(
+                    f"{src}: mode {k + 1}: no translation at point {ch.name!r} "
+                    f"(node {ch.node}, direction {ch.direction})"
+                )
+            value = float(np.real(np.atleast_1d(d[f"r{axis}"])[nodes.index(ch.node)]))
+            col.append(math.copysign(1.0, ch.direction) * value)
+        freqs.append(float(np.real(d.get("freq", np.nan))))
+        cols.append(col)
+    return np.array(freqs), np.array(cols).T

@@ -7,18 +7,22 @@ import argparse
 from absorber_opt.cli import print_json
 from absorber_opt.errors import InputError
 
+QUANTITIES = ("displacement", "velocity", "acceleration")
+
 #: Misfit probability below which the text output warns that the model is rejected.
 MODEL_REJECT_P = 1e-3
 
 HELP = """\
-Estimate the hub force amplitudes at rotor orders (default 1/rev and 2/rev) from a CSV
-record of the absorber-mass responses, through the transfer functions hub force ->
+Estimate the hub force amplitudes at rotor orders (default 1/rev and 2/rev) from a record
+of the absorber-mass responses, through the transfer functions hub force ->
 absorber response of the FE tail boom with the absorbers attached at the hub (complex
 least squares over all absorbers and orders; uncertainty from the residual).
 
 The CSV has a header row, a time column time_s (s, uniform) and one column per absorber
 (default absorber1,absorber2, in the order of the design's absorbers), displacements in m
-(or velocities m/s, accelerations m/s^2 with --quantity). The design is a JSON file with
+(or velocities m/s, accelerations m/s^2 with --quantity). A UFF file of dataset 58 time
+responses (ASCII or binary; lab extra) may stand in for the CSV: channel names, sampling
+rate and the quantity measured are then the file's. The design is a JSON file with
 an "absorbers" list: the design.json of `absorber-opt design STUDY --export DIR`, or the
 output of `absorber-opt design STUDY --json` (its "best" solution is used); default: the
 reference design of the shipped tail_boom_absorbers study.
@@ -40,6 +44,19 @@ def _orders(text: str) -> list[float]:
         raise InputError(f"--orders: expected numbers like 1,2, got {text!r}") from None
 
 
+def _quantity(records, columns, given: str | None) -> str:
+    """What the columns measure: as given, else the file's (UFF), else displacement."""
+    known = {records.channels[c].quantity for c in columns} - {""}
+    if len(known) > 1:
+        raise InputError(f"{records.source}: columns measure different quantities: {known}")
+    file_q = known.pop() if known else None
+    if file_q is not None and file_q not in QUANTITIES:
+        raise InputError(f"{records.source}: columns measure {file_q}, not a motion")
+    if given is not None and file_q is not None and given != file_q:
+        raise InputError(f"{records.source}: --quantity {given}, but the file says {file_q}")
+    return given or file_q or "displacement"
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "estimate-force",
@@ -47,7 +64,7 @@ def register(subparsers) -> None:
         description=HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("csv", metavar="CSV", help="record of the absorber responses")
+    p.add_argument("csv", metavar="RECORD", help="record of the absorber responses (CSV/UFF)")
     p.add_argument("--rpm", type=float, required=True, help="tail rotor speed, rev/min")
     p.add_argument("--design", help="JSON with an 'absorbers' list (default: thesis design)")
     p.add_argument("--model", default="tail_boom", help="tail-boom model (default tail_boom)")
@@ -55,9 +72,8 @@ def register(subparsers) -> None:
     p.add_argument("--columns", help="absorber columns, comma separated (absorber1,...)")
     p.add_argument(
         "--quantity",
-        choices=["displacement", "velocity", "acceleration"],
-        default="displacement",
-        help="what the columns measure (m, m/s, m/s^2)",
+        choices=list(QUANTITIES),
+        help="what the columns measure (m, m/s, m/s^2); default the UFF file's, else m",
     )
     p.add_argument("--sampling-rate", type=float, help="Hz, for a CSV without time_s")
     p.add_argument("--json", action="store_true", help="print the estimate as JSON")
@@ -65,13 +81,13 @@ def register(subparsers) -> None:
 
 
 def handler(args) -> int:
+    from absorber_opt.analysis.records import read_records
     from absorber_opt.monitoring.force_estimation import (
         default_design,
         estimate_from_record,
         load_design,
         model_transfer_fn,
     )
-    from absorber_opt.monitoring.signals import read_csv
 
     absorbers = load_design(args.design) if args.design else default_design()
     if args.columns:
@@ -83,7 +99,9 @@ def handler(args) -> int:
             f"--columns: {len(columns)} columns for {len(absorbers)} absorbers in the design"
         )
     orders = _orders(args.orders)
-    series = read_csv(args.csv, columns, sampling_rate_hz=args.sampling_rate)
+    records = read_records(args.csv, columns, sampling_rate_hz=args.sampling_rate)
+    series = records.series
+    args.quantity = _quantity(records, columns, args.quantity)
     fn = model_transfer_fn(args.model, absorbers, args.quantity)
     est = estimate_from_record(
         series, args.rpm, fn, orders=orders, columns=columns, quantity=args.quantity

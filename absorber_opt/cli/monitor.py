@@ -11,11 +11,13 @@ EXIT_EXCEEDANCE = 3
 
 HELP = """\
 Extract the rotor-order amplitudes (1/rev, b/rev, 2b/rev and every order with a limit) of
-one signal of a CSV record and compare them with the limits of a flight regime; report
+one signal of a record and compare them with the limits of a flight regime; report
 each exceedance with the possible causes and actions of the thesis's Table 5.1-1.
 
-The CSV has a header row, a time column time_s (s, uniform) and signal columns (or give
---sampling-rate). Limits file format: see absorber_opt.monitoring.limits (default: the shipped
+The record is a CSV file with a header row, a time column time_s (s, uniform) and signal
+columns (or give --sampling-rate), or a UFF file of dataset 58 time responses (ASCII or
+binary; channel names, sampling rate and units from the file; needs the lab extra).
+Limits file format: see absorber_opt.monitoring.limits (default: the shipped
 studies/monitor_limits.toml).
 
 Exit code: 0 when the record was checked, WITH OR WITHOUT exceedances (the report says
@@ -40,7 +42,9 @@ def register(subparsers) -> None:
         description=HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("csv", metavar="CSV", help="vibration record (time_s + signal columns)")
+    p.add_argument(
+        "csv", metavar="RECORD", help="vibration record: CSV (time_s + columns) or UFF 58"
+    )
     p.add_argument("--rpm", type=float, required=True, help="tail rotor speed, rev/min")
     p.add_argument("--limits", default="monitor_limits", help="limits TOML (default: shipped)")
     p.add_argument("--regime", help="flight regime in the limits file (e.g. hover)")
@@ -56,15 +60,17 @@ def register(subparsers) -> None:
 
 
 def handler(args) -> int:
+    from absorber_opt.analysis.records import read_records
     from absorber_opt.io.files import resolve
     from absorber_opt.monitoring.limits import load_limits, monitor
-    from absorber_opt.monitoring.signals import read_csv
 
     if args.blades is not None and args.blades < 1:
         raise InputError(f"--blades: must be >= 1, got {args.blades}")
     config = load_limits(resolve(args.limits, "studies"))
     column = args.signal or config.signal
-    series = read_csv(args.csv, [column] if column else None, sampling_rate_hz=args.sampling_rate)
+    series = read_records(
+        args.csv, [column] if column else None, sampling_rate_hz=args.sampling_rate
+    ).series
     report = monitor(
         series, args.rpm, config, args.regime, signal=column, blades=args.blades,
         window_s=args.window,

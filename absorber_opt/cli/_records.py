@@ -1,0 +1,72 @@
+"""Arguments shared by the commands that read measured records (identify, frf-estimate)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from absorber_opt.errors import InputError
+
+
+def add_estimation_arguments(p: argparse.ArgumentParser, *, required: bool = False) -> None:
+    """``--input/--output/--estimator/--window/--segment/--overlap/--form``."""
+    p.add_argument(
+        "--input", required=required, metavar="CH",
+        help="excitation (reference) channel of time records, e.g. force",
+    )  # fmt: skip
+    p.add_argument(
+        "--output", action="append", metavar="CH",
+        help="response channel(s), repeatable or comma separated (default: all others)",
+    )  # fmt: skip
+    p.add_argument("--estimator", choices=["H1", "H2"], default="H1", help="FRF estimator (H1)")
+    p.add_argument(
+        "--window", default="hann",
+        help="segment window: hann (default), none (periodic excitation), hamming, ...",
+    )  # fmt: skip
+    p.add_argument("--segment", type=float, metavar="S", help="segment length, s")
+    p.add_argument("--overlap", type=float, default=0.5, help="segment overlap, 0-1 (0.5)")
+    p.add_argument(
+        "--form", choices=["receptance", "mobility", "accelerance"],
+        help="FRF form if the file does not say (displacement/velocity/acceleration per N)",
+    )  # fmt: skip
+
+
+def outputs(args: argparse.Namespace) -> list[str] | None:
+    if not args.output:
+        return None
+    return [c.strip() for item in args.output for c in item.split(",") if c.strip()]
+
+
+def load_frf(args: argparse.Namespace):
+    """FRFs from ``args.records``: a UFF file of FRFs as measured, else time records
+    (UFF 58 or CSV) turned into FRFs by pyFRF with the estimation arguments."""
+    from dataclasses import replace
+
+    from absorber_opt.analysis.frf_estimation import estimate_frf
+    from absorber_opt.analysis.records import holds_frfs, read_records, read_uff_frf
+
+    if args.overlap is not None and not (math.isfinite(args.overlap) and 0 <= args.overlap < 1):
+        raise InputError(f"--overlap: must be in [0, 1), got {args.overlap:g}")
+    if holds_frfs(args.records):
+        frf = read_uff_frf(args.records)
+        if args.output:
+            idx = [frf.index(c) for c in outputs(args)]
+            frf = replace(
+                frf,
+                values=frf.values[idx],
+                responses=tuple(frf.responses[i] for i in idx),
+                coherence=None if frf.coherence is None else frf.coherence[idx],
+            )
+        if args.form and not frf.form:
+            frf = replace(frf, form=args.form)
+        return frf
+    if not args.input:
+        raise InputError(
+            f"{args.records}: time records: name the excitation channel with --input "
+            "to estimate FRFs"
+        )
+    records = read_records(args.records)
+    return estimate_frf(
+        records, args.input, outputs(args), estimator=args.estimator, window=args.window,
+        segment_s=args.segment, overlap=args.overlap, form=args.form,
+    )  # fmt: skip

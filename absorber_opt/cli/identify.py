@@ -1,0 +1,166 @@
+"""``absorber-opt identify RECORDS``: modes from measured FRFs (LSCF/LSFD or half-power)."""
+
+from __future__ import annotations
+
+import argparse
+
+from absorber_opt.cli import print_json
+from absorber_opt.cli._records import add_estimation_arguments
+from absorber_opt.errors import InputError, SolveError
+
+HELP = """\
+Identify natural frequencies, damping ratios and mode shapes from measured FRFs: a UFF 58
+file of FRFs (function type 4, one reference), or time records (UFF 58 time responses or
+CSV) from which FRFs are first estimated with pyFRF (--input names the excitation).
+
+--method lscf (default): sdypy-EMA's LSCF poles, picked on a stabilisation chart near the
+FRF's peaks, then LSFD residues; shapes are mass-normalised when the driving point (a
+response at the reference's node and direction) is measured. --method half-power: the
+thesis's 3 dB damping at the driving point's peaks, shapes from the receptances'
+imaginary parts, and the Rayleigh fit. --compare runs both and prints one table;
+--model-modes MODES.uff adds the MAC against a model's shapes (UFF 55 at the same nodes).
+
+--design STUDY designs the study's absorbers on the host identified at the driving point
+(mode --host-mode, default 1: m = 1/phi_p^2, k = omega^2 m, c = 2 zeta omega m) and on the
+study's own host, side by side.
+
+JSON (--json): {"source", "frf": {...}, "method", "band_hz", "points", "driving_point",
+ "modes": [{"mode", "frequency_hz", "damping_ratio", "shape": {point: value} (where there
+ is one), "shape_normalisation", "modal_mass_kg" (LSCF with a driving point)}],
+ "options", "rayleigh" (half-power), "comparison": [rows] and "other_method" (--compare),
+ "host" and "designs": {"measured", "model"} (--design), "plot"}.
+Exit code 0; 1 if the identification or a design solve fails; 2 for bad input.
+Needs the lab extra: pip install 'absorber_opt[lab]'.
+"""
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "identify",
+        help="modal identification of measured FRFs (LSCF/LSFD or half-power)",
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("records", metavar="RECORDS", help="UFF 58 FRFs, or UFF 58/CSV time records")
+    p.add_argument("--method", choices=["lscf", "half-power"], default="lscf")
+    p.add_argument("--compare", action="store_true", help="also the other method, one table")
+    p.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"), help="band, Hz")
+    p.add_argument("--modes", type=int, metavar="N", help="the N most prominent peaks")
+    p.add_argument("--peaks", type=float, nargs="+", metavar="F", help="approximate modes, Hz")
+    p.add_argument("--max-order", type=int, default=30, help="highest LSCF model order (30)")
+    p.add_argument("--f-window", type=float, metavar="HZ", help="LSCF pole-picking window")
+    p.add_argument("--model-modes", metavar="MODES.uff", help="model shapes (UFF 55) for MAC")
+    p.add_argument("--design", metavar="STUDY", help="design on the identified host too")
+    p.add_argument("--host-mode", type=int, default=1, help="mode of the host (1)")
+    add_estimation_arguments(p)
+    p.add_argument("--plot", metavar="FILE", help="stabilisation chart (lscf) or FRF PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=handler)
+
+
+def _options(args, method: str) -> dict:
+    opts = {"band_hz": args.band, "approx_hz": args.peaks, "n_modes": args.modes}
+    if method == "lscf":
+        opts.update(max_order=args.max_order, f_window_hz=args.f_window)
+    return opts
+
+
+def _check(args) -> None:
+    if args.modes is not None and args.modes < 1:
+        raise InputError(f"--modes: must be >= 1, got {args.modes}")
+    if args.max_order < 2:
+        raise InputError(f"--max-order: must be >= 2, got {args.max_order}")
+    if args.f_window is not None and not args.f_window > 0:
+        raise InputError(f"--f-window: must be > 0 Hz, got {args.f_window:g}")
+    if args.host_mode < 1:
+        raise InputError(f"--host-mode: must be >= 1, got {args.host_mode}")
+
+
+def _designs(args, ident) -> dict:
+    """The study designed on the identified host and on its own (model) host."""
+    from absorber_opt.analysis.ema import identified_host
+    from absorber_opt.design.study import load_study
+
+    study = load_study(args.design)
+    host = identified_host(ident, args.host_mode - 1)
+    method = study.methods[0]
+    opts = study.solver_options.get(method, {})
+    out = {"host": host.as_dict(), "model_host": study.host.as_dict(), "designs": {}}
+    for label, h in (("measured", host), ("model", study.host)):
+        sol = study.problem(h).solve(method, **opts)
+        if not sol.success:
+            raise SolveError(f"{args.design}: the design on the {label} host: {sol.status}")
+        out["designs"][label] = sol.as_dict()
+    return out
+
+
+def handler(args) -> int:
+    from absorber_opt.analysis.ema import (
+        comparison_table,
+        identify,
+        plot_stabilisation,
+        table_text,
+    )
+    from absorber_opt.cli._records import load_frf
+
+    _check(args)
+    frf = load_frf(args)
+    ident = identify(frf, args.method, **_options(args, args.method))
+    results = [ident]
+    if args.compare:
+        other = "half-power" if args.method == "lscf" else "lscf"
+        results.append(identify(frf, other, **_options(args, other)))
+    model_f = model_phi = None
+    if args.model_modes:
+        from absorber_opt.analysis.records import read_uff_modes
+
+        model_f, model_phi = read_uff_modes(args.model_modes, frf.responses)
+    rows = comparison_table(results, model_f, model_phi)
+    extra = _designs(args, ident) if args.design else {}
+    if args.plot:
+        if ident.stabilisation is not None:
+            plot_stabilisation(ident, frf, args.plot)
+        else:
+            frf.plot(args.plot)
+    if args.json:
+        d = {"source": frf.source, "frf": frf.as_dict()}
+        d.update(ident.as_dict())
+        if args.compare:
+            d["other_method"] = results[1].as_dict()
+        if args.compare or args.model_modes:
+            d["comparison"] = rows
+        d.update(extra)
+        d["plot"] = args.plot
+        print_json(d)
+        return 0
+    print(
+        f"{frf.source}: {ident.method} on {frf.estimator} {frf.form or 'FRF'} of "
+        f"{', '.join(frf.names)} to {frf.reference.name}, {ident.band_hz[0]:g}-"
+        f"{ident.band_hz[1]:g} Hz"
+    )
+    print(table_text(rows))
+    if ident.mass_normalised:
+        masses = ", ".join(f"{ident.modal_mass(r):.4g}" for r in range(ident.n_modes))
+        print(f"modal masses at {ident.points[ident.driving_point]}: {masses} kg")
+    for res in results:
+        if res.rayleigh is not None:
+            a, b = res.rayleigh
+            print(f"Rayleigh fit ({res.method}): alpha = {a:.4g} 1/s, beta = {b:.4g} s")
+    if extra:
+        for label in ("measured", "model"):
+            s = extra["designs"][label]
+            host = extra["host"] if label == "measured" else extra["model_host"]
+            print(
+                f"design on the {label} host (m {host['mass_kg']:.4g} kg, k "
+                f"{host['stiffness_N_per_m']:.5g} N/m, c {host['damping_Ns_per_m']:.4g} N s/m):"
+                f" objective {s['objective']:.5g}"
+            )
+            for i, a in enumerate(s["absorbers"], 1):
+                print(
+                    f"  absorber {i}: m {a['mass_kg']:.4g} kg, k {a['stiffness_N_per_m']:.5g} "
+                    f"N/m, c {a['damping_Ns_per_m']:.4g} N s/m ({a['tuning_hz']:.4g} Hz, "
+                    f"zeta {a['damping_ratio']:.4g})"
+                )
+    if args.plot:
+        print(f"plot written to {args.plot}")
+    return 0

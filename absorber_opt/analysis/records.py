@@ -188,8 +188,8 @@ def _read_uff(path: Path) -> tuple[list[dict], float, float]:
     if 58 not in types:
         kinds = ", ".join(str(t) for t in dict.fromkeys(types))
         raise InputError(
-            f"{src}: wrong dataset type: the file holds datasets {kinds}; records need "
-            "dataset 58 (function at nodal DOF)"
+            f"{src}: wrong dataset type: the file holds {kinds}; records need dataset 58 "
+            "(function at nodal DOF)"
         )
     length = force = 1.0
     try:

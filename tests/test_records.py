@@ -207,3 +207,46 @@ def test_identify_and_frf_estimate_refuse_bad_records_in_process(tmp_path, capsy
     ok = write_uff_records(tmp_path / "ok.uff", _records())
     assert main(["identify", str(ok)]) == 2
     assert "name the excitation channel with --input" in capsys.readouterr().err
+
+
+def test_missing_lab_extra_is_one_line_naming_it(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyuff", None)  # import pyuff -> ImportError
+    ok = tmp_path / "r.uff"
+    ok.write_text("    -1\n    58\n")
+    with pytest.raises(InputError, match=r"pip install 'absorber_opt\[lab\]'") as ei:
+        read_records(ok)
+    assert "\n" not in str(ei.value) and "pyuff is not installed" in str(ei.value)
+
+
+# --------------------------------------------------------------------------- shipped samples
+RECORDS = ROOT / "studies" / "records"
+
+
+def test_shipped_samples_are_small():
+    sizes = {p.name: p.stat().st_size for p in RECORDS.glob("*.uff")}
+    assert len(sizes) == 4 and sum(sizes.values()) < 400_000
+
+
+def test_estimate_force_on_shipped_record_recovers_the_recipes_forces(capsys):
+    from absorber_opt.cli import main
+
+    # studies/make_sample_records.py simulated 12 N at 1/rev and 30 N at 2/rev (hover)
+    assert main(["estimate-force", str(RECORDS / "absorber_responses.uff"), "--rpm", "1200",
+                 "--json"]) == 0  # fmt: skip
+    import json
+
+    d = json.loads(capsys.readouterr().out)
+    assert d["quantity"] == "displacement"  # from the file
+    for f, true in zip(d["forces"], (12.0, 30.0), strict=True):
+        assert abs(f["amplitude_N"] - true) < 4 * f["amplitude_std_N"]
+
+
+def test_monitor_on_shipped_records(capsys):
+    import json
+
+    from absorber_opt.cli import main
+
+    for name, exceeded in (("hub_hover", []), ("hub_hover_unbalance", ["1/rev"])):
+        args = ["monitor", str(RECORDS / f"{name}.uff"), "--rpm", "1200", "--regime", "hover"]
+        assert main([*args, "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["exceedances"] == exceeded

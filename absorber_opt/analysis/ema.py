@@ -7,7 +7,7 @@ Two identifications of the same :class:`~absorber_opt.analysis.frf_estimation.FR
   the FRF's peaks (its stabilisation chart, :func:`plot_stabilisation`), then its
   least-squares frequency-domain (LSFD) fit of the residues ``A_jr`` of every response
   ``j`` with lower and upper residual terms;
-- :func:`identify_half_power`, the thesis's method (App. A.3): damping by the 3 dB
+- :func:`identify_half_power`, the classical hand method: damping by the 3 dB
   bandwidth of each peak of the driving-point FRF, real shapes from the imaginary part of
   the receptances at the peaks, and the Rayleigh fit of the damping ratios
   (:mod:`absorber_opt.identification`).
@@ -377,7 +377,7 @@ def identify_half_power(
     n_modes: int | None = None,
     point: str | None = None,
 ) -> ModalIdentification:
-    """The thesis's identification (App. A.3): 3 dB damping, quadrature shapes, Rayleigh.
+    """The half-power identification: 3 dB damping, quadrature shapes, Rayleigh fit.
 
     The FRFs are converted to receptance; damping ratios come from the peaks of the
     driving-point receptance (or ``point``, or the response with the largest peak),

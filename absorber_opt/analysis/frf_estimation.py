@@ -190,8 +190,13 @@ class FRF:
         fig.tight_layout()
         return save_figure(fig, path)
 
-    def write_uff(self, path: str | os.PathLike, *, binary: bool = False) -> Path:
-        """Write the FRFs as UFF 58 (function type 4), with the coherence as type 6."""
+    def write_uff(
+        self, path: str | os.PathLike, *, binary: bool = False, double: bool = True
+    ) -> Path:
+        """Write the FRFs as UFF 58 (function type 4), with the coherence as type 6.
+
+        ``double=False``: ASCII in single precision (6 significant digits, smaller).
+        """
         f = self.frequencies_hz
         df = float(np.median(np.diff(f)))
         if np.max(np.abs(np.diff(f) - df)) > 1e-6 * df:
@@ -223,7 +228,7 @@ class FRF:
                 d.update(ordinate_spec_data_type=1, ordinate_axis_lab="coherence",
                          ordinate_axis_units_lab="-")  # fmt: skip
                 sets.append(d)
-        return write_uff_sets(path, sets, binary=binary)
+        return write_uff_sets(path, sets, binary=binary, double=double)
 
 
 def save_figure(fig, path: str | os.PathLike) -> Path:

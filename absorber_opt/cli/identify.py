@@ -16,7 +16,7 @@ CSV) from which FRFs are first estimated with pyFRF (--input names the excitatio
 --method lscf (default): sdypy-EMA's LSCF poles, picked on a stabilisation chart near the
 FRF's peaks, then LSFD residues; shapes are mass-normalised when the driving point (a
 response at the reference's node and direction) is measured. --method half-power: the
-thesis's 3 dB damping at the driving point's peaks, shapes from the receptances'
+classical 3 dB damping at the driving point's peaks, shapes from the receptances'
 imaginary parts, and the Rayleigh fit. --compare runs both and prints one table;
 --model-modes MODES.uff adds the MAC against a model's shapes (UFF 55 at the same nodes).
 

@@ -221,3 +221,23 @@ def test_identify_cli_json_on_written_uff(measured, tmp_path):
     assert d["other_method"]["method"] == "half-power"
     assert len(d["comparison"]) == 3
     assert (tmp_path / "stab.png").stat().st_size > 0
+
+
+def test_identify_cli_on_csv_time_records_with_named_driving_point(tmp_path, capsys):
+    from absorber_opt.cli import main
+
+    rec = multisine_records(periods=4)
+    cols = ["force", "x1", "x2", "x3"]
+    rows = np.column_stack([rec.series.time_s] + [rec.column(c) for c in cols])
+    path = tmp_path / "chain.csv"
+    np.savetxt(path, rows, delimiter=",", header="time_s," + ",".join(cols), comments="")
+    args = ["identify", str(path), "--input", "force", "--window", "none", "--segment", "16",
+            "--overlap", "0", "--form", "receptance", "--driving-point", "x3",
+            "--json"]  # fmt: skip
+    assert main(args) == 0
+    d = json.loads(capsys.readouterr().out)
+    _, _, w, phi = chain()
+    assert d["frf"]["averages"] == 4 and d["driving_point"] == "x3"
+    for m, f, true_mass in zip(d["modes"], w / TWO_PI, 1 / phi[DRIVE] ** 2, strict=True):
+        assert m["frequency_hz"] == pytest.approx(f, rel=0.002)
+        assert m["modal_mass_kg"] == pytest.approx(true_mass, rel=0.03)

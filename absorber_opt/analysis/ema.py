@@ -57,7 +57,9 @@ MAX_ORDER = 30
 MIN_PROMINENCE = 0.1
 #: ... and at least this fraction of the highest peak of the band (not a noise ripple).
 MIN_RELATIVE_HEIGHT = 0.02
-#: The default band ends at the last line whose median coherence reaches this.
+#: The default band ends at the last line whose excitation PSD reaches this fraction of
+#: its median (estimated FRFs) or whose median coherence reaches MIN_COHERENCE (files).
+MIN_EXCITATION = 0.01
 MIN_COHERENCE = 0.5
 #: Stability tolerances of the chart: relative change of frequency and damping.
 STABLE_FREQUENCY, STABLE_DAMPING = 0.001, 0.05
@@ -149,8 +151,14 @@ class ModalIdentification:
 def _band(frf: FRF, band_hz: Sequence[float] | None) -> tuple[float, float]:
     f = frf.frequencies_hz
     if band_hz is None:
+        # above the excited band the FRF is noise over noise: end where the excitation's
+        # PSD falls below a fraction of its median (estimates), else the coherence
         hi = f.size - 1
-        if frf.coherence is not None:  # above the excited band the FRF is noise over noise
+        if frf.excitation_psd is not None:
+            psd = frf.excitation_psd
+            ok = np.flatnonzero(psd >= MIN_EXCITATION * np.median(psd[1:]))
+            hi = int(ok[-1]) if ok.size else hi
+        elif frf.coherence is not None:
             ok = np.flatnonzero(np.median(frf.coherence, axis=0) >= MIN_COHERENCE)
             hi = int(ok[-1]) if ok.size else hi
         lo = min(SKIP_LINES, hi - 2)
@@ -232,7 +240,8 @@ def identify_lscf(
     ----------
     frf : measured FRFs of one reference, uniform frequency axis, known form
     band_hz : (low, high) band fitted, Hz; default from line :data:`SKIP_LINES` to the
-        last line with median coherence >= :data:`MIN_COHERENCE` (all, without coherence)
+        last excited line (excitation PSD >= :data:`MIN_EXCITATION` of its median), or for
+        FRFs from a file the last with median coherence >= :data:`MIN_COHERENCE`
     approx_hz : approximate natural frequencies, Hz; default the peaks
         (:func:`peak_frequencies`)
     n_modes : keep the ``n_modes`` most prominent peaks

@@ -66,6 +66,7 @@ class FRF:
     estimator : "H1", "H2" or "measured" (read from a file)
     h1, h2 : (n_resp, n_f) both estimates, when estimated here
     window, overlap, segment_s, averages : the spectral averaging used (estimates)
+    excitation_psd : (n_f,) one-sided PSD of the reference, unit^2/Hz (estimates)
     """
 
     frequencies_hz: np.ndarray
@@ -82,6 +83,8 @@ class FRF:
     segment_s: float | None = None
     averages: int = 0
     source: str = "<array>"
+    driving: str | None = None  # response named as the driving point (files without nodes)
+    excitation_psd: np.ndarray | None = None  # (n_f,) of the reference, unit^2/Hz
 
     @property
     def names(self) -> list[str]:
@@ -97,9 +100,12 @@ class FRF:
 
     @property
     def driving_point(self) -> int | None:
-        """Index of the response at the reference's node and direction, if measured."""
+        """Index of the response at the reference's node and direction (or the one named
+        by ``driving``), if measured."""
+        if self.driving is not None:
+            return self.index(self.driving)
         for i, r in enumerate(self.responses):
-            if r.same_point(self.reference) or (r.node is None and r.name == self.reference.name):
+            if r.same_point(self.reference):
                 return i
         return None
 
@@ -329,6 +335,8 @@ def estimate_frf(
                 exc=exc, resp=resp, exc_type="f", resp_type="d", window=window,
                 nperseg=nperseg, noverlap=noverlap, fft_len=nperseg, frf_estimator=estimator,
             )  # fmt: skip
+            # pyFRF's densities are scaled with the rate it was given
+            psd = np.real(est.S_FF[0, 0]) * max(int(round(fs)), 1) / fs
             h1 = est.get_H1()[:, 0, :]
             h2 = est.get_H2()[:, 0, :]
             coh = np.real(est.get_coherence())
@@ -352,4 +360,5 @@ def estimate_frf(
         segment_s=nperseg / fs,
         averages=int(averages),
         source=src,
+        excitation_psd=psd,
     )

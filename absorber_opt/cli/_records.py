@@ -31,6 +31,13 @@ def add_estimation_arguments(p: argparse.ArgumentParser, *, required: bool = Fal
     )  # fmt: skip
 
 
+def add_driving_point_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--driving-point", metavar="CH",
+        help="response at the excitation point (default: same node and direction in the file)",
+    )  # fmt: skip
+
+
 def outputs(args: argparse.Namespace) -> list[str] | None:
     if not args.output:
         return None
@@ -59,14 +66,25 @@ def load_frf(args: argparse.Namespace):
             )
         if args.form and not frf.form:
             frf = replace(frf, form=args.form)
-        return frf
+        return _driving(frf, args)
     if not args.input:
         raise InputError(
             f"{args.records}: time records: name the excitation channel with --input "
             "to estimate FRFs"
         )
     records = read_records(args.records)
-    return estimate_frf(
+    frf = estimate_frf(
         records, args.input, outputs(args), estimator=args.estimator, window=args.window,
         segment_s=args.segment, overlap=args.overlap, form=args.form,
     )  # fmt: skip
+    return _driving(frf, args)
+
+
+def _driving(frf, args: argparse.Namespace):
+    from dataclasses import replace
+
+    name = getattr(args, "driving_point", None)
+    if name is None:
+        return frf
+    frf.index(name)  # names the file and the responses if it is not one of them
+    return replace(frf, driving=name)

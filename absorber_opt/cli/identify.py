@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from absorber_opt.cli import print_json
-from absorber_opt.cli._records import add_estimation_arguments
+from absorber_opt.cli._records import add_driving_point_argument, add_estimation_arguments
 from absorber_opt.errors import InputError, SolveError
 
 HELP = """\
@@ -53,6 +53,7 @@ def register(subparsers) -> None:
     p.add_argument("--design", metavar="STUDY", help="design on the identified host too")
     p.add_argument("--host-mode", type=int, default=1, help="mode of the host (1)")
     add_estimation_arguments(p)
+    add_driving_point_argument(p)
     p.add_argument("--plot", metavar="FILE", help="stabilisation chart (lscf) or FRF PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=handler)

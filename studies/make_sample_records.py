@@ -6,9 +6,10 @@ Every record is simulated on the shipped FE tail boom (models/tail_boom.toml, da
 its Rayleigh coefficients) and written as UFF 58 through pyuff (the lab extra):
 
 - ``absorber_responses.uff`` (binary): displacements (m) of the two absorber masses of the
-  thesis's printed design attached at the hub (n24, lateral), under hub force harmonics
-  at 1200 rpm of a two-bladed tail rotor: 12 N at 1/rev (20 Hz) and 30 N at 2/rev (40 Hz),
-  the hover forces assumed by the applications study. For ``estimate-force``.
+  reference design of studies/tail_boom_absorbers.toml (estimate-force's default design)
+  attached at the hub (n24, lateral), under hub force harmonics at 1200 rpm of a
+  two-bladed tail rotor: 12 N at 1/rev (20 Hz) and 30 N at 2/rev (40 Hz), the hover forces
+  behind the limits of studies/monitor_limits.toml. For ``estimate-force``.
 - ``hub_hover.uff`` (ASCII): the hub's lateral acceleration (m/s^2) with the same
   absorbers under the hover forces plus 1 N at 2b/rev (80 Hz). For ``monitor``: inside
   the hover limits of studies/monitor_limits.toml.
@@ -34,10 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from absorber_opt.analysis.frf_estimation import estimate_frf
+from absorber_opt.analysis.lti import attach, receptance
 from absorber_opt.analysis.records import Channel, Records, write_uff_records
-from absorber_opt.force_estimation import thesis_design
-from absorber_opt.lti import attach, receptance
-from absorber_opt.signals import TimeSeries
+from absorber_opt.monitoring.force_estimation import default_design
+from absorber_opt.monitoring.signals import TimeSeries
 from absorber_opt.structures import load_structure
 from absorber_opt.structures.tail_boom import tail_boom_mck
 
@@ -65,8 +66,8 @@ def _harmonic_response(H: np.ndarray, forces: dict, t: np.ndarray, rng) -> np.nd
 
 def flight_records(out: Path, rng: np.random.Generator) -> None:
     mck = tail_boom_mck(load_structure("tail_boom"))
-    hub = mck.meta["tip_dof"]
-    absorbers = thesis_design()
+    hub = mck.attachment_dof
+    absorbers = default_design()
     full = attach(mck, list(absorbers), hub)
     t = np.arange(int(FS * DURATION_S)) / FS
     names = [f"absorber{i + 1}" for i in range(len(absorbers))]
@@ -91,7 +92,7 @@ def flight_records(out: Path, rng: np.random.Generator) -> None:
 
 def shaker_frf(out: Path, rng: np.random.Generator) -> None:
     mck = tail_boom_mck(load_structure("tail_boom"))
-    hub = mck.meta["tip_dof"]
+    hub = mck.attachment_dof
     fs, period_s, periods, f_max = 1024.0, 4.0, 8, 300.0
     n = int(fs * period_s)
     f = np.fft.rfftfreq(n, 1 / fs)

@@ -31,9 +31,9 @@ from absorber_opt.analysis.ema import (  # noqa: E402
     table_text,
 )
 from absorber_opt.analysis.frf_estimation import estimate_frf  # noqa: E402
+from absorber_opt.analysis.identification import half_power_damping, mac  # noqa: E402
 from absorber_opt.analysis.records import Channel, Records  # noqa: E402
-from absorber_opt.identification import half_power_damping, mac  # noqa: E402
-from absorber_opt.signals import TimeSeries  # noqa: E402
+from absorber_opt.monitoring.signals import TimeSeries  # noqa: E402
 
 TWO_PI = 2 * np.pi
 ROOT = Path(__file__).resolve().parents[1]

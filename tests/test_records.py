@@ -26,7 +26,7 @@ from absorber_opt.analysis.records import (  # noqa: E402
     write_uff_records,
 )
 from absorber_opt.errors import InputError  # noqa: E402
-from absorber_opt.signals import TimeSeries  # noqa: E402
+from absorber_opt.monitoring.signals import TimeSeries  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"

@@ -10,7 +10,7 @@ Two identifications of the same :class:`~absorber_opt.analysis.frf_estimation.FR
 - :func:`identify_half_power`, the classical hand method: damping by the 3 dB
   bandwidth of each peak of the driving-point FRF, real shapes from the imaginary part of
   the receptances at the peaks, and the Rayleigh fit of the damping ratios
-  (:mod:`absorber_opt.identification`).
+  (:mod:`absorber_opt.analysis.identification`).
 
 Residues and mass-normalised shapes. For proportional damping a receptance is
 ``H_jp = sum_r phi_jr phi_pr / (omega_r^2 - omega^2 + 2 i zeta_r omega_r omega)`` with
@@ -391,10 +391,10 @@ def identify_half_power(
     The FRFs are converted to receptance; damping ratios come from the peaks of the
     driving-point receptance (or ``point``, or the response with the largest peak),
     shapes from the imaginary parts of all receptances at the peak frequencies
-    (:func:`absorber_opt.identification.mode_shapes_from_frf`), and with two or more
+    (:func:`absorber_opt.analysis.identification.mode_shapes_from_frf`), and with two or more
     modes the Rayleigh coefficients from the damping ratios.
     """
-    from absorber_opt.identification import (
+    from absorber_opt.analysis.identification import (
         half_power_damping,
         mode_shapes_from_frf,
         rayleigh_fit,
@@ -448,7 +448,7 @@ def identify(frf: FRF, method: str = "lscf", **options) -> ModalIdentification:
 # --------------------------------------------------------------------------- comparison
 def pair_modes(shapes: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each identified shape the reference shape of largest MAC: (indices, MAC values)."""
-    from absorber_opt.identification import mac
+    from absorber_opt.analysis.identification import mac
 
     m = mac(shapes, reference)
     j = np.argmax(m, axis=1)

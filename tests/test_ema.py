@@ -206,7 +206,7 @@ def test_identify_cli_json_on_written_uff(measured, tmp_path):
     path = frf.write_uff(tmp_path / "chain_frf.uff")
     r = subprocess.run(
         [sys.executable, "-m", "absorber_opt", "identify", str(path), "--compare", "--json",
-         "--plot", str(tmp_path / "stab.png")],
+         "--plot", str(tmp_path / "stab.png"), "--band", *map(str, lscf.band_hz)],
         capture_output=True, text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT),
         "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
     )  # fmt: skip
@@ -214,7 +214,8 @@ def test_identify_cli_json_on_written_uff(measured, tmp_path):
     d = json.loads(r.stdout)
     assert d["method"] == "lscf" and len(d["modes"]) == 3
     for m, f, z in zip(d["modes"], lscf.frequencies_hz, lscf.damping_ratios, strict=True):
-        # the file round trip (double precision) leaves the identification as it was
+        # the file round trip (double precision) leaves the identification as it was (the
+        # band given: a file carries no excitation PSD, its default band is the coherence's)
         assert m["frequency_hz"] == pytest.approx(f, rel=1e-6)
         assert m["damping_ratio"] == pytest.approx(z, rel=1e-4)
         assert set(m["shape"]) == {"x1", "x2", "x3"}

@@ -273,11 +273,13 @@ def identify_lscf(
         else peak_frequencies(frf, band, n_modes)
     )
     window = f_window_hz if f_window_hz is not None else _default_f_window(approx, band)
-    keep = f > 0  # sdypy-EMA rebuilds the axis from 0 Hz itself
+    # sdypy-EMA rebuilds the axis from 0 Hz itself and fits up to its `upper` line: give it
+    # the lines up to the band's top only (above it the FRF may be noise over noise)
+    keep = (f > 0) & (f <= band[1] + 0.5 * df)
     with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
         warnings.simplefilter("ignore")  # its clamping notices and progress bars
         model = ema.Model(
-            frf=frf.values[:, keep], freq=f[keep], lower=band[0], upper=f[-1] + 0.5 * df,
+            frf=frf.values[:, keep], freq=f[keep], lower=band[0], upper=f[keep][-1] + 0.5 * df,
             pol_order_high=int(max_order), frf_form=frf.form, driving_point=frf.driving_point,
         )  # fmt: skip
         model.get_poles(method="lscf", show_progress=False)

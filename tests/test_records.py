@@ -250,3 +250,15 @@ def test_monitor_on_shipped_records(capsys):
         args = ["monitor", str(RECORDS / f"{name}.uff"), "--rpm", "1200", "--regime", "hover"]
         assert main([*args, "--json"]) == 0
         assert json.loads(capsys.readouterr().out)["exceedances"] == exceeded
+
+
+def test_monitor_refuses_a_record_in_other_units_than_the_limits(tmp_path, capsys):
+    from absorber_opt.cli import main
+
+    rec = _records(4096)
+    vel = Channel("hub_lateral_acc", "velocity", "m/s", 24, 2)  # limits are in m/s^2
+    rec = Records(rec.series, {"force": rec.channels["force"], "hub_lateral_acc": vel})
+    path = write_uff_records(tmp_path / "v.uff", rec)
+    assert main(["monitor", str(path), "--rpm", "1200", "--regime", "hover"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is in m/s, the limits" in err and str(path) in err

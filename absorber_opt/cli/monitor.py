@@ -68,9 +68,17 @@ def handler(args) -> int:
         raise InputError(f"--blades: must be >= 1, got {args.blades}")
     config = load_limits(resolve(args.limits, "studies"))
     column = args.signal or config.signal
-    series = read_records(
+    records = read_records(
         args.csv, [column] if column else None, sampling_rate_hz=args.sampling_rate
-    ).series
+    )
+    series = records.series
+    for ch in records.channels.values():  # a UFF file states its units: they must agree
+        if (column is None or ch.name == column) and ch.units and config.units:
+            if ch.units != config.units:
+                raise InputError(
+                    f"{records.source}: channel {ch.name!r} is in {ch.units}, the limits "
+                    f"({config.source}) in {config.units}"
+                )
     report = monitor(
         series, args.rpm, config, args.regime, signal=column, blades=args.blades,
         window_s=args.window,

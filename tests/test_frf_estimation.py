@@ -78,6 +78,7 @@ def test_h1_h2_and_coherence_agree_with_scipy_welch(sdof_record):
     assert np.allclose(frf.values, frf.h2)
     coh = np.abs(Sfx) ** 2 / (Sff * Sxx)
     assert np.allclose(frf.coherence[0, sel], coh[sel], rtol=1e-9)
+    assert np.allclose(frf.excitation_psd, Sff, rtol=1e-9)  # N^2/Hz
     assert frf.averages == 1 + (len(u) - nper) // (nper - nper // 4)
 
 
@@ -91,6 +92,7 @@ def test_uff_round_trip_and_plot(sdof_record, tmp_path):
         assert np.allclose(back.frequencies_hz, frf.frequencies_hz, rtol=1e-5)
         assert np.allclose(back.values, frf.values, rtol=1e-10)
         assert np.allclose(back.coherence, frf.coherence, rtol=1e-10)
+        assert np.allclose(back.excitation_psd, frf.excitation_psd, rtol=1e-10)
     png = frf.plot(tmp_path / "frf.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
 

@@ -199,7 +199,8 @@ class FRF:
     def write_uff(
         self, path: str | os.PathLike, *, binary: bool = False, double: bool = True
     ) -> Path:
-        """Write the FRFs as UFF 58 (function type 4), with the coherence as type 6.
+        """Write the FRFs as UFF 58 (function type 4), the coherence as type 6 and the
+        excitation's PSD as type 2 (auto spectrum at the reference).
 
         ``double=False``: ASCII in single precision (6 significant digits, smaller).
         """
@@ -234,6 +235,13 @@ class FRF:
                 d.update(ordinate_spec_data_type=1, ordinate_axis_lab="coherence",
                          ordinate_axis_units_lab="-")  # fmt: skip
                 sets.append(d)
+        if self.excitation_psd is not None:
+            d = _dataset(ref, float(f[0]), df, np.asarray(self.excitation_psd, float), 2,
+                         **common)  # fmt: skip
+            d.update(rsp_ent_name=ref.name[:10] or "NONE", rsp_node=int(ref.node or 0),
+                     rsp_dir=int(ref.direction or 0), ordinate_axis_lab="auto spectrum",
+                     ordinate_axis_units_lab=f"{ref.units}^2/Hz"[:20])  # fmt: skip
+            sets.append(d)
         return write_uff_sets(path, sets, binary=binary, double=double)
 
 

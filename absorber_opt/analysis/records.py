@@ -400,7 +400,7 @@ def read_uff_frf(path: str | os.PathLike):
     Returns an :class:`~absorber_opt.analysis.frf_estimation.FRF` whose form (receptance,
     mobility, accelerance) follows the response quantity over an excitation force.
     Datasets of function type 6 (coherence) of the same responses are attached as the
-    coherence.
+    coherence, one of type 2 (auto spectrum) at the reference as the excitation PSD.
     """
     from absorber_opt.analysis.frf_estimation import FRF
 
@@ -408,7 +408,8 @@ def read_uff_frf(path: str | os.PathLike):
     src = str(p)
     sets, length, force = _read_uff(p)
     coh_sets = [d for d in sets if int(d.get("func_type", 0)) == 6]
-    sets = [d for d in sets if int(d.get("func_type", 0)) != 6]
+    psd_sets = [d for d in sets if int(d.get("func_type", 0)) == 2]
+    sets = [d for d in sets if int(d.get("func_type", 0)) not in (2, 6)]
     if not sets:
         raise InputError(f"{src}: wrong dataset type: only coherence datasets, no FRF")
     names = _names(sets, "rsp_ent_name", "rsp_node", "rsp_dir")
@@ -444,6 +445,11 @@ def read_uff_frf(path: str | os.PathLike):
         rows = [by_loc.get((r.node, r.direction)) for r in responses]
         if all(r is not None and np.size(r["data"]) == f0.size for r in rows):
             coherence = np.vstack([np.real(np.asarray(r["data"])) for r in rows])
+    psd = None
+    for d in psd_sets:  # the excitation's auto spectrum, as frf_estimation writes it
+        loc = (int(d.get("rsp_node", 0)), int(d.get("rsp_dir", 0)))
+        if loc == (reference.node, reference.direction) and np.size(d["data"]) == f0.size:
+            psd = np.real(np.asarray(d["data"], dtype=complex)) / den**2
     return FRF(
         frequencies_hz=f0,
         values=np.vstack(values),
@@ -453,6 +459,7 @@ def read_uff_frf(path: str | os.PathLike):
         coherence=coherence,
         estimator="measured",
         source=src,
+        excitation_psd=psd,
     )
 
 

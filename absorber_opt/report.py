@@ -15,12 +15,18 @@ from __future__ import annotations
 import argparse
 import base64
 import csv
+import dataclasses
 import html
 import importlib
 import io
+import json
+import os
 import pkgutil
 import platform
+import re
+import shutil
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -39,6 +45,7 @@ class Figure:
     file: str
     caption: str
     source: str = ""
+    alt: str = ""  # what the figure shows, for readers who cannot see it (default: from the PNG)
 
 
 @dataclass(frozen=True)
@@ -99,15 +106,58 @@ class StudyResult:
     tables: list[Table] = field(default_factory=list)
     discrepancies: list[Discrepancy] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    summary: list[str] = field(default_factory=list)  # headline results, shown at the top
 
 
-def save_figure(fig, path: Path, dpi: int = 120) -> None:
-    """Lay out, write and close a matplotlib figure (every study's PNGs look alike)."""
+def save_figure(fig, path: Path, dpi: int = 120) -> str:
+    """Lay out, write and close a matplotlib figure (every study's PNGs look alike).
+
+    The PNG carries a text description of its axes (``Description``), which the report
+    uses as the image's alt text; it is also returned.
+    """
     import matplotlib.pyplot as plt
 
+    alt = describe_figure(fig)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, metadata={"Description": alt})
     plt.close(fig)
+    return alt
+
+
+def plain_text(label: str) -> str:
+    """A matplotlib label with its mathtext (``$\\omega_a$``) turned into plain text (ωa)."""
+    out = []
+    for i, part in enumerate(label.split("$")):
+        if i % 2:  # inside $...$
+            part = re.sub(r"\\mathrm\{([^}]*)\}", r"\1", part)
+            part = re.sub(r"\\([A-Za-z]+)", lambda m: _GREEK.get(m.group(1), m.group(1)), part)
+            part = part.replace("{", "").replace("}", "").replace("_", "").replace("^", "")
+        out.append(part)
+    return "".join(out).strip()
+
+
+def describe_figure(fig) -> str:
+    """One sentence per panel: what is plotted against what, and the named curves."""
+    panels = []
+    for ax in fig.axes:
+        y, x = plain_text(ax.get_ylabel()), plain_text(ax.get_xlabel())
+        if not (x or y):
+            continue  # colour bars and empty panels
+        text = f"{y or 'value'} against {x or 'index'}"
+        title = plain_text(ax.get_title())
+        if title:
+            text = f"{title}: {text}"
+        names = [plain_text(t.get_text()) for t in (ax.get_legend() or _NoLegend()).get_texts()]
+        if names:
+            text += " (" + "; ".join(n for n in names if n) + ")"
+        panels.append(text)
+    kind = "Plot" if len(panels) < 2 else f"{len(panels)} panels"
+    return f"{kind}: " + ". ".join(panels) + "." if panels else "Figure."
+
+
+class _NoLegend:
+    def get_texts(self) -> list:
+        return []
 
 
 def study_main(run: Callable[[Path], StudyResult], argv: Sequence[str] | None = None) -> int:
@@ -137,7 +187,9 @@ class Case:
     title, intro
         Heading and first paragraph of the report.
     order
-        Study module names in reading order; studies found but not listed run after them.
+        Study module names in reading order. If given, it is the list of studies: other
+        modules of the package (printed values, helpers) are not run. If empty, every module
+        of the package not starting with ``_`` is a study.
     departures_title, departures_intro
         Heading and paragraph of the section that gathers the discrepancies.
     """
@@ -180,6 +232,8 @@ class StudyRun:
     error: str | None = None
     traceback: str = ""
     figures_found: list[str] = field(default_factory=list)
+    folder: Path | None = None  # where its files are, if not out_dir/name (earlier runs)
+    finished: str = ""  # UTC time the study ended, as recorded in its folder
 
     @property
     def ok(self) -> bool:
@@ -192,8 +246,7 @@ def available_studies(case: str | None = None) -> list[str]:
     found = {m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.ispkg}
     found = {n for n in found if not n.startswith("_")}
     order = pkg.CASE.order
-    ordered = [n for n in order if n in found]
-    return ordered + sorted(found - set(ordered))
+    return [n for n in order if n in found] if order else sorted(found)
 
 
 def run_study(name: str, out_dir: Path, case: str | None = None) -> StudyRun:
@@ -214,14 +267,16 @@ def run_study(name: str, out_dir: Path, case: str | None = None) -> StudyRun:
             raise RuntimeError(f"study listed figures it did not write: {missing}")
         for table in result.tables:
             table.write(out_dir)
-        return StudyRun(name, time.perf_counter() - t0, result=result)
+        run = StudyRun(name, time.perf_counter() - t0, result=result)
     except Exception as exc:  # a study's failure must not stop the others
-        return StudyRun(
+        run = StudyRun(
             name,
             time.perf_counter() - t0,
             error=f"{type(exc).__name__}: {exc}",
             traceback=traceback.format_exc(),
         )
+    write_record(run, out_dir)
+    return run
 
 
 def _run_in_subprocess(name: str, out_dir: str, case: str | None) -> StudyRun:
@@ -270,9 +325,118 @@ def reproduce(
                     say(_status_line(runs[name], done, len(names)))
         ordered = [runs[n] for n in names]
         total = time.perf_counter() - t0
-        write_text_atomic(tmp / "report.html", render_html(ordered, tmp, total, info))
-        write_text_atomic(tmp / "discrepancies.md", render_discrepancies_md(ordered, info))
+        shown = report_runs(ordered, out_dir, case)
+        write_text_atomic(tmp / "report.html", render_html(shown, tmp, total, info))
+        write_text_atomic(tmp / "discrepancies.md", render_discrepancies_md(shown, info))
+        trash = retire_study_folders(out_dir, names, case)
+    shutil.rmtree(trash, ignore_errors=True)
     return ordered
+
+
+# --------------------------------------------------------------------------- study folders
+RECORD = "study.json"  # what a study found, kept in its folder so the report can be re-rendered
+
+
+def _plain(v: object) -> object:
+    """A table cell as a JSON value (numpy scalars to Python numbers)."""
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    item = getattr(v, "item", None)
+    return item() if callable(item) else str(v)
+
+
+def write_record(run: StudyRun, folder: Path) -> None:
+    """Write ``folder/study.json``: the study's result (or failure) as data."""
+    r = run.result
+    run.finished = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    data = {
+        "name": run.name,
+        "seconds": run.seconds,
+        "finished": run.finished,
+        "error": run.error,
+        "traceback": run.traceback,
+        "result": None
+        if r is None
+        else {
+            "name": r.name,
+            "title": r.title,
+            "figures": [dataclasses.asdict(f) for f in r.figures],
+            "tables": [
+                {**dataclasses.asdict(t), "rows": [[_plain(v) for v in row] for row in t.rows]}
+                for t in r.tables
+            ],
+            "discrepancies": [dataclasses.asdict(d) for d in r.discrepancies],
+            "notes": list(r.notes),
+            "summary": list(r.summary),
+        },
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(folder / RECORD, json.dumps(data, indent=1))
+
+
+def read_record(folder: Path) -> StudyRun | None:
+    """The run recorded in ``folder/study.json`` (None if absent or unreadable)."""
+    try:
+        data = json.loads((folder / RECORD).read_text())
+        r = data["result"]
+        result = None
+        if r is not None:
+            result = StudyResult(
+                r["name"],
+                r["title"],
+                [Figure(**f) for f in r["figures"]],
+                [
+                    Table(
+                        **{
+                            **t,
+                            "columns": tuple(t["columns"]),
+                            "rows": tuple(map(tuple, t["rows"])),
+                        }
+                    )
+                    for t in r["tables"]
+                ],
+                [Discrepancy(**d) for d in r["discrepancies"]],
+                list(r["notes"]),
+                list(r.get("summary", [])),
+            )
+        return StudyRun(
+            data["name"],
+            float(data["seconds"]),
+            result=result,
+            error=data["error"],
+            traceback=data.get("traceback", ""),
+            folder=folder,
+            finished=data.get("finished", ""),
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def report_runs(runs: Sequence[StudyRun], out_dir: Path, case: str | None = None) -> list[StudyRun]:
+    """The studies a report shows: those just run, plus every other study of the case whose
+    folder in ``out_dir`` holds a record of an earlier run (``reproduce --only`` updates
+    one study and keeps the rest of the report)."""
+    new = {r.name: r for r in runs}
+    known = [n for n in available_studies(case) if n not in new]
+    earlier = {n: read_record(out_dir / n) for n in known if (out_dir / n / RECORD).is_file()}
+    order = available_studies(case)
+    names = [n for n in order if n in new or earlier.get(n)] + [n for n in new if n not in order]
+    return [new[n] if n in new else earlier[n] for n in names]
+
+
+def retire_study_folders(out_dir: Path, names: Sequence[str], case: str | None = None) -> Path:
+    """Move aside the folders about to be replaced: those of the studies just run (so no
+    file of an earlier run survives in them) and those holding a record of a study the case
+    no longer has. Returns the folder they were moved to, to delete once the new files are
+    in place. Folders without a record are not the report's and are left alone."""
+    known = set(available_studies(case)) | set(names)
+    trash = Path(tempfile.mkdtemp(dir=out_dir, prefix=".replaced-"))
+    for p in sorted(out_dir.iterdir()):
+        if not p.is_dir() or p.name.startswith("."):
+            continue
+        if p.name in names or ((p / RECORD).is_file() and p.name not in known):
+            os.replace(p, trash / p.name)
+    return trash
 
 
 def _status_line(run: StudyRun, i: int, n: int) -> str:
@@ -281,8 +445,8 @@ def _status_line(run: StudyRun, i: int, n: int) -> str:
         assert r is not None
         return (
             f"[{i}/{n}] {run.name}: ok in {run.seconds:.1f} s "
-            f"({len(r.figures)} figures, {len(r.tables)} tables, "
-            f"{len(r.discrepancies)} discrepancies)"
+            f"({plural(len(r.figures), 'figure')}, {plural(len(r.tables), 'table')}, "
+            f"{plural(len(r.discrepancies), 'discrepancy')})"
         )
     return f"[{i}/{n}] {run.name}: FAILED in {run.seconds:.1f} s: {run.error}"
 
@@ -290,91 +454,233 @@ def _status_line(run: StudyRun, i: int, n: int) -> str:
 # --------------------------------------------------------------------------- HTML
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;
-margin:2em auto;padding:0 1em;color:#1b1b1b;line-height:1.45}
+margin:2em auto;padding:0 1em;color:#1b1b1b;line-height:1.45;overflow-wrap:anywhere}
 h1{border-bottom:3px solid #2b5d8a;padding-bottom:.2em}h2{color:#2b5d8a;margin-top:2em}
-table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.92em}
-th,td{border:1px solid #c8c8c8;padding:.25em .6em;text-align:right}
-th{background:#eef3f8}td:first-child,th:first-child{text-align:left}
-figure{margin:1em 0 2em;text-align:center}figure img{max-width:100%;border:1px solid #ddd}
-figcaption{font-size:.92em;color:#444;margin-top:.3em}
+.scroll{overflow-x:auto;max-width:100%;margin:.6em 0 1.2em}
+table{border-collapse:collapse;font-size:.92em}
+th,td{border:1px solid #c8c8c8;padding:.25em .6em;text-align:right;overflow-wrap:normal}
+th{background:#eef3f8;vertical-align:bottom}td:first-child,th:first-child{text-align:left}
+td.text{text-align:left;min-width:12em}
+figure{margin:1em 0 2em;text-align:center}
+figure img{max-width:100%;height:auto;border:1px solid #ddd}
+figcaption{font-size:.92em;color:#444;margin-top:.3em;text-align:left}
 .fail{background:#fde8e8;border-left:4px solid #c0392b;padding:.5em 1em}
 .disc{border-left:4px solid #e67e22;background:#fff7ee;padding:.4em 1em;margin:.6em 0}
-.note{color:#555}nav a{margin-right:1em}pre{white-space:pre-wrap;font-size:.8em}
+.note{color:#555}nav{display:flex;flex-wrap:wrap;gap:.3em 1em}
+pre{white-space:pre-wrap;font-size:.8em}
+.summary td:nth-child(2){text-align:left}.summary ul{margin:0;padding-left:1.1em}
 """
 
+_GREEK = {
+    "alpha": "α", "beta": "β", "gamma": "γ", "delta": "δ", "epsilon": "ε", "zeta": "ζ",
+    "eta": "η", "theta": "θ", "lambda": "λ", "mu": "μ", "nu": "ν", "xi": "ξ", "pi": "π",
+    "rho": "ρ", "sigma": "σ", "tau": "τ", "phi": "φ", "chi": "χ", "psi": "ψ", "omega": "ω",
+    "Delta": "Δ", "Omega": "Ω", "Sigma": "Σ", "Phi": "Φ", "Lambda": "Λ",
+    "cdot": "·", "times": "×", "approx": "≈", "leq": "≤", "geq": "≥", "infty": "∞",
+}  # fmt: skip
+_GREEK_WORD = re.compile(r"\b(" + "|".join(k for k in _GREEK if k.isalpha()) + r")(?=[_\d\W]|$)")
+# a one-letter (or Greek) symbol with a short subscript: T_t, lambda_it, theta_0t, m_b
+_SUBSCRIPT = re.compile(r"(?<![\w/.])([A-Za-zα-ωΔΩΣΦΛ])_(\w{1,5})(?![\w.])")
+_DIGIT_SUFFIX = re.compile(r"(?<![\w/.])([α-ω])(\d)(?!\w)")  # beta0 -> β0 -> β<sub>0</sub>
+_POWER = re.compile(r"\^(-?\d+(?:/\d+)?)")
 
-def _cell(v: object) -> str:
-    if isinstance(v, float):
-        return html.escape(f"{v:.6g}")
-    return "" if v is None else html.escape(str(v))
+
+def pretty_html(text: str) -> str:
+    """Escape ``text`` for HTML and typeset its plain-text maths.
+
+    Greek names become letters (``omega`` -> ω), one-letter symbols take subscripts
+    (``T_t``, ``lambda_it``) and powers superscripts (``m/s^2``). Names of files and code
+    (``test_beam``, ``fig_2_1_6.png``) are left alone: only one-letter bases are subscripted.
+    """
+    t = html.escape(plain_text(text) if text.count("$") >= 2 else text, quote=False)
+    t = _GREEK_WORD.sub(lambda m: _GREEK[m.group(1)], t)
+    t = _SUBSCRIPT.sub(r"\1<sub>\2</sub>", t)
+    t = _DIGIT_SUFFIX.sub(r"\1<sub>\2</sub>", t)
+    return _POWER.sub(r"<sup>\1</sup>", t)
+
+
+def readable_header(column: str) -> str:
+    """A column name as a reader expects it: ``mass_kg`` -> mass (kg), ``mu main`` -> μ main."""
+    m = re.fullmatch(r"([a-z][a-z0-9_]*?)_(kg|m|hz|Hz|N|Nm|N_per_m|Ns_per_m|s|deg|rad|pct)", column)
+    if m:
+        unit = {"hz": "Hz", "N_per_m": "N/m", "Ns_per_m": "N s/m", "Nm": "N m", "pct": "%"}
+        column = f"{m.group(1)} ({unit.get(m.group(2), m.group(2))})"
+    if re.fullmatch(r"[a-z]+(_[a-z]+)+", column) and not _SUBSCRIPT.fullmatch(column):
+        column = column.replace("_", " ")
+    return pretty_html(column)
+
+
+def format_column(values: Sequence[object], header: str = "") -> list[str]:
+    """Numbers of one column rounded alike for reading (the CSV keeps full precision).
+
+    Percentages get two decimals, other numbers five significant digits; integers and
+    text are shown as they are.
+    """
+    nums = [abs(v) for v in values if isinstance(v, float) and v == v and abs(v) != float("inf")]
+    percent = "%" in header
+    out = []
+    for v in values:
+        if v is None:
+            out.append("")
+        elif isinstance(v, bool) or not isinstance(v, float):
+            out.append(pretty_html(str(v)))
+        elif v != v or abs(v) == float("inf"):
+            out.append(str(v))
+        elif percent and max(nums, default=0.0) >= 0.01:
+            out.append(f"{v:.2f}".replace("-0.00", "0.00"))
+        elif v == 0.0:
+            out.append("0")
+        else:
+            out.append(f"{v:.5g}")
+    return out
 
 
 def _table_html(t) -> str:
-    head = "".join(f"<th>{html.escape(c)}</th>" for c in t.columns)
+    head = "".join(f"<th>{readable_header(c)}</th>" for c in t.columns)
+    cols = [format_column([row[k] for row in t.rows], c) for k, c in enumerate(t.columns)]
+    texty = [
+        any(isinstance(row[k], str) and len(row[k]) > 40 for row in t.rows)
+        for k in range(len(t.columns))
+    ]
     body = "".join(
-        "<tr>" + "".join(f"<td>{_cell(v)}</td>" for v in row) + "</tr>" for row in t.rows
+        "<tr>"
+        + "".join(
+            f"<td class='text'>{cols[k][i]}</td>" if texty[k] else f"<td>{cols[k][i]}</td>"
+            for k in range(len(t.columns))
+        )
+        + "</tr>"
+        for i in range(len(t.rows))
     )
     ref = f" <span class='note'>({html.escape(t.source)})</span>" if t.source else ""
     return (
-        f"<h4>{html.escape(t.title)}{ref}</h4><table><thead><tr>{head}</tr></thead>"
-        f"<tbody>{body}</tbody></table>"
+        f"<h4 id='{html.escape(t.name)}'>{pretty_html(t.title)}{ref}</h4><div class='scroll'>"
+        f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>"
     )
+
+
+def png_description(path: Path) -> str:
+    """The ``Description`` text chunk of a PNG (written by :func:`save_figure`), or ''."""
+    data = path.read_bytes()
+    pos = 8
+    while pos + 8 <= len(data):
+        length = int.from_bytes(data[pos : pos + 4], "big")
+        kind = data[pos + 4 : pos + 8]
+        if kind == b"tEXt":
+            key, _, value = data[pos + 8 : pos + 8 + length].partition(b"\0")
+            if key == b"Description":
+                return value.decode("latin-1")
+        if kind == b"IDAT":
+            break  # text chunks written by matplotlib come before the image data
+        pos += 12 + length
+    return ""
 
 
 def _figure_html(f, folder: Path) -> str:
-    data = base64.b64encode((folder / f.file).read_bytes()).decode("ascii")
-    ref = f"Reproduces {html.escape(f.source)}. " if f.source else ""
+    path = folder / f.file
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    alt = f.alt or png_description(path) or f.caption
+    ref = f" <span class='note'>(reproduces {html.escape(f.source)})</span>" if f.source else ""
     return (
-        f"<figure><img alt='{html.escape(f.file)}' src='data:image/png;base64,{data}'>"
-        f"<figcaption>{ref}{html.escape(f.caption)}</figcaption></figure>"
+        f"<figure><img alt='{html.escape(alt)}' src='data:image/png;base64,{data}'>"
+        f"<figcaption>{pretty_html(f.caption)}{ref}</figcaption></figure>"
     )
 
 
+def plural(n: int, word: str) -> str:
+    """``1 table``, ``2 tables``, ``1 discrepancy``, ``3 discrepancies``."""
+    if n == 1:
+        return f"1 {word}"
+    return f"{n} {word[:-1]}ies" if word.endswith("y") else f"{n} {word}s"
+
+
+def _summary_html(runs: Sequence[StudyRun]) -> str:
+    """The table at the top: each study's headline results and what it found."""
+    rows = []
+    for r in runs:
+        link = f"<a href='#{html.escape(r.name)}'>{html.escape(r.name)}</a>"
+        if not r.ok or r.result is None:
+            rows.append(
+                f"<tr><td>{link}</td><td><b>failed:</b> {html.escape(r.error or '')}</td>"
+                "<td></td><td></td></tr>"
+            )
+            continue
+        res = r.result
+        head = "".join(f"<li>{pretty_html(s)}</li>" for s in res.summary)
+        n_disc = len(res.discrepancies)
+        disc = f"<a href='#departures-{html.escape(r.name)}'>{n_disc}</a>" if n_disc else "0"
+        rows.append(
+            f"<tr><td>{link}</td><td><b>{pretty_html(res.title)}</b>"
+            f"{'<ul>' + head + '</ul>' if head else ''}</td>"
+            f"<td>{plural(len(res.tables), 'table')}, {plural(len(res.figures), 'figure')}</td>"
+            f"<td>{disc}</td></tr>"
+        )
+    return (
+        "<h2 id='summary'>Main results</h2><div class='scroll'><table class='summary'><thead>"
+        "<tr><th>study</th><th>headline results</th><th>output</th><th>departures</th></tr>"
+        f"</thead><tbody>{''.join(rows)}</tbody></table></div>"
+    )
+
+
+def _study_html(r: StudyRun, folder: Path) -> list[str]:
+    res = r.result
+    assert res is not None
+    parts = [f"<h2 id='{html.escape(r.name)}'>{pretty_html(res.title)}</h2>"]
+    when = f", run {html.escape(r.finished)}" if r.finished else ""
+    parts.append(
+        f"<p class='note'>study <code>{html.escape(r.name)}</code>, {r.seconds:.1f} s{when}</p>"
+    )
+    parts += [f"<p>{pretty_html(note)}</p>" for note in res.notes]
+    parts += [_figure_html(f, folder) for f in res.figures]
+    parts += [_table_html(t) for t in res.tables]
+    return parts
+
+
 def render_html(runs: Sequence[StudyRun], out_dir: Path, total_s: float, case: Case) -> str:
-    """The report as one self-contained HTML page (figures embedded)."""
+    """The report as one self-contained HTML page (figures embedded).
+
+    Each study's files are read from ``run.folder`` if set, else ``out_dir / run.name``.
+    """
     from absorber_opt import __version__
 
     n_fig = sum(len(r.result.figures) for r in runs if r.ok and r.result)
+    n_disc = sum(len(r.result.discrepancies) for r in runs if r.ok and r.result)
     failed = [r for r in runs if not r.ok]
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
         f"<title>absorber_opt: {html.escape(case.title)}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(case.title)}</h1>",
-        f"<p>{html.escape(case.intro)}</p>",
-        f"<p class='note'>absorber_opt {__version__}, Python {platform.python_version()}, "
-        f"{len(runs)} studies, {n_fig} figures, {total_s:.0f} s; "
-        f"{len(failed)} failed.</p>",
-        "<nav>"
-        + "".join(f"<a href='#{r.name}'>{html.escape(r.name)}</a>" for r in runs)
+        f"<p>{pretty_html(case.intro)}</p>",
+        f"<p class='note'>absorber_opt {__version__}, Python {platform.python_version()}: "
+        f"{plural(len(runs), 'study')}, {plural(n_fig, 'figure')}, "
+        f"{plural(n_disc, 'departure')} from the reference, {len(failed)} failed; "
+        f"this run took {total_s:.0f} s.</p>",
+        "<nav><a href='#summary'>main results</a>"
+        + "".join(f"<a href='#{html.escape(r.name)}'>{html.escape(r.name)}</a>" for r in runs)
         + "<a href='#departures'>departures</a></nav>",
+        _summary_html(runs),
     ]
     for r in failed:
         parts.append(
-            f"<div class='fail'><b>Study {html.escape(r.name)} failed:</b> "
-            f"{html.escape(r.error or '')}<pre>{html.escape(r.traceback)}</pre></div>"
+            f"<div class='fail' id='{html.escape(r.name)}'><b>Study {html.escape(r.name)} "
+            f"failed:</b> {html.escape(r.error or '')}<pre>{html.escape(r.traceback)}</pre></div>"
         )
     for r in runs:
-        if not r.ok or r.result is None:
-            continue
-        res = r.result
-        parts.append(f"<h2 id='{r.name}'>{html.escape(res.title)}</h2>")
-        parts.append(f"<p class='note'>study <code>{r.name}</code>, {r.seconds:.1f} s</p>")
-        for note in res.notes:
-            parts.append(f"<p>{html.escape(note)}</p>")
-        parts += [_table_html(t) for t in res.tables]
-        parts += [_figure_html(f, out_dir / r.name) for f in res.figures]
+        if r.ok and r.result is not None:
+            parts += _study_html(r, r.folder or out_dir / r.name)
     parts.append(f"<h2 id='departures'>{html.escape(case.departures_title)}</h2>")
-    parts.append(f"<p>{html.escape(case.departures_intro)}</p>")
+    parts.append(f"<p>{pretty_html(case.departures_intro)}</p>")
     for r in runs:
         if not r.ok or r.result is None:
             continue
-        for d in r.result.discrepancies:
+        for k, d in enumerate(r.result.discrepancies):
+            anchor = f" id='departures-{html.escape(r.name)}'" if k == 0 else ""
             parts.append(
-                f"<div class='disc'><b>{html.escape(d.title)}</b> "
+                f"<div class='disc'{anchor}><b>{pretty_html(d.title)}</b> "
                 f"<span class='note'>({html.escape(r.name)})</span><br>"
-                f"Reference: {html.escape(d.reference)}<br>Toolkit: {html.escape(d.toolkit)}<br>"
-                f"Evidence: {html.escape(d.evidence)}</div>"
+                f"Reference: {pretty_html(d.reference)}<br>Toolkit: {pretty_html(d.toolkit)}<br>"
+                f"Evidence: {pretty_html(d.evidence)}</div>"
             )
     parts.append("</body></html>")
     return "\n".join(parts)

@@ -85,3 +85,136 @@ def test_report_renders_in_headless_chromium(tmp_path, fake_studies):
     subprocess.run(["bash", str(script), str(out / "report.html"), str(shot)], check=True)
     data = shot.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+CASE_INIT = """
+from absorber_opt.report import Case
+CASE = Case(title="Fake case", intro="Two fake studies.", order=("good", "other"))
+"""
+OTHER = """
+from absorber_opt.report import StudyResult, Table
+VALUE = {value!r}
+
+def run(out_dir):
+    t = Table("t2", "Other table", ("k", "value (-)"), ((1, VALUE),))
+    return StudyResult("other", "Other study", [], [t], [], summary=[f"value {{VALUE}}"])
+"""
+
+
+@pytest.fixture
+def fake_case(tmp_path, monkeypatch):
+    """A case package with two studies, so that --only semantics can be exercised."""
+    pkg = tmp_path / "fakecase"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(CASE_INIT)
+    (pkg / "good.py").write_text(textwrap.dedent(FAKE))
+    (pkg / "other.py").write_text(OTHER.format(value=1.5))
+    (pkg / "printed.py").write_text("X = 1\n")  # not in CASE.order: data, not a study
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return pkg
+
+
+def test_only_updates_one_study_and_keeps_the_report(tmp_path, fake_case):
+    import importlib
+
+    from absorber_opt.report import available_studies
+
+    assert available_studies("fakecase") == ["good", "other"]  # printed.py is not run
+    out = tmp_path / "out"
+    reproduce(out, jobs=1, case="fakecase")
+    (out / "other" / "leftover.csv").write_text("stale")  # a file an earlier run left
+    (out / "gone").mkdir()  # a study the case no longer has, recorded by an earlier run
+    (out / "gone" / "study.json").write_text((out / "other" / "study.json").read_text())
+    (out / "mine").mkdir()  # the user's own folder: not the report's
+    (fake_case / "other.py").write_text(OTHER.format(value=2.5))
+    importlib.invalidate_caches()
+    import sys as _sys
+
+    _sys.modules.pop("fakecase.other", None)
+    runs = reproduce(out, ["other"], jobs=1, case="fakecase")
+    assert [r.name for r in runs] == ["other"]
+    page = (out / "report.html").read_text()
+    assert "Fake study" in page and "Other study" in page  # the study not re-run stays
+    assert "data:image/png;base64," in page  # its figure is read from its kept folder
+    assert "value 2.5" in page and "value 1.5" not in page
+    assert (out / "other" / "t2.csv").read_text() == "k,value (-)\n1,2.5\n"
+    assert not (out / "other" / "leftover.csv").exists()  # the folder was replaced whole
+    assert not (out / "gone").exists() and (out / "mine").is_dir()
+    assert (out / "good" / "t1.csv").is_file()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_record_round_trip_renders_the_same(tmp_path, fake_case):
+    from absorber_opt.report import load_case, read_record, render_html
+
+    out = tmp_path / "out"
+    runs = reproduce(out, jobs=1, case="fakecase")
+    again = [read_record(out / r.name) for r in runs]
+    case = load_case("fakecase").CASE
+    for a, b in zip(runs, again, strict=True):
+        assert a.result == b.result
+    assert render_html(runs, out, 1.0, case).replace(str(out), "") == render_html(
+        again, out, 1.0, case
+    ).replace(str(out), "")
+
+
+def test_html_rounds_numbers_and_keeps_csv_exact():
+    from absorber_opt.report import Table, format_column
+
+    # five significant digits, percentages two decimals; None is an empty cell
+    assert format_column([21.352412345, 0.000123456789, None, 3]) == [
+        "21.352",
+        "0.00012346",
+        "",
+        "3",
+    ]
+    assert format_column([0.123456, -12.3456], "vs thesis (%)") == ["0.12", "-12.35"]
+    t = Table("x", "x", ("a",), ((21.352412345,),))
+    assert "21.352412345" in t.to_csv()
+
+
+def test_headers_and_maths_are_typeset():
+    from absorber_opt.report import plural, pretty_html, readable_header
+
+    assert readable_header("mass_kg") == "mass (kg)"
+    assert readable_header("stiffness_N_per_m") == "stiffness (N/m)"
+    assert readable_header("lambda_i main") == "λ<sub>i</sub> main"
+    assert readable_header("beta0 (deg)") == "β<sub>0</sub> (deg)"
+    assert (
+        pretty_html("a in m/s^2, T_t = Q / l_t")
+        == "a in m/s<sup>2</sup>, T<sub>t</sub> = Q / l<sub>t</sub>"
+    )
+    # names of files and code stay as written
+    assert pretty_html("models/test_beam.toml and fig_2_1_6.png") == (
+        "models/test_beam.toml and fig_2_1_6.png"
+    )
+    assert pretty_html("$\\omega/\\omega_\\mathrm{host}$") == "ω/ωhost"
+    assert [plural(n, "table") for n in (0, 1, 2)] == ["0 tables", "1 table", "2 tables"]
+    assert plural(1, "discrepancy") == "1 discrepancy" and plural(3, "study") == "3 studies"
+
+
+def test_alt_text_describes_the_axes(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from absorber_opt.report import png_description, save_figure
+
+    fig, ax = plt.subplots()
+    ax.plot([1, 2], [3, 4], label="with absorbers")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("$|h|$ (m/N)")
+    ax.legend()
+    alt = save_figure(fig, tmp_path / "f.png")
+    assert alt == "Plot: |h| (m/N) against frequency (Hz) (with absorbers)."
+    assert png_description(tmp_path / "f.png") == alt
+
+
+def test_progress_only_on_a_terminal(monkeypatch):
+    from absorber_opt.cli import reproduce as cli
+
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
+    assert cli._progress() is None  # piped: quiet
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert callable(cli._progress())

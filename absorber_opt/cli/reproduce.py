@@ -16,17 +16,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run every study and write DIR/report.html (figures, tables, discrepancies)",
         description="Run every study that reproduces the thesis and write DIR/report.html, "
         "one sub-folder of figures and CSV/Markdown tables per study, and "
-        "DIR/discrepancies.md. Exit 1 if a study failed (the others still run).",
+        "DIR/discrepancies.md. Exit 1 if a study failed (the others still run). "
+        "With --only, the named studies' folders are replaced and the report is rendered "
+        "again from every study folder in DIR (earlier runs included). Folders of studies "
+        "the case no longer has are removed; files not written by reproduce are left alone.",
     )
     p.add_argument("--out", required=True, type=Path, help="output folder (created)")
-    p.add_argument("--only", nargs="+", metavar="STUDY", help="run only these studies")
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="STUDY",
+        help="run only these studies; the report keeps the others' earlier results in DIR",
+    )
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--list", action="store_true", help="list the studies and exit")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from absorber_opt.report import available_studies, reproduce
+    from absorber_opt.report import available_studies, plural, reproduce
 
     names = available_studies()
     if args.list:
@@ -40,13 +48,19 @@ def _run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
     t0 = time.perf_counter()
-    runs = reproduce(
-        args.out, names, jobs=args.jobs, progress=lambda s: print(s, file=sys.stderr, flush=True)
-    )
+    runs = reproduce(args.out, names, jobs=args.jobs, progress=_progress())
     n_fig = sum(len(r.result.figures) for r in runs if r.ok and r.result)
     failed = [r.name for r in runs if not r.ok]
     print(
-        f"wrote {args.out / 'report.html'}: {len(runs)} studies, {n_fig} figures, "
-        f"{time.perf_counter() - t0:.0f} s" + (f"; FAILED: {', '.join(failed)}" if failed else "")
+        f"wrote {args.out / 'report.html'}: ran {plural(len(runs), 'study')} "
+        f"({plural(n_fig, 'figure')}) in {time.perf_counter() - t0:.0f} s"
+        + (f"; FAILED: {', '.join(failed)}" if failed else "")
     )
     return 1 if failed else 0
+
+
+def _progress():
+    """Per-study lines on stderr when it is a terminal; nothing when piped or redirected."""
+    if not sys.stderr.isatty():
+        return None
+    return lambda line: print(line, file=sys.stderr, flush=True)

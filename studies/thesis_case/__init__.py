@@ -23,6 +23,8 @@ CASE = Case(
         "rotor",
         "tail_boom_suppression",
         "applications",
+        "closed_form_validation",
+        "robust_design",
     ),
     departures_title="Where the toolkit departs from the thesis",
     departures_intro=(

@@ -1,4 +1,4 @@
-"""The design engine against the exact closed-form optima of one absorber (issue 3's must-hold).
+"""The design engine against the exact closed-form optima of one absorber (to 1e-3).
 
 One absorber on an undamped host, mass ratio fixed, tuning and damping ratio free within
 bounds that stay inactive: IPOPT's ``hinf`` design (peak of ``|X k/F|`` over a band wide
@@ -33,7 +33,7 @@ BAND_RATIO = (0.3, 2.0)  # hinf band / f_host: both peaks inside for every mass 
 TUNING_RATIO_BOUNDS = (0.3, 1.5)
 DAMPING_RATIO_BOUNDS = (1e-3, 0.9)
 FIGURE_MASS_RATIO = 0.05
-TOLERANCE = 1e-3  # issue 3: tuning ratio and optimum value to 1e-3
+TOLERANCE = 1e-3  # asked of the engine: tuning ratio and optimum value to 1e-3
 
 COLUMNS = (
     "mass_ratio",
@@ -122,19 +122,16 @@ def _row(mu, design, exact, tuning, zeta, value, sol=None):
     )
 
 
-def run(out_dir: Path, mass_ratios: Sequence[float] = MASS_RATIOS) -> StudyResult:
-    """IPOPT's hinf and h2 designs against the exact closed forms, Den Hartog beside them."""
-    out_dir = Path(out_dir)
-    t0 = time.perf_counter()
-    host = _host()
-    f_host = host.natural_frequency_hz
-    obj_hinf = hinf(tuple(r * f_host for r in BAND_RATIO))
-    obj_h2 = h2()
-    result = StudyResult(
-        "closed_form_validation",
-        "Design engine vs the exact closed-form optima of one absorber (issue 3)",
-    )
+G_LABEL = r"frequency ratio $\omega/\omega_\mathrm{host}$ (-)"
+MU_LABEL = r"mass ratio $m_a/m_\mathrm{host}$ (-)"
+AMP_LABEL = r"host amplification $|X|\,k_\mathrm{host}/F$ (-)"
+STYLE = {IPOPT_HINF: ("C0", "-"), IPOPT_H2: ("C1", "--"), DEN_HARTOG: ("0.3", ":")}
+NO_SOURCE = "no thesis figure: validation of the design engine"
 
+
+def compute_designs(host: Host, mass_ratios: Sequence[float], obj_hinf, obj_h2):
+    """Rows of the comparison table (see ``COLUMNS``) and the designs by (mu, design)."""
+    f_host = host.natural_frequency_hz
     rows, designs = [], {}
     for mu in mass_ratios:
         na, wb, dh = cf.nishihara_asami_hinf(mu), cf.warburton_h2(mu), cf.den_hartog(mu)
@@ -149,7 +146,34 @@ def run(out_dir: Path, mass_ratios: Sequence[float] = MASS_RATIOS) -> StudyResul
         designs[mu, DEN_HARTOG] = a
         rows.append(_row(mu, DEN_HARTOG, na, dh.tuning_ratio, dh.damping_ratio,
                          obj_hinf.value(host, [a])))  # fmt: skip
-    table = Table(
+    return rows, designs
+
+
+def figure_designs(host, mass_ratios, designs, obj_hinf, obj_h2) -> dict[str, Absorber]:
+    """The three designs at ``FIGURE_MASS_RATIO`` (solved again if it was not in the run)."""
+    mu = FIGURE_MASS_RATIO
+    if any(math.isclose(mu, m) for m in mass_ratios):
+        m = next(m for m in mass_ratios if math.isclose(mu, m))
+        return {d: designs[m, d] for d in (IPOPT_HINF, IPOPT_H2, DEN_HARTOG)}
+    out = {IPOPT_HINF: _solve(host, mu, obj_hinf)[1].absorbers[0],
+           IPOPT_H2: _solve(host, mu, obj_h2)[1].absorbers[0]}  # fmt: skip
+    dh = cf.den_hartog(mu)
+    out[DEN_HARTOG] = _absorber(host, mu, dh.tuning_ratio, dh.damping_ratio)
+    return out
+
+
+def resonance_peaks(host, fig_designs, obj_hinf) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The two resonance peaks (frequencies in Hz, amplifications) of each design."""
+    out = {}
+    for d, a in fig_designs.items():
+        pf, pa = obj_hinf.peaks(host, [a])
+        top2 = np.sort(np.argsort(pa)[-2:])  # the two resonance peaks, by frequency
+        out[d] = (pf[top2], pa[top2])
+    return out
+
+
+def comparison_table(rows) -> Table:
+    return Table(
         "closed_form_validation",
         "One absorber on an undamped host: IPOPT's designs and Den Hartog's against the exact "
         "optima (hinf: peak |X k/F| over 0.3-2 f_host vs Nishihara-Asami; h2: "
@@ -158,181 +182,223 @@ def run(out_dir: Path, mass_ratios: Sequence[float] = MASS_RATIOS) -> StudyResul
         COLUMNS,
         tuple(rows),
     )
-    table.write(out_dir)
-    result.tables.append(table)
 
-    # ---------------------------------------------------------------- figure 1: the optima
+
+def _by_design(rows) -> dict[str, list]:
+    return {d: [r for r in rows if r[1] == d] for d in (IPOPT_HINF, IPOPT_H2, DEN_HARTOG)}
+
+
+def _plot_optima(ax, mass_ratios, by_design) -> None:
     mus = np.array(mass_ratios, dtype=float)
     mu_line = np.geomspace(min(mus.min(), 0.01), max(mus.max(), 0.5), 200)
     lines = {
-        "Nishihara-Asami (exact hinf)": (cf.nishihara_asami_hinf, "C0", "-"),
-        "Warburton (exact h2)": (cf.warburton_h2, "C1", "--"),
+        "Nishihara-Asami (exact $H_\\infty$)": (cf.nishihara_asami_hinf, "C0", "-"),
+        "Warburton (exact $H_2$)": (cf.warburton_h2, "C1", "--"),
         "Den Hartog (fixed points)": (cf.den_hartog, "0.4", ":"),
     }
     marks = {IPOPT_HINF: ("C0", "o"), IPOPT_H2: ("C1", "s")}
-    by_design = {d: [r for r in rows if r[1] == d] for d in (IPOPT_HINF, IPOPT_H2, DEN_HARTOG)}
-    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
-    for k, (col, ylabel) in enumerate(
+    for k, (col, attr, ylabel) in enumerate(
         (
-            (3, "tuning ratio omega_a / omega_host (-)"),
-            (6, "absorber damping ratio c_a / (2 m_a omega_a) (-)"),
-        )  # fmt: skip
+            (3, "tuning_ratio", r"tuning ratio $\omega_a/\omega_\mathrm{host}$ (-)"),
+            (6, "damping_ratio", r"absorber damping ratio $c_a/(2 m_a \omega_a)$ (-)"),
+        )
     ):
         for label, (fn, color, ls) in lines.items():
-            attr = "tuning_ratio" if col == 3 else "damping_ratio"
             ax[k].plot(mu_line, [getattr(fn(m), attr) for m in mu_line], ls, color=color,
                        label=label)  # fmt: skip
         for d, (color, marker) in marks.items():
             ax[k].plot([r[0] for r in by_design[d]], [r[col] for r in by_design[d]], marker,
                        color=color, mfc="none", ms=8, label=d)  # fmt: skip
         ax[k].set_xscale("log")
-        ax[k].set_xlabel("mass ratio m_a / m_host (-)")
+        ax[k].set_xlabel(MU_LABEL)
         ax[k].set_ylabel(ylabel)
         ax[k].grid(True, which="both", alpha=0.3)
     ax[0].legend(fontsize=8)
+
+
+def _plot_differences(ax, by_design) -> None:
     floor = 1e-16
-    for d, (color, _) in marks.items():
+    for d, color in ((IPOPT_HINF, "C0"), (IPOPT_H2, "C1")):
         r = by_design[d]
         for col, marker, what in ((5, "o", "tuning"), (8, "^", "damping"), (11, "s", "optimum")):
-            ax[2].semilogy([x[0] for x in r], [max(abs(x[col]), floor) for x in r],
-                           marker + "-", color=color, mfc="none",
-                           label=f"{d}: {what}")  # fmt: skip
+            ax.semilogy([x[0] for x in r], [max(abs(x[col]), floor) for x in r],
+                        marker + "-", color=color, mfc="none",
+                        label=f"{d}: {what}")  # fmt: skip
     for col, marker, what in ((5, "o", "tuning"), (11, "s", "peak")):
         r = by_design[DEN_HARTOG]
-        ax[2].semilogy([x[0] for x in r], [max(abs(x[col]), floor) for x in r],
-                       marker + ":", color="0.4", mfc="none",
-                       label=f"Den Hartog: {what}")  # fmt: skip
-    ax[2].axhline(TOLERANCE, color="r", lw=1, label="issue 3 tolerance 1e-3")
-    ax[2].set_xscale("log")
-    ax[2].set_xlabel("mass ratio m_a / m_host (-)")
-    ax[2].set_ylabel("|design - exact| (-; optimum value relative)")
-    ax[2].legend(fontsize=6, ncol=2)
-    ax[2].grid(True, which="both", alpha=0.3)
+        ax.semilogy([x[0] for x in r], [max(abs(x[col]), floor) for x in r],
+                    marker + ":", color="0.4", mfc="none",
+                    label=f"Den Hartog: {what}")  # fmt: skip
+    ax.axhline(TOLERANCE, color="r", lw=1, label=f"tolerance {TOLERANCE:g}")
+    ax.set_xscale("log")
+    ax.set_xlabel(MU_LABEL)
+    ax.set_ylabel("|design - exact| (-; optimum value relative)")
+    ax.grid(True, which="both", alpha=0.3)
+    # below the panel: inside, the legend hid the IPOPT hinf curves
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.17))
+
+
+def optima_figure(out_dir: Path, mass_ratios, rows) -> Figure:
+    by_design = _by_design(rows)
+    fig, ax = plt.subplots(1, 3, figsize=(13, 5.6))
+    _plot_optima(ax, mass_ratios, by_design)
+    _plot_differences(ax[2], by_design)
     save_figure(fig, out_dir / "closed_form_validation_optima.png")
-    ipopt_worst = max(abs(r[c]) for d in marks for r in by_design[d] for c in (5, 8, 11))
+    ipopt_worst = max(abs(r[c]) for d in (IPOPT_HINF, IPOPT_H2) for r in by_design[d]
+                      for c in (5, 8, 11))  # fmt: skip
     hinf_peak_worst = max(abs(r[11]) for r in by_design[IPOPT_HINF])
     dh_worst = max(abs(r[c]) for r in by_design[DEN_HARTOG] for c in (5, 8, 11))
-    result.figures.append(
-        Figure(
-            "closed_form_validation_optima.png",
-            "Optimum tuning and damping ratios of one absorber on an undamped host against the "
-            "mass ratio: IPOPT's hinf and h2 designs (markers) sit on the exact closed forms of "
-            "Nishihara-Asami and Warburton (lines). Right: the differences on a log scale; the "
-            f"largest IPOPT one is {ipopt_worst:.1e} against the issue's 1e-3 tolerance (h2's "
-            f"at round-off, hinf's peak values within {hinf_peak_worst:.0e}), "
-            "while Den Hartog's classical design departs from the exact hinf optimum by up to "
-            f"{dh_worst:.1e}, growing with the mass ratio: the engine resolves the difference "
-            "between the approximate and the exact optimum.",
-            "(none: validation of the §4.2 design engine)",
-        )
+    return Figure(
+        "closed_form_validation_optima.png",
+        "Optimum tuning and damping ratios of one absorber on an undamped host against the "
+        "mass ratio: IPOPT's hinf and h2 designs (markers) sit on the exact closed forms of "
+        "Nishihara-Asami and Warburton (lines). Right: the differences on a log scale; the "
+        f"largest IPOPT one is {ipopt_worst:.1e} against the tolerance of {TOLERANCE:g} (h2's "
+        f"at round-off, hinf's peak values within {hinf_peak_worst:.0e}), "
+        "while Den Hartog's classical design departs from the exact hinf optimum by up to "
+        f"{dh_worst:.1e}, growing with the mass ratio: the engine resolves the difference "
+        "between the approximate and the exact optimum.",
+        NO_SOURCE,
     )
 
-    # ---------------------------------------------------------------- figure 2: the curves
-    mu = FIGURE_MASS_RATIO
-    if any(math.isclose(mu, m) for m in mass_ratios):
-        fig_designs = {d: designs[next(m for m in mass_ratios if math.isclose(mu, m)), d]
-                       for d in (IPOPT_HINF, IPOPT_H2, DEN_HARTOG)}  # fmt: skip
-    else:
-        fig_designs = {IPOPT_HINF: _solve(host, mu, obj_hinf)[1].absorbers[0],
-                       IPOPT_H2: _solve(host, mu, obj_h2)[1].absorbers[0]}  # fmt: skip
-        dh = cf.den_hartog(mu)
-        fig_designs[DEN_HARTOG] = _absorber(host, mu, dh.tuning_ratio, dh.damping_ratio)
+
+def _plot_full_response(ax, host, fig_designs, peaks) -> None:
+    mu, f_host = FIGURE_MASS_RATIO, host.natural_frequency_hz
+    dh = cf.den_hartog(mu)
     g = np.linspace(0.7, 1.3, 3001)
     f_hz = g * f_host
-    style = {IPOPT_HINF: ("C0", "-"), IPOPT_H2: ("C1", "--"), DEN_HARTOG: ("0.3", ":")}
-    dh = cf.den_hartog(mu)
-    fig, (axx, *axz) = plt.subplots(1, 3, figsize=(14, 5), width_ratios=(3, 1.1, 1.1))
-    for zeta, lab in ((0.0, "undamped"), (1e4, "locked (zeta -> inf)")):
+    for zeta, lab in ((0.0, "undamped"), (1e4, r"locked ($\zeta \to \infty$)")):
         a = _absorber(host, mu, dh.tuning_ratio, zeta)
-        axx.plot(g, np.abs(receptance(f_hz, host, [a])) * host.stiffness, color="0.8", lw=1,
-                 label=f"Den Hartog tuning, {lab}")  # fmt: skip
-    fig_peaks = {}
+        ax.plot(g, np.abs(receptance(f_hz, host, [a])) * host.stiffness, color="0.8", lw=1,
+                label=f"Den Hartog tuning, {lab}")  # fmt: skip
     for d, a in fig_designs.items():
-        color, ls = style[d]
+        color, ls = STYLE[d]
         f_ratio = a.tuning_hz / f_host
         amp = np.abs(receptance(f_hz, host, [a])) * host.stiffness
-        pf, pa = obj_hinf.peaks(host, [a])
-        top2 = np.sort(np.argsort(pa)[-2:])  # the two resonance peaks, by frequency
-        fig_peaks[d] = (pf[top2], pa[top2])
-        axx.plot(g, amp, ls, color=color, lw=1.6,
-                 label=f"{d}: f = {f_ratio:.4f}, zeta = {a.damping_ratio:.4f}, "
-                 f"peak {fig_peaks[d][1].max():.4f}")  # fmt: skip
+        ax.plot(g, amp, ls, color=color, lw=1.6,
+                label=f"{d}: $f$ = {f_ratio:.4f}, $\\zeta$ = {a.damping_ratio:.4f}, "
+                f"peak {peaks[d][1].max():.4f}")  # fmt: skip
         gp, hp = fixed_points(mu, f_ratio)
-        axx.plot(gp, hp, "D", color=color, mfc="none", ms=9)
-    pk_f, pk_a = fig_peaks[IPOPT_HINF]
+        ax.plot(gp, hp, "D", color=color, mfc="none", ms=9)
+    pk_f, pk_a = peaks[IPOPT_HINF]
+    ax.plot(pk_f / f_host, pk_a, "x", color="C0", ms=9, mew=2, label="IPOPT hinf peaks (equal)")
+    ax.set_ylim(0, 1.6 * dh.optimum_value)
+    ax.set_ylabel(AMP_LABEL)
+    ax.set_title(f"one absorber, mass ratio {mu:g}, undamped host")
+
+
+def _plot_zoom(ax, j, host, fig_designs, peaks) -> None:
+    f_host, dh = host.natural_frequency_hz, cf.den_hartog(FIGURE_MASS_RATIO)
+    pk_f = peaks[IPOPT_HINF][0]
+    g_zoom = np.linspace(pk_f[j] / f_host - 0.005, pk_f[j] / f_host + 0.005, 1001)
+    for d in (IPOPT_HINF, DEN_HARTOG):
+        a, (color, ls) = fig_designs[d], STYLE[d]
+        amp_z = np.abs(receptance(g_zoom * f_host, host, [a])) * host.stiffness
+        ax.plot(g_zoom, 100 * (amp_z / dh.optimum_value - 1), ls, color=color, lw=1.6,
+                label=d)  # fmt: skip
+        ax.plot(peaks[d][0][j] / f_host, 100 * (peaks[d][1][j] / dh.optimum_value - 1),
+                "x", color=color, ms=9, mew=2)  # fmt: skip
+        gp, hp = fixed_points(FIGURE_MASS_RATIO, a.tuning_hz / f_host)
+        ax.plot(gp[j], 100 * (hp[j] / dh.optimum_value - 1), "D", color=color, mfc="none",
+                ms=9)  # fmt: skip
+    ax.set_xlim(g_zoom[0], g_zoom[-1])
+    ax.xaxis.set_major_locator(plt.MaxNLocator(3))  # three ticks: the labels fit the panel
+    ax.set_title(("lower", "upper")[j] + " peak (zoom)")
+    excess = 100 * (max(peaks[DEN_HARTOG][1].max(), peaks[IPOPT_HINF][1].max())
+                    / dh.optimum_value - 1)  # fmt: skip
+    ax.set_ylim(-1.5 * excess, 1.3 * excess)
+
+
+def response_figure(out_dir: Path, host, fig_designs, peaks) -> Figure:
+    mu = FIGURE_MASS_RATIO
+    dh = cf.den_hartog(mu)
+    fig, (axx, *axz) = plt.subplots(1, 3, figsize=(14, 6.4), width_ratios=(3, 1.1, 1.1))
+    _plot_full_response(axx, host, fig_designs, peaks)
     for j, axj in enumerate(axz):
-        g_zoom = np.linspace(pk_f[j] / f_host - 0.005, pk_f[j] / f_host + 0.005, 1001)
-        for d in (IPOPT_HINF, DEN_HARTOG):
-            a, (color, ls) = fig_designs[d], style[d]
-            amp_z = np.abs(receptance(g_zoom * f_host, host, [a])) * host.stiffness
-            axj.plot(g_zoom, 100 * (amp_z / dh.optimum_value - 1), ls, color=color, lw=1.6,
-                     label=d)  # fmt: skip
-            axj.plot(fig_peaks[d][0][j] / f_host, 100 * (fig_peaks[d][1][j] / dh.optimum_value
-                     - 1), "x", color=color, ms=9, mew=2)  # fmt: skip
-            gp, hp = fixed_points(mu, a.tuning_hz / f_host)
-            axj.plot(gp[j], 100 * (hp[j] / dh.optimum_value - 1), "D", color=color, mfc="none",
-                     ms=9)  # fmt: skip
-        axj.set_xlim(g_zoom[0], g_zoom[-1])
-        axj.set_title(("lower", "upper")[j] + " peak (zoom)")
-    axx.plot(pk_f / f_host, pk_a, "x", color="C0", ms=9, mew=2, label="IPOPT hinf peaks (equal)")
+        _plot_zoom(axj, j, host, fig_designs, peaks)
     for ax_ in (axx, *axz):
-        ax_.axhline(
-            dh.optimum_value if ax_ is axx else 0.0,
-            color="k",
-            lw=0.8,
-            ls="-.",
-            label=f"sqrt(1 + 2/mu) = {dh.optimum_value:.4f}: lower bound of every peak",
-        )
+        ax_.axhline(dh.optimum_value if ax_ is axx else 0.0, color="k", lw=0.8, ls="-.",
+                    label=f"$\\sqrt{{1 + 2/\\mu}}$ = {dh.optimum_value:.4f}: lower bound of "
+                    "every peak")  # fmt: skip
         ax_.plot([], [], "D", color="k", mfc="none", label="fixed points of each design's tuning")
-        ax_.set_xlabel("frequency ratio omega / omega_host (-)")
+        ax_.set_xlabel(r"$\omega/\omega_\mathrm{host}$ (-)" if ax_ is not axx else G_LABEL)
         ax_.grid(True, alpha=0.3)
-    axx.set_ylim(0, 1.6 * dh.optimum_value)
-    axx.set_ylabel("host amplification |X| k_host / F (-)")
-    axx.set_title(f"one absorber, mass ratio {mu:g}, undamped host")
-    axx.legend(fontsize=7, loc="upper right")
-    excess = 100 * (max(fig_peaks[DEN_HARTOG][1].max(), pk_a.max()) / dh.optimum_value - 1)
-    for axj in axz:
-        axj.set_ylim(-1.5 * excess, 1.3 * excess)
-    axz[0].set_ylabel("|X| k_host / F above sqrt(1 + 2/mu) (%)")
+    axz[0].set_ylabel(r"$|X|\,k_\mathrm{host}/F$ above $\sqrt{1 + 2/\mu}$ (%)")
+    # the legend goes under the main panel: over it, it hid the upper peak and the h2 curve
+    axx.legend(fontsize=8, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.13))
     save_figure(fig, out_dir / "closed_form_validation_response.png")
-    dh_pk, hinf_pk = (
-        100 * (fig_peaks[d][1] / dh.optimum_value - 1) for d in (DEN_HARTOG, IPOPT_HINF)
-    )
-    result.figures.append(
-        Figure(
-            "closed_form_validation_response.png",
-            f"Host amplification for mass ratio {mu:g}. Every curve of a given tuning passes "
-            "through its two fixed points (diamonds), where the undamped and locked curves "
-            "(grey) cross, so no damping can bring the peak below the higher fixed point. "
-            "Den Hartog's tuning makes the fixed points equally high, sqrt(1 + 2/mu), but his "
-            f"damping leaves peaks {dh_pk[0]:.3f} % and {dh_pk[1]:.3f} % above them; IPOPT's "
-            f"hinf design has two equal peaks ({hinf_pk[0]:.4f} % and {hinf_pk[1]:.4f} %, "
-            "crosses), the exact minimax of Nishihara-Asami. The h2 design trades a "
-            f"{100 * (fig_peaks[IPOPT_H2][1].max() / pk_a.max() - 1):.0f} % higher peak for the "
-            "smallest mean square.",
-            "(none: validation of the §4.2 design engine)",
-        )
+    dh_pk, hinf_pk = (100 * (peaks[d][1] / dh.optimum_value - 1) for d in (DEN_HARTOG, IPOPT_HINF))
+    h2_excess = 100 * (peaks[IPOPT_H2][1].max() / peaks[IPOPT_HINF][1].max() - 1)
+    return Figure(
+        "closed_form_validation_response.png",
+        f"Host amplification for mass ratio {mu:g}. Every curve of a given tuning passes "
+        "through its two fixed points (diamonds), where the undamped and locked curves "
+        "(grey) cross, so no damping can bring the peak below the higher fixed point. "
+        "Den Hartog's tuning makes the fixed points equally high, sqrt(1 + 2/mu), but his "
+        f"damping leaves peaks {dh_pk[0]:.3f} % and {dh_pk[1]:.3f} % above them; IPOPT's "
+        f"hinf design has two equal peaks ({hinf_pk[0]:.4f} % and {hinf_pk[1]:.4f} %, "
+        "crosses), the exact minimax of Nishihara-Asami. The h2 design trades a "
+        f"{h2_excess:.0f} % higher peak for the smallest mean square.",
+        NO_SOURCE,
     )
 
-    # ---------------------------------------------------------------- notes
-    def worst(design, col):
-        r = max(by_design[design], key=lambda x: abs(x[col]))
-        return f"{r[col]:+.2e} (mass ratio {r[0]:g})"
 
-    elapsed = time.perf_counter() - t0
-    for d, what in ((IPOPT_HINF, "Nishihara-Asami"), (IPOPT_H2, "Warburton")):
-        result.notes.append(
-            f"Largest differences, {d} vs {what}: tuning ratio {worst(d, 5)}, damping ratio "
-            f"{worst(d, 8)}, optimum value (relative) {worst(d, 11)}; issue 3 asks 1e-3."
-        )
-    r_dh = max(by_design[DEN_HARTOG], key=lambda x: x[11])
-    result.notes += [
-        f"Den Hartog's design against the exact hinf optimum: tuning ratio {worst(DEN_HARTOG, 5)},"
-        f" damping ratio {worst(DEN_HARTOG, 8)}; its true peak exceeds the exact optimum by "
-        f"{100 * r_dh[11]:.3f} % at mass ratio {r_dh[0]:g} (the fixed-point height "
-        f"sqrt(1 + 2/mu) is a lower bound that no design attains).",
+def _worst(rows, design, col) -> str:
+    r = max(_by_design(rows)[design], key=lambda x: abs(x[col]))
+    return f"{r[col]:+.2e} (mass ratio {r[0]:g})"
+
+
+def notes(rows, mass_ratios, elapsed: float) -> list[str]:
+    out = [
+        f"Largest differences, {d} vs {what}: tuning ratio {_worst(rows, d, 5)}, damping ratio "
+        f"{_worst(rows, d, 8)}, optimum value (relative) {_worst(rows, d, 11)}; the tolerance "
+        f"asked is {TOLERANCE:g}."
+        for d, what in ((IPOPT_HINF, "Nishihara-Asami"), (IPOPT_H2, "Warburton"))
+    ]
+    r_dh = max(_by_design(rows)[DEN_HARTOG], key=lambda x: x[11])
+    return out + [
+        f"Den Hartog's design against the exact hinf optimum: tuning ratio "
+        f"{_worst(rows, DEN_HARTOG, 5)}, damping ratio {_worst(rows, DEN_HARTOG, 8)}; its true "
+        f"peak exceeds the exact optimum by {100 * r_dh[11]:.3f} % at mass ratio {r_dh[0]:g} "
+        "(the fixed-point height sqrt(1 + 2/mu) is a lower bound that no design attains).",
         f"hinf band {BAND_RATIO[0]:g}-{BAND_RATIO[1]:g} f_host; bounds: tuning ratio "
         f"{TUNING_RATIO_BOUNDS}, damping ratio {DAMPING_RATIO_BOUNDS}, none active at any "
         f"optimum (checked). {2 * len(mass_ratios)} IPOPT solves; study time {elapsed:.1f} s.",
     ]
-    return result
+
+
+def summary(rows) -> list[str]:
+    by = _by_design(rows)
+    ipopt = max(abs(r[c]) for d in (IPOPT_HINF, IPOPT_H2) for r in by[d] for c in (5, 8, 11))
+    dh = max(r[11] for r in by[DEN_HARTOG])
+    return [
+        f"IPOPT's hinf and h2 designs meet the exact optima to {ipopt:.1e} "
+        f"(tolerance {TOLERANCE:g}) at {len(by[IPOPT_HINF])} mass ratios",
+        f"Den Hartog's classical design peaks up to {100 * dh:.2f} % above the exact hinf optimum",
+    ]
+
+
+def run(out_dir: Path, mass_ratios: Sequence[float] = MASS_RATIOS) -> StudyResult:
+    """IPOPT's hinf and h2 designs against the exact closed forms, Den Hartog beside them."""
+    out_dir = Path(out_dir)
+    t0 = time.perf_counter()
+    host = _host()
+    f_host = host.natural_frequency_hz
+    obj_hinf = hinf(tuple(r * f_host for r in BAND_RATIO))
+    obj_h2 = h2()
+    rows, designs = compute_designs(host, mass_ratios, obj_hinf, obj_h2)
+    fig_designs = figure_designs(host, mass_ratios, designs, obj_hinf, obj_h2)
+    peaks = resonance_peaks(host, fig_designs, obj_hinf)
+    table = comparison_table(rows)
+    table.write(out_dir)
+    return StudyResult(
+        "closed_form_validation",
+        "Design engine against the exact closed-form optima of one absorber",
+        figures=[
+            optima_figure(out_dir, mass_ratios, rows),
+            response_figure(out_dir, host, fig_designs, peaks),
+        ],
+        tables=[table],
+        notes=notes(rows, mass_ratios, time.perf_counter() - t0),
+        summary=summary(rows),
+    )

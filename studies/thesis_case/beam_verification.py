@@ -209,9 +209,9 @@ def time_figure(out_dir: Path, c: dict, sim: dict) -> Figure:
         te, env = _envelope(t, y, period)
         a_env.semilogy(te, 1e6 * env, "-", color=colour, lw=1.4, label=f"{name}, from rest")
         a_env.axhline(1e6 * np.max(np.abs(y_ss)), color=colour, ls=":", lw=1)
-        last = t >= t[-1] - 2 * period  # the last two 1/rev cycles: the waveform itself
-        a_end.plot(t[last], 1e6 * y[last], "-", color=colour, lw=1.2, label=name)
-        a_end.plot(t[last], 1e6 * y_ss[last], "k:", lw=0.9)
+        first = t <= 5 * period  # the first five 1/rev cycles: the waveform itself
+        a_end.plot(t[first], 1e6 * y[first], "-", color=colour, lw=1.2, label=name)
+        a_end.plot(t[first], 1e6 * y_ss[first], ":", color=colour, lw=0.9)
     a_env.plot([], [], "k:", lw=1, label="steady-state peak (from the FRF)")
     a_env.set_xlabel("time (s)")
     a_env.set_ylabel(r"largest tip $|w|$ per 1/rev cycle (µm)")
@@ -220,7 +220,7 @@ def time_figure(out_dir: Path, c: dict, sim: dict) -> Figure:
     a_env.legend(fontsize=7)
     a_end.set_xlabel("time (s)")
     a_end.set_ylabel(r"tip $w$ (µm)")
-    a_end.set_title("Last two 1/rev cycles (dotted: steady state)")
+    a_end.set_title("First five 1/rev cycles from rest (dotted: steady state)")
     a_end.grid(True, alpha=0.3)
     save_figure(fig, out_dir / "beam_verification_time_response.png")
     return Figure(
@@ -228,8 +228,8 @@ def time_figure(out_dir: Path, c: dict, sim: dict) -> Figure:
         "Tip displacement of the beam under the Z-force sin(2 pi 20 t) + sin(2 pi 40 t) N "
         "(unit amplitudes) switched on at the tip at t = 0. Left: its amplitude (largest "
         "|w| in each 1/rev cycle, time integration by python-control) decaying to the "
-        "steady-state peak computed from the FRF (dotted); right: the waveform of the last "
-        "two cycles over the steady state.",
+        "steady-state peak computed from the FRF (dotted); right: the waveform of the first "
+        "five cycles beside the steady state.",
         "no thesis figure; sec. 4.1.8, 4.2.4.2",
     )
 

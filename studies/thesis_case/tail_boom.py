@@ -128,66 +128,40 @@ def _dunk(f1: float, f2: float) -> float:
     return 1.0 / math.sqrt(1.0 / f1**2 + 1.0 / f2**2)
 
 
-def run(out_dir: Path) -> StudyResult:
-    """Tail boom FE model and correlation (thesis ch. 3, Tables 3.2-1 and 3.2-2)."""
-    out_dir = Path(out_dir)
-    tb = load_structure("tail_boom")
-    res = StudyResult("tail_boom", "Tail boom FE model and correlation (thesis ch. 3)")
-    t321 = thesis.TABLE_3_2_1_HZ
+def compute_frequencies(tb: TailBoom) -> dict:
+    """First mode of each kind: rigid clamp, with mounting, and the rigid boom on the springs."""
+    return dict(rigid=_first(tb, mounting=False), mounted=_first(tb),
+                rb=rigid_body_on_mounting_hz(tb))  # fmt: skip
 
-    # ---------------------------------------------------------------- Table 3.2-1
-    rigid, mounted = _first(tb, mounting=False), _first(tb)
-    rb = rigid_body_on_mounting_hz(tb)  # ascending: lateral rocking, vertical rocking, torsion
+
+def frequencies_table(fq: dict) -> Table:
+    t321, rigid, mounted, rb = thesis.TABLE_3_2_1_HZ, fq["rigid"], fq["mounted"], fq["rb"]
     rows = []
     for k, kind in enumerate(KINDS):
         exp = t321["experimental"][k]
-        rows.append(
-            (
-                k + 1,
-                kind,
-                t321["rigidly_clamped"][k],
-                rigid[kind],
-                percent_difference(t321["rigidly_clamped"][k], rigid[kind]),
-                t321["point_mass_on_mounting_plate"][k],
-                float(rb[k]),
-                t321["fe_with_mounting_plate"][k],
-                mounted[kind],
-                percent_difference(t321["fe_with_mounting_plate"][k], mounted[kind]),
-                exp,
-                None if exp is None else percent_difference(exp, mounted[kind]),
-            )
-        )
-    res.tables.append(
-        Table(
-            "table_3_2_1",
-            "Natural frequencies of the tail boom FE models: thesis vs toolkit",
-            (
-                "mode",
-                "kind",
-                "thesis rigid clamp (Hz)",
-                "ours rigid clamp (Hz)",
-                "diff rigid (%)",
-                "thesis point mass on mounting (Hz)",
-                "ours rigid boom on mounting springs (Hz)",
-                "thesis with mounting (Hz)",
-                "ours with mounting (Hz)",
-                "diff mounted (%)",
-                "experiment (Hz)",
-                "ours mounted vs experiment (%)",
-            ),
-            tuple(rows),
-            "Table 3.2-1",
-        )
-    )
-    corr = correlate(tb, load_reference("tail_boom")["correlation"])
-    res.notes.append(
-        f"Correlation rule (§3.2.1): {'PASSED' if corr['passed'] else 'FAILED'}: "
-        f"first lateral bending {mounted['lateral bending']:.2f} Hz vs measured 55.4 Hz "
-        f"({percent_difference(55.4, mounted['lateral bending']):+.2f} %, limit 5 %); "
-        "lateral/vertical/torsion vs the thesis FE with mounting within 10 %."
-    )
+        rows.append((
+            k + 1, kind, t321["rigidly_clamped"][k], rigid[kind],
+            percent_difference(t321["rigidly_clamped"][k], rigid[kind]),
+            t321["point_mass_on_mounting_plate"][k], float(rb[k]),
+            t321["fe_with_mounting_plate"][k], mounted[kind],
+            percent_difference(t321["fe_with_mounting_plate"][k], mounted[kind]), exp,
+            None if exp is None else percent_difference(exp, mounted[kind]),
+        ))  # fmt: skip
+    return Table(
+        "table_3_2_1",
+        "Natural frequencies of the tail boom FE models: thesis vs toolkit",
+        ("mode", "kind", "thesis rigid clamp (Hz)", "ours rigid clamp (Hz)", "diff rigid (%)",
+         "thesis point mass on mounting (Hz)", "ours rigid boom on mounting springs (Hz)",
+         "thesis with mounting (Hz)", "ours with mounting (Hz)", "diff mounted (%)",
+         "experiment (Hz)", "ours mounted vs experiment (%)"),
+        tuple(rows),
+        "Table 3.2-1",
+    )  # fmt: skip
 
-    # ---------------------------------------------------------------- Table 3.2-2
+
+def compute_mounting_beam(tb: TailBoom) -> dict:
+    """The Table 3.2-2 tube: closed form, frame3d, and the length and root stiffness that
+    reproduce the thesis's FE and measured values."""
     kr = tb.mounting_stiffness
     f_closed = (
         1.87510407**2
@@ -195,11 +169,8 @@ def run(out_dir: Path) -> StudyResult:
         * math.sqrt(STEEL_E * (0.03**4 - 0.024**4) / 12 / (STEEL_RHO * (0.03**2 - 0.024**2)))
     )
     f_rigid_05 = mounting_beam_hz(0.5)
-    f_spring_05 = mounting_beam_hz(0.5, (kr[4], kr[5]))
     # free length that gives the thesis's FE value 201.4 Hz on a rigid clamp (f ~ 1/L^2)
     l_fe = 0.5 * math.sqrt(f_rigid_05 / thesis.TABLE_3_2_2_HZ["fe"])
-    f_l_fe = mounting_beam_hz(l_fe)
-    f_l_fe_spring = mounting_beam_hz(l_fe, (kr[4], kr[5]))
     # root rotational stiffness that brings that beam from 201.4 down to the measured 190.3
     lo, hi = 1e3, 1e9
     for _ in range(60):
@@ -208,32 +179,34 @@ def run(out_dir: Path) -> StudyResult:
             lo = mid
         else:
             hi = mid
-    k_meas = math.sqrt(lo * hi)
-    res.tables.append(
-        Table(
-            "table_3_2_2",
-            "Mounting-beam check: 30 x 30 x 3 mm steel tube, first bending mode",
-            (
-                "case",
-                "free length (m)",
-                "root",
-                "frequency (Hz)",
-                "thesis FE (Hz)",
-                "thesis measured (Hz)",
-            ),
-            (
-                ("closed form (Euler-Bernoulli)", 0.5, "rigid", f_closed, 201.4, 190.3),
-                ("frame3d", 0.5, "rigid", f_rigid_05, 201.4, 190.3),
-                ("frame3d", 0.5, "our mounting springs", f_spring_05, 201.4, 190.3),
-                ("frame3d", l_fe, "rigid", f_l_fe, 201.4, 190.3),
-                ("frame3d", l_fe, "our mounting springs", f_l_fe_spring, 201.4, 190.3),
-                ("frame3d", l_fe, f"root spring {k_meas:.3g} N m/rad", 190.3, 201.4, 190.3),
-            ),
-            "Table 3.2-2",
-        )
-    )
+    return dict(
+        f_closed=f_closed, f_rigid_05=f_rigid_05,
+        f_spring_05=mounting_beam_hz(0.5, (kr[4], kr[5])), l_fe=l_fe,
+        f_l_fe=mounting_beam_hz(l_fe), f_l_fe_spring=mounting_beam_hz(l_fe, (kr[4], kr[5])),
+        k_meas=math.sqrt(lo * hi),
+    )  # fmt: skip
 
-    # ---------------------------------------------------------------- convergence
+
+def mounting_beam_table(mb: dict) -> Table:
+    l_fe = mb["l_fe"]
+    return Table(
+        "table_3_2_2",
+        "Mounting-beam check: 30 x 30 x 3 mm steel tube, first bending mode",
+        ("case", "free length (m)", "root", "frequency (Hz)", "thesis FE (Hz)",
+         "thesis measured (Hz)"),
+        (
+            ("closed form (Euler-Bernoulli)", 0.5, "rigid", mb["f_closed"], 201.4, 190.3),
+            ("frame3d", 0.5, "rigid", mb["f_rigid_05"], 201.4, 190.3),
+            ("frame3d", 0.5, "our mounting springs", mb["f_spring_05"], 201.4, 190.3),
+            ("frame3d", l_fe, "rigid", mb["f_l_fe"], 201.4, 190.3),
+            ("frame3d", l_fe, "our mounting springs", mb["f_l_fe_spring"], 201.4, 190.3),
+            ("frame3d", l_fe, f"root spring {mb['k_meas']:.3g} N m/rad", 190.3, 201.4, 190.3),
+        ),
+        "Table 3.2-2",
+    )  # fmt: skip
+
+
+def convergence_table(tb: TailBoom) -> Table:
     conv, prev = [], None
     for n in (6, 12, 24, 48, 96):
         d = _first(tb, n)
@@ -245,110 +218,95 @@ def run(out_dir: Path) -> StudyResult:
         )
         conv.append((n, *vals, change))
         prev = vals
-    res.tables.append(
-        Table(
-            "tail_boom_convergence",
-            "Mesh convergence (with mounting): first mode of each kind as elements double",
-            (
-                "elements",
-                "lateral bending (Hz)",
-                "vertical bending (Hz)",
-                "torsion (Hz)",
-                "max change vs previous (%)",
-            ),
-            tuple(conv),
-        )
-    )
+    return Table(
+        "tail_boom_convergence",
+        "Mesh convergence (with mounting): first mode of each kind as elements double",
+        ("elements", "lateral bending (Hz)", "vertical bending (Hz)", "torsion (Hz)",
+         "max change vs previous (%)"),
+        tuple(conv),
+    )  # fmt: skip
 
-    # ---------------------------------------------------------------- host mass at the hub
-    hm_rows = []
+
+def host_mass_rows(tb: TailBoom) -> list[tuple]:
+    rows = []
     for label, mnt in (("with mounting", True), ("rigid clamp", False)):
         h = hub_host_mass(undamped_mck(tb, mounting=mnt))
-        hm_rows.append(
-            (
-                label,
-                h["frequency_hz"],
-                h["static_stiffness_N_per_m"],
-                h["mass_static_kg"],
-                h["mass_modal_kg"],
-                thesis.TAIL_BOOM_ABSORBERS[0]["mass_kg"] / h["mass_static_kg"],
-                thesis.TAIL_BOOM_ABSORBERS[1]["mass_kg"] / h["mass_static_kg"],
-            )
-        )
-    res.tables.append(
-        Table(
-            "tail_boom_host_mass",
-            "1-DOF host at the hub (lateral): k_static = 1/(K^-1)_hub, m = k/w1^2; "
-            "modal m = 1/phi_hub^2; thesis absorber mass ratios on the static mass",
-            (
-                "model",
-                "mode 1 (Hz)",
-                "k_static (N/m)",
-                "m static (kg)",
-                "m modal (kg)",
-                "mu_1 = 0.4618/m",
-                "mu_2 = 0.5426/m",
-            ),
-            tuple(hm_rows),
-            "§4.2.5",
-        )
-    )
+        rows.append((label, h["frequency_hz"], h["static_stiffness_N_per_m"], h["mass_static_kg"],
+                     h["mass_modal_kg"],
+                     thesis.TAIL_BOOM_ABSORBERS[0]["mass_kg"] / h["mass_static_kg"],
+                     thesis.TAIL_BOOM_ABSORBERS[1]["mass_kg"] / h["mass_static_kg"]))  # fmt: skip
+    return rows
 
-    # ---------------------------------------------------------------- mode shapes
+
+def host_mass_table(hm_rows) -> Table:
+    return Table(
+        "tail_boom_host_mass",
+        "1-DOF host at the hub (lateral): k_static = 1/(K^-1)_hub, m = k/w1^2; "
+        "modal m = 1/phi_hub^2; thesis absorber mass ratios on the static mass",
+        ("model", "mode 1 (Hz)", "k_static (N/m)", "m static (kg)", "m modal (kg)",
+         "mu_1 = 0.4618/m", "mu_2 = 0.5426/m"),
+        tuple(hm_rows),
+        "§4.2.5",
+    )  # fmt: skip
+
+
+def mode_figures(out_dir: Path, tb: TailBoom) -> list[Figure]:
     mck = undamped_mck(tb)
     f, phi = frame3d.natural_modes(mck, 4)
     kinds = classify_modes(mck, phi)
+    out = []
     for r, fig_no in ((0, "3.2-5"), (2, "3.2-6")):
         name = f"tail_boom_mode{r + 1}.png"
         _shape_plot(mck, phi, r, f[r], kinds[r], out_dir / name, tb, f"Figure {fig_no}")
-        res.figures.append(
-            Figure(
-                name,
-                f"Mode {r + 1} of the FE tail boom with mounting ({kinds[r]}, {f[r]:.1f} Hz): "
-                "lateral and vertical displacement and twist along the boom (our FE only; the "
-                f"measured shapes of Fig. {fig_no} are not available)",
-                f"Figure {fig_no}",
-            )
-        )
+        out.append(Figure(
+            name,
+            f"Mode {r + 1} of the FE tail boom with mounting ({kinds[r]}, {f[r]:.1f} Hz): "
+            "lateral and vertical displacement and twist along the boom (our FE only; the "
+            f"measured shapes are not available)",
+            f"Figure {fig_no}",
+        ))  # fmt: skip
+    return out
 
-    # ---------------------------------------------------------------- FRF at the hub
+
+def compute_frf(tb: TailBoom) -> dict:
     f_hz = np.linspace(1.0, 500.0, 1000)
     damped = tail_boom_mck(tb)
-    h_m = _frf(damped, f_hz)
-    h_r = _frf(tail_boom_mck(tb, mounting=False), f_hz)
+    return dict(f_hz=f_hz, damped=damped, h_m=_frf(damped, f_hz),
+                h_r=_frf(tail_boom_mck(tb, mounting=False), f_hz))  # fmt: skip
+
+
+def frf_figure(out_dir: Path, fr: dict) -> Figure:
+    f_hz, damped = fr["f_hz"], fr["damped"]
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.semilogy(f_hz, np.abs(h_m), label="FE with mounting (damped)")
-    ax.semilogy(f_hz, np.abs(h_r), "--", lw=1, label="FE rigid clamp (damped)")
-    for fx in thesis.EXCITATION_HZ:
-        ax.axvline(fx, color="0.6", lw=0.8, ls=":")
+    ax.semilogy(f_hz, np.abs(fr["h_m"]), label="FE with mounting (damped)")
+    ax.semilogy(f_hz, np.abs(fr["h_r"]), "--", lw=1, label="FE rigid clamp (damped)")
+    for k, fx in enumerate(thesis.EXCITATION_HZ):
+        ax.axvline(fx, color="0.5", lw=0.9, ls=":",
+                   label="1/rev and 2/rev at 1200 rpm (20, 40 Hz)" if k == 0 else None)  # fmt: skip
     ax.axvline(55.4, color="C3", lw=0.8, ls="-.", label="measured mode 1 (55.4 Hz)")
     ax.axvline(202.0, color="C4", lw=0.8, ls="-.", label="measured mode 3 (202 Hz)")
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("|u_y / F_y| at the hub (m/N)")
+    ax.set_ylabel(r"$|u_y/F_y|$ at the hub (m/N)")
     ax.set_title("Hub receptance, lateral force to lateral displacement")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     save_figure(fig, out_dir / "tail_boom_frf.png")
-    res.figures.append(
-        Figure(
-            "tail_boom_frf.png",
-            "Lateral receptance at the hub of the damped FE tail boom (Rayleigh damping fitted "
-            f"to zeta = 0.0271 / 0.0252 at {damped.meta['damping_fit_hz'][0]:.1f} / "
-            f"{damped.meta['damping_fit_hz'][1]:.1f} Hz); dotted lines: 1/rev and 2/rev. The "
-            "torsion and vertical modes do not appear: on a symmetric section a lateral force "
-            "on the axis does not excite them",
-            "Figure 3.2-7",
-        )
+    return Figure(
+        "tail_boom_frf.png",
+        "Lateral receptance at the hub of the damped FE tail boom (Rayleigh damping fitted "
+        f"to zeta = 0.0271 / 0.0252 at {damped.meta['damping_fit_hz'][0]:.1f} / "
+        f"{damped.meta['damping_fit_hz'][1]:.1f} Hz); dotted lines: 1/rev and 2/rev. The "
+        "torsion and vertical modes do not appear: on a symmetric section a lateral force "
+        "on the axis does not excite them",
+        "Figure 3.2-7",
     )
-    peak = f_hz[np.argmax(np.abs(h_m))]
-    res.notes.append(f"FRF peak at {peak:.1f} Hz (mode 1 {mounted['lateral bending']:.2f} Hz).")
 
-    for table in res.tables:
-        table.write(out_dir)
 
-    # ---------------------------------------------------------------- discrepancies
-    th = thesis.TABLE_3_2_1_HZ
-    res.discrepancies += [
+def physics_discrepancies(fq: dict, mb: dict) -> list[Discrepancy]:
+    rigid, mounted, rb = fq["rigid"], fq["mounted"], fq["rb"]
+    f_closed, f_rigid_05, l_fe = mb["f_closed"], mb["f_rigid_05"], mb["l_fe"]
+    f_spring_05, f_l_fe_spring, k_meas = mb["f_spring_05"], mb["f_l_fe_spring"], mb["k_meas"]
+    return [
         Discrepancy(
             "Mode 1 is lateral, not vertical, bending",
             "§3.2.2 calls mode 1 the 'vertical bending mode'; §3.2.4 and §4.2.5 call it the "
@@ -422,7 +380,11 @@ def run(out_dir: Path) -> StudyResult:
             "A rounding slip; the 'more than 3 times 63.1 Hz' argument holds for both.",
         ),
     ]
-    # filled values, each with its reason
+
+
+def filled_values(tb: TailBoom, fq: dict, hm_rows, damped) -> list[Discrepancy]:
+    """The values the thesis does not give, as chosen for the model, each with its reason."""
+    th, rigid, kr = thesis.TABLE_3_2_1_HZ, fq["rigid"], tb.mounting_stiffness
     seg0, seg1 = tb.segments
     h_static = hm_rows[0][3]
     fe_ratio = th["fe_with_mounting_plate"][1] / th["fe_with_mounting_plate"][0]
@@ -487,13 +449,60 @@ def run(out_dir: Path) -> StudyResult:
             "the model's resonances carry the measured damping.",
         ),
     ]
+    out = []
     for title, value, reason in fills:
-        res.discrepancies.append(Discrepancy(f"Filled: {title}", "not given", value, reason))
+        out.append(Discrepancy(f"Filled: {title}", "not given", value, reason))
+    return out
+
+
+def notes(tb: TailBoom, fq: dict, fr: dict) -> list[str]:
+    mounted, rigid = fq["mounted"], fq["rigid"]
+    corr = correlate(tb, load_reference("tail_boom")["correlation"])
+    peak = fr["f_hz"][np.argmax(np.abs(fr["h_m"]))]
     check = correlation_check([55.4], [mounted["lateral bending"]])
-    res.notes.append(
+    return [
+        f"Correlation rule (§3.2.1): {'PASSED' if corr['passed'] else 'FAILED'}: "
+        f"first lateral bending {mounted['lateral bending']:.2f} Hz vs measured 55.4 Hz "
+        f"({percent_difference(55.4, mounted['lateral bending']):+.2f} %, limit 5 %); "
+        "lateral/vertical/torsion vs the thesis FE with mounting within 10 %.",
+        f"FRF peak at {peak:.1f} Hz (mode 1 {mounted['lateral bending']:.2f} Hz).",
         f"Mode 1 vs measured: {check.rows[0].difference_percent:+.2f} % (rule < 5 %): "
         f"{'pass' if check.all_passed else 'FAIL'}. Rigid/mounted frequency drops: ours "
         f"{rigid['lateral bending'] - mounted['lateral bending']:.1f} Hz and "
-        f"{rigid['torsion'] - mounted['torsion']:.1f} Hz, thesis 5.0 and 6.8 Hz."
+        f"{rigid['torsion'] - mounted['torsion']:.1f} Hz, thesis 5.0 and 6.8 Hz.",
+    ]
+
+
+def summary(fq: dict, hm_rows) -> list[str]:
+    m = fq["mounted"]
+    return [
+        f"FE with mounting: {m['lateral bending']:.1f} / {m['vertical bending']:.1f} / "
+        f"{m['torsion']:.1f} Hz; mode 1 {percent_difference(55.4, m['lateral bending']):+.1f} % "
+        "from the measured 55.4 Hz (rule: 5 %)",
+        f"1-DOF host at the hub: {hm_rows[0][3]:.3f} kg (static reduction)",
+    ]
+
+
+def run(out_dir: Path) -> StudyResult:
+    """Tail boom FE model and correlation (thesis ch. 3, Tables 3.2-1 and 3.2-2)."""
+    out_dir = Path(out_dir)
+    tb = load_structure("tail_boom")
+    fq, mb, hm_rows, fr = (
+        compute_frequencies(tb),
+        compute_mounting_beam(tb),
+        host_mass_rows(tb),
+        compute_frf(tb),
     )
+    res = StudyResult(
+        "tail_boom",
+        "Tail boom FE model and correlation (thesis ch. 3)",
+        figures=mode_figures(out_dir, tb) + [frf_figure(out_dir, fr)],
+        tables=[frequencies_table(fq), mounting_beam_table(mb), convergence_table(tb),
+                host_mass_table(hm_rows)],
+        discrepancies=physics_discrepancies(fq, mb) + filled_values(tb, fq, hm_rows, fr["damped"]),
+        notes=notes(tb, fq, fr),
+        summary=summary(fq, hm_rows),
+    )  # fmt: skip
+    for table in res.tables:
+        table.write(out_dir)
     return res

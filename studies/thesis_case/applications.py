@@ -18,7 +18,7 @@ import numpy as np
 
 from absorber_opt.report import Figure, StudyResult, Table, save_figure
 
-RPM = 1200.0  # two-bladed tail rotor, 1/rev = 20 Hz (thesis §4.2)
+RPM = 1200.0  # two-bladed tail rotor, 1/rev = 20 Hz (thesis sec. 4.2)
 BLADES = 2
 FS_HZ = 1000.0
 DURATION_S = 4.0
@@ -57,73 +57,58 @@ def _records(H_fn, forces, t, rng, noise=NOISE_FRACTION, disturbance=True):
     return Y
 
 
-def run(out_dir: Path) -> StudyResult:
-    """Fig. 5.2-1 and demonstrations of force estimation and order monitoring (ch. 5)."""
+def compute_transfer(mck, hub, design) -> dict:
+    """Fig. 5.2-1: hub force to absorber displacement, and the hub's own receptance."""
+    from absorber_opt.analysis import lti
+    from absorber_opt.monitoring.force_estimation import absorber_transfer_functions
+
+    f = np.linspace(0.5, 100.0, 800)
+    full = lti.attach(mck, list(design), hub)
+    return dict(
+        f=f, H=absorber_transfer_functions(mck, design, hub, f), full=full,
+        Hhub=np.asarray(lti.receptance(full, f, hub, [hub]))[0],
+        H2040=absorber_transfer_functions(mck, design, hub, [20.0, 40.0]),
+    )  # fmt: skip
+
+
+def transfer_figure(out_dir: Path, tr: dict) -> Figure:
     import matplotlib.pyplot as plt
 
-    from absorber_opt.analysis import lti
-    from absorber_opt.design.absorber import Absorber
-    from absorber_opt.monitoring.force_estimation import (
-        absorber_transfer_functions,
-        estimate_forces,
-    )
-    from absorber_opt.monitoring.limits import (
-        MonitorConfig,
-        RegimeLimits,
-        limits_from_baseline,
-        monitor,
-    )
-    from absorber_opt.monitoring.signals import TimeSeries, synthesize
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    res = StudyResult("applications", "Chapter 5: force estimation and monitoring")
-    mck, hub, design = _setup()
-
-    # ---- Fig. 5.2-1: hub force -> absorber displacement on the FE tail boom
-    f = np.linspace(0.5, 100.0, 800)
-    H = absorber_transfer_functions(mck, design, hub, f)
-    full = lti.attach(mck, list(design), hub)
-    Hhub = np.asarray(lti.receptance(full, f, hub, [hub]))[0]
+    f, H = tr["f"], tr["H"]
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.semilogy(f, np.abs(H[0]), label="1/rev absorber (20 Hz)")
     ax.semilogy(f, np.abs(H[1]), label="2/rev absorber (40 Hz)")
-    ax.semilogy(f, np.abs(Hhub), "k:", lw=1, label="hub (lateral)")
-    for fx in (20, 40):
-        ax.axvline(fx, color="0.7", lw=0.8)
+    ax.semilogy(f, np.abs(tr["Hhub"]), "k:", lw=1, label="hub (lateral)")
+    for k, fx in enumerate((20, 40)):
+        ax.axvline(fx, color="0.7", lw=0.8, label="1/rev and 2/rev" if k == 0 else None)
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("|X / F_hub| (m/N)")
+    ax.set_ylabel(r"$|X/F_\mathrm{hub}|$ (m/N)")
     ax.set_title("Absorber response transfer functions, FE tail boom, thesis design")
     ax.legend()
     ax.grid(True, which="both", alpha=0.3)
     save_figure(fig, out_dir / "fig_5_2_1_absorber_transfer.png")
-    res.figures.append(
-        Figure(
-            "fig_5_2_1_absorber_transfer.png",
-            "Fig. 5.2-1: displacement of the 1/rev and 2/rev absorber masses per newton of "
-            "lateral hub force, FE tail boom with the thesis's printed absorbers at the hub.",
-            "5.2-1",
-        )
+    return Figure(
+        "fig_5_2_1_absorber_transfer.png",
+        "Displacement of the 1/rev and 2/rev absorber masses per newton of lateral hub "
+        "force, FE tail boom with the thesis's printed absorbers at the hub.",
+        "Fig. 5.2-1",
     )
-    H2040 = absorber_transfer_functions(mck, design, hub, [20.0, 40.0])
-    res.tables.append(
-        Table(
-            "absorber_transfer_20_40",
-            "Absorber response per hub force at 1/rev and 2/rev (Fig. 5.2-1)",
-            ("absorber", "|X/F| at 20 Hz (m/N)", "|X/F| at 40 Hz (m/N)", "ratio 20/40 (-)"),
-            tuple(
-                (
-                    name,
-                    float(abs(H2040[j, 0])),
-                    float(abs(H2040[j, 1])),
-                    float(abs(H2040[j, 0]) / abs(H2040[j, 1])),
-                )
-                for j, name in enumerate(("1/rev", "2/rev"))
-            ),
-            "5.2-1",
-        )
-    )
-    res.notes.append(
+
+
+def transfer_table(H2040) -> Table:
+    return Table(
+        "absorber_transfer_20_40",
+        "Absorber response per hub force at 1/rev and 2/rev (Fig. 5.2-1)",
+        ("absorber", "|X/F| at 20 Hz (m/N)", "|X/F| at 40 Hz (m/N)", "ratio 20/40 (-)"),
+        tuple((name, float(abs(H2040[j, 0])), float(abs(H2040[j, 1])),
+               float(abs(H2040[j, 0]) / abs(H2040[j, 1])))
+              for j, name in enumerate(("1/rev", "2/rev"))),
+        "5.2-1",
+    )  # fmt: skip
+
+
+def transfer_note(H2040) -> str:
+    return (
         f"At 20 Hz the 1/rev absorber moves {abs(H2040[0, 0]) / abs(H2040[1, 0]):.1f} x as much "
         f"as the 2/rev absorber; at 40 Hz the 2/rev absorber moves "
         f"{abs(H2040[1, 1]) / abs(H2040[0, 1]):.1f} x as much as the 1/rev one (the thesis's "
@@ -131,9 +116,14 @@ def run(out_dir: Path) -> StudyResult:
         "dominance: it separates the orders by frequency and uses both absorbers at both."
     )
 
-    # ---- force estimation on synthetic records
-    rng = np.random.default_rng(20)
-    t = np.arange(int(DURATION_S * FS_HZ)) / FS_HZ
+
+def estimation_rows(mck, hub, design, t, rng) -> list[tuple]:
+    """Estimate the hub forces from synthetic records: both absorbers, and each alone."""
+    from absorber_opt.design.absorber import Absorber
+    from absorber_opt.monitoring.force_estimation import (
+        absorber_transfer_functions,
+        estimate_forces,
+    )
 
     def H_nominal(fr):
         return absorber_transfer_functions(mck, design, hub, fr)
@@ -146,9 +136,9 @@ def run(out_dir: Path) -> StudyResult:
     f12 = np.array([RPM / 60, 2 * RPM / 60])
     Hn = H_nominal(f12)
     rows = []
-    cases = [(name, F, H_nominal, "nominal") for name, F in FORCES.items()]
-    cases.append(("hover, absorbers 2 % detuned", FORCES["hover"], H_detuned, "detuned"))
-    for name, F, gen, _tag in cases:
+    cases = [(name, F, H_nominal) for name, F in FORCES.items()]
+    cases.append(("hover, absorbers 2 % detuned", FORCES["hover"], H_detuned))
+    for name, F, gen in cases:
         Y = _records(gen, F, t, rng)
         est = estimate_forces(t, Y, Hn, f12, orders=(1, 2), channels=("absorber1", "absorber2"))
         # the thesis's reading: order k from absorber k alone
@@ -160,43 +150,26 @@ def run(out_dir: Path) -> StudyResult:
             true = abs(F[o])
             a, s = float(est.amplitudes_N[k]), float(est.amplitude_std_N[k])
             a1, s1 = float(singles[k].amplitudes_N[0]), float(singles[k].amplitude_std_N[0])
-            rows.append(
-                (
-                    name,
-                    f"{o}/rev",
-                    true,
-                    a,
-                    s,
-                    100 * (a - true) / true,
-                    abs(a - true) <= 2 * s,
-                    a1,
-                    s1,
-                    float(est.consistency),
-                )
-            )
-    res.tables.append(
-        Table(
-            "force_estimation",
-            "Hub force amplitudes from synthetic absorber records: true vs estimated "
-            f"({DURATION_S:g} s at {FS_HZ:g} Hz, {NOISE_FRACTION:.0%} noise, 3/rev disturbance)",
-            (
-                "case",
-                "order",
-                "true (N)",
-                "estimated (N)",
-                "std (N)",
-                "error (%)",
-                "within 2 std",
-                "own absorber only (N)",
-                "own absorber only std (N)",
-                "consistency chi2 (-)",
-            ),
-            tuple(rows),
-        )
-    )
+            rows.append((name, f"{o}/rev", true, a, s, 100 * (a - true) / true,
+                         abs(a - true) <= 2 * s, a1, s1, float(est.consistency)))  # fmt: skip
+    return rows
+
+
+def estimation_table(rows) -> Table:
+    return Table(
+        "force_estimation",
+        "Hub force amplitudes from synthetic absorber records: true vs estimated "
+        f"({DURATION_S:g} s at {FS_HZ:g} Hz, {NOISE_FRACTION:.0%} noise, 3/rev disturbance)",
+        ("case", "order", "true (N)", "estimated (N)", "std (N)", "error (%)", "within 2 std",
+         "own absorber only (N)", "own absorber only std (N)", "consistency chi2 (-)"),
+        tuple(rows),
+    )  # fmt: skip
+
+
+def estimation_note(rows) -> str:
     nominal = [r for r in rows if "detuned" not in r[0]]
     bad = [r for r in rows if "detuned" in r[0]]
-    res.notes.append(
+    return (
         "Force estimation: with the transfer functions right (nominal cases) every estimate "
         f"is within {max(abs(r[5]) for r in nominal):.2g} % of the true force and within two "
         "standard uncertainties "
@@ -216,101 +189,133 @@ def run(out_dir: Path) -> StudyResult:
         "receptance identified in situ (e.g. by a shaker test with the absorbers fitted)."
     )
 
-    # ---- monitoring: limits from the analytical baseline (hub acceleration, hover forces)
+
+def monitor_config(full, hub):
+    """Limits of twice the analytical hover baseline of the hub's lateral acceleration."""
+    from absorber_opt.analysis import lti
+    from absorber_opt.monitoring.limits import MonitorConfig, RegimeLimits, limits_from_baseline
+
+    f12 = np.array([RPM / 60, 2 * RPM / 60])
     w = 2 * np.pi * f12
     Ahub = -(w**2) * np.asarray(lti.receptance(full, f12, hub, [hub]))[0]  # (m/s^2)/N
     baseline = {
         "1/rev": float(abs(Ahub[0] * FORCES["hover"][1])),
         "b/rev": float(abs(Ahub[1] * FORCES["hover"][2])),
     }
-    factor = 2.0
+    limits = limits_from_baseline(baseline, MONITOR_FACTOR)
     cfg = MonitorConfig(
-        {
-            "hover": RegimeLimits(
-                "hover", limits_from_baseline(baseline, factor), f"baseline x {factor:g}"
-            )
-        },
+        {"hover": RegimeLimits("hover", limits, f"baseline x {MONITOR_FACTOR:g}")},
         "hub_lateral_acc",
         "m/s^2",
         BLADES,
         "analytical baseline",
     )
-    unbalance_kgm = 1.5e-3  # 1.5 g m of tail rotor unbalance: F = m e Omega^2
-    f_unb = unbalance_kgm * (2 * math.pi * RPM / 60) ** 2
+    return cfg, Ahub, baseline
+
+
+MONITOR_FACTOR = 2.0
+UNBALANCE_KGM = 1.5e-3  # 1.5 g m of tail rotor unbalance: F = m e Omega^2
+
+
+def compute_monitoring(full, hub, t, rng) -> dict:
+    """Order amplitudes and exceedances of synthetic hub accelerations (and of noise only)."""
+    from absorber_opt.monitoring.limits import monitor
+    from absorber_opt.monitoring.signals import TimeSeries, synthesize
+
+    cfg, Ahub, baseline = monitor_config(full, hub)
+    f12 = np.array([RPM / 60, 2 * RPM / 60])
+    f_unb = UNBALANCE_KGM * (2 * math.pi * RPM / 60) ** 2
     mon_cases = {
         "healthy hover": FORCES["hover"],
-        f"unbalance {unbalance_kgm * 1e3:g} g m (+{f_unb:.1f} N at 1/rev)": {
+        f"unbalance {UNBALANCE_KGM * 1e3:g} g m (+{f_unb:.1f} N at 1/rev)": {
             1: FORCES["hover"][1] + f_unb,
             2: FORCES["hover"][2],
         },
         "control fault (2/rev x 3)": {1: FORCES["hover"][1], 2: 3 * FORCES["hover"][2]},
     }
-    mrows = []
-    amps = {}
+    mrows, amps = [], {}
     for name, F in mon_cases.items():
         x = synthesize(t, f12, [Ahub[0] * F[1], Ahub[1] * F[2]])
         x += rng.normal(0, NOISE_FRACTION * np.std(x), t.shape)
         rep = monitor(TimeSeries(t, FS_HZ, {"hub_lateral_acc": x}, name), RPM, cfg, "hover")
         amps[name] = rep
-        for c in rep.checks:
-            if c.limit is None:
-                continue
-            mrows.append(
-                (
-                    name,
-                    c.label,
-                    c.measured.amplitude,
-                    c.limit,
-                    c.exceeded,
-                    c.causes[0].cause if (c.exceeded and c.causes) else "",
-                )
-            )
+        mrows += [(name, c.label, c.measured.amplitude, c.limit, c.exceeded,
+                   c.causes[0].cause if (c.exceeded and c.causes) else "")
+                  for c in rep.checks if c.limit is not None]  # fmt: skip
     noise_only = rng.normal(0, 3 * baseline["b/rev"], t.shape)
     rep = monitor(TimeSeries(t, FS_HZ, {"hub_lateral_acc": noise_only}, "noise"), RPM, cfg)
-    for c in rep.checks:
-        if c.limit is not None:
-            mrows.append(
-                ("broadband noise only", c.label, c.measured.amplitude, c.limit, c.exceeded, "")
-            )
-    res.tables.append(
-        Table(
-            "monitor_exceedances",
-            "Monitoring prototype on synthetic hub accelerations (hover; limits = FE baseline "
-            f"x {factor:g})",
-            ("case", "order", "amplitude (m/s^2)", "limit (m/s^2)", "exceeded", "first cause"),
-            tuple(mrows),
-            "5.1-1",
-        )
+    mrows += [("broadband noise only", c.label, c.measured.amplitude, c.limit, c.exceeded, "")
+              for c in rep.checks if c.limit is not None]  # fmt: skip
+    return dict(cfg=cfg, rows=mrows, reports=amps)
+
+
+def monitor_table(mrows) -> Table:
+    return Table(
+        "monitor_exceedances",
+        "Monitoring prototype on synthetic hub accelerations (hover; limits = FE baseline "
+        f"x {MONITOR_FACTOR:g})",
+        ("case", "order", "amplitude (m/s^2)", "limit (m/s^2)", "exceeded", "first cause"),
+        tuple(mrows),
+        "5.1-1",
     )
+
+
+def monitor_figure(out_dir: Path, mon: dict) -> Figure:
+    import matplotlib.pyplot as plt
+
+    amps, cfg = mon["reports"], mon["cfg"]
     fig, ax = plt.subplots(figsize=(7, 4))
     names = list(amps)
     xs = np.arange(len(names))
     for k, lab in enumerate(("1/rev", "b/rev")):
         vals = [next(c.measured.amplitude for c in amps[n].checks if c.label == lab) for n in names]
         ax.bar(xs + (k - 0.5) * 0.35, vals, 0.35, label=f"{lab} amplitude")
-        ax.hlines(
-            cfg.regimes["hover"].limits[lab],
-            xs[0] - 0.5,
-            xs[-1] + 0.5,
-            colors=f"C{k}",
-            linestyles="--",
-            label=f"{lab} limit",
-        )
+        ax.hlines(cfg.regimes["hover"].limits[lab], xs[0] - 0.5, xs[-1] + 0.5, colors=f"C{k}",
+                  linestyles="--", label=f"{lab} limit")  # fmt: skip
     ax.set_xticks(xs, names, fontsize=8)
-    ax.set_ylabel("hub lateral acceleration amplitude (m/s^2)")
+    ax.set_ylabel("hub lateral acceleration amplitude (m/s$^2$)")
     ax.set_title("Order amplitudes against exceedance limits (hover)")
     ax.legend(fontsize=8)
     save_figure(fig, out_dir / "monitor_orders.png")
-    res.figures.append(
-        Figure(
-            "monitor_orders.png",
-            "Monitoring prototype (§5.1, Fig. 5.1-1): 1/rev and 2/rev amplitudes of "
-            "synthetic hub accelerations against limits of twice the FE baseline; the "
-            "unbalance raises 1/rev, the control fault 2/rev (Table 5.1-1 causes in the table).",
-            "5.1-1",
-        )
+    return Figure(
+        "monitor_orders.png",
+        "1/rev and 2/rev amplitudes of synthetic hub accelerations against limits of twice "
+        "the FE baseline; the unbalance raises 1/rev, the control fault 2/rev (Table 5.1-1 "
+        "causes in the table).",
+        "Fig. 5.1-1, sec. 5.1",
     )
-    res.notes.append(
-        "The monitor's exceedance report for the unbalance case:\n" + amps[names[1]].text()
-    )
-    return res
+
+
+def summary(rows, mon: dict) -> list[str]:
+    nominal = [r for r in rows if "detuned" not in r[0]]
+    bad = [r for r in rows if "detuned" in r[0]]
+    flagged = sorted({r[0] for r in mon["rows"] if r[4]})
+    return [
+        f"Hub forces estimated within {max(abs(r[5]) for r in nominal):.1f} % from absorber "
+        f"records; 2 % detuned absorbers bias them by up to {max(abs(r[5]) for r in bad):.0f} %",
+        f"The monitor flags {len(flagged)} of {len(mon['reports'])} synthetic cases: "
+        + ", ".join(flagged),
+    ]
+
+
+def run(out_dir: Path) -> StudyResult:
+    """Fig. 5.2-1 and demonstrations of force estimation and order monitoring (ch. 5)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mck, hub, design = _setup()
+    tr = compute_transfer(mck, hub, design)
+    rng = np.random.default_rng(20)  # one stream: estimation draws first, then monitoring
+    t = np.arange(int(DURATION_S * FS_HZ)) / FS_HZ
+    rows = estimation_rows(mck, hub, design, t, rng)
+    mon = compute_monitoring(tr["full"], hub, t, rng)
+    unbalance = list(mon["reports"])[1]
+    return StudyResult(
+        "applications",
+        "Chapter 5: force estimation and monitoring",
+        figures=[transfer_figure(out_dir, tr), monitor_figure(out_dir, mon)],
+        tables=[transfer_table(tr["H2040"]), estimation_table(rows), monitor_table(mon["rows"])],
+        notes=[transfer_note(tr["H2040"]), estimation_note(rows),
+               "The monitor's exceedance report for the unbalance case:\n"
+               + mon["reports"][unbalance].text()],
+        summary=summary(rows, mon),
+    )  # fmt: skip

@@ -1,4 +1,4 @@
-"""Thesis §4.2.2-4.2.4.1: absorber design on the test beam, IPOPT beside the penalty method.
+"""Thesis sec. 4.2.2-4.2.4.1: absorber design on the test beam, IPOPT beside the penalty method.
 
 The beam is reduced to a 1-DOF host (both reductions, and the thesis's with two static
 stiffnesses); the two-absorber problem of §4.2.3 (drive objective at 1/rev and 2/rev, the
@@ -72,67 +72,49 @@ def _attach(mck, dof, absorbers, f_hz):
     return lti.receptance(model, f_hz, dof, [dof])[0]
 
 
-def run(out_dir: Path) -> StudyResult:
-    """Beam absorber design of thesis §4.2.4.1 with IPOPT and the exterior penalty method."""
-    out_dir = Path(out_dir)
-    study = load_study(STUDY)
-    hosts, beam, mck, k_clamped = _hosts(study)
-    printed = tuple(
+DEFAULT_HOST = "thesis, k = 3EI/L^3 (study default)"
+ROOT_HOST = "thesis, k = 1/(K^-1)_tip (root spring)"
+MODAL_HOST = "modal, m = 1/phi_tip^2"
+ABSORBER_COLUMNS = ("design", "absorber", "mass_kg", "stiffness_N_per_m", "damping_Ns_per_m",
+                    "mass_ratio", "damping_ratio", "tuning_hz", "objective")  # fmt: skip
+
+
+def printed_design() -> tuple[Absorber, ...]:
+    return tuple(
         Absorber(d["mass_kg"], d["stiffness_N_per_m"], d["damping_Ns_per_m"])
         for d in thesis.BEAM_ABSORBERS
     )
-    result = StudyResult("beam_design", "Beam absorber design (thesis §4.2.2-4.2.4.1)")
 
-    # ---------------------------------------------------------------- hosts
+
+def host_rows(hosts: dict, printed) -> tuple[list[tuple], tuple[float, float]]:
+    """Each host and the printed absorbers' mass ratios on it; the host mass range they imply."""
     lo_ratio, hi_ratio = thesis.MASS_RATIO_BOUNDS
     implied = (printed[1].mass / hi_ratio, printed[0].mass / lo_ratio)
-    host_rows = []
+    rows = []
     for name, h in hosts.items():
         mr = [a.mass / h.mass for a in printed]
-        host_rows.append(
-            (
-                name,
-                h.mass,
-                h.stiffness,
-                h.damping,
-                h.natural_frequency_hz,
-                h.damping_ratio,
-                mr[0],
-                mr[1],
-            )  # fmt: skip
-        )
-    host_rows.append(
-        (
-            "implied by the printed design (g1..g4 all met)",
-            f"{implied[0]:.4f}-{implied[1]:.4f}",
-            None,
-            None,
-            None,
-            None,
-            "0.2 (g3)",
-            "0.25 (g2)",
-        )  # fmt: skip
-    )
-    t_hosts = Table(
+        rows.append((name, h.mass, h.stiffness, h.damping, h.natural_frequency_hz,
+                     h.damping_ratio, mr[0], mr[1]))  # fmt: skip
+    rows.append(("implied by the printed design (g1..g4 all met)",
+                 f"{implied[0]:.4f}-{implied[1]:.4f}", None, None, None, None, "0.2 (g3)",
+                 "0.25 (g2)"))  # fmt: skip
+    return rows, implied
+
+
+def hosts_table(rows) -> Table:
+    return Table(
         "beam_design_hosts",
         "Effective 1-DOF hosts of the test beam tip, and the printed absorbers' mass ratios",
-        (
-            "host",
-            "mass_kg",
-            "stiffness_N_per_m",
-            "damping_Ns_per_m",
-            "natural_frequency_hz",
-            "damping_ratio",
-            "printed_mass_ratio_1",
-            "printed_mass_ratio_2",
-        ),  # fmt: skip
-        tuple(host_rows),
+        ("host", "mass_kg", "stiffness_N_per_m", "damping_Ns_per_m", "natural_frequency_hz",
+         "damping_ratio", "printed_mass_ratio_1", "printed_mass_ratio_2"),
+        tuple(rows),
         "§4.2.4.1",
-    )
+    )  # fmt: skip
 
-    # ---------------------------------------------------------------- designs
-    design_rows = []
-    sols = {}
+
+def compute_designs(study, hosts: dict, printed) -> tuple[list[tuple], dict]:
+    """IPOPT and penalty designs on every host (rows of the designs table, and the solutions)."""
+    design_rows, sols = [], {}
     for name, h in hosts.items():
         prob = study.problem(h)
         ip = prob.solve("ipopt")
@@ -145,34 +127,50 @@ def run(out_dir: Path) -> StudyResult:
             design_rows += _absorber_row("thesis (printed)", h, printed, prob.evaluate(printed))
         design_rows += _absorber_row(f"ipopt [{name}]", h, ip.absorbers, ip.objective)
         design_rows += _absorber_row(f"penalty [{name}]", h, pe.absorbers, pe.objective)
-    t_design = Table(
+    return design_rows, sols
+
+
+def designs_table(rows) -> Table:
+    return Table(
         "beam_design_absorbers",
         "Absorber designs: printed (thesis) vs IPOPT vs exterior penalty; objective = "
         "|X(20 Hz)| k/F + |X(40 Hz)| k/F",
-        (
-            "design",
-            "absorber",
-            "mass_kg",
-            "stiffness_N_per_m",
-            "damping_Ns_per_m",
-            "mass_ratio",
-            "damping_ratio",
-            "tuning_hz",
-            "objective",
-        ),  # fmt: skip
-        tuple(design_rows),
+        ABSORBER_COLUMNS,
+        tuple(rows),
         "§4.2.4.1",
     )
-    default = next(n for n in hosts if n.endswith("(study default)"))
-    prob, ip, pe = sols[default]
-    host = hosts[default]
+
+
+def history_table(ip, pe) -> Table:
+    return Table(
+        "beam_design_penalty_history",
+        "Exterior penalty cycles (p grown x10 per cycle, each started from the last)",
+        ("cycle", "penalty", *ip.variables, "objective", "max_relative_violation",
+         "bfgs_iterations"),
+        tuple(
+            (i + 1, c.penalty, *c.values, c.objective, c.max_constraint_violation, c.iterations)
+            for i, c in enumerate(pe.history)
+        ),
+        "§4.2.3 (eq. 4.2.3-7, 4.2.3-8)",
+    )  # fmt: skip
+
+
+def active_table(ip) -> Table:
+    return Table(
+        "beam_design_active_constraints",
+        "IPOPT's active constraints and multipliers d(objective)/d(bound) (study host)",
+        ("constraint", "bound", "multiplier_per_unit"),
+        tuple((c.name, c.bound, c.multiplier) for c in ip.active_constraints),
+        "§4.2.3 (g1..g6)",
+    )
+
+
+def compute_optimality(prob, ip, host: Host, printed) -> dict:
+    """The printed design against IPOPT's on the study host: objectives, multipliers, slope."""
     f_printed = prob.evaluate(printed)
     # the printed design with absorber 1 moved to the 0.25 bound (tuning and zeta kept)
     moved = (Absorber.from_ratios(host.mass, 0.25, printed[0].tuning_hz,
                                   printed[0].damping_ratio), printed[1])  # fmt: skip
-    f_moved = prob.evaluate(moved)
-    mult = {c.name: c.multiplier for c in ip.active_constraints}
-    gain_m_per_N = (f_printed - ip.objective) / host.stiffness
     # F along absorber 1's mass ratio over its whole range, the rest at IPOPT's optimum
     s_opt = prob.scaled_from(ip.absorbers)
     f_mu1 = []
@@ -180,101 +178,74 @@ def run(out_dir: Path) -> StudyResult:
         s_x = s_opt.copy()
         s_x[0] = x
         f_mu1.append(prob.evaluate(prob.absorbers_at(s_x)))
-    monotone = bool(np.all(np.diff(f_mu1) < 0))
+    return dict(
+        f_printed=f_printed, f_moved=prob.evaluate(moved),
+        mult={c.name: c.multiplier for c in ip.active_constraints},
+        gain_m_per_N=(f_printed - ip.objective) / host.stiffness,
+        monotone=bool(np.all(np.diff(f_mu1) < 0)),
+    )  # fmt: skip
 
-    # penalty cycles
-    t_hist = Table(
-        "beam_design_penalty_history",
-        "Exterior penalty cycles (p grown x10 per cycle, each started from the last)",
-        (
-            "cycle",
-            "penalty",
-            *ip.variables,
-            "objective",
-            "max_relative_violation",
-            "bfgs_iterations",
-        ),  # fmt: skip
-        tuple(
-            (i + 1, c.penalty, *c.values, c.objective, c.max_constraint_violation, c.iterations)
-            for i, c in enumerate(pe.history)
-        ),
-        "§4.2.3 (eq. 4.2.3-7, 4.2.3-8)",
-    )
-    t_active = Table(
-        "beam_design_active_constraints",
-        "IPOPT's active constraints and multipliers d(objective)/d(bound) (study host)",
-        ("constraint", "bound", "multiplier_per_unit"),
-        tuple((c.name, c.bound, c.multiplier) for c in ip.active_constraints),
-        "§4.2.3 (g1..g6)",
-    )
-    result.tables += [t_hosts, t_design, t_active, t_hist]
-    for t in result.tables:
-        t.write(out_dir)
 
-    # ---------------------------------------------------------------- figures
+def penalty_figure(out_dir: Path, prob, ip, pe, f_printed: float) -> Figure:
     ref = np.array(ip.values)
     scale = np.array([v.high - v.low for v in prob.variables])
     pens = np.array([c.penalty for c in pe.history])
     dist = np.array([np.max(np.abs((np.array(c.values) - ref) / scale)) for c in pe.history])
-    fobj = np.array([c.objective for c in pe.history])
     viol = np.array([c.max_constraint_violation for c in pe.history])
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].loglog(pens, dist, "o-", label="max |x_p - x_IPOPT| / range")
+    ax[0].loglog(pens, dist, "o-", label=r"max $|x_p - x_\mathrm{IPOPT}|$ / range")
     ax[0].loglog(pens, np.maximum(viol, 1e-16), "s--", label="max relative violation")
-    ax[0].set_xlabel("penalty multiplier p (-)")
     ax[0].set_ylabel("distance to IPOPT design, violation (-)")
-    ax[0].legend()
-    ax[0].grid(True, which="both", alpha=0.3)
-    ax[1].semilogx(pens, fobj, "o-", label="penalty method F(x_p)")
+    ax[1].semilogx(pens, [c.objective for c in pe.history], "o-",
+                   label="penalty method $F(x_p)$")  # fmt: skip
     ax[1].axhline(ip.objective, color="k", ls=":", label=f"IPOPT {ip.objective:.6f}")
     ax[1].axhline(f_printed, color="r", ls="--", label=f"printed design {f_printed:.6f}")
-    ax[1].set_xlabel("penalty multiplier p (-)")
-    ax[1].set_ylabel("objective |X1| k/F + |X2| k/F (-)")
-    ax[1].legend()
-    ax[1].grid(True, which="both", alpha=0.3)
+    ax[1].set_ylabel(r"objective $|X_1|\,k/F + |X_2|\,k/F$ (-)")
+    for a in ax:
+        a.set_xlabel("penalty multiplier $p$ (-)")
+        a.legend()
+        a.grid(True, which="both", alpha=0.3)
     save_figure(fig, out_dir / "beam_design_penalty_history.png")
-    result.figures.append(
-        Figure(
-            "beam_design_penalty_history.png",
-            "Exterior penalty method (§4.2.3): as p grows the iterates approach IPOPT's "
-            "design from outside the feasible set, their objective rising to IPOPT's.",
-            "(no thesis figure; §4.2.3)",
-        )
+    return Figure(
+        "beam_design_penalty_history.png",
+        "Exterior penalty method: as p grows the iterates approach IPOPT's design from "
+        "outside the feasible set, their objective rising to IPOPT's.",
+        "no thesis figure; sec. 4.2.3",
     )
 
-    # Figs 4.2-2 and 4.2-3: undamped illustration with 3 and 5 Hz absorbers.
+
+def mass_ratio_figure(out_dir: Path, fig_no: str, which: int) -> Figure:
+    """Figs 4.2-2 and 4.2-3: undamped illustration with 3 and 5 Hz absorbers."""
     ill_host = Host.from_frequency(1.0, 4.0, 0.0)
     f = np.linspace(0.5, 8.0, 3001)
-    for fig_no, which in (("4.2-2", 0), ("4.2-3", 1)):
-        fig, axx = plt.subplots(figsize=(6.5, 4))
-        for mr in (0.2, 0.3, 0.4):
-            ratios = [0.2, 0.2]
-            ratios[which] = mr
-            ab = [
-                Absorber.from_ratios(1.0, r, fa, 0.0)
-                for r, fa in zip(ratios, (3.0, 5.0), strict=True)
-            ]
-            axx.semilogy(f, amplification(f, ill_host, ab), label=f"m_a{which + 1}/m_eff = {mr}")
-        axx.set_ylim(1e-3, 1e3)
-        axx.set_xlabel("driving frequency (Hz)")
-        axx.set_ylabel("host amplification |X| k / F (-)")
-        axx.set_title(f"absorbers at 3 and 5 Hz; m_a{2 - which}/m_eff = 0.2 held")
-        axx.legend()
-        axx.grid(True, which="both", alpha=0.3)
-        name = f"beam_design_fig_{fig_no.replace('.', '_').replace('-', '_')}.png"
-        save_figure(fig, out_dir / name)
-        result.figures.append(
-            Figure(
-                name,
-                f"Influence of mass ratio m_a{which + 1}/m_eff (0.2 to 0.4) on the undamped host "
-                "transfer function: the anti-resonance at "
-                f"{(3, 5)[which]} Hz broadens as the ratio grows. Host natural frequency "
-                "4 Hz (not given in the thesis).",
-                f"Fig. {fig_no}",
-            )
-        )
+    fig, axx = plt.subplots(figsize=(6.5, 4))
+    for mr in (0.2, 0.3, 0.4):
+        ratios = [0.2, 0.2]
+        ratios[which] = mr
+        ab = [
+            Absorber.from_ratios(1.0, r, fa, 0.0) for r, fa in zip(ratios, (3.0, 5.0), strict=True)
+        ]
+        axx.semilogy(f, amplification(f, ill_host, ab),
+                     label=f"$m_{{a{which + 1}}}/m_\\mathrm{{eff}}$ = {mr}")  # fmt: skip
+    axx.set_ylim(1e-3, 1e3)
+    axx.set_xlabel("driving frequency (Hz)")
+    axx.set_ylabel(r"host amplification $|X|\,k/F$ (-)")
+    axx.set_title(f"absorbers at 3 and 5 Hz; $m_{{a{2 - which}}}/m_\\mathrm{{eff}}$ = 0.2 held")
+    axx.legend()
+    axx.grid(True, which="both", alpha=0.3)
+    name = f"beam_design_fig_{fig_no.replace('.', '_').replace('-', '_')}.png"
+    save_figure(fig, out_dir / name)
+    return Figure(
+        name,
+        f"Influence of mass ratio m_a{which + 1}/m_eff (0.2 to 0.4) on the undamped host "
+        f"transfer function: the anti-resonance at {(3, 5)[which]} Hz broadens as the ratio "
+        "grows. Host natural frequency 4 Hz (not given in the thesis).",
+        f"Fig. {fig_no}",
+    )
 
-    # Fig. 4.2-4/4.2-5 style: 1-DOF host vs full lumped beam, bare and with absorbers.
+
+def beam_response_figure(out_dir: Path, mck, host: Host, ip, printed, study) -> Figure:
+    """Fig. 4.2-4/4.2-5 style: 1-DOF host vs full lumped beam, bare and with absorbers."""
     f = np.linspace(5.0, 60.0, 2201)
     dof = mck.attachment_dof
     fig, axx = plt.subplots(figsize=(7, 4.2))
@@ -282,81 +253,84 @@ def run(out_dir: Path) -> StudyResult:
     axx.semilogy(f, np.abs(receptance(f, host)), "k:", label="1-DOF host, no absorbers")
     axx.semilogy(f, np.abs(_attach(mck, dof, ip.absorbers, f)), "b-", label="beam + IPOPT design")
     axx.semilogy(f, np.abs(_attach(mck, dof, printed, f)), "r--", label="beam + printed design")
-    for fe in study.objective.frequencies_hz:
-        axx.axvline(fe, color="0.6", lw=0.8)
+    for k, fe in enumerate(study.objective.frequencies_hz):
+        axx.axvline(fe, color="0.6", lw=0.8, label="1/rev and 2/rev" if k == 0 else None)
     axx.set_xlabel("frequency (Hz)")
-    axx.set_ylabel("tip receptance |X/F| (m/N)")
+    axx.set_ylabel(r"tip receptance $|X/F|$ (m/N)")
     axx.legend(fontsize=8)
     axx.grid(True, which="both", alpha=0.3)
     save_figure(fig, out_dir / "beam_design_beam_response.png")
-    result.figures.append(
-        Figure(
-            "beam_design_beam_response.png",
-            "Tip receptance of the lumped test beam bare and with the absorbers attached at the "
-            "tip (IPOPT vs printed design), and the 1-DOF host (study default reduction).",
-            "Figs 4.2-4 and 4.2-5",
-        )
+    return Figure(
+        "beam_design_beam_response.png",
+        "Tip receptance of the lumped test beam bare and with the absorbers attached at the "
+        "tip (IPOPT vs printed design), and the 1-DOF host (study default reduction).",
+        "Figs 4.2-4 and 4.2-5",
     )
 
-    # ---------------------------------------------------------------- discrepancies
-    root = hosts["thesis, k = 1/(K^-1)_tip (root spring)"]
-    modal = hosts["modal, m = 1/phi_tip^2"]
+
+def implied_host_discrepancy(hosts: dict, printed, implied, k_clamped: float) -> Discrepancy:
+    root, modal, host = hosts[ROOT_HOST], hosts[MODAL_HOST], hosts[DEFAULT_HOST]
     f_needed = math.sqrt(k_clamped / implied[0]) / (2 * math.pi)
-    result.discrepancies.append(
-        Discrepancy(
-            "Host mass implied by the printed beam absorbers",
-            f"absorber masses {printed[0].mass} and {printed[1].mass} kg within mass ratios "
-            f"[0.2, 0.25] need m_eff in [{implied[0]:.4f}, {implied[1]:.4f}] kg",
-            f"thesis reduction with the model's static tip stiffness (root spring, "
-            f"{root.stiffness:.0f} N/m): m_eff = {root.mass:.4f} kg; modal: {modal.mass:.4f} "
-            f"kg; k = 3EI/L^3 = {k_clamped:.0f} N/m (rigid clamp) with f1 = "
-            f"{host.natural_frequency_hz:.3f} Hz: {host.mass:.4f} kg",
-            f"Only the clamped-beam stiffness (the clamping spring K_t ignored) comes close: "
-            f"{host.mass:.4f} kg is {100 * (host.mass / implied[0] - 1):.1f} % above the "
-            f"implied range and makes absorber 1's ratio "
-            f"{printed[0].mass / host.mass:.4f} (< 0.2, g3 violated). Matching exactly would "
-            f"need f1 = {f_needed:.2f} Hz with that stiffness, which no model of Table 2.1-2 "
-            "gives (21.33-21.42 Hz). With the root-spring stiffness the printed masses would "
-            f"be ratios {printed[0].mass / root.mass:.3f} and {printed[1].mass / root.mass:.3f},"
-            " far outside g1/g2. The thesis also notes (Fig. 4.2-4) that the 1-DOF response lies "
-            "slightly below the beam's, as it does with the clamped stiffness (static compliance"
-            f" 1/{k_clamped:.0f} vs the beam's 1/{root.stiffness:.0f} m/N; see the response "
-            'figure). The study uses k = 3EI/L^3 ("basic beam deflection theory").',
-        )
+    return Discrepancy(
+        "Host mass implied by the printed beam absorbers",
+        f"absorber masses {printed[0].mass} and {printed[1].mass} kg within mass ratios "
+        f"[0.2, 0.25] need m_eff in [{implied[0]:.4f}, {implied[1]:.4f}] kg",
+        f"thesis reduction with the model's static tip stiffness (root spring, "
+        f"{root.stiffness:.0f} N/m): m_eff = {root.mass:.4f} kg; modal: {modal.mass:.4f} "
+        f"kg; k = 3EI/L^3 = {k_clamped:.0f} N/m (rigid clamp) with f1 = "
+        f"{host.natural_frequency_hz:.3f} Hz: {host.mass:.4f} kg",
+        f"Only the clamped-beam stiffness (the clamping spring K_t ignored) comes close: "
+        f"{host.mass:.4f} kg is {100 * (host.mass / implied[0] - 1):.1f} % above the "
+        f"implied range and makes absorber 1's ratio "
+        f"{printed[0].mass / host.mass:.4f} (< 0.2, g3 violated). Matching exactly would "
+        f"need f1 = {f_needed:.2f} Hz with that stiffness, which no model of Table 2.1-2 "
+        "gives (21.33-21.42 Hz). With the root-spring stiffness the printed masses would "
+        f"be ratios {printed[0].mass / root.mass:.3f} and {printed[1].mass / root.mass:.3f},"
+        " far outside g1/g2. The thesis also notes (Fig. 4.2-4) that the 1-DOF response lies "
+        "slightly below the beam's, as it does with the clamped stiffness (static compliance"
+        f" 1/{k_clamped:.0f} vs the beam's 1/{root.stiffness:.0f} m/N; see the response "
+        'figure). The study uses k = 3EI/L^3 ("basic beam deflection theory").',
     )
-    mr1 = f"absorbers[0].mass_ratio <= {hi_ratio:g}"
-    result.discrepancies.append(
-        Discrepancy(
-            "The printed beam design is not the optimum of its own problem",
-            f"absorber 1 mass ratio {printed[0].mass / implied[1]:.4f}-"
-            f"{printed[0].mass / implied[0]:.4f} (at the 0.2 bound), absorber 2 at 0.25; "
-            "damping ratios 0.0050 (g5, g6 active)",
-            f"IPOPT and the penalty method both put BOTH mass ratios at the 0.25 bound and both "
-            f"damping ratios at 0.005: objective {ip.objective:.6f} (IPOPT), {pe.objective:.6f} "
-            f"(penalty) vs {f_printed:.6f} for the printed design on the same host "
-            f"({100 * (f_printed / ip.objective - 1):.1f} % worse)",
-            f"The multiplier of '{mr1}' is {mult.get(mr1, float('nan')):.4f} per unit ratio: "
-            "more mass on absorber 1 lowers F, and F falls "
-            + ("monotonically" if monotone else "NOT monotonically")
-            + " over the whole range 0.2-0.25 (51 points, the rest at the optimum), so the "
-            "lower bound cannot be optimal. "
-            f"Moving only absorber 1 of the printed design to 0.25 gives {f_moved:.6f}. In the "
-            f"thesis's units (m/N) the whole gain is {gain_m_per_N:.2e} m/N, "
-            "below MATLAB's default function tolerances (1e-6 fminunc, 1e-4 fminsearch): "
-            "a likely reason the thesis's minimisations stopped early (not provable from the "
-            "text).",
-        )
+
+
+def optimum_discrepancy(ip, pe, printed, implied, opt: dict) -> Discrepancy:
+    f_printed, f_moved, mult = opt["f_printed"], opt["f_moved"], opt["mult"]
+    gain_m_per_N, monotone = opt["gain_m_per_N"], opt["monotone"]
+    mr1 = f"absorbers[0].mass_ratio <= {thesis.MASS_RATIO_BOUNDS[1]:g}"
+    return Discrepancy(
+        "The printed beam design is not the optimum of its own problem",
+        f"absorber 1 mass ratio {printed[0].mass / implied[1]:.4f}-"
+        f"{printed[0].mass / implied[0]:.4f} (at the 0.2 bound), absorber 2 at 0.25; "
+        "damping ratios 0.0050 (g5, g6 active)",
+        f"IPOPT and the penalty method both put BOTH mass ratios at the 0.25 bound and both "
+        f"damping ratios at 0.005: objective {ip.objective:.6f} (IPOPT), {pe.objective:.6f} "
+        f"(penalty) vs {f_printed:.6f} for the printed design on the same host "
+        f"({100 * (f_printed / ip.objective - 1):.1f} % worse)",
+        f"The multiplier of '{mr1}' is {mult.get(mr1, float('nan')):.4f} per unit ratio: "
+        "more mass on absorber 1 lowers F, and F falls "
+        + ("monotonically" if monotone else "NOT monotonically")
+        + " over the whole range 0.2-0.25 (51 points, the rest at the optimum), so the "
+        "lower bound cannot be optimal. "
+        f"Moving only absorber 1 of the printed design to 0.25 gives {f_moved:.6f}. In the "
+        f"thesis's units (m/N) the whole gain is {gain_m_per_N:.2e} m/N, "
+        "below MATLAB's default function tolerances (1e-6 fminunc, 1e-4 fminsearch): "
+        "a likely reason the thesis's minimisations stopped early (not provable from the "
+        "text).",
     )
-    result.discrepancies.append(
-        Discrepancy(
-            "Host of the illustrative Figs 4.2-2 and 4.2-3 not given",
-            "absorbers tuned to 3 and 5 Hz, mass ratios 0.2 to 0.4; host parameters not stated",
-            "undamped host with natural frequency 4 Hz and undamped absorbers (filled in)",
-            "The figures are qualitative; the broadening of the anti-resonance with the mass "
-            "ratio is reproduced whatever the host frequency.",
-        )
+
+
+def illustration_discrepancy() -> Discrepancy:
+    return Discrepancy(
+        "Host of the illustrative Figs 4.2-2 and 4.2-3 not given",
+        "absorbers tuned to 3 and 5 Hz, mass ratios 0.2 to 0.4; host parameters not stated",
+        "undamped host with natural frequency 4 Hz and undamped absorbers (filled in)",
+        "The figures are qualitative; the broadening of the anti-resonance with the mass "
+        "ratio is reproduced whatever the host frequency.",
     )
-    result.notes += [
+
+
+def notes(default: str, host: Host, ip, pe) -> list[str]:
+    return [
         f"Study host ({default}): m = {host.mass:.4f} kg, k = {host.stiffness:.1f} N/m, "
         f"c = {host.damping:.4f} N s/m (alpha m + beta k with the Rayleigh fit of the model).",
         f"Penalty method: {len(pe.history)} cycles, final p = {pe.history[-1].penalty:g}, "
@@ -369,4 +343,42 @@ def run(out_dir: Path) -> StudyResult:
         f"IPOPT: {ip.iterations} iterations, {ip.wall_time_s * 1e3:.1f} ms; penalty: "
         f"{pe.iterations} BFGS iterations, {pe.wall_time_s * 1e3:.1f} ms.",
     ]
+
+
+def summary(ip, opt: dict) -> list[str]:
+    return [
+        f"IPOPT's optimum {ip.objective:.4f} against {opt['f_printed']:.4f} for the printed "
+        f"design ({100 * (opt['f_printed'] / ip.objective - 1):.1f} % worse): both mass ratios "
+        "belong at the 0.25 bound",
+    ]
+
+
+def run(out_dir: Path) -> StudyResult:
+    """Beam absorber design of thesis sec. 4.2.4.1 with IPOPT and the exterior penalty method."""
+    out_dir = Path(out_dir)
+    study = load_study(STUDY)
+    hosts, beam, mck, k_clamped = _hosts(study)
+    printed = printed_design()
+    h_rows, implied = host_rows(hosts, printed)
+    design_rows, sols = compute_designs(study, hosts, printed)
+    default = next(n for n in hosts if n.endswith("(study default)"))
+    prob, ip, pe = sols[default]
+    host = hosts[default]
+    opt = compute_optimality(prob, ip, host, printed)
+    result = StudyResult(
+        "beam_design",
+        "Beam absorber design (thesis sec. 4.2.2-4.2.4.1)",
+        figures=[penalty_figure(out_dir, prob, ip, pe, opt["f_printed"]),
+                 mass_ratio_figure(out_dir, "4.2-2", 0), mass_ratio_figure(out_dir, "4.2-3", 1),
+                 beam_response_figure(out_dir, mck, host, ip, printed, study)],
+        tables=[hosts_table(h_rows), designs_table(design_rows), active_table(ip),
+                history_table(ip, pe)],
+        discrepancies=[implied_host_discrepancy(hosts, printed, implied, k_clamped),
+                       optimum_discrepancy(ip, pe, printed, implied, opt),
+                       illustration_discrepancy()],
+        notes=notes(default, host, ip, pe),
+        summary=summary(ip, opt),
+    )  # fmt: skip
+    for t in result.tables:
+        t.write(out_dir)
     return result

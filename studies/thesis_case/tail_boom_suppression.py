@@ -1,4 +1,4 @@
-"""Tail-boom suppression (thesis §4.2.5): design on the 1-DOF reduction, verify on the FE model.
+"""Tail-boom suppression (thesis sec. 4.2.5): design on the 1-DOF reduction, verify on the FE model.
 
 The thesis designs two absorbers (1/rev = 20 Hz, 2/rev = 40 Hz) on a 1-DOF effective host
 of the FE tail boom and shows, in NASTRAN, that the FE hub response falls at 20 and 40 Hz
@@ -134,243 +134,228 @@ def _fe_model():
     return mck, mck.attachment_dof
 
 
-def run(out_dir: Path) -> StudyResult:
-    """Tail-boom absorbers on the 1-DOF reduction, verified on the FE model (§4.2.5)."""
-    import matplotlib.pyplot as plt
+HUB_LABEL = r"$|X_\mathrm{hub}/F_\mathrm{hub}|$ (m/N)"
 
-    from absorber_opt.design import response
+
+def compute_setup(res_notes: list[str]) -> dict:
+    """Solve the study; the FE model, the host and both designs (ours, the thesis's)."""
     from absorber_opt.design.reduction import reduce_to_host
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    res = StudyResult("tail_boom_suppression", "Tail-boom suppression system (§4.2.5)")
     study, out, ours = _design()
-    thesis = study.reference_absorbers
     host = study.host
     mck, hub = _fe_model()
     check = reduce_to_host(mck, hub, "static")
     if not np.isclose(check.mass, host.mass, rtol=1e-6):
-        res.notes.append(
+        res_notes.append(
             f"The study's host ({host.mass:.4g} kg) is not the reduction of the FE model used "
             f"here ({check.mass:.4g} kg): the study assembles the model differently."
         )
-    designs = {"ours": ours, "thesis": thesis}
+    thesis = study.reference_absorbers
+    return dict(study=study, out=out, host=host, mck=mck, hub=hub, thesis=thesis,
+                designs={"ours": ours, "thesis": thesis})  # fmt: skip
 
-    # ---- design table: thesis vs ours
-    rows = []
-    for name, absorbers in designs.items():
+
+def design_table(c: dict) -> Table:
+    host, rows = c["host"], []
+    for name, absorbers in c["designs"].items():
         for j, a in enumerate(absorbers, 1):
             d = a.as_dict(host.mass)
-            rows.append(
-                (
-                    name,
-                    j,
-                    d["mass_kg"],
-                    d["stiffness_N_per_m"],
-                    d["damping_Ns_per_m"],
-                    d["mass_ratio"],
-                    d["damping_ratio"],
-                    d["tuning_hz"],
-                )  # fmt: skip
-            )
-    res.tables.append(
-        Table(
-            "tail_boom_design",
-            f"Tail-boom absorbers: thesis (§4.2.5) and ours (best solver: {out['best']}); "
-            f"host {host.mass:.4g} kg, {host.stiffness:.5g} N/m, {host.damping:.4g} N s/m "
-            f"(f_n {host.natural_frequency_hz:.4g} Hz)",
-            (
-                "design",
-                "absorber",
-                "mass (kg)",
-                "stiffness (N/m)",
-                "damping (N s/m)",
-                "mass ratio (-)",
-                "damping ratio (-)",
-                "tuning (Hz)",
-            ),  # fmt: skip
-            tuple(rows),
-        )
+            rows.append((name, j, d["mass_kg"], d["stiffness_N_per_m"], d["damping_Ns_per_m"],
+                         d["mass_ratio"], d["damping_ratio"], d["tuning_hz"]))  # fmt: skip
+    return Table(
+        "tail_boom_design",
+        f"Tail-boom absorbers: thesis (§4.2.5) and ours (best solver: {c['out']['best']}); "
+        f"host {host.mass:.4g} kg, {host.stiffness:.5g} N/m, {host.damping:.4g} N s/m "
+        f"(f_n {host.natural_frequency_hz:.4g} Hz)",
+        ("design", "absorber", "mass (kg)", "stiffness (N/m)", "damping (N s/m)",
+         "mass ratio (-)", "damping ratio (-)", "tuning (Hz)"),
+        tuple(rows),
+    )  # fmt: skip
+
+
+def solvers_table(out: dict) -> Table:
+    rows = [(m, s["objective"], s["success"], s["max_constraint_violation"], s["wall_time_s"])
+            for m, s in out["solutions"].items()]  # fmt: skip
+    if "thesis" in out:
+        rows.append(("thesis (printed)", out["thesis"]["objective"], None, None, None))
+    return Table(
+        "tail_boom_solvers",
+        "Objective (sum of 1-DOF amplifications at 20 and 40 Hz) by solver",
+        ("method", "objective (-)", "success", "max violation (-)", "wall time (s)"),
+        tuple(rows),
     )
+
+
+def host_note(c: dict) -> str:
+    host, thesis = c["host"], c["thesis"]
     implied = (thesis[1].mass / 0.25, thesis[0].mass / 0.2)
-    res.notes.append(
-        f"Host (1-DOF, thesis reduction at {hub}): m = {host.mass:.4g} kg, k = "
+    return (
+        f"Host (1-DOF, static reduction at {c['hub']}): m = {host.mass:.4g} kg, k = "
         f"{host.stiffness:.5g} N/m, f_n = {host.natural_frequency_hz:.4g} Hz. The thesis's "
         f"printed masses with its 0.2-0.25 mass-ratio bounds imply an effective mass between "
         f"{implied[0]:.4g} and {implied[1]:.4g} kg for its NASTRAN model (not printed)."
     )
-    solver_rows = []
-    for m, s in out["solutions"].items():
-        solver_rows.append((m, s["objective"], s["success"], s["max_constraint_violation"],
-                            s["wall_time_s"]))  # fmt: skip
-    if "thesis" in out:
-        solver_rows.append(("thesis (printed)", out["thesis"]["objective"], None, None, None))
-    res.tables.append(
-        Table(
-            "tail_boom_solvers",
-            "Objective (sum of 1-DOF amplifications at 20 and 40 Hz) by solver",
-            ("method", "objective (-)", "success", "max violation (-)", "wall time (s)"),
-            tuple(solver_rows),
-        )
-    )
 
-    # ---- Fig. 4.2-6: 1-DOF host vs FE hub receptance
+
+def compute_frfs(c: dict) -> dict:
+    """FE and 1-DOF hub receptances, bare and with each design, 1-150 Hz."""
+    from absorber_opt.design import response
+
     f = np.linspace(1.0, 150.0, 597)  # 0.25 Hz steps, 20 and 40 Hz on the grid
-    fe = hub_receptances(mck, hub, designs, f)
-    one = {"none": response.receptance(f, host)}
-    one.update({k: response.receptance(f, host, v) for k, v in designs.items()})
+    one = {"none": response.receptance(f, c["host"])}
+    one.update({k: response.receptance(f, c["host"], v) for k, v in c["designs"].items()})
+    return dict(f=f, fe=hub_receptances(c["mck"], c["hub"], c["designs"], f), one=one)
+
+
+def host_figure(out_dir: Path, fr: dict) -> Figure:
+    import matplotlib.pyplot as plt
+
+    f, fe, one = fr["f"], fr["fe"], fr["one"]
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.semilogy(f, np.abs(fe["none"]), label="FE tail boom, hub lateral")
     ax.semilogy(f, np.abs(one["none"]), "--", label="1-DOF effective host")
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("|X_hub / F_hub| (m/N)")
+    ax.set_ylabel(HUB_LABEL)
     ax.set_title("1-DOF host against the FE hub receptance")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     save_figure(fig, out_dir / "fig_4_2_6_1dof_vs_fe.png")
-    res.figures.append(
-        Figure(
-            "fig_4_2_6_1dof_vs_fe.png",
-            "Fig. 4.2-6: receptance of the 1-DOF effective host (thesis reduction) and the "
-            "lateral hub receptance of the FE tail boom.",
-            "4.2-6",
-        )
+    return Figure(
+        "fig_4_2_6_1dof_vs_fe.png",
+        "Receptance of the 1-DOF effective host (static reduction) and the lateral hub "
+        "receptance of the FE tail boom.",
+        "Fig. 4.2-6",
     )
-    # ---- Fig. 4.2-7: FE with and without absorbers
+
+
+def effect_figure(out_dir: Path, fr: dict) -> Figure:
+    import matplotlib.pyplot as plt
+
+    f, fe, one = fr["f"], fr["fe"], fr["one"]
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.semilogy(f, np.abs(fe["none"]), "k", lw=1.2, label="FE, no absorbers")
     ax.semilogy(f, np.abs(fe["ours"]), label="FE + our absorbers")
     ax.semilogy(f, np.abs(fe["thesis"]), label="FE + thesis absorbers (printed)")
     ax.semilogy(f, np.abs(one["ours"]), ":", label="1-DOF + our absorbers (design model)")
-    for fx in CHECK_HZ:
-        ax.axvline(fx, color="0.7", lw=0.8)
+    for k, fx in enumerate(CHECK_HZ):
+        ax.axvline(fx, color="0.7", lw=0.8, label="1/rev and 2/rev (20, 40 Hz)" if k == 0 else None)
     ax.set_xlim(0, 100)
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("|X_hub / F_hub| (m/N)")
+    ax.set_ylabel(HUB_LABEL)
     ax.set_title("Absorber effectiveness on the FE tail boom")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     save_figure(fig, out_dir / "fig_4_2_7_absorber_effect.png")
-    res.figures.append(
-        Figure(
-            "fig_4_2_7_absorber_effect.png",
-            "Fig. 4.2-7: lateral hub receptance of the FE tail boom without absorbers, with "
-            "our design and with the thesis's printed design attached at the hub; dotted, the "
-            "1-DOF model the design was optimised on.",
-            "4.2-7",
-        )
+    return Figure(
+        "fig_4_2_7_absorber_effect.png",
+        "Lateral hub receptance of the FE tail boom without absorbers, with our design and "
+        "with the thesis's printed design attached at the hub; dotted, the 1-DOF model the "
+        "design was optimised on.",
+        "Fig. 4.2-7",
     )
 
-    # ---- fractions at 20 and 40 Hz
+
+def compute_fractions(c: dict) -> dict:
+    """Fractions with / without at 20 and 40 Hz: FE, impedance formula and 1-DOF."""
+    from absorber_opt.design import response
+
+    mck, hub, host, designs = c["mck"], c["hub"], c["host"], c["designs"]
     fx = np.array(CHECK_HZ)
     fe_x = hub_receptances(mck, hub, designs, fx)
     h1 = response.receptance(fx, host)
-    frows = []
+    rows = []
     for name, absorbers in designs.items():
         Z = absorber_impedance(absorbers, fx)
         frac_fe = np.abs(fe_x[name] / fe_x["none"])
         frac_1 = np.abs(response.receptance(fx, host, absorbers) / h1)
         for k, fk in enumerate(fx):
-            frows.append(
-                (
-                    name,
-                    float(fk),
-                    float(abs(fe_x["none"][k])),
-                    float(abs(fe_x[name][k])),
-                    float(frac_fe[k]),
-                    float(1 / abs(1 + fe_x["none"][k] * Z[k])),
-                    float(frac_1[k]),
-                    float(frac_fe[k] / frac_1[k]),
-                    float(abs(h1[k] / fe_x["none"][k])),
-                )
-            )
-    res.tables.append(
-        Table(
-            "tail_boom_fractions",
-            "Hub response with absorbers as a fraction of the response without, FE model vs "
-            "the 1-DOF design model",
-            (
-                "design",
-                "frequency (Hz)",
-                "FE |X/F| without (m/N)",
-                "FE |X/F| with (m/N)",
-                "FE fraction (-)",
-                "FE fraction, impedance formula (-)",
-                "1-DOF fraction (-)",
-                "FE / 1-DOF fraction (-)",
-                "|H_1DOF / H_FE| (-)",
-            ),  # fmt: skip
-            tuple(frows),
-            "4.2-7",
-        )
-    )
-    split = modal_split(mck, hub, fx)
-    srows = []
-    for key, v in split.items():
-        srows.append((key, *[float((v[k] / fe_x["none"][k]).real) for k in range(len(fx))]))
+            rows.append((name, float(fk), float(abs(fe_x["none"][k])), float(abs(fe_x[name][k])),
+                         float(frac_fe[k]), float(1 / abs(1 + fe_x["none"][k] * Z[k])),
+                         float(frac_1[k]), float(frac_fe[k] / frac_1[k]),
+                         float(abs(h1[k] / fe_x["none"][k]))))  # fmt: skip
+    return dict(fx=fx, fe_x=fe_x, h1=h1, rows=rows, split=modal_split(mck, hub, fx))
+
+
+def fractions_table(fr: dict) -> Table:
+    return Table(
+        "tail_boom_fractions",
+        "Hub response with absorbers as a fraction of the response without, FE model vs "
+        "the 1-DOF design model",
+        ("design", "frequency (Hz)", "FE |X/F| without (m/N)", "FE |X/F| with (m/N)",
+         "FE fraction (-)", "FE fraction, impedance formula (-)", "1-DOF fraction (-)",
+         "FE / 1-DOF fraction (-)", "|H_1DOF / H_FE| (-)"),
+        tuple(fr["rows"]),
+        "4.2-7",
+    )  # fmt: skip
+
+
+def modal_split_table(fr: dict) -> Table:
+    fx, fe_x, h1 = fr["fx"], fr["fe_x"], fr["h1"]
+    srows = [(key, *[float((v[k] / fe_x["none"][k]).real) for k in range(len(fx))])
+             for key, v in fr["split"].items()]  # fmt: skip
     srows.append(("1-DOF host / FE", *[float((h1[k] / fe_x["none"][k]).real) for k in range(2)]))
-    res.tables.append(
-        Table(
-            "tail_boom_modal_split",
-            "FE hub receptance at 20 and 40 Hz by mode kind (real part of each contribution "
-            "over the total) and the 1-DOF host's receptance over the FE one",
-            ("contribution", "at 20 Hz (-)", "at 40 Hz (-)"),
-            tuple(srows),
-        )
+    return Table(
+        "tail_boom_modal_split",
+        "FE hub receptance at 20 and 40 Hz by mode kind (real part of each contribution "
+        "over the total) and the 1-DOF host's receptance over the FE one",
+        ("contribution", "at 20 Hz (-)", "at 40 Hz (-)"),
+        tuple(srows),
     )
-    # ---- sensitivity: hub above the boom's axis couples the lateral force into torsion
-    orows = []
+
+
+def offset_rows(c: dict, fr: dict) -> list[tuple]:
+    """A hub above the boom's axis couples the lateral force into torsion."""
+    from absorber_opt.design import response
+
+    fx, fe_x, h1, rows = fr["fx"], fr["fe_x"], fr["h1"], []
     for e in OFFSETS_M:
-        hp = offset_receptance(mck, hub, e, fx)
-        for name, absorbers in designs.items():
+        hp = offset_receptance(c["mck"], c["hub"], e, fx)
+        for name, absorbers in c["designs"].items():
             Z = absorber_impedance(absorbers, fx)
             frac = 1 / np.abs(1 + hp * Z)  # exact for a point impedance (checked above)
-            frac_1 = np.abs(response.receptance(fx, host, absorbers) / h1)
-            orows.append((e, name, *[float(abs(hp[k] / fe_x["none"][k])) for k in range(2)],
-                          *[float(frac[k]) for k in range(2)],
-                          *[float(frac_1[k]) for k in range(2)]))  # fmt: skip
-    res.tables.append(
-        Table(
-            "tail_boom_hub_offset",
-            "Sensitivity: absorbers and force at a point above the boom axis (rigid link), "
-            "the design unchanged (1-DOF host at the axis)",
-            (
-                "offset (m)",
-                "design",
-                "|H_P/H_axis| 20 Hz (-)",
-                "|H_P/H_axis| 40 Hz (-)",
-                "FE fraction 20 Hz (-)",
-                "FE fraction 40 Hz (-)",
-                "1-DOF fraction 20 Hz (-)",
-                "1-DOF fraction 40 Hz (-)",
-            ),  # fmt: skip
-            tuple(orows),
-        )
-    )
-    # ---- sensitivity: rotor speed off its nominal 1200 rpm (absorbers tuned to 20/40 Hz)
-    srows_rpm = []
+            frac_1 = np.abs(response.receptance(fx, c["host"], absorbers) / h1)
+            rows.append((e, name, *[float(abs(hp[k] / fe_x["none"][k])) for k in range(2)],
+                         *[float(frac[k]) for k in range(2)],
+                         *[float(frac_1[k]) for k in range(2)]))  # fmt: skip
+    return rows
+
+
+def offset_table(rows) -> Table:
+    return Table(
+        "tail_boom_hub_offset",
+        "Sensitivity: absorbers and force at a point above the boom axis (rigid link), "
+        "the design unchanged (1-DOF host at the axis)",
+        ("offset (m)", "design", "|H_P/H_axis| 20 Hz (-)", "|H_P/H_axis| 40 Hz (-)",
+         "FE fraction 20 Hz (-)", "FE fraction 40 Hz (-)", "1-DOF fraction 20 Hz (-)",
+         "1-DOF fraction 40 Hz (-)"),
+        tuple(rows),
+    )  # fmt: skip
+
+
+def rpm_rows(c: dict, fr: dict) -> list[tuple]:
+    """Rotor speed off its nominal 1200 rpm (absorbers tuned to 20/40 Hz)."""
+    rows = []
     for scale in RPM_SCALES:
-        fs_ = fx * scale
-        h_s = hub_receptances(mck, hub, designs, fs_)
-        srows_rpm.append((1200.0 * scale, *[float(abs(h_s[n][k] / h_s["none"][k]))
-                                            for n in designs for k in range(2)]))  # fmt: skip
-    res.tables.append(
-        Table(
-            "tail_boom_rpm_sensitivity",
-            "FE hub response fraction (with / without absorbers) at 1/rev and 2/rev when the "
-            "rotor runs off 1200 rpm",
-            (
-                "rotor speed (rpm)",
-                "ours 1/rev (-)",
-                "ours 2/rev (-)",
-                "thesis 1/rev (-)",
-                "thesis 2/rev (-)",
-            ),  # fmt: skip
-            tuple(srows_rpm),
-        )
-    )
+        h_s = hub_receptances(c["mck"], c["hub"], c["designs"], fr["fx"] * scale)
+        rows.append((1200.0 * scale, *[float(abs(h_s[n][k] / h_s["none"][k]))
+                                       for n in c["designs"] for k in range(2)]))  # fmt: skip
+    return rows
+
+
+def rpm_table(rows) -> Table:
+    return Table(
+        "tail_boom_rpm_sensitivity",
+        "FE hub response fraction (with / without absorbers) at 1/rev and 2/rev when the "
+        "rotor runs off 1200 rpm",
+        ("rotor speed (rpm)", "ours 1/rev (-)", "ours 2/rev (-)", "thesis 1/rev (-)",
+         "thesis 2/rev (-)"),
+        tuple(rows),
+    )  # fmt: skip
+
+
+def rpm_note(srows_rpm) -> str:
     worst = max(srows_rpm, key=lambda r: max(r[1:3]))
-    res.notes.append(
+    return (
         "The absorbers add resonances just below 20 and 40 Hz (Fig. 4.2-7): the lightly "
         "damped (zeta = 0.005), exactly tuned design is narrow-band. Off nominal rotor speed "
         f"the fraction worsens; at {worst[0]:g} rpm it is {worst[1]:.3g} at 1/rev and "
@@ -378,11 +363,15 @@ def run(out_dir: Path) -> StudyResult:
         "amplifies the vibration. The thesis's drive objective at exactly 20 and 40 Hz does "
         "not see this; a band objective (hinf over the rotor-speed range) would."
     )
+
+
+def verification_note(fr: dict, orows) -> str:
+    frows, fe_x, split = fr["rows"], fr["fe_x"], fr["split"]
     ours_rows = [r for r in frows if r[0] == "ours"]
     sp = {k: [float((v[m] / fe_x["none"][m]).real) for m in range(2)] for k, v in split.items()}
     coupled = max(abs(x) for k in ("vertical bending", "torsion") for x in sp[k])
     off = [r for r in orows if r[1] == "ours" and r[0] == OFFSETS_M[-1]][0]
-    res.notes.append(
+    return (
         "Full-model verification: with our absorbers the FE hub response is "
         + " and ".join(f"{r[4]:.3g} of the response without at {r[1]:g} Hz" for r in ours_rows)
         + "; the 1-DOF design model predicted "
@@ -406,8 +395,13 @@ def run(out_dir: Path) -> StudyResult:
         "stiff absorber impedance the response with absorbers, H/(1 + H Z) ~ 1/Z, hardly "
         "depends on the host."
     )
+
+
+def discrepancies(c: dict) -> list[Discrepancy]:
+    thesis, out, host = c["thesis"], c["out"], c["host"]
     zeta_c = [2 * 0.005 * (a.stiffness * a.mass) ** 0.5 for a in thesis]
-    res.discrepancies.append(
+    out_d = []
+    out_d.append(
         Discrepancy(
             "Unit of the printed tail-boom absorber damping",
             "c_a1 = 0.5803 Ns/rad, c_a2 = 1.3638 Ns/rad (§4.2.5)",
@@ -421,7 +415,7 @@ def run(out_dir: Path) -> StudyResult:
         f_t = out["thesis"]["objective"]
         f_o = out["solutions"][out["best"]]["objective"]
         ratios = ", ".join(f"{a.mass / host.mass:.3f}" for a in thesis)
-        res.discrepancies.append(
+        out_d.append(
             Discrepancy(
                 "Printed tail-boom absorbers are not the optimum of the stated problem",
                 f"mass ratios {ratios} on our host (absorber 1 at the 0.2 lower bound for any "
@@ -435,4 +429,31 @@ def run(out_dir: Path) -> StudyResult:
                 "unconverged penalty run.",
             )
         )
+    return out_d
+
+
+def summary(fr: dict, srows_rpm) -> list[str]:
+    ours = [r for r in fr["rows"] if r[0] == "ours"]
+    worst = max(srows_rpm, key=lambda r: max(r[1:3]))
+    return [
+        "On the FE tail boom our absorbers leave "
+        + " and ".join(f"{r[4]:.3f} of the hub response at {r[1]:g} Hz" for r in ours),
+        f"At {worst[0]:g} rpm the fraction rises to {max(worst[1:3]):.2f}: a narrow-band design",
+    ]
+
+
+def run(out_dir: Path) -> StudyResult:
+    """Tail-boom absorbers on the 1-DOF reduction, verified on the FE model (sec. 4.2.5)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    res = StudyResult("tail_boom_suppression", "Tail-boom suppression system (thesis sec. 4.2.5)")
+    c = compute_setup(res.notes)
+    frf, fr = compute_frfs(c), compute_fractions(c)
+    orows, srows_rpm = offset_rows(c, fr), rpm_rows(c, fr)
+    res.tables += [design_table(c), solvers_table(c["out"]), fractions_table(fr),
+                   modal_split_table(fr), offset_table(orows), rpm_table(srows_rpm)]  # fmt: skip
+    res.figures += [host_figure(out_dir, frf), effect_figure(out_dir, frf)]
+    res.notes += [host_note(c), rpm_note(srows_rpm), verification_note(fr, orows)]
+    res.discrepancies += discrepancies(c)
+    res.summary += summary(fr, srows_rpm)
     return res

@@ -20,6 +20,7 @@ import html
 import importlib
 import io
 import json
+import math
 import os
 import pkgutil
 import platform
@@ -174,7 +175,10 @@ def study_main(run: Callable[[Path], StudyResult], argv: Sequence[str] | None = 
         print(t.to_markdown())
     for d in result.discrepancies:
         print(f"DISCREPANCY {d.title}: reference {d.reference}; toolkit {d.toolkit}. {d.evidence}")
-    print(f"wrote {len(result.figures)} figures and {len(result.tables)} tables to {args.out}")
+    print(
+        f"wrote {plural(len(result.figures), 'figure')} and "
+        f"{plural(len(result.tables), 'table')} to {args.out}"
+    )
     return 0
 
 
@@ -460,7 +464,7 @@ h1{border-bottom:3px solid #2b5d8a;padding-bottom:.2em}h2{color:#2b5d8a;margin-t
 table{border-collapse:collapse;font-size:.92em}
 th,td{border:1px solid #c8c8c8;padding:.25em .6em;text-align:right;overflow-wrap:normal}
 th{background:#eef3f8;vertical-align:bottom}td:first-child,th:first-child{text-align:left}
-td.text{text-align:left;min-width:12em}
+td.text{text-align:left}
 figure{margin:1em 0 2em;text-align:center}
 figure img{max-width:100%;height:auto;border:1px solid #ddd}
 figcaption{font-size:.92em;color:#444;margin-top:.3em;text-align:left}
@@ -468,7 +472,8 @@ figcaption{font-size:.92em;color:#444;margin-top:.3em;text-align:left}
 .disc{border-left:4px solid #e67e22;background:#fff7ee;padding:.4em 1em;margin:.6em 0}
 .note{color:#555}nav{display:flex;flex-wrap:wrap;gap:.3em 1em}
 pre{white-space:pre-wrap;font-size:.8em}
-.summary td:nth-child(2){text-align:left}.summary ul{margin:0;padding-left:1.1em}
+.summary td:nth-child(2),.summary th:nth-child(2){text-align:left}
+.summary ul{margin:0;padding-left:1.1em}
 """
 
 _GREEK = {
@@ -478,10 +483,14 @@ _GREEK = {
     "Delta": "Δ", "Omega": "Ω", "Sigma": "Σ", "Phi": "Φ", "Lambda": "Λ",
     "cdot": "·", "times": "×", "approx": "≈", "leq": "≤", "geq": "≥", "infty": "∞",
 }  # fmt: skip
-_GREEK_WORD = re.compile(r"\b(" + "|".join(k for k in _GREEK if k.isalpha()) + r")(?=[_\d\W]|$)")
+_MATH_WORDS = {"cdot", "times", "approx", "leq", "geq", "infty"}  # mathtext only, not prose
+_GREEK_WORD = re.compile(
+    r"\b(" + "|".join(k for k in _GREEK if k not in _MATH_WORDS) + r")(?=[_\d\W]|$)"
+)
 # a one-letter (or Greek) symbol with a short subscript: T_t, lambda_it, theta_0t, m_b
-_SUBSCRIPT = re.compile(r"(?<![\w/.])([A-Za-zα-ωΔΩΣΦΛ])_(\w{1,5})(?![\w.])")
-_DIGIT_SUFFIX = re.compile(r"(?<![\w/.])([α-ω])(\d)(?!\w)")  # beta0 -> β0 -> β<sub>0</sub>
+_SUBSCRIPT = re.compile(r"(?<![\w.])([A-Za-zα-ωΔΩΣΦΛ])_(\w{1,6})(?![\w.])")
+_DIGIT_SUFFIX = re.compile(r"(?<![\w/.])([α-φψω])(\d)(?!\w)")  # beta0 -> β0 -> β<sub>0</sub>
+_VARIABLE = re.compile(r"(\w+)s\[(\d+)\]\.(\w+)")  # absorbers[0].mass_ratio
 _POWER = re.compile(r"\^(-?\d+(?:/\d+)?)")
 
 
@@ -493,55 +502,75 @@ def pretty_html(text: str) -> str:
     (``test_beam``, ``fig_2_1_6.png``) are left alone: only one-letter bases are subscripted.
     """
     t = html.escape(plain_text(text) if text.count("$") >= 2 else text, quote=False)
+    t = t.replace("+/- ", "± ").replace("+/-", "±")
     t = _GREEK_WORD.sub(lambda m: _GREEK[m.group(1)], t)
     t = _SUBSCRIPT.sub(r"\1<sub>\2</sub>", t)
-    t = _DIGIT_SUFFIX.sub(r"\1<sub>\2</sub>", t)
+    t = _DIGIT_SUFFIX.sub(r"\1<sub>\2</sub>", t).replace("χ2", "χ²")
     return _POWER.sub(r"<sup>\1</sup>", t)
 
 
 def readable_header(column: str) -> str:
     """A column name as a reader expects it: ``mass_kg`` -> mass (kg), ``mu main`` -> μ main."""
-    m = re.fullmatch(r"([a-z][a-z0-9_]*?)_(kg|m|hz|Hz|N|Nm|N_per_m|Ns_per_m|s|deg|rad|pct)", column)
-    if m:
+    v = _VARIABLE.fullmatch(column)
+    if v:  # a design variable: absorbers[0].mass_ratio -> absorber_1_mass_ratio -> ...
+        column = f"{v.group(1)}_{int(v.group(2)) + 1}_{v.group(3)}"
+    snake = re.fullmatch(r"([a-z]{2,})((?:_[A-Za-z0-9]+)+)", column)
+    if snake and snake.group(1) not in _GREEK:  # a code name, not mu_1 or lambda_i
+        m = re.fullmatch(r"(.+?)_(kg|m|hz|N|Nm|N_per_m|Ns_per_m|s|deg|rad|pct)", column)
         unit = {"hz": "Hz", "N_per_m": "N/m", "Ns_per_m": "N s/m", "Nm": "N m", "pct": "%"}
-        column = f"{m.group(1)} ({unit.get(m.group(2), m.group(2))})"
-    if re.fullmatch(r"[a-z]+(_[a-z]+)+", column) and not _SUBSCRIPT.fullmatch(column):
+        if m:
+            column = f"{m.group(1)} ({unit.get(m.group(2), m.group(2))})"
         column = column.replace("_", " ")
     return pretty_html(column)
+
+
+def _decimals(v: float, cap: int) -> int:
+    """Fewest decimals (at most ``cap``) that write ``v`` exactly."""
+    for d in range(cap + 1):
+        if abs(round(v, d) - v) <= 1e-9 * abs(v):
+            return d
+    return cap
 
 
 def format_column(values: Sequence[object], header: str = "") -> list[str]:
     """Numbers of one column rounded alike for reading (the CSV keeps full precision).
 
-    Percentages get two decimals, other numbers five significant digits; integers and
-    text are shown as they are.
+    A column of moderate numbers (within three decades, 0.001 to 1e6) gets one number of
+    decimals: enough for five significant digits of its smallest value, fewer if every
+    value is exact with fewer (printed reference values keep their digits); percentages
+    two decimals. Other columns get four significant digits each. Integers and text are
+    shown as they are.
     """
-    nums = [abs(v) for v in values if isinstance(v, float) and v == v and abs(v) != float("inf")]
-    percent = "%" in header
+    nums = [abs(v) for v in values if isinstance(v, float) and math.isfinite(v) and v != 0.0]
+    lo, hi = min(nums, default=1.0), max(nums, default=1.0)
+    fixed = 1e-3 <= lo and hi < 1e6 and hi / lo < 1e3
+    cap = 2 if "%" in header else min(6, max(0, 4 - math.floor(math.log10(lo))))
+    dec = max((_decimals(v, cap) for v in nums), default=0)
     out = []
     for v in values:
         if v is None:
             out.append("")
         elif isinstance(v, bool) or not isinstance(v, float):
             out.append(pretty_html(str(v)))
-        elif v != v or abs(v) == float("inf"):
+        elif not math.isfinite(v):
             out.append(str(v))
-        elif percent and max(nums, default=0.0) >= 0.01:
-            out.append(f"{v:.2f}".replace("-0.00", "0.00"))
+        elif fixed or ("%" in header and hi >= 0.01):
+            out.append(f"{v:.{dec}f}".replace("-0.00", "0.00") if v else "0")
         elif v == 0.0:
             out.append("0")
         else:
-            out.append(f"{v:.5g}")
+            out.append(f"{v:.4g}")
     return out
+
+
+def _is_text(values: Sequence[object]) -> bool:
+    return all(isinstance(v, str) or v is None for v in values) and any(values)
 
 
 def _table_html(t) -> str:
     head = "".join(f"<th>{readable_header(c)}</th>" for c in t.columns)
     cols = [format_column([row[k] for row in t.rows], c) for k, c in enumerate(t.columns)]
-    texty = [
-        any(isinstance(row[k], str) and len(row[k]) > 40 for row in t.rows)
-        for k in range(len(t.columns))
-    ]
+    texty = [_is_text([row[k] for row in t.rows]) for k in range(len(t.columns))]
     body = "".join(
         "<tr>"
         + "".join(

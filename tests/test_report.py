@@ -65,6 +65,19 @@ def test_every_shipped_study_is_listed():
     assert names == sorted(set(names), key=names.index)  # no duplicates
     for n in names:
         assert (Path(__file__).parents[1] / "studies" / "thesis_case" / f"{n}.py").is_file()
+    # the case's order is its list of studies: every module with a run() is in it, and
+    # no module without one (printed values) is run as a study
+    import importlib
+    import pkgutil
+
+    import thesis_case
+
+    with_run = {
+        m.name
+        for m in pkgutil.iter_modules(thesis_case.__path__)
+        if hasattr(importlib.import_module(f"thesis_case.{m.name}"), "run")
+    }
+    assert set(names) == with_run
 
 
 def test_cli_unknown_study_is_one_line(tmp_path):
@@ -161,13 +174,13 @@ def test_record_round_trip_renders_the_same(tmp_path, fake_case):
 def test_html_rounds_numbers_and_keeps_csv_exact():
     from absorber_opt.report import Table, format_column
 
-    # five significant digits, percentages two decimals; None is an empty cell
-    assert format_column([21.352412345, 0.000123456789, None, 3]) == [
-        "21.352",
-        "0.00012346",
-        "",
-        "3",
-    ]
+    # a column within three decades: one number of decimals, five significant digits of
+    # its smallest value, fewer when every value is exact with fewer (printed values);
+    # None is an empty cell, integers stay integers
+    assert format_column([21.352412345, 144.40931, None, 3]) == ["21.352", "144.409", "", "3"]
+    assert format_column([190.3, 201.4]) == ["190.3", "201.4"]
+    # a wide or tiny column: four significant digits each
+    assert format_column([21.352412345, 0.000123456789]) == ["21.35", "0.0001235"]
     assert format_column([0.123456, -12.3456], "vs thesis (%)") == ["0.12", "-12.35"]
     t = Table("x", "x", ("a",), ((21.352412345,),))
     assert "21.352412345" in t.to_csv()

@@ -103,10 +103,10 @@ def _shape_plot(mck, phi, r, f_hz, kind, out: Path, tb: TailBoom, thesis_fig: st
     # the sign of a mode is arbitrary: show the largest component positive at its peak
     scale = big[np.argmax(np.abs(big))]
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
-    ax.plot(x, uy / scale, "-o", ms=3, label="lateral displacement u_y")
-    ax.plot(x, uz / scale, "--", label="vertical displacement u_z")
-    ax.plot(x, rx * half_h / scale, ":", lw=2, label="twist x half height (top-edge u_y)")
-    ax.set_xlabel("position along the boom x (m)")
+    ax.plot(x, uy / scale, "-o", ms=3, label="lateral displacement $u_y$")
+    ax.plot(x, uz / scale, "--", label="vertical displacement $u_z$")
+    ax.plot(x, rx * half_h / scale, ":", lw=2, label=r"twist $\times$ half height (top-edge $u_y$)")
+    ax.set_xlabel("position along the boom $x$ (m)")
     ax.set_ylabel("normalised displacement (-)")
     ax.set_title(f"Mode {r + 1}: {kind}, {f_hz:.1f} Hz (FE, with mounting)")
     ax.grid(True, alpha=0.3)

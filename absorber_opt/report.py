@@ -464,7 +464,7 @@ h1{border-bottom:3px solid #2b5d8a;padding-bottom:.2em}h2{color:#2b5d8a;margin-t
 table{border-collapse:collapse;font-size:.92em}
 th,td{border:1px solid #c8c8c8;padding:.25em .6em;text-align:right;overflow-wrap:normal}
 th{background:#eef3f8;vertical-align:bottom}td:first-child,th:first-child{text-align:left}
-td.text{text-align:left}
+td.text,th.text{text-align:left}
 figure{margin:1em 0 2em;text-align:center}
 figure img{max-width:100%;height:auto;border:1px solid #ddd}
 figcaption{font-size:.92em;color:#444;margin-top:.3em;text-align:left}
@@ -568,9 +568,14 @@ def _is_text(values: Sequence[object]) -> bool:
 
 
 def _table_html(t) -> str:
-    head = "".join(f"<th>{readable_header(c)}</th>" for c in t.columns)
     cols = [format_column([row[k] for row in t.rows], c) for k, c in enumerate(t.columns)]
     texty = [_is_text([row[k] for row in t.rows]) for k in range(len(t.columns))]
+    head = "".join(
+        f"<th class='text'>{readable_header(c)}</th>"
+        if texty[k]
+        else f"<th>{readable_header(c)}</th>"
+        for k, c in enumerate(t.columns)
+    )
     body = "".join(
         "<tr>"
         + "".join(
@@ -658,8 +663,8 @@ def _study_html(r: StudyRun, folder: Path) -> list[str]:
     parts.append(
         f"<p class='note'>study <code>{html.escape(r.name)}</code>, {r.seconds:.1f} s{when}</p>"
     )
-    parts += [f"<p>{pretty_html(note)}</p>" for note in res.notes]
     parts += [_figure_html(f, folder) for f in res.figures]
+    parts += [f"<p>{pretty_html(note)}</p>" for note in res.notes]
     parts += [_table_html(t) for t in res.tables]
     return parts
 

@@ -655,6 +655,12 @@ def _summary_html(runs: Sequence[StudyRun]) -> str:
     )
 
 
+def _note_html(note: str) -> str:
+    """A paragraph; lines after the first (a tool's text report) keep their layout."""
+    first, _, rest = note.partition("\n")
+    return f"<p>{pretty_html(first)}</p>" + (f"<pre>{html.escape(rest)}</pre>" if rest else "")
+
+
 def _study_html(r: StudyRun, folder: Path) -> list[str]:
     res = r.result
     assert res is not None
@@ -664,7 +670,7 @@ def _study_html(r: StudyRun, folder: Path) -> list[str]:
         f"<p class='note'>study <code>{html.escape(r.name)}</code>, {r.seconds:.1f} s{when}</p>"
     )
     parts += [_figure_html(f, folder) for f in res.figures]
-    parts += [f"<p>{pretty_html(note)}</p>" for note in res.notes]
+    parts += [_note_html(note) for note in res.notes]
     parts += [_table_html(t) for t in res.tables]
     return parts
 

@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from absorber_opt.report import available_studies, plural, reproduce
+    from absorber_opt.report import available_studies, plural, report_runs, reproduce
 
     names = available_studies()
     if args.list:
@@ -51,9 +51,11 @@ def _run(args: argparse.Namespace) -> int:
     runs = reproduce(args.out, names, jobs=args.jobs, progress=_progress())
     n_fig = sum(len(r.result.figures) for r in runs if r.ok and r.result)
     failed = [r.name for r in runs if not r.ok]
+    shown = len(report_runs(runs, args.out))
     print(
         f"wrote {args.out / 'report.html'}: ran {plural(len(runs), 'study')} "
         f"({plural(n_fig, 'figure')}) in {time.perf_counter() - t0:.0f} s"
+        + (f"; the report shows {plural(shown, 'study')}" if shown != len(runs) else "")
         + (f"; FAILED: {', '.join(failed)}" if failed else "")
     )
     return 1 if failed else 0

@@ -8,6 +8,11 @@ of the repository, package data in a wheel). Its ``__init__`` defines ``CASE``, 
 reference's values, and gathers every discrepancy in one section. Studies run in separate
 processes (IPOPT's default linear solver is not thread-safe); a study that fails is
 reported and the others still run. The library never imports a case: it is found as data.
+
+Each study's folder also holds ``study.json``, its result as data. Running some of the
+studies into a folder that holds earlier ones replaces those studies' folders whole and
+renders the report again from every study folder present, so the report always shows
+what the folder holds; folders recording a study the case no longer has are removed.
 """
 
 from __future__ import annotations

@@ -139,7 +139,7 @@ def plain_text(label: str) -> str:
             part = re.sub(r"\\([A-Za-z]+)", lambda m: _GREEK.get(m.group(1), m.group(1)), part)
             part = part.replace("{", "").replace("}", "").replace("_", "").replace("^", "")
         out.append(part)
-    return "".join(out).strip()
+    return " ".join("".join(out).split())  # one line: titles may break over two
 
 
 def describe_figure(fig) -> str:

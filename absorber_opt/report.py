@@ -145,8 +145,10 @@ def plain_text(label: str) -> str:
 def describe_figure(fig) -> str:
     """One sentence per panel: what is plotted against what, and the named curves."""
     panels = []
+    shared_x = next((a.get_xlabel() for a in reversed(fig.axes) if a.get_xlabel()), "")
     for ax in fig.axes:
-        y, x = plain_text(ax.get_ylabel()), plain_text(ax.get_xlabel())
+        # panels over a shared axis carry its label only on the bottom one
+        y, x = plain_text(ax.get_ylabel()), plain_text(ax.get_xlabel() or shared_x)
         if not (x or y):
             continue  # colour bars and empty panels
         text = f"{y or 'value'} against {x or 'index'}"
@@ -604,10 +606,14 @@ def png_description(path: Path) -> str:
     while pos + 8 <= len(data):
         length = int.from_bytes(data[pos : pos + 4], "big")
         kind = data[pos + 4 : pos + 8]
-        if kind == b"tEXt":
-            key, _, value = data[pos + 8 : pos + 8 + length].partition(b"\0")
-            if key == b"Description":
-                return value.decode("latin-1")
+        chunk = data[pos + 8 : pos + 8 + length]
+        key, _, value = chunk.partition(b"\0")
+        if kind == b"tEXt" and key == b"Description":
+            return value.decode("latin-1")
+        if kind == b"iTXt" and key == b"Description" and value[:1] == b"\0":
+            # uncompressed international text (non-Latin-1, e.g. Greek): flag, method,
+            # language tag, translated keyword, then UTF-8 text
+            return value[2:].split(b"\0", 2)[-1].decode("utf-8")
         if kind == b"IDAT":
             break  # text chunks written by matplotlib come before the image data
         pos += 12 + length

@@ -222,6 +222,14 @@ def test_alt_text_describes_the_axes(tmp_path):
     alt = save_figure(fig, tmp_path / "f.png")
     assert alt == "Plot: |h| (m/N) against frequency (Hz) (with absorbers)."
     assert png_description(tmp_path / "f.png") == alt
+    # Greek (not Latin-1) goes into an iTXt chunk; a shared x label names every panel's x
+    fig, axes = plt.subplots(2, 1, sharex=True)
+    axes[0].set_ylabel(r"$\zeta$ (-)")
+    axes[1].set_ylabel(r"$\omega/\omega_\mathrm{host}$ (-)")
+    axes[1].set_xlabel("time (s)")
+    alt = save_figure(fig, tmp_path / "g.png")
+    assert alt == "2 panels: ζ (-) against time (s). ω/ωhost (-) against time (s)."
+    assert png_description(tmp_path / "g.png") == alt
 
 
 def test_progress_only_on_a_terminal(monkeypatch):

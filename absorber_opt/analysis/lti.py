@@ -27,15 +27,19 @@ object with ``.plot()``.
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
-from absorber_opt.design.absorber import Absorber
 from absorber_opt.model import MCK
+
+if TYPE_CHECKING:  # the design package pulls in CasADi: not needed to build or solve a model
+    from absorber_opt.design.absorber import Absorber
 
 TWO_PI = 2.0 * np.pi
 QUANTITIES = ("displacement", "velocity", "acceleration")
@@ -118,6 +122,25 @@ def _selection(mck: MCK, points: Sequence[Point]) -> np.ndarray:
     return np.array([_vector(mck, p) for p in points]).reshape(len(points), mck.n)
 
 
+def signal_name(prefix: str, label: str) -> str:
+    """python-control signal name of a dof label: ``prefix[label]``, ``.`` written ``_``.
+
+    python-control refuses ``.`` in signal names (it separates system and signal), and dof
+    labels use it (``"n8.uy"``, node 8's lateral translation): ``F[n8.uy]`` becomes
+    ``F[n8_uy]``. Every other character is kept, so ``F[w10]`` and ``d[absorber1]`` read as
+    before. Prefixes: ``F`` force input (N); ``d``, ``v``, ``a`` displacement, velocity,
+    acceleration output.
+    """
+    return f"{prefix}[{label.replace('.', '_')}]"
+
+
+def _signal_names(mck: MCK, prefix: str, points: Sequence[Point]) -> list[str]:
+    names = [signal_name(prefix, _label(mck, p, i)) for i, p in enumerate(points)]
+    if len(set(names)) != len(names):
+        raise ValueError(f"dof labels give repeated signal names: {', '.join(names)}")
+    return names
+
+
 def state_space(
     mck: MCK,
     inputs: Sequence[str | int | np.ndarray],
@@ -177,12 +200,31 @@ def state_space(
         B,
         Cm,
         D,
-        inputs=[f"F[{_label(mck, d, i)}]" for i, d in enumerate(inputs)],
-        outputs=[f"{quantity[0]}[{_label(mck, d, i)}]" for i, d in enumerate(outputs)],
+        inputs=_signal_names(mck, "F", inputs),
+        outputs=_signal_names(mck, quantity[0], outputs),
     )
 
 
 # --------------------------------------------------------------------------- fast FRFs
+MODAL_FORM = "modal_form"
+"""``meta`` key of a model in modal coordinates: the number of its leading dofs whose M, C
+and K are diagonal (written by :func:`modal_coordinates`, kept by :func:`attach`). The FRF
+engine then checks that model in O(n): it reads diagonals, never the n^2 off-diagonal zeros
+that :func:`modal_coordinates` wrote (as ``rayleigh``, it is a statement of the model's
+builder; build a new MCK if you edit the matrices)."""
+
+PROJECTION_ETA = 1e-10
+"""Largest non-proportionality ``eta`` (see :func:`nonproportionality`) that the engine
+projects away; its error bound is :func:`projection_error_bound`."""
+
+RAYLEIGH_RTOL = 1e-12
+"""Entry-wise relative tolerance of ``C = alpha M + beta K`` when Rayleigh damping is detected
+from the matrices: ``|C - alpha M - beta K| <= RAYLEIGH_RTOL (|alpha M| + |beta K|)``,
+rounding of the products and of removing absorbers' dampers again, scale by scale."""
+
+_BLOCK_ELEMENTS = 2**15  # (mode, frequency) pairs per kernel block: 3 buffers of 256 kB
+
+
 def _omega(frequencies_hz) -> np.ndarray:
     f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
     if f.ndim != 1:
@@ -190,75 +232,259 @@ def _omega(frequencies_hz) -> np.ndarray:
     return TWO_PI * f
 
 
-def _modal_basis(M: np.ndarray, K: np.ndarray):
-    """omega_r^2 and M-orthonormal modes, or None if M is not positive definite.
+def kernel_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
+    """The mode blocks of the numpy kernel of :func:`modal_sum`."""
+    step = max(1, min(n_modes, _BLOCK_ELEMENTS // max(n_frequencies, 1)))
+    return [slice(s, min(s + step, n_modes)) for s in range(0, n_modes, step)]
 
-    A pencil that is diagonal up to round-off (a model in modal coordinates, possibly after
-    absorbers were added and taken off again) is solved exactly: ``eigh`` would mix its
-    modes by ``eps ||K|| / (lambda_i - lambda_j)``, which for a stiffness spanning ten
-    decades spoils the low modes. Off-diagonal entries below ``1e-13 sqrt(K_ii K_jj)``
-    perturb each eigenvalue by that relative amount at most (graded perturbation bound).
+
+KERNELS = ("numba", "numpy")
+"""FRF kernels of :func:`modal_sum`, fastest first; ``"numba"`` needs the ``fast`` extra."""
+
+_compiled: dict[str, object] = {}
+
+
+def _numba_factors():
+    """The fused modal-factor loop, compiled by numba on first use (cached), or None."""
+    if "numba" not in _compiled:
+        try:
+            import numba
+        except ImportError:
+            _compiled["numba"] = None
+            return None
+
+        # IEEE arithmetic (no fastmath): each factor is what numpy would compute
+        @numba.njit(cache=True, nogil=True)
+        def factors(lam, c2, w2, gre, ginv):  # pragma: no cover - compiled
+            for k in range(gre.shape[0]):
+                x = w2[k]
+                for j in range(gre.shape[1]):
+                    d = lam[j] - x
+                    inv = 1.0 / (d * d + c2[j] * x)
+                    gre[k, j] = d * inv
+                    ginv[k, j] = inv
+
+        _compiled["numba"] = factors
+    return _compiled["numba"]
+
+
+def modal_sum(
+    W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray, kernel: str | None = None
+) -> np.ndarray:
+    """The FRF kernel: ``Q[q, f] = sum_r W[q, r] / (lam_r - w_f^2 + i w_f c_r)``.
+
+    Real and imaginary parts are kept apart: with ``d = lam - w^2`` and ``den = d^2 +
+    (c w)^2``, ``Re Q = W @ (d / den)`` and ``Im Q = -w (W c) @ (1 / den)``: per (mode,
+    frequency) pair one real division, a few multiply-adds and no complex arithmetic, on
+    cache-sized blocks, with the sums over modes done by BLAS matrix products.
+
+    Two implementations (``kernel``; default the first available of :data:`KERNELS`):
+
+    - ``"numba"`` (extra ``fast``): the factors ``d / den`` and ``1 / den`` of a block in
+      one fused loop, the division's cost plus two stores, then two ``matmul`` per block.
+      numba rather than a C or CasADi kernel: no compiler or build step at install time,
+      wheels wherever numpy has them, and the loop stays readable Python.
+    - ``"numpy"``: the same arithmetic as six whole-array passes per block (contiguous rows,
+      cache-resident), accumulated by BLAS ``dgemm``. Each pass costs about as much as the
+      division pass (memory traffic), so it is a few times slower; nothing to install.
+
+    ``absorber-opt bench`` measures both against the division-limited bound.
+
+    Parameters
+    ----------
+    W : (q, r) real weights (products of modal participations), any units.
+    lam : (r,) squared natural frequencies, rad^2/s^2.
+    c : (r,) modal damping ``2 zeta_r omega_r``, rad/s.
+    w : (n_freq,) circular frequencies, rad/s.
+    kernel : ``"numba"``, ``"numpy"`` or None (numba if installed).
+
+    Returns
+    -------
+    (q, n_freq) complex, units of W per (rad/s)^2.
     """
-    dm, dk = np.diag(M), np.diag(K)
-    if np.all(dm > 0) and np.all(dk >= 0):
-        tol = 1e-13
-        offm = np.abs(M - np.diag(dm)) <= tol * np.sqrt(np.outer(dm, dm))
-        offk = np.abs(K - np.diag(dk)) <= tol * np.sqrt(np.outer(dk, dk))
-        if offm.all() and offk.all():
-            order = np.argsort(dk / dm, kind="stable")
-            Phi = np.zeros_like(M)
-            Phi[order, np.arange(len(dm))] = 1.0 / np.sqrt(dm[order])
-            return (dk / dm)[order], Phi
-    try:
-        lam, Phi = scipy.linalg.eigh(K, M)
-    except np.linalg.LinAlgError:
+    W = np.ascontiguousarray(W, dtype=float)
+    lam, c, w = (np.ascontiguousarray(x, dtype=float) for x in (lam, c, w))
+    if kernel is None:
+        kernel = "numba" if _numba_factors() is not None else "numpy"
+    if kernel == "numba":
+        factors = _numba_factors()
+        if factors is None:
+            raise ImportError("the numba kernel needs numba: pip install 'absorber-opt[fast]'")
+        return _modal_sum_blocks(W, lam, c, w, factors)
+    if kernel != "numpy":
+        raise ValueError(f"unknown kernel {kernel!r}; choose from {', '.join(KERNELS)}")
+    return _modal_sum_numpy(W, lam, c, w)
+
+
+def frequency_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
+    """The frequency blocks of the numba kernel (shared with the benchmark's bound)."""
+    step = max(1, min(n_frequencies, _BLOCK_ELEMENTS // max(n_modes, 1)))
+    return [slice(s, min(s + step, n_frequencies)) for s in range(0, n_frequencies, step)]
+
+
+def _modal_sum_blocks(W, lam, c, w, factors) -> np.ndarray:
+    r, nf = len(lam), len(w)
+    WT, WcT = W.T.copy(), (W * c[None, :]).T.copy()
+    re = np.empty((nf, W.shape[0]))  # frequency-major: a block's rows are contiguous
+    im = np.empty_like(re)
+    c2, w2 = c * c, w * w
+    work: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for blk in frequency_blocks(r, nf):
+        nb = blk.stop - blk.start
+        if nb not in work:
+            work[nb] = (np.empty((nb, r)), np.empty((nb, r)))
+        gre, ginv = work[nb]
+        factors(lam, c2, w2[blk], gre, ginv)
+        np.matmul(gre, WT, out=re[blk])
+        np.matmul(ginv, WcT, out=im[blk])
+    return (re - 1j * (im * w[:, None])).T
+
+
+def _modal_sum_numpy(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray):
+    from scipy.linalg.blas import dgemm
+
+    Wc = W * c[None, :]
+    q, nf = W.shape[0], len(w)
+    re = np.zeros((q, nf), order="F")
+    im = np.zeros((q, nf), order="F")
+    w2 = (w * w)[None, :]
+    work: dict[int, tuple[np.ndarray, ...]] = {}
+    for blk in kernel_blocks(len(lam), nf):
+        nb = blk.stop - blk.start
+        if nb not in work:
+            work[nb] = tuple(np.empty((nb, nf)) for _ in range(3))
+        d, den, e2 = work[nb]
+        np.subtract(lam[blk, None], w2, out=d)
+        np.multiply((c[blk] * c[blk])[:, None], w2, out=e2)
+        np.multiply(d, d, out=den)
+        den += e2
+        np.divide(1.0, den, out=den)
+        np.multiply(d, den, out=d)
+        # d.T is Fortran-ordered: dgemm reads it without a copy, and adds into re in place
+        re = dgemm(1.0, W[:, blk], d.T, 1.0, re, trans_b=1, overwrite_c=1)
+        im = dgemm(1.0, Wc[:, blk], den.T, 1.0, im, trans_b=1, overwrite_c=1)
+    return re - 1j * (im * w[None, :])
+
+
+@dataclass(frozen=True, eq=False)
+class _Basis:
+    """Modes of a (nearly) proportionally damped structure.
+
+    ``shapes`` (n, r) M-orthonormal, or None for a diagonal model whose modes are the unit
+    vectors scaled by ``scale = 1 / sqrt(diag M)``. ``eta``: the non-proportionality dropped.
+    """
+
+    lam: np.ndarray
+    c: np.ndarray
+    shapes: np.ndarray | None
+    scale: np.ndarray | None
+    eta: float = 0.0
+
+    def project(self, V: np.ndarray) -> np.ndarray:
+        """Rows of V (k, n) in modal coordinates, ``V Phi`` (k, r)."""
+        return V * self.scale[None, :] if self.shapes is None else V @ self.shapes
+
+
+def _diagonal_basis(m: np.ndarray, c: np.ndarray, k: np.ndarray) -> _Basis | None:
+    if not (np.all(m > 0) and np.all(k >= 0)):
         return None
-    return lam, Phi
+    return _Basis(k / m, c / m, None, 1.0 / np.sqrt(m))
 
 
-def _modal_damping(Phi: np.ndarray, C: np.ndarray, trusted: bool, rtol: float = 1e-10):
-    """Diagonal of Phi^T C Phi if it is diagonal (damping proportional), else None."""
-    Cm = Phi.T @ C @ Phi
-    c = np.diag(Cm).copy()
-    if trusted:
-        return c
-    off = Cm - np.diag(c)
-    scale = np.sqrt(np.abs(np.outer(c, c))) + 1e-14 * (np.max(np.abs(c)) if c.size else 0.0)
-    if np.all(np.abs(off) <= rtol * scale + 1e-300):
-        return c
+def _nearly_diagonal(X: np.ndarray, tol: float = 1e-13) -> bool:
+    """Off-diagonal entries below ``tol sqrt(X_ii X_jj)`` (exact zeros checked first)."""
+    d = np.abs(np.diagonal(X))
+    if np.count_nonzero(X) == np.count_nonzero(d):
+        return True
+    off = np.abs(X)
+    np.fill_diagonal(off, 0.0)
+    return bool(np.all(off <= tol * np.sqrt(np.outer(d, d))))
+
+
+def _rayleigh_of(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[float, float] | None:
+    """(alpha, beta) if ``C = alpha M + beta K`` entry by entry to :data:`RAYLEIGH_RTOL`."""
+    nm, nk = np.linalg.norm(M), np.linalg.norm(K)
+    if nm == 0 or nk == 0:
+        return None
+    A = np.column_stack([(M / nm).ravel(), (K / nk).ravel()])
+    (a, b), *_ = np.linalg.lstsq(A, C.ravel(), rcond=None)
+    alpha, beta = a / nm, b / nk
+    scale = np.abs(alpha * M) + np.abs(beta * K)
+    if np.all(np.abs(C - alpha * M - beta * K) <= RAYLEIGH_RTOL * scale):
+        return float(alpha), float(beta)
     return None
 
 
-def _modal_factors(lam: np.ndarray, c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """g_r(w) = 1 / (omega_r^2 - w^2 + i w c_r), shape (n_modes, n_freq)."""
-    return 1.0 / (lam[:, None] - (w * w)[None, :] + 1j * w[None, :] * c[:, None])
+def _project_damping(Cm: np.ndarray, eta_max: float) -> tuple[np.ndarray, float] | None:
+    """Diagonal of the modal damping Cm and its non-proportionality, if <= eta_max."""
+    c = np.diag(Cm).copy()
+    off = Cm - np.diag(c)
+    if not np.any(off):
+        return c, 0.0
+    if np.any(c <= 0):
+        return None
+    eta = float(np.linalg.norm(off / np.sqrt(np.outer(c, c))))
+    return (c, eta) if eta <= eta_max else None
+
+
+def _basis(M, C, K, rayleigh=None, diagonal: bool = False, eta_max: float = PROJECTION_ETA):
+    """Modal data of ``M q'' + C q' + K q``, or None if M is not positive definite or the
+    damping is farther from proportional than ``eta_max``.
+
+    ``diagonal``: the caller knows M, C, K are diagonal (1-D arrays of their diagonals).
+    """
+    if diagonal:
+        return _diagonal_basis(M, C, K)
+    if _nearly_diagonal(M) and _nearly_diagonal(K):
+        basis = _diagonal_basis(np.diag(M).copy(), np.zeros(len(M)), np.diag(K).copy())
+        if basis is None:
+            return None
+        order = np.argsort(basis.lam, kind="stable")  # as eigh would: ascending
+        shapes = np.zeros_like(M)
+        shapes[order, np.arange(len(order))] = basis.scale[order]
+        lam = basis.lam[order]
+    else:
+        try:
+            lam, shapes = scipy.linalg.eigh(K, M, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None
+    rayleigh = rayleigh if rayleigh is not None else _rayleigh_of(M, C, K)
+    if rayleigh is not None:
+        return _Basis(lam, rayleigh[0] + rayleigh[1] * lam, shapes, None)
+    projected = _project_damping(shapes.T @ C @ shapes, eta_max)
+    if projected is None:
+        return None
+    return _Basis(lam, projected[0], shapes, None, projected[1])
+
+
+def _symmetric_row(X: np.ndarray, j: int) -> bool:
+    scale = max(float(np.max(np.abs(X[j]))), 1e-300)
+    return bool(np.all(np.abs(X[j] - X[:, j]) <= 1e-14 * scale))
 
 
 def _oscillators(M: np.ndarray, C: np.ndarray, K: np.ndarray, rtol: float = 1e-12):
     """Split off trailing absorber dofs: masses tied to the rest by one spring and damper.
 
-    A trailing dof j qualifies if M, C, K are symmetric, its row of M is ``m_j e_j``, and
-    its rows of K and C are ``k_j (e_j - u_j)`` and ``c_j (e_j - u_j)`` with the same
-    connection vector ``u_j`` on the structure (a unit vector for :func:`attach`) and no
-    coupling to the other absorber dofs.
+    A trailing dof j qualifies if its rows and columns of M, C, K agree (symmetry), its row
+    of M is ``m_j e_j``, and its rows of K and C are ``k_j (e_j - u_j)`` and ``c_j (e_j -
+    u_j)`` with the same connection vector ``u_j`` on the dofs before it (a unit vector for
+    :func:`attach`), not coupled to the absorbers after it. Reads only those rows: O(p n).
 
     Returns
     -------
     (n_s, m, k, c, U) with U of shape (n_s, p), or None if there are none.
     """
     n = M.shape[0]
-    if not all(
-        np.allclose(X, X.T, rtol=0, atol=1e-14 * max(np.max(np.abs(X)), 1e-300)) for X in (M, C, K)
-    ):
-        return None
     p = 0
     while p < n - 1:
         j = n - 1 - p
         kj, cj, mj = K[j, j], C[j, j], M[j, j]
         if not (mj > 0 and kj > 0 and np.count_nonzero(M[j]) == 1):
             break
+        if not all(_symmetric_row(X, j) for X in (M, C, K)):
+            break
         r = K[j] / kj
-        if np.any(r[n - p :] != 0.0) or np.count_nonzero(r[:j]) == 0:
+        if np.any(r[j + 1 :] != 0.0) or np.count_nonzero(r[:j]) == 0:
             break
         if cj == 0.0:
             if np.any(C[j] != 0.0):
@@ -273,6 +499,73 @@ def _oscillators(M: np.ndarray, C: np.ndarray, K: np.ndarray, rtol: float = 1e-1
     m, k, c = M[idx, idx].copy(), K[idx, idx].copy(), C[idx, idx].copy()
     U = -(K[idx, :ns] / k[:, None]).T
     return ns, m, k, c, U
+
+
+def _bare_basis(mck: MCK, M, C, K, split, eta_max: float) -> _Basis | None:
+    """Modes of the structure with the absorbers of ``split`` taken off."""
+    ns, _, k, c_a, U = split
+    if mck.meta.get(MODAL_FORM) == ns:  # diagonal structure: O(n p), see MODAL_FORM
+        m = np.diagonal(M)[:ns]
+        kb = np.diagonal(K)[:ns] - (U * U) @ k
+        cb = np.diagonal(C)[:ns] - (U * U) @ c_a
+        return _basis(m, cb, kb, diagonal=True)
+    Ms = M[:ns, :ns]
+    Cb = C[:ns, :ns] - (U * c_a[None, :]) @ U.T
+    Kb = K[:ns, :ns] - (U * k[None, :]) @ U.T
+    return _basis(Ms, Cb, Kb, eta_max=eta_max)
+
+
+def _whole_basis(mck: MCK, M, C, K, eta_max: float) -> _Basis | None:
+    if mck.meta.get(MODAL_FORM) == mck.n:
+        return _basis(np.diagonal(M), np.diagonal(C), np.diagonal(K), diagonal=True)
+    return _basis(M, C, K, mck.rayleigh, eta_max=eta_max)
+
+
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """How the FRF of one model is computed: the method and its modal data."""
+
+    method: str
+    basis: _Basis | None = None
+    split: tuple | None = None
+    bandwidth: int = 0
+
+
+def _bandwidth(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> int:
+    """Largest |i - j| of a nonzero entry of M, C or K."""
+    i, j = np.nonzero((M != 0) | (C != 0) | (K != 0))
+    return int(np.max(np.abs(i - j))) if len(i) else 0
+
+
+def _banded_is_cheaper(n: int, bw: int, n_freq: int) -> bool:
+    """One banded LU per frequency (~8 n bw^2 flops, complex) against one symmetric
+    eigen-decomposition (~10 n^3) and the modal sums: FE meshes numbered along the mesh."""
+    return n >= 400 and n_freq * 8 * (bw + 1) ** 2 < 10 * n * n
+
+
+def _plan(
+    mck: MCK, b: np.ndarray, n_freq: int | None = None, eta_max: float = PROJECTION_ETA
+) -> _Plan:
+    """The method for ``n_freq`` frequencies (None: a modal method, if there is one)."""
+    M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
+    split = _oscillators(M, C, K)
+    form = mck.meta.get(MODAL_FORM)
+    modal_form = form is not None and (form == mck.n or (split is not None and form == split[0]))
+    if (
+        n_freq is not None
+        and not modal_form
+        and _banded_is_cheaper(mck.n, bw := _bandwidth(M, C, K), n_freq)
+    ):
+        return _Plan("banded", bandwidth=bw)
+    if split is not None and not np.any(b[split[0] :]):
+        # absorbers first: cheap to detect, and the whole model's modes would be wasted on them
+        basis = _bare_basis(mck, M, C, K, split, eta_max)
+        if basis is not None:
+            return _Plan("coupled", basis, split)
+    basis = _whole_basis(mck, M, C, K, eta_max)
+    if basis is not None:
+        return _Plan("modal", basis)
+    return _Plan("state-space")
 
 
 def _ss_modal(M, C, K, b, S, w):
@@ -297,9 +590,21 @@ def _ss_modal(M, C, K, b, S, w):
     return H if np.all(err <= 1e-9) else None
 
 
+SPARSE_DENSITY = 0.05
+"""Above this fraction of nonzero entries (and for n <= 200) the direct path solves dense."""
+
+
 def _direct(M, C, K, b, S, w, max_bytes: int = 64 * 2**20) -> np.ndarray:
-    """Direct solves of (K - w^2 M + i w C) x = b, batched over frequency; rows S x."""
+    """Direct solves of (K - w^2 M + i w C) x = b; rows S x.
+
+    Sparse models (FE meshes: banded) take one sparse LU per frequency
+    (``scipy.sparse.linalg.splu``, O(n b^2) for bandwidth b); dense ones a batched
+    ``numpy.linalg.solve`` on stacked matrices.
+    """
     n = M.shape[0]
+    nnz = np.count_nonzero((M != 0) | (C != 0) | (K != 0))
+    if n > 200 and nnz <= SPARSE_DENSITY * n * n:
+        return _direct_sparse(M, C, K, b, S, w)
     rhs = b.astype(complex)[:, None]
     H = np.empty((S.shape[0], len(w)), complex)
     batch = max(1, max_bytes // (16 * n * n))
@@ -311,41 +616,51 @@ def _direct(M, C, K, b, S, w, max_bytes: int = 64 * 2**20) -> np.ndarray:
     return H
 
 
-def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, str]:
-    M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
+def _direct_sparse(M, C, K, b, S, w) -> np.ndarray:
+    import scipy.sparse
+    import scipy.sparse.linalg
 
-    def modal():
-        basis = _modal_basis(M, K)
-        if basis is not None:
-            lam, Phi = basis
-            c = _modal_damping(Phi, C, trusted=mck.rayleigh is not None)
-            if c is not None:
-                return ((S @ Phi) * (b @ Phi)[None, :]) @ _modal_factors(lam, c, w)
-        return None
-
-    if mck.rayleigh is not None and (H := modal()) is not None:
-        return H, "modal"
-    # absorbers first: cheap to detect, and the whole model's modes would be wasted on them
-    split = _oscillators(M, C, K)
-    if split is not None and not np.any(b[split[0] :]):
-        ns, m, k, c_a, U = split
-        Ms, Cs, Ks = M[:ns, :ns], C[:ns, :ns], K[:ns, :ns]
-        Cb = Cs - (U * c_a[None, :]) @ U.T  # the bare structure, absorbers removed
-        Kb = Ks - (U * k[None, :]) @ U.T
-        basis = _modal_basis(Ms, Kb)
-        cb = None if basis is None else _modal_damping(basis[1], Cb, trusted=False)
-        if cb is not None:
-            H = _coupled(basis[0], basis[1], cb, m, k, c_a, U, b[:ns], S, w)
-            return H, "coupled"
-    if mck.rayleigh is None and (H := modal()) is not None:
-        return H, "modal"
-    H = _ss_modal(M, C, K, b, S, w)
-    if H is not None:
-        return H, "state-space"
-    return _direct(M, C, K, b, S, w), "direct"
+    Ms, Cs, Ks = (scipy.sparse.csc_array(X) for X in (M, C, K))
+    H = np.empty((S.shape[0], len(w)), complex)
+    rhs = b.astype(complex)
+    for i, wi in enumerate(w):
+        D = (Ks - (wi * wi) * Ms + (1j * wi) * Cs).tocsc()
+        H[:, i] = S @ scipy.sparse.linalg.splu(D).solve(rhs)
+    return H
 
 
-def _coupled(lam, Phi, c, m, k, c_a, U, b, S, w) -> np.ndarray:
+def _to_band(X: np.ndarray, bw: int) -> np.ndarray:
+    """LAPACK band storage ``ab[bw + i - j, j] = X[i, j]`` of a matrix of bandwidth bw."""
+    n = X.shape[0]
+    ab = np.zeros((2 * bw + 1, n))
+    for k in range(-bw, bw + 1):  # k = i - j: diagonal k of X
+        diag = np.diagonal(X, -k)
+        if k >= 0:
+            ab[bw + k, : n - k] = diag
+        else:
+            ab[bw + k, -k:] = diag
+    return ab
+
+
+def _banded(M, C, K, b, S, w, bw: int) -> np.ndarray:
+    """Direct solves in band storage: one LU with partial pivoting (LAPACK ``zgbsv``)
+    per frequency, O(n bw^2): exact to round-off like a dense solve, and no eigenvectors."""
+    Mb, Cb, Kb = (_to_band(X, bw) for X in (M, C, K))
+    rhs = b.astype(complex)
+    H = np.empty((S.shape[0], len(w)), complex)
+    for i, wi in enumerate(w):
+        D = Kb - (wi * wi) * Mb + (1j * wi) * Cb
+        x = scipy.linalg.solve_banded((bw, bw), D, rhs, overwrite_ab=True, check_finite=False)
+        H[:, i] = S @ x
+    return H
+
+
+def _modal(basis: _Basis, b: np.ndarray, S: np.ndarray, w: np.ndarray) -> np.ndarray:
+    pb = basis.project(b[None, :])[0]
+    return modal_sum(basis.project(S) * pb[None, :], basis.lam, basis.c, w)
+
+
+def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Receptance of a proportionally damped structure with absorbers coupled in.
 
     With the structure's receptance ``H_b`` (modal sum) and the absorbers' dynamic
@@ -354,27 +669,32 @@ def _coupled(lam, Phi, c, m, k, c_a, U, b, S, w) -> np.ndarray:
     U^T H_b`` (Woodbury). ``Z^-1`` is used, not Z, so that an undamped absorber at its
     tuning (Z infinite) gives exactly the anti-resonance. The force into absorber a is
     ``g_a = Z_a u_a^T x``; its mass moves ``x_a = -g_a / (w^2 m_a)`` (``u_a^T x`` at w = 0).
+    Every structural receptance needed is one row of a single :func:`modal_sum`.
     """
-    ns = Phi.shape[0]
-    p = len(m)
-    G = _modal_factors(lam, c, w)  # (r, f)
-    Psi = U.T @ Phi  # (p, r): modal participation of each connection
+    ns, m, k, c_a, U = split
+    p, o, nf = len(m), S.shape[0], len(w)
     Ss, Sa = S[:, :ns], S[:, ns:]
-    Po = Ss @ Phi  # (o, r)
-    pb = b @ Phi  # (r,)
-    H_ob = (Po * pb) @ G  # (o, f)
-    h_Ub = (Psi * pb) @ G  # (p, f)
-    H_oU = np.einsum("or,ar,rf->foa", Po, Psi, G, optimize=True)  # (f, o, p)
-    H_UU = np.einsum("ar,br,rf->fab", Psi, Psi, G, optimize=True)  # (f, p, p)
+    Po, Psi = basis.project(Ss), basis.project(U.T)  # (o, r), (p, r)
+    pb = basis.project(b[None, :ns])[0]
+    iu, ju = np.triu_indices(p)
+    W = np.vstack([Po * pb, Psi * pb, (Po[:, None, :] * Psi[None]).reshape(o * p, -1)])
+    W = np.vstack([W, Psi[iu] * Psi[ju]])
+    Q = modal_sum(W, basis.lam, basis.c, w)
+    H_ob, h_Ub = Q[:o], Q[o : o + p]
+    H_oU = Q[o + p : o + p + o * p].reshape(o, p, nf)
+    H_UU = np.empty((nf, p, p), complex)
+    H_UU[:, iu, ju] = Q[o + p + o * p :].T
+    H_UU[:, ju, iu] = Q[o + p + o * p :].T
     w2 = w * w
     static = w2 == 0.0
     z = k[None, :] + 1j * w[:, None] * c_a[None, :]  # (f, p)
     with np.errstate(divide="ignore", invalid="ignore"):
         Y = -(z - w2[:, None] * m[None, :]) / (w2[:, None] * m[None, :] * z)
     Y[static] = 1.0  # placeholder; the static columns are overwritten below
-    g = np.linalg.solve(H_UU + Y[:, :, None] * np.eye(p)[None], h_Ub.T[:, :, None])[:, :, 0]
+    H_UU[:, np.arange(p), np.arange(p)] += Y
+    g = np.linalg.solve(H_UU, h_Ub.T[:, :, None])[:, :, 0]
     g[static] = 0.0  # at w = 0 the absorbers carry no force
-    H = H_ob - np.einsum("foa,fa->of", H_oU, g)
+    H = H_ob - np.einsum("oaf,fa->of", H_oU, g)
     if np.any(Sa):
         with np.errstate(divide="ignore", invalid="ignore"):
             xa = -g / (w2[:, None] * m[None, :])  # (f, p)
@@ -384,6 +704,22 @@ def _coupled(lam, Phi, c, m, k, c_a, U, b, S, w) -> np.ndarray:
     return H
 
 
+def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, str]:
+    plan = _plan(mck, b, len(w))
+    if plan.method == "banded":
+        M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
+        return _banded(M, C, K, b, S, w, plan.bandwidth), "banded"
+    if plan.method == "coupled":
+        return _coupled(plan.basis, plan.split, b, S, w), "coupled"
+    if plan.method == "modal":
+        return _modal(plan.basis, b, S, w), "modal"
+    M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
+    H = _ss_modal(M, C, K, b, S, w)
+    if H is not None:
+        return H, "state-space"
+    return _direct(M, C, K, b, S, w), "direct"
+
+
 def receptance(
     mck: MCK,
     frequencies_hz,
@@ -391,6 +727,9 @@ def receptance(
     output_dofs: Sequence[Point],
 ) -> np.ndarray:
     """Receptance (displacement per force, m/N) from one force input to several outputs.
+
+    The toolkit's one FRF engine; every other receptance of an MCK calls it. Arguments in
+    the order of python-control's ``frequency_response``: input first, then outputs.
 
     Parameters
     ----------
@@ -418,6 +757,70 @@ def receptance_method(
     return _receptance(mck, w, _vector(mck, input_dof), _selection(mck, output_dofs))
 
 
+def nonproportionality(mck: MCK, input_dof: Point = 0) -> float:
+    """How far the structure's damping is from proportional: ``eta``, dimensionless.
+
+    ``eta = || D^-1/2 E D^-1/2 ||_F`` with ``Phi^T C Phi = D + E`` (D diagonal, E its
+    off-diagonal part) for the bare structure the engine uses (absorbers taken off), 0 for
+    Rayleigh or diagonal damping, ``inf`` if the engine does not project it (``eta >``
+    :data:`PROJECTION_ETA`, or no real modes). ``input_dof``: as in :func:`receptance` (a
+    force on an absorber mass makes the whole model the structure).
+    """
+    plan = _plan(mck, _vector(mck, input_dof))
+    return plan.basis.eta if plan.basis is not None else math.inf
+
+
+def projection_error_bound(
+    mck: MCK, frequencies_hz, input_dof: Point, output_dofs: Sequence[Point]
+) -> np.ndarray:
+    """Bound on the error of :func:`receptance` from projecting nearly proportional damping.
+
+    The engine keeps only the diagonal D of the modal damping ``D + E``. For ``w > 0`` the
+    structure's dynamic stiffness in modal coordinates, absorbers eliminated onto it, is
+    ``N + i w E`` with ``Im(x^* N x) >= w x^* D x`` (absorbers are passive), so
+    ``||W^1/2 N^-1 W^1/2|| <= 1`` in ``W = w D`` and, by ``(N + F)^-1 - N^-1 =
+    -N^-1 F (N + F)^-1``::
+
+        |H - H_exact| <= eta / (1 - eta) * sigma_out(w) * sigma_in / w
+
+    with ``sigma_v = || D^-1/2 Phi^T v ||`` (kg^-1/2 s^1/2) of the force vector and of each
+    output vector (for an output on an absorber mass, its attachment vector times the
+    absorber's transmissibility ``z / (z - w^2 m)``, ``z = k + i w c``). Exact at w = 0,
+    where damping does not act.
+
+    Returns
+    -------
+    (n_out, n_freq) bound, m/N; zeros where the engine's method is exact.
+    """
+    w = _omega(frequencies_hz)
+    b, S = _vector(mck, input_dof), _selection(mck, output_dofs)
+    plan = _plan(mck, b)
+    bound = np.zeros((S.shape[0], len(w)))
+    if plan.basis is None or plan.basis.eta == 0.0:
+        return bound
+    basis, eta = plan.basis, plan.basis.eta
+    if plan.split is None:
+        ns, Sa, T = mck.n, np.zeros((S.shape[0], 0)), np.zeros((len(w), 0))
+        X = basis.project(S)
+    else:
+        ns, m, k, c_a, U = plan.split
+        Sa = S[:, ns:]
+        z = k[None, :] + 1j * w[:, None] * c_a[None, :]
+        T = z / (z - (w * w)[:, None] * m[None, :])  # (f, p)
+        X = np.vstack([basis.project(S[:, :ns]), basis.project(U.T)])
+    gram = (X / basis.c[None, :]) @ X.T  # (o + p, o + p), weighted by D^-1
+    sigma_in = math.sqrt(float(np.sum(basis.project(b[None, :ns])[0] ** 2 / basis.c)))
+    o = S.shape[0]
+    for i in range(o):
+        a = np.zeros((len(w), X.shape[0]), complex)
+        a[:, i] = 1.0
+        a[:, o:] = Sa[i][None, :] * T
+        sigma = np.sqrt(np.maximum(np.einsum("fi,ij,fj->f", a.conj(), gram, a).real, 0.0))
+        with np.errstate(divide="ignore"):
+            bound[i] = np.where(w > 0, eta / (1.0 - eta) * sigma * sigma_in / w, 0.0)
+    return bound
+
+
 def modal_coordinates(mck: MCK) -> MCK:
     """The same proportionally damped model in mass-normalised modal coordinates.
 
@@ -426,33 +829,26 @@ def modal_coordinates(mck: MCK) -> MCK:
     discretised beam spans ten or more decades and is full of cancellation, its modal form
     is diagonal. ``meta["shapes"]`` holds Phi (n_dofs, n_modes) and ``meta["physical_dofs"]``
     the original labels; a physical dof is the point vector ``meta["shapes"][i]`` (use it as
-    an input, output or :func:`attach` point).
+    an input, output or :func:`attach` point). ``meta[MODAL_FORM]`` marks the diagonal form
+    (see :data:`MODAL_FORM`); nearly proportional damping is projected (its
+    ``meta["projection_eta"]``, see :func:`projection_error_bound`).
 
     Raises
     ------
-    ValueError : if the damping is not proportional or M is singular.
+    ValueError : if the damping is not (nearly) proportional or M is singular.
     """
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    basis = _modal_basis(M, K)
+    basis = _whole_basis(mck, M, C, K, PROJECTION_ETA)
     if basis is None:
-        raise ValueError("M is not positive definite")
-    lam, Phi = basis
-    c = _modal_damping(Phi, C, trusted=mck.rayleigh is not None)
-    if c is None:
-        raise ValueError("damping is not proportional: no real modal coordinates")
-    meta = dict(mck.meta, shapes=Phi, physical_dofs=tuple(mck.dofs))
-    dofs = tuple(f"mode{r + 1}" for r in range(len(lam)))
-    if mck.rayleigh is not None:
-        alpha, beta = mck.rayleigh
-        return MCK(
-            np.eye(len(lam)),
-            alpha * np.eye(len(lam)) + beta * np.diag(lam),
-            np.diag(lam),
-            dofs,
-            mck.rayleigh,
-            meta,
-        )
-    return MCK(np.eye(len(lam)), np.diag(c), np.diag(lam), dofs, None, meta)
+        raise ValueError("M is not positive definite, or damping is not proportional")
+    shapes = np.diag(basis.scale) if basis.shapes is None else basis.shapes
+    meta = dict(mck.meta, shapes=shapes, physical_dofs=tuple(mck.dofs))
+    meta[MODAL_FORM] = len(basis.lam)
+    if basis.eta:
+        meta["projection_eta"] = basis.eta
+    dofs = tuple(f"mode{r + 1}" for r in range(len(basis.lam)))
+    eye = np.eye(len(basis.lam))
+    return MCK(eye, np.diag(basis.c), np.diag(basis.lam), dofs, mck.rayleigh, meta)
 
 
 # --------------------------------------------------------------------------- responses

@@ -46,8 +46,32 @@ def _eig(mck: MCK, count: int | None) -> tuple[np.ndarray, np.ndarray]:
 
 def _eig_dense(M: np.ndarray, K: np.ndarray, count: int | None) -> tuple[np.ndarray, np.ndarray]:
     n = M.shape[0]
+    if count is not None and n > 400 and count <= n // 20 and _sparse(M, K):
+        return _eig_sparse(M, K, count)
     subset = None if count is None else (0, min(count, n) - 1)
     lam, V = scipy.linalg.eigh(K, M, subset_by_index=subset)
+    return lam, V
+
+
+def _sparse(M: np.ndarray, K: np.ndarray) -> bool:
+    return np.count_nonzero(K) + np.count_nonzero(M) <= 0.1 * M.size
+
+
+def _eig_sparse(M: np.ndarray, K: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """A few lowest modes of a large sparse (FE) model: shift-invert Lanczos.
+
+    A dense ``eigh`` costs O(n^3) whatever the count (its tridiagonal reduction); a sparse
+    LU of ``K + M`` (banded for a beam mesh) and ARPACK cost O(n b^2) per step. The shift
+    -1 rad^2/s^2 keeps ``K - sigma M`` definite for free-free models (rigid-body modes).
+    """
+    import scipy.sparse
+    import scipy.sparse.linalg
+
+    Ks, Ms = scipy.sparse.csc_array(K), scipy.sparse.csc_array(M)
+    lam, V = scipy.sparse.linalg.eigsh(Ks, k=count, M=Ms, sigma=-1.0, which="LM", tol=0.0)
+    order = np.argsort(lam)
+    lam, V = lam[order], V[:, order]
+    V = V / np.sqrt(np.einsum("ij,ij->j", V, Ms @ V))  # M-orthonormal (ARPACK's to tol)
     return lam, V
 
 

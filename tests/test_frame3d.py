@@ -218,13 +218,13 @@ def test_orientation_parallel_to_the_element_is_refused():
 
 
 def test_sparse_and_dense_assembly_agree():
-    from absorber_opt.structures.frame3d import assemble
+    from absorber_opt.structures.frame3d import global_matrices
 
     sec = Section(E, G, A, IY, IZ, J, RHO)
     nodes = np.array([[0.0, 0, 0], [0.5, 0.1, 0], [1.0, 0.1, 0.3]])
     els = [Element(0, 1, sec, (0, 0, 1)), Element(1, 2, sec, (0, 0, 1))]
     masses, springs = [PointMass(2, 1.0, (0.1, 0.2, 0.3))], [GroundSpring(0, (1.0,) * 6)]
-    Kd, Md = assemble(nodes, els, masses, springs)
-    Ks, Ms = assemble(nodes, els, masses, springs, sparse=True)
+    Kd, Md = global_matrices(nodes, els, masses, springs)
+    Ks, Ms = global_matrices(nodes, els, masses, springs, sparse=True)
     np.testing.assert_allclose(Ks.toarray(), Kd)
     np.testing.assert_allclose(Ms.toarray(), Md)

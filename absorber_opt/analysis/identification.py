@@ -19,8 +19,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.signal import find_peaks
 
 TWO_PI = 2.0 * np.pi
 
@@ -136,6 +134,8 @@ def half_power_damping(
     if np.any(np.diff(f) <= 0):
         raise ValueError("frequencies_hz must be strictly increasing")
     if peaks_hz is None:
+        from scipy.signal import find_peaks  # lazy: scipy.signal pulls in scipy.stats
+
         idx, props = find_peaks(mag, prominence=0.0)
         keep = props["prominences"] >= min_prominence * mag[idx]
         idx = idx[keep]
@@ -345,6 +345,8 @@ def fit_parameter(
     if x0 is None:
         grid = np.linspace(lo, hi, 9)
         x0 = float(grid[np.argmin([np.sum(residual(np.array([g])) ** 2) for g in grid])])
+    from scipy.optimize import least_squares  # lazy: every CLI call would pay for it
+
     sol = least_squares(
         residual, [np.clip(x0, lo, hi)], bounds=([lo], [hi]), xtol=1e-12, ftol=1e-14, gtol=1e-14
     )

@@ -42,7 +42,7 @@ if TYPE_CHECKING:  # the design package pulls in CasADi: not needed to build or 
     from absorber_opt.design.absorber import Absorber
 
 TWO_PI = 2.0 * np.pi
-QUANTITIES = ("displacement", "velocity", "acceleration")
+RESPONSE_QUANTITIES = ("displacement", "velocity", "acceleration")
 _UNITS = {"displacement": "m/N", "velocity": "m/(N s)", "acceleration": "m/(N s^2)"}
 _NAMES = {"displacement": "receptance", "velocity": "mobility", "acceleration": "accelerance"}
 
@@ -169,8 +169,9 @@ def state_space(
     """
     import control
 
-    if quantity not in QUANTITIES:
-        raise ValueError(f"unknown quantity {quantity!r}; choose from {', '.join(QUANTITIES)}")
+    if quantity not in RESPONSE_QUANTITIES:
+        choices = ", ".join(RESPONSE_QUANTITIES)
+        raise ValueError(f"unknown quantity {quantity!r}; choose from {choices}")
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
     n = mck.n
     with warnings.catch_warnings():
@@ -655,12 +656,12 @@ def _banded(M, C, K, b, S, w, bw: int) -> np.ndarray:
     return H
 
 
-def _modal(basis: _Basis, b: np.ndarray, S: np.ndarray, w: np.ndarray) -> np.ndarray:
+def _modal(basis: _Basis, b: np.ndarray, S: np.ndarray, w: np.ndarray, kernel=None):
     pb = basis.project(b[None, :])[0]
-    return modal_sum(basis.project(S) * pb[None, :], basis.lam, basis.c, w)
+    return modal_sum(basis.project(S) * pb[None, :], basis.lam, basis.c, w, kernel)
 
 
-def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray) -> np.ndarray:
+def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray, kernel=None):
     """Receptance of a proportionally damped structure with absorbers coupled in.
 
     With the structure's receptance ``H_b`` (modal sum) and the absorbers' dynamic
@@ -679,7 +680,7 @@ def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray) 
     iu, ju = np.triu_indices(p)
     W = np.vstack([Po * pb, Psi * pb, (Po[:, None, :] * Psi[None]).reshape(o * p, -1)])
     W = np.vstack([W, Psi[iu] * Psi[ju]])
-    Q = modal_sum(W, basis.lam, basis.c, w)
+    Q = modal_sum(W, basis.lam, basis.c, w, kernel)
     H_ob, h_Ub = Q[:o], Q[o : o + p]
     H_oU = Q[o + p : o + p + o * p].reshape(o, p, nf)
     H_UU = np.empty((nf, p, p), complex)
@@ -933,8 +934,9 @@ def frequency_response(
     ``quantity`` ``"velocity"`` multiplies the receptance by ``i w``, ``"acceleration"``
     by ``-w^2`` (w in rad/s).
     """
-    if quantity not in QUANTITIES:
-        raise ValueError(f"unknown quantity {quantity!r}; choose from {', '.join(QUANTITIES)}")
+    if quantity not in RESPONSE_QUANTITIES:
+        choices = ", ".join(RESPONSE_QUANTITIES)
+        raise ValueError(f"unknown quantity {quantity!r}; choose from {choices}")
     f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
     H = receptance(mck, f, input_dof, output_dofs)
     w = TWO_PI * f

@@ -6,23 +6,31 @@ Run as ``python -m absorber_opt.bench.frf [--quick]`` (prints one JSON object) o
 the variable is in place before numpy is first imported: BLAS reads it once, at load time,
 and a ratio of two codes is only meaningful on the same number of threads.
 
-``frf``: the tip receptance of the test beam (lumped, 200 segments, Rayleigh damping as
-fitted) with the thesis's two absorbers at the tip: 202 dofs, 404 states, at 2000
-frequencies (0.5 to 100 Hz). The toolkit (:func:`absorber_opt.analysis.lti.receptance`) against
-python-control's ``frequency_response`` on the equivalent ``StateSpace``
-(:func:`absorber_opt.analysis.lti.state_space`, balanced). The model is given to both in the beam's
-mass-normalised modal coordinates (:func:`absorber_opt.analysis.lti.modal_coordinates`, all 200
-modes, absorbers attached through the tip's modal participation): the same system as the
-physical one, but well-conditioned. In physical coordinates the stiffness matrix (the
-inverse of a 200-point flexibility matrix) spans ~10 decades, and any two float64 methods,
-python-control included, differ there by ~1e-5 near the resonances; ``frf.physical``
-reports that comparison too, and ``frf.reference`` the error of each against an
+``frf``: the driving-point receptance at 2000 frequencies of two modal models with two
+absorbers (0.22 and 0.28 kg) attached at the tip, the case the FRF engine is built for:
+
+- 404 states: the test beam (lumped, 200 segments, Rayleigh damping as fitted) in its
+  mass-normalised modal coordinates (:func:`absorber_opt.analysis.lti.modal_coordinates`);
+- 6404 states: a uniform cantilever of the test beam's bending stiffness and mass per
+  length in 3200 closed-form modes (``beta_r L`` roots of ``1 + cos cosh = 0``, tip value
+  of each mass-normalised shape ``2 (-1)^(r+1) / sqrt(m L)``) with the beam's Rayleigh
+  damping.
+
+For each: the **bound**, the time of the one division per (mode, frequency) pair that no
+kernel avoids (``numpy.divide`` over the same pairs in the kernel's cache-sized blocks,
+measured here), the **kernel** (:func:`absorber_opt.analysis.lti.modal_sum` and the absorbers'
+coupling, with the model's modal data ready), the **toolkit** call
+(:func:`absorber_opt.analysis.lti.receptance`, checks included) and, at 404 states, python-control's
+``frequency_response`` on the equivalent balanced ``StateSpace``. The machine is shared,
+so every repetition times all of them in turn; ratios are per repetition (median, with
+their min-max range as the spread) and times are the best of the repetitions. The
+verdicts are the targets: kernel within 5x the bound, python-control (with slycot) at least
+200x slower than the toolkit at 404 states. ``frf.reference``: the error of each against an
 iteratively refined direct solve (residuals in extended precision) at a few frequencies.
+``frf.tail_boom`` (full run only): the tail boom FE model at about 6400 states, 2000
+frequencies, model building and the solve timed apart.
 
 ``sweep``: the design-engine benchmark, :func:`absorber_opt.bench.sweep.sweep_benchmark`.
-
-Every time is the best of a few repetitions; ``*_spread`` is (max - min) / min over them,
-the timing noise.
 """
 
 from __future__ import annotations
@@ -36,18 +44,30 @@ from collections.abc import Callable
 import numpy as np
 
 SEGMENTS = 200
+LARGE_MODES = 3200
 N_FREQUENCIES = 2000
 BAND_HZ = (0.5, 100.0)
+# (mass kg, stiffness N/m, damping N s/m): two absorbers near the beam's first two modes
+ABSORBERS = ((0.2248, 3549.9, 0.2825), (0.2804, 17703.0, 0.7048))
+TARGET_BOUND_RATIO = 5.0
+TARGET_PYTHON_CONTROL_RATIO = 200.0
+TAIL_BOOM_ELEMENTS = 532  # 3197 dofs with two absorbers: 6394 states
 
 
-def _best(fn: Callable[[], object], repeats: int) -> tuple[float, float, object]:
-    times, out = [], None
+def _interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, list[float]]:
+    """Each function timed once per repetition, in turn (so load changes hit all alike)."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    best = min(times)
-    return best, (max(times) - best) / best, out
+        for name, fn in fns.items():
+            t = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t)
+    return times
+
+
+def _ratio(num: list[float], den: list[float]) -> dict:
+    r = np.asarray(num) / np.asarray(den)
+    return {"median": float(np.median(r)), "min": float(r.min()), "max": float(r.max())}
 
 
 def _refined(mck, b: np.ndarray, s: np.ndarray, w: float, steps: int = 3) -> complex:
@@ -65,52 +85,191 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / np.abs(b)))
 
 
-def frf_benchmark(
-    n_frequencies: int = N_FREQUENCIES, segments: int = SEGMENTS, repeats: int = 3
-) -> dict:
-    """Toolkit FRF against python-control's on a 404-state beam with absorbers."""
-    import control
+def _absorbers():
+    from absorber_opt.design.absorber import Absorber
 
+    return [Absorber(m, k, c) for m, k, c in ABSORBERS]
+
+
+def _beam_case(segments: int):
+    """The test beam in modal coordinates, absorbers at the tip: (model, point, beam)."""
     from absorber_opt.analysis import lti
-    from absorber_opt.design.study import load_study
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.assemble import assemble
 
-    # the shipped beam study's reference design: two lightly damped absorbers on the tip
-    absorbers = list(load_study("beam_absorbers").reference_absorbers)
     beam = assemble(load_structure(), "lumped", segments)
-    tip = beam.attachment_dof
     modal = lti.modal_coordinates(beam)
-    u = modal.meta["shapes"][beam.index(tip)]
-    model = lti.attach(modal, absorbers, u)
-    point = np.concatenate([u, np.zeros(len(absorbers))])
-    f = np.linspace(*BAND_HZ, n_frequencies)
+    u = modal.meta["shapes"][beam.index(beam.attachment_dof)]
+    model = lti.attach(modal, _absorbers(), u)
+    return model, np.concatenate([u, np.zeros(len(ABSORBERS))]), beam
+
+
+def _cantilever_roots(n: int) -> np.ndarray:
+    """beta_r L of a uniform cantilever: roots of 1 + cos x cosh x = 0."""
+    from scipy.optimize import brentq
+
+    x = (np.arange(1, n + 1) - 0.5) * np.pi  # exact in float64 beyond the first few
+    for r in range(min(n, 8)):
+        x[r] = brentq(lambda t: np.cos(t) + 1.0 / np.cosh(t), x[r] - 0.5, x[r] + 0.5)
+    return x
+
+
+def _cantilever_case(n_modes: int):
+    """A uniform cantilever in closed-form modes, absorbers at the tip: (model, point)."""
+    from absorber_opt.analysis import lti
+    from absorber_opt.model import MCK
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.assemble import beam_rayleigh
+
+    b = load_structure()
+    L, EI, m = b.length, b.bending_stiffness, b.mass_per_length
+    lam = _cantilever_roots(n_modes) ** 4 * EI / (m * L**4)  # rad^2/s^2
+    alpha, beta = beam_rayleigh(b)
+    tip = 2.0 * (-1.0) ** np.arange(n_modes) / np.sqrt(m * L)  # kg^-1/2
+    meta = {lti.MODAL_FORM: n_modes}
+    dofs = tuple(f"mode{r + 1}" for r in range(n_modes))
+    modal = MCK(
+        np.eye(n_modes), np.diag(alpha + beta * lam), np.diag(lam), dofs, (alpha, beta), meta
+    )
+    model = lti.attach(modal, _absorbers(), tip)
+    return model, np.concatenate([tip, np.zeros(len(ABSORBERS))])
+
+
+def _bound_fn(n_modes: int, n_freq: int) -> Callable[[], None]:
+    """One ``numpy.divide`` per (mode, frequency) pair, in the kernel's blocks."""
+    from absorber_opt.analysis import lti
+
+    rng = np.random.default_rng(0)
+    blocks = lti.frequency_blocks(n_modes, n_freq)
+    sizes = {blk.stop - blk.start for blk in blocks}
+    bufs = {nb: rng.uniform(1.0, 2.0, (nb, n_modes)) for nb in sizes}
+
+    def bound() -> None:
+        for blk in blocks:
+            x = bufs[blk.stop - blk.start]
+            np.divide(1.0, x, out=x)  # 1/x, then x again: values stay in [0.5, 2]
+
+    return bound
+
+
+def _kernel_fn(model, point: np.ndarray, w: np.ndarray, kernel: str) -> Callable[[], object]:
+    """The coupled modal sum with the model's modal data ready (the checks done once)."""
+    from absorber_opt.analysis import lti
+
+    plan = lti._plan(model, point)
+    S = point[None, :]
+
+    def run():
+        return lti._coupled(plan.basis, plan.split, point, S, w, kernel=kernel)
+
+    return run
+
+
+def _case(model, point, f: np.ndarray, repeats: int, with_control: bool) -> dict:
+    import control
+
+    from absorber_opt.analysis import lti
+
     w = 2 * np.pi * f
-
-    def toolkit():
-        return lti.receptance(model, f, point, [point])[0]
-
-    def python_control():
+    n_modes = model.n - len(ABSORBERS)
+    kernel = "numba" if lti._numba_factors() is not None else "numpy"
+    fns = {
+        "bound": _bound_fn(n_modes, len(f)),
+        "kernel": _kernel_fn(model, point, w, kernel),
+        "toolkit": lambda: lti.receptance(model, f, point, [point]),
+    }
+    if kernel == "numba":
+        fns["numpy_kernel"] = _kernel_fn(model, point, w, "numpy")
+    if with_control:
         sys_ = lti.state_space(model, [point], [point], balance=True)
-        return np.asarray(control.frequency_response(sys_, w).complex).reshape(-1)
+        fns["python_control"] = lambda: control.frequency_response(sys_, w)
+    for fn in fns.values():  # warm-up: imports, compilation, first-call allocations
+        fn()
+    t = _interleaved(fns, repeats)
+    h, method = lti.receptance_method(model, f, point, [point])
+    out = {
+        "states": 2 * model.n,
+        "modes": n_modes,
+        "method": method,
+        "kernel": kernel,
+        **{f"{k}_s": min(v) for k, v in t.items()},
+        "kernel_over_bound": _ratio(t["kernel"], t["bound"]),
+        "toolkit_over_bound": _ratio(t["toolkit"], t["bound"]),
+    }
+    if "numpy_kernel" in t:
+        out["numpy_kernel_over_bound"] = _ratio(t["numpy_kernel"], t["bound"])
+    out["kernel_verdict"] = _verdict(
+        out["kernel_over_bound"]["median"] <= TARGET_BOUND_RATIO, f"<= {TARGET_BOUND_RATIO:g}x"
+    )
+    if with_control:
+        out["python_control_over_toolkit"] = _ratio(t["python_control"], t["toolkit"])
+        hp = np.asarray(control.frequency_response(sys_, w).complex).reshape(-1)
+        out["max_rel_diff"] = _rel(h[0], hp)
+        out["python_control_verdict"] = _verdict(
+            out["python_control_over_toolkit"]["median"] >= TARGET_PYTHON_CONTROL_RATIO,
+            f">= {TARGET_PYTHON_CONTROL_RATIO:g}x",
+        )
+        probe = sorted({int(np.argmax(np.abs(h[0] - hp) / np.abs(hp))), 0, len(f) // 5})
+        ref = np.array([_refined(model, point, point, w[i]) for i in probe])
+        out["reference"] = {
+            "frequencies_hz": [float(f[i]) for i in probe],
+            "toolkit_rel_err": _rel(h[0, probe], ref),
+            "python_control_rel_err": _rel(hp[probe], ref),
+        }
+    return out
 
-    toolkit()  # warm-up: imports, first-call allocations
-    t_s, t_spread, h = _best(toolkit, repeats)
-    p_s, p_spread, hp = _best(python_control, repeats)
-    _, method = lti.receptance_method(model, f[:3], point, [point])
 
+def _verdict(ok: bool, target: str) -> str:
+    return f"{'meets' if ok else 'misses'} target {target}"
+
+
+def tail_boom_timing(n_elements: int = TAIL_BOOM_ELEMENTS, n_frequencies: int = N_FREQUENCIES):
+    """The tail boom FE model with two absorbers at the hub: build and FRF times."""
+    from absorber_opt.analysis import lti
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.tail_boom import tail_boom_mck
+
+    t = time.perf_counter()
+    mck = tail_boom_mck(load_structure("tail_boom"), n_elements)
+    hub = mck.attachment_dof
+    model = lti.attach(mck, _absorbers(), hub)
+    build = time.perf_counter() - t
+    f = np.linspace(1.0, 300.0, n_frequencies)
+    t = time.perf_counter()
+    _, method = lti.receptance_method(model, f, hub, [hub])
+    return {
+        "states": 2 * model.n,
+        "frequencies": n_frequencies,
+        "method": method,
+        "build_s": build,
+        "frf_s": time.perf_counter() - t,
+    }
+
+
+def frf_benchmark(
+    n_frequencies: int = N_FREQUENCIES,
+    segments: int = SEGMENTS,
+    large_modes: int = LARGE_MODES,
+    repeats: int = 5,
+    tail_boom: bool = True,
+) -> dict:
+    """The FRF engine against its bound and python-control (see the module docstring)."""
+    from absorber_opt.analysis import lti
+
+    f = np.linspace(*BAND_HZ, n_frequencies)
+    model, point, beam = _beam_case(segments)
+    small = _case(model, point, f, repeats, with_control=True)
+    small["model"] = f"test beam, lumped {segments} segments, in modal coordinates"
     # the same system in physical coordinates, for the record (ill-conditioned in float64)
-    physical = lti.attach(beam, absorbers, tip)
-    h_phys = lti.receptance(physical, f, tip, [tip])[0]
-    sys_phys = lti.state_space(physical, [tip], [tip], balance=True)
-    hp_phys = np.asarray(control.frequency_response(sys_phys, w).complex).reshape(-1)
-
-    probe = sorted({int(np.argmax(np.abs(h - hp) / np.abs(hp))), 0, n_frequencies // 5})
-    ref = np.array([_refined(model, point, point, w[i]) for i in probe])
-    ti = physical.index(tip)
-    e = np.zeros(physical.n)
-    e[ti] = 1.0
-    ref_phys = np.array([_refined(physical, e, e, w[i]) for i in probe])
+    tip = beam.attachment_dof
+    physical = lti.attach(beam, _absorbers(), tip)
+    h_modal = lti.receptance(model, f, point, [point])[0]
+    small["physical_vs_modal_max_rel_diff"] = _rel(
+        lti.receptance(physical, f, tip, [tip])[0], h_modal
+    )
+    model_l, point_l = _cantilever_case(large_modes)
+    large = _case(model_l, point_l, f, repeats, with_control=False)
+    large["model"] = f"uniform cantilever, {large_modes} closed-form modes"
     try:
         from control.exception import slycot_check
 
@@ -118,31 +277,12 @@ def frf_benchmark(
     except ImportError:  # pragma: no cover - older python-control
         slycot = False
     return {
-        "model": f"test beam, lumped {segments} segments, Rayleigh damping, thesis absorbers "
-        "at the tip, in modal coordinates",
-        "states": 2 * model.n,
         "frequencies": int(n_frequencies),
         "band_hz": list(BAND_HZ),
-        "method": method,
-        "toolkit_s": t_s,
-        "python_control_s": p_s,
-        "speedup": p_s / t_s,
-        "max_rel_diff": _rel(h, hp),
-        "toolkit_spread": t_spread,
-        "python_control_spread": p_spread,
         "repeats": repeats,
         "slycot": slycot,
-        "reference": {
-            "frequencies_hz": [float(f[i]) for i in probe],
-            "toolkit_rel_err": _rel(h[probe], ref),
-            "python_control_rel_err": _rel(hp[probe], ref),
-        },
-        "physical": {
-            "max_rel_diff": _rel(h_phys, hp_phys),
-            "toolkit_rel_err": _rel(h_phys[probe], ref_phys),
-            "python_control_rel_err": _rel(hp_phys[probe], ref_phys),
-            "modal_vs_physical_max_rel_diff": _rel(h, h_phys),
-        },
+        "cases": [small, large],
+        "tail_boom": tail_boom_timing() if tail_boom else None,
     }
 
 
@@ -174,7 +314,10 @@ def sweep(n_speeds: int, repeats: int = 3) -> dict | None:
 
 def run(quick: bool = False) -> dict:
     """All benchmarks. ``quick``: fewer frequencies, speeds and repetitions (for tests)."""
-    frf = frf_benchmark(200, repeats=1) if quick else frf_benchmark()
+    if quick:
+        frf = frf_benchmark(200, segments=200, large_modes=400, repeats=2, tail_boom=False)
+    else:
+        frf = frf_benchmark()
     return {
         "threads": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")},
         "quick": quick,

@@ -31,8 +31,8 @@ import scipy.optimize
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.response import (
     amplification,
+    first_order_matrices,
     receptance_parts,
-    state_space,
     system_matrices,
 )
 
@@ -172,7 +172,7 @@ class H2:
             # dimensionless form as in symbolic(): M/m, C/sqrt(k m), K/k; receptance k X
             m, k = host.mass, host.stiffness
             M, C, K = system_matrices(host, absorbers)
-            A, B = state_space(M / m, C / math.sqrt(k * m), K / k)
+            A, B = first_order_matrices(M / m, C / math.sqrt(k * m), K / k)
             P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
             return float(math.pi * P[0, 0])
         nodes, weights = self._quadrature()

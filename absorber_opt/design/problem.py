@@ -29,7 +29,7 @@ from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.objectives import Objective
 from absorber_opt.design.result import Solution
 
-QUANTITIES = ("mass_ratio", "damping_ratio", "tuning_hz")
+ABSORBER_PARAMETERS = ("mass_ratio", "damping_ratio", "tuning_hz")
 UNITS = {"mass_ratio": "-", "damping_ratio": "-", "tuning_hz": "Hz"}
 
 
@@ -154,7 +154,7 @@ class DesignProblem:
         """The free quantities, in absorber order then mass ratio, damping ratio, tuning."""
         out = []
         for i, spec in enumerate(self.specs):
-            for q in QUANTITIES:
+            for q in ABSORBER_PARAMETERS:
                 v = spec[q]
                 if isinstance(v, tuple):
                     out.append(Variable(i, q, v[0], v[1]))
@@ -166,7 +166,7 @@ class DesignProblem:
         return tuple(
             (i, q, spec[q])
             for i, spec in enumerate(self.specs)
-            for q in QUANTITIES
+            for q in ABSORBER_PARAMETERS
             if not isinstance(spec[q], tuple)
         )
 

@@ -65,7 +65,7 @@ from pathlib import Path
 
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.objectives import Objective, drive, h2, hinf, speed_bands_hz
-from absorber_opt.design.problem import QUANTITIES, DesignProblem, MassBudget
+from absorber_opt.design.problem import ABSORBER_PARAMETERS, DesignProblem, MassBudget
 from absorber_opt.design.reduction import METHODS as REDUCTIONS
 from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.result import Solution
@@ -285,7 +285,7 @@ def _absorbers(root: Table) -> tuple[dict, ...]:
     specs = []
     for a in root.tables("absorbers"):
         spec = {}
-        for q in QUANTITIES:
+        for q in ABSORBER_PARAMETERS:
             v = a.number_or_range(q, positive=True, max=1.0 if q == "damping_ratio" else None)
             if isinstance(v, tuple) and v[0] == v[1]:
                 raise a.fail(q, f"range is empty: [{v[0]:g}, {v[1]:g}] (give a number to fix it)")

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from absorber_opt.analysis.lti import RESPONSE_QUANTITIES
 from absorber_opt.monitoring.signals import (
     TimeSeries,
     _amplitude_std,
@@ -47,7 +48,6 @@ from absorber_opt.monitoring.signals import (
     fit_harmonics,
 )
 
-QUANTITIES = ("displacement", "velocity", "acceleration")
 #: Default absorber columns of a record (the dof labels that
 #: :func:`absorber_opt.analysis.lti.attach` gives).
 ABSORBER_COLUMNS = ("absorber1", "absorber2")
@@ -130,7 +130,7 @@ def _to_quantity(receptance: np.ndarray, frequencies_hz: np.ndarray, quantity: s
         return receptance * (1j * w)
     if quantity == "acceleration":
         return receptance * (-(w**2))
-    raise ValueError(f"quantity must be one of {QUANTITIES}, got {quantity!r}")
+    raise ValueError(f"quantity must be one of {RESPONSE_QUANTITIES}, got {quantity!r}")
 
 
 def absorber_transfer_functions(

@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 from absorber_opt.structures import modal
 from absorber_opt.structures.beam import Beam
@@ -94,6 +93,8 @@ def _det(k: float, mu: float, lam):
 @lru_cache(maxsize=64)
 def _roots(k: float, mu: float, count: int) -> tuple[float, ...]:
     """First ``count`` roots in beta L: bracket sign changes on a grid, refine with brentq."""
+    from scipy.optimize import brentq  # lazy: scipy.optimize costs a CLI call ~0.2 s
+
     roots: list[float] = []
     lo = _SCAN_START
     while len(roots) < count:

@@ -134,4 +134,8 @@ def tip_receptance(
     mass: str = "lumped",
 ) -> np.ndarray:
     """Tip displacement per tip force, m/N, complex: ``[(-w^2 M + i w C + K)^-1]_tip,tip``."""
-    return modal.receptance(beam_mck(beam, n, rayleigh, mass), frequencies_hz)
+    from absorber_opt import lti
+
+    mck = beam_mck(beam, n, rayleigh, mass)
+    tip = mck.meta["tip_dof"]
+    return lti.receptance(mck, frequencies_hz, tip, [tip])[0]

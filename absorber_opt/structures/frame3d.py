@@ -222,7 +222,7 @@ def dof_labels(n_nodes: int) -> tuple[str, ...]:
     return tuple(f"n{i}.{d}" for i in range(n_nodes) for d in DOF_NAMES)
 
 
-def assemble(
+def global_matrices(
     nodes: np.ndarray,
     elements: Sequence[Element],
     point_masses: Sequence[PointMass] = (),
@@ -286,7 +286,7 @@ def frame_mck(
 ) -> MCK:
     """Assemble an undamped :class:`MCK` with the clamped nodes' dofs (and any dofs
     labelled in ``fixed_dofs``, e.g. ``"n3.ux"``) removed."""
-    K, M = assemble(nodes, elements, point_masses, springs)
+    K, M = global_matrices(nodes, elements, point_masses, springs)
     labels = dof_labels(len(nodes))
     drop = {f"n{i}.{d}" for i in clamped for d in DOF_NAMES} | set(fixed_dofs)
     keep = [k for k, lab in enumerate(labels) if lab not in drop]

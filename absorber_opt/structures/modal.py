@@ -137,28 +137,3 @@ def modal_damping_ratios(mck: MCK, count: int | None = None) -> np.ndarray:
     omega = TWO_PI * freqs
     c = np.einsum("ij,ik,kj->j", V, np.asarray(mck.C, float), V)
     return c / (2.0 * omega)
-
-
-def receptance(
-    mck: MCK,
-    frequencies_hz,
-    out: str | int | None = None,
-    inp: str | int | None = None,
-) -> np.ndarray:
-    """Receptance ``H_out,in(omega) = [(-omega^2 M + i omega C + K)^-1]_out,in``, m/N.
-
-    Direct solution of the dynamic stiffness at each frequency (eq. 2.1.1-6/7). ``out``
-    and ``inp`` are dof labels or indices; both default to ``mck.attachment_dof``.
-    Complex array shaped like ``frequencies_hz`` (1-D).
-    """
-    tip = mck.attachment_dof
-    i = mck.index(out if out is not None else tip)
-    j = mck.index(inp if inp is not None else tip)
-    w = TWO_PI * np.atleast_1d(np.asarray(frequencies_hz, float))
-    e = np.zeros(mck.n)
-    e[j] = 1.0
-    M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    h = np.empty(w.shape, complex)
-    for k, wk in enumerate(w):
-        h[k] = np.linalg.solve(-(wk**2) * M + 1j * wk * C + K, e)[i]
-    return h

@@ -27,7 +27,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from absorber_opt.structures import modal
 from absorber_opt.structures.beam import Beam
@@ -203,6 +202,8 @@ def natural_frequencies(beam: Beam, n: int = 10, count: int = 2) -> np.ndarray:
     else:
         raise RuntimeError("Myklestad root search did not settle (grid refinement exhausted)")
     f = lambda x: float(_stable_determinant(beam, x * x, n)[0])  # noqa: E731
+    from scipy.optimize import brentq  # lazy: scipy.optimize costs a CLI call ~0.2 s
+
     roots = [brentq(f, s[i], s[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps) for i in idx]
     roots = np.array(sorted(roots))[:count]
     if len(roots) < count:

@@ -9,14 +9,16 @@ import pytest
 
 from absorber_opt.cli import main
 
-FRF_KEYS = {
+CASE_KEYS = {
     "states",
-    "frequencies",
+    "modes",
+    "method",
+    "kernel",
+    "bound_s",
+    "kernel_s",
     "toolkit_s",
-    "python_control_s",
-    "speedup",
-    "max_rel_diff",
-    "slycot",
+    "kernel_over_bound",
+    "kernel_verdict",
 }
 
 
@@ -29,14 +31,22 @@ def quick(tmp_path_factory):
 
 def test_frf_benchmark_structure_and_accuracy(quick):
     frf = quick["frf"]
-    assert FRF_KEYS <= set(frf)
-    assert frf["states"] >= 400 and frf["frequencies"] > 0
+    small, large = frf["cases"]
+    for case in (small, large):
+        assert CASE_KEYS <= set(case)
+        assert case["method"] == "coupled"
+        assert all(math.isfinite(case[k]) and case[k] > 0 for k in ("bound_s", "kernel_s"))
+        r = case["kernel_over_bound"]
+        assert r["min"] <= r["median"] <= r["max"]
+        # a ratio of two times of the same run, never a threshold on either
+        assert r["min"] == pytest.approx(min(r.values()))
+    assert small["states"] >= 400 and large["states"] > small["states"]
     assert frf["slycot"] is True
-    assert frf["max_rel_diff"] <= 1e-8
+    assert small["max_rel_diff"] <= 1e-8
     # both against an independent refined direct solve of the same system
-    assert frf["reference"]["toolkit_rel_err"] <= 1e-10
-    assert frf["reference"]["python_control_rel_err"] <= 1e-8
-    assert all(math.isfinite(frf[k]) and frf[k] > 0 for k in ("toolkit_s", "python_control_s"))
+    assert small["reference"]["toolkit_rel_err"] <= 1e-10
+    assert small["reference"]["python_control_rel_err"] <= 1e-8
+    assert "python_control_over_toolkit" in small and "python_control_s" not in large
     assert quick["threads"]["OPENBLAS_NUM_THREADS"] == "1"
 
 
@@ -67,6 +77,7 @@ def test_cli_text_and_json(capsys, monkeypatch, quick):
 
     monkeypatch.setattr(bench, "run_benchmarks", lambda q=False: quick)
     assert main(["bench", "--quick", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["frf"]["states"] == quick["frf"]["states"]
+    assert json.loads(capsys.readouterr().out)["frf"]["cases"] == quick["frf"]["cases"]
     assert main(["bench", "--quick"]) == 0
-    assert "speedup" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "division bound" in out and "target" in out and "OPENBLAS_NUM_THREADS=1" in out

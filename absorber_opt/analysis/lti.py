@@ -762,12 +762,14 @@ def nonproportionality(mck: MCK, input_dof: Point = 0) -> float:
     """How far the structure's damping is from proportional: ``eta``, dimensionless.
 
     ``eta = || D^-1/2 E D^-1/2 ||_F`` with ``Phi^T C Phi = D + E`` (D diagonal, E its
-    off-diagonal part) for the bare structure the engine uses (absorbers taken off), 0 for
-    Rayleigh or diagonal damping, ``inf`` if the engine does not project it (``eta >``
-    :data:`PROJECTION_ETA`, or no real modes). ``input_dof``: as in :func:`receptance` (a
-    force on an absorber mass makes the whole model the structure).
+    off-diagonal part) for the bare structure the engine uses (absorbers taken off); 0 for
+    Rayleigh or diagonal damping; ``inf`` if there are no real modes (M singular) or a mode
+    with ``D_rr <= 0`` is coupled. The engine projects damping with ``eta <=``
+    :data:`PROJECTION_ETA` (error bound: :func:`projection_error_bound`) and solves the
+    rest in state space or directly. ``input_dof``: as in :func:`receptance` (a force on an
+    absorber mass makes the whole model the structure).
     """
-    plan = _plan(mck, _vector(mck, input_dof))
+    plan = _plan(mck, _vector(mck, input_dof), eta_max=math.inf)
     return plan.basis.eta if plan.basis is not None else math.inf
 
 

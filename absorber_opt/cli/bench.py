@@ -23,10 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench",
         help="benchmarks: FRF against python-control, the design sweep (1 BLAS thread)",
-        description="Measure, in one run on one BLAS thread, the toolkit's FRF of a 404-state "
-        "beam with absorbers at 2000 frequencies against python-control, and the design "
-        "sweep (designs per second, IPOPT warm-started against SLSQP). Times are the best "
-        "of a few repetitions; spreads are the timing noise.",
+        description="Measure, in one run on one BLAS thread, the FRF engine at 404 and 6404 "
+        "states (2000 frequencies) against the division-limited bound measured on this "
+        "machine and against python-control, the tail boom FE model at ~6400 states, and the "
+        "design sweep (designs per second, IPOPT warm-started against SLSQP). Times are the "
+        "best of a few repetitions; ratios are per repetition, median and range.",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, seconds)")
@@ -45,22 +46,47 @@ def run_benchmarks(quick: bool = False) -> dict:
     return json.loads(proc.stdout)
 
 
+def _range(r: dict) -> str:
+    return f"{r['median']:.1f}x (range {r['min']:.1f}-{r['max']:.1f})"
+
+
+def _frf_lines(f: dict) -> list[str]:
+    lines = [f"FRF, {f['frequencies']} frequencies, {f['repeats']} repetitions (best times):"]
+    for c in f["cases"]:
+        lines += [
+            f"  {c['states']} states ({c['model']}), method {c['method']}:",
+            f"    division bound     {c['bound_s'] * 1e3:9.2f} ms  (measured on this machine)",
+            f"    kernel ({c['kernel']:5s})     {c['kernel_s'] * 1e3:9.2f} ms  "
+            f"{_range(c['kernel_over_bound'])} the bound: {c['kernel_verdict']}",
+            f"    toolkit call       {c['toolkit_s'] * 1e3:9.2f} ms  "
+            f"{_range(c['toolkit_over_bound'])} the bound",
+        ]
+        if "numpy_kernel_s" in c:
+            lines.append(
+                f"    kernel (numpy)     {c['numpy_kernel_s'] * 1e3:9.2f} ms  "
+                f"{_range(c['numpy_kernel_over_bound'])} the bound (without the 'fast' extra)"
+            )
+        if "python_control_s" in c:
+            ref = c["reference"]
+            lines += [
+                f"    python-control     {c['python_control_s'] * 1e3:9.2f} ms  "
+                f"{_range(c['python_control_over_toolkit'])} the toolkit (slycot "
+                f"{'yes' if f['slycot'] else 'no'}): {c['python_control_verdict']}",
+                f"    error vs refined direct solve: toolkit {ref['toolkit_rel_err']:.1e}, "
+                f"python-control {ref['python_control_rel_err']:.1e}",
+            ]
+    tb = f.get("tail_boom")
+    if tb:
+        verdict = "meets" if tb["frf_s"] <= 10.0 else "misses"
+        lines.append(
+            f"  tail boom FE, {tb['states']} states: {tb['method']} FRF {tb['frf_s']:.1f} s "
+            f"({verdict} target < 10 s), model build {tb['build_s']:.1f} s"
+        )
+    return lines
+
+
 def _text(r: dict) -> str:
-    f = r["frf"]
-    lines = [
-        f"FRF: {f['states']} states x {f['frequencies']} frequencies ({f['model']})",
-        f"  toolkit ({f['method']}) {f['toolkit_s'] * 1e3:9.2f} ms  "
-        f"(spread {100 * f['toolkit_spread']:.0f}% over {f['repeats']})",
-        f"  python-control     {f['python_control_s'] * 1e3:9.2f} ms  "
-        f"(spread {100 * f['python_control_spread']:.0f}%, slycot {f['slycot']})",
-        f"  speedup {f['speedup']:.1f}x, max relative difference {f['max_rel_diff']:.2e} "
-        f"(target >= 50x, <= 1e-8)",
-        f"  error vs refined direct solve: toolkit {f['reference']['toolkit_rel_err']:.1e}, "
-        f"python-control {f['reference']['python_control_rel_err']:.1e}",
-        f"  same beam in physical coordinates: difference {f['physical']['max_rel_diff']:.1e} "
-        f"(toolkit error {f['physical']['toolkit_rel_err']:.1e}, python-control "
-        f"{f['physical']['python_control_rel_err']:.1e}: ill-conditioned stiffness)",
-    ]
+    lines = _frf_lines(r["frf"])
     s = r.get("sweep")
     if s is None:
         lines.append("sweep: not available (absorber_opt.bench.sweep missing)")
@@ -73,7 +99,8 @@ def _text(r: dict) -> str:
                 if not isinstance(v, str | list | dict)
             )
         )
-    lines.append(f"threads: {r['threads']}")
+    threads = ", ".join(f"{k}={v}" for k, v in r["threads"].items())
+    lines.append(f"threads: {threads}")
     return "\n".join(lines)
 
 

@@ -37,9 +37,9 @@ def test_frf_benchmark_structure_and_accuracy(quick):
         assert case["method"] == "coupled"
         assert all(math.isfinite(case[k]) and case[k] > 0 for k in ("bound_s", "kernel_s"))
         r = case["kernel_over_bound"]
-        assert r["min"] <= r["median"] <= r["max"]
+        assert r["min"] <= r["max"] and r["best"] > 0
         # a ratio of two times of the same run, never a threshold on either
-        assert r["min"] == pytest.approx(min(r.values()))
+        assert r["best"] == pytest.approx(case["kernel_s"] / case["bound_s"])
     assert small["states"] >= 400 and large["states"] > small["states"]
     assert frf["slycot"] is True
     assert small["max_rel_diff"] <= 1e-8

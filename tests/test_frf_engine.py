@@ -16,9 +16,9 @@ import time
 import numpy as np
 import pytest
 
-from absorber_opt import lti
+from absorber_opt.analysis import lti
 from absorber_opt.design.absorber import Absorber
-from absorber_opt.mck import MCK
+from absorber_opt.model import MCK
 from absorber_opt.structures import load_structure
 from absorber_opt.structures.assemble import assemble
 from absorber_opt.structures.tail_boom import tail_boom_mck
@@ -52,7 +52,7 @@ def beam_modal():
     """The test beam (200 segments) in its 200 modes, absorbers at the tip: 404 states."""
     beam = assemble(load_structure(), "lumped", 200)
     modal = lti.modal_coordinates(beam)
-    u = modal.meta["shapes"][beam.index(beam.meta["tip_dof"])]
+    u = modal.meta["shapes"][beam.index(beam.attachment_dof)]
     return modal, lti.attach(modal, TWO, u), u
 
 
@@ -92,7 +92,7 @@ def test_beam_400_states_equals_direct(beam_modal, kernel, monkeypatch):
 
 
 def test_tail_boom_400_states_equals_direct(boom):
-    hub = boom.meta["tip_dof"]
+    hub = boom.attachment_dof
     with_abs = lti.attach(boom, HUB_ABSORBERS, hub)
     for mck, method in ((boom, "modal"), (with_abs, "coupled")):
         outs = [hub, "n3.uy", "n20.rz"]
@@ -111,19 +111,19 @@ def test_tail_boom_400_states_equals_direct(boom):
 
 def _nearly_proportional(mck: MCK, eta_target: float) -> MCK:
     """A dashpot between the hub and a node near the root, sized for ``eta ~ eta_target``."""
-    u = unit(mck, mck.meta["tip_dof"]) - unit(mck, "n5.uy")
+    u = unit(mck, mck.attachment_dof) - unit(mck, "n5.uy")
     C = mck.C + np.outer(u, u)  # 1 N s/m: eta of that probe
-    probe = MCK(mck.M, C, mck.K, mck.dofs, None, dict(mck.meta))
+    probe = MCK(mck.M, C, mck.K, mck.dofs, None, dict(mck.meta), mck.attachment_dof)
     eta1 = lti.nonproportionality(probe)
     assert 0 < eta1 < np.inf
     C = mck.C + (eta_target / eta1) * np.outer(u, u)
-    return MCK(mck.M, C, mck.K, mck.dofs, None, dict(mck.meta))
+    return MCK(mck.M, C, mck.K, mck.dofs, None, dict(mck.meta), mck.attachment_dof)
 
 
 @pytest.mark.parametrize("attach", [False, True])
 def test_nearly_proportional_damping_within_its_bound(boom, attach):
     mck = _nearly_proportional(boom, 0.5 * lti.PROJECTION_ETA)
-    hub = mck.meta["tip_dof"]
+    hub = mck.attachment_dof
     if attach:
         mck = lti.attach(mck, HUB_ABSORBERS, hub)
     eta = lti.nonproportionality(mck, hub)
@@ -141,7 +141,7 @@ def test_nearly_proportional_damping_within_its_bound(boom, attach):
 
 def test_far_from_proportional_is_not_projected(boom):
     mck = _nearly_proportional(boom, 1e3 * lti.PROJECTION_ETA)
-    hub = mck.meta["tip_dof"]
+    hub = mck.attachment_dof
     assert lti.nonproportionality(mck) > 100 * lti.PROJECTION_ETA
     H, method = lti.receptance_method(mck, F_BOOM[:5], hub, [hub])
     assert method in ("state-space", "direct")
@@ -163,7 +163,7 @@ def test_modal_form_checks_read_diagonals_only(beam_modal):
 
 def test_state_space_of_the_tail_boom_signal_names():
     mck = assemble(load_structure("tail_boom"))
-    hub = mck.meta["tip_dof"]
+    hub = mck.attachment_dof
     model = lti.attach(mck, HUB_ABSORBERS, hub)
     sys_ = lti.state_space(model, [hub], [hub, "absorber1"], balance=True)
     assert sys_.input_labels == [lti.signal_name("F", hub)] == [f"F[{hub.replace('.', '_')}]"]
@@ -229,7 +229,7 @@ def test_tail_boom_6400_states_2000_frequencies():
 
     t = time.perf_counter()
     mck = tail_boom_mck(load_structure("tail_boom"), 532)
-    hub = mck.meta["tip_dof"]
+    hub = mck.attachment_dof
     model = lti.attach(mck, HUB_ABSORBERS, hub)
     build = time.perf_counter() - t
     assert 6300 < 2 * model.n < 6500

@@ -680,7 +680,9 @@ def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray, 
     iu, ju = np.triu_indices(p)
     W = np.vstack([Po * pb, Psi * pb, (Po[:, None, :] * Psi[None]).reshape(o * p, -1)])
     W = np.vstack([W, Psi[iu] * Psi[ju]])
-    Q = modal_sum(W, basis.lam, basis.c, w, kernel)
+    # a driving point (output = input) repeats rows (H_oU = h_Ub): sum each row once
+    Wu, rows = np.unique(W, axis=0, return_inverse=True)
+    Q = modal_sum(Wu, basis.lam, basis.c, w, kernel)[rows.reshape(-1)]
     H_ob, h_Ub = Q[:o], Q[o : o + p]
     H_oU = Q[o + p : o + p + o * p].reshape(o, p, nf)
     H_UU = np.empty((nf, p, p), complex)
@@ -693,7 +695,7 @@ def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray, 
         Y = -(z - w2[:, None] * m[None, :]) / (w2[:, None] * m[None, :] * z)
     Y[static] = 1.0  # placeholder; the static columns are overwritten below
     H_UU[:, np.arange(p), np.arange(p)] += Y
-    g = np.linalg.solve(H_UU, h_Ub.T[:, :, None])[:, :, 0]
+    g = _solve_small(H_UU, h_Ub.T)
     g[static] = 0.0  # at w = 0 the absorbers carry no force
     H = H_ob - np.einsum("oaf,fa->of", H_oU, g)
     if np.any(Sa):
@@ -703,6 +705,19 @@ def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray, 
             xa[static] = (h_Ub[:, static]).T
         H = H + Sa @ xa.T
     return H
+
+
+def _solve_small(A: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x with A[f] x[f] = y[f] for a stack of p x p systems; p <= 2 in closed form (one and
+    two absorbers: a batched LAPACK call costs more than the modal sums here)."""
+    p = A.shape[1]
+    if p == 1:
+        return y / A[:, 0, :]
+    if p == 2:
+        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
+        det = a * d - b * c
+        return np.stack([(d * y[:, 0] - b * y[:, 1]) / det, (a * y[:, 1] - c * y[:, 0]) / det], 1)
+    return np.linalg.solve(A, y[:, :, None])[:, :, 0]
 
 
 def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, str]:

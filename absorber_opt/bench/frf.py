@@ -22,8 +22,9 @@ measured here), the **kernel** (:func:`absorber_opt.analysis.lti.modal_sum` and 
 coupling, with the model's modal data ready), the **toolkit** call
 (:func:`absorber_opt.analysis.lti.receptance`, checks included) and, at 404 states, python-control's
 ``frequency_response`` on the equivalent balanced ``StateSpace``. The machine is shared,
-so every repetition times all of them in turn; ratios are per repetition (median, with
-their min-max range as the spread) and times are the best of the repetitions. The
+so every repetition times all of them in turn, in CPU time of the benchmark thread; times
+are the best of the repetitions, ratios those of the best times, with the range of the
+per-repetition ratios as their spread. The
 verdicts are the targets: kernel within 5x the bound, python-control (with slycot) at least
 200x slower than the toolkit at 404 states. ``frf.reference``: the error of each against an
 iteratively refined direct solve (residuals in extended precision) at a few frequencies.
@@ -55,19 +56,25 @@ TAIL_BOOM_ELEMENTS = 532  # 3197 dofs with two absorbers: 6394 states
 
 
 def _interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, list[float]]:
-    """Each function timed once per repetition, in turn (so load changes hit all alike)."""
+    """Each function timed once per repetition, in turn (so load changes hit all alike).
+
+    CPU time of this thread (``time.thread_time``; BLAS runs on it with one thread), not
+    wall time: on a shared machine the time the OS gives to other processes would stretch
+    long calls and not short ones, and bias every ratio.
+    """
     times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         for name, fn in fns.items():
-            t = time.perf_counter()
+            t = time.thread_time()
             fn()
-            times[name].append(time.perf_counter() - t)
+            times[name].append(time.thread_time() - t)
     return times
 
 
 def _ratio(num: list[float], den: list[float]) -> dict:
+    """Ratio of the best times, and the range of the per-repetition ratios (the spread)."""
     r = np.asarray(num) / np.asarray(den)
-    return {"median": float(np.median(r)), "min": float(r.min()), "max": float(r.max())}
+    return {"best": min(num) / min(den), "min": float(r.min()), "max": float(r.max())}
 
 
 def _refined(mck, b: np.ndarray, s: np.ndarray, w: float, steps: int = 3) -> complex:
@@ -199,14 +206,14 @@ def _case(model, point, f: np.ndarray, repeats: int, with_control: bool) -> dict
     if "numpy_kernel" in t:
         out["numpy_kernel_over_bound"] = _ratio(t["numpy_kernel"], t["bound"])
     out["kernel_verdict"] = _verdict(
-        out["kernel_over_bound"]["median"] <= TARGET_BOUND_RATIO, f"<= {TARGET_BOUND_RATIO:g}x"
+        out["kernel_over_bound"]["best"] <= TARGET_BOUND_RATIO, f"<= {TARGET_BOUND_RATIO:g}x"
     )
     if with_control:
         out["python_control_over_toolkit"] = _ratio(t["python_control"], t["toolkit"])
         hp = np.asarray(control.frequency_response(sys_, w).complex).reshape(-1)
         out["max_rel_diff"] = _rel(h[0], hp)
         out["python_control_verdict"] = _verdict(
-            out["python_control_over_toolkit"]["median"] >= TARGET_PYTHON_CONTROL_RATIO,
+            out["python_control_over_toolkit"]["best"] >= TARGET_PYTHON_CONTROL_RATIO,
             f">= {TARGET_PYTHON_CONTROL_RATIO:g}x",
         )
         probe = sorted({int(np.argmax(np.abs(h[0] - hp) / np.abs(hp))), 0, len(f) // 5})
@@ -250,7 +257,7 @@ def frf_benchmark(
     n_frequencies: int = N_FREQUENCIES,
     segments: int = SEGMENTS,
     large_modes: int = LARGE_MODES,
-    repeats: int = 5,
+    repeats: int = 7,
     tail_boom: bool = True,
 ) -> dict:
     """The FRF engine against its bound and python-control (see the module docstring)."""

@@ -27,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "states (2000 frequencies) against the division-limited bound measured on this "
         "machine and against python-control, the tail boom FE model at ~6400 states, and the "
         "design sweep (designs per second, IPOPT warm-started against SLSQP). Times are the "
-        "best of a few repetitions; ratios are per repetition, median and range.",
+        "best of a few repetitions in CPU time; ratios are of the best times, with the "
+        "range of the per-repetition ratios.",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke test, seconds)")
@@ -47,7 +48,7 @@ def run_benchmarks(quick: bool = False) -> dict:
 
 
 def _range(r: dict) -> str:
-    return f"{r['median']:.1f}x (range {r['min']:.1f}-{r['max']:.1f})"
+    return f"{r['best']:.1f}x (per repetition {r['min']:.1f}-{r['max']:.1f})"
 
 
 def _frf_lines(f: dict) -> list[str]:

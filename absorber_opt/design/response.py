@@ -149,7 +149,7 @@ def first_order_matrices(M: np.ndarray, C: np.ndarray, K: np.ndarray):
     """First-order matrices ``z' = A z + B f`` of ``M x'' + C x' + K x = f``, ``f`` on DOF 0.
 
     Plain arrays for the H2 Lyapunov solve; the python-control system of a model is
-    :func:`absorber_opt.lti.state_space`.
+    :func:`absorber_opt.analysis.lti.state_space`.
 
     State ``z = (x, x')``; returns ``(A, B)`` with ``B`` of shape ``(2n, 1)``.
     """

@@ -100,8 +100,8 @@ def tip_receptance(
     ``h(omega) = [(-omega^2 M + i omega C + K)^-1]_tip,tip`` with ``C = alpha M + beta K``
     if ``rayleigh`` is given, else undamped.
     """
-    from absorber_opt import lti
+    from absorber_opt.analysis import lti
 
     mck = lumped_mck(beam, n, rayleigh)
-    tip = mck.meta["tip_dof"]
+    tip = mck.attachment_dof
     return lti.receptance(mck, frequencies_hz, tip, [tip])[0]

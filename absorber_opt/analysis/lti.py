@@ -6,22 +6,33 @@ object with ``.plot()``.
 - :func:`attach` adds absorbers (mass, spring, damper) to any degree of freedom of any
   :class:`~absorber_opt.model.MCK` (lumped beam, FE beam, tail boom) by augmenting M, C, K.
 - :func:`state_space` gives the python-control :class:`control.StateSpace` with forces (N)
-  at chosen dofs as inputs and displacements, velocities or accelerations as outputs.
-- :func:`receptance` is the fast FRF (m/N), vectorised over frequency. It picks, once per
-  call, the cheapest exact method for the model at hand:
+  at chosen dofs as inputs and displacements, velocities or accelerations as outputs,
+  named ``F[label]``, ``d[label]``, ``v[label]``, ``a[label]`` with each ``.`` of a dof
+  label written ``_`` (python-control forbids ``.``): see :func:`signal_name`.
+- :func:`receptance` is the toolkit's one FRF engine (m/N), vectorised over frequency,
+  arguments ``(mck, frequencies_hz, input_dof, output_dofs)``. It picks, once per call,
+  the cheapest exact method for the model at hand:
 
-  1. ``"modal"``: proportional damping (``mck.rayleigh`` set, or ``C`` diagonal in the
-     undamped modal basis): one symmetric eigen-decomposition, then a modal sum.
-  2. ``"coupled"``: a proportionally damped structure with absorbers attached (what
-     :func:`attach` builds; detected from the matrices, not from metadata): the modal sum
-     of the bare structure, then the absorbers coupled in exactly through their dynamic
-     stiffness (Woodbury identity, one p x p solve per frequency for p absorbers).
-  3. ``"state-space"``: anything else: one complex eigen-decomposition of the balanced
+  1. ``"banded"``: a large FE mesh numbered along itself (bandwidth b << n): one banded
+     LU per frequency, O(n b^2), when that is cheaper than an O(n^3) eigen-decomposition.
+  2. ``"coupled"``: a (nearly) proportionally damped structure with absorbers attached
+     (what :func:`attach` builds; detected from the matrices' trailing rows, O(p n)): the
+     modal sum of the bare structure, then the absorbers coupled in exactly through their
+     dynamic stiffness (Woodbury identity, one p x p solve per frequency for p absorbers).
+  3. ``"modal"``: (nearly) proportional damping: one symmetric eigen-decomposition (none
+     for a model in modal coordinates, :data:`MODAL_FORM`: its checks are O(n)), then a
+     modal sum (:func:`modal_sum`, the kernel).
+  4. ``"state-space"``: anything else: one complex eigen-decomposition of the balanced
      first-order system, ``H(jw) = C V diag(1/(jw - lambda)) V^-1 B``, accepted only if it
      matches a direct solve at a few frequencies (the eigenvector basis can be
      ill-conditioned near defective damping); else
-  4. ``"direct"``: ``(K - w^2 M + i w C) x = f`` solved for all frequencies at once in
-     batches (``numpy.linalg.solve`` on stacked matrices).
+  5. ``"direct"``: ``(K - w^2 M + i w C) x = f`` per frequency, by sparse LU for sparse
+     matrices, else batched dense solves.
+
+  Proportional damping is ``mck.rayleigh``, or ``C = alpha M + beta K`` detected from the
+  matrices entry by entry (:data:`RAYLEIGH_RTOL`, scale-aware), or modal damping whose
+  off-diagonal part is at most :data:`PROJECTION_ETA` (:func:`nonproportionality`): that
+  part is dropped, with the error bound of :func:`projection_error_bound`.
 """
 
 from __future__ import annotations

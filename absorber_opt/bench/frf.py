@@ -231,25 +231,27 @@ def _verdict(ok: bool, target: str) -> str:
 
 
 def tail_boom_timing(n_elements: int = TAIL_BOOM_ELEMENTS, n_frequencies: int = N_FREQUENCIES):
-    """The tail boom FE model with two absorbers at the hub: build and FRF times."""
+    """The tail boom FE model with two absorbers at the hub: build and FRF times (CPU
+    time of this thread, and the FRF's wall time)."""
     from absorber_opt.analysis import lti
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.tail_boom import tail_boom_mck
 
-    t = time.perf_counter()
+    t = time.thread_time()
     mck = tail_boom_mck(load_structure("tail_boom"), n_elements)
     hub = mck.attachment_dof
     model = lti.attach(mck, _absorbers(), hub)
-    build = time.perf_counter() - t
+    build = time.thread_time() - t
     f = np.linspace(1.0, 300.0, n_frequencies)
-    t = time.perf_counter()
+    t, wall = time.thread_time(), time.perf_counter()
     _, method = lti.receptance_method(model, f, hub, [hub])
     return {
         "states": 2 * model.n,
         "frequencies": n_frequencies,
         "method": method,
         "build_s": build,
-        "frf_s": time.perf_counter() - t,
+        "frf_s": time.thread_time() - t,
+        "frf_wall_s": time.perf_counter() - wall,
     }
 
 

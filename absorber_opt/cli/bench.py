@@ -80,8 +80,9 @@ def _frf_lines(f: dict) -> list[str]:
     if tb:
         verdict = "meets" if tb["frf_s"] <= 10.0 else "misses"
         lines.append(
-            f"  tail boom FE, {tb['states']} states: {tb['method']} FRF {tb['frf_s']:.1f} s "
-            f"({verdict} target < 10 s), model build {tb['build_s']:.1f} s"
+            f"  tail boom FE, {tb['states']} states: {tb['method']} FRF {tb['frf_s']:.1f} s CPU "
+            f"({verdict} target < 10 s; wall {tb['frf_wall_s']:.1f} s), model build "
+            f"{tb['build_s']:.1f} s"
         )
     return lines
 

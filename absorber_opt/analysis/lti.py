@@ -418,8 +418,12 @@ def _rayleigh_of(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[float, fl
     nm, nk = np.linalg.norm(M), np.linalg.norm(K)
     if nm == 0 or nk == 0:
         return None
-    A = np.column_stack([(M / nm).ravel(), (K / nk).ravel()])
-    (a, b), *_ = np.linalg.lstsq(A, C.ravel(), rcond=None)
+    Mn, Kn = M / nm, K / nk  # normal equations of min ||C - a Mn - b Kn||_F, well scaled
+    mk = float(np.vdot(Mn, Kn))
+    G = np.array([[1.0, mk], [mk, 1.0]])
+    if abs(1.0 - abs(mk)) < 1e-12:  # K proportional to M: alpha and beta not separable
+        return None
+    a, b = np.linalg.solve(G, [float(np.vdot(Mn, C)), float(np.vdot(Kn, C))])
     alpha, beta = a / nm, b / nk
     scale = np.abs(alpha * M) + np.abs(beta * K)
     if np.all(np.abs(C - alpha * M - beta * K) <= RAYLEIGH_RTOL * scale):

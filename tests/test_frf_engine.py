@@ -245,3 +245,10 @@ def test_tail_boom_6400_states_2000_frequencies():
         x = scipy.sparse.linalg.spsolve((Ks - w * w * Ms + 1j * w * Cs).tocsc(), b.astype(complex))
         ref = x[[model.index(hub), model.index("n200.uy")]]
         assert np.max(np.abs(H[:, i] - ref) / np.abs(ref)) < 1e-8
+
+
+def test_one_name_one_meaning():
+    """The CLI keeps its own copy of the response quantities (it starts without scipy)."""
+    from absorber_opt.cli import estimate_force
+
+    assert estimate_force.RESPONSE_QUANTITIES == lti.RESPONSE_QUANTITIES

@@ -50,7 +50,7 @@ FUNCTION_TYPES = {
 }  # fmt: skip
 #: UFF specific data types -> quantity name, and the SI unit and (length, force) exponents
 #: of that quantity (time is SI in every UFF unit system).
-QUANTITIES = {
+QUANTITY_CODES = {
     8: ("displacement", "m", 1, 0),
     9: ("force", "N", 0, 1),
     11: ("velocity", "m/s", 1, 0),
@@ -217,8 +217,8 @@ def _axis(d: dict, prefix: str) -> tuple[str, str, int, int, int]:
     """Quantity, units label, spec code and the (length, force) exponents of an axis."""
     code = int(d.get(f"{prefix}_spec_data_type", 0) or 0)
     label = _label(d.get(f"{prefix}_axis_units_lab"))
-    if code in QUANTITIES:
-        q, si, le, fe = QUANTITIES[code]
+    if code in QUANTITY_CODES:
+        q, si, le, fe = QUANTITY_CODES[code]
         return q, si, code, le, fe
     le = int(d.get(f"{prefix}_len_unit_exp", 0) or 0)
     fe = int(d.get(f"{prefix}_force_unit_exp", 0) or 0)
@@ -301,7 +301,7 @@ def _channel(d: dict, name: str, prefix: str, length: float, force: float, role:
     factor = length**le * force**fe
     node = int(d.get(f"{role}_node", 0) or 0)
     direction = int(d.get(f"{role}_dir", 0) or 0)
-    if factor != 1.0 and q not in {v[0] for v in QUANTITIES.values()}:
+    if factor != 1.0 and q not in {v[0] for v in QUANTITY_CODES.values()}:
         units = f"SI ({units or 'unitless'} converted)"
     return Channel(name, q, units, node, direction), factor
 

@@ -7,7 +7,8 @@ import argparse
 from absorber_opt.cli import print_json
 from absorber_opt.errors import InputError
 
-QUANTITIES = ("displacement", "velocity", "acceleration")
+# analysis.lti.RESPONSE_QUANTITIES, not imported: the CLI starts without scipy
+RESPONSE_QUANTITIES = ("displacement", "velocity", "acceleration")
 
 #: Misfit probability below which the text output warns that the model is rejected.
 MODEL_REJECT_P = 1e-3
@@ -50,7 +51,7 @@ def _quantity(records, columns, given: str | None) -> str:
     if len(known) > 1:
         raise InputError(f"{records.source}: columns measure different quantities: {known}")
     file_q = known.pop() if known else None
-    if file_q is not None and file_q not in QUANTITIES:
+    if file_q is not None and file_q not in RESPONSE_QUANTITIES:
         raise InputError(f"{records.source}: columns measure {file_q}, not a motion")
     if given is not None and file_q is not None and given != file_q:
         raise InputError(f"{records.source}: --quantity {given}, but the file says {file_q}")
@@ -72,7 +73,7 @@ def register(subparsers) -> None:
     p.add_argument("--columns", help="absorber columns, comma separated (absorber1,...)")
     p.add_argument(
         "--quantity",
-        choices=list(QUANTITIES),
+        choices=list(RESPONSE_QUANTITIES),
         help="what the columns measure (m, m/s, m/s^2); default the UFF file's, else m",
     )
     p.add_argument("--sampling-rate", type=float, help="Hz, for a CSV without time_s")

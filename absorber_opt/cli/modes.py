@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from absorber_opt.errors import InputError
 
@@ -15,13 +16,22 @@ def register(sub: argparse._SubParsersAction) -> None:
         "parameter, Myklestad, continuous and finite-element solutions beside the model "
         "file's published values ([reference]), the tip mass, and the Rayleigh damping "
         "of the damped lumped model with "
-        "its modal damping ratios. For a tail boom: its modes and their kinds.",
+        "its modal damping ratios. For a tail boom: its modes and their kinds. For imported "
+        "modes (a NASTRAN .op2, a UFF .uff/.unv, or a model TOML with [modes]): each mode's "
+        "frequency, damping, generalised mass as read and rigid-body flag.",
     )
     p.add_argument(
         "model",
         nargs="?",
         default="test_beam",
-        help="model file or shipped model name (default: test_beam)",
+        help="model file (TOML, .op2, .uff) or shipped model name (default: test_beam)",
+    )
+    p.add_argument(
+        "--units",
+        default=None,
+        metavar="SYSTEM",
+        help="unit system of a .op2/.uff given directly (e.g. mm-t-s, in-lbf-s; an OP2 "
+        "defaults to SI, a UFF to its dataset 164)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
@@ -43,8 +53,21 @@ def _run(args: argparse.Namespace) -> int:
     # two modes are reported, and an n-segment discrete model has only n
     if args.segments is not None and not 2 <= args.segments <= 2000:
         raise InputError(f"--segments: must be between 2 and 2000, got {args.segments}")
-    structure = load_structure(args.model)
-    if isinstance(structure, Beam):
+    from absorber_opt.io.modes import MODAL_SUFFIXES, read_modes
+    from absorber_opt.modal_model import ModalModel
+
+    if Path(args.model).suffix.lower() in MODAL_SUFFIXES:
+        structure = read_modes(args.model, args.units)
+    else:
+        if args.units is not None:
+            raise InputError("--units: applies to a .op2 or .uff file given directly")
+        structure = load_structure(args.model)
+    if isinstance(structure, ModalModel):
+        from absorber_opt.io.modes import modes_report as imported_report
+
+        report = imported_report(structure, Path(args.model).stem)
+        print_json(report) if args.json else print(_imported_text(report))
+    elif isinstance(structure, Beam):
         from absorber_opt.structures.assemble import beam_modes_report
 
         report = beam_modes_report(structure, n=args.segments or 10)
@@ -97,4 +120,17 @@ def _modes_text(r: dict) -> str:
     lines = [f"{r.get('model', 'model')}: natural frequencies", f"{'mode':>4}  {'Hz':>10}  kind"]
     for i, m in enumerate(r["modes"], 1):
         lines.append(f"{i:>4}  {m['frequency_hz']:10.2f}  {m.get('kind', '')}")
+    return "\n".join(lines)
+
+
+def _imported_text(r: dict) -> str:
+    lines = [
+        f"{r['model']}: {len(r['modes'])} modes from {r['source']} (units {r['units']}; "
+        f"{r['normalisation']})",
+        f"{'mode':>4}  {'Hz':>12}  {'zeta':>8}  {'gen. mass':>11}",
+    ]
+    for m in r["modes"]:
+        flag = "  rigid body" if m["rigid_body"] else ""
+        lines.append(f"{m['mode']:>4}  {m['frequency_hz']:12.6g}  {m['damping_ratio']:8.4f}  "
+                     f"{m['generalised_mass']:11.5g}{flag}")  # fmt: skip
     return "\n".join(lines)

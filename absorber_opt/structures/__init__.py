@@ -1,8 +1,11 @@
-"""Structural models: each produces an :class:`~absorber_opt.model.MCK`.
+"""Structural models: each produces an :class:`~absorber_opt.model.MCK`, or, for imported
+modes, a :class:`~absorber_opt.modal_model.ModalModel`.
 
 ``load_structure(path)`` reads a model file and returns the structure it describes:
 a :class:`~absorber_opt.structures.beam.Beam` for a file with a ``[beam]`` table, a tail
-boom for a file with a ``[tail_boom]`` table. A ``[meta]`` table (title, sources, notes)
+boom for a file with a ``[tail_boom]`` table, a ModalModel for a file with a ``[modes]``
+table (see :mod:`absorber_opt.io.modes`) or for a NASTRAN OP2 / UFF file given directly.
+A ``[meta]`` table (title, sources, notes)
 is free-form documentation and is not interpreted. A ``[reference]`` table holds published
 values to compare with (never model input), read by :func:`load_reference`:
 
@@ -21,6 +24,7 @@ values to compare with (never model input), read by :func:`load_reference`:
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Any
 
 from absorber_opt.io.files import Table, load_toml, resolve
@@ -30,6 +34,12 @@ DEFAULT_MODEL = "test_beam"
 
 def load_structure(name: str | os.PathLike = DEFAULT_MODEL) -> Any:
     """Load a structural model file (a path, or the name of a shipped model)."""
+    from absorber_opt.io.modes import MODAL_SUFFIXES
+
+    if Path(name).suffix.lower() in MODAL_SUFFIXES:
+        from absorber_opt.io.modes import read_modes
+
+        return read_modes(resolve(name, "models"))
     path = resolve(name, "models")
     root = load_toml(path)
     root.table("meta", {})
@@ -42,8 +52,12 @@ def load_structure(name: str | os.PathLike = DEFAULT_MODEL) -> Any:
         from absorber_opt.structures.tail_boom import load_tail_boom
 
         structure = load_tail_boom(root, name=path.stem)
+    elif root.has("modes"):
+        from absorber_opt.io.modes import load_modal_model
+
+        structure = load_modal_model(root)
     else:
-        raise root.fail("beam", "model file needs a [beam] or a [tail_boom] table")
+        raise root.fail("beam", "model file needs a [beam], [tail_boom] or [modes] table")
     root.done()
     return structure
 

@@ -1,0 +1,319 @@
+"""NASTRAN in and out: normal modes from a SOL 103 OP2 (pyNastran), absorbers back as an
+INCLUDE on the model's own grids.
+
+:func:`read_op2` returns a :class:`~absorber_opt.modal_model.ModalModel` in SI.
+:func:`absorber_include_text` writes each absorber as a new GRID, CONM2, CELAS2 and
+CDAMP2 attached to a grid and component of the imported model, in the deck's own units.
+
+pyNastran (1.4.1 declares numpy<2) is an optional extra, imported inside the functions:
+``python3 -m pip install "absorber_opt[nastran]"``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from absorber_opt.errors import InputError
+from absorber_opt.io.units import UnitSystem, unit_system
+from absorber_opt.modal_model import ModalModel, dof_label, parse_dof_label
+
+EXTRA = "python3 -m pip install 'absorber_opt[nastran]' (pyNastran 1.4.1, numpy<2)"
+RIGID_BODY_BELOW_HZ = 0.1
+_GRID = 1  # pyNastran node_gridtype: 1 = GRID (6 components), 2 = SPOINT
+
+
+def _pynastran():
+    """Import pyNastran, or one line saying which extra to install."""
+    if int(np.__version__.split(".")[0]) >= 2:
+        raise InputError(
+            f"NASTRAN files need pyNastran 1.4.1, which needs numpy<2 (this is numpy "
+            f"{np.__version__}): {EXTRA}"
+        )
+    try:
+        import pyNastran  # noqa: F401
+        from pyNastran.bdf.bdf import BDF
+        from pyNastran.op2.op2 import OP2
+    except ImportError:
+        raise InputError(f"NASTRAN files need pyNastran: {EXTRA}") from None
+    return BDF, OP2
+
+
+@contextlib.contextmanager
+def _quiet():
+    """pyNastran prints progress to stdout; keep stdout for our JSON."""
+    with contextlib.redirect_stdout(sys.stderr):
+        yield
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def read_bdf_model(path: str | os.PathLike):
+    """The pyNastran BDF of ``path`` (cross-referenced), errors as one line."""
+    BDF, _ = _pynastran()
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: file not found")
+    model = BDF(debug=None)
+    try:
+        with _quiet():
+            model.read_bdf(str(p), xref=True)
+    except Exception as exc:  # pyNastran raises many types for a bad deck
+        raise InputError(f"{p}: not a readable NASTRAN deck: {_first_line(exc)}") from None
+    return model
+
+
+def _read_op2_file(p: Path):
+    _, OP2 = _pynastran()
+    if not p.is_file():
+        raise InputError(f"{p}: file not found")
+    op2 = OP2(debug=None, mode="msc")
+    try:
+        with _quiet():
+            op2.read_op2(str(p), build_dataframe=False)
+    except Exception as exc:
+        raise InputError(f"{p}: not a readable OP2 file: {_first_line(exc)}") from None
+    return op2
+
+
+def _eigenvectors(op2, p: Path, subcase: int | None):
+    if not op2.eigenvectors:
+        raise InputError(
+            f"{p}: no eigenvectors (a SOL 103 result with DISPLACEMENT(PLOT) output is needed)"
+        )
+    if subcase is None:
+        subcase = sorted(op2.eigenvectors)[0]
+    if subcase not in op2.eigenvectors:
+        raise InputError(f"{p}: subcase {subcase} has no eigenvectors; has {sorted(op2.eigenvectors)}")
+    return subcase, op2.eigenvectors[subcase]
+
+
+def _eigenvalue_table(op2, vec):
+    """The LAMA table of the eigenvectors' subcase (or the only one), or None."""
+    tables = list(op2.eigenvalues.values())
+    if not tables:
+        return None
+    return tables[0] if len(tables) == 1 else next(
+        (t for t in tables if len(t.mode) == vec.data.shape[0]), tables[0])  # fmt: skip
+
+
+def _norm_of(bdf) -> str | None:
+    """NORM of the deck's EIGRL/EIGR (MASS is NASTRAN's default), None if no method."""
+    methods = [m for m in bdf.methods.values() if m.type in ("EIGRL", "EIGR")]
+    if not methods:
+        return None
+    return str(methods[0].norm or "MASS").upper()
+
+
+def read_op2(
+    path: str | os.PathLike,
+    bdf: str | os.PathLike | None = None,
+    units: str = "SI",
+    *,
+    subcase: int | None = None,
+    rigid_body_below_hz: float = RIGID_BODY_BELOW_HZ,
+) -> ModalModel:
+    """Normal modes of a NASTRAN SOL 103 OP2, mass-normalised and in SI.
+
+    Parameters
+    ----------
+    path : the OP2 file.
+    bdf : the deck it came from (optional): gives grid coordinates, the largest grid and
+        element ids (for :func:`absorber_include_text`) and, when the OP2 has no eigenvalue
+        table, the EIGRL normalisation.
+    units : the deck's unit system (:data:`absorber_opt.io.units.UNIT_SYSTEMS`).
+    subcase : the subcase to read (default: the first with eigenvectors).
+    rigid_body_below_hz : modes below this frequency (or of negative eigenvalue) are
+        flagged rigid-body.
+
+    Returns
+    -------
+    ModalModel with every grid's six components (in the grid's displacement coordinate
+    system, as NASTRAN writes them), all modes (rigid-body ones flagged), damping 0.
+
+    Mass normalisation: NASTRAN's EIGRL ``NORM=MAX`` (or ``POINT``) scales shapes to a
+    unit maximum, so the generalised masses ``m_r = phi_r^T M phi_r`` (the OP2's
+    eigenvalue table) are not 1; each shape is divided by ``sqrt(m_r)``. Without that
+    table, the BDF's ``NORM=MASS`` is required (shapes already mass-normalised).
+    Frequencies are ``sqrt(lambda_r) / (2 pi)`` from the eigenvalues.
+    """
+    p = Path(path)
+    system = unit_system(units, f"{p}: units")
+    op2 = _read_op2_file(p)
+    subcase, vec = _eigenvectors(op2, p, subcase)
+    deck = read_bdf_model(bdf) if bdf is not None else None
+    grids = vec.node_gridtype[:, 1] == _GRID
+    data = np.asarray(vec.data, float)[:, grids, :]  # (modes, grids, 6), file units
+    nids = np.asarray(vec.node_gridtype[grids, 0], int)
+    if data.shape[0] == 0 or nids.size == 0:
+        raise InputError(f"{p}: the eigenvector table has no mode at any GRID")
+    lam = np.asarray(vec.eigns, float)
+    table = _eigenvalue_table(op2, vec)
+    if table is not None and len(table.generalized_mass) == len(lam):
+        gm = np.asarray(table.generalized_mass, float)
+        how = "generalised masses of the OP2 eigenvalue table"
+    elif deck is not None and _norm_of(deck) == "MASS":
+        gm = np.ones(len(lam))
+        how = f"EIGRL NORM=MASS in {Path(bdf).name}: shapes already mass-normalised"
+    else:
+        raise InputError(
+            f"{p}: no generalised masses (no eigenvalue table) and no BDF with EIGRL "
+            "NORM=MASS: the shapes cannot be mass-normalised"
+        )
+    if np.any(~np.isfinite(gm)) or np.any(gm <= 0):
+        raise InputError(f"{p}: generalised masses must be > 0, got {gm.tolist()}")
+    freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2 * math.pi)
+    rigid = (lam < 0) | (freqs < rigid_body_below_hz)
+    if rigid.all():
+        raise InputError(
+            f"{p}: no flexible mode: all {len(freqs)} modes are rigid-body "
+            f"(below {rigid_body_below_hz:g} Hz)"
+        )
+    shapes = data / np.sqrt(gm)[:, None, None]
+    shapes = _shapes_to_si(shapes, system)  # (modes, grids, 6)
+    dofs = tuple(dof_label(g, c) for g in nids for c in range(1, 7))
+    xyz, meta = _geometry(op2, deck, nids, system)
+    meta.update({"format": "nastran-op2", "subcase": int(subcase)})
+    if deck is not None:
+        meta["bdf"] = str(Path(bdf).resolve())
+    return ModalModel(
+        frequencies_hz=freqs,
+        damping_ratios=np.zeros(len(freqs)),
+        shapes=shapes.reshape(len(freqs), -1).T.copy(),
+        dofs=dofs,
+        node_ids=nids,
+        node_coordinates_m=xyz,
+        rigid_body=rigid,
+        generalised_masses=gm,
+        source=str(p),
+        units=system.name,
+        normalisation=f"mass-normalised by the {how} (phi / sqrt(m_r))",
+        meta=meta,
+    )
+
+
+def _shapes_to_si(shapes: np.ndarray, u: UnitSystem) -> np.ndarray:
+    """Mass-normalised shapes from file units to SI: translations scale as
+    mass^-1/2, rotations as mass^-1/2 length^-1."""
+    out = shapes / math.sqrt(u.mass_kg)
+    out[..., 3:] /= u.length_m
+    return out
+
+
+def _geometry(op2, deck, nids: np.ndarray, u: UnitSystem) -> tuple[np.ndarray, dict]:
+    """Node coordinates (m, basic system) and the id facts the exporter needs."""
+    xyz = np.full((len(nids), 3), np.nan)
+    meta: dict = {}
+    if deck is not None:
+        for i, g in enumerate(nids):
+            if g in deck.nodes:
+                xyz[i] = deck.nodes[g].get_position()
+        meta["grid_cd"] = {int(g): int(deck.nodes[g].Cd()) for g in nids if g in deck.nodes}
+        point_ids = list(deck.nodes) + list(deck.spoints) + list(getattr(deck, "epoints", {}))
+        element_ids = (list(deck.elements) + list(deck.masses) + list(deck.rigid_elements)
+                       + list(getattr(deck, "plotels", {})))  # fmt: skip
+        meta["max_grid_id"] = int(max(point_ids))
+        meta["max_element_id"] = int(max(element_ids)) if element_ids else 0
+    else:
+        bgpdt = getattr(op2.op2_results, "bgpdt", None)
+        eqexin = getattr(op2.op2_results, "eqexin", None)
+        if bgpdt is not None and eqexin is not None and len(eqexin.nid) == len(bgpdt.xyz):
+            pos = dict(zip(np.asarray(eqexin.nid, int).tolist(), np.asarray(bgpdt.xyz, float)))
+            for i, g in enumerate(nids):
+                if int(g) in pos:
+                    xyz[i] = pos[int(g)]
+        meta["max_grid_id"] = int(nids.max())
+    return xyz * u.length_m, meta
+
+
+# --------------------------------------------------------------------------- export back
+def absorber_include_text(
+    model: ModalModel,
+    placements: Sequence[tuple[object, str]],
+    units: str | None = None,
+    *,
+    grid_start: int | None = None,
+    element_start: int | None = None,
+) -> str:
+    """NASTRAN bulk-data INCLUDE attaching absorbers to the imported model's own grids.
+
+    Parameters
+    ----------
+    model : the imported model (its ``meta`` gives the largest grid and element ids;
+        they are known only when the BDF was given to :func:`read_op2`).
+    placements : ``(absorber, dof)`` pairs: an :class:`~absorber_opt.design.absorber.Absorber`
+        (SI) and the label of the model dof it sits on, e.g. ``"g11.T2"`` (translations
+        only).
+    units : the deck's unit system (default: the one the model was imported from); the
+        values are converted back from SI to it.
+    grid_start, element_start : first new grid / element id (default: one above the
+        model's largest grid (and scalar point) id and element (and mass, rigid element)
+        id, so nothing clashes).
+
+    For absorber ``i`` (0-based) on grid ``G`` component ``c``: ``GRID g_i`` at ``G``'s
+    position with ``G``'s displacement system (CD) and permanent constraints (PS) on every
+    component but ``c``; ``CONM2 e_i`` its mass; ``CELAS2 e_i+1`` its spring and
+    ``CDAMP2 e_i+2`` its damper between ``(g_i, c)`` and ``(G, c)``. The cards are
+    self-contained (no property ids). Viscous CDAMP2 dampers act in frequency response
+    (SOL 108/111), not in SOL 103.
+    """
+    from absorber_opt.io.export import _card  # the project's one card formatter
+
+    system = unit_system(units or model.units, "NASTRAN export: units")
+    if not placements:
+        raise InputError("NASTRAN export: no absorber to export")
+    if element_start is None and "max_element_id" not in model.meta:
+        raise InputError(
+            f"NASTRAN export: {model.source}: the model's element ids are unknown (no BDF "
+            "was read with the OP2): give the BDF ([modes] bdf = ...) so new ids do not clash"
+        )
+    g0 = grid_start if grid_start is not None else model.meta.get("max_grid_id", 0) + 1
+    e0 = element_start if element_start is not None else model.meta["max_element_id"] + 1
+    node_index = {int(g): i for i, g in enumerate(model.node_ids)}
+    cds = model.meta.get("grid_cd", {})
+    lines = [
+        "$ Absorbers written by absorber_opt on the imported model's own grids.",
+        f"$ Model: {Path(model.source).name}; units {system.name} ({system.description}).",
+        f"$ New grids from {g0}, new elements from {e0}: above the model's largest ids.",
+    ]
+    for i, (absorber, dof) in enumerate(placements):
+        try:
+            model.index(dof)
+            grid, comp = parse_dof_label(dof)
+        except (KeyError, ValueError) as exc:
+            raise InputError(f"NASTRAN export: absorber {i + 1}: {exc.args[0]}") from None
+        if comp > 3:
+            raise InputError(f"NASTRAN export: absorber {i + 1}: {dof}: must be a translation")
+        xyz = model.node_coordinates_m[node_index[grid]] / system.length_m
+        xyz = [0.0 if not math.isfinite(v) else float(v) for v in xyz]
+        g, e = g0 + i, e0 + 3 * i
+        m = absorber.mass / system.mass_kg
+        k = absorber.stiffness / system.stiffness_N_per_m
+        c = absorber.damping / system.damping_Ns_per_m
+        ps = "".join(ch for ch in "123456" if ch != str(comp))
+        lines += [
+            f"$ absorber {i + 1} on grid {grid} component {comp}: "
+            f"m {absorber.mass:.6g} kg, k {absorber.stiffness:.6g} N/m, "
+            f"c {absorber.damping:.6g} N s/m, tuned {absorber.tuning_hz:.6g} Hz",
+            _card("GRID", [g, None, *xyz, int(cds.get(grid, 0)) or None, ps]),
+            _card("CONM2", [e, g, None, m]),
+            _card("CELAS2", [e + 1, k, g, comp, grid, comp]),
+            _card("CDAMP2", [e + 2, c, g, comp, grid, comp]),
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def write_absorber_include(path: str | os.PathLike, *args, **kw) -> Path:
+    """Write :func:`absorber_include_text` atomically; returns the path."""
+    from absorber_opt.io.files import write_text_atomic
+
+    return write_text_atomic(path, absorber_include_text(*args, **kw))

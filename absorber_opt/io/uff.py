@@ -1,0 +1,298 @@
+"""Universal File Format (UFF) in and out through pyuff: mode shapes and FRFs.
+
+:func:`read_uff` reads normal modes (dataset 55, or 2414 normal-mode results) with node
+coordinates (2411 or 15) and units (164) into a
+:class:`~absorber_opt.modal_model.ModalModel` in SI. :func:`write_uff_modes` writes a
+model back (164, 2411, 55); :func:`write_uff_frf` writes FRFs as dataset 58 for the test
+lab.
+
+Precision is the format's: dataset 55 and 2414 store values as E13.5 (six significant
+digits); dataset 58 stores ASCII ordinates as E20.11 (twelve digits) and its abscissa
+start and step as E13.5, binary 58 stores doubles.
+
+pyuff is an optional extra: ``python3 -m pip install "absorber_opt[uff]"``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from absorber_opt.errors import InputError
+from absorber_opt.io.units import UFF_CODES, UnitSystem, from_factors, unit_system
+from absorber_opt.modal_model import ModalModel, dof_label, parse_dof_label
+
+EXTRA = "python3 -m pip install 'absorber_opt[uff]'"
+RIGID_BODY_BELOW_HZ = 0.1
+_NORMAL_MODE = 2  # UFF analysis type
+
+
+def _pyuff():
+    try:
+        import pyuff
+    except ImportError:
+        raise InputError(f"UFF files need pyuff: {EXTRA}") from None
+    return pyuff
+
+
+def _read_sets(p: Path) -> list[dict]:
+    pyuff = _pyuff()
+    if not p.is_file():
+        raise InputError(f"{p}: file not found")
+    try:
+        with contextlib.redirect_stdout(open(os.devnull, "w")):  # noqa: SIM115
+            uff = pyuff.UFF(str(p))
+            if len(uff.get_set_types()) == 0:
+                raise InputError(f"{p}: not a UFF file (no dataset found)")
+            sets = uff.read_sets()
+    except InputError:
+        raise
+    except Exception as exc:  # pyuff raises bare Exceptions for malformed blocks
+        msg = str(exc).strip().splitlines()
+        raise InputError(f"{p}: not a readable UFF file: {msg[0] if msg else type(exc).__name__}") from None
+    return [sets] if isinstance(sets, dict) else list(sets)
+
+
+def _units(p: Path, sets: list[dict], units: str | None) -> UnitSystem:
+    header = [s for s in sets if s["type"] == 164]
+    if header:
+        h = header[0]
+        if not (h.get("length", 0) > 0 and h.get("force", 0) > 0):
+            raise InputError(f"{p}: dataset 164: unit factors must be > 0, got {h}")
+        system = from_factors(float(h["length"]), float(h["force"]))
+        if units is not None:
+            stated = unit_system(units, f"{p}: units")
+            if abs(stated.length_m / system.length_m - 1) > 1e-6 or (
+                abs(stated.force_N / system.force_N - 1) > 1e-6
+            ):
+                raise InputError(
+                    f"{p}: units: {units!r} disagrees with the file's dataset 164 ({system.name})"
+                )
+        return system
+    if units is None:
+        raise InputError(f"{p}: no unit system: the file has no dataset 164; state units")
+    return unit_system(units, f"{p}: units")
+
+
+def _mode_records(p: Path, sets: list[dict]) -> list[dict]:
+    """One ``{"nodes", "values" (n_nodes, 3|6), "freq", "modal_m", "zeta"}`` per mode."""
+    out = []
+    for s in sets:
+        if s["type"] == 55 and s.get("analysis_type") == _NORMAL_MODE:
+            if s.get("data_type") == 5:
+                raise InputError(f"{p}: dataset 55 mode {s.get('mode_n')}: complex shapes "
+                                 "are not normal modes")  # fmt: skip
+            n = 6 if s.get("n_data_per_node") == 6 else 3
+            vals = np.column_stack([np.asarray(s[f"r{i}"], float) for i in range(1, n + 1)])
+            out.append({"nodes": np.asarray(s["node_nums"], int), "values": vals,
+                        "freq": float(s["freq"]), "modal_m": float(s.get("modal_m", 0.0)),
+                        "zeta": float(s.get("modal_damp_vis", 0.0)), "set": 55})  # fmt: skip
+        elif (s["type"] == 2414 and s.get("analysis_type") == _NORMAL_MODE
+              and s.get("dataset_location") == 1
+              and s.get("data_characteristic") in (2, 3)):  # fmt: skip
+            vals = np.vstack([np.asarray(v, float) for v in s["data_at_node"]])
+            out.append({"nodes": np.asarray(s["node_nums"], int), "values": vals,
+                        "freq": float(s.get("record12_field2", 0.0)),
+                        "modal_m": float(s.get("record12_field4", 0.0)),
+                        "zeta": float(s.get("record12_field5", 0.0)), "set": 2414})  # fmt: skip
+    if not out:
+        found = sorted({int(s["type"]) for s in sets})
+        raise InputError(
+            f"{p}: no normal-mode shapes (dataset 55 or 2414 of analysis type 2); "
+            f"the file has datasets {found}"
+        )
+    return out
+
+
+def _nodes(sets: list[dict]) -> dict[int, np.ndarray]:
+    xyz = {}
+    for s in sets:
+        if s["type"] in (15, 2411):
+            for n, x, y, z in zip(s["node_nums"], s["x"], s["y"], s["z"], strict=True):
+                xyz[int(n)] = np.array([x, y, z], float)
+    return xyz
+
+
+def read_uff(
+    path: str | os.PathLike,
+    units: str | None = None,
+    *,
+    mass_normalised: bool = False,
+    rigid_body_below_hz: float = RIGID_BODY_BELOW_HZ,
+) -> ModalModel:
+    """Normal modes of a UFF file, mass-normalised and in SI.
+
+    Parameters
+    ----------
+    path : a UFF file with datasets 55 (or 2414, analysis type 2 "normal mode", data at
+        nodes), and optionally 164 (units) and 2411 or 15 (node coordinates).
+    units : the unit system, if the file has no dataset 164 (if it has, a stated one must
+        agree with it).
+    mass_normalised : the shapes are mass-normalised already; needed when the file's
+        modal masses are 0 (not given).
+    rigid_body_below_hz : modes below this frequency are flagged rigid-body.
+
+    Mass normalisation: a shape of modal mass ``m_r > 0`` is divided by ``sqrt(m_r)``.
+    Dataset 55 with three values per node gives components T1-T3; with six, T1-R3.
+    """
+    p = Path(path)
+    sets = _read_sets(p)
+    records = _mode_records(p, sets)
+    system = _units(p, sets, units)
+    nodes = records[0]["nodes"]
+    width = records[0]["values"].shape[1]
+    for i, r in enumerate(records):
+        if not np.array_equal(r["nodes"], nodes) or r["values"].shape != (len(nodes), width):
+            raise InputError(f"{p}: mode {i + 1} is given at other nodes than mode 1")
+    records.sort(key=lambda r: r["freq"])
+    freqs = np.array([r["freq"] for r in records])
+    gm = np.array([r["modal_m"] for r in records])
+    if np.any(gm < 0) or not np.all(np.isfinite(gm)):
+        raise InputError(f"{p}: modal masses must be >= 0, got {gm.tolist()}")
+    if np.any(gm == 0):
+        if not mass_normalised:
+            raise InputError(
+                f"{p}: modal mass 0 (not given) in dataset {records[0]['set']}: cannot "
+                "mass-normalise; state mass_normalised = true if the shapes are"
+            )
+        gm = np.where(gm == 0, 1.0, gm)
+        how = "shapes stated mass-normalised (the file gives no modal mass)"
+    else:
+        how = f"mass-normalised by the modal masses of dataset {records[0]['set']} (phi / sqrt(m_r))"
+    rigid = freqs < rigid_body_below_hz
+    if rigid.all():
+        raise InputError(f"{p}: no flexible mode: all {len(freqs)} modes are below "
+                         f"{rigid_body_below_hz:g} Hz (rigid-body)")  # fmt: skip
+    vals = np.stack([r["values"] for r in records])  # (modes, nodes, width)
+    shapes = vals / np.sqrt(gm)[:, None, None] / math.sqrt(system.mass_kg)
+    if width == 6:
+        shapes[..., 3:] /= system.length_m
+    xyz_all = _nodes(sets)
+    xyz = np.array([xyz_all.get(int(n), np.full(3, np.nan)) for n in nodes]) * system.length_m
+    return ModalModel(
+        frequencies_hz=freqs,
+        damping_ratios=np.array([r["zeta"] for r in records]),
+        shapes=shapes.reshape(len(freqs), -1).T.copy(),
+        dofs=tuple(dof_label(n, c) for n in nodes for c in range(1, width + 1)),
+        node_ids=nodes.copy(),
+        node_coordinates_m=xyz,
+        rigid_body=rigid,
+        generalised_masses=np.array([r["modal_m"] for r in records]),
+        source=str(p),
+        units=system.name,
+        normalisation=how,
+        meta={"format": "uff", "max_grid_id": int(nodes.max())},
+    )
+
+
+# --------------------------------------------------------------------------- writing
+def _write_atomic(path: str | os.PathLike, dsets: list[dict]) -> Path:
+    """pyuff writes to a file name: write a temporary one beside ``path``, then rename."""
+    pyuff = _pyuff()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        with contextlib.redirect_stdout(open(os.devnull, "w")):  # noqa: SIM115
+            pyuff.UFF(tmp).write_sets(dsets, mode="overwrite")
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return p
+
+
+def _units_set(system: UnitSystem) -> dict:
+    pyuff = _pyuff()
+    code = UFF_CODES.get(system.name, 9)  # 9: user defined (the factors say it all)
+    return pyuff.prepare_164(units_code=code, units_description=system.name[:20], temp_mode=2,
+                             length=1.0 / system.length_m, force=1.0 / system.force_N,
+                             temp=1.0, temp_offset=273.15)  # fmt: skip
+
+
+def write_uff_modes(path: str | os.PathLike, model: ModalModel, units: str = "SI") -> Path:
+    """Write a model's modes as UFF datasets 164, 2411 and 55 (mass-normalised, modal
+    mass 1), in ``units``. A component a node lacks in the model is written as 0.
+    Returns the path (written completely or not at all)."""
+    pyuff = _pyuff()
+    system = unit_system(units, "UFF export: units")
+    grids = np.array(sorted({parse_dof_label(d)[0] for d in model.dofs}), int)
+    row = {g: i for i, g in enumerate(grids)}
+    full = np.zeros((len(grids), 6, model.n_modes))
+    for k, d in enumerate(model.dofs):
+        g, c = parse_dof_label(d)
+        full[row[g], c - 1] = model.shapes[k]
+    full *= math.sqrt(system.mass_kg)
+    full[:, 3:] *= system.length_m
+    dsets = [_units_set(system)]
+    known = {int(g): i for i, g in enumerate(model.node_ids)}
+    xyz = np.array([model.node_coordinates_m[known[g]] if g in known else np.full(3, np.nan)
+                    for g in grids]) / system.length_m  # fmt: skip
+    if np.all(np.isfinite(xyz)):
+        one = np.ones(len(grids), int)
+        dsets.append(pyuff.prepare_2411(node_nums=grids, def_cs=one, disp_cs=one, color=one,
+                                        x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2]))  # fmt: skip
+    for r in range(model.n_modes):
+        dsets.append(pyuff.prepare_55(
+            id1=f"mode {r + 1} of {Path(model.source).name or 'model'}", model_type=1,
+            analysis_type=_NORMAL_MODE, data_ch=3, spec_data_type=8, data_type=2,
+            n_data_per_node=6, load_case=1, mode_n=r + 1,
+            freq=float(model.frequencies_hz[r]), modal_m=1.0,
+            modal_damp_vis=float(model.damping_ratios[r]), modal_damp_his=0.0,
+            node_nums=grids, **{f"r{c + 1}": full[:, c, r] for c in range(6)},
+        ))  # fmt: skip
+    return _write_atomic(path, dsets)
+
+
+def write_uff_frf(
+    path: str | os.PathLike,
+    frequencies_hz: Sequence[float],
+    records: Sequence[dict],
+    units: str = "SI",
+    *,
+    binary: bool = False,
+) -> Path:
+    """Write receptance FRFs as UFF dataset 58 (one per record), in ``units``.
+
+    Parameters
+    ----------
+    frequencies_hz : the frequency lines, Hz (written evenly spaced when they are).
+    records : ``{"response": "g11.T2", "reference": "g11.T2", "data": H (m/N, complex),
+        "name": "bare"}`` dicts; translations only.
+    units : the file's unit system (a dataset 164 is written first).
+    binary : binary 58 (doubles throughout) instead of ASCII.
+    """
+    pyuff = _pyuff()
+    system = unit_system(units, "UFF export: units")
+    f = np.asarray(frequencies_hz, float)
+    if f.ndim != 1 or len(f) < 2:
+        raise InputError("UFF export: frequencies_hz: need at least two frequencies")
+    step = np.diff(f)
+    even = bool(np.allclose(step, step[0], rtol=1e-12, atol=0.0))
+    dsets = [_units_set(system)]
+    for i, rec in enumerate(records):
+        (rn, rd), (fn, fd) = (parse_dof_label(rec[k]) for k in ("response", "reference"))
+        if rd > 3 or fd > 3:
+            raise InputError(f"UFF export: record {i + 1}: translations only (components 1-3)")
+        h = np.asarray(rec["data"], complex) * system.force_N / system.length_m
+        if h.shape != f.shape:
+            raise InputError(f"UFF export: record {i + 1}: data must have {len(f)} values")
+        dsets.append(pyuff.prepare_58(
+            binary=int(binary), id1=str(rec.get("name", f"FRF {i + 1}"))[:80],
+            id2=f"receptance {rec['response']}/{rec['reference']}", func_type=4,
+            rsp_node=rn, rsp_dir=rd, ref_node=fn, ref_dir=fd, ord_data_type=6,
+            num_pts=len(f), abscissa_spacing=int(even), abscissa_min=float(f[0]),
+            abscissa_inc=float(step[0]) if even else 0.0, abscissa_spec_data_type=18,
+            abscissa_axis_units_lab="Hz", ordinate_spec_data_type=8,
+            ordinate_axis_units_lab=f"{system.name} length", orddenom_spec_data_type=13,
+            orddenom_axis_units_lab=f"{system.name} force", data=h, x=f,
+        ))  # fmt: skip
+    return _write_atomic(path, dsets)

@@ -1,0 +1,221 @@
+"""A structure given by its normal modes, in SI: :class:`ModalModel`.
+
+Imported models (NASTRAN OP2, UFF) and the toolkit's own models meet here. Shapes are
+mass-normalised (``phi^T M phi = 1``) on named degrees of freedom.
+
+Degree-of-freedom labels follow NASTRAN's grid/component convention: ``"g12.T2"`` is
+component 2 of grid (node) 12. Components 1, 2, 3 are the translations T1, T2, T3 along
+the grid's displacement axes (x, y, z of its output coordinate system); 4, 5, 6 are the
+rotations R1, R2, R3 about them. Translational shape entries are in kg^-1/2, rotational
+ones in kg^-1/2 m^-1, so that ``phi_o phi_i / omega^2`` is a receptance in m/N (rad/(N m)
+for rotations).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+COMPONENT_NAMES = ("T1", "T2", "T3", "R1", "R2", "R3")
+_LABEL = re.compile(r"^g(\d+)\.([TR])([123])$")
+
+
+def dof_label(grid: int, component: int) -> str:
+    """``"g{grid}.T{c}"`` for components 1-3, ``"g{grid}.R{c-3}"`` for 4-6."""
+    if not 1 <= int(component) <= 6:
+        raise ValueError(f"component must be 1..6, got {component}")
+    return f"g{int(grid)}.{COMPONENT_NAMES[int(component) - 1]}"
+
+
+def parse_dof_label(label: str) -> tuple[int, int]:
+    """``"g12.T2"`` -> ``(12, 2)``; ``"g12.R1"`` -> ``(12, 4)``."""
+    m = _LABEL.match(label)
+    if not m:
+        raise ValueError(f"not a grid dof label like 'g12.T2': {label!r}")
+    grid, kind, c = m.groups()
+    return int(grid), int(c) + (3 if kind == "R" else 0)
+
+
+@dataclass(frozen=True, eq=False)
+class ModalModel:
+    """Normal modes of a structure, SI units.
+
+    Parameters
+    ----------
+    frequencies_hz : (n_modes,) undamped natural frequencies, Hz (ascending).
+    damping_ratios : (n_modes,) modal viscous damping ratios, -.
+    shapes : (n_dofs, n_modes) mass-normalised mode shapes, kg^-1/2 (kg^-1/2 m^-1 on
+        rotations).
+    dofs : (n_dofs,) labels such as ``"g12.T2"`` (module docstring).
+    node_ids : (n_nodes,) grid/node numbers with coordinates.
+    node_coordinates_m : (n_nodes, 3) positions in the basic (global) system, m; NaN
+        where the file gave none.
+    rigid_body : (n_modes,) True for a rigid-body mode (frequency near 0 Hz).
+    generalised_masses : (n_modes,) the generalised masses as read from the file, in the
+        file's units, before normalisation (1 for shapes that were mass-normalised).
+    source : the file the modes came from.
+    units : name of the unit system converted from (``"SI"`` if none).
+    normalisation : how the shapes were mass-normalised, in words.
+    meta : free-form facts from the file (e.g. NASTRAN's largest grid and element ids,
+        the grids' displacement coordinate systems), used by the exporters.
+    """
+
+    frequencies_hz: np.ndarray
+    damping_ratios: np.ndarray
+    shapes: np.ndarray
+    dofs: tuple[str, ...]
+    node_ids: np.ndarray
+    node_coordinates_m: np.ndarray
+    rigid_body: np.ndarray
+    generalised_masses: np.ndarray
+    source: str = ""
+    units: str = "SI"
+    normalisation: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n_dof, n_modes = np.shape(self.shapes)
+        for name in ("frequencies_hz", "damping_ratios", "rigid_body", "generalised_masses"):
+            if np.shape(getattr(self, name)) != (n_modes,):
+                raise ValueError(f"ModalModel.{name}: expected {n_modes} entries")
+        if len(self.dofs) != n_dof:
+            raise ValueError(f"ModalModel.dofs: expected {n_dof} labels, got {len(self.dofs)}")
+
+    @property
+    def n_modes(self) -> int:
+        return int(np.shape(self.shapes)[1])
+
+    def flexible(self) -> ModalModel:
+        """The same model without its rigid-body modes."""
+        keep = ~np.asarray(self.rigid_body, bool)
+        return replace(
+            self,
+            frequencies_hz=self.frequencies_hz[keep],
+            damping_ratios=self.damping_ratios[keep],
+            shapes=self.shapes[:, keep],
+            rigid_body=self.rigid_body[keep],
+            generalised_masses=self.generalised_masses[keep],
+        )
+
+    def with_damping(self, damping_ratios) -> ModalModel:
+        """The same modes with other modal damping ratios (one per mode)."""
+        z = np.broadcast_to(np.asarray(damping_ratios, float), (self.n_modes,)).copy()
+        return replace(self, damping_ratios=z)
+
+    def index(self, dof: str | int | tuple[int, int]) -> int:
+        """Row of ``dof``: a label (``"g12.T2"``), ``(grid, component)`` or a row index."""
+        if isinstance(dof, tuple):
+            dof = dof_label(*dof)
+        if isinstance(dof, int | np.integer) and not isinstance(dof, bool):
+            if not -len(self.dofs) <= dof < len(self.dofs):
+                raise IndexError(f"dof index {dof} out of range for {len(self.dofs)} dofs")
+            return int(dof) % len(self.dofs)
+        try:
+            return self.dofs.index(dof)
+        except ValueError:
+            raise KeyError(
+                f"dof {dof!r} is not in the model ({len(self.dofs)} dofs: "
+                f"{', '.join(self.dofs[:6])}{', ...' if len(self.dofs) > 6 else ''})"
+            ) from None
+
+    def shape_at(self, dof: str | int | tuple[int, int]) -> np.ndarray:
+        """``(n_modes,)`` shape entries at one dof."""
+        return self.shapes[self.index(dof)]
+
+    def frf(self, freq_hz, out_dof, in_dof) -> np.ndarray:
+        """Receptance ``H_out,in`` (m/N) by modal superposition of the model's modes.
+
+        ``H(w) = sum_r phi_o,r phi_i,r / (w_r^2 - w^2 + 2 i zeta_r w_r w)``: plain numpy,
+        no residual flexibility of truncated modes. Complex, shaped like ``freq_hz``.
+        """
+        w = TWO_PI * np.asarray(freq_hz, float)
+        wr = TWO_PI * np.asarray(self.frequencies_hz, float)
+        num = self.shape_at(out_dof) * self.shape_at(in_dof)
+        den = wr**2 - w[..., None] ** 2 + 2j * self.damping_ratios * wr * w[..., None]
+        return (num / den).sum(axis=-1)
+
+
+def modal_host(model: ModalModel, dof, mode: int | None = None) -> tuple[float, float, float]:
+    """The 1-DOF host (mass kg, stiffness N/m, damping N s/m) of ``model`` at ``dof``.
+
+    The modal reduction of :func:`absorber_opt.design.reduction.reduce_to_host`
+    (``m = 1 / phi_p^2``, ``k = omega^2 m``, ``c = 2 zeta omega m``) applied to the lowest
+    flexible mode that moves ``dof`` (or to flexible mode number ``mode``, 1-based). Modes
+    of the same frequency (to 1e-6, e.g. the two bending planes of a round beam) are one
+    resonance at the point: their ``phi_p^2`` add, whichever basis the file gave them in.
+
+    Raises
+    ------
+    KeyError : ``dof`` is not in the model.
+    ValueError : no flexible mode moves ``dof``, or ``mode`` is out of range.
+    """
+    flex = model.flexible()
+    p = flex.index(dof)
+    phi_p = flex.shapes[p]
+    f = flex.frequencies_hz
+    scale = np.max(np.abs(flex.shapes)) if flex.shapes.size else 0.0
+    moves = np.abs(phi_p) > 1e-9 * scale
+    if mode is None:
+        if not moves.any():
+            raise ValueError(f"no flexible mode moves {flex.dofs[p]}")
+        r = int(np.argmax(moves))
+    else:
+        if not 1 <= mode <= flex.n_modes:
+            raise ValueError(f"mode must be 1..{flex.n_modes} (flexible modes), got {mode}")
+        r = mode - 1
+        if not moves[r]:
+            raise ValueError(f"flexible mode {mode} ({f[r]:.6g} Hz) does not move {flex.dofs[p]}")
+    group = np.abs(f - f[r]) <= 1e-6 * f[r]
+    m = 1.0 / float(np.sum(phi_p[group] ** 2))
+    w = TWO_PI * float(f[r])
+    zeta = float(np.mean(flex.damping_ratios[group]))
+    return m, w * w * m, 2.0 * zeta * w * m
+
+
+def from_mck(mck, count: int | None = None, node_dofs: dict | None = None) -> ModalModel:
+    """The :class:`ModalModel` of one of the toolkit's own models (an ``MCK``).
+
+    Frequencies and mass-normalised shapes from :func:`absorber_opt.structures.modal.modes`,
+    damping ratios ``phi^T C phi / (2 omega)`` (exact for Rayleigh damping).
+    ``node_dofs`` maps each MCK dof label to ``(grid, component)``; without it, labels of
+    the form ``"n7.uy"`` (frame models: ux uy uz rx ry rz) become grid 7, components 1-6.
+    """
+    from absorber_opt.structures.modal import modes
+
+    freqs, V = modes(mck, count)
+    omega = TWO_PI * freqs
+    C = np.asarray(mck.C, float)
+    zeta = np.einsum("ij,ik,kj->j", V, C, V) / (2.0 * omega)
+    names = {"ux": 1, "uy": 2, "uz": 3, "rx": 4, "ry": 5, "rz": 6}
+    labels = []
+    for d in mck.dofs:
+        if node_dofs is not None:
+            labels.append(dof_label(*node_dofs[d]))
+            continue
+        m = re.match(r"^n(\d+)\.(ux|uy|uz|rx|ry|rz)$", d)
+        if not m:
+            raise ValueError(f"cannot name dof {d!r} as grid/component; give node_dofs")
+        labels.append(dof_label(int(m.group(1)), names[m.group(2)]))
+    grids = sorted({parse_dof_label(x)[0] for x in labels})
+    xyz = np.full((len(grids), 3), np.nan)
+    coords = mck.meta.get("node_coordinates_m")
+    if coords is not None and len(coords) == len(grids):
+        xyz = np.asarray(coords, float)
+    n = len(freqs)
+    return ModalModel(
+        frequencies_hz=np.asarray(freqs, float),
+        damping_ratios=zeta,
+        shapes=V,
+        dofs=tuple(labels),
+        node_ids=np.asarray(grids, int),
+        node_coordinates_m=xyz,
+        rigid_body=np.zeros(n, bool),
+        generalised_masses=np.ones(n),
+        source=str(mck.meta.get("name", "")),
+        units="SI",
+        normalisation="mass-normalised by the eigensolver (phi^T M phi = 1)",
+    )

@@ -141,8 +141,13 @@ def modes_report(model: ModalModel, name: str = "") -> dict:
                 "rigid_body": bool(r),
             }
             for i, (f, z, g, r) in enumerate(
-                zip(model.frequencies_hz, model.damping_ratios, model.generalised_masses,
-                    model.rigid_body, strict=True)  # fmt: skip
+                zip(
+                    model.frequencies_hz,
+                    model.damping_ratios,
+                    model.generalised_masses,
+                    model.rigid_body,
+                    strict=True,
+                )  # fmt: skip
             )
         ],
     }

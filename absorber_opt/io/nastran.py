@@ -93,7 +93,8 @@ def _eigenvectors(op2, p: Path, subcase: int | None):
     if subcase is None:
         subcase = sorted(op2.eigenvectors)[0]
     if subcase not in op2.eigenvectors:
-        raise InputError(f"{p}: subcase {subcase} has no eigenvectors; has {sorted(op2.eigenvectors)}")
+        have = sorted(op2.eigenvectors)
+        raise InputError(f"{p}: subcase {subcase} has no eigenvectors; subcases with: {have}")
     return subcase, op2.eigenvectors[subcase]
 
 
@@ -160,10 +161,10 @@ def read_op2(
     table = _eigenvalue_table(op2, vec)
     if table is not None and len(table.generalized_mass) == len(lam):
         gm = np.asarray(table.generalized_mass, float)
-        how = "generalised masses of the OP2 eigenvalue table"
+        how = "mass-normalised by the generalised masses of the OP2 eigenvalue table"
     elif deck is not None and _norm_of(deck) == "MASS":
         gm = np.ones(len(lam))
-        how = f"EIGRL NORM=MASS in {Path(bdf).name}: shapes already mass-normalised"
+        how = f"already mass-normalised (EIGRL NORM=MASS of {Path(bdf).name})"
     else:
         raise InputError(
             f"{p}: no generalised masses (no eigenvalue table) and no BDF with EIGRL "
@@ -196,7 +197,7 @@ def read_op2(
         generalised_masses=gm,
         source=str(p),
         units=system.name,
-        normalisation=f"mass-normalised by the {how} (phi / sqrt(m_r))",
+        normalisation=how,
         meta=meta,
     )
 
@@ -227,7 +228,9 @@ def _geometry(op2, deck, nids: np.ndarray, u: UnitSystem) -> tuple[np.ndarray, d
         bgpdt = getattr(op2.op2_results, "bgpdt", None)
         eqexin = getattr(op2.op2_results, "eqexin", None)
         if bgpdt is not None and eqexin is not None and len(eqexin.nid) == len(bgpdt.xyz):
-            pos = dict(zip(np.asarray(eqexin.nid, int).tolist(), np.asarray(bgpdt.xyz, float)))
+            pos = dict(
+                zip(np.asarray(eqexin.nid, int).tolist(), np.asarray(bgpdt.xyz, float), strict=True)
+            )
             for i, g in enumerate(nids):
                 if int(g) in pos:
                     xyz[i] = pos[int(g)]

@@ -54,8 +54,8 @@ def _read_sets(p: Path) -> list[dict]:
     except InputError:
         raise
     except Exception as exc:  # pyuff raises bare Exceptions for malformed blocks
-        msg = str(exc).strip().splitlines()
-        raise InputError(f"{p}: not a readable UFF file: {msg[0] if msg else type(exc).__name__}") from None
+        msg = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise InputError(f"{p}: not a readable UFF file: {msg}") from None
     return [sets] if isinstance(sets, dict) else list(sets)
 
 
@@ -164,7 +164,7 @@ def read_uff(
         gm = np.where(gm == 0, 1.0, gm)
         how = "shapes stated mass-normalised (the file gives no modal mass)"
     else:
-        how = f"mass-normalised by the modal masses of dataset {records[0]['set']} (phi / sqrt(m_r))"
+        how = f"mass-normalised by the modal masses of dataset {records[0]['set']}"
     rigid = freqs < rigid_body_below_hz
     if rigid.all():
         raise InputError(f"{p}: no flexible mode: all {len(freqs)} modes are below "

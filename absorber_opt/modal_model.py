@@ -219,3 +219,36 @@ def from_mck(mck, count: int | None = None, node_dofs: dict | None = None) -> Mo
         units="SI",
         normalisation="mass-normalised by the eigensolver (phi^T M phi = 1)",
     )
+
+
+def absorber_dynamic_stiffness(freq_hz, mass_kg: float, stiffness: float, damping: float):
+    """Force a base-excited absorber puts on its attachment per unit displacement, N/m:
+    ``D(w) = w^2 m s / (s - w^2 m)`` with ``s = k + i w c``."""
+    w = TWO_PI * np.asarray(freq_hz, float)
+    s = stiffness + 1j * w * damping
+    return w**2 * mass_kg * s / (s - w**2 * mass_kg)
+
+
+def attached_frf(model: ModalModel, freq_hz, out_dof, in_dof, placements) -> np.ndarray:
+    """Receptance ``H_out,in`` (m/N) of ``model`` with absorbers attached.
+
+    ``placements`` are ``(absorber, dof)`` pairs (an object with ``mass``, ``stiffness``,
+    ``damping`` in SI). The absorbers are eliminated through their dynamic stiffness at
+    the attachment dofs P: ``H' = H_oi + H_oP D (I - H_PP D)^-1 H_Pi``, a solve of the
+    size of P per frequency, with every ``H`` from :meth:`ModalModel.frf`.
+    """
+    f = np.atleast_1d(np.asarray(freq_hz, float))
+    points = list(dict.fromkeys(model.dofs[model.index(d)] for _, d in placements))
+    n = len(points)
+    D = np.zeros((len(f), n, n), complex)
+    for a, d in placements:
+        j = points.index(model.dofs[model.index(d)])
+        D[:, j, j] += absorber_dynamic_stiffness(f, a.mass, a.stiffness, a.damping)
+    H_pp = np.empty((len(f), n, n), complex)
+    for i, p in enumerate(points):
+        for j, q in enumerate(points):
+            H_pp[:, i, j] = model.frf(f, p, q)
+    H_op = np.stack([model.frf(f, out_dof, p) for p in points], axis=-1)[:, None, :]
+    H_pi = np.stack([model.frf(f, p, in_dof) for p in points], axis=-1)[:, :, None]
+    x_p = np.linalg.solve(np.eye(n) - H_pp @ D, H_pi)
+    return model.frf(f, out_dof, in_dof) + (H_op @ D @ x_p)[:, 0, 0]

@@ -33,6 +33,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="unit system of a .op2/.uff given directly (e.g. mm-t-s, in-lbf-s; an OP2 "
         "defaults to SI, a UFF to its dataset 164)",
     )
+    p.add_argument(
+        "--bdf",
+        default=None,
+        metavar="DECK",
+        help="the NASTRAN deck of a .op2 given directly (geometry; EIGRL NORM when the OP2 "
+        "has no eigenvalue table)",
+    )
+    p.add_argument(
+        "--mass-normalised",
+        action="store_true",
+        help="a .uff given directly holds mass-normalised shapes (its modal masses are 0)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
         "--segments",
@@ -57,10 +69,13 @@ def _run(args: argparse.Namespace) -> int:
     from absorber_opt.modal_model import ModalModel
 
     if Path(args.model).suffix.lower() in MODAL_SUFFIXES:
-        structure = read_modes(args.model, args.units)
+        opts = {"mass_normalised": True} if args.mass_normalised else {}
+        structure = read_modes(args.model, args.units, bdf=args.bdf, **opts)
     else:
-        if args.units is not None:
-            raise InputError("--units: applies to a .op2 or .uff file given directly")
+        for flag, given in (("--units", args.units), ("--bdf", args.bdf),
+                            ("--mass-normalised", args.mass_normalised)):  # fmt: skip
+            if given:
+                raise InputError(f"{flag}: applies to a .op2 or .uff file given directly")
         structure = load_structure(args.model)
     if isinstance(structure, ModalModel):
         from absorber_opt.io.modes import modes_report as imported_report

@@ -14,7 +14,8 @@ A study file is the contract of ``absorber-opt design``::
     # reduction = "static"        # "static" | "modal"
     # method = "lumped"           # beam models: "lumped" | "fem"
     # segments = 10               # beam models: segments / elements
-    # dof = "w10"                 # default: the model's tip dof
+    # dof = "w10"                 # default: the model's tip dof ("g11.T2" on imported modes)
+    # mode = 1                    # imported modes (reduction "modal" only): flexible mode
     # static_stiffness = "model"  # static reduction: "model" (1/(K^-1)_pp), "beam_theory"
     #                             # (with root spring) or "clamped_beam_theory" (3 EI / L^3)
 
@@ -71,6 +72,7 @@ from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.result import Solution
 from absorber_opt.errors import InputError
 from absorber_opt.io.files import Table, load_toml, resolve
+from absorber_opt.modal_model import ModalModel
 
 SOLVERS = ("ipopt", "penalty")
 OBJECTIVES = ("drive", "hinf", "h2")
@@ -115,8 +117,10 @@ def _host(t: Table) -> tuple[Host, dict]:
         from absorber_opt.structures.beam import Beam
 
         path = t.path("model", "models")
-        reduction = t.string("reduction", "static", choices=list(REDUCTIONS))
         structure = load_structure(path)
+        if isinstance(structure, ModalModel):
+            return _imported_host(t, structure, path)
+        reduction = t.string("reduction", "static", choices=list(REDUCTIONS))
         is_beam = isinstance(structure, Beam)
         method = t.string("method", None, choices=["lumped", "fem"]) if is_beam else None
         segments = t.integer("segments", None, min=1) if is_beam else None
@@ -163,6 +167,30 @@ def _host(t: Table) -> tuple[Host, dict]:
         c = t.number("damping", 0.0, nonnegative=True)
     t.done()
     return Host(mass, k, c), {"reduction": None}
+
+
+# --- imported modes (NASTRAN/UFF, absorber_opt.io.modes): the modal reduction only
+def _imported_host(t: Table, model: ModalModel, path: Path) -> tuple[Host, dict]:
+    """``[host] model = <a [modes] model or .op2/.uff>``: the 1-DOF modal host at ``dof``
+    (default the model's ``attachment_dof``) from its lowest flexible mode there, or from
+    flexible mode number ``mode``; see :func:`absorber_opt.modal_model.modal_host`."""
+    from absorber_opt.modal_model import modal_host
+
+    t.string("reduction", "modal", choices=["modal"])  # no stiffness matrix: no static one
+    dof = t.string("dof", model.meta.get("attachment_dof"))
+    mode = t.integer("mode", None, min=1)
+    t.done()
+    if dof is None:
+        raise t.fail("dof", "missing: the model file gives no [modes] attachment_dof")
+    try:
+        m, k, c = modal_host(model, dof, mode)
+    except (KeyError, ValueError) as exc:
+        raise t.fail("mode" if mode is not None and isinstance(exc, ValueError) else "dof",
+                     str(exc.args[0])) from None  # fmt: skip
+    info = {"model": str(path), "reduction": "modal", "dof": dof, "imported": model.source}
+    if mode is not None:
+        info["mode"] = mode
+    return Host(m, k, c), info
 
 
 def _objective_kind_and_speed_range(root: Table) -> tuple[object, bool]:

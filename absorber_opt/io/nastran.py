@@ -14,7 +14,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import sys
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -45,16 +45,27 @@ def _pynastran():
     return BDF, OP2
 
 
+def _log():
+    """A pyNastran logger that keeps quiet: our errors are one line each."""
+    from cpylog import SimpleLogger
+
+    return SimpleLogger(level="critical")
+
+
 @contextlib.contextmanager
 def _quiet():
-    """pyNastran prints progress to stdout; keep stdout for our JSON."""
-    with contextlib.redirect_stdout(sys.stderr):
+    """pyNastran prints progress and table names; keep stdout for our JSON and stderr for
+    our one-line errors."""
+    with open(os.devnull, "w") as null, contextlib.redirect_stdout(null), \
+            contextlib.redirect_stderr(null):  # fmt: skip
         yield
 
 
 def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+    text = (str(exc).strip().splitlines() or [""])[0]
+    if isinstance(exc, struct.error | EOFError):
+        return f"truncated or corrupt ({text})"
+    return f"{type(exc).__name__}: {text}".rstrip(": ")
 
 
 def read_bdf_model(path: str | os.PathLike):
@@ -63,7 +74,7 @@ def read_bdf_model(path: str | os.PathLike):
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: file not found")
-    model = BDF(debug=None)
+    model = BDF(log=_log())
     try:
         with _quiet():
             model.read_bdf(str(p), xref=True)
@@ -76,7 +87,7 @@ def _read_op2_file(p: Path):
     _, OP2 = _pynastran()
     if not p.is_file():
         raise InputError(f"{p}: file not found")
-    op2 = OP2(debug=None, mode="msc")
+    op2 = OP2(log=_log())
     try:
         with _quiet():
             op2.read_op2(str(p), build_dataframe=False)

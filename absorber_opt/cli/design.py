@@ -94,6 +94,8 @@ def _run(args: argparse.Namespace) -> int:
             args.export, study.host, best.absorbers, meta, str(dof) if dof else "tip"
         )
         out["exported"] = [str(p) for p in paths]
+        if study.host_info.get("imported"):
+            out["exported"] += [str(p) for p in _export_imported(args.export, study, best)]
     if args.json:
         print_json(out)
     else:
@@ -107,3 +109,35 @@ def _run(args: argparse.Namespace) -> int:
             + (" (nothing exported)" if args.export is not None and out["best"] is None else "")
         )
     return 0
+
+
+def _export_imported(out_dir: Path, study, best) -> list[Path]:
+    """For a host from imported modes: the absorbers as a NASTRAN include on the model's
+    own grid and component (in the deck's units), and the bare and treated FRFs at the
+    attachment dof as UFF 58, in the model's units (each file complete or absent)."""
+    import numpy as np
+
+    from absorber_opt.modal_model import attached_frf
+    from absorber_opt.structures import load_structure
+
+    model = load_structure(study.host_info["model"])
+    dof = study.host_info["dof"]
+    placements = [(a, dof) for a in best.absorbers]
+    written = []
+    if model.meta.get("format") == "nastran-op2":
+        from absorber_opt.io.nastran import write_absorber_include
+
+        written.append(write_absorber_include(out_dir / "absorbers_nastran.bdf", model,
+                                              placements))  # fmt: skip
+    from absorber_opt.io.uff import write_uff_frf
+
+    f_top = 2.0 * max([study.host.natural_frequency_hz] + [a.tuning_hz for a in best.absorbers])
+    step = float(f"{f_top / 1000:.3g}")  # three digits: exact in UFF 58's E13.5 abscissa
+    f = step * np.arange(1, 1001)
+    records = [
+        {"response": dof, "reference": dof, "data": model.frf(f, dof, dof), "name": "bare"},
+        {"response": dof, "reference": dof, "name": "with absorbers",
+         "data": attached_frf(model, f, dof, dof, placements)},
+    ]  # fmt: skip
+    written.append(write_uff_frf(out_dir / "frf.uff", f, records, units=model.units))
+    return written

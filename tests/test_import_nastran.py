@@ -365,12 +365,11 @@ def test_include_drops_into_the_users_deck_in_its_units(shipped_design, tmp_path
     deck = read_bdf_model(dat)  # cross-referenced: every grid referenced exists
     original = read_bdf_model(BEAM / "beam_modes.dat")
     new_grids = set(deck.nodes) - set(original.nodes)
-    new_elements = (set(deck.elements) | set(deck.masses)) - (
-        set(original.elements) | set(original.masses)
-    )
+    old_elements = set(original.elements) | set(original.masses)
+    new_elements = (set(deck.elements) | set(deck.masses)) - old_elements
     assert len(new_grids) == 1 and min(new_grids) > max(original.nodes)
     assert len(new_elements) == 3
-    assert min(new_elements) > max(set(original.elements) | set(original.masses))
+    assert min(new_elements) > max(old_elements)
     (g,) = new_grids
     (conm2,) = [m for m in deck.masses.values() if m.nid == g]
     (spring,) = [e for e in deck.elements.values() if e.type == "CELAS2"]

@@ -215,15 +215,38 @@ def test_frf_round_trip_through_uff58(boom, tmp_path, binary, freqs):
 
 
 # --------------------------------------------------------------------------- designs
+# The tail boom's two-absorber drive study (1/rev and 2/rev at 1200 rpm), host left open.
+STUDY = """
+[host]
+{host}
+
+[excitation]
+rpm = 1200.0
+orders = [1, 2]
+
+[objective]
+kind = "drive"
+
+[[absorbers]]
+mass_ratio = [0.2, 0.25]
+damping_ratio = [0.005, 0.5]
+tuning_hz = 20.0
+
+[[absorbers]]
+mass_ratio = [0.2, 0.25]
+damping_ratio = [0.005, 0.5]
+tuning_hz = 40.0
+
+[solver]
+methods = ["ipopt"]
+"""
+
+
 def _design(tmp_path: Path, host: str, name: str) -> dict:
-    study = (REPO / "studies" / "tail_boom_absorbers.toml").read_text()
-    study = study.replace('model = "tail_boom"\nreduction = "thesis"', host)
-    study = study.replace('methods = ["ipopt", "penalty"]', 'methods = ["ipopt"]')
-    study = study.split("[thesis]")[0]
-    p = tmp_path / f"{name}.toml"
-    p.write_text(study)
     from absorber_opt.design.study import load_study, run
 
+    p = tmp_path / f"{name}.toml"
+    p.write_text(STUDY.format(host=host))
     out, solutions = run(load_study(p))
     assert solutions["ipopt"].success
     return out
@@ -342,10 +365,7 @@ def test_design_cli_on_uff_modes_exports_frfs(files, tmp_path):
     model_toml = tmp_path / "boom.toml"
     model_toml.write_text(f'[modes]\nfile = "{files["good"]}"\nattachment_dof = "{TIP}"\n')
     study = tmp_path / "study.toml"
-    text = (REPO / "studies" / "tail_boom_absorbers.toml").read_text().split("[thesis]")[0]
-    study.write_text(text.replace('model = "tail_boom"\nreduction = "thesis"',
-                                  f'model = "{model_toml}"')
-                     .replace('methods = ["ipopt", "penalty"]', 'methods = ["ipopt"]'))  # fmt: skip
+    study.write_text(STUDY.format(host=f'model = "{model_toml}"'))
     r = _cli("design", str(study), "--json", "--export", str(tmp_path / "out"))
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -93,8 +94,8 @@ def load_modal_model(root: Table) -> ModalModel:
             model.index(dof)
         except KeyError as exc:
             raise t.fail("attachment_dof", exc.args[0]) from None
-    model.meta["attachment_dof"] = dof
-    model.meta["model_file"] = str(Path(root.file).resolve())
+    meta = {**model.meta, "attachment_dof": dof, "model_file": str(Path(root.file).resolve())}
+    model = replace(model, meta=meta)
     if not include_rigid:
         model = model.flexible()
     if root.has("damping"):

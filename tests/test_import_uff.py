@@ -376,3 +376,21 @@ def test_design_cli_on_uff_modes_exports_frfs(files, tmp_path):
     for hz in (20.0, 40.0):  # the drive frequencies: the absorbers cut the response there
         i = int(np.argmin(np.abs(f - hz)))
         assert abs(treated["data"][i]) < 0.5 * abs(bare["data"][i])
+
+
+def test_model_file_damping_ratios_and_rayleigh(files, tmp_path):
+    from absorber_opt.structures import load_structure
+
+    base = f'[modes]\nfile = "{files["good"]}"\n'
+    p = tmp_path / "m.toml"
+    p.write_text(base + "[damping]\nrayleigh_alpha = 2.0\nrayleigh_beta = 1e-5\n")
+    m = load_structure(p)
+    w = 2 * np.pi * m.frequencies_hz
+    assert np.allclose(m.damping_ratios, 2.0 / (2 * w) + 1e-5 * w / 2, rtol=1e-14)
+    p.write_text(base + "[damping]\nratios = [0.03]\n")
+    assert np.all(load_structure(p).damping_ratios == 0.03)
+    p.write_text(base + "[damping]\nratios = [0.03, 0.02]\n")
+    with pytest.raises(InputError, match=r"m\.toml: damping\.ratios: give one ratio or one per"):
+        load_structure(p)
+    p.write_text(base)  # no [damping]: the file's own modal damping (UFF 55)
+    assert load_structure(p).damping_ratios[0] == pytest.approx(0.0271, rel=E13_5)

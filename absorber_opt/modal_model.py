@@ -139,7 +139,7 @@ class ModalModel:
         return (num / den).sum(axis=-1)
 
 
-def modal_host(model: ModalModel, dof, mode: int | None = None) -> tuple[float, float, float]:
+def one_mode_host(model: ModalModel, dof, mode: int | None = None) -> tuple[float, float, float]:
     """The 1-DOF host (mass kg, stiffness N/m, damping N s/m) of ``model`` at ``dof``.
 
     The modal reduction of :func:`absorber_opt.design.reduction.reduce_to_host`

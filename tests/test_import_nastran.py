@@ -189,12 +189,12 @@ def test_si_conversion_of_translations_rotations_and_coordinates():
 def test_tip_modal_mass_equals_the_f06_pair_in_its_own_basis():
     # The 1-DOF host at the tip's T2 sums the first bending pair: 1 / sum(phi_T2^2 / m_r)
     # is basis-independent, so NASTRAN's printed pair (another basis) gives the same.
-    from absorber_opt.modal_model import modal_host
+    from absorber_opt.modal_model import one_mode_host
 
     table = f06_eigenvalue_table(BEAM / "beam_modes.f06")
     s = sum(f06_eigenvector(BEAM / "beam_modes.f06", r, 11)[1] ** 2 / float(table[r - 1]["gm"])
             for r in (1, 2))  # fmt: skip
-    m, k, c = modal_host(_read(), "g11.T2")
+    m, k, c = one_mode_host(_read(), "g11.T2")
     assert m == pytest.approx(SLINCH_KG / s, rel=2e-6)  # the F06 prints 7 digits
     assert math.sqrt(k / m) / (2 * math.pi) == pytest.approx(float(table[0]["cycles"]), rel=1e-6)
     assert c == 0.0

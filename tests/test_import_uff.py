@@ -299,13 +299,13 @@ def test_design_from_exported_and_imported_modes_equals_the_fe_design(boom, tmp_
     # The toolkit's FE reduction and the ModalModel of its own modes agree to what two
     # eigensolves (first mode only; first 12) can: eps * lambda_max / lambda_1 (1.3e-10).
     from absorber_opt.design.reduction import reduce_to_host
-    from absorber_opt.modal_model import modal_host
+    from absorber_opt.modal_model import one_mode_host
     from absorber_opt.structures.modal import modes
 
     f_all, _ = modes(mck)
     bound = 2 * np.finfo(float).eps * (f_all[-1] / f_all[0]) ** 2
     ref = reduce_to_host(mck, "n24.uy", "modal")
-    got = modal_host(model, TIP)
+    got = one_mode_host(model, TIP)
     assert got == pytest.approx((ref.mass, ref.stiffness, ref.damping), rel=bound)
 
 

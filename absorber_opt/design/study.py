@@ -173,8 +173,8 @@ def _host(t: Table) -> tuple[Host, dict]:
 def _imported_host(t: Table, model: ModalModel, path: Path) -> tuple[Host, dict]:
     """``[host] model = <a [modes] model or .op2/.uff>``: the 1-DOF modal host at ``dof``
     (default the model's ``attachment_dof``) from its lowest flexible mode there, or from
-    flexible mode number ``mode``; see :func:`absorber_opt.modal_model.modal_host`."""
-    from absorber_opt.modal_model import modal_host
+    flexible mode number ``mode``; see :func:`absorber_opt.modal_model.one_mode_host`."""
+    from absorber_opt.modal_model import one_mode_host
 
     t.string("reduction", "modal", choices=["modal"])  # no stiffness matrix: no static one
     dof = t.string("dof", model.meta.get("attachment_dof"))
@@ -183,7 +183,7 @@ def _imported_host(t: Table, model: ModalModel, path: Path) -> tuple[Host, dict]
     if dof is None:
         raise t.fail("dof", "missing: the model file gives no [modes] attachment_dof")
     try:
-        m, k, c = modal_host(model, dof, mode)
+        m, k, c = one_mode_host(model, dof, mode)
     except (KeyError, ValueError) as exc:
         raise t.fail("mode" if mode is not None and isinstance(exc, ValueError) else "dof",
                      str(exc.args[0])) from None  # fmt: skip

@@ -35,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Design dynamic vibration absorbers on vibrating structures "
         "(SI units; frequencies in Hz).",
     )
+    from absorber_opt import __version__
+
+    parser.add_argument("--version", action="version", version=f"absorber-opt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_"):

@@ -45,36 +45,110 @@ def run_benchmarks(quick: bool = False) -> dict:
     return json.loads(proc.stdout)
 
 
-def _text(r: dict) -> str:
-    f = r["frf"]
+# The targets the project set for each ratio: (key, comparison, limit, how to print the value).
+FRF_TARGETS = (
+    ("speedup", ">=", 50.0, "{:.1f}x"),
+    ("max_rel_diff", "<=", 1e-8, "{:.1e}"),
+)
+SWEEP_TARGETS = (
+    ("ratio", ">=", 3.0, "{:.2f}x"),
+    ("max_relative_objective_diff", "<=", 1e-8, "{:.1e}"),
+)
+ROW = "  {:<34} {:>12}   {:<11} {}"
+
+
+def _verdict(value: float, op: str, limit: float) -> str:
+    ok = value >= limit if op == ">=" else value <= limit
+    return "met" if ok else "NOT MET"
+
+
+def _target_rows(d: dict, labels: dict[str, str], targets: tuple, quick: bool) -> list[str]:
+    """One row per target: value, target and verdict (none for --quick's small sizes)."""
+    rows = []
+    for key, op, limit, fmt in targets:
+        if key in d:
+            target = f"{op} {fmt.format(limit)}"
+            verdict = "not judged (--quick)" if quick else _verdict(d[key], op, limit)
+            rows.append(ROW.format(labels[key], fmt.format(d[key]), target, verdict))
+    return rows
+
+
+def _time(seconds: float, spread: float | None, extra: str = "") -> str:
+    tail = [f"spread {100 * spread:.0f} %"] if spread is not None else []
+    return (
+        f"{seconds * 1e3:.2f} ms".rjust(12) + f"   ({', '.join(tail + [extra] if extra else tail)})"
+    )
+
+
+def _frf_text(f: dict, quick: bool = False) -> list[str]:
+    ref, phys = f.get("reference", {}), f.get("physical", {})
     lines = [
         f"FRF: {f['states']} states x {f['frequencies']} frequencies ({f['model']})",
-        f"  toolkit ({f['method']}) {f['toolkit_s'] * 1e3:9.2f} ms  "
-        f"(spread {100 * f['toolkit_spread']:.0f}% over {f['repeats']})",
-        f"  python-control     {f['python_control_s'] * 1e3:9.2f} ms  "
-        f"(spread {100 * f['python_control_spread']:.0f}%, slycot {f['slycot']})",
-        f"  speedup {f['speedup']:.1f}x, max relative difference {f['max_rel_diff']:.2e} "
-        f"(target >= 50x, <= 1e-8)",
-        f"  error vs refined direct solve: toolkit {f['reference']['toolkit_rel_err']:.1e}, "
-        f"python-control {f['reference']['python_control_rel_err']:.1e}",
-        f"  same beam in physical coordinates: difference {f['physical']['max_rel_diff']:.1e} "
-        f"(toolkit error {f['physical']['toolkit_rel_err']:.1e}, python-control "
-        f"{f['physical']['python_control_rel_err']:.1e}: ill-conditioned stiffness)",
-    ]
-    s = r.get("sweep")
-    if s is None:
-        lines.append("sweep: not available (absorber_opt.bench.sweep missing)")
-    else:
+        ROW.format("", "value", "target", "verdict"),
+        f"  {'toolkit (' + f.get('method', '?') + ')':<34} "
+        + _time(f["toolkit_s"], f.get("toolkit_spread"), f"best of {f.get('repeats', '?')}"),
+        f"  {'python-control':<34} "
+        + _time(f["python_control_s"], f.get("python_control_spread"),
+                "slycot" if f.get("slycot") else "no slycot"),
+        *_target_rows(f, {"speedup": "speedup", "max_rel_diff": "max relative difference"},
+                      FRF_TARGETS, quick),
+    ]  # fmt: skip
+    if ref:
         lines.append(
-            "sweep: "
-            + ", ".join(
-                f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                for k, v in s.items()
-                if not isinstance(v, str | list | dict)
-            )
+            f"  error against a refined direct solve: toolkit {ref['toolkit_rel_err']:.1e}, "
+            f"python-control {ref['python_control_rel_err']:.1e}"
         )
-    lines.append(f"threads: {r['threads']}")
-    return "\n".join(lines)
+    if phys:
+        lines.append(
+            f"  same beam in physical coordinates: difference {phys['max_rel_diff']:.1e} "
+            f"(errors: toolkit {phys['toolkit_rel_err']:.1e}, python-control "
+            f"{phys['python_control_rel_err']:.1e}; the stiffness matrix is ill-conditioned)"
+        )
+    return lines
+
+
+def _sweep_text(s: dict | None, quick: bool = False) -> list[str]:
+    if s is None:
+        return ["sweep: not available (absorber_opt.bench.sweep missing)"]
+    lo, hi = s.get("rpm_range", (float("nan"), float("nan")))
+    lines = [
+        f"Design sweep: {s['solves']} warm-started solves over {lo:g} to {hi:g} rpm, "
+        "IPOPT against SLSQP",
+        ROW.format("", "value", "target", "verdict"),
+    ]
+    for name in ("ipopt", "slsqp"):
+        if f"{name}_designs_per_s" in s:
+            spread = s.get(f"{name}_spread")
+            extra = f" (spread {100 * spread:.0f} %)" if spread is not None else ""
+            fails = s.get(f"{name}_failures")
+            extra += f", {fails} failed" if fails is not None else ""
+            rate = f"{s[f'{name}_designs_per_s']:.4g}/s"
+            lines.append(f"  {name.upper() + ' designs per second':<34} {rate:>12}  {extra}")
+    labels = {"ratio": "IPOPT / SLSQP designs per second",
+              "max_relative_objective_diff": "max relative objective difference"}  # fmt: skip
+    lines += _target_rows(s, labels, SWEEP_TARGETS, quick)
+    if "ipopt_rebuilt_each_speed_designs_per_s" in s:
+        lines.append(
+            f"  IPOPT rebuilt at every speed (estimate): "
+            f"{s['ipopt_rebuilt_each_speed_designs_per_s']:.4g} designs per second"
+        )
+    return lines
+
+
+def _text(r: dict) -> str:
+    """The readable form: a table per benchmark with a verdict per target."""
+    quick = bool(r.get("quick"))
+    threads = ", ".join(f"{k}={v if v is not None else 'unset'}"
+                        for k, v in r.get("threads", {}).items())  # fmt: skip
+    return "\n".join(
+        [
+            *_frf_text(r["frf"], quick),
+            "",
+            *_sweep_text(r.get("sweep"), quick),
+            "",
+            f"threads: {threads}",
+        ]
+    )
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -67,6 +67,11 @@ def handler(args) -> int:
     if args.blades is not None and args.blades < 1:
         raise InputError(f"--blades: must be >= 1, got {args.blades}")
     config = load_limits(resolve(args.limits, "studies"))
+    if args.regime is None and len(config.regimes) > 1:  # the library's message names no option
+        raise InputError(
+            f"{config.source}: several regimes ({', '.join(config.regimes)}); "
+            "choose one with --regime NAME"
+        )
     column = args.signal or config.signal
     records = read_records(
         args.csv, [column] if column else None, sampling_rate_hz=args.sampling_rate

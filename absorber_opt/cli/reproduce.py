@@ -21,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "again from every study folder in DIR (earlier runs included). Folders of studies "
         "the case no longer has are removed; files not written by reproduce are left alone.",
     )
-    p.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    # not required by argparse: --list needs no output folder
+    p.add_argument("--out", type=Path, help="output folder (created; required unless --list)")
     p.add_argument(
         "--only",
         nargs="+",
@@ -45,6 +46,8 @@ def _run(args: argparse.Namespace) -> int:
         if unknown:
             raise InputError(f"--only: unknown study {unknown[0]!r}; known: {', '.join(names)}")
         names = list(args.only)
+    if args.out is None:
+        raise InputError("--out: give the output folder (e.g. --out results)")
     if args.jobs < 1:
         raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
     t0 = time.perf_counter()

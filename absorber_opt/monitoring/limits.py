@@ -287,7 +287,8 @@ class MonitorReport:
         u = f" {self.units}" if self.units else ""
         lines = [
             f"{self.source}: signal {self.signal!r}, {self.rpm:g} rpm, {self.blades} blades, "
-            f"regime {self.regime!r} (limits: {self.basis})"
+            f"regime {self.regime!r} "
+            + ("(absolute limits)" if self.basis == "limits" else f"(limits: {self.basis})")
         ]
         for c in self.checks:
             m = c.measured

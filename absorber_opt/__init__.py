@@ -40,6 +40,7 @@ _LAZY = {
     "drive": ("absorber_opt.design.objectives", "drive"),
     "hinf": ("absorber_opt.design.objectives", "hinf"),
     "h2": ("absorber_opt.design.objectives", "h2"),
+    "speed_bands_hz": ("absorber_opt.design.objectives", "speed_bands_hz"),
     "reduce_to_host": ("absorber_opt.design.reduction", "reduce_to_host"),
     "load_study": ("absorber_opt.design.study", "load_study"),
     "attach": ("absorber_opt.analysis.lti", "attach"),

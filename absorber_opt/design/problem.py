@@ -74,6 +74,22 @@ class _TotalMassRatio:
 total_mass_ratio = _TotalMassRatio()
 
 
+def _low(v: float | tuple[float, float]) -> float:
+    return v[0] if isinstance(v, tuple) else v
+
+
+def undamped_reason(objective: Objective) -> str:
+    """Why ``objective`` refuses a zero absorber damping ratio on an undamped host."""
+    what = {
+        "hinf": "its resonance peaks are infinite, so the peak objective (hinf) is too",
+        "h2": "its white-noise response is unbounded, so the h2 objective is infinite",
+    }[objective.kind]
+    return (
+        f"0 is allowed for the drive objective only, or with a damped host: on an undamped "
+        f"host an undamped design is an undamped system, and {what}; give a lower bound > 0"
+    )
+
+
 def _spec(name: str, v: float | tuple[float, float]) -> float | tuple[float, float]:
     if isinstance(v, tuple | list):
         lo, hi = (float(x) for x in v)
@@ -107,8 +123,10 @@ class DesignProblem:
         }
         for q, v in spec.items():
             lo = v[0] if isinstance(v, tuple) else v
-            if lo <= 0:
-                raise ValueError(f"{q} must be > 0, got {v}")
+            # an undamped absorber (damping ratio 0) is the classical anti-resonance absorber
+            if lo < 0 or (lo == 0 and q != "damping_ratio"):
+                raise ValueError(f"{q} must be > 0{' or 0' if q == 'damping_ratio' else ''}, "
+                                 f"got {v}")  # fmt: skip
         self.specs.append(spec)
         return len(self.specs) - 1
 
@@ -144,10 +162,25 @@ class DesignProblem:
 
     # ------------------------------------------------------------------ structure
     def check(self) -> None:
+        """Refuse an incomplete problem, or one whose objective can be infinite (ValueError)."""
         if not self.specs:
             raise ValueError("the problem has no absorbers")
         if self.objective is None:
             raise ValueError("no objective: call minimize(...)")
+        for i in self.undamped_absorbers():
+            raise ValueError(f"absorber {i}: damping_ratio: {undamped_reason(self.objective)}")
+
+    def undamped_absorbers(self) -> list[int]:
+        """Indices of the absorbers whose zero damping ratio the objective cannot take.
+
+        ``drive`` stays finite with an undamped absorber (its host response at an
+        excitation frequency is finite, and zero at the absorber's anti-resonance), so any
+        absorber may be undamped. ``hinf`` and ``h2`` need damping somewhere: on an undamped
+        host, a design whose absorbers are all undamped is an undamped system.
+        """
+        if self.objective is None or self.objective.kind == "drive" or self.host.damping > 0:
+            return []
+        return [i for i, spec in enumerate(self.specs) if _low(spec["damping_ratio"]) == 0]
 
     @property
     def variables(self) -> tuple[Variable, ...]:
@@ -238,7 +271,8 @@ class DesignProblem:
         worst = 0.0
         for v, x in zip(self.variables, s, strict=True):
             val = v.value(x)
-            worst = max(worst, (v.low - val) / abs(v.low), (val - v.high) / abs(v.high))
+            low_scale = abs(v.low) if v.low != 0 else abs(v.high)  # a zero lower bound
+            worst = max(worst, (v.low - val) / low_scale, (val - v.high) / abs(v.high))
         if self.budget is not None:
             total = sum(q["mass_ratio"] for q in self.quantities(np.asarray(s, dtype=float)))
             worst = max(worst, (total - self.budget.limit) / self.budget.limit)

@@ -65,7 +65,7 @@ from pathlib import Path
 
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.objectives import Objective, drive, h2, hinf, speed_bands_hz
-from absorber_opt.design.problem import QUANTITIES, DesignProblem, MassBudget
+from absorber_opt.design.problem import QUANTITIES, DesignProblem, MassBudget, undamped_reason
 from absorber_opt.design.reduction import METHODS as REDUCTIONS
 from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.result import Solution
@@ -286,13 +286,22 @@ def _absorbers(root: Table) -> tuple[dict, ...]:
     for a in root.tables("absorbers"):
         spec = {}
         for q in QUANTITIES:
-            v = a.number_or_range(q, positive=True, max=1.0 if q == "damping_ratio" else None)
+            zeta = q == "damping_ratio"  # 0 allowed: an undamped absorber (see _check_undamped)
+            v = a.number_or_range(q, positive=not zeta, nonnegative=zeta, max=1.0 if zeta else None)
             if isinstance(v, tuple) and v[0] == v[1]:
                 raise a.fail(q, f"range is empty: [{v[0]:g}, {v[1]:g}] (give a number to fix it)")
             spec[q] = v
         a.done()
         specs.append(spec)
     return tuple(specs)
+
+
+def _check_undamped(root: Table, host: Host, objective: Objective, specs: tuple) -> None:
+    """Refuse a zero damping ratio where the objective can be infinite (hinf, h2)."""
+    prob = DesignProblem(host).minimize(objective)
+    prob.specs.extend(specs)
+    for i in prob.undamped_absorbers():
+        raise root.fail(f"absorbers[{i}].damping_ratio", undamped_reason(objective))
 
 
 def _reference(root: Table) -> tuple[tuple[Absorber, ...] | None, str]:
@@ -376,6 +385,7 @@ def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
                 "total_mass_ratio",
                 f"{budget.limit:g} is below the smallest total mass ratio {fixed_total:g}",
             )
+    _check_undamped(root, host, objective, specs)
     methods, options = _solver(root)
     printed, label = _reference(root)
     if printed is not None and len(printed) != len(specs):

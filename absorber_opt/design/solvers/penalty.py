@@ -121,8 +121,13 @@ def solve_penalty(
         phi = F + p * sum(cs.fmax(0, gj) ** 2 for gj in g)
         return cs.Function("phi", [z, p], [phi, cs.gradient(phi, z)])
 
+    def stuck(r) -> bool:
+        """No step at all from a point that is not stationary: the line search failed at
+        once, e.g. at a kink of F (|X| of an undamped absorber at its anti-resonance)."""
+        return r.status == 2 and r.nit == 0 and float(np.linalg.norm(r.jac)) > inner_tol**0.5
+
     def minimise(fun, z, pk):
-        """BFGS on Phi(., pk) from z: (z*, iterations, ok, left_domain)."""
+        """BFGS on Phi(., pk) from z: (z*, iterations, ok, left_domain, stuck)."""
         left = False
 
         def phi_and_gradient(y):  # one CasADi call gives both
@@ -146,7 +151,7 @@ def solve_penalty(
             opts["hess_inv0"] = np.eye(len(z)) * (0.01 / max(float(np.linalg.norm(g)), 1e-300))
             r = scipy.optimize.minimize(phi_and_gradient, z, jac=True, method="BFGS", options=opts)
         ok = (r.success or r.status == 2) and not left  # 2: precision loss at the optimum
-        return r.x, r.nit, ok, left
+        return r.x, r.nit, ok, left, stuck(r)
 
     x = problem.start() if x0 is None else np.asarray(x0, dtype=float)
     points = None
@@ -164,7 +169,10 @@ def solve_penalty(
     f_prev = None
     gap = 0.0
     for _ in range(max_cycles):
-        z, nit, inner_ok, left_domain = minimise(fun, z, pk)
+        z, nit, inner_ok, left_domain, no_step = minimise(fun, z, pk)
+        if no_step and iterations == 0:  # never moved from the start: not a minimum
+            ok, status = False, "no BFGS step from the start point (is the objective smooth there?)"
+            break
         iterations += nit
         if not np.all(np.isfinite(z)):
             ok, status = False, "unconstrained minimisation diverged"

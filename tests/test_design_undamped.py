@@ -1,0 +1,134 @@
+"""An undamped absorber (damping ratio 0) where the objective stays finite, refused where not.
+
+Oracle: the classical anti-resonance absorber. An undamped absorber of stiffness
+``k_a = m_a omega^2`` on a host driven at ``omega`` holds the host still: in the 2-DOF
+equations ``(k + k_a - m w^2) x - k_a x_a = F`` and ``-k_a x + (k_a - m_a w^2) x_a = 0``,
+``k_a = m_a w^2`` forces ``x = 0`` (and ``x_a = -F / k_a``). The solved study must find
+that design: tuning at the drive frequency, no damping, zero host response.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from absorber_opt.design.absorber import Host
+from absorber_opt.design.objectives import drive, h2, hinf
+from absorber_opt.design.problem import DesignProblem
+from absorber_opt.design.study import load_study, run
+from absorber_opt.errors import InputError
+
+STUDY = """
+[host]
+mass = 2.0
+stiffness = 8.0e4
+damping = {host_damping}
+
+[objective]
+kind = "drive"
+frequencies_hz = [25.0]
+
+[[absorbers]]
+mass_ratio = 0.1
+damping_ratio = [0.0, 1.0]
+tuning_hz = [15.0, 35.0]
+
+[solver]
+methods = ["ipopt"]
+"""
+
+
+def host_response(m, c, k, ma, ca, ka, f_hz) -> complex:
+    """x_host / F of the 2-DOF host + absorber by a direct solve (m/N)."""
+    w = 2 * math.pi * f_hz
+    Z = np.array([[k + ka - m * w * w + 1j * w * (c + ca), -(ka + 1j * w * ca)],
+                  [-(ka + 1j * w * ca), ka - ma * w * w + 1j * w * ca]])  # fmt: skip
+    return complex(np.linalg.solve(Z, [1.0, 0.0])[0])
+
+
+def study(tmp_path, text):
+    p = tmp_path / "study.toml"
+    p.write_text(text)
+    return p
+
+
+def test_the_oracle_holds_the_host_still():
+    m, k, ma, f = 2.0, 8.0e4, 0.2, 25.0
+    ka = ma * (2 * math.pi * f) ** 2
+    assert abs(host_response(m, 0.0, k, ma, 0.0, ka, f)) < 1e-12 * abs(1 / k)
+    assert abs(host_response(m, 0.0, k, ma, 0.0, 1.01 * ka, f)) > 1e-3 / k  # only there
+
+
+@pytest.mark.parametrize("host_damping", [0.0, 12.0])
+def test_drive_finds_the_anti_resonance_absorber(tmp_path, host_damping):
+    st = load_study(study(tmp_path, STUDY.format(host_damping=host_damping)))
+    out, solutions = run(st)
+    sol = solutions["ipopt"]
+    assert sol.success, sol.status
+    (a,) = sol.absorbers
+    ka_oracle = a.mass * (2 * math.pi * 25.0) ** 2
+    assert a.stiffness == pytest.approx(ka_oracle, rel=1e-6)
+    assert a.damping_ratio < 1e-6
+    # the host barely moves: against the bare host's amplification at 25 Hz
+    x = host_response(2.0, host_damping, 8.0e4, a.mass, a.damping, a.stiffness, 25.0)
+    bare = 1 / abs(8.0e4 - 2.0 * (2 * math.pi * 25.0) ** 2)
+    assert abs(x) < 1e-5 * bare
+    assert sol.objective < 1e-5 * bare * 8.0e4
+    assert out["solutions"]["ipopt"]["absorbers"][0]["damping_ratio"] == a.damping_ratio
+
+
+@pytest.mark.parametrize(
+    ("objective", "words"),
+    [('kind = "hinf"\nband_hz = [15.0, 35.0]', "peak"), ('kind = "h2"', "white-noise")],
+)
+def test_hinf_and_h2_refuse_an_undamped_system_saying_why(tmp_path, objective, words):
+    text = STUDY.format(host_damping=0.0)
+    text = text.replace('kind = "drive"\nfrequencies_hz = [25.0]', objective)
+    p = study(tmp_path, text)
+    with pytest.raises(InputError) as exc:
+        load_study(p)
+    msg = str(exc.value)
+    assert str(p) in msg and "absorbers[0].damping_ratio" in msg and words in msg
+    assert "infinite" in msg and "\n" not in msg
+
+
+def test_a_damped_host_makes_h2_with_an_undamped_absorber_finite(tmp_path):
+    text = STUDY.format(host_damping=12.0)
+    text = text.replace('kind = "drive"\nfrequencies_hz = [25.0]', 'kind = "h2"')
+    st = load_study(study(tmp_path, text))  # accepted: the host's damper dissipates
+    assert st.specs[0]["damping_ratio"] == (0.0, 1.0)
+
+
+def test_negative_damping_is_still_refused(tmp_path):
+    text = STUDY.format(host_damping=0.0).replace("[0.0, 1.0]", "[-0.1, 1.0]")
+    with pytest.raises(InputError, match=r"absorbers\[0\]\.damping_ratio"):
+        load_study(study(tmp_path, text))
+
+
+def test_the_python_api_says_the_same():
+    host = Host(2.0, 8.0e4)
+    for objective, ok in ((drive([25.0]), True), (hinf((15.0, 35.0)), False), (h2(), False)):
+        prob = DesignProblem(host)
+        prob.add_absorber(mass_ratio=0.1, damping_ratio=(0.0, 1.0), tuning_hz=(15.0, 35.0))
+        prob.minimize(objective)
+        if ok:
+            prob.check()
+        else:
+            with pytest.raises(ValueError, match="infinite"):
+                prob.check()
+    with pytest.raises(ValueError, match="mass_ratio must be > 0"):
+        DesignProblem(host).add_absorber(mass_ratio=0.0, damping_ratio=0.0, tuning_hz=25.0)
+
+
+def test_penalty_reports_a_failure_instead_of_its_start_point():
+    # the tuning fixed on the drive frequency: F = |X| k is |zeta|-like at zeta = 0, a kink
+    # BFGS cannot cross; the method must say it failed, not return its start as a design
+    prob = DesignProblem(Host(2.0, 8.0e4, 12.0))
+    prob.add_absorber(mass_ratio=0.1, damping_ratio=(0.0, 1.0), tuning_hz=25.0)
+    prob.minimize(drive([25.0]))
+    sol = prob.solve("penalty")
+    ipopt = prob.solve("ipopt")
+    assert ipopt.success and ipopt.absorbers[0].damping_ratio < 1e-6
+    assert sol.success is False and "no BFGS step" in sol.status

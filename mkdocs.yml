@@ -33,6 +33,9 @@ plugins:
         python:
           paths: ["."]
           options:
+            # Sphinx roles and compact "name : prose" items, rendered as Markdown
+            extensions:
+              - docs/griffe_docstrings.py:DocstringHabits
             docstring_style: numpy
             show_source: false
             show_root_heading: true

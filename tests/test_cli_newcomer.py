@@ -78,14 +78,23 @@ def _row(text: str, label: str) -> str:
 def test_bench_text_has_a_verdict_per_target():
     from absorber_opt.cli.bench import _text
 
-    text = _text(_bench_result(quick=False))
+    result = _bench_result(quick=False)
+    text = _text(result)
     assert _row(text, "speedup").split()[-1] == "met"  # 112 >= 50
     assert _row(text, "max relative difference").split()[-1] == "met"  # 1.4e-9 <= 1e-8
-    assert _row(text, "IPOPT / SLSQP").endswith("NOT MET")  # 0.915 < 3
-    assert _row(text, "max relative objective").split()[-1] == "met"
+    assert _row(text, "IPOPT sequential / SLSQP").endswith("NOT MET")  # 0.915 < 3
+    assert _row(text, "sequential: max rel").split()[-1] == "met"
     # no raw dumps: neither a Python dict nor key_name value pairs
     assert "{" not in text and "designs_per_s" not in text
     assert "threads: OPENBLAS_NUM_THREADS=1, OMP_NUM_THREADS=1" in text
+    # with the stacked NLP measured, the target applies to it; sequential is for comparison
+    stacked = {"stacked_designs_per_s": 30000.0, "stacked_ratio": 17.9,
+               "stacked_max_relative_objective_diff": 2e-8, "stacked_success": True}  # fmt: skip
+    result["sweep"].update(stacked)
+    text = _text(result)
+    assert _row(text, "IPOPT stacked / SLSQP").split()[-1] == "met"  # 17.9 >= 3
+    assert _row(text, "stacked: max rel").endswith("NOT MET")  # 2e-8 > 1e-8
+    assert _row(text, "IPOPT sequential / SLSQP").split()[-1] == "0.92x"  # shown, not judged
 
 
 def test_bench_quick_is_not_judged():

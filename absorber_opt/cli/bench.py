@@ -50,10 +50,19 @@ FRF_TARGETS = (
     ("speedup", ">=", 50.0, "{:.1f}x"),
     ("max_rel_diff", "<=", 1e-8, "{:.1e}"),
 )
+# the throughput target applies to the fastest IPOPT form: stacked if measured, else sequential
 SWEEP_TARGETS = (
+    ("stacked_ratio", ">=", 3.0, "{:.2f}x"),
+    ("stacked_max_relative_objective_diff", "<=", 1e-8, "{:.1e}"),
     ("ratio", ">=", 3.0, "{:.2f}x"),
     ("max_relative_objective_diff", "<=", 1e-8, "{:.1e}"),
 )
+SWEEP_LABELS = {
+    "stacked_ratio": "IPOPT stacked / SLSQP",
+    "stacked_max_relative_objective_diff": "stacked: max rel. objective diff.",
+    "ratio": "IPOPT sequential / SLSQP",
+    "max_relative_objective_diff": "sequential: max rel. objective diff.",
+}
 ROW = "  {:<34} {:>12}   {:<11} {}"
 
 
@@ -112,21 +121,27 @@ def _sweep_text(s: dict | None, quick: bool = False) -> list[str]:
         return ["sweep: not available (absorber_opt.bench.sweep missing)"]
     lo, hi = s.get("rpm_range", (float("nan"), float("nan")))
     lines = [
-        f"Design sweep: {s['solves']} warm-started solves over {lo:g} to {hi:g} rpm, "
-        "IPOPT against SLSQP",
+        f"Design sweep: {s['solves']} solves over {lo:g} to {hi:g} rpm, IPOPT against SLSQP",
         ROW.format("", "value", "target", "verdict"),
     ]
-    for name in ("ipopt", "slsqp"):
-        if f"{name}_designs_per_s" in s:
-            spread = s.get(f"{name}_spread")
-            extra = f" (spread {100 * spread:.0f} %)" if spread is not None else ""
-            fails = s.get(f"{name}_failures")
-            extra += f", {fails} failed" if fails is not None else ""
-            rate = f"{s[f'{name}_designs_per_s']:.4g}/s"
-            lines.append(f"  {name.upper() + ' designs per second':<34} {rate:>12}  {extra}")
-    labels = {"ratio": "IPOPT / SLSQP designs per second",
-              "max_relative_objective_diff": "max relative objective difference"}  # fmt: skip
-    lines += _target_rows(s, labels, SWEEP_TARGETS, quick)
+    names = {"ipopt": "IPOPT sequential (warm-started)", "stacked": "IPOPT stacked (one NLP)",
+             "slsqp": "SLSQP"}  # fmt: skip
+    for key, name in names.items():
+        if f"{key}_designs_per_s" in s:
+            notes = []
+            if s.get(f"{key}_spread") is not None:
+                notes.append(f"spread {100 * s[f'{key}_spread']:.0f} %")
+            if s.get(f"{key}_failures") is not None:
+                notes.append(f"{s[f'{key}_failures']} failed")
+            if s.get(f"{key}_success") is False:
+                notes.append("FAILED")
+            rate = f"{s[f'{key}_designs_per_s']:.4g}/s"
+            lines.append(f"  {name:<34} {rate:>12}   {', '.join(notes)}".rstrip())
+    targets = SWEEP_TARGETS if "stacked_ratio" in s else SWEEP_TARGETS[2:]
+    if "stacked_ratio" in s:  # the sequential form is shown for comparison, not judged
+        lines.append(ROW.format(SWEEP_LABELS["ratio"], f"{s['ratio']:.2f}x", "", "").rstrip())
+        targets = SWEEP_TARGETS[:2]
+    lines += _target_rows(s, SWEEP_LABELS, targets, quick)
     if "ipopt_rebuilt_each_speed_designs_per_s" in s:
         lines.append(
             f"  IPOPT rebuilt at every speed (estimate): "

@@ -39,6 +39,8 @@ TABLE = "table.csv"
 def grid(**axes: Sequence[Any]) -> list[dict]:
     """Tasks for every combination of the named values, ids ``"0"``, ``"1"``, ... in order.
 
+    Examples
+    --------
     >>> [t["rpm"] for t in grid(rpm=[1100.0, 1200.0])]
     [1100.0, 1200.0]
     """

@@ -101,6 +101,21 @@ def test_a_damped_host_makes_h2_with_an_undamped_absorber_finite(tmp_path):
     assert st.specs[0]["damping_ratio"] == (0.0, 1.0)
 
 
+def test_one_damped_absorber_is_enough(tmp_path):
+    # undamped host: absorber 1 may be undamped when absorber 2 is damped (every mode then
+    # moves a damper); with both allowed 0 the design can be undamped and is refused
+    second = "\n[[absorbers]]\nmass_ratio = 0.05\ndamping_ratio = {}\ntuning_hz = 30.0\n"
+    hinf_objective = 'kind = "hinf"\nband_hz = [15.0, 35.0]'
+    text = STUDY.format(host_damping=0.0)
+    text = text.replace('kind = "drive"\nfrequencies_hz = [25.0]', hinf_objective)
+    text = text.replace("[solver]", second.format("0.1") + "\n[solver]")
+    assert load_study(study(tmp_path, text)).specs[0]["damping_ratio"] == (0.0, 1.0)
+    with pytest.raises(InputError, match=r"absorbers\[0\]\.damping_ratio"):
+        load_study(
+            study(tmp_path, text.replace("damping_ratio = 0.1", "damping_ratio = [0.0, 0.1]"))
+        )
+
+
 def test_negative_damping_is_still_refused(tmp_path):
     text = STUDY.format(host_damping=0.0).replace("[0.0, 1.0]", "[-0.1, 1.0]")
     with pytest.raises(InputError, match=r"absorbers\[0\]\.damping_ratio"):
@@ -132,3 +147,30 @@ def test_penalty_reports_a_failure_instead_of_its_start_point():
     ipopt = prob.solve("ipopt")
     assert ipopt.success and ipopt.absorbers[0].damping_ratio < 1e-6
     assert sol.success is False and "no BFGS step" in sol.status
+
+
+def test_the_rule_matches_the_eigenvalues():
+    # independent of the rule's argument: the largest real part of the eigenvalues of the
+    # (N+1)-DOF system, negative iff every mode is damped
+    def max_real(zetas, host_c=0.0):
+        n = len(zetas) + 1
+        M, C, K = np.diag([2.0] + [0.1] * len(zetas)), np.zeros((n, n)), np.zeros((n, n))
+        K[0, 0], C[0, 0] = 8.0e4, host_c
+        for j, (z, f) in enumerate(zip(zetas, (25.0, 31.0, 37.0), strict=False), 1):
+            w = 2 * math.pi * f
+            for A, v in ((K, 0.1 * w * w), (C, 2 * z * 0.1 * w)):
+                A[np.ix_([0, j], [0, j])] += v * np.array([[1, -1], [-1, 1]])
+        Minv = np.linalg.inv(M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+        return np.linalg.eigvals(A).real.max()
+
+    for zetas, host_c in (([0.0, 0.1], 0.0), ([0.0, 0.0, 0.05], 0.0), ([0.0, 0.0], 5.0)):
+        prob = DesignProblem(Host(2.0, 8.0e4, host_c)).minimize(hinf((15.0, 45.0)))
+        for z in zetas:
+            prob.add_absorber(mass_ratio=0.05, damping_ratio=(z, 0.5), tuning_hz=(20.0, 40.0))
+        assert prob.undamped_absorbers() == [] and max_real(zetas, host_c) < -1e-6
+    assert abs(max_real([0.0, 0.0])) < 1e-6  # all undamped: undamped modes
+    prob = DesignProblem(Host(2.0, 8.0e4)).minimize(hinf((15.0, 45.0)))
+    for _ in range(2):
+        prob.add_absorber(mass_ratio=0.05, damping_ratio=(0.0, 0.5), tuning_hz=(20.0, 40.0))
+    assert prob.undamped_absorbers() == [0, 1]

@@ -85,8 +85,9 @@ def undamped_reason(objective: Objective) -> str:
         "h2": "its white-noise response is unbounded, so the h2 objective is infinite",
     }[objective.kind]
     return (
-        f"0 is allowed for the drive objective only, or with a damped host: on an undamped "
-        f"host an undamped design is an undamped system, and {what}; give a lower bound > 0"
+        f"0 is allowed here for the drive objective only: with an undamped host and every "
+        f"absorber allowed 0, the design can be an undamped system, and {what}; give one "
+        f"absorber a lower bound > 0, or the host damping"
     )
 
 
@@ -173,14 +174,17 @@ class DesignProblem:
     def undamped_absorbers(self) -> list[int]:
         """Indices of the absorbers whose zero damping ratio the objective cannot take.
 
-        ``drive`` stays finite with an undamped absorber (its host response at an
-        excitation frequency is finite, and zero at the absorber's anti-resonance), so any
-        absorber may be undamped. ``hinf`` and ``h2`` need damping somewhere: on an undamped
-        host, a design whose absorbers are all undamped is an undamped system.
+        ``drive`` stays finite with undamped absorbers (the host response at an excitation
+        frequency is finite, and zero at an absorber's anti-resonance). ``hinf`` and ``h2``
+        need damping somewhere: a damped host, or one damped absorber, dissipates in every
+        mode (a mode that moved no damper would hold the host still, and then no absorber
+        could move either), but an undamped host whose absorbers are all undamped is an
+        undamped system, with infinite peaks and variance.
         """
         if self.objective is None or self.objective.kind == "drive" or self.host.damping > 0:
             return []
-        return [i for i, spec in enumerate(self.specs) if _low(spec["damping_ratio"]) == 0]
+        zero = [i for i, spec in enumerate(self.specs) if _low(spec["damping_ratio"]) == 0]
+        return zero if len(zero) == len(self.specs) else []
 
     @property
     def variables(self) -> tuple[Variable, ...]:

@@ -170,9 +170,6 @@ def solve_penalty(
     gap = 0.0
     for _ in range(max_cycles):
         z, nit, inner_ok, left_domain, no_step = minimise(fun, z, pk)
-        if no_step and iterations == 0:  # never moved from the start: not a minimum
-            ok, status = False, "no BFGS step from the start point (is the objective smooth there?)"
-            break
         iterations += nit
         if not np.all(np.isfinite(z)):
             ok, status = False, "unconstrained minimisation diverged"
@@ -197,7 +194,9 @@ def solve_penalty(
         history.append(Cycle(pk, problem.values_at(x), f, max(viol, gap), int(nit)))
         if f_prev is not None and abs(f - f_prev) <= ftol * abs(f) and viol <= gtol and gap <= gtol:
             ok, status = True, "converged"
-            if not inner_ok:
+            if no_step and iterations == 0:  # F did not change because x never moved
+                ok, status = False, "no BFGS step from the start point (is F smooth there?)"
+            elif not inner_ok:
                 status = "converged (last unconstrained minimisation stopped early)"
             break
         f_prev = f

@@ -1,6 +1,6 @@
 # API reference and examples: `mkdocs build --strict` (pip install -e ".[docs]").
-# The pages are built from the numpydoc docstrings by mkdocstrings; the examples are
-# included from docs/examples/*.py, the files that tests/test_examples.py runs.
+# Run from this folder. The pages are built from the numpydoc docstrings by mkdocstrings;
+# the examples are included from docs/examples/*.py, the files tests/test_examples.py runs.
 site_name: absorber_opt
 site_description: Design of dynamic vibration absorbers (tuned mass dampers) on vibrating structures
 docs_dir: docs

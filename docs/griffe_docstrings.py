@@ -29,7 +29,11 @@ TYPE_WORDS = {
 }  # fmt: skip
 
 
-def _rendered_modules(api_dir: Path = Path("docs/api")) -> tuple[str, ...]:
+API_PAGES = Path(__file__).resolve().parent / "api"
+
+
+def _rendered_modules(api_dir: Path = API_PAGES) -> tuple[str, ...]:
+    """The modules that have a ``:::`` line on a reference page."""
     text = "\n".join(p.read_text() for p in sorted(api_dir.glob("*.md")))
     return tuple(re.findall(r"^::: (\S+)", text, re.M))
 

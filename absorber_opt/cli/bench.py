@@ -87,23 +87,86 @@ def _frf_lines(f: dict) -> list[str]:
     return lines
 
 
-def _text(r: dict) -> str:
-    lines = _frf_lines(r["frf"])
-    s = r.get("sweep")
+# the throughput target applies to the fastest IPOPT form: stacked if measured, else sequential
+SWEEP_TARGETS = (
+    ("stacked_ratio", ">=", 3.0, "{:.2f}x"),
+    ("stacked_max_relative_objective_diff", "<=", 1e-8, "{:.1e}"),
+    ("ratio", ">=", 3.0, "{:.2f}x"),
+    ("max_relative_objective_diff", "<=", 1e-8, "{:.1e}"),
+)
+SWEEP_LABELS = {
+    "stacked_ratio": "IPOPT stacked / SLSQP",
+    "stacked_max_relative_objective_diff": "stacked: max rel. objective diff.",
+    "ratio": "IPOPT sequential / SLSQP",
+    "max_relative_objective_diff": "sequential: max rel. objective diff.",
+}
+ROW = "  {:<34} {:>12}   {:<11} {}"
+
+
+def _verdict(value: float, op: str, limit: float) -> str:
+    ok = value >= limit if op == ">=" else value <= limit
+    return "met" if ok else "NOT MET"
+
+
+def _target_rows(d: dict, labels: dict[str, str], targets: tuple, quick: bool) -> list[str]:
+    """One row per target: value, target and verdict (none for --quick's small sizes)."""
+    rows = []
+    for key, op, limit, fmt in targets:
+        if key in d:
+            target = f"{op} {fmt.format(limit)}"
+            verdict = "not judged (--quick)" if quick else _verdict(d[key], op, limit)
+            rows.append(ROW.format(labels[key], fmt.format(d[key]), target, verdict))
+    return rows
+
+
+def _sweep_text(s: dict | None, quick: bool = False) -> list[str]:
     if s is None:
-        lines.append("sweep: not available (absorber_opt.bench.sweep missing)")
-    else:
+        return ["sweep: not available (absorber_opt.bench.sweep missing)"]
+    lo, hi = s.get("rpm_range", (float("nan"), float("nan")))
+    lines = [
+        f"Design sweep: {s['solves']} solves over {lo:g} to {hi:g} rpm, IPOPT against SLSQP",
+        ROW.format("", "value", "target", "verdict"),
+    ]
+    names = {"ipopt": "IPOPT sequential (warm-started)", "stacked": "IPOPT stacked (one NLP)",
+             "slsqp": "SLSQP"}  # fmt: skip
+    for key, name in names.items():
+        if f"{key}_designs_per_s" in s:
+            notes = []
+            if s.get(f"{key}_spread") is not None:
+                notes.append(f"spread {100 * s[f'{key}_spread']:.0f} %")
+            if s.get(f"{key}_failures") is not None:
+                notes.append(f"{s[f'{key}_failures']} failed")
+            if s.get(f"{key}_success") is False:
+                notes.append("FAILED")
+            rate = f"{s[f'{key}_designs_per_s']:.4g}/s"
+            lines.append(f"  {name:<34} {rate:>12}   {', '.join(notes)}".rstrip())
+    targets = SWEEP_TARGETS if "stacked_ratio" in s else SWEEP_TARGETS[2:]
+    if "stacked_ratio" in s:  # the sequential form is shown for comparison, not judged
+        lines.append(ROW.format(SWEEP_LABELS["ratio"], f"{s['ratio']:.2f}x", "", "").rstrip())
+        targets = SWEEP_TARGETS[:2]
+    lines += _target_rows(s, SWEEP_LABELS, targets, quick)
+    if "ipopt_rebuilt_each_speed_designs_per_s" in s:
         lines.append(
-            "sweep: "
-            + ", ".join(
-                f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                for k, v in s.items()
-                if not isinstance(v, str | list | dict)
-            )
+            f"  IPOPT rebuilt at every speed (estimate): "
+            f"{s['ipopt_rebuilt_each_speed_designs_per_s']:.4g} designs per second"
         )
-    threads = ", ".join(f"{k}={v}" for k, v in r["threads"].items())
-    lines.append(f"threads: {threads}")
-    return "\n".join(lines)
+    return lines
+
+
+def _text(r: dict) -> str:
+    """The readable form: a table per benchmark with a verdict per target."""
+    quick = bool(r.get("quick"))
+    threads = ", ".join(f"{k}={v if v is not None else 'unset'}"
+                        for k, v in r.get("threads", {}).items())  # fmt: skip
+    return "\n".join(
+        [
+            *_frf_lines(r["frf"]),
+            "",
+            *_sweep_text(r.get("sweep"), quick),
+            "",
+            f"threads: {threads}",
+        ]
+    )
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -260,6 +260,13 @@ def absorber_include_text(
 ) -> str:
     """NASTRAN bulk-data INCLUDE attaching absorbers to the imported model's own grids.
 
+    For absorber ``i`` (0-based) on grid ``G`` component ``c``: ``GRID g_i`` at ``G``'s
+    position with ``G``'s displacement system (CD) and permanent constraints (PS) on every
+    component but ``c``; ``CONM2 e_i`` its mass; ``CELAS2 e_i+1`` its spring and
+    ``CDAMP2 e_i+2`` its damper between ``(g_i, c)`` and ``(G, c)``. The cards are
+    self-contained (no property ids). Viscous CDAMP2 dampers act in frequency response
+    (SOL 108/111), not in SOL 103.
+
     Parameters
     ----------
     model : the imported model (its ``meta`` gives the largest grid and element ids;
@@ -273,12 +280,6 @@ def absorber_include_text(
         model's largest grid (and scalar point) id and element (and mass, rigid element)
         id, so nothing clashes).
 
-    For absorber ``i`` (0-based) on grid ``G`` component ``c``: ``GRID g_i`` at ``G``'s
-    position with ``G``'s displacement system (CD) and permanent constraints (PS) on every
-    component but ``c``; ``CONM2 e_i`` its mass; ``CELAS2 e_i+1`` its spring and
-    ``CDAMP2 e_i+2`` its damper between ``(g_i, c)`` and ``(G, c)``. The cards are
-    self-contained (no property ids). Viscous CDAMP2 dampers act in frequency response
-    (SOL 108/111), not in SOL 103.
     """
     from absorber_opt.io.export import _card  # the project's one card formatter
 

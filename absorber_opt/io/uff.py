@@ -128,6 +128,9 @@ def read_uff(
 ) -> ModalModel:
     """Normal modes of a UFF file, mass-normalised and in SI.
 
+    Mass normalisation: a shape of modal mass ``m_r > 0`` is divided by ``sqrt(m_r)``.
+    Dataset 55 with three values per node gives components T1-T3; with six, T1-R3.
+
     Parameters
     ----------
     path : a UFF file with datasets 55 (or 2414, analysis type 2 "normal mode", data at
@@ -138,8 +141,6 @@ def read_uff(
         modal masses are 0 (not given).
     rigid_body_below_hz : modes below this frequency are flagged rigid-body.
 
-    Mass normalisation: a shape of modal mass ``m_r > 0`` is divided by ``sqrt(m_r)``.
-    Dataset 55 with three values per node gives components T1-T3; with six, T1-R3.
     """
     p = Path(path)
     sets = _read_sets(p)

@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import argparse
 import base64
+import contextlib
 import csv
+import ctypes
 import dataclasses
 import html
 import importlib
@@ -31,8 +33,10 @@ import pkgutil
 import platform
 import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -295,6 +299,74 @@ def _run_in_subprocess(name: str, out_dir: str, case: str | None) -> StudyRun:
     return run_study(name, Path(out_dir), case)
 
 
+# --------------------------------------------------------------------------- worker processes
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+WATCHDOG_PERIOD_S = 0.5
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Set up a study worker: it dies with ``parent_pid`` and leaves Ctrl-C to the parent.
+
+    A worker outliving a killed parent would hold its memory and keep writing into a
+    folder nobody reads. On Linux the kernel sends SIGKILL when the parent dies
+    (``prctl(PR_SET_PDEATHSIG)``); everywhere a daemon thread checks ``os.getppid()``
+    every :data:`WATCHDOG_PERIOD_S` and ends the worker once it has been re-parented.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the pool on Ctrl-C
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(WATCHDOG_PERIOD_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued studies and kill the running ones at once (Ctrl-C, errors)."""
+    # no public way to end running workers before Python 3.14 (terminate_workers); take
+    # them before shutdown, which forgets them
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(OSError, ValueError):
+            p.kill()
+    for p in procs:
+        p.join(timeout=5)
+
+
+def _run_parallel(
+    names: Sequence[str],
+    tmp: Path,
+    jobs: int,
+    case: str | None,
+    say: Callable[[str], None],
+) -> dict[str, StudyRun]:
+    """Run the studies in ``jobs`` worker processes; on any interruption kill them all."""
+    runs: dict[str, StudyRun] = {}
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        futures = {pool.submit(_run_in_subprocess, n, str(tmp / n), case): n for n in names}
+        say(f"running {len(names)} studies in {jobs} processes: {', '.join(names)}")
+        for done, fut in enumerate(as_completed(futures), 1):
+            name = futures[fut]
+            try:
+                runs[name] = fut.result()
+            except Exception as exc:  # the worker itself died
+                runs[name] = StudyRun(name, 0.0, error=f"worker failed: {exc}")
+            say(_status_line(runs[name], done, len(names)))
+    except BaseException:  # Ctrl-C (KeyboardInterrupt), SystemExit: stop now, not after all
+        _stop_pool(pool)
+        raise
+    pool.shutdown()
+    return runs
+
+
 def reproduce(
     out_dir: Path,
     studies: Sequence[str] | None = None,
@@ -317,29 +389,27 @@ def reproduce(
     say = progress or (lambda _line: None)
     runs: dict[str, StudyRun] = {}
     t0 = time.perf_counter()
-    with atomic_dir(out_dir) as tmp:
-        if jobs <= 1:
-            for i, name in enumerate(names, 1):
-                say(f"[{i}/{len(names)}] {name} ...")
-                runs[name] = run = run_study(name, tmp / name, case)
-                say(_status_line(run, i, len(names)))
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(_run_in_subprocess, n, str(tmp / n), case): n for n in names}
-                say(f"running {len(names)} studies in {jobs} processes: {', '.join(names)}")
-                for done, fut in enumerate(as_completed(futures), 1):
-                    name = futures[fut]
-                    try:
-                        runs[name] = fut.result()
-                    except Exception as exc:  # the worker itself died
-                        runs[name] = StudyRun(name, 0.0, error=f"worker failed: {exc}")
-                    say(_status_line(runs[name], done, len(names)))
-        ordered = [runs[n] for n in names]
-        total = time.perf_counter() - t0
-        shown = report_runs(ordered, out_dir, case)
-        write_text_atomic(tmp / "report.html", render_html(shown, tmp, total, info))
-        write_text_atomic(tmp / "discrepancies.md", render_discrepancies_md(shown, info))
-        trash = retire_study_folders(out_dir, names, case)
+    created = not Path(out_dir).exists()
+    try:
+        with atomic_dir(out_dir) as tmp:
+            if jobs <= 1:
+                for i, name in enumerate(names, 1):
+                    say(f"[{i}/{len(names)}] {name} ...")
+                    runs[name] = run = run_study(name, tmp / name, case)
+                    say(_status_line(run, i, len(names)))
+            else:
+                runs = _run_parallel(names, tmp, jobs, case, say)
+            ordered = [runs[n] for n in names]
+            total = time.perf_counter() - t0
+            shown = report_runs(ordered, out_dir, case)
+            write_text_atomic(tmp / "report.html", render_html(shown, tmp, total, info))
+            write_text_atomic(tmp / "discrepancies.md", render_discrepancies_md(shown, info))
+            trash = retire_study_folders(out_dir, names, case)
+    except BaseException:
+        if created:  # interrupted: leave no empty output folder behind (rmdir only if empty)
+            with contextlib.suppress(OSError):
+                os.rmdir(out_dir)
+        raise
     shutil.rmtree(trash, ignore_errors=True)
     return ordered
 

@@ -1,10 +1,29 @@
-"""Mass, damping and stiffness matrices: the common language of the toolkit."""
+"""Mass, damping and stiffness matrices: the common language of the toolkit.
+
+The matrices of an :class:`MCK` are dense ``numpy`` arrays, or, for the large finite-
+element models the toolkit assembles itself, ``scipy.sparse`` matrices (CSR). Sparse
+models are made from :data:`SPARSE_FROM_DOFS` dofs up: a 5000-element tail boom has
+30,000 dofs, whose dense M, C and K would take 21.6 GB. The analyses that scale to such
+models accept both forms (natural modes by shift-invert Lanczos, energy fractions,
+Rayleigh damping, the 1-DOF reductions, static solves, the direct receptance); the others
+(state space, fast FRFs with absorbers) ask for :meth:`MCK.dense`, which refuses models
+above :data:`DENSE_MAX_DOFS` with one line instead of exhausting the memory.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.sparse
+
+from absorber_opt.errors import InputError
+
+SPARSE_FROM_DOFS = 1000
+"""The toolkit's own FE assemblies return sparse matrices from this many dofs up."""
+DENSE_MAX_DOFS = 4000
+"""Largest model turned into dense matrices (4000 dofs: 128 MB per matrix; a dense eigen-
+decomposition of that size takes about half a minute on one core)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,9 +75,32 @@ class MCK:
         except ValueError:
             raise KeyError(f"unknown dof {dof!r}; known: {', '.join(self.dofs[:8])}...") from None
 
+    @property
+    def is_sparse(self) -> bool:
+        """True if the matrices are ``scipy.sparse`` matrices."""
+        return scipy.sparse.issparse(self.K)
+
+    def dense(self) -> MCK:
+        """The same model with dense matrices (itself if already dense).
+
+        Raises
+        ------
+        InputError : if the model has more than :data:`DENSE_MAX_DOFS` dofs.
+        """
+        if not self.is_sparse:
+            return self
+        if self.n > DENSE_MAX_DOFS:
+            raise InputError(
+                f"model has {self.n} dofs; this analysis needs dense matrices, at most "
+                f"{DENSE_MAX_DOFS} dofs: use fewer elements"
+            )
+        M, C, K = (np.asarray(a.toarray(), float) for a in (self.M, self.C, self.K))
+        return replace(self, M=M, C=C, K=K, meta=dict(self.meta))
+
     def undamped(self) -> MCK:
         """The same model with C = 0."""
-        return replace(self, C=np.zeros_like(self.C), rayleigh=None, meta=dict(self.meta))
+        zero = scipy.sparse.csr_matrix(self.K.shape) if self.is_sparse else np.zeros_like(self.C)
+        return replace(self, C=zero, rayleigh=None, meta=dict(self.meta))
 
     def with_rayleigh(self, alpha: float, beta: float) -> MCK:
         """The same model with ``C = alpha M + beta K``."""

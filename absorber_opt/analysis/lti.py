@@ -82,6 +82,7 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
     plus ``"absorbers_at"``: the attachment dof label of every absorber
     dof.
     """
+    mck = mck.dense()  # the augmented matrices are dense
     u = _vector(mck, dof)
     p = len(absorbers)
     n = mck.n
@@ -183,6 +184,7 @@ def state_space(
     if quantity not in RESPONSE_QUANTITIES:
         choices = ", ".join(RESPONSE_QUANTITIES)
         raise ValueError(f"unknown quantity {quantity!r}; choose from {choices}")
+    mck = mck.dense()
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
     n = mck.n
     with warnings.catch_warnings():
@@ -563,6 +565,7 @@ def _plan(
     mck: MCK, b: np.ndarray, n_freq: int | None = None, eta_max: float = PROJECTION_ETA
 ) -> _Plan:
     """The method for ``n_freq`` frequencies (None: a modal method, if there is one)."""
+    mck = mck.dense()
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
     split = _oscillators(M, C, K)
     form = mck.meta.get(MODAL_FORM)
@@ -736,6 +739,7 @@ def _solve_small(A: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, str]:
+    mck = mck.dense()
     plan = _plan(mck, b, len(w))
     if plan.method == "banded":
         M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
@@ -870,6 +874,7 @@ def modal_coordinates(mck: MCK) -> MCK:
     ------
     ValueError : if the damping is not (nearly) proportional or M is singular.
     """
+    mck = mck.dense()
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
     basis = _whole_basis(mck, M, C, K, PROJECTION_ETA)
     if basis is None:

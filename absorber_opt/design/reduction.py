@@ -25,7 +25,7 @@ import numpy as np
 
 from absorber_opt.design.absorber import Host
 from absorber_opt.model import MCK
-from absorber_opt.structures.modal import modes
+from absorber_opt.structures.modal import modes, static_solve
 
 METHODS = ("static", "modal")
 
@@ -60,15 +60,14 @@ def reduce_to_host(
     freqs_hz, shapes = modes(mck, count=1)
     w1 = 2 * math.pi * float(freqs_hz[0])
     phi = shapes[:, 0]
-    C = np.asarray(mck.C, dtype=float)
-    zeta1 = float(phi @ C @ phi) / (2 * w1)
+    zeta1 = float(phi @ (mck.C @ phi)) / (2 * w1)
     if method == "modal":
         m = 1.0 / float(phi[p]) ** 2
         return Host(m, w1 * w1 * m, 2 * zeta1 * w1 * m)
     if static_stiffness is None:
         unit = np.zeros(mck.n)
         unit[p] = 1.0
-        static_stiffness = 1.0 / float(np.linalg.solve(np.asarray(mck.K, float), unit)[p])
+        static_stiffness = 1.0 / float(static_solve(mck, unit)[p])
     k = float(static_stiffness)
     m = k / (w1 * w1)
     if mck.rayleigh is not None:

@@ -24,14 +24,14 @@ The model is returned as an undamped :class:`~absorber_opt.model.MCK` with dof l
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse
 
-from absorber_opt.model import MCK
+from absorber_opt.model import MCK, SPARSE_FROM_DOFS
 from absorber_opt.structures.modal import modes
 
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
@@ -165,44 +165,52 @@ def element_matrices(length: float, section: Section) -> tuple[np.ndarray, np.nd
     E, G = s.youngs_modulus, s.shear_modulus
     K = np.zeros((12, 12))
     M = np.zeros((12, 12))
-    ax, tor = [0, 6], [3, 9]
-    K[np.ix_(ax, ax)] = E * s.area / L * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    K[np.ix_(tor, tor)] = G * s.torsion_constant / L * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    pair = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    consistent = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
+    K[_AX] = E * s.area / L * pair
+    K[_TOR] = G * s.torsion_constant / L * pair
     mL = s.mass_per_length
-    M[np.ix_(ax, ax)] = mL * L / 6.0 * np.array([[2.0, 1.0], [1.0, 2.0]])
-    M[np.ix_(tor, tor)] = s.polar_inertia_per_length * L / 6.0 * np.array([[2.0, 1.0], [1.0, 2.0]])
+    M[_AX] = mL * L * consistent
+    M[_TOR] = s.polar_inertia_per_length * L * consistent
     rho_m = s.density * s.mass_factor
     # x-y plane: deflection uy, rotation rz, second moment iz, shear along y.
-    for dofs, inertia, shear_area, sign in (
-        ([1, 5, 7, 11], s.iz, s.shear_area_y, 1.0),
-        ([2, 4, 8, 10], s.iy, s.shear_area_z, -1.0),
+    for block, inertia, shear_area, sign in (
+        (_XY, s.iz, s.shear_area_y, 1.0),
+        (_XZ, s.iy, s.shear_area_z, -1.0),
     ):
         phi = 0.0 if shear_area is None else 12 * E * inertia / (G * shear_area * L**2)
-        K[np.ix_(dofs, dofs)] = _bending_stiffness(E * inertia, L, phi, sign)
-        M[np.ix_(dofs, dofs)] = _bending_mass(mL, L, sign, phi)
+        K[block] = _bending_stiffness(E * inertia, L, phi, sign)
+        M[block] = _bending_mass(mL, L, sign, phi)
         if s.rotary_inertia:
-            M[np.ix_(dofs, dofs)] += _rotary_mass(rho_m * inertia, L, sign, phi)
+            M[block] += _rotary_mass(rho_m * inertia, L, sign, phi)
     return K, M
+
+
+# index blocks of the local 12x12 matrices (built once: assembly calls this per element)
+_AX, _TOR, _XY, _XZ = (np.ix_(d, d) for d in ([0, 6], [3, 9], [1, 5, 7, 11], [2, 4, 8, 10]))
 
 
 def rotation_matrix(
     xi: Sequence[float], xj: Sequence[float], orientation: Sequence[float]
 ) -> np.ndarray:
     """3x3 matrix whose rows are the element's local x, y, z axes in global coordinates."""
-    xi, xj = np.asarray(xi, float), np.asarray(xj, float)
-    ex = xj - xi
-    L = np.linalg.norm(ex)
+    # plain floats: assembly calls this once per element, numpy's overhead on 3-vectors
+    # would dominate
+    ex = [float(b) - float(a) for a, b in zip(xi, xj, strict=True)]
+    L = math.hypot(*ex)
     if L == 0:
         raise ValueError("element has zero length")
-    ex = ex / L
-    v = np.asarray(orientation, float)
-    ey = v - (v @ ex) * ex
-    n = np.linalg.norm(ey)
-    if n < 1e-9 * np.linalg.norm(v):
+    ex = [c / L for c in ex]
+    v = [float(c) for c in orientation]
+    dot = sum(a * b for a, b in zip(v, ex, strict=True))
+    ey = [a - dot * b for a, b in zip(v, ex, strict=True)]
+    n = math.hypot(*ey)
+    if n < 1e-9 * math.hypot(*v):
         raise ValueError("orientation vector is parallel to the element")
-    ey = ey / n
-    ez = np.cross(ex, ey)
-    return np.vstack([ex, ey, ez])
+    ey = [c / n for c in ey]
+    (a1, a2, a3), (b1, b2, b3) = ex, ey
+    ez = [a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1]
+    return np.array([ex, ey, ez])
 
 
 def element_global(
@@ -210,10 +218,15 @@ def element_global(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Element stiffness and mass in global axes (12x12): ``T^T K_local T``."""
     R = rotation_matrix(xi, xj, orientation)
-    T = scipy.linalg.block_diag(R, R, R, R)
-    L = float(np.linalg.norm(np.asarray(xj, float) - np.asarray(xi, float)))
+    L = math.dist(xi, xj)
     K, M = element_matrices(L, section)
+    if np.array_equal(R, _I3):  # local axes are the global ones (a boom along x)
+        return K, M
+    T = np.kron(np.eye(4), R)
     return T.T @ K @ T, T.T @ M @ T
+
+
+_I3 = np.eye(3)
 
 
 # --------------------------------------------------------------------------- assembly
@@ -244,14 +257,16 @@ def global_matrices(
     nodes = np.asarray(nodes, float)
     n = 6 * len(nodes)
     rows, cols, kv, mv = [], [], [], []
+    ends = []
     for e in elements:
         Ke, Me = element_global(nodes[e.i], nodes[e.j], e.section, e.orientation)
-        idx = np.r_[6 * e.i : 6 * e.i + 6, 6 * e.j : 6 * e.j + 6]
-        r, c = np.meshgrid(idx, idx, indexing="ij")
-        rows.append(r.ravel())
-        cols.append(c.ravel())
+        ends.append((e.i, e.j))
         kv.append(Ke.ravel())
         mv.append(Me.ravel())
+    if ends:  # global dof indices of every element (n_elements, 12), row-major 12x12
+        idx = (6 * np.asarray(ends)[:, :, None] + np.arange(6)).reshape(len(ends), 12)
+        rows.append(np.repeat(idx, 12, axis=1).ravel())
+        cols.append(np.tile(idx, (1, 12)).ravel())
     for p in point_masses:
         idx = 6 * p.node + np.arange(6)
         rows.append(idx)
@@ -283,25 +298,40 @@ def frame_mck(
     clamped: Sequence[int] = (),
     fixed_dofs: Sequence[str] = (),
     meta: dict | None = None,
+    sparse: bool | None = None,
 ) -> MCK:
     """Assemble an undamped :class:`MCK` with the clamped nodes' dofs (and any dofs
-    labelled in ``fixed_dofs``, e.g. ``"n3.ux"``) removed."""
-    K, M = global_matrices(nodes, elements, point_masses, springs)
+    labelled in ``fixed_dofs``, e.g. ``"n3.ux"``) removed.
+
+    ``sparse``: hold ``scipy.sparse`` CSR matrices; default (``None``) from
+    :data:`absorber_opt.model.SPARSE_FROM_DOFS` dofs up, dense arrays below.
+    """
+    K, M = global_matrices(nodes, elements, point_masses, springs, sparse=True)
     labels = dof_labels(len(nodes))
     drop = {f"n{i}.{d}" for i in clamped for d in DOF_NAMES} | set(fixed_dofs)
-    keep = [k for k, lab in enumerate(labels) if lab not in drop]
-    K = K[np.ix_(keep, keep)]
-    M = M[np.ix_(keep, keep)]
-    return MCK(M, np.zeros_like(K), K, tuple(labels[k] for k in keep), None, dict(meta or {}))
+    keep = np.array([k for k, lab in enumerate(labels) if lab not in drop], dtype=int)
+    K = K[keep][:, keep].tocsr()
+    M = M[keep][:, keep].tocsr()
+    if sparse is None:
+        sparse = len(keep) >= SPARSE_FROM_DOFS
+    if sparse:
+        C = scipy.sparse.csr_matrix(K.shape)
+    else:
+        K, M = K.toarray(), M.toarray()
+        C = np.zeros_like(K)
+    return MCK(M, C, K, tuple(labels[k] for k in keep), None, dict(meta or {}))
 
 
-def natural_modes(mck: MCK, count: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def natural_modes(
+    mck: MCK, count: int | None = None, method: str = "auto"
+) -> tuple[np.ndarray, np.ndarray]:
     """Undamped natural frequencies (Hz, ascending) and mass-normalised mode shapes.
 
-    The shared modal analysis, :func:`absorber_opt.structures.modal.modes`.
+    The shared modal analysis, :func:`absorber_opt.structures.modal.modes` (shift-invert
+    Lanczos for a sparse model, dense LAPACK otherwise; ``method`` forces one).
 
     Returns
     -------
     (frequencies_hz, shapes) with ``shapes[:, r]`` the r-th mode, ``shapes.T M shapes = I``.
     """
-    return modes(mck, count)
+    return modes(mck, count, method)

@@ -7,26 +7,54 @@ eq. A.3-6 used to compare mode shapes, and modal damping ratios.
 Massless degrees of freedom (zero rows of ``M``, e.g. the rotations of a lumped-mass
 beam element model) are condensed statically before the eigen-solution and recovered
 afterwards; for the undamped eigenproblem this is exact.
+
+Two solvers give the same modes: a dense symmetric eigen-solution (LAPACK, all or the
+lowest modes) for small models, and for sparse models (see :mod:`absorber_opt.model`)
+shift-invert Lanczos (ARPACK through :func:`scipy.sparse.linalg.eigsh`) with the shift
+just below zero, so that the modes nearest the shift are the lowest ones; one sparse LU
+of ``K - sigma M`` serves every iteration, and massless dofs are condensed inside the
+solves (block elimination), never by forming the dense condensed stiffness.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 
-from absorber_opt.model import MCK
+from absorber_opt.errors import SolveError
+from absorber_opt.model import DENSE_MAX_DOFS, MCK
 
 TWO_PI = 2.0 * np.pi
+EIG_METHODS = ("auto", "dense", "sparse")
 
 
-def _massless(M: np.ndarray) -> np.ndarray:
+def _massless(M) -> np.ndarray:
     """Boolean mask of the dofs that carry no mass (their row of M is zero)."""
+    if scipy.sparse.issparse(M):
+        A = abs(scipy.sparse.csr_matrix(M))
+        scale = A.diagonal().max() if M.shape[0] else 1.0
+        return np.asarray(A.max(axis=1).toarray()).ravel() <= 1e-14 * scale
     scale = np.max(np.abs(np.diag(M))) if M.size else 1.0
     return np.all(np.abs(M) <= 1e-14 * scale, axis=1)
 
 
-def _eig(mck: MCK, count: int | None) -> tuple[np.ndarray, np.ndarray]:
+def _eig(mck: MCK, count: int | None, method: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """omega^2 (rad^2/s^2, ascending) and M-orthonormal eigenvectors on all dofs."""
+    if method not in EIG_METHODS:
+        raise ValueError(f"method must be one of {', '.join(EIG_METHODS)}, got {method!r}")
+    sparse = mck.is_sparse if method == "auto" else method == "sparse"
+    n_massive = mck.n - int(_massless(mck.M).sum())
+    if sparse and count is not None and count < n_massive - 1:  # ARPACK needs k < n
+        return _eig_sparse(scipy.sparse.csr_matrix(mck.M), scipy.sparse.csr_matrix(mck.K), count)
+    if mck.is_sparse and mck.n > DENSE_MAX_DOFS:
+        raise ValueError(
+            f"{'all' if count is None else count} modes of a model with {mck.n} dofs: ask "
+            f"for fewer than {n_massive - 1} modes (sparse solver), or use at most "
+            f"{DENSE_MAX_DOFS} dofs"
+        )
+    mck = mck.dense()
     M, K = np.asarray(mck.M, float), np.asarray(mck.K, float)
     free = _massless(M)
     if free.any():
@@ -47,41 +75,93 @@ def _eig(mck: MCK, count: int | None) -> tuple[np.ndarray, np.ndarray]:
 def _eig_dense(M: np.ndarray, K: np.ndarray, count: int | None) -> tuple[np.ndarray, np.ndarray]:
     n = M.shape[0]
     if count is not None and n > 400 and count <= n // 20 and _sparse(M, K):
-        return _eig_sparse(M, K, count)
+        return _eig_sparse(scipy.sparse.csr_matrix(M), scipy.sparse.csr_matrix(K), count)
     subset = None if count is None else (0, min(count, n) - 1)
     lam, V = scipy.linalg.eigh(K, M, subset_by_index=subset)
     return lam, V
 
 
 def _sparse(M: np.ndarray, K: np.ndarray) -> bool:
+    """Dense arrays that hold a sparse model (an FE mesh read from a file)."""
     return np.count_nonzero(K) + np.count_nonzero(M) <= 0.1 * M.size
 
 
-def _eig_sparse(M: np.ndarray, K: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """A few lowest modes of a large sparse (FE) model: shift-invert Lanczos.
+def _shift_and_factor(M, K):
+    """The shift ``sigma`` and the sparse LU of ``K - sigma M``.
 
-    A dense ``eigh`` costs O(n^3) whatever the count (its tridiagonal reduction); a sparse
-    LU of ``K + M`` (banded for a beam mesh) and ARPACK cost O(n b^2) per step. The shift
-    -1 rad^2/s^2 keeps ``K - sigma M`` definite for free-free models (rigid-body modes).
+    ``sigma = -1 rad^2/s^2``: below every eigenvalue (K is semi-definite), so the nearest
+    ones are the lowest, and ``K - sigma M`` is regular for free structures (rigid-body
+    modes). It must stay small beside the modes sought: ``lambda = sigma + 1/theta``
+    multiplies the relative error of ``theta`` by ``1 + |sigma| / lambda`` (a shift scaled to
+    the stiffest dof, -6e6, cost 0.24 % on a 2000-element cantilever; -1 costs nothing).
     """
-    import scipy.sparse
-    import scipy.sparse.linalg
+    sigma = -1.0
+    try:
+        return sigma, scipy.sparse.linalg.splu((K - sigma * M).tocsc())
+    except RuntimeError as exc:  # exactly singular: K and M share a null space
+        raise SolveError(f"sparse eigen-solution: K + M is singular ({exc})") from None
 
-    Ks, Ms = scipy.sparse.csc_array(K), scipy.sparse.csc_array(M)
-    lam, V = scipy.sparse.linalg.eigsh(Ks, k=count, M=Ms, sigma=-1.0, which="LM", tol=0.0)
+
+def _eig_sparse(
+    M: scipy.sparse.csr_matrix, K: scipy.sparse.csr_matrix, count: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` lowest eigenpairs by shift-invert Lanczos (see the module docstring).
+
+    With ``f`` the massless dofs and ``m`` the others, ``(Kc - sigma M_mm)^-1 v`` is the
+    ``m`` part of the solution of ``(K - sigma M) x = [v, 0]`` (block elimination), so the
+    problem solved is exactly the condensed one of the dense path.
+    """
+    n = K.shape[0]
+    free = _massless(M)
+    m = np.flatnonzero(~free)
+    f = np.flatnonzero(free)
+    sigma, lu = _shift_and_factor(M, K)
+    Kff_lu = scipy.sparse.linalg.splu(K[f][:, f].tocsc()) if f.size else None
+    Kfm = K[f][:, m]
+
+    def op_inv(v: np.ndarray) -> np.ndarray:
+        rhs = np.zeros((n,) + v.shape[1:])
+        rhs[m] = v
+        return lu.solve(rhs)[m]
+
+    def condensed_k(v: np.ndarray) -> np.ndarray:  # Kc v, only for ARPACK's bookkeeping
+        out = K[m][:, m] @ v
+        if Kff_lu is not None:
+            out -= K[m][:, f] @ Kff_lu.solve(np.asarray(Kfm @ v))
+        return out
+
+    nm = m.size
+    A = scipy.sparse.linalg.LinearOperator((nm, nm), matvec=condensed_k, dtype=float)
+    OPinv = scipy.sparse.linalg.LinearOperator((nm, nm), matvec=op_inv, dtype=float)
+    v0 = np.ones(nm)  # deterministic start: the same modes on every run
+    try:
+        lam, Vm = scipy.sparse.linalg.eigsh(
+            A, k=count, M=M[m][:, m], sigma=sigma, which="LM", OPinv=OPinv, v0=v0, tol=0.0
+        )
+    except scipy.sparse.linalg.ArpackError as exc:
+        raise SolveError(f"sparse eigen-solution ({count} modes of {n} dofs): {exc}") from None
     order = np.argsort(lam)
-    lam, V = lam[order], V[:, order]
-    V = V / np.sqrt(np.einsum("ij,ij->j", V, Ms @ V))  # M-orthonormal (ARPACK's to tol)
+    lam, Vm = lam[order], Vm[:, order]
+    Vm /= np.sqrt(np.einsum("ij,ij->j", Vm, M[m][:, m] @ Vm))  # phi^T M phi = 1 exactly
+    V = np.zeros((n, count))
+    V[m] = Vm
+    if Kff_lu is not None:
+        V[f] = -Kff_lu.solve(np.asarray(Kfm @ Vm))
     return lam, V
 
 
-def modes(mck: MCK, count: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def modes(
+    mck: MCK, count: int | None = None, method: str = "auto"
+) -> tuple[np.ndarray, np.ndarray]:
     """Undamped natural frequencies and mass-normalised mode shapes.
 
     Parameters
     ----------
-    mck : model; only ``M`` and ``K`` are used.
-    count : number of lowest modes to return (default: all).
+    mck : model; only ``M`` and ``K`` are used (dense or sparse).
+    count : number of lowest modes to return (default: all; a sparse model above
+        :data:`absorber_opt.model.DENSE_MAX_DOFS` dofs needs a count).
+    method : ``"auto"`` (shift-invert Lanczos for a sparse model, dense LAPACK otherwise),
+        ``"dense"`` or ``"sparse"``. Both solve the same problem to round-off.
 
     Returns
     -------
@@ -90,7 +170,7 @@ def modes(mck: MCK, count: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         kg^-1/2), signed so that the tip dof (``mck.attachment_dof``, else the entry of
         largest magnitude) is positive.
     """
-    lam, V = _eig(mck, count)
+    lam, V = _eig(mck, count, method)
     freqs = np.sqrt(np.clip(lam, 0.0, None)) / TWO_PI
     tip = mck.attachment_dof
     for j in range(V.shape[1]):
@@ -135,5 +215,14 @@ def modal_damping_ratios(mck: MCK, count: int | None = None) -> np.ndarray:
     """
     freqs, V = modes(mck, count)
     omega = TWO_PI * freqs
-    c = np.einsum("ij,ik,kj->j", V, np.asarray(mck.C, float), V)
+    c = np.einsum("ij,ij->j", V, mck.C @ V)
     return c / (2.0 * omega)
+
+
+def static_solve(mck: MCK, load: np.ndarray) -> np.ndarray:
+    """Static deflection ``K^-1 f`` (m, rad) of a dense or sparse model, ``load`` in N, N m
+    (one column per load case)."""
+    if mck.is_sparse:
+        lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(mck.K))
+        return lu.solve(np.asarray(load, float))
+    return np.linalg.solve(np.asarray(mck.K, float), load)

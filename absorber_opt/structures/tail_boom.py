@@ -23,7 +23,7 @@ import numpy as np
 from absorber_opt.analysis.identification import rayleigh_fit
 from absorber_opt.io.files import Table
 from absorber_opt.model import MCK
-from absorber_opt.structures import frame3d
+from absorber_opt.structures import frame3d, modal
 from absorber_opt.structures.beam import MeasuredDamping
 
 # --------------------------------------------------------------------------- sections
@@ -244,7 +244,9 @@ def _mesh(tb: TailBoom, n_elements: int) -> tuple[np.ndarray, list[frame3d.Eleme
     return np.c_[x, np.zeros_like(x), np.zeros_like(x)], elements
 
 
-def undamped_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = True) -> MCK:
+def undamped_mck(
+    tb: TailBoom, n_elements: int | None = None, mounting: bool = True, sparse: bool | None = None
+) -> MCK:
     """The undamped FE model; see :func:`tail_boom_mck`."""
     n_el = tb.n_elements if n_elements is None else int(n_elements)
     nodes, elements = _mesh(tb, n_el)
@@ -278,11 +280,13 @@ def undamped_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = T
         "mounting": bool(springs),
         "excitation_direction": "lateral (y): tail rotor thrust",
     }
-    mck = frame3d.frame_mck(nodes, elements, masses, springs, clamped, fixed, meta)
+    mck = frame3d.frame_mck(nodes, elements, masses, springs, clamped, fixed, meta, sparse)
     return dataclasses.replace(mck, attachment_dof=f"n{hub_node}.uy")
 
 
-def tail_boom_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = True) -> MCK:
+def tail_boom_mck(
+    tb: TailBoom, n_elements: int | None = None, mounting: bool = True, sparse: bool | None = None
+) -> MCK:
     """The damped FE model of the tail boom.
 
     Rayleigh damping ``C = alpha M + beta K`` is fitted to the measured damping ratios
@@ -295,6 +299,8 @@ def tail_boom_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = 
     tb : the tail boom
     n_elements : elements over the whole length (default ``tb.n_elements``)
     mounting : include the flexible mounting springs (else a rigid clamp)
+    sparse : ``scipy.sparse`` matrices (default: from
+        :data:`absorber_opt.model.SPARSE_FROM_DOFS` dofs up, i.e. about 170 elements)
 
     Returns
     -------
@@ -303,7 +309,7 @@ def tail_boom_mck(tb: TailBoom, n_elements: int | None = None, mounting: bool = 
     ``node_x_m``,
     ``mounting``, ``damping_fit_hz``.
     """
-    mck = undamped_mck(tb, n_elements, mounting)
+    mck = undamped_mck(tb, n_elements, mounting, sparse)
     if tb.damping is None:
         return mck
     f, shapes = frame3d.natural_modes(mck, 8)
@@ -394,7 +400,7 @@ def hub_host_mass(mck: MCK) -> dict[str, float]:
     i = mck.index(mck.attachment_dof)
     e = np.zeros(mck.n)
     e[i] = 1.0
-    flex = np.linalg.solve(mck.K, e)[i]
+    flex = modal.static_solve(mck, e)[i]
     f, shapes = frame3d.natural_modes(mck, 6)
     kinds = classify_modes(mck, shapes)
     r = kinds.index("lateral bending")
@@ -428,7 +434,7 @@ def rigid_body_on_mounting_hz(tb: TailBoom) -> np.ndarray:
                 lab = f"n{k}.{d}"
                 if lab in mck.dofs:
                     R[mck.index(lab), col] = v
-    M_rb = R.T @ mck.M @ R
+    M_rb = R.T @ (mck.M @ R)
     K_rb = np.diag([tb.mounting_stiffness[3], tb.mounting_stiffness[4], tb.mounting_stiffness[5]])
     w2 = np.sort(np.real(np.linalg.eigvals(np.linalg.solve(M_rb, K_rb))))
     return np.sqrt(w2) / (2 * np.pi)

@@ -6,6 +6,7 @@ import argparse
 
 from absorber_opt.cli import print_json
 from absorber_opt.errors import InputError
+from absorber_opt.io.limits import check
 
 # analysis.lti.RESPONSE_QUANTITIES, not imported: the CLI starts without scipy
 RESPONSE_QUANTITIES = ("displacement", "velocity", "acceleration")
@@ -81,6 +82,13 @@ def register(subparsers) -> None:
     p.set_defaults(func=handler)
 
 
+def _plausible_options(args) -> None:
+    """--rpm and --sampling-rate inside the plausible ranges, before any work."""
+    check(args.rpm, "rotor_speed", "--rpm")
+    if args.sampling_rate is not None:
+        check(args.sampling_rate, "sampling_rate", "--sampling-rate")
+
+
 def handler(args) -> int:
     from absorber_opt.analysis.records import read_records
     from absorber_opt.monitoring.force_estimation import (
@@ -90,6 +98,7 @@ def handler(args) -> int:
         model_transfer_fn,
     )
 
+    _plausible_options(args)
     absorbers = load_design(args.design) if args.design else default_design()
     if args.columns:
         columns = [c.strip() for c in args.columns.split(",") if c.strip()]

@@ -6,6 +6,7 @@ import argparse
 
 from absorber_opt.cli import print_json
 from absorber_opt.errors import InputError
+from absorber_opt.io.limits import check, check_window
 
 EXIT_EXCEEDANCE = 3
 
@@ -59,6 +60,13 @@ def register(subparsers) -> None:
     p.set_defaults(func=handler)
 
 
+def _plausible_options(args) -> None:
+    """--rpm and --sampling-rate inside the plausible ranges, before any work."""
+    check(args.rpm, "rotor_speed", "--rpm")
+    if args.sampling_rate is not None:
+        check(args.sampling_rate, "sampling_rate", "--sampling-rate")
+
+
 def handler(args) -> int:
     from absorber_opt.analysis.records import read_records
     from absorber_opt.io.files import resolve
@@ -66,6 +74,9 @@ def handler(args) -> int:
 
     if args.blades is not None and args.blades < 1:
         raise InputError(f"--blades: must be >= 1, got {args.blades}")
+    _plausible_options(args)
+    if args.window is not None:
+        check_window(args.window, args.rpm)
     config = load_limits(resolve(args.limits, "studies"))
     if args.regime is None and len(config.regimes) > 1:  # the library's message names no option
         raise InputError(

@@ -76,6 +76,7 @@ from absorber_opt.design.reduction import METHODS as REDUCTIONS
 from absorber_opt.design.reduction import reduce_to_host
 from absorber_opt.design.result import Solution
 from absorber_opt.errors import InputError
+from absorber_opt.io import limits
 from absorber_opt.io.files import Table, load_toml, resolve
 from absorber_opt.modal_model import ModalModel
 
@@ -161,8 +162,10 @@ def _host(t: Table) -> tuple[Host, dict]:
             "dof": dof if dof is not None else mck.attachment_dof,
         }
         return host, info
-    mass = t.number("mass", positive=True)
-    k = t.number("stiffness", positive=True)
+    mass = limits.check_table(t, "mass", t.number("mass", positive=True), "host_mass")
+    k = limits.check_table(t, "stiffness", t.number("stiffness", positive=True), "host_stiffness")
+    limits.check(math.sqrt(k / mass) / (2 * math.pi), "host_frequency",
+                 f"{t.file}: {t.key('stiffness')} / {t.key('mass')}")  # fmt: skip
     if t.has("damping") and t.has("damping_ratio"):
         raise t.fail("damping_ratio", "give damping or damping_ratio, not both")
     if t.has("damping_ratio"):

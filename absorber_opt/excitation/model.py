@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from absorber_opt.io import limits
 from absorber_opt.io.files import Table, load_toml, resolve
 
 DEFAULT_MODEL = "helicopter"
@@ -198,16 +199,20 @@ class Helicopter:
 
 
 # --------------------------------------------------------------------------- loading
+def _plausible(t: Table, key: str, quantity: str) -> float:
+    return limits.check_table(t, key, t.number(key, positive=True), quantity)
+
+
 def _load_rotor(t: Table, name: str, a: float, delta: float) -> Rotor:
     blades = t.integer("blades", min=2)
-    radius = t.number("radius_m", positive=True)
+    radius = _plausible(t, "radius_m", "rotor_radius")
     rotor = Rotor(
         blades=blades,
-        blade_mass_kg=t.number("blade_mass_kg", positive=True),
+        blade_mass_kg=_plausible(t, "blade_mass_kg", "blade_mass"),
         cg_from_hinge_m=t.number("cg_from_hinge_m", positive=True),
         chord_m=t.number("chord_m", positive=True, max=radius),
         radius_m=radius,
-        rpm=t.number("rpm", positive=True),
+        rpm=_plausible(t, "rpm", "rotor_speed"),
         lift_slope_per_rad=a,
         profile_drag=delta,
         hinge_offset_m=t.number("hinge_offset_m", 0.0, nonnegative=True),
@@ -239,18 +244,20 @@ def load_helicopter(name_or_path: str | os.PathLike = DEFAULT_MODEL) -> Helicopt
         meta.string("source", "")
         meta.done()
     atm = root.table("atmosphere")
-    rho = atm.number("density_kg_per_m3", positive=True)
+    rho = _plausible(atm, "density_kg_per_m3", "air_density")
     atm.done()
     aero = root.table("blade_aerodynamics")
-    a = aero.number("lift_slope_per_rad", positive=True)
-    delta = aero.number("profile_drag", positive=True)
+    a = _plausible(aero, "lift_slope_per_rad", "lift_slope")
+    delta = _plausible(aero, "profile_drag", "profile_drag")
     aero.done()
     main = _load_rotor(root.table("main_rotor"), "main rotor", a, delta)
     tail = _load_rotor(root.table("tail_rotor"), "tail rotor", a, delta)
     h = root.table("helicopter")
-    weight = h.number("weight_N", positive=True)
-    d_o = h.number("flat_plate_area_m2", nonnegative=True)
-    arm = h.number("tail_arm_m", positive=True)
+    weight = _plausible(h, "weight_N", "weight")
+    d_o = limits.check_table(
+        h, "flat_plate_area_m2", h.number("flat_plate_area_m2", nonnegative=True), "flat_plate_area"
+    )
+    arm = _plausible(h, "tail_arm_m", "tail_arm")
     if arm <= main.radius_m:
         # a tail rotor inside the main-rotor disc is not a conventional layout
         raise h.fail("tail_arm_m", f"must exceed the main-rotor radius {main.radius_m:g} m")
@@ -269,4 +276,39 @@ def load_helicopter(name_or_path: str | os.PathLike = DEFAULT_MODEL) -> Helicopt
                 f"{rotor.tip_speed_m_s:.4g} m/s); the model holds to {MAX_ADVANCE_RATIO:g}",
             )
     root.done()
-    return Helicopter(Atmosphere(rho), main, tail, weight, d_o, arm, vmax, name=str(path))
+    heli = Helicopter(Atmosphere(rho), main, tail, weight, d_o, arm, vmax, name=str(path))
+    _check_trim(heli, str(path))
+    return heli
+
+
+def _check_trim(heli: Helicopter, file: str, n_speeds: int = 10) -> None:
+    """Refuse a helicopter whose trim leaves the rotor model's validity (blade stall).
+
+    The trim is evaluated at ``n_speeds`` speeds over 0..max_speed_m_s; the main and tail
+    rotors' blade-area thrust coefficients ``t_c`` and the tail collective must stay within
+    :data:`absorber_opt.io.limits.MAX_BLADE_THRUST_COEFFICIENT` and
+    :data:`~absorber_opt.io.limits.MAX_COLLECTIVE_DEG`.
+    """
+    from absorber_opt.errors import InputError
+    from absorber_opt.excitation.trim import trim
+
+    tc_max, col_max = limits.MAX_BLADE_THRUST_COEFFICIENT, limits.MAX_COLLECTIVE_DEG
+    for i in range(n_speeds):
+        v = heli.max_speed_m_s * i / (n_speeds - 1)
+        try:
+            tp = trim(heli, v)
+        except ValueError as exc:  # the inflow has no root: far outside the model
+            raise InputError(f"{file}: helicopter: no trim at {v:g} m/s ({exc})") from None
+        if tp.tc_main > tc_max:
+            raise InputError(
+                f"{file}: helicopter.weight_N: {heli.weight_N:g} N needs main-rotor t_c = "
+                f"C_T/s = {tp.tc_main:.3g}, beyond blade stall (plausible t_c <= {tc_max:g})"
+            )
+        col = math.degrees(tp.collective_rad)
+        if tp.tc_tail > tc_max or not abs(col) <= col_max:
+            raise InputError(
+                f"{file}: helicopter: trim at {v:g} m/s needs a tail collective of {col:.3g} deg "
+                f"(t_c = {tp.tc_tail:.3g}), beyond blade stall (plausible: collective <= "
+                f"{col_max:g} deg, t_c <= {tc_max:g}); check weight_N, flat_plate_area_m2, "
+                f"tail_arm_m and [tail_rotor]"
+            )

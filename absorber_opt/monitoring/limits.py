@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 from absorber_opt.errors import InputError
 from absorber_opt.io.files import Table, load_toml
+from absorber_opt.io.limits import check_window
 from absorber_opt.monitoring.signals import (
     NYQUIST_MARGIN,
     OrderAmplitude,
@@ -376,6 +377,7 @@ def monitor(
                 f"{series.source}: window of {window_s:g} s must be > 0 and at most the "
                 f"record length {series.duration_s:g} s"
             )
+        check_window(window_s, rpm, f"{series.source}: window")
         n = int(round(window_s * series.sampling_rate_hz))
         x = series.column(col)
         amps = []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from absorber_opt.io import limits
 from absorber_opt.io.files import Table
 
 
@@ -89,6 +90,13 @@ def load_beam(root: Table, name: str = "beam") -> Beam:
         tip_mass=t.number("tip_mass", 0.0, nonnegative=True),
         poisson_ratio=t.number("poisson_ratio", None, min=-1.0, max=0.5),
     )
+    for key in ("length", "youngs_modulus", "second_moment", "density", "area"):
+        limits.check_table(t, key, beam_kw[key], key)
+    ei_per_l = beam_kw["youngs_modulus"] * beam_kw["second_moment"] / beam_kw["length"]
+    limits.check_table(t, "root_stiffness", beam_kw["root_stiffness"], "root_stiffness_ratio",
+                       ei_per_l)  # fmt: skip
+    beam_mass = beam_kw["density"] * beam_kw["area"] * beam_kw["length"]
+    limits.check_table(t, "tip_mass", beam_kw["tip_mass"], "tip_mass_ratio", beam_mass)
     t.done()
     damping = None
     if root.has("damping"):
@@ -97,5 +105,6 @@ def load_beam(root: Table, name: str = "beam") -> Beam:
         freqs = d.numbers("measured_frequencies_hz", positive=True, min_length=2)
         zetas = d.numbers("damping_ratios", positive=True, max=1.0, length=len(freqs))
         d.done()
+        limits.check_rayleigh(freqs, zetas, f"{d.file}: {d.key('damping_ratios')}")
         damping = MeasuredDamping(tuple(freqs), tuple(zetas))
     return Beam(**beam_kw, damping=damping, name=name)

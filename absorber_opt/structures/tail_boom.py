@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from absorber_opt.analysis.identification import rayleigh_fit
+from absorber_opt.io import limits
 from absorber_opt.io.files import Table
 from absorber_opt.model import MCK
 from absorber_opt.structures import frame3d, modal
@@ -492,10 +493,13 @@ def correlate(tb: TailBoom, rules: list[dict], n_elements: int | None = None) ->
 
 # --------------------------------------------------------------------------- loading
 def _box(t: Table, prefix: str, stringer: float, longeron: float) -> BoxSection:
+    def size(key: str, quantity: str) -> float:
+        return limits.check_table(t, key, t.number(key, positive=True), quantity)
+
     return BoxSection(
-        width=t.number(f"{prefix}_width", positive=True),
-        height=t.number(f"{prefix}_height", positive=True),
-        thickness=t.number(f"{prefix}_thickness", positive=True),
+        width=size(f"{prefix}_width", "section_size"),
+        height=size(f"{prefix}_height", "section_size"),
+        thickness=size(f"{prefix}_thickness", "wall_thickness"),
         stringer_area=stringer,
         longeron_area=longeron,
     )
@@ -504,9 +508,10 @@ def _box(t: Table, prefix: str, stringer: float, longeron: float) -> BoxSection:
 def _mass(t: Table, name: str, position: float | None = None) -> ConcentratedMass:
     pos = t.number("position", nonnegative=True) if position is None else position
     inertia = t.numbers("inertia", [0.0, 0.0, 0.0], nonnegative=True, length=3)
-    m = ConcentratedMass(
-        t.string("name", name), pos, t.number("mass", positive=True), tuple(inertia)
-    )
+    for v in inertia:
+        limits.check_table(t, "inertia", v, "point_inertia")
+    mass = limits.check_table(t, "mass", t.number("mass", positive=True), "point_mass")
+    m = ConcentratedMass(t.string("name", name), pos, mass, tuple(inertia))
     t.done()
     return m
 
@@ -518,20 +523,28 @@ def load_tail_boom(root: Table, name: str = "tail_boom") -> TailBoom:
     ``[[tail_boom.accelerometers]]``, ``[tail_boom.mounting]``, ``[tail_boom.damping]``.
     """
     t = root.table("tail_boom")
-    E = t.number("youngs_modulus", positive=True)
+    E = limits.check_table(t, "youngs_modulus", t.number("youngs_modulus", positive=True),
+                           "youngs_modulus")  # fmt: skip
     nu = t.number("poisson_ratio", min=-0.99, max=0.5)
-    rho = t.number("density", positive=True)
+    rho = limits.check_table(t, "density", t.number("density", positive=True), "density")
     timo = t.boolean("timoshenko", True)
-    n_el = t.integer("n_elements", 24, min=1)
+    n_el = t.integer("n_elements", 24, min=1, max=int(limits.RANGES["n_elements"].high))
     segments = []
     for s in t.tables("segments"):
         stringer_root = s.number("root_stringer_area", 0.0, nonnegative=True)
         stringer_tip = s.number("tip_stringer_area", stringer_root, nonnegative=True)
         longeron_root = s.number("root_longeron_area", 0.0, nonnegative=True)
         longeron_tip = s.number("tip_longeron_area", longeron_root, nonnegative=True)
+        for key, v in (
+            ("root_stringer_area", stringer_root),
+            ("tip_stringer_area", stringer_tip),
+            ("root_longeron_area", longeron_root),
+            ("tip_longeron_area", longeron_tip),
+        ):
+            limits.check_table(s, key, v, "stiffener_area")  # fmt: skip
         seg = BoxSegment(
             name=s.string("name", f"segment {len(segments)}"),
-            length=s.number("length", positive=True),
+            length=limits.check_table(s, "length", s.number("length", positive=True), "length"),
             root=_box(s, "root", stringer_root, longeron_root),
             tip=_box(s, "tip", stringer_tip, longeron_tip),
             mass_factor=s.number("mass_factor", 1.0, min=1.0),
@@ -553,6 +566,9 @@ def load_tail_boom(root: Table, name: str = "tail_boom") -> TailBoom:
         # omitted translational stiffness: rigid in translation (TOML floats must be finite)
         trans = mt.numbers("translational_stiffness", [math.inf] * 3, positive=True, length=3)
         rot = mt.numbers("rotational_stiffness", positive=True, length=3)
+        for key, values in (("translational_stiffness", trans), ("rotational_stiffness", rot)):
+            for v in values:
+                limits.check_table(mt, key, v, "mounting_stiffness")
         mt.done()
         mounting = tuple(trans) + tuple(rot)
     damping = None
@@ -561,6 +577,7 @@ def load_tail_boom(root: Table, name: str = "tail_boom") -> TailBoom:
         freqs = d.numbers("measured_frequencies_hz", positive=True)
         zetas = d.numbers("damping_ratios", positive=True, max=1.0, length=len(freqs))
         d.done()
+        limits.check_rayleigh(freqs[:2], zetas[:2], f"{d.file}: {d.key('damping_ratios')}")
         damping = MeasuredDamping(tuple(freqs), tuple(zetas))
     t.done()
     return TailBoom(

@@ -1,0 +1,177 @@
+"""Plausible ranges of physical inputs: values that parse but make no physical sense.
+
+A value can be a valid number and still be absurd: a beam 1e-150 m long, air of density
+1e-12 kg/m^3, a host of 1e-300 kg. Such values do not fail where they are read; they fail
+later, as a singular matrix or a root finder's traceback, or worse they give an answer.
+Every loader checks them here, against ONE table of generous ranges (:data:`RANGES`),
+and refuses a value outside with one line naming the file, the key and the admissible
+range. The ranges are wide on purpose: they cover every structure, material, rotor and
+record the toolkit is meant for, from a laboratory beam to a heavy helicopter, and stop
+only values no such system has. List them with ``python -m absorber_opt.io.limits``.
+
+Besides the table, three checks relate several values, each with its reason:
+
+- :func:`check_rayleigh`: measured damping ratios that a Rayleigh fit ``C = alpha M +
+  beta K`` turns into a negative coefficient, i.e. negative damping on the lowest
+  (alpha < 0) or highest (beta < 0) modes. Admissible: ``zeta_2 / zeta_1`` between
+  ``f_1 / f_2`` and ``f_2 / f_1``.
+- :func:`check_window`: a monitoring window shorter than one rotor revolution holds no
+  full period of the 1/rev order it is to measure.
+- the rotor trim (:mod:`absorber_opt.excitation.model`) is refused beyond blade stall:
+  collective pitch above :data:`MAX_COLLECTIVE_DEG` or a blade-area thrust coefficient
+  ``t_c = C_T / s`` above :data:`MAX_BLADE_THRUST_COEFFICIENT` (mean lift coefficient
+  ``6 t_c`` = 1.5), where the model's linear aerodynamics no longer hold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from absorber_opt.errors import InputError
+
+
+@dataclass(frozen=True)
+class Range:
+    """An admissible closed interval ``[low, high]`` in ``unit``, and what it covers."""
+
+    low: float
+    high: float
+    unit: str
+    covers: str
+
+    def text(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{self.low:g} to {self.high:g}{unit}"
+
+
+RANGES: dict[str, Range] = {
+    # structures
+    "length": Range(1e-3, 1e3, "m", "a 1 mm specimen to a 1 km span"),
+    "section_size": Range(1e-4, 1e2, "m", "section width, height"),
+    "wall_thickness": Range(1e-6, 1.0, "m", "foil to heavy plate"),
+    "youngs_modulus": Range(1e5, 1.5e12, "Pa", "soft foam to diamond"),
+    "density": Range(10.0, 3e4, "kg/m^3", "foam to osmium"),
+    "area": Range(1e-12, 10.0, "m^2", "cross-section area"),
+    "second_moment": Range(1e-24, 10.0, "m^4", "cross-section second moment"),
+    "stiffener_area": Range(0.0, 1.0, "m^2", "stringer, longeron area"),
+    "point_mass": Range(1e-6, 1e6, "kg", "a sensor to a heavy machine"),
+    "point_inertia": Range(0.0, 1e7, "kg m^2", "rotary inertia of a point mass"),
+    # root spring relative to the beam, K_t L / EI: below, the beam is a pendulum on a
+    # limp hinge; above, the spring is a clamp to round-off
+    "root_stiffness_ratio": Range(1e-3, 1e12, "", "root spring K_t L / (E I)"),
+    "tip_mass_ratio": Range(0.0, 1e4, "", "tip mass over beam mass"),
+    "mounting_stiffness": Range(1.0, 1e14, "N/m or N m/rad", "mounting springs"),
+    "n_elements": Range(1, 20_000, "", "elements of the tail boom (20,000: ~1 GB)"),
+    # 1-DOF hosts and absorbers
+    "host_mass": Range(1e-6, 1e9, "kg", "a MEMS resonator to a tall building"),
+    "host_stiffness": Range(1e-3, 1e13, "N/m", "host stiffness"),
+    "host_frequency": Range(1e-3, 1e5, "Hz", "host natural frequency sqrt(k/m)/(2 pi)"),
+    "damping_ratio": Range(0.0, 1.0, "", "critical damping at most"),
+    # rotorcraft
+    "air_density": Range(0.01, 2.0, "kg/m^3", "any atmosphere from 30 km altitude to -60 C"),
+    "weight": Range(1.0, 2e6, "N", "a model helicopter to the heaviest rotorcraft"),
+    "flat_plate_area": Range(0.0, 100.0, "m^2", "fuselage drag area"),
+    "rotor_radius": Range(0.05, 30.0, "m", "rotor radius"),
+    "rotor_speed": Range(10.0, 5e4, "rpm", "rotor speed"),
+    "blade_mass": Range(1e-3, 1e4, "kg", "one blade"),
+    "lift_slope": Range(1.0, 7.0, "1/rad", "section lift slope (thin airfoil: 2 pi)"),
+    "profile_drag": Range(1e-3, 0.1, "", "mean profile drag coefficient"),
+    "tail_arm": Range(0.1, 100.0, "m", "main-rotor shaft to tail-rotor hub"),
+    # records
+    "sampling_rate": Range(1.0, 1e7, "Hz", "record sampling rate"),
+}
+
+MAX_COLLECTIVE_DEG = 30.0
+"""Largest collective pitch a trim may need; beyond it the blades are stalled."""
+MAX_BLADE_THRUST_COEFFICIENT = 0.25
+"""Largest ``t_c = C_T / s`` (mean blade lift coefficient ``6 t_c`` = 1.5: blade stall)."""
+
+
+def check(value: float, quantity: str, where: str, scale: float = 1.0) -> float:
+    """``value`` if ``value / scale`` lies in ``RANGES[quantity]``, else :class:`InputError`.
+
+    Parameters
+    ----------
+    value : the value as given (SI).
+    quantity : key of :data:`RANGES`.
+    where : ``"file: key"`` (or ``"--option"``) naming the value in the message.
+    scale : for a range of ratios, the reference the value is divided by; the message then
+        also gives the admissible absolute range.
+    """
+    r = RANGES[quantity]
+    ratio = value / scale
+    if r.low <= ratio <= r.high:
+        return value
+    if scale == 1.0:
+        raise InputError(
+            f"{where}: {value:g}{' ' + r.unit if r.unit else ''} is outside the plausible "
+            f"range {r.text()} ({r.covers})"
+        )
+    raise InputError(
+        f"{where}: {value:g} is {ratio:.3g} times the reference; the plausible "
+        f"{r.covers} is {r.text()}, here {r.low * scale:g} to {r.high * scale:g}"
+    )
+
+
+def check_table(t, key: str, value: float, quantity: str, scale: float = 1.0) -> float:
+    """:func:`check` for a key of a :class:`~absorber_opt.io.files.Table` (None passes)."""
+    if value is None or (isinstance(value, float) and math.isinf(value)):
+        return value
+    return check(value, quantity, f"{t.file}: {t.key(key)}", scale)
+
+
+def check_rayleigh(frequencies_hz, damping_ratios, where: str) -> None:
+    """Refuse measured damping whose Rayleigh fit has a negative coefficient.
+
+    With ``zeta(w) = alpha / (2 w) + beta w / 2`` through two modes, ``beta >= 0`` needs
+    ``zeta_2 f_2 >= zeta_1 f_1`` and ``alpha >= 0`` needs ``zeta_2 f_1 <= zeta_1 f_2``.
+    For more modes the least-squares fit of
+    :func:`absorber_opt.analysis.identification.rayleigh_fit` is checked.
+    """
+    from absorber_opt.analysis.identification import rayleigh_fit
+
+    f, z = list(frequencies_hz), list(damping_ratios)
+    if len(f) < 2:
+        return
+    alpha, beta = rayleigh_fit(f, z)
+    if alpha >= 0 and beta >= 0:
+        return
+    part = "higher" if beta < 0 else "lower"
+    coef = f"beta = {beta:.3g} s" if beta < 0 else f"alpha = {alpha:.3g} 1/s"
+    hint = ""
+    if len(f) == 2:
+        (f1, z1), (f2, z2) = sorted(zip(f, z, strict=True))
+        hint = (
+            f"; admissible: zeta at {f2:g} Hz between {z1 * f1 / f2:.3g} and {z1 * f2 / f1:.3g}"
+            f" for zeta {z1:g} at {f1:g} Hz"
+        )
+    raise InputError(
+        f"{where}: the Rayleigh fit gives {coef} < 0, i.e. negative damping on the {part} "
+        f"modes{hint}"
+    )
+
+
+def check_window(window_s: float, rpm: float, where: str = "--window") -> float:
+    """A monitoring window must hold at least one rotor revolution (``60 / rpm`` s)."""
+    rev = 60.0 / rpm
+    if not window_s >= rev:
+        raise InputError(
+            f"{where}: {window_s:g} s is shorter than one revolution ({rev:.4g} s at "
+            f"{rpm:g} rpm); the plausible window is at least {rev:.4g} s"
+        )
+    return window_s
+
+
+def describe() -> str:
+    """The table of :data:`RANGES` as text, one quantity a line."""
+    lines = [f"{'quantity':<22} {'plausible range':<34} covers"]
+    for name, r in RANGES.items():
+        lines.append(f"{name:<22} {r.text():<34} {r.covers}")
+    trim = f"collective <= {MAX_COLLECTIVE_DEG:g} deg, t_c <= {MAX_BLADE_THRUST_COEFFICIENT:g}"
+    lines.append(f"{'trim':<22} {trim:<34} blade stall")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(describe())

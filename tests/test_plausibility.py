@@ -153,3 +153,29 @@ def test_ranges_are_listed_and_each_bound_is_inclusive():
         for bad in (r.high * 1.0001 + 1e-300, r.low - abs(r.low) * 1e-4 - 1e-300):
             with pytest.raises(InputError, match=re.escape(r.text())):
                 limits.check(bad, name, "x")
+
+
+def test_size_limits_are_one_line_errors(tmp_path):
+    study = tmp_path / "hinf.toml"
+    study.write_text(
+        '[host]\nmass = 1.0\nstiffness = 4e4\n[objective]\nkind = "hinf"\n'
+        "band_hz = [5.0, 60.0]\ngrid = 200000\n[[absorbers]]\nmass_ratio = 0.1\n"
+        'damping_ratio = [0.01, 0.5]\ntuning_hz = [10.0, 40.0]\n[solver]\nmethods = ["ipopt"]\n'
+    )
+    refused(cli("design", study), study, "objective.grid", "<= 5000")
+    model = edited(tmp_path, MODELS / "tail_boom.toml", r"^n_elements = .*$",
+                   "n_elements = 10000000")  # fmt: skip
+    refused(cli("modes", model), model, "tail_boom.n_elements", "<= 20000")
+
+
+def test_progress_is_quiet_off_a_terminal_and_draws_on_one(monkeypatch):
+    from absorber_opt.progress import progress
+
+    err = io.StringIO()
+    monkeypatch.setattr("sys.stderr", err)
+    assert list(progress(range(5), "speeds")) == list(range(5)) and err.getvalue() == ""
+    err.isatty = lambda: True
+    assert list(progress(range(5), "speeds", enabled=False)) == list(range(5))
+    assert err.getvalue() == ""
+    assert list(progress(range(5), "speeds")) == list(range(5))
+    assert "speeds" in err.getvalue() and "/5" in err.getvalue()  # the bar was drawn

@@ -163,3 +163,21 @@ def test_any_record_length_recovers_orders_exactly(rpm, n_revs, amps, phases):
     for g, a, p in zip(got, amps, phases, strict=True):
         assert g.amplitude == pytest.approx(a, rel=1e-7, abs=1e-9)
         assert math.cos(g.phase_rad - p) == pytest.approx(1.0, abs=1e-7)
+
+
+def test_fast_csv_reader_equals_the_cell_by_cell_one_and_falls_back_for_messages(tmp_path):
+    # oracle: Python's float() on every cell (the reader used before, kept for errors)
+    from absorber_opt.monitoring import signals
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(500, 2)) * 10.0 ** rng.integers(-8, 8, size=(500, 2))
+    p = tmp_path / "r.csv"
+    rows = "".join(f"{i / 1000!r},{float(a)!r},{float(b)!r}\r\n" for i, (a, b) in enumerate(x))
+    p.write_text("time_s,a,b\r\n" + rows, newline="")
+    fast = signals.read_csv(p)
+    slow = signals._parse_slow(p, ["time_s", "a", "b"], ["time_s", "a", "b"], str(p))
+    for c in ("a", "b"):
+        assert np.array_equal(fast.column(c), slow[c])
+    p.write_text("time_s,a,b\n" + rows.replace("\r\n", "\n").replace(",", ",x", 1), newline="")
+    with pytest.raises(InputError, match="line 2, column 'a': not a number"):
+        signals.read_csv(p)

@@ -52,21 +52,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="N",
         help="segments of the beam models, 2..2000 (default 10), or elements of the "
-        "tail boom (default: the model file's n_elements)",
+        "tail boom, 1..20000 (default: the model file's n_elements; sparse from about 170)",
+    )
+    p.add_argument(
+        "--count", type=int, default=None, metavar="K", help="tail boom: modes to list (default 6)"
     )
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
-    from absorber_opt.structures import load_reference, load_structure
-    from absorber_opt.structures.beam import Beam
-
-    # two modes are reported, and an n-segment discrete model has only n
-    if args.segments is not None and not 2 <= args.segments <= 2000:
-        raise InputError(f"--segments: must be between 2 and 2000, got {args.segments}")
+    from absorber_opt.io.limits import RANGES
     from absorber_opt.io.modes import MODAL_SUFFIXES, read_modes
     from absorber_opt.modal_model import ModalModel
+    from absorber_opt.structures import load_reference, load_structure
+    from absorber_opt.structures.beam import Beam
 
     if Path(args.model).suffix.lower() in MODAL_SUFFIXES:
         opts = {"mass_normalised": True} if args.mass_normalised else {}
@@ -77,12 +77,20 @@ def _run(args: argparse.Namespace) -> int:
             if given:
                 raise InputError(f"{flag}: applies to a .op2 or .uff file given directly")
         structure = load_structure(args.model)
+    is_beam = isinstance(structure, Beam)
+    # two modes are reported, and an n-segment discrete model has only n
+    lo, hi = (2, 2000) if is_beam else (1, int(RANGES["n_elements"].high))
+    if args.segments is not None and not lo <= args.segments <= hi:
+        raise InputError(f"--segments: must be between {lo} and {hi}, got {args.segments}")
+    is_boom = not is_beam and not isinstance(structure, ModalModel)
+    if args.count is not None and not (is_boom and 1 <= args.count <= 200):
+        raise InputError("--count: 1 to 200 modes, for tail-boom models only")
     if isinstance(structure, ModalModel):
         from absorber_opt.io.modes import modes_report as imported_report
 
         report = imported_report(structure, Path(args.model).stem)
         print_json(report) if args.json else print(_imported_text(report))
-    elif isinstance(structure, Beam):
+    elif is_beam:
         from absorber_opt.structures.assemble import beam_modes_report
 
         report = beam_modes_report(structure, n=args.segments or 10)
@@ -92,7 +100,10 @@ def _run(args: argparse.Namespace) -> int:
         from absorber_opt.structures.tail_boom import modes_report
 
         report = modes_report(
-            structure, reference=load_reference(args.model), n_elements=args.segments
+            structure,
+            count=args.count or 6,
+            reference=load_reference(args.model),
+            n_elements=args.segments,
         )
         print_json(report) if args.json else print(_modes_text(report))
     return 0

@@ -6,6 +6,8 @@ import argparse
 
 from absorber_opt.errors import InputError
 
+MAX_SPEEDS = 100_000  # 0.15 s each: about four hours, linear
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -51,7 +53,9 @@ def _run(args: argparse.Namespace) -> int:
             heli.check_speed(v)
         except InputError as exc:
             raise InputError(f"--speeds: {exc}") from None
-    report = rotor_report(heli, speeds)
+    if len(speeds) > MAX_SPEEDS:
+        raise InputError(f"--speeds: {len(speeds)} speeds; at most {MAX_SPEEDS} in one run")
+    report = rotor_report(heli, speeds, show_progress=not args.json)
     print_json(report) if args.json else print(_text(report))
     return 0
 

@@ -252,7 +252,7 @@ def _speed_range_objective(root: Table) -> Objective:
         raise t.fail("speed_range_rpm", f"range is empty or inverted: [{lo:g}, {hi:g}]")
     if t.has("band_hz"):
         raise t.fail("band_hz", "given twice: here and by speed_range_rpm")
-    grid = t.integer("grid", 60, min=3)
+    grid = t.integer("grid", 60, min=3, max=limits.MAX_HINF_GRID)
     t.done()
     if not root.has("excitation"):
         raise t.fail("speed_range_rpm", "needs [excitation] orders")
@@ -307,7 +307,7 @@ def _objective(root: Table) -> Objective:
         raise root.fail("excitation", f"gives drive frequencies; objective kind is {kind!r}")
     if kind == "hinf":
         bands = _bands(t, "band_hz")
-        grid = t.integer("grid", 60, min=3)
+        grid = t.integer("grid", 60, min=3, max=limits.MAX_HINF_GRID)
         t.done()
         return hinf(bands[0] if len(bands) == 1 else bands, grid=grid)
     band = t.numbers("band_hz", None, nonnegative=True, length=2)

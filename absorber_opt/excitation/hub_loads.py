@@ -273,12 +273,19 @@ DEFAULT_SPEEDS_M_S = (0.0, 15.0, 30.0, 45.0)  # hover to fast forward flight, m/
 
 
 def rotor_report(
-    heli: Helicopter, speeds_m_s: Sequence[float] = DEFAULT_SPEEDS_M_S, n_harmonics: int = 12
+    heli: Helicopter,
+    speeds_m_s: Sequence[float] = DEFAULT_SPEEDS_M_S,
+    n_harmonics: int = 12,
+    show_progress: bool = False,
 ) -> dict:
     """Trim and tail-rotor loads at each speed as plain numbers (the ``rotor`` command's JSON).
 
-    Speeds outside the model's range raise :class:`~absorber_opt.errors.InputError`.
+    Speeds outside the model's range raise :class:`~absorber_opt.errors.InputError`. Each
+    speed is solved on its own, so the cost is linear in the number of speeds;
+    ``show_progress`` draws a bar on a terminal (:func:`absorber_opt.progress.progress`).
     """
+    from absorber_opt.progress import progress
+
     for v in speeds_m_s:
         heli.check_speed(v)
     tr = heli.tail_rotor
@@ -291,5 +298,8 @@ def rotor_report(
         "frequency_1rev_hz": tr.frequency_hz,
         "lock_number": tr.lock_number(rho),
         "z_force": "along the tail-rotor shaft, positive in the thrust direction",
-        "points": [operating_point(heli, v).as_dict(n_harmonics) for v in speeds_m_s],
+        "points": [
+            operating_point(heli, v).as_dict(n_harmonics)
+            for v in progress(speeds_m_s, "speeds", enabled=show_progress)
+        ],
     }

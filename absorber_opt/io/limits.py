@@ -82,6 +82,8 @@ RANGES: dict[str, Range] = {
     "sampling_rate": Range(1.0, 1e7, "Hz", "record sampling rate"),
 }
 
+MAX_HINF_GRID = 5000
+"""Most hinf grid points per band: each is an IPOPT constraint (200,000 took 10 GB)."""
 MAX_COLLECTIVE_DEG = 30.0
 """Largest collective pitch a trim may need; beyond it the blades are stalled."""
 MAX_BLADE_THRUST_COEFFICIENT = 0.25
@@ -157,8 +159,8 @@ def check_window(window_s: float, rpm: float, where: str = "--window") -> float:
     rev = 60.0 / rpm
     if not window_s >= rev:
         raise InputError(
-            f"{where}: {window_s:g} s is shorter than one revolution ({rev:.4g} s at "
-            f"{rpm:g} rpm); the plausible window is at least {rev:.4g} s"
+            f"{where}: window of {window_s:g} s is too short: less than one revolution "
+            f"({rev:.4g} s at {rpm:g} rpm); the plausible window is at least {rev:.4g} s"
         )
     return window_s
 
@@ -168,6 +170,8 @@ def describe() -> str:
     lines = [f"{'quantity':<22} {'plausible range':<34} covers"]
     for name, r in RANGES.items():
         lines.append(f"{name:<22} {r.text():<34} {r.covers}")
+    lines.append(f"{'hinf grid':<22} {'3 to ' + str(MAX_HINF_GRID) + ' points per band':<34} "
+                 "IPOPT constraints")  # fmt: skip
     trim = f"collective <= {MAX_COLLECTIVE_DEG:g} deg, t_c <= {MAX_BLADE_THRUST_COEFFICIENT:g}"
     lines.append(f"{'trim':<22} {trim:<34} blade stall")
     return "\n".join(lines)

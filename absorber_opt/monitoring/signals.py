@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -149,15 +150,14 @@ def read_csv(
     src = str(p)
     try:
         with p.open(newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
+            header = _header(fh)
+            table = _parse_fast(fh, len(header)) if header else None
     except FileNotFoundError:
         raise InputError(f"{src}: file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{src}: cannot read: {exc}") from None
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    if not rows:
+    if not header:
         raise InputError(f"{src}: empty file (needs a header row of column names)")
-    header = [c.strip() for c in rows[0]]
     if len(set(header)) != len(header):
         dup = next(c for c in header if header.count(c) > 1)
         raise InputError(f"{src}: column {dup!r} appears twice in the header")
@@ -178,10 +178,67 @@ def read_csv(
             f"{src}: column {time_column!r} missing and no sampling rate given "
             f"(columns: {', '.join(header)})"
         )
+    need = ([time_column] if has_time else []) + wanted
+    if table is not None:
+        values = {c: np.ascontiguousarray(table[:, header.index(c)]) for c in need}
+        del table
+    else:  # anything unusual: the cell-by-cell reader, which names the line at fault
+        values = _parse_slow(p, header, need, src)
+    n = len(values[need[0]])
+    if has_time:
+        t = values[time_column]
+        fs = _check_time(t, src, time_column)
+        if sampling_rate_hz is not None and abs(fs - sampling_rate_hz) > TIME_JITTER * fs:
+            raise InputError(
+                f"{src}: column {time_column!r}: sampling rate {fs:g} Hz from the time "
+                f"column disagrees with the {sampling_rate_hz:g} Hz given"
+            )
+    else:
+        if not (sampling_rate_hz > 0 and math.isfinite(sampling_rate_hz)):
+            raise InputError(f"{src}: sampling rate must be > 0, got {sampling_rate_hz!r}")
+        fs = float(sampling_rate_hz)
+        t = np.arange(n) / fs
+    return TimeSeries(t, fs, {c: values[c] for c in wanted}, src)
+
+
+def _header(fh) -> list[str]:
+    """Column names from the first non-blank line (empty list for an empty file)."""
+    for line in fh:
+        cells = next(csv.reader([line]), [])
+        if any(c.strip() for c in cells):
+            return [c.strip() for c in cells]
+    return []
+
+
+def _parse_fast(fh, n_columns: int) -> np.ndarray | None:
+    """The body as one float64 array by numpy's C parser, or None if it is anything but
+    a clean, rectangular, finite table of at least :data:`MIN_SAMPLES` rows.
+
+    Ten million rows take seconds and the memory of the numbers (float64: the decimal
+    values of a CSV do not survive float32). Every irregularity falls back to
+    :func:`_parse_slow`, whose one-line message names the line and column.
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # "input contained no data" and the like
+            a = np.loadtxt(fh, delimiter=",", dtype=float, ndmin=2, quotechar='"', comments=None)
+    except (ValueError, UserWarning):
+        return None
+    if a.shape[1] != n_columns or a.shape[0] < MIN_SAMPLES or not np.isfinite(a).all():
+        return None
+    return a
+
+
+def _parse_slow(p: Path, header: list[str], need: list[str], src: str) -> dict[str, np.ndarray]:
+    """Cell by cell, for the exact message on a bad line (see :func:`read_csv`)."""
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{src}: cannot read: {exc}") from None
     data = rows[1:]
     if len(data) < MIN_SAMPLES:
         raise InputError(f"{src}: only {len(data)} samples; at least {MIN_SAMPLES} needed")
-    need = ([time_column] if has_time else []) + wanted
     values = {c: np.empty(len(data)) for c in need}
     idx = {c: header.index(c) for c in need}
     for i, row in enumerate(data):
@@ -199,21 +256,7 @@ def read_csv(
             if not math.isfinite(v):
                 raise InputError(f"{src}: line {line}, column {c!r}: not finite: {cell!r}")
             values[c][i] = v
-    n = len(data)
-    if has_time:
-        t = values[time_column]
-        fs = _check_time(t, src, time_column)
-        if sampling_rate_hz is not None and abs(fs - sampling_rate_hz) > TIME_JITTER * fs:
-            raise InputError(
-                f"{src}: column {time_column!r}: sampling rate {fs:g} Hz from the time "
-                f"column disagrees with the {sampling_rate_hz:g} Hz given"
-            )
-    else:
-        if not (sampling_rate_hz > 0 and math.isfinite(sampling_rate_hz)):
-            raise InputError(f"{src}: sampling rate must be > 0, got {sampling_rate_hz!r}")
-        fs = float(sampling_rate_hz)
-        t = np.arange(n) / fs
-    return TimeSeries(t, fs, {c: values[c] for c in wanted}, src)
+    return values
 
 
 def _check_time(t: np.ndarray, src: str, col: str) -> float:

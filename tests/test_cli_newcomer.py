@@ -59,10 +59,25 @@ def test_monitor_says_what_its_limits_are(tmp_path, capsys):
 
 def _bench_result(quick: bool) -> dict:
     """A benchmark result of the form absorber_opt.bench.frf prints (values made up)."""
-    frf = {"model": "beam", "states": 404, "frequencies": 2000, "method": "coupled",
-           "toolkit_s": 0.00935, "python_control_s": 1.044, "speedup": 112.0,
-           "max_rel_diff": 1.4e-9, "toolkit_spread": 0.07, "python_control_spread": 0.01,
-           "repeats": 3, "slycot": True}  # fmt: skip
+    ratio = {"best": 10.7, "min": 9.6, "max": 15.6}
+    case = {
+        "model": "beam",
+        "states": 404,
+        "method": "coupled",
+        "kernel": "numpy",
+        "bound_s": 4.5e-4,
+        "kernel_s": 4.8e-3,
+        "toolkit_s": 5.6e-3,
+        "kernel_over_bound": ratio,
+        "toolkit_over_bound": ratio,
+        "kernel_verdict": "misses target <= 5x",
+        "python_control_s": 2.26,
+        "python_control_over_toolkit": {"best": 402.0, "min": 206.0, "max": 466.0},
+        "python_control_verdict": "meets target >= 200x",
+        "max_rel_diff": 1.4e-9,
+        "reference": {"toolkit_rel_err": 1.6e-14, "python_control_rel_err": 1.4e-9},
+    }
+    frf = {"frequencies": 2000, "repeats": 7, "slycot": True, "cases": [case]}  # fmt: skip
     sweep = {"solves": 1000, "rpm_range": [1000.0, 1400.0], "ipopt_designs_per_s": 1691.0,
              "slsqp_designs_per_s": 1849.0, "ratio": 0.915, "ipopt_spread": 0.12,
              "slsqp_spread": 0.007, "max_relative_objective_diff": 6.7e-12,
@@ -80,8 +95,8 @@ def test_bench_text_has_a_verdict_per_target():
 
     result = _bench_result(quick=False)
     text = _text(result)
-    assert _row(text, "speedup").split()[-1] == "met"  # 112 >= 50
-    assert _row(text, "max relative difference").split()[-1] == "met"  # 1.4e-9 <= 1e-8
+    assert _row(text, "kernel (numpy)").endswith("misses target <= 5x")
+    assert _row(text, "python-control").endswith("meets target >= 200x")
     assert _row(text, "IPOPT sequential / SLSQP").endswith("NOT MET")  # 0.915 < 3
     assert _row(text, "sequential: max rel").split()[-1] == "met"
     # no raw dumps: neither a Python dict nor key_name value pairs
@@ -101,5 +116,6 @@ def test_bench_quick_is_not_judged():
     from absorber_opt.cli.bench import _text
 
     text = _text(_bench_result(quick=True))
-    assert "met" not in text.replace("not judged", "")
-    assert _row(text, "speedup").endswith("not judged (--quick)")
+    sweep_part = text[text.index("Design sweep") :]
+    assert "met" not in sweep_part.replace("not judged", "")
+    assert _row(text, "IPOPT sequential / SLSQP").endswith("not judged (--quick)")

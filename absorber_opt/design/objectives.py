@@ -140,52 +140,154 @@ class HInf:
         return cs.vertsplit(mag2 * k * k)
 
 
+def dimensionless_state_space(host: Host, absorbers: Sequence[Absorber]):
+    """``(A, B)`` of host + absorbers in dimensionless form (time in ``1/omega_n``, force in
+    ``k_host``): matrices M/m, C/sqrt(k m), K/k, so the output ``x_0`` is ``k X`` and the
+    frequency is ``nu = omega/omega_n``. In SI units the system loses ~8 digits to the
+    spread of k/m and 1/m_a."""
+    m, k = host.mass, host.stiffness
+    M, C, K = system_matrices(host, absorbers)
+    return first_order_matrices(M / m, C / math.sqrt(k * m), K / k)
+
+
+def band_integral(A: np.ndarray, B: np.ndarray, lo: float, hi: float) -> float:
+    """Exact ``integral_lo^hi |e_0^T (i nu I - A)^-1 B|^2 d nu`` by partial fractions.
+
+    With the poles ``lambda_k`` and residues ``r_k`` of ``H(s) = sum_k r_k/(s - lambda_k)``,
+    ``|H(i nu)|^2 = sum_kl r_k conj(r_l) / ((i nu - lambda_k)(-i nu - conj(lambda_l)))``;
+    each term integrates in closed form to
+    ``r_k conj(r_l) (E_k + conj(E_l)) / -(lambda_k + conj(lambda_l))`` with
+    ``E_k = -i [ln(i hi - lambda_k) - ln(i lo - lambda_k)]`` (a stable pole keeps
+    ``i nu - lambda_k`` in the right half-plane, so the principal logarithm is continuous).
+    Returns ``inf`` for a pole on or right of the imaginary axis (no finite mean square),
+    and falls back to adaptive quadrature (breakpoints at the resonances) when the
+    eigenvector basis is too ill-conditioned for the sum to keep its digits.
+    """
+    lam, V = np.linalg.eig(A)
+    if np.any(lam.real >= 0):
+        return math.inf
+    try:
+        r = V[0, :] * np.linalg.solve(V, B[:, 0])
+    except np.linalg.LinAlgError:
+        r = None
+    if r is not None:
+        E = -1j * (np.log(1j * hi - lam) - np.log(1j * lo - lam))
+        T = np.outer(r, r.conj()) * (E[:, None] + E.conj()[None, :])
+        T = T / -(lam[:, None] + lam.conj()[None, :])
+        total = float(T.sum().real)
+        # rounding of the terms is ~eps * cond(V) * sum|T|: trust the sum to ~1e-10
+        if total > 0 and np.finfo(float).eps * np.linalg.cond(V) * np.abs(T).sum() < 1e-10 * total:
+            return total
+    return _band_quad(A, B, lo, hi, lam)
+
+
+def _band_quad(A, B, lo, hi, lam) -> float:
+    """Adaptive quadrature of the band integral, split at the resonances inside the band."""
+    import scipy.integrate
+
+    n = A.shape[0]
+    eye = np.eye(n)
+
+    def f(nu):
+        return abs(np.linalg.solve(1j * nu * eye - A, B[:, 0])[0]) ** 2
+
+    pts = sorted({float(x) for x in np.abs(lam.imag) if lo < x < hi})
+    edges = [lo, *pts, hi]
+    return float(sum(scipy.integrate.quad(f, a, b, epsabs=0, epsrel=1e-13, limit=500)[0]
+                     for a, b in zip(edges[:-1], edges[1:], strict=True)))  # fmt: skip
+
+
+def pole_following_edges(lo: float, hi: float, poles: np.ndarray) -> np.ndarray:
+    """Panel edges on ``[lo, hi]`` graded to the given poles, for Gauss-Legendre panels.
+
+    Panels march from ``lo`` with length ``h = d/2``, ``d`` the distance from the panel's
+    start to the nearest singularity of ``|H(i nu)|^2`` (``Im lambda + i |Re lambda|`` for
+    each pole ``lambda``, conjugates included). Every singularity then lies at least
+    ``d/2`` from its panel, outside the panel's Bernstein ellipse of parameter ~5.8, so an
+    ``n``-point rule is accurate to ~5.8^(-2 n) (6 points: ~6e-10) relative to the local
+    integrand, however narrow the resonance. Splitting a panel keeps that bound, so the
+    union of several such edge sets serves all their designs. The number of panels grows
+    with the log of the band's width over the smallest pole damping.
+    """
+    pr = poles.imag
+    pi_ = np.maximum(np.abs(poles.real), 1e-300)
+    tiny = 1e-12 * max(abs(hi), 1.0)
+    edges = [lo]
+    x = lo
+    while x < hi:
+        d = float(np.min(np.hypot(x - pr, pi_))) if len(pr) else hi - lo
+        x = min(hi, x + max(0.5 * d, tiny))
+        edges.append(x)
+    return np.asarray(edges)
+
+
+def gauss_panels(edges: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of an ``order``-point Gauss-Legendre rule on each panel."""
+    gx, gw = np.polynomial.legendre.leggauss(order)
+    half = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    return (mid[:, None] + half[:, None] * gx).ravel(), (half[:, None] * gw).ravel()
+
+
 @dataclass(frozen=True)
 class H2:
     """Mean-square amplification under white-noise force, all frequencies or a band (Hz).
 
-    The band form's fixed ``nodes``-point rule (8-point Gauss on equal panels) resolves a
-    resonance only if its half-power width ``2 zeta f`` spans a few nodes: at h2 optima
-    (absorber damping ratios ~0.1) the default 400 nodes are exact to ~1e-9, but a lightly
-    damped design (e.g. the thesis's printed one, zeta 0.005, over 5-60 Hz) is evaluated
-    ~1 % wrong; raise ``nodes`` to evaluate such designs.
+    :meth:`value` is exact: the Lyapunov equation over all frequencies, partial fractions
+    over the poles for a band (:func:`band_integral`). The band form the solvers optimise is
+    a quadrature whose nodes follow the poles of given designs (:meth:`rule`); a fixed grid
+    lets the optimiser hide narrow resonances between its nodes. The solvers re-build the
+    rule for the poles of their optimum and re-solve until the objective they optimised
+    agrees with :meth:`value` within ``rtol`` (at most ``max_rounds`` solves), and report
+    a failure otherwise. ``nodes`` is the size of a uniform base grid kept in every rule.
     """
 
     band_hz: tuple[float, float] | None = None
-    nodes: int = 400
+    nodes: int = 48
+    rtol: float = 1e-8
+    max_rounds: int = 8
     kind = "h2"
 
-    def _quadrature(self) -> tuple[np.ndarray, np.ndarray]:
-        """Gauss-Legendre nodes (rad/s) and weights over the band: 8-point rule on panels."""
+    def rule(self, host: Host | None, designs: Sequence[Sequence[Absorber]] = ()):
+        """Nodes (rad/s) and weights of the band quadrature, graded to the poles of every
+        design in ``designs`` (each a sequence of absorbers on ``host``), on top of a
+        uniform base grid of about ``nodes`` points (6-point Gauss on every panel)."""
         lo, hi = (TWO_PI * f for f in self.band_hz)
-        x, w = np.polynomial.legendre.leggauss(8)
-        edges = np.linspace(lo, hi, max(1, self.nodes // 8) + 1)
-        half = 0.5 * np.diff(edges)
-        mid = 0.5 * (edges[1:] + edges[:-1])
-        nodes = (mid[:, None] + half[:, None] * x).ravel()
-        weights = (half[:, None] * w).ravel()
-        return nodes, weights
+        edges = [np.linspace(lo, hi, max(1, self.nodes // 6) + 1)]
+        for absorbers in designs:
+            wn = math.sqrt(host.stiffness / host.mass)
+            A, _ = dimensionless_state_space(host, absorbers)
+            edges.append(pole_following_edges(lo / wn, hi / wn, np.linalg.eigvals(A)) * wn)
+        merged = np.unique(np.concatenate(edges))
+        # drop slivers left by merging (a panel split in two stays accurate either way)
+        keep = np.concatenate([[True], np.diff(merged) > 1e-9 * (hi - lo), [True]])[:-1]
+        merged = merged[keep]
+        merged[-1] = hi
+        return gauss_panels(merged, 6)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
-        wn = math.sqrt(host.stiffness / host.mass)
+        A, B = dimensionless_state_space(host, absorbers)
         if self.band_hz is None:
-            # dimensionless form as in symbolic(): M/m, C/sqrt(k m), K/k; receptance k X
-            m, k = host.mass, host.stiffness
-            M, C, K = system_matrices(host, absorbers)
-            A, B = first_order_matrices(M / m, C / math.sqrt(k * m), K / k)
             P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
             return float(math.pi * P[0, 0])
-        nodes, weights = self._quadrature()
-        amp = amplification(nodes / TWO_PI, host, absorbers)
-        return float(np.dot(weights, amp**2) / wn)
+        wn = math.sqrt(host.stiffness / host.mass)
+        lo, hi = (TWO_PI * f / wn for f in self.band_hz)
+        return band_integral(A, B, lo, hi)
 
-    def symbolic(self, m, c, k, ma, ca, ka):
-        """CasADi MX expression of the same value (Lyapunov equation as a linear solve)."""
+    def quadrature_value(self, host: Host, absorbers: Sequence[Absorber], rule) -> float:
+        """The band objective as the quadrature ``rule`` (nodes rad/s, weights) gives it."""
+        nodes, weights = rule
+        amp = amplification(nodes / TWO_PI, host, absorbers)
+        return float(np.dot(weights, amp**2) / math.sqrt(host.stiffness / host.mass))
+
+    def symbolic(self, m, c, k, ma, ca, ka, rule=None):
+        """CasADi expression of the same value: the quadrature ``rule`` (default: the base
+        grid) for a band, the Lyapunov equation as a linear solve over all frequencies."""
         import casadi as cs
 
         if self.band_hz is not None:
             wn = cs.sqrt(k / m)
-            nodes, weights = self._quadrature()
+            nodes, weights = self.rule(None, ()) if rule is None else rule
             # on the column of nodes at once (see HInf.symbolic_points)
             _, _, mag2 = receptance_parts(cs.DM(nodes), m, c, k, ma, ca, ka)
             return cs.dot(cs.DM(weights), mag2) * k * k / wn

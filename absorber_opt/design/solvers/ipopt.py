@@ -43,11 +43,15 @@ class CompiledIpopt:
         The design problem (its structure: absorbers, which quantities are free, objective).
     points_hz
         For ``hinf``: the frequencies (Hz) of the epigraph constraints.
+    rule
+        For a band ``h2``: the quadrature (nodes rad/s, weights), see ``H2.rule``.
     options
         Extra ``nlpsol`` options (e.g. ``{"ipopt.tol": 1e-8}``).
     """
 
-    def __init__(self, problem: DesignProblem, points_hz=None, options: dict | None = None):
+    def __init__(
+        self, problem: DesignProblem, points_hz=None, options: dict | None = None, rule=None
+    ):
         problem.check()
         self.problem = problem
         obj = problem.objective
@@ -81,7 +85,7 @@ class CompiledIpopt:
             f = t
             x = cs.vertcat(s, t)
         elif isinstance(obj, H2):
-            f = obj.symbolic(m, c, k, ma, ca, ka)
+            f = obj.symbolic(m, c, k, ma, ca, ka, rule)
             x = s
         else:  # pragma: no cover - guarded by the objective constructors
             raise TypeError(f"unsupported objective {obj!r}")
@@ -184,6 +188,39 @@ def _active(problem: DesignProblem, s, lam_x, lam_g, budget_index, obj_scale: fl
     return tuple(out)
 
 
+def _solve_h2_band(problem: DesignProblem, x0, options):
+    """Band h2: solve on a quadrature graded to the poles of the start and of each optimum,
+    until the quadrature value IPOPT minimised agrees with the exact one (``H2.rtol``)."""
+    obj = problem.objective
+    host = problem.host
+    designs = [problem.absorbers_at(x0)]
+    x, iterations = x0, 0
+    status, ok = "", False
+    for rounds in range(1, obj.max_rounds + 1):
+        rule = obj.rule(host, designs)
+        comp = CompiledIpopt(problem, options=options, rule=rule)
+        r = comp.solve(x0=x)
+        iterations += r["iterations"]
+        x = r["x"]
+        absorbers = problem.absorbers_at(x)
+        exact = obj.value(host, absorbers)
+        gap = abs(r["f"] - exact) / abs(exact) if math.isfinite(exact) else math.inf
+        if not r["success"]:
+            status = r["status"]
+            break
+        if gap <= obj.rtol:
+            ok, status = True, r["status"]
+            break
+        designs.append(absorbers)
+        status = (
+            f"h2 band quadrature not converged: the optimised value differs from the exact "
+            f"one by {gap:.1e} (relative) after {rounds} solves"
+        )
+    extra = {"quadrature_rounds": rounds, "quadrature_nodes": len(rule[0]),
+             "quadrature_relative_error": gap}  # fmt: skip
+    return comp, r, ok, status, iterations, extra
+
+
 def solve_ipopt(
     problem: DesignProblem, *, x0=None, options: dict | None = None, rtol: float | None = None
 ) -> Solution:
@@ -231,6 +268,10 @@ def solve_ipopt(
         extra["constraint_points"] = len(points)
         obj_scale = 1.0 / (2 * math.sqrt(max(t, 1e-300)))  # d sqrt(t) / dt
         active = _active(problem, s, r["lam_x"], r["lam_g"], comp.budget_index, obj_scale)
+    elif isinstance(obj, H2) and obj.band_hz is not None:
+        comp, r, ok, status, iterations, extra = _solve_h2_band(problem, x0, options)
+        s = r["x"]
+        active = _active(problem, s, r["lam_x"], r["lam_g"], comp.budget_index, 1.0)
     else:
         comp = CompiledIpopt(problem, options=options)
         r = comp.solve(x0=x0)

@@ -101,6 +101,9 @@ def solve_penalty(
     epigraph = isinstance(obj, HInf)
     sym = cs.MX if isinstance(obj, H2) and obj.band_hz is None else cs.SX
 
+    band_h2 = isinstance(obj, H2) and obj.band_hz is not None
+    designs: list = []  # band h2: the designs whose poles grade the quadrature
+
     def build(points_hz=None):
         """Phi(z; p) and its gradient; z = s, or (s, t) for the hinf epigraph form."""
         s = sym.sym("s", nvar)
@@ -117,7 +120,8 @@ def solve_penalty(
             g = g + [a2 - t for a2 in pts]
         else:
             z = s
-            F = obj.symbolic(host.mass, host.damping, host.stiffness, ma, ca, ka)
+            args = (host.mass, host.damping, host.stiffness, ma, ca, ka)
+            F = obj.symbolic(*args, obj.rule(host, designs)) if band_h2 else obj.symbolic(*args)
         phi = F + p * sum(cs.fmax(0, gj) ** 2 for gj in g)
         return cs.Function("phi", [z, p], [phi, cs.gradient(phi, z)])
 
@@ -161,6 +165,8 @@ def solve_penalty(
         z = np.append(x, amp0**2)
     else:
         z = x
+    if band_h2:
+        designs.append(problem.absorbers_at(x))
     fun = build(points)
     history: list[Cycle] = []
     pk = penalty0
@@ -190,9 +196,18 @@ def solve_penalty(
                 fun = build(points)
         else:
             f = obj.value(host, absorbers)
+        regraded = False
+        if band_h2:
+            # the quadrature must agree with the exact value at this design, or be re-graded
+            q = obj.quadrature_value(host, absorbers, obj.rule(host, designs))
+            if not abs(q - f) <= obj.rtol * abs(f):
+                designs.append(absorbers)
+                fun = build(points)
+                regraded = True
         viol = max(0.0, problem.constraint_violation(x))
         history.append(Cycle(pk, problem.values_at(x), f, max(viol, gap), int(nit)))
-        if f_prev is not None and abs(f - f_prev) <= ftol * abs(f) and viol <= gtol and gap <= gtol:
+        converged = abs(f - f_prev) <= ftol * abs(f) if f_prev is not None else False
+        if converged and viol <= gtol and gap <= gtol and not regraded:
             ok, status = True, "converged"
             if no_step and iterations == 0:  # F did not change because x never moved
                 ok, status = False, "no BFGS step from the start point (is F smooth there?)"

@@ -84,28 +84,67 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
     """
     u = _vector(mck, dof)
     p = len(absorbers)
-    n = mck.n
-    M = np.zeros((n + p, n + p))
-    C = np.zeros_like(M)
-    K = np.zeros_like(M)
-    M[:n, :n], C[:n, :n], K[:n, :n] = mck.M, mck.C, mck.K
     first = 1 + sum(1 for label in mck.dofs if label.startswith("absorber"))
-    labels = []
-    for j, a in enumerate(absorbers):
-        i = n + j
-        M[i, i] = a.mass
-        r = np.zeros(n + p)
-        r[:n] = -u
-        r[i] = 1.0
-        K += a.stiffness * np.outer(r, r)  # spring on the relative motion q_i - u.q
-        C += a.damping * np.outer(r, r)
-        labels.append(f"absorber{first + j}")
+    labels = [f"absorber{first + j}" for j in range(p)]
+    parts = (
+        np.asarray(mck.M, float),
+        np.asarray(mck.C, float),
+        np.asarray(mck.K, float),
+        np.array([a.mass for a in absorbers], float),
+        np.array([a.damping for a in absorbers], float),
+        np.array([a.stiffness for a in absorbers], float),
+        np.repeat(u[:, None], p, axis=1),
+    )
+    M, C, K = _assemble(*parts)
     meta = dict(mck.meta)
     meta["absorbers_at"] = {
         **meta.get("absorbers_at", {}),
         **{label: _label(mck, dof, 0) for label in labels},
     }
+    # The structure's own matrices beside the summed ones: a stiff absorber spring (1e20
+    # N/m) added into K erases the structure's stiffness at the attachment point (K's
+    # rounding there is ~1e4 N/m), so the FRF couples the absorbers to these instead.
+    # Only for a structure without absorbers of its own; checked against M, C, K on use.
+    meta.pop("absorber_parts", None)
+    if "absorber_parts" not in mck.meta:
+        meta["absorber_parts"] = parts
     return MCK(M, C, K, tuple(mck.dofs) + tuple(labels), None, meta, mck.attachment_dof)
+
+
+def _assemble(Ms, Cs, Ks, m, c, k, U):
+    """Structure (n dofs) plus p absorbers (mass ``m``, damper ``c``, spring ``k`` on the
+    relative motion ``q_a - u_a . q``, ``u_a`` the columns of ``U``): M, C, K of n + p dofs."""
+    n, p = Ms.shape[0], len(m)
+    M = np.zeros((n + p, n + p))
+    C = np.zeros_like(M)
+    K = np.zeros_like(M)
+    M[:n, :n], C[:n, :n], K[:n, :n] = Ms, Cs, Ks
+    for j in range(p):
+        i = n + j
+        M[i, i] = m[j]
+        r = np.zeros(n + p)
+        r[:n] = -U[:, j]
+        r[i] = 1.0
+        K += k[j] * np.outer(r, r)
+        C += c[j] * np.outer(r, r)
+    return M, C, K
+
+
+def _attached_parts(mck: MCK):
+    """The exact structure and absorbers recorded by :func:`attach`, if they still give
+    this model's matrices bit for bit (a model derived from it with other matrices, e.g.
+    ``undamped()``, keeps the meta key but not the matrices)."""
+    parts = mck.meta.get("absorber_parts")
+    if parts is None:
+        return None
+    try:
+        rebuilt = _assemble(*parts)
+    except (TypeError, ValueError, IndexError):
+        return None
+    given = (mck.M, mck.C, mck.K)
+    if all(np.array_equal(a, np.asarray(b)) for a, b in zip(rebuilt, given, strict=True)):
+        return parts
+    return None
 
 
 Point = str | int | np.ndarray
@@ -517,9 +556,13 @@ def _oscillators(M: np.ndarray, C: np.ndarray, K: np.ndarray, rtol: float = 1e-1
     return ns, m, k, c, U
 
 
-def _bare_basis(mck: MCK, M, C, K, split, eta_max: float) -> _Basis | None:
-    """Modes of the structure with the absorbers of ``split`` taken off."""
+def _bare_basis(mck: MCK, M, C, K, split, eta_max: float, bare=None) -> _Basis | None:
+    """Modes of the structure with the absorbers of ``split`` taken off (``bare``: the
+    structure's own M, C, K recorded by :func:`attach`, exact where subtracting a stiff
+    absorber's spring from K would not be)."""
     ns, _, k, c_a, U = split
+    if bare is not None:
+        return _basis(*bare, eta_max=eta_max)
     if mck.meta.get(MODAL_FORM) == ns:  # diagonal structure: O(n p), see MODAL_FORM
         m = np.diagonal(M)[:ns]
         kb = np.diagonal(K)[:ns] - (U * U) @ k
@@ -564,18 +607,24 @@ def _plan(
 ) -> _Plan:
     """The method for ``n_freq`` frequencies (None: a modal method, if there is one)."""
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    split = _oscillators(M, C, K)
+    parts = _attached_parts(mck)
+    if parts is not None:  # exact structure and absorbers from attach(): see there
+        Ms, Cs, Ks, m, c_a, k, U = parts
+        split, bare = (Ms.shape[0], m, k, c_a, U), (Ms, Cs, Ks)
+    else:
+        split, bare = _oscillators(M, C, K), None
     form = mck.meta.get(MODAL_FORM)
     modal_form = form is not None and (form == mck.n or (split is not None and form == split[0]))
     if (
         n_freq is not None
         and not modal_form
+        and bare is None
         and _banded_is_cheaper(mck.n, bw := _bandwidth(M, C, K), n_freq)
     ):
         return _Plan("banded", bandwidth=bw)
     if split is not None and not np.any(b[split[0] :]):
         # absorbers first: cheap to detect, and the whole model's modes would be wasted on them
-        basis = _bare_basis(mck, M, C, K, split, eta_max)
+        basis = _bare_basis(mck, M, C, K, split, eta_max, bare)
         if basis is not None:
             return _Plan("coupled", basis, split)
     basis = _whole_basis(mck, M, C, K, eta_max)

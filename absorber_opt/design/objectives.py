@@ -64,6 +64,27 @@ class Drive:
         return total
 
 
+def _golden_max(lo: np.ndarray, hi: np.ndarray, host: Host, absorbers, xrtol: float = 1e-10):
+    """Maxima of the amplification in the brackets ``[lo_i, hi_i]`` (Hz), all at once: the
+    frequencies and the amplifications there (the best point evaluated in each bracket)."""
+    if len(lo) == 0:
+        return np.zeros(0), np.zeros(0)
+    g = (math.sqrt(5) - 1) / 2
+    a, b = lo.astype(float), hi.astype(float)
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = amplification(c, host, absorbers), amplification(d, host, absorbers)
+    while np.any(b - a > xrtol * b):
+        left = fc >= fd  # the maximum lies in [a, d]
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        c_new, d_new = b - g * (b - a), a + g * (b - a)
+        x = np.where(left, c_new, d_new)  # the one new point per bracket
+        fx = amplification(x, host, absorbers)
+        fc, fd, c, d = (np.where(left, fx, fd), np.where(left, fc, fx),
+                        np.where(left, x, d), np.where(left, c, x))  # fmt: skip
+    best_c = fc >= fd
+    return np.where(best_c, c, d), np.where(best_c, fc, fd)
+
+
 @dataclass(frozen=True)
 class HInf:
     """Peak amplification over ``band_hz``, or over the union of the bands ``bands_hz``.
@@ -103,24 +124,21 @@ class HInf:
 
     @staticmethod
     def _band_peaks(lo: float, hi: float, host: Host, absorbers: Sequence[Absorber]):
-        """:meth:`peaks` in one band ``[lo, hi]`` (Hz)."""
+        """:meth:`peaks` in one band ``[lo, hi]`` (Hz).
+
+        All bracketed maxima are polished at once by a vectorised golden-section search
+        (one receptance call per step for every peak; a scalar search per peak cost a Python
+        call per evaluation, minutes for 200 absorbers with their ~200 maxima).
+        """
         f = np.geomspace(lo, hi, 4001)
         a = amplification(f, host, absorbers)
-        idx = [i for i in range(1, len(f) - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1]]
-        fs, amps = [], []
-        for i in idx:
-            res = scipy.optimize.minimize_scalar(
-                lambda x: -amplification(np.array([x]), host, absorbers)[0],
-                bounds=(f[i - 1], f[i + 1]),
-                method="bounded",
-                options={"xatol": 1e-10 * f[i]},
-            )
-            fs.append(float(res.x))
-            amps.append(float(-res.fun))
-        for i in (0, len(f) - 1):
-            if not fs or a[i] > max(amps):
-                fs.append(float(f[i]))
-                amps.append(float(a[i]))
+        i = np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])) + 1
+        fs, amps = _golden_max(f[i - 1], f[i + 1], host, absorbers)
+        fs, amps = list(fs), list(amps)
+        for j in (0, len(f) - 1):
+            if not fs or a[j] > max(amps):
+                fs.append(float(f[j]))
+                amps.append(float(a[j]))
         return np.array(fs), np.array(amps)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:

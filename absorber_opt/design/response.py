@@ -106,20 +106,20 @@ def receptance(
     wc = w[..., None]
     num = ka + 1j * ca * wc  # absorber spring + damper
     den = ka - ma * wc**2 + 1j * ca * wc  # absorber on a fixed base
-    # Multiplied out by prod(den) (the form of eq. 4.2.2-1), so an undamped absorber exactly
-    # at its tuning frequency gives X = 0 instead of 0/0.
-    n = len(absorbers)
-    others = np.ones_like(den)  # prod_{i != j} den_i
-    for j in range(n):
-        for i in range(n):
-            if i != j:
-                others[..., j] = others[..., j] * den[..., i]
-    prod = np.prod(den, axis=-1)
+    # The sum of the absorbers' dynamic stiffnesses, not the determinant (a product of N
+    # factors that overflows for ~100 absorbers). An undamped absorber exactly at its
+    # tuning (den = 0) blocks the host: X = 0, and that absorber alone carries the force.
+    blocked = den == 0
+    t = num / np.where(blocked, 1.0, den)  # absorber motion per host motion
     zh = host.stiffness - host.mass * w**2 + 1j * host.damping * w
-    delta = zh * prod - (wc**2 * ma * num * others).sum(axis=-1)
-    x = prod / delta
+    z = zh - (wc**2 * ma * np.where(blocked, 0.0, t)).sum(axis=-1)
+    stopped = blocked.any(axis=-1)
+    x = np.where(stopped, 0.0, 1.0 / np.where(stopped, 1.0, z))
     if absorber_motion:
-        return x, (num * others) / delta[..., None]
+        xa = x[..., None] * t
+        share = blocked / np.maximum(blocked.sum(axis=-1, keepdims=True), 1)
+        xa = np.where(stopped[..., None], -share / np.where(blocked, num, 1.0), xa)
+        return x, xa
     return x
 
 

@@ -153,9 +153,31 @@ class HInf:
         """
         import casadi as cs
 
-        w = cs.DM(TWO_PI * np.asarray(frequencies_hz, dtype=float).reshape(-1))
+        if isinstance(frequencies_hz, cs.SX | cs.MX):  # parameters of a compiled solver
+            w = TWO_PI * frequencies_hz
+        else:
+            w = cs.DM(TWO_PI * np.asarray(frequencies_hz, dtype=float).reshape(-1))
         _, _, mag2 = receptance_parts(w, m, c, k, ma, ca, ka)
         return cs.vertsplit(mag2 * k * k)
+
+    def slots(self, n_absorbers: int) -> int:
+        """Epigraph constraints of a compiled solver: the seed grid, plus room for the peaks
+        of a few designs (at most ``n_absorbers + 1`` resonances and two ends per band)."""
+        return len(self.grid_hz()) + 3 * len(self.intervals) * (n_absorbers + 3)
+
+    def exchange(self, points_hz, added_hz, slots: int) -> np.ndarray:
+        """``slots`` constraint frequencies (Hz): the seed grid, the points added so far
+        (``added_hz``: true peaks above the epigraph, kept: dropping a point no longer at a
+        peak lets a flat peak two-cycle between neighbouring points), and midpoints of the
+        seed grid in the free slots (distinct points: repeated constraints would make the
+        multipliers non-unique). Raises ``ValueError`` if they do not fit."""
+        seed = self.grid_hz()
+        free = slots - len(seed) - len(added_hz)
+        if free < 0:
+            raise ValueError("more points than slots")
+        mids = np.sqrt(seed[1:] * seed[:-1])
+        mids = np.resize(mids, free) * (1 + 1e-7 * (np.arange(free) // len(mids)))
+        return np.concatenate([seed, np.asarray(added_hz, dtype=float), mids])
 
 
 def dimensionless_state_space(host: Host, absorbers: Sequence[Absorber]):

@@ -78,7 +78,11 @@ class CompiledIpopt:
             t = sym.sym("t")
             pts = obj.grid_hz() if points_hz is None else np.asarray(points_hz)
             self.points_hz = np.array(pts, dtype=float)
-            for a2 in obj.symbolic_points(m, c, k, ma, ca, ka, self.points_hz):
+            # the constraint frequencies are parameters: the exchange method moves them
+            # between solves without rebuilding the solver
+            fp = sym.sym("points_hz", len(pts))
+            objp = cs.vertcat(objp, fp)
+            for a2 in obj.symbolic_points(m, c, k, ma, ca, ka, fp):
                 g.append(a2 - t)
                 lbg.append(-math.inf)
                 ubg.append(0.0)
@@ -120,6 +124,8 @@ class CompiledIpopt:
         if isinstance(pr.objective, Drive):
             p += list(pr.objective.frequencies_hz if frequencies_hz is None else frequencies_hz)
             p += list(pr.objective.weights if weights is None else weights)
+        if isinstance(pr.objective, HInf):
+            p += list(self.points_hz if frequencies_hz is None else frequencies_hz)
         return np.array(p, dtype=float)
 
     def solve(self, p=None, x0=None, lam_x0=None, lam_g0=None) -> dict:
@@ -188,6 +194,46 @@ def _active(problem: DesignProblem, s, lam_x, lam_g, budget_index, obj_scale: fl
     return tuple(out)
 
 
+def _solve_hinf(problem: DesignProblem, x0, options, rtol):
+    """hinf in epigraph form ``min t s.t. (|X(f_j)| k)^2 <= t`` on the seed grid; after each
+    solve the true peaks above ``t`` are added as constraint points and the problem
+    re-solved from the last design, until the true peak is within ``rtol`` of the epigraph.
+    The points are parameters of one compiled solver with spare slots (``HInf.exchange``),
+    rebuilt only when they fill up: building the solver cost more than solving."""
+    obj = problem.objective
+    host = problem.host
+    rtol = obj.rtol if rtol is None else rtol
+    slots = obj.slots(len(problem.specs))
+    added = np.zeros(0)
+    comp = CompiledIpopt(problem, obj.exchange(obj.grid_hz(), added, slots), options)
+    absorbers = problem.absorbers_at(x0)
+    x = np.append(x0, obj.value(host, absorbers) ** 2)
+    iterations, rounds = 0, 0
+    ok, status = False, "refinement did not converge"
+    while rounds < obj.max_rounds:
+        rounds += 1
+        if len(obj.grid_hz()) + len(added) > slots:
+            slots = len(obj.grid_hz()) + 2 * len(added)
+            comp = CompiledIpopt(problem, obj.exchange(obj.grid_hz(), added, slots), options)
+        points = obj.exchange(obj.grid_hz(), added, slots)
+        r = comp.solve(p=comp.parameters(frequencies_hz=points), x0=x)
+        iterations += r["iterations"]
+        s, t = r["x"][:-1], r["x"][-1]
+        if not r["success"]:
+            ok, status = False, r["status"]
+            break
+        fp, ap = obj.peaks(host, problem.absorbers_at(s))
+        peak2 = float(ap.max()) ** 2
+        if peak2 <= t * (1 + rtol):
+            ok, status = True, r["status"]
+            break
+        added = np.concatenate([added, fp[ap**2 > t]])
+        x = np.append(s, peak2)
+    extra = {"refinement_rounds": rounds, "epigraph_value": math.sqrt(max(t, 0.0)),
+             "constraint_points": len(obj.grid_hz()) + len(added)}  # fmt: skip
+    return comp, r, ok, status, iterations, extra
+
+
 def _solve_h2_band(problem: DesignProblem, x0, options):
     """Band h2: solve on a quadrature graded to the poles of the start and of each optimum,
     until the quadrature value IPOPT minimised agrees with the exact one (``H2.rtol``)."""
@@ -241,31 +287,8 @@ def solve_ipopt(
     iterations = 0
     extra: dict = {}
     if isinstance(obj, HInf):
-        rtol = obj.rtol if rtol is None else rtol
-        points = obj.grid_hz()
-        xt = None
-        ok, status = False, "refinement did not converge"
-        rounds = 0
-        for _ in range(obj.max_rounds):
-            rounds += 1
-            comp = CompiledIpopt(problem, points, options)
-            r = comp.solve(x0=xt if xt is not None else x0)
-            iterations += r["iterations"]
-            s = r["x"][:-1]
-            t = r["x"][-1]
-            if not r["success"]:
-                ok, status = False, r["status"]
-                break
-            fp, ap = obj.peaks(problem.host, problem.absorbers_at(s))
-            peak2 = float(ap.max()) ** 2
-            if peak2 <= t * (1 + rtol):
-                ok, status = True, r["status"]
-                break
-            points = np.concatenate([points, fp[ap**2 > t]])
-            xt = np.append(s, peak2)
-        extra["refinement_rounds"] = rounds
-        extra["epigraph_value"] = math.sqrt(max(t, 0.0))
-        extra["constraint_points"] = len(points)
+        comp, r, ok, status, iterations, extra = _solve_hinf(problem, x0, options, rtol)
+        s, t = r["x"][:-1], r["x"][-1]
         obj_scale = 1.0 / (2 * math.sqrt(max(t, 1e-300)))  # d sqrt(t) / dt
         active = _active(problem, s, r["lam_x"], r["lam_g"], comp.budget_index, obj_scale)
     elif isinstance(obj, H2) and obj.band_hz is not None:

@@ -66,6 +66,19 @@ def _text(out: dict) -> str:
             lines.append(f"    active {c['name']}: multiplier {c['multiplier']:.4g} per unit")
         if "history" in s:
             lines.append(f"    penalty cycles: {len(s['history'])}")
+        if "multistart" in s:
+            ms = s["multistart"]
+            spread = ms["objective_spread"]
+            lines.append(
+                f"    multistart: {ms['successful_starts']} of {ms['starts']} starts solved "
+                f"({ms['local_method']}), {ms['distinct_optima']} distinct local optima"
+                + (
+                    f", objectives {spread:.3g} apart (relative), designs up to "
+                    f"{ms['max_scaled_distance']:.3g} apart (scaled variables)"
+                    if spread is not None and ms["distinct_optima"] > 1
+                    else ""
+                )
+            )
     if out.get("best"):
         lines.append(f"best: {out['best']}")
     return "\n".join(lines)

@@ -199,13 +199,19 @@ def band_integral(A: np.ndarray, B: np.ndarray, lo: float, hi: float) -> float:
     ``r_k conj(r_l) (E_k + conj(E_l)) / -(lambda_k + conj(lambda_l))`` with
     ``E_k = -i [ln(i hi - lambda_k) - ln(i lo - lambda_k)]`` (a stable pole keeps
     ``i nu - lambda_k`` in the right half-plane, so the principal logarithm is continuous).
-    Returns ``inf`` for a pole on or right of the imaginary axis (no finite mean square),
-    and falls back to adaptive quadrature (breakpoints at the resonances) when the
-    eigenvector basis is too ill-conditioned for the sum to keep its digits.
+    Returns ``inf`` for an undamped resonance inside the band (no finite mean square) or an
+    unstable pole. Falls back to adaptive quadrature (breakpoints at the resonances) for an
+    undamped pole outside the band (its terms are 0/0) and when the eigenvector basis is
+    too ill-conditioned for the sum to keep its digits.
     """
     lam, V = np.linalg.eig(A)
-    if np.any(lam.real >= 0):
-        return math.inf
+    undamped = lam.real >= -1e-12 * np.abs(lam)
+    if np.any(undamped & (np.abs(lam.imag) >= lo) & (np.abs(lam.imag) <= hi)) or np.any(
+        lam.real > 1e-12 * np.abs(lam)
+    ):
+        return math.inf  # an undamped resonance in the band (or an unstable pole)
+    if np.any(undamped):  # outside the band: finite, but the sum's terms are 0/0
+        return _band_quad(A, B, lo, hi, lam)
     try:
         r = V[0, :] * np.linalg.solve(V, B[:, 0])
     except np.linalg.LinAlgError:

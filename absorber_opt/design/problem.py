@@ -159,7 +159,11 @@ class DesignProblem:
             from absorber_opt.design.solvers.penalty import solve_penalty
 
             return solve_penalty(self, **options)
-        raise ValueError(f"unknown method {method!r}; use 'ipopt' or 'penalty'")
+        if method == "multistart":
+            from absorber_opt.design.solvers.multistart import solve_multistart
+
+            return solve_multistart(self, **options)
+        raise ValueError(f"unknown method {method!r}; use 'ipopt', 'penalty' or 'multistart'")
 
     # ------------------------------------------------------------------ structure
     def check(self) -> None:

@@ -45,9 +45,14 @@ A study file is the contract of ``absorber-opt design``::
     total_mass_ratio = 0.5
 
     [solver]
-    methods = ["ipopt", "penalty"]
+    methods = ["ipopt", "penalty"] # or "multistart": the best of many local solves
     [solver.penalty]              # optional options per method
     gamma = 10.0
+    [solver.multistart]           # starts over the box (Sobol, seeded), solved by `local`
+    starts = 16                   # default 16; the first is the default start
+    seed = 0
+    local = "ipopt"               # "ipopt" | "penalty" (its [solver.<local>] options apply)
+    processes = 2                 # worker processes (default: none, in this process)
 
     [reference]                   # optional: a published design to evaluate beside ours
     label = "printed design"      # how the outputs name it
@@ -79,7 +84,8 @@ from absorber_opt.errors import InputError
 from absorber_opt.io.files import Table, load_toml, resolve
 from absorber_opt.modal_model import ModalModel
 
-SOLVERS = ("ipopt", "penalty")
+SOLVERS = ("ipopt", "penalty")  # the default methods
+METHODS = (*SOLVERS, "multistart")  # the methods a study may name
 OBJECTIVES = ("drive", "hinf", "h2")
 DEFAULT_STUDY = "beam_absorbers"
 PENALTY_OPTIONS = ("penalty0", "gamma", "ftol", "gtol", "inner_tol")
@@ -365,8 +371,8 @@ def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
         return SOLVERS, {}
     methods = t.data.get("methods", list(SOLVERS))
     t._used.add("methods")
-    if not isinstance(methods, list) or not methods or any(m not in SOLVERS for m in methods):
-        raise t.fail("methods", f"must be a non-empty list from {list(SOLVERS)}, got {methods!r}")
+    if not isinstance(methods, list) or not methods or any(m not in METHODS for m in methods):
+        raise t.fail("methods", f"must be a non-empty list from {list(METHODS)}, got {methods!r}")
     options: dict = {}
     if t.has("penalty"):
         pt = t.table("penalty")
@@ -389,6 +395,22 @@ def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
             opts["ipopt.max_iter"] = it.integer("max_iter", min=1)
         it.done()
         options["ipopt"] = {"options": opts} if opts else {}
+    if t.has("multistart"):
+        mt = t.table("multistart")
+        opts = {}
+        if mt.has("starts"):
+            opts["starts_count"] = mt.integer("starts", min=1)
+        if mt.has("seed"):
+            opts["seed"] = mt.integer("seed", min=0)
+        if mt.has("processes"):
+            opts["processes"] = mt.integer("processes", min=1)
+        if mt.has("local"):
+            opts["local"] = mt.string("local", choices=list(SOLVERS))
+        mt.done()
+        local = opts.get("local", "ipopt")
+        if local in options:
+            opts["local_options"] = options[local]
+        options["multistart"] = opts
     t.done()
     return tuple(dict.fromkeys(methods)), options
 

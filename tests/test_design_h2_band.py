@@ -63,7 +63,9 @@ def quad_h2(band_hz, host, absorbers):
 
 @settings(max_examples=25, deadline=None)
 @given(
-    zeta_host=st.floats(0.0, 0.05),
+    # an undamped host, or damping that adaptive quadrature can resolve (at 1e-159 the
+    # oracle misses the spike the closed form sees)
+    zeta_host=st.one_of(st.just(0.0), st.floats(1e-3, 0.05)),
     absorbers=st.lists(
         st.tuples(st.floats(0.01, 0.3), st.floats(3.0, 30.0), st.floats(0.002, 0.4)),
         min_size=0,

@@ -234,3 +234,29 @@ def test_h2_free_mass_ratio_on_undamped_host_reaches_warburton(method):
     assert a.tuning_hz / F_HOST == pytest.approx(cf.tuning_ratio, abs=1e-3)
     assert a.damping_ratio == pytest.approx(cf.damping_ratio, abs=1e-3)
     assert sol.objective == pytest.approx(cf.optimum_value, rel=1e-3)
+
+
+# Published optima for a damped host (host damping ratio 0.02, mass ratio 0.05): the
+# H-infinity peak 5.267157 at tuning ratio 0.946091 and absorber damping ratio 0.136972, and
+# the H2 optimum at tuning ratio 0.962178, damping ratio 0.109772 (issue 13's oracle).
+def damped_one_absorber(objective):
+    prob = DesignProblem(Host.from_frequency(1.0, F_HOST, 0.02))
+    prob.add_absorber(mass_ratio=0.05, damping_ratio=(1e-3, 0.6), tuning_hz=(5.0, 15.0))
+    prob.minimize(objective)
+    sol = prob.solve("ipopt")
+    assert sol.success, sol.status
+    a = sol.absorbers[0]
+    return a.tuning_hz / F_HOST, a.damping_ratio, sol.objective
+
+
+def test_hinf_on_a_damped_host_matches_the_published_optimum():
+    f, zeta, peak = damped_one_absorber(hinf((3.0, 25.0)))
+    assert peak == pytest.approx(5.267157, abs=1e-6)
+    assert f == pytest.approx(0.946091, abs=1e-6)
+    assert zeta == pytest.approx(0.136972, abs=1e-6)
+
+
+def test_h2_on_a_damped_host_matches_the_published_optimum():
+    f, zeta, _ = damped_one_absorber(h2())
+    assert f == pytest.approx(0.962178, abs=1e-6)
+    assert zeta == pytest.approx(0.109772, abs=1e-6)

@@ -14,8 +14,19 @@ All values are dimensionless, normalised by the host's static compliance ``1/k_h
   (N+1)-DOF state space (``integral_0^inf |X|^2 d omega = pi C P C^T`` with
   ``A P + P A^T + B B^T = 0``); with a band, Gauss-Legendre quadrature of ``|X k|^2``.
 
-Each objective has a numpy ``value(host, absorbers)`` and the symbolic pieces that the
-solvers build into CasADi expressions.
+Each objective has a numpy ``value(host, absorbers)`` and declares, once, what any solver
+needs (the solvers never ask which objective they have):
+
+- ``symbol``: the CasADi symbol type its expressions want (``"SX"`` or ``"MX"``);
+- ``epigraph``: False if :meth:`expressions` gives the objective itself, True if it gives
+  quantities ``q_j`` whose maximum is the objective (solved as ``min t, q_j <= t``; the
+  objective is then ``epigraph_value(t)``);
+- a *state*: what the expressions are built on besides the design (the epigraph points of
+  ``hinf``, the pole-graded quadrature of a band ``h2``), from :meth:`initial_state`, with
+  :meth:`structure` (a key: a solver is rebuilt when it changes) and the numeric
+  parameters :meth:`parameter_values` (changed between solves without a rebuild);
+- :meth:`refine`: after a solve, whether the value the solver optimised is the true one at
+  its design, else the next state (a :class:`Refinement`).
 """
 
 from __future__ import annotations
@@ -40,12 +51,63 @@ TWO_PI = 2 * math.pi
 
 
 @dataclass(frozen=True)
-class Drive:
-    """Weighted sum of the amplification at the excitation frequencies (Hz)."""
+class Refinement:
+    """An objective's verdict on a solved design (see the module docstring).
+
+    ``done``: the value the solver optimised is the objective's true value there (within
+    the objective's tolerance); else ``state`` is the state to re-solve on, from the
+    epigraph level ``start_t`` (epigraph objectives). ``status`` says what is still wrong;
+    ``info`` holds the counters a solution reports.
+    """
+
+    done: bool
+    state: object
+    status: str = ""
+    start_t: float | None = None
+    info: dict | None = None
+
+
+class _Exact:
+    """Hooks of an objective whose expressions are exact (no state to refine)."""
+
+    epigraph = False
+    symbol = "SX"
+    max_rounds = 1
+
+    def initial_state(self, host: Host, absorbers) -> object:
+        return None
+
+    def structure(self, state) -> object:
+        return None
+
+    def parameter_values(self, state, **overrides) -> list[float]:
+        return []
+
+    def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
+        return Refinement(True, state)
+
+
+@dataclass(frozen=True)
+class Drive(_Exact):
+    """Weighted sum of the amplification at the excitation frequencies (Hz).
+
+    Its frequencies and weights are parameters of a compiled solver (re-solved for new
+    rotor speeds without a rebuild).
+    """
 
     frequencies_hz: tuple[float, ...]
     weights: tuple[float, ...]
     kind = "drive"
+
+    def parameter_values(self, state, frequencies_hz=None, weights=None) -> list[float]:
+        f = self.frequencies_hz if frequencies_hz is None else frequencies_hz
+        w = self.weights if weights is None else weights
+        return [*f, *w]
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state):
+        nf = len(self.frequencies_hz)
+        return self.symbolic(m, c, k, ma, ca, ka, [p[j] for j in range(nf)],
+                             [p[nf + j] for j in range(nf)])  # fmt: skip
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
         amp = amplification(np.array(self.frequencies_hz), host, absorbers)
@@ -100,7 +162,7 @@ class HInf:
 
     band_hz: tuple[float, float]
     grid: int = 60
-    rtol: float = 1e-7
+    rtol: float = 1e-11  # on t = peak^2: 1e-7 left the damped-host optimum's zeta 5e-6 off
     max_rounds: int = 30
     bands_hz: tuple[tuple[float, float], ...] = ()
     kind = "hinf"
@@ -161,9 +223,11 @@ class HInf:
         return cs.vertsplit(mag2 * k * k)
 
     def slots(self, n_absorbers: int) -> int:
-        """Epigraph constraints of a compiled solver: the seed grid, plus room for the peaks
-        of a few designs (at most ``n_absorbers + 1`` resonances and two ends per band)."""
-        return len(self.grid_hz()) + 3 * len(self.intervals) * (n_absorbers + 3)
+        """Epigraph constraints of the first compiled solver: the seed grid alone. Spare
+        slots, even switched off, change IPOPT's path (on the beam_robust study, to a worse
+        local optimum), so they come only with the first refinement (``refine`` doubles
+        the room for added points when they fill it)."""
+        return len(self.grid_hz())
 
     def exchange(self, points_hz, added_hz, slots: int) -> np.ndarray:
         """``slots`` constraint frequencies (Hz): the seed grid, the points added so far
@@ -178,6 +242,64 @@ class HInf:
         mids = np.sqrt(seed[1:] * seed[:-1])
         mids = np.resize(mids, free) * (1 + 1e-7 * (np.arange(free) // len(mids)))
         return np.concatenate([seed, np.asarray(added_hz, dtype=float), mids])
+
+    # ---------------------------------------------------------------- solver hooks
+    # state: (slots, points added so far); the points are parameters in their slots
+    epigraph = True
+    symbol = "SX"
+
+    def initial_state(self, host: Host, absorbers) -> tuple[int, np.ndarray]:
+        return (self.slots(len(absorbers)), np.zeros(0))
+
+    def structure(self, state) -> int:
+        return state[0]
+
+    def parameter_values(self, state, frequencies_hz=None) -> list[float]:
+        if frequencies_hz is not None:
+            return list(frequencies_hz)
+        return list(self.exchange(self.grid_hz(), state[1], state[0]))
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state) -> list:
+        return self.symbolic_points(m, c, k, ma, ca, ka, p)
+
+    def epigraph_upper(self, state) -> np.ndarray:
+        """Upper bound of each ``q_j - t`` (optional hook): 0 for the seed grid and the added
+        points, +inf for the spare slots, which IPOPT then ignores (no barrier term), so the
+        spares do not change the path of the solves."""
+        used = len(self.grid_hz()) + len(state[1])
+        return np.where(np.arange(state[0]) < used, 0.0, math.inf)
+
+    def epigraph_value(self, t: float) -> float:
+        """The objective (peak amplification) at the epigraph level ``t`` (its square)."""
+        return math.sqrt(max(t, 0.0))
+
+    def epigraph_level(self, value: float) -> float:
+        """The epigraph level ``t`` of an objective value (inverse of epigraph_value)."""
+        return value * value
+
+    def epigraph_scale(self, t: float) -> float:
+        """d(objective)/dt at ``t``."""
+        return 1.0 / (2 * math.sqrt(max(t, 1e-300)))
+
+    def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
+        """Done when the true peak is within ``rtol`` of the epigraph; else the true peaks
+        above it are added (kept: dropping points lets a flat peak two-cycle), in more
+        slots if they no longer fit."""
+        slots, added = state
+        fp, ap = self.peaks(host, absorbers)
+        peak2 = float(ap.max()) ** 2
+        info = {"epigraph_value": self.epigraph_value(optimised),
+                "constraint_points": len(self.grid_hz()) + len(added)}  # fmt: skip
+        if peak2 <= optimised * (1 + self.rtol):
+            return Refinement(True, state, info=info)
+        added = np.concatenate([added, fp[ap**2 > optimised]])
+        if len(self.grid_hz()) + len(added) > slots:
+            slots = len(self.grid_hz()) + 2 * len(added)
+        info["constraint_points"] = len(self.grid_hz()) + len(added)
+        status = (
+            f"hinf refinement not converged: true peak {math.sqrt(peak2):.9g} above the epigraph"
+        )
+        return Refinement(False, (slots, added), status, peak2, info)
 
 
 def dimensionless_state_space(host: Host, absorbers: Sequence[Absorber]):
@@ -370,6 +492,42 @@ class H2:
         L = cs.kron(eye, A) + cs.kron(A, eye)
         vecP = cs.solve(L, -cs.vec(BBt))
         return math.pi * vecP[0]  # column-major vec: P[0, 0] is the first entry
+
+    # ---------------------------------------------------------------- solver hooks
+    # state over a band: (host, designs whose poles grade the quadrature); else None
+    epigraph = False
+
+    @property
+    def symbol(self) -> str:
+        return "MX" if self.band_hz is None else "SX"
+
+    def initial_state(self, host: Host, absorbers) -> object:
+        return None if self.band_hz is None else (host, (tuple(absorbers),))
+
+    def structure(self, state) -> object:
+        return state  # a new rule has a new size: rebuild
+
+    def parameter_values(self, state, **overrides) -> list[float]:
+        return []
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state):
+        if state is None:
+            return self.symbolic(m, c, k, ma, ca, ka)
+        return self.symbolic(m, c, k, ma, ca, ka, self.rule(*state))
+
+    def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
+        """Over a band: done when the quadrature value the solver optimised agrees with the
+        exact value within ``rtol``; else the quadrature is graded to this design too."""
+        if state is None:
+            return Refinement(True, state)
+        exact = self.value(host, absorbers)
+        gap = abs(optimised - exact) / abs(exact) if math.isfinite(exact) else math.inf
+        info = {"quadrature_nodes": len(self.rule(*state)[0]), "quadrature_relative_error": gap}
+        if gap <= self.rtol:
+            return Refinement(True, state, info=info)
+        status = (f"h2 band quadrature not converged: the optimised value differs from the "
+                  f"exact one by {gap:.1e} (relative)")  # fmt: skip
+        return Refinement(False, (state[0], (*state[1], tuple(absorbers))), status, None, info)
 
 
 Objective = Drive | HInf | H2

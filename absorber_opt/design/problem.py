@@ -149,21 +149,14 @@ class DesignProblem:
         return self
 
     def solve(self, method: str = "ipopt", **options) -> Solution:
-        """Solve with ``"ipopt"`` (CasADi, exact derivatives) or ``"penalty"`` (thesis SUMT)."""
+        """Solve with the solver registered as ``method`` (see
+        :mod:`absorber_opt.design.solvers`): ``"ipopt"`` (CasADi, exact derivatives),
+        ``"penalty"`` (exterior penalty method), ``"multistart"``, or one registered with
+        :func:`absorber_opt.design.solvers.register`."""
+        from absorber_opt.design.solvers import get
+
         self.check()
-        if method == "ipopt":
-            from absorber_opt.design.solvers.ipopt import solve_ipopt
-
-            return solve_ipopt(self, **options)
-        if method == "penalty":
-            from absorber_opt.design.solvers.penalty import solve_penalty
-
-            return solve_penalty(self, **options)
-        if method == "multistart":
-            from absorber_opt.design.solvers.multistart import solve_multistart
-
-            return solve_multistart(self, **options)
-        raise ValueError(f"unknown method {method!r}; use 'ipopt', 'penalty' or 'multistart'")
+        return get(method)(self, **options)
 
     # ------------------------------------------------------------------ structure
     def check(self) -> None:

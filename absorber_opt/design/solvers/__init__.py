@@ -1,1 +1,51 @@
-"""Solvers of a :class:`~absorber_opt.design.problem.DesignProblem`: IPOPT, exterior penalty."""
+"""Solvers of a :class:`~absorber_opt.design.problem.DesignProblem`, looked up by name.
+
+Like SciPy's ``minimize(method=...)`` or CasADi's ``Opti.solver(name, opts)``: a solver is a
+function ``solver(problem, **options) -> Solution``, registered under a name, and
+``DesignProblem.solve(name, **options)`` calls it. The built-in solvers are imported only
+when first asked for:
+
+- ``"ipopt"``: CasADi/IPOPT with exact derivatives (:mod:`.ipopt`);
+- ``"penalty"``: the exterior penalty method, BFGS inside (:mod:`.penalty`);
+- ``"multistart"``: many starts of a local solver, the best kept (:mod:`.multistart`).
+
+A solver sees the objective only through the hooks every objective declares (see
+:mod:`absorber_opt.design.objectives`), so a new solver needs no case per objective.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+
+_BUILTIN = {
+    "ipopt": "absorber_opt.design.solvers.ipopt:solve_ipopt",
+    "penalty": "absorber_opt.design.solvers.penalty:solve_penalty",
+    "multistart": "absorber_opt.design.solvers.multistart:solve_multistart",
+}
+_REGISTRY: dict[str, Callable] = {}
+
+
+def register(name: str, solver: Callable) -> None:
+    """Register ``solver(problem, **options) -> Solution`` under ``name`` (replacing any)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError("a solver needs a non-empty name")
+    _REGISTRY[name] = solver
+
+
+def available() -> tuple[str, ...]:
+    """The names of the registered and built-in solvers."""
+    return tuple(dict.fromkeys([*_BUILTIN, *_REGISTRY]))
+
+
+def get(name: str) -> Callable:
+    """The solver registered under ``name``; ``ValueError`` naming the known ones if none."""
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if name in _BUILTIN:
+        module, func = _BUILTIN[name].split(":")
+        solver = getattr(importlib.import_module(module), func)
+        _REGISTRY[name] = solver
+        return solver
+    known = ", ".join(repr(n) for n in available())
+    raise ValueError(f"unknown method {name!r}; use one of {known}")

@@ -42,7 +42,6 @@ import casadi as cs
 import numpy as np
 import scipy.optimize
 
-from absorber_opt.design.objectives import H2, HInf
 from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import Cycle, Solution
 
@@ -98,32 +97,30 @@ def solve_penalty(
     obj = problem.objective
     nvar = len(problem.variables)
     host = problem.host
-    epigraph = isinstance(obj, HInf)
-    sym = cs.MX if isinstance(obj, H2) and obj.band_hz is None else cs.SX
+    epigraph = obj.epigraph
+    sym = getattr(cs, obj.symbol)
 
-    band_h2 = isinstance(obj, H2) and obj.band_hz is not None
-    designs: list = []  # band h2: the designs whose poles grade the quadrature
-
-    def build(points_hz=None):
-        """Phi(z; p) and its gradient; z = s, or (s, t) for the hinf epigraph form."""
+    def build(state):
+        """Phi(z; p), its gradient and F; z = s, or (s, t) for an epigraph objective."""
         s = sym.sym("s", nvar)
         p = sym.sym("p")
         sl = [s[j] for j in range(nvar)]
         ma, ca, ka = problem.physical(sl)
         g = constraint_functions(problem, sl)
+        par = cs.DM(obj.parameter_values(state))
+        terms = obj.expressions(host.mass, host.damping, host.stiffness, ma, ca, ka,
+                                [par[j] for j in range(par.numel())], state)  # fmt: skip
         if epigraph:
             t = sym.sym("t")
             z = cs.vertcat(s, t)
             F = t
-            pts = obj.symbolic_points(host.mass, host.damping, host.stiffness, ma, ca, ka,
-                                      points_hz)  # fmt: skip
-            g = g + [a2 - t for a2 in pts]
+            hook = getattr(obj, "epigraph_upper", None)
+            upper = hook(state) if hook is not None else np.zeros(len(terms))
+            g = g + [q - t for q, u in zip(terms, upper, strict=True) if u == 0]
         else:
-            z = s
-            args = (host.mass, host.damping, host.stiffness, ma, ca, ka)
-            F = obj.symbolic(*args, obj.rule(host, designs)) if band_h2 else obj.symbolic(*args)
+            z, F = s, terms
         phi = F + p * sum(cs.fmax(0, gj) ** 2 for gj in g)
-        return cs.Function("phi", [z, p], [phi, cs.gradient(phi, z)])
+        return cs.Function("phi", [z, p], [phi, cs.gradient(phi, z), F])
 
     def stuck(r) -> bool:
         """No step at all from a point that is not stationary: the line search failed at
@@ -137,7 +134,7 @@ def solve_penalty(
         def phi_and_gradient(y):  # one CasADi call gives both
             nonlocal left
             try:
-                phi, grad = fun(y, pk)
+                phi, grad, _ = fun(y, pk)
             except RuntimeError:
                 # an exterior iterate where F does not exist (h2 of an undamped system: a
                 # singular Lyapunov equation, an infinite mean square)
@@ -158,16 +155,12 @@ def solve_penalty(
         return r.x, r.nit, ok, left, stuck(r)
 
     x = problem.start() if x0 is None else np.asarray(x0, dtype=float)
-    points = None
+    state = obj.initial_state(host, problem.absorbers_at(x))
     if epigraph:
-        points = obj.grid_hz()
-        amp0 = obj.value(host, problem.absorbers_at(x))
-        z = np.append(x, amp0**2)
+        z = np.append(x, obj.epigraph_level(obj.value(host, problem.absorbers_at(x))))
     else:
         z = x
-    if band_h2:
-        designs.append(problem.absorbers_at(x))
-    fun = build(points)
+    fun = build(state)
     history: list[Cycle] = []
     pk = penalty0
     iterations = 0
@@ -185,29 +178,21 @@ def solve_penalty(
             break
         x = z[:nvar]
         absorbers = problem.absorbers_at(x)
-        if epigraph:
-            fp, ap = obj.peaks(host, absorbers)
-            f = float(ap.max())
-            t = float(z[-1])
-            gap = max(0.0, (f * f - t) / abs(t))  # epigraph violation at the true peak
-            new = fp[ap**2 > t]
-            if len(new):
-                points = np.concatenate([points, new])
-                fun = build(points)
-        else:
-            f = obj.value(host, absorbers)
-        regraded = False
-        if band_h2:
-            # the quadrature must agree with the exact value at this design, or be re-graded
-            q = obj.quadrature_value(host, absorbers, obj.rule(host, designs))
-            if not abs(q - f) <= obj.rtol * abs(f):
-                designs.append(absorbers)
-                fun = build(points)
-                regraded = True
+        f = obj.value(host, absorbers)
+        optimised = float(fun(z, pk)[2])
+        if epigraph:  # the epigraph's violation at the true value
+            gap = max(0.0, (obj.epigraph_level(f) - optimised) / abs(optimised))
+        ref = obj.refine(host, absorbers, state, optimised)
+        if not ref.done:  # the expressions were not exact at this design: refine them
+            state = ref.state
+            fun = build(state)
+        # an epigraph is trusted once its violation is within gtol (the penalty's own
+        # exterior gap); other refinements must be done
+        trusted = ref.done or (epigraph and gap <= gtol)
         viol = max(0.0, problem.constraint_violation(x))
         history.append(Cycle(pk, problem.values_at(x), f, max(viol, gap), int(nit)))
         converged = abs(f - f_prev) <= ftol * abs(f) if f_prev is not None else False
-        if converged and viol <= gtol and gap <= gtol and not regraded:
+        if converged and viol <= gtol and gap <= gtol and trusted:
             ok, status = True, "converged"
             if no_step and iterations == 0:  # F did not change because x never moved
                 ok, status = False, "no BFGS step from the start point (is F smooth there?)"

@@ -124,8 +124,11 @@ def shipped_h2(name, band_hz):
 
 
 @pytest.mark.parametrize(
-    "name", ["beam_absorbers", "tail_boom_absorbers", "beam_robust", "tail_boom_robust"]
-)
+    "name",
+    ["beam_absorbers"]
+    + [pytest.param(n, marks=pytest.mark.slow)
+       for n in ("tail_boom_absorbers", "beam_robust", "tail_boom_robust")],
+)  # fmt: skip
 def test_shipped_studies_band_h2_optimum_agrees_with_quadrature(name):
     study = shipped_h2(name, (5.0, 60.0))
     for method in ("ipopt", "penalty"):

@@ -14,8 +14,19 @@ All values are dimensionless, normalised by the host's static compliance ``1/k_h
   (N+1)-DOF state space (``integral_0^inf |X|^2 d omega = pi C P C^T`` with
   ``A P + P A^T + B B^T = 0``); with a band, Gauss-Legendre quadrature of ``|X k|^2``.
 
-Each objective has a numpy ``value(host, absorbers)`` and the symbolic pieces that the
-solvers build into CasADi expressions.
+Each objective has a numpy ``value(host, absorbers)`` and declares, once, what any solver
+needs (the solvers never ask which objective they have):
+
+- ``symbol``: the CasADi symbol type its expressions want (``"SX"`` or ``"MX"``);
+- ``epigraph``: False if :meth:`expressions` gives the objective itself, True if it gives
+  quantities ``q_j`` whose maximum is the objective (solved as ``min t, q_j <= t``; the
+  objective is then ``epigraph_value(t)``);
+- a *state*: what the expressions are built on besides the design (the epigraph points of
+  ``hinf``, the pole-graded quadrature of a band ``h2``), from :meth:`initial_state`, with
+  :meth:`structure` (a key: a solver is rebuilt when it changes) and the numeric
+  parameters :meth:`parameter_values` (changed between solves without a rebuild);
+- :meth:`refine`: after a solve, whether the value the solver optimised is the true one at
+  its design, else the next state (a :class:`Refinement`).
 """
 
 from __future__ import annotations
@@ -40,12 +51,63 @@ TWO_PI = 2 * math.pi
 
 
 @dataclass(frozen=True)
-class Drive:
-    """Weighted sum of the amplification at the excitation frequencies (Hz)."""
+class Refinement:
+    """An objective's verdict on a solved design (see the module docstring).
+
+    ``done``: the value the solver optimised is the objective's true value there (within
+    the objective's tolerance); else ``state`` is the state to re-solve on, from the
+    epigraph level ``start_t`` (epigraph objectives). ``status`` says what is still wrong;
+    ``info`` holds the counters a solution reports.
+    """
+
+    done: bool
+    state: object
+    status: str = ""
+    start_t: float | None = None
+    info: dict | None = None
+
+
+class _Exact:
+    """Hooks of an objective whose expressions are exact (no state to refine)."""
+
+    epigraph = False
+    symbol = "SX"
+    max_rounds = 1
+
+    def initial_state(self, host: Host, absorbers) -> object:
+        return None
+
+    def structure(self, state) -> object:
+        return None
+
+    def parameter_values(self, state, **overrides) -> list[float]:
+        return []
+
+    def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
+        return Refinement(True, state)
+
+
+@dataclass(frozen=True)
+class Drive(_Exact):
+    """Weighted sum of the amplification at the excitation frequencies (Hz).
+
+    Its frequencies and weights are parameters of a compiled solver (re-solved for new
+    rotor speeds without a rebuild).
+    """
 
     frequencies_hz: tuple[float, ...]
     weights: tuple[float, ...]
     kind = "drive"
+
+    def parameter_values(self, state, frequencies_hz=None, weights=None) -> list[float]:
+        f = self.frequencies_hz if frequencies_hz is None else frequencies_hz
+        w = self.weights if weights is None else weights
+        return [*f, *w]
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state):
+        nf = len(self.frequencies_hz)
+        return self.symbolic(m, c, k, ma, ca, ka, [p[j] for j in range(nf)],
+                             [p[nf + j] for j in range(nf)])  # fmt: skip
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
         amp = amplification(np.array(self.frequencies_hz), host, absorbers)
@@ -64,6 +126,27 @@ class Drive:
         return total
 
 
+def _golden_max(lo: np.ndarray, hi: np.ndarray, host: Host, absorbers, xrtol: float = 1e-10):
+    """Maxima of the amplification in the brackets ``[lo_i, hi_i]`` (Hz), all at once: the
+    frequencies and the amplifications there (the best point evaluated in each bracket)."""
+    if len(lo) == 0:
+        return np.zeros(0), np.zeros(0)
+    g = (math.sqrt(5) - 1) / 2
+    a, b = lo.astype(float), hi.astype(float)
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = amplification(c, host, absorbers), amplification(d, host, absorbers)
+    while np.any(b - a > xrtol * b):
+        left = fc >= fd  # the maximum lies in [a, d]
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        c_new, d_new = b - g * (b - a), a + g * (b - a)
+        x = np.where(left, c_new, d_new)  # the one new point per bracket
+        fx = amplification(x, host, absorbers)
+        fc, fd, c, d = (np.where(left, fx, fd), np.where(left, fc, fx),
+                        np.where(left, x, d), np.where(left, c, x))  # fmt: skip
+    best_c = fc >= fd
+    return np.where(best_c, c, d), np.where(best_c, fc, fd)
+
+
 @dataclass(frozen=True)
 class HInf:
     """Peak amplification over ``band_hz``, or over the union of the bands ``bands_hz``.
@@ -79,7 +162,7 @@ class HInf:
 
     band_hz: tuple[float, float]
     grid: int = 60
-    rtol: float = 1e-7
+    rtol: float = 1e-11  # on t = peak^2: 1e-7 left the damped-host optimum's zeta 5e-6 off
     max_rounds: int = 30
     bands_hz: tuple[tuple[float, float], ...] = ()
     kind = "hinf"
@@ -103,24 +186,21 @@ class HInf:
 
     @staticmethod
     def _band_peaks(lo: float, hi: float, host: Host, absorbers: Sequence[Absorber]):
-        """:meth:`peaks` in one band ``[lo, hi]`` (Hz)."""
+        """:meth:`peaks` in one band ``[lo, hi]`` (Hz).
+
+        All bracketed maxima are polished at once by a vectorised golden-section search
+        (one receptance call per step for every peak; a scalar search per peak cost a Python
+        call per evaluation, minutes for 200 absorbers with their ~200 maxima).
+        """
         f = np.geomspace(lo, hi, 4001)
         a = amplification(f, host, absorbers)
-        idx = [i for i in range(1, len(f) - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1]]
-        fs, amps = [], []
-        for i in idx:
-            res = scipy.optimize.minimize_scalar(
-                lambda x: -amplification(np.array([x]), host, absorbers)[0],
-                bounds=(f[i - 1], f[i + 1]),
-                method="bounded",
-                options={"xatol": 1e-10 * f[i]},
-            )
-            fs.append(float(res.x))
-            amps.append(float(-res.fun))
-        for i in (0, len(f) - 1):
-            if not fs or a[i] > max(amps):
-                fs.append(float(f[i]))
-                amps.append(float(a[i]))
+        i = np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])) + 1
+        fs, amps = _golden_max(f[i - 1], f[i + 1], host, absorbers)
+        fs, amps = list(fs), list(amps)
+        for j in (0, len(f) - 1):
+            if not fs or a[j] > max(amps):
+                fs.append(float(f[j]))
+                amps.append(float(a[j]))
         return np.array(fs), np.array(amps)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
@@ -135,57 +215,247 @@ class HInf:
         """
         import casadi as cs
 
-        w = cs.DM(TWO_PI * np.asarray(frequencies_hz, dtype=float).reshape(-1))
+        if isinstance(frequencies_hz, cs.SX | cs.MX):  # parameters of a compiled solver
+            w = TWO_PI * frequencies_hz
+        else:
+            w = cs.DM(TWO_PI * np.asarray(frequencies_hz, dtype=float).reshape(-1))
         _, _, mag2 = receptance_parts(w, m, c, k, ma, ca, ka)
         return cs.vertsplit(mag2 * k * k)
+
+    def slots(self, n_absorbers: int) -> int:
+        """Epigraph constraints of the first compiled solver: the seed grid alone. Spare
+        slots, even switched off, change IPOPT's path (on the beam_robust study, to a worse
+        local optimum), so they come only with the first refinement (``refine`` doubles
+        the room for added points when they fill it)."""
+        return len(self.grid_hz())
+
+    def exchange(self, points_hz, added_hz, slots: int) -> np.ndarray:
+        """``slots`` constraint frequencies (Hz): the seed grid, the points added so far
+        (``added_hz``: true peaks above the epigraph, kept: dropping a point no longer at a
+        peak lets a flat peak two-cycle between neighbouring points), and midpoints of the
+        seed grid in the free slots (distinct points: repeated constraints would make the
+        multipliers non-unique). Raises ``ValueError`` if they do not fit."""
+        seed = self.grid_hz()
+        free = slots - len(seed) - len(added_hz)
+        if free < 0:
+            raise ValueError("more points than slots")
+        mids = np.sqrt(seed[1:] * seed[:-1])
+        mids = np.resize(mids, free) * (1 + 1e-7 * (np.arange(free) // len(mids)))
+        return np.concatenate([seed, np.asarray(added_hz, dtype=float), mids])
+
+    # ---------------------------------------------------------------- solver hooks
+    # state: (slots, points added so far); the points are parameters in their slots
+    epigraph = True
+    symbol = "SX"
+
+    def initial_state(self, host: Host, absorbers) -> tuple[int, np.ndarray]:
+        return (self.slots(len(absorbers)), np.zeros(0))
+
+    def structure(self, state) -> int:
+        return state[0]
+
+    def parameter_values(self, state, frequencies_hz=None) -> list[float]:
+        if frequencies_hz is not None:
+            return list(frequencies_hz)
+        return list(self.exchange(self.grid_hz(), state[1], state[0]))
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state) -> list:
+        return self.symbolic_points(m, c, k, ma, ca, ka, p)
+
+    def epigraph_upper(self, state) -> np.ndarray:
+        """Upper bound of each ``q_j - t`` (optional hook): 0 for the seed grid and the added
+        points, +inf for the spare slots, which IPOPT then ignores (no barrier term), so the
+        spares do not change the path of the solves."""
+        used = len(self.grid_hz()) + len(state[1])
+        return np.where(np.arange(state[0]) < used, 0.0, math.inf)
+
+    def epigraph_value(self, t: float) -> float:
+        """The objective (peak amplification) at the epigraph level ``t`` (its square)."""
+        return math.sqrt(max(t, 0.0))
+
+    def epigraph_level(self, value: float) -> float:
+        """The epigraph level ``t`` of an objective value (inverse of epigraph_value)."""
+        return value * value
+
+    def epigraph_scale(self, t: float) -> float:
+        """d(objective)/dt at ``t``."""
+        return 1.0 / (2 * math.sqrt(max(t, 1e-300)))
+
+    def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
+        """Done when the true peak is within ``rtol`` of the epigraph; else the true peaks
+        above it are added (kept: dropping points lets a flat peak two-cycle), in more
+        slots if they no longer fit."""
+        slots, added = state
+        fp, ap = self.peaks(host, absorbers)
+        peak2 = float(ap.max()) ** 2
+        info = {"epigraph_value": self.epigraph_value(optimised),
+                "constraint_points": len(self.grid_hz()) + len(added)}  # fmt: skip
+        if peak2 <= optimised * (1 + self.rtol):
+            return Refinement(True, state, info=info)
+        added = np.concatenate([added, fp[ap**2 > optimised]])
+        if len(self.grid_hz()) + len(added) > slots:
+            slots = len(self.grid_hz()) + 2 * len(added)
+        info["constraint_points"] = len(self.grid_hz()) + len(added)
+        status = (
+            f"hinf refinement not converged: true peak {math.sqrt(peak2):.9g} above the epigraph"
+        )
+        return Refinement(False, (slots, added), status, peak2, info)
+
+
+def dimensionless_state_space(host: Host, absorbers: Sequence[Absorber]):
+    """``(A, B)`` of host + absorbers in dimensionless form (time in ``1/omega_n``, force in
+    ``k_host``): matrices M/m, C/sqrt(k m), K/k, so the output ``x_0`` is ``k X`` and the
+    frequency is ``nu = omega/omega_n``. In SI units the system loses ~8 digits to the
+    spread of k/m and 1/m_a."""
+    m, k = host.mass, host.stiffness
+    M, C, K = system_matrices(host, absorbers)
+    return first_order_matrices(M / m, C / math.sqrt(k * m), K / k)
+
+
+def band_integral(A: np.ndarray, B: np.ndarray, lo: float, hi: float) -> float:
+    """Exact ``integral_lo^hi |e_0^T (i nu I - A)^-1 B|^2 d nu`` by partial fractions.
+
+    With the poles ``lambda_k`` and residues ``r_k`` of ``H(s) = sum_k r_k/(s - lambda_k)``,
+    ``|H(i nu)|^2 = sum_kl r_k conj(r_l) / ((i nu - lambda_k)(-i nu - conj(lambda_l)))``;
+    each term integrates in closed form to
+    ``r_k conj(r_l) (E_k + conj(E_l)) / -(lambda_k + conj(lambda_l))`` with
+    ``E_k = -i [ln(i hi - lambda_k) - ln(i lo - lambda_k)]`` (a stable pole keeps
+    ``i nu - lambda_k`` in the right half-plane, so the principal logarithm is continuous).
+    Returns ``inf`` for an undamped resonance inside the band (no finite mean square) or an
+    unstable pole. Falls back to adaptive quadrature (breakpoints at the resonances) for an
+    undamped pole outside the band (its terms are 0/0) and when the eigenvector basis is
+    too ill-conditioned for the sum to keep its digits.
+    """
+    lam, V = np.linalg.eig(A)
+    undamped = lam.real >= -1e-12 * np.abs(lam)
+    if np.any(undamped & (np.abs(lam.imag) >= lo) & (np.abs(lam.imag) <= hi)) or np.any(
+        lam.real > 1e-12 * np.abs(lam)
+    ):
+        return math.inf  # an undamped resonance in the band (or an unstable pole)
+    if np.any(undamped):  # outside the band: finite, but the sum's terms are 0/0
+        return _band_quad(A, B, lo, hi, lam)
+    try:
+        r = V[0, :] * np.linalg.solve(V, B[:, 0])
+    except np.linalg.LinAlgError:
+        r = None
+    if r is not None:
+        E = -1j * (np.log(1j * hi - lam) - np.log(1j * lo - lam))
+        T = np.outer(r, r.conj()) * (E[:, None] + E.conj()[None, :])
+        T = T / -(lam[:, None] + lam.conj()[None, :])
+        total = float(T.sum().real)
+        # rounding of the terms is ~eps * cond(V) * sum|T|: trust the sum to ~1e-10
+        if total > 0 and np.finfo(float).eps * np.linalg.cond(V) * np.abs(T).sum() < 1e-10 * total:
+            return total
+    return _band_quad(A, B, lo, hi, lam)
+
+
+def _band_quad(A, B, lo, hi, lam) -> float:
+    """Adaptive quadrature of the band integral, split at the resonances inside the band."""
+    import scipy.integrate
+
+    n = A.shape[0]
+    eye = np.eye(n)
+
+    def f(nu):
+        return abs(np.linalg.solve(1j * nu * eye - A, B[:, 0])[0]) ** 2
+
+    pts = sorted({float(x) for x in np.abs(lam.imag) if lo < x < hi})
+    edges = [lo, *pts, hi]
+    return float(sum(scipy.integrate.quad(f, a, b, epsabs=0, epsrel=1e-13, limit=500)[0]
+                     for a, b in zip(edges[:-1], edges[1:], strict=True)))  # fmt: skip
+
+
+def pole_following_edges(lo: float, hi: float, poles: np.ndarray) -> np.ndarray:
+    """Panel edges on ``[lo, hi]`` graded to the given poles, for Gauss-Legendre panels.
+
+    Panels march from ``lo`` with length ``h = d/2``, ``d`` the distance from the panel's
+    start to the nearest singularity of ``|H(i nu)|^2`` (``Im lambda + i |Re lambda|`` for
+    each pole ``lambda``, conjugates included). Every singularity then lies at least
+    ``d/2`` from its panel, outside the panel's Bernstein ellipse of parameter ~5.8, so an
+    ``n``-point rule is accurate to ~5.8^(-2 n) (6 points: ~6e-10) relative to the local
+    integrand, however narrow the resonance. Splitting a panel keeps that bound, so the
+    union of several such edge sets serves all their designs. The number of panels grows
+    with the log of the band's width over the smallest pole damping.
+    """
+    pr = poles.imag
+    pi_ = np.maximum(np.abs(poles.real), 1e-300)
+    tiny = 1e-12 * max(abs(hi), 1.0)
+    edges = [lo]
+    x = lo
+    while x < hi:
+        d = float(np.min(np.hypot(x - pr, pi_))) if len(pr) else hi - lo
+        x = min(hi, x + max(0.5 * d, tiny))
+        edges.append(x)
+    return np.asarray(edges)
+
+
+def gauss_panels(edges: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of an ``order``-point Gauss-Legendre rule on each panel."""
+    gx, gw = np.polynomial.legendre.leggauss(order)
+    half = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    return (mid[:, None] + half[:, None] * gx).ravel(), (half[:, None] * gw).ravel()
 
 
 @dataclass(frozen=True)
 class H2:
     """Mean-square amplification under white-noise force, all frequencies or a band (Hz).
 
-    The band form's fixed ``nodes``-point rule (8-point Gauss on equal panels) resolves a
-    resonance only if its half-power width ``2 zeta f`` spans a few nodes: at h2 optima
-    (absorber damping ratios ~0.1) the default 400 nodes are exact to ~1e-9, but a lightly
-    damped design (e.g. the thesis's printed one, zeta 0.005, over 5-60 Hz) is evaluated
-    ~1 % wrong; raise ``nodes`` to evaluate such designs.
+    :meth:`value` is exact: the Lyapunov equation over all frequencies, partial fractions
+    over the poles for a band (:func:`band_integral`). The band form the solvers optimise is
+    a quadrature whose nodes follow the poles of given designs (:meth:`rule`); a fixed grid
+    lets the optimiser hide narrow resonances between its nodes. The solvers re-build the
+    rule for the poles of their optimum and re-solve until the objective they optimised
+    agrees with :meth:`value` within ``rtol`` (at most ``max_rounds`` solves), and report
+    a failure otherwise. ``nodes`` is the size of a uniform base grid kept in every rule.
     """
 
     band_hz: tuple[float, float] | None = None
-    nodes: int = 400
+    nodes: int = 48
+    rtol: float = 1e-8
+    max_rounds: int = 8
     kind = "h2"
 
-    def _quadrature(self) -> tuple[np.ndarray, np.ndarray]:
-        """Gauss-Legendre nodes (rad/s) and weights over the band: 8-point rule on panels."""
+    def rule(self, host: Host | None, designs: Sequence[Sequence[Absorber]] = ()):
+        """Nodes (rad/s) and weights of the band quadrature, graded to the poles of every
+        design in ``designs`` (each a sequence of absorbers on ``host``), on top of a
+        uniform base grid of about ``nodes`` points (6-point Gauss on every panel)."""
         lo, hi = (TWO_PI * f for f in self.band_hz)
-        x, w = np.polynomial.legendre.leggauss(8)
-        edges = np.linspace(lo, hi, max(1, self.nodes // 8) + 1)
-        half = 0.5 * np.diff(edges)
-        mid = 0.5 * (edges[1:] + edges[:-1])
-        nodes = (mid[:, None] + half[:, None] * x).ravel()
-        weights = (half[:, None] * w).ravel()
-        return nodes, weights
+        edges = [np.linspace(lo, hi, max(1, self.nodes // 6) + 1)]
+        for absorbers in designs:
+            wn = math.sqrt(host.stiffness / host.mass)
+            A, _ = dimensionless_state_space(host, absorbers)
+            edges.append(pole_following_edges(lo / wn, hi / wn, np.linalg.eigvals(A)) * wn)
+        merged = np.unique(np.concatenate(edges))
+        # drop slivers left by merging (a panel split in two stays accurate either way)
+        keep = np.concatenate([[True], np.diff(merged) > 1e-9 * (hi - lo), [True]])[:-1]
+        merged = merged[keep]
+        merged[-1] = hi
+        return gauss_panels(merged, 6)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
-        wn = math.sqrt(host.stiffness / host.mass)
+        A, B = dimensionless_state_space(host, absorbers)
         if self.band_hz is None:
-            # dimensionless form as in symbolic(): M/m, C/sqrt(k m), K/k; receptance k X
-            m, k = host.mass, host.stiffness
-            M, C, K = system_matrices(host, absorbers)
-            A, B = first_order_matrices(M / m, C / math.sqrt(k * m), K / k)
             P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
             return float(math.pi * P[0, 0])
-        nodes, weights = self._quadrature()
-        amp = amplification(nodes / TWO_PI, host, absorbers)
-        return float(np.dot(weights, amp**2) / wn)
+        wn = math.sqrt(host.stiffness / host.mass)
+        lo, hi = (TWO_PI * f / wn for f in self.band_hz)
+        return band_integral(A, B, lo, hi)
 
-    def symbolic(self, m, c, k, ma, ca, ka):
-        """CasADi MX expression of the same value (Lyapunov equation as a linear solve)."""
+    def quadrature_value(self, host: Host, absorbers: Sequence[Absorber], rule) -> float:
+        """The band objective as the quadrature ``rule`` (nodes rad/s, weights) gives it."""
+        nodes, weights = rule
+        amp = amplification(nodes / TWO_PI, host, absorbers)
+        return float(np.dot(weights, amp**2) / math.sqrt(host.stiffness / host.mass))
+
+    def symbolic(self, m, c, k, ma, ca, ka, rule=None):
+        """CasADi expression of the same value: the quadrature ``rule`` (default: the base
+        grid) for a band, the Lyapunov equation as a linear solve over all frequencies."""
         import casadi as cs
 
         if self.band_hz is not None:
             wn = cs.sqrt(k / m)
-            nodes, weights = self._quadrature()
+            nodes, weights = self.rule(None, ()) if rule is None else rule
             # on the column of nodes at once (see HInf.symbolic_points)
             _, _, mag2 = receptance_parts(cs.DM(nodes), m, c, k, ma, ca, ka)
             return cs.dot(cs.DM(weights), mag2) * k * k / wn
@@ -222,6 +492,42 @@ class H2:
         L = cs.kron(eye, A) + cs.kron(A, eye)
         vecP = cs.solve(L, -cs.vec(BBt))
         return math.pi * vecP[0]  # column-major vec: P[0, 0] is the first entry
+
+    # ---------------------------------------------------------------- solver hooks
+    # state over a band: (host, designs whose poles grade the quadrature); else None
+    epigraph = False
+
+    @property
+    def symbol(self) -> str:
+        return "MX" if self.band_hz is None else "SX"
+
+    def initial_state(self, host: Host, absorbers) -> object:
+        return None if self.band_hz is None else (host, (tuple(absorbers),))
+
+    def structure(self, state) -> object:
+        return state  # a new rule has a new size: rebuild
+
+    def parameter_values(self, state, **overrides) -> list[float]:
+        return []
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state):
+        if state is None:
+            return self.symbolic(m, c, k, ma, ca, ka)
+        return self.symbolic(m, c, k, ma, ca, ka, self.rule(*state))
+
+    def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
+        """Over a band: done when the quadrature value the solver optimised agrees with the
+        exact value within ``rtol``; else the quadrature is graded to this design too."""
+        if state is None:
+            return Refinement(True, state)
+        exact = self.value(host, absorbers)
+        gap = abs(optimised - exact) / abs(exact) if math.isfinite(exact) else math.inf
+        info = {"quadrature_nodes": len(self.rule(*state)[0]), "quadrature_relative_error": gap}
+        if gap <= self.rtol:
+            return Refinement(True, state, info=info)
+        status = (f"h2 band quadrature not converged: the optimised value differs from the "
+                  f"exact one by {gap:.1e} (relative)")  # fmt: skip
+        return Refinement(False, (state[0], (*state[1], tuple(absorbers))), status, None, info)
 
 
 Objective = Drive | HInf | H2

@@ -53,3 +53,52 @@ def test_the_contract_catches_an_import(tmp_path):
     p = tmp_path / "m.py"
     p.write_text("def f():\n    from thesis_case import printed\n    import thesis_case.beam\n")
     assert [n.split(".")[0] for n in imports_of(p)] == ["thesis_case", "thesis_case"]
+
+
+def _module_graph(toplevel_only: bool) -> dict[str, set[str]]:
+    """Library module -> library modules it imports (at module level, or anywhere)."""
+    mods = {}
+    for p in LIBRARY.rglob("*.py"):
+        name = ".".join(p.relative_to(ROOT).with_suffix("").parts)
+        mods[name.removesuffix(".__init__")] = p
+    graph = {}
+    for name, p in mods.items():
+        tree = ast.parse(p.read_text(), str(p))
+        nodes = tree.body if toplevel_only else list(ast.walk(tree))
+        found = set()
+        for n in nodes:
+            if isinstance(n, ast.Import):
+                found |= {a.name for a in n.names}
+            elif isinstance(n, ast.ImportFrom) and n.module and n.level == 0:
+                found |= {n.module} | {f"{n.module}.{a.name}" for a in n.names}
+        graph[name] = {m for m in found if m in mods} - {name}
+    return graph
+
+
+def _reaches(graph: dict[str, set[str]], a: str, b: str) -> bool:
+    seen, todo = set(), [a]
+    while todo:
+        m = todo.pop()
+        if m == b:
+            return True
+        if m not in seen:
+            seen.add(m)
+            todo += graph.get(m, ())
+    return False
+
+
+def test_no_import_cycle_at_module_level():
+    graph = _module_graph(toplevel_only=True)
+    cycles = [(a, b) for a in graph for b in graph[a] if _reaches(graph, b, a)]
+    assert not cycles, cycles
+
+
+def test_the_two_old_cycles_are_gone_even_through_lazy_imports():
+    graph = _module_graph(toplevel_only=False)
+    pairs = [
+        ("absorber_opt.analysis.correlation", "absorber_opt.structures.tail_boom"),
+        ("absorber_opt.design.problem", "absorber_opt.design.solvers.ipopt"),
+        ("absorber_opt.design.problem", "absorber_opt.design.solvers.penalty"),
+    ]
+    for a, b in pairs:
+        assert not (_reaches(graph, a, b) and _reaches(graph, b, a)), (a, b)

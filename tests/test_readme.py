@@ -1,5 +1,6 @@
 """Every command in README.md works as written (run from a fresh folder)."""
 
+import importlib.util
 import re
 import shlex
 import subprocess
@@ -8,18 +9,41 @@ from pathlib import Path
 
 import pytest
 
-README = (Path(__file__).parents[1] / "README.md").read_text()
-SH = [
-    line.strip()
-    for block in re.findall(r"```sh\n(.*?)```", README, re.S)
-    for line in block.splitlines()
-    if line.strip().startswith("absorber-opt ")
-]
+REPO = Path(__file__).parents[1]
+README = (REPO / "README.md").read_text()
+# a block whose first line is "# needs: EXTRA" runs only where that extra is installed
+EXTRA_MODULES = {"lab": ("pyuff", "pyFRF", "sdypy.EMA"), "files": ("pyNastran", "pyuff")}
+BLOCKS = re.findall(r"```sh\n(.*?)```", README, re.S)
+
+
+def _commands(block: str) -> list[str]:
+    return [ln.strip() for ln in block.splitlines() if ln.strip().startswith("absorber-opt ")]
+
+
+def _needs(block: str) -> str | None:
+    m = re.match(r"# needs: (\w+)", block.strip())
+    return m.group(1) if m else None
+
+
+def _installed(extra: str) -> bool:
+    try:
+        return all(importlib.util.find_spec(m) is not None for m in EXTRA_MODULES[extra])
+    except ModuleNotFoundError:
+        return False
+
+
+SH = [c for b in BLOCKS if _needs(b) is None for c in _commands(b)]
+EXTRA = [(_needs(b), c) for b in BLOCKS if _needs(b) for c in _commands(b)]
 FAST = [c for c in SH if not c.startswith("absorber-opt reproduce")]
 SLOW = [c for c in SH if c.startswith("absorber-opt reproduce")]
 
 
 def run(cmd: str, cwd: Path) -> subprocess.CompletedProcess:
+    """Run a README command as a user in the repository folder would, but writing into
+    ``cwd`` (a fresh folder that sees the repository's models, studies and docs)."""
+    for name in ("models", "studies", "docs"):
+        if not (cwd / name).exists():
+            (cwd / name).symlink_to(REPO / name)
     argv = [sys.executable, "-m", "absorber_opt", *shlex.split(cmd)[1:]]
     return subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=600)
 
@@ -35,6 +59,15 @@ def test_readme_commands_run(tmp_path):
         r = run(cmd, tmp_path)
         assert r.returncode == 0, f"{cmd}: {r.stderr[-1500:]}"
         assert r.stdout.strip(), cmd
+
+
+@pytest.mark.parametrize(("extra", "cmd"), EXTRA)
+def test_readme_commands_of_an_extra_run(tmp_path, extra, cmd):
+    if not _installed(extra):
+        pytest.skip(f"the {extra!r} extra is not installed here")
+    r = run(cmd, tmp_path)
+    assert r.returncode == 0, f"{cmd}: {r.stderr[-1500:]}"
+    assert r.stdout.strip(), cmd
 
 
 def test_readme_python_examples_run(tmp_path, monkeypatch):

@@ -94,7 +94,7 @@ def test_h2_design_is_the_minimum_by_a_second_method():
     assert value == pytest.approx(r.fun, rel=1e-6)
 
 
-def thesis_problem():
+def two_order_problem():
     k = 20528.0
     host = Host(k / (2 * math.pi * 21.35) ** 2, k, 4.5)
     prob = DesignProblem(host)
@@ -105,7 +105,7 @@ def thesis_problem():
 
 
 def test_ipopt_not_worse_than_penalty_beyond_its_violation_gain():
-    prob = thesis_problem()
+    prob = two_order_problem()
     ip = prob.solve("ipopt")
     pe = prob.solve("penalty")
     assert ip.success and pe.success
@@ -123,7 +123,7 @@ def test_ipopt_not_worse_than_penalty_beyond_its_violation_gain():
 
 
 def test_penalty_history_approaches_ipopt_design():
-    prob = thesis_problem()
+    prob = two_order_problem()
     ip = prob.solve("ipopt")
     pe = prob.solve("penalty")
     ref = np.array(ip.values)
@@ -175,7 +175,7 @@ def test_three_absorbers_and_budget_beat_random_feasible_designs():
 
 
 def test_failed_solves_are_reported_as_failed():
-    prob = thesis_problem()
+    prob = two_order_problem()
     assert not prob.solve("penalty", max_cycles=2).success
     bad = prob.solve("ipopt", options={"ipopt.max_iter": 2})
     assert not bad.success

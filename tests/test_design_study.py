@@ -84,7 +84,7 @@ def test_model_host_with_both_reductions(tmp_path):
     assert hosts["static"].mass != pytest.approx(hosts["modal"].mass, rel=1e-3)
 
 
-def test_shipped_default_study_is_the_thesis_problem():
+def test_shipped_default_study_is_the_two_order_problem():
     st = load_study("beam_absorbers")
     assert st.objective.kind == "drive"
     assert st.objective.frequencies_hz == (20.0, 40.0)

@@ -60,7 +60,7 @@ def test_hover_trim_matches_momentum_and_blade_element_hand_calculation(heli):
     assert t.lambda_i_tail * om_t * TR["R"] == pytest.approx(v_it, rel=1e-10)
     assert t.collective_rad == pytest.approx(theta, rel=1e-10)
     # the sign correction matters: the printed eq. 4.1.6-5 gives a pitch far below this one
-    assert t.collective_thesis_sign_rad < 0.1 * theta
+    assert t.collective_opposite_inflow_sign_rad < 0.1 * theta
 
 
 @pytest.mark.parametrize("speed", [10.0, 25.0, 45.0])

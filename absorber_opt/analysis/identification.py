@@ -1,11 +1,11 @@
 """Identification from measurements: damping, mode shapes, calibration, model updating, MAC.
 
-The experimental techniques of the thesis's App. A.1 and A.3, plus the model-updating
-tool used to fill in parameters the thesis does not state (the test beam's tip mass):
+Classical experimental techniques, plus the model-updating tool used to fill in parameters
+a source does not state (e.g. a test beam's tip mass):
 
-- :func:`rayleigh_fit`: Rayleigh coefficients from modal damping ratios (eq. A.3-11/12);
-- :func:`half_power_damping`: modal damping ratios from FRF peaks, 3 dB method (A.3-8/9);
-- :func:`mode_shapes_from_frf`: real mode shapes from an FRF column at its peaks (A.3-5/6);
+- :func:`rayleigh_fit`: Rayleigh coefficients from modal damping ratios;
+- :func:`half_power_damping`: modal damping ratios from FRF peaks, 3 dB method;
+- :func:`mode_shapes_from_frf`: real mode shapes from an FRF column at its peaks;
 - :func:`static_calibration`: EI and K_t from static deflections (A.1-1 to A.1-4);
 - :func:`fit_parameter`: one scalar model parameter fitted to target natural frequencies;
 - :func:`mac`: modal assurance criterion.
@@ -29,7 +29,7 @@ def rayleigh_fit(
 ) -> tuple[float, float]:
     """Rayleigh coefficients ``C = alpha M + beta K`` from modal damping ratios.
 
-    Least-squares solution of eq. A.3-11/12 of the thesis,
+    Least-squares solution of ``2 zeta_i omega_i = alpha + beta omega_i^2``,
     ``2 zeta_i omega_i = alpha + beta omega_i^2`` (``omega_i`` in rad/s), one row per
     mode. With two modes the fit is exact: a model with these coefficients has exactly
     the damping ratios ``zeta_i`` at the frequencies given.
@@ -102,15 +102,14 @@ def half_power_damping(
     """Modal damping ratios from the resonance peaks of an FRF (3 dB method).
 
     At each peak of ``|H|`` the frequencies ``f_a < f_d < f_b`` with
-    ``|H(f_a)| = |H(f_b)| = |H(f_d)| / sqrt(2)`` (eq. A.3-8) give
-    ``zeta = (f_b - f_a) / (2 f_d)`` (eq. A.3-9, which the thesis prints with the sign
-    slipped as ``omega_a - omega_b``). The peak is refined by a parabola through the
+    ``|H(f_a)| = |H(f_b)| = |H(f_d)| / sqrt(2)`` give
+    ``zeta = (f_b - f_a) / (2 f_d)``. The peak is refined by a parabola through the
     three highest samples and the crossings by linear interpolation between samples.
 
     The method itself is approximate: for a single mode (receptance) its relative error
     is of order ``zeta^2``, and a neighbouring mode adds an error of the order of its
     contribution to ``|H|`` at the peak; both are negligible for light damping and well
-    separated modes, the thesis's assumption.
+    separated modes.
 
     Parameters
     ----------
@@ -172,9 +171,9 @@ def mode_shapes_from_frf(
     """Real mode shapes from one column of the FRF matrix, read at the resonance peaks.
 
     Near the l-th resonance the column ``H_k`` (response at every point to a force at
-    point k) is dominated by the l-th mode (eq. A.3-5): the receptance of a lightly
+    point k) is dominated by the l-th mode: the receptance of a lightly
     damped mode is in quadrature with the force there, so its imaginary part is
-    proportional to the mode shape. It is normalised as eq. A.3-6 (unit Euclidean norm,
+    proportional to the mode shape. It is normalised (unit Euclidean norm,
     tip, i.e. the last point, positive) by
     :func:`absorber_opt.structures.modal.normalise_shape`.
 
@@ -241,25 +240,24 @@ def static_calibration(
     measure_positions_m: Sequence[float],
     deflections_m: np.ndarray,
 ) -> StaticCalibration:
-    """Effective EI and clamp stiffness K_t from static deflections (App. A.1).
+    """Effective EI and clamp stiffness K_t from static deflections.
 
-    Each load case ``i`` applies force ``forces_N[i]`` at ``load_positions_m[i]``; the
-    deflections (positive along the force) are measured at ``measure_positions_m``.
-    Beam theory gives ``w = [S] z`` with the compliances ``z = [1/EI, 1/K_t]``
-    (eq. A.1-3; the thesis prints the unknown vector garbled as ``[1, EI, 1, K_t]``,
-    but its own rows of [S] multiply ``1/EI`` and ``1/K_t``), solved by linear least
-    squares (eq. A.1-4). The thesis uses two load cases and two measuring points.
+     Each load case ``i`` applies force ``forces_N[i]`` at ``load_positions_m[i]``; the
+     deflections (positive along the force) are measured at ``measure_positions_m``.
+     Beam theory gives ``w = [S] z`` with the compliances ``z = [1/EI, 1/K_t]``
+    , solved by linear least
+     squares. Two load cases and two measuring points suffice.
 
-    Parameters
-    ----------
-    load_positions_m : (n_loads,) distances of the loads from the clamp, m
-    forces_N : (n_loads,) load magnitudes, N
-    measure_positions_m : (n_points,) distances of the measuring points from the clamp, m
-    deflections_m : (n_loads, n_points) measured deflections, m
+     Parameters
+     ----------
+     load_positions_m : (n_loads,) distances of the loads from the clamp, m
+     forces_N : (n_loads,) load magnitudes, N
+     measure_positions_m : (n_points,) distances of the measuring points from the clamp, m
+     deflections_m : (n_loads, n_points) measured deflections, m
 
-    Returns
-    -------
-    :class:`StaticCalibration`
+     Returns
+     -------
+     :class:`StaticCalibration`
     """
     a = np.atleast_1d(np.asarray(load_positions_m, dtype=float))
     F = np.atleast_1d(np.asarray(forces_N, dtype=float))

@@ -1,8 +1,8 @@
 """Designs per second: warm-started IPOPT against SciPy's SLSQP over a rotor-speed sweep.
 
-The thesis problem (§4.2.3, two absorbers tuned to 1/rev and 2/rev, mass ratios in
-[0.2, 0.25], damping ratios >= 0.005, drive objective at 1/rev and 2/rev) is re-solved
-for each rotor speed of a sweep. The CasADi/IPOPT solver is built ONCE with the tunings
+The two-absorber problem (tuned to 1/rev and 2/rev, mass ratios in [0.2, 0.25], damping
+ratios >= 0.005, drive objective at 1/rev and 2/rev) is re-solved for each rotor speed of a
+sweep. The CasADi/IPOPT solver is built ONCE with the tunings
 and drive frequencies as parameters and re-solved with new parameter values, each solve
 warm-started from the previous speed's design and multipliers. SLSQP solves the same
 objective (numpy twin, 2-point finite-difference gradient, as SciPy does by default) with
@@ -37,8 +37,8 @@ WARM_START = {
 }
 
 
-def thesis_problem(host: Host, rpm: float = 1200.0) -> DesignProblem:
-    """The §4.2.3 problem at one rotor speed (tunings and drive at 1/rev and 2/rev)."""
+def two_order_problem(host: Host, rpm: float = 1200.0) -> DesignProblem:
+    """The two-absorber problem at one rotor speed (tunings and drive at 1/rev and 2/rev)."""
     f = [n * rpm / 60.0 for n in ORDERS]
     prob = DesignProblem(host)
     for fj in f:
@@ -66,7 +66,7 @@ def stacked_sweep(host: Host, rpms: np.ndarray, options: dict | None = None) -> 
     from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
 
     t_start = time.perf_counter()
-    prob = thesis_problem(host, float(rpms[0]))
+    prob = two_order_problem(host, float(rpms[0]))
     nvar, n, no = len(prob.variables), len(rpms), len(ORDERS)
     first = CompiledIpopt(prob).solve()
     s = cs.SX.sym("s", nvar)
@@ -126,7 +126,7 @@ def sweep_benchmark(
     """
     host = _default_host() if host is None else host
     rpms = np.linspace(rpm_range[0], rpm_range[1], n_speeds)
-    prob = thesis_problem(host, float(rpms[0]))
+    prob = two_order_problem(host, float(rpms[0]))
     t0 = time.perf_counter()
     comp = CompiledIpopt(prob, options=WARM_START)
     build_s = time.perf_counter() - t0
@@ -154,7 +154,7 @@ def sweep_benchmark(
     ipopt_s = time.perf_counter() - t0
     # objectives of IPOPT's designs on the numpy twin, on their active bounds (outside timing)
     for f, xs, lam in designs:
-        p_rpm = thesis_problem(host, f[0] * 60.0)
+        p_rpm = two_order_problem(host, f[0] * 60.0)
         f_ip.append(p_rpm.evaluate(p_rpm.absorbers_at(polish(p_rpm, xs, lam))))
 
     bounds = [(0.0, 1.0)] * len(prob.variables)
@@ -167,7 +167,7 @@ def sweep_benchmark(
         w = 2 * np.pi * fr
 
         def objective(s, w=w):
-            # the thesis objective on the numpy twin: sum_j |X(w_j)| k, absorbers tuned to w
+            # the drive objective on the numpy twin: sum_j |X(w_j)| k, absorbers tuned to w
             mu = np.array([variables[0].value(s[0]), variables[2].value(s[2])])
             zeta = np.array([variables[1].value(s[1]), variables[3].value(s[3])])
             ma = mu * m_host
@@ -192,7 +192,7 @@ def sweep_benchmark(
     st = stacked_sweep(host, rpms)
     f_st = []
     for rpm, xs, lam in zip(rpms, st["x"], st["lam_x"], strict=True):
-        p_rpm = thesis_problem(host, float(rpm))
+        p_rpm = two_order_problem(host, float(rpm))
         f_st.append(p_rpm.evaluate(p_rpm.absorbers_at(polish(p_rpm, xs, lam))))
     diff_st = np.abs(np.array(f_st) - f_sl)
     n = int(n_speeds)

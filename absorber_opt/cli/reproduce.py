@@ -14,7 +14,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce",
         help="run every study and write DIR/report.html (figures, tables, discrepancies)",
-        description="Run every study that reproduces the thesis and write DIR/report.html, "
+        description="Run every study of the shipped case and write DIR/report.html, "
         "one sub-folder of figures and CSV/Markdown tables per study, and "
         "DIR/discrepancies.md. Exit 1 if a study failed (the others still run). "
         "With --only, the named studies' folders are replaced and the report is rendered "

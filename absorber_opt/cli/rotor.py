@@ -12,13 +12,14 @@ MAX_SPEEDS = 100_000  # 0.15 s each: about four hours, linear
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "rotor",
-        help="tail-rotor trim, flapping and hub loads across forward speed (thesis sec. 4.1)",
+        help="tail-rotor trim, flapping and hub loads across forward speed",
         description="Trim the helicopter (main-rotor torque balanced by the tail-rotor thrust) "
         "and compute the tail rotor's collective pitch, flapping and hub loads at each forward "
         "speed. JSON: tail_arm_m, blades, rpm, and points = [{speed_m_s, collective_deg, "
         "tail_thrust_N, main_torque_Nm, tail_torque_Nm, h_force_mean_N, z_force_mean_N, "
         "flapping_deg {beta0, A1, B1} (first harmonics of the periodic flapping solution, "
-        "beta = beta0 + A1 cos psi + B1 sin psi), flapping_closed_form_deg (eqs 4.1.4-13..15), "
+        "beta = beta0 + A1 cos psi + B1 sin psi), flapping_closed_form_deg (Bramwell's "
+        "first-harmonic forms), "
         "z_force_harmonics_N "
         "[amplitude of harmonic 0 (mean), 1, 2, ..., 12 per rev]}]. The Z-force acts along the "
         "tail-rotor shaft, positive in the thrust direction.",

@@ -1,9 +1,9 @@
-"""Design objectives on the host response: ``drive``, ``hinf`` and ``h2`` (thesis §4.2.3).
+"""Design objectives on the host response: ``drive``, ``hinf`` and ``h2``.
 
 All values are dimensionless, normalised by the host's static compliance ``1/k_host``:
 
 - :class:`Drive`: ``sum_j w_j |X(f_j)| k_host / F``, the weighted dynamic amplification at
-  the excitation frequencies (the thesis's objective: 1/rev and 2/rev, equal weights).
+  the excitation frequencies (e.g. 1/rev and 2/rev, equal weights).
 - :class:`HInf`: ``max_{f in band} |X(f)| k_host / F``, the true peak amplification over the
   band (found by refinement, not a grid sample), or over the union of several bands (e.g.
   the 1/rev and 2/rev bands of a rotor-speed range, :func:`speed_bands_hz`).

@@ -1,4 +1,4 @@
-"""Frequency response of a 1-DOF host carrying N parallel absorbers (thesis eq. 4.2.2-1 to -3).
+"""Frequency response of a 1-DOF host carrying N parallel absorbers.
 
 The host (mass ``m``, damping ``c``, stiffness ``k``) is loaded by a harmonic force
 ``F e^{i w t}``; absorber ``j`` (``m_j``, ``c_j``, ``k_j``) hangs on the host through its
@@ -9,7 +9,7 @@ an apparent dynamic stiffness
 
 so the host receptance is ``X/F = 1 / (k - m w^2 + i c w + sum_j Z_j)`` and absorber ``j``
 moves as ``X_j = X (k_j + i c_j w) / (k_j - m_j w^2 + i c_j w)``. For N = 2 this is the
-thesis's eq. 4.2.2-1 to 4.2.2-3 written without the determinant.
+the determinant form of the coupled equations written without the determinant.
 
 :func:`dynamic_stiffness_parts` and :func:`receptance_parts` are written with ``+ - * /``
 on real and imaginary parts only, so the same code builds CasADi expressions (CasADi has

@@ -1,4 +1,4 @@
-"""Trim in level flight (thesis sec. 4.1.5-4.1.6, after Bramwell ch. 5): main-rotor disc
+"""Trim in level flight: main-rotor disc
 incidence, inflow and torque, then the tail-rotor thrust that balances that torque and the
 tail-rotor collective pitch that gives it.
 
@@ -7,15 +7,14 @@ Non-dimensional groups follow Bramwell: coefficients are referred to the blade a
 inflow ratio lambda (Bramwell) is positive UP through the disc; the induced inflow
 ``lambda_i = v_i / (Omega R)`` is positive DOWN, so in hover ``lambda = -lambda_i``.
 
-Corrections to the thesis's printed equations (each justified in the study
-``thesis_case.rotor``):
+Two forms that appear in print are corrected here:
 
-* eq. 4.1.6-4 ``T_t = Q / (l_t R_t)`` is dimensionally a force per metre; a torque over an arm is
-  a force: ``T_t = Q / l_t``.
-* eq. 4.1.6-5 ``theta = 3/(2(1 + 3 mu^2/2)) (4 t_c/a - lambda_it)`` with ``lambda_it > 0`` (the
-  downward induced inflow) lowers the pitch as the inflow grows. Blade-element theory gives
-  ``t_c = (a/4)(2/3 theta (1 + 3 mu^2/2) + lambda)`` with ``lambda = -lambda_it``, hence
-  ``+ lambda_it``.
+* the tail thrust is a torque over an arm, ``T_t = Q / l_t`` (``Q / (l_t R_t)`` would be a
+  force per metre);
+* the collective pitch ``theta = 3/(2(1 + 3 mu^2/2)) (4 t_c/a + lambda_it)``: blade-element
+  theory gives ``t_c = (a/4)(2/3 theta (1 + 3 mu^2/2) + lambda)`` with ``lambda = -lambda_it``
+  (the downward induced inflow), so the inflow RAISES the pitch; the form with
+  ``- lambda_it`` is kept for comparison (``collective_opposite_inflow_sign_rad``).
 """
 
 from __future__ import annotations
@@ -31,7 +30,7 @@ from absorber_opt.excitation.model import Helicopter, Rotor
 def glauert_inflow(thrust_coefficient: float, mu: float, mu_z: float = 0.0) -> float:
     """Uniform induced inflow ratio lambda_i (positive down) from Glauert's formula.
 
-    Solves ``lambda_i = C_T / (2 sqrt(mu^2 + (lambda_i + mu_z)^2))`` (eq. 4.1.5-1 made
+    Solves ``lambda_i = C_T / (2 sqrt(mu^2 + (lambda_i + mu_z)^2))`` (made
     non-dimensional with ``C_T = T/(rho A (Omega R)^2) = s t_c``; ``mu`` the free stream along the
     disc, ``mu_z >= 0`` the free stream down through it). With ``mu = mu_z = 0`` it is the
     actuator disc of hover, ``sqrt(C_T/2)``.
@@ -50,7 +49,7 @@ def collective_pitch(tc: float, mu: float, lambda_i: float, lift_slope: float) -
     """Collective pitch (rad) of an untwisted rotor without cyclic giving ``t_c``.
 
     ``theta_0 = 3/2 / (1 + 3 mu^2/2) * (4 t_c / a + lambda_i)`` (Bramwell's blade-element thrust
-    with uniform inflow; thesis eq. 4.1.6-5 with the sign of the inflow term corrected).
+    with uniform inflow, the inflow term with its blade-element sign).
     """
     return 1.5 / (1.0 + 1.5 * mu**2) * (4.0 * tc / lift_slope + lambda_i)
 
@@ -79,7 +78,8 @@ class TrimPoint:
 
     ``alpha_disc_rad`` is Bramwell's disc incidence, negative when the disc tilts forward;
     ``lambda_main`` the main-rotor inflow ratio (positive up); ``lambda_i_*`` induced inflow
-    ratios (positive down); ``collective_thesis_sign_rad`` what eq. 4.1.6-5 gives as printed.
+    ratios (positive down); ``collective_opposite_inflow_sign_rad`` the same with the inflow
+    term's sign reversed.
     """
 
     speed_m_s: float
@@ -97,7 +97,7 @@ class TrimPoint:
     tc_tail: float
     lambda_i_tail: float
     collective_rad: float
-    collective_thesis_sign_rad: float
+    collective_opposite_inflow_sign_rad: float
 
     @property
     def collective_deg(self) -> float:
@@ -105,7 +105,8 @@ class TrimPoint:
 
 
 def trim(heli: Helicopter, speed_m_s: float) -> TrimPoint:
-    """Trim the helicopter in level flight at ``speed_m_s`` (thesis eqs 4.1.5-1 to 4.1.6-5).
+    """Trim the helicopter in level flight at ``speed_m_s`` (momentum inflow, disc trim, torque
+    balance).
 
     The speed is checked against the model's range (``InputError`` outside 0..max_speed_m_s).
     """
@@ -113,7 +114,7 @@ def trim(heli: Helicopter, speed_m_s: float) -> TrimPoint:
     rho = heli.atmosphere.density_kg_per_m3
     mr, tr = heli.main_rotor, heli.tail_rotor
 
-    # main rotor, disc axes (eq. 4.1.6-1): small incidence, so t_cD = w_c
+    # main rotor, disc axes: small incidence, so t_cD = w_c
     mu = v / mr.tip_speed_m_s
     tc = thrust_coefficient(heli.weight_N, mr, rho)
     d_o = heli.flat_plate_area_m2 / (mr.solidity * mr.disc_area_m2)
@@ -121,17 +122,17 @@ def trim(heli: Helicopter, speed_m_s: float) -> TrimPoint:
     alpha = -(0.5 * mu**2 * d_o + hc) / tc
     # Glauert with the disc-normal free stream -mu alpha (down through a forward-tilted disc)
     lam_i = glauert_inflow(mr.solidity * tc, mu, max(-mu * alpha, 0.0))
-    lam = mu * alpha - lam_i  # eq. 4.1.6-2
-    qc = mr.profile_drag * (1.0 + 3.0 * mu**2) / 8.0 - lam * tc - mu * hc  # eq. 4.1.6-3
+    lam = mu * alpha - lam_i  # inflow ratio through the disc
+    qc = mr.profile_drag * (1.0 + 3.0 * mu**2) / 8.0 - lam * tc - mu * hc  # torque coefficient
     torque = qc * torque_scale_Nm(mr, rho)
 
     # tail rotor: edgewise in the free stream, thrust balancing the main-rotor torque
-    thrust_t = torque / heli.tail_arm_m  # eq. 4.1.6-4 corrected (no R_t)
+    thrust_t = torque / heli.tail_arm_m  # torque over the tail arm
     mu_t = v / tr.tip_speed_m_s
     tc_t = thrust_coefficient(thrust_t, tr, rho)
     lam_it = glauert_inflow(tr.solidity * tc_t, mu_t)
     theta = collective_pitch(tc_t, mu_t, lam_it, tr.lift_slope_per_rad)
-    theta_thesis = 1.5 / (1.0 + 1.5 * mu_t**2) * (4.0 * tc_t / tr.lift_slope_per_rad - lam_it)
+    theta_opposite = 1.5 / (1.0 + 1.5 * mu_t**2) * (4.0 * tc_t / tr.lift_slope_per_rad - lam_it)
     return TrimPoint(
         speed_m_s=v,
         mu_main=mu,
@@ -148,5 +149,5 @@ def trim(heli: Helicopter, speed_m_s: float) -> TrimPoint:
         tc_tail=tc_t,
         lambda_i_tail=lam_it,
         collective_rad=theta,
-        collective_thesis_sign_rad=theta_thesis,
+        collective_opposite_inflow_sign_rad=theta_opposite,
     )

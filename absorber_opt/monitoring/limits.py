@@ -1,9 +1,9 @@
-"""Simplified tail-rotor vibration monitoring: order amplitudes against limits (thesis §5.1).
+"""Simplified tail-rotor vibration monitoring: order amplitudes against limits.
 
-The thesis sketches a HUMS-like monitor (Fig. 5.1-1): vibration is acquired on the tail
+A HUMS-like monitor: vibration is acquired on the tail
 section, the flight regime is recognised, the vibration levels at the rotor orders are
 compared with configurable exceedance limits per regime, and each exceedance is reported
-with the causes and corrective actions of the maintenance chart (Table 5.1-1, SAAF Oryx).
+with the causes and corrective actions of the maintenance chart.
 This module is that comparison: :func:`monitor` extracts the order amplitudes of one signal
 (least squares at the exact order frequencies, :mod:`absorber_opt.monitoring.signals`), checks them
 against a regime's limits and returns a :class:`MonitorReport`.
@@ -54,7 +54,7 @@ class Cause:
     action: str
 
 
-#: Table 5.1-1 of the thesis (SAAF Oryx tail rotor vibration maintenance chart; a 5-bladed
+#: A published maintenance chart (SAAF Oryx tail rotor vibration maintenance chart; a 5-bladed
 #: tail rotor, so its "5/rev" is b/rev). Keys are order labels.
 MAINTENANCE_CHART: dict[str, tuple[Cause, ...]] = {
     "1/rev": (
@@ -72,7 +72,7 @@ MAINTENANCE_CHART: dict[str, tuple[Cause, ...]] = {
     ),
     "b/rev": (Cause("Tail rotor control", "Check the servo-controls and adjust if necessary"),),
 }
-MAINTENANCE_CHART_REFERENCE = "Funnell, Table 5.1-1 (SAAF Oryx tail rotor maintenance chart)"
+MAINTENANCE_CHART_REFERENCE = "SAAF Oryx tail rotor vibration maintenance chart"
 #: Orders extracted by default besides those with limits (fitting them keeps them out of
 #: the residual and so out of each other's uncertainty).
 DEFAULT_ORDERS = ("1/rev", "b/rev", "2b/rev")
@@ -312,7 +312,7 @@ class MonitorReport:
                     f"(windows of {self.window_s:g} s; largest {c.window_max:.4g}{u})"
                 )
             if not c.causes:
-                lines.append("  no entry in the maintenance chart (Table 5.1-1) for this order")
+                lines.append("  no entry in the maintenance chart for this order")
             for i, cause in enumerate(c.causes, 1):
                 lines.append(f"  {i}. {cause.cause}: {cause.action}")
         return "\n".join(lines)
@@ -348,7 +348,7 @@ def monitor(
     window_s
         If given, the record is also cut into consecutive windows of this length (s) and
         each order is fitted per window: the report gives the time spent above each limit
-        (the exceedance duration of Fig. 5.1-1's cockpit warning), so an intermittent
+        (the exceedance duration of a cockpit warning), so an intermittent
         exceedance that the whole-record average hides is still flagged.
     """
     b = int(blades if blades is not None else config.blades)

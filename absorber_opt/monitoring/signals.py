@@ -1,6 +1,6 @@
 """Measured time series: validated CSV reading and rotor-order extraction.
 
-Shared by the monitoring prototype (thesis §5.1) and the force estimation (§5.2). A record
+Shared by the monitoring prototype and the force estimation. A record
 is a CSV file with a header row: a time column ``time_s`` (s) and named signal columns, or
 no time column and a sampling rate given by the caller. Everything a user can get wrong
 (missing columns, non-numeric cells, non-uniform or non-increasing time, too short a

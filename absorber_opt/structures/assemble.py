@@ -3,7 +3,7 @@
 :func:`assemble` turns a structure loaded by
 :func:`absorber_opt.structures.load_structure` into an :class:`~absorber_opt.model.MCK`.
 For the test beam it builds the lumped-parameter (default) or finite-element matrices and
-adds Rayleigh damping ``C = alpha M + beta K`` fitted (eq. A.3-11/12) to the measured
+adds Rayleigh damping ``C = alpha M + beta K`` fitted to the measured
 modal damping ratios at the model's OWN natural frequencies: with two measured modes
 and two coefficients the fit is exact, so the damped model has exactly the measured
 damping ratios in modes 1 and 2, whatever small error its frequencies carry.
@@ -70,8 +70,8 @@ def assemble(structure: Any, method: str | None = None, n: int | None = None) ->
     ----------
     structure : a :class:`~absorber_opt.structures.beam.Beam`, or a tail boom (anything
         else is handed to :func:`absorber_opt.structures.tail_boom.tail_boom_mck`).
-    method : for a beam, ``"lumped"`` (default, thesis §2.1.1) or ``"fem"`` (§2.1.4).
-    n : for a beam, the number of segments or elements (default 10, as the thesis).
+    method : for a beam, ``"lumped"`` (default) or ``"fem"``.
+    n : for a beam, the number of segments or elements (default 10).
 
     Returns
     -------

@@ -66,7 +66,7 @@ class Beam:
         return math.isinf(self.root_stiffness)
 
     def static_tip_stiffness(self) -> float:
-        """Tip force per tip deflection from static beam theory, N/m (App. A.1).
+        """Tip force per tip deflection from static beam theory, N/m.
 
         ``1/k = L^3/(3 EI) + L^2/K_t``: the cantilever plus the rigid rotation about the
         root spring.

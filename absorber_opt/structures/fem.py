@@ -1,4 +1,4 @@
-"""Finite-element model of the test beam (thesis §2.1.4; the thesis used NASTRAN BEAM elements).
+"""Finite-element model of the test beam.
 
 Euler-Bernoulli beam elements with cubic Hermite shape functions (deflection ``w`` and
 rotation ``theta = dw/dx`` at each node), ``n`` equal elements, nodes ``0..n`` at
@@ -72,7 +72,7 @@ def beam_mck(
     Parameters
     ----------
     beam : the beam.
-    n : number of elements (the thesis used 10).
+    n : number of elements (default 10).
     rayleigh : ``(alpha, beta)`` for ``C = alpha M + beta K``; ``None`` gives ``C = 0``.
     mass : ``"lumped"`` (default, NASTRAN-like) or ``"consistent"``.
 

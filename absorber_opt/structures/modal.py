@@ -1,8 +1,8 @@
 """Modal analysis of an :class:`~absorber_opt.model.MCK` model.
 
 Undamped natural frequencies and mass-normalised mode shapes from the generalised
-eigenproblem ``K phi = omega^2 M phi`` (thesis eq. 2.1.1-5), the shape normalisation of
-eq. A.3-6 used to compare mode shapes, and modal damping ratios.
+eigenproblem ``K phi = omega^2 M phi``, the shape normalisation of
+unit Euclidean norm used to compare mode shapes, and modal damping ratios.
 
 Massless degrees of freedom (zero rows of ``M``, e.g. the rotations of a lumped-mass
 beam element model) are condensed statically before the eigen-solution and recovered
@@ -183,7 +183,7 @@ def modes(
 
 
 def normalise_shape(shape: np.ndarray) -> np.ndarray:
-    """Mode shape normalised as thesis eq. A.3-6: ``u / sqrt(u^T u)``, tip entry positive.
+    """Mode shape normalised to unit Euclidean norm, ``u / sqrt(u^T u)``, tip entry positive.
 
     Parameters
     ----------

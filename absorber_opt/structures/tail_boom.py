@@ -1,11 +1,10 @@
-"""The tail boom test article of thesis ch. 3 as a 3D beam finite-element model.
+"""A tail boom test article as a 3D beam finite-element model.
 
-The thesis's NASTRAN shell model and the drawings are not available, so the boom is a
-chain of thin-walled rectangular box segments (a tapering boom and a tail section,
-Fig. 3.1-2) meshed with :mod:`absorber_opt.structures.frame3d` elements, with the tail
+The boom is a
+chain of thin-walled rectangular box segments (a tapering boom and a tail section) meshed with
+:mod:`absorber_opt.structures.frame3d` elements, with the tail
 rotor hub and the accelerometers as concentrated masses, clamped at the mounting, and
-optionally a flexible mounting (grounded springs at the root node) for the mounting plate
-of §3.2.2.
+optionally a flexible mounting (grounded springs at the root node) for a mounting plate.
 
 Axes: ``x`` along the boom from the root (x = 0) to the hub, ``y`` lateral (the tail rotor
 thrust direction), ``z`` vertical. A section's *width* is along ``y``, its *height*
@@ -143,12 +142,12 @@ class TailBoom:
     segments : box segments from the root to the hub
     hub : the tail rotor hub and its fixture, at the end of the last segment
     accelerometers : sensor masses along the boom
-    youngs_modulus, poisson_ratio, density : Pa, -, kg/m^3 (aluminium, §3.2)
+    youngs_modulus, poisson_ratio, density : Pa, -, kg/m^3 (aluminium)
     mounting_stiffness : ``(kx, ky, kz, krx, kry, krz)`` of the root springs that model the
         mounting plate (N/m, N m/rad); ``math.inf`` = rigid in that direction
     timoshenko : shear-corrected bending and rotary inertia
     n_elements : default number of elements over the whole length
-    damping : measured modal damping (mode 1 and the torsion mode, §3.2.4)
+    damping : measured modal damping (mode 1 and the torsion mode)
     name : label
     """
 
@@ -291,7 +290,7 @@ def tail_boom_mck(
     """The damped FE model of the tail boom.
 
     Rayleigh damping ``C = alpha M + beta K`` is fitted to the measured damping ratios
-    (zeta_1 = 0.0271 of mode 1 and zeta_3 = 0.0252 of the torsion mode, §3.2.4) placed at
+    (zeta_1 = 0.0271 of mode 1 and zeta_3 = 0.0252 of the torsion mode) placed at
     THIS model's first lateral bending and first torsion frequencies, so that the model's
     own modes carry the measured damping.
 
@@ -394,8 +393,8 @@ def hub_host_mass(mck: MCK) -> dict[str, float]:
     Returns
     -------
     dict with ``static_stiffness_N_per_m`` = 1 / (K^-1)_hub, ``frequency_hz`` of the first
-    lateral bending mode, ``mass_static_kg`` = k / w1^2 (stiffness-matched reduction of
-    §4.2.4.1), ``mass_modal_kg`` = 1 / phi_hub^2 (mass-normalised mode, unit hub motion),
+    lateral bending mode, ``mass_static_kg`` = k / w1^2 (stiffness-matched reduction),
+    ``mass_modal_kg`` = 1 / phi_hub^2 (mass-normalised mode, unit hub motion),
     ``stiffness_modal_N_per_m`` = w1^2 * mass_modal.
     """
     i = mck.index(mck.attachment_dof)
@@ -420,8 +419,8 @@ def hub_host_mass(mck: MCK) -> dict[str, float]:
 def rigid_body_on_mounting_hz(tb: TailBoom) -> np.ndarray:
     """Frequencies (Hz) of the whole boom as ONE rigid body on the mounting springs.
 
-    The analogue of the thesis's check "point mass and inertia attached to mounting plate"
-    (§3.2.2, Table 3.2-1): the boom's full mass and inertia, rigid, rotating about the root
+    The check "point mass and inertia attached to the mounting plate": the boom's full mass and
+    inertia, rigid, rotating about the root
     node on the three rotational springs (translations held, as in the mounted model).
     Returns the three frequencies ascending.
     """

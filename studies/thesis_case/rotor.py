@@ -70,7 +70,7 @@ def collective_figure(out_dir: Path, c: dict) -> Figure:
         v, pts = c["v"], c["pts"]
         ax.plot(v, [math.degrees(p.trim.collective_rad) for p in pts], "o-",
                 label="corrected eq. 4.1.6-5")  # fmt: skip
-        ax.plot(v, [math.degrees(p.trim.collective_thesis_sign_rad) for p in pts], "s--",
+        ax.plot(v, [math.degrees(p.trim.collective_opposite_inflow_sign_rad) for p in pts], "s--",
                 label=r"eq. 4.1.6-5 as printed ($-\lambda_{it}$)")  # fmt: skip
         ax.set_xlabel(SPEED_LABEL)
         ax.set_ylabel("tail-rotor collective pitch (deg)")
@@ -211,7 +211,8 @@ def trim_table(c: dict) -> Table:
         rows.append((t.speed_m_s, t.mu_main, math.degrees(t.alpha_disc_rad), t.lambda_i_main,
                      t.qc_main, t.main_torque_Nm, t.main_power_W / 1e3, t.tail_thrust_N,
                      t.mu_tail, t.lambda_i_tail, math.degrees(t.collective_rad),
-                     math.degrees(t.collective_thesis_sign_rad), float(np.mean(p.loads.torque_Nm)),
+                     math.degrees(t.collective_opposite_inflow_sign_rad),
+                     float(np.mean(p.loads.torque_Nm)),
                      float(np.mean(p.loads.h_force_N)), f["beta0"], f["A1"], f["B1"]))  # fmt: skip
     return Table(
         "rotor_trim",
@@ -328,7 +329,8 @@ def discrepancies(c: dict) -> list[Discrepancy]:
             f"{lam_h:.4f}): theta = 1.5 (4 x {t0.tc_tail:.4f}/5.5 + {lam_h:.4f}) = "
             f"{math.degrees(t0.collective_rad):.2f} deg, whose blade-element thrust "
             f"b int 1/2 rho a c (theta (Omega r)^2 - v_i Omega r) dr returns T_t (test); the "
-            f"printed sign gives {math.degrees(t0.collective_thesis_sign_rad):.2f} deg, which "
+            "printed sign gives "
+            f"{math.degrees(t0.collective_opposite_inflow_sign_rad):.2f} deg, which "
             "would deliver a small fraction of the needed thrust.",
         )
     )
@@ -450,7 +452,7 @@ def summary(c: dict) -> list[str]:
     return [
         f"Hover: tail thrust {t0.tail_thrust_N:.0f} N, collective "
         f"{math.degrees(t0.collective_rad):.1f} deg (printed sign: "
-        f"{math.degrees(t0.collective_thesis_sign_rad):.1f} deg)",
+        f"{math.degrees(t0.collective_opposite_inflow_sign_rad):.1f} deg)",
         f"30 m/s: Z-force 2/rev {c['spec30'][2]:.0f} N; one blade +{PITCH_OFFSET_DEG:g} deg "
         f"gives a 1/rev of {z1:.0f} N",
     ]

@@ -1,7 +1,7 @@
-"""The thesis's exterior penalty method (§4.2.3, Vanderplaats' SUMT), reproduced faithfully.
+"""The exterior penalty method (Vanderplaats' SUMT), as classical designs use it.
 
 The constrained problem ``min F s.t. g_j <= 0`` is replaced by a sequence of unconstrained
-minimisations of the pseudo-objective (eq. 4.2.3-7 and 4.2.3-8)
+minimisations of the pseudo-objective
 
     Phi(x; p) = F(x) + p P(x),      P(x) = sum_j max(0, g_j(x))^2,
 
@@ -10,21 +10,21 @@ minimisation started from the previous cycle's result. It stops when F changed b
 than ``ftol`` (relative) during the last cycle and every constraint is within ``gtol``
 (relative to its bound).
 
-The constraints are written in the thesis's physical form, each bound as ``g <= 0``:
+The constraints are written in physical form, each bound as ``g <= 0``:
 
 - mass ratio in ``[lo, hi]``: ``g = m_a - hi m_eff`` and ``g = lo m_eff - m_a`` (kg),
-  i.e. g1..g4 for the thesis's 0.2 and 0.25;
+  i.e. g1..g4 for bounds 0.2 and 0.25;
 - damping ratio ``>= lo``: ``g = 2 lo m_a omega_a - c_a`` (N s/m), i.e. g5, g6
   (``0.01 m_a omega_a - c_a`` for ``lo = 0.005``), and ``<= hi`` likewise;
 - tuning frequency: ``g = omega_a - 2 pi hi`` and ``g = 2 pi lo - omega_a`` (rad/s);
 - total mass-ratio budget: ``g = sum m_a - B m_eff`` (kg).
 
 F is the dimensionless objective of :mod:`absorber_opt.design.objectives`, so the relative
-weight of F and P differs from the thesis's (which minimised the receptance in m/N); the
+weight of F and P differs from a receptance-in-m/N objective's; the
 limit point as ``p -> inf`` is the same.
 
-Unconstrained minimiser: the thesis worked in MATLAB and names no routine; its
-``fminunc`` (quasi-Newton BFGS) is the natural reading, so :func:`scipy.optimize.minimize`
+Unconstrained minimiser: MATLAB's
+``fminunc`` (quasi-Newton BFGS) is the usual choice, so :func:`scipy.optimize.minimize`
 with ``method="BFGS"`` is used, given the exact gradient of Phi from CasADi (Phi is
 continuously differentiable: ``max(0, g)^2`` has a continuous derivative). ``hinf``, whose
 F (a maximum over frequency) is not smooth, is penalised in its epigraph form, ``F = t``

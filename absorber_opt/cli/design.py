@@ -89,7 +89,7 @@ def _run(args: argparse.Namespace) -> int:
     from absorber_opt.design.study import load_study, run, study_path
 
     study = load_study(study_path(args.study))
-    out, solutions = run(study)
+    out, solutions = study.run() if hasattr(study, "run") else run(study)
     if args.export is not None and out["best"] is not None:
         from absorber_opt.io.export import write_design
 
@@ -103,8 +103,10 @@ def _run(args: argparse.Namespace) -> int:
             "host_reduction": study.host_info,
         }
         dof = study.host_info.get("dof")
+        host = study.host.as_host() if hasattr(study.host, "as_host") else study.host
+        at = [s["at"] for s in study.specs] if "load_cases" in out else None
         paths = write_design(
-            args.export, study.host, best.absorbers, meta, str(dof) if dof else "tip"
+            args.export, host, best.absorbers, meta, at or (str(dof) if dof else "tip")
         )
         out["exported"] = [str(p) for p in paths]
         if study.host_info.get("imported"):

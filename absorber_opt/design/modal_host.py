@@ -92,6 +92,13 @@ class ModalHost:
         H = np.einsum("ar,br,rf->abf", phi_i, phi_j, 1.0 / den)
         return H + self.residual[np.ix_(i, j)][:, :, None]
 
+    def reference_host(self) -> Host:
+        """The 1-DOF host of mass ``reference_mass`` tuned to the first retained mode: the
+        host that mass ratios refer to (:meth:`as_host` when the reference mass is modal)."""
+        w1 = TWO_PI * float(self.frequencies_hz[0])
+        m = self.reference_mass
+        return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[0]) * w1 * m)
+
     def as_host(self) -> Host:
         """The 1-DOF host of the first retained mode at the reference point."""
         w1 = TWO_PI * float(self.frequencies_hz[0])
@@ -173,7 +180,8 @@ def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None):
         Numeric host receptances at this frequency (complex numpy): ``"PL"`` (n_P,),
         ``"PP"`` (n_P, n_P), ``"OL"`` (n_O,), ``"OP"`` (n_O, n_P) for one load vector.
     w
-        Angular frequency, rad/s (a number).
+        Angular frequency, rad/s: a number, or (numpy only) an array over frequency with
+        the receptances' last axis.
     at
         Attachment-point index (0..n_P-1) of each absorber.
     ma, ca, ka
@@ -220,21 +228,81 @@ def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None):
 
 
 def _solve_parts(H, zr, zi, solve):
-    """x_P of ``(I + H_PP Z) x_P = H_PL`` through its real 2 n_P form."""
+    """x_P of ``(I + H_PP Z) x_P = H_PL`` through its real 2 n_P form.
+
+    Numeric entries may be arrays over frequency (a batched solve); CasADi entries build
+    one symbolic system.
+    """
     import casadi as cs
 
     n = len(zr)
     symbolic = any(isinstance(v, cs.SX | cs.MX) for v in (*zr, *zi))
-    A = cs.SX.zeros(2 * n, 2 * n) if symbolic else np.zeros((2 * n, 2 * n))
+    if symbolic:
+        A = cs.SX.zeros(2 * n, 2 * n)
+    else:
+        shape = np.broadcast(*zr, *zi, H["PP"][0, 0].real).shape
+        A = np.zeros((*shape, 2 * n, 2 * n))
     for a in range(n):
         for b in range(n):
             hr, hi = H["PP"][a, b].real, H["PP"][a, b].imag
             gr = (1.0 if a == b else 0.0) + hr * zr[b] - hi * zi[b]
             gi = hr * zi[b] + hi * zr[b]
-            A[a, b], A[a, n + b], A[n + a, b], A[n + a, n + b] = gr, -gi, gi, gr
-    rhs = np.concatenate([H["PL"].real, H["PL"].imag])
-    x = (solve or (cs.solve if symbolic else np.linalg.solve))(A, rhs)
-    return [x[p] for p in range(n)], [x[n + p] for p in range(n)]
+            if symbolic:
+                A[a, b], A[a, n + b], A[n + a, b], A[n + a, n + b] = gr, -gi, gi, gr
+            else:
+                A[..., a, b], A[..., a, n + b] = gr, -gi
+                A[..., n + a, b], A[..., n + a, n + b] = gi, gr
+    rhs = [h.real for h in H["PL"]] + [h.imag for h in H["PL"]]
+    if symbolic:
+        x = (solve or cs.solve)(A, cs.vertcat(*rhs))
+        return [x[p] for p in range(n)], [x[n + p] for p in range(n)]
+    b = np.stack(np.broadcast_arrays(*rhs), axis=-1)[..., None] * np.ones(A.shape[:-1] + (1,))
+    x = (solve or np.linalg.solve)(A, b)[..., 0]
+    return [x[..., p] for p in range(n)], [x[..., n + p] for p in range(n)]
+
+
+class _Parts:
+    """A complex number as two CasADi scalars (``.real``, ``.imag``) for :func:`coupled_parts`."""
+
+    def __init__(self, re, im):
+        self.real, self.imag = re, im
+
+
+def point_function(n_p: int, n_o: int, at: Sequence[int]):
+    """CasADi function of one frequency: ``(a, w, h) -> (|x_O|^2, |stroke|^2)``.
+
+    ``a`` stacks the absorber masses, dampings and stiffnesses (3 n_abs), ``w`` is rad/s and
+    ``h`` the receptances as real numbers (see :func:`pack_receptances`). Built once per
+    problem shape and mapped over frequency, so the NLP is one graph whatever the grid size.
+    """
+    import casadi as cs
+
+    n_a = len(at)
+    a, w = cs.SX.sym("a", 3 * n_a), cs.SX.sym("w")
+    sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
+    h = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
+    H, k = {}, 0
+    for key, shape in sizes.items():
+        m = int(np.prod(shape))
+        parts = [_Parts(h[k + i], h[k + m + i]) for i in range(m)]
+        H[key] = np.array(parts, dtype=object).reshape(shape)
+        k += 2 * m
+    ma, ca, ka = ([a[q * n_a + j] for j in range(n_a)] for q in range(3))
+    o_r, o_i, s_r, s_i = coupled_parts(H, w, list(at), ma, ca, ka)
+    out = cs.vertcat(*[o_r[j] ** 2 + o_i[j] ** 2 for j in range(n_o)])
+    st = cs.vertcat(*[s_r[j] ** 2 + s_i[j] ** 2 for j in range(n_a)])
+    return cs.Function("coupled_point", [a, w, h], [out, st])
+
+
+def pack_receptances(H: dict) -> np.ndarray:
+    """(n_h, n_freq) real columns of the receptances ``PL, PP, OL, OP`` (each re then im)
+    with the frequency last, as :func:`point_function` reads them."""
+    cols = []
+    for key in ("PL", "PP", "OL", "OP"):
+        v = np.asarray(H[key])
+        v = v.reshape(-1, v.shape[-1])
+        cols += [v.real, v.imag]
+    return np.concatenate(cols, axis=0)
 
 
 def coupled_response(
@@ -261,11 +329,11 @@ def coupled_response(
     ca = [a.damping for a in absorbers]
     ka = [a.stiffness for a in absorbers]
     idx = [P.index(p) for p in at]
-    out = np.empty((len(outputs), len(f)), complex)
-    stroke = np.empty((len(absorbers), len(f)), complex)
-    for k, fk in enumerate(f):
-        H = {"PL": H_PL[:, k], "PP": H_PP[:, :, k], "OL": H_OL[:, k], "OP": H_OP[:, :, k]}
-        o_r, o_i, s_r, s_i = coupled_parts(H, TWO_PI * fk, idx, ma, ca, ka)
-        out[:, k] = np.array(o_r) + 1j * np.array(o_i)
-        stroke[:, k] = np.array(s_r) + 1j * np.array(s_i) if absorbers else 0.0
-    return out, stroke
+    if not absorbers:
+        return H_OL, np.zeros((0, len(f)), complex)
+    # the same formula as the NLP's, on arrays over frequency (one batched solve)
+    H = {"PL": H_PL, "PP": H_PP, "OL": H_OL, "OP": H_OP}
+    o_r, o_i, s_r, s_i = coupled_parts(H, TWO_PI * f, idx, ma, ca, ka)
+    out = np.array(o_r) + 1j * np.array(o_i)
+    stroke = np.array(s_r) + 1j * np.array(s_i)
+    return out.reshape(len(outputs), len(f)), stroke.reshape(len(absorbers), len(f))

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from absorber_opt.design.absorber import Absorber, Host
-from absorber_opt.design.modal_host import ModalHost, coupled_parts, coupled_response
+from absorber_opt.design.modal_host import ModalHost, coupled_response
 from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, Solution
 
@@ -68,6 +68,7 @@ class ModalDesignProblem:
     bands_hz: tuple[tuple[float, float], ...] = ()
     stroke_m: float | None = None
     total_mass_kg: float | None = None
+    options: dict = field(default_factory=dict)  # extra nlpsol options, e.g. ipopt.tol
 
     def __post_init__(self) -> None:
         # the free-variable machinery of the 1-DOF problem, on the reference mass
@@ -151,10 +152,14 @@ class ModalDesignProblem:
     # ------------------------------------------------------------------ solve
     def solve(self, method: str = "ipopt", rtol: float = 1e-6, max_rounds: int = 30) -> Solution:
         """Solve with IPOPT (exact derivatives); hinf by epigraph refinement."""
-        if method != "ipopt":
-            raise ValueError("the modal problem is solved with 'ipopt'")
+        if method not in ("ipopt", "penalty"):
+            raise ValueError(
+                f"the modal problem is solved with 'ipopt' or 'penalty', not {method!r}"
+            )
         if not self.at or not self.load_cases:
             raise ValueError("the problem needs absorbers and a load case")
+        if method == "penalty":
+            return self._penalty(rtol=rtol, max_cycles=max_rounds)
         t0 = time.perf_counter()
         points = None
         if self.kind == "hinf":
@@ -174,7 +179,7 @@ class ModalDesignProblem:
         absorbers = self.absorbers_at(s)
         return Solution(
             method="ipopt",
-            host=self.host.as_host(),
+            host=self.host.reference_host(),
             absorbers=absorbers,
             objective=self.evaluate(absorbers),
             objective_kind=self.kind,
@@ -186,6 +191,81 @@ class ModalDesignProblem:
             active_constraints=self._active(s, r, nlp),
             variables=tuple(v.label for v in self.variables),
             values=self._vars.values_at(s),
+        )
+
+    def _penalty(self, rtol: float = 1e-6, max_cycles: int = 30, gamma: float = 10.0):
+        """The exterior penalty method of :mod:`absorber_opt.design.solvers.penalty` on this
+        NLP: ``F + p sum max(0, g)^2`` with the box ``0 <= s <= 1`` among the ``g``, BFGS
+        with CasADi gradients, ``p`` grown by ``gamma``; hinf in epigraph form with the true
+        peaks added to the grid each cycle."""
+        import casadi as cs
+        import scipy.optimize
+
+        from absorber_opt.design.result import Cycle
+
+        t0 = time.perf_counter()
+        nvar, hinf = len(self.variables), self.kind == "hinf"
+        points = None
+        if hinf:
+            points = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz])
+        z = self._vars.start()
+        if hinf:
+            z = np.append(z, self.evaluate(self.absorbers_at(z)) ** 2)
+
+        def build(points_hz):
+            x, f, g, _ = self._nlp(points_hz)
+            p = cs.MX.sym("p")
+            box = cs.vertcat(x[:nvar] - 1.0, -x[:nvar])
+            phi = f + p * cs.sumsqr(cs.fmax(0, cs.vertcat(g, box)))
+            return cs.Function("phi", [x, p], [phi, cs.gradient(phi, x)])
+
+        fun, pk, f_prev, history, iterations = build(points), 1.0, None, [], 0
+        ok, status = False, f"not converged in {max_cycles} cycles"
+        for _ in range(max_cycles):
+
+            def fg(y, pk=pk, fun=fun):
+                phi, grad = fun(y, pk)
+                return float(phi), np.array(grad).ravel()
+
+            r = scipy.optimize.minimize(fg, z, jac=True, method="BFGS", options={"gtol": 1e-10})
+            z, iterations = r.x, iterations + r.nit
+            s = np.clip(z[:nvar], 0.0, 1.0)
+            absorbers = self.absorbers_at(s)
+            f = self.evaluate(absorbers)
+            gap = 0.0
+            if hinf:
+                fp, ap = self.peaks(absorbers)
+                gap = max(0.0, (ap.max() ** 2 - z[-1]) / z[-1])
+                if (new := fp[ap**2 > z[-1]]).size:
+                    points = np.concatenate([points, new])
+                    fun = build(points)
+            box = float(np.max(np.maximum(z[:nvar] - 1.0, -z[:nvar]), initial=0.0))
+            viol = max(0.0, self.violation(absorbers), box)
+            history.append(Cycle(pk, self._vars.values_at(s), f, max(viol, gap), int(r.nit)))
+            if (
+                f_prev is not None
+                and abs(f - f_prev) <= rtol * abs(f)
+                and viol <= rtol
+                and gap <= rtol
+            ):
+                ok, status = True, "converged"
+                break
+            f_prev, pk = f, pk * gamma
+        return Solution(
+            method="penalty",
+            host=self.host.reference_host(),
+            absorbers=absorbers,
+            objective=f,
+            objective_kind=self.kind,
+            success=ok,
+            status=status,
+            iterations=iterations,
+            max_constraint_violation=max(0.0, self.violation(absorbers)),
+            wall_time_s=time.perf_counter() - t0,
+            history=tuple(history),
+            variables=tuple(v.label for v in self.variables),
+            values=self._vars.values_at(s),
+            extra={"cycles": len(history), "unconstrained_minimiser": "BFGS"},
         )
 
     def _polish(self, r) -> np.ndarray:
@@ -210,6 +290,62 @@ class ModalDesignProblem:
             v = max(v, sum(a.mass for a in absorbers) / self.total_mass_kg - 1.0)
         return v if v > -math.inf else 0.0
 
+    def _nlp(self, points_hz):
+        """The NLP in CasADi: ``(x, f, g, names)``; the per-frequency response is one
+        :func:`~absorber_opt.design.modal_host.point_function` mapped over each grid."""
+        import casadi as cs
+
+        nvar = len(self.variables)
+        hinf = self.kind == "hinf"
+        x = cs.MX.sym("x", nvar + (1 if hinf else 0))
+        ma, ca, ka = self._vars.physical([x[j] for j in range(nvar)])
+        a = cs.vertcat(*ma, *ca, *ka)
+        k = self.host.reference_stiffness
+        names_o, wo = self._outs()
+        fun = self._point_function()
+        f, g, names = 0, [], []
+        for ci, c in enumerate(self.load_cases):
+            grid = tuple(points_hz) if hinf and ci == 0 else c.frequencies_hz
+            o2, st2 = self._mapped(fun, a, c, grid)
+            scale2 = (k / c.scale_N) ** 2
+            if hinf and ci == 0:  # column-major: every output at each frequency in turn
+                g.append(cs.vec(o2 * cs.DM(wo**2 * scale2)) - x[nvar])
+                names += [("epigraph", fk) for fk in grid for _ in wo]
+                if self.stroke_m is not None:
+                    st2 = self._mapped(fun, a, c, c.frequencies_hz)[1]
+            elif not hinf:
+                amps = cs.sqrt(o2) * (k / c.scale_N)
+                f = f + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
+            if self.stroke_m is not None:
+                g.append(cs.vec(st2) / self.stroke_m**2 - 1.0)
+                names += [("stroke", j, ci, fk) for fk in c.frequencies_hz
+                          for j in range(len(self.at))]  # fmt: skip
+        if hinf:
+            f = x[nvar]
+        if self.total_mass_kg is not None:
+            g.append(sum(ma) / self.total_mass_kg - 1.0)
+            names.append(("mass",))
+        return x, f, (cs.vertcat(*g) if g else cs.MX(0, 1)), names
+
+    def _point_function(self):
+        from absorber_opt.design.modal_host import point_function
+
+        key = (len(dict.fromkeys(self.at)), len(self._outs()[0]), tuple(self._idx()))
+        if getattr(self, "_fun_key", None) != key:  # cached: built once per problem shape
+            self._fun, self._fun_key = point_function(*key), key
+        return self._fun
+
+    def _mapped(self, fun, a, case: LoadCase, freqs):
+        """Squared outputs (n_out, n_f) and strokes (n_abs, n_f) on a grid, CasADi MX."""
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import pack_receptances
+
+        n = len(freqs)
+        h = pack_receptances(self._H(case, np.asarray(freqs, float)))
+        w = cs.DM(TWO_PI * np.asarray(freqs, float)).T
+        return fun.map(n)(cs.repmat(a, 1, n), w, cs.DM(h))
+
     def _ipopt(self, points_hz, x0):
         import casadi as cs
 
@@ -217,43 +353,17 @@ class ModalDesignProblem:
 
         nvar = len(self.variables)
         hinf = self.kind == "hinf"
-        x = cs.SX.sym("x", nvar + (1 if hinf else 0))
-        s = [x[j] for j in range(nvar)]
-        ma, ca, ka = self._vars.physical(s)
-        f, g, names = 0, [], []
-        k = self.host.reference_stiffness
-        _, wo = self._outs()
-        for ci, c in enumerate(self.load_cases):
-            freqs = c.frequencies_hz if not (hinf and ci == 0) else tuple(points_hz)
-            for fk, wk in zip(freqs, c.weights if not hinf else [1.0] * len(freqs), strict=True):
-                o_r, o_i, s_r, s_i = coupled_parts(self._H(c, fk), TWO_PI * fk, self._idx(),
-                                                   ma, ca, ka)  # fmt: skip
-                amps = [cs.sqrt(o_r[j] ** 2 + o_i[j] ** 2) * k / c.scale_N for j in range(len(o_r))]
-                if hinf and ci == 0:
-                    for j, a in enumerate(amps):
-                        g.append((wo[j] * a) ** 2 - x[nvar])
-                        names.append(("epigraph", fk))
-                elif not hinf:
-                    f = f + wk * sum(wo[j] * a for j, a in enumerate(amps))
-                if self.stroke_m is not None and fk in c.frequencies_hz:
-                    for j in range(len(s_r)):
-                        g.append((s_r[j] ** 2 + s_i[j] ** 2) / self.stroke_m**2 - 1.0)
-                        names.append(("stroke", j, ci, fk))
-        if hinf:
-            f = x[nvar]
-        if self.total_mass_kg is not None:
-            g.append(sum(ma) / self.total_mass_kg - 1.0)
-            names.append(("mass",))
-        nlp = {"x": x, "f": f, "g": cs.vertcat(*g) if g else cs.SX(0, 1)}
-        solver = cs.nlpsol("modal", "ipopt", nlp, dict(DEFAULT_OPTIONS))
+        x, f, g, names = self._nlp(points_hz)
+        nlp = {"x": x, "f": f, "g": g}
+        solver = cs.nlpsol("modal", "ipopt", nlp, dict(DEFAULT_OPTIONS) | self.options)
         lbx, ubx = [0.0] * nvar, [1.0] * nvar
         if hinf:
             lbx, ubx = lbx + [0.0], ubx + [math.inf]
             if len(x0) == nvar:
                 x0 = np.append(x0, self.evaluate(self.absorbers_at(x0)) ** 2)
         args = dict(x0=x0, lbx=lbx, ubx=ubx)
-        if g:
-            args |= dict(lbg=[-math.inf] * len(g), ubg=[0.0] * len(g))
+        if g.numel():
+            args |= dict(lbg=[-math.inf] * g.numel(), ubg=[0.0] * g.numel())
         r = solver(**args)
         st = solver.stats()
         out = {k: np.array(r[k]).ravel() for k in ("x", "lam_x", "lam_g")}
@@ -265,18 +375,18 @@ class ModalDesignProblem:
         P = list(dict.fromkeys(self.at))
         return [P.index(p) for p in self.at]
 
-    def _H(self, case: LoadCase, f_hz: float) -> dict:
-        """Numeric host receptances at one frequency for :func:`coupled_parts`."""
+    def _H(self, case: LoadCase, f_hz) -> dict:
+        """Numeric host receptances for :func:`coupled_parts`, frequency (Hz) last."""
         P = list(dict.fromkeys(self.at))
         names, _ = self._outs()
         L = list(case.forces)
         fvec = np.array([case.forces[p] for p in L])
         h = self.host.receptance
         return {
-            "PL": h(f_hz, P, L)[:, :, 0] @ fvec,
-            "PP": h(f_hz, P, P)[:, :, 0],
-            "OL": h(f_hz, names, L)[:, :, 0] @ fvec,
-            "OP": h(f_hz, names, P)[:, :, 0],
+            "PL": np.einsum("plf,l->pf", h(f_hz, P, L), fvec),
+            "PP": h(f_hz, P, P),
+            "OL": np.einsum("olf,l->of", h(f_hz, names, L), fvec),
+            "OP": h(f_hz, names, P),
         }
 
     def _active(self, s, r, names) -> tuple[ActiveConstraint, ...]:

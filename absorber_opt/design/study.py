@@ -419,6 +419,8 @@ def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
 
 
 def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
+    from absorber_opt.design import modal_study
+
     """Read and validate a study file (path or shipped study name).
 
     ``overrides``: dotted keys replacing the file's values before validation (see
@@ -426,6 +428,8 @@ def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
     """
     p = resolve(path, "studies")
     root = load_toml(p, overrides)
+    if modal_study.is_modal(root):  # [host] kind = "modal": absorbers anywhere (issue 11)
+        return modal_study.load_modal_study(p, root)
     meta = root.table("meta", {})
     title = meta.data.get("title", p.stem) if isinstance(meta, Table) else p.stem
     host, info = _host(root.table("host"))

@@ -97,6 +97,9 @@ def design_dict(
 ) -> dict[str, Any]:
     """The JSON-ready dictionary of a design (format ``absorber_opt.design/1``)."""
     host_mass = host.mass if host is not None else None
+    each = _each_at(attachment_dof, len(absorbers))
+    if each:
+        attachment_dof = each["dofs"][0]
     return {
         "format": FORMAT,
         "units": dict(UNITS),
@@ -106,9 +109,21 @@ def design_dict(
             "dof": attachment_dof,
             "nastran_grid": attachment_grid,
             "nastran_component": component,
-        },
+        }
+        | _each_at(attachment_dof, len(absorbers)),
         "meta": dict(meta or {}),
     }
+
+
+def _each_at(attachment_dof, n: int) -> dict:
+    """A sequence of dofs (one per absorber, e.g. a modal design): ``dof`` is the first,
+    ``dofs`` lists each absorber's own point."""
+    if isinstance(attachment_dof, str):
+        return {}
+    dofs = [str(d) for d in attachment_dof]
+    if len(dofs) != n:
+        raise InputError(f"design export: attachment: {len(dofs)} dofs for {n} absorbers")
+    return {"dofs": dofs}
 
 
 def _ordered(d: dict[str, float]) -> dict[str, float]:
@@ -140,8 +155,9 @@ def write_design(
         The absorbers (kg, N/m, N s/m).
     meta : dict, optional
         JSON-serialisable information (study, objective, solver ...), copied as is.
-    attachment_dof : str
-        Label of the host degree of freedom the absorbers attach to (e.g. ``"tip"``).
+    attachment_dof : str or sequence of str
+        Label of the host degree of freedom the absorbers attach to (e.g. ``"tip"``), or
+        one label per absorber (written as ``attachment.dofs``).
     attachment_grid, component, position_m, id_start
         NASTRAN deck options, see :func:`bdf_text`.
 

@@ -1,0 +1,469 @@
+"""Design studies on a modal host: absorbers, loads and outputs anywhere on the structure.
+
+A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as in
+:mod:`absorber_opt.design.study`)::
+
+    [host]
+    kind = "modal"
+    model = "tail_boom"           # path or shipped model name
+    modes = 30                    # retained modes (or band_hz = [0.0, 400.0], Hz)
+    residual = true               # static flexibility of the truncated modes (default true)
+    reference = "n24.uy"          # dof of the mass ratios (default: the model's attachment dof)
+    reference_mass = "modal"      # "modal" (1/phi_1^2 at reference) or a mass in kg
+    # method = "lumped"; segments = 10   # beam models, as for the 1-DOF host
+
+    [excitation]                  # optional: rpm for load cases given by orders
+    rpm = 1200.0
+
+    [objective]
+    kind = "drive"                # "drive" (all load cases) | "hinf" (first load case)
+    band_hz = [10.0, 80.0]        # hinf: [lo, hi] or a list of them
+
+    [[absorbers]]
+    at = "n24.uy"                 # dof label; several absorbers may share a point
+    mass_ratio = [0.2, 0.25]      # relative to the reference mass
+    damping_ratio = [0.005, 0.5]
+    tuning_hz = [15.0, 25.0]
+
+    [[load_cases]]                # EITHER forces given as numbers ...
+    name = "hub"                  # optional
+    forces = [{dof = "n24.uy", amplitude_N = 1.0, phase_deg = 0.0}]
+    frequencies_hz = [20.0, 40.0] # or orders = [1, 2] with [excitation] rpm
+    weights = [1.0, 1.0]          # optional
+    [[load_cases]]                # ... OR the rotor model's hub-load harmonics
+    rotor = "helicopter"          # helicopter model (path or shipped name)
+    speeds_m_s = [0.0, 30.0]      # each speed (and order) is one load case
+    orders = [2]                  # default [1, blades]; frequency n rpm_tail / 60
+    lateral_dof = "n24.uy"        # hub Z-force (thrust direction); default the reference
+    vertical_dof = "n24.uz"       # hub side force (optional)
+
+    [[outputs]]                   # default: the reference dof, weight 1
+    dof = "n24.uy"
+    weight = 1.0
+
+    [constraints]                 # optional
+    stroke_m = 0.002              # every absorber, every load case's frequencies
+    total_mass_kg = 1.2
+
+    [solver]
+    methods = ["ipopt", "penalty"]
+
+    [check]                       # optional: the full-model check's band (Hz) and grid
+    band_hz = [5.0, 80.0]
+    points = 200
+
+Hub frame of the rotor model: x downstream (along the boom, rearward), z the tail-rotor
+thrust (the boom's lateral +y), y = z x x (the boom's -z, downward). The rotor's hub
+forces per order are the complex Fourier coefficients of one revolution, so the lateral
+and vertical forces keep their phase. Rotor load cases are weighted by their largest force
+relative to the largest of all rotor cases, so the objective ranks the speeds physically.
+
+:func:`full_model_check` re-evaluates a design by a direct solve of the full structure
+with the absorbers as extra dofs (sparse beyond a few hundred dofs) and states how far the
+modal prediction is from it, with and without residual flexibility.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from absorber_opt.design.modal_host import ModalHost, modal_host
+from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem
+from absorber_opt.design.problem import QUANTITIES
+from absorber_opt.design.result import Solution
+from absorber_opt.io.files import Table
+from absorber_opt.model import MCK
+
+TWO_PI = 2.0 * math.pi
+HUB_LATERAL, HUB_VERTICAL = 2, 1  # hub-frame components: Z-force, side force
+VERTICAL_SIGN = -1.0  # hub y = z x x is the boom's -z
+
+
+@dataclass
+class ModalStudy:
+    """A parsed modal study; :meth:`problem` builds a fresh :class:`ModalDesignProblem`."""
+
+    name: str
+    title: str
+    mck: MCK
+    host: ModalHost
+    host_info: dict
+    specs: tuple[dict, ...]
+    load_cases: tuple[LoadCase, ...]
+    outputs: dict[str, float]
+    kind: str
+    bands_hz: tuple[tuple[float, float], ...]
+    stroke_m: float | None
+    total_mass_kg: float | None
+    methods: tuple[str, ...]
+    check_band_hz: tuple[float, float]
+    check_points: int = 200
+    source: str = ""
+    host_options: dict = field(default_factory=dict)
+
+    @property
+    def objective(self):  # what cli/design reads of a 1-DOF study
+        return type("Kind", (), {"kind": self.kind})()
+
+    def problem(self, host: ModalHost | None = None) -> ModalDesignProblem:
+        prob = ModalDesignProblem(self.host if host is None else host)
+        for spec in self.specs:
+            prob.add_absorber(**spec)
+        for c in self.load_cases:
+            prob.add_load_case(c.forces, c.frequencies_hz, c.weights, c.name)
+        prob.set_outputs(self.outputs)
+        prob.minimize(self.kind, self.bands_hz)
+        prob.subject_to(stroke_m=self.stroke_m, total_mass_kg=self.total_mass_kg)
+        return prob
+
+    def solve(self, method: str) -> Solution:
+        return self.problem().solve(method)
+
+    def host_without_residual(self) -> ModalHost:
+        return modal_host(self.mck, self.host.points, **(self.host_options | {"residual": False}))
+
+    def run(self) -> tuple[dict, dict[str, Solution]]:
+        """The ``design --json`` result (today's schema plus ``at``, ``host.modes``,
+        ``load_cases`` and ``full_model_check``) and the solutions by method."""
+        from absorber_opt.design.study import best_method, host_dict
+
+        solutions = {m: self.solve(m) for m in self.methods}
+        sols = {}
+        for m, s in solutions.items():
+            d = s.as_dict()
+            for a, at in zip(d["absorbers"], (sp["at"] for sp in self.specs), strict=True):
+                a["at"] = at
+            sols[m] = d
+        host = host_dict(self.host.as_host(), self.host_info)
+        host["modes"] = [float(f) for f in self.host.frequencies_hz]
+        out = {
+            "study": self.name,
+            "title": self.title,
+            "objective_kind": self.kind,
+            "host": host,
+            "solutions": sols,
+            "load_cases": [load_case_dict(c) for c in self.load_cases],
+            "outputs": dict(self.outputs),
+        }
+        out["best"] = best_method(solutions)
+        if out["best"] is not None:
+            out["full_model_check"] = full_model_check(self, solutions[out["best"]].absorbers)
+        return out, solutions
+
+
+def load_case_dict(c: LoadCase) -> dict:
+    return {
+        "name": c.name,
+        "forces": [
+            {"dof": p, "amplitude_N": abs(v), "phase_deg": math.degrees(cmath.phase(v))}
+            for p, v in c.forces.items()
+        ],  # fmt: skip
+        "frequencies_hz": list(c.frequencies_hz),
+        "weights": list(c.weights),
+    }
+
+
+# --------------------------------------------------------------------------- full model
+def full_model_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, outputs):
+    """Outputs (n_out, n_f) and strokes (n_abs, n_f), complex m, by a direct solve of the
+    full model with each absorber as its own dof (sparse LU beyond 400 dofs)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    n, p = mck.n, len(absorbers)
+    q = [mck.index(a) for a in at]
+    rows, cols = np.arange(n, n + p), np.array(q)
+
+    def augment(A, values, mass=False):
+        A = sp.lil_matrix(sp.block_diag([sp.csr_matrix(A), sp.csr_matrix((p, p))]))
+        for j, v in enumerate(values):
+            i = n + j
+            A[i, i] += v
+            if not mass:
+                A[q[j], q[j]] += v
+                A[i, q[j]] -= v
+                A[q[j], i] -= v
+        return A.tocsc()
+
+    M = augment(mck.M, [a.mass for a in absorbers], mass=True)
+    C = augment(mck.C, [a.damping for a in absorbers])
+    K = augment(mck.K, [a.stiffness for a in absorbers])
+    F = np.zeros(n + p, complex)
+    for d, v in forces.items():
+        F[mck.index(d)] += v
+    o = [mck.index(d) for d in outputs]
+    f = np.atleast_1d(np.asarray(frequency_hz, float))
+    xo, st = np.empty((len(o), len(f)), complex), np.empty((p, len(f)), complex)
+    for k, fk in enumerate(f):
+        w = TWO_PI * fk
+        D = K - w * w * M + 1j * w * C
+        x = spla.spsolve(D, F) if n + p > 400 else np.linalg.solve(D.toarray(), F)
+        xo[:, k], st[:, k] = x[o], x[rows] - x[cols]
+    return xo, st
+
+
+def full_model_check(study: ModalStudy, absorbers) -> dict:
+    """The modal prediction of a design against the direct full-model solve.
+
+    Relative difference at each frequency: ``max_o |x_modal - x_full| / max_o |x_full|``
+    over the outputs; reported at the load cases' (drive) frequencies and over
+    ``study.check_band_hz``, with and without residual flexibility.
+    """
+    t0 = time.perf_counter()
+    outs = list(study.outputs)
+    at = [s["at"] for s in study.specs]
+    band = np.linspace(*study.check_band_hz, study.check_points)
+    hosts = {"residual": study.host, "no_residual": study.host_without_residual()}
+    res: dict = {}
+    for label, host in hosts.items():
+        drive_err, band_err = 0.0, 0.0
+        prob = study.problem(host)
+        for ci, c in enumerate(study.load_cases):
+            for which, f in (("drive", c.frequencies_hz), ("band", band)):
+                if which == "band" and ci > 0 and study.kind == "hinf":
+                    continue
+                x_m, _ = prob.response(absorbers, f, c)
+                x_f, _ = full_model_response(study.mck, absorbers, at, c.forces, f, outs)
+                e = np.max(np.abs(x_m - x_f), axis=0) / np.max(np.abs(x_f), axis=0)
+                if which == "drive":
+                    drive_err = max(drive_err, float(e.max()))
+                else:
+                    band_err = max(band_err, float(e.max()))
+        res[label] = {"drive": drive_err, "band": band_err}
+    return {
+        "max_rel_diff": max(res["residual"].values()),
+        "max_rel_diff_without_residual": max(res["no_residual"].values()),
+        "with_residual": res["residual"],
+        "without_residual": res["no_residual"],
+        "band_hz": list(study.check_band_hz),
+        "band_points": study.check_points,
+        "model_dofs": study.mck.n,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+
+
+# --------------------------------------------------------------------------- parsing
+def is_modal(root: Table) -> bool:
+    h = root.data.get("host")
+    return isinstance(h, dict) and h.get("kind") == "modal"
+
+
+def _dof(t: Table, k: str, mck: MCK, default=None) -> str:
+    v = t.string(k, default)
+    if v is None:
+        return v
+    if v not in mck.dofs:
+        raise t.fail(k, f"dof {v!r} is not in the model (e.g. {', '.join(mck.dofs[:6])}...)")
+    return v
+
+
+def _model(t: Table) -> tuple[MCK, str]:
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.assemble import assemble
+    from absorber_opt.structures.beam import Beam
+
+    path = t.path("model", "models")
+    structure = load_structure(path)
+    is_beam = isinstance(structure, Beam)
+    method = t.string("method", None, choices=["lumped", "fem"]) if is_beam else None
+    segments = t.integer("segments", None, min=1) if is_beam else None
+    try:
+        return assemble(structure, method, segments), str(path)
+    except ValueError as exc:
+        raise t.fail("model", str(exc)) from None
+
+
+def _host_spec(t: Table, mck: MCK) -> dict:
+    t.string("kind", choices=["modal"])
+    if t.has("modes") and t.has("band_hz"):
+        raise t.fail("band_hz", "give modes or band_hz, not both")
+    opts: dict = {"residual": t.boolean("residual", True)}
+    if t.has("band_hz"):
+        lo, hi = t.numbers("band_hz", nonnegative=True, length=2)
+        if lo >= hi:
+            raise t.fail("band_hz", f"range is empty or inverted: [{lo:g}, {hi:g}]")
+        opts["band_hz"] = (lo, hi)
+    else:
+        opts["n_modes"] = t.integer("modes", 1, min=1, max=mck.n)
+    opts["reference"] = _dof(t, "reference", mck, mck.attachment_dof)
+    if opts["reference"] is None:
+        raise t.fail("reference", "the model has no attachment dof: give one")
+    rm = t.data.get("reference_mass", "modal")
+    t._used.add("reference_mass")
+    if rm != "modal":
+        opts["reference_mass"] = t._check_number("reference_mass", rm, True, False, None, None)
+    return opts
+
+
+def _forces(t: Table, mck: MCK) -> dict[str, complex]:
+    raw = t.data.get("forces")
+    t._used.add("forces")
+    if not isinstance(raw, list) or not raw or not all(isinstance(x, dict) for x in raw):
+        raise t.fail("forces", "must be a list of {dof, amplitude_N, phase_deg} tables")
+    out: dict[str, complex] = {}
+    for i, d in enumerate(raw):
+        f = Table(d, t.file, f"{t.key('forces')}[{i}].")
+        dof = _dof(f, "dof", mck)
+        amp = f.number("amplitude_N", nonnegative=True)
+        phase = f.number("phase_deg", 0.0)
+        f.done()
+        out[dof] = out.get(dof, 0.0) + amp * cmath.exp(1j * math.radians(phase))
+    if max(abs(v) for v in out.values()) == 0.0:
+        raise t.fail("forces", "all forces are zero")
+    return out
+
+
+def _frequencies(t: Table, rpm: float | None) -> list[float]:
+    if t.has("frequencies_hz") and t.has("orders"):
+        raise t.fail("orders", "give frequencies_hz or orders, not both")
+    if t.has("orders"):
+        orders = t.numbers("orders", positive=True)
+        if rpm is None:
+            raise t.fail("orders", "needs [excitation] rpm")
+        return [n * rpm / 60.0 for n in orders]
+    return t.numbers("frequencies_hz", positive=True)
+
+
+def _rotor_cases(t: Table, mck: MCK, reference: str) -> list[LoadCase]:
+    from absorber_opt.errors import InputError
+    from absorber_opt.excitation.hub_loads import operating_point
+    from absorber_opt.excitation.model import load_helicopter
+
+    try:
+        heli = load_helicopter(t.string("rotor"))
+    except InputError as exc:
+        raise t.fail("rotor", str(exc)) from None
+    speeds = t.numbers("speeds_m_s", nonnegative=True)
+    tr = heli.tail_rotor
+    orders = [int(n) for n in t.numbers("orders", [1, tr.blades], positive=True)]
+    lateral = _dof(t, "lateral_dof", mck, reference)
+    vertical = _dof(t, "vertical_dof", mck, None)
+    name = t.string("name", "rotor")
+    t.done()
+    cases = []
+    for v in speeds:
+        try:
+            heli.check_speed(v)
+        except (ValueError, InputError) as exc:
+            raise t.fail("speeds_m_s", str(exc)) from None
+        force = operating_point(heli, v).loads.force_N
+        c = np.fft.rfft(force, axis=0) / len(force)  # e^{i n psi} coefficients
+        for n in orders:
+            fz, fy = 2.0 * c[n, HUB_LATERAL], VERTICAL_SIGN * 2.0 * c[n, HUB_VERTICAL]
+            forces = {lateral: complex(fz)}
+            if vertical is not None:
+                forces[vertical] = forces.get(vertical, 0.0) + complex(fy)
+            if max(abs(x) for x in forces.values()) < 1e-9:
+                continue  # identical blades: no 1/rev
+            f_hz = n * tr.rpm / 60.0
+            cases.append(LoadCase(forces, (f_hz,), (1.0,), f"{name} {v:g} m/s {n}/rev"))
+    if not cases:
+        raise t.fail("orders", "the rotor gives no load at these orders and speeds")
+    top = max(c.scale_N for c in cases)
+    return [LoadCase(c.forces, c.frequencies_hz, (c.scale_N / top,), c.name) for c in cases]
+
+
+def _load_cases(root: Table, mck: MCK, reference: str) -> list[LoadCase]:
+    rpm = None
+    if root.has("excitation"):
+        e = root.table("excitation")
+        rpm = e.number("rpm", positive=True)
+        e.integer("blades", None, min=1)
+        e.done()
+    cases: list[LoadCase] = []
+    for i, t in enumerate(root.tables("load_cases")):
+        if t.has("rotor"):
+            cases += _rotor_cases(t, mck, reference)
+            continue
+        forces = _forces(t, mck)
+        freqs = _frequencies(t, rpm)
+        w = t.numbers("weights", [1.0] * len(freqs), nonnegative=True, length=len(freqs))
+        name = t.string("name", f"case {i + 1}")
+        t.done()
+        cases.append(LoadCase(forces, tuple(freqs), tuple(w), name))
+    return cases
+
+
+def _absorbers(root: Table, mck: MCK) -> tuple[dict, ...]:
+    specs = []
+    for a in root.tables("absorbers"):
+        spec = {"at": _dof(a, "at", mck)}
+        for q in QUANTITIES:
+            spec[q] = a.number_or_range(q, positive=True, max=1.0 if q == "damping_ratio" else None)
+        a.done()
+        specs.append(spec)
+    return tuple(specs)
+
+
+def _outputs(root: Table, mck: MCK, reference: str) -> dict[str, float]:
+    if not root.has("outputs"):
+        return {reference: 1.0}
+    out = {}
+    for o in root.tables("outputs"):
+        out[_dof(o, "dof", mck)] = o.number("weight", 1.0, nonnegative=True)
+        o.done()
+    return out
+
+
+def _objective(root: Table) -> tuple[str, tuple]:
+    t = root.table("objective")
+    kind = t.string("kind", choices=["drive", "hinf"])
+    bands: tuple = ()
+    if kind == "hinf":
+        from absorber_opt.design.study import _bands
+
+        bands = tuple(_bands(t, "band_hz"))
+    t.done()
+    return kind, bands
+
+
+def load_modal_study(p, root: Table) -> ModalStudy:
+    """Read and validate a modal study (``[host] kind = "modal"``) from its parsed root."""
+    from absorber_opt.design.study import _solver
+
+    meta = root.table("meta", {})
+    title = meta.data.get("title", p.stem) if isinstance(meta, Table) else p.stem
+    h = root.table("host")
+    mck, model_path = _model(h)
+    opts = _host_spec(h, mck)
+    h.done()
+    specs = _absorbers(root, mck)
+    cases = _load_cases(root, mck, opts["reference"])
+    outputs = _outputs(root, mck, opts["reference"])
+    kind, bands = _objective(root)
+    stroke = total = None
+    if root.has("constraints"):
+        c = root.table("constraints")
+        stroke = c.number("stroke_m", None, positive=True)
+        total = c.number("total_mass_kg", None, positive=True)
+        c.done()
+    methods, _ = _solver(root)
+    freqs = [f for c in cases for f in c.frequencies_hz]
+    check = (0.5 * min(freqs), 1.5 * max(freqs)) if not bands else (bands[0][0], bands[-1][1])
+    points = 200
+    if root.has("check"):
+        ct = root.table("check")
+        if ct.has("band_hz"):
+            check = tuple(ct.numbers("band_hz", positive=True, length=2))
+        points = ct.integer("points", 200, min=2)
+        ct.done()
+    root.done()
+    pts = list(dict.fromkeys([s["at"] for s in specs] + [d for c in cases for d in c.forces]
+                             + list(outputs)))  # fmt: skip
+    try:
+        host = modal_host(mck, pts, **opts)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise h.fail("band_hz" if "band_hz" in opts else "residual", str(exc)) from None
+    info = {"model": model_path, "reduction": "modal host", "dof": opts["reference"],
+            "reference_mass_kg": host.reference_mass, "residual": opts["residual"]}  # fmt: skip
+    return ModalStudy(
+        name=p.stem, title=str(title), mck=mck, host=host, host_info=info, specs=specs,
+        load_cases=tuple(cases), outputs=outputs, kind=kind, bands_hz=bands,
+        stroke_m=stroke, total_mass_kg=total, methods=methods, check_band_hz=check,
+        check_points=points, source=str(p), host_options=opts,
+    )  # fmt: skip

@@ -110,7 +110,7 @@ def design_dict(
             "nastran_grid": attachment_grid,
             "nastran_component": component,
         }
-        | _each_at(attachment_dof, len(absorbers)),
+        | each,
         "meta": dict(meta or {}),
     }
 

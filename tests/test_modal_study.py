@@ -108,14 +108,29 @@ BASE = (ROOT / "studies" / "beam_modal.toml").read_text()
     ],
 )
 def test_bad_input_is_one_line_naming_file_and_key(tmp_path, old, new, key):
+    from absorber_opt.errors import InputError
+
     assert old in BASE
     path = tmp_path / "bad.toml"
     path.write_text(BASE.replace(old, new, 1))
-    r = subprocess.run([sys.executable, "-m", "absorber_opt", "design", str(path)],
-                       capture_output=True, text=True, cwd=ROOT)  # fmt: skip
+    with pytest.raises(InputError) as e:
+        load_study(path)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"{path}: {key}: "), msg
+
+
+def test_bad_input_exits_2_with_one_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE.replace('at = "w6"', 'at = "w99"', 1))
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and str(path) in lines[0] and key in lines[0], r.stderr
+    assert len(lines) == 1 and f"{path}: absorbers[1].at:" in lines[0], r.stderr
 
 
 def test_design_json_and_export_name_each_absorbers_dof(tmp_path):

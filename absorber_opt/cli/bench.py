@@ -169,9 +169,37 @@ def _text(r: dict) -> str:
     )
 
 
+def run_modal_benchmark(quick: bool = False) -> dict:
+    """:mod:`absorber_opt.bench.modal` (modal hinf solve times) in a single-threaded process."""
+    cmd = [sys.executable, "-m", "absorber_opt.bench.modal"] + (["--quick"] if quick else [])
+    proc = subprocess.run(
+        cmd, env={**os.environ, **SINGLE_THREAD}, capture_output=True, text=True, check=False
+    )
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise SolveError(f"modal benchmark process exited with {proc.returncode}: {last}")
+    return json.loads(proc.stdout)
+
+
+def _modal_text(m: dict) -> str:
+    """The modal benchmark's lines (issue 11)."""
+    t = m["target"]
+    rows = lambda key, what: ", ".join(  # noqa: E731
+        f"{r[what]} {r['time_s']:.3g} s" for r in m[key]
+    )
+    return "\n".join([
+        f"modal design ({m['model']}, {m['objective']}): 30 modes, 4 absorbers "
+        f"{t['time_s']:.3g} s (spread {100 * t['spread']:.0f}% over {t['repeats']}; "
+        f"target < {t['target_s']:g} s)",
+        f"  by modes (4 absorbers): {rows('by_modes', 'modes')}",
+        f"  by absorbers (30 modes): {rows('by_absorbers', 'absorbers')}",
+    ])  # fmt: skip
+
+
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
 
     result = run_benchmarks(args.quick)
-    print_json(result) if args.json else print(_text(result))
+    result["modal"] = run_modal_benchmark(args.quick)
+    print_json(result) if args.json else print(_text(result) + "\n" + _modal_text(result["modal"]))
     return 0

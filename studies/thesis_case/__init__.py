@@ -25,6 +25,7 @@ CASE = Case(
         "applications",
         "closed_form_validation",
         "robust_design",
+        "modal_design",
     ),
     departures_title="Where the toolkit departs from the thesis",
     departures_intro=(

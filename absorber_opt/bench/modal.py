@@ -1,0 +1,60 @@
+"""Benchmark: solve time of the modal design problem (hinf over a band) on the tail boom.
+
+Against the number of retained modes (4 absorbers) and of absorbers (30 modes); the
+absorbers alternate between the hub's lateral and vertical dofs (several share a point),
+the load is the hub's lateral and vertical force, the band 10-80 Hz. Run with one BLAS
+thread (``python -m absorber_opt.bench.modal [--quick]`` prints JSON). Target (issue 11):
+30 modes, 4 absorbers under 1 s.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+POINTS = ("n24.uy", "n24.uz")
+
+
+def solve_time(mck, n_modes: int, n_absorbers: int, repeats: int = 1) -> dict:
+    """Best wall time (s) of one hinf solve, with its spread and the solver's outcome."""
+    from absorber_opt.design.modal_host import modal_host
+    from absorber_opt.design.modal_problem import ModalDesignProblem
+
+    host = modal_host(mck, list(POINTS), n_modes=n_modes)
+    times, sol = [], None
+    for _ in range(repeats):
+        prob = ModalDesignProblem(host)
+        for i in range(n_absorbers):
+            lo = 20.0 + 40.0 * i / max(n_absorbers, 1)
+            prob.add_absorber(POINTS[i % 2], (0.01, 0.05), (0.005, 0.5), (lo, lo + 20.0))
+        prob.add_load_case({"n24.uy": 1.0, "n24.uz": 0.5j}, [40.0])
+        prob.minimize("hinf", [(10.0, 80.0)])
+        t0 = time.perf_counter()
+        sol = prob.solve()
+        times.append(time.perf_counter() - t0)
+    best = min(times)
+    return {"modes": n_modes, "absorbers": n_absorbers, "time_s": best,
+            "spread": (max(times) - best) / best, "repeats": repeats,
+            "iterations": sol.iterations, "success": sol.success}  # fmt: skip
+
+
+def run(quick: bool = False) -> dict:
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.assemble import assemble
+
+    mck = assemble(load_structure("tail_boom"), None, None)
+    modes = (5, 30) if quick else (5, 10, 30, 100, 140)
+    absorbers = (1, 4) if quick else (1, 2, 4, 8, 16)
+    target = solve_time(mck, 30, 4, repeats=1 if quick else 3)
+    return {
+        "model": f"tail_boom ({mck.n} dofs)",
+        "objective": "hinf over 10-80 Hz",
+        "target": target | {"target_s": 1.0},
+        "by_modes": [solve_time(mck, n, 4) for n in modes],
+        "by_absorbers": [solve_time(mck, 30, n) for n in absorbers],
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(run("--quick" in sys.argv[1:])))

@@ -74,7 +74,7 @@ import numpy as np
 
 from absorber_opt.design.modal_host import ModalHost, modal_host
 from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem
-from absorber_opt.design.problem import QUANTITIES
+from absorber_opt.design.problem import ABSORBER_PARAMETERS
 from absorber_opt.design.result import Solution
 from absorber_opt.io.files import Table
 from absorber_opt.model import MCK
@@ -269,6 +269,8 @@ def _model(t: Table) -> tuple[MCK, str]:
 
     path = t.path("model", "models")
     structure = load_structure(path)
+    if not hasattr(structure, "name") or type(structure).__name__ == "ModalModel":
+        raise t.fail("model", "imported modes carry no M, C, K: kind = 'modal' needs a FE model")
     is_beam = isinstance(structure, Beam)
     method = t.string("method", None, choices=["lumped", "fem"]) if is_beam else None
     segments = t.integer("segments", None, min=1) if is_beam else None
@@ -393,7 +395,7 @@ def _absorbers(root: Table, mck: MCK) -> tuple[dict, ...]:
     specs = []
     for a in root.tables("absorbers"):
         spec = {"at": _dof(a, "at", mck)}
-        for q in QUANTITIES:
+        for q in ABSORBER_PARAMETERS:
             spec[q] = a.number_or_range(q, positive=True, max=1.0 if q == "damping_ratio" else None)
         a.done()
         specs.append(spec)

@@ -76,6 +76,10 @@ def test_cli_text_and_json(capsys, monkeypatch, quick):
     import absorber_opt.cli.bench as bench
 
     monkeypatch.setattr(bench, "run_benchmarks", lambda q=False: quick)
+    row = {"time_s": 1.0, "spread": 0.0, "repeats": 1, "modes": 30, "absorbers": 4}
+    modal = {"model": "m", "objective": "hinf", "target": row | {"target_s": 1.0},
+             "by_modes": [row], "by_absorbers": [row]}  # fmt: skip
+    monkeypatch.setattr(bench, "run_modal_benchmark", lambda q=False: modal)  # its own test
     assert main(["bench", "--quick", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["frf"]["cases"] == quick["frf"]["cases"]
     assert main(["bench", "--quick"]) == 0

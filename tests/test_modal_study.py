@@ -148,3 +148,12 @@ def test_design_json_and_export_name_each_absorbers_dof(tmp_path):
     from absorber_opt.io.export import read_design
 
     assert len(read_design(tmp_path / "out" / "design.json").absorbers) == 2
+
+
+@pytest.mark.slow  # a few hinf solves on the tail boom: tens of seconds
+def test_modal_benchmark_quick_structure():
+    from absorber_opt.bench.modal import run
+
+    r = run(quick=True)
+    assert r["target"]["modes"] == 30 and r["target"]["absorbers"] == 4
+    assert all(x["success"] for x in [r["target"], *r["by_modes"], *r["by_absorbers"]])

@@ -34,6 +34,7 @@ def _fmt_row(label: str, absorbers: list[dict], objective: float | None, extra: 
             f"  absorber {i}: m {a['mass_kg']:.5g} kg, k {a['stiffness_N_per_m']:.6g} N/m, "
             f"c {a['damping_Ns_per_m']:.5g} N s/m | mass ratio {a['mass_ratio']:.5g}, "
             f"zeta {a['damping_ratio']:.5g}, tuning {a['tuning_hz']:.5g} Hz"
+            + (f" | at {a['at']}" if "at" in a else "")
         )
     return lines
 
@@ -81,6 +82,13 @@ def _text(out: dict) -> str:
             )
     if out.get("best"):
         lines.append(f"best: {out['best']}")
+    if "full_model_check" in out:  # modal studies: the design against the full model
+        c = out["full_model_check"]
+        lines.append(
+            f"full model ({c['model_dofs']} dofs) vs modal prediction: max relative difference "
+            f"{c['max_rel_diff']:.2e} with residual flexibility, "
+            f"{c['max_rel_diff_without_residual']:.2e} without"
+        )
     return "\n".join(lines)
 
 

@@ -8,6 +8,7 @@ of the top-level ``studies/`` folder: the library finds a case as data
 
 import ast
 import pkgutil
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,3 +103,25 @@ def test_the_two_old_cycles_are_gone_even_through_lazy_imports():
     ]
     for a, b in pairs:
         assert not (_reaches(graph, a, b) and _reaches(graph, b, a)), (a, b)
+
+
+# The thesis's numbering: equations, tables and figures "2.1.3-7", sections "§4.2.3",
+# appendices "App. A.3". Textbook references (Przemieniecki §11.4, Den Hartog sec. 3.3) pass.
+THESIS_NUMBER = re.compile(r"\d\.\d(?:\.\d)*-\d|§\s?[1-5]\.\d|App\.\s?[A-C]\b")
+
+
+def test_no_library_module_names_a_thesis_number():
+    bad = [
+        f"{p.relative_to(ROOT)}:{i}: {line.strip()}"
+        for p in sorted(LIBRARY.rglob("*.py"))
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if THESIS_NUMBER.search(line)
+    ]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_number_check_catches_the_thesis_style():
+    for text in ("eq. 2.1.3-7", "Table 3.2-1", "(§4.2.3)", "App. A.3"):
+        assert THESIS_NUMBER.search(text), text
+    for text in ("Przemieniecki §11.4", "Den Hartog sec. 3.3", "version 0.2.0", "n8.uy"):
+        assert not THESIS_NUMBER.search(text), text

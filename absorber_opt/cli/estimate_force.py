@@ -1,4 +1,4 @@
-"""``absorber-opt estimate-force``: hub force harmonics from absorber responses (§5.2)."""
+"""``absorber-opt estimate-force``: hub force harmonics from absorber responses."""
 
 from __future__ import annotations
 
@@ -68,7 +68,11 @@ def register(subparsers) -> None:
     )
     p.add_argument("csv", metavar="RECORD", help="record of the absorber responses (CSV/UFF)")
     p.add_argument("--rpm", type=float, required=True, help="tail rotor speed, rev/min")
-    p.add_argument("--design", help="JSON with an 'absorbers' list (default: thesis design)")
+    p.add_argument(
+        "--design",
+        help="JSON with an 'absorbers' list "
+        "(default: the tail_boom_absorbers study's reference design)",
+    )
     p.add_argument("--model", default="tail_boom", help="tail-boom model (default tail_boom)")
     p.add_argument("--orders", default="1,2", help="rotor orders, comma separated (1,2)")
     p.add_argument("--columns", help="absorber columns, comma separated (absorber1,...)")
@@ -92,6 +96,7 @@ def _plausible_options(args) -> None:
 def handler(args) -> int:
     from absorber_opt.analysis.records import read_records
     from absorber_opt.monitoring.force_estimation import (
+        DEFAULT_STUDY,
         default_design,
         estimate_from_record,
         load_design,
@@ -121,14 +126,15 @@ def handler(args) -> int:
             "source": series.source,
             "rpm": args.rpm,
             "model": args.model,
-            "design": args.design or "thesis §4.2.5",
+            "design": args.design or f"reference design of the {DEFAULT_STUDY} study",
         }
         d.update(est.as_dict())
         print_json(d)
     else:
         print(
             f"{series.source}: {args.rpm:g} rpm, model {args.model}, "
-            f"design {args.design or 'thesis §4.2.5'}, {args.quantity} of {', '.join(columns)}"
+            f"design {args.design or 'the ' + DEFAULT_STUDY + ' reference'}, "
+            f"{args.quantity} of {', '.join(columns)}"
         )
         for f in est.as_dict()["forces"]:
             print(

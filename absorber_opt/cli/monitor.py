@@ -1,4 +1,4 @@
-"""``absorber-opt monitor``: rotor-order vibration levels against exceedance limits (§5.1)."""
+"""``absorber-opt monitor``: rotor-order vibration levels against exceedance limits."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ EXIT_EXCEEDANCE = 3
 HELP = """\
 Extract the rotor-order amplitudes (1/rev, b/rev, 2b/rev and every order with a limit) of
 one signal of a record and compare them with the limits of a flight regime; report
-each exceedance with the possible causes and actions of the thesis's Table 5.1-1.
+each exceedance with the possible causes and actions of a maintenance chart.
 
 The record is a CSV file with a header row, a time column time_s (s, uniform) and signal
 columns (or give --sampling-rate), or a UFF file of dataset 58 time responses (ASCII or

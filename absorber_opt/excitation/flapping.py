@@ -50,7 +50,7 @@ class FlappingCoefficients:
 def closed_form_flapping(
     theta_rad: float, mu: float, lambda_i: float, lock_number: float
 ) -> FlappingCoefficients:
-    """Thesis eqs 4.1.4-13 to 15 (Bramwell's first-harmonic solution, zero hinge offset).
+    """Bramwell's first-harmonic flapping solution (zero hinge offset).
 
     ``beta0 = gamma/8 (theta (1 + mu^2) - 4/3 lambda_i)``,
     ``A1 = -mu (8/3 theta - 2 lambda_i) / (1 - mu^2/2)``,

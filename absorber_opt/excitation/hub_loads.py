@@ -113,7 +113,7 @@ def _blade_loads(
     sol = periodic_flapping(theta, mu, lambda_i, gamma, x_e, m * r_g * e / i_b, n_points)
     psi, beta, db, ddb = sol.psi, sol.beta, sol.dbeta, sol.ddbeta
 
-    # blade-element forces per unit x, integrated over the span (eqs 4.1.4-2, -3, -7, -9)
+    # blade-element forces per unit x, integrated over the span
     x, w = _gauss(x_e)
     ut = x[None, :] + mu * np.sin(psi)[:, None]
     up = -lambda_i - (x[None, :] - x_e) * db[:, None] - mu * (beta * np.cos(psi))[:, None]

@@ -24,7 +24,7 @@ Limits come from a TOML file (:func:`load_limits`, example ``studies/monitor_lim
 
 Order labels are ``"N/rev"`` (N a number), ``"b/rev"`` or ``"Nb/rev"`` (N times the blade
 count). An amplitude above its limit is an exceedance; the report also gives the margin in
-standard uncertainties so that a marginal call is visible. The thesis's chart is for a
+standard uncertainties so that a marginal call is visible. The shipped chart is for a
 five-bladed rotor, where b/rev is 5/rev; its b/rev entry is applied to b/rev of any rotor.
 """
 

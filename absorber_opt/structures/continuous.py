@@ -51,8 +51,8 @@ def frequency_matrix(beam: Beam, beta_L: float) -> np.ndarray:
        ``[sin l + mu_L l cos l, sinh l + mu_L l cosh l, -cos l + mu_L l sin l,
        cosh l + mu_L l sinh l]``.
 
-    These agree with the printed matrix entry by entry (the signs of 2.1.3-4 and 2.1.3-6
-    follow from the variation of ``V = 1/2 int EI w''^2 + 1/2 K_t w'(0)^2`` and the tip
+    Every row is re-derived (the signs of the root-moment and tip-shear rows follow from the
+    variation of ``V = 1/2 int EI w''^2 + 1/2 K_t w'(0)^2`` and the tip
     kinetic energy). Ill-conditioned for large ``l``; the solver uses the stable basis.
     """
     k, mu = parameters(beam)

@@ -12,7 +12,7 @@ Mass formulation:
 - ``"lumped"`` (default): half of each element's mass on the deflection of each of its
   nodes, no rotary inertia, as NASTRAN's default lumped mass for BEAM elements. The
   rotations are then massless; :mod:`absorber_opt.structures.modal` condenses them. This is
-  the formulation that reproduces the thesis's FE column of Table 2.1-2 (see the study and
+  the formulation that reproduces published NASTRAN BEAM results (see the case study and
   ``tests/test_beam_methods.py``); it is the same discrete system as the lumped-parameter
   model, because Hermite elements are exact for static nodal loads.
 - ``"consistent"``: the consistent element mass matrix; frequencies converge to the

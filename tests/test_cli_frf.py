@@ -43,8 +43,8 @@ def direct_tip(mck, freqs, absorbers=()) -> np.ndarray:
     return np.array(out)
 
 
-def as_complex(pairs) -> np.ndarray:
-    return np.array([complex(re, im) for re, im in pairs])
+def as_complex(r: dict) -> np.ndarray:
+    return np.array(r["real"]) + 1j * np.array(r["imag"])
 
 
 def test_default_beam_tip_receptance(capsys):

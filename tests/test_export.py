@@ -20,6 +20,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import absorber_opt.io.export as export_module
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.errors import InputError
 from absorber_opt.io.export import (
@@ -55,7 +56,7 @@ def test_round_trip_json(tmp_path):
     d = read_design(files[0])
     assert d.host == HOST
     assert d.absorbers == tuple(ABSORBERS)  # JSON floats round-trip exactly
-    assert d.attachment_dof == "tip"
+    assert d.attachment_dof == "tip" and d.model is None
     assert d.meta == META
     raw = json.loads(files[0].read_text())
     assert raw["format"] == FORMAT
@@ -98,7 +99,8 @@ def test_toml_agrees_with_json(tmp_path):
     text = files[1].read_text()
     t = tomllib.loads(text)
     assert t["format"] == j["format"] and t["units"] == j["units"]
-    assert t["host"] == j["host"] and t["attachment"] == j["attachment"]
+    given = {k: v for k, v in j["attachment"].items() if v is not None}  # TOML has no null
+    assert t["host"] == j["host"] and t["attachment"] == given
     assert t["absorbers"] == j["absorbers"] and t["meta"] == j["meta"]
     assert "stiffness_N_per_m = 3549.9  # N/m" in text  # units in comments
 
@@ -132,23 +134,24 @@ def test_interrupted_write_leaves_nothing(tmp_path, monkeypatch):
     out = tmp_path / "out"
     out.mkdir()
     (out / "design.json").write_text("old")  # an earlier export must survive untouched
-    (out / "notes.txt").write_text("mine")
-    real_write = pathlib.Path.write_text
+    (out / "design.csv").write_text("old csv")
+    real_write = export_module.write_text_atomic
     calls = []
 
-    def failing_write(self, *args, **kw):
-        calls.append(self.name)
+    def failing_write(path, text):
+        calls.append(pathlib.Path(path).name)
         if len(calls) == 3:
             raise OSError("disk full (simulated)")
-        return real_write(self, *args, **kw)
+        return real_write(path, text)
 
-    monkeypatch.setattr(pathlib.Path, "write_text", failing_write)
+    monkeypatch.setattr(export_module, "write_text_atomic", failing_write)
     with pytest.raises(OSError, match="simulated"):
         write_design(out, HOST, ABSORBERS)
     monkeypatch.undo()
     assert len(calls) == 3  # the failure came after two files were complete
-    assert sorted(p.name for p in out.iterdir()) == ["design.json", "notes.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["design.csv", "design.json"]
     assert (out / "design.json").read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary folder or lock left
 
 
 # --------------------------------------------------------------------------- read errors

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from absorber_opt.errors import InputError
-from absorber_opt.io.files import atomic_dir, load_toml, resolve
+from absorber_opt.io.files import OUTPUT_MARKER, atomic_dir, load_toml, resolve
 from absorber_opt.structures import load_structure
 
 
@@ -74,11 +74,12 @@ def test_atomic_dir_writes_nothing_on_failure(tmp_path):
     with pytest.raises(RuntimeError), atomic_dir(out) as tmp:
         (tmp / "a.txt").write_text("half")
         raise RuntimeError("boom")
-    assert list(out.iterdir()) == []
+    assert not out.exists() and list(tmp_path.iterdir()) == []  # nothing, not even a folder
     with atomic_dir(out) as tmp:
         (tmp / "a.txt").write_text("whole")
     assert (out / "a.txt").read_text() == "whole"
-    assert [p.name for p in out.iterdir()] == ["a.txt"]
+    assert [p.name for p in out.iterdir() if p.name != OUTPUT_MARKER] == ["a.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no lock or temporary left
 
 
 def test_cli_bad_command_is_one_line():

@@ -4,8 +4,9 @@ Each sub-command lives in its own module of this package and provides
 ``register(subparsers)``, which adds its parser and sets ``func=handler``; the handler
 takes the parsed arguments and returns the exit code. Commands hold no physics: they
 read input, call the library and print or write results. User mistakes
-(:class:`InputError`) and failed solves (:class:`SolveError`) end as one line on stderr
-and a non-zero exit, never a traceback.
+(:class:`InputError`, exit 2) and failed solves (:class:`SolveError`, exit 1) end as one
+line on stderr, never a traceback; so does anything else that escapes a command (an
+``OSError`` such as a full device, or a bug: exit 1, the error's class named).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import sys
 from collections.abc import Sequence
 
 from absorber_opt.errors import InputError, SolveError
+
+__all__ = ["EXIT_INPUT", "EXIT_SOLVE", "OutputError", "build_parser", "main", "print_json"]
 
 EXIT_INPUT = 2
 EXIT_SOLVE = 1
@@ -48,10 +51,34 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class OutputError(RuntimeError):
+    """A result that cannot be printed as asked (e.g. a non-finite number in JSON)."""
+
+
 def print_json(obj: object) -> None:
-    """Print one JSON object (the ``--json`` output of every command)."""
-    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    """Print one JSON object (the ``--json`` output of every command).
+
+    The text is built before anything is printed, so a value JSON cannot hold (inf, nan)
+    is refused without leaving half an object on stdout.
+    """
+    try:
+        text = json.dumps(obj, indent=2, allow_nan=False)
+    except ValueError as exc:
+        raise OutputError(f"the result holds a non-finite number ({exc}); not printed") from None
+    sys.stdout.write(text + "\n")
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 400 else text[:400] + " ..."
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the flush at exit cannot fail again."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -60,20 +87,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_INPUT
+    name = f"absorber-opt {args.command}"
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a full device fails here, inside the handlers below
+        return code
     except InputError as exc:
-        print(f"absorber-opt {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_INPUT
     except SolveError as exc:
-        print(f"absorber-opt {args.command}: solve failed: {exc}", file=sys.stderr)
+        print(f"{name}: solve failed: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_SOLVE
+    except OutputError as exc:
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_SOLVE
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
         # e.g. `absorber-opt modes --json | head`; silence the flush at exit too
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _silence_stdout()
         return 0
+    except OSError as exc:  # stdout on a full device, a folder made read-only mid-run ...
+        _silence_stdout()
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_SOLVE
+    except Exception as exc:  # last resort: a bug, but still one line, never a traceback
+        print(
+            f"{name}: internal error: {type(exc).__name__}: {_one_line(exc)} (please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_SOLVE
 
 
 if __name__ == "__main__":

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from absorber_opt.errors import SolveError
 
@@ -23,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="study file or shipped study name (default: beam_absorbers)",
     )
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    p.add_argument("--export", type=Path, metavar="DIR", help="write the best design into DIR")
+    p.add_argument("--export", metavar="DIR", help="write the best design into DIR")
     p.set_defaults(func=_run)
 
 
@@ -93,10 +92,21 @@ def _text(out: dict) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from absorber_opt.cli import print_json
-    from absorber_opt.design.study import load_study, run, study_path
+    from absorber_opt.design.study import load_study, study_path
+    from absorber_opt.io.files import output_lock
 
     study = load_study(study_path(args.study))
+    if args.export is None:
+        return _solve_and_report(args, study)
+    # the export folder is checked and locked before the solve, not after it
+    with output_lock(args.export, "--export"):
+        return _solve_and_report(args, study)
+
+
+def _solve_and_report(args: argparse.Namespace, study) -> int:
+    from absorber_opt.cli import print_json
+    from absorber_opt.design.study import run
+
     out, solutions = study.run() if hasattr(study, "run") else run(study)
     if args.export is not None and out["best"] is not None:
         from absorber_opt.io.export import write_design
@@ -110,11 +120,15 @@ def _run(args: argparse.Namespace) -> int:
             "objective": best.objective,
             "host_reduction": study.host_info,
         }
-        dof = study.host_info.get("dof")
         host = study.host.as_host() if hasattr(study.host, "as_host") else study.host
         at = [s["at"] for s in study.specs] if "load_cases" in out else None
         paths = write_design(
-            args.export, host, best.absorbers, meta, at or (str(dof) if dof else "tip")
+            args.export,
+            host,
+            best.absorbers,
+            meta,
+            at or study.host_info.get("dof"),
+            model=study.host_info.get("model_name"),
         )
         out["exported"] = [str(p) for p in paths]
         if study.host_info.get("imported"):

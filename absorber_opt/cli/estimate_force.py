@@ -109,6 +109,11 @@ def handler(args) -> int:
         columns = [c.strip() for c in args.columns.split(",") if c.strip()]
     else:
         columns = [f"absorber{i + 1}" for i in range(len(absorbers))]
+    if len(set(columns)) != len(columns):
+        dup = next(c for c in columns if columns.count(c) > 1)
+        raise InputError(f"--columns: {dup!r} given twice (one column per absorber)")
+    if "time_s" in columns:
+        raise InputError("--columns: 'time_s' is the record's time column, not an absorber")
     if len(columns) != len(absorbers):
         raise InputError(
             f"--columns: {len(columns)} columns for {len(absorbers)} absorbers in the design"

@@ -2,17 +2,20 @@
 
 The driving-point receptance (m/N) at the structure's tip (``attachment_dof``: the beam's
 free end, the tail boom's hub) for a tip force, with a design's absorbers attached if one
-is given (at the design's ``attachment.dof`` if the model has that dof, else at the tip).
-Computed by :func:`absorber_opt.analysis.lti.frequency_response`.
+is given, at the design's ``attachment.dof`` (the model's attachment dof if the design
+names none). A design made for another model is refused, and so is a dof the model does not
+have. Computed by :func:`absorber_opt.analysis.lti.frequency_response`.
+
+JSON (``--json``): model, method, segments, design, absorbers, attachment_dof, dof,
+frequencies_hz and ``receptance_m_per_N`` = {real, imag, magnitude, phase_deg} (m/N, m/N,
+m/N, degrees; one entry per frequency); with a design also ``bare_receptance_m_per_N``,
+the same for the structure without absorbers.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
-import os
-import tempfile
 from pathlib import Path
 
 from absorber_opt.errors import InputError
@@ -27,7 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Receptance (m/N) of the tip displacement for a tip force. Default: the "
         "test beam, lumped with 10 segments and the fitted Rayleigh damping. With --design, "
         "the absorbers of a design.json (written by `design --export`) are attached at the "
-        "design's attachment dof if the model has it, else at the tip.",
+        "design's attachment dof; a design made for another model is refused. JSON: "
+        "receptance_m_per_N = {real, imag, magnitude, phase_deg} per frequency, and with "
+        "--design also bare_receptance_m_per_N (the structure without absorbers).",
     )
     p.add_argument("model", nargs="?", default="test_beam", help="model file or shipped name")
     p.add_argument("--design", metavar="DESIGN.json", help="design whose absorbers to attach")
@@ -93,20 +98,45 @@ def _model(args: argparse.Namespace):
     return assemble(structure), None, None
 
 
-def _write_png(fig, path: str) -> None:
-    """Save a figure completely or not at all."""
-    p = Path(path)
-    if p.parent and not p.parent.is_dir():
-        raise InputError(f"--plot: folder {p.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+def _write_png(fig, path: Path) -> None:
+    """Save a figure completely or not at all (a regular file or a new path only)."""
+    from absorber_opt.io.files import write_atomic
+
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=120), "--plot")
+
+
+def _attach(mck, args: argparse.Namespace):
+    """The model with the design's absorbers; refuses a design made for another model."""
+    from absorber_opt.analysis import lti
+    from absorber_opt.io.export import read_design
+
+    design = read_design(args.design)
+    name = Path(str(args.model)).stem
+    if design.model is not None and design.model != name:
+        raise InputError(
+            f"{args.design}: attachment.model: the design was made for model "
+            f"{design.model!r}, not {name!r}"
+        )
+    at = design.attachment_dof
+    if at is None or (at == "tip" and "tip" not in mck.dofs):  # "tip": files before 0.3
+        at = mck.attachment_dof
+    if at not in mck.dofs:
+        raise InputError(
+            f"{args.design}: attachment.dof: {at!r} is not a dof of {name} as assembled "
+            f"({mck.n} dofs; its attachment dof is {mck.attachment_dof!r}; another --method?)"
+        )
+    return design, at, lti.attach(mck, design.absorbers, at)
+
+
+def _response_dict(h) -> dict:
+    import numpy as np
+
+    return {
+        "real": [float(v) for v in h.real],
+        "imag": [float(v) for v in h.imag],
+        "magnitude": [float(v) for v in np.abs(h)],
+        "phase_deg": [float(v) for v in np.degrees(np.angle(h))],
+    }
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -114,19 +144,20 @@ def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
 
     freqs = frequencies_from_args(args)
-    mck, method, segments = _model(args)
-    tip = mck.attachment_dof
-    design = None
-    if args.design is not None:
-        from absorber_opt.io.export import read_design
+    plot = None
+    if args.plot is not None:
+        from absorber_opt.io.files import check_output_file
 
-        design = read_design(args.design)
-        at = design.attachment_dof if design.attachment_dof in mck.dofs else tip
-        mck = lti.attach(mck, design.absorbers, at)
+        plot = check_output_file(args.plot, "--plot")  # before any work
+    bare, method, segments = _model(args)
+    tip = bare.attachment_dof
+    design, at, mck = None, None, bare
+    if args.design is not None:
+        design, at, mck = _attach(bare, args)
     label = "with absorbers" if design else "bare structure"
     r = lti.frequency_response(mck, freqs, tip, [tip], label=label)
     h = r.response[0]
-    if args.plot:
+    if plot is not None:
         import matplotlib
 
         matplotlib.use("Agg")
@@ -136,7 +167,7 @@ def _run(args: argparse.Namespace) -> int:
         r.plot(ax)
         ax.set_title(f"{args.model}: tip receptance")
         try:
-            _write_png(fig, args.plot)
+            _write_png(fig, plot)
         finally:
             plt.close(fig)
     out = {
@@ -145,11 +176,15 @@ def _run(args: argparse.Namespace) -> int:
         "segments": segments,
         "design": str(args.design) if args.design else None,
         "absorbers": len(design.absorbers) if design else 0,
-        "attachment_dof": (mck.meta.get("absorbers_at", {}).get("absorber1") if design else None),
+        "attachment_dof": at,
         "dof": tip,
         "frequencies_hz": [float(f) for f in freqs],
-        "receptance_m_per_N": [[float(v.real), float(v.imag)] for v in h],
+        "receptance_m_per_N": _response_dict(h),
     }
+    if design is not None:
+        out["bare_receptance_m_per_N"] = _response_dict(
+            lti.frequency_response(bare, freqs, tip, [tip]).response[0]
+        )
     if args.json:
         print_json(out)
         return 0

@@ -45,13 +45,19 @@ def _run(args: argparse.Namespace) -> int:
         unknown = [n for n in args.only if n not in names]
         if unknown:
             raise InputError(f"--only: unknown study {unknown[0]!r}; known: {', '.join(names)}")
+        dup = next((n for n in args.only if args.only.count(n) > 1), None)
+        if dup is not None:
+            raise InputError(f"--only: study {dup!r} given twice")
         names = list(args.only)
     if args.out is None:
         raise InputError("--out: give the output folder (e.g. --out results)")
     if args.jobs < 1:
         raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    from absorber_opt.io.files import output_lock
+
     t0 = time.perf_counter()
-    runs = reproduce(args.out, names, jobs=args.jobs, progress=_progress())
+    with output_lock(args.out, "--out"):  # checked and held before the first study runs
+        runs = reproduce(args.out, names, jobs=args.jobs, progress=_progress())
     n_fig = sum(len(r.result.figures) for r in runs if r.ok and r.result)
     failed = [r.name for r in runs if not r.ok]
     shown = len(report_runs(runs, args.out))

@@ -154,7 +154,8 @@ def _host(t: Table) -> tuple[Host, dict]:
             k_static = structure.static_tip_stiffness()
         elif source == "clamped_beam_theory":
             k_static = 3 * structure.bending_stiffness / structure.length**3
-        if dof is not None and not isinstance(dof, str | int):
+        # bool is an int in Python: `dof = true` must not mean index 1
+        if dof is not None and (isinstance(dof, bool) or not isinstance(dof, str | int)):
             raise t.fail("dof", f"must be a dof label or index, got {dof!r}")
         try:
             host = reduce_to_host(mck, dof, reduction, k_static)
@@ -163,9 +164,11 @@ def _host(t: Table) -> tuple[Host, dict]:
             raise t.fail("dof", str(exc.args[0]) if exc.args else str(exc)) from None
         info = {
             "model": str(path),
+            "model_name": path.stem,
             "reduction": reduction,
             "static_stiffness": source,
-            "dof": dof if dof is not None else mck.attachment_dof,
+            # the label, never the index: it must still name the same point after export
+            "dof": mck.dofs[mck.index(dof if dof is not None else mck.attachment_dof)],
         }
         return host, info
     mass = limits.check_table(t, "mass", t.number("mass", positive=True), "host_mass")

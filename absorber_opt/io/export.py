@@ -12,8 +12,14 @@ JSON format ``absorber_opt.design/1``::
      "host": {"mass_kg", "stiffness_N_per_m", "damping_Ns_per_m"} | null,
      "absorbers": [{"mass_kg", "stiffness_N_per_m", "damping_Ns_per_m",
                     "mass_ratio" (only with a host), "damping_ratio", "tuning_hz"}, ...],
-     "attachment": {"dof": "tip", "nastran_grid": 1000, "nastran_component": 2},
+     "attachment": {"model": "test_beam" | null, "dof": "w10" | null,
+                    "nastran_grid": 1000, "nastran_component": 2},
      "meta": {...}}
+
+``attachment.model`` names the structural model the design was made for (null for a 1-DOF
+host given directly) and ``attachment.dof`` is that model's label of the attachment dof
+(null: the model's own attachment dof). Readers refuse unknown top-level keys, and a file
+that says it holds a failed solve (``"success": false`` at the top or in ``meta``).
 
 The primary keys of an absorber are mass, stiffness and damping; the derived ones
 (``mass_ratio``, ``damping_ratio`` = c/(2 m omega_a), ``tuning_hz``) are written for
@@ -67,6 +73,7 @@ _KEY_UNITS = {
     "tuning_hz": "Hz",
 }
 _ABSORBER_KEYS = list(_KEY_UNITS)
+_TOP_KEYS = ("format", "units", "host", "absorbers", "attachment", "meta")
 
 DEFAULT_ATTACHMENT_GRID = 1000
 DEFAULT_COMPONENT = 2
@@ -81,8 +88,9 @@ class DesignFile:
 
     host: Host | None
     absorbers: tuple[Absorber, ...]
-    attachment_dof: str = "tip"
+    attachment_dof: str | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    model: str | None = None
 
 
 # --------------------------------------------------------------------------- JSON form
@@ -90,12 +98,16 @@ def design_dict(
     host: Host | None,
     absorbers: Sequence[Absorber],
     meta: dict | None = None,
-    attachment_dof: str = "tip",
+    attachment_dof: str | None = None,
     *,
+    model: str | None = None,
     attachment_grid: int = DEFAULT_ATTACHMENT_GRID,
     component: int = DEFAULT_COMPONENT,
 ) -> dict[str, Any]:
     """The JSON-ready dictionary of a design (format ``absorber_opt.design/1``)."""
+    if isinstance(attachment_dof, str) or attachment_dof is None:
+        _check_label("attachment_dof", attachment_dof)
+    _check_label("model", model)
     host_mass = host.mass if host is not None else None
     each = _each_at(attachment_dof, len(absorbers))
     if each:
@@ -106,6 +118,7 @@ def design_dict(
         "host": None if host is None else host.as_dict(),
         "absorbers": [_ordered(a.as_dict(host_mass)) for a in absorbers],
         "attachment": {
+            "model": model,
             "dof": attachment_dof,
             "nastran_grid": attachment_grid,
             "nastran_component": component,
@@ -126,6 +139,12 @@ def _each_at(attachment_dof, n: int) -> dict:
     return {"dofs": dofs}
 
 
+def _check_label(name: str, v: object) -> None:
+    # a dof index would be ambiguous once the model is re-discretised: labels only
+    if v is not None and (not isinstance(v, str) or not v):
+        raise InputError(f"design export: {name}: must be a non-empty label or None, got {v!r}")
+
+
 def _ordered(d: dict[str, float]) -> dict[str, float]:
     return {k: d[k] for k in _ABSORBER_KEYS if k in d}
 
@@ -136,8 +155,9 @@ def write_design(
     host: Host | None,
     absorbers: Sequence[Absorber],
     meta: dict | None = None,
-    attachment_dof: str = "tip",
+    attachment_dof: str | None = None,
     *,
+    model: str | None = None,
     attachment_grid: int = DEFAULT_ATTACHMENT_GRID,
     component: int = DEFAULT_COMPONENT,
     position_m: Sequence[float] = (0.0, 0.0, 0.0),
@@ -148,7 +168,10 @@ def write_design(
     Parameters
     ----------
     out_dir : path
-        Output folder (created if missing). Either all four files arrive or none does.
+        Output folder: new, empty or an earlier export (a folder holding other files is
+        refused). It is replaced as one unit: a reader, or a kill at any moment, sees the
+        complete old export or the complete new one. A second writer of the same folder is
+        refused while the first holds it (see :func:`absorber_opt.io.files.atomic_dir`).
     host : Host or None
         The 1-DOF host the design was made for (gives the mass ratios), or None.
     absorbers : sequence of Absorber
@@ -158,6 +181,13 @@ def write_design(
     attachment_dof : str or sequence of str
         Label of the host degree of freedom the absorbers attach to (e.g. ``"tip"``), or
         one label per absorber (written as ``attachment.dofs``).
+
+
+    attachment_dof : str or None
+        The model's label of the dof the absorbers attach to (e.g. ``"w10"``); None: the
+        model's own attachment dof.
+    model : str or None
+        Name of the structural model the design was made for (None: a 1-DOF host).
     attachment_grid, component, position_m, id_start
         NASTRAN deck options, see :func:`bdf_text`.
 
@@ -173,6 +203,7 @@ def write_design(
         absorbers,
         meta,
         attachment_dof,
+        model=model,
         attachment_grid=attachment_grid,
         component=component,
     )
@@ -191,9 +222,9 @@ def write_design(
         ),
     }
     out = Path(out_dir)
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, "design export") as tmp:
         for name, text in texts.items():
-            (tmp / name).write_text(text, encoding="utf-8")
+            write_text_atomic(tmp / name, text)
     return [out / name for name in texts]
 
 
@@ -497,20 +528,15 @@ def read_design(path: str | os.PathLike) -> DesignFile:
         non-positive mass or stiffness, negative damping, derived values that disagree.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: cannot read: {exc}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p}: not valid JSON: {exc.msg} (line {exc.lineno})") from None
+    data = load_json(p)
     if not isinstance(data, dict):
         raise _fail(p, "format", f"not a design file (expected a JSON object, {FORMAT!r})")
     if data.get("format") != FORMAT:
         raise _fail(p, "format", f"expected {FORMAT!r}, got {data.get('format')!r}")
+    refuse_failed(p, data)
+    unknown = [k for k in data if k not in _TOP_KEYS]
+    if unknown:
+        raise _fail(p, str(unknown[0]), f"unknown key (known: {', '.join(_TOP_KEYS)})")
     units = data.get("units", UNITS)
     if not isinstance(units, dict):
         raise _fail(p, "units", "must be an object")
@@ -554,13 +580,45 @@ def read_design(path: str | os.PathLike) -> DesignFile:
         )
         absorbers.append(ab)
 
-    att = data.get("attachment", {"dof": "tip"})
+    att = data.get("attachment", {})
     if not isinstance(att, dict):
         raise _fail(p, "attachment", "must be an object")
-    dof = att.get("dof", "tip")
-    if not isinstance(dof, str) or not dof:
-        raise _fail(p, "attachment.dof", f"must be a non-empty string, got {dof!r}")
+    labels = {}
+    for k in ("model", "dof"):
+        v = att.get(k)
+        if v is not None and (not isinstance(v, str) or not v):
+            raise _fail(p, f"attachment.{k}", f"must be a non-empty string or null, got {v!r}")
+        labels[k] = v
     meta = data.get("meta", {})
     if not isinstance(meta, dict):
         raise _fail(p, "meta", "must be an object")
-    return DesignFile(host, tuple(absorbers), dof, meta)
+    return DesignFile(host, tuple(absorbers), labels["dof"], meta, labels["model"])
+
+
+def load_json(p: Path) -> Any:
+    """Parse a JSON file; every failure (missing, unreadable, not JSON, nested too deep) is
+    one :class:`InputError` naming the file."""
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p}: file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, not a JSON file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read: {exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}: not valid JSON: {exc.msg} (line {exc.lineno})") from None
+    except RecursionError:
+        raise InputError(f"{p}: not a design file: JSON nested too deeply") from None
+
+
+def refuse_failed(p: Path, doc: dict) -> None:
+    """Refuse a file that records a failed solve: ``success`` false, at the top or in meta."""
+    meta = doc.get("meta")
+    for where, d in (("success", doc), ("meta.success", meta if isinstance(meta, dict) else {})):
+        if "success" in d and d["success"] is not True:
+            raise _fail(
+                p, where, f"is {d['success']!r}: the file holds a failed solve, not a design"
+            )

@@ -9,6 +9,7 @@ one-line message names the file and the dotted key, e.g.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import shutil
@@ -40,20 +41,36 @@ def data_dir(kind: str) -> Path:
 def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Path:
     """Find a model or study file.
 
-    ``name`` is tried as given, then relative to ``base`` (the folder of the file that
-    refers to it), then in the shipped folder ``kind`` (with ``.toml`` appended if
-    missing), so ``"test_beam"`` and ``"models/test_beam.toml"`` both work from anywhere.
+    ``name`` is tried as given (relative to the current folder), then relative to ``base``
+    (the folder of the file that refers to it). A bare name without a folder (``"test_beam"``
+    or ``"test_beam.toml"``) is also looked up among the shipped ``kind`` files, with
+    ``.toml`` appended if missing. A path with a folder in it is never replaced by a shipped
+    file of the same name: if it does not exist, that is an error.
     """
+    if os.fspath(name) == "":
+        raise InputError(f"{kind[:-1]} file: empty name")
     p = Path(name)
     candidates = [p]
     if base is not None and not p.is_absolute():
         candidates.append(base / p)
-    shipped = data_dir(kind)
-    candidates += [shipped / p.name, shipped / (p.name + ".toml")]
+    bare = len(p.parts) == 1 and not p.is_absolute()
+    shipped = data_dir(kind) if bare else None
+    if shipped is not None:
+        candidates += [shipped / p.name, shipped / (p.name + ".toml")]
     for c in candidates:
         if c.is_file():
             return c.resolve()
-    raise InputError(f"{name}: file not found (also looked in {shipped})")
+    if shipped is None:
+        return _not_found(p, candidates)
+    known = ", ".join(sorted(f.stem for f in shipped.glob("*.toml")))
+    raise InputError(f"{name}: file not found (nor a shipped {kind[:-1]}: {known})")
+
+
+def _not_found(p: Path, candidates: list[Path]) -> Path:
+    for c in candidates:
+        if c.exists() and not c.is_file():
+            raise InputError(f"{p}: not a regular file")
+    raise InputError(f"{p}: file not found")
 
 
 # --------------------------------------------------------------------------- TOML tables
@@ -93,8 +110,16 @@ class Table:
         if k in self.data:
             return self.data[k]
         if default is _MISSING:
-            raise self.fail(k, "missing required key")
+            raise self.fail(k, "missing required key" + self._near(k))
         return default
+
+    def _near(self, k: str) -> str:
+        """A hint naming an unread key that looks like a misspelling of ``k``."""
+        import difflib
+
+        others = [str(x) for x in self.data if x not in self._used and x != k]
+        close = difflib.get_close_matches(k, others, n=1, cutoff=0.6)
+        return f" (unknown key {self.key(close[0])!r} given: misspelt?)" if close else ""
 
     def done(self) -> None:
         """Refuse keys that were never read."""
@@ -297,43 +322,279 @@ def _override(data: dict, key: str, value: Any, path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- output
+# Output goes only to regular files, new paths and folders absorber_opt wrote itself. Every
+# file appears complete or not at all (temporary file, then rename); a folder is replaced as
+# one unit (a new folder built beside it, then exchanged with the old one in one rename);
+# one writer at a time per target (a lock file beside it). Modes follow the umask.
+
+#: Written into every output folder last: the names it holds, so that a later run knows
+#: the folder as its own and refuses to replace one a user has added files to.
+OUTPUT_MARKER = ".absorber_opt_output"
+#: Outputs written before the marker existed: a design export (these files only) ...
+LEGACY_EXPORT_FILES = frozenset({"design.json", "design.toml", "design.csv", "design.bdf"})
+#: ... or a report (a folder with this file).
+LEGACY_REPORT_FILE = "report.html"
+
+_HELD_LOCKS: dict[Path, int] = {}  # output folders this process holds the lock of
+
+
+def _umask() -> int:
+    """The process umask, read without changing it where /proc allows."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _fail_path(what: str, path: str | os.PathLike, msg: str) -> InputError:
+    return InputError(f"{what}: {os.fspath(path) or repr('')}: {msg}")
+
+
+def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
+    """Check that ``path`` may be written, before any work starts; return its real path.
+
+    The target must be a new path or a regular file (a symbolic link is followed, so the
+    file it points to is replaced and the link kept), never a folder, device, pipe or
+    socket, and its folder must exist and be writable.
+
+    Raises
+    ------
+    InputError
+        One line naming ``what`` (e.g. ``--plot``) and the path.
+    """
+    if os.fspath(path) == "":
+        raise _fail_path(what, path, "empty path; name a file")
+    real = Path(os.path.realpath(path))
+    if real.is_dir():
+        raise _fail_path(what, path, "is a folder, not a file")
+    if real.exists() and not real.is_file():
+        raise _fail_path(what, path, "is not a regular file (a device, pipe or socket)")
+    if not real.parent.is_dir():
+        raise _fail_path(what, path, f"folder {real.parent} does not exist")
+    if not os.access(real.parent, os.W_OK | os.X_OK):
+        raise _fail_path(what, path, f"folder {real.parent} is not writable")
+    return real
+
+
+def check_output_dir(path: str | os.PathLike, what: str = "output folder") -> Path:
+    """Check that folder ``path`` may be (re)written, before any work starts; return its real
+    path (symbolic links followed).
+
+    The folder must be new, empty or one absorber_opt wrote (it is replaced as a whole); not
+    a file, the current folder or one that holds it; and the folder it lives in must be
+    writable (or creatable).
+    """
+    if os.fspath(path) == "":
+        raise _fail_path(what, path, "empty path; name a folder")
+    real = Path(os.path.realpath(path))
+    if real.exists() and not real.is_dir():
+        raise _fail_path(what, path, "exists and is not a folder")
+    cwd = Path.cwd().resolve()
+    if real == real.parent or real == cwd or real in cwd.parents:
+        raise _fail_path(what, path, "is the current folder or holds it; name a sub-folder")
+    foreign = foreign_entries(real) if real.is_dir() else []
+    if foreign:
+        raise _fail_path(
+            what,
+            path,
+            f"holds {foreign[0]!r}, which absorber_opt did not write (it replaces the folder "
+            "as a whole); name a new or empty folder",
+        )
+    parent = real.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise _fail_path(what, path, f"folder {parent} is not writable")
+    return real
+
+
+def foreign_entries(folder: Path) -> list[str]:
+    """Entries of ``folder`` that absorber_opt did not write (empty: it may be replaced)."""
+    names = {n for n in os.listdir(folder) if not n.startswith(".partial-")}
+    names.discard(OUTPUT_MARKER)
+    marker = folder / OUTPUT_MARKER
+    if marker.is_file():
+        try:
+            ours = set(json.loads(marker.read_text(encoding="utf-8"))["entries"])
+        except (OSError, ValueError, KeyError, TypeError):
+            ours = set()
+    elif LEGACY_REPORT_FILE in names:
+        ours = names
+    else:
+        ours = set(LEGACY_EXPORT_FILES)
+    return sorted(names - ours)
+
+
+def _lock_path(real: Path) -> Path:
+    return real.parent / f".{real.name}.lock"
+
+
+@contextlib.contextmanager
+def output_lock(dest: str | os.PathLike, what: str = "output folder") -> Iterator[Path]:
+    """Hold the write lock of output folder ``dest`` (checked first); yields its real path.
+
+    Another process writing the same folder is refused at once (exit 2), not waited for:
+    take it early, before a long solve, so that a busy or unwritable target fails in the
+    first second. Re-entrant within one process. Also tidies what killed writers left.
+    """
+    import fcntl
+
+    real = check_output_dir(dest, what)
+    if real in _HELD_LOCKS:
+        _HELD_LOCKS[real] += 1
+        try:
+            yield real
+        finally:
+            _HELD_LOCKS[real] -= 1
+        return
+    lock = _lock_path(real)
+    try:
+        real.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _fail_path(what, dest, f"cannot create its folder: {exc.strerror}") from None
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as exc:
+            raise _fail_path(what, dest, f"cannot create lock {lock}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise _fail_path(
+                what, dest, "another absorber-opt process is writing it; wait or name another"
+            ) from None
+        # the holder before us may have unlinked the file we opened: lock the live one
+        with contextlib.suppress(FileNotFoundError):
+            if os.path.samestat(os.fstat(fd), os.stat(lock)):
+                break
+        os.close(fd)
+    _HELD_LOCKS[real] = 1
+    try:
+        _tidy(real)
+        yield real
+    finally:
+        del _HELD_LOCKS[real]
+        with contextlib.suppress(OSError):
+            os.unlink(lock)
+        os.close(fd)
+
+
+def _tidy(real: Path) -> None:
+    """Under the lock: restore a folder a killed fallback swap left aside, then remove the
+    temporary folders of killed writers."""
+    old = sorted(real.parent.glob(f".{glob_escape(real.name)}.old-*"))
+    if old and not real.exists():
+        os.rename(old.pop(), real)
+    leftovers = old + list(real.parent.glob(f".{glob_escape(real.name)}.partial-*"))
+    if real.is_dir():
+        leftovers += list(real.glob(".partial-*"))  # written by versions before 0.3
+    for p in leftovers:
+        shutil.rmtree(p, ignore_errors=True)
+
+
+def glob_escape(name: str) -> str:
+    """``name`` with glob's special characters quoted."""
+    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two existing paths in one atomic rename (Linux ``renameat2(RENAME_EXCHANGE)``).
+
+    Returns False where the system or file system cannot (then the caller falls back).
+    """
+    import ctypes
+    import errno
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _commit_dir(new: Path, real: Path) -> None:
+    """Put folder ``new`` at ``real``; the previous folder, if any, ends at ``new``."""
+    if not real.exists():
+        os.rename(new, real)
+        return
+    if _exchange(new, real):
+        return
+    # no atomic exchange here: move the old folder aside first; a kill between the two
+    # renames leaves it at .NAME.old-*, which the next writer's _tidy puts back
+    aside = real.parent / f".{real.name}.old-{os.getpid()}"
+    os.rename(real, aside)
+    os.rename(new, real)
+    os.rename(aside, new)
+
+
+def _write_marker(folder: Path) -> None:
+    entries = sorted(n for n in os.listdir(folder) if n != OUTPUT_MARKER)
+    note = "written by absorber_opt, which replaces this folder as a whole"
+    write_text_atomic(folder / OUTPUT_MARKER, json.dumps({"note": note, "entries": entries}))
+
+
+@contextlib.contextmanager
+def atomic_dir(dest: str | os.PathLike, what: str = "output folder") -> Iterator[Path]:
+    """Yield a new temporary folder; on success it replaces folder ``dest`` as one unit.
+
+    The folder is built beside ``dest`` and exchanged with it in one atomic rename, so a
+    reader (or a kill at any moment) sees the complete old folder or the complete new one,
+    never a mix. If the body raises, ``dest`` is untouched. ``dest`` must be new, empty or
+    an earlier output (see :func:`check_output_dir`); a symbolic link to a folder is
+    followed. Concurrent writers of one ``dest`` are refused (:func:`output_lock`).
+    """
+    with output_lock(dest, what) as real:
+        try:
+            tmp = Path(tempfile.mkdtemp(dir=real.parent, prefix=f".{real.name}.partial-"))
+        except OSError as exc:
+            raise _fail_path(what, dest, f"cannot write: {exc.strerror}") from None
+        try:
+            os.chmod(tmp, 0o777 & ~_umask())
+            yield tmp
+            _write_marker(tmp)
+            _commit_dir(tmp, real)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)  # the new folder on failure, else the old
+
+
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write a text file completely or not at all (temporary file, then rename)."""
-    p = Path(path)
+    """Write a text file completely or not at all (temporary file, then rename).
+
+    Follows a symbolic link (the file it names is replaced), refuses a target that is not a
+    regular file, and gives the file the mode the umask allows (0666 & ~umask).
+    """
+    data = text.encode("utf-8")
+    return write_atomic(path, lambda fh: fh.write(data))
+
+
+def write_atomic(path: str | os.PathLike, write: Any, what: str = "output") -> Path:
+    """Call ``write(binary_file)`` on a temporary file, then rename it onto ``path``.
+
+    The rules of :func:`write_text_atomic`; returns the real path written.
+    """
+    p = Path(os.path.realpath(path))
     p.parent.mkdir(parents=True, exist_ok=True)
+    if p.exists() and not p.is_file():
+        raise _fail_path(what, path, "is not a regular file; refusing to replace it")
     fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
+            write(fh)
         os.replace(tmp, p)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
     return p
-
-
-@contextlib.contextmanager
-def atomic_dir(dest: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary folder; on success move its files into ``dest``.
-
-    If the body raises, nothing reaches ``dest``: results are written completely or
-    not at all. Files already in ``dest`` with other names are left alone.
-    """
-    dest = Path(dest)
-    try:
-        dest.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"{dest}: cannot create output folder: {exc.strerror}") from None
-    tmp = Path(tempfile.mkdtemp(dir=dest, prefix=".partial-"))
-    try:
-        yield tmp
-        for item in sorted(tmp.rglob("*")):
-            target = dest / item.relative_to(tmp)
-            if item.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-            else:
-                target.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(item, target)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)

@@ -296,26 +296,26 @@ def load_design(path) -> tuple:
     "stiffness_N_per_m": .., "damping_Ns_per_m": ..}, ...]}``, in the order of the measured
     columns.
     """
-    import json
     from pathlib import Path
 
     from absorber_opt.design.absorber import Absorber
     from absorber_opt.errors import InputError
-    from absorber_opt.io.export import read_design
+    from absorber_opt.io.export import load_json, read_design, refuse_failed
 
     p = Path(path)
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{p}: not a readable JSON file: {exc}") from None
+    doc = load_json(p)
     if isinstance(doc, dict) and "format" in doc:
         return read_design(p).absorbers
-    best = doc.get("best") if isinstance(doc, dict) else None
-    sols = doc.get("solutions") if isinstance(doc, dict) else None
-    if isinstance(sols, dict) and best in sols:  # `design --json`: its best solution
+    if isinstance(doc, dict) and "solutions" in doc:  # `design --json`: its best solution
+        best, sols = doc.get("best"), doc["solutions"]
+        if best is None:
+            raise InputError(f"{p}: best: null: every solve failed, the file holds no design")
+        if not isinstance(sols, dict) or not isinstance(sols.get(best), dict):
+            raise InputError(f"{p}: solutions.{best}: missing (named by 'best')")
         doc = sols[best]
+        refuse_failed(Path(f"{p}: solutions.{best}"), doc)
+    elif isinstance(doc, dict):
+        refuse_failed(p, doc)
     items = _find_absorbers(doc)
     if not items:
         raise InputError(f"{p}: absorbers: no 'absorbers' list found")

@@ -168,6 +168,11 @@ def read_csv(
             raise InputError(f"{src}: no signal columns besides {time_column!r}")
     else:
         wanted = list(columns)
+        if len(set(wanted)) != len(wanted):
+            dup = next(c for c in wanted if wanted.count(c) > 1)
+            raise InputError(f"{src}: column {dup!r} asked for twice")
+        if time_column in wanted:
+            raise InputError(f"{src}: column {time_column!r} is the time column, not a signal")
         for c in wanted:
             if c not in header:
                 raise InputError(

@@ -68,7 +68,7 @@ def print_json(obj: object) -> None:
     sys.stdout.write(text + "\n")
 
 
-def _one_line(exc: BaseException) -> str:
+def _one_line(exc: object) -> str:
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text if len(text) <= 400 else text[:400] + " ..."
 
@@ -109,7 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except OSError as exc:  # stdout on a full device, a folder made read-only mid-run ...
         _silence_stdout()
-        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        what = f"{exc.filename}: {exc.strerror}" if exc.filename else (exc.strerror or exc)
+        print(f"{name}: system error: {_one_line(what)} ({type(exc).__name__})", file=sys.stderr)
         return EXIT_SOLVE
     except Exception as exc:  # last resort: a bug, but still one line, never a traceback
         print(

@@ -1,0 +1,264 @@
+"""Fuzz of the command line (issue 15): whatever file a user hands it, the CLI exits 0, 1 or
+2, prints no traceback, and on failure says so in one line.
+
+Hypothesis generates study, model, design and record files from valid ones by the edits a
+user makes by mistake: a value replaced by one of another type or out of range (NaN, inf,
+negative, huge, a string, a list, a table), a key deleted, an unknown key added, the file
+truncated, or no file structure at all. A few examples per kind run by default; under
+``-m slow`` more than 2000 in all. Sizes (segments, elements, speeds) stay small: large
+inputs are issue 15 item 10's, not this property's.
+
+With ``ABSORBER_OPT_FUZZ_STRICT=1`` an "internal error" (an exception only the CLI's last-
+resort handler caught, i.e. a check missing in the library) fails the property too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from absorber_opt.cli import main
+from absorber_opt.design.absorber import Absorber, Host
+from absorber_opt.io.export import design_dict
+
+REPO = Path(__file__).resolve().parents[1]
+STRICT = os.environ.get("ABSORBER_OPT_FUZZ_STRICT") == "1"
+QUICK = settings(
+    max_examples=4,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+MANY = settings(QUICK, max_examples=450)  # x 5 kinds: 2250 inputs
+
+STUDY = {
+    "host": {"mass": 1.0, "stiffness": 4.0e4, "damping": 2.0},
+    "objective": {"kind": "drive", "frequencies_hz": [25.0]},
+    "absorbers": [{"mass_ratio": [0.05, 0.1], "damping_ratio": [0.005, 0.2], "tuning_hz": 25.0}],
+    "solver": {"methods": ["ipopt"], "ipopt": {"max_iter": 40}},
+}
+MODEL = tomllib.loads((REPO / "models" / "test_beam.toml").read_text())
+HELICOPTER = tomllib.loads((REPO / "models" / "helicopter.toml").read_text())
+DESIGN = design_dict(
+    Host(1.14, 20528.0, 4.5),
+    [Absorber(0.2248, 3549.9, 0.2825), Absorber(0.2248, 14199.7, 1.13)],
+    {"study": "fuzz"},
+    "w4",
+    model="test_beam",
+)
+
+
+# --------------------------------------------------------------------------- strategies
+values = st.one_of(
+    st.integers(-5, 300),
+    st.sampled_from([0, -1, 1, 2**31]),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, -0.0, 1e-300, 1e300, -1e-12, 5e-324]),
+    st.booleans(),
+    st.text(max_size=6),
+    st.sampled_from(["test_beam", "tail_boom", "hinf", "h2", "drive", "ipopt", "w3", ""]),
+    st.lists(st.floats(-1e6, 1e6), max_size=3),
+    st.lists(st.integers(-3, 5), max_size=3),
+    st.dictionaries(st.sampled_from(["a", "mass", "kind"]), st.integers(-3, 3), max_size=2),
+)
+keys = st.sampled_from(["rpmm", "mass", "x", "kind", "dof", "model", "band_hz", "é", "a b"])
+
+
+def _slots(doc, path=()):
+    """Every (container, key) in a nested dict/list document."""
+    items = doc.items() if isinstance(doc, dict) else enumerate(doc)
+    for k, v in items:
+        yield doc, k
+        if isinstance(v, dict | list):
+            yield from _slots(v, (*path, k))
+
+
+def _tables(doc):
+    yield doc
+    for v in doc.values() if isinstance(doc, dict) else doc:
+        if isinstance(v, dict | list):
+            yield from _tables(v)
+
+
+def mutate(data, doc: dict) -> dict:
+    """One to three mistakes in a deep copy of ``doc``."""
+    doc = json.loads(json.dumps(doc))
+    for _ in range(data.draw(st.integers(1, 3))):
+        op = data.draw(st.sampled_from(["set", "set", "delete", "add"]))
+        slots = list(_slots(doc))
+        if op in ("set", "delete") and slots:
+            container, k = data.draw(st.sampled_from(slots))
+            if op == "set":
+                container[k] = data.draw(values)
+            elif isinstance(container, dict):
+                del container[k]
+            elif len(container) > 1:
+                container.pop(k)
+        else:
+            tables = [t for t in _tables(doc) if isinstance(t, dict)]
+            data.draw(st.sampled_from(tables))[data.draw(keys)] = data.draw(values)
+    return doc
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return (
+            "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+        )
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+
+
+def toml_text(doc: dict, prefix: str = "") -> str:
+    """TOML of a nested document (tables, arrays of tables, inline values), written here."""
+    lines, subs = [], []
+    for k, v in doc.items():
+        name = f"{prefix}{json.dumps(k)}"
+        if isinstance(v, dict):
+            subs.append(f"\n[{name}]\n" + toml_text(v, f"{name}."))
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            subs += [f"\n[[{name}]]\n" + toml_text(x, f"{name}.") for x in v]
+        else:
+            lines.append(f"{json.dumps(k)} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n" + "".join(subs)
+
+
+def damage(data, text: str) -> str:
+    """Sometimes truncate the file or replace it with noise."""
+    how = data.draw(st.sampled_from(["keep", "keep", "keep", "truncate", "noise"]))
+    if how == "truncate":
+        return text[: data.draw(st.integers(0, len(text)))]
+    if how == "noise":
+        return data.draw(st.text(max_size=40))
+    return text
+
+
+def record_text(data) -> str:
+    """A CSV record: a valid one, then mistakes in its header, cells and times."""
+    n = data.draw(st.integers(0, 1200))
+    fs = data.draw(st.sampled_from([500.0, 1000.0, 37.0]))
+    t = np.arange(n) / fs
+    cols = ["time_s", "absorber1", "absorber2", "hub_lateral_acc"]
+    rows = [cols] + [[f"{x:.6f}", f"{np.sin(125 * x):.6g}", f"{np.cos(251 * x):.6g}",
+                      f"{0.3 * np.sin(125 * x):.6g}"] for x in t]  # fmt: skip
+    for _ in range(data.draw(st.integers(0, 3))):
+        i = data.draw(st.integers(0, len(rows) - 1))
+        j = data.draw(st.integers(0, len(cols) - 1))
+        if j < len(rows[i]):
+            rows[i][j] = data.draw(st.sampled_from(["", "nan", "inf", "x", "1e170", "-0", "1,2"]))
+    return damage(data, "\n".join(",".join(r) for r in rows) + "\n")
+
+
+# --------------------------------------------------------------------------- the property
+INTERNAL: list[str] = []
+
+
+def check_cli(argv: list[str]) -> None:
+    """Run the CLI in this process; exit 0/1/2, no traceback, a failure in one line."""
+    out, err = io.StringIO(), io.StringIO()
+    with (
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+        warnings.catch_warnings(),
+    ):
+        warnings.simplefilter("ignore")  # numerical warnings are not the CLI's messages
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse
+            code = exc.code
+    text = err.getvalue()
+    assert code in (0, 1, 2), (argv, code, text)
+    assert "Traceback" not in text, (argv, text)
+    if code != 0:
+        lines = [x for x in text.strip().splitlines() if x]
+        assert len(lines) == 1, (argv, text)
+        if "internal error" in lines[0]:
+            INTERNAL.append(lines[0])
+            assert not STRICT, (argv, lines[0])
+
+
+def _write(tmp_path_factory, name: str, text: str) -> Path:
+    p = tmp_path_factory.mktemp("fuzz") / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def fuzz_study(data, tmp_path_factory) -> None:
+    base = json.loads(json.dumps(STUDY))
+    if data.draw(st.booleans()):
+        base["host"] = {"model": "test_beam", "segments": 4}
+    p = _write(tmp_path_factory, "s.toml", damage(data, toml_text(mutate(data, base))))
+    check_cli(["design", str(p), "--json"])
+
+
+def fuzz_model(data, tmp_path_factory) -> None:
+    p = _write(tmp_path_factory, "m.toml", damage(data, toml_text(mutate(data, MODEL))))
+    cmd = data.draw(st.sampled_from([
+        ["modes", str(p), "--segments", "4"],
+        ["frf", str(p), "--segments", "4", "--freq-hz", "20"],
+    ]))  # fmt: skip
+    check_cli(cmd)
+
+
+def fuzz_helicopter(data, tmp_path_factory) -> None:
+    p = _write(tmp_path_factory, "h.toml", damage(data, toml_text(mutate(data, HELICOPTER))))
+    check_cli(["rotor", str(p), "--speeds", "20", "--json"])
+
+
+def fuzz_design(data, tmp_path_factory) -> None:
+    text = damage(data, json.dumps(mutate(data, DESIGN)))
+    p = _write(tmp_path_factory, "design.json", text)
+    check_cli(["frf", "--segments", "4", "--design", str(p), "--freq-hz", "20", "40", "--json"])
+
+
+def fuzz_record(data, tmp_path_factory) -> None:
+    p = _write(tmp_path_factory, "r.csv", record_text(data))
+    rpm = data.draw(st.sampled_from(["1200", "0", "-5", "nan", "1e9", "abc"]))
+    cmd = data.draw(st.sampled_from([
+        ["estimate-force", str(p), "--rpm", rpm],
+        ["estimate-force", str(p), "--rpm", rpm, "--columns", "absorber1,absorber1"],
+        ["monitor", str(p), "--rpm", rpm, "--regime", "hover", "--json"],
+        ["monitor", str(p), "--rpm", rpm, "--regime", "hover", "--signal", "time_s"],
+    ]))  # fmt: skip
+    check_cli(cmd)
+
+
+KINDS = [fuzz_study, fuzz_model, fuzz_helicopter, fuzz_design, fuzz_record]
+
+
+@pytest.mark.parametrize("kind", KINDS, ids=lambda f: f.__name__)
+@QUICK
+@given(data=st.data())
+def test_cli_never_tracebacks(kind, data, tmp_path_factory):
+    kind(data, tmp_path_factory)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", KINDS, ids=lambda f: f.__name__)
+@MANY
+@given(data=st.data())
+def test_cli_never_tracebacks_many(kind, data, tmp_path_factory):
+    kind(data, tmp_path_factory)
+
+
+def test_the_toml_writer_of_this_file_round_trips():
+    for doc in (STUDY, MODEL, HELICOPTER):
+        assert tomllib.loads(toml_text(doc)) == doc

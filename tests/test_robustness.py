@@ -181,6 +181,11 @@ def test_a_design_for_another_model_is_refused(tmp_path, capsys):
     design = str(tmp_path / "out" / "design.json")
     code, out, err = run(capsys, "frf", "tail_boom", "--design", design, "--freq-hz", "20")
     assert code == 2 and out == "" and "test_beam" in one_line(err) and "tail_boom" in err
+    csv = write(
+        tmp_path, "r.csv", "time_s,absorber1\n" + "".join(f"{i / 500},0\n" for i in range(900))
+    )
+    code, _, err = run(capsys, "estimate-force", str(csv), "--rpm", "1200", "--design", design)
+    assert code == 2 and "made for model 'test_beam'" in one_line(err) and "tail_boom" in err
     # another discretisation of the same beam has other dof labels: refused, not moved
     code, _, err = run(capsys, "frf", "--method", "fem", "--design", design, "--freq-hz", "20")
     assert code == 2 and "attachment.dof" in one_line(err) and "w6" in err

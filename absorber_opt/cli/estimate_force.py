@@ -59,6 +59,22 @@ def _quantity(records, columns, given: str | None) -> str:
     return given or file_q or "displacement"
 
 
+def _check_model(path: str, model: str) -> None:
+    """Refuse an exported design made for another structural model than ``--model``."""
+    from pathlib import Path
+
+    from absorber_opt.io.export import load_json
+
+    doc = load_json(Path(path))  # already read and validated by load_design
+    att = doc.get("attachment") if isinstance(doc, dict) else None
+    made_for = att.get("model") if isinstance(att, dict) else None
+    if isinstance(made_for, str) and made_for != Path(model).stem:
+        raise InputError(
+            f"{path}: attachment.model: the design was made for model {made_for!r}, "
+            f"not {Path(model).stem!r} (--model)"
+        )
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "estimate-force",
@@ -105,6 +121,8 @@ def handler(args) -> int:
 
     _plausible_options(args)
     absorbers = load_design(args.design) if args.design else default_design()
+    if args.design:
+        _check_model(args.design, args.model)
     if args.columns:
         columns = [c.strip() for c in args.columns.split(",") if c.strip()]
     else:

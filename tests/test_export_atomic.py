@@ -273,12 +273,31 @@ def test_many_killed_export_loops_leave_complete_exports(tmp_path):
     _kill_loop(tmp_path, kills=40, seed=2)
 
 
-def _moments(rng: random.Random, t_ref: float, n: int) -> list[float]:
-    """Kill moments: half spread over the run, half around its end (the commit)."""
-    return [
-        rng.uniform(0.0, 1.1 * t_ref) if i % 2 else rng.uniform(0.8 * t_ref, 1.1 * t_ref)
-        for i in range(n)
-    ]
+def _kill_at_random(start, check, t_ref: float, seed: int, kills: int = 10) -> list[str]:
+    """Start a run, SIGKILL it at a random moment of its expected duration, check the target.
+
+    Runs that finish before their moment are not counted (their duration becomes the new
+    estimate, so moments follow the machine's load); it goes on until ``kills`` real kills.
+    Returns the outcome of every run ("killed: old", "killed: new", "finished: new").
+    """
+    rng = random.Random(seed)
+    outcomes, real, t_est = [], 0, t_ref
+    for k in range(4 * kills):
+        if real >= kills:
+            break
+        proc, target = start(k)
+        t0 = time.monotonic()
+        try:
+            proc.wait(timeout=rng.uniform(0.1, 1.05) * t_est)
+            t_est = time.monotonic() - t0
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+        killed = proc.returncode == -signal.SIGKILL
+        real += killed
+        outcomes.append(("killed: " if killed else "finished: ") + check(target))
+    assert real >= kills, f"only {real} runs were killed before they ended"
+    return outcomes
 
 
 @pytest.mark.slow
@@ -291,17 +310,18 @@ def test_sigkill_of_design_export_leaves_old_or_new(tmp_path):
     assert _cli("design", str(new_study), "--export", str(tmp_path / "new")).wait() == 0
     t_ref = time.monotonic() - t0
     old, new = export_masses(tmp_path / "old"), export_masses(tmp_path / "new")
-    seen = []
-    for k, at in enumerate(_moments(random.Random(3), t_ref, 12)):
+
+    def start(k):
         target = tmp_path / f"t{k}"
         shutil.copytree(tmp_path / "old", target)
-        p = _cli("design", str(new_study), "--export", str(target))
-        time.sleep(at)
-        p.send_signal(signal.SIGKILL)
-        p.wait()
-        m = export_masses(target)
-        assert m in (old, new)
-        seen.append("new" if m == new else "old")
+        return _cli("design", str(new_study), "--export", str(target)), target
+
+    def check(target):
+        m = export_masses(target)  # complete ...
+        assert m in (old, new)  # ... and the old or the new, never a mix
+        return "new" if m == new else "old"
+
+    seen = _kill_at_random(start, check, t_ref, seed=3)
     print(f"design --export kills: {seen}")
 
 
@@ -321,20 +341,20 @@ def test_sigkill_of_reproduce_leaves_old_or_new(tmp_path):
     (old / "report.html").write_text("<html>OLD</html>\n")
     (old / "discrepancies.md").write_text("# old\n")
     old_tree = _tree(old)
-    seen = []
-    for k, at in enumerate(_moments(random.Random(4), t_ref, 10)):
+
+    def start(k):
         target = tmp_path / f"t{k}"
         shutil.copytree(old, target)
-        p = _cli("reproduce", "--out", str(target), "--only", "rotor", "--jobs", "1")
-        time.sleep(at)
-        p.send_signal(signal.SIGKILL)
-        p.wait()
+        return _cli("reproduce", "--out", str(target), "--only", "rotor", "--jobs", "1"), target
+
+    def check(target):
         tree = _tree(target)
         if tree == old_tree:
-            seen.append("old")
-            continue
+            return "old"
         assert sorted(tree) == new_names  # every file of a complete report, nothing else
         assert tree["report.html"].rstrip().endswith(b"</html>")
         assert all(v[:8] == b"\x89PNG\r\n\x1a\n" for n, v in tree.items() if n.endswith(".png"))
-        seen.append("new")
+        return "new"
+
+    seen = _kill_at_random(start, check, t_ref, seed=4)
     print(f"reproduce kills: {seen}")

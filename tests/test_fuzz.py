@@ -184,6 +184,7 @@ def check_cli(argv: list[str]) -> None:
             code = main(argv)
         except SystemExit as exc:  # argparse
             code = exc.code
+    RUNS["n"] += 1
     text = err.getvalue()
     assert code in (0, 1, 2), (argv, code, text)
     assert "Traceback" not in text, (argv, text)
@@ -242,6 +243,16 @@ def fuzz_record(data, tmp_path_factory) -> None:
 
 
 KINDS = [fuzz_study, fuzz_model, fuzz_helicopter, fuzz_design, fuzz_record]
+RUNS = {"n": 0}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _summary():
+    """With ``-s``: how many inputs ran and which ended in the last-resort handler."""
+    yield
+    print(f"\nfuzz: {RUNS['n']} CLI runs, {len(INTERNAL)} internal errors")
+    for line in sorted(set(INTERNAL))[:20]:
+        print("  ", line)
 
 
 @pytest.mark.parametrize("kind", KINDS, ids=lambda f: f.__name__)

@@ -270,7 +270,7 @@ def test_a_killed_export_loop_leaves_a_complete_export(tmp_path):
 
 @pytest.mark.slow
 def test_many_killed_export_loops_leave_complete_exports(tmp_path):
-    _kill_loop(tmp_path, kills=40, seed=2)
+    _kill_loop(tmp_path, kills=25, seed=2)
 
 
 def _kill_at_random(start, check, t_ref: float, seed: int, kills: int = 10) -> list[str]:

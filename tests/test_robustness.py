@@ -235,6 +235,7 @@ def test_deeply_nested_json_is_one_line(tmp_path, capsys):
         assert code == 2 and "nested too deeply" in one_line(err)
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_non_finite_json_is_refused_whole(tmp_path, capsys):
     t = np.arange(2000) / 1000.0
     y = 1e170 * np.cos(2 * np.pi * 20 * t)

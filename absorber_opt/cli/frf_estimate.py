@@ -48,7 +48,11 @@ def handler(args) -> int:
     from absorber_opt.analysis.frf_estimation import estimate_frf
     from absorber_opt.analysis.records import read_records
     from absorber_opt.cli._records import outputs
+    from absorber_opt.io.files import check_output_file
 
+    for opt, path in (("--uff", args.uff), ("--plot", args.plot)):
+        if path is not None:
+            check_output_file(path, opt)  # before any work: a regular file or a new path
     records = read_records(args.records)
     frf = estimate_frf(
         records, args.input, outputs(args), estimator=args.estimator, window=args.window,

@@ -105,6 +105,10 @@ def handler(args) -> int:
     from absorber_opt.cli._records import load_frf
 
     _check(args)
+    if args.plot is not None:
+        from absorber_opt.io.files import check_output_file
+
+        check_output_file(args.plot, "--plot")  # before any work: a regular file or a new path
     frf = load_frf(args)
     ident = identify(frf, args.method, **_options(args, args.method))
     results = [ident]

@@ -38,7 +38,13 @@ def absorbers_of(generation: int) -> list[Absorber]:
 
 
 def export_masses(folder: Path) -> tuple[float, ...]:
-    """The absorber masses of a COMPLETE export; fails on a missing, partial or mixed one.
+    """The absorber masses of a COMPLETE export (see :func:`export_absorbers`)."""
+    return tuple(a[0] for a in export_absorbers(folder))
+
+
+def export_absorbers(folder: Path) -> tuple[tuple[float, float, float], ...]:
+    """(mass, stiffness, damping) of each absorber of a COMPLETE export; fails on a missing,
+    partial or mixed one.
 
     Every file must be there and say the same: the JSON (read back with validation), the
     TOML, the CSV and the NASTRAN deck's comment lines.
@@ -52,9 +58,10 @@ def export_masses(folder: Path) -> tuple[float, ...]:
     assert tuple(float(r[1]) for r in rows) == masses
     bdf = (folder / "design.bdf").read_text()
     assert bdf.count("CONM2") == len(masses)
-    for i, m in enumerate(masses, 1):
-        assert f"$ Absorber {i}: m = {m:.6g} kg" in bdf
-    return masses
+    for i, a in enumerate(d.absorbers, 1):
+        assert f"$ Absorber {i}: m = {a.mass:.6g} kg, k = {a.stiffness:.6g} N/m" in bdf
+        assert tuple(float(x) for x in rows[i - 1][1:4]) == (a.mass, a.stiffness, a.damping)
+    return tuple((a.mass, a.stiffness, a.damping) for a in d.absorbers)
 
 
 # --------------------------------------------------------------------------- replacement
@@ -209,7 +216,7 @@ def test_two_concurrent_design_exports_never_mix(tmp_path):
     refs = {}
     for s in studies:
         assert _cli("design", str(s), "--export", str(tmp_path / s.stem)).wait() == 0
-        refs[s.stem] = export_masses(tmp_path / s.stem)
+        refs[s.stem] = export_absorbers(tmp_path / s.stem)
     for _ in range(3):
         out = tmp_path / "shared"
         procs = [_cli("design", str(s), "--export", str(out)) for s in studies]
@@ -218,7 +225,7 @@ def test_two_concurrent_design_exports_never_mix(tmp_path):
         assert sorted(codes) in ([0, 0], [0, 2]), errs  # [0, 0]: they did not overlap
         for c, e in zip(codes, errs, strict=True):
             assert c == 0 or "another absorber-opt process" in e
-        assert export_masses(out) in refs.values()
+        assert export_absorbers(out) in refs.values()
 
 
 # --------------------------------------------------------------------------- kills
@@ -309,7 +316,8 @@ def test_sigkill_of_design_export_leaves_old_or_new(tmp_path):
     t0 = time.monotonic()
     assert _cli("design", str(new_study), "--export", str(tmp_path / "new")).wait() == 0
     t_ref = time.monotonic() - t0
-    old, new = export_masses(tmp_path / "old"), export_masses(tmp_path / "new")
+    old, new = export_absorbers(tmp_path / "old"), export_absorbers(tmp_path / "new")
+    assert old != new  # (the masses alone may agree: both at their upper bound)
 
     def start(k):
         target = tmp_path / f"t{k}"
@@ -317,7 +325,7 @@ def test_sigkill_of_design_export_leaves_old_or_new(tmp_path):
         return _cli("design", str(new_study), "--export", str(target)), target
 
     def check(target):
-        m = export_masses(target)  # complete ...
+        m = export_absorbers(target)  # complete ...
         assert m in (old, new)  # ... and the old or the new, never a mix
         return "new" if m == new else "old"
 

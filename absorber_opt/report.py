@@ -391,7 +391,7 @@ def reproduce(
     t0 = time.perf_counter()
     created = not Path(out_dir).exists()
     try:
-        with atomic_dir(out_dir) as tmp:
+        with atomic_dir(out_dir, keep_others=True) as tmp:  # earlier studies' folders stay
             if jobs <= 1:
                 for i, name in enumerate(names, 1):
                     say(f"[{i}/{len(names)}] {name} ...")

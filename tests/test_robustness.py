@@ -402,7 +402,7 @@ def test_output_targets_are_checked_before_any_work(tmp_path, capsys, monkeypatc
     for argv, needle in (
         (["design", str(study), "--export", str(busy)], "not a folder"),
         (["design", str(study), "--export", str(foreign)], "thesis.docx"),
-        (["reproduce", "--out", str(foreign), "--only", "rotor"], "thesis.docx"),
+        (["reproduce", "--out", str(busy), "--only", "rotor"], "not a folder"),
         (["frf", "--freq-hz", "20", "--plot", str(tmp_path / "no" / "a.png")], "does not exist"),
     ):
         code, _, err = run(capsys, *argv)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from absorber_opt.errors import SolveError
 
@@ -120,8 +121,17 @@ def _solve_and_report(args: argparse.Namespace, study) -> int:
             "objective": best.objective,
             "host_reduction": study.host_info,
         }
+<<<<<<< HEAD
         host = study.host.as_host() if hasattr(study.host, "as_host") else study.host
         at = [s["at"] for s in study.specs] if "load_cases" in out else None
+=======
+        extra = None
+        if study.host_info.get("imported"):  # written into the same unit as the design files
+
+            def extra(folder: Path) -> list[Path]:
+                return _export_imported(folder, study, best)
+
+>>>>>>> e642daa (Rebased on the report split: reproduce keeps earlier studies' folders (atomic_dir keep_others carries the old folder's other entries into the new one by hard links before the exchange); an imported model's deck and FRFs are written inside the design export's unit)
         paths = write_design(
             args.export,
             host,
@@ -129,10 +139,9 @@ def _solve_and_report(args: argparse.Namespace, study) -> int:
             meta,
             at or study.host_info.get("dof"),
             model=study.host_info.get("model_name"),
+            extra_files=extra,
         )
         out["exported"] = [str(p) for p in paths]
-        if study.host_info.get("imported"):
-            out["exported"] += [str(p) for p in _export_imported(args.export, study, best)]
     if args.json:
         print_json(out)
     else:

@@ -56,7 +56,8 @@ def _run(args: argparse.Namespace) -> int:
     from absorber_opt.io.files import output_lock
 
     t0 = time.perf_counter()
-    with output_lock(args.out, "--out"):  # checked and held before the first study runs
+    # checked and held before the first study runs
+    with output_lock(args.out, "--out", keep_others=True):
         runs = reproduce(args.out, names, jobs=args.jobs, progress=_progress())
     n_fig = sum(len(r.result.figures) for r in runs if r.ok and r.result)
     failed = [r.name for r in runs if not r.ok]

@@ -162,6 +162,7 @@ def write_design(
     component: int = DEFAULT_COMPONENT,
     position_m: Sequence[float] = (0.0, 0.0, 0.0),
     id_start: int = DEFAULT_ID_START,
+    extra_files: Any = None,
 ) -> list[Path]:
     """Write ``design.json``, ``design.toml``, ``design.csv`` and ``design.bdf`` atomically.
 
@@ -190,6 +191,9 @@ def write_design(
         Name of the structural model the design was made for (None: a 1-DOF host).
     attachment_grid, component, position_m, id_start
         NASTRAN deck options, see :func:`bdf_text`.
+    extra_files : callable, optional
+        ``extra_files(folder) -> list of Path``: more files written into the folder being
+        built, so that they arrive in the same unit (e.g. an imported model's own deck).
 
     Returns
     -------
@@ -222,10 +226,13 @@ def write_design(
         ),
     }
     out = Path(out_dir)
+    names = list(texts)
     with atomic_dir(out, "design export") as tmp:
         for name, text in texts.items():
             write_text_atomic(tmp / name, text)
-    return [out / name for name in texts]
+        if extra_files is not None:
+            names += [Path(f).name for f in extra_files(tmp)]
+    return [out / name for name in names]
 
 
 # --------------------------------------------------------------------------- TOML

@@ -333,7 +333,9 @@ def _override(data: dict, key: str, value: Any, path: Path) -> None:
 #: the folder as its own and refuses to replace one a user has added files to.
 OUTPUT_MARKER = ".absorber_opt_output"
 #: Outputs written before the marker existed: a design export (these files only) ...
-LEGACY_EXPORT_FILES = frozenset({"design.json", "design.toml", "design.csv", "design.bdf"})
+LEGACY_EXPORT_FILES = frozenset(
+    {"design.json", "design.toml", "design.csv", "design.bdf", "absorbers_nastran.bdf", "frf.uff"}
+)
 #: ... or a report (a folder with this file).
 LEGACY_REPORT_FILE = "report.html"
 
@@ -381,7 +383,9 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
     return real
 
 
-def check_output_dir(path: str | os.PathLike, what: str = "output folder") -> Path:
+def check_output_dir(
+    path: str | os.PathLike, what: str = "output folder", keep_others: bool = False
+) -> Path:
     """Check that folder ``path`` may be (re)written, before any work starts; return its real
     path (symbolic links followed).
 
@@ -397,7 +401,7 @@ def check_output_dir(path: str | os.PathLike, what: str = "output folder") -> Pa
     cwd = Path.cwd().resolve()
     if real == real.parent or real == cwd or real in cwd.parents:
         raise _fail_path(what, path, "is the current folder or holds it; name a sub-folder")
-    foreign = foreign_entries(real) if real.is_dir() else []
+    foreign = foreign_entries(real) if real.is_dir() and not keep_others else []
     if foreign:
         raise _fail_path(
             what,
@@ -435,7 +439,9 @@ def _lock_path(real: Path) -> Path:
 
 
 @contextlib.contextmanager
-def output_lock(dest: str | os.PathLike, what: str = "output folder") -> Iterator[Path]:
+def output_lock(
+    dest: str | os.PathLike, what: str = "output folder", keep_others: bool = False
+) -> Iterator[Path]:
     """Hold the write lock of output folder ``dest`` (checked first); yields its real path.
 
     Another process writing the same folder is refused at once (exit 2), not waited for:
@@ -444,7 +450,7 @@ def output_lock(dest: str | os.PathLike, what: str = "output folder") -> Iterato
     """
     import fcntl
 
-    real = check_output_dir(dest, what)
+    real = check_output_dir(dest, what, keep_others)
     if real in _HELD_LOCKS:
         _HELD_LOCKS[real] += 1
         try:
@@ -546,8 +552,33 @@ def _write_marker(folder: Path) -> None:
     write_text_atomic(folder / OUTPUT_MARKER, json.dumps({"note": note, "entries": entries}))
 
 
+def _carry_over(old: Path, new: Path) -> None:
+    """Hard-link (or copy) into ``new`` the entries of ``old`` that ``new`` lacks, so that the
+    exchange keeps them; temporaries of absorber_opt are left behind."""
+    present = set(os.listdir(new)) | {OUTPUT_MARKER}
+    for name in os.listdir(old):
+        if name in present or name.startswith((".partial-", ".replaced-")):
+            continue
+        src, dst = old / name, new / name
+        if src.is_symlink():
+            os.symlink(os.readlink(src), dst)
+        elif src.is_dir():
+            shutil.copytree(src, dst, symlinks=True, copy_function=_link_or_copy)
+        else:
+            _link_or_copy(src, dst)
+
+
+def _link_or_copy(src: str | os.PathLike, dst: str | os.PathLike) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
 @contextlib.contextmanager
-def atomic_dir(dest: str | os.PathLike, what: str = "output folder") -> Iterator[Path]:
+def atomic_dir(
+    dest: str | os.PathLike, what: str = "output folder", keep_others: bool = False
+) -> Iterator[Path]:
     """Yield a new temporary folder; on success it replaces folder ``dest`` as one unit.
 
     The folder is built beside ``dest`` and exchanged with it in one atomic rename, so a
@@ -555,15 +586,30 @@ def atomic_dir(dest: str | os.PathLike, what: str = "output folder") -> Iterator
     never a mix. If the body raises, ``dest`` is untouched. ``dest`` must be new, empty or
     an earlier output (see :func:`check_output_dir`); a symbolic link to a folder is
     followed. Concurrent writers of one ``dest`` are refused (:func:`output_lock`).
+
+    With ``keep_others`` the entries of the old folder that the new one lacks are carried
+    into it (hard links) before the exchange, and a folder holding other files is accepted;
+    ``dest`` is created (empty) at the start if missing, so the body may look into it.
     """
-    with output_lock(dest, what) as real:
+    with output_lock(dest, what, keep_others) as real:
+        created = keep_others and not real.exists()
+        if created:
+            real.mkdir()
         try:
             tmp = Path(tempfile.mkdtemp(dir=real.parent, prefix=f".{real.name}.partial-"))
         except OSError as exc:
             raise _fail_path(what, dest, f"cannot write: {exc.strerror}") from None
         try:
             os.chmod(tmp, 0o777 & ~_umask())
-            yield tmp
+            try:
+                yield tmp
+            except BaseException:
+                if created:
+                    with contextlib.suppress(OSError):
+                        real.rmdir()  # only if still empty
+                raise
+            if keep_others and real.is_dir():
+                _carry_over(real, tmp)
             _write_marker(tmp)
             _commit_dir(tmp, real)
         finally:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from absorber_opt.io.files import OUTPUT_MARKER
 from absorber_opt.report import available_studies, reproduce
 
 FAKE = """
@@ -154,7 +155,8 @@ def test_only_updates_one_study_and_keeps_the_report(tmp_path, fake_case):
     assert not (out / "other" / "leftover.csv").exists()  # the folder was replaced whole
     assert not (out / "gone").exists() and (out / "mine").is_dir()
     assert (out / "good" / "t1.csv").is_file()
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    # no temporaries left; the one hidden file is the marker that says the folder is ours
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [OUTPUT_MARKER]
 
 
 def test_record_round_trip_renders_the_same(tmp_path, fake_case):

@@ -121,17 +121,14 @@ def _solve_and_report(args: argparse.Namespace, study) -> int:
             "objective": best.objective,
             "host_reduction": study.host_info,
         }
-<<<<<<< HEAD
         host = study.host.as_host() if hasattr(study.host, "as_host") else study.host
         at = [s["at"] for s in study.specs] if "load_cases" in out else None
-=======
         extra = None
         if study.host_info.get("imported"):  # written into the same unit as the design files
 
             def extra(folder: Path) -> list[Path]:
                 return _export_imported(folder, study, best)
 
->>>>>>> e642daa (Rebased on the report split: reproduce keeps earlier studies' folders (atomic_dir keep_others carries the old folder's other entries into the new one by hard links before the exchange); an imported model's deck and FRFs are written inside the design export's unit)
         paths = write_design(
             args.export,
             host,

@@ -131,7 +131,7 @@ def design_dict(
 def _each_at(attachment_dof, n: int) -> dict:
     """A sequence of dofs (one per absorber, e.g. a modal design): ``dof`` is the first,
     ``dofs`` lists each absorber's own point."""
-    if isinstance(attachment_dof, str):
+    if attachment_dof is None or isinstance(attachment_dof, str):
         return {}
     dofs = [str(d) for d in attachment_dof]
     if len(dofs) != n:

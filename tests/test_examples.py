@@ -116,7 +116,8 @@ def test_ex03_robust_band(tmp_path, monkeypatch):
 def test_ex04_export_and_read_back(tmp_path, monkeypatch):
     g = run_example("ex04_export_and_read_back.py", tmp_path, monkeypatch, "out")
     names = {"design.json", "design.toml", "design.csv", "design.bdf", "tip_receptance.png"}
-    assert {p.name for p in (tmp_path / "out").iterdir()} == names
+    # (the marker an absorber_opt output folder carries is hidden)
+    assert {p.name for p in (tmp_path / "out").iterdir() if not p.name.startswith(".")} == names
     fem, design = g["fem"], g["design"]
     attached = g["ao"].attach(fem, design.absorbers, g["tip"])
     f = g["f_hz"][::50]

@@ -422,13 +422,14 @@ def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
 
 
 def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
-    from absorber_opt.design import modal_study
-
     """Read and validate a study file (path or shipped study name).
 
     ``overrides``: dotted keys replacing the file's values before validation (see
-    :func:`absorber_opt.io.files.load_toml`), e.g. ``{"excitation.rpm": 1150.0}``.
+    :func:`absorber_opt.io.files.load_toml`), e.g. ``{"excitation.rpm": 1150.0}``. A study
+    with ``[host] kind = "modal"`` is read by :mod:`absorber_opt.design.modal_study`.
     """
+    from absorber_opt.design import modal_study
+
     p = resolve(path, "studies")
     root = load_toml(p, overrides)
     if modal_study.is_modal(root):  # [host] kind = "modal": absorbers anywhere (issue 11)

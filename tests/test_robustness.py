@@ -101,11 +101,12 @@ def test_a_model_path_in_a_study_is_not_replaced_by_a_shipped_one(tmp_path, caps
     study = write(tmp_path, "s.toml", '[host]\nmodel = "mymodels/test_beam.toml"\n' + STUDY_REST)
     code, _, err = run(capsys, "design", str(study))
     assert code == 2 and "host.model" in one_line(err) and "mymodels/test_beam.toml" in err
-    # a bare name, or the shipped folder's own name, still finds the shipped file from
-    # anywhere, and a local file wins
+    # a bare name still finds the shipped file from anywhere, a path with a folder only
+    # where it exists (the issue: "found by its bare name only"), and a local file wins
     monkeypatch.chdir(tmp_path)
     assert resolve("test_beam", "models") == REPO / "models" / "test_beam.toml"
-    assert resolve("models/test_beam.toml", "models") == REPO / "models" / "test_beam.toml"
+    with pytest.raises(InputError, match="models/test_beam.toml: file not found"):
+        resolve("models/test_beam.toml", "models")
     local = write(tmp_path, "test_beam.toml", "x = 1\n")
     assert resolve(local, "models") == local.resolve()
     assert resolve("test_beam.toml", "models", base=tmp_path) == local.resolve()

@@ -44,10 +44,10 @@ def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Pat
     ``name`` is tried as given (relative to the current folder), then relative to ``base``
     (the folder of the file that refers to it). A bare name without a folder (``"test_beam"``
     or ``"test_beam.toml"``) is also looked up among the shipped ``kind`` files, with
-    ``.toml`` appended if missing, and so is ``kind/NAME`` (``"models/test_beam.toml"``:
-    the shipped folder named as in the repository). Any other path with a folder in it is
-    never replaced by a shipped file of the same name: if it does not exist, that is an
-    error (``"mymodels/test_beam.toml"``, ``"/no/such/test_beam.toml"``).
+    ``.toml`` appended if missing. A path with a folder in it is never replaced by a shipped
+    file of the same name: if it does not exist, that is an error
+    (``"mymodels/test_beam.toml"``, ``"/no/such/test_beam.toml"``; ``"models/test_beam.toml"``
+    works in the repository folder, where that path exists).
     """
     if os.fspath(name) == "":
         raise InputError(f"{kind[:-1]} file: empty name")
@@ -55,7 +55,7 @@ def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Pat
     candidates = [p]
     if base is not None and not p.is_absolute():
         candidates.append(base / p)
-    bare = not p.is_absolute() and (len(p.parts) == 1 or (len(p.parts) == 2 and p.parts[0] == kind))
+    bare = not p.is_absolute() and len(p.parts) == 1
     shipped = data_dir(kind) if bare else None
     if shipped is not None:
         candidates += [shipped / p.name, shipped / (p.name + ".toml")]

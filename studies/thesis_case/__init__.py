@@ -19,6 +19,7 @@ CASE = Case(
         "beam",
         "beam_design",
         "beam_verification",
+        "imported_beam",
         "tail_boom",
         "rotor",
         "tail_boom_suppression",

@@ -23,10 +23,8 @@ coherence) and writes itself back as UFF 58 (function type 4, with coherence as 
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -247,21 +245,12 @@ class FRF:
 
 def save_figure(fig, path: str | os.PathLike) -> Path:
     """Save a matplotlib figure as PNG completely or not at all."""
-    p = Path(path)
+    from absorber_opt.io.files import write_atomic
+
     try:
-        p.parent.mkdir(parents=True, exist_ok=True)
+        return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=120), "--plot")
     except OSError as exc:
-        raise InputError(f"{p}: cannot create the folder: {exc.strerror}") from None
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return p
+        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
 
 
 def _form(reference: Channel, responses: Sequence[Channel], form: str | None, src: str) -> str:

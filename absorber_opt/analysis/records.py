@@ -30,7 +30,6 @@ import contextlib
 import io
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -502,27 +501,21 @@ def write_uff_sets(
     ``double=False`` writes ASCII in single precision (6 significant digits, 2/3 the size);
     binary data are always double precision.
     """
+    from absorber_opt.io.files import write_atomic_by_name
+
     pyuff = require_lab("pyuff")
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        os.unlink(tmp)  # pyuff opens the file itself
-        for d in sets:
-            d["binary"] = int(binary)
-            if not double and not binary:  # pyuff writes binary data in double precision
-                d["ord_data_type"] = 5 if np.iscomplexobj(d["data"]) else 2
-        double = double or binary
+    for d in sets:
+        d["binary"] = int(binary)
+        if not double and not binary:  # pyuff writes binary data in double precision
+            d["ord_data_type"] = 5 if np.iscomplexobj(d["data"]) else 2
+    double = double or binary
+
+    def write(tmp: str) -> None:
         with contextlib.redirect_stdout(io.StringIO()):
             # "add" to a new file: pyuff's "overwrite" truncates a binary set's own header
             pyuff.UFF(tmp).write_sets(sets, mode="add", force_double=double)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return p
+
+    return write_atomic_by_name(path, write)
 
 
 def write_uff_records(

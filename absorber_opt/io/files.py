@@ -646,3 +646,28 @@ def write_atomic(path: str | os.PathLike, write: Any, what: str = "output") -> P
             os.unlink(tmp)
         raise
     return p
+
+
+def write_atomic_by_name(path: str | os.PathLike, write: Any, what: str = "output") -> Path:
+    """Call ``write(temporary_path)`` for writers that open the file themselves (pyuff),
+    then rename it onto ``path``; the rules of :func:`write_text_atomic`.
+
+    The temporary path does not exist when ``write`` is called (pyuff appends to a file
+    that is there).
+    """
+    p = Path(os.path.realpath(path))
+    p.parent.mkdir(parents=True, exist_ok=True)
+    if p.exists() and not p.is_file():
+        raise _fail_path(what, path, "is not a regular file; refusing to replace it")
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        os.unlink(tmp)
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return p

@@ -18,13 +18,13 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from absorber_opt.errors import InputError
+from absorber_opt.io.files import write_atomic_by_name
 from absorber_opt.io.units import UFF_CODES, UnitSystem, from_factors, unit_system
 from absorber_opt.modal_model import ModalModel, dof_label, parse_dof_label
 
@@ -194,21 +194,14 @@ def read_uff(
 
 # --------------------------------------------------------------------------- writing
 def _write_atomic(path: str | os.PathLike, dsets: list[dict]) -> Path:
-    """pyuff writes to a file name: write a temporary one beside ``path``, then rename."""
+    """pyuff writes to a file name: a temporary one beside ``path``, then renamed."""
     pyuff = _pyuff()
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+
+    def write(tmp: str) -> None:
         with contextlib.redirect_stdout(open(os.devnull, "w")):  # noqa: SIM115
-            pyuff.UFF(tmp).write_sets(dsets, mode="overwrite")
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return p
+            pyuff.UFF(tmp).write_sets(dsets, mode="add")
+
+    return write_atomic_by_name(path, write)
 
 
 def _units_set(system: UnitSystem) -> dict:

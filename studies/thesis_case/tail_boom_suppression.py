@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from thesis_case._tables import DESIGN_COLUMNS, design_rows
 
 from absorber_opt.report import Discrepancy, Figure, StudyResult, Table, save_figure
 
@@ -156,20 +157,14 @@ def compute_setup(res_notes: list[str]) -> dict:
 
 
 def design_table(c: dict) -> Table:
-    host, rows = c["host"], []
-    for name, absorbers in c["designs"].items():
-        for j, a in enumerate(absorbers, 1):
-            d = a.as_dict(host.mass)
-            rows.append((name, j, d["mass_kg"], d["stiffness_N_per_m"], d["damping_Ns_per_m"],
-                         d["mass_ratio"], d["damping_ratio"], d["tuning_hz"]))  # fmt: skip
+    host, rows = c["host"], design_rows(c["host"], c["designs"])
     return Table(
         "tail_boom_design",
         f"Tail-boom absorbers: thesis (§4.2.5) and ours (best solver: {c['out']['best']}); "
         f"host {host.mass:.4g} kg, {host.stiffness:.5g} N/m, {host.damping:.4g} N s/m "
         f"(f_n {host.natural_frequency_hz:.4g} Hz)",
-        ("design", "absorber", "mass (kg)", "stiffness (N/m)", "damping (N s/m)",
-         "mass ratio (-)", "damping ratio (-)", "tuning (Hz)"),
-        tuple(rows),
+        DESIGN_COLUMNS,
+        rows,
     )  # fmt: skip
 
 

@@ -46,8 +46,8 @@ def host_amplification(host, absorbers, f_hz) -> np.ndarray:
 def direct(M, C, K, f_hz, i) -> np.ndarray:
     """x_i / F_i of (K - w^2 M + i w C) x = F e_i by direct solves, one per frequency (Hz)."""
     w = TWO_PI * np.asarray(f_hz, dtype=float)[:, None, None]
-    b = np.zeros((len(M), 1))
-    b[i] = 1.0
+    b = np.zeros((len(w), len(M), 1))  # a stack of one-column matrices on numpy 1 and 2
+    b[:, i] = 1.0
     return np.linalg.solve(K - w * w * M + 1j * w * C, b)[:, i, 0]
 
 

@@ -61,12 +61,17 @@ def test_all_modes_equal_the_direct_solve(beam):
     got, got_s = coupled_response(host, F_HZ, ABS, AT, LOAD, OUT)
     ref, ref_s = direct(beam, F_HZ, ABS, AT, LOAD, OUT)
     # error relative to each output's largest response over the band: near an
-    # anti-resonance the pointwise relative error only measures cancellation
-    # (cond(K) ~ 1e6 here, so both solves carry ~1e-10 of their own)
+    # anti-resonance the pointwise relative error only measures cancellation. Both solves
+    # carry a rounding error of order cond(K) eps (cond ~ 1.1e6 here: ~2.5e-10), which
+    # differs between LAPACK builds (3e-11 with numpy 2.4's, 1.2e-10 with numpy 1.26's)
+    bound = 10 * np.linalg.cond(beam.K) * np.finfo(float).eps
     scale = np.max(np.abs(ref), axis=1, keepdims=True)
-    assert np.max(np.abs(got - ref) / scale) < 1e-10
+    assert np.max(np.abs(got - ref) / scale) < bound
+    # a stroke is a difference of two motions: its error is the motions' rounding, so
+    # the bound grows by how much larger the motions are than the stroke
     scale_s = np.max(np.abs(ref_s), axis=1, keepdims=True)
-    assert np.max(np.abs(got_s - ref_s) / scale_s) < 1e-9  # R = G - sum: ~1e-15 m/N of cancellation
+    gain = max(1.0, float(np.max(np.abs(ref)) / np.min(scale_s)))
+    assert np.max(np.abs(got_s - ref_s) / scale_s) < bound * gain
 
 
 def test_residual_flexibility_keeps_a_truncated_host_within_1e3(beam):

@@ -10,6 +10,7 @@ import shutil
 import stat
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -304,13 +305,24 @@ def test_a_permission_error_while_writing_is_one_line(tmp_path, capsys, monkeypa
     os.geteuid() != 0 or shutil.which("setpriv") is None,
     reason="needs root and setpriv to run as an unprivileged user (root ignores modes)",
 )
-def test_a_read_only_folder_fails_before_the_solve(tmp_path):
+def test_a_read_only_folder_fails_before_the_solve():
+    # pytest's own temporary folders are private to root (0700): the unprivileged user
+    # needs a folder it can reach
+    tmp_path = Path(tempfile.mkdtemp(prefix="absorber-opt-ro-", dir="/tmp"))
     ro = tmp_path / "ro"
     ro.mkdir()
     study = write(tmp_path, "s.toml", SMALL)
     os.chmod(tmp_path, 0o755)
     os.chmod(ro, 0o555)
     os.chmod(study, 0o644)
+    try:
+        _run_unprivileged(tmp_path, ro, study)
+    finally:
+        os.chmod(ro, 0o755)
+        shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def _run_unprivileged(tmp_path: Path, ro: Path, study: Path) -> None:
     for argv in (["design", str(study), "--export", str(ro / "out")],
                  ["frf", "--freq-hz", "20", "--plot", str(ro / "a.png")],
                  ["reproduce", "--out", str(ro / "rep"), "--only", "rotor"]):  # fmt: skip

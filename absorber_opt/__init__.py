@@ -24,12 +24,12 @@ import importlib
 from typing import Any
 
 from absorber_opt.errors import InputError, SolveError
-from absorber_opt.model import MCK
 
 __version__ = "0.2.0"
 
 # name -> module that defines it (imported on first attribute access, PEP 562)
 _LAZY = {
+    "MCK": ("absorber_opt.model", "MCK"),
     "load_model": ("absorber_opt.structures", "load_structure"),
     "load_reference": ("absorber_opt.structures", "load_reference"),
     "assemble": ("absorber_opt.structures.assemble", "assemble"),
@@ -51,7 +51,7 @@ _LAZY = {
     "read_design": ("absorber_opt.io.export", "read_design"),
 }
 
-__all__ = ["MCK", "InputError", "SolveError", "__version__", *_LAZY]
+__all__ = ["InputError", "SolveError", "__version__", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:

@@ -127,74 +127,12 @@ def sweep_benchmark(
     host = _default_host() if host is None else host
     rpms = np.linspace(rpm_range[0], rpm_range[1], n_speeds)
     prob = two_order_problem(host, float(rpms[0]))
-    t0 = time.perf_counter()
-    comp = CompiledIpopt(prob, options=WARM_START)
-    build_s = time.perf_counter() - t0
-
-    x = prob.start()
-    lam_x = None
-    host_p = np.array([host.mass, host.damping, host.stiffness])
-    weights = np.ones(len(ORDERS))
-    starts, designs, f_ip, ip_fail = [], [], [], 0
-    t0 = time.perf_counter()
-    for rpm in rpms:
-        f = np.array([n * rpm / 60.0 for n in ORDERS])
-        starts.append(np.array(x).ravel())
-        # the compiled nlpsol directly: p = [host m, c, k, tunings, drive freqs, weights]
-        p = np.concatenate([host_p, f, f, weights])
-        if lam_x is None:
-            r = comp.solver(x0=x, p=p, lbx=comp.lbx, ubx=comp.ubx)
-        else:
-            r = comp.solver(x0=x, p=p, lbx=comp.lbx, ubx=comp.ubx, lam_x0=lam_x)
-        if comp.solver.stats()["success"]:
-            x, lam_x = r["x"], r["lam_x"]
-        else:
-            ip_fail += 1
-        designs.append((f, np.array(r["x"]).ravel(), np.array(r["lam_x"]).ravel()))
-    ipopt_s = time.perf_counter() - t0
-    # objectives of IPOPT's designs on the numpy twin, on their active bounds (outside timing)
-    for f, xs, lam in designs:
-        p_rpm = two_order_problem(host, f[0] * 60.0)
-        f_ip.append(p_rpm.evaluate(p_rpm.absorbers_at(polish(p_rpm, xs, lam))))
-
-    bounds = [(0.0, 1.0)] * len(prob.variables)
-    variables = prob.variables
-    m_host = host.mass
-    f_sl, sl_fail = [], 0
-    t0 = time.perf_counter()
-    for rpm, x0 in zip(rpms, starts, strict=True):
-        fr = np.array([n * rpm / 60.0 for n in ORDERS])
-        w = 2 * np.pi * fr
-
-        def objective(s, w=w):
-            # the drive objective on the numpy twin: sum_j |X(w_j)| k, absorbers tuned to w
-            mu = np.array([variables[0].value(s[0]), variables[2].value(s[2])])
-            zeta = np.array([variables[1].value(s[1]), variables[3].value(s[3])])
-            ma = mu * m_host
-            ka = ma * w**2
-            ca = 2 * zeta * ma * w
-            wc = w[:, None]
-            t = (ka + 1j * ca * wc) / (ka - ma * wc**2 + 1j * ca * wc)
-            z = host.stiffness - host.mass * w**2 + 1j * host.damping * w
-            z = z - (wc**2 * ma * t).sum(axis=1)
-            return float(np.sum(host.stiffness / np.abs(z)))
-
-        r = scipy.optimize.minimize(
-            objective, x0, method="SLSQP", bounds=bounds, options={"ftol": 1e-12, "maxiter": 200}
-        )
-        if not r.success:
-            sl_fail += 1
-        f_sl.append(float(r.fun))
-    slsqp_s = time.perf_counter() - t0
-
-    f_ip, f_sl = np.array(f_ip), np.array(f_sl)
+    ipopt_s, build_s, starts, xs, lams, ip_fail = _ipopt_sequential(prob, rpms)
+    f_ip = np.array(_polished_objectives(host, rpms, xs, lams))  # outside the timing
+    slsqp_s, f_sl, sl_fail = _slsqp_sweep(prob, rpms, starts)
     diff = np.abs(f_ip - f_sl)
     st = stacked_sweep(host, rpms)
-    f_st = []
-    for rpm, xs, lam in zip(rpms, st["x"], st["lam_x"], strict=True):
-        p_rpm = two_order_problem(host, float(rpm))
-        f_st.append(p_rpm.evaluate(p_rpm.absorbers_at(polish(p_rpm, xs, lam))))
-    diff_st = np.abs(np.array(f_st) - f_sl)
+    diff_st = np.abs(np.array(_polished_objectives(host, rpms, st["x"], st["lam_x"])) - f_sl)
     n = int(n_speeds)
     return {
         "solves": n,
@@ -227,3 +165,73 @@ def sweep_benchmark(
         "slsqp": "scipy.optimize.minimize(method='SLSQP'), numpy objective, 2-point "
         "finite-difference gradient, same bounds and starting points",
     }
+
+
+def _ipopt_sequential(prob: DesignProblem, rpms: np.ndarray):
+    """One compiled IPOPT, re-solved speed by speed, each warm-started from the last:
+    (solve time, build time, starting points, designs, bound multipliers, failures)."""
+    host = prob.host
+    t0 = time.perf_counter()
+    comp = CompiledIpopt(prob, options=WARM_START)
+    build_s = time.perf_counter() - t0
+    x, lam_x = prob.start(), None
+    host_p = np.array([host.mass, host.damping, host.stiffness])
+    weights = np.ones(len(ORDERS))
+    starts, xs, lams, fails = [], [], [], 0
+    t0 = time.perf_counter()
+    for rpm in rpms:
+        f = np.array([n * rpm / 60.0 for n in ORDERS])
+        starts.append(np.array(x).ravel())
+        # the compiled nlpsol directly: p = [host m, c, k, tunings, drive freqs, weights]
+        p = np.concatenate([host_p, f, f, weights])
+        if lam_x is None:
+            r = comp.solver(x0=x, p=p, lbx=comp.lbx, ubx=comp.ubx)
+        else:
+            r = comp.solver(x0=x, p=p, lbx=comp.lbx, ubx=comp.ubx, lam_x0=lam_x)
+        if comp.solver.stats()["success"]:
+            x, lam_x = r["x"], r["lam_x"]
+        else:
+            fails += 1
+        xs.append(np.array(r["x"]).ravel())
+        lams.append(np.array(r["lam_x"]).ravel())
+    return time.perf_counter() - t0, build_s, starts, xs, lams, fails
+
+
+def _polished_objectives(host: Host, rpms, xs, lams) -> list[float]:
+    """Objectives of designs on the numpy twin, each put on its active bounds."""
+    out = []
+    for rpm, x, lam in zip(rpms, xs, lams, strict=True):
+        p_rpm = two_order_problem(host, float(rpm))
+        out.append(p_rpm.evaluate(p_rpm.absorbers_at(polish(p_rpm, x, lam))))
+    return out
+
+
+def _slsqp_sweep(prob: DesignProblem, rpms: np.ndarray, starts) -> tuple[float, np.ndarray, int]:
+    """SLSQP on the numpy twin from the same starting points: (time, objectives, failures)."""
+    host, variables = prob.host, prob.variables
+    bounds = [(0.0, 1.0)] * len(variables)
+    m_host = host.mass
+    f_sl, fails = [], 0
+    t0 = time.perf_counter()
+    for rpm, x0 in zip(rpms, starts, strict=True):
+        w = 2 * np.pi * np.array([n * rpm / 60.0 for n in ORDERS])
+
+        def objective(s, w=w):
+            # the drive objective on the numpy twin: sum_j |X(w_j)| k, absorbers tuned to w
+            mu = np.array([variables[0].value(s[0]), variables[2].value(s[2])])
+            zeta = np.array([variables[1].value(s[1]), variables[3].value(s[3])])
+            ma = mu * m_host
+            ka = ma * w**2
+            ca = 2 * zeta * ma * w
+            wc = w[:, None]
+            t = (ka + 1j * ca * wc) / (ka - ma * wc**2 + 1j * ca * wc)
+            z = host.stiffness - host.mass * w**2 + 1j * host.damping * w
+            z = z - (wc**2 * ma * t).sum(axis=1)
+            return float(np.sum(host.stiffness / np.abs(z)))
+
+        r = scipy.optimize.minimize(
+            objective, x0, method="SLSQP", bounds=bounds, options={"ftol": 1e-12, "maxiter": 200}
+        )
+        fails += 0 if r.success else 1
+        f_sl.append(float(r.fun))
+    return time.perf_counter() - t0, np.array(f_sl), fails

@@ -282,11 +282,11 @@ def _abscissa(src: str, d: dict, name: str, what: str) -> tuple[np.ndarray, np.n
 
 
 def _check_uniform(src: str, x: np.ndarray, name: str, what: str) -> float:
+    from absorber_opt.monitoring.signals import worst_step
+
     dx = np.diff(x)
-    step = float(np.median(dx))
-    dev = np.abs(dx - step)
-    j = int(np.argmax(dev))
-    if dev[j] > TIME_JITTER * step:
+    j, step = worst_step(dx)
+    if abs(dx[j] - step) > TIME_JITTER * step:
         raise InputError(
             f"{src}: channel {name!r}: {what} not uniformly sampled at sample {j + 2} "
             f"(step {dx[j]:g}, median step {step:g})"

@@ -273,16 +273,21 @@ def _check_time(t: np.ndarray, src: str, col: str) -> float:
             f"{src}: column {col!r}: time not increasing at line {i + 3} "
             f"({t[i]:g} s then {t[i + 1]:g} s)"
         )
-    step = float(np.median(dt))
-    dev = np.abs(dt - step)
-    j = int(np.argmax(dev))
-    if dev[j] > TIME_JITTER * step:
+    j, step = worst_step(dt)
+    if abs(dt[j] - step) > TIME_JITTER * step:
         raise InputError(
             f"{src}: column {col!r}: time not uniformly sampled at line {j + 3} "
             f"(step {dt[j]:g} s, median step {step:g} s)"
         )
     # fs from the whole span: robust to rounding of individual stamps
     return (len(t) - 1) / float(t[-1] - t[0])
+
+
+def worst_step(dt: np.ndarray) -> tuple[int, float]:
+    """Index of the step farthest from the median step, and the median step (the test of
+    uniform sampling shared by every record reader)."""
+    step = float(np.median(dt))
+    return int(np.argmax(np.abs(dt - step))), step
 
 
 # --------------------------------------------------------------------------- checks

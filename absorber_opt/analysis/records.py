@@ -37,7 +37,13 @@ from pathlib import Path
 import numpy as np
 
 from absorber_opt.errors import InputError
-from absorber_opt.monitoring.signals import MIN_SAMPLES, TIME_JITTER, TimeSeries, read_csv
+from absorber_opt.monitoring.signals import (
+    MIN_SAMPLES,
+    TIME_JITTER,
+    TimeSeries,
+    read_csv,
+    worst_step,
+)
 
 LAB_EXTRA = "lab"
 #: UFF 58 function types read here.
@@ -282,8 +288,6 @@ def _abscissa(src: str, d: dict, name: str, what: str) -> tuple[np.ndarray, np.n
 
 
 def _check_uniform(src: str, x: np.ndarray, name: str, what: str) -> float:
-    from absorber_opt.monitoring.signals import worst_step
-
     dx = np.diff(x)
     j, step = worst_step(dx)
     if abs(dx[j] - step) > TIME_JITTER * step:

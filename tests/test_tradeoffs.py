@@ -119,3 +119,45 @@ def test_cli_pareto_and_robustness(tmp_path):
     r = subprocess.run([*cmd, "robustness", "beam_absorbers", "--tuning-tol", "0.9"],
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_percentile_robust_design_lowers_the_stated_percentile():
+    st = load_study("beam_absorbers", FREE_TUNING)
+    prob = st.problem()
+    fac = scenarios(40, 2, Tolerances(0.03, 0.01, 0.2, 0.03), seed=3)
+
+    def values(absorbers):  # written here: each scenario's weighted drive response
+        out = []
+        for f in fac:
+            host, ab = perturbed(st.host, absorbers, f)
+            x = []
+            for wk in 2 * np.pi * np.array(prob.objective.frequencies_hz) * f[1]:
+                z = host.stiffness - host.mass * wk**2 + 1j * host.damping * wk
+                for a in ab:
+                    t = a.stiffness + 1j * a.damping * wk
+                    z += -(wk**2) * a.mass * t / (t - a.mass * wk**2)
+                x.append(abs(host.stiffness / z))
+            out.append(np.dot(prob.objective.weights, x))
+        return np.array(out)
+
+    def p80(absorbers):  # the sample percentile as numpy defines it (inverted CDF)
+        return float(np.percentile(values(absorbers), 80, method="inverted_cdf"))
+
+    nominal = prob.solve("ipopt").absorbers
+    worst_case, _, ok_w, _ = robust_design(prob, fac)
+    design, value, ok, status = robust_design(prob, fac, percentile=80)
+    assert ok and ok_w, status
+    assert value == pytest.approx(p80(design), rel=1e-9)
+    assert p80(design) < p80(nominal) * (1 - 1e-3)
+    assert p80(design) <= p80(worst_case) * (1 + 1e-9)
+    # a local search on the percentile itself (Nelder-Mead, scaled box) finds nothing better
+    import scipy.optimize
+
+    s0 = prob.scaled_from(design)
+    opts = {"xatol": 1e-6, "fatol": 1e-9}
+    res = scipy.optimize.minimize(lambda s: p80(prob.absorbers_at(np.clip(s, 0, 1))), s0,
+                                  method="Nelder-Mead", options=opts)  # fmt: skip
+    assert res.fun >= p80(design) * (1 - 2e-3)
+    # the 100th percentile is the worst case
+    _, v100, _, _ = robust_design(prob, fac, percentile=100)
+    assert v100 == pytest.approx(values(worst_case).max(), rel=1e-9)

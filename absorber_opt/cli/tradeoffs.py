@@ -7,7 +7,8 @@
 ``robustness STUDY``: the study's optimum and its reference design (if any) under the same
 seeded Monte Carlo of host frequency, absorber tuning and damping tolerances and rotor
 speed; with ``--robust N``, also the design that minimises the worst case over N scenarios
-in one NLP, shown beside the others under the same Monte Carlo.
+in one NLP (or, with ``--percentile P``, their P-th percentile: a CVaR NLP, then min-max
+steps over the scenarios below it), shown beside the others under the same Monte Carlo.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--damping-tol", type=float, default=0.2, help="relative, uniform")
     r.add_argument("--rpm-tol", type=float, default=0.0, help="relative, uniform (drive)")
     r.add_argument("--robust", type=int, default=0, metavar="N", help="scenarios of a robust NLP")
+    r.add_argument("--percentile", type=float, default=100.0, metavar="P",
+                   help="percentile it minimises (default 100: worst case)")  # fmt: skip
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=_robustness)
 
@@ -92,6 +95,8 @@ def _robustness(args: argparse.Namespace) -> int:
 
     if not 1 <= args.samples <= 1_000_000 or not 0 <= args.robust <= 2000:
         raise InputError("--samples must be 1..1000000 and --robust 0..2000")
+    if not 0 < args.percentile <= 100:
+        raise InputError(f"--percentile must be in (0, 100], got {args.percentile:g}")
     tol = Tolerances(args.host_frequency_tol, args.tuning_tol, args.damping_tol, args.rpm_tol)
     if any(not 0 <= v < 0.5 for v in vars(tol).values()):
         raise InputError("tolerances must be in [0, 0.5)")
@@ -105,13 +110,20 @@ def _robustness(args: argparse.Namespace) -> int:
         designs[st.reference_label] = st.reference_absorbers
     if args.robust:
         fac = scenarios(args.robust, len(st.specs), tol, args.seed + 1)
-        robust, _, ok, status = robust_design(prob, fac)
+        robust, _, ok, status = robust_design(prob, fac, percentile=args.percentile)
         if not ok:
             raise SolveError(f"the robust design failed: {status}")
         designs["robust"] = robust
     mc = monte_carlo(prob, designs, args.samples, tol, args.seed)
     if args.json:
-        print_json({"tolerances": vars(tol), "samples": args.samples, "designs": mc})
+        print_json(
+            {
+                "tolerances": vars(tol),
+                "samples": args.samples,
+                "designs": mc,
+                "robust": {"scenarios": args.robust, "percentile": args.percentile},
+            }
+        )
         return 0
     print(f"{args.samples} scenarios (seed {args.seed}); objective percentiles and reduction")
     print(f"{'design':<28}{'nominal':>9}{'p50':>9}{'p95':>9}{'worst':>9}{'red. p5':>9}")

@@ -146,62 +146,119 @@ def monte_carlo(
 
 
 def robust_design(
-    problem: DesignProblem, factors: np.ndarray, options: dict | None = None
+    problem: DesignProblem,
+    factors: np.ndarray,
+    options: dict | None = None,
+    percentile: float | None = None,
 ) -> tuple[tuple[Absorber, ...], float, bool, str]:
-    """Minimise the worst drive objective over a scenario set, in one NLP (IPOPT).
+    """Minimise the worst drive objective, or a stated percentile of it, over scenarios.
 
-    ``min t`` subject to ``J_i(s) <= t`` for every scenario ``i`` (rows of ``factors``, as
-    :func:`scenarios` gives them: host frequency, rpm, absorber tunings and dampings) and
-    the problem's bounds and mass budget. The absorbers' nominal values are the variables;
-    each scenario sees them mistuned by its factors.
+    Worst case (``percentile`` None or 100), one NLP: ``min t`` subject to ``J_i(s) <= t``
+    for every scenario ``i`` (rows of ``factors``, as :func:`scenarios` gives them: host
+    frequency, rpm, absorber tunings and dampings) and the problem's bounds and mass
+    budget. The absorbers' nominal values are the variables; each scenario sees them
+    mistuned by its factors.
+
+    Percentile ``p`` in (0, 100): the sample percentile (the ``k``-th smallest ``J_i``,
+    ``k = ceil(p S / 100)`` of ``S`` scenarios) is not smooth, so the NLP minimises the
+    conditional value at risk (Rockafellar-Uryasev: ``t + sum(u_i) / (S - k)`` with
+    ``u_i >= J_i - t``, ``u_i >= 0``), a smooth upper bound of the percentile. The design
+    is then improved on the percentile itself: the worst case over the ``k`` scenarios
+    below the percentile is minimised (every design's percentile is at most the worst of
+    any ``k`` scenarios, so a step never raises it), until that set stops changing.
 
     Returns
     -------
-    (absorbers, worst objective over the set, success, IPOPT status).
+    (absorbers, worst objective or the percentile over the set, success, IPOPT status).
     """
-    import casadi as cs
-
-    from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
-
-    obj = problem.objective
-    if obj.kind != "drive":
+    if problem.objective.kind != "drive":
         raise ValueError("robust_design: the scenario NLP is written for the drive objective")
-    nvar, n = len(problem.variables), len(problem.specs)
-    x = cs.SX.sym("x", nvar + 1)
-    s, t = [x[j] for j in range(nvar)], x[nvar]
+    factors = np.atleast_2d(np.asarray(factors, dtype=float))
+    if percentile is None or percentile >= 100.0:
+        s, ok, status = _scenario_nlp(problem, factors, options, None, problem.start())
+        absorbers = problem.absorbers_at(s)
+        return absorbers, _worst(problem, absorbers, factors), ok, status
+    if not 0.0 < percentile < 100.0:
+        raise ValueError(f"percentile must be in (0, 100], got {percentile}")
+    k = max(1, math.ceil(percentile * len(factors) / 100.0))
+    s, ok, status = _scenario_nlp(problem, factors, options, k, problem.start())
+    best = _percentile_of(problem, problem.absorbers_at(s), factors, k)
+    for _ in range(10):  # each round: min-max over the k scenarios below the percentile
+        if not ok:
+            break
+        keep = np.sort(np.argsort(best[1])[:k])
+        s2, ok2, status2 = _scenario_nlp(problem, factors[keep], options, None, s)
+        trial = _percentile_of(problem, problem.absorbers_at(s2), factors, k)
+        if not ok2 or trial[0] >= best[0] * (1 - 1e-12):
+            break
+        s, best, status = s2, trial, status2
+        if np.array_equal(np.sort(np.argsort(trial[1])[:k]), keep):
+            break
+    return problem.absorbers_at(s), best[0], ok, status
+
+
+def _scenario_terms(problem: DesignProblem, s, factors: np.ndarray) -> list:
+    """Symbolic drive objective ``J_i(s)`` of each scenario (CasADi)."""
+    obj, n, h = problem.objective, len(problem.specs), problem.host
     ma, ca, ka = problem.physical(s)
-    h = problem.host
-    g = []
+    out = []
     for fac in factors:
         ft, fz = fac[2 : 2 + n], fac[2 + n :]
         ka_i = [ka[j] * ft[j] ** 2 for j in range(n)]
         ca_i = [ca[j] * ft[j] * fz[j] for j in range(n)]
         freqs = [f * fac[1] for f in obj.frequencies_hz]
-        j_i = obj.symbolic(h.mass, h.damping * fac[0], h.stiffness * fac[0] ** 2,
-                           ma, ca_i, ka_i, freqs, obj.weights)  # fmt: skip
-        g.append(j_i - t)
+        out.append(obj.symbolic(h.mass, h.damping * fac[0], h.stiffness * fac[0] ** 2,
+                                ma, ca_i, ka_i, freqs, obj.weights))  # fmt: skip
+    return out
+
+
+def _scenario_nlp(problem: DesignProblem, factors, options, k: int | None, s0):
+    """Solve the worst-case NLP (``k`` None) or the CVaR NLP of the ``k``-th smallest of
+    the scenarios, from the scaled design ``s0``. Returns (scaled design, success, status)."""
+    import casadi as cs
+
+    from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
+
+    nvar, n_s = len(problem.variables), len(factors)
+    n_u = 0 if k is None or k >= n_s else n_s
+    x = cs.SX.sym("x", nvar + 1 + n_u)
+    s, t, u = [x[j] for j in range(nvar)], x[nvar], x[nvar + 1 :]
+    terms = _scenario_terms(problem, s, factors)
+    g = [j_i - t - (u[i] if n_u else 0.0) for i, j_i in enumerate(terms)]
+    f = t + cs.sum1(u) / (n_s - k) if n_u else t
     lbg, ubg = [-math.inf] * len(g), [0.0] * len(g)
     if problem.budget is not None:
         g.append(sum(q["mass_ratio"] for q in problem.quantities(s)))
         lbg.append(-math.inf)
         ubg.append(problem.budget.limit)
     opts = dict(DEFAULT_OPTIONS) | (options or {})
-    solver = cs.nlpsol("robust", "ipopt", {"x": x, "f": t, "g": cs.vertcat(*g)}, opts)
-    s0 = problem.start()
-    t0 = max(_worst(problem, problem.absorbers_at(s0), factors), 1e-12)
-    r = solver(x0=np.append(s0, t0), lbx=[0.0] * nvar + [0.0], ubx=[1.0] * nvar + [math.inf],
-               lbg=lbg, ubg=ubg)  # fmt: skip
+    solver = cs.nlpsol("robust", "ipopt", {"x": x, "f": f, "g": cs.vertcat(*g)}, opts)
+    vals = _scenario_values(problem, problem.absorbers_at(s0), factors)
+    t0 = max(float(np.sort(vals)[k - 1]) if n_u else float(vals.max()), 1e-12)
+    u0 = np.maximum(vals - t0, 0.0) if n_u else np.zeros(0)
+    lbx = [0.0] * nvar + [-math.inf if n_u else 0.0] + [0.0] * n_u
+    r = solver(x0=np.concatenate([s0, [t0], u0]), lbx=lbx,
+               ubx=[1.0] * nvar + [math.inf] * (1 + n_u), lbg=lbg, ubg=ubg)  # fmt: skip
     stats = solver.stats()
     sx = np.clip(np.array(r["x"]).ravel()[:nvar], 0.0, 1.0)
-    absorbers = problem.absorbers_at(sx)
-    worst = _worst(problem, absorbers, factors)
-    return absorbers, worst, bool(stats.get("success")), str(stats.get("return_status"))
+    return sx, bool(stats.get("success")), str(stats.get("return_status"))
+
+
+def _scenario_values(problem: DesignProblem, absorbers, factors: np.ndarray) -> np.ndarray:
+    """Objective of a design in each scenario (numpy, independent of the NLP)."""
+    out = np.empty(len(factors))
+    for i, fac in enumerate(factors):
+        host, absorbers_i = perturbed(problem.host, absorbers, fac)
+        out[i] = _scenario_objective(problem, fac[1]).value(host, absorbers_i)
+    return out
+
+
+def _percentile_of(problem: DesignProblem, absorbers, factors, k: int):
+    """(k-th smallest scenario objective, all scenario objectives) of a design."""
+    vals = _scenario_values(problem, absorbers, factors)
+    return float(np.sort(vals)[k - 1]), vals
 
 
 def _worst(problem: DesignProblem, absorbers: Sequence[Absorber], factors: np.ndarray) -> float:
     """Largest objective of a design over the scenarios (numpy, independent of the NLP)."""
-    worst = -math.inf
-    for fac in factors:
-        host, absorbers_i = perturbed(problem.host, absorbers, fac)
-        worst = max(worst, _scenario_objective(problem, fac[1]).value(host, absorbers_i))
-    return worst
+    return float(_scenario_values(problem, absorbers, factors).max())

@@ -161,3 +161,38 @@ def test_percentile_robust_design_lowers_the_stated_percentile():
     # the 100th percentile is the worst case
     _, v100, _, _ = robust_design(prob, fac, percentile=100)
     assert v100 == pytest.approx(values(worst_case).max(), rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("key", "limit", "h"), [("stroke_m", 0.003, 2e-6), ("total_mass_kg", 0.7, 1e-4)]
+)
+def test_modal_front_multiplier_is_the_slope_of_the_front(key, limit, h):
+    from absorber_opt.design.tradeoffs import modal_pareto_front
+
+    rows = modal_pareto_front("tail_boom_modal", [limit - h, limit, limit + h], key)
+    assert all(r["success"] for r in rows)
+    slope = (rows[2]["objective"] - rows[0]["objective"]) / (2 * h)  # finite differences
+    assert rows[1]["multiplier"] == pytest.approx(slope, rel=2e-3)
+    if key == "stroke_m":  # active: the largest stroke sits at the limit
+        assert rows[1]["max_stroke_m"] == pytest.approx(limit, rel=1e-6)
+    else:
+        assert rows[1]["total_mass_kg"] == pytest.approx(limit, rel=1e-6)
+
+
+def test_cli_stroke_front(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "absorber_opt", "pareto", "tail_boom_modal"]
+    args = ["--strokes-m", "0.003:0.005:3", "--out", str(tmp_path / "s"), "--json"]
+    r = subprocess.run([*cmd, *args], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    objs = [row["objective"] for row in rows]
+    assert objs == sorted(objs, reverse=True)  # a looser stroke limit never hurts
+    assert (tmp_path / "s" / "pareto.png").stat().st_size > 1000
+    r = subprocess.run([sys.executable, "-m", "absorber_opt", "pareto", "beam_absorbers",
+                        "--strokes-m", "0.003:0.005:3", "--out", str(tmp_path / "b")],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1

@@ -2,7 +2,8 @@
 
 ``pareto STUDY --budgets a:b:n --out DIR``: the optimum against the total mass-ratio budget
 (epsilon-constraint, warm-started), with the budget's multiplier per kg; DIR receives
-``pareto.csv`` and ``pareto.png``.
+``pareto.csv`` and ``pareto.png``. On a modal study the budgets are in kg, and
+``--strokes-m a:b:n`` gives the front against the absorbers' stroke limit instead.
 
 ``robustness STUDY``: the study's optimum and its reference design (if any) under the same
 seeded Monte Carlo of host frequency, absorber tuning and damping tolerances and rotor
@@ -20,7 +21,10 @@ from pathlib import Path
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("pareto", help="optimum against the total added mass (table + figure)")
     p.add_argument("study", help="study file or shipped study name")
-    p.add_argument("--budgets", required=True, metavar="a:b:n", help="total mass-ratio budgets")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--budgets", metavar="a:b:n",
+                   help="total mass budgets: mass ratios (1-DOF) or kg (modal study)")  # fmt: skip
+    g.add_argument("--strokes-m", metavar="a:b:n", help="stroke limits, m (modal study)")
     p.add_argument("--out", required=True, type=Path, help="output folder (created)")
     p.add_argument("--method", default="ipopt", choices=["ipopt", "penalty"])
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
@@ -42,13 +46,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _pareto(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
+    from absorber_opt.design.study import load_study
     from absorber_opt.design.sweeps import parse_axis
-    from absorber_opt.design.tradeoffs import pareto_front
+    from absorber_opt.design.tradeoffs import modal_pareto_front, pareto_front
+    from absorber_opt.errors import InputError
     from absorber_opt.io.files import atomic_dir
     from absorber_opt.sweep import table_csv
 
-    _, budgets = parse_axis(f"budget={args.budgets}")
-    rows = pareto_front(args.study, budgets, args.method)
+    modal = hasattr(load_study(args.study), "load_cases")
+    _, limits = parse_axis(f"limit={args.budgets or args.strokes_m}")
+    if args.strokes_m and not modal:
+        raise InputError(f"{args.study}: --strokes-m needs a modal study ([host] kind = 'modal')")
+    if modal:
+        key = "stroke_m" if args.strokes_m else "total_mass_kg"
+        rows = modal_pareto_front(args.study, limits, key, args.method)
+    else:
+        rows = pareto_front(args.study, limits, args.method)
     with atomic_dir(args.out) as tmp:
         (tmp / "pareto.csv").write_text(table_csv(rows))
         _pareto_figure(rows, tmp / "pareto.png")
@@ -56,16 +69,15 @@ def _pareto(args: argparse.Namespace) -> int:
     if args.json:
         nan = float("nan")
         print_json([{k: (None if v is nan or v != v else v) for k, v in r.items()} for r in rows])
-    else:
-        print(f"{'budget (kg)':>12} {'objective':>11} {'d obj / d kg':>13}")
-        for r in rows:
-            print(
-                f"{r['budget_mass_kg']:12.4g} {r['objective']:11.5g} {r['multiplier_per_kg']:13.4g}"
-            )
-        print(
-            f"wrote {args.out / 'pareto.csv'} and pareto.png"
-            + (f"; {failed} failed" if failed else "")
-        )
+        return 1 if failed else 0
+    x, m = ("limit", "multiplier") if modal else ("budget_mass_kg", "multiplier_per_kg")
+    unit = "m" if args.strokes_m else "kg"
+    print(f"{'limit (' + unit + ')':>12} {'objective':>11} {'d obj / d ' + unit:>13}")
+    for r in rows:
+        print(f"{r[x]:12.4g} {r['objective']:11.5g} {r[m]:13.4g}")
+    print(
+        f"wrote {args.out / 'pareto.csv'} and pareto.png" + (f"; {failed} failed" if failed else "")
+    )
     return 1 if failed else 0
 
 
@@ -76,11 +88,14 @@ def _pareto_figure(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     ok = [r for r in rows if r["success"]]
+    stroke = bool(rows) and rows[0].get("limit_key") == "stroke_m"
+    x = "max_stroke_m" if stroke else "total_mass_kg"
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot([r["total_mass_kg"] for r in ok], [r["objective"] for r in ok], "o-")
-    ax.set_xlabel("total absorber mass (kg)")
+    ax.plot([r[x] * (1e3 if stroke else 1.0) for r in ok], [r["objective"] for r in ok], "o-")
+    ax.set_xlabel("largest absorber stroke (mm)" if stroke else "total absorber mass (kg)")
     ax.set_ylabel("objective (dimensionless)")
-    ax.set_title("Pareto front: objective against added mass")
+    what = "absorber stroke" if stroke else "added mass"
+    ax.set_title(f"Pareto front: objective against {what}")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -66,6 +66,49 @@ def pareto_front(study: str, budgets: Sequence[float], method: str = "ipopt") ->
     return rows
 
 
+LIMIT_KEYS = {"total_mass_kg": "total_mass", "stroke_m": "absorbers["}
+
+
+def modal_pareto_front(
+    study: str, limits: Sequence[float], key: str = "total_mass_kg", method: str = "ipopt"
+) -> list[dict]:
+    """Optimum of a modal study against its total-mass (kg) or stroke (m) limit.
+
+    Each limit replaces ``constraints.<key>`` of the study, which is then solved. Returns
+    rows ``{limit, limit_key, total_mass_kg, max_stroke_m, objective, success, status,
+    multiplier}``: ``multiplier`` is d(objective)/d(limit) in 1/kg or 1/m (the sum over
+    the active stroke constraints, which all share the limit), ``nan`` where none is active.
+    ``max_stroke_m`` is the largest absorber stroke under the study's load cases.
+    """
+    from absorber_opt.design.study import load_study
+
+    if key not in LIMIT_KEYS:
+        raise ValueError(f"key must be one of {sorted(LIMIT_KEYS)}, got {key!r}")
+    rows = []
+    for b in sorted(float(v) for v in limits):
+        st = load_study(study, {f"constraints.{key}": b})
+        if not hasattr(st, "load_cases"):
+            raise ValueError(f"{study}: a stroke or kg front needs a modal study")
+        sol = st.solve(method)
+        act = [c.multiplier for c in sol.active_constraints if c.name.startswith(LIMIT_KEYS[key])]
+        prob = st.problem()
+        strokes = [np.abs(prob.response(sol.absorbers, c.frequencies_hz, c)[1]).max()
+                   for c in st.load_cases] if sol.success else [math.nan]  # fmt: skip
+        rows.append(
+            {
+                "limit": b,
+                "limit_key": key,
+                "total_mass_kg": sum(a.mass for a in sol.absorbers) if sol.success else math.nan,
+                "max_stroke_m": float(max(strokes)),
+                "objective": sol.objective if sol.success else math.nan,
+                "success": bool(sol.success),
+                "status": sol.status,
+                "multiplier": float(sum(act)) if act and sol.success else math.nan,
+            }
+        )
+    return rows
+
+
 def _mass_ratio_range(specs) -> tuple[float, float]:
     """Smallest and largest total mass ratio the absorbers' own bounds allow."""
     lo = sum(s["mass_ratio"][0] if isinstance(s["mass_ratio"], tuple) else s["mass_ratio"]

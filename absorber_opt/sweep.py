@@ -12,7 +12,9 @@ and appends each finished result to a journal (``journal.jsonl``, one JSON line 
 flushed and synced as it arrives). A killed sweep restarted on the same folder skips what
 its journal holds, so no finished result is lost; a line cut by the kill is ignored and its
 task runs again. At the end the tidy table ``table.csv`` (one row per task, in task order,
-parameter columns then result columns) is written atomically. The table depends only on the
+parameter columns then result columns) is written atomically, and with
+``table_format="parquet"`` also ``table.parquet`` (typed columns, for large sweeps read by
+pandas, polars or Spark; the ``parquet`` extra, pyarrow). The table depends only on the
 tasks and ``fn``, never on the engine or the order of completion.
 """
 
@@ -29,11 +31,13 @@ from pathlib import Path
 from typing import Any
 
 from absorber_opt.errors import InputError
-from absorber_opt.io.files import write_text_atomic
+from absorber_opt.io.files import write_atomic, write_text_atomic
 
 ENGINES = ("processes", "dask", "serial")
 JOURNAL = "journal.jsonl"
 TABLE = "table.csv"
+PARQUET = "table.parquet"
+TABLE_FORMATS = ("csv", "parquet")
 
 
 def grid(**axes: Sequence[Any]) -> list[dict]:
@@ -126,6 +130,7 @@ def run_sweep(
     jobs: int = 2,
     scheduler: str | None = None,
     progress: bool | None = None,
+    table_format: str = "csv",
 ) -> list[dict]:
     """Run ``fn`` on every task not yet in ``out_dir``'s journal; write the tidy table.
 
@@ -138,6 +143,7 @@ def run_sweep(
     jobs : worker processes (local processes or the embedded Dask cluster's workers).
     scheduler : address of an existing Dask scheduler (implies ``engine="dask"``).
     progress : show a progress bar (default: when stderr is a terminal).
+    table_format : ``"csv"`` (default) or ``"parquet"``: ``table.parquet`` beside the CSV.
 
     Returns
     -------
@@ -149,6 +155,10 @@ def run_sweep(
         raise InputError(f"sweep: engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if jobs < 1:
         raise InputError(f"sweep: jobs must be >= 1, got {jobs}")
+    if table_format not in TABLE_FORMATS:
+        raise InputError(f"sweep: table format must be csv or parquet, got {table_format!r}")
+    if table_format == "parquet":
+        _pyarrow()  # refuse before any solve when the extra is missing
     _check_tasks(tasks)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -164,7 +174,43 @@ def run_sweep(
     bar(None)
     rows = [{**t, **done[t["id"]]} for t in tasks]
     write_text_atomic(out / TABLE, table_csv(rows))
+    if table_format == "parquet":
+        write_parquet(out / PARQUET, rows)
     return rows
+
+
+def _pyarrow():
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise InputError(
+            'Parquet tables need pyarrow: python3 -m pip install "absorber_opt[parquet]"'
+        ) from None
+    return pyarrow
+
+
+def write_parquet(path: str | os.PathLike, rows: Sequence[dict]) -> Path:
+    """Write rows as a Parquet file (columns as :func:`table_csv`), completely or not at all.
+
+    Column types come from the values (float, int, bool, str); a column whose values mix
+    types is written as text, as in the CSV; missing values are nulls.
+    """
+    pa = _pyarrow()
+    columns: list[str] = []
+    for r in rows:
+        columns += [k for k in r if k not in columns]
+    data = {}
+    for c in columns:
+        vals = [r.get(c) for r in rows]
+        kinds = {type(v) for v in vals if v is not None}
+        if kinds == {int, float}:
+            vals = [None if v is None else float(v) for v in vals]
+        elif len(kinds) > 1:
+            vals = [None if v is None else _cell(v) for v in vals]
+        data[c] = vals
+    table = pa.table(data)
+    return write_atomic(path, lambda fh: pa.parquet.write_table(table, fh))
 
 
 def _bar(total: int, initial: int, enabled: bool | None) -> Callable[[int | None], None]:

@@ -90,3 +90,30 @@ def test_a_bad_key_is_one_line_before_any_solve(tmp_path):
     r = subprocess.run([*cmd, "--over", "excitation.rpmm=1,2"], capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "rpmm" in r.stderr and not (tmp_path / JOURNAL).exists()
+
+
+def mixed(task: dict) -> dict:
+    """Results of every kind a design row holds: float, int, bool, str, nan and None."""
+    x = task["x"]
+    return {"y": x * 0.5, "n": x, "ok": x % 2 == 0, "status": f"s{x}",
+            "nan": float("nan"), "opt": None if x == 1 else 1.5}  # fmt: skip
+
+
+def test_parquet_table_holds_the_csv_rows_typed(tmp_path):
+    import csv
+
+    pq = pytest.importorskip("pyarrow.parquet")
+    tasks = grid(x=[1, 2, 3])
+    run_sweep(mixed, tasks, tmp_path, engine="serial", table_format="parquet")
+    table = pq.read_table(tmp_path / "table.parquet")
+    with open(tmp_path / TABLE, newline="") as fh:  # the CSV, read back by the csv module
+        expect = list(csv.DictReader(fh))
+    assert table.column_names == list(expect[0])
+    got = table.to_pylist()
+    assert [r["x"] for r in got] == [1, 2, 3] and [r["ok"] for r in got] == [False, True, False]
+    assert [r["y"] for r in got] == [float(e["y"]) for e in expect]
+    assert [r["status"] for r in got] == [e["status"] for e in expect]
+    assert all(r["nan"] != r["nan"] for r in got) and got[0]["opt"] is None
+    assert str(table.schema.field("y").type) == "double"
+    with pytest.raises(InputError, match="csv or parquet"):
+        run_sweep(mixed, tasks, tmp_path, engine="serial", table_format="xlsx")

@@ -34,6 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--engine", default="processes", choices=["processes", "dask", "serial"])
     p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--table-format", default="csv", choices=["csv", "parquet"],
+                   help="parquet: also table.parquet (the parquet extra)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=_run)
 
@@ -43,7 +45,7 @@ def _run(args: argparse.Namespace) -> int:
     from absorber_opt.design.study import load_study
     from absorber_opt.design.sweeps import design_task, design_tasks, parse_axis
     from absorber_opt.io.files import resolve
-    from absorber_opt.sweep import TABLE, run_sweep
+    from absorber_opt.sweep import PARQUET, TABLE, run_sweep
 
     resolve(args.study, "studies")  # a missing study fails here, in one line
     study = args.study  # as given: a worker resolves it as this process would
@@ -59,10 +61,14 @@ def _run(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=None if not args.json else False,
+        table_format=args.table_format,
     )
     failed = sum(not r["success"] for r in rows)
     if args.json:
-        print_json({"table": str(args.out / TABLE), "rows": _finite(rows), "failed": failed})
+        extra = {"parquet": str(args.out / PARQUET)} if args.table_format == "parquet" else {}
+        print_json(
+            {"table": str(args.out / TABLE), **extra, "rows": _finite(rows), "failed": failed}
+        )
     else:
         print(f"wrote {args.out / TABLE}: {len(rows)} solves, {failed} failed")
     return 1 if failed else 0

@@ -114,38 +114,98 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
 
 def _assemble(Ms, Cs, Ks, m, c, k, U):
     """Structure (n dofs) plus p absorbers (mass ``m``, damper ``c``, spring ``k`` on the
-    relative motion ``q_a - u_a . q``, ``u_a`` the columns of ``U``): M, C, K of n + p dofs."""
-    n, p = Ms.shape[0], len(m)
-    M = np.zeros((n + p, n + p))
-    C = np.zeros_like(M)
-    K = np.zeros_like(M)
-    M[:n, :n], C[:n, :n], K[:n, :n] = Ms, Cs, Ks
-    for j in range(p):
-        i = n + j
-        M[i, i] = m[j]
-        r = np.zeros(n + p)
-        r[:n] = -U[:, j]
-        r[i] = 1.0
-        K += k[j] * np.outer(r, r)
-        C += c[j] * np.outer(r, r)
+    relative motion ``q_a - u_a . q``, ``u_a`` the columns of ``U``): M, C, K of n + p dofs,
+    built in blocks of rows (:func:`_assembled_rows`, which the FRF's check reuses)."""
+    size = Ms.shape[0] + len(m)
+    M, C, K = (np.empty((size, size)) for _ in range(3))
+    parts = (Ms, Cs, Ks, m, c, k, U)
+    for start, stop in _row_blocks(size):
+        for X, rows in zip((M, C, K), _assembled_rows(parts, start, stop), strict=True):
+            X[start:stop] = rows
     return M, C, K
 
 
-def _attached_parts(mck: MCK):
+def _row_blocks(size: int) -> list[tuple[int, int]]:
+    """(start, stop) of blocks of rows of a (size, size) matrix, ~512 kB each."""
+    step = max(1, 2**16 // size)
+    return [(s, min(s + step, size)) for s in range(0, size, step)]
+
+
+def _assembled_rows(parts, start: int, stop: int) -> tuple[np.ndarray, ...]:
+    """Rows ``start:stop`` of :func:`_assemble`'s M, C and K: the structure's rows, the
+    absorber masses, and each absorber's ``k r r^T`` and ``c r r^T`` added in turn with
+    ``r = e_a - u_a`` (the same arithmetic in every block: a rebuilt row is bit-identical)."""
+    Ms, Cs, Ks, m, c, k, U = parts
+    ns, p = Ms.shape[0], len(m)
+    out = []
+    for X, coef in ((Ms, None), (Cs, c), (Ks, k)):
+        Y = np.zeros((stop - start, ns + p))
+        Y[: max(0, min(stop, ns) - start), :ns] = X[start : min(stop, ns)]
+        for j in range(p):
+            r = np.zeros(ns + p)
+            r[:ns], r[ns + j] = -U[:, j], 1.0
+            if coef is None:
+                if start <= ns + j < stop:
+                    Y[ns + j - start, ns + j] = m[j]
+            else:
+                Y += coef[j] * np.outer(r[start:stop], r)
+        out.append(Y)
+    return tuple(out)
+
+
+def _attached_parts(mck: MCK, M: np.ndarray, C: np.ndarray, K: np.ndarray):
     """The exact structure and absorbers recorded by :func:`attach`, if they still give
     this model's matrices bit for bit (a model derived from it with other matrices, e.g.
-    ``undamped()``, keeps the meta key but not the matrices)."""
+    ``undamped()``, keeps the meta key but not the matrices).
+
+    Compared in blocks of rows rebuilt by :func:`_assembled_rows` (no full-size
+    temporaries). For a structure in modal form (:data:`MODAL_FORM`) only the diagonals
+    and the absorbers' rows and columns are compared, O(p n): its off-diagonal block is
+    the builder's statement, as for any modal-form model.
+    """
     parts = mck.meta.get("absorber_parts")
     if parts is None:
         return None
     try:
-        rebuilt = _assemble(*parts)
-    except (TypeError, ValueError, IndexError):
+        ns, size = parts[0].shape[0], parts[0].shape[0] + len(parts[3])
+        if M.shape != (size, size):
+            return None
+        if mck.meta.get(MODAL_FORM) != ns:
+            blocks = _row_blocks(size)
+            return parts if all(_rows_match(parts, s, e, (M, C, K)) for s, e in blocks) else None
+        # _assemble's matrices are symmetric bit for bit (r_a r_b = r_b r_a): columns too
+        rebuilt = _assembled_rows(parts, ns, size)
+        given = (M, C, K)
+        if not _rows_match(parts, ns, size, given) or not all(
+            np.array_equal(a, b[:, ns:].T) for a, b in zip(rebuilt, given, strict=True)
+        ):
+            return None
+        diagonals = (np.diagonal(X)[:ns] for X in given)
+        if not all(
+            np.array_equal(a, b)
+            for a, b in zip(_assembled_diagonals(parts), diagonals, strict=True)
+        ):
+            return None
+    except (TypeError, ValueError, IndexError, AttributeError):
         return None
-    given = (mck.M, mck.C, mck.K)
-    if all(np.array_equal(a, np.asarray(b)) for a, b in zip(rebuilt, given, strict=True)):
-        return parts
-    return None
+    return parts
+
+
+def _rows_match(parts, start: int, stop: int, given) -> bool:
+    """Rows ``start:stop`` of :func:`_assemble`'s M, C, K equal those of ``given``."""
+    rebuilt = _assembled_rows(parts, start, stop)
+    return all(np.array_equal(a, b[start:stop]) for a, b in zip(rebuilt, given, strict=True))
+
+
+def _assembled_diagonals(parts):
+    """The structure's part of the diagonals of :func:`_assemble`'s M, C, K."""
+    Ms, Cs, Ks, m, c, k, U = parts
+    dm, dc, dk = (np.diagonal(X).copy() for X in (Ms, Cs, Ks))
+    for j in range(len(m)):
+        uu = U[:, j] * U[:, j]  # (-u)(-u), as np.outer of r with itself
+        dc += c[j] * uu
+        dk += k[j] * uu
+    return dm, dc, dk
 
 
 Point = str | int | np.ndarray
@@ -445,43 +505,136 @@ def _diagonal_basis(m: np.ndarray, c: np.ndarray, k: np.ndarray) -> _Basis | Non
 
 
 def _nearly_diagonal(X: np.ndarray, tol: float = 1e-13) -> bool:
-    """Off-diagonal entries below ``tol sqrt(X_ii X_jj)`` (exact zeros checked first)."""
+    """Off-diagonal entries below ``tol sqrt(X_ii X_jj)`` (exact zeros checked first).
+
+    One pass over X for its nonzero pattern, then O(nnz): no full-size float temporaries.
+    """
     d = np.abs(np.diagonal(X))
-    if np.count_nonzero(X) == np.count_nonzero(d):
+    i, j = np.nonzero(X)
+    off = i != j
+    if not np.any(off):
         return True
-    off = np.abs(X)
-    np.fill_diagonal(off, 0.0)
-    return bool(np.all(off <= tol * np.sqrt(np.outer(d, d))))
+    i, j = i[off], j[off]
+    return bool(np.all(np.abs(X[i, j]) <= tol * np.sqrt(d[i] * d[j])))
 
 
 def _rayleigh_of(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[float, float] | None:
-    """(alpha, beta) if ``C = alpha M + beta K`` entry by entry to :data:`RAYLEIGH_RTOL`."""
-    nm, nk = np.linalg.norm(M), np.linalg.norm(K)
-    if nm == 0 or nk == 0:
+    """(alpha, beta) if ``C = alpha M + beta K`` entry by entry to :data:`RAYLEIGH_RTOL`.
+
+    Read on the entries where M or K is nonzero (C must vanish elsewhere): O(nnz) after one
+    pass over the pattern. A plain least-squares fit is not enough: its residual is ruled by
+    the largest entries (``beta K`` of the stiff rotations, ~1e7 times ``alpha M`` on a
+    fine FE mesh), so alpha comes out to ~1e-9 and fails the entry-wise test where the mass
+    term dominates. The fit is therefore repeated with every entry weighted by its own
+    scale ``1 / (|alpha M| + |beta K|)``, the measure the test uses.
+    """
+    mask = (M != 0) | (K != 0)
+    m, k, c = M[mask], K[mask], C[mask]
+    if np.count_nonzero(c) != np.count_nonzero(C):  # damping where neither M nor K acts
         return None
-    Mn, Kn = M / nm, K / nk  # normal equations of min ||C - a Mn - b Kn||_F, well scaled
-    mk = float(np.vdot(Mn, Kn))
-    G = np.array([[1.0, mk], [mk, 1.0]])
-    if abs(1.0 - abs(mk)) < 1e-12:  # K proportional to M: alpha and beta not separable
-        return None
-    a, b = np.linalg.solve(G, [float(np.vdot(Mn, C)), float(np.vdot(Kn, C))])
-    alpha, beta = a / nm, b / nk
-    scale = np.abs(alpha * M) + np.abs(beta * K)
-    if np.all(np.abs(C - alpha * M - beta * K) <= RAYLEIGH_RTOL * scale):
-        return float(alpha), float(beta)
+    weight = np.ones_like(m)
+    alpha = beta = 0.0
+    for _ in range(3):  # plain fit, then weighted by the scales of the last fit
+        fit = _weighted_fit(m * weight, k * weight, c * weight)
+        if fit is None:
+            return None
+        alpha, beta = fit
+        scale = np.abs(alpha * m) + np.abs(beta * k)
+        if np.all(np.abs(c - alpha * m - beta * k) <= RAYLEIGH_RTOL * scale):
+            return float(alpha), float(beta)
+        if not np.all(scale > 0):
+            return None
+        weight = 1.0 / scale
     return None
 
 
-def _project_damping(Cm: np.ndarray, eta_max: float) -> tuple[np.ndarray, float] | None:
-    """Diagonal of the modal damping Cm and its non-proportionality, if <= eta_max."""
-    c = np.diag(Cm).copy()
-    off = Cm - np.diag(c)
-    if not np.any(off):
-        return c, 0.0
-    if np.any(c <= 0):
+def _weighted_fit(m: np.ndarray, k: np.ndarray, c: np.ndarray) -> tuple[float, float] | None:
+    """(a, b) minimising ``||c - a m - b k||_2``, or None if m and k are parallel."""
+    nm, nk = np.linalg.norm(m), np.linalg.norm(k)
+    if nm == 0 or nk == 0:
         return None
-    eta = float(np.linalg.norm(off / np.sqrt(np.outer(c, c))))
+    mn, kn = m / nm, k / nk  # normal equations of unit columns: well scaled
+    mk = float(mn @ kn)
+    if abs(1.0 - abs(mk)) < 1e-12:  # K proportional to M: alpha and beta not separable
+        return None
+    a, b = np.linalg.solve(np.array([[1.0, mk], [mk, 1.0]]), [float(mn @ c), float(kn @ c)])
+    return a / nm, b / nk
+
+
+def _project_damping(C, modes: _Modes, eta_max: float) -> tuple[np.ndarray, float] | None:
+    """Diagonal of the modal damping ``Phi^T C Phi`` and its non-proportionality, if <=
+    eta_max. Read group by group (C acts within groups: its other blocks are zero), and for
+    diagonal M and K as C scaled entry by entry, never as a dense O(n^3) product."""
+    c, eta2 = np.empty(len(modes.lam)), 0.0
+    for idx, cols in modes.groups:
+        if modes.scale is not None:  # shapes = diag(scale)
+            Cm = C[np.ix_(idx, idx)] * np.outer(modes.scale[idx], modes.scale[idx])
+        else:
+            phi = modes.shapes[np.ix_(idx, cols)]
+            Cm = phi.T @ C[np.ix_(idx, idx)] @ phi
+        cg = np.diag(Cm).copy()
+        off = Cm - np.diag(cg)
+        if np.any(off):
+            if np.any(cg <= 0):
+                return None
+            eta2 += float(np.sum(np.square(off / np.sqrt(np.outer(cg, cg)))))
+        c[cols] = cg
+    eta = math.sqrt(eta2)
     return (c, eta) if eta <= eta_max else None
+
+
+@dataclass(frozen=True, eq=False)
+class _Modes:
+    """Undamped modes (columns of ``shapes``, in no particular order) and the groups of
+    dofs that no matrix entry couples: ``(dof indices, mode columns)`` of each.
+    ``scale``: for diagonal M and K, ``shapes = diag(scale)``."""
+
+    lam: np.ndarray
+    shapes: np.ndarray
+    groups: list[tuple[np.ndarray, np.ndarray]]
+    scale: np.ndarray | None = None
+
+
+def _groups(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> list[np.ndarray]:
+    """The dofs in groups that no entry of M, C or K couples (connected components of the
+    matrices' pattern): a straight beam's axial, torsion and two bending groups. Their
+    modes are found group by group, at a fraction of one eigen-decomposition's O(n^3)."""
+    pattern = (M != 0) | (C != 0) | (K != 0)
+    n = len(M)
+    if n < 64 or np.count_nonzero(pattern) > SPARSE_DENSITY * n * n:
+        return [np.arange(n)]
+    import scipy.sparse
+    from scipy.sparse.csgraph import connected_components
+
+    count, label = connected_components(scipy.sparse.coo_array(pattern), directed=False)
+    order = np.argsort(label, kind="stable")
+    return np.split(order, np.cumsum(np.bincount(label, minlength=count))[:-1])
+
+
+def _group_modes(M: np.ndarray, K: np.ndarray, groups: list[np.ndarray]) -> _Modes | None:
+    """Modes by one symmetric generalised eigen-decomposition per group of dofs."""
+    n = len(M)
+    lam, shapes, pairs, col = np.empty(n), np.zeros((n, n)), [], 0
+    for idx in groups:
+        sub = np.ix_(idx, idx)
+        try:
+            lam_g, phi = scipy.linalg.eigh(K[sub], M[sub], check_finite=False)
+        except np.linalg.LinAlgError:
+            return None
+        cols = np.arange(col, col + len(idx))
+        lam[cols], col = lam_g, col + len(idx)
+        shapes[np.ix_(idx, cols)] = phi
+        pairs.append((idx, cols))
+    return _Modes(lam, shapes, pairs)
+
+
+def _diagonal_modes(M: np.ndarray, K: np.ndarray) -> _Modes | None:
+    """Modes of (nearly) diagonal M and K: the unit vectors, scaled to unit modal mass."""
+    basis = _diagonal_basis(np.diag(M).copy(), np.zeros(len(M)), np.diag(K).copy())
+    if basis is None:
+        return None
+    every = np.arange(len(M))
+    return _Modes(basis.lam, np.diag(basis.scale), [(every, every)], basis.scale)
 
 
 def _basis(M, C, K, rayleigh=None, diagonal: bool = False, eta_max: float = PROJECTION_ETA):
@@ -492,26 +645,22 @@ def _basis(M, C, K, rayleigh=None, diagonal: bool = False, eta_max: float = PROJ
     """
     if diagonal:
         return _diagonal_basis(M, C, K)
-    if _nearly_diagonal(M) and _nearly_diagonal(K):
-        basis = _diagonal_basis(np.diag(M).copy(), np.zeros(len(M)), np.diag(K).copy())
-        if basis is None:
-            return None
-        order = np.argsort(basis.lam, kind="stable")  # as eigh would: ascending
-        shapes = np.zeros_like(M)
-        shapes[order, np.arange(len(order))] = basis.scale[order]
-        lam = basis.lam[order]
-    else:
-        try:
-            lam, shapes = scipy.linalg.eigh(K, M, check_finite=False)
-        except np.linalg.LinAlgError:
-            return None
     rayleigh = rayleigh if rayleigh is not None else _rayleigh_of(M, C, K)
-    if rayleigh is not None:
-        return _Basis(lam, rayleigh[0] + rayleigh[1] * lam, shapes, None)
-    projected = _project_damping(shapes.T @ C @ shapes, eta_max)
-    if projected is None:
+    if _nearly_diagonal(M) and _nearly_diagonal(K):
+        modes = _diagonal_modes(M, K)
+    else:
+        modes = _group_modes(M, K, _groups(M, C, K))
+    if modes is None:
         return None
-    return _Basis(lam, projected[0], shapes, None, projected[1])
+    if rayleigh is not None:
+        c, eta = rayleigh[0] + rayleigh[1] * modes.lam, 0.0
+    else:
+        projected = _project_damping(C, modes, eta_max)
+        if projected is None:
+            return None
+        c, eta = projected
+    order = np.argsort(modes.lam, kind="stable")  # as one eigh would: ascending
+    return _Basis(modes.lam[order], c[order], modes.shapes[:, order], None, eta)
 
 
 def _symmetric_row(X: np.ndarray, j: int) -> bool:
@@ -563,6 +712,8 @@ def _bare_basis(mck: MCK, M, C, K, split, eta_max: float, bare=None) -> _Basis |
     structure's own M, C, K recorded by :func:`attach`, exact where subtracting a stiff
     absorber's spring from K would not be)."""
     ns, _, k, c_a, U = split
+    if bare is not None and mck.meta.get(MODAL_FORM) == ns:  # O(n), see MODAL_FORM
+        return _basis(*(np.diagonal(X) for X in bare), diagonal=True)
     if bare is not None:
         return _basis(*bare, eta_max=eta_max)
     if mck.meta.get(MODAL_FORM) == ns:  # diagonal structure: O(n p), see MODAL_FORM
@@ -610,7 +761,7 @@ def _plan(
     """The method for ``n_freq`` frequencies (None: a modal method, if there is one)."""
     mck = mck.dense()
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    parts = _attached_parts(mck)
+    parts = _attached_parts(mck, M, C, K)
     if parts is not None:  # exact structure and absorbers from attach(): see there
         Ms, Cs, Ks, m, c_a, k, U = parts
         split, bare = (Ms.shape[0], m, k, c_a, U), (Ms, Cs, Ks)

@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from absorber_opt.analysis import lti
+from absorber_opt.analysis import frf_kernel, lti
 from absorber_opt.design.absorber import Absorber
 from absorber_opt.model import MCK
 from absorber_opt.structures import load_structure
@@ -63,14 +63,18 @@ def boom():
 
 
 @pytest.mark.parametrize("kernel", ["numpy", "numba"])
-def test_modal_sum_kernels_equal_a_complex_sum(kernel):
-    if kernel == "numba" and lti._numba_factors() is None:
+@pytest.mark.parametrize("rows", [1, 5, frf_kernel.FUSED_MAX_ROWS + 3])
+def test_modal_sum_kernels_equal_a_complex_sum(kernel, rows):
+    """Every kernel and path: one row (fused, in place), a few (fused, two stages), many
+    (numba factors and BLAS sums); frequencies over more than one fused block."""
+    if kernel == "numba" and frf_kernel.numba_loops() is None:
         pytest.skip("numba not installed (extra 'fast')")
     rng = np.random.default_rng(1)
     lam = np.sort(rng.uniform(1e2, 1e10, 300))
     c = 1e-4 * lam + 0.5
-    w = 2 * np.pi * np.linspace(0.0, 100.0, 333)  # w = 0 and a partial last block included
-    W = rng.standard_normal((5, 300))
+    n_freq = frf_kernel.FUSED_BLOCK + 333  # w = 0 and a partial last block included
+    w = 2 * np.pi * np.linspace(0.0, 100.0, n_freq)
+    W = rng.standard_normal((rows, 300))
     expected = W @ (1.0 / (lam[:, None] - w[None] ** 2 + 1j * w[None] * c[:, None]))
     Q = lti.modal_sum(W, lam, c, w, kernel)
     assert np.max(np.abs(Q - expected) / np.abs(expected)) < 1e-12
@@ -79,7 +83,7 @@ def test_modal_sum_kernels_equal_a_complex_sum(kernel):
 @pytest.mark.parametrize("kernel", ["numpy", "default"])
 def test_beam_400_states_equals_direct(beam_modal, kernel, monkeypatch):
     if kernel == "numpy":
-        monkeypatch.setattr(lti, "_numba_factors", lambda: None)
+        monkeypatch.setattr(frf_kernel, "numba_loops", lambda: None)
     modal, with_abs, u = beam_modal
     H, method = lti.receptance_method(modal, F_BEAM, u, [u])
     assert method == "modal"

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.linalg
 
+from absorber_opt.analysis import frf_kernel
 from absorber_opt.model import MCK
 
 if TYPE_CHECKING:  # the design package pulls in CasADi: not needed to build or solve a model
@@ -335,8 +336,6 @@ RAYLEIGH_RTOL = 1e-12
 from the matrices: ``|C - alpha M - beta K| <= RAYLEIGH_RTOL (|alpha M| + |beta K|)``,
 rounding of the products and of removing absorbers' dampers again, scale by scale."""
 
-_BLOCK_ELEMENTS = 2**15  # (mode, frequency) pairs per kernel block: 3 buffers of 256 kB
-
 
 def _omega(frequencies_hz) -> np.ndarray:
     f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
@@ -345,40 +344,8 @@ def _omega(frequencies_hz) -> np.ndarray:
     return TWO_PI * f
 
 
-def kernel_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
-    """The mode blocks of the numpy kernel of :func:`modal_sum`."""
-    step = max(1, min(n_modes, _BLOCK_ELEMENTS // max(n_frequencies, 1)))
-    return [slice(s, min(s + step, n_modes)) for s in range(0, n_modes, step)]
-
-
 KERNELS = ("numba", "numpy")
 """FRF kernels of :func:`modal_sum`, fastest first; ``"numba"`` needs the ``fast`` extra."""
-
-_compiled: dict[str, object] = {}
-
-
-def _numba_factors():
-    """The fused modal-factor loop, compiled by numba on first use (cached), or None."""
-    if "numba" not in _compiled:
-        try:
-            import numba
-        except ImportError:
-            _compiled["numba"] = None
-            return None
-
-        # IEEE arithmetic (no fastmath): each factor is what numpy would compute
-        @numba.njit(cache=True, nogil=True)
-        def factors(lam, c2, w2, gre, ginv):  # pragma: no cover - compiled
-            for k in range(gre.shape[0]):
-                x = w2[k]
-                for j in range(gre.shape[1]):
-                    d = lam[j] - x
-                    inv = 1.0 / (d * d + c2[j] * x)
-                    gre[k, j] = d * inv
-                    ginv[k, j] = inv
-
-        _compiled["numba"] = factors
-    return _compiled["numba"]
 
 
 def modal_sum(
@@ -386,20 +353,17 @@ def modal_sum(
 ) -> np.ndarray:
     """The FRF kernel: ``Q[q, f] = sum_r W[q, r] / (lam_r - w_f^2 + i w_f c_r)``.
 
-    Real and imaginary parts are kept apart: with ``d = lam - w^2`` and ``den = d^2 +
-    (c w)^2``, ``Re Q = W @ (d / den)`` and ``Im Q = -w (W c) @ (1 / den)``: per (mode,
-    frequency) pair one real division, a few multiply-adds and no complex arithmetic, on
-    cache-sized blocks, with the sums over modes done by BLAS matrix products.
+    Real and imaginary parts are kept apart (one real division per (mode, frequency) pair,
+    no complex arithmetic); see :mod:`absorber_opt.analysis.frf_kernel` for the
+    implementations (``kernel``; default the first available of :data:`KERNELS`):
 
-    Two implementations (``kernel``; default the first available of :data:`KERNELS`):
-
-    - ``"numba"`` (extra ``fast``): the factors ``d / den`` and ``1 / den`` of a block in
-      one fused loop, the division's cost plus two stores, then two ``matmul`` per block.
-      numba rather than a C or CasADi kernel: no compiler or build step at install time,
-      wheels wherever numpy has them, and the loop stays readable Python.
-    - ``"numpy"``: the same arithmetic as six whole-array passes per block (contiguous rows,
-      cache-resident), accumulated by BLAS ``dgemm``. Each pass costs about as much as the
-      division pass (memory traffic), so it is a few times slower; nothing to install.
+    - ``"numba"`` (extra ``fast``): up to
+      :data:`~absorber_opt.analysis.frf_kernel.FUSED_MAX_ROWS` rows of W, one fused,
+      vectorised loop (:func:`~absorber_opt.analysis.frf_kernel.fused_sum`), at about the
+      cost of the division alone; more rows, fused factors and BLAS sums
+      (:func:`~absorber_opt.analysis.frf_kernel.blocked_sum`).
+    - ``"numpy"``: numpy passes and BLAS ``dgemm``
+      (:func:`~absorber_opt.analysis.frf_kernel.numpy_sum`); nothing to install.
 
     ``absorber-opt bench`` measures both against the division-limited bound.
 
@@ -418,65 +382,14 @@ def modal_sum(
     W = np.ascontiguousarray(W, dtype=float)
     lam, c, w = (np.ascontiguousarray(x, dtype=float) for x in (lam, c, w))
     if kernel is None:
-        kernel = "numba" if _numba_factors() is not None else "numpy"
+        kernel = "numba" if frf_kernel.numba_loops() is not None else "numpy"
     if kernel == "numba":
-        factors = _numba_factors()
-        if factors is None:
-            raise ImportError("the numba kernel needs numba: pip install 'absorber-opt[fast]'")
-        return _modal_sum_blocks(W, lam, c, w, factors)
+        if W.shape[0] <= frf_kernel.FUSED_MAX_ROWS:
+            return frf_kernel.fused_sum(W, lam, c, w)
+        return frf_kernel.blocked_sum(W, lam, c, w)
     if kernel != "numpy":
         raise ValueError(f"unknown kernel {kernel!r}; choose from {', '.join(KERNELS)}")
-    return _modal_sum_numpy(W, lam, c, w)
-
-
-def frequency_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
-    """The frequency blocks of the numba kernel (shared with the benchmark's bound)."""
-    step = max(1, min(n_frequencies, _BLOCK_ELEMENTS // max(n_modes, 1)))
-    return [slice(s, min(s + step, n_frequencies)) for s in range(0, n_frequencies, step)]
-
-
-def _modal_sum_blocks(W, lam, c, w, factors) -> np.ndarray:
-    r, nf = len(lam), len(w)
-    WT, WcT = W.T.copy(), (W * c[None, :]).T.copy()
-    re = np.empty((nf, W.shape[0]))  # frequency-major: a block's rows are contiguous
-    im = np.empty_like(re)
-    c2, w2 = c * c, w * w
-    work: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for blk in frequency_blocks(r, nf):
-        nb = blk.stop - blk.start
-        if nb not in work:
-            work[nb] = (np.empty((nb, r)), np.empty((nb, r)))
-        gre, ginv = work[nb]
-        factors(lam, c2, w2[blk], gre, ginv)
-        np.matmul(gre, WT, out=re[blk])
-        np.matmul(ginv, WcT, out=im[blk])
-    return (re - 1j * (im * w[:, None])).T
-
-
-def _modal_sum_numpy(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray):
-    from scipy.linalg.blas import dgemm
-
-    Wc = W * c[None, :]
-    q, nf = W.shape[0], len(w)
-    re = np.zeros((q, nf), order="F")
-    im = np.zeros((q, nf), order="F")
-    w2 = (w * w)[None, :]
-    work: dict[int, tuple[np.ndarray, ...]] = {}
-    for blk in kernel_blocks(len(lam), nf):
-        nb = blk.stop - blk.start
-        if nb not in work:
-            work[nb] = tuple(np.empty((nb, nf)) for _ in range(3))
-        d, den, e2 = work[nb]
-        np.subtract(lam[blk, None], w2, out=d)
-        np.multiply((c[blk] * c[blk])[:, None], w2, out=e2)
-        np.multiply(d, d, out=den)
-        den += e2
-        np.divide(1.0, den, out=den)
-        np.multiply(d, den, out=d)
-        # d.T is Fortran-ordered: dgemm reads it without a copy, and adds into re in place
-        re = dgemm(1.0, W[:, blk], d.T, 1.0, re, trans_b=1, overwrite_c=1)
-        im = dgemm(1.0, Wc[:, blk], den.T, 1.0, im, trans_b=1, overwrite_c=1)
-    return re - 1j * (im * w[None, :])
+    return frf_kernel.numpy_sum(W, lam, c, w)
 
 
 @dataclass(frozen=True, eq=False)
@@ -899,43 +812,58 @@ def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray, 
     W = np.vstack([Po * pb, Psi * pb, (Po[:, None, :] * Psi[None]).reshape(o * p, -1)])
     W = np.vstack([W, Psi[iu] * Psi[ju]])
     # a driving point (output = input) repeats rows (H_oU = h_Ub): sum each row once
-    Wu, rows = np.unique(W, axis=0, return_inverse=True)
-    Q = modal_sum(Wu, basis.lam, basis.c, w, kernel)[rows.reshape(-1)]
+    Wu, rows = _unique_rows(W)
+    Q = modal_sum(Wu, basis.lam, basis.c, w, kernel)[rows]  # (rows, f): frequency last
     H_ob, h_Ub = Q[:o], Q[o : o + p]
     H_oU = Q[o + p : o + p + o * p].reshape(o, p, nf)
-    H_UU = np.empty((nf, p, p), complex)
-    H_UU[:, iu, ju] = Q[o + p + o * p :].T
-    H_UU[:, ju, iu] = Q[o + p + o * p :].T
+    A = np.empty((p, p, nf), complex)
+    A[iu, ju] = A[ju, iu] = Q[o + p + o * p :]
     w2 = w * w
     static = w2 == 0.0
-    z = k[None, :] + 1j * w[:, None] * c_a[None, :]  # (f, p)
+    z = k[:, None] + 1j * c_a[:, None] * w[None, :]  # (p, f)
+    mw2 = m[:, None] * w2[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        Y = -(z - w2[:, None] * m[None, :]) / (w2[:, None] * m[None, :] * z)
-    Y[static] = 1.0  # placeholder; the static columns are overwritten below
-    H_UU[:, np.arange(p), np.arange(p)] += Y
-    g = _solve_small(H_UU, h_Ub.T)
-    g[static] = 0.0  # at w = 0 the absorbers carry no force
-    H = H_ob - np.einsum("oaf,fa->of", H_oU, g)
+        Y = -(z - mw2) / (mw2 * z)
+    Y[:, static] = 1.0  # placeholder; the static columns are overwritten below
+    A[np.arange(p), np.arange(p)] += Y
+    g = _solve_small(A, h_Ub)  # (p, f)
+    g[:, static] = 0.0  # at w = 0 the absorbers carry no force
+    H = H_ob - np.sum(H_oU * g[None], axis=1)
     if np.any(Sa):
         with np.errstate(divide="ignore", invalid="ignore"):
-            xa = -g / (w2[:, None] * m[None, :])  # (f, p)
+            xa = -g / mw2  # (p, f)
         if static.any():  # static: each absorber mass follows its attachment point
-            xa[static] = (h_Ub[:, static]).T
-        H = H + Sa @ xa.T
+            xa[:, static] = h_Ub[:, static]
+        H = H + Sa @ xa
     return H
 
 
+def _unique_rows(W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(distinct rows of W, index of each row among them); W has a few rows (pairwise
+    comparison: ``numpy.unique(axis=0)`` sorts a structured view, ~2x the modal sum)."""
+    first: list[int] = []
+    index = np.empty(len(W), dtype=int)
+    for i, row in enumerate(W):
+        same = next((u for u, j in enumerate(first) if np.array_equal(W[j], row)), None)
+        if same is None:
+            same = len(first)
+            first.append(i)
+        index[i] = same
+    return W[first], index
+
+
 def _solve_small(A: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """x with A[f] x[f] = y[f] for a stack of p x p systems; p <= 2 in closed form (one and
-    two absorbers: a batched LAPACK call costs more than the modal sums here)."""
-    p = A.shape[1]
+    """x with A[:, :, f] x[:, f] = y[:, f] for p x p systems stacked along the last axis;
+    p <= 2 in closed form (one and two absorbers: a batched LAPACK call costs more than
+    the modal sums here)."""
+    p = A.shape[0]
     if p == 1:
-        return y / A[:, 0, :]
+        return y / A[0]
     if p == 2:
-        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
+        a, b, c, d = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
         det = a * d - b * c
-        return np.stack([(d * y[:, 0] - b * y[:, 1]) / det, (a * y[:, 1] - c * y[:, 0]) / det], 1)
-    return np.linalg.solve(A, y[:, :, None])[:, :, 0]
+        return np.stack([(d * y[0] - b * y[1]) / det, (a * y[1] - c * y[0]) / det])
+    return np.linalg.solve(A.transpose(2, 0, 1), y.T[:, :, None])[:, :, 0].T
 
 
 def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, str]:

@@ -144,10 +144,10 @@ def _cantilever_case(n_modes: int):
 
 def _bound_fn(n_modes: int, n_freq: int) -> Callable[[], None]:
     """One ``numpy.divide`` per (mode, frequency) pair, in the kernel's blocks."""
-    from absorber_opt.analysis import lti
+    from absorber_opt.analysis import frf_kernel
 
     rng = np.random.default_rng(0)
-    blocks = lti.frequency_blocks(n_modes, n_freq)
+    blocks = frf_kernel.frequency_blocks(n_modes, n_freq)
     sizes = {blk.stop - blk.start for blk in blocks}
     bufs = {nb: rng.uniform(1.0, 2.0, (nb, n_modes)) for nb in sizes}
 
@@ -175,11 +175,11 @@ def _kernel_fn(model, point: np.ndarray, w: np.ndarray, kernel: str) -> Callable
 def _case(model, point, f: np.ndarray, repeats: int, with_control: bool) -> dict:
     import control
 
-    from absorber_opt.analysis import lti
+    from absorber_opt.analysis import frf_kernel, lti
 
     w = 2 * np.pi * f
     n_modes = model.n - len(ABSORBERS)
-    kernel = "numba" if lti._numba_factors() is not None else "numpy"
+    kernel = "numba" if frf_kernel.numba_loops() is not None else "numpy"
     fns = {
         "bound": _bound_fn(n_modes, len(f)),
         "kernel": _kernel_fn(model, point, w, kernel),

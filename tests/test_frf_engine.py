@@ -152,6 +152,81 @@ def test_far_from_proportional_is_not_projected(boom):
     assert rel(H, direct(mck, F_BOOM[:5], unit(mck, hub), unit(mck, hub)[None])) < 1e-9
 
 
+@pytest.mark.parametrize(
+    "elements", [150, pytest.param(532, marks=pytest.mark.slow)], ids=["903dofs", "3195dofs"]
+)
+def test_rayleigh_detected_at_every_scale(elements):
+    """The tail boom (903 and 3195 dofs): its builder forms ``C = alpha M + beta K``; the
+    engine finds those two numbers from the matrices alone. The plain least-squares alpha
+    is ruled by the stiff rotations' ``beta K``: off by 5e-12 entry-wise at 903 dofs, and
+    at 3195 far enough to send the 6400-state boom to direct solves."""
+    mck = tail_boom_mck(load_structure("tail_boom"), elements).dense()
+    alpha, beta = mck.rayleigh
+    M, C, K = (np.asarray(X) for X in (mck.M, mck.C, mck.K))
+    assert np.all(np.abs(C - alpha * M - beta * K) <= 1e-15 * np.abs(C))  # the builder's C
+    found = lti._rayleigh_of(M, C, K)
+    assert found is not None
+    assert found[0] == pytest.approx(alpha, rel=1e-12)
+    assert found[1] == pytest.approx(beta, rel=1e-12)
+    # one damper off the pattern: no longer Rayleigh
+    Cx = C.copy()
+    Cx[0, -1] = Cx[-1, 0] = 1e-3
+    assert lti._rayleigh_of(M, Cx, K) is None
+
+
+def test_modes_group_by_group_equal_one_eigh(boom):
+    """The straight boom's axial, torsion and two bending dofs are coupled by no entry: the
+    engine's modes, found group by group, are those of one ``scipy.linalg.eigh``."""
+    import scipy.linalg
+
+    M, C, K = (np.asarray(X) for X in (boom.M, boom.C, boom.K))
+    groups = lti._groups(M, C, K)
+    assert len(groups) == 4 and sorted(np.concatenate(groups)) == list(range(boom.n))
+    lam = scipy.linalg.eigh(K, M, eigvals_only=True)
+    basis = lti._basis(M, C, K)
+    assert np.max(np.abs(basis.lam - lam) / lam) < 1e-10
+    Phi = basis.shapes  # M-orthonormal and diagonalising K
+    assert np.max(np.abs(Phi.T @ M @ Phi - np.eye(boom.n))) < 1e-10
+    assert np.max(np.abs(Phi.T @ K @ Phi - np.diag(basis.lam)) / lam.max()) < 1e-12
+
+
+def test_large_sparse_nonproportional_is_solved_directly():
+    """Far from proportional at ~1000 dofs (a dashpot from hub to root, absorbers on): the
+    engine skips the dense complex eigen-decomposition and solves sparse LUs per frequency,
+    equal to a dense solve written here."""
+    mck = tail_boom_mck(load_structure("tail_boom"), 170).dense()
+    assert mck.n >= lti.SPARSE_EIG_DOFS
+    u = unit(mck, mck.attachment_dof) - unit(mck, "n5.uy")
+    C = mck.C + 50.0 * np.outer(u, u)
+    far = MCK(mck.M, C, mck.K, mck.dofs, None, dict(mck.meta), mck.attachment_dof)
+    model = lti.attach(far, HUB_ABSORBERS, far.attachment_dof)
+    hub = model.attachment_dof
+    f = F_BOOM[::10]
+    H, method = lti.receptance_method(model, f, hub, [hub, "absorber1"])
+    assert method == "direct"
+    S = np.array([unit(model, hub), unit(model, "absorber1")])
+    assert rel(H, direct(model, f, unit(model, hub), S)) < 1e-10
+
+
+@pytest.mark.parametrize("edit", ["off_diagonal", "undamped"])
+def test_attached_model_edited_afterwards_is_not_taken_for_attach_output(boom, edit):
+    """A model that keeps attach()'s record but not its matrices (an edited stiffness
+    entry; ``undamped()``) is solved from its own matrices: equal to a direct solve."""
+    with_abs = lti.attach(boom, HUB_ABSORBERS, boom.attachment_dof)
+    if edit == "undamped":
+        model = with_abs.undamped()
+    else:
+        K = with_abs.K.copy()
+        i, j = with_abs.index("n10.uy"), with_abs.index("n12.uy")  # the hub's bending
+        K[i, j] = K[j, i] = K[i, j] + 1e-3 * K[i, i]
+        model = MCK(with_abs.M, with_abs.C, K, with_abs.dofs, None, dict(with_abs.meta))
+    hub = boom.attachment_dof
+    b = unit(model, hub)
+    H = lti.receptance(model, F_BOOM, hub, [hub])
+    assert rel(H, direct(model, F_BOOM, b, b[None])) < 1e-10
+    assert rel(H, lti.receptance(with_abs, F_BOOM, hub, [hub])) > 1e-8  # the edit shows
+
+
 def test_modal_form_checks_read_diagonals_only(beam_modal):
     """O(n): a model marked as modal form is never read off its diagonal (a NaN planted
     there does not reach the result), so its checks cost O(n), not O(n^2) or O(n^3)."""
@@ -242,6 +317,7 @@ def test_tail_boom_6400_states_2000_frequencies():
     H, method = lti.receptance_method(model, f, hub, [hub, "n200.uy"])
     frf_s = time.perf_counter() - t
     print(f"tail boom {2 * model.n} states: build {build:.1f} s, {method} FRF {frf_s:.1f} s")
+    assert method == "coupled"  # proportional damping recognised: no direct fallback
     Ms, Cs, Ks = (scipy.sparse.csc_array(X) for X in (model.M, model.C, model.K))
     b = unit(model, hub)
     for i in range(0, 2000, 250):

@@ -19,15 +19,17 @@ object with ``.plot()``.
      (what :func:`attach` builds; detected from the matrices' trailing rows, O(p n)): the
      modal sum of the bare structure, then the absorbers coupled in exactly through their
      dynamic stiffness (Woodbury identity, one p x p solve per frequency for p absorbers).
-  3. ``"modal"``: (nearly) proportional damping: one symmetric eigen-decomposition (none
-     for a model in modal coordinates, :data:`MODAL_FORM`: its checks are O(n)), then a
-     modal sum (:func:`modal_sum`, the kernel).
+  3. ``"modal"``: (nearly) proportional damping: one symmetric eigen-decomposition per
+     group of dofs that no matrix entry couples (a straight beam's axial, torsion and
+     bending groups; none for a model in modal coordinates, :data:`MODAL_FORM`: its checks
+     are O(n)), then a modal sum (:func:`modal_sum`, the kernel).
   4. ``"state-space"``: anything else: one complex eigen-decomposition of the balanced
      first-order system, ``H(jw) = C V diag(1/(jw - lambda)) V^-1 B``, accepted only if it
      matches a direct solve at a few frequencies (the eigenvector basis can be
      ill-conditioned near defective damping); else
   5. ``"direct"``: ``(K - w^2 M + i w C) x = f`` per frequency, by sparse LU for sparse
-     matrices, else batched dense solves.
+     matrices, else batched dense solves. Sparse models of :data:`SPARSE_EIG_DOFS` dofs
+     or more come here directly, without the O(n^3) complex eigen-decomposition of 4.
 
   Proportional damping is ``mck.rayleigh``, or ``C = alpha M + beta K`` detected from the
   matrices entry by entry (:data:`RAYLEIGH_RTOL`, scale-aware), or modal damping whose
@@ -514,7 +516,7 @@ def _groups(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> list[np.ndarray]:
     modes are found group by group, at a fraction of one eigen-decomposition's O(n^3)."""
     pattern = (M != 0) | (C != 0) | (K != 0)
     n = len(M)
-    if n < 64 or np.count_nonzero(pattern) > SPARSE_DENSITY * n * n:
+    if n < 64 or np.count_nonzero(pattern) > n * n / 4:  # dense: one group, surely
         return [np.arange(n)]
     import scipy.sparse
     from scipy.sparse.csgraph import connected_components
@@ -734,8 +736,7 @@ def _direct(M, C, K, b, S, w, max_bytes: int = 64 * 2**20) -> np.ndarray:
     ``numpy.linalg.solve`` on stacked matrices.
     """
     n = M.shape[0]
-    nnz = np.count_nonzero((M != 0) | (C != 0) | (K != 0))
-    if n > 200 and nnz <= SPARSE_DENSITY * n * n:
+    if _sparse_pattern(M, C, K, 201):
         return _direct_sparse(M, C, K, b, S, w)
     rhs = b.astype(complex)[:, None]
     H = np.empty((S.shape[0], len(w)), complex)
@@ -877,10 +878,25 @@ def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[
     if plan.method == "modal":
         return _modal(plan.basis, b, S, w), "modal"
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    H = _ss_modal(M, C, K, b, S, w)
-    if H is not None:
-        return H, "state-space"
+    if not _sparse_pattern(M, C, K, SPARSE_EIG_DOFS):
+        H = _ss_modal(M, C, K, b, S, w)
+        if H is not None:
+            return H, "state-space"
     return _direct(M, C, K, b, S, w), "direct"
+
+
+SPARSE_EIG_DOFS = 1000
+"""From this many dofs, a sparse model without proportional damping skips the dense complex
+eigen-decomposition of its 2n states (~10 (2n)^3 flops: minutes at 6400 states) and is
+solved directly, by one sparse LU per frequency."""
+
+
+def _sparse_pattern(M, C, K, min_dofs: int = 200) -> bool:
+    """At least ``min_dofs`` dofs and at most :data:`SPARSE_DENSITY` nonzero entries."""
+    n = M.shape[0]
+    return n >= min_dofs and np.count_nonzero((M != 0) | (C != 0) | (K != 0)) <= (
+        SPARSE_DENSITY * n * n
+    )
 
 
 def receptance(

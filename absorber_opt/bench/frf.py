@@ -29,7 +29,10 @@ verdicts are the targets: kernel within 5x the bound, python-control (with slyco
 200x slower than the toolkit at 404 states. ``frf.reference``: the error of each against an
 iteratively refined direct solve (residuals in extended precision) at a few frequencies.
 ``frf.tail_boom`` (full run only): the tail boom FE model at about 6400 states, 2000
-frequencies, model building and the solve timed apart.
+frequencies, model building and the solve (eigen-decompositions included) timed apart, with
+its error against sparse direct solves at five frequencies. python-control is not run at
+6404 states: its ``frequency_response`` solves a Hessenberg system of 6404 states per
+frequency, minutes for 2000 of them.
 
 ``sweep``: the design-engine benchmark, :func:`absorber_opt.bench.sweep.sweep_benchmark`.
 """
@@ -232,7 +235,9 @@ def _verdict(ok: bool, target: str) -> str:
 
 def tail_boom_timing(n_elements: int = TAIL_BOOM_ELEMENTS, n_frequencies: int = N_FREQUENCIES):
     """The tail boom FE model with two absorbers at the hub: build and FRF times (CPU
-    time of this thread, and the FRF's wall time)."""
+    time of this thread, and the FRF's wall time; the FRF's includes its eigen-
+    decompositions), and its largest relative error against sparse direct solves
+    (``scipy.sparse.linalg.spsolve``) at a few frequencies."""
     from absorber_opt.analysis import lti
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.tail_boom import tail_boom_mck
@@ -244,15 +249,33 @@ def tail_boom_timing(n_elements: int = TAIL_BOOM_ELEMENTS, n_frequencies: int = 
     build = time.thread_time() - t
     f = np.linspace(1.0, 300.0, n_frequencies)
     t, wall = time.thread_time(), time.perf_counter()
-    _, method = lti.receptance_method(model, f, hub, [hub])
+    h, method = lti.receptance_method(model, f, hub, [hub])
+    frf_s, frf_wall_s = time.thread_time() - t, time.perf_counter() - wall
+    probe = np.unique(np.linspace(0, n_frequencies - 1, 5).astype(int))
+    ref = [_sparse_direct(model, hub, 2 * np.pi * f[i]) for i in probe]
     return {
         "states": 2 * model.n,
         "frequencies": n_frequencies,
         "method": method,
         "build_s": build,
-        "frf_s": time.thread_time() - t,
-        "frf_wall_s": time.perf_counter() - wall,
+        "frf_s": frf_s,
+        "frf_wall_s": frf_wall_s,
+        "direct_probe_hz": [float(f[i]) for i in probe],
+        "max_rel_err_vs_direct": _rel(h[0, probe], np.array(ref)),
     }
+
+
+def _sparse_direct(mck, dof: str, w: float) -> complex:
+    """Driving-point receptance at ``dof`` by one sparse LU of ``K - w^2 M + i w C``."""
+    import scipy.sparse
+    import scipy.sparse.linalg
+
+    M, C, K = (scipy.sparse.csc_array(X) for X in (mck.M, mck.C, mck.K))
+    b = np.zeros(mck.n, complex)
+    b[mck.index(dof)] = 1.0
+    return complex(
+        scipy.sparse.linalg.spsolve((K - w * w * M + 1j * w * C).tocsc(), b)[mck.index(dof)]
+    )
 
 
 def frf_benchmark(

@@ -81,9 +81,14 @@ def _frf_lines(f: dict) -> list[str]:
         verdict = "meets" if tb["frf_s"] <= 10.0 else "misses"
         lines.append(
             f"  tail boom FE, {tb['states']} states: {tb['method']} FRF {tb['frf_s']:.1f} s CPU "
-            f"({verdict} target < 10 s; wall {tb['frf_wall_s']:.1f} s), model build "
-            f"{tb['build_s']:.1f} s"
+            f"incl. eigen-decomposition ({verdict} target < 10 s; wall "
+            f"{tb['frf_wall_s']:.1f} s), model build {tb['build_s']:.1f} s"
         )
+        if "max_rel_err_vs_direct" in tb:
+            lines.append(
+                f"    error vs sparse direct solve at {len(tb['direct_probe_hz'])} frequencies: "
+                f"{tb['max_rel_err_vs_direct']:.1e}"
+            )
     return lines
 
 

@@ -532,10 +532,18 @@ def _group_modes(M: np.ndarray, K: np.ndarray, groups: list[np.ndarray]) -> _Mod
     lam, shapes, pairs, col = np.empty(n), np.zeros((n, n)), [], 0
     for idx in groups:
         sub = np.ix_(idx, idx)
+        m = np.diagonal(M)[idx]
+        # equilibrated (unit mass diagonal, an exact change of units): translations and
+        # rotations of a fine FE mesh span many decades, and rounding in the unscaled
+        # problem cost the 6400-state tail boom's FRF 2e-9, the scaled one 1e-10
+        s = 1.0 / np.sqrt(m) if np.all(m > 0) else np.ones(len(idx))
         try:
-            lam_g, phi = scipy.linalg.eigh(K[sub], M[sub], check_finite=False)
+            lam_g, phi = scipy.linalg.eigh(
+                K[sub] * np.outer(s, s), M[sub] * np.outer(s, s), check_finite=False
+            )
         except np.linalg.LinAlgError:
             return None
+        phi *= s[:, None]
         cols = np.arange(col, col + len(idx))
         lam[cols], col = lam_g, col + len(idx)
         shapes[np.ix_(idx, cols)] = phi

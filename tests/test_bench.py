@@ -85,3 +85,18 @@ def test_cli_text_and_json(capsys, monkeypatch, quick):
     assert main(["bench", "--quick"]) == 0
     out = capsys.readouterr().out
     assert "division bound" in out and "target" in out and "OPENBLAS_NUM_THREADS=1" in out
+
+
+def test_tail_boom_timing_reports_its_error_against_direct_solves():
+    """The tail-boom entry on a small mesh: the method, the times and the error against
+    scipy's sparse direct solves (at ~400 states the fast path holds 1e-10); the text."""
+    from absorber_opt.bench.frf import tail_boom_timing
+    from absorber_opt.cli.bench import _frf_lines
+
+    tb = tail_boom_timing(n_elements=33, n_frequencies=50)
+    assert tb["method"] == "coupled" and tb["states"] == 2 * (201 + 2)
+    assert len(tb["direct_probe_hz"]) == 5
+    assert tb["max_rel_err_vs_direct"] < 1e-10
+    assert all(tb[k] >= 0 for k in ("build_s", "frf_s", "frf_wall_s"))
+    text = "\n".join(_frf_lines({"frequencies": 50, "repeats": 1, "cases": [], "tail_boom": tb}))
+    assert "incl. eigen-decomposition" in text and "error vs sparse direct solve" in text

@@ -476,6 +476,18 @@ def _weighted_fit(m: np.ndarray, k: np.ndarray, c: np.ndarray) -> tuple[float, f
     return a / nm, b / nk
 
 
+@dataclass(frozen=True, eq=False)
+class _Modes:
+    """Undamped modes (columns of ``shapes``, in no particular order) and the groups of
+    dofs that no matrix entry couples: ``(dof indices, mode columns)`` of each.
+    ``scale``: for diagonal M and K, ``shapes = diag(scale)``."""
+
+    lam: np.ndarray
+    shapes: np.ndarray
+    groups: list[tuple[np.ndarray, np.ndarray]]
+    scale: np.ndarray | None = None
+
+
 def _project_damping(C, modes: _Modes, eta_max: float) -> tuple[np.ndarray, float] | None:
     """Diagonal of the modal damping ``Phi^T C Phi`` and its non-proportionality, if <=
     eta_max. Read group by group (C acts within groups: its other blocks are zero), and for
@@ -496,18 +508,6 @@ def _project_damping(C, modes: _Modes, eta_max: float) -> tuple[np.ndarray, floa
         c[cols] = cg
     eta = math.sqrt(eta2)
     return (c, eta) if eta <= eta_max else None
-
-
-@dataclass(frozen=True, eq=False)
-class _Modes:
-    """Undamped modes (columns of ``shapes``, in no particular order) and the groups of
-    dofs that no matrix entry couples: ``(dof indices, mode columns)`` of each.
-    ``scale``: for diagonal M and K, ``shapes = diag(scale)``."""
-
-    lam: np.ndarray
-    shapes: np.ndarray
-    groups: list[tuple[np.ndarray, np.ndarray]]
-    scale: np.ndarray | None = None
 
 
 def _groups(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> list[np.ndarray]:

@@ -19,15 +19,17 @@ object with ``.plot()``.
      (what :func:`attach` builds; detected from the matrices' trailing rows, O(p n)): the
      modal sum of the bare structure, then the absorbers coupled in exactly through their
      dynamic stiffness (Woodbury identity, one p x p solve per frequency for p absorbers).
-  3. ``"modal"``: (nearly) proportional damping: one symmetric eigen-decomposition (none
-     for a model in modal coordinates, :data:`MODAL_FORM`: its checks are O(n)), then a
-     modal sum (:func:`modal_sum`, the kernel).
+  3. ``"modal"``: (nearly) proportional damping: one symmetric eigen-decomposition per
+     group of dofs that no matrix entry couples (a straight beam's axial, torsion and
+     bending groups; none for a model in modal coordinates, :data:`MODAL_FORM`: its checks
+     are O(n)), then a modal sum (:func:`modal_sum`, the kernel).
   4. ``"state-space"``: anything else: one complex eigen-decomposition of the balanced
      first-order system, ``H(jw) = C V diag(1/(jw - lambda)) V^-1 B``, accepted only if it
      matches a direct solve at a few frequencies (the eigenvector basis can be
      ill-conditioned near defective damping); else
   5. ``"direct"``: ``(K - w^2 M + i w C) x = f`` per frequency, by sparse LU for sparse
-     matrices, else batched dense solves.
+     matrices, else batched dense solves. Sparse models of :data:`SPARSE_EIG_DOFS` dofs
+     or more come here directly, without the O(n^3) complex eigen-decomposition of 4.
 
   Proportional damping is ``mck.rayleigh``, or ``C = alpha M + beta K`` detected from the
   matrices entry by entry (:data:`RAYLEIGH_RTOL`, scale-aware), or modal damping whose
@@ -47,6 +49,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.linalg
 
+from absorber_opt.analysis import frf_kernel
 from absorber_opt.model import MCK
 
 if TYPE_CHECKING:  # the design package pulls in CasADi: not needed to build or solve a model
@@ -114,38 +117,98 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
 
 def _assemble(Ms, Cs, Ks, m, c, k, U):
     """Structure (n dofs) plus p absorbers (mass ``m``, damper ``c``, spring ``k`` on the
-    relative motion ``q_a - u_a . q``, ``u_a`` the columns of ``U``): M, C, K of n + p dofs."""
-    n, p = Ms.shape[0], len(m)
-    M = np.zeros((n + p, n + p))
-    C = np.zeros_like(M)
-    K = np.zeros_like(M)
-    M[:n, :n], C[:n, :n], K[:n, :n] = Ms, Cs, Ks
-    for j in range(p):
-        i = n + j
-        M[i, i] = m[j]
-        r = np.zeros(n + p)
-        r[:n] = -U[:, j]
-        r[i] = 1.0
-        K += k[j] * np.outer(r, r)
-        C += c[j] * np.outer(r, r)
+    relative motion ``q_a - u_a . q``, ``u_a`` the columns of ``U``): M, C, K of n + p dofs,
+    built in blocks of rows (:func:`_assembled_rows`, which the FRF's check reuses)."""
+    size = Ms.shape[0] + len(m)
+    M, C, K = (np.empty((size, size)) for _ in range(3))
+    parts = (Ms, Cs, Ks, m, c, k, U)
+    for start, stop in _row_blocks(size):
+        for X, rows in zip((M, C, K), _assembled_rows(parts, start, stop), strict=True):
+            X[start:stop] = rows
     return M, C, K
 
 
-def _attached_parts(mck: MCK):
+def _row_blocks(size: int) -> list[tuple[int, int]]:
+    """(start, stop) of blocks of rows of a (size, size) matrix, ~512 kB each."""
+    step = max(1, 2**16 // size)
+    return [(s, min(s + step, size)) for s in range(0, size, step)]
+
+
+def _assembled_rows(parts, start: int, stop: int) -> tuple[np.ndarray, ...]:
+    """Rows ``start:stop`` of :func:`_assemble`'s M, C and K: the structure's rows, the
+    absorber masses, and each absorber's ``k r r^T`` and ``c r r^T`` added in turn with
+    ``r = e_a - u_a`` (the same arithmetic in every block: a rebuilt row is bit-identical)."""
+    Ms, Cs, Ks, m, c, k, U = parts
+    ns, p = Ms.shape[0], len(m)
+    out = []
+    for X, coef in ((Ms, None), (Cs, c), (Ks, k)):
+        Y = np.zeros((stop - start, ns + p))
+        Y[: max(0, min(stop, ns) - start), :ns] = X[start : min(stop, ns)]
+        for j in range(p):
+            r = np.zeros(ns + p)
+            r[:ns], r[ns + j] = -U[:, j], 1.0
+            if coef is None:
+                if start <= ns + j < stop:
+                    Y[ns + j - start, ns + j] = m[j]
+            else:
+                Y += coef[j] * np.outer(r[start:stop], r)
+        out.append(Y)
+    return tuple(out)
+
+
+def _attached_parts(mck: MCK, M: np.ndarray, C: np.ndarray, K: np.ndarray):
     """The exact structure and absorbers recorded by :func:`attach`, if they still give
     this model's matrices bit for bit (a model derived from it with other matrices, e.g.
-    ``undamped()``, keeps the meta key but not the matrices)."""
+    ``undamped()``, keeps the meta key but not the matrices).
+
+    Compared in blocks of rows rebuilt by :func:`_assembled_rows` (no full-size
+    temporaries). For a structure in modal form (:data:`MODAL_FORM`) only the diagonals
+    and the absorbers' rows and columns are compared, O(p n): its off-diagonal block is
+    the builder's statement, as for any modal-form model.
+    """
     parts = mck.meta.get("absorber_parts")
     if parts is None:
         return None
     try:
-        rebuilt = _assemble(*parts)
-    except (TypeError, ValueError, IndexError):
+        ns, size = parts[0].shape[0], parts[0].shape[0] + len(parts[3])
+        if M.shape != (size, size):
+            return None
+        if mck.meta.get(MODAL_FORM) != ns:
+            blocks = _row_blocks(size)
+            return parts if all(_rows_match(parts, s, e, (M, C, K)) for s, e in blocks) else None
+        # _assemble's matrices are symmetric bit for bit (r_a r_b = r_b r_a): columns too
+        rebuilt = _assembled_rows(parts, ns, size)
+        given = (M, C, K)
+        if not _rows_match(parts, ns, size, given) or not all(
+            np.array_equal(a, b[:, ns:].T) for a, b in zip(rebuilt, given, strict=True)
+        ):
+            return None
+        diagonals = (np.diagonal(X)[:ns] for X in given)
+        if not all(
+            np.array_equal(a, b)
+            for a, b in zip(_assembled_diagonals(parts), diagonals, strict=True)
+        ):
+            return None
+    except (TypeError, ValueError, IndexError, AttributeError):
         return None
-    given = (mck.M, mck.C, mck.K)
-    if all(np.array_equal(a, np.asarray(b)) for a, b in zip(rebuilt, given, strict=True)):
-        return parts
-    return None
+    return parts
+
+
+def _rows_match(parts, start: int, stop: int, given) -> bool:
+    """Rows ``start:stop`` of :func:`_assemble`'s M, C, K equal those of ``given``."""
+    rebuilt = _assembled_rows(parts, start, stop)
+    return all(np.array_equal(a, b[start:stop]) for a, b in zip(rebuilt, given, strict=True))
+
+
+def _assembled_diagonals(parts):
+    """The structure's part of the diagonals of :func:`_assemble`'s M, C, K."""
+    Ms, Cs, Ks, m, c, k, U = parts
+    dm, dc, dk = (np.diagonal(X).copy() for X in (Ms, Cs, Ks))
+    for j in range(len(m)):
+        uu = U[:, j] * U[:, j]  # (-u)(-u), as np.outer of r with itself
+        dc += c[j] * uu
+        dk += k[j] * uu
+    return dm, dc, dk
 
 
 Point = str | int | np.ndarray
@@ -275,8 +338,6 @@ RAYLEIGH_RTOL = 1e-12
 from the matrices: ``|C - alpha M - beta K| <= RAYLEIGH_RTOL (|alpha M| + |beta K|)``,
 rounding of the products and of removing absorbers' dampers again, scale by scale."""
 
-_BLOCK_ELEMENTS = 2**15  # (mode, frequency) pairs per kernel block: 3 buffers of 256 kB
-
 
 def _omega(frequencies_hz) -> np.ndarray:
     f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
@@ -285,40 +346,8 @@ def _omega(frequencies_hz) -> np.ndarray:
     return TWO_PI * f
 
 
-def kernel_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
-    """The mode blocks of the numpy kernel of :func:`modal_sum`."""
-    step = max(1, min(n_modes, _BLOCK_ELEMENTS // max(n_frequencies, 1)))
-    return [slice(s, min(s + step, n_modes)) for s in range(0, n_modes, step)]
-
-
 KERNELS = ("numba", "numpy")
 """FRF kernels of :func:`modal_sum`, fastest first; ``"numba"`` needs the ``fast`` extra."""
-
-_compiled: dict[str, object] = {}
-
-
-def _numba_factors():
-    """The fused modal-factor loop, compiled by numba on first use (cached), or None."""
-    if "numba" not in _compiled:
-        try:
-            import numba
-        except ImportError:
-            _compiled["numba"] = None
-            return None
-
-        # IEEE arithmetic (no fastmath): each factor is what numpy would compute
-        @numba.njit(cache=True, nogil=True)
-        def factors(lam, c2, w2, gre, ginv):  # pragma: no cover - compiled
-            for k in range(gre.shape[0]):
-                x = w2[k]
-                for j in range(gre.shape[1]):
-                    d = lam[j] - x
-                    inv = 1.0 / (d * d + c2[j] * x)
-                    gre[k, j] = d * inv
-                    ginv[k, j] = inv
-
-        _compiled["numba"] = factors
-    return _compiled["numba"]
 
 
 def modal_sum(
@@ -326,20 +355,17 @@ def modal_sum(
 ) -> np.ndarray:
     """The FRF kernel: ``Q[q, f] = sum_r W[q, r] / (lam_r - w_f^2 + i w_f c_r)``.
 
-    Real and imaginary parts are kept apart: with ``d = lam - w^2`` and ``den = d^2 +
-    (c w)^2``, ``Re Q = W @ (d / den)`` and ``Im Q = -w (W c) @ (1 / den)``: per (mode,
-    frequency) pair one real division, a few multiply-adds and no complex arithmetic, on
-    cache-sized blocks, with the sums over modes done by BLAS matrix products.
+    Real and imaginary parts are kept apart (one real division per (mode, frequency) pair,
+    no complex arithmetic); see :mod:`absorber_opt.analysis.frf_kernel` for the
+    implementations (``kernel``; default the first available of :data:`KERNELS`):
 
-    Two implementations (``kernel``; default the first available of :data:`KERNELS`):
-
-    - ``"numba"`` (extra ``fast``): the factors ``d / den`` and ``1 / den`` of a block in
-      one fused loop, the division's cost plus two stores, then two ``matmul`` per block.
-      numba rather than a C or CasADi kernel: no compiler or build step at install time,
-      wheels wherever numpy has them, and the loop stays readable Python.
-    - ``"numpy"``: the same arithmetic as six whole-array passes per block (contiguous rows,
-      cache-resident), accumulated by BLAS ``dgemm``. Each pass costs about as much as the
-      division pass (memory traffic), so it is a few times slower; nothing to install.
+    - ``"numba"`` (extra ``fast``): up to
+      :data:`~absorber_opt.analysis.frf_kernel.FUSED_MAX_ROWS` rows of W, one fused,
+      vectorised loop (:func:`~absorber_opt.analysis.frf_kernel.fused_sum`), at about the
+      cost of the division alone; more rows, fused factors and BLAS sums
+      (:func:`~absorber_opt.analysis.frf_kernel.blocked_sum`).
+    - ``"numpy"``: numpy passes and BLAS ``dgemm``
+      (:func:`~absorber_opt.analysis.frf_kernel.numpy_sum`); nothing to install.
 
     ``absorber-opt bench`` measures both against the division-limited bound.
 
@@ -358,65 +384,14 @@ def modal_sum(
     W = np.ascontiguousarray(W, dtype=float)
     lam, c, w = (np.ascontiguousarray(x, dtype=float) for x in (lam, c, w))
     if kernel is None:
-        kernel = "numba" if _numba_factors() is not None else "numpy"
+        kernel = "numba" if frf_kernel.numba_loops() is not None else "numpy"
     if kernel == "numba":
-        factors = _numba_factors()
-        if factors is None:
-            raise ImportError("the numba kernel needs numba: pip install 'absorber-opt[fast]'")
-        return _modal_sum_blocks(W, lam, c, w, factors)
+        if W.shape[0] <= frf_kernel.FUSED_MAX_ROWS:
+            return frf_kernel.fused_sum(W, lam, c, w)
+        return frf_kernel.blocked_sum(W, lam, c, w)
     if kernel != "numpy":
         raise ValueError(f"unknown kernel {kernel!r}; choose from {', '.join(KERNELS)}")
-    return _modal_sum_numpy(W, lam, c, w)
-
-
-def frequency_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
-    """The frequency blocks of the numba kernel (shared with the benchmark's bound)."""
-    step = max(1, min(n_frequencies, _BLOCK_ELEMENTS // max(n_modes, 1)))
-    return [slice(s, min(s + step, n_frequencies)) for s in range(0, n_frequencies, step)]
-
-
-def _modal_sum_blocks(W, lam, c, w, factors) -> np.ndarray:
-    r, nf = len(lam), len(w)
-    WT, WcT = W.T.copy(), (W * c[None, :]).T.copy()
-    re = np.empty((nf, W.shape[0]))  # frequency-major: a block's rows are contiguous
-    im = np.empty_like(re)
-    c2, w2 = c * c, w * w
-    work: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for blk in frequency_blocks(r, nf):
-        nb = blk.stop - blk.start
-        if nb not in work:
-            work[nb] = (np.empty((nb, r)), np.empty((nb, r)))
-        gre, ginv = work[nb]
-        factors(lam, c2, w2[blk], gre, ginv)
-        np.matmul(gre, WT, out=re[blk])
-        np.matmul(ginv, WcT, out=im[blk])
-    return (re - 1j * (im * w[:, None])).T
-
-
-def _modal_sum_numpy(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray):
-    from scipy.linalg.blas import dgemm
-
-    Wc = W * c[None, :]
-    q, nf = W.shape[0], len(w)
-    re = np.zeros((q, nf), order="F")
-    im = np.zeros((q, nf), order="F")
-    w2 = (w * w)[None, :]
-    work: dict[int, tuple[np.ndarray, ...]] = {}
-    for blk in kernel_blocks(len(lam), nf):
-        nb = blk.stop - blk.start
-        if nb not in work:
-            work[nb] = tuple(np.empty((nb, nf)) for _ in range(3))
-        d, den, e2 = work[nb]
-        np.subtract(lam[blk, None], w2, out=d)
-        np.multiply((c[blk] * c[blk])[:, None], w2, out=e2)
-        np.multiply(d, d, out=den)
-        den += e2
-        np.divide(1.0, den, out=den)
-        np.multiply(d, den, out=d)
-        # d.T is Fortran-ordered: dgemm reads it without a copy, and adds into re in place
-        re = dgemm(1.0, W[:, blk], d.T, 1.0, re, trans_b=1, overwrite_c=1)
-        im = dgemm(1.0, Wc[:, blk], den.T, 1.0, im, trans_b=1, overwrite_c=1)
-    return re - 1j * (im * w[None, :])
+    return frf_kernel.numpy_sum(W, lam, c, w)
 
 
 @dataclass(frozen=True, eq=False)
@@ -445,43 +420,144 @@ def _diagonal_basis(m: np.ndarray, c: np.ndarray, k: np.ndarray) -> _Basis | Non
 
 
 def _nearly_diagonal(X: np.ndarray, tol: float = 1e-13) -> bool:
-    """Off-diagonal entries below ``tol sqrt(X_ii X_jj)`` (exact zeros checked first)."""
+    """Off-diagonal entries below ``tol sqrt(X_ii X_jj)`` (exact zeros checked first).
+
+    One pass over X for its nonzero pattern, then O(nnz): no full-size float temporaries.
+    """
     d = np.abs(np.diagonal(X))
-    if np.count_nonzero(X) == np.count_nonzero(d):
+    i, j = np.nonzero(X)
+    off = i != j
+    if not np.any(off):
         return True
-    off = np.abs(X)
-    np.fill_diagonal(off, 0.0)
-    return bool(np.all(off <= tol * np.sqrt(np.outer(d, d))))
+    i, j = i[off], j[off]
+    return bool(np.all(np.abs(X[i, j]) <= tol * np.sqrt(d[i] * d[j])))
 
 
 def _rayleigh_of(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[float, float] | None:
-    """(alpha, beta) if ``C = alpha M + beta K`` entry by entry to :data:`RAYLEIGH_RTOL`."""
-    nm, nk = np.linalg.norm(M), np.linalg.norm(K)
-    if nm == 0 or nk == 0:
+    """(alpha, beta) if ``C = alpha M + beta K`` entry by entry to :data:`RAYLEIGH_RTOL`.
+
+    Read on the entries where M or K is nonzero (C must vanish elsewhere): O(nnz) after one
+    pass over the pattern. A plain least-squares fit is not enough: its residual is ruled by
+    the largest entries (``beta K`` of the stiff rotations, ~1e7 times ``alpha M`` on a
+    fine FE mesh), so alpha comes out to ~1e-9 and fails the entry-wise test where the mass
+    term dominates. The fit is therefore repeated with every entry weighted by its own
+    scale ``1 / (|alpha M| + |beta K|)``, the measure the test uses.
+    """
+    mask = (M != 0) | (K != 0)
+    m, k, c = M[mask], K[mask], C[mask]
+    if np.count_nonzero(c) != np.count_nonzero(C):  # damping where neither M nor K acts
         return None
-    Mn, Kn = M / nm, K / nk  # normal equations of min ||C - a Mn - b Kn||_F, well scaled
-    mk = float(np.vdot(Mn, Kn))
-    G = np.array([[1.0, mk], [mk, 1.0]])
-    if abs(1.0 - abs(mk)) < 1e-12:  # K proportional to M: alpha and beta not separable
-        return None
-    a, b = np.linalg.solve(G, [float(np.vdot(Mn, C)), float(np.vdot(Kn, C))])
-    alpha, beta = a / nm, b / nk
-    scale = np.abs(alpha * M) + np.abs(beta * K)
-    if np.all(np.abs(C - alpha * M - beta * K) <= RAYLEIGH_RTOL * scale):
-        return float(alpha), float(beta)
+    weight = np.ones_like(m)
+    alpha = beta = 0.0
+    for _ in range(3):  # plain fit, then weighted by the scales of the last fit
+        fit = _weighted_fit(m * weight, k * weight, c * weight)
+        if fit is None:
+            return None
+        alpha, beta = fit
+        scale = np.abs(alpha * m) + np.abs(beta * k)
+        if np.all(np.abs(c - alpha * m - beta * k) <= RAYLEIGH_RTOL * scale):
+            return float(alpha), float(beta)
+        if not np.all(scale > 0):
+            return None
+        weight = 1.0 / scale
     return None
 
 
-def _project_damping(Cm: np.ndarray, eta_max: float) -> tuple[np.ndarray, float] | None:
-    """Diagonal of the modal damping Cm and its non-proportionality, if <= eta_max."""
-    c = np.diag(Cm).copy()
-    off = Cm - np.diag(c)
-    if not np.any(off):
-        return c, 0.0
-    if np.any(c <= 0):
+def _weighted_fit(m: np.ndarray, k: np.ndarray, c: np.ndarray) -> tuple[float, float] | None:
+    """(a, b) minimising ``||c - a m - b k||_2``, or None if m and k are parallel."""
+    nm, nk = np.linalg.norm(m), np.linalg.norm(k)
+    if nm == 0 or nk == 0:
         return None
-    eta = float(np.linalg.norm(off / np.sqrt(np.outer(c, c))))
+    mn, kn = m / nm, k / nk  # normal equations of unit columns: well scaled
+    mk = float(mn @ kn)
+    if abs(1.0 - abs(mk)) < 1e-12:  # K proportional to M: alpha and beta not separable
+        return None
+    a, b = np.linalg.solve(np.array([[1.0, mk], [mk, 1.0]]), [float(mn @ c), float(kn @ c)])
+    return a / nm, b / nk
+
+
+@dataclass(frozen=True, eq=False)
+class _Modes:
+    """Undamped modes (columns of ``shapes``, in no particular order) and the groups of
+    dofs that no matrix entry couples: ``(dof indices, mode columns)`` of each.
+    ``scale``: for diagonal M and K, ``shapes = diag(scale)``."""
+
+    lam: np.ndarray
+    shapes: np.ndarray
+    groups: list[tuple[np.ndarray, np.ndarray]]
+    scale: np.ndarray | None = None
+
+
+def _project_damping(C, modes: _Modes, eta_max: float) -> tuple[np.ndarray, float] | None:
+    """Diagonal of the modal damping ``Phi^T C Phi`` and its non-proportionality, if <=
+    eta_max. Read group by group (C acts within groups: its other blocks are zero), and for
+    diagonal M and K as C scaled entry by entry, never as a dense O(n^3) product."""
+    c, eta2 = np.empty(len(modes.lam)), 0.0
+    for idx, cols in modes.groups:
+        if modes.scale is not None:  # shapes = diag(scale)
+            Cm = C[np.ix_(idx, idx)] * np.outer(modes.scale[idx], modes.scale[idx])
+        else:
+            phi = modes.shapes[np.ix_(idx, cols)]
+            Cm = phi.T @ C[np.ix_(idx, idx)] @ phi
+        cg = np.diag(Cm).copy()
+        off = Cm - np.diag(cg)
+        if np.any(off):
+            if np.any(cg <= 0):
+                return None
+            eta2 += float(np.sum(np.square(off / np.sqrt(np.outer(cg, cg)))))
+        c[cols] = cg
+    eta = math.sqrt(eta2)
     return (c, eta) if eta <= eta_max else None
+
+
+def _groups(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> list[np.ndarray]:
+    """The dofs in groups that no entry of M, C or K couples (connected components of the
+    matrices' pattern): a straight beam's axial, torsion and two bending groups. Their
+    modes are found group by group, at a fraction of one eigen-decomposition's O(n^3)."""
+    pattern = (M != 0) | (C != 0) | (K != 0)
+    n = len(M)
+    if n < 64 or np.count_nonzero(pattern) > n * n / 4:  # dense: one group, surely
+        return [np.arange(n)]
+    import scipy.sparse
+    from scipy.sparse.csgraph import connected_components
+
+    count, label = connected_components(scipy.sparse.coo_array(pattern), directed=False)
+    order = np.argsort(label, kind="stable")
+    return np.split(order, np.cumsum(np.bincount(label, minlength=count))[:-1])
+
+
+def _group_modes(M: np.ndarray, K: np.ndarray, groups: list[np.ndarray]) -> _Modes | None:
+    """Modes by one symmetric generalised eigen-decomposition per group of dofs."""
+    n = len(M)
+    lam, shapes, pairs, col = np.empty(n), np.zeros((n, n)), [], 0
+    for idx in groups:
+        sub = np.ix_(idx, idx)
+        m = np.diagonal(M)[idx]
+        # equilibrated (unit mass diagonal, an exact change of units): translations and
+        # rotations of a fine FE mesh span many decades, and rounding in the unscaled
+        # problem cost the 6400-state tail boom's FRF 2e-9, the scaled one 1e-10
+        s = 1.0 / np.sqrt(m) if np.all(m > 0) else np.ones(len(idx))
+        try:
+            lam_g, phi = scipy.linalg.eigh(
+                K[sub] * np.outer(s, s), M[sub] * np.outer(s, s), check_finite=False
+            )
+        except np.linalg.LinAlgError:
+            return None
+        phi *= s[:, None]
+        cols = np.arange(col, col + len(idx))
+        lam[cols], col = lam_g, col + len(idx)
+        shapes[np.ix_(idx, cols)] = phi
+        pairs.append((idx, cols))
+    return _Modes(lam, shapes, pairs)
+
+
+def _diagonal_modes(M: np.ndarray, K: np.ndarray) -> _Modes | None:
+    """Modes of (nearly) diagonal M and K: the unit vectors, scaled to unit modal mass."""
+    basis = _diagonal_basis(np.diag(M).copy(), np.zeros(len(M)), np.diag(K).copy())
+    if basis is None:
+        return None
+    every = np.arange(len(M))
+    return _Modes(basis.lam, np.diag(basis.scale), [(every, every)], basis.scale)
 
 
 def _basis(M, C, K, rayleigh=None, diagonal: bool = False, eta_max: float = PROJECTION_ETA):
@@ -492,26 +568,22 @@ def _basis(M, C, K, rayleigh=None, diagonal: bool = False, eta_max: float = PROJ
     """
     if diagonal:
         return _diagonal_basis(M, C, K)
-    if _nearly_diagonal(M) and _nearly_diagonal(K):
-        basis = _diagonal_basis(np.diag(M).copy(), np.zeros(len(M)), np.diag(K).copy())
-        if basis is None:
-            return None
-        order = np.argsort(basis.lam, kind="stable")  # as eigh would: ascending
-        shapes = np.zeros_like(M)
-        shapes[order, np.arange(len(order))] = basis.scale[order]
-        lam = basis.lam[order]
-    else:
-        try:
-            lam, shapes = scipy.linalg.eigh(K, M, check_finite=False)
-        except np.linalg.LinAlgError:
-            return None
     rayleigh = rayleigh if rayleigh is not None else _rayleigh_of(M, C, K)
-    if rayleigh is not None:
-        return _Basis(lam, rayleigh[0] + rayleigh[1] * lam, shapes, None)
-    projected = _project_damping(shapes.T @ C @ shapes, eta_max)
-    if projected is None:
+    if _nearly_diagonal(M) and _nearly_diagonal(K):
+        modes = _diagonal_modes(M, K)
+    else:
+        modes = _group_modes(M, K, _groups(M, C, K))
+    if modes is None:
         return None
-    return _Basis(lam, projected[0], shapes, None, projected[1])
+    if rayleigh is not None:
+        c, eta = rayleigh[0] + rayleigh[1] * modes.lam, 0.0
+    else:
+        projected = _project_damping(C, modes, eta_max)
+        if projected is None:
+            return None
+        c, eta = projected
+    order = np.argsort(modes.lam, kind="stable")  # as one eigh would: ascending
+    return _Basis(modes.lam[order], c[order], modes.shapes[:, order], None, eta)
 
 
 def _symmetric_row(X: np.ndarray, j: int) -> bool:
@@ -563,6 +635,8 @@ def _bare_basis(mck: MCK, M, C, K, split, eta_max: float, bare=None) -> _Basis |
     structure's own M, C, K recorded by :func:`attach`, exact where subtracting a stiff
     absorber's spring from K would not be)."""
     ns, _, k, c_a, U = split
+    if bare is not None and mck.meta.get(MODAL_FORM) == ns:  # O(n), see MODAL_FORM
+        return _basis(*(np.diagonal(X) for X in bare), diagonal=True)
     if bare is not None:
         return _basis(*bare, eta_max=eta_max)
     if mck.meta.get(MODAL_FORM) == ns:  # diagonal structure: O(n p), see MODAL_FORM
@@ -610,7 +684,7 @@ def _plan(
     """The method for ``n_freq`` frequencies (None: a modal method, if there is one)."""
     mck = mck.dense()
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    parts = _attached_parts(mck)
+    parts = _attached_parts(mck, M, C, K)
     if parts is not None:  # exact structure and absorbers from attach(): see there
         Ms, Cs, Ks, m, c_a, k, U = parts
         split, bare = (Ms.shape[0], m, k, c_a, U), (Ms, Cs, Ks)
@@ -670,8 +744,7 @@ def _direct(M, C, K, b, S, w, max_bytes: int = 64 * 2**20) -> np.ndarray:
     ``numpy.linalg.solve`` on stacked matrices.
     """
     n = M.shape[0]
-    nnz = np.count_nonzero((M != 0) | (C != 0) | (K != 0))
-    if n > 200 and nnz <= SPARSE_DENSITY * n * n:
+    if _sparse_pattern(M, C, K, 201):
         return _direct_sparse(M, C, K, b, S, w)
     rhs = b.astype(complex)[:, None]
     H = np.empty((S.shape[0], len(w)), complex)
@@ -748,43 +821,58 @@ def _coupled(basis: _Basis, split, b: np.ndarray, S: np.ndarray, w: np.ndarray, 
     W = np.vstack([Po * pb, Psi * pb, (Po[:, None, :] * Psi[None]).reshape(o * p, -1)])
     W = np.vstack([W, Psi[iu] * Psi[ju]])
     # a driving point (output = input) repeats rows (H_oU = h_Ub): sum each row once
-    Wu, rows = np.unique(W, axis=0, return_inverse=True)
-    Q = modal_sum(Wu, basis.lam, basis.c, w, kernel)[rows.reshape(-1)]
+    Wu, rows = _unique_rows(W)
+    Q = modal_sum(Wu, basis.lam, basis.c, w, kernel)[rows]  # (rows, f): frequency last
     H_ob, h_Ub = Q[:o], Q[o : o + p]
     H_oU = Q[o + p : o + p + o * p].reshape(o, p, nf)
-    H_UU = np.empty((nf, p, p), complex)
-    H_UU[:, iu, ju] = Q[o + p + o * p :].T
-    H_UU[:, ju, iu] = Q[o + p + o * p :].T
+    A = np.empty((p, p, nf), complex)
+    A[iu, ju] = A[ju, iu] = Q[o + p + o * p :]
     w2 = w * w
     static = w2 == 0.0
-    z = k[None, :] + 1j * w[:, None] * c_a[None, :]  # (f, p)
+    z = k[:, None] + 1j * c_a[:, None] * w[None, :]  # (p, f)
+    mw2 = m[:, None] * w2[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        Y = -(z - w2[:, None] * m[None, :]) / (w2[:, None] * m[None, :] * z)
-    Y[static] = 1.0  # placeholder; the static columns are overwritten below
-    H_UU[:, np.arange(p), np.arange(p)] += Y
-    g = _solve_small(H_UU, h_Ub.T)
-    g[static] = 0.0  # at w = 0 the absorbers carry no force
-    H = H_ob - np.einsum("oaf,fa->of", H_oU, g)
+        Y = -(z - mw2) / (mw2 * z)
+    Y[:, static] = 1.0  # placeholder; the static columns are overwritten below
+    A[np.arange(p), np.arange(p)] += Y
+    g = _solve_small(A, h_Ub)  # (p, f)
+    g[:, static] = 0.0  # at w = 0 the absorbers carry no force
+    H = H_ob - np.sum(H_oU * g[None], axis=1)
     if np.any(Sa):
         with np.errstate(divide="ignore", invalid="ignore"):
-            xa = -g / (w2[:, None] * m[None, :])  # (f, p)
+            xa = -g / mw2  # (p, f)
         if static.any():  # static: each absorber mass follows its attachment point
-            xa[static] = (h_Ub[:, static]).T
-        H = H + Sa @ xa.T
+            xa[:, static] = h_Ub[:, static]
+        H = H + Sa @ xa
     return H
 
 
+def _unique_rows(W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(distinct rows of W, index of each row among them); W has a few rows (pairwise
+    comparison: ``numpy.unique(axis=0)`` sorts a structured view, ~2x the modal sum)."""
+    first: list[int] = []
+    index = np.empty(len(W), dtype=int)
+    for i, row in enumerate(W):
+        same = next((u for u, j in enumerate(first) if np.array_equal(W[j], row)), None)
+        if same is None:
+            same = len(first)
+            first.append(i)
+        index[i] = same
+    return W[first], index
+
+
 def _solve_small(A: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """x with A[f] x[f] = y[f] for a stack of p x p systems; p <= 2 in closed form (one and
-    two absorbers: a batched LAPACK call costs more than the modal sums here)."""
-    p = A.shape[1]
+    """x with A[:, :, f] x[:, f] = y[:, f] for p x p systems stacked along the last axis;
+    p <= 2 in closed form (one and two absorbers: a batched LAPACK call costs more than
+    the modal sums here)."""
+    p = A.shape[0]
     if p == 1:
-        return y / A[:, 0, :]
+        return y / A[0]
     if p == 2:
-        a, b, c, d = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
+        a, b, c, d = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
         det = a * d - b * c
-        return np.stack([(d * y[:, 0] - b * y[:, 1]) / det, (a * y[:, 1] - c * y[:, 0]) / det], 1)
-    return np.linalg.solve(A, y[:, :, None])[:, :, 0]
+        return np.stack([(d * y[0] - b * y[1]) / det, (a * y[1] - c * y[0]) / det])
+    return np.linalg.solve(A.transpose(2, 0, 1), y.T[:, :, None])[:, :, 0].T
 
 
 def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, str]:
@@ -798,10 +886,25 @@ def _receptance(mck: MCK, w: np.ndarray, b: np.ndarray, S: np.ndarray) -> tuple[
     if plan.method == "modal":
         return _modal(plan.basis, b, S, w), "modal"
     M, C, K = (np.asarray(a, float) for a in (mck.M, mck.C, mck.K))
-    H = _ss_modal(M, C, K, b, S, w)
-    if H is not None:
-        return H, "state-space"
+    if not _sparse_pattern(M, C, K, SPARSE_EIG_DOFS):
+        H = _ss_modal(M, C, K, b, S, w)
+        if H is not None:
+            return H, "state-space"
     return _direct(M, C, K, b, S, w), "direct"
+
+
+SPARSE_EIG_DOFS = 1000
+"""From this many dofs, a sparse model without proportional damping skips the dense complex
+eigen-decomposition of its 2n states (~10 (2n)^3 flops: minutes at 6400 states) and is
+solved directly, by one sparse LU per frequency."""
+
+
+def _sparse_pattern(M, C, K, min_dofs: int = 200) -> bool:
+    """At least ``min_dofs`` dofs and at most :data:`SPARSE_DENSITY` nonzero entries."""
+    n = M.shape[0]
+    return n >= min_dofs and np.count_nonzero((M != 0) | (C != 0) | (K != 0)) <= (
+        SPARSE_DENSITY * n * n
+    )
 
 
 def receptance(

@@ -450,7 +450,8 @@ class H2:
 
     def symbolic(self, m, c, k, ma, ca, ka, rule=None):
         """CasADi expression of the same value: the quadrature ``rule`` (default: the base
-        grid) for a band, the Lyapunov equation as a linear solve over all frequencies."""
+        grid) for a band; over all frequencies a call of the Lyapunov callback of
+        :mod:`absorber_opt.design.h2_lyapunov` (MX or numbers, not SX)."""
         import casadi as cs
 
         if self.band_hz is not None:
@@ -459,39 +460,14 @@ class H2:
             # on the column of nodes at once (see HInf.symbolic_points)
             _, _, mag2 = receptance_parts(cs.DM(nodes), m, c, k, ma, ca, ka)
             return cs.dot(cs.DM(weights), mag2) * k * k / wn
-        n = len(ma) + 1
-        # Dimensionless (N+1)-DOF matrices (time in 1/omega_n, force in k): M/m, C/sqrt(k m),
-        # K/k. Their receptance is k X, so J = pi P00 directly, and the Lyapunov system is
-        # well conditioned (in SI units it loses ~8 digits to the spread of k/m and 1/m_a).
-        cs_ = cs.sqrt(k * m)
-        ma = [mj / m for mj in ma]
-        ca = [cj / cs_ for cj in ca]
-        ka = [kj / k for kj in ka]
-        m, c, k = 1, c / cs_, 1
-        minv = [1 / m] + [1 / mj for mj in ma]
-        Kd = [[0] * n for _ in range(n)]
-        Cd = [[0] * n for _ in range(n)]
-        Kd[0][0], Cd[0][0] = k, c
-        for j in range(1, n):
-            for mat, v in ((Kd, ka[j - 1]), (Cd, ca[j - 1])):
-                mat[0][0] = mat[0][0] + v
-                mat[j][j] = v
-                mat[0][j] = -v
-                mat[j][0] = -v
-        N2 = 2 * n
-        A = cs.MX.zeros(N2, N2)
-        for i in range(n):
-            A[i, n + i] = 1
-            for j in range(n):
-                if not (isinstance(Kd[i][j], int) and Kd[i][j] == 0):
-                    A[n + i, j] = -minv[i] * Kd[i][j]
-                    A[n + i, n + j] = -minv[i] * Cd[i][j]
-        BBt = cs.MX.zeros(N2, N2)
-        BBt[n, n] = minv[0] ** 2
-        eye = cs.MX.eye(N2)
-        L = cs.kron(eye, A) + cs.kron(A, eye)
-        vecP = cs.solve(L, -cs.vec(BBt))
-        return math.pi * vecP[0]  # column-major vec: P[0, 0] is the first entry
+        # Over all frequencies: a CasADi callback solving the Lyapunov equation in numpy with
+        # exact adjoint gradient and Hessian (absorber_opt.design.h2_lyapunov). The
+        # expression it replaces, the Lyapunov equation as one Kronecker linear system of
+        # n^2 unknowns (n = 2 (N + 1) states), cost ~n^6: about 400 s for N = 16.
+        from absorber_opt.design.h2_lyapunov import casadi_h2, dimensionless_parameters
+
+        theta = dimensionless_parameters(m, c, k, ma, ca, ka)
+        return casadi_h2(len(ma))(cs.vertcat(*theta))
 
     # ---------------------------------------------------------------- solver hooks
     # state over a band: (host, designs whose poles grade the quadrature); else None

@@ -1,0 +1,384 @@
+"""The white-noise mean square (H2) of a 1-DOF host with N absorbers, by Bartels-Stewart.
+
+The objective ``J = pi P[0, 0]`` with ``A P + P A^T + B B^T = 0`` (see
+:class:`absorber_opt.design.objectives.H2`) was a CasADi expression of the Lyapunov
+equation written as one Kronecker system of ``n^2`` unknowns (``n = 2 (N + 1)`` states):
+its factorisation costs ~n^6 and IPOPT differentiated through it twice (about 400 s for
+one design with N = 16). Here it is numerics with exact derivatives, for CasADi as a
+:class:`casadi.Callback` (:func:`casadi_h2`):
+
+- value: one real Schur form ``A = U T U^T`` and one triangular Sylvester solve
+  (LAPACK ``trsyl``), O(n^3);
+- gradient: the adjoint ``A^T Q + Q A + pi e_0 e_0^T = 0`` on the same Schur form, then
+  ``dJ/dtheta_i = 2 tr(Q E_i P)``;
+- Hessian, exact (IPOPT keeps its Newton steps and so the path and the optimum of the
+  exact-Hessian solver it replaces; a quasi-Newton Hessian took other paths to other local
+  optima of the multimodal N-absorber problem): one tangent solve
+  ``A dP_l + dP_l A^T + E_l P + P E_l^T = 0`` per parameter, then
+  ``d2J/dtheta_i dtheta_l = 2 tr(Q E_i dP_l) + 2 tr(Q E_l dP_i)``.
+
+The parameters ``theta`` are chosen so that ``A`` is affine in them,
+``A = A_0 + sum_i theta_i E_i``, each ``E_i`` with one or two entries (so ``d2A = 0`` and
+the traces above are O(n) each); CasADi applies the chain rule from the physical
+quantities (:func:`dimensionless_parameters`). Per absorber ``j`` (host mass ``m``,
+stiffness ``k``, ``omega_n = sqrt(k/m)``)::
+
+    kd_j = k_j / k,  cd_j = c_j / sqrt(k m)               (the host's row of A)
+    a_j = (k_j / m_j) / omega_n^2,  b_j = (c_j / m_j) / omega_n   (the absorber's row)
+
+and ``c0 = c / sqrt(k m)`` for the host, in the order ``theta = (c0, kd, cd, a, b)``.
+
+Cost: the value and gradient are O(N^3), the Hessian's ``4 N + 1`` tangent solves
+O(N^4); with N <= 32 (n <= 66) every matrix is small and the time is dominated by a fixed
+cost per call plus ~4 N small LAPACK calls, so it grows about linearly in N there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+PER_ABSORBER = 4  # kd, cd, a, b
+
+
+class SingularLyapunov(ArithmeticError):
+    """The Lyapunov equation has no unique solution (``A`` has eigenvalues ``l_i = -l_j``,
+    e.g. an undamped system): the mean square does not exist."""
+
+
+def n_parameters(n_absorbers: int) -> int:
+    """Length of ``theta`` for ``n_absorbers`` absorbers."""
+    return 1 + PER_ABSORBER * n_absorbers
+
+
+def dimensionless_parameters(m, c, k, ma, ca, ka) -> list:
+    """``theta = (c0, kd, cd, a, b)`` (see the module docstring) from the host's mass (kg),
+    damping (N s/m), stiffness (N/m) and the absorbers' masses, dampings and stiffnesses
+    (sequences); numbers or CasADi symbols."""
+    import casadi as cs
+
+    skm = cs.sqrt(k * m)
+    wn = cs.sqrt(k / m)
+    kd = [kj / k for kj in ka]
+    cd = [cj / skm for cj in ca]
+    a = [kj / mj / (wn * wn) for kj, mj in zip(ka, ma, strict=True)]
+    b = [cj / mj / wn for cj, mj in zip(ca, ma, strict=True)]
+    return [c / skm, *kd, *cd, *a, *b]
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """The entries of every ``E_i``: parameter ``param[e]`` puts ``value[e]`` at
+    ``(row[e], col[e])`` of ``A``; ``a0`` is ``A`` at ``theta = 0``."""
+
+    row: np.ndarray
+    col: np.ndarray
+    value: np.ndarray
+    param: np.ndarray
+    a0: np.ndarray
+
+
+def pattern(n_absorbers: int) -> Pattern:
+    """The affine structure of ``A(theta)`` for ``n_absorbers`` absorbers.
+
+    States ``(x_0, x_1..x_N, v_0, v_1..v_N)``; ``h = N + 1`` is the host's velocity (and
+    acceleration row), ``h + j`` absorber ``j``'s.
+    """
+    nd = n_absorbers + 1
+    a0 = np.zeros((2 * nd, 2 * nd))
+    a0[:nd, nd:] = np.eye(nd)
+    a0[nd, 0] = -1.0  # the host's own stiffness k / k
+    h = nd
+    entries = [(0, h, h, -1.0)]  # c0
+    for j in range(1, nd):
+        i = j - 1
+        kd, cd, a, b = (1 + q * n_absorbers + i for q in range(PER_ABSORBER))
+        entries += [(kd, h, 0, -1.0), (kd, h, j, 1.0), (cd, h, h, -1.0), (cd, h, h + j, 1.0),
+                    (a, h + j, 0, 1.0), (a, h + j, j, -1.0),
+                    (b, h + j, h, 1.0), (b, h + j, h + j, -1.0)]  # fmt: skip
+    p, r, c, v = (np.array(x) for x in zip(*entries, strict=True))
+    return Pattern(r.astype(int), c.astype(int), v.astype(float), p.astype(int), a0)
+
+
+def state_matrix(theta: np.ndarray, pat: Pattern) -> np.ndarray:
+    """``A(theta) = A_0 + sum_i theta_i E_i`` (dimensionless, time in ``1/omega_n``)."""
+    A = pat.a0.copy()
+    np.add.at(A, (pat.row, pat.col), pat.value * np.asarray(theta)[pat.param])
+    return A
+
+
+def _sylvester(T: np.ndarray, C: np.ndarray, transpose: bool) -> np.ndarray:
+    """``X`` with ``T X + X T^T = C`` (or ``T^T X + X T = C``), ``T`` quasi-triangular."""
+    trana, tranb = ("T", "N") if transpose else ("N", "T")
+    X, scale, info = scipy.linalg.lapack.dtrsyl(T, T, C, trana=trana, tranb=tranb)
+    if info != 0 or not scale > 0:
+        raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
+    return X / scale
+
+
+class LyapunovH2:
+    """``J(theta) = pi P[0, 0]``, its gradient and Hessian for ``n_absorbers`` absorbers.
+
+    In the eigenvector basis of ``A`` (``A = V diag(lambda) V^-1``) every Lyapunov equation
+    is diagonal, ``X_ij = -C_ij / (lambda_i + conj(lambda_j))``: the tangent solves of the
+    Hessian are then elementwise, O(n^2) each, instead of a triangular Sylvester solve each
+    (LAPACK ``trsyl`` took 25 ms for the 65 of N = 16, most of a solve's time). Where the
+    basis is ill-conditioned (``cond_1(V) > max_condition``: eigenvalues close to
+    coalescing) the real Schur form is used instead (:class:`_Schur`), which is stable.
+
+    Remembers the last point, so a solver asking for the value, the gradient and the
+    Hessian at one design factorises ``A`` once. Raises :class:`SingularLyapunov` where the
+    mean square does not exist. For an unstable ``A`` (exterior iterates of the penalty
+    method) the values are those of the algebraic solution, as before.
+    """
+
+    max_condition = 1e5  # rounding ~ eps cond(V) relative: ~2e-11 at most
+
+    def __init__(self, n_absorbers: int):
+        self.n_absorbers = n_absorbers
+        self.pat = pattern(n_absorbers)
+        self.size = n_parameters(n_absorbers)
+        self.host_velocity = n_absorbers + 1
+        # every E_l is one row b_l times a sparse row r_l: A's parameters enter row-wise
+        self.brow = np.zeros(self.size, dtype=int)
+        self.brow[self.pat.param] = self.pat.row
+        self.R = np.zeros((self.size, 2 * (n_absorbers + 1)))
+        np.add.at(self.R, (self.pat.param, self.pat.col), self.pat.value)
+        self._key: bytes | None = None
+        self._point = None
+
+    def _at(self, theta):
+        theta = np.asarray(theta, dtype=float).ravel()
+        key = theta.tobytes()
+        if key != self._key:
+            self._key, self._point = None, None
+            A = state_matrix(theta, self.pat)
+            point = _Eigen.build(A, self) if self.max_condition > 0 else None
+            self._point = point if point is not None else _Schur(A, self)
+            self._key = key
+        return self._point
+
+    def value(self, theta) -> float:
+        return self._at(theta).J
+
+    def gradient(self, theta) -> np.ndarray:
+        """``dJ/dtheta`` by the adjoint."""
+        return self._at(theta).gradient()
+
+    def hessian(self, theta) -> np.ndarray:
+        """``d2J/dtheta2`` from one tangent Lyapunov solve per parameter."""
+        return self._at(theta).hessian()
+
+
+def _gradient_from(PQ: np.ndarray, engine: LyapunovH2) -> np.ndarray:
+    """``2 tr(Q E_i P)`` for every ``i``: the sum over ``E_i``'s entries ``(b, c)`` of
+    ``E_i[b, c] (P Q)[c, b]``, given those entries of ``P Q`` (``PQ[e]`` for entry ``e``)."""
+    pat = engine.pat
+    return 2 * np.bincount(pat.param, pat.value * PQ, minlength=engine.size)
+
+
+class _Eigen:
+    """One design's Lyapunov solutions in the eigenvector basis (see :class:`LyapunovH2`)."""
+
+    @classmethod
+    def build(cls, A: np.ndarray, engine: LyapunovH2):
+        """The point, or None if the eigenvector basis is too ill-conditioned."""
+        lam, V = np.linalg.eig(A)
+        try:
+            Vi = np.linalg.inv(V)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.linalg.norm(V, 1) * np.linalg.norm(Vi, 1) <= engine.max_condition:
+            return None
+        return cls(lam, V, Vi, engine)
+
+    def __init__(self, lam, V, Vi, engine: LyapunovH2):
+        D = lam[:, None] + lam.conj()[None, :]
+        if np.min(np.abs(D)) <= 1e-13 * max(float(np.max(np.abs(lam))), 1.0):
+            raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
+        self.K, self.V, self.Vi, self.engine = 1 / D, V, Vi, engine
+        beta = Vi[:, engine.host_velocity]  # V^-1 B
+        self.w0 = V[0]  # e_0^T V
+        # A P + P A^T + B B^T = 0  <=>  P = V Ph V^H with Ph below
+        self.Ph = -np.outer(beta, beta.conj()) * self.K
+        J = math.pi * float((self.w0 @ self.Ph @ self.w0.conj()).real)
+        if not math.isfinite(J):
+            raise SingularLyapunov("the mean square is not finite")
+        self.J = J
+        self._g = self._H = None
+
+    def gradient(self) -> np.ndarray:
+        if self._g is None:
+            # A^T Q + Q A + pi e0 e0^T = 0  <=>  Q = V^-H Qh V^-1
+            self.Qh = -math.pi * np.outer(self.w0.conj(), self.w0) * self.K.conj()
+            pat = self.engine.pat
+            # (P Q)[c, b] = V[c] Ph Qh V^-1[:, b]
+            left = self.V[pat.col] @ (self.Ph @ self.Qh)
+            self._g = _gradient_from(np.einsum("ki,ik->k", left, self.Vi[:, pat.row]).real,
+                                     self.engine)  # fmt: skip
+        return self._g
+
+    def hessian(self) -> np.ndarray:
+        if self._H is None:
+            self.gradient()
+            eng = self.engine
+            Rv = eng.R @ self.V  # r_l^T V
+            X = self.Vi[:, eng.brow]  # V^-1 e_{b_l}
+            Yh = Rv @ self.Ph  # r_l^T P V^-H in the eigen basis
+            # V^-1 (E_l P + P E_l^T) V^-H = x_l yh_l + (x_l yh_l)^H; the tangent is diagonal
+            S = X.T[:, :, None] * Yh[:, None, :]
+            dPh = -(S + S.conj().transpose(0, 2, 1)) * self.K
+            # M[l, i] = tr(Q E_i dP_l) = r_i^T V dPh_l Qh V^-1 e_{b_i}
+            Y = dPh @ (self.Qh @ X)
+            M = np.einsum("ij,lji->li", Rv, Y).real
+            self._H = 2 * (M + M.T)
+        return self._H
+
+
+class _Schur:
+    """One design's Lyapunov solutions on the real Schur form ``A = U T U^T``
+    (Bartels-Stewart: LAPACK ``trsyl``), for an ill-conditioned eigenvector basis."""
+
+    def __init__(self, A: np.ndarray, engine: LyapunovH2):
+        self.engine = engine
+        self.T, self.U = scipy.linalg.schur(A, output="real")
+        u = self.U[engine.host_velocity]  # B = e_h in Schur coordinates
+        self.Pt = _sylvester(self.T, -np.outer(u, u), transpose=False)
+        w = self.U[0]
+        J = math.pi * float(w @ self.Pt @ w)
+        if not math.isfinite(J):
+            raise SingularLyapunov("the mean square is not finite")
+        self.J = J
+        self._g = self._H = None
+
+    def gradient(self) -> np.ndarray:
+        if self._g is None:
+            T, U, pat = self.T, self.U, self.engine.pat
+            w = U[0]
+            self.Qt = _sylvester(T, -math.pi * np.outer(w, w), transpose=True)
+            self.P, self.Q = U @ self.Pt @ U.T, U @ self.Qt @ U.T
+            pq = np.einsum("ki,ik->k", self.P[pat.col], self.Q[:, pat.row])
+            self._g = _gradient_from(pq, self.engine)
+        return self._g
+
+    def hessian(self) -> np.ndarray:
+        if self._H is None:
+            self.gradient()
+            eng, T, U = self.engine, self.T, self.U
+            Ru = eng.R @ U  # r_l^T U
+            X = U[eng.brow].T  # U^T e_{b_l}
+            # U^T E_l P U = x_l (r_l^T P U)
+            S = X.T[:, :, None] * (eng.R @ self.P @ U)[:, None, :]
+            S = S + S.transpose(0, 2, 1)
+            dPt = np.stack([_sylvester(T, -Sl, transpose=False) for Sl in S])
+            # M[l, i] = tr(Q E_i dP_l) = r_i^T U dPt_l Qt U^T e_{b_i}
+            M = np.einsum("ij,lji->li", Ru, dPt @ (self.Qt @ X))
+            self._H = 2 * (M + M.T)
+        return self._H
+
+
+def _as_vector(x) -> np.ndarray:
+    return np.asarray(x, dtype=float).ravel()
+
+
+def casadi_h2(n_absorbers: int):
+    """``J(theta)`` as a CasADi function (a :class:`casadi.Callback`) with exact first and
+    second derivatives, for ``n_absorbers`` absorbers; one per size, kept for the session
+    (CasADi holds the callbacks by reference)."""
+    fn = _CALLBACKS.get(n_absorbers)
+    if fn is None:
+        fn = _CALLBACKS[n_absorbers] = _callbacks(LyapunovH2(n_absorbers))
+    return fn
+
+
+_CALLBACKS: dict = {}
+
+
+def _callbacks(engine: LyapunovH2):
+    """The value callback; its Jacobian is the gradient callback, whose Jacobian is the
+    Hessian callback (CasADi asks for them when IPOPT wants derivatives)."""
+    import casadi as cs
+
+    L = engine.size
+
+    class Hessian(cs.Callback):
+        # inputs: theta, J (nominal), dJ/dtheta (nominal); outputs: d(dJ/dtheta)/dtheta,
+        # d(dJ/dtheta)/dJ (structurally zero)
+        def __init__(self, name, opts):
+            cs.Callback.__init__(self)
+            self.construct(name, opts)
+
+        def get_n_in(self):
+            return 3
+
+        def get_n_out(self):
+            return 2
+
+        def get_sparsity_in(self, i):
+            return [cs.Sparsity.dense(L, 1), cs.Sparsity.dense(1, 1), cs.Sparsity.dense(1, L)][i]
+
+        def get_sparsity_out(self, i):
+            return cs.Sparsity.dense(L, L) if i == 0 else cs.Sparsity(L, 1)
+
+        def eval(self, arg):
+            return [engine.hessian(_as_vector(arg[0])), cs.DM(cs.Sparsity(L, 1))]
+
+    class Gradient(cs.Callback):
+        # inputs: theta, J (nominal); output: dJ/dtheta (1 x L)
+        def __init__(self, name, opts):
+            cs.Callback.__init__(self)
+            self.construct(name, opts)
+
+        def get_n_in(self):
+            return 2
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return cs.Sparsity.dense(L, 1) if i == 0 else cs.Sparsity.dense(1, 1)
+
+        def get_sparsity_out(self, i):
+            return cs.Sparsity.dense(1, L)
+
+        def eval(self, arg):
+            return [engine.gradient(_as_vector(arg[0])).reshape(1, L)]
+
+        def has_jacobian(self):
+            return True
+
+        def get_jacobian(self, name, inames, onames, opts):
+            self.hessian = Hessian(name, opts)
+            return self.hessian
+
+    class Value(cs.Callback):
+        def __init__(self, name):
+            cs.Callback.__init__(self)
+            self.construct(name, {})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return cs.Sparsity.dense(L, 1)
+
+        def get_sparsity_out(self, i):
+            return cs.Sparsity.dense(1, 1)
+
+        def eval(self, arg):
+            return [engine.value(_as_vector(arg[0]))]
+
+        def has_jacobian(self):
+            return True
+
+        def get_jacobian(self, name, inames, onames, opts):
+            self.gradient = Gradient(name, opts)
+            return self.gradient
+
+    return Value(f"h2_lyapunov_{engine.n_absorbers}")

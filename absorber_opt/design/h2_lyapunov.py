@@ -145,6 +145,8 @@ class LyapunovH2:
         # every E_l is one row b_l times a sparse row r_l: A's parameters enter row-wise
         self.brow = np.zeros(self.size, dtype=int)
         self.brow[self.pat.param] = self.pat.row
+        self.rows, self.row_index = np.unique(self.brow, return_inverse=True)
+        self.groups = [np.flatnonzero(self.row_index == g) for g in range(len(self.rows))]
         self.R = np.zeros((self.size, 2 * (n_absorbers + 1)))
         np.add.at(self.R, (self.pat.param, self.pat.col), self.pat.value)
         self._key: bytes | None = None
@@ -224,18 +226,37 @@ class _Eigen:
     def hessian(self) -> np.ndarray:
         if self._H is None:
             self.gradient()
-            eng = self.engine
-            Rv = eng.R @ self.V  # r_l^T V
-            X = self.Vi[:, eng.brow]  # V^-1 e_{b_l}
-            Yh = Rv @ self.Ph  # r_l^T P V^-H in the eigen basis
-            # V^-1 (E_l P + P E_l^T) V^-H = x_l yh_l + (x_l yh_l)^H; the tangent is diagonal
-            S = X.T[:, :, None] * Yh[:, None, :]
-            dPh = -(S + S.conj().transpose(0, 2, 1)) * self.K
-            # M[l, i] = tr(Q E_i dP_l) = r_i^T V dPh_l Qh V^-1 e_{b_i}
-            Y = dPh @ (self.Qh @ X)
-            M = np.einsum("ij,lji->li", Rv, Y).real
+            M = -self._tangent_traces().real
             self._H = 2 * (M + M.T)
         return self._H
+
+    def _tangent_traces(self) -> np.ndarray:
+        """``M[l, i] = tr(Q E_i dP_l)``, without forming the tangents ``dP_l``.
+
+        With ``E_l = e_{b_l} r_l^T``: ``V^-1 (E_l P + P E_l^T) V^-H = x_l y_l + (x_l y_l)^H``
+        (``x_l = V^-1 e_{b_l}``, ``y_l = r_l^T V Ph``), the tangent in the eigen basis is
+        that over ``-(lambda_j + conj(lambda_k))``, and ``M[l, i] = r_i^T V dPh_l z_i`` with
+        ``z_i = Qh x_i``. Each ``x`` and ``z`` is one of the N + 1 rows' (host and absorber
+        accelerations), so the sums run over those: O(L N n^2), not the O(L^2 n^2) of
+        forming every ``dPh_l`` and multiplying (five times slower at N = 32).
+        """
+        eng, K = self.engine, self.K
+        u = eng.row_index  # parameter -> its row among the distinct rows
+        Rv = eng.R @ self.V  # r_l^T V, (L, n)
+        Xu = self.Vi[:, eng.rows]  # V^-1 e_b per distinct row, (n, U)
+        Zu = self.Qh @ Xu
+        Yh = Rv @ self.Ph
+        n, nu = Xu.shape
+        # term x_l y_l: sum_k Yh[l,k] A1[i,u_l,k],
+        # A1[i,g,k] = sum_j Rv[i,j] Xu[j,g] K[j,k] Zu[k,u_i]
+        A1 = ((Rv[:, None, :] * Xu.T[None, :, :]) @ K) * Zu[:, u].T[:, None, :]
+        # term (x_l y_l)^H: sum_j conj(Yh[l,j]) Rv[i,j] B2[j,u_l,u_i],
+        # B2[j,g,h] = sum_k K[j,k] conj(Xu[k,g]) Zu[k,h]
+        B2 = (K @ (Xu.conj()[:, :, None] * Zu[:, None, :]).reshape(n, nu * nu)).reshape(n, nu, nu)
+        M = np.empty((eng.size, eng.size), dtype=complex)
+        for g, rows in enumerate(eng.groups):  # the parameters of one row
+            M[rows] = Yh[rows] @ A1[:, g, :].T + Yh[rows].conj() @ (Rv.T * B2[:, g, u])
+        return M
 
 
 class _Schur:
@@ -282,6 +303,23 @@ class _Schur:
 
 def _as_vector(x) -> np.ndarray:
     return np.asarray(x, dtype=float).ravel()
+
+
+def h2_expression(m, c, k, ma, ca, ka):
+    """``J`` of the host (mass kg, damping N s/m, stiffness N/m) and absorbers (masses,
+    dampings, stiffnesses: sequences) as a CasADi expression (MX or numbers, not SX).
+
+    ``theta`` is one SX function call of the symbols it depends on, so the MX graph of
+    IPOPT's Hessian stays small: built from the MX scalar operations the inputs arrive
+    in it had 29 000 nodes for N = 16, whose evaluation cost as much as the numerics.
+    """
+    import casadi as cs
+
+    theta = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka))
+    if isinstance(theta, cs.MX) and not theta.is_constant():
+        symbols = cs.symvar(theta)
+        theta = cs.Function("h2_theta", symbols, [theta]).expand()(*symbols)
+    return casadi_h2(len(ma))(theta)
 
 
 def casadi_h2(n_absorbers: int):

@@ -464,10 +464,9 @@ class H2:
         # exact adjoint gradient and Hessian (absorber_opt.design.h2_lyapunov). The
         # expression it replaces, the Lyapunov equation as one Kronecker linear system of
         # n^2 unknowns (n = 2 (N + 1) states), cost ~n^6: about 400 s for N = 16.
-        from absorber_opt.design.h2_lyapunov import casadi_h2, dimensionless_parameters
+        from absorber_opt.design.h2_lyapunov import h2_expression
 
-        theta = dimensionless_parameters(m, c, k, ma, ca, ka)
-        return casadi_h2(len(ma))(cs.vertcat(*theta))
+        return h2_expression(m, c, k, ma, ca, ka)
 
     # ---------------------------------------------------------------- solver hooks
     # state over a band: (host, designs whose poles grade the quadrature); else None

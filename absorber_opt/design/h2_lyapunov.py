@@ -336,15 +336,34 @@ _CALLBACKS: dict = {}
 
 
 def _callbacks(engine: LyapunovH2):
-    """The value callback; its Jacobian is the gradient callback, whose Jacobian is the
-    Hessian callback (CasADi asks for them when IPOPT wants derivatives)."""
+    return callback(engine, f"h2_lyapunov_{engine.n_absorbers}")
+
+
+def callback(engine, name: str, data_size: int = 0):
+    """A CasADi function of ``x = (phi, data)`` for an engine with ``value``, ``gradient``
+    and ``hessian`` methods of ``(phi, data)`` (``phi`` of length ``engine.size``).
+
+    Its Jacobian is a gradient callback, whose Jacobian is a Hessian callback (CasADi asks
+    for them when IPOPT wants derivatives). The data are constants of every expression
+    they are used in: their derivative blocks are structurally zero. They share the one
+    input with ``phi``: as separate inputs CasADi called the Hessian callback once per
+    design variable and iteration instead of once.
+    """
     import casadi as cs
 
     L = engine.size
+    n = L + data_size
+    grad_sp = cs.Sparsity.dense(1, L)
+    grad_sp.resize(1, n)  # the data's columns structurally zero
+    hess_sp = cs.Sparsity.dense(L, L)
+    hess_sp.resize(n, n)
+
+    def numeric(x):
+        x = _as_vector(x)
+        return (x[:L], x[L:]) if data_size else (x,)
 
     class Hessian(cs.Callback):
-        # inputs: theta, J (nominal), dJ/dtheta (nominal); outputs: d(dJ/dtheta)/dtheta,
-        # d(dJ/dtheta)/dJ (structurally zero)
+        # inputs: x, J, dJ/dx (nominal); outputs: d(dJ/dx)/dx, d(dJ/dx)/dJ (zero)
         def __init__(self, name, opts):
             cs.Callback.__init__(self)
             self.construct(name, opts)
@@ -356,16 +375,17 @@ def _callbacks(engine: LyapunovH2):
             return 2
 
         def get_sparsity_in(self, i):
-            return [cs.Sparsity.dense(L, 1), cs.Sparsity.dense(1, 1), cs.Sparsity.dense(1, L)][i]
+            return [cs.Sparsity.dense(n, 1), cs.Sparsity.dense(1, 1), grad_sp][i]
 
         def get_sparsity_out(self, i):
-            return cs.Sparsity.dense(L, L) if i == 0 else cs.Sparsity(L, 1)
+            return hess_sp if i == 0 else cs.Sparsity(n, 1)
 
         def eval(self, arg):
-            return [engine.hessian(_as_vector(arg[0])), cs.DM(cs.Sparsity(L, 1))]
+            H = engine.hessian(*numeric(arg[0]))
+            return [cs.DM(hess_sp, H.ravel(order="F")), cs.DM(cs.Sparsity(n, 1))]
 
     class Gradient(cs.Callback):
-        # inputs: theta, J (nominal); output: dJ/dtheta (1 x L)
+        # inputs: x, J (nominal); output: dJ/dx (1 x n, zero on the data)
         def __init__(self, name, opts):
             cs.Callback.__init__(self)
             self.construct(name, opts)
@@ -377,13 +397,13 @@ def _callbacks(engine: LyapunovH2):
             return 1
 
         def get_sparsity_in(self, i):
-            return cs.Sparsity.dense(L, 1) if i == 0 else cs.Sparsity.dense(1, 1)
+            return cs.Sparsity.dense(n, 1) if i == 0 else cs.Sparsity.dense(1, 1)
 
         def get_sparsity_out(self, i):
-            return cs.Sparsity.dense(1, L)
+            return grad_sp
 
         def eval(self, arg):
-            return [engine.gradient(_as_vector(arg[0])).reshape(1, L)]
+            return [cs.DM(grad_sp, engine.gradient(*numeric(arg[0])))]
 
         def has_jacobian(self):
             return True
@@ -404,13 +424,13 @@ def _callbacks(engine: LyapunovH2):
             return 1
 
         def get_sparsity_in(self, i):
-            return cs.Sparsity.dense(L, 1)
+            return cs.Sparsity.dense(n, 1)
 
         def get_sparsity_out(self, i):
             return cs.Sparsity.dense(1, 1)
 
         def eval(self, arg):
-            return [engine.value(_as_vector(arg[0]))]
+            return [engine.value(*numeric(arg[0]))]
 
         def has_jacobian(self):
             return True
@@ -419,4 +439,4 @@ def _callbacks(engine: LyapunovH2):
             self.gradient = Gradient(name, opts)
             return self.gradient
 
-    return Value(f"h2_lyapunov_{engine.n_absorbers}")
+    return Value(name)

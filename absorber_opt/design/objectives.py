@@ -452,14 +452,14 @@ class H2:
         """CasADi expression of the same value: the quadrature ``rule`` (default: the base
         grid) for a band; over all frequencies a call of the Lyapunov callback of
         :mod:`absorber_opt.design.h2_lyapunov` (MX or numbers, not SX)."""
-        import casadi as cs
-
         if self.band_hz is not None:
-            wn = cs.sqrt(k / m)
+            # numpy quadrature with exact gradient and Hessian in a CasADi callback
+            # (absorber_opt.design.h2_quadrature): as SX on the column of nodes, the symbolic
+            # Hessian's construction took most of a solve (~90 s for 16 absorbers)
+            from absorber_opt.design.h2_quadrature import band_expression
+
             nodes, weights = self.rule(None, ()) if rule is None else rule
-            # on the column of nodes at once (see HInf.symbolic_points)
-            _, _, mag2 = receptance_parts(cs.DM(nodes), m, c, k, ma, ca, ka)
-            return cs.dot(cs.DM(weights), mag2) * k * k / wn
+            return band_expression(m, c, k, ma, ca, ka, nodes, weights)
         # Over all frequencies: a CasADi callback solving the Lyapunov equation in numpy with
         # exact adjoint gradient and Hessian (absorber_opt.design.h2_lyapunov). The
         # expression it replaces, the Lyapunov equation as one Kronecker linear system of
@@ -472,9 +472,9 @@ class H2:
     # state over a band: (host, designs whose poles grade the quadrature); else None
     epigraph = False
 
-    @property
-    def symbol(self) -> str:
-        return "MX" if self.band_hz is None else "SX"
+    # MX: both forms are calls of numpy callbacks (called from SX, CasADi evaluated the
+    # Hessian callback once per design variable)
+    symbol = "MX"
 
     def initial_state(self, host: Host, absorbers) -> object:
         return None if self.band_hz is None else (host, (tuple(absorbers),))

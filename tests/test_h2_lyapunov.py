@@ -183,8 +183,8 @@ def test_casadi_expression_derivatives_match_finite_differences_of_a_kronecker_s
 
 def test_an_undamped_system_has_no_mean_square():
     """Undamped host and absorber: the Lyapunov equation is singular. The engine raises,
-    and through CasADi a call fails (RuntimeError: what the penalty method steps back
-    from), never returning a number."""
+    and through CasADi the value is NaN (silently: what the penalty method steps back from
+    and IPOPT cuts its step at), never a number."""
     host = Host.from_frequency(1.0, 2.0, 0.0)
     absorbers = [Absorber.from_ratios(1.0, 0.05, 2.0, 0.0)]
     theta = theta_of(host, absorbers)
@@ -192,8 +192,9 @@ def test_an_undamped_system_has_no_mean_square():
         LyapunovH2(1).value(theta)
     x = cs.MX.sym("x")
     J = h2_expression(1.0, 0.0, host.stiffness, [0.05], [x], [absorbers[0].stiffness])
-    with pytest.raises(RuntimeError):
-        cs.Function("f", [x], [J])(0.0)
+    f = cs.Function("f", [x], [J, cs.gradient(J, x)])
+    assert all(math.isnan(float(v)) for v in f(0.0))
+    assert all(math.isfinite(float(v)) for v in f(0.01))
 
 
 def warburton(mu):

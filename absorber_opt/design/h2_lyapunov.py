@@ -362,6 +362,14 @@ def callback(engine, name: str, data_size: int = 0):
         x = _as_vector(x)
         return (x[:L], x[L:]) if data_size else (x,)
 
+    def guarded(method, x, shape):
+        """NaN where the objective does not exist: a raised exception would do as well for
+        CasADi (the call fails), but CasADi prints its traceback on stderr."""
+        try:
+            return method(*numeric(x))
+        except SingularLyapunov:
+            return np.full(shape, math.nan)
+
     class Hessian(cs.Callback):
         # inputs: x, J, dJ/dx (nominal); outputs: d(dJ/dx)/dx, d(dJ/dx)/dJ (zero)
         def __init__(self, name, opts):
@@ -381,7 +389,7 @@ def callback(engine, name: str, data_size: int = 0):
             return hess_sp if i == 0 else cs.Sparsity(n, 1)
 
         def eval(self, arg):
-            H = engine.hessian(*numeric(arg[0]))
+            H = guarded(engine.hessian, arg[0], (L, L))
             return [cs.DM(hess_sp, H.ravel(order="F")), cs.DM(cs.Sparsity(n, 1))]
 
     class Gradient(cs.Callback):
@@ -403,7 +411,7 @@ def callback(engine, name: str, data_size: int = 0):
             return grad_sp
 
         def eval(self, arg):
-            return [cs.DM(grad_sp, engine.gradient(*numeric(arg[0])))]
+            return [cs.DM(grad_sp, guarded(engine.gradient, arg[0], L))]
 
         def has_jacobian(self):
             return True
@@ -430,7 +438,7 @@ def callback(engine, name: str, data_size: int = 0):
             return cs.Sparsity.dense(1, 1)
 
         def eval(self, arg):
-            return [engine.value(*numeric(arg[0]))]
+            return [float(guarded(engine.value, arg[0], ()))]
 
         def has_jacobian(self):
             return True

@@ -140,6 +140,9 @@ def solve_penalty(
                 # singular Lyapunov equation, an infinite mean square)
                 left = True
                 return math.inf, np.zeros(len(y))
+            if not math.isfinite(float(phi)):  # the same, said by a NaN (h2's callbacks)
+                left = True
+                return math.inf, np.zeros(len(y))
             return float(phi), np.array(grad).ravel()
 
         opts = {"gtol": inner_tol, "maxiter": 4000}

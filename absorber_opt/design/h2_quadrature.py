@@ -18,6 +18,12 @@ the nodes gives the value, the gradient (``dD/dphi`` in closed form) and the exa
 of three outer products over the nodes, plus 3 x 3 blocks per absorber since ``d2D``
 couples only an absorber's own parameters): O(Q N^2) for Q nodes, no build.
 
+The quadrature is kept (not the exact partial-fraction band integral with derivatives):
+it is the objective the solvers optimised before, so the optima are the same, and its
+refinement already makes it agree with the exact value to ``rtol``; derivatives of the
+partial fractions go through eigenvalue and residue derivatives, which blow up where two
+poles coalesce.
+
 The nodes and weights are inputs of the CasADi function, as data: its derivatives are
 with respect to ``phi`` only (the rule is always a numeric constant of the expression).
 """

@@ -12,7 +12,9 @@ All values are dimensionless, normalised by the host's static compliance ``1/k_h
   ``omega_n = sqrt(k_host/m_host)`` (for a bare host with damping ratio zeta,
   ``J = pi/(4 zeta)``). Over all frequencies it is exact, from the Lyapunov equation of the
   (N+1)-DOF state space (``integral_0^inf |X|^2 d omega = pi C P C^T`` with
-  ``A P + P A^T + B B^T = 0``); with a band, Gauss-Legendre quadrature of ``|X k|^2``.
+  ``A P + P A^T + B B^T = 0``); with a band, Gauss-Legendre quadrature of ``|X k|^2``. The
+  solvers get both as numpy with exact derivatives in CasADi callbacks
+  (:mod:`~absorber_opt.design.h2_lyapunov`, :mod:`~absorber_opt.design.h2_quadrature`).
 
 Each objective has a numpy ``value(host, absorbers)`` and declares, once, what any solver
 needs (the solvers never ask which objective they have):

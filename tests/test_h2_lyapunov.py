@@ -125,6 +125,16 @@ def test_value_matches_the_sdof_closed_form_and_python_control():
     )
 
 
+def test_a_defective_state_matrix_falls_back_to_the_schur_form():
+    """A critically damped bare host (c0 = 2 zeta = 2): a double eigenvalue, no eigenvector
+    basis. J = pi/(2 c0), dJ/dc0 = -pi/(2 c0^2), d2J/dc0^2 = pi/c0^3."""
+    eng = LyapunovH2(0)
+    assert type(eng._at([2.0])).__name__ == "_Schur"
+    assert eng.value([2.0]) == pytest.approx(math.pi / 4, rel=1e-13)
+    assert eng.gradient([2.0])[0] == pytest.approx(-math.pi / 8, rel=1e-13)
+    assert eng.hessian([2.0])[0, 0] == pytest.approx(math.pi / 8, rel=1e-13)
+
+
 def central_differences(fun, x, rel_step=1e-5):
     """Derivative of fun (scalar or array valued) by 4th-order central differences."""
     cols = []

@@ -1,36 +1,39 @@
-"""The white-noise mean square (H2) of a 1-DOF host with N absorbers, by Bartels-Stewart.
+"""The white-noise mean square (H2) of a 1-DOF host with N absorbers, with exact derivatives.
 
 The objective ``J = pi P[0, 0]`` with ``A P + P A^T + B B^T = 0`` (see
 :class:`absorber_opt.design.objectives.H2`) was a CasADi expression of the Lyapunov
 equation written as one Kronecker system of ``n^2`` unknowns (``n = 2 (N + 1)`` states):
-its factorisation costs ~n^6 and IPOPT differentiated through it twice (about 400 s for
-one design with N = 16). Here it is numerics with exact derivatives, for CasADi as a
-:class:`casadi.Callback` (:func:`casadi_h2`):
+its factorisation costs ~n^6 and IPOPT differentiated through it twice (400-1000 s for
+one design with N = 16). Here it is numpy, for CasADi as a :class:`casadi.Callback`
+(:func:`h2_expression`), in the eigenvector basis ``A = V diag(lambda) V^-1`` where every
+Lyapunov equation is diagonal (the real Schur form and LAPACK ``trsyl`` where that basis is
+ill-conditioned, :class:`LyapunovH2`):
 
-- value: one real Schur form ``A = U T U^T`` and one triangular Sylvester solve
-  (LAPACK ``trsyl``), O(n^3);
-- gradient: the adjoint ``A^T Q + Q A + pi e_0 e_0^T = 0`` on the same Schur form, then
+- value: O(n^3) for the eigen-decomposition, then O(n^2);
+- gradient: the adjoint ``A^T Q + Q A + pi e_0 e_0^T = 0``, then
   ``dJ/dtheta_i = 2 tr(Q E_i P)``;
-- Hessian, exact (IPOPT keeps its Newton steps and so the path and the optimum of the
-  exact-Hessian solver it replaces; a quasi-Newton Hessian took other paths to other local
-  optima of the multimodal N-absorber problem): one tangent solve
-  ``A dP_l + dP_l A^T + E_l P + P E_l^T = 0`` per parameter, then
-  ``d2J/dtheta_i dtheta_l = 2 tr(Q E_i dP_l) + 2 tr(Q E_l dP_i)``.
+- Hessian, exact: one tangent ``A dP_l + dP_l A^T + E_l P + P E_l^T = 0`` per parameter,
+  ``d2J/dtheta_i dtheta_l = 2 tr(Q E_i dP_l) + 2 tr(Q E_l dP_i)``. Exact, not quasi-Newton,
+  so IPOPT takes the steps of the exact-Hessian solver it replaces: the same iterations and
+  the same local optima of the multimodal N-absorber problem (to ~1e-11), where a
+  limited-memory Hessian would take other paths.
 
 The parameters ``theta`` are chosen so that ``A`` is affine in them,
-``A = A_0 + sum_i theta_i E_i``, each ``E_i`` with one or two entries (so ``d2A = 0`` and
-the traces above are O(n) each); CasADi applies the chain rule from the physical
-quantities (:func:`dimensionless_parameters`). Per absorber ``j`` (host mass ``m``,
-stiffness ``k``, ``omega_n = sqrt(k/m)``)::
+``A = A_0 + sum_i theta_i E_i``, each ``E_i`` one or two entries of one row (so ``d2A = 0``
+and the traces are cheap); CasADi applies the chain rule from the physical quantities
+(:func:`dimensionless_parameters`). Per absorber ``j`` (host mass ``m``, stiffness ``k``,
+``omega_n = sqrt(k/m)``)::
 
     kd_j = k_j / k,  cd_j = c_j / sqrt(k m)               (the host's row of A)
     a_j = (k_j / m_j) / omega_n^2,  b_j = (c_j / m_j) / omega_n   (the absorber's row)
 
 and ``c0 = c / sqrt(k m)`` for the host, in the order ``theta = (c0, kd, cd, a, b)``.
 
-Cost: the value and gradient are O(N^3), the Hessian's ``4 N + 1`` tangent solves
-O(N^4); with N <= 32 (n <= 66) every matrix is small and the time is dominated by a fixed
-cost per call plus ~4 N small LAPACK calls, so it grows about linearly in N there.
+Cost per IPOPT iteration: O(N^3) for the value and gradient, O(N^4) for the Hessian (its
+``4 N + 1`` tangents contracted over the N + 1 distinct rows). Measured on 2 loaded cores:
+~7 ms at N = 8, ~10 ms at N = 16, ~55 ms at N = 32 (half of it the Hessian), so a design
+grows about linearly in N up to N ~ 16 and faster beyond, also because IPOPT needs more
+iterations (27, 54, 72 for N = 8, 16, 32, as with the old expression).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import casadi as cs
 import numpy as np
 import scipy.linalg
 
@@ -58,8 +62,6 @@ def dimensionless_parameters(m, c, k, ma, ca, ka) -> list:
     """``theta = (c0, kd, cd, a, b)`` (see the module docstring) from the host's mass (kg),
     damping (N s/m), stiffness (N/m) and the absorbers' masses, dampings and stiffnesses
     (sequences); numbers or CasADi symbols."""
-    import casadi as cs
-
     skm = cs.sqrt(k * m)
     wn = cs.sqrt(k / m)
     kd = [kj / k for kj in ka]
@@ -313,8 +315,6 @@ def h2_expression(m, c, k, ma, ca, ka):
     IPOPT's Hessian stays small: built from the MX scalar operations the inputs arrive
     in it had 29 000 nodes for N = 16, whose evaluation cost as much as the numerics.
     """
-    import casadi as cs
-
     theta = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka))
     if isinstance(theta, cs.MX) and not theta.is_constant():
         symbols = cs.symvar(theta)
@@ -328,20 +328,44 @@ def casadi_h2(n_absorbers: int):
     (CasADi holds the callbacks by reference)."""
     fn = _CALLBACKS.get(n_absorbers)
     if fn is None:
-        fn = _CALLBACKS[n_absorbers] = _callbacks(LyapunovH2(n_absorbers))
+        engine = LyapunovH2(n_absorbers)
+        fn = _CALLBACKS[n_absorbers] = callback(engine, f"h2_lyapunov_{n_absorbers}")
     return fn
 
 
 _CALLBACKS: dict = {}
 
 
-def _callbacks(engine: LyapunovH2):
-    return callback(engine, f"h2_lyapunov_{engine.n_absorbers}")
+class _Spec:
+    """What the three callbacks of :func:`callback` share: the engine and the shapes."""
+
+    def __init__(self, engine, data_size: int):
+        self.engine = engine
+        self.L = engine.size
+        self.n = self.L + data_size
+        self.data_size = data_size
+        self.x = cs.Sparsity.dense(self.n, 1)
+        self.grad = cs.Sparsity.dense(1, self.L)
+        self.grad.resize(1, self.n)  # the data's columns structurally zero
+        self.hess = cs.Sparsity.dense(self.L, self.L)
+        self.hess.resize(self.n, self.n)
+
+    def call(self, method: str, x, shape):
+        """The engine's ``method`` at ``x``; NaN where the objective does not exist (a
+        raised exception would do as well for CasADi, the call fails, but CasADi prints
+        its traceback on stderr)."""
+        x = _as_vector(x)
+        args = (x[: self.L], x[self.L :]) if self.data_size else (x,)
+        try:
+            return getattr(self.engine, method)(*args)
+        except SingularLyapunov:
+            return np.full(shape, math.nan)
 
 
 def callback(engine, name: str, data_size: int = 0):
     """A CasADi function of ``x = (phi, data)`` for an engine with ``value``, ``gradient``
-    and ``hessian`` methods of ``(phi, data)`` (``phi`` of length ``engine.size``).
+    and ``hessian`` methods of ``(phi, data)`` (``phi`` of length ``engine.size``), or of
+    ``phi`` alone without data.
 
     Its Jacobian is a gradient callback, whose Jacobian is a Hessian callback (CasADi asks
     for them when IPOPT wants derivatives). The data are constants of every expression
@@ -349,102 +373,90 @@ def callback(engine, name: str, data_size: int = 0):
     input with ``phi``: as separate inputs CasADi called the Hessian callback once per
     design variable and iteration instead of once.
     """
-    import casadi as cs
+    return _Value(name, _Spec(engine, data_size))
 
-    L = engine.size
-    n = L + data_size
-    grad_sp = cs.Sparsity.dense(1, L)
-    grad_sp.resize(1, n)  # the data's columns structurally zero
-    hess_sp = cs.Sparsity.dense(L, L)
-    hess_sp.resize(n, n)
 
-    def numeric(x):
-        x = _as_vector(x)
-        return (x[:L], x[L:]) if data_size else (x,)
+class _Value(cs.Callback):
+    def __init__(self, name, spec: _Spec):
+        super().__init__()
+        self.spec = spec
+        self.construct(name, {})
 
-    def guarded(method, x, shape):
-        """NaN where the objective does not exist: a raised exception would do as well for
-        CasADi (the call fails), but CasADi prints its traceback on stderr."""
-        try:
-            return method(*numeric(x))
-        except SingularLyapunov:
-            return np.full(shape, math.nan)
+    def get_n_in(self):
+        return 1
 
-    class Hessian(cs.Callback):
-        # inputs: x, J, dJ/dx (nominal); outputs: d(dJ/dx)/dx, d(dJ/dx)/dJ (zero)
-        def __init__(self, name, opts):
-            cs.Callback.__init__(self)
-            self.construct(name, opts)
+    def get_n_out(self):
+        return 1
 
-        def get_n_in(self):
-            return 3
+    def get_sparsity_in(self, i):
+        return self.spec.x
 
-        def get_n_out(self):
-            return 2
+    def get_sparsity_out(self, i):
+        return cs.Sparsity.dense(1, 1)
 
-        def get_sparsity_in(self, i):
-            return [cs.Sparsity.dense(n, 1), cs.Sparsity.dense(1, 1), grad_sp][i]
+    def eval(self, arg):
+        return [float(self.spec.call("value", arg[0], ()))]
 
-        def get_sparsity_out(self, i):
-            return hess_sp if i == 0 else cs.Sparsity(n, 1)
+    def has_jacobian(self):
+        return True
 
-        def eval(self, arg):
-            H = guarded(engine.hessian, arg[0], (L, L))
-            return [cs.DM(hess_sp, H.ravel(order="F")), cs.DM(cs.Sparsity(n, 1))]
+    def get_jacobian(self, name, inames, onames, opts):
+        self.gradient = _Gradient(name, self.spec, opts)  # kept: CasADi holds a reference
+        return self.gradient
 
-    class Gradient(cs.Callback):
-        # inputs: x, J (nominal); output: dJ/dx (1 x n, zero on the data)
-        def __init__(self, name, opts):
-            cs.Callback.__init__(self)
-            self.construct(name, opts)
 
-        def get_n_in(self):
-            return 2
+class _Gradient(cs.Callback):
+    """Inputs: x, J (nominal); output: dJ/dx (1 x n, zero on the data)."""
 
-        def get_n_out(self):
-            return 1
+    def __init__(self, name, spec: _Spec, opts):
+        super().__init__()
+        self.spec = spec
+        self.construct(name, opts)
 
-        def get_sparsity_in(self, i):
-            return cs.Sparsity.dense(n, 1) if i == 0 else cs.Sparsity.dense(1, 1)
+    def get_n_in(self):
+        return 2
 
-        def get_sparsity_out(self, i):
-            return grad_sp
+    def get_n_out(self):
+        return 1
 
-        def eval(self, arg):
-            return [cs.DM(grad_sp, guarded(engine.gradient, arg[0], L))]
+    def get_sparsity_in(self, i):
+        return self.spec.x if i == 0 else cs.Sparsity.dense(1, 1)
 
-        def has_jacobian(self):
-            return True
+    def get_sparsity_out(self, i):
+        return self.spec.grad
 
-        def get_jacobian(self, name, inames, onames, opts):
-            self.hessian = Hessian(name, opts)
-            return self.hessian
+    def eval(self, arg):
+        return [cs.DM(self.spec.grad, self.spec.call("gradient", arg[0], self.spec.L))]
 
-    class Value(cs.Callback):
-        def __init__(self, name):
-            cs.Callback.__init__(self)
-            self.construct(name, {})
+    def has_jacobian(self):
+        return True
 
-        def get_n_in(self):
-            return 1
+    def get_jacobian(self, name, inames, onames, opts):
+        self.hessian = _Hessian(name, self.spec, opts)
+        return self.hessian
 
-        def get_n_out(self):
-            return 1
 
-        def get_sparsity_in(self, i):
-            return cs.Sparsity.dense(n, 1)
+class _Hessian(cs.Callback):
+    """Inputs: x, J, dJ/dx (nominal); outputs: d(dJ/dx)/dx, d(dJ/dx)/dJ (zero)."""
 
-        def get_sparsity_out(self, i):
-            return cs.Sparsity.dense(1, 1)
+    def __init__(self, name, spec: _Spec, opts):
+        super().__init__()
+        self.spec = spec
+        self.construct(name, opts)
 
-        def eval(self, arg):
-            return [float(guarded(engine.value, arg[0], ()))]
+    def get_n_in(self):
+        return 3
 
-        def has_jacobian(self):
-            return True
+    def get_n_out(self):
+        return 2
 
-        def get_jacobian(self, name, inames, onames, opts):
-            self.gradient = Gradient(name, opts)
-            return self.gradient
+    def get_sparsity_in(self, i):
+        return [self.spec.x, cs.Sparsity.dense(1, 1), self.spec.grad][i]
 
-    return Value(name)
+    def get_sparsity_out(self, i):
+        return self.spec.hess if i == 0 else cs.Sparsity(self.spec.n, 1)
+
+    def eval(self, arg):
+        spec = self.spec
+        H = spec.call("hessian", arg[0], (spec.L, spec.L))
+        return [cs.DM(spec.hess, H.ravel(order="F")), cs.DM(cs.Sparsity(spec.n, 1))]

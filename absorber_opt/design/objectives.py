@@ -12,7 +12,9 @@ All values are dimensionless, normalised by the host's static compliance ``1/k_h
   ``omega_n = sqrt(k_host/m_host)`` (for a bare host with damping ratio zeta,
   ``J = pi/(4 zeta)``). Over all frequencies it is exact, from the Lyapunov equation of the
   (N+1)-DOF state space (``integral_0^inf |X|^2 d omega = pi C P C^T`` with
-  ``A P + P A^T + B B^T = 0``); with a band, Gauss-Legendre quadrature of ``|X k|^2``.
+  ``A P + P A^T + B B^T = 0``); with a band, Gauss-Legendre quadrature of ``|X k|^2``. The
+  solvers get both as numpy with exact derivatives in CasADi callbacks
+  (:mod:`~absorber_opt.design.h2_lyapunov`, :mod:`~absorber_opt.design.h2_quadrature`).
 
 Each objective has a numpy ``value(host, absorbers)`` and declares, once, what any solver
 needs (the solvers never ask which objective they have):
@@ -450,56 +452,31 @@ class H2:
 
     def symbolic(self, m, c, k, ma, ca, ka, rule=None):
         """CasADi expression of the same value: the quadrature ``rule`` (default: the base
-        grid) for a band, the Lyapunov equation as a linear solve over all frequencies."""
-        import casadi as cs
-
+        grid) for a band; over all frequencies a call of the Lyapunov callback of
+        :mod:`absorber_opt.design.h2_lyapunov` (MX or numbers, not SX)."""
         if self.band_hz is not None:
-            wn = cs.sqrt(k / m)
+            # numpy quadrature with exact gradient and Hessian in a CasADi callback
+            # (absorber_opt.design.h2_quadrature): as SX on the column of nodes, the symbolic
+            # Hessian's construction took most of a solve (~90 s for 16 absorbers)
+            from absorber_opt.design.h2_quadrature import band_expression
+
             nodes, weights = self.rule(None, ()) if rule is None else rule
-            # on the column of nodes at once (see HInf.symbolic_points)
-            _, _, mag2 = receptance_parts(cs.DM(nodes), m, c, k, ma, ca, ka)
-            return cs.dot(cs.DM(weights), mag2) * k * k / wn
-        n = len(ma) + 1
-        # Dimensionless (N+1)-DOF matrices (time in 1/omega_n, force in k): M/m, C/sqrt(k m),
-        # K/k. Their receptance is k X, so J = pi P00 directly, and the Lyapunov system is
-        # well conditioned (in SI units it loses ~8 digits to the spread of k/m and 1/m_a).
-        cs_ = cs.sqrt(k * m)
-        ma = [mj / m for mj in ma]
-        ca = [cj / cs_ for cj in ca]
-        ka = [kj / k for kj in ka]
-        m, c, k = 1, c / cs_, 1
-        minv = [1 / m] + [1 / mj for mj in ma]
-        Kd = [[0] * n for _ in range(n)]
-        Cd = [[0] * n for _ in range(n)]
-        Kd[0][0], Cd[0][0] = k, c
-        for j in range(1, n):
-            for mat, v in ((Kd, ka[j - 1]), (Cd, ca[j - 1])):
-                mat[0][0] = mat[0][0] + v
-                mat[j][j] = v
-                mat[0][j] = -v
-                mat[j][0] = -v
-        N2 = 2 * n
-        A = cs.MX.zeros(N2, N2)
-        for i in range(n):
-            A[i, n + i] = 1
-            for j in range(n):
-                if not (isinstance(Kd[i][j], int) and Kd[i][j] == 0):
-                    A[n + i, j] = -minv[i] * Kd[i][j]
-                    A[n + i, n + j] = -minv[i] * Cd[i][j]
-        BBt = cs.MX.zeros(N2, N2)
-        BBt[n, n] = minv[0] ** 2
-        eye = cs.MX.eye(N2)
-        L = cs.kron(eye, A) + cs.kron(A, eye)
-        vecP = cs.solve(L, -cs.vec(BBt))
-        return math.pi * vecP[0]  # column-major vec: P[0, 0] is the first entry
+            return band_expression(m, c, k, ma, ca, ka, nodes, weights)
+        # Over all frequencies: a CasADi callback solving the Lyapunov equation in numpy with
+        # exact adjoint gradient and Hessian (absorber_opt.design.h2_lyapunov). The
+        # expression it replaces, the Lyapunov equation as one Kronecker linear system of
+        # n^2 unknowns (n = 2 (N + 1) states), cost ~n^6: about 400 s for N = 16.
+        from absorber_opt.design.h2_lyapunov import h2_expression
+
+        return h2_expression(m, c, k, ma, ca, ka)
 
     # ---------------------------------------------------------------- solver hooks
     # state over a band: (host, designs whose poles grade the quadrature); else None
     epigraph = False
 
-    @property
-    def symbol(self) -> str:
-        return "MX" if self.band_hz is None else "SX"
+    # MX: both forms are calls of numpy callbacks (called from SX, CasADi evaluated the
+    # Hessian callback once per design variable)
+    symbol = "MX"
 
     def initial_state(self, host: Host, absorbers) -> object:
         return None if self.band_hz is None else (host, (tuple(absorbers),))

@@ -1,0 +1,462 @@
+"""The white-noise mean square (H2) of a 1-DOF host with N absorbers, with exact derivatives.
+
+The objective ``J = pi P[0, 0]`` with ``A P + P A^T + B B^T = 0`` (see
+:class:`absorber_opt.design.objectives.H2`) was a CasADi expression of the Lyapunov
+equation written as one Kronecker system of ``n^2`` unknowns (``n = 2 (N + 1)`` states):
+its factorisation costs ~n^6 and IPOPT differentiated through it twice (400-1000 s for
+one design with N = 16). Here it is numpy, for CasADi as a :class:`casadi.Callback`
+(:func:`h2_expression`), in the eigenvector basis ``A = V diag(lambda) V^-1`` where every
+Lyapunov equation is diagonal (the real Schur form and LAPACK ``trsyl`` where that basis is
+ill-conditioned, :class:`LyapunovH2`):
+
+- value: O(n^3) for the eigen-decomposition, then O(n^2);
+- gradient: the adjoint ``A^T Q + Q A + pi e_0 e_0^T = 0``, then
+  ``dJ/dtheta_i = 2 tr(Q E_i P)``;
+- Hessian, exact: one tangent ``A dP_l + dP_l A^T + E_l P + P E_l^T = 0`` per parameter,
+  ``d2J/dtheta_i dtheta_l = 2 tr(Q E_i dP_l) + 2 tr(Q E_l dP_i)``. Exact, not quasi-Newton,
+  so IPOPT takes the steps of the exact-Hessian solver it replaces: the same iterations and
+  the same local optima of the multimodal N-absorber problem (to ~1e-11), where a
+  limited-memory Hessian would take other paths.
+
+The parameters ``theta`` are chosen so that ``A`` is affine in them,
+``A = A_0 + sum_i theta_i E_i``, each ``E_i`` one or two entries of one row (so ``d2A = 0``
+and the traces are cheap); CasADi applies the chain rule from the physical quantities
+(:func:`dimensionless_parameters`). Per absorber ``j`` (host mass ``m``, stiffness ``k``,
+``omega_n = sqrt(k/m)``)::
+
+    kd_j = k_j / k,  cd_j = c_j / sqrt(k m)               (the host's row of A)
+    a_j = (k_j / m_j) / omega_n^2,  b_j = (c_j / m_j) / omega_n   (the absorber's row)
+
+and ``c0 = c / sqrt(k m)`` for the host, in the order ``theta = (c0, kd, cd, a, b)``.
+
+Cost per IPOPT iteration: O(N^3) for the value and gradient, O(N^4) for the Hessian (its
+``4 N + 1`` tangents contracted over the N + 1 distinct rows). Measured on 2 loaded cores:
+~7 ms at N = 8, ~10 ms at N = 16, ~55 ms at N = 32 (half of it the Hessian), so a design
+grows about linearly in N up to N ~ 16 and faster beyond, also because IPOPT needs more
+iterations (27, 54, 72 for N = 8, 16, 32, as with the old expression).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as cs
+import numpy as np
+import scipy.linalg
+
+PER_ABSORBER = 4  # kd, cd, a, b
+
+
+class SingularLyapunov(ArithmeticError):
+    """The Lyapunov equation has no unique solution (``A`` has eigenvalues ``l_i = -l_j``,
+    e.g. an undamped system): the mean square does not exist."""
+
+
+def n_parameters(n_absorbers: int) -> int:
+    """Length of ``theta`` for ``n_absorbers`` absorbers."""
+    return 1 + PER_ABSORBER * n_absorbers
+
+
+def dimensionless_parameters(m, c, k, ma, ca, ka) -> list:
+    """``theta = (c0, kd, cd, a, b)`` (see the module docstring) from the host's mass (kg),
+    damping (N s/m), stiffness (N/m) and the absorbers' masses, dampings and stiffnesses
+    (sequences); numbers or CasADi symbols."""
+    skm = cs.sqrt(k * m)
+    wn = cs.sqrt(k / m)
+    kd = [kj / k for kj in ka]
+    cd = [cj / skm for cj in ca]
+    a = [kj / mj / (wn * wn) for kj, mj in zip(ka, ma, strict=True)]
+    b = [cj / mj / wn for cj, mj in zip(ca, ma, strict=True)]
+    return [c / skm, *kd, *cd, *a, *b]
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """The entries of every ``E_i``: parameter ``param[e]`` puts ``value[e]`` at
+    ``(row[e], col[e])`` of ``A``; ``a0`` is ``A`` at ``theta = 0``."""
+
+    row: np.ndarray
+    col: np.ndarray
+    value: np.ndarray
+    param: np.ndarray
+    a0: np.ndarray
+
+
+def pattern(n_absorbers: int) -> Pattern:
+    """The affine structure of ``A(theta)`` for ``n_absorbers`` absorbers.
+
+    States ``(x_0, x_1..x_N, v_0, v_1..v_N)``; ``h = N + 1`` is the host's velocity (and
+    acceleration row), ``h + j`` absorber ``j``'s.
+    """
+    nd = n_absorbers + 1
+    a0 = np.zeros((2 * nd, 2 * nd))
+    a0[:nd, nd:] = np.eye(nd)
+    a0[nd, 0] = -1.0  # the host's own stiffness k / k
+    h = nd
+    entries = [(0, h, h, -1.0)]  # c0
+    for j in range(1, nd):
+        i = j - 1
+        kd, cd, a, b = (1 + q * n_absorbers + i for q in range(PER_ABSORBER))
+        entries += [(kd, h, 0, -1.0), (kd, h, j, 1.0), (cd, h, h, -1.0), (cd, h, h + j, 1.0),
+                    (a, h + j, 0, 1.0), (a, h + j, j, -1.0),
+                    (b, h + j, h, 1.0), (b, h + j, h + j, -1.0)]  # fmt: skip
+    p, r, c, v = (np.array(x) for x in zip(*entries, strict=True))
+    return Pattern(r.astype(int), c.astype(int), v.astype(float), p.astype(int), a0)
+
+
+def state_matrix(theta: np.ndarray, pat: Pattern) -> np.ndarray:
+    """``A(theta) = A_0 + sum_i theta_i E_i`` (dimensionless, time in ``1/omega_n``)."""
+    A = pat.a0.copy()
+    np.add.at(A, (pat.row, pat.col), pat.value * np.asarray(theta)[pat.param])
+    return A
+
+
+def _sylvester(T: np.ndarray, C: np.ndarray, transpose: bool) -> np.ndarray:
+    """``X`` with ``T X + X T^T = C`` (or ``T^T X + X T = C``), ``T`` quasi-triangular."""
+    trana, tranb = ("T", "N") if transpose else ("N", "T")
+    X, scale, info = scipy.linalg.lapack.dtrsyl(T, T, C, trana=trana, tranb=tranb)
+    if info != 0 or not scale > 0:
+        raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
+    return X / scale
+
+
+class LyapunovH2:
+    """``J(theta) = pi P[0, 0]``, its gradient and Hessian for ``n_absorbers`` absorbers.
+
+    In the eigenvector basis of ``A`` (``A = V diag(lambda) V^-1``) every Lyapunov equation
+    is diagonal, ``X_ij = -C_ij / (lambda_i + conj(lambda_j))``: the tangent solves of the
+    Hessian are then elementwise, O(n^2) each, instead of a triangular Sylvester solve each
+    (LAPACK ``trsyl`` took 25 ms for the 65 of N = 16, most of a solve's time). Where the
+    basis is ill-conditioned (``cond_1(V) > max_condition``: eigenvalues close to
+    coalescing) the real Schur form is used instead (:class:`_Schur`), which is stable.
+
+    Remembers the last point, so a solver asking for the value, the gradient and the
+    Hessian at one design factorises ``A`` once. Raises :class:`SingularLyapunov` where the
+    mean square does not exist. For an unstable ``A`` (exterior iterates of the penalty
+    method) the values are those of the algebraic solution, as before.
+    """
+
+    max_condition = 1e5  # rounding ~ eps cond(V) relative: ~2e-11 at most
+
+    def __init__(self, n_absorbers: int):
+        self.n_absorbers = n_absorbers
+        self.pat = pattern(n_absorbers)
+        self.size = n_parameters(n_absorbers)
+        self.host_velocity = n_absorbers + 1
+        # every E_l is one row b_l times a sparse row r_l: A's parameters enter row-wise
+        self.brow = np.zeros(self.size, dtype=int)
+        self.brow[self.pat.param] = self.pat.row
+        self.rows, self.row_index = np.unique(self.brow, return_inverse=True)
+        self.groups = [np.flatnonzero(self.row_index == g) for g in range(len(self.rows))]
+        self.R = np.zeros((self.size, 2 * (n_absorbers + 1)))
+        np.add.at(self.R, (self.pat.param, self.pat.col), self.pat.value)
+        self._key: bytes | None = None
+        self._point = None
+
+    def _at(self, theta):
+        theta = np.asarray(theta, dtype=float).ravel()
+        key = theta.tobytes()
+        if key != self._key:
+            self._key, self._point = None, None
+            A = state_matrix(theta, self.pat)
+            point = _Eigen.build(A, self) if self.max_condition > 0 else None
+            self._point = point if point is not None else _Schur(A, self)
+            self._key = key
+        return self._point
+
+    def value(self, theta) -> float:
+        return self._at(theta).J
+
+    def gradient(self, theta) -> np.ndarray:
+        """``dJ/dtheta`` by the adjoint."""
+        return self._at(theta).gradient()
+
+    def hessian(self, theta) -> np.ndarray:
+        """``d2J/dtheta2`` from one tangent Lyapunov solve per parameter."""
+        return self._at(theta).hessian()
+
+
+def _gradient_from(PQ: np.ndarray, engine: LyapunovH2) -> np.ndarray:
+    """``2 tr(Q E_i P)`` for every ``i``: the sum over ``E_i``'s entries ``(b, c)`` of
+    ``E_i[b, c] (P Q)[c, b]``, given those entries of ``P Q`` (``PQ[e]`` for entry ``e``)."""
+    pat = engine.pat
+    return 2 * np.bincount(pat.param, pat.value * PQ, minlength=engine.size)
+
+
+class _Eigen:
+    """One design's Lyapunov solutions in the eigenvector basis (see :class:`LyapunovH2`)."""
+
+    @classmethod
+    def build(cls, A: np.ndarray, engine: LyapunovH2):
+        """The point, or None if the eigenvector basis is too ill-conditioned."""
+        lam, V = np.linalg.eig(A)
+        try:
+            Vi = np.linalg.inv(V)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.linalg.norm(V, 1) * np.linalg.norm(Vi, 1) <= engine.max_condition:
+            return None
+        return cls(lam, V, Vi, engine)
+
+    def __init__(self, lam, V, Vi, engine: LyapunovH2):
+        D = lam[:, None] + lam.conj()[None, :]
+        if np.min(np.abs(D)) <= 1e-13 * max(float(np.max(np.abs(lam))), 1.0):
+            raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
+        self.K, self.V, self.Vi, self.engine = 1 / D, V, Vi, engine
+        beta = Vi[:, engine.host_velocity]  # V^-1 B
+        self.w0 = V[0]  # e_0^T V
+        # A P + P A^T + B B^T = 0  <=>  P = V Ph V^H with Ph below
+        self.Ph = -np.outer(beta, beta.conj()) * self.K
+        J = math.pi * float((self.w0 @ self.Ph @ self.w0.conj()).real)
+        if not math.isfinite(J):
+            raise SingularLyapunov("the mean square is not finite")
+        self.J = J
+        self._g = self._H = None
+
+    def gradient(self) -> np.ndarray:
+        if self._g is None:
+            # A^T Q + Q A + pi e0 e0^T = 0  <=>  Q = V^-H Qh V^-1
+            self.Qh = -math.pi * np.outer(self.w0.conj(), self.w0) * self.K.conj()
+            pat = self.engine.pat
+            # (P Q)[c, b] = V[c] Ph Qh V^-1[:, b]
+            left = self.V[pat.col] @ (self.Ph @ self.Qh)
+            self._g = _gradient_from(np.einsum("ki,ik->k", left, self.Vi[:, pat.row]).real,
+                                     self.engine)  # fmt: skip
+        return self._g
+
+    def hessian(self) -> np.ndarray:
+        if self._H is None:
+            self.gradient()
+            M = -self._tangent_traces().real
+            self._H = 2 * (M + M.T)
+        return self._H
+
+    def _tangent_traces(self) -> np.ndarray:
+        """``M[l, i] = tr(Q E_i dP_l)``, without forming the tangents ``dP_l``.
+
+        With ``E_l = e_{b_l} r_l^T``: ``V^-1 (E_l P + P E_l^T) V^-H = x_l y_l + (x_l y_l)^H``
+        (``x_l = V^-1 e_{b_l}``, ``y_l = r_l^T V Ph``), the tangent in the eigen basis is
+        that over ``-(lambda_j + conj(lambda_k))``, and ``M[l, i] = r_i^T V dPh_l z_i`` with
+        ``z_i = Qh x_i``. Each ``x`` and ``z`` is one of the N + 1 rows' (host and absorber
+        accelerations), so the sums run over those: O(L N n^2), not the O(L^2 n^2) of
+        forming every ``dPh_l`` and multiplying (five times slower at N = 32).
+        """
+        eng, K = self.engine, self.K
+        u = eng.row_index  # parameter -> its row among the distinct rows
+        Rv = eng.R @ self.V  # r_l^T V, (L, n)
+        Xu = self.Vi[:, eng.rows]  # V^-1 e_b per distinct row, (n, U)
+        Zu = self.Qh @ Xu
+        Yh = Rv @ self.Ph
+        n, nu = Xu.shape
+        # term x_l y_l: sum_k Yh[l,k] A1[i,u_l,k],
+        # A1[i,g,k] = sum_j Rv[i,j] Xu[j,g] K[j,k] Zu[k,u_i]
+        A1 = ((Rv[:, None, :] * Xu.T[None, :, :]) @ K) * Zu[:, u].T[:, None, :]
+        # term (x_l y_l)^H: sum_j conj(Yh[l,j]) Rv[i,j] B2[j,u_l,u_i],
+        # B2[j,g,h] = sum_k K[j,k] conj(Xu[k,g]) Zu[k,h]
+        B2 = (K @ (Xu.conj()[:, :, None] * Zu[:, None, :]).reshape(n, nu * nu)).reshape(n, nu, nu)
+        M = np.empty((eng.size, eng.size), dtype=complex)
+        for g, rows in enumerate(eng.groups):  # the parameters of one row
+            M[rows] = Yh[rows] @ A1[:, g, :].T + Yh[rows].conj() @ (Rv.T * B2[:, g, u])
+        return M
+
+
+class _Schur:
+    """One design's Lyapunov solutions on the real Schur form ``A = U T U^T``
+    (Bartels-Stewart: LAPACK ``trsyl``), for an ill-conditioned eigenvector basis."""
+
+    def __init__(self, A: np.ndarray, engine: LyapunovH2):
+        self.engine = engine
+        self.T, self.U = scipy.linalg.schur(A, output="real")
+        u = self.U[engine.host_velocity]  # B = e_h in Schur coordinates
+        self.Pt = _sylvester(self.T, -np.outer(u, u), transpose=False)
+        w = self.U[0]
+        J = math.pi * float(w @ self.Pt @ w)
+        if not math.isfinite(J):
+            raise SingularLyapunov("the mean square is not finite")
+        self.J = J
+        self._g = self._H = None
+
+    def gradient(self) -> np.ndarray:
+        if self._g is None:
+            T, U, pat = self.T, self.U, self.engine.pat
+            w = U[0]
+            self.Qt = _sylvester(T, -math.pi * np.outer(w, w), transpose=True)
+            self.P, self.Q = U @ self.Pt @ U.T, U @ self.Qt @ U.T
+            pq = np.einsum("ki,ik->k", self.P[pat.col], self.Q[:, pat.row])
+            self._g = _gradient_from(pq, self.engine)
+        return self._g
+
+    def hessian(self) -> np.ndarray:
+        if self._H is None:
+            self.gradient()
+            eng, T, U = self.engine, self.T, self.U
+            Ru = eng.R @ U  # r_l^T U
+            X = U[eng.brow].T  # U^T e_{b_l}
+            # U^T E_l P U = x_l (r_l^T P U)
+            S = X.T[:, :, None] * (eng.R @ self.P @ U)[:, None, :]
+            S = S + S.transpose(0, 2, 1)
+            dPt = np.stack([_sylvester(T, -Sl, transpose=False) for Sl in S])
+            # M[l, i] = tr(Q E_i dP_l) = r_i^T U dPt_l Qt U^T e_{b_i}
+            M = np.einsum("ij,lji->li", Ru, dPt @ (self.Qt @ X))
+            self._H = 2 * (M + M.T)
+        return self._H
+
+
+def _as_vector(x) -> np.ndarray:
+    return np.asarray(x, dtype=float).ravel()
+
+
+def h2_expression(m, c, k, ma, ca, ka):
+    """``J`` of the host (mass kg, damping N s/m, stiffness N/m) and absorbers (masses,
+    dampings, stiffnesses: sequences) as a CasADi expression (MX or numbers, not SX).
+
+    ``theta`` is one SX function call of the symbols it depends on, so the MX graph of
+    IPOPT's Hessian stays small: built from the MX scalar operations the inputs arrive
+    in it had 29 000 nodes for N = 16, whose evaluation cost as much as the numerics.
+    """
+    theta = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka))
+    if isinstance(theta, cs.MX) and not theta.is_constant():
+        symbols = cs.symvar(theta)
+        theta = cs.Function("h2_theta", symbols, [theta]).expand()(*symbols)
+    return casadi_h2(len(ma))(theta)
+
+
+def casadi_h2(n_absorbers: int):
+    """``J(theta)`` as a CasADi function (a :class:`casadi.Callback`) with exact first and
+    second derivatives, for ``n_absorbers`` absorbers; one per size, kept for the session
+    (CasADi holds the callbacks by reference)."""
+    fn = _CALLBACKS.get(n_absorbers)
+    if fn is None:
+        engine = LyapunovH2(n_absorbers)
+        fn = _CALLBACKS[n_absorbers] = callback(engine, f"h2_lyapunov_{n_absorbers}")
+    return fn
+
+
+_CALLBACKS: dict = {}
+
+
+class _Spec:
+    """What the three callbacks of :func:`callback` share: the engine and the shapes."""
+
+    def __init__(self, engine, data_size: int):
+        self.engine = engine
+        self.L = engine.size
+        self.n = self.L + data_size
+        self.data_size = data_size
+        self.x = cs.Sparsity.dense(self.n, 1)
+        self.grad = cs.Sparsity.dense(1, self.L)
+        self.grad.resize(1, self.n)  # the data's columns structurally zero
+        self.hess = cs.Sparsity.dense(self.L, self.L)
+        self.hess.resize(self.n, self.n)
+
+    def call(self, method: str, x, shape):
+        """The engine's ``method`` at ``x``; NaN where the objective does not exist (a
+        raised exception would do as well for CasADi, the call fails, but CasADi prints
+        its traceback on stderr)."""
+        x = _as_vector(x)
+        args = (x[: self.L], x[self.L :]) if self.data_size else (x,)
+        try:
+            return getattr(self.engine, method)(*args)
+        except SingularLyapunov:
+            return np.full(shape, math.nan)
+
+
+def callback(engine, name: str, data_size: int = 0):
+    """A CasADi function of ``x = (phi, data)`` for an engine with ``value``, ``gradient``
+    and ``hessian`` methods of ``(phi, data)`` (``phi`` of length ``engine.size``), or of
+    ``phi`` alone without data.
+
+    Its Jacobian is a gradient callback, whose Jacobian is a Hessian callback (CasADi asks
+    for them when IPOPT wants derivatives). The data are constants of every expression
+    they are used in: their derivative blocks are structurally zero. They share the one
+    input with ``phi``: as separate inputs CasADi called the Hessian callback once per
+    design variable and iteration instead of once.
+    """
+    return _Value(name, _Spec(engine, data_size))
+
+
+class _Value(cs.Callback):
+    def __init__(self, name, spec: _Spec):
+        super().__init__()
+        self.spec = spec
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return self.spec.x
+
+    def get_sparsity_out(self, i):
+        return cs.Sparsity.dense(1, 1)
+
+    def eval(self, arg):
+        return [float(self.spec.call("value", arg[0], ()))]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self.gradient = _Gradient(name, self.spec, opts)  # kept: CasADi holds a reference
+        return self.gradient
+
+
+class _Gradient(cs.Callback):
+    """Inputs: x, J (nominal); output: dJ/dx (1 x n, zero on the data)."""
+
+    def __init__(self, name, spec: _Spec, opts):
+        super().__init__()
+        self.spec = spec
+        self.construct(name, opts)
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return self.spec.x if i == 0 else cs.Sparsity.dense(1, 1)
+
+    def get_sparsity_out(self, i):
+        return self.spec.grad
+
+    def eval(self, arg):
+        return [cs.DM(self.spec.grad, self.spec.call("gradient", arg[0], self.spec.L))]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self.hessian = _Hessian(name, self.spec, opts)
+        return self.hessian
+
+
+class _Hessian(cs.Callback):
+    """Inputs: x, J, dJ/dx (nominal); outputs: d(dJ/dx)/dx, d(dJ/dx)/dJ (zero)."""
+
+    def __init__(self, name, spec: _Spec, opts):
+        super().__init__()
+        self.spec = spec
+        self.construct(name, opts)
+
+    def get_n_in(self):
+        return 3
+
+    def get_n_out(self):
+        return 2
+
+    def get_sparsity_in(self, i):
+        return [self.spec.x, cs.Sparsity.dense(1, 1), self.spec.grad][i]
+
+    def get_sparsity_out(self, i):
+        return self.spec.hess if i == 0 else cs.Sparsity(self.spec.n, 1)
+
+    def eval(self, arg):
+        spec = self.spec
+        H = spec.call("hessian", arg[0], (spec.L, spec.L))
+        return [cs.DM(spec.hess, H.ravel(order="F")), cs.DM(cs.Sparsity(spec.n, 1))]

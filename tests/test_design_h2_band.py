@@ -49,7 +49,10 @@ def quad_h2(band_hz, host, absorbers):
         K[0, j] = K[j, 0] = -a.stiffness
     res = np.sqrt(np.abs(scipy.linalg.eigh(K, M, eigvals_only=True)))
     lo, hi = (2 * math.pi * f for f in band_hz)
-    brk = sorted({lo, hi, *[float(x) for x in res if lo < x < hi]})
+    # break at each resonance and at geometric steps around it, so that each piece holds
+    # at most a shoulder of a sharp (lightly damped) peak: quad then converges on each
+    near = [x * (1 + s * 10.0**-j) for x in res for s in (-1, 1) for j in range(1, 8)]
+    brk = sorted({lo, hi, *[float(x) for x in (*res, *near) if lo < x < hi]})
     wn = math.sqrt(host.stiffness / host.mass)
 
     def f(w):

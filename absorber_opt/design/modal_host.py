@@ -237,6 +237,8 @@ def _solve_parts(H, zr, zi, solve):
 
     n = len(zr)
     symbolic = any(isinstance(v, cs.SX | cs.MX) for v in (*zr, *zi))
+    if symbolic and solve is None:
+        return _eliminate(H, zr, zi)
     if symbolic:
         A = cs.SX.zeros(2 * n, 2 * n)
     else:
@@ -259,6 +261,98 @@ def _solve_parts(H, zr, zi, solve):
     b = np.stack(np.broadcast_arrays(*rhs), axis=-1)[..., None] * np.ones(A.shape[:-1] + (1,))
     x = (solve or np.linalg.solve)(A, b)[..., 0]
     return [x[..., p] for p in range(n)], [x[..., n + p] for p in range(n)]
+
+
+def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, U, Y):
+    """The coupled system at one frequency with the displacements as unknowns.
+
+    Dimensionless, with ``k_ref`` the reference stiffness and ``F`` the load scale: ``X``
+    (attachment points) and ``U`` (absorbers) are displacements times ``k_ref / F``, as
+    (re, im) pairs of numbers or CasADi symbols. The absorber forces on the structure are
+    ``w^2 m_j u_j``, so the host equations are linear in ``U`` and each absorber equation
+    ``(k_j + i w c_j)(u_j - x_p) = w^2 m_j u_j`` (divided by ``w^2 m_j``) touches one
+    absorber and one point: no solve, and sparse derivatives. The outputs ``Y`` are
+    unknowns too, so that their magnitudes touch only their own two variables.
+
+    Parameters
+    ----------
+    h
+        Receptances at this frequency times ``k_ref`` (``"PL"``, ``"OL"`` also divided by
+        ``F``), complex numpy: see :func:`coupled_parts`.
+    r
+        ``w / w_1``: frequency over the first retained mode's (-).
+    at
+        Attachment-point index of each absorber.
+    q
+        Per absorber ``{mass_ratio, damping_ratio, tuning_hz}`` (numbers or symbols).
+    w
+        Angular frequency, rad/s.
+
+    Returns
+    -------
+    (equalities, strokes) : residuals that vanish on the coupled response (a list), and
+    the strokes (dimensionless) as (re, im) pairs.
+    """
+    r2 = r * r
+    mu = [r2 * qj["mass_ratio"] for qj in q]
+    force = [(m * u[0], m * u[1]) for m, u in zip(mu, U, strict=True)]
+
+    def host(base, row):  # base + sum_j row[p_j] force_j, complex
+        re, im = base.real, base.imag
+        for (fr, fi), p in zip(force, at, strict=True):
+            hr, hi = row[p].real, row[p].imag
+            re, im = re + hr * fr - hi * fi, im + hr * fi + hi * fr
+        return re, im
+
+    eq = []
+    for p, x in enumerate(X):
+        re, im = host(h["PL"][p], h["PP"][p])
+        eq += [x[0] - re, x[1] - im]
+    strokes = [(u[0] - X[p][0], u[1] - X[p][1]) for u, p in zip(U, at, strict=True)]
+    for qj, u, (dr, di) in zip(q, U, strokes, strict=True):
+        wa = TWO_PI * qj["tuning_hz"] / w
+        a, b = wa * wa, 2.0 * qj["damping_ratio"] * wa
+        eq += [a * dr - b * di - u[0], a * di + b * dr - u[1]]
+    for o, y in enumerate(Y):
+        re, im = host(h["OL"][o], h["OP"][o])
+        eq += [y[0] - re, y[1] - im]
+    return eq, strokes
+
+
+def _eliminate(H, zr, zi):
+    """x_P of ``(I + H_PP Z) x_P = H_PL`` by complex Gaussian elimination in parts, without
+    pivoting (the matrix is the identity plus the absorbers' coupling): a much smaller
+    symbolic expression than a general solve, for the few attachment points there are."""
+    n = len(zr)
+    A = [[None] * n for _ in range(n)]
+    for a in range(n):
+        for b in range(n):
+            hr, hi = H["PP"][a, b].real, H["PP"][a, b].imag
+            A[a][b] = ((1.0 if a == b else 0.0) + hr * zr[b] - hi * zi[b], hr * zi[b] + hi * zr[b])
+    x = [(h.real, h.imag) for h in H["PL"]]
+
+    def mul(u, v):
+        return u[0] * v[0] - u[1] * v[1], u[0] * v[1] + u[1] * v[0]
+
+    def div(u, v):
+        d = v[0] * v[0] + v[1] * v[1]
+        return (u[0] * v[0] + u[1] * v[1]) / d, (u[1] * v[0] - u[0] * v[1]) / d
+
+    for c in range(n):  # forward elimination
+        for r in range(c + 1, n):
+            m = div(A[r][c], A[c][c])
+            for b in range(c + 1, n):
+                p = mul(m, A[c][b])
+                A[r][b] = (A[r][b][0] - p[0], A[r][b][1] - p[1])
+            p = mul(m, x[c])
+            x[r] = (x[r][0] - p[0], x[r][1] - p[1])
+    for c in range(n - 1, -1, -1):  # back substitution
+        acc = x[c]
+        for b in range(c + 1, n):
+            p = mul(A[c][b], x[b])
+            acc = (acc[0] - p[0], acc[1] - p[1])
+        x[c] = div(acc, A[c][c])
+    return [v[0] for v in x], [v[1] for v in x]
 
 
 class _Parts:
@@ -292,6 +386,42 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
     out = cs.vertcat(*[o_r[j] ** 2 + o_i[j] ** 2 for j in range(n_o)])
     st = cs.vertcat(*[s_r[j] ** 2 + s_i[j] ** 2 for j in range(n_a)])
     return cs.Function("coupled_point", [a, w, h], [out, st])
+
+
+def symbolic_receptances(
+    host: ModalHost, w, rows: Sequence[str], cols: Sequence[str], load, scale: float = 1.0
+):
+    """Host receptances at a symbolic angular frequency ``w`` (rad/s, CasADi SX), in the
+    form :func:`coupled_parts` reads: ``"PL"`` (rows, for the load vector ``load``: point
+    to complex N), ``"PP"`` (rows x cols), each entry an object with ``.real``, ``.imag``.
+
+    The modal sum is written once per mode (``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)``) and
+    shared by every entry; the residual flexibility is a constant. Every entry is
+    multiplied by ``scale`` (e.g. the reference stiffness, for dimensionless entries).
+    """
+    import casadi as cs
+
+    wr = TWO_PI * np.asarray(host.frequencies_hz, float)
+    a = cs.DM(wr**2) - w * w
+    b = cs.DM(2.0 * np.asarray(host.damping_ratios, float) * wr) * w
+    d = a * a + b * b
+    cr, ci = a / d, -b / d  # 1/den, mode by mode
+
+    def entry(coef, const):  # scale (sum_r coef_r / den_r + const), coef complex (n_modes,)
+        coef, const = coef * scale, const * scale
+        re = cs.dot(cs.DM(coef.real), cr) - cs.dot(cs.DM(coef.imag), ci) + const.real
+        im = cs.dot(cs.DM(coef.real), ci) + cs.dot(cs.DM(coef.imag), cr) + const.imag
+        return _Parts(re, im)
+
+    i = [host.index(p) for p in rows]
+    j = [host.index(p) for p in cols]
+    L = [host.index(p) for p in load]
+    f = np.array(list(load.values()), complex)
+    phi, R = host.shapes, host.residual
+    pl = np.array([entry(phi[a_] * (f @ phi[L]), complex(R[a_, L] @ f)) for a_ in i], dtype=object)
+    pp = np.array([[entry(phi[a_] * phi[b_] + 0j, complex(R[a_, b_])) for b_ in j] for a_ in i],
+                  dtype=object)  # fmt: skip
+    return {"PL": pl, "PP": pp}
 
 
 def pack_receptances(H: dict) -> np.ndarray:

@@ -135,19 +135,50 @@ class ModalDesignProblem:
         return float(self.peaks(absorbers)[1].max())
 
     def peaks(self, absorbers, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
-        """Local maxima (Hz, value) of the weighted hinf response over the bands."""
+        """Local maxima (Hz, value) of the weighted hinf response over the bands, each
+        output's curve on its own, refined to the continuous maximum (band edges count)."""
+        table = self.peak_table(absorbers, n)
+        return np.array([p[0] for p in table]), np.array([p[1] for p in table])
+
+    def _curves(self, absorbers, f) -> np.ndarray:
+        """(n_out, n_f) weighted hinf responses, dimensionless."""
         c = self.load_cases[0]
         _, wo = self._outs()
-        fs, vs = [], []
+        x, _ = self.response(absorbers, f, c)
+        return np.abs(x) * wo[:, None] * (self.host.reference_stiffness / c.scale_N)
+
+    def peak_table(self, absorbers, n: int = 4000, zooms: int = 10) -> list[tuple]:
+        """``(f_hz, value, output, lo_hz, hi_hz)`` of every local maximum of each weighted
+        output over the bands: found on an ``n``-point grid, then zoomed (9 points, the
+        bracket shrunk 4 times each step) to the continuous maximum; ``lo, hi`` are the
+        valleys either side (equal to ``f`` at a band edge)."""
+        out = []
         for lo, hi in self.bands_hz:
             f = np.linspace(lo, hi, n)
-            x, _ = self.response(absorbers, f, c)
-            a = np.max(np.abs(x) * wo[:, None], axis=0) * self.host.reference_stiffness / c.scale_N
-            i = [j for j in range(len(f)) if (j == 0 or a[j] >= a[j - 1])
-                 and (j == len(f) - 1 or a[j] >= a[j + 1])]  # fmt: skip
-            fs += [f[j] for j in i]
-            vs += [a[j] for j in i]
-        return np.array(fs), np.array(vs)
+            a = self._curves(absorbers, f)
+            for o, y in enumerate(a):
+                up = np.r_[True, y[1:] >= y[:-1]]
+                down = np.r_[y[:-1] >= y[1:], True]
+                for j in np.flatnonzero(up & down):
+                    if j in (0, n - 1):
+                        out.append((f[j], y[j], o, f[j], f[j]))
+                        continue
+                    left = j - 1 - np.argmax(~up[j - 1 :: -1] | (np.arange(j, 0, -1) == 1))
+                    right = j + 1 + np.argmax(~down[j + 1 :] | (np.arange(j + 1, n) == n - 1))
+                    out.append((*self._zoom(absorbers, o, f[j - 1], f[j + 1], zooms),
+                                o, f[max(left, 0)], f[min(right, n - 1)]))  # fmt: skip
+        return out
+
+    def _zoom(self, absorbers, o: int, lo: float, hi: float, steps: int) -> tuple[float, float]:
+        """The maximum of output ``o`` in ``[lo, hi]`` by repeated 9-point zooming."""
+        for _ in range(steps):
+            f = np.linspace(lo, hi, 9)
+            y = self._curves(absorbers, f)[o]
+            j = int(np.argmax(y))
+            h = (hi - lo) / 8.0
+            lo, hi = max(f[j] - h, lo), min(f[j] + h, hi)
+        fm = 0.5 * (lo + hi)
+        return float(fm), float(self._curves(absorbers, [fm])[o, 0])
 
     # ------------------------------------------------------------------ solve
     def solve(self, method: str = "ipopt", rtol: float = 1e-6, max_rounds: int = 30) -> Solution:
@@ -161,21 +192,27 @@ class ModalDesignProblem:
         if method == "penalty":
             return self._penalty(rtol=rtol, max_cycles=max_rounds)
         t0 = time.perf_counter()
-        points = None
-        if self.kind == "hinf":
-            points = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz])
-        x0, iterations = self._vars.start(), 0
-        for _ in range(max_rounds if self.kind == "hinf" else 1):
-            r, nlp = self._ipopt(points, x0)
+        hinf = self.kind == "hinf"
+        points = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz] or [[]])
+        s, t, iterations, tracked, local = self._vars.start(), None, 0, [], hinf
+        for k in range(max_rounds if hinf else 1):
+            r, nlp = self._ipopt(np.zeros(0) if tracked else points, s, t, tracked)
             iterations += r["iterations"]
+            if tracked and not r["success"]:  # a tracked peak was lost: exchange from here
+                tracked, local = [], False
+                continue
             s = self._polish(r)
-            if self.kind != "hinf" or not r["success"]:
+            if not hinf or not r["success"]:
                 break
-            fp, ap = self.peaks(self.absorbers_at(s))
-            if ap.max() ** 2 <= r["x"][-1] * (1 + rtol):
+            table = self.peak_table(self.absorbers_at(s))
+            top = max(p[1] for p in table) ** 2
+            if top <= r["t"] * (1 + rtol):
                 break
-            points = np.concatenate([points, fp[ap**2 > r["x"][-1]]])
-            x0 = np.append(s, ap.max() ** 2)
+            points = np.concatenate([points, [p[0] for p in table if p[1] ** 2 > r["t"]]])
+            # local reduction: the peaks near the top (and the band edges) as variables
+            tracked = [p for p in table if p[1] ** 2 >= 0.8 * top or p[3] == p[4]]
+            tracked = tracked if local and k < 8 else []
+            t = top
         absorbers = self.absorbers_at(s)
         return Solution(
             method="ipopt",
@@ -274,7 +311,7 @@ class ModalDesignProblem:
         from absorber_opt.design.solvers.ipopt import polish
 
         n = len(self.variables)
-        s = np.clip(r["x"][:n], 0.0, 1.0)
+        s = np.clip(r["s"], 0.0, 1.0)
         snapped = polish(self._vars, s, r["lam_x"][:n])
         before = self.violation(self.absorbers_at(s))
         return snapped if self.violation(self.absorbers_at(snapped)) <= max(before, 0.0) else s
@@ -346,30 +383,248 @@ class ModalDesignProblem:
         w = cs.DM(TWO_PI * np.asarray(freqs, float)).T
         return fun.map(n)(cs.repmat(a, 1, n), w, cs.DM(h))
 
-    def _ipopt(self, points_hz, x0):
+    def _ipopt(self, points_hz, s0, t0=None, tracked=()):
+        """One IPOPT solve of the lifted NLP from the design ``s0`` (and epigraph ``t0``),
+        hinf on the grid ``points_hz`` and at the ``tracked`` peaks."""
         import casadi as cs
 
         from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
 
         nvar = len(self.variables)
-        hinf = self.kind == "hinf"
-        x, f, g, names = self._nlp(points_hz)
-        nlp = {"x": x, "f": f, "g": g}
-        solver = cs.nlpsol("modal", "ipopt", nlp, dict(DEFAULT_OPTIONS) | self.options)
-        lbx, ubx = [0.0] * nvar, [1.0] * nvar
-        if hinf:
-            lbx, ubx = lbx + [0.0], ubx + [math.inf]
-            if len(x0) == nvar:
-                x0 = np.append(x0, self.evaluate(self.absorbers_at(x0)) ** 2)
-        args = dict(x0=x0, lbx=lbx, ubx=ubx)
-        if g.numel():
-            args |= dict(lbg=[-math.inf] * g.numel(), ubg=[0.0] * g.numel())
+        nlp = self._lifted_nlp(points_hz, s0, t0, tracked)
+        solver = cs.nlpsol("modal", "ipopt", nlp["nlp"], dict(DEFAULT_OPTIONS) | self.options)
+        args = {k: nlp[k] for k in ("x0", "lbx", "ubx")}
+        if nlp["lbg"].size:
+            args |= dict(lbg=nlp["lbg"], ubg=np.zeros(nlp["lbg"].size))
         r = solver(**args)
         st = solver.stats()
-        out = {k: np.array(r[k]).ravel() for k in ("x", "lam_x", "lam_g")}
-        out |= {"success": bool(st["success"]), "status": str(st["return_status"]),
-                "iterations": int(st["iter_count"])}  # fmt: skip
-        return out, names
+        x = np.array(r["x"]).ravel()
+        out = {"s": x[:nvar], "t": x[nvar] if self.kind == "hinf" else None,
+               "lam_x": np.array(r["lam_x"]).ravel(), "lam_g": np.array(r["lam_g"]).ravel(),
+               "success": bool(st["success"]), "status": str(st["return_status"]),
+               "iterations": int(st["iter_count"])}  # fmt: skip
+        return out, nlp["names"]
+
+    def _lifted_nlp(self, points_hz, s0, t0=None, tracked=()) -> dict:
+        """The NLP with the coupled response lifted: at every frequency the attachment-point
+        and absorber displacements are variables tied by the coupled equations (see
+        :func:`lifted_point`), so each constraint touches one absorber or one point and
+        the derivatives stay sparse whatever the number of absorbers.
+
+        hinf also at the ``tracked`` peaks of :meth:`peak_table` (local reduction: see
+        :meth:`_peak_constraints`). Returns ``nlp`` (CasADi SX), start ``x0``, bounds,
+        ``lbg`` (``ubg`` = 0) and the name of each constraint.
+        """
+        import casadi as cs
+
+        nvar, hinf = len(self.variables), self.kind == "hinf"
+        s = cs.SX.sym("s", nvar)
+        t = cs.SX.sym("t", 1 if hinf else 0)
+        q = self._vars.quantities([s[j] for j in range(nvar)])
+        k = self.host.reference_stiffness
+        absorbers0 = self.absorbers_at(s0)
+        qv = cs.vertcat(
+            *[qj[key] for key in ("mass_ratio", "damping_ratio", "tuning_hz") for qj in q]
+        )
+        wo = self._outs()[1]
+        z, z0, g, lbg, names, f = [], [], [], [], [], 0
+        for ci, c in enumerate(self.load_cases):
+            grids = [("epigraph", points_hz)] if hinf and ci == 0 and len(points_hz) else []
+            if not hinf:
+                grids.append(("drive", c.frequencies_hz))
+            if self.stroke_m is not None:
+                grids.append(("stroke", c.frequencies_hz))
+            for role, freqs in grids:
+                freqs = np.asarray(freqs, float)
+                zc, z0c, eq, y2, st2 = self._lifted_grid(qv, c, freqs, absorbers0)
+                z.append(zc)
+                z0.append(z0c)
+                g.append(eq)
+                lbg.append(np.zeros(eq.numel()))
+                names += [("equality",)] * eq.numel()
+                if role == "epigraph":  # column-major: every output at each frequency
+                    g.append(cs.vec(y2 * cs.DM(wo**2)) - t)
+                    names += [("epigraph", fk) for fk in freqs for _ in wo]
+                elif role == "drive":
+                    amps = cs.mtimes(cs.DM(wo).T, cs.sqrt(y2))
+                    f = f + cs.mtimes(amps, cs.DM(c.weights))
+                    continue
+                else:
+                    g.append(cs.vec(st2) * (c.scale_N / k / self.stroke_m) ** 2 - 1.0)
+                    names += [("stroke", j, ci, fk) for fk in freqs for j in range(len(self.at))]
+                lbg.append(np.full(g[-1].numel(), -math.inf))
+        px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
+        if hinf:
+            f = t
+            t0 = self.evaluate(absorbers0) ** 2 if t0 is None else t0
+            if tracked:
+                px, px0, plb, pub, gp, kinds = self._peak_constraints(q, t, tracked, absorbers0)
+                g += gp
+                names += kinds
+                lbg.append(np.array([-math.inf if k[0] in ("epigraph", "curvature") else 0.0
+                                     for k in kinds]))  # fmt: skip
+        if self.total_mass_kg is not None:
+            ma = [qj["mass_ratio"] * self.host.reference_mass for qj in q]
+            g.append(sum(ma) / self.total_mass_kg - 1.0)
+            names.append(("mass",))
+            lbg.append(np.array([-math.inf]))
+        x = cs.vertcat(s, t, px, *z)
+        x0 = np.concatenate([np.asarray(s0, float), [t0] if hinf else [], px0, *z0])
+        n_free = sum(v.size for v in z0)
+        lbx = np.concatenate(
+            [np.zeros(nvar), [0.0] if hinf else [], plb, np.full(n_free, -math.inf)]
+        )
+        ubx = np.concatenate(
+            [np.ones(nvar), [math.inf] if hinf else [], pub, np.full(n_free, math.inf)]
+        )
+        gg = cs.vertcat(*g) if g else cs.SX(0, 1)
+        return {"nlp": {"x": x, "f": f, "g": gg}, "x0": x0, "lbx": lbx, "ubx": ubx,
+                "lbg": np.concatenate(lbg) if lbg else np.zeros(0), "names": names}  # fmt: skip
+
+    def _peak_constraints(self, q, t, tracked, absorbers0):
+        """Local reduction of the hinf epigraph at tracked peaks.
+
+        Each interior peak ``(f, value, output, lo, hi)`` of :meth:`peak_table` gets a
+        frequency variable ``f = lo + (hi - lo) nu`` with ``nu in [0, 1]`` (its valleys),
+        the lifted response there (:func:`~absorber_opt.design.modal_host.lifted_point` on
+        receptances written at the symbolic frequency) and its derivative in ``nu`` (the
+        derivative of the equalities), the stationarity ``Re(conj(y) dy/dnu) = 0`` and
+        ``|y|^2 <= t``; a band edge (``lo == hi``) gets no frequency variable.
+
+        Returns ``(x, x0, lbx, ubx, constraints, names)`` of the added variables and rows.
+        """
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import lifted_point, symbolic_receptances
+
+        c = self.load_cases[0]
+        names_o, wo = self._outs()
+        P = list(dict.fromkeys(self.at))
+        k, w1 = self.host.reference_stiffness, TWO_PI * float(self.host.frequencies_hz[0])
+        load = {p: v / c.scale_N for p, v in c.forces.items()}
+        n_z = 2 * (len(P) + len(self.at) + 1)
+        xs, x0, lbx, ubx, g, kinds = [], [], [], [], [], []
+        for f_hz, _, o, lo, hi in tracked:
+            moving = hi > lo
+            nu = cs.SX.sym("nu") if moving else cs.SX(0, 1)
+            w = TWO_PI * ((lo + (hi - lo) * nu) if moving else f_hz)
+            H = symbolic_receptances(self.host, w, P, P, load, k)
+            Ho = symbolic_receptances(self.host, w, [names_o[o]], P, load, k)
+            H |= {"OL": Ho["PL"], "OP": Ho["PP"]}
+            z = cs.SX.sym("zp", n_z)
+            pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
+            X, U, Y = pairs[: len(P)], pairs[len(P) : -1], pairs[-1:]
+            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, U, Y)
+            eq = cs.vertcat(*eq)
+            v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
+            z0 = self._point_start(absorbers0, [f_hz], P, names_o[o])
+            xs += [nu, z]
+            x0 += [[(f_hz - lo) / (hi - lo)] if moving else [], z0]
+            lbx += [[0.0] if moving else [], np.full(n_z, -math.inf)]
+            ubx += [[1.0] if moving else [], np.full(n_z, math.inf)]
+            g += [eq, v - t]
+            kinds += [("equality",)] * n_z + [("epigraph", f_hz)]
+            if moving:  # first and second derivatives in nu: a maximum, not any stationary point
+                dz, d2z = cs.SX.sym("dzp", n_z), cs.SX.sym("d2zp", n_z)
+                deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
+                d2eq = cs.jtimes(deq, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
+                h = 1e-4 * (hi - lo)
+                zm, zp = (self._point_start(absorbers0, [f_hz + e], P, names_o[o]) for e in (-h, h))
+                xs += [dz, d2z]
+                x0 += [(zp - zm) * (hi - lo) / (2 * h), (zp - 2 * z0 + zm) * ((hi - lo) / h) ** 2]
+                lbx += [np.full(2 * n_z, -math.inf)]
+                ubx += [np.full(2 * n_z, math.inf)]
+                iy = (n_z // 2 - 1, n_z - 1)  # Y's re and im
+                stat = sum(Y[0][m] * dz[iy[m]] for m in range(2))
+                curv = sum(dz[i] ** 2 + Y[0][m] * d2z[i] for m, i in enumerate(iy))
+                g += [deq, d2eq, stat, curv]
+                kinds += [("equality",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+        return (cs.vertcat(*xs), np.concatenate(x0), np.concatenate(lbx), np.concatenate(ubx),
+                g, kinds)  # fmt: skip
+
+    def _point_start(self, absorbers, f_hz, P, output) -> np.ndarray:
+        """Lifted start ``(X, U, Y)`` re then im, dimensionless, at one frequency."""
+        c = self.load_cases[0]
+        x, st = coupled_response(self.host, f_hz, absorbers, self.at, c.forces, P + [output])
+        xP, xO = x[: len(P), 0], x[len(P) :, 0]
+        z = np.concatenate([xP, xP[self._idx()] + st[:, 0], xO])
+        return np.concatenate([z.real, z.imag]) * (self.host.reference_stiffness / c.scale_N)
+
+    def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0):
+        """Lifted variables ``z`` (their start ``z0`` solves the equalities for the design
+        ``absorbers0``), equalities, squared outputs (n_out, n_f) and squared strokes
+        (n_abs, n_f), dimensionless, of one load case on a grid (CasADi SX)."""
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import coupled_response, pack_receptances
+
+        P = list(dict.fromkeys(self.at))
+        names_o = self._outs()[0]
+        k, scale = self.host.reference_stiffness, case.scale_N
+        H = self._H(case, freqs)
+        h = pack_receptances({key: v * k / (scale if key in ("PL", "OL") else 1.0)
+                              for key, v in H.items()})  # fmt: skip
+        w1 = TWO_PI * float(self.host.frequencies_hz[0])
+        x, st = coupled_response(self.host, freqs, absorbers0, self.at, case.forces, P + names_o)
+        xP, xO = x[: len(P)], x[len(P) :]
+        uA = xP[self._idx()] + st
+        z0 = np.concatenate([xP.real, xP.imag, uA.real, uA.imag, xO.real, xO.imag]) * (k / scale)
+        fun = self._lifted_function()
+        n = len(freqs)
+        z = cs.SX.sym("z", fun.size1_in(1), n)
+        w = TWO_PI * np.asarray(freqs, float)
+        # a copy of the absorber quantities at each frequency, each tied to the one before
+        # (the first to the design): no constraint touches all frequencies, so the
+        # derivatives are banded and cheap to colour whatever the grid and absorber count
+        qc = cs.SX.sym("qc", qv.numel(), n)
+        eq, y2, st2 = fun.map(n)(qc, z, cs.DM(w).T, cs.DM(w / w1).T, cs.DM(h))
+        link = cs.horzcat(qc[:, 0] - qv, qc[:, 1:] - qc[:, :-1])
+        zz, eqs = cs.vertcat(z, qc), cs.vertcat(eq, link)
+        z0 = np.vstack([z0, np.repeat(self._qvec(absorbers0)[:, None], n, 1)])
+        return cs.vec(zz), z0.T.ravel(), cs.vec(eqs), y2, st2
+
+    def _qvec(self, absorbers) -> np.ndarray:
+        """Mass ratios, damping ratios and tunings (Hz) of a design, stacked."""
+        m = self.host.reference_mass
+        wa = [math.sqrt(a.stiffness / a.mass) for a in absorbers]
+        return np.array([a.mass / m for a in absorbers]
+                        + [a.damping / (2 * a.mass * w) for a, w in zip(absorbers, wa, strict=True)]
+                        + [w / TWO_PI for w in wa])  # fmt: skip
+
+    def _lifted_function(self):
+        """:func:`~absorber_opt.design.modal_host.lifted_point` as a CasADi SX function
+        ``(q, z, w, r, h) -> (equalities, |Y|^2, |stroke|^2)``, built once per shape."""
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import _Parts, lifted_point
+
+        n_p, n_a, n_o = len(dict.fromkeys(self.at)), len(self.at), len(self._outs()[0])
+        key = (n_p, n_o, tuple(self._idx()))
+        if getattr(self, "_lifted_key", None) == key:
+            return self._lifted_fun
+        qv, z = cs.SX.sym("q", 3 * n_a), cs.SX.sym("z", 2 * (n_p + n_a + n_o))
+        w, r = cs.SX.sym("w"), cs.SX.sym("r")
+        sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
+        hs = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
+        H, i = {}, 0
+        for name, shape in sizes.items():
+            m = int(np.prod(shape))
+            H[name] = np.array([_Parts(hs[i + j], hs[i + m + j]) for j in range(m)],
+                               dtype=object).reshape(shape)  # fmt: skip
+            i += 2 * m
+        q = [{"mass_ratio": qv[j], "damping_ratio": qv[n_a + j], "tuning_hz": qv[2 * n_a + j]}
+             for j in range(n_a)]  # fmt: skip
+
+        def pairs(start, count):
+            return [(z[start + j], z[start + count + j]) for j in range(count)]
+
+        X, U, Y = pairs(0, n_p), pairs(2 * n_p, n_a), pairs(2 * (n_p + n_a), n_o)
+        eq, S = lifted_point(H, r, self._idx(), q, w, X, U, Y)
+        outs = [cs.vertcat(*eq), cs.vertcat(*[a * a + b * b for a, b in Y]),
+                cs.vertcat(*[a * a + b * b for a, b in S])]  # fmt: skip
+        self._lifted_fun = cs.Function("lifted_point", [qv, z, w, r, hs], outs)
+        self._lifted_key = key
+        return self._lifted_fun
 
     def _idx(self) -> list[int]:
         P = list(dict.fromkeys(self.at))
@@ -394,9 +649,9 @@ class ModalDesignProblem:
         out = []
         obj_scale = 1.0
         if self.kind == "hinf":
-            obj_scale = 1.0 / (2.0 * math.sqrt(max(r["x"][-1], 1e-300)))
+            obj_scale = 1.0 / (2.0 * math.sqrt(max(r["t"], 1e-300)))
         for lam, name in zip(r["lam_g"], names, strict=True):
-            if abs(lam) < 1e-10 or name[0] == "epigraph":
+            if abs(lam) < 1e-10 or name[0] in ("epigraph", "equality", "stationary", "curvature"):
                 continue
             if name[0] == "stroke":  # g = stroke^2/L^2 - 1: dg/dL = -2/L at the bound
                 mult = -lam * 2.0 / self.stroke_m * obj_scale

@@ -388,16 +388,15 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
     return cs.Function("coupled_point", [a, w, h], [out, st])
 
 
-def symbolic_receptances(
-    host: ModalHost, w, rows: Sequence[str], cols: Sequence[str], load, scale: float = 1.0
-):
+def symbolic_receptances(host: ModalHost, w, points: Sequence[str], load, scale: float = 1.0):
     """Host receptances at a symbolic angular frequency ``w`` (rad/s, CasADi SX), in the
-    form :func:`coupled_parts` reads: ``"PL"`` (rows, for the load vector ``load``: point
-    to complex N), ``"PP"`` (rows x cols), each entry an object with ``.real``, ``.imag``.
+    form :func:`coupled_parts` reads: ``"PL"`` (the points, for the load vector ``load``:
+    point to complex N) and ``"PP"`` (points x points), each entry an object with
+    ``.real``, ``.imag``, all multiplied by ``scale`` (e.g. the reference stiffness).
 
-    The modal sum is written once per mode (``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)``) and
-    shared by every entry; the residual flexibility is a constant. Every entry is
-    multiplied by ``scale`` (e.g. the reference stiffness, for dimensionless entries).
+    The modal sum's ``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)`` is written once per mode and
+    shared by every entry; ``PP`` is real-weighted and symmetric, so each pair is written
+    once with two real dot products; the residual flexibility is a constant.
     """
     import casadi as cs
 
@@ -407,20 +406,23 @@ def symbolic_receptances(
     d = a * a + b * b
     cr, ci = a / d, -b / d  # 1/den, mode by mode
 
-    def entry(coef, const):  # scale (sum_r coef_r / den_r + const), coef complex (n_modes,)
+    def entry(coef, const):  # scale (sum_r coef_r / den_r + const)
         coef, const = coef * scale, const * scale
-        re = cs.dot(cs.DM(coef.real), cr) - cs.dot(cs.DM(coef.imag), ci) + const.real
-        im = cs.dot(cs.DM(coef.real), ci) + cs.dot(cs.DM(coef.imag), cr) + const.imag
-        return _Parts(re, im)
+        re, im = cs.dot(cs.DM(coef.real), cr), cs.dot(cs.DM(coef.real), ci)
+        if np.any(coef.imag):
+            re, im = re - cs.dot(cs.DM(coef.imag), ci), im + cs.dot(cs.DM(coef.imag), cr)
+        return _Parts(re + const.real, im + const.imag)
 
-    i = [host.index(p) for p in rows]
-    j = [host.index(p) for p in cols]
+    i = [host.index(p) for p in points]
     L = [host.index(p) for p in load]
     f = np.array(list(load.values()), complex)
     phi, R = host.shapes, host.residual
-    pl = np.array([entry(phi[a_] * (f @ phi[L]), complex(R[a_, L] @ f)) for a_ in i], dtype=object)
-    pp = np.array([[entry(phi[a_] * phi[b_] + 0j, complex(R[a_, b_])) for b_ in j] for a_ in i],
-                  dtype=object)  # fmt: skip
+    pl = np.array([entry(phi[m] * (f @ phi[L]), complex(R[m, L] @ f)) for m in i], dtype=object)
+    pp = np.empty((len(i), len(i)), dtype=object)
+    for x, m in enumerate(i):
+        for y in range(x, len(i)):
+            n = i[y]
+            pp[x, y] = pp[y, x] = entry(phi[m] * phi[n] + 0j, complex(R[m, n]))
     return {"PL": pl, "PP": pp}
 
 

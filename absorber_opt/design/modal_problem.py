@@ -40,6 +40,8 @@ from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, Solution
 
 TWO_PI = 2.0 * math.pi
+# rows of the local reduction whose multipliers vanish at a solution (see _hessian_without)
+DERIVATIVE_ROWS = ("derivative", "stationary", "curvature")
 
 
 @dataclass(frozen=True)
@@ -392,7 +394,12 @@ class ModalDesignProblem:
 
         nvar = len(self.variables)
         nlp = self._lifted_nlp(points_hz, s0, t0, tracked)
-        solver = cs.nlpsol("modal", "ipopt", nlp["nlp"], dict(DEFAULT_OPTIONS) | self.options)
+        # AMD ordering: the lifted KKT systems factorise ~5 times faster than with MUMPS's
+        # automatic choice (measured on the tail boom, 8 absorbers)
+        opts = dict(DEFAULT_OPTIONS) | {"ipopt.mumps_pivot_order": 0} | self.options
+        if any(n[0] in DERIVATIVE_ROWS for n in nlp["names"]):
+            opts["hess_lag"] = _hessian_without(nlp["nlp"], nlp["names"])
+        solver = cs.nlpsol("modal", "ipopt", nlp["nlp"], opts)
         args = {k: nlp[k] for k in ("x0", "lbx", "ubx")}
         if nlp["lbg"].size:
             args |= dict(lbg=nlp["lbg"], ubg=np.zeros(nlp["lbg"].size))
@@ -508,9 +515,12 @@ class ModalDesignProblem:
             moving = hi > lo
             nu = cs.SX.sym("nu") if moving else cs.SX(0, 1)
             w = TWO_PI * ((lo + (hi - lo) * nu) if moving else f_hz)
-            H = symbolic_receptances(self.host, w, P, P, load, k)
-            Ho = symbolic_receptances(self.host, w, [names_o[o]], P, load, k)
-            H |= {"OL": Ho["PL"], "OP": Ho["PP"]}
+            rows = list(dict.fromkeys([*P, names_o[o]]))  # the output is often a point
+            Hs = symbolic_receptances(self.host, w, rows, load, k)
+            io = rows.index(names_o[o])
+            n_p = len(P)
+            H = {"PL": Hs["PL"][:n_p], "PP": Hs["PP"][:n_p, :n_p],
+                 "OL": Hs["PL"][io : io + 1], "OP": Hs["PP"][io : io + 1, :n_p]}  # fmt: skip
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
             X, U, Y = pairs[: len(P)], pairs[len(P) : -1], pairs[-1:]
@@ -524,7 +534,9 @@ class ModalDesignProblem:
             ubx += [[1.0] if moving else [], np.full(n_z, math.inf)]
             g += [eq, v - t]
             kinds += [("equality",)] * n_z + [("epigraph", f_hz)]
-            if moving:  # first and second derivatives in nu: a maximum, not any stationary point
+            if moving and not getattr(
+                self, "_nocurv", False
+            ):  # first and second derivatives in nu: a maximum, not any stationary point
                 dz, d2z = cs.SX.sym("dzp", n_z), cs.SX.sym("d2zp", n_z)
                 deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
                 d2eq = cs.jtimes(deq, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
@@ -538,7 +550,19 @@ class ModalDesignProblem:
                 stat = sum(Y[0][m] * dz[iy[m]] for m in range(2))
                 curv = sum(dz[i] ** 2 + Y[0][m] * d2z[i] for m, i in enumerate(iy))
                 g += [deq, d2eq, stat, curv]
-                kinds += [("equality",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+                kinds += [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+            if moving and getattr(self, "_nocurv", False):
+                dz = cs.SX.sym("dzp", n_z)
+                deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
+                h = 1e-4 * (hi - lo)
+                zm, zp = (self._point_start(absorbers0, [f_hz + e], P, names_o[o]) for e in (-h, h))
+                xs += [dz]
+                x0 += [(zp - zm) * (hi - lo) / (2 * h)]
+                lbx += [np.full(n_z, -math.inf)]
+                ubx += [np.full(n_z, math.inf)]
+                iy = (n_z // 2 - 1, n_z - 1)
+                g += [deq, sum(Y[0][m] * dz[iy[m]] for m in range(2))]
+                kinds += [("equality",)] * n_z + [("stationary", f_hz)]
         return (cs.vertcat(*xs), np.concatenate(x0), np.concatenate(lbx), np.concatenate(ubx),
                 g, kinds)  # fmt: skip
 
@@ -651,7 +675,7 @@ class ModalDesignProblem:
         if self.kind == "hinf":
             obj_scale = 1.0 / (2.0 * math.sqrt(max(r["t"], 1e-300)))
         for lam, name in zip(r["lam_g"], names, strict=True):
-            if abs(lam) < 1e-10 or name[0] in ("epigraph", "equality", "stationary", "curvature"):
+            if abs(lam) < 1e-10 or name[0] != "stroke" and name[0] != "mass":
                 continue
             if name[0] == "stroke":  # g = stroke^2/L^2 - 1: dg/dL = -2/L at the bound
                 mult = -lam * 2.0 / self.stroke_m * obj_scale
@@ -662,3 +686,23 @@ class ModalDesignProblem:
                 out.append(ActiveConstraint(f"total_mass <= {self.total_mass_kg:g} kg",
                                             self.total_mass_kg, float(mult)))  # fmt: skip
         return tuple(out)
+
+
+def _hessian_without(nlp: dict, names):
+    """IPOPT's Hessian of the Lagrangian without the local reduction's derivative rows.
+
+    At a solution the multipliers of the stationarity, the curvature and the equalities
+    that define the response's frequency derivatives are zero (the peak value is
+    stationary in its frequency), so leaving their second derivatives (third and fourth
+    derivatives of the response) out keeps the Hessian exact there and IPOPT's local
+    convergence intact, at a fraction of the symbolic work.
+    """
+    import casadi as cs
+
+    x, f, g = nlp["x"], nlp["f"], nlp["g"]
+    keep = [i for i, n in enumerate(names) if n[0] not in DERIVATIVE_ROWS]
+    lam_f, lam_g = cs.SX.sym("lam_f"), cs.SX.sym("lam_g", g.numel())
+    lag = lam_f * f + cs.dot(lam_g[keep], g[keep])
+    hess = cs.triu(cs.hessian(lag, x)[0])
+    return cs.Function("nlp_hess_l", [x, cs.SX(0, 1), lam_f, lam_g], [hess],
+                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])  # fmt: skip

@@ -96,10 +96,10 @@ class ModalDesignProblem:
         self.outputs = {p: float(w) for p, w in outputs.items()}
 
     def minimize(self, kind: str = "drive", bands_hz: Sequence[tuple[float, float]] = ()):
-        if kind not in ("drive", "hinf"):
-            raise ValueError(f"objective must be 'drive' or 'hinf', got {kind!r}")
-        if kind == "hinf" and not bands_hz:
-            raise ValueError("hinf needs bands_hz")
+        if kind not in ("drive", "hinf", "h2"):
+            raise ValueError(f"objective must be 'drive', 'hinf' or 'h2', got {kind!r}")
+        if kind in ("hinf", "h2") and not bands_hz:
+            raise ValueError(f"{kind} needs bands_hz")
         self.kind, self.bands_hz = kind, tuple((float(a), float(b)) for a, b in bands_hz)
         return self
 
@@ -134,7 +134,87 @@ class ModalDesignProblem:
                 x, _ = self.response(absorbers, c.frequencies_hz, c)
                 total += float(np.dot(c.weights, wo @ np.abs(x))) * k / c.scale_N
             return total
+        if self.kind == "h2":
+            return self.h2_value(absorbers)
         return float(self.peaks(absorbers)[1].max())
+
+    # ------------------------------------------------------------------ h2 over bands
+    def _h2_scale(self) -> float:
+        """Hz to dimensionless frequency ``w / w_1`` (the integration variable)."""
+        return TWO_PI / (TWO_PI * float(self.host.frequencies_hz[0]))
+
+    def h2_value(self, absorbers, rtol: float = 1e-12, max_splits: int = 8) -> float:
+        """``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
+        first load case: the graded Gauss rule of :meth:`h2_rule` for this design, its
+        panels halved until two successive values agree within ``rtol``."""
+        edges = self._h2_edges([absorbers])
+        prev = None
+        for k in range(1, max_splits + 1):
+            v = self.h2_quadrature(absorbers, self._gauss(edges, k))
+            if prev is not None and abs(v - prev) <= rtol * abs(v):
+                return v
+            prev = v
+        return math.nan  # not converged: reported, never taken for a value
+
+    def h2_rule(self, designs, splits: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Nodes (Hz) and weights of the band quadrature the solvers optimise: 6-point
+        Gauss panels on a uniform base grid (8 panels a band) and graded to every
+        design's peaks, each read as a pole ``-h + i f_p`` (``h`` its half-power
+        half-width, Hz; :func:`~absorber_opt.design.objectives.pole_following_edges`);
+        each panel split in two ``splits`` times."""
+        return self._gauss(self._h2_edges(designs), splits)
+
+    def _h2_edges(self, designs) -> list[np.ndarray]:
+        from absorber_opt.design.objectives import pole_following_edges
+
+        out = []
+        for lo, hi in self.bands_hz:
+            edges = [np.linspace(lo, hi, 9)]
+            for absorbers in designs:
+                poles = self._peak_poles(absorbers, lo, hi)
+                if poles.size:
+                    edges.append(pole_following_edges(lo, hi, poles))
+            e = np.unique(np.concatenate(edges))
+            e = e[np.concatenate([[True], np.diff(e) > 1e-9 * (hi - lo)])]
+            e[-1] = hi
+            out.append(e)
+        return out
+
+    @staticmethod
+    def _gauss(edges: list[np.ndarray], splits: int) -> tuple[np.ndarray, np.ndarray]:
+        from absorber_opt.design.objectives import gauss_panels
+
+        nodes, weights = [], []
+        for e in edges:
+            for _ in range(splits):
+                e = np.sort(np.concatenate([e, 0.5 * (e[1:] + e[:-1])]))
+            x, w = gauss_panels(e, 6)
+            nodes.append(x)
+            weights.append(w)
+        return np.concatenate(nodes), np.concatenate(weights)
+
+    def _peak_poles(self, absorbers, lo: float, hi: float, n: int = 2000) -> np.ndarray:
+        """Pseudo-poles ``-h + i f_p`` (Hz) of each output's squared-response peaks."""
+        f = np.linspace(lo, hi, n)
+        poles = []
+        for y in self._curves(absorbers, f) ** 2:
+            inner = np.flatnonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:])) + 1
+            for j in inner:
+                below = y < 0.5 * y[j]
+                left = np.flatnonzero(below[:j])
+                right = np.flatnonzero(below[j:])
+                d = [f[j] - f[left[-1]]] if left.size else []
+                d += [f[j + right[0]] - f[j]] if right.size else []
+                h = min(d) if d else hi - lo
+                poles.append(complex(-h, f[j]))
+        return np.array(poles)
+
+    def h2_quadrature(self, absorbers, rule) -> float:
+        """The h2 objective as the quadrature ``rule`` (nodes Hz, weights) gives it."""
+        nodes, weights = rule
+        return (
+            float(weights @ np.sum(self._curves(absorbers, nodes) ** 2, axis=0)) * self._h2_scale()
+        )
 
     def peaks(self, absorbers, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
         """Local maxima (Hz, value) of the weighted hinf response over the bands, each
@@ -183,8 +263,13 @@ class ModalDesignProblem:
         return float(fm), float(self._curves(absorbers, [fm])[o, 0])
 
     # ------------------------------------------------------------------ solve
-    def solve(self, method: str = "ipopt", rtol: float = 1e-6, max_rounds: int = 30) -> Solution:
-        """Solve with IPOPT (exact derivatives); hinf by epigraph refinement."""
+    def solve(
+        self, method: str = "ipopt", rtol: float = 1e-6, max_rounds: int = 30,
+        h2_rtol: float = 1e-8,
+    ) -> Solution:  # fmt: skip
+        """Solve with IPOPT (exact derivatives); hinf by local reduction at its peaks
+        (exchange rounds if that fails), to ``rtol``; h2 on a quadrature re-graded to each
+        optimum until it agrees with the adaptive value within ``h2_rtol`` (8 rounds)."""
         if method not in ("ipopt", "penalty"):
             raise ValueError(
                 f"the modal problem is solved with 'ipopt' or 'penalty', not {method!r}"
@@ -192,23 +277,39 @@ class ModalDesignProblem:
         if not self.at or not self.load_cases:
             raise ValueError("the problem needs absorbers and a load case")
         if method == "penalty":
-            return self._penalty(rtol=rtol, max_cycles=max_rounds)
+            return self._penalty(rtol=rtol, max_cycles=max_rounds, h2_rtol=h2_rtol)
         t0 = time.perf_counter()
         hinf = self.kind == "hinf"
         points = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz] or [[]])
         s, t, iterations, tracked, local = self._vars.start(), None, 0, [], hinf
-        for k in range(max_rounds if hinf else 1):
-            r, nlp = self._ipopt(np.zeros(0) if tracked else points, s, t, tracked)
+        weights, rounds, converged = None, max_rounds if hinf else 1, False
+        if self.kind == "h2":  # a quadrature graded to the start design, then to optima
+            designs = [self.absorbers_at(s)]
+            rule = self.h2_rule(designs)
+            (points, weights), rounds = rule, 8
+        for k in range(rounds):
+            r, nlp = self._ipopt(np.zeros(0) if tracked else points, s, t, tracked, weights)
             iterations += r["iterations"]
             if tracked and not r["success"]:  # a tracked peak was lost: exchange from here
                 tracked, local = [], False
                 continue
             s = self._polish(r)
+            if self.kind == "h2" and r["success"]:  # until the quadrature is exact enough
+                r["h2_rule_nodes"] = len(rule[0])
+                ab = self.absorbers_at(s)
+                gap = abs(self.h2_quadrature(ab, rule) / self.evaluate(ab) - 1.0)
+                if converged := gap <= h2_rtol:
+                    break
+                designs.append(ab)
+                rule = self.h2_rule(designs, splits=max(0, k - 1))
+                points, weights = rule
+                continue
             if not hinf or not r["success"]:
+                converged = self.kind == "drive"
                 break
             table = self.peak_table(self.absorbers_at(s))
             top = max(p[1] for p in table) ** 2
-            if top <= r["t"] * (1 + rtol):
+            if converged := top <= r["t"] * (1 + rtol):
                 break
             points = np.concatenate([points, [p[0] for p in table if p[1] ** 2 > r["t"]]])
             # local reduction: the peaks near the top (and the band edges) as variables
@@ -222,8 +323,10 @@ class ModalDesignProblem:
             absorbers=absorbers,
             objective=self.evaluate(absorbers),
             objective_kind=self.kind,
-            success=r["success"],
-            status=r["status"],
+            success=r["success"] and converged,
+            status=r["status"]
+            if converged or not r["success"]
+            else f"{self.kind} not converged in {rounds} rounds",
             iterations=iterations,
             max_constraint_violation=max(0.0, self.violation(absorbers)),
             wall_time_s=time.perf_counter() - t0,
@@ -232,7 +335,10 @@ class ModalDesignProblem:
             values=self._vars.values_at(s),
         )
 
-    def _penalty(self, rtol: float = 1e-6, max_cycles: int = 30, gamma: float = 10.0):
+    def _penalty(
+        self, rtol: float = 1e-6, max_cycles: int = 30, gamma: float = 10.0,
+        h2_rtol: float = 1e-8,
+    ):  # fmt: skip
         """The exterior penalty method of :mod:`absorber_opt.design.solvers.penalty` on this
         NLP: ``F + p sum max(0, g)^2`` with the box ``0 <= s <= 1`` among the ``g``, BFGS
         with CasADi gradients, ``p`` grown by ``gamma``; hinf in epigraph form with the true
@@ -251,8 +357,14 @@ class ModalDesignProblem:
         if hinf:
             z = np.append(z, self.evaluate(self.absorbers_at(z)) ** 2)
 
+        rule = None
+        if self.kind == "h2":
+            designs = [self.absorbers_at(z)]
+            rule = self.h2_rule(designs)
+            points = rule[0]
+
         def build(points_hz):
-            x, f, g, _ = self._nlp(points_hz)
+            x, f, g, _ = self._nlp(points_hz, None if rule is None else rule[1])
             p = cs.MX.sym("p")
             box = cs.vertcat(x[:nvar] - 1.0, -x[:nvar])
             phi = f + p * cs.sumsqr(cs.fmax(0, cs.vertcat(g, box)))
@@ -278,6 +390,14 @@ class ModalDesignProblem:
                 if (new := fp[ap**2 > z[-1]]).size:
                     points = np.concatenate([points, new])
                     fun = build(points)
+            elif rule is not None:  # the quadrature re-graded until it is exact enough
+                gap = abs(self.h2_quadrature(absorbers, rule) / f - 1.0)
+                if gap > h2_rtol:
+                    designs.append(absorbers)
+                    rule = self.h2_rule(designs, splits=max(0, len(designs) - 3))
+                    points = rule[0]
+                    fun = build(points)
+                gap = 0.0 if gap <= h2_rtol else gap
             box = float(np.max(np.maximum(z[:nvar] - 1.0, -z[:nvar]), initial=0.0))
             viol = max(0.0, self.violation(absorbers), box)
             history.append(Cycle(pk, self._vars.values_at(s), f, max(viol, gap), int(r.nit)))
@@ -329,9 +449,11 @@ class ModalDesignProblem:
             v = max(v, sum(a.mass for a in absorbers) / self.total_mass_kg - 1.0)
         return v if v > -math.inf else 0.0
 
-    def _nlp(self, points_hz):
-        """The NLP in CasADi: ``(x, f, g, names)``; the per-frequency response is one
-        :func:`~absorber_opt.design.modal_host.point_function` mapped over each grid."""
+    def _nlp(self, points_hz, weights_hz=None):
+        """The eliminated NLP (the penalty method's) in CasADi: ``(x, f, g, names)``; the
+        per-frequency response is one
+        :func:`~absorber_opt.design.modal_host.point_function` mapped over each grid (for
+        h2 the quadrature ``points_hz``, ``weights_hz``)."""
         import casadi as cs
 
         nvar = len(self.variables)
@@ -344,7 +466,8 @@ class ModalDesignProblem:
         fun = self._point_function()
         f, g, names = 0, [], []
         for ci, c in enumerate(self.load_cases):
-            grid = tuple(points_hz) if hinf and ci == 0 else c.frequencies_hz
+            h2 = self.kind == "h2" and ci == 0
+            grid = tuple(points_hz) if (hinf or h2) and ci == 0 else c.frequencies_hz
             o2, st2 = self._mapped(fun, a, c, grid)
             scale2 = (k / c.scale_N) ** 2
             if hinf and ci == 0:  # column-major: every output at each frequency in turn
@@ -352,7 +475,12 @@ class ModalDesignProblem:
                 names += [("epigraph", fk) for fk in grid for _ in wo]
                 if self.stroke_m is not None:
                     st2 = self._mapped(fun, a, c, c.frequencies_hz)[1]
-            elif not hinf:
+            elif h2:
+                sq = cs.mtimes(cs.DM(wo**2 * scale2).T, o2)
+                f = f + self._h2_scale() * cs.mtimes(sq, cs.DM(weights_hz))
+                if self.stroke_m is not None:
+                    st2 = self._mapped(fun, a, c, c.frequencies_hz)[1]
+            elif self.kind == "drive":
                 amps = cs.sqrt(o2) * (k / c.scale_N)
                 f = f + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
             if self.stroke_m is not None:
@@ -385,7 +513,7 @@ class ModalDesignProblem:
         w = cs.DM(TWO_PI * np.asarray(freqs, float)).T
         return fun.map(n)(cs.repmat(a, 1, n), w, cs.DM(h))
 
-    def _ipopt(self, points_hz, s0, t0=None, tracked=()):
+    def _ipopt(self, points_hz, s0, t0=None, tracked=(), weights_hz=None):
         """One IPOPT solve of the lifted NLP from the design ``s0`` (and epigraph ``t0``),
         hinf on the grid ``points_hz`` and at the ``tracked`` peaks."""
         import casadi as cs
@@ -393,7 +521,7 @@ class ModalDesignProblem:
         from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
 
         nvar = len(self.variables)
-        nlp = self._lifted_nlp(points_hz, s0, t0, tracked)
+        nlp = self._lifted_nlp(points_hz, s0, t0, tracked, weights_hz)
         # AMD ordering: the lifted KKT systems factorise ~5 times faster than with MUMPS's
         # automatic choice (measured on the tail boom, 8 absorbers)
         opts = dict(DEFAULT_OPTIONS) | {"ipopt.mumps_pivot_order": 0} | self.options
@@ -412,14 +540,15 @@ class ModalDesignProblem:
                "iterations": int(st["iter_count"])}  # fmt: skip
         return out, nlp["names"]
 
-    def _lifted_nlp(self, points_hz, s0, t0=None, tracked=()) -> dict:
+    def _lifted_nlp(self, points_hz, s0, t0=None, tracked=(), weights_hz=None) -> dict:
         """The NLP with the coupled response lifted: at every frequency the attachment-point
         and absorber displacements are variables tied by the coupled equations (see
         :func:`lifted_point`), so each constraint touches one absorber or one point and
         the derivatives stay sparse whatever the number of absorbers.
 
         hinf also at the ``tracked`` peaks of :meth:`peak_table` (local reduction: see
-        :meth:`_peak_constraints`). Returns ``nlp`` (CasADi SX), start ``x0``, bounds,
+        :meth:`_peak_constraints`); h2 as the quadrature ``points_hz``, ``weights_hz``
+        (:meth:`h2_rule`). Returns ``nlp`` (CasADi SX), start ``x0``, bounds,
         ``lbg`` (``ubg`` = 0) and the name of each constraint.
         """
         import casadi as cs
@@ -437,7 +566,9 @@ class ModalDesignProblem:
         z, z0, g, lbg, names, f = [], [], [], [], [], 0
         for ci, c in enumerate(self.load_cases):
             grids = [("epigraph", points_hz)] if hinf and ci == 0 and len(points_hz) else []
-            if not hinf:
+            if self.kind == "h2" and ci == 0:
+                grids.append(("h2", points_hz))
+            elif self.kind == "drive":
                 grids.append(("drive", c.frequencies_hz))
             if self.stroke_m is not None:
                 grids.append(("stroke", c.frequencies_hz))
@@ -452,6 +583,10 @@ class ModalDesignProblem:
                 if role == "epigraph":  # column-major: every output at each frequency
                     g.append(cs.vec(y2 * cs.DM(wo**2)) - t)
                     names += [("epigraph", fk) for fk in freqs for _ in wo]
+                elif role == "h2":
+                    sq = cs.mtimes(cs.DM(wo**2).T, y2)
+                    f = f + self._h2_scale() * cs.mtimes(sq, cs.DM(weights_hz))
+                    continue
                 elif role == "drive":
                     amps = cs.mtimes(cs.DM(wo).T, cs.sqrt(y2))
                     f = f + cs.mtimes(amps, cs.DM(c.weights))
@@ -534,9 +669,7 @@ class ModalDesignProblem:
             ubx += [[1.0] if moving else [], np.full(n_z, math.inf)]
             g += [eq, v - t]
             kinds += [("equality",)] * n_z + [("epigraph", f_hz)]
-            if moving and not getattr(
-                self, "_nocurv", False
-            ):  # first and second derivatives in nu: a maximum, not any stationary point
+            if moving:  # first and second derivatives in nu: a maximum, not any stationary point
                 dz, d2z = cs.SX.sym("dzp", n_z), cs.SX.sym("d2zp", n_z)
                 deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
                 d2eq = cs.jtimes(deq, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
@@ -551,18 +684,6 @@ class ModalDesignProblem:
                 curv = sum(dz[i] ** 2 + Y[0][m] * d2z[i] for m, i in enumerate(iy))
                 g += [deq, d2eq, stat, curv]
                 kinds += [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
-            if moving and getattr(self, "_nocurv", False):
-                dz = cs.SX.sym("dzp", n_z)
-                deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
-                h = 1e-4 * (hi - lo)
-                zm, zp = (self._point_start(absorbers0, [f_hz + e], P, names_o[o]) for e in (-h, h))
-                xs += [dz]
-                x0 += [(zp - zm) * (hi - lo) / (2 * h)]
-                lbx += [np.full(n_z, -math.inf)]
-                ubx += [np.full(n_z, math.inf)]
-                iy = (n_z // 2 - 1, n_z - 1)
-                g += [deq, sum(Y[0][m] * dz[iy[m]] for m in range(2))]
-                kinds += [("equality",)] * n_z + [("stationary", f_hz)]
         return (cs.vertcat(*xs), np.concatenate(x0), np.concatenate(lbx), np.concatenate(ubx),
                 g, kinds)  # fmt: skip
 

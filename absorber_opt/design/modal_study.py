@@ -16,8 +16,8 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     rpm = 1200.0
 
     [objective]
-    kind = "drive"                # "drive" (all load cases) | "hinf" (first load case)
-    band_hz = [10.0, 80.0]        # hinf: [lo, hi] or a list of them
+    kind = "drive"                # "drive" (all load cases) | "hinf" | "h2" (first load case)
+    band_hz = [10.0, 80.0]        # hinf, h2: [lo, hi] or a list of them
 
     [[absorbers]]
     at = "n24.uy"                 # dof label; several absorbers may share a point
@@ -225,7 +225,7 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
         prob = study.problem(host)
         for ci, c in enumerate(study.load_cases):
             for which, f in (("drive", c.frequencies_hz), ("band", band)):
-                if which == "band" and ci > 0 and study.kind == "hinf":
+                if which == "band" and ci > 0 and study.kind in ("hinf", "h2"):
                     continue
                 x_m, _ = prob.response(absorbers, f, c)
                 x_f, _ = full_model_response(study.mck, absorbers, at, c.forces, f, outs)
@@ -414,9 +414,9 @@ def _outputs(root: Table, mck: MCK, reference: str) -> dict[str, float]:
 
 def _objective(root: Table) -> tuple[str, tuple]:
     t = root.table("objective")
-    kind = t.string("kind", choices=["drive", "hinf"])
+    kind = t.string("kind", choices=["drive", "hinf", "h2"])
     bands: tuple = ()
-    if kind == "hinf":
+    if kind in ("hinf", "h2"):
         from absorber_opt.design.study import _bands
 
         bands = tuple(_bands(t, "band_hz"))

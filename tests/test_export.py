@@ -323,3 +323,52 @@ def test_nastran_check_script_is_standalone():
     # It runs under another interpreter (numpy<2) where the package is not installed.
     lines = (HERE / "nastran_check.py").read_text().splitlines()
     assert not [x for x in lines if x.startswith(("import absorber_opt", "from absorber_opt"))]
+
+
+# Each absorber at its own point and direction (a modal design), as written by hand: the
+# point is the label before its last ".", numbered from the attachment grid on; the
+# component is the label's translation (uy -> 2, uz -> 3), else the default component.
+EACH_AT = ["n24.uy", "n24.uz", "n10.uy", "w6"]
+EACH_WANT = [(500, 2), (500, 3), (501, 2), (502, 2)]
+
+
+def test_each_absorber_at_its_own_grid_in_the_json(tmp_path):
+    files = write_design(tmp_path, HOST, ABSORBERS, None, EACH_AT, attachment_grid=500)
+    att = json.loads(files[0].read_text())["attachment"]
+    assert att["dofs"] == EACH_AT
+    assert list(zip(att["nastran_grids"], att["nastran_components"], strict=True)) == EACH_WANT
+    assert "RBE2" not in files[3].read_text()
+
+
+@pytest.mark.parametrize("bad", [["n24.uy", "n24.rz", "n1.ux", "n2.ux"], ["n24.uy"]])
+def test_each_absorber_bad_attachments_refused(bad):
+    with pytest.raises(InputError):
+        bdf_text(ABSORBERS, at=bad)
+
+
+@pytest.mark.skipif(not NASTRAN_PY, reason="no pyNastran environment (see above)")
+def test_pynastran_reads_each_absorber_at_its_own_grid(tmp_path):
+    files = write_design(tmp_path, HOST, ABSORBERS, None, EACH_AT, attachment_grid=500)
+    r = subprocess.run(
+        [NASTRAN_PY, str(HERE / "nastran_check.py"), str(files[3])],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = json.loads(r.stdout)
+    assert got["added_grids"] == [500, 501, 502]  # the model's grids, not defined here
+    assert got["rbe2"] == []
+    masses = sorted(got["masses"], key=lambda m: m["eid"])
+    springs = sorted(got["springs"], key=lambda m: m["eid"])
+    dampers = sorted(got["dampers"], key=lambda m: m["eid"])
+    assert len(masses) == len(springs) == len(dampers) == len(ABSORBERS)
+    for a, (grid, comp), m, k, c in zip(ABSORBERS, EACH_WANT, masses, springs, dampers,
+                                        strict=True):  # fmt: skip
+        assert rel(m["mass"], a.mass) <= 1e-5
+        assert rel(k["k"], a.stiffness) <= 1e-5
+        assert rel(c["b"], a.damping) <= 1e-5
+        mass_grid = m["grid"]
+        assert k["nodes"] == c["nodes"] == [mass_grid, grid]
+        assert k["components"] == c["components"] == [comp, comp]
+        assert got["grids"][str(mass_grid)]["ps"] == "".join(q for q in "123456" if q != str(comp))

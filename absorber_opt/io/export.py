@@ -54,6 +54,7 @@ __all__ = [
     "DesignFile",
     "bdf_text",
     "design_dict",
+    "nastran_attachments",
     "nastran_real",
     "parse_nastran_real",
     "read_design",
@@ -112,6 +113,9 @@ def design_dict(
     each = _each_at(attachment_dof, len(absorbers))
     if each:
         attachment_dof = each["dofs"][0]
+        placed = nastran_attachments(each["dofs"], attachment_grid, component)
+        each |= {"nastran_grids": [g for g, _, _ in placed],
+                 "nastran_components": [c for _, c, _ in placed]}  # fmt: skip
     return {
         "format": FORMAT,
         "units": dict(UNITS),
@@ -179,14 +183,11 @@ def write_design(
         The absorbers (kg, N/m, N s/m).
     meta : dict, optional
         JSON-serialisable information (study, objective, solver ...), copied as is.
-    attachment_dof : str or sequence of str
-        Label of the host degree of freedom the absorbers attach to (e.g. ``"tip"``), or
-        one label per absorber (written as ``attachment.dofs``).
-
-
-    attachment_dof : str or None
-        The model's label of the dof the absorbers attach to (e.g. ``"w10"``); None: the
-        model's own attachment dof.
+    attachment_dof : str, sequence of str or None
+        The model's label of the dof the absorbers attach to (e.g. ``"w10"``; None: the
+        model's own attachment dof), or one label per absorber (a modal design, e.g.
+        ``["n24.uy", "n24.uz"]``): written as ``attachment.dofs`` with each absorber's
+        NASTRAN grid and component, and each absorber attached there in the deck.
     model : str or None
         Name of the structural model the design was made for (None: a 1-DOF host).
     attachment_grid, component, position_m, id_start
@@ -223,6 +224,7 @@ def write_design(
             component=component,
             position_m=position_m,
             id_start=id_start,
+            at=data["attachment"].get("dofs"),
         ),
     }
     out = Path(out_dir)
@@ -409,8 +411,16 @@ def bdf_text(
     component: int = DEFAULT_COMPONENT,
     position_m: Sequence[float] = (0.0, 0.0, 0.0),
     id_start: int = DEFAULT_ID_START,
+    at: Sequence[str] | None = None,
 ) -> str:
     """NASTRAN bulk-data INCLUDE file of the absorbers (SI units).
+
+    With ``at`` (one dof label per absorber, a design on a modal host) each absorber sits
+    at its own point and direction, see :func:`nastran_attachments`: ``GRID b+1`` (its
+    mass, PS on every component but its direction ``c``), ``CONM2 b+1``, and ``CELAS2
+    b+2`` / ``CDAMP2 b+3`` from component ``c`` of the mass grid straight to component
+    ``c`` of its attachment grid (a scalar spring and damper: no lever arm, whatever the
+    grids' positions). Without ``at``, all absorbers share ``attachment_grid`` as below.
 
     For absorber ``i`` (1, 2, ...) with ``b = id_start + 10 i``:
 
@@ -451,6 +461,8 @@ def bdf_text(
             f"NASTRAN export: attachment_grid: {attachment_grid} collides with the absorber ids "
             f"{id_start + 11}..{last}"
         )
+    if at is not None:
+        return _bdf_each(absorbers, host, attachment_grid, component, position_m, id_start, at)
     x, y, z = (float(v) for v in position_m)
     ps = "".join(c for c in "123456" if c != str(component))
     lines = [
@@ -483,6 +495,80 @@ def bdf_text(
             _card("CELAS2", [b + 2, float(a.stiffness), g_mass, component, g_conn, component]),
             _card("CDAMP2", [b + 3, float(a.damping), g_mass, component, g_conn, component]),
             _card("RBE2", [b + 4, attachment_grid, "123456", g_conn]),
+        ]
+    return "\n".join(lines) + "\n"
+
+
+_TRANSLATION = {"ux": 1, "uy": 2, "uz": 3}
+_ROTATION = ("rx", "ry", "rz")
+
+
+def nastran_attachments(
+    dofs: Sequence[str],
+    attachment_grid: int = DEFAULT_ATTACHMENT_GRID,
+    component: int = DEFAULT_COMPONENT,
+) -> list[tuple[int, int, str]]:
+    """Each absorber's NASTRAN attachment ``(grid, component, point)`` from its dof label.
+
+    The point is the label before its last ``"."`` (``"n24.uy"`` and ``"n24.uz"`` are one
+    point, ``"n24"``), or the whole label when it has none (``"w10"``). Points are numbered
+    ``attachment_grid``, ``attachment_grid + 1``, ... in order of first appearance (the
+    model's grids are not known here: the deck says which to renumber). The component is
+    the label's translation (``ux, uy, uz`` -> 1, 2, 3), else ``component``; an absorber on
+    a rotation (``rx, ry, rz``) is refused.
+    """
+    grids: dict[str, int] = {}
+    out = []
+    for d in dofs:
+        point, _, q = d.rpartition(".") if "." in d else (d, "", "")
+        if q in _ROTATION:
+            raise InputError(f"NASTRAN export: attachment: {d!r} is a rotation; "
+                             "an absorber acts along a translation")  # fmt: skip
+        g = grids.setdefault(point, attachment_grid + len(grids))
+        out.append((g, _TRANSLATION.get(q, component), point))
+    return out
+
+
+def _bdf_each(absorbers, host, attachment_grid, component, position_m, id_start, at) -> str:
+    """:func:`bdf_text` with each absorber at its own grid and component (``at``)."""
+    if len(at) != len(absorbers):
+        raise InputError(f"NASTRAN export: attachment: {len(at)} dofs for {len(absorbers)} "
+                         "absorbers")  # fmt: skip
+    placed = nastran_attachments(at, attachment_grid, component)
+    top_grid = max(g for g, _, _ in placed)
+    last = id_start + 10 * len(absorbers) + 3
+    if top_grid > _MAX_ID:
+        raise InputError(f"NASTRAN export: attachment_grid: ids must stay within 1..{_MAX_ID}")
+    if id_start < top_grid and attachment_grid <= last:
+        raise InputError(
+            f"NASTRAN export: attachment_grid: {attachment_grid}..{top_grid} collide with the "
+            f"absorber ids {id_start + 11}..{last}"
+        )
+    x, y, z = (float(v) for v in position_m)
+    points = {g: p for g, _, p in placed}
+    lines = [
+        "$ absorber_opt absorber design: NASTRAN bulk-data INCLUDE file (no BEGIN BULK/ENDDATA).",
+        "$ Use: INCLUDE 'design.bdf' inside the BULK DATA section of your model.",
+        "$ Units: SI (kg, m, N/m, N s/m). A model in other units needs these values converted.",
+        "$ Each absorber acts along one component (basic system) of its attachment grid;",
+        "$ THE ATTACHMENT GRIDS ARE NOT DEFINED HERE: renumber them in the CELAS2/CDAMP2",
+        "$ cards to your model's grids:",
+        *[f"$   GRID {g} = point {p} of the design model" for g, p in points.items()],
+        f"$ Ids: absorber i uses grid and elements {id_start}+10i+1 .. {id_start}+10i+3.",
+    ]
+    for i, (a, (g, c, _), dof) in enumerate(zip(absorbers, placed, at, strict=True), start=1):
+        b = id_start + 10 * i
+        ps = "".join(q for q in "123456" if q != str(c))
+        ratio = f", mass ratio {a.mass / host.mass:.6g}" if host is not None else ""
+        lines += [
+            "$",
+            f"$ Absorber {i} at {dof} (grid {g}, component {c}): m = {a.mass:.6g} kg, "
+            f"k = {a.stiffness:.6g} N/m, c = {a.damping:.6g} N s/m",
+            f"$   tuning {a.tuning_hz:.6g} Hz, damping ratio {a.damping_ratio:.6g}{ratio}",
+            _card("GRID", [b + 1, None, x, y, z, None, ps]),
+            _card("CONM2", [b + 1, b + 1, None, float(a.mass)]),
+            _card("CELAS2", [b + 2, float(a.stiffness), b + 1, c, g, c]),
+            _card("CDAMP2", [b + 3, float(a.damping), b + 1, c, g, c]),
         ]
     return "\n".join(lines) + "\n"
 

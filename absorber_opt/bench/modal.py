@@ -1,11 +1,10 @@
 """Benchmark: solve time of the modal design problem (hinf over a band) on the tail boom.
 
 Against the number of retained modes (5-140 of the 147-dof model; 4 absorbers) and of
-absorbers (1-8; 30 modes); the
-absorbers alternate between the hub's lateral and vertical dofs (several share a point),
-the load is the hub's lateral and vertical force, the band 10-80 Hz. Run with one BLAS
-thread (``python -m absorber_opt.bench.modal [--quick]`` prints JSON). Target (issue 11):
-30 modes, 4 absorbers under 1 s.
+absorbers (1-16; 30 modes); the absorbers alternate between the hub's lateral and
+vertical dofs (several share a point), the load is the hub's lateral and vertical force,
+the band 10-80 Hz. Run with one BLAS thread (``python -m absorber_opt.bench.modal
+[--quick]`` prints JSON). Target (issue 11): 30 modes, 4 absorbers under 1 s.
 """
 
 from __future__ import annotations
@@ -46,7 +45,7 @@ def run(quick: bool = False) -> dict:
 
     mck = assemble(load_structure("tail_boom"), None, None)
     modes = (5, 30) if quick else (5, 10, 30, 100, 140)
-    absorbers = (1, 4) if quick else (1, 2, 4, 8)  # 16: ~6 min (the 2 n_P solve, iterations)
+    absorbers = (1, 4) if quick else (1, 2, 4, 8, 16)
     target = solve_time(mck, 30, 4, repeats=1 if quick else 3)
     return {
         "model": f"tail_boom ({mck.n} dofs)",

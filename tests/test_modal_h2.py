@@ -5,8 +5,9 @@ truncated modes, no residual), so the oracles are written on a direct numpy solv
 chain with the absorbers as their own dofs:
 
 - the value: ``scipy.integrate.quad`` of the weighted squared response over the band;
-- the optimum: a multistart Nelder-Mead on a composite Gauss rule of the direct solve
-  (slow); IPOPT and the penalty method agree with each other.
+- the optimum: a multistart bounded quasi-Newton (L-BFGS-B, finite-difference gradients)
+  on a composite Gauss rule of the direct solve (slow); IPOPT and the penalty method
+  agree with each other.
 """
 
 import numpy as np
@@ -96,8 +97,8 @@ def test_h2_ipopt_and_penalty_agree():
     assert np.allclose(a.values, b.values, rtol=1e-5)
 
 
-@pytest.mark.slow  # Nelder-Mead runs on a 12 000-node rule of direct solves: ~1 min
-def test_h2_optimum_matches_a_multistart_nelder_mead():
+@pytest.mark.slow  # bounded quasi-Newton runs on a 12 000-node rule of direct solves: ~1 min
+def test_h2_optimum_matches_a_multistart_bounded_quasi_newton():
     mck = chain3()
     host = modal_host(mck, ["x1", "x2", "x3"], n_modes=3)
     sol = problem(host).solve()
@@ -107,19 +108,18 @@ def test_h2_optimum_matches_a_multistart_nelder_mead():
     half, mid = 0.5 * np.diff(edges), 0.5 * (edges[1:] + edges[:-1])
     nodes, weights = (mid[:, None] + half[:, None] * gx).ravel(), (half[:, None] * gw).ravel()
     lo, hi = np.array(BOUNDS).T
+    span = hi - lo
 
-    def objective(v):
-        if np.any(v < lo) or np.any(v > hi):
-            return 1e6 + np.sum(np.maximum(lo - v, 0) + np.maximum(v - hi, 0))
-        return float(weights @ integrand(mck, host, design(host, v), nodes))
+    def objective(u):  # u in [0, 1]^6: the box scaled, so one step size suits every variable
+        return float(weights @ integrand(mck, host, design(host, lo + span * u), nodes))
 
     rng = np.random.default_rng(1)
-    opts = {"xatol": 1e-10, "fatol": 1e-13, "maxiter": 20000}
-    best = None
-    for _ in range(4):
-        r = scipy.optimize.minimize(objective, lo + (hi - lo) * rng.random(6),
-                                    method="Nelder-Mead", options=opts)  # fmt: skip
-        r = scipy.optimize.minimize(objective, r.x, method="Nelder-Mead", options=opts)
-        best = r if best is None or r.fun < best.fun else best
+    runs = [
+        scipy.optimize.minimize(objective, rng.random(6), method="L-BFGS-B",
+                                bounds=[(0.0, 1.0)] * 6,
+                                options={"ftol": 1e-15, "gtol": 1e-10, "maxiter": 2000})
+        for _ in range(5)
+    ]  # fmt: skip
+    best = min(runs, key=lambda r: r.fun)
     assert sol.objective == pytest.approx(best.fun, rel=1e-6)
     assert sol.objective <= best.fun * (1 + 1e-9)

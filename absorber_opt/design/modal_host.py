@@ -263,22 +263,24 @@ def _solve_parts(H, zr, zi, solve):
     return [x[..., p] for p in range(n)], [x[..., n + p] for p in range(n)]
 
 
-def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, U, Y):
-    """The coupled system at one frequency with the displacements as unknowns.
+def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
+    """The coupled system at one frequency with the attachment-point and output
+    displacements as unknowns: ``(I + H_PP Z) x_P = H_PL f`` becomes linear equalities
+    (no solve, symbolic or numeric), and ``x_O = H_OL f - H_OP Z x_P`` defines ``Y``.
 
     Dimensionless, with ``k_ref`` the reference stiffness and ``F`` the load scale: ``X``
-    (attachment points) and ``U`` (absorbers) are displacements times ``k_ref / F``, as
-    (re, im) pairs of numbers or CasADi symbols. The absorber forces on the structure are
-    ``w^2 m_j u_j``, so the host equations are linear in ``U`` and each absorber equation
-    ``(k_j + i w c_j)(u_j - x_p) = w^2 m_j u_j`` (divided by ``w^2 m_j``) touches one
-    absorber and one point: no solve, and sparse derivatives. The outputs ``Y`` are
-    unknowns too, so that their magnitudes touch only their own two variables.
+    (attachment points) and ``Y`` (outputs) are displacements times ``k_ref / F``, as
+    (re, im) pairs of numbers or CasADi symbols. Each absorber enters through its
+    transmissibility ``T_j = (a + i b) / (a - 1 + i b)``, ``a = (w_j / w)^2``,
+    ``b = 2 zeta_j w_j / w``, and ``Z / k_ref = -(w / w_1)^2 sum_j mu_j T_j`` at its point;
+    its stroke is ``(T_j - 1) x_p``.
 
     Parameters
     ----------
     h
         Receptances at this frequency times ``k_ref`` (``"PL"``, ``"OL"`` also divided by
-        ``F``), complex numpy: see :func:`coupled_parts`.
+        ``F``), complex numpy or objects with ``.real``, ``.imag``: see
+        :func:`coupled_parts`.
     r
         ``w / w_1``: frequency over the first retained mode's (-).
     at
@@ -293,29 +295,35 @@ def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, U, Y):
     (equalities, strokes) : residuals that vanish on the coupled response (a list), and
     the strokes (dimensionless) as (re, im) pairs.
     """
-    r2 = r * r
-    mu = [r2 * qj["mass_ratio"] for qj in q]
-    force = [(m * u[0], m * u[1]) for m, u in zip(mu, U, strict=True)]
+    n_p = len(X)
+    zr, zi = [0.0] * n_p, [0.0] * n_p
+    trans = []
+    for qj, p in zip(q, at, strict=True):
+        wa = TWO_PI * qj["tuning_hz"] / w
+        a, b = wa * wa, 2.0 * qj["damping_ratio"] * wa
+        den = (a - 1.0) * (a - 1.0) + b * b
+        tr, ti = (a * a - a + b * b) / den, -b / den
+        trans.append((tr, ti))
+        m = -r * r * qj["mass_ratio"]
+        zr[p], zi[p] = zr[p] + m * tr, zi[p] + m * ti
+    zx = [(zr[p] * x[0] - zi[p] * x[1], zr[p] * x[1] + zi[p] * x[0]) for p, x in enumerate(X)]
 
-    def host(base, row):  # base + sum_j row[p_j] force_j, complex
-        re, im = base.real, base.imag
-        for (fr, fi), p in zip(force, at, strict=True):
+    def hz(row):  # sum_p row[p] (Z x)_p, complex
+        re, im = 0.0, 0.0
+        for p, (yr, yi) in enumerate(zx):
             hr, hi = row[p].real, row[p].imag
-            re, im = re + hr * fr - hi * fi, im + hr * fi + hi * fr
+            re, im = re + hr * yr - hi * yi, im + hr * yi + hi * yr
         return re, im
 
     eq = []
     for p, x in enumerate(X):
-        re, im = host(h["PL"][p], h["PP"][p])
-        eq += [x[0] - re, x[1] - im]
-    strokes = [(u[0] - X[p][0], u[1] - X[p][1]) for u, p in zip(U, at, strict=True)]
-    for qj, u, (dr, di) in zip(q, U, strokes, strict=True):
-        wa = TWO_PI * qj["tuning_hz"] / w
-        a, b = wa * wa, 2.0 * qj["damping_ratio"] * wa
-        eq += [a * dr - b * di - u[0], a * di + b * dr - u[1]]
+        re, im = hz(h["PP"][p])
+        eq += [x[0] + re - h["PL"][p].real, x[1] + im - h["PL"][p].imag]
     for o, y in enumerate(Y):
-        re, im = host(h["OL"][o], h["OP"][o])
-        eq += [y[0] - re, y[1] - im]
+        re, im = hz(h["OP"][o])
+        eq += [y[0] + re - h["OL"][o].real, y[1] + im - h["OL"][o].imag]
+    strokes = [((tr - 1.0) * X[p][0] - ti * X[p][1], (tr - 1.0) * X[p][1] + ti * X[p][0])
+               for (tr, ti), p in zip(trans, at, strict=True)]  # fmt: skip
     return eq, strokes
 
 

@@ -542,9 +542,9 @@ class ModalDesignProblem:
 
     def _lifted_nlp(self, points_hz, s0, t0=None, tracked=(), weights_hz=None) -> dict:
         """The NLP with the coupled response lifted: at every frequency the attachment-point
-        and absorber displacements are variables tied by the coupled equations (see
-        :func:`lifted_point`), so each constraint touches one absorber or one point and
-        the derivatives stay sparse whatever the number of absorbers.
+        and output displacements are variables tied by the coupled equations, linear in
+        them (:func:`~absorber_opt.design.modal_host.lifted_point`): no symbolic solve, and
+        derivatives that grow gently with the number of absorbers.
 
         hinf also at the ``tracked`` peaks of :meth:`peak_table` (local reduction: see
         :meth:`_peak_constraints`); h2 as the quadrature ``points_hz``, ``weights_hz``
@@ -644,7 +644,7 @@ class ModalDesignProblem:
         P = list(dict.fromkeys(self.at))
         k, w1 = self.host.reference_stiffness, TWO_PI * float(self.host.frequencies_hz[0])
         load = {p: v / c.scale_N for p, v in c.forces.items()}
-        n_z = 2 * (len(P) + len(self.at) + 1)
+        n_z = 2 * (len(P) + 1)
         xs, x0, lbx, ubx, g, kinds = [], [], [], [], [], []
         for f_hz, _, o, lo, hi in tracked:
             moving = hi > lo
@@ -658,8 +658,8 @@ class ModalDesignProblem:
                  "OL": Hs["PL"][io : io + 1], "OP": Hs["PP"][io : io + 1, :n_p]}  # fmt: skip
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
-            X, U, Y = pairs[: len(P)], pairs[len(P) : -1], pairs[-1:]
-            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, U, Y)
+            X, Y = pairs[: len(P)], pairs[-1:]
+            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y)
             eq = cs.vertcat(*eq)
             v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
             z0 = self._point_start(absorbers0, [f_hz], P, names_o[o])
@@ -688,11 +688,10 @@ class ModalDesignProblem:
                 g, kinds)  # fmt: skip
 
     def _point_start(self, absorbers, f_hz, P, output) -> np.ndarray:
-        """Lifted start ``(X, U, Y)`` re then im, dimensionless, at one frequency."""
+        """Lifted start ``(X, Y)`` re then im, dimensionless, at one frequency."""
         c = self.load_cases[0]
-        x, st = coupled_response(self.host, f_hz, absorbers, self.at, c.forces, P + [output])
-        xP, xO = x[: len(P), 0], x[len(P) :, 0]
-        z = np.concatenate([xP, xP[self._idx()] + st[:, 0], xO])
+        x, _ = coupled_response(self.host, f_hz, absorbers, self.at, c.forces, P + [output])
+        z = x[:, 0]
         return np.concatenate([z.real, z.imag]) * (self.host.reference_stiffness / c.scale_N)
 
     def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0):
@@ -710,31 +709,14 @@ class ModalDesignProblem:
         h = pack_receptances({key: v * k / (scale if key in ("PL", "OL") else 1.0)
                               for key, v in H.items()})  # fmt: skip
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
-        x, st = coupled_response(self.host, freqs, absorbers0, self.at, case.forces, P + names_o)
-        xP, xO = x[: len(P)], x[len(P) :]
-        uA = xP[self._idx()] + st
-        z0 = np.concatenate([xP.real, xP.imag, uA.real, uA.imag, xO.real, xO.imag]) * (k / scale)
+        x, _ = coupled_response(self.host, freqs, absorbers0, self.at, case.forces, P + names_o)
+        z0 = np.concatenate([x.real, x.imag]) * (k / scale)
         fun = self._lifted_function()
         n = len(freqs)
         z = cs.SX.sym("z", fun.size1_in(1), n)
         w = TWO_PI * np.asarray(freqs, float)
-        # a copy of the absorber quantities at each frequency, each tied to the one before
-        # (the first to the design): no constraint touches all frequencies, so the
-        # derivatives are banded and cheap to colour whatever the grid and absorber count
-        qc = cs.SX.sym("qc", qv.numel(), n)
-        eq, y2, st2 = fun.map(n)(qc, z, cs.DM(w).T, cs.DM(w / w1).T, cs.DM(h))
-        link = cs.horzcat(qc[:, 0] - qv, qc[:, 1:] - qc[:, :-1])
-        zz, eqs = cs.vertcat(z, qc), cs.vertcat(eq, link)
-        z0 = np.vstack([z0, np.repeat(self._qvec(absorbers0)[:, None], n, 1)])
-        return cs.vec(zz), z0.T.ravel(), cs.vec(eqs), y2, st2
-
-    def _qvec(self, absorbers) -> np.ndarray:
-        """Mass ratios, damping ratios and tunings (Hz) of a design, stacked."""
-        m = self.host.reference_mass
-        wa = [math.sqrt(a.stiffness / a.mass) for a in absorbers]
-        return np.array([a.mass / m for a in absorbers]
-                        + [a.damping / (2 * a.mass * w) for a, w in zip(absorbers, wa, strict=True)]
-                        + [w / TWO_PI for w in wa])  # fmt: skip
+        eq, y2, st2 = fun.map(n)(cs.repmat(qv, 1, n), z, cs.DM(w).T, cs.DM(w / w1).T, cs.DM(h))
+        return cs.vec(z), z0.T.ravel(), cs.vec(eq), y2, st2
 
     def _lifted_function(self):
         """:func:`~absorber_opt.design.modal_host.lifted_point` as a CasADi SX function
@@ -747,7 +729,7 @@ class ModalDesignProblem:
         key = (n_p, n_o, tuple(self._idx()))
         if getattr(self, "_lifted_key", None) == key:
             return self._lifted_fun
-        qv, z = cs.SX.sym("q", 3 * n_a), cs.SX.sym("z", 2 * (n_p + n_a + n_o))
+        qv, z = cs.SX.sym("q", 3 * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
         w, r = cs.SX.sym("w"), cs.SX.sym("r")
         sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
         hs = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
@@ -763,8 +745,8 @@ class ModalDesignProblem:
         def pairs(start, count):
             return [(z[start + j], z[start + count + j]) for j in range(count)]
 
-        X, U, Y = pairs(0, n_p), pairs(2 * n_p, n_a), pairs(2 * (n_p + n_a), n_o)
-        eq, S = lifted_point(H, r, self._idx(), q, w, X, U, Y)
+        X, Y = pairs(0, n_p), pairs(2 * n_p, n_o)
+        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y)
         outs = [cs.vertcat(*eq), cs.vertcat(*[a * a + b * b for a, b in Y]),
                 cs.vertcat(*[a * a + b * b for a, b in S])]  # fmt: skip
         self._lifted_fun = cs.Function("lifted_point", [qv, z, w, r, hs], outs)

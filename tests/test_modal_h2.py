@@ -10,6 +10,8 @@ chain with the absorbers as their own dofs:
   agree with each other.
 """
 
+import json
+
 import numpy as np
 import pytest
 import scipy.integrate
@@ -93,6 +95,7 @@ def test_h2_ipopt_and_penalty_agree():
     host = modal_host(chain3(), ["x1", "x2", "x3"], n_modes=3)
     a, b = problem(host).solve("ipopt"), problem(host).solve("penalty")
     assert a.success and b.success
+    json.dumps(a.as_dict())  # the design --json schema: plain Python values
     assert b.objective == pytest.approx(a.objective, rel=1e-8)
     assert np.allclose(a.values, b.values, rtol=1e-5)
 

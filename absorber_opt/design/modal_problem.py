@@ -323,7 +323,7 @@ class ModalDesignProblem:
             absorbers=absorbers,
             objective=self.evaluate(absorbers),
             objective_kind=self.kind,
-            success=r["success"] and converged,
+            success=bool(r["success"] and converged),
             status=r["status"]
             if converged or not r["success"]
             else f"{self.kind} not converged in {rounds} rounds",

@@ -17,12 +17,21 @@ stiffness and ``|F|`` the largest force of the load case):
 
 - ``"drive"``: sum over load cases, their frequencies and the weighted outputs;
 - ``"hinf"``: the peak over frequency bands of the weighted outputs under the first load
-  case, in epigraph form on a grid refined at the true peaks until they are within ``rtol``.
+  case (each output's continuous maximum, :meth:`ModalDesignProblem.peak_table`), in
+  epigraph form: one IPOPT solve on a 60-point grid, then local reduction (each peak near
+  the top gets its frequency as a variable, held at a maximum by stationarity and
+  curvature constraints), repeated until the design's true peaks are within ``rtol`` of
+  the epigraph; exchange rounds on a growing grid if a tracked peak is lost;
+- ``"h2"``: ``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
+  first load case, on a Gauss rule graded to the designs' peaks and re-graded to each
+  optimum until it agrees with the converged value (:meth:`ModalDesignProblem.h2_value`).
 
 Constraints: each absorber's stroke (displacement relative to its attachment, m) at every
 load case's frequencies below ``stroke_m``; the total added mass below ``total_mass_kg``.
-The coupled response is :func:`absorber_opt.design.modal_host.coupled_parts`: one formula
-for the CasADi NLP and the numpy evaluation.
+IPOPT solves the NLP lifted: the attachment-point and output displacements at every
+frequency are variables tied by the coupled equations, linear in them
+(:func:`absorber_opt.design.modal_host.lifted_point`); the numpy evaluation and the penalty
+method use the eliminated form :func:`absorber_opt.design.modal_host.coupled_parts`.
 """
 
 from __future__ import annotations

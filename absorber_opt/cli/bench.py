@@ -185,7 +185,8 @@ def _modal_text(m: dict) -> str:
     """The modal benchmark's lines (issue 11)."""
     t = m["target"]
     rows = lambda key, what: ", ".join(  # noqa: E731
-        f"{r[what]} {r['time_s']:.3g} s" + ("" if r["success"] else " (FAILED)") for r in m[key]
+        f"{r[what]} {r['time_s']:.3g} s" + ("" if r.get("success", True) else " (FAILED)")
+        for r in m[key]
     )
     return "\n".join([
         f"modal design ({m['model']}, {m['objective']}): 30 modes, 4 absorbers "

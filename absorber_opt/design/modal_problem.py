@@ -218,6 +218,17 @@ class ModalDesignProblem:
                 poles.append(complex(-h, f[j]))
         return np.array(poles)
 
+    def _h2_regraded(self, absorbers, rule, designs: list, value: float, h2_rtol: float = 1e-8):
+        """The relative gap of the quadrature ``rule`` to the converged ``value`` of this
+        design, and the rule to use next: re-graded to this design too (and its panels
+        split once more for every design past the second) when the gap exceeds
+        ``h2_rtol``; a not-a-number value never passes."""
+        gap = abs(self.h2_quadrature(absorbers, rule) / value - 1.0)
+        if gap <= h2_rtol:
+            return gap, rule
+        designs.append(absorbers)
+        return gap, self.h2_rule(designs, splits=max(0, len(designs) - 3))
+
     def h2_quadrature(self, absorbers, rule) -> float:
         """The h2 objective as the quadrature ``rule`` (nodes Hz, weights) gives it."""
         nodes, weights = rule
@@ -306,11 +317,9 @@ class ModalDesignProblem:
             if self.kind == "h2" and r["success"]:  # until the quadrature is exact enough
                 r["h2_rule_nodes"] = len(rule[0])
                 ab = self.absorbers_at(s)
-                gap = abs(self.h2_quadrature(ab, rule) / self.evaluate(ab) - 1.0)
+                gap, rule = self._h2_regraded(ab, rule, designs, self.evaluate(ab), h2_rtol)
                 if converged := gap <= h2_rtol:
                     break
-                designs.append(ab)
-                rule = self.h2_rule(designs, splits=max(0, k - 1))
                 points, weights = rule
                 continue
             if not hinf or not r["success"]:
@@ -400,10 +409,8 @@ class ModalDesignProblem:
                     points = np.concatenate([points, new])
                     fun = build(points)
             elif rule is not None:  # the quadrature re-graded until it is exact enough
-                gap = abs(self.h2_quadrature(absorbers, rule) / f - 1.0)
+                gap, rule = self._h2_regraded(absorbers, rule, designs, f, h2_rtol)
                 if gap > h2_rtol:
-                    designs.append(absorbers)
-                    rule = self.h2_rule(designs, splits=max(0, len(designs) - 3))
                     points = rule[0]
                     fun = build(points)
                 gap = 0.0 if gap <= h2_rtol else gap
@@ -566,8 +573,43 @@ class ModalDesignProblem:
         s = cs.SX.sym("s", nvar)
         t = cs.SX.sym("t", 1 if hinf else 0)
         q = self._vars.quantities([s[j] for j in range(nvar)])
-        k = self.host.reference_stiffness
         absorbers0 = self.absorbers_at(s0)
+        z, z0, g, lbg, names, f = self._grid_rows(q, t, points_hz, weights_hz, absorbers0)
+        px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
+        if hinf:
+            f = t
+            t0 = self.evaluate(absorbers0) ** 2 if t0 is None else t0
+            if tracked:
+                px, px0, plb, pub, gp, kinds = self._peak_constraints(q, t, tracked, absorbers0)
+                g += gp
+                names += kinds
+                lbg.append(np.array([-math.inf if k[0] in ("epigraph", "curvature") else 0.0
+                                     for k in kinds]))  # fmt: skip
+        if self.total_mass_kg is not None:
+            ma = [qj["mass_ratio"] * self.host.reference_mass for qj in q]
+            g.append(sum(ma) / self.total_mass_kg - 1.0)
+            names.append(("mass",))
+            lbg.append(np.array([-math.inf]))
+        x = cs.vertcat(s, t, px, *z)
+        x0 = np.concatenate([np.asarray(s0, float), [t0] if hinf else [], px0, *z0])
+        n_free = sum(v.size for v in z0)
+        lbx = np.concatenate(
+            [np.zeros(nvar), [0.0] if hinf else [], plb, np.full(n_free, -math.inf)]
+        )
+        ubx = np.concatenate(
+            [np.ones(nvar), [math.inf] if hinf else [], pub, np.full(n_free, math.inf)]
+        )
+        gg = cs.vertcat(*g) if g else cs.SX(0, 1)
+        return {"nlp": {"x": x, "f": f, "g": gg}, "x0": x0, "lbx": lbx, "ubx": ubx,
+                "lbg": np.concatenate(lbg) if lbg else np.zeros(0), "names": names}  # fmt: skip
+
+    def _grid_rows(self, q, t, points_hz, weights_hz, absorbers0):
+        """The lifted grids of every load case: ``(z, z0, g, lbg, names, f)``, the variables
+        and their start, the constraints with lower bounds and names, and the objective
+        (drive, h2; hinf's epigraph rows use ``t``)."""
+        import casadi as cs
+
+        hinf, k = self.kind == "hinf", self.host.reference_stiffness
         qv = cs.vertcat(
             *[qj[key] for key in ("mass_ratio", "damping_ratio", "tuning_hz") for qj in q]
         )
@@ -604,33 +646,7 @@ class ModalDesignProblem:
                     g.append(cs.vec(st2) * (c.scale_N / k / self.stroke_m) ** 2 - 1.0)
                     names += [("stroke", j, ci, fk) for fk in freqs for j in range(len(self.at))]
                 lbg.append(np.full(g[-1].numel(), -math.inf))
-        px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
-        if hinf:
-            f = t
-            t0 = self.evaluate(absorbers0) ** 2 if t0 is None else t0
-            if tracked:
-                px, px0, plb, pub, gp, kinds = self._peak_constraints(q, t, tracked, absorbers0)
-                g += gp
-                names += kinds
-                lbg.append(np.array([-math.inf if k[0] in ("epigraph", "curvature") else 0.0
-                                     for k in kinds]))  # fmt: skip
-        if self.total_mass_kg is not None:
-            ma = [qj["mass_ratio"] * self.host.reference_mass for qj in q]
-            g.append(sum(ma) / self.total_mass_kg - 1.0)
-            names.append(("mass",))
-            lbg.append(np.array([-math.inf]))
-        x = cs.vertcat(s, t, px, *z)
-        x0 = np.concatenate([np.asarray(s0, float), [t0] if hinf else [], px0, *z0])
-        n_free = sum(v.size for v in z0)
-        lbx = np.concatenate(
-            [np.zeros(nvar), [0.0] if hinf else [], plb, np.full(n_free, -math.inf)]
-        )
-        ubx = np.concatenate(
-            [np.ones(nvar), [math.inf] if hinf else [], pub, np.full(n_free, math.inf)]
-        )
-        gg = cs.vertcat(*g) if g else cs.SX(0, 1)
-        return {"nlp": {"x": x, "f": f, "g": gg}, "x0": x0, "lbx": lbx, "ubx": ubx,
-                "lbg": np.concatenate(lbg) if lbg else np.zeros(0), "names": names}  # fmt: skip
+        return z, z0, g, lbg, names, f
 
     def _peak_constraints(self, q, t, tracked, absorbers0):
         """Local reduction of the hinf epigraph at tracked peaks.

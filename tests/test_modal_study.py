@@ -157,3 +157,29 @@ def test_modal_benchmark_quick_structure():
     r = run(quick=True)
     assert r["target"]["modes"] == 30 and r["target"]["absorbers"] == 4
     assert all(x["success"] for x in [r["target"], *r["by_modes"], *r["by_absorbers"]])
+
+
+def test_h2_study_matches_quad_of_the_full_model(tmp_path):
+    import scipy.integrate
+
+    path = tmp_path / "beam_h2.toml"
+    path.write_text(BASE.replace('kind = "drive"', 'kind = "h2"\nband_hz = [5.0, 60.0]', 1))
+    study = load_study(path)
+    assert study.kind == "h2"
+    ipopt, penalty = study.solve("ipopt"), study.solve("penalty")
+    assert ipopt.success and penalty.success
+    assert penalty.objective == pytest.approx(ipopt.objective, rel=1e-7)
+    # the design's h2 on the full beam (dense direct solve), by adaptive quadrature: the
+    # modal host is within 1e-3 on the response, so within ~2e-3 on its square
+    at = [s["at"] for s in study.specs]
+    (case,) = study.load_cases
+    outs, w = list(study.outputs), np.array(list(study.outputs.values()))
+    k, f1 = study.host.reference_stiffness, study.host.frequencies_hz[0]
+
+    def integrand(f):
+        x = dense_direct(study.mck, ipopt.absorbers, at, case.forces, [f], outs)[:, 0]
+        return float(np.sum((np.abs(x) * w * k / case.scale_N) ** 2)) / f1
+
+    full, _ = scipy.integrate.quad(integrand, 5.0, 60.0, limit=500, epsrel=1e-10,
+                                   points=[a.tuning_hz for a in ipopt.absorbers])  # fmt: skip
+    assert ipopt.objective == pytest.approx(full, rel=3e-3)

@@ -237,6 +237,8 @@ def _solve_parts(H, zr, zi, solve):
 
     n = len(zr)
     symbolic = any(isinstance(v, cs.SX | cs.MX) for v in (*zr, *zi))
+    if symbolic and solve is None:
+        return _eliminate(H, zr, zi)
     if symbolic:
         A = cs.SX.zeros(2 * n, 2 * n)
     else:
@@ -259,6 +261,106 @@ def _solve_parts(H, zr, zi, solve):
     b = np.stack(np.broadcast_arrays(*rhs), axis=-1)[..., None] * np.ones(A.shape[:-1] + (1,))
     x = (solve or np.linalg.solve)(A, b)[..., 0]
     return [x[..., p] for p in range(n)], [x[..., n + p] for p in range(n)]
+
+
+def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
+    """The coupled system at one frequency with the attachment-point and output
+    displacements as unknowns: ``(I + H_PP Z) x_P = H_PL f`` becomes linear equalities
+    (no solve, symbolic or numeric), and ``x_O = H_OL f - H_OP Z x_P`` defines ``Y``.
+
+    Dimensionless, with ``k_ref`` the reference stiffness and ``F`` the load scale: ``X``
+    (attachment points) and ``Y`` (outputs) are displacements times ``k_ref / F``, as
+    (re, im) pairs of numbers or CasADi symbols. Each absorber enters through its
+    transmissibility ``T_j = (a + i b) / (a - 1 + i b)``, ``a = (w_j / w)^2``,
+    ``b = 2 zeta_j w_j / w``, and ``Z / k_ref = -(w / w_1)^2 sum_j mu_j T_j`` at its point;
+    its stroke is ``(T_j - 1) x_p``.
+
+    Parameters
+    ----------
+    h
+        Receptances at this frequency times ``k_ref`` (``"PL"``, ``"OL"`` also divided by
+        ``F``), complex numpy or objects with ``.real``, ``.imag``: see
+        :func:`coupled_parts`.
+    r
+        ``w / w_1``: frequency over the first retained mode's (-).
+    at
+        Attachment-point index of each absorber.
+    q
+        Per absorber ``{mass_ratio, damping_ratio, tuning_hz}`` (numbers or symbols).
+    w
+        Angular frequency, rad/s.
+
+    Returns
+    -------
+    (equalities, strokes) : residuals that vanish on the coupled response (a list), and
+    the strokes (dimensionless) as (re, im) pairs.
+    """
+    n_p = len(X)
+    zr, zi = [0.0] * n_p, [0.0] * n_p
+    trans = []
+    for qj, p in zip(q, at, strict=True):
+        wa = TWO_PI * qj["tuning_hz"] / w
+        a, b = wa * wa, 2.0 * qj["damping_ratio"] * wa
+        den = (a - 1.0) * (a - 1.0) + b * b
+        tr, ti = (a * a - a + b * b) / den, -b / den
+        trans.append((tr, ti))
+        m = -r * r * qj["mass_ratio"]
+        zr[p], zi[p] = zr[p] + m * tr, zi[p] + m * ti
+    zx = [(zr[p] * x[0] - zi[p] * x[1], zr[p] * x[1] + zi[p] * x[0]) for p, x in enumerate(X)]
+
+    def hz(row):  # sum_p row[p] (Z x)_p, complex
+        re, im = 0.0, 0.0
+        for p, (yr, yi) in enumerate(zx):
+            hr, hi = row[p].real, row[p].imag
+            re, im = re + hr * yr - hi * yi, im + hr * yi + hi * yr
+        return re, im
+
+    eq = []
+    for p, x in enumerate(X):
+        re, im = hz(h["PP"][p])
+        eq += [x[0] + re - h["PL"][p].real, x[1] + im - h["PL"][p].imag]
+    for o, y in enumerate(Y):
+        re, im = hz(h["OP"][o])
+        eq += [y[0] + re - h["OL"][o].real, y[1] + im - h["OL"][o].imag]
+    strokes = [((tr - 1.0) * X[p][0] - ti * X[p][1], (tr - 1.0) * X[p][1] + ti * X[p][0])
+               for (tr, ti), p in zip(trans, at, strict=True)]  # fmt: skip
+    return eq, strokes
+
+
+def _eliminate(H, zr, zi):
+    """x_P of ``(I + H_PP Z) x_P = H_PL`` by complex Gaussian elimination in parts, without
+    pivoting (the matrix is the identity plus the absorbers' coupling): a much smaller
+    symbolic expression than a general solve, for the few attachment points there are."""
+    n = len(zr)
+    A = [[None] * n for _ in range(n)]
+    for a in range(n):
+        for b in range(n):
+            hr, hi = H["PP"][a, b].real, H["PP"][a, b].imag
+            A[a][b] = ((1.0 if a == b else 0.0) + hr * zr[b] - hi * zi[b], hr * zi[b] + hi * zr[b])
+    x = [(h.real, h.imag) for h in H["PL"]]
+
+    def mul(u, v):
+        return u[0] * v[0] - u[1] * v[1], u[0] * v[1] + u[1] * v[0]
+
+    def div(u, v):
+        d = v[0] * v[0] + v[1] * v[1]
+        return (u[0] * v[0] + u[1] * v[1]) / d, (u[1] * v[0] - u[0] * v[1]) / d
+
+    for c in range(n):  # forward elimination
+        for r in range(c + 1, n):
+            m = div(A[r][c], A[c][c])
+            for b in range(c + 1, n):
+                p = mul(m, A[c][b])
+                A[r][b] = (A[r][b][0] - p[0], A[r][b][1] - p[1])
+            p = mul(m, x[c])
+            x[r] = (x[r][0] - p[0], x[r][1] - p[1])
+    for c in range(n - 1, -1, -1):  # back substitution
+        acc = x[c]
+        for b in range(c + 1, n):
+            p = mul(A[c][b], x[b])
+            acc = (acc[0] - p[0], acc[1] - p[1])
+        x[c] = div(acc, A[c][c])
+    return [v[0] for v in x], [v[1] for v in x]
 
 
 class _Parts:
@@ -292,6 +394,44 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
     out = cs.vertcat(*[o_r[j] ** 2 + o_i[j] ** 2 for j in range(n_o)])
     st = cs.vertcat(*[s_r[j] ** 2 + s_i[j] ** 2 for j in range(n_a)])
     return cs.Function("coupled_point", [a, w, h], [out, st])
+
+
+def symbolic_receptances(host: ModalHost, w, points: Sequence[str], load, scale: float = 1.0):
+    """Host receptances at a symbolic angular frequency ``w`` (rad/s, CasADi SX), in the
+    form :func:`coupled_parts` reads: ``"PL"`` (the points, for the load vector ``load``:
+    point to complex N) and ``"PP"`` (points x points), each entry an object with
+    ``.real``, ``.imag``, all multiplied by ``scale`` (e.g. the reference stiffness).
+
+    The modal sum's ``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)`` is written once per mode and
+    shared by every entry; ``PP`` is real-weighted and symmetric, so each pair is written
+    once with two real dot products; the residual flexibility is a constant.
+    """
+    import casadi as cs
+
+    wr = TWO_PI * np.asarray(host.frequencies_hz, float)
+    a = cs.DM(wr**2) - w * w
+    b = cs.DM(2.0 * np.asarray(host.damping_ratios, float) * wr) * w
+    d = a * a + b * b
+    cr, ci = a / d, -b / d  # 1/den, mode by mode
+
+    def entry(coef, const):  # scale (sum_r coef_r / den_r + const)
+        coef, const = coef * scale, const * scale
+        re, im = cs.dot(cs.DM(coef.real), cr), cs.dot(cs.DM(coef.real), ci)
+        if np.any(coef.imag):
+            re, im = re - cs.dot(cs.DM(coef.imag), ci), im + cs.dot(cs.DM(coef.imag), cr)
+        return _Parts(re + const.real, im + const.imag)
+
+    i = [host.index(p) for p in points]
+    L = [host.index(p) for p in load]
+    f = np.array(list(load.values()), complex)
+    phi, R = host.shapes, host.residual
+    pl = np.array([entry(phi[m] * (f @ phi[L]), complex(R[m, L] @ f)) for m in i], dtype=object)
+    pp = np.empty((len(i), len(i)), dtype=object)
+    for x, m in enumerate(i):
+        for y in range(x, len(i)):
+            n = i[y]
+            pp[x, y] = pp[y, x] = entry(phi[m] * phi[n] + 0j, complex(R[m, n]))
+    return {"PL": pl, "PP": pp}
 
 
 def pack_receptances(H: dict) -> np.ndarray:

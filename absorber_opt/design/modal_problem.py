@@ -17,12 +17,21 @@ stiffness and ``|F|`` the largest force of the load case):
 
 - ``"drive"``: sum over load cases, their frequencies and the weighted outputs;
 - ``"hinf"``: the peak over frequency bands of the weighted outputs under the first load
-  case, in epigraph form on a grid refined at the true peaks until they are within ``rtol``.
+  case (each output's continuous maximum, :meth:`ModalDesignProblem.peak_table`), in
+  epigraph form: one IPOPT solve on a 60-point grid, then local reduction (each peak near
+  the top gets its frequency as a variable, held at a maximum by stationarity and
+  curvature constraints), repeated until the design's true peaks are within ``rtol`` of
+  the epigraph; exchange rounds on a growing grid if a tracked peak is lost;
+- ``"h2"``: ``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
+  first load case, on a Gauss rule graded to the designs' peaks and re-graded to each
+  optimum until it agrees with the converged value (:meth:`ModalDesignProblem.h2_value`).
 
 Constraints: each absorber's stroke (displacement relative to its attachment, m) at every
 load case's frequencies below ``stroke_m``; the total added mass below ``total_mass_kg``.
-The coupled response is :func:`absorber_opt.design.modal_host.coupled_parts`: one formula
-for the CasADi NLP and the numpy evaluation.
+IPOPT solves the NLP lifted: the attachment-point and output displacements at every
+frequency are variables tied by the coupled equations, linear in them
+(:func:`absorber_opt.design.modal_host.lifted_point`); the numpy evaluation and the penalty
+method use the eliminated form :func:`absorber_opt.design.modal_host.coupled_parts`.
 """
 
 from __future__ import annotations
@@ -40,6 +49,8 @@ from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, Solution
 
 TWO_PI = 2.0 * math.pi
+# rows of the local reduction whose multipliers vanish at a solution (see _hessian_without)
+DERIVATIVE_ROWS = ("derivative", "stationary", "curvature")
 
 
 @dataclass(frozen=True)
@@ -94,10 +105,10 @@ class ModalDesignProblem:
         self.outputs = {p: float(w) for p, w in outputs.items()}
 
     def minimize(self, kind: str = "drive", bands_hz: Sequence[tuple[float, float]] = ()):
-        if kind not in ("drive", "hinf"):
-            raise ValueError(f"objective must be 'drive' or 'hinf', got {kind!r}")
-        if kind == "hinf" and not bands_hz:
-            raise ValueError("hinf needs bands_hz")
+        if kind not in ("drive", "hinf", "h2"):
+            raise ValueError(f"objective must be 'drive', 'hinf' or 'h2', got {kind!r}")
+        if kind in ("hinf", "h2") and not bands_hz:
+            raise ValueError(f"{kind} needs bands_hz")
         self.kind, self.bands_hz = kind, tuple((float(a), float(b)) for a, b in bands_hz)
         return self
 
@@ -132,26 +143,153 @@ class ModalDesignProblem:
                 x, _ = self.response(absorbers, c.frequencies_hz, c)
                 total += float(np.dot(c.weights, wo @ np.abs(x))) * k / c.scale_N
             return total
+        if self.kind == "h2":
+            return self.h2_value(absorbers)
         return float(self.peaks(absorbers)[1].max())
 
+    # ------------------------------------------------------------------ h2 over bands
+    def _h2_scale(self) -> float:
+        """Hz to dimensionless frequency ``w / w_1`` (the integration variable)."""
+        return TWO_PI / (TWO_PI * float(self.host.frequencies_hz[0]))
+
+    def h2_value(self, absorbers, rtol: float = 1e-12, max_splits: int = 8) -> float:
+        """``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
+        first load case: the graded Gauss rule of :meth:`h2_rule` for this design, its
+        panels halved until two successive values agree within ``rtol``."""
+        edges = self._h2_edges([absorbers])
+        prev = None
+        for k in range(1, max_splits + 1):
+            v = self.h2_quadrature(absorbers, self._gauss(edges, k))
+            if prev is not None and abs(v - prev) <= rtol * abs(v):
+                return v
+            prev = v
+        return math.nan  # not converged: reported, never taken for a value
+
+    def h2_rule(self, designs, splits: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Nodes (Hz) and weights of the band quadrature the solvers optimise: 6-point
+        Gauss panels on a uniform base grid (8 panels a band) and graded to every
+        design's peaks, each read as a pole ``-h + i f_p`` (``h`` its half-power
+        half-width, Hz; :func:`~absorber_opt.design.objectives.pole_following_edges`);
+        each panel split in two ``splits`` times."""
+        return self._gauss(self._h2_edges(designs), splits)
+
+    def _h2_edges(self, designs) -> list[np.ndarray]:
+        from absorber_opt.design.objectives import pole_following_edges
+
+        out = []
+        for lo, hi in self.bands_hz:
+            edges = [np.linspace(lo, hi, 9)]
+            for absorbers in designs:
+                poles = self._peak_poles(absorbers, lo, hi)
+                if poles.size:
+                    edges.append(pole_following_edges(lo, hi, poles))
+            e = np.unique(np.concatenate(edges))
+            e = e[np.concatenate([[True], np.diff(e) > 1e-9 * (hi - lo)])]
+            e[-1] = hi
+            out.append(e)
+        return out
+
+    @staticmethod
+    def _gauss(edges: list[np.ndarray], splits: int) -> tuple[np.ndarray, np.ndarray]:
+        from absorber_opt.design.objectives import gauss_panels
+
+        nodes, weights = [], []
+        for e in edges:
+            for _ in range(splits):
+                e = np.sort(np.concatenate([e, 0.5 * (e[1:] + e[:-1])]))
+            x, w = gauss_panels(e, 6)
+            nodes.append(x)
+            weights.append(w)
+        return np.concatenate(nodes), np.concatenate(weights)
+
+    def _peak_poles(self, absorbers, lo: float, hi: float, n: int = 2000) -> np.ndarray:
+        """Pseudo-poles ``-h + i f_p`` (Hz) of each output's squared-response peaks."""
+        f = np.linspace(lo, hi, n)
+        poles = []
+        for y in self._curves(absorbers, f) ** 2:
+            inner = np.flatnonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:])) + 1
+            for j in inner:
+                below = y < 0.5 * y[j]
+                left = np.flatnonzero(below[:j])
+                right = np.flatnonzero(below[j:])
+                d = [f[j] - f[left[-1]]] if left.size else []
+                d += [f[j + right[0]] - f[j]] if right.size else []
+                h = min(d) if d else hi - lo
+                poles.append(complex(-h, f[j]))
+        return np.array(poles)
+
+    def _h2_regraded(self, absorbers, rule, designs: list, value: float, h2_rtol: float = 1e-8):
+        """The relative gap of the quadrature ``rule`` to the converged ``value`` of this
+        design, and the rule to use next: re-graded to this design too (and its panels
+        split once more for every design past the second) when the gap exceeds
+        ``h2_rtol``; a not-a-number value never passes."""
+        gap = abs(self.h2_quadrature(absorbers, rule) / value - 1.0)
+        if gap <= h2_rtol:
+            return gap, rule
+        designs.append(absorbers)
+        return gap, self.h2_rule(designs, splits=max(0, len(designs) - 3))
+
+    def h2_quadrature(self, absorbers, rule) -> float:
+        """The h2 objective as the quadrature ``rule`` (nodes Hz, weights) gives it."""
+        nodes, weights = rule
+        return (
+            float(weights @ np.sum(self._curves(absorbers, nodes) ** 2, axis=0)) * self._h2_scale()
+        )
+
     def peaks(self, absorbers, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
-        """Local maxima (Hz, value) of the weighted hinf response over the bands."""
+        """Local maxima (Hz, value) of the weighted hinf response over the bands, each
+        output's curve on its own, refined to the continuous maximum (band edges count)."""
+        table = self.peak_table(absorbers, n)
+        return np.array([p[0] for p in table]), np.array([p[1] for p in table])
+
+    def _curves(self, absorbers, f) -> np.ndarray:
+        """(n_out, n_f) weighted hinf responses, dimensionless."""
         c = self.load_cases[0]
         _, wo = self._outs()
-        fs, vs = [], []
+        x, _ = self.response(absorbers, f, c)
+        return np.abs(x) * wo[:, None] * (self.host.reference_stiffness / c.scale_N)
+
+    def peak_table(self, absorbers, n: int = 4000, zooms: int = 10) -> list[tuple]:
+        """``(f_hz, value, output, lo_hz, hi_hz)`` of every local maximum of each weighted
+        output over the bands: found on an ``n``-point grid, then zoomed (9 points, the
+        bracket shrunk 4 times each step) to the continuous maximum; ``lo, hi`` are the
+        valleys either side (equal to ``f`` at a band edge)."""
+        out = []
         for lo, hi in self.bands_hz:
             f = np.linspace(lo, hi, n)
-            x, _ = self.response(absorbers, f, c)
-            a = np.max(np.abs(x) * wo[:, None], axis=0) * self.host.reference_stiffness / c.scale_N
-            i = [j for j in range(len(f)) if (j == 0 or a[j] >= a[j - 1])
-                 and (j == len(f) - 1 or a[j] >= a[j + 1])]  # fmt: skip
-            fs += [f[j] for j in i]
-            vs += [a[j] for j in i]
-        return np.array(fs), np.array(vs)
+            a = self._curves(absorbers, f)
+            for o, y in enumerate(a):
+                up = np.r_[True, y[1:] >= y[:-1]]
+                down = np.r_[y[:-1] >= y[1:], True]
+                for j in np.flatnonzero(up & down):
+                    if j in (0, n - 1):
+                        out.append((f[j], y[j], o, f[j], f[j]))
+                        continue
+                    left = j - 1 - np.argmax(~up[j - 1 :: -1] | (np.arange(j, 0, -1) == 1))
+                    right = j + 1 + np.argmax(~down[j + 1 :] | (np.arange(j + 1, n) == n - 1))
+                    out.append((*self._zoom(absorbers, o, f[j - 1], f[j + 1], zooms),
+                                o, f[max(left, 0)], f[min(right, n - 1)]))  # fmt: skip
+        return out
+
+    def _zoom(self, absorbers, o: int, lo: float, hi: float, steps: int) -> tuple[float, float]:
+        """The maximum of output ``o`` in ``[lo, hi]`` by repeated 9-point zooming."""
+        for _ in range(steps):
+            f = np.linspace(lo, hi, 9)
+            y = self._curves(absorbers, f)[o]
+            j = int(np.argmax(y))
+            h = (hi - lo) / 8.0
+            lo, hi = max(f[j] - h, lo), min(f[j] + h, hi)
+        fm = 0.5 * (lo + hi)
+        return float(fm), float(self._curves(absorbers, [fm])[o, 0])
 
     # ------------------------------------------------------------------ solve
-    def solve(self, method: str = "ipopt", rtol: float = 1e-6, max_rounds: int = 30) -> Solution:
-        """Solve with IPOPT (exact derivatives); hinf by epigraph refinement."""
+    def solve(
+        self, method: str = "ipopt", rtol: float = 1e-6, max_rounds: int = 30,
+        h2_rtol: float = 1e-8,
+    ) -> Solution:  # fmt: skip
+        """Solve with IPOPT (exact derivatives); hinf by local reduction at its peaks
+        (exchange rounds if that fails), to ``rtol``; h2 on a quadrature re-graded to each
+        optimum until it agrees with the adaptive value within ``h2_rtol`` (8 rounds)."""
         if method not in ("ipopt", "penalty"):
             raise ValueError(
                 f"the modal problem is solved with 'ipopt' or 'penalty', not {method!r}"
@@ -159,23 +297,43 @@ class ModalDesignProblem:
         if not self.at or not self.load_cases:
             raise ValueError("the problem needs absorbers and a load case")
         if method == "penalty":
-            return self._penalty(rtol=rtol, max_cycles=max_rounds)
+            return self._penalty(rtol=rtol, max_cycles=max_rounds, h2_rtol=h2_rtol)
         t0 = time.perf_counter()
-        points = None
-        if self.kind == "hinf":
-            points = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz])
-        x0, iterations = self._vars.start(), 0
-        for _ in range(max_rounds if self.kind == "hinf" else 1):
-            r, nlp = self._ipopt(points, x0)
+        hinf = self.kind == "hinf"
+        points = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz] or [[]])
+        s, t, iterations, tracked, local = self._vars.start(), None, 0, [], hinf
+        weights, rounds, converged = None, max_rounds if hinf else 1, False
+        if self.kind == "h2":  # a quadrature graded to the start design, then to optima
+            designs = [self.absorbers_at(s)]
+            rule = self.h2_rule(designs)
+            (points, weights), rounds = rule, 8
+        for k in range(rounds):
+            r, nlp = self._ipopt(np.zeros(0) if tracked else points, s, t, tracked, weights)
             iterations += r["iterations"]
+            if tracked and not r["success"]:  # a tracked peak was lost: exchange from here
+                tracked, local = [], False
+                continue
             s = self._polish(r)
-            if self.kind != "hinf" or not r["success"]:
+            if self.kind == "h2" and r["success"]:  # until the quadrature is exact enough
+                r["h2_rule_nodes"] = len(rule[0])
+                ab = self.absorbers_at(s)
+                gap, rule = self._h2_regraded(ab, rule, designs, self.evaluate(ab), h2_rtol)
+                if converged := gap <= h2_rtol:
+                    break
+                points, weights = rule
+                continue
+            if not hinf or not r["success"]:
+                converged = self.kind == "drive"
                 break
-            fp, ap = self.peaks(self.absorbers_at(s))
-            if ap.max() ** 2 <= r["x"][-1] * (1 + rtol):
+            table = self.peak_table(self.absorbers_at(s))
+            top = max(p[1] for p in table) ** 2
+            if converged := top <= r["t"] * (1 + rtol):
                 break
-            points = np.concatenate([points, fp[ap**2 > r["x"][-1]]])
-            x0 = np.append(s, ap.max() ** 2)
+            points = np.concatenate([points, [p[0] for p in table if p[1] ** 2 > r["t"]]])
+            # local reduction: the peaks near the top (and the band edges) as variables
+            tracked = [p for p in table if p[1] ** 2 >= 0.8 * top or p[3] == p[4]]
+            tracked = tracked if local and k < 8 else []
+            t = top
         absorbers = self.absorbers_at(s)
         return Solution(
             method="ipopt",
@@ -183,8 +341,10 @@ class ModalDesignProblem:
             absorbers=absorbers,
             objective=self.evaluate(absorbers),
             objective_kind=self.kind,
-            success=r["success"],
-            status=r["status"],
+            success=bool(r["success"] and converged),
+            status=r["status"]
+            if converged or not r["success"]
+            else f"{self.kind} not converged in {rounds} rounds",
             iterations=iterations,
             max_constraint_violation=max(0.0, self.violation(absorbers)),
             wall_time_s=time.perf_counter() - t0,
@@ -193,7 +353,10 @@ class ModalDesignProblem:
             values=self._vars.values_at(s),
         )
 
-    def _penalty(self, rtol: float = 1e-6, max_cycles: int = 30, gamma: float = 10.0):
+    def _penalty(
+        self, rtol: float = 1e-6, max_cycles: int = 30, gamma: float = 10.0,
+        h2_rtol: float = 1e-8,
+    ):  # fmt: skip
         """The exterior penalty method of :mod:`absorber_opt.design.solvers.penalty` on this
         NLP: ``F + p sum max(0, g)^2`` with the box ``0 <= s <= 1`` among the ``g``, BFGS
         with CasADi gradients, ``p`` grown by ``gamma``; hinf in epigraph form with the true
@@ -212,8 +375,14 @@ class ModalDesignProblem:
         if hinf:
             z = np.append(z, self.evaluate(self.absorbers_at(z)) ** 2)
 
+        rule = None
+        if self.kind == "h2":
+            designs = [self.absorbers_at(z)]
+            rule = self.h2_rule(designs)
+            points = rule[0]
+
         def build(points_hz):
-            x, f, g, _ = self._nlp(points_hz)
+            x, f, g, _ = self._nlp(points_hz, None if rule is None else rule[1])
             p = cs.MX.sym("p")
             box = cs.vertcat(x[:nvar] - 1.0, -x[:nvar])
             phi = f + p * cs.sumsqr(cs.fmax(0, cs.vertcat(g, box)))
@@ -239,6 +408,12 @@ class ModalDesignProblem:
                 if (new := fp[ap**2 > z[-1]]).size:
                     points = np.concatenate([points, new])
                     fun = build(points)
+            elif rule is not None:  # the quadrature re-graded until it is exact enough
+                gap, rule = self._h2_regraded(absorbers, rule, designs, f, h2_rtol)
+                if gap > h2_rtol:
+                    points = rule[0]
+                    fun = build(points)
+                gap = 0.0 if gap <= h2_rtol else gap
             box = float(np.max(np.maximum(z[:nvar] - 1.0, -z[:nvar]), initial=0.0))
             viol = max(0.0, self.violation(absorbers), box)
             history.append(Cycle(pk, self._vars.values_at(s), f, max(viol, gap), int(r.nit)))
@@ -274,7 +449,7 @@ class ModalDesignProblem:
         from absorber_opt.design.solvers.ipopt import polish
 
         n = len(self.variables)
-        s = np.clip(r["x"][:n], 0.0, 1.0)
+        s = np.clip(r["s"], 0.0, 1.0)
         snapped = polish(self._vars, s, r["lam_x"][:n])
         before = self.violation(self.absorbers_at(s))
         return snapped if self.violation(self.absorbers_at(snapped)) <= max(before, 0.0) else s
@@ -290,9 +465,11 @@ class ModalDesignProblem:
             v = max(v, sum(a.mass for a in absorbers) / self.total_mass_kg - 1.0)
         return v if v > -math.inf else 0.0
 
-    def _nlp(self, points_hz):
-        """The NLP in CasADi: ``(x, f, g, names)``; the per-frequency response is one
-        :func:`~absorber_opt.design.modal_host.point_function` mapped over each grid."""
+    def _nlp(self, points_hz, weights_hz=None):
+        """The eliminated NLP (the penalty method's) in CasADi: ``(x, f, g, names)``; the
+        per-frequency response is one
+        :func:`~absorber_opt.design.modal_host.point_function` mapped over each grid (for
+        h2 the quadrature ``points_hz``, ``weights_hz``)."""
         import casadi as cs
 
         nvar = len(self.variables)
@@ -305,7 +482,8 @@ class ModalDesignProblem:
         fun = self._point_function()
         f, g, names = 0, [], []
         for ci, c in enumerate(self.load_cases):
-            grid = tuple(points_hz) if hinf and ci == 0 else c.frequencies_hz
+            h2 = self.kind == "h2" and ci == 0
+            grid = tuple(points_hz) if (hinf or h2) and ci == 0 else c.frequencies_hz
             o2, st2 = self._mapped(fun, a, c, grid)
             scale2 = (k / c.scale_N) ** 2
             if hinf and ci == 0:  # column-major: every output at each frequency in turn
@@ -313,7 +491,12 @@ class ModalDesignProblem:
                 names += [("epigraph", fk) for fk in grid for _ in wo]
                 if self.stroke_m is not None:
                     st2 = self._mapped(fun, a, c, c.frequencies_hz)[1]
-            elif not hinf:
+            elif h2:
+                sq = cs.mtimes(cs.DM(wo**2 * scale2).T, o2)
+                f = f + self._h2_scale() * cs.mtimes(sq, cs.DM(weights_hz))
+                if self.stroke_m is not None:
+                    st2 = self._mapped(fun, a, c, c.frequencies_hz)[1]
+            elif self.kind == "drive":
                 amps = cs.sqrt(o2) * (k / c.scale_N)
                 f = f + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
             if self.stroke_m is not None:
@@ -346,30 +529,254 @@ class ModalDesignProblem:
         w = cs.DM(TWO_PI * np.asarray(freqs, float)).T
         return fun.map(n)(cs.repmat(a, 1, n), w, cs.DM(h))
 
-    def _ipopt(self, points_hz, x0):
+    def _ipopt(self, points_hz, s0, t0=None, tracked=(), weights_hz=None):
+        """One IPOPT solve of the lifted NLP from the design ``s0`` (and epigraph ``t0``),
+        hinf on the grid ``points_hz`` and at the ``tracked`` peaks."""
         import casadi as cs
 
         from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
 
         nvar = len(self.variables)
-        hinf = self.kind == "hinf"
-        x, f, g, names = self._nlp(points_hz)
-        nlp = {"x": x, "f": f, "g": g}
-        solver = cs.nlpsol("modal", "ipopt", nlp, dict(DEFAULT_OPTIONS) | self.options)
-        lbx, ubx = [0.0] * nvar, [1.0] * nvar
-        if hinf:
-            lbx, ubx = lbx + [0.0], ubx + [math.inf]
-            if len(x0) == nvar:
-                x0 = np.append(x0, self.evaluate(self.absorbers_at(x0)) ** 2)
-        args = dict(x0=x0, lbx=lbx, ubx=ubx)
-        if g.numel():
-            args |= dict(lbg=[-math.inf] * g.numel(), ubg=[0.0] * g.numel())
+        nlp = self._lifted_nlp(points_hz, s0, t0, tracked, weights_hz)
+        # AMD ordering: the lifted KKT systems factorise ~5 times faster than with MUMPS's
+        # automatic choice (measured on the tail boom, 8 absorbers)
+        opts = dict(DEFAULT_OPTIONS) | {"ipopt.mumps_pivot_order": 0} | self.options
+        if any(n[0] in DERIVATIVE_ROWS for n in nlp["names"]):
+            opts["hess_lag"] = _hessian_without(nlp["nlp"], nlp["names"])
+        solver = cs.nlpsol("modal", "ipopt", nlp["nlp"], opts)
+        args = {k: nlp[k] for k in ("x0", "lbx", "ubx")}
+        if nlp["lbg"].size:
+            args |= dict(lbg=nlp["lbg"], ubg=np.zeros(nlp["lbg"].size))
         r = solver(**args)
         st = solver.stats()
-        out = {k: np.array(r[k]).ravel() for k in ("x", "lam_x", "lam_g")}
-        out |= {"success": bool(st["success"]), "status": str(st["return_status"]),
-                "iterations": int(st["iter_count"])}  # fmt: skip
-        return out, names
+        x = np.array(r["x"]).ravel()
+        out = {"s": x[:nvar], "t": x[nvar] if self.kind == "hinf" else None,
+               "lam_x": np.array(r["lam_x"]).ravel(), "lam_g": np.array(r["lam_g"]).ravel(),
+               "success": bool(st["success"]), "status": str(st["return_status"]),
+               "iterations": int(st["iter_count"])}  # fmt: skip
+        return out, nlp["names"]
+
+    def _lifted_nlp(self, points_hz, s0, t0=None, tracked=(), weights_hz=None) -> dict:
+        """The NLP with the coupled response lifted: at every frequency the attachment-point
+        and output displacements are variables tied by the coupled equations, linear in
+        them (:func:`~absorber_opt.design.modal_host.lifted_point`): no symbolic solve, and
+        derivatives that grow gently with the number of absorbers.
+
+        hinf also at the ``tracked`` peaks of :meth:`peak_table` (local reduction: see
+        :meth:`_peak_constraints`); h2 as the quadrature ``points_hz``, ``weights_hz``
+        (:meth:`h2_rule`). Returns ``nlp`` (CasADi SX), start ``x0``, bounds,
+        ``lbg`` (``ubg`` = 0) and the name of each constraint.
+        """
+        import casadi as cs
+
+        nvar, hinf = len(self.variables), self.kind == "hinf"
+        s = cs.SX.sym("s", nvar)
+        t = cs.SX.sym("t", 1 if hinf else 0)
+        q = self._vars.quantities([s[j] for j in range(nvar)])
+        absorbers0 = self.absorbers_at(s0)
+        z, z0, g, lbg, names, f = self._grid_rows(q, t, points_hz, weights_hz, absorbers0)
+        px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
+        if hinf:
+            f = t
+            t0 = self.evaluate(absorbers0) ** 2 if t0 is None else t0
+            if tracked:
+                px, px0, plb, pub, gp, kinds = self._peak_constraints(q, t, tracked, absorbers0)
+                g += gp
+                names += kinds
+                lbg.append(np.array([-math.inf if k[0] in ("epigraph", "curvature") else 0.0
+                                     for k in kinds]))  # fmt: skip
+        if self.total_mass_kg is not None:
+            ma = [qj["mass_ratio"] * self.host.reference_mass for qj in q]
+            g.append(sum(ma) / self.total_mass_kg - 1.0)
+            names.append(("mass",))
+            lbg.append(np.array([-math.inf]))
+        x = cs.vertcat(s, t, px, *z)
+        x0 = np.concatenate([np.asarray(s0, float), [t0] if hinf else [], px0, *z0])
+        n_free = sum(v.size for v in z0)
+        lbx = np.concatenate(
+            [np.zeros(nvar), [0.0] if hinf else [], plb, np.full(n_free, -math.inf)]
+        )
+        ubx = np.concatenate(
+            [np.ones(nvar), [math.inf] if hinf else [], pub, np.full(n_free, math.inf)]
+        )
+        gg = cs.vertcat(*g) if g else cs.SX(0, 1)
+        return {"nlp": {"x": x, "f": f, "g": gg}, "x0": x0, "lbx": lbx, "ubx": ubx,
+                "lbg": np.concatenate(lbg) if lbg else np.zeros(0), "names": names}  # fmt: skip
+
+    def _grid_rows(self, q, t, points_hz, weights_hz, absorbers0):
+        """The lifted grids of every load case: ``(z, z0, g, lbg, names, f)``, the variables
+        and their start, the constraints with lower bounds and names, and the objective
+        (drive, h2; hinf's epigraph rows use ``t``)."""
+        import casadi as cs
+
+        hinf, k = self.kind == "hinf", self.host.reference_stiffness
+        qv = cs.vertcat(
+            *[qj[key] for key in ("mass_ratio", "damping_ratio", "tuning_hz") for qj in q]
+        )
+        wo = self._outs()[1]
+        z, z0, g, lbg, names, f = [], [], [], [], [], 0
+        for ci, c in enumerate(self.load_cases):
+            grids = [("epigraph", points_hz)] if hinf and ci == 0 and len(points_hz) else []
+            if self.kind == "h2" and ci == 0:
+                grids.append(("h2", points_hz))
+            elif self.kind == "drive":
+                grids.append(("drive", c.frequencies_hz))
+            if self.stroke_m is not None:
+                grids.append(("stroke", c.frequencies_hz))
+            for role, freqs in grids:
+                freqs = np.asarray(freqs, float)
+                zc, z0c, eq, y2, st2 = self._lifted_grid(qv, c, freqs, absorbers0)
+                z.append(zc)
+                z0.append(z0c)
+                g.append(eq)
+                lbg.append(np.zeros(eq.numel()))
+                names += [("equality",)] * eq.numel()
+                if role == "epigraph":  # column-major: every output at each frequency
+                    g.append(cs.vec(y2 * cs.DM(wo**2)) - t)
+                    names += [("epigraph", fk) for fk in freqs for _ in wo]
+                elif role == "h2":
+                    sq = cs.mtimes(cs.DM(wo**2).T, y2)
+                    f = f + self._h2_scale() * cs.mtimes(sq, cs.DM(weights_hz))
+                    continue
+                elif role == "drive":
+                    amps = cs.mtimes(cs.DM(wo).T, cs.sqrt(y2))
+                    f = f + cs.mtimes(amps, cs.DM(c.weights))
+                    continue
+                else:
+                    g.append(cs.vec(st2) * (c.scale_N / k / self.stroke_m) ** 2 - 1.0)
+                    names += [("stroke", j, ci, fk) for fk in freqs for j in range(len(self.at))]
+                lbg.append(np.full(g[-1].numel(), -math.inf))
+        return z, z0, g, lbg, names, f
+
+    def _peak_constraints(self, q, t, tracked, absorbers0):
+        """Local reduction of the hinf epigraph at tracked peaks.
+
+        Each interior peak ``(f, value, output, lo, hi)`` of :meth:`peak_table` gets a
+        frequency variable ``f = lo + (hi - lo) nu`` with ``nu in [0, 1]`` (its valleys),
+        the lifted response there (:func:`~absorber_opt.design.modal_host.lifted_point` on
+        receptances written at the symbolic frequency) and its derivative in ``nu`` (the
+        derivative of the equalities), the stationarity ``Re(conj(y) dy/dnu) = 0`` and
+        ``|y|^2 <= t``; a band edge (``lo == hi``) gets no frequency variable.
+
+        Returns ``(x, x0, lbx, ubx, constraints, names)`` of the added variables and rows.
+        """
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import lifted_point, symbolic_receptances
+
+        c = self.load_cases[0]
+        names_o, wo = self._outs()
+        P = list(dict.fromkeys(self.at))
+        k, w1 = self.host.reference_stiffness, TWO_PI * float(self.host.frequencies_hz[0])
+        load = {p: v / c.scale_N for p, v in c.forces.items()}
+        n_z = 2 * (len(P) + 1)
+        xs, x0, lbx, ubx, g, kinds = [], [], [], [], [], []
+        for f_hz, _, o, lo, hi in tracked:
+            moving = hi > lo
+            nu = cs.SX.sym("nu") if moving else cs.SX(0, 1)
+            w = TWO_PI * ((lo + (hi - lo) * nu) if moving else f_hz)
+            rows = list(dict.fromkeys([*P, names_o[o]]))  # the output is often a point
+            Hs = symbolic_receptances(self.host, w, rows, load, k)
+            io = rows.index(names_o[o])
+            n_p = len(P)
+            H = {"PL": Hs["PL"][:n_p], "PP": Hs["PP"][:n_p, :n_p],
+                 "OL": Hs["PL"][io : io + 1], "OP": Hs["PP"][io : io + 1, :n_p]}  # fmt: skip
+            z = cs.SX.sym("zp", n_z)
+            pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
+            X, Y = pairs[: len(P)], pairs[-1:]
+            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y)
+            eq = cs.vertcat(*eq)
+            v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
+            z0 = self._point_start(absorbers0, [f_hz], P, names_o[o])
+            xs += [nu, z]
+            x0 += [[(f_hz - lo) / (hi - lo)] if moving else [], z0]
+            lbx += [[0.0] if moving else [], np.full(n_z, -math.inf)]
+            ubx += [[1.0] if moving else [], np.full(n_z, math.inf)]
+            g += [eq, v - t]
+            kinds += [("equality",)] * n_z + [("epigraph", f_hz)]
+            if moving:  # first and second derivatives in nu: a maximum, not any stationary point
+                dz, d2z = cs.SX.sym("dzp", n_z), cs.SX.sym("d2zp", n_z)
+                deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
+                d2eq = cs.jtimes(deq, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
+                h = 1e-4 * (hi - lo)
+                zm, zp = (self._point_start(absorbers0, [f_hz + e], P, names_o[o]) for e in (-h, h))
+                xs += [dz, d2z]
+                x0 += [(zp - zm) * (hi - lo) / (2 * h), (zp - 2 * z0 + zm) * ((hi - lo) / h) ** 2]
+                lbx += [np.full(2 * n_z, -math.inf)]
+                ubx += [np.full(2 * n_z, math.inf)]
+                iy = (n_z // 2 - 1, n_z - 1)  # Y's re and im
+                stat = sum(Y[0][m] * dz[iy[m]] for m in range(2))
+                curv = sum(dz[i] ** 2 + Y[0][m] * d2z[i] for m, i in enumerate(iy))
+                g += [deq, d2eq, stat, curv]
+                kinds += [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+        return (cs.vertcat(*xs), np.concatenate(x0), np.concatenate(lbx), np.concatenate(ubx),
+                g, kinds)  # fmt: skip
+
+    def _point_start(self, absorbers, f_hz, P, output) -> np.ndarray:
+        """Lifted start ``(X, Y)`` re then im, dimensionless, at one frequency."""
+        c = self.load_cases[0]
+        x, _ = coupled_response(self.host, f_hz, absorbers, self.at, c.forces, P + [output])
+        z = x[:, 0]
+        return np.concatenate([z.real, z.imag]) * (self.host.reference_stiffness / c.scale_N)
+
+    def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0):
+        """Lifted variables ``z`` (their start ``z0`` solves the equalities for the design
+        ``absorbers0``), equalities, squared outputs (n_out, n_f) and squared strokes
+        (n_abs, n_f), dimensionless, of one load case on a grid (CasADi SX)."""
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import coupled_response, pack_receptances
+
+        P = list(dict.fromkeys(self.at))
+        names_o = self._outs()[0]
+        k, scale = self.host.reference_stiffness, case.scale_N
+        H = self._H(case, freqs)
+        h = pack_receptances({key: v * k / (scale if key in ("PL", "OL") else 1.0)
+                              for key, v in H.items()})  # fmt: skip
+        w1 = TWO_PI * float(self.host.frequencies_hz[0])
+        x, _ = coupled_response(self.host, freqs, absorbers0, self.at, case.forces, P + names_o)
+        z0 = np.concatenate([x.real, x.imag]) * (k / scale)
+        fun = self._lifted_function()
+        n = len(freqs)
+        z = cs.SX.sym("z", fun.size1_in(1), n)
+        w = TWO_PI * np.asarray(freqs, float)
+        eq, y2, st2 = fun.map(n)(cs.repmat(qv, 1, n), z, cs.DM(w).T, cs.DM(w / w1).T, cs.DM(h))
+        return cs.vec(z), z0.T.ravel(), cs.vec(eq), y2, st2
+
+    def _lifted_function(self):
+        """:func:`~absorber_opt.design.modal_host.lifted_point` as a CasADi SX function
+        ``(q, z, w, r, h) -> (equalities, |Y|^2, |stroke|^2)``, built once per shape."""
+        import casadi as cs
+
+        from absorber_opt.design.modal_host import _Parts, lifted_point
+
+        n_p, n_a, n_o = len(dict.fromkeys(self.at)), len(self.at), len(self._outs()[0])
+        key = (n_p, n_o, tuple(self._idx()))
+        if getattr(self, "_lifted_key", None) == key:
+            return self._lifted_fun
+        qv, z = cs.SX.sym("q", 3 * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
+        w, r = cs.SX.sym("w"), cs.SX.sym("r")
+        sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
+        hs = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
+        H, i = {}, 0
+        for name, shape in sizes.items():
+            m = int(np.prod(shape))
+            H[name] = np.array([_Parts(hs[i + j], hs[i + m + j]) for j in range(m)],
+                               dtype=object).reshape(shape)  # fmt: skip
+            i += 2 * m
+        q = [{"mass_ratio": qv[j], "damping_ratio": qv[n_a + j], "tuning_hz": qv[2 * n_a + j]}
+             for j in range(n_a)]  # fmt: skip
+
+        def pairs(start, count):
+            return [(z[start + j], z[start + count + j]) for j in range(count)]
+
+        X, Y = pairs(0, n_p), pairs(2 * n_p, n_o)
+        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y)
+        outs = [cs.vertcat(*eq), cs.vertcat(*[a * a + b * b for a, b in Y]),
+                cs.vertcat(*[a * a + b * b for a, b in S])]  # fmt: skip
+        self._lifted_fun = cs.Function("lifted_point", [qv, z, w, r, hs], outs)
+        self._lifted_key = key
+        return self._lifted_fun
 
     def _idx(self) -> list[int]:
         P = list(dict.fromkeys(self.at))
@@ -394,9 +801,9 @@ class ModalDesignProblem:
         out = []
         obj_scale = 1.0
         if self.kind == "hinf":
-            obj_scale = 1.0 / (2.0 * math.sqrt(max(r["x"][-1], 1e-300)))
+            obj_scale = 1.0 / (2.0 * math.sqrt(max(r["t"], 1e-300)))
         for lam, name in zip(r["lam_g"], names, strict=True):
-            if abs(lam) < 1e-10 or name[0] == "epigraph":
+            if abs(lam) < 1e-10 or name[0] != "stroke" and name[0] != "mass":
                 continue
             if name[0] == "stroke":  # g = stroke^2/L^2 - 1: dg/dL = -2/L at the bound
                 mult = -lam * 2.0 / self.stroke_m * obj_scale
@@ -407,3 +814,23 @@ class ModalDesignProblem:
                 out.append(ActiveConstraint(f"total_mass <= {self.total_mass_kg:g} kg",
                                             self.total_mass_kg, float(mult)))  # fmt: skip
         return tuple(out)
+
+
+def _hessian_without(nlp: dict, names):
+    """IPOPT's Hessian of the Lagrangian without the local reduction's derivative rows.
+
+    At a solution the multipliers of the stationarity, the curvature and the equalities
+    that define the response's frequency derivatives are zero (the peak value is
+    stationary in its frequency), so leaving their second derivatives (third and fourth
+    derivatives of the response) out keeps the Hessian exact there and IPOPT's local
+    convergence intact, at a fraction of the symbolic work.
+    """
+    import casadi as cs
+
+    x, f, g = nlp["x"], nlp["f"], nlp["g"]
+    keep = [i for i, n in enumerate(names) if n[0] not in DERIVATIVE_ROWS]
+    lam_f, lam_g = cs.SX.sym("lam_f"), cs.SX.sym("lam_g", g.numel())
+    lag = lam_f * f + cs.dot(lam_g[keep], g[keep])
+    hess = cs.triu(cs.hessian(lag, x)[0])
+    return cs.Function("nlp_hess_l", [x, cs.SX(0, 1), lam_f, lam_g], [hess],
+                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])  # fmt: skip

@@ -1,10 +1,11 @@
 """Benchmark: solve time of the modal design problem (hinf over a band) on the tail boom.
 
-Against the number of retained modes (5-140 of the 147-dof model; 4 absorbers) and of
-absorbers (1-16; 30 modes); the absorbers alternate between the hub's lateral and
-vertical dofs (several share a point), the load is the hub's lateral and vertical force,
-the band 10-80 Hz. Run with one BLAS thread (``python -m absorber_opt.bench.modal
-[--quick]`` prints JSON). Target (issue 11): 30 modes, 4 absorbers under 1 s.
+Against the number of retained modes (5-140 of the 147-dof model, and 200 of the same
+boom meshed with 48 elements, 291 dofs; 4 absorbers) and of absorbers (1-16; 30 modes);
+the absorbers alternate between the hub's lateral and vertical dofs (several share a
+point), the load is the hub's lateral and vertical force, the band 10-80 Hz. Run with one
+BLAS thread (``python -m absorber_opt.bench.modal [--quick]`` prints JSON). Target
+(issue 11): 30 modes, 4 absorbers under 1 s.
 """
 
 from __future__ import annotations
@@ -13,7 +14,11 @@ import json
 import sys
 import time
 
-POINTS = ("n24.uy", "n24.uz")
+
+def hub_points(mck) -> tuple[str, str]:
+    """The hub's lateral and vertical dofs of a tail-boom mesh (``n24`` for 24 elements)."""
+    hub = mck.attachment_dof.rpartition(".")[0]
+    return (f"{hub}.uy", f"{hub}.uz")
 
 
 def solve_time(mck, n_modes: int, n_absorbers: int, repeats: int = 1) -> dict:
@@ -21,14 +26,15 @@ def solve_time(mck, n_modes: int, n_absorbers: int, repeats: int = 1) -> dict:
     from absorber_opt.design.modal_host import modal_host
     from absorber_opt.design.modal_problem import ModalDesignProblem
 
-    host = modal_host(mck, list(POINTS), n_modes=n_modes)
+    points = hub_points(mck)
+    host = modal_host(mck, list(points), n_modes=n_modes)
     times, sol = [], None
     for _ in range(repeats):
         prob = ModalDesignProblem(host)
         for i in range(n_absorbers):
             lo = 20.0 + 40.0 * i / max(n_absorbers, 1)
-            prob.add_absorber(POINTS[i % 2], (0.01, 0.05), (0.005, 0.5), (lo, lo + 20.0))
-        prob.add_load_case({"n24.uy": 1.0, "n24.uz": 0.5j}, [40.0])
+            prob.add_absorber(points[i % 2], (0.01, 0.05), (0.005, 0.5), (lo, lo + 20.0))
+        prob.add_load_case({points[0]: 1.0, points[1]: 0.5j}, [40.0])
         prob.minimize("hinf", [(10.0, 80.0)])
         t0 = time.perf_counter()
         sol = prob.solve()
@@ -41,17 +47,22 @@ def solve_time(mck, n_modes: int, n_absorbers: int, repeats: int = 1) -> dict:
 
 def run(quick: bool = False) -> dict:
     from absorber_opt.structures import load_structure
-    from absorber_opt.structures.assemble import assemble
+    from absorber_opt.structures.tail_boom import tail_boom_mck
 
-    mck = assemble(load_structure("tail_boom"), None, None)
+    tb = load_structure("tail_boom")
+    mck = tail_boom_mck(tb)
     modes = (5, 30) if quick else (5, 10, 30, 100, 140)
     absorbers = (1, 4) if quick else (1, 2, 4, 8, 16)
     target = solve_time(mck, 30, 4, repeats=1 if quick else 3)
+    by_modes = [solve_time(mck, n, 4) for n in modes]
+    if not quick:  # 200 modes: the same boom on a finer mesh (291 dofs)
+        fine = tail_boom_mck(tb, n_elements=48)
+        by_modes.append(solve_time(fine, 200, 4) | {"model_dofs": fine.n})
     return {
         "model": f"tail_boom ({mck.n} dofs)",
         "objective": "hinf over 10-80 Hz",
         "target": target | {"target_s": 1.0},
-        "by_modes": [solve_time(mck, n, 4) for n in modes],
+        "by_modes": by_modes,
         "by_absorbers": [solve_time(mck, 30, n) for n in absorbers],
     }
 

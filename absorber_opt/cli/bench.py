@@ -190,13 +190,15 @@ def _modal_text(m: dict) -> str:
     """The modal benchmark's lines (issue 11)."""
     t = m["target"]
     rows = lambda key, what: ", ".join(  # noqa: E731
-        f"{r[what]} {r['time_s']:.3g} s" + ("" if r.get("success", True) else " (FAILED)")
+        f"{r[what]} {r['time_s']:.3g} s"
+        + ("" if r.get("success", True) else " (FAILED)")
+        + (f" ({r['model_dofs']}-dof mesh)" if "model_dofs" in r else "")
         for r in m[key]
     )
     return "\n".join([
         f"modal design ({m['model']}, {m['objective']}): 30 modes, 4 absorbers "
         f"{t['time_s']:.3g} s (spread {100 * t['spread']:.0f}% over {t['repeats']}; "
-        f"target < {t['target_s']:g} s)",
+        f"target < {t['target_s']:g} s: {'met' if t['time_s'] < t['target_s'] else 'missed'})",
         f"  by modes (4 absorbers): {rows('by_modes', 'modes')}",
         f"  by absorbers (30 modes): {rows('by_absorbers', 'absorbers')}",
     ])  # fmt: skip

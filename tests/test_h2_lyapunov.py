@@ -207,6 +207,20 @@ def test_an_undamped_system_has_no_mean_square():
     assert all(math.isfinite(float(v)) for v in f(0.01))
 
 
+def test_an_unstable_design_has_no_finite_mean_square():
+    """A negative absorber damping (a penalty method's exterior iterate): the state matrix
+    has an eigenvalue in the right half-plane, the response grows without bound, so no
+    finite mean square; the algebraic Lyapunov solution is a finite number, not it."""
+    host = Host.from_frequency(1.0, 2.0, 0.02)
+    bad = [Absorber(0.05, 0.05 * (2 * math.pi * 2.0) ** 2, -0.2)]
+    M, C, K = mck(host, bad)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    assert np.linalg.eigvals(A).real.max() > 0  # the oracle: unstable
+    assert math.isfinite(kronecker_h2(host, bad))  # the algebraic solution exists
+    with pytest.raises(SingularLyapunov, match="unstable"):
+        LyapunovH2(1).value(theta_of(host, bad))
+
+
 def warburton(mu):
     """Warburton's H2 optimum (undamped host, white-noise force), from the paper."""
     return math.sqrt(1 + mu / 2) / (1 + mu), math.sqrt(
@@ -305,3 +319,17 @@ def test_penalty_method_with_h2_reaches_the_ipopt_optimum():
     assert ip.success and pe.success, (ip.status, pe.status)
     assert pe.objective == pytest.approx(ip.objective, rel=1e-5)
     assert np.allclose(pe.values, ip.values, rtol=1e-3)
+
+
+def test_penalty_steps_back_from_unstable_exterior_iterates():
+    """Three absorbers on an undamped host: the penalty method's BFGS line search tries
+    designs with negative damping (unstable, no mean square) and must back off from them,
+    not stop; it then reaches the optimum IPOPT finds inside the bounds."""
+    prob = DesignProblem(Host.from_frequency(1.0, 1.0, 0.0))
+    for _ in range(3):
+        prob.add_absorber(mass_ratio=(0.01, 0.05), damping_ratio=(0.01, 0.5), tuning_hz=(0.8, 1.2))
+    prob.minimize(h2())
+    prob.subject_to(total_mass_ratio <= 0.05)
+    a, b = prob.solve("ipopt"), prob.solve("penalty")
+    assert a.success and b.success, b.status
+    assert b.objective == pytest.approx(a.objective, rel=1e-6)

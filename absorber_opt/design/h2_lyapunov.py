@@ -133,8 +133,8 @@ class LyapunovH2:
 
     Remembers the last point, so a solver asking for the value, the gradient and the
     Hessian at one design factorises ``A`` once. Raises :class:`SingularLyapunov` where the
-    mean square does not exist. For an unstable ``A`` (exterior iterates of the penalty
-    method) the values are those of the algebraic solution, as before.
+    mean square does not exist or is infinite (an unstable ``A``: exterior iterates of the
+    penalty method), which the callbacks turn into NaN.
     """
 
     max_condition = 1e5  # rounding ~ eps cond(V) relative: ~2e-11 at most
@@ -184,6 +184,15 @@ def _gradient_from(PQ: np.ndarray, engine: LyapunovH2) -> np.ndarray:
     return 2 * np.bincount(pat.param, pat.value * PQ, minlength=engine.size)
 
 
+def _check_stable(real_parts: np.ndarray) -> None:
+    """Raise :class:`SingularLyapunov` for an unstable ``A`` (an exterior iterate of the
+    penalty method, with a negative mass, stiffness or damping): its mean square is
+    infinite, and the algebraic Lyapunov solution (a finite, even negative, number) is
+    not it."""
+    if np.max(real_parts) > 0.0:
+        raise SingularLyapunov("unstable design: the mean square is infinite")
+
+
 class _Eigen:
     """One design's Lyapunov solutions in the eigenvector basis (see :class:`LyapunovH2`)."""
 
@@ -200,6 +209,7 @@ class _Eigen:
         return cls(lam, V, Vi, engine)
 
     def __init__(self, lam, V, Vi, engine: LyapunovH2):
+        _check_stable(lam.real)
         D = lam[:, None] + lam.conj()[None, :]
         if np.min(np.abs(D)) <= 1e-13 * max(float(np.max(np.abs(lam))), 1.0):
             raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
@@ -268,6 +278,7 @@ class _Schur:
     def __init__(self, A: np.ndarray, engine: LyapunovH2):
         self.engine = engine
         self.T, self.U = scipy.linalg.schur(A, output="real")
+        _check_stable(np.diag(self.T))  # the eigenvalues' real parts (2x2 blocks too)
         u = self.U[engine.host_velocity]  # B = e_h in Schur coordinates
         self.Pt = _sylvester(self.T, -np.outer(u, u), transpose=False)
         w = self.U[0]

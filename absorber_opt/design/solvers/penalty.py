@@ -129,31 +129,30 @@ def solve_penalty(
 
     def minimise(fun, z, pk):
         """BFGS on Phi(., pk) from z: (z*, iterations, ok, left_domain, stuck)."""
-        left = False
+        visited = False  # a trial point where F does not exist (the line search backs off)
 
         def phi_and_gradient(y):  # one CasADi call gives both
-            nonlocal left
+            nonlocal visited
             try:
                 phi, grad, _ = fun(y, pk)
             except RuntimeError:
-                # an exterior iterate where F does not exist (h2 of an undamped system: a
-                # singular Lyapunov equation, an infinite mean square)
-                left = True
-                return math.inf, np.zeros(len(y))
+                # an exterior iterate where F does not exist (h2 of an undamped or unstable
+                # system: a singular Lyapunov equation, an infinite mean square)
+                phi = math.nan
             if not math.isfinite(float(phi)):  # the same, said by a NaN (h2's callbacks)
-                left = True
+                visited = True
                 return math.inf, np.zeros(len(y))
             return float(phi), np.array(grad).ravel()
 
         opts = {"gtol": inner_tol, "maxiter": 4000}
         r = scipy.optimize.minimize(phi_and_gradient, z, jac=True, method="BFGS", options=opts)
-        if left:
+        if visited and not r.success:
             # BFGS's first trial steps by the whole gradient (unit inverse Hessian); once
             # more with it scaled to a first step of 0.01 in the scaled variables
-            left = False
             g = phi_and_gradient(z)[1]
             opts["hess_inv0"] = np.eye(len(z)) * (0.01 / max(float(np.linalg.norm(g)), 1e-300))
             r = scipy.optimize.minimize(phi_and_gradient, z, jac=True, method="BFGS", options=opts)
+        left = not math.isfinite(float(r.fun))  # it stopped where F is undefined
         ok = (r.success or r.status == 2) and not left  # 2: precision loss at the optimum
         return r.x, r.nit, ok, left, stuck(r)
 

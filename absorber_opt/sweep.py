@@ -202,7 +202,7 @@ def write_parquet(path: str | os.PathLike, rows: Sequence[dict]) -> Path:
         columns += [k for k in r if k not in columns]
     data = {}
     for c in columns:
-        vals = [r.get(c) for r in rows]
+        vals = [_plain(r.get(c)) for r in rows]
         kinds = {type(v) for v in vals if v is not None}
         if kinds == {int, float}:
             vals = [None if v is None else float(v) for v in vals]
@@ -241,7 +241,17 @@ def table_csv(rows: Iterable[dict]) -> str:
     return buf.getvalue()
 
 
+def _plain(v: Any) -> Any:
+    """A numpy scalar as the Python number it holds (``np.float64`` is a ``float`` whose
+    repr under numpy 2 is ``np.float64(...)``, and a column mixing it with ``float`` would
+    otherwise be typed as text); anything else as is."""
+    if type(v).__module__ == "numpy" and hasattr(v, "item"):
+        return v.item()
+    return v
+
+
 def _cell(v: Any) -> str:
+    v = _plain(v)
     if v is None:
         return ""
     if isinstance(v, float):

@@ -117,3 +117,28 @@ def test_parquet_table_holds_the_csv_rows_typed(tmp_path):
     assert str(table.schema.field("y").type) == "double"
     with pytest.raises(InputError, match="csv or parquet"):
         run_sweep(mixed, tasks, tmp_path, engine="serial", table_format="xlsx")
+
+
+def numpy_half(task: dict) -> dict:
+    """A result in numpy scalars, as a user's ``fn`` computing with numpy returns it."""
+    import numpy as np
+
+    return {"y": np.float64(task["x"]) * 0.5}
+
+
+def test_numpy_scalars_are_written_as_numbers_on_a_resumed_sweep(tmp_path):
+    """The first task comes back from the journal (JSON: a Python float), the others
+    straight from ``fn`` (numpy scalars): both tables hold the numbers ``x / 2``, never
+    numpy's repr (``np.float64(1.0)`` under numpy 2) or a text column."""
+    import csv
+
+    pq = pytest.importorskip("pyarrow.parquet")
+    first = grid(x=[1])
+    run_sweep(lambda t: {"y": t["x"] * 0.5}, first, tmp_path, engine="serial")
+    tasks = grid(x=[1, 2, 3])
+    run_sweep(numpy_half, tasks, tmp_path, engine="serial", table_format="parquet")
+    with open(tmp_path / TABLE, newline="") as fh:
+        assert [float(r["y"]) for r in csv.DictReader(fh)] == [0.5, 1.0, 1.5]
+    table = pq.read_table(tmp_path / "table.parquet")
+    assert str(table.schema.field("y").type) == "double"
+    assert [r["y"] for r in table.to_pylist()] == [0.5, 1.0, 1.5]

@@ -168,6 +168,7 @@ def run_sweep(
     bar = _bar(len(tasks), len(tasks) - len(todo), progress)
     with journal.open("a") as fh:
         for task, result in _completed(fn, todo, engine, jobs, scheduler):
+            result = {k: _plain(v) for k, v in result.items()}  # numpy scalars: JSON-able
             _append(fh, task["id"], result)
             done[task["id"]] = result
             bar(1)

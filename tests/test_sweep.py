@@ -142,3 +142,24 @@ def test_numpy_scalars_are_written_as_numbers_on_a_resumed_sweep(tmp_path):
     table = pq.read_table(tmp_path / "table.parquet")
     assert str(table.schema.field("y").type) == "double"
     assert [r["y"] for r in table.to_pylist()] == [0.5, 1.0, 1.5]
+
+
+def numpy_kinds(task: dict) -> dict:
+    import numpy as np
+
+    return {"ok": np.bool_(task["x"] > 1), "n": np.int64(task["x"]), "y": np.float64(0.5)}
+
+
+def test_numpy_bool_and_int_results_reach_the_journal_and_table(tmp_path):
+    import csv
+
+    run_sweep(numpy_kinds, grid(x=[1, 2]), tmp_path, engine="serial")
+    rec = [json.loads(line) for line in (tmp_path / JOURNAL).read_text().splitlines()]
+    assert [r["result"] for r in rec] == [{"ok": False, "n": 1, "y": 0.5},
+                                          {"ok": True, "n": 2, "y": 0.5}]  # fmt: skip
+    with open(tmp_path / TABLE, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["ok"], r["n"], r["y"]) for r in rows] == [
+        ("False", "1", "0.5"),
+        ("True", "2", "0.5"),
+    ]

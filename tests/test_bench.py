@@ -80,8 +80,52 @@ def test_cli_text_and_json(capsys, monkeypatch, quick):
     modal = {"model": "m", "objective": "hinf", "target": row | {"target_s": 1.0},
              "by_modes": [row], "by_absorbers": [row]}  # fmt: skip
     monkeypatch.setattr(bench, "run_modal_benchmark", lambda q=False: modal)  # its own test
+    monkeypatch.setattr(bench, "run_nabs_benchmark", lambda q=False: NABS)  # its own test
     assert main(["bench", "--quick", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["frf"]["cases"] == quick["frf"]["cases"]
     assert main(["bench", "--quick"]) == 0
     out = capsys.readouterr().out
     assert "division bound" in out and "target" in out and "OPENBLAS_NUM_THREADS=1" in out
+    assert "N absorbers on a 1-DOF host" in out and "growth exponent in N" in out
+
+
+def _row(n, t, ok=True):
+    return {"absorbers": n, "time_s": t, "success": ok, "objective": 1.0, "iterations": 9,
+            "engine": ""}  # fmt: skip
+
+
+NABS = {"host": "h", "band_hz": [0.5, 1.5],
+        "hinf": {"rows": [_row(1, 0.1), _row(2, 0.2)], "skipped": [], "exponent": 1.0,
+                 "target_absorbers": 2, "target_s": 3.0, "target_time_s": 0.2,
+                 "target_success": True},
+        "h2": {"rows": [_row(1, 0.1)], "skipped": [2], "exponent": None,
+               "target_absorbers": 2, "target_s": 1.0, "target_time_s": None,
+               "target_success": None}}  # fmt: skip
+
+
+def test_nabs_verdicts():
+    """The verdict is judged on the largest N only, and a size not run is not met."""
+    from absorber_opt.cli.bench import _nabs_text
+
+    text = _nabs_text(NABS).splitlines()
+    assert "target < 3 s: met" in text[2] and "growth exponent in N 1.00" in text[2]
+    assert "NOT MET (N=2 not run" in text[4] and "not run: N=[2]" in text[3]
+    slow = {**NABS, "hinf": {**NABS["hinf"], "target_time_s": 3.5}}
+    assert "NOT MET" in _nabs_text(slow).splitlines()[2]
+    assert "not judged (--quick)" in _nabs_text(NABS, quick=True).splitlines()[2]
+
+
+def test_nabs_growth_exponent_and_quick_run():
+    from absorber_opt.bench.nabs import growth_exponent, run
+
+    # t = 0.1 N^2 exactly: slope 2
+    assert growth_exponent([_row(n, 0.1 * n * n) for n in (1, 2, 4, 8)]) == pytest.approx(2.0)
+    r = run(quick=True)
+    for kind in ("hinf", "h2"):
+        rows = r[kind]["rows"]
+        assert [x["absorbers"] for x in rows] == [1, 2] and all(x["success"] for x in rows)
+    # one absorber, hinf: the same optimum as the refined-epigraph engine (another method)
+    from absorber_opt.bench.nabs import problem
+
+    old = problem(1, "hinf").solve("ipopt", engine="exchange")
+    assert r["hinf"]["rows"][0]["objective"] == pytest.approx(old.objective, rel=1e-9)

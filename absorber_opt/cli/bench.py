@@ -22,11 +22,13 @@ SINGLE_THREAD = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_T
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench",
-        help="benchmarks: FRF against python-control, the design sweep (1 BLAS thread)",
+        help="benchmarks: FRF against python-control, the design sweep, N-absorber designs "
+        "(1 BLAS thread)",
         description="Measure, in one run on one BLAS thread, the FRF engine at 404 and 6404 "
         "states (2000 frequencies) against the division-limited bound measured on this "
         "machine and against python-control, the tail boom FE model at ~6400 states, and the "
-        "design sweep (designs per second, IPOPT warm-started against SLSQP). Times are the "
+        "design sweep (designs per second, IPOPT warm-started against SLSQP), and one hinf and "
+        "one h2 design with 1-16 absorbers on a 1-DOF host. Times are the "
         "best of a few repetitions in CPU time; ratios are of the best times, with the "
         "range of the per-repetition ratios.",
     )
@@ -196,10 +198,58 @@ def _modal_text(m: dict) -> str:
     ])  # fmt: skip
 
 
+def run_nabs_benchmark(quick: bool = False) -> dict:
+    """:mod:`absorber_opt.bench.nabs` (N absorbers, hinf and h2) in a single-threaded process."""
+    cmd = [sys.executable, "-m", "absorber_opt.bench.nabs"] + (["--quick"] if quick else [])
+    proc = subprocess.run(
+        cmd, env={**os.environ, **SINGLE_THREAD}, capture_output=True, text=True, check=False
+    )
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise SolveError(f"N-absorber benchmark process exited with {proc.returncode}: {last}")
+    return json.loads(proc.stdout)
+
+
+def _nabs_series(kind: str, d: dict, quick: bool) -> list[str]:
+    rows = ", ".join(
+        f"N={r['absorbers']} {r['time_s']:.3g} s ({r['iterations']} it"
+        f"{'' if r['success'] else ', FAILED'})"
+        for r in d["rows"]
+    )
+    exp = "n/a" if d["exponent"] is None else f"{d['exponent']:.2f}"
+    n, limit, t = d["target_absorbers"], d["target_s"], d["target_time_s"]
+    if quick:
+        verdict = "not judged (--quick)"
+    elif t is None:
+        verdict = f"NOT MET (N={n} not run: over the time budget)"
+    else:
+        verdict = _verdict(-t, ">=", -limit) if d["target_success"] else "NOT MET (failed)"
+    value = "not run" if t is None else f"{t:.3g} s"
+    skipped = f"; not run: N={d['skipped']}" if d["skipped"] else ""
+    return [
+        f"  {kind}: {rows}{skipped}",
+        f"    growth exponent in N {exp};  N={n}: {value}, target < {limit:g} s: {verdict}",
+    ]
+
+
+def _nabs_text(m: dict, quick: bool = False) -> str:
+    """The N-absorber benchmark's lines (issue 13)."""
+    return "\n".join([
+        f"N absorbers on a 1-DOF host ({m['host']}), one IPOPT design (wall, build included):",
+        *_nabs_series(f"hinf over {m['band_hz'][0]:g}-{m['band_hz'][1]:g} Hz", m["hinf"], quick),
+        *_nabs_series("h2 (all frequencies)", m["h2"], quick),
+    ])  # fmt: skip
+
+
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
 
     result = run_benchmarks(args.quick)
     result["modal"] = run_modal_benchmark(args.quick)
-    print_json(result) if args.json else print(_text(result) + "\n" + _modal_text(result["modal"]))
+    result["nabs"] = run_nabs_benchmark(args.quick)
+    if args.json:
+        print_json(result)
+    else:
+        print("\n".join([_text(result), _modal_text(result["modal"]),
+                         _nabs_text(result["nabs"], args.quick)]))  # fmt: skip
     return 0

@@ -247,6 +247,9 @@ class HInf:
     # state: (slots, points added so far); the points are parameters in their slots
     epigraph = True
     symbol = "SX"
+    # IPOPT may solve it by local reduction (absorber_opt.design.solvers.peak_tracking):
+    # frequency variables that follow the peaks, O(N) constraints instead of a dense grid
+    peak_tracking = True
 
     def initial_state(self, host: Host, absorbers) -> tuple[int, np.ndarray]:
         return (self.slots(len(absorbers)), np.zeros(0))

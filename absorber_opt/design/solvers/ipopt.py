@@ -228,7 +228,12 @@ def _solve_refined(problem: DesignProblem, x0, options):
 
 
 def solve_ipopt(
-    problem: DesignProblem, *, x0=None, options: dict | None = None, rtol: float | None = None
+    problem: DesignProblem,
+    *,
+    x0=None,
+    options: dict | None = None,
+    rtol: float | None = None,
+    engine: str = "auto",
 ) -> Solution:
     """Solve a design problem with IPOPT; see the module docstring.
 
@@ -241,6 +246,10 @@ def solve_ipopt(
     rtol
         The objective's refinement tolerance (``hinf``: peak; band ``h2``: quadrature),
         default the objective's own ``rtol``.
+    engine
+        For an objective that declares ``peak_tracking`` (``hinf``): ``"auto"`` solves by
+        local reduction (:mod:`.peak_tracking`) and falls back to the refined epigraph if
+        that fails; ``"tracking"`` or ``"exchange"`` forces one of them.
     """
     t0 = time.perf_counter()
     obj = problem.objective
@@ -249,13 +258,29 @@ def solve_ipopt(
 
         problem = _with_objective(problem, replace(obj, rtol=rtol))
         obj = problem.objective
+    if engine not in ("auto", "tracking", "exchange"):
+        raise ValueError(f"engine must be 'auto', 'tracking' or 'exchange', got {engine!r}")
     x0 = problem.start() if x0 is None else np.asarray(x0, dtype=float)
-    comp, r, ok, status, iterations, extra = _solve_refined(problem, x0, options)
-    if comp.epigraph:
-        s, t = r["x"][:-1], r["x"][-1]
-        scale = obj.epigraph_scale(t)
-    else:
-        s, scale = r["x"], 1.0
+    tracked = getattr(obj, "peak_tracking", False) and engine != "exchange"
+    if tracked:
+        from absorber_opt.design.solvers.peak_tracking import solve_tracked
+
+        comp, r, ok, status, iterations, extra = solve_tracked(problem, x0, options)
+        if r is not None:
+            s, scale = r["s"], obj.epigraph_scale(r["t"])
+        if not ok and engine == "auto":  # the refined epigraph, counting the work done
+            done = iterations
+            comp, r, ok, status, iterations, extra = _solve_refined(problem, x0, options)
+            iterations += done
+            extra = {**extra, "engine": "exchange (peak tracking failed)"}
+            tracked = False
+    if not tracked:
+        comp, r, ok, status, iterations, extra = _solve_refined(problem, x0, options)
+        if comp.epigraph:
+            s, t = r["x"][:-1], r["x"][-1]
+            scale = obj.epigraph_scale(t)
+        else:
+            s, scale = r["x"], 1.0
     active = _active(problem, s, r["lam_x"], r["lam_g"], comp.budget_index, scale)
     s = polish(problem, s, r["lam_x"])
     absorbers = problem.absorbers_at(s)

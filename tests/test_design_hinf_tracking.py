@@ -27,15 +27,15 @@ def textbook_peak(mu: float, g: float, zeta: float, zeta_host: float) -> float:
     def amp(r):
         za = g * g - r * r + 2j * zeta * g * r  # absorber on a fixed base, per m_a w_h^2
         ta = (g * g + 2j * zeta * g * r) / za
-        return abs(1.0 / (1.0 - r * r + 2j * zeta_host * r - mu * r * r * ta))
+        return np.abs(1.0 / (1.0 - r * r + 2j * zeta_host * r - mu * r * r * ta))
 
     r = np.linspace(0.5, 1.5, 20001)
-    a = np.array([amp(x) for x in r])
+    a = amp(r)  # numpy, elementwise
     best = 0.0
     for i in np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])) + 1:
         res = optimize.minimize_scalar(lambda x: -amp(x), bounds=(r[i - 1], r[i + 1]),
                                        method="bounded", options={"xatol": 1e-13})  # fmt: skip
-        best = max(best, -res.fun)
+        best = max(best, -float(res.fun))
     return best
 
 
@@ -145,14 +145,31 @@ def test_unknown_engine_is_refused():
         n_absorbers(1).solve("ipopt", engine="fast")
 
 
-def test_shipped_multiband_studies_match_the_refined_epigraph():
+def test_shipped_multiband_study_matches_the_refined_epigraph():
+    """tail_boom_robust: both bands active at the optimum, tracking forced."""
     from absorber_opt.design.study import load_study, study_path
 
-    for name in ("beam_robust", "tail_boom_robust"):
-        st = load_study(study_path(name))
-        opts = st.solver_options.get("ipopt", {})
-        new = st.problem().solve("ipopt", engine="tracking", **opts)
-        old = st.problem().solve("ipopt", engine="exchange", **opts)
-        assert new.success and old.success and new.extra["engine"] == "peak tracking"
-        assert new.objective == pytest.approx(old.objective, rel=1e-6)
-        assert np.allclose(new.values, old.values, rtol=1e-6, atol=1e-9)
+    st = load_study(study_path("tail_boom_robust"))
+    opts = st.solver_options.get("ipopt", {})
+    new = st.problem().solve("ipopt", engine="tracking", **opts)
+    old = st.problem().solve("ipopt", engine="exchange", **opts)
+    assert new.success and old.success and new.extra["engine"] == "peak tracking"
+    assert new.objective == pytest.approx(old.objective, rel=1e-6)
+    assert np.allclose(new.values, old.values, rtol=1e-6, atol=1e-9)
+    assert new.objective == pytest.approx(
+        max(direct_peak(new.host, new.absorbers, lo, hi) for lo, hi in st.objective.intervals),
+        rel=1e-9,
+    )
+
+
+def test_auto_keeps_the_refined_epigraph_below_three_absorbers():
+    """beam_robust (two absorbers, the 2/rev one barely acts on the peak) is solved as
+    today; tracking forced stops in another local optimum, so auto does not use it there."""
+    from absorber_opt.design.study import load_study, study_path
+
+    st = load_study(study_path("beam_robust"))
+    auto = st.problem().solve("ipopt")
+    old = st.problem().solve("ipopt", engine="exchange")
+    assert auto.success and "engine" not in auto.extra
+    assert auto.objective == old.objective and auto.values == old.values
+    assert n_absorbers(3).solve("ipopt").extra["engine"] == "peak tracking"

@@ -248,8 +248,9 @@ def solve_ipopt(
         default the objective's own ``rtol``.
     engine
         For an objective that declares ``peak_tracking`` (``hinf``): ``"auto"`` solves by
-        local reduction (:mod:`.peak_tracking`) and falls back to the refined epigraph if
-        that fails; ``"tracking"`` or ``"exchange"`` forces one of them.
+        local reduction (:mod:`.peak_tracking`) from ``MIN_ABSORBERS`` absorbers on, and
+        falls back to the refined epigraph if that fails; ``"tracking"`` or ``"exchange"``
+        (the refined epigraph) forces one of them.
     """
     t0 = time.perf_counter()
     obj = problem.objective
@@ -262,20 +263,23 @@ def solve_ipopt(
         raise ValueError(f"engine must be 'auto', 'tracking' or 'exchange', got {engine!r}")
     x0 = problem.start() if x0 is None else np.asarray(x0, dtype=float)
     tracked = getattr(obj, "peak_tracking", False) and engine != "exchange"
+    if tracked and engine == "auto":
+        from absorber_opt.design.solvers.peak_tracking import MIN_ABSORBERS
+
+        tracked = len(problem.specs) >= MIN_ABSORBERS
+    fallback = False
     if tracked:
         from absorber_opt.design.solvers.peak_tracking import solve_tracked
 
         comp, r, ok, status, iterations, extra = solve_tracked(problem, x0, options)
-        if r is not None:
-            s, scale = r["s"], obj.epigraph_scale(r["t"])
-        if not ok and engine == "auto":  # the refined epigraph, counting the work done
-            done = iterations
-            comp, r, ok, status, iterations, extra = _solve_refined(problem, x0, options)
-            iterations += done
-            extra = {**extra, "engine": "exchange (peak tracking failed)"}
-            tracked = False
-    if not tracked:
+        s, scale = r["s"], obj.epigraph_scale(r["t"])
+        fallback = not ok and engine == "auto"
+    if not tracked or fallback:
+        done = iterations if fallback else 0
         comp, r, ok, status, iterations, extra = _solve_refined(problem, x0, options)
+        iterations += done  # the work of a failed tracking counts
+        if fallback:
+            extra = {**extra, "engine": "refined epigraph (peak tracking failed)"}
         if comp.epigraph:
             s, t = r["x"][:-1], r["x"][-1]
             scale = obj.epigraph_scale(t)

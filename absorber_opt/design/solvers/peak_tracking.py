@@ -12,7 +12,7 @@ design gets a *slot*: a frequency variable ``f_j`` in the band with the constrai
 ordered within each band, so the slot follows its peak as the design moves and ``t`` is the
 true peak, not a grid sample. The objective's seed grid and the band ends stay as fixed
 epigraph points (any in-band point is a valid restriction), which keep peaks that have no
-slot yet from rising unseen. After each solve the numpy twin (:meth:`HInf.peaks`) checks the
+slot yet from rising unseen. After each solve the numpy twin (the objective's ``peaks``) checks the
 peak on its fine grid; new peaks get slots and the problem is re-solved from the last
 design, until the true peak is within the objective's ``rtol`` of ``t`` and no slot holds
 the design back (at a true solution the multipliers of the stationarity constraints
@@ -22,13 +22,17 @@ vanish or leave the band, and it is re-seeded).
 Why this and not the dense epigraph (:func:`absorber_opt.design.solvers.ipopt._solve_refined`):
 fixed points let the optimiser lower ``q`` at the points by sliding a peak sideways, so the
 exchange re-solves many times (3629 IPOPT iterations and a failure for 4 absorbers on
-0.5 to 1.5 Hz); tracked peaks make each round exact, and it converges in 2-3 rounds.
+0.5 to 1.5 Hz); tracked peaks make each round exact, and it converges in 2-4 rounds.
 
 Why lifted: the dynamic stiffness ``Z/k`` at each point (and its first two frequency
 derivatives at each slot) are NLP variables tied by equality constraints to the sum over
-the absorbers, so each constraint is a sum of per-absorber terms and the Lagrangian's
-Hessian is sparse (absorber blocks, absorber-slot couplings) instead of dense in all
-``3 N`` design variables per point; the exact CasADi Hessian stays.
+the absorbers, and at each slot so is every absorber's transmissibility ``T = N/D`` with
+its two derivatives, tied by the polynomials ``T D = N`` (and derivatives). Each
+constraint is then small and the Lagrangian's Hessian sparse, and the exact CasADi Hessian
+stays: for 16 absorbers its expression has 0.26 M nodes, against 1.33 M with the rational
+``Z`` and its derivatives differentiated at each slot (1 s build and 268 iterations at
+~6 ms, against 5.5 s and ~16 ms). The cost per iteration is O(N^2) (N + 1 peaks, each a
+sum over N absorbers) plus IPOPT's linear algebra; see :mod:`absorber_opt.bench.nabs`.
 """
 
 from __future__ import annotations
@@ -39,109 +43,205 @@ import casadi as cs
 import numpy as np
 
 from absorber_opt.design.problem import DesignProblem
-from absorber_opt.design.response import dynamic_stiffness_parts
 from absorber_opt.design.solvers.ipopt import DEFAULT_OPTIONS
 
 TWO_PI = 2 * math.pi
-#: constraints per slot: Z, dZ/df, d2Z/df2 (re, im), stationarity, curvature, epigraph
+#: constraints per slot after its transmissibilities: Z, dZ/dr, d2Z/dr2 (re, im),
+#: stationarity, curvature, epigraph
 PER_SLOT = 9
 #: a slot's stationarity multiplier above this (relative to 1 + |t|) holds the design back
 BLOCKING = 1e-6
+#: ``engine="auto"`` tracks peaks from this many absorbers on; below, the refined epigraph
+#: is as fast (0.2 to 1.4 s) and keeps its path: on the two-absorber beam_robust study, whose
+#: 2/rev absorber barely acts on the peak, tracking stops in another local optimum (0.4836,
+#: absorber 2 at 50 Hz, against 0.4814 at 30 Hz)
+MIN_ABSORBERS = 3
 #: IPOPT iterations per round (see TrackedNLP)
 ROUND_ITERATIONS = 100
 
 
-def _point_function(problem: DesignProblem) -> cs.Function:
-    """``(s, f) -> (Z/k, dZ/df / (Z/k)... )``: the host's dynamic stiffness over its
-    stiffness at ``f`` (Hz) and its first two derivatives in ``f`` (1/Hz, 1/Hz^2), re and
-    im, as one SX function (derived once, inlined at every slot)."""
-    nvar = len(problem.variables)
-    s = cs.SX.sym("s", nvar)
-    f = cs.SX.sym("f")
+def _ratios(problem: DesignProblem, s) -> tuple:
+    """Column vectors of the absorbers' mass ratios, damping ratios and tunings over the
+    host's natural frequency (numbers or SX), for scaled design ``s``."""
     h = problem.host
-    ma, ca, ka = problem.physical([s[j] for j in range(nvar)])
-    zr, zi = dynamic_stiffness_parts(TWO_PI * f, h.mass, h.damping, h.stiffness, ma, ca, ka)
-    zr, zi = zr / h.stiffness, zi / h.stiffness
-    d1r, d1i = cs.jacobian(zr, f), cs.jacobian(zi, f)
-    d2r, d2i = cs.jacobian(d1r, f), cs.jacobian(d1i, f)
-    return cs.Function("point", [s, f], [cs.vertcat(zr, zi, d1r, d1i, d2r, d2i)])
+    f_host = math.sqrt(h.stiffness / h.mass) / TWO_PI
+    q = problem.quantities([s[j] for j in range(s.shape[0])])
+    if isinstance(s, cs.SX):  # SX even when a quantity is fixed (a number)
+        col = lambda *v: cs.vertcat(*[cs.SX(x) for x in v])  # noqa: E731
+    else:
+        col = lambda *v: np.array(v, dtype=float)  # noqa: E731
+    return (col(*[x["mass_ratio"] for x in q]), col(*[x["damping_ratio"] for x in q]),
+            col(*[x["tuning_hz"] / f_host for x in q]))  # fmt: skip
+
+
+def _transmissibility_rows(zeta, g, r, t0, t1=None, t2=None) -> list:
+    """Polynomial constraints (re, im) tying ``T = N/D`` of every absorber at the frequency
+    ratio ``r`` to its lifted values ``t0 = (re, im)``, and, given, its derivatives in
+    ``r``: ``T D = N``, ``T' D + T D' = N'``, ``T'' D + 2 T' D' + T D'' = 0``, with
+    ``D = g^2 - r^2 + 2 i zeta g r`` and ``N = g^2 + 2 i zeta g r`` (per absorber mass and
+    host frequency). Polynomials keep every constraint's Hessian a few small terms."""
+    dr_, di = g * g - r * r, 2 * zeta * g * r
+    rows = [t0[0] * dr_ - t0[1] * di - g * g, t0[0] * di + t0[1] * dr_ - 2 * zeta * g * r]
+    if t1 is not None:
+        pr, pi = -2 * r, 2 * zeta * g  # D' (and N' = i pi)
+        rows += [t1[0] * dr_ - t1[1] * di + t0[0] * pr - t0[1] * pi,
+                 t1[0] * di + t1[1] * dr_ + t0[0] * pi + t0[1] * pr - pi,
+                 t2[0] * dr_ - t2[1] * di + 2 * (t1[0] * pr - t1[1] * pi) - 2 * t0[0],
+                 t2[0] * di + t2[1] * dr_ + 2 * (t1[0] * pi + t1[1] * pr) - 2 * t0[1]]  # fmt: skip
+    return rows
+
+
+def transmissibilities(zeta, g, r) -> np.ndarray:
+    """Numeric ``T, T', T''`` (rows: re, im of each) of every absorber at ratio ``r``."""
+    d = g * g - r * r + 2j * zeta * g * r
+    n = g * g + 2j * zeta * g * r
+    dp = -2 * r + 2j * zeta * g
+    t0 = n / d
+    t1 = (2j * zeta * g - t0 * dp) / d
+    t2 = (2 * t0 - 2 * t1 * dp) / d
+    return np.stack([t0.real, t0.imag, t1.real, t1.imag, t2.real, t2.imag])
+
+
+def _host_stiffness(zeta_h, r, mu, t0, t1=None, t2=None) -> list:
+    """``Z/k`` (re, im) of host and absorbers at ratio ``r``, and its two ``r``-derivatives
+    when the transmissibility derivatives are given: ``Z = 1 - r^2 + 2 i zeta_h r -
+    r^2 sum(mu T)``."""
+    dot = np.dot if isinstance(t0[0], np.ndarray) else cs.dot
+    s0 = (dot(mu, t0[0]), dot(mu, t0[1]))
+    r2 = r * r
+    z = [1 - r2 - r2 * s0[0], 2 * zeta_h * r - r2 * s0[1]]
+    if t1 is not None:
+        s1 = (dot(mu, t1[0]), dot(mu, t1[1]))
+        s2 = (dot(mu, t2[0]), dot(mu, t2[1]))
+        z += [-2 * r - 2 * r * s0[0] - r2 * s1[0], 2 * zeta_h - 2 * r * s0[1] - r2 * s1[1],
+              -2 - 2 * s0[0] - 4 * r * s1[0] - r2 * s2[0],
+              -2 * s0[1] - 4 * r * s1[1] - r2 * s2[1]]  # fmt: skip
+    return z
+
+
+def _rational_t(zeta, g, r):
+    """``T = N / D`` (re, im) of every absorber at a fixed ratio ``r``, as expressions."""
+    dr_, di = g * g - r * r, 2 * zeta * g * r
+    nr, ni = g * g, di
+    den = dr_ * dr_ + di * di
+    return ((nr * dr_ + ni * di) / den, (ni * dr_ - nr * di) / den)
 
 
 class TrackedNLP:
     """The reduced NLP for a problem with ``slots[b]`` peak slots in band ``b``, built once.
 
-    Variables ``x = (s, t, u, aux)``: the scaled design, the epigraph level, each slot's
-    position ``u in [0, 1]`` in its band, and the lifted ``Z/k`` values (six per slot, two
-    per fixed point). Spare slots (more slots than peaks) are switched off by their bounds.
+    Variables ``x = (s, t, u, za, ze, tt)``: the scaled design, the epigraph level, each
+    slot's position ``u in [0, 1]`` in its band, the lifted ``Z/k`` and its two frequency
+    derivatives at each slot (``za``, six rows) and ``Z/k`` at each fixed point (``ze``),
+    and every absorber's transmissibility at each slot (``tt``: ``T, T', T''``).
+    Frequencies are ratios ``r = f / f_host``. Spare slots (more slots than peaks) are
+    made inert by their bounds.
     """
 
     def __init__(self, problem: DesignProblem, slots: list[int], options: dict | None = None):
         obj = problem.objective
+        h = problem.host
         self.problem = problem
         self.bands = obj.intervals
         self.slots = list(slots)
+        self.f_host = math.sqrt(h.stiffness / h.mass) / TWO_PI
+        zeta_h = h.damping / (2 * math.sqrt(h.stiffness * h.mass))
         self.fixed_hz = np.unique(
             np.concatenate([obj.grid_hz(), *[np.array(b) for b in self.bands]])
         )
         nvar, ns, nf = len(problem.variables), sum(slots), len(self.fixed_hz)
+        na = len(problem.specs)
         self.nvar, self.ns, self.nf = nvar, ns, nf
-        point = _point_function(problem)
         s, t, u = cs.SX.sym("s", nvar), cs.SX.sym("t"), cs.SX.sym("u", ns)
         za, ze = cs.SX.sym("za", 6, ns), cs.SX.sym("ze", 2, nf)
+        tt = cs.SX.sym("tt", na, 6 * ns)
+        mu, zeta, gr = _ratios(problem, s)
         g, lbg, ubg = [], [], []
-        band_of = [b for b, n in enumerate(slots) for _ in range(n)]
-        for j, b in enumerate(band_of):
+        self.band_of = np.array([b for b, n in enumerate(slots) for _ in range(n)], dtype=int)
+        self.slot_rows = []  # first row of each slot's PER_SLOT constraints
+        self.slot_all_rows = []  # all its rows, its transmissibilities' first
+        for j, b in enumerate(self.band_of):
             lo, hi = self.bands[b]
-            w = hi - lo  # d/du = w d/df
-            z = point(s, lo + w * u[j])
+            w = (hi - lo) / self.f_host  # d/du = w d/dr
+            r = (lo + (hi - lo) * u[j]) / self.f_host
+            # T' and T'' lifted too: as rational expressions of a lifted T (a third of
+            # the variables) the solve took 4.2 s against 3.1 s for 16 absorbers
+            tv = [(tt[:, 6 * j + 2 * d], tt[:, 6 * j + 2 * d + 1]) for d in range(3)]
+            rows = _transmissibility_rows(zeta, gr, r, *tv)
+            first = sum(x.numel() for x in g)
+            g += rows
+            lbg += [0.0] * (na * len(rows))
+            ubg += [0.0] * (na * len(rows))
+            z = _host_stiffness(zeta_h, r, mu, *tv)
             a = [za[i, j] for i in range(6)]
+            self.slot_rows.append(sum(x.numel() for x in g))
             g += [a[0] - z[0], a[1] - z[1], w * (a[2] - z[2]), w * (a[3] - z[3]),
                   w * w * (a[4] - z[4]), w * w * (a[5] - z[5])]  # fmt: skip
             den = a[0] * a[0] + a[1] * a[1]
             g.append(w * (a[0] * a[2] + a[1] * a[3]) / den)  # (d ln|Z|^2/du) / 2
             g.append(w * w * (a[2] * a[2] + a[3] * a[3] + a[0] * a[4] + a[1] * a[5]) / den)
             g.append(1 / den - t)
+            self.slot_all_rows.append(np.arange(first, self.slot_rows[-1] + PER_SLOT))
             lbg += [0.0] * 7 + [0.0, -math.inf]
             ubg += [0.0] * 7 + [math.inf, 0.0]
         for j, fj in enumerate(self.fixed_hz):
-            z = point(s, float(fj))
+            r = float(fj) / self.f_host
+            # T rational here, not lifted: lifted, the extra variables made IPOPT's linear
+            # algebra cost more than the smaller Hessian saved (6.0 s against 3.3 s, N = 16)
+            z = _host_stiffness(zeta_h, r, mu, _rational_t(zeta, gr, r))
             g += [ze[0, j] - z[0], ze[1, j] - z[1], 1 / (ze[0, j] ** 2 + ze[1, j] ** 2) - t]
             lbg += [0.0, 0.0, -math.inf]
             ubg += [0.0, 0.0, 0.0]
-        self.order_index = len(g)
-        for j in range(ns - 1):  # slots ordered within a band: distinct peaks
-            if band_of[j] == band_of[j + 1]:
-                g.append(u[j + 1] - u[j])
-                lbg.append(1e-9)
-                ubg.append(math.inf)
-        self.n_order = len(g) - self.order_index
+        self.order_index = sum(x.numel() for x in g)
+        self.order_pairs = [j for j in range(ns - 1) if self.band_of[j] == self.band_of[j + 1]]
+        for j in self.order_pairs:  # slots ordered within a band: distinct peaks
+            g.append(u[j + 1] - u[j])
+            lbg.append(1e-9)
+            ubg.append(math.inf)
         self.budget_index = None
         if problem.budget is not None:
-            q = problem.quantities([s[j] for j in range(nvar)])
-            self.budget_index = len(g)
-            g.append(sum(qq["mass_ratio"] for qq in q))
+            self.budget_index = sum(x.numel() for x in g)
+            g.append(cs.sum1(mu))
             lbg.append(-math.inf)
             ubg.append(problem.budget.limit)
-        x = cs.vertcat(s, t, u, cs.vec(za), cs.vec(ze))
+        x = cs.vertcat(s, t, u, cs.vec(za), cs.vec(ze), cs.vec(tt))
+        self.n_aux = x.numel() - nvar - 1 - ns
+        base = nvar + 1 + ns
+        self.slot_vars = [np.concatenate([[nvar + 1 + j], base + 6 * j + np.arange(6),
+                                          base + 6 * ns + 2 * nf + 6 * na * j + np.arange(6 * na)])
+                          for j in range(ns)]  # fmt: skip
         opts = dict(DEFAULT_OPTIONS)
         # short rounds: a slot per peak only helps once the peak exists, so re-seeding
         # after ROUND_ITERATIONS steps (from a far start, peaks appear as the damping
         # falls) halved the iterations for 16 absorbers (589 against 1261)
         opts["ipopt.max_iter"] = ROUND_ITERATIONS
         opts.update(options or {})
-        self.solver = cs.nlpsol("hinf_tracked", "ipopt", {"x": x, "f": t, "g": cs.vertcat(*g)},
-                                opts)  # fmt: skip
+        nlp = {"x": x, "f": t, "g": cs.vertcat(*g)}
+        self.solver = cs.nlpsol("hinf_tracked", "ipopt", nlp, opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self.band_of = np.array(band_of, dtype=int)
-        ps = cs.SX.sym("ps", ns)
-        fs = [self.bands[b][0] + (self.bands[b][1] - self.bands[b][0]) * ps[j]
-              for j, b in enumerate(band_of)]  # fmt: skip
-        self._aux = cs.Function(
-            "aux",
-            [s, ps],
-            [cs.horzcat(*[point(s, f) for f in fs]) if ns else cs.DM(6, 0),
-             cs.horzcat(*[point(s, float(f))[:2] for f in self.fixed_hz])],
-        )  # fmt: skip
+
+    def slot_hz(self, u: np.ndarray) -> np.ndarray:
+        """The slots' frequencies (Hz) at positions ``u``."""
+        lo = np.array([self.bands[b][0] for b in self.band_of])
+        hi = np.array([self.bands[b][1] for b in self.band_of])
+        return lo + (hi - lo) * u
+
+    def auxiliary(self, s0, u0) -> np.ndarray:
+        """The lifted variables ``(za, ze, tt)`` consistent with design ``s0`` and
+        slots ``u0``, in the order of ``x``."""
+        mu, zeta, gr = _ratios(self.problem, np.asarray(s0, dtype=float))
+        h = self.problem.host
+        zeta_h = h.damping / (2 * math.sqrt(h.stiffness * h.mass))
+        r_slot, r_fix = self.slot_hz(u0) / self.f_host, self.fixed_hz / self.f_host
+        tt = [transmissibilities(zeta, gr, r) for r in r_slot]  # (6, na) each
+        tg = [transmissibilities(zeta, gr, r)[:2] for r in r_fix]
+        za = [np.array(_host_stiffness(zeta_h, r, mu, (c[0], c[1]), (c[2], c[3]), (c[4], c[5])),
+                       dtype=float) for r, c in zip(r_slot, tt, strict=True)]  # fmt: skip
+        ze = [np.array(_host_stiffness(zeta_h, r, mu, (c[0], c[1])), dtype=float)
+              for r, c in zip(r_fix, tg, strict=True)]  # fmt: skip
+        # tt is (absorbers, 6 per slot), stored by columns
+        tt_x = np.concatenate([c.T for c in tt], axis=1).ravel(order="F") if tt else []
+        return np.concatenate([np.ravel(za), np.ravel(ze), tt_x])
 
     def seeds(self, peaks_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Slot positions ``u`` for the interior peaks ``peaks_hz`` (Hz), and which slots
@@ -162,27 +262,26 @@ class TrackedNLP:
     def solve(self, s0, t0: float, u0, used, lam=None) -> dict:
         """One IPOPT solve from the design ``s0``, level ``t0`` and slots ``u0`` (``used``:
         the slots in play; the others are fixed, their constraints off)."""
-        za, ze = self._aux(s0, u0)
-        x0 = np.concatenate([s0, [t0], u0, np.array(za).ravel(order="F"),
-                             np.array(ze).ravel(order="F")])  # fmt: skip
-        n_aux = 6 * self.ns + 2 * self.nf
+        x0 = np.concatenate([s0, [t0], u0, self.auxiliary(s0, u0)])
+        n_aux = self.n_aux
         lbx = np.concatenate([np.zeros(self.nvar), [0.0], np.where(used, 0.0, u0),
                               np.full(n_aux, -math.inf)])  # fmt: skip
         ubx = np.concatenate([np.ones(self.nvar), [math.inf], np.where(used, 1.0, u0),
                               np.full(n_aux, math.inf)])  # fmt: skip
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
-        for j in np.flatnonzero(~used):  # stationarity, curvature, epigraph off
-            rows = PER_SLOT * j + np.arange(6, 9)
-            lbg[rows], ubg[rows] = -math.inf, math.inf
-        order_rows = self.order_index + np.arange(self.n_order)
-        pairs = [j for j in range(self.ns - 1) if self.band_of[j] == self.band_of[j + 1]]
-        off = np.array([not (used[j] and used[j + 1]) for j in pairs], dtype=bool)
+        for j in np.flatnonzero(~used):  # a spare slot: its variables fixed, rows free
+            # (inert: lifted values of a spare slot near a resonance are large, and kept
+            # live they sent the beam_robust study's solves astray)
+            lbx[self.slot_vars[j]] = ubx[self.slot_vars[j]] = x0[self.slot_vars[j]]
+            lbg[self.slot_all_rows[j]], ubg[self.slot_all_rows[j]] = -math.inf, math.inf
+        order_rows = self.order_index + np.arange(len(self.order_pairs))
+        off = np.array([not (used[j] and used[j + 1]) for j in self.order_pairs], dtype=bool)
         lbg[order_rows[off]] = -math.inf
         r = self.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         st = self.solver.stats()
         x = np.array(r["x"]).ravel()
         lam_g = np.array(r["lam_g"]).ravel()
-        stat = lam_g[PER_SLOT * np.arange(self.ns) + 6] if self.ns else np.zeros(0)
+        stat = lam_g[np.array(self.slot_rows, dtype=int) + 6] if self.ns else np.zeros(0)
         return {
             "s": x[: self.nvar],
             "t": float(x[self.nvar]),
@@ -216,7 +315,7 @@ def solve_tracked(problem: DesignProblem, x0, options: dict | None = None, max_r
     for rounds in range(1, max_rounds + 1):
         fp, ap = obj.peaks(host, problem.absorbers_at(s))
         u0, used = nlp.seeds(fp)
-        r = nlp.solve(s, float(ap.max()) ** 2, u0, used)
+        r = nlp.solve(s, float(ap.max()) ** 2, u0, used)  # from the design's true level
         iterations += r["iterations"]
         if not r["success"] and r["status"] not in ("Infeasible_Problem_Detected",
                                                     "Maximum_Iterations_Exceeded"):  # fmt: skip

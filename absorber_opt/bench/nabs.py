@@ -22,9 +22,9 @@ import time
 SIZES = (1, 2, 4, 8, 16)
 QUICK_SIZES = (1, 2)
 TARGETS_S = {"hinf": 3.0, "h2": 1.0}
-#: once one solve of an objective takes longer, its larger N are not run (today's h2
-#: takes minutes at N = 16)
-BUDGET_S = 60.0
+#: once one solve of an objective takes longer, its larger N are not run (a solve grows
+#: at least ~N^2: from 5 s at N = 8, minutes at N = 16, as h2 today)
+BUDGET_S = 5.0
 
 
 def problem(n: int, kind: str):

@@ -123,9 +123,10 @@ def test_nabs_growth_exponent_and_quick_run():
     r = run(quick=True)
     for kind in ("hinf", "h2"):
         rows = r[kind]["rows"]
-        assert [x["absorbers"] for x in rows] == [1, 2] and all(x["success"] for x in rows)
-    # one absorber, hinf: the same optimum as the refined-epigraph engine (another method)
+        assert [x["absorbers"] for x in rows] == [1, 4] and all(x["success"] for x in rows)
+    assert r["hinf"]["rows"][1]["engine"] == "peak tracking"
+    # one absorber, hinf: the same optimum by peak tracking (another method)
     from absorber_opt.bench.nabs import problem
 
-    old = problem(1, "hinf").solve("ipopt", engine="exchange")
-    assert r["hinf"]["rows"][0]["objective"] == pytest.approx(old.objective, rel=1e-9)
+    new = problem(1, "hinf").solve("ipopt", engine="tracking")
+    assert r["hinf"]["rows"][0]["objective"] == pytest.approx(new.objective, rel=1e-9)

@@ -20,7 +20,7 @@ import sys
 import time
 
 SIZES = (1, 2, 4, 8, 16)
-QUICK_SIZES = (1, 2)
+QUICK_SIZES = (1, 4)  # 4: the smallest N that auto solves by peak tracking
 TARGETS_S = {"hinf": 3.0, "h2": 1.0}
 #: once one solve of an objective takes longer, its larger N are not run (a solve grows
 #: at least ~N^2: from 5 s at N = 8, minutes at N = 16, as h2 today)

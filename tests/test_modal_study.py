@@ -183,3 +183,41 @@ def test_h2_study_matches_quad_of_the_full_model(tmp_path):
     full, _ = scipy.integrate.quad(integrand, 5.0, 60.0, limit=500, epsrel=1e-10,
                                    points=[a.tuning_hz for a in ipopt.absorbers])  # fmt: skip
     assert ipopt.objective == pytest.approx(full, rel=3e-3)
+
+
+def test_hinf_over_a_speed_range_is_hinf_over_the_orders_bands(tmp_path):
+    """speed_range_rpm with orders: the bands n rpm / 60 (written here), and the same
+    optimum as the study that states those bands itself."""
+    ranged = BASE.replace('kind = "drive"', 'kind = "hinf"\nspeed_range_rpm = [1140.0, 1260.0]\n'
+                          "orders = [1, 2]", 1)  # fmt: skip
+    banded = BASE.replace('kind = "drive"', 'kind = "hinf"\nband_hz = [[19.0, 21.0], [38.0, 42.0]]')
+    (tmp_path / "r.toml").write_text(ranged)
+    (tmp_path / "b.toml").write_text(banded)
+    a, b = load_study(tmp_path / "r.toml"), load_study(tmp_path / "b.toml")
+    assert a.bands_hz == pytest.approx([(1140 / 60, 1260 / 60), (2 * 1140 / 60, 2 * 1260 / 60)])
+    sa, sb = a.solve("ipopt"), b.solve("ipopt")
+    assert sa.success and sb.success
+    assert sa.objective == pytest.approx(sb.objective, rel=1e-9)
+    # a wide range: order 2's band starts below order 1's end, and they merge
+    wide = ranged.replace("[1140.0, 1260.0]", "[600.0, 1800.0]")
+    (tmp_path / "w.toml").write_text(wide)
+    assert load_study(tmp_path / "w.toml").bands_hz == pytest.approx([(10.0, 60.0)])
+
+
+@pytest.mark.parametrize(
+    "text,key",
+    [
+        ('kind = "hinf"\nspeed_range_rpm = [1140.0, 1260.0]', "objective.orders"),
+        ('kind = "hinf"\nspeed_range_rpm = [1260.0, 1140.0]\norders = [1]',
+         "objective.speed_range_rpm"),
+        ('kind = "hinf"\nspeed_range_rpm = [1140.0, 1260.0]\norders = [0]', "objective.orders"),
+    ],
+)  # fmt: skip
+def test_a_bad_speed_range_is_one_line(tmp_path, text, key):
+    from absorber_opt.errors import InputError
+
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE.replace('kind = "drive"', text, 1))
+    with pytest.raises(InputError) as e:
+        load_study(path)
+    assert "\n" not in str(e.value) and str(e.value).startswith(f"{path}: {key}: "), e.value

@@ -17,7 +17,8 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
 
     [objective]
     kind = "drive"                # "drive" (all load cases) | "hinf" | "h2" (first load case)
-    band_hz = [10.0, 80.0]        # hinf, h2: [lo, hi] or a list of them
+    band_hz = [10.0, 80.0]        # hinf, h2: [lo, hi] or a list of them, OR
+    # speed_range_rpm = [1140.0, 1260.0]; orders = [1, 2]   # the bands n rpm / 60
 
     [[absorbers]]
     at = "n24.uy"                 # dof label; several absorbers may share a point
@@ -416,12 +417,36 @@ def _objective(root: Table) -> tuple[str, tuple]:
     t = root.table("objective")
     kind = t.string("kind", choices=["drive", "hinf", "h2"])
     bands: tuple = ()
-    if kind in ("hinf", "h2"):
+    if kind in ("hinf", "h2") and t.has("speed_range_rpm"):
+        bands = _speed_bands(t)
+    elif kind in ("hinf", "h2"):
         from absorber_opt.design.study import _bands
 
         bands = tuple(_bands(t, "band_hz"))
     t.done()
     return kind, bands
+
+
+def _speed_bands(t: Table) -> tuple[tuple[float, float], ...]:
+    """The bands (Hz) rotor ``orders`` sweep over ``speed_range_rpm`` (``[objective]``),
+    merged where they overlap (a wide speed range: order 2 low below order 1 high)."""
+    from absorber_opt.design.objectives import speed_bands_hz
+    from absorber_opt.design.study import _orders
+
+    lo, hi = t.numbers("speed_range_rpm", positive=True, length=2)
+    if lo >= hi:
+        raise t.fail("speed_range_rpm", f"range is empty or inverted: [{lo:g}, {hi:g}]")
+    if t.has("band_hz"):
+        raise t.fail("band_hz", "given twice: here and by speed_range_rpm")
+    if not t.has("orders"):
+        raise t.fail("orders", "speed_range_rpm needs the rotor orders, e.g. orders = [1, 2]")
+    merged: list[list[float]] = []
+    for a, b in sorted(speed_bands_hz((lo, hi), _orders(t))):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    return tuple((a, b) for a, b in merged)
 
 
 def load_modal_study(p, root: Table) -> ModalStudy:

@@ -55,8 +55,12 @@ def solve_time(n: int, kind: str) -> dict:
 
 
 def growth_exponent(rows: list[dict]) -> float | None:
-    """Least-squares slope of log(time) in log(N) over the rows (None below two sizes)."""
-    pts = [(math.log(r["absorbers"]), math.log(r["time_s"])) for r in rows if r["time_s"] > 0]
+    """Least-squares slope of log(time) in log(N) over the rows solved by the engine of the
+    largest N (``auto`` switches engine at 3 absorbers: a slope across the switch would
+    mix two engines' costs), None below two sizes."""
+    last = rows[-1].get("engine") if rows else None
+    pts = [(math.log(r["absorbers"]), math.log(r["time_s"])) for r in rows
+           if r["time_s"] > 0 and r.get("engine") == last]  # fmt: skip
     if len(pts) < 2:
         return None
     mx = sum(x for x, _ in pts) / len(pts)

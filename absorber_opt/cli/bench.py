@@ -225,6 +225,8 @@ def _nabs_series(kind: str, d: dict, quick: bool) -> list[str]:
         for r in d["rows"]
     )
     exp = "n/a" if d["exponent"] is None else f"{d['exponent']:.2f}"
+    engine = d["rows"][-1].get("engine") if d["rows"] else ""
+    exp += f" (the {engine} rows)" if engine and d["exponent"] is not None else ""
     n, limit, t = d["target_absorbers"], d["target_s"], d["target_time_s"]
     if quick:
         verdict = "not judged (--quick)"

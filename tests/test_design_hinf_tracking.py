@@ -173,3 +173,17 @@ def test_auto_keeps_the_refined_epigraph_below_three_absorbers():
     assert auto.success and "engine" not in auto.extra
     assert auto.objective == old.objective and auto.values == old.values
     assert n_absorbers(3).solve("ipopt").extra["engine"] == "peak tracking"
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_the_h2_start_reaches_the_cold_start_optimum(n):
+    """Tracking starts from the problem's H2 optimum (fewer rounds); from the middle of the
+    box it reaches the same design, and both peaks are the direct solve's."""
+    warm = n_absorbers(n).solve("ipopt", engine="tracking")
+    prob = n_absorbers(n)
+    cold = prob.solve("ipopt", engine="tracking", x0=prob.start())
+    assert warm.extra["start"] == "h2 optimum" and cold.extra["start"] == "given"
+    assert warm.success and cold.success
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-9)
+    assert warm.objective == pytest.approx(direct_peak(warm.host, warm.absorbers, 0.5, 1.5),
+                                           rel=1e-9)  # fmt: skip

@@ -250,7 +250,8 @@ def solve_ipopt(
         For an objective that declares ``peak_tracking`` (``hinf``): ``"auto"`` solves by
         local reduction (:mod:`.peak_tracking`) from ``MIN_ABSORBERS`` absorbers on, and
         falls back to the refined epigraph if that fails; ``"tracking"`` or ``"exchange"``
-        (the refined epigraph) forces one of them.
+        (the refined epigraph) forces one of them. Without ``x0``, tracking starts from
+        the problem's H2 optimum (:func:`_h2_start`); ``extra["start"]`` says which.
     """
     t0 = time.perf_counter()
     obj = problem.objective
@@ -261,6 +262,7 @@ def solve_ipopt(
         obj = problem.objective
     if engine not in ("auto", "tracking", "exchange"):
         raise ValueError(f"engine must be 'auto', 'tracking' or 'exchange', got {engine!r}")
+    given = x0 is not None
     x0 = problem.start() if x0 is None else np.asarray(x0, dtype=float)
     tracked = getattr(obj, "peak_tracking", False) and engine != "exchange"
     if tracked and engine == "auto":
@@ -271,7 +273,13 @@ def solve_ipopt(
     if tracked:
         from absorber_opt.design.solvers.peak_tracking import solve_tracked
 
+        start, h2_iterations = ("given", 0) if given else _h2_start(problem, x0, options)
+        if start == "h2 optimum":
+            x0 = h2_iterations[1]
+            h2_iterations = h2_iterations[0]
         comp, r, ok, status, iterations, extra = solve_tracked(problem, x0, options)
+        iterations += h2_iterations
+        extra = {**extra, "start": start}
         s, scale = r["s"], obj.epigraph_scale(r["t"])
         fallback = not ok and engine == "auto"
     if not tracked or fallback:
@@ -304,6 +312,28 @@ def solve_ipopt(
         values=problem.values_at(s),
         extra=extra,
     )
+
+
+def _h2_start(problem: DesignProblem, x0, options):
+    """The start of a tracked hinf solve: the H2 optimum (all frequencies) of the same
+    problem (bounds and mass budget) when it solves, else ``x0``.
+
+    From the middle of the box (heavily damped absorbers) the peaks only appear as the
+    damping falls, and peak tracking needs extra rounds to follow them: 338 iterations
+    for 16 absorbers on the N-absorber benchmark. The H2 optimum (0.3 s by the Lyapunov
+    engine) already has the equal-peak structure nearby: 68 iterations, the same optimum
+    to 1e-12 for 4, 8 and 16 absorbers. Returns ``(label, iterations)`` or
+    ``("h2 optimum", (iterations, scaled start))``.
+    """
+    from absorber_opt.design.objectives import h2
+
+    try:
+        sol = solve_ipopt(_with_objective(problem, h2()), x0=x0, options=options)
+    except (RuntimeError, ValueError):  # e.g. an undamped system: no mean square
+        return "middle of the box", 0
+    if not sol.success:
+        return "middle of the box", sol.iterations
+    return "h2 optimum", (sol.iterations, problem.scaled_from(sol.absorbers))
 
 
 def _with_objective(problem: DesignProblem, objective) -> DesignProblem:

@@ -194,14 +194,17 @@ def test_hinf_over_a_speed_range_is_hinf_over_the_orders_bands(tmp_path):
     (tmp_path / "r.toml").write_text(ranged)
     (tmp_path / "b.toml").write_text(banded)
     a, b = load_study(tmp_path / "r.toml"), load_study(tmp_path / "b.toml")
-    assert a.bands_hz == pytest.approx([(1140 / 60, 1260 / 60), (2 * 1140 / 60, 2 * 1260 / 60)])
+    expect = [1140 / 60, 1260 / 60, 2 * 1140 / 60, 2 * 1260 / 60]  # n rpm / 60 for n = 1, 2
+    assert np.ravel(a.bands_hz).tolist() == pytest.approx(expect)
     sa, sb = a.solve("ipopt"), b.solve("ipopt")
     assert sa.success and sb.success
     assert sa.objective == pytest.approx(sb.objective, rel=1e-9)
     # a wide range: order 2's band starts below order 1's end, and they merge
     wide = ranged.replace("[1140.0, 1260.0]", "[600.0, 1800.0]")
     (tmp_path / "w.toml").write_text(wide)
-    assert load_study(tmp_path / "w.toml").bands_hz == pytest.approx([(10.0, 60.0)])
+    assert np.ravel(load_study(tmp_path / "w.toml").bands_hz).tolist() == pytest.approx(
+        [10.0, 60.0]
+    )
 
 
 @pytest.mark.parametrize(

@@ -271,15 +271,7 @@ def solve_ipopt(
         tracked = len(problem.specs) >= MIN_ABSORBERS
     fallback = False
     if tracked:
-        from absorber_opt.design.solvers.peak_tracking import solve_tracked
-
-        start, h2_iterations = ("given", 0) if given else _h2_start(problem, x0, options)
-        if start == "h2 optimum":
-            x0 = h2_iterations[1]
-            h2_iterations = h2_iterations[0]
-        comp, r, ok, status, iterations, extra = solve_tracked(problem, x0, options)
-        iterations += h2_iterations
-        extra = {**extra, "start": start}
+        x0, comp, r, ok, status, iterations, extra = _tracked(problem, x0, given, options)
         s, scale = r["s"], obj.epigraph_scale(r["t"])
         fallback = not ok and engine == "auto"
     if not tracked or fallback:
@@ -314,6 +306,17 @@ def solve_ipopt(
     )
 
 
+def _tracked(problem: DesignProblem, x0, given: bool, options):
+    """Peak tracking from ``x0`` if ``given``, else from :func:`_h2_start`. Returns the
+    start used and what :func:`.peak_tracking.solve_tracked` returns, the H2 solve's
+    iterations counted and ``extra["start"]`` saying where it started."""
+    from absorber_opt.design.solvers.peak_tracking import solve_tracked
+
+    start, pre, x0 = ("given", 0, x0) if given else _h2_start(problem, x0, options)
+    comp, r, ok, status, iterations, extra = solve_tracked(problem, x0, options)
+    return x0, comp, r, ok, status, iterations + pre, {**extra, "start": start}
+
+
 def _h2_start(problem: DesignProblem, x0, options):
     """The start of a tracked hinf solve: the H2 optimum (all frequencies) of the same
     problem (bounds and mass budget) when it solves, else ``x0``.
@@ -322,18 +325,17 @@ def _h2_start(problem: DesignProblem, x0, options):
     damping falls, and peak tracking needs extra rounds to follow them: 338 iterations
     for 16 absorbers on the N-absorber benchmark. The H2 optimum (0.3 s by the Lyapunov
     engine) already has the equal-peak structure nearby: 68 iterations, the same optimum
-    to 1e-12 for 4, 8 and 16 absorbers. Returns ``(label, iterations)`` or
-    ``("h2 optimum", (iterations, scaled start))``.
+    to 1e-12 for 4, 8 and 16 absorbers. Returns ``(label, iterations, scaled start)``.
     """
     from absorber_opt.design.objectives import h2
 
     try:
         sol = solve_ipopt(_with_objective(problem, h2()), x0=x0, options=options)
     except (RuntimeError, ValueError):  # e.g. an undamped system: no mean square
-        return "middle of the box", 0
+        return "middle of the box", 0, x0
     if not sol.success:
-        return "middle of the box", sol.iterations
-    return "h2 optimum", (sol.iterations, problem.scaled_from(sol.absorbers))
+        return "middle of the box", sol.iterations, x0
+    return "h2 optimum", sol.iterations, problem.scaled_from(sol.absorbers)
 
 
 def _with_objective(problem: DesignProblem, objective) -> DesignProblem:

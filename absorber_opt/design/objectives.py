@@ -253,6 +253,15 @@ class HInf:
     # frequency variables that follow the peaks, O(N) constraints instead of a dense grid
     peak_tracking = True
 
+    def start_objective(self) -> H2:
+        """The objective whose optimum starts peak tracking (solver hook): the mean square
+        over all frequencies. From the middle of the box (heavily damped absorbers) the
+        peaks only appear as the damping falls, and tracking needs extra rounds to follow
+        them (338 iterations for 16 absorbers on the N-absorber benchmark); the H2 optimum,
+        0.3 s by the Lyapunov engine, already has the equal-peak structure nearby (68
+        iterations, the same optimum to 1e-12 for 4, 8 and 16 absorbers)."""
+        return h2()
+
     def initial_state(self, host: Host, absorbers) -> tuple[int, np.ndarray]:
         return (self.slots(len(absorbers)), np.zeros(0))
 

@@ -251,7 +251,8 @@ def solve_ipopt(
         local reduction (:mod:`.peak_tracking`) from ``MIN_ABSORBERS`` absorbers on, and
         falls back to the refined epigraph if that fails; ``"tracking"`` or ``"exchange"``
         (the refined epigraph) forces one of them. Without ``x0``, tracking starts from
-        the problem's H2 optimum (:func:`_h2_start`); ``extra["start"]`` says which.
+        the optimum of the objective's ``start_objective`` (:func:`_warm_start`);
+        ``extra["start"]`` says which.
     """
     t0 = time.perf_counter()
     obj = problem.objective
@@ -307,35 +308,32 @@ def solve_ipopt(
 
 
 def _tracked(problem: DesignProblem, x0, given: bool, options):
-    """Peak tracking from ``x0`` if ``given``, else from :func:`_h2_start`. Returns the
-    start used and what :func:`.peak_tracking.solve_tracked` returns, the H2 solve's
+    """Peak tracking from ``x0`` if ``given``, else from :func:`_warm_start`. Returns the
+    start used and what :func:`.peak_tracking.solve_tracked` returns, the start solve's
     iterations counted and ``extra["start"]`` saying where it started."""
     from absorber_opt.design.solvers.peak_tracking import solve_tracked
 
-    start, pre, x0 = ("given", 0, x0) if given else _h2_start(problem, x0, options)
+    start, pre, x0 = ("given", 0, x0) if given else _warm_start(problem, x0, options)
     comp, r, ok, status, iterations, extra = solve_tracked(problem, x0, options)
     return x0, comp, r, ok, status, iterations + pre, {**extra, "start": start}
 
 
-def _h2_start(problem: DesignProblem, x0, options):
-    """The start of a tracked hinf solve: the H2 optimum (all frequencies) of the same
-    problem (bounds and mass budget) when it solves, else ``x0``.
-
-    From the middle of the box (heavily damped absorbers) the peaks only appear as the
-    damping falls, and peak tracking needs extra rounds to follow them: 338 iterations
-    for 16 absorbers on the N-absorber benchmark. The H2 optimum (0.3 s by the Lyapunov
-    engine) already has the equal-peak structure nearby: 68 iterations, the same optimum
-    to 1e-12 for 4, 8 and 16 absorbers. Returns ``(label, iterations, scaled start)``.
-    """
-    from absorber_opt.design.objectives import h2
-
+def _warm_start(problem: DesignProblem, x0, options):
+    """The start of a tracked solve: the optimum of the objective's ``start_objective``
+    (hook; ``hinf`` gives the mean square over all frequencies, see its docstring) on the
+    same bounds and mass budget, when that solves; else ``x0``. Returns ``(label,
+    iterations, scaled start)``."""
+    hook = getattr(problem.objective, "start_objective", None)
+    if hook is None:
+        return "middle of the box", 0, x0
+    start = hook()
     try:
-        sol = solve_ipopt(_with_objective(problem, h2()), x0=x0, options=options)
+        sol = solve_ipopt(_with_objective(problem, start), x0=x0, options=options)
     except (RuntimeError, ValueError):  # e.g. an undamped system: no mean square
         return "middle of the box", 0, x0
     if not sol.success:
         return "middle of the box", sol.iterations, x0
-    return "h2 optimum", sol.iterations, problem.scaled_from(sol.absorbers)
+    return f"{start.kind} optimum", sol.iterations, problem.scaled_from(sol.absorbers)
 
 
 def _with_objective(problem: DesignProblem, objective) -> DesignProblem:

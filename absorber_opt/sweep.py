@@ -198,11 +198,8 @@ def write_parquet(path: str | os.PathLike, rows: Sequence[dict]) -> Path:
     types is written as text, as in the CSV; missing values are nulls.
     """
     pa = _pyarrow()
-    columns: list[str] = []
-    for r in rows:
-        columns += [k for k in r if k not in columns]
     data = {}
-    for c in columns:
+    for c in _columns(rows):
         vals = [_plain(r.get(c)) for r in rows]
         kinds = {type(v) for v in vals if v is not None}
         if kinds == {int, float}:
@@ -231,15 +228,21 @@ def _bar(total: int, initial: int, enabled: bool | None) -> Callable[[int | None
 def table_csv(rows: Iterable[dict]) -> str:
     """CSV text of rows with the union of their keys as columns (first-seen order)."""
     rows = list(rows)
-    columns: list[str] = []
-    for r in rows:
-        columns += [k for k in r if k not in columns]
+    columns = _columns(rows)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in columns])
     return buf.getvalue()
+
+
+def _columns(rows: Sequence[dict]) -> list[str]:
+    """The union of the rows' keys, in first-seen order: the tables' columns."""
+    columns: dict[str, None] = {}
+    for r in rows:
+        columns.update(dict.fromkeys(r))
+    return list(columns)
 
 
 def _plain(v: Any) -> Any:

@@ -179,8 +179,9 @@ def _attached_parts(mck: MCK, M: np.ndarray, C: np.ndarray, K: np.ndarray):
         # _assemble's matrices are symmetric bit for bit (r_a r_b = r_b r_a): columns too
         rebuilt = _assembled_rows(parts, ns, size)
         given = (M, C, K)
-        if not _rows_match(parts, ns, size, given) or not all(
-            np.array_equal(a, b[:, ns:].T) for a, b in zip(rebuilt, given, strict=True)
+        if not all(
+            np.array_equal(a, b[ns:]) and np.array_equal(a, b[:, ns:].T)
+            for a, b in zip(rebuilt, given, strict=True)
         ):
             return None
         diagonals = (np.diagonal(X)[:ns] for X in given)

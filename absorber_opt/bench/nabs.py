@@ -20,10 +20,10 @@ import sys
 import time
 
 SIZES = (1, 2, 4, 8, 16)
-QUICK_SIZES = (1, 4)  # 4: the smallest N that auto solves by peak tracking
+QUICK_SIZES = (1, 4)  # 1: the refined epigraph; 4: peak tracking (auto from 3 absorbers)
 TARGETS_S = {"hinf": 3.0, "h2": 1.0}
-#: once one solve of an objective takes longer, its larger N are not run (a solve grows
-#: at least ~N^2: from 5 s at N = 8, minutes at N = 16, as h2 today)
+#: once one solve of an objective takes longer, its larger N are not run (a regression
+#: that makes a solve grow like the old engines did would otherwise take minutes)
 BUDGET_S = 5.0
 
 

@@ -37,16 +37,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run)
 
 
-def run_benchmarks(quick: bool = False) -> dict:
-    """Run :mod:`absorber_opt.bench.frf` in a single-threaded subprocess; its JSON result."""
-    cmd = [sys.executable, "-m", "absorber_opt.bench.frf"] + (["--quick"] if quick else [])
+def _run_module(module: str, what: str, quick: bool) -> dict:
+    """Run ``python -m module [--quick]`` in a single-threaded subprocess; its JSON result."""
+    cmd = [sys.executable, "-m", module] + (["--quick"] if quick else [])
     proc = subprocess.run(
         cmd, env={**os.environ, **SINGLE_THREAD}, capture_output=True, text=True, check=False
     )
     if proc.returncode != 0:
         last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        raise SolveError(f"benchmark process exited with {proc.returncode}: {last}")
+        raise SolveError(f"{what} process exited with {proc.returncode}: {last}")
     return json.loads(proc.stdout)
+
+
+def run_benchmarks(quick: bool = False) -> dict:
+    """:mod:`absorber_opt.bench.frf` (FRF and design sweep) in a single-threaded process."""
+    return _run_module("absorber_opt.bench.frf", "benchmark", quick)
 
 
 def _range(r: dict) -> str:
@@ -178,14 +183,7 @@ def _text(r: dict) -> str:
 
 def run_modal_benchmark(quick: bool = False) -> dict:
     """:mod:`absorber_opt.bench.modal` (modal hinf solve times) in a single-threaded process."""
-    cmd = [sys.executable, "-m", "absorber_opt.bench.modal"] + (["--quick"] if quick else [])
-    proc = subprocess.run(
-        cmd, env={**os.environ, **SINGLE_THREAD}, capture_output=True, text=True, check=False
-    )
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        raise SolveError(f"modal benchmark process exited with {proc.returncode}: {last}")
-    return json.loads(proc.stdout)
+    return _run_module("absorber_opt.bench.modal", "modal benchmark", quick)
 
 
 def _modal_text(m: dict) -> str:
@@ -208,14 +206,7 @@ def _modal_text(m: dict) -> str:
 
 def run_nabs_benchmark(quick: bool = False) -> dict:
     """:mod:`absorber_opt.bench.nabs` (N absorbers, hinf and h2) in a single-threaded process."""
-    cmd = [sys.executable, "-m", "absorber_opt.bench.nabs"] + (["--quick"] if quick else [])
-    proc = subprocess.run(
-        cmd, env={**os.environ, **SINGLE_THREAD}, capture_output=True, text=True, check=False
-    )
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        raise SolveError(f"N-absorber benchmark process exited with {proc.returncode}: {last}")
-    return json.loads(proc.stdout)
+    return _run_module("absorber_opt.bench.nabs", "N-absorber benchmark", quick)
 
 
 def _nabs_series(kind: str, d: dict, quick: bool) -> list[str]:

@@ -46,14 +46,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _pareto(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
-    from absorber_opt.design.study import load_study
+    from absorber_opt.design.modal_study import is_modal
     from absorber_opt.design.sweeps import parse_axis
     from absorber_opt.design.tradeoffs import modal_pareto_front, pareto_front
     from absorber_opt.errors import InputError
-    from absorber_opt.io.files import atomic_dir
+    from absorber_opt.io.files import atomic_dir, load_toml, resolve
     from absorber_opt.sweep import table_csv
 
-    modal = hasattr(load_study(args.study), "load_cases")
+    modal = is_modal(load_toml(resolve(args.study, "studies")))  # parsed, not built
     _, limits = parse_axis(f"limit={args.budgets or args.strokes_m}")
     if args.strokes_m and not modal:
         raise InputError(f"{args.study}: --strokes-m needs a modal study ([host] kind = 'modal')")

@@ -725,7 +725,7 @@ class ModalDesignProblem:
         (n_abs, n_f), dimensionless, of one load case on a grid (CasADi SX)."""
         import casadi as cs
 
-        from absorber_opt.design.modal_host import coupled_response, pack_receptances
+        from absorber_opt.design.modal_host import pack_receptances
 
         P = list(dict.fromkeys(self.at))
         names_o = self._outs()[0]
@@ -803,7 +803,7 @@ class ModalDesignProblem:
         if self.kind == "hinf":
             obj_scale = 1.0 / (2.0 * math.sqrt(max(r["t"], 1e-300)))
         for lam, name in zip(r["lam_g"], names, strict=True):
-            if abs(lam) < 1e-10 or name[0] != "stroke" and name[0] != "mass":
+            if abs(lam) < 1e-10 or name[0] not in ("stroke", "mass"):
                 continue
             if name[0] == "stroke":  # g = stroke^2/L^2 - 1: dg/dL = -2/L at the bound
                 mult = -lam * 2.0 / self.stroke_m * obj_scale

@@ -550,15 +550,22 @@ def hinf(band_hz: tuple[float, float] | Sequence[tuple[float, float]], **options
         bands.append((lo, hi))
     if not bands:
         raise ValueError("hinf needs at least one band")
+    merged = merge_bands(bands)
+    if len(merged) == 1:
+        return HInf(merged[0], **options)
+    return HInf((merged[0][0], merged[-1][1]), bands_hz=tuple(merged), **options)
+
+
+def merge_bands(bands: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The union of frequency bands (Hz) as disjoint sorted bands: overlapping or touching
+    ones merged."""
     merged: list[tuple[float, float]] = []
     for lo, hi in sorted(bands):
         if merged and lo <= merged[-1][1]:
             merged[-1] = (merged[-1][0], max(merged[-1][1], hi))
         else:
             merged.append((lo, hi))
-    if len(merged) == 1:
-        return HInf(merged[0], **options)
-    return HInf((merged[0][0], merged[-1][1]), bands_hz=tuple(merged), **options)
+    return merged
 
 
 def speed_bands_hz(

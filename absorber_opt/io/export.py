@@ -77,6 +77,11 @@ _ABSORBER_KEYS = list(_KEY_UNITS)
 _TOP_KEYS = ("format", "units", "host", "absorbers", "attachment", "meta")
 
 DEFAULT_ATTACHMENT_GRID = 1000
+_BDF_HEADER = (
+    "$ absorber_opt absorber design: NASTRAN bulk-data INCLUDE file (no BEGIN BULK/ENDDATA).",
+    "$ Use: INCLUDE 'design.bdf' inside the BULK DATA section of your model.",
+    "$ Units: SI (kg, m, N/m, N s/m). A model in other units needs these values converted.",
+)
 DEFAULT_COMPONENT = 2
 DEFAULT_ID_START = 9_000_000
 _MAX_ID = 99_999_999  # 8 digits: what an 8-character field holds
@@ -466,9 +471,7 @@ def bdf_text(
     x, y, z = (float(v) for v in position_m)
     ps = "".join(c for c in "123456" if c != str(component))
     lines = [
-        "$ absorber_opt absorber design: NASTRAN bulk-data INCLUDE file (no BEGIN BULK/ENDDATA).",
-        "$ Use: INCLUDE 'design.bdf' inside the BULK DATA section of your model.",
-        "$ Units: SI (kg, m, N/m, N s/m). A model in other units needs these values converted.",
+        *_BDF_HEADER,
         f"$ ATTACHMENT GRID {attachment_grid} IS NOT DEFINED HERE: renumber it in the RBE2 cards",
         "$ to your model's attachment grid (or re-export with another attachment grid id).",
         f"$ Absorber axis: component {component} (basic system); other components of the mass",
@@ -547,9 +550,7 @@ def _bdf_each(absorbers, host, attachment_grid, component, position_m, id_start,
     x, y, z = (float(v) for v in position_m)
     points = {g: p for g, _, p in placed}
     lines = [
-        "$ absorber_opt absorber design: NASTRAN bulk-data INCLUDE file (no BEGIN BULK/ENDDATA).",
-        "$ Use: INCLUDE 'design.bdf' inside the BULK DATA section of your model.",
-        "$ Units: SI (kg, m, N/m, N s/m). A model in other units needs these values converted.",
+        *_BDF_HEADER,
         "$ Each absorber acts along one component (basic system) of its attachment grid;",
         "$ THE ATTACHMENT GRIDS ARE NOT DEFINED HERE: renumber them in the CELAS2/CDAMP2",
         "$ cards to your model's grids:",

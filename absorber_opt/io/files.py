@@ -65,7 +65,8 @@ def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Pat
     if shipped is None:
         return _not_found(p, candidates)
     known = ", ".join(sorted(f.stem for f in shipped.glob("*.toml")))
-    raise InputError(f"{name}: file not found (nor a shipped {kind[:-1]}: {known})")
+    one = {"studies": "study", "models": "model"}.get(kind, kind)
+    raise InputError(f"{name}: file not found (nor a shipped {one}: {known})")
 
 
 def _not_found(p: Path, candidates: list[Path]) -> Path:

@@ -312,8 +312,8 @@ def solve_tracked(problem: DesignProblem, x0, options: dict | None = None, max_r
     s = np.asarray(x0, dtype=float)
     iterations, ok, status, r = 0, False, "peak tracking did not converge", None
     rounds = 0
+    fp, ap = obj.peaks(host, problem.absorbers_at(s))
     for rounds in range(1, max_rounds + 1):
-        fp, ap = obj.peaks(host, problem.absorbers_at(s))
         u0, used = nlp.seeds(fp)
         r = nlp.solve(s, float(ap.max()) ** 2, u0, used)  # from the design's true level
         iterations += r["iterations"]
@@ -322,8 +322,8 @@ def solve_tracked(problem: DesignProblem, x0, options: dict | None = None, max_r
             status = r["status"]
             break
         s = np.clip(r["s"], 0.0, 1.0)
-        peak2 = obj.value(host, problem.absorbers_at(s)) ** 2
-        exact = peak2 <= r["t"] * (1 + obj.rtol)
+        fp, ap = obj.peaks(host, problem.absorbers_at(s))  # checks and seeds the next round
+        exact = float(ap.max()) ** 2 <= r["t"] * (1 + obj.rtol)
         if r["success"] and exact and r["blocking"] <= BLOCKING * (1 + abs(r["t"])):
             ok, status = True, r["status"]
             break

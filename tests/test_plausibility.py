@@ -117,6 +117,46 @@ def test_absurd_host_mass_is_refused(tmp_path):
     refused(cli("design", study), study, "host.mass", "1e-06 to 1e+09 kg")
 
 
+SMALL_STUDY = """[host]
+mass = 1.0
+stiffness = 4.0e4
+damping = 2.0
+[objective]
+{objective}
+[[absorbers]]
+mass_ratio = [0.05, 0.1]
+damping_ratio = [0.005, 0.2]
+tuning_hz = {tuning}
+"""
+
+
+@pytest.mark.parametrize(
+    ("objective", "tuning", "key"),
+    [
+        # a drive frequency of 2.7e75 Hz (found by the fuzz test): IPOPT saw NaN, and CasADi
+        # printed its warning beside the CLI's one line
+        ('kind = "drive"\nfrequencies_hz = [25.0, 2.7e75]', "25.0", "objective.frequencies_hz"),
+        ('kind = "drive"\nfrequencies_hz = [25.0]', "[20.0, 1e9]", "absorbers[0].tuning_hz"),
+        ('kind = "hinf"\nband_hz = [10.0, 2e7]', "25.0", "objective.band_hz"),
+        ('kind = "hinf"\nband_hz = [[10.0, 20.0], [30.0, 2e7]]', "25.0", "objective.band_hz"),
+        ('kind = "h2"\nband_hz = [10.0, 2e7]', "25.0", "objective.band_hz"),
+    ],
+)  # fmt: skip
+def test_absurd_frequencies_are_refused(tmp_path, objective, tuning, key):
+    path = tmp_path / "s.toml"
+    path.write_text(SMALL_STUDY.format(objective=objective, tuning=tuning))
+    refused(cli("design", path), path, key, "1e+06")
+
+
+def test_absurd_modal_frequencies_are_refused(tmp_path):
+    path = edited(tmp_path, STUDIES / "beam_modal.toml", r"^frequencies_hz = .*$",
+                  "frequencies_hz = [20.0, 4e8]")  # fmt: skip
+    refused(cli("design", path), path, "load_cases[0].frequencies_hz", "1e+06")
+    path = edited(tmp_path, STUDIES / "beam_modal.toml", r"^tuning_hz = .*$",
+                  "tuning_hz = [15.0, 1e9]")  # fmt: skip
+    refused(cli("design", path), path, "absorbers[0].tuning_hz", "1e+06")
+
+
 def test_window_shorter_than_a_revolution_is_refused(tmp_path):
     rec = tmp_path / "r.csv"
     fs, rpm = 2000.0, 1200.0

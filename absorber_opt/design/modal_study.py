@@ -77,6 +77,7 @@ from absorber_opt.design.modal_host import ModalHost, modal_host
 from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem
 from absorber_opt.design.problem import ABSORBER_PARAMETERS
 from absorber_opt.design.result import Solution
+from absorber_opt.io import limits
 from absorber_opt.io.files import Table
 from absorber_opt.model import MCK
 
@@ -329,7 +330,7 @@ def _frequencies(t: Table, rpm: float | None) -> list[float]:
         if rpm is None:
             raise t.fail("orders", "needs [excitation] rpm")
         return [n * rpm / 60.0 for n in orders]
-    return t.numbers("frequencies_hz", positive=True)
+    return t.numbers("frequencies_hz", positive=True, max=limits.MAX_FREQUENCY_HZ)
 
 
 def _rotor_cases(t: Table, mck: MCK, reference: str) -> list[LoadCase]:
@@ -397,7 +398,8 @@ def _absorbers(root: Table, mck: MCK) -> tuple[dict, ...]:
     for a in root.tables("absorbers"):
         spec = {"at": _dof(a, "at", mck)}
         for q in ABSORBER_PARAMETERS:
-            spec[q] = a.number_or_range(q, positive=True, max=1.0 if q == "damping_ratio" else None)
+            top = {"damping_ratio": 1.0, "tuning_hz": limits.MAX_FREQUENCY_HZ}.get(q)
+            spec[q] = a.number_or_range(q, positive=True, max=top)
         a.done()
         specs.append(spec)
     return tuple(specs)
@@ -417,19 +419,19 @@ def _objective(root: Table) -> tuple[str, tuple]:
     t = root.table("objective")
     kind = t.string("kind", choices=["drive", "hinf", "h2"])
     bands: tuple = ()
-    if kind in ("hinf", "h2") and t.has("speed_range_rpm"):
-        bands = _speed_bands(t)
-    elif kind in ("hinf", "h2"):
+    if kind in ("hinf", "h2"):
+        from absorber_opt.design.objectives import merge_bands
         from absorber_opt.design.study import _bands
 
-        bands = tuple(_bands(t, "band_hz"))
+        given = _speed_bands(t) if t.has("speed_range_rpm") else _bands(t, "band_hz")
+        bands = tuple(merge_bands(given))  # a union: overlaps counted once
     t.done()
     return kind, bands
 
 
-def _speed_bands(t: Table) -> tuple[tuple[float, float], ...]:
-    """The bands (Hz) rotor ``orders`` sweep over ``speed_range_rpm`` (``[objective]``),
-    merged where they overlap (a wide speed range: order 2 low below order 1 high)."""
+def _speed_bands(t: Table) -> list[tuple[float, float]]:
+    """The bands (Hz) rotor ``orders`` sweep over ``speed_range_rpm`` (``[objective]``);
+    they overlap for a wide speed range (order 2's low end below order 1's high end)."""
     from absorber_opt.design.objectives import speed_bands_hz
     from absorber_opt.design.study import _orders
 
@@ -440,13 +442,7 @@ def _speed_bands(t: Table) -> tuple[tuple[float, float], ...]:
         raise t.fail("band_hz", "given twice: here and by speed_range_rpm")
     if not t.has("orders"):
         raise t.fail("orders", "speed_range_rpm needs the rotor orders, e.g. orders = [1, 2]")
-    merged: list[list[float]] = []
-    for a, b in sorted(speed_bands_hz((lo, hi), _orders(t))):
-        if merged and a <= merged[-1][1]:
-            merged[-1][1] = max(merged[-1][1], b)
-        else:
-            merged.append([a, b])
-    return tuple((a, b) for a, b in merged)
+    return speed_bands_hz((lo, hi), _orders(t))
 
 
 def load_modal_study(p, root: Table) -> ModalStudy:

@@ -240,13 +240,14 @@ def _bands(t: Table, k: str) -> list[tuple[float, float]]:
         for i, pair in enumerate(v):
             if len(pair) != 2:
                 raise t.fail(k, f"band {i} must be [low, high], got {pair!r}")
-            lo, hi = (t._check_number(k, x, True, False, None, None, f"band {i} entry {j} ")
+            lo, hi = (t._check_number(k, x, True, False, None, limits.MAX_FREQUENCY_HZ,
+                                      f"band {i} entry {j} ")
                       for j, x in enumerate(pair))  # fmt: skip
             if lo >= hi:
                 raise t.fail(k, f"band {i} is empty or inverted: [{lo:g}, {hi:g}]")
             out.append((lo, hi))
         return out
-    band = t.numbers(k, positive=True, length=2)
+    band = t.numbers(k, positive=True, length=2, max=limits.MAX_FREQUENCY_HZ)
     if band[0] >= band[1]:
         raise t.fail(k, f"range is empty or inverted: {band}")
     return [(band[0], band[1])]
@@ -304,7 +305,8 @@ def _objective(root: Table) -> Objective:
             raise t.fail("frequencies_hz", "given twice: here and by [excitation]")
         if exc_freqs is None and not t.has("frequencies_hz"):
             raise t.fail("frequencies_hz", "drive objective needs frequencies (or [excitation])")
-        freqs = exc_freqs or t.numbers("frequencies_hz", positive=True)
+        freqs = exc_freqs or t.numbers("frequencies_hz", positive=True,
+                                       max=limits.MAX_FREQUENCY_HZ)  # fmt: skip
         weights = t.numbers("weights", exc_weights, nonnegative=True, length=len(freqs))
         if weights is None:
             weights = [1.0] * len(freqs)
@@ -319,7 +321,7 @@ def _objective(root: Table) -> Objective:
         grid = t.integer("grid", 60, min=3, max=limits.MAX_HINF_GRID)
         t.done()
         return hinf(bands[0] if len(bands) == 1 else bands, grid=grid)
-    band = t.numbers("band_hz", None, nonnegative=True, length=2)
+    band = t.numbers("band_hz", None, nonnegative=True, length=2, max=limits.MAX_FREQUENCY_HZ)
     t.done()
     if band is not None and band[0] >= band[1]:
         raise t.fail("band_hz", f"range is empty or inverted: {band}")
@@ -332,7 +334,8 @@ def _absorbers(root: Table) -> tuple[dict, ...]:
         spec = {}
         for q in ABSORBER_PARAMETERS:
             zeta = q == "damping_ratio"  # 0 allowed: an undamped absorber (see _check_undamped)
-            v = a.number_or_range(q, positive=not zeta, nonnegative=zeta, max=1.0 if zeta else None)
+            top = 1.0 if zeta else limits.MAX_FREQUENCY_HZ if q == "tuning_hz" else None
+            v = a.number_or_range(q, positive=not zeta, nonnegative=zeta, max=top)
             if isinstance(v, tuple) and v[0] == v[1]:
                 raise a.fail(q, f"range is empty: [{v[0]:g}, {v[1]:g}] (give a number to fix it)")
             spec[q] = v

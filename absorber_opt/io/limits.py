@@ -82,6 +82,9 @@ RANGES: dict[str, Range] = {
     "sampling_rate": Range(1.0, 1e7, "Hz", "record sampling rate"),
 }
 
+MAX_FREQUENCY_HZ = 1e6
+"""Highest drive, band or tuning frequency a study may give (Hz): well above any structural
+mode; far beyond it the dimensionless response overflows and the solver sees NaN."""
 MAX_HINF_GRID = 5000
 """Most hinf grid points per band: each is an IPOPT constraint (200,000 took 10 GB)."""
 MAX_COLLECTIVE_DEG = 30.0

@@ -174,3 +174,24 @@ def test_the_rule_matches_the_eigenvalues():
     for _ in range(2):
         prob.add_absorber(mass_ratio=0.05, damping_ratio=(0.0, 0.5), tuning_hz=(20.0, 40.0))
     assert prob.undamped_absorbers() == [0, 1]
+
+
+def test_a_nan_in_the_solve_is_one_line_on_stderr(tmp_path):
+    """An undamped absorber fixed at the drive frequency: |X| = 0 there for every mass, so
+    the gradient of |X| is NaN and IPOPT stops (found by the slow fuzz test). The CLI says
+    so in one line and exits 1; CasADi's evaluation warnings do not reach stderr."""
+    import subprocess
+    import sys
+
+    study = tmp_path / "s.toml"
+    study.write_text(
+        '[host]\nmodel = "test_beam"\nsegments = 4\n'
+        '[objective]\nkind = "drive"\nfrequencies_hz = [25.0]\n'
+        "[[absorbers]]\nmass_ratio = [0.05, 0.1]\ndamping_ratio = 0\ntuning_hz = 25.0\n"
+        '[solver]\nmethods = ["ipopt"]\n'
+    )
+    r = subprocess.run([sys.executable, "-m", "absorber_opt", "design", str(study), "--json"],
+                       capture_output=True, text=True)  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(lines) == 1, r.stderr
+    assert "solve failed" in lines[0] and "CasADi" not in r.stderr

@@ -28,6 +28,10 @@ DEFAULT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+    # a NaN in an evaluation is IPOPT's to report (its status, then a failed Solution in
+    # one line); CasADi's own warnings on stderr would add lines of their own
+    "show_eval_warnings": False,
+    "calc_lam_p": False,  # parameter multipliers: unused, and warned about after a NaN
     "ipopt.tol": 1e-10,
     "ipopt.acceptable_tol": 1e-9,
     "ipopt.max_iter": 1000,

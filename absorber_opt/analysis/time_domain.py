@@ -276,7 +276,8 @@ class DiagonalModel:
         (n_out, r) modal output weights.
     outputs
         (n_out,) output names (``"d[dof]"`` m, ``"stroke[absorberK]"`` m,
-        ``"force[absorberK]"`` N: the absorber's spring and damper force on the structure).
+        ``"force[absorberK]"`` N: the force the absorber's link puts on the structure;
+        none for a ``parallel`` inerter absorber, whose force needs the accelerations).
     method
         ``"state-space"`` or ``"modal"`` (module docstring).
     info
@@ -341,16 +342,78 @@ def _check(dm: DiagonalModel, M, C, K, u_in, rows_d, rows_v, freqs_hz) -> float:
     return float(np.max(np.abs(H - Y) / scale))
 
 
-def _absorber_rows(n_struct: int, n: int, absorbers, U) -> tuple[list, list, list]:
-    """Stroke (absorber dof minus the attachment point) and force rows, per absorber."""
+def _device(a) -> str:
+    """The absorber's device name; a hysteretic one is refused (it has no time domain)."""
+    name = getattr(a, "device", "tmd")
+    if name == "hysteretic":
+        raise InputError(
+            "absorbers: a hysteretic absorber (stiffness k (1 + i eta)) has no causal "
+            "time-domain model, so simulate refuses it; check it in the frequency domain "
+            "with frf"
+        )
+    if name not in ("tmd", "tmdi", "parallel", "series"):
+        raise InputError(f"absorbers: simulate has no time-domain model of device {name!r}")
+    return name
+
+
+def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
+    """``(M, C, K, links)``: the structure's ``(n, n)`` matrices with each absorber's mass
+    dof, and one extra dof per ``series`` absorber (the node between its damper and its
+    inerter), coupled in. ``links[j] = (stroke, force_d, force_v)``: the rows of absorber
+    ``j``'s stroke (m) and of the force its link puts on the structure (N), ``force_d`` on
+    displacements and ``force_v`` on velocities (None for ``parallel``, whose inerter
+    force needs the accelerations).
+
+    The devices ([`absorber_opt.devices`][]): ``tmd`` a spring and a damper on the stroke
+    ``r = q_a - u . q``; ``tmdi`` adds its inertance ``b`` to the absorber's own mass (an
+    inerter to ground); ``parallel`` adds ``b r r^T`` to the mass matrix (an inerter beside
+    the spring); ``series`` puts the damper between the absorber and a node ``z`` and the
+    inerter between ``z`` and the attachment point, so ``z`` carries inertia ``b`` and no
+    massless dof appears.
+    """
+    n, p = Ms.shape[0], len(absorbers)
+    kinds = [_device(a) for a in absorbers]
+    nodes = {j: n + p + i for i, j in enumerate(j for j, k in enumerate(kinds) if k == "series")}
+    N = n + p + len(nodes)
+    M, C, K = (np.zeros((N, N)) for _ in range(3))
+    M[:n, :n], C[:n, :n], K[:n, :n] = Ms, Cs, Ks
+    links = []
+    for j, (a, kind) in enumerate(zip(absorbers, kinds, strict=True)):
+        r = np.zeros(N)
+        r[:n], r[n + j] = -U[:, j], 1.0  # stroke: q_a - u . q
+        b = float(getattr(a, "inertance", 0.0))
+        M[n + j, n + j] += a.mass + (b if kind == "tmdi" else 0.0)
+        K += a.stiffness * np.outer(r, r)
+        if kind == "series":
+            z = nodes[j]
+            d = np.zeros(N)  # damper: absorber to z
+            d[n + j], d[z] = 1.0, -1.0
+            g = np.zeros(N)  # inerter: z to the attachment point
+            g[:n], g[z] = -U[:, j], 1.0
+            C += a.damping * np.outer(d, d)
+            M += b * np.outer(g, g)
+            links.append((r, a.stiffness * r, a.damping * d))
+            continue
+        C += a.damping * np.outer(r, r)
+        if kind == "parallel":
+            M += b * np.outer(r, r)
+            links.append((r, None, None))
+        else:
+            links.append((r, a.stiffness * r, a.damping * r))
+    return M, C, K, links
+
+
+def _absorber_rows(links) -> tuple[list, list, list]:
+    """Names and the displacement and velocity rows of each absorber's stroke and force."""
     names, rd, rv = [], [], []
-    for j, a in enumerate(absorbers):
-        s = np.zeros(n)
-        s[:n_struct] = -U[:, j]
-        s[n_struct + j] = 1.0
-        names += [f"stroke[absorber{j + 1}]", f"force[absorber{j + 1}]"]
-        rd += [s, a.stiffness * s]
-        rv += [np.zeros(n), a.damping * s]
+    for j, (stroke, fd, fv) in enumerate(links):
+        names.append(f"stroke[absorber{j + 1}]")
+        rd.append(stroke)
+        rv.append(np.zeros_like(stroke))
+        if fd is not None:
+            names.append(f"force[absorber{j + 1}]")
+            rd.append(fd)
+            rv.append(fv)
     return names, rd, rv
 
 
@@ -434,20 +497,14 @@ def _coupled(structure, absorbers, each, load_dof, output_dofs, cutoff_hz, metho
         info = dict(info, method="modal", modes=int(w.size), cutoff_hz=float(cutoff_hz))
         info["highest_mode_hz"] = float(w[-1] / TWO_PI)
     U = np.array([point(d) for d in each]).reshape(p, n).T
-    N = n + p
-    M, C, K = (np.zeros((N, N)) for _ in range(3))
-    M[:n, :n], C[:n, :n], K[:n, :n] = Ms, Cs, Ks
-    for j, a in enumerate(absorbers):
-        r = np.concatenate([-U[:, j], np.eye(p)[j]])  # relative motion q_a - u . q
-        M[n + j, n + j] = a.mass
-        C += a.damping * np.outer(r, r)
-        K += a.stiffness * np.outer(r, r)
-    pad = np.zeros(p)
+    M, C, K, links = _attach_absorbers(Ms, Cs, Ks, absorbers, U)
+    N = M.shape[0]
+    pad = np.zeros(N - n)
     u_in = np.concatenate([point(load_dof), pad])
     names = [f"d[{d}]" for d in output_dofs]
     rd = [np.concatenate([point(d), pad]) for d in output_dofs]
     rv = [np.zeros(N) for _ in output_dofs]
-    an, ad, av = _absorber_rows(n, N, absorbers, U)
+    an, ad, av = _absorber_rows(links)
     rows_d, rows_v = np.array(rd + ad).reshape(-1, N), np.array(rv + av).reshape(-1, N)
     return M, C, K, u_in, rows_d, rows_v, names + an, info
 

@@ -56,6 +56,8 @@ DERIVATIVE_ROWS = ("derivative", "stationary", "curvature")
 TRACKING_GRID = 20
 #: h2: the quadrature's largest relative gap to the design's converged value
 H2_RTOL = 1e-8
+#: the quantities a modal host measures at its output points: order of the derivative
+OUTPUT_ORDER = {"displacement": 0, "velocity": 1, "acceleration": 2}
 
 
 @dataclass(frozen=True)
@@ -94,6 +96,7 @@ class ModalDesignProblem(DesignProblem):
         self.at: list[str] = []
         self.load_cases: list[LoadCase] = []
         self.outputs: dict[str, float] = {}
+        self.quantity = "displacement"
         self.kind = "drive"
         self.bands_hz: tuple[tuple[float, float], ...] = ()
         self.stroke_m: float | None = None
@@ -131,11 +134,27 @@ class ModalDesignProblem(DesignProblem):
         f = tuple(float(x) for x in frequencies_hz)
         self.load_cases.append(LoadCase({p: complex(v) for p, v in forces.items()}, f, w, name))
 
-    def set_outputs(self, outputs: dict[str, float]) -> None:
-        """The weighted outputs: ``{point: weight}`` (default the reference point, 1)."""
+    def set_outputs(self, outputs: dict[str, float], quantity: str = "displacement") -> None:
+        """The weighted outputs: ``{point: weight}`` (default the reference point, 1).
+
+        Parameters
+        ----------
+        outputs : dict of str to float
+            Output point (dof label) to its weight (-).
+        quantity : str
+            What is measured at every output point: ``"displacement"``, ``"velocity"`` or
+            ``"acceleration"``; the n-th derivative counts as ``(w / w_1)^n`` times the
+            displacement's ``|x| k_ref / |F|`` (``w_1`` the host's first mode, rad/s).
+        """
+        if quantity not in OUTPUT_ORDER:
+            raise ValueError(
+                f"a modal host measures {', '.join(OUTPUT_ORDER)} at its output points, "
+                f"not {quantity!r}"
+            )
         for p in outputs:
             self.host.index(p)
         self.outputs = {p: float(w) for p, w in outputs.items()}
+        self.quantity = quantity
 
     def minimize(self, objective="drive", bands_hz: Sequence[tuple[float, float]] = ()):
         """Set the objective: an objective of [`absorber_opt.design.objectives`][]
@@ -149,6 +168,8 @@ class ModalDesignProblem(DesignProblem):
         kind, bands = objective_spec(objective, bands_hz)
         if kind in ("hinf", "h2") and not bands:
             raise ValueError(f"{kind} needs bands_hz")
+        if not isinstance(objective, str):
+            self._take_quantity(getattr(objective, "response", None))
         self.kind, self.bands_hz = kind, tuple((float(a), float(b)) for a, b in bands)
         self.objective = objective if not isinstance(objective, str) else None
         return self
@@ -184,6 +205,29 @@ class ModalDesignProblem(DesignProblem):
         if total_mass_kg is not None:
             self.total_mass_kg = float(total_mass_kg)
         return self
+
+    def _take_quantity(self, response) -> None:
+        """An objective's measured quantity, where a modal host can measure it (ValueError,
+        one line, otherwise: never silently the displacement)."""
+        if response is None or response.is_default:
+            return
+        quantities = {o.quantity for o in response.outputs}
+        host_only = all(o.at is None for o in response.outputs)
+        measurable = quantities <= set(OUTPUT_ORDER) and len(response.outputs) == 1
+        if response.load != "force" or not host_only or not measurable:
+            raise ValueError(
+                "a modal host measures one quantity (displacement, velocity or acceleration) "
+                "at its output points under forces: strokes, transmitted force, base "
+                "excitation and mixed outputs are designed on a 1-DOF host"
+            )
+        (q,) = quantities
+        self.set_outputs(self.outputs, q)
+
+    def gain(self, f_hz) -> np.ndarray:
+        """``(w / w_1)^n`` at ``f_hz`` (Hz): the measured quantity per displacement, for
+        its ``n``-th derivative (``1`` for displacement; ``w_1`` the host's first mode)."""
+        f = np.asarray(f_hz, dtype=float)
+        return (f / float(self.host.frequencies_hz[0])) ** OUTPUT_ORDER[self.quantity]
 
     def absorber_key(self, i: int) -> str:
         """Absorbers swap places only at the same point with the same specification."""
@@ -231,7 +275,8 @@ class ModalDesignProblem(DesignProblem):
             total = 0.0
             for c in self.load_cases:
                 x, _ = self.response(absorbers, c.frequencies_hz, c)
-                total += float(np.dot(c.weights, wo @ np.abs(x))) * k / c.scale_N
+                amp = wo @ (np.abs(x) * self.gain(c.frequencies_hz))
+                total += float(np.dot(c.weights, amp)) * k / c.scale_N
             return total
         if self.kind == "h2":
             return self.h2_value(absorbers)
@@ -340,7 +385,8 @@ class ModalDesignProblem(DesignProblem):
         rows = []
         for c in self.load_cases:
             x, _ = self.response(absorbers, f, c)
-            rows.append(np.abs(x) * wo[:, None] * (self.host.reference_stiffness / c.scale_N))
+            scale = self.gain(f)[None, :] * (self.host.reference_stiffness / c.scale_N)
+            rows.append(np.abs(x) * wo[:, None] * scale)
         return np.concatenate(rows, axis=0)
 
     def peak_table(self, absorbers, n: int = 4000, zooms: int = 10) -> list[tuple]:
@@ -768,11 +814,12 @@ class ModalDesignProblem(DesignProblem):
             Hs = symbolic_receptances(self.host, w, rows, load, k)
             io = rows.index(names_o[o])
             n_p = len(P)
+            gain = (w / w1) ** OUTPUT_ORDER[self.quantity]  # the measured quantity's
             H = {
                 "PL": Hs["PL"][:n_p],
                 "PP": Hs["PP"][:n_p, :n_p],
-                "OL": Hs["PL"][io : io + 1],
-                "OP": Hs["PP"][io : io + 1, :n_p],
+                "OL": _scaled(Hs["PL"][io : io + 1], gain),
+                "OP": _scaled(Hs["PP"][io : io + 1, :n_p], gain),
             }
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
@@ -817,6 +864,7 @@ class ModalDesignProblem(DesignProblem):
         load case ``c``."""
         x, _ = coupled_response(self.host, f_hz, absorbers, self.at, c.forces, P + [output])
         z = x[:, 0]
+        z[-1] *= self.gain(f_hz)[0]  # the output as measured (the points: displacements)
         return np.concatenate([z.real, z.imag]) * (self.host.reference_stiffness / c.scale_N)
 
     def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0):
@@ -836,6 +884,7 @@ class ModalDesignProblem(DesignProblem):
         )
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
         x, _ = coupled_response(self.host, freqs, absorbers0, self.at, case.forces, P + names_o)
+        x[len(P) :] *= self.gain(freqs)[None, :]
         z0 = np.concatenate([x.real, x.imag]) * (k / scale)
         fun = self._lifted_function()
         n = len(freqs)
@@ -896,11 +945,12 @@ class ModalDesignProblem(DesignProblem):
         L = list(case.forces)
         fvec = np.array([case.forces[p] for p in L])
         h = self.host.receptance
+        g = self.gain(f_hz)  # outputs as measured: (w / w_1)^n times the displacement
         return {
             "PL": np.einsum("plf,l->pf", h(f_hz, P, L), fvec),
             "PP": h(f_hz, P, P),
-            "OL": np.einsum("olf,l->of", h(f_hz, names, L), fvec),
-            "OP": h(f_hz, names, P),
+            "OL": np.einsum("olf,l->of", h(f_hz, names, L), fvec) * g,
+            "OP": h(f_hz, names, P) * g,
         }
 
     def _active(self, s, r, names) -> tuple[ActiveConstraint, ...]:
@@ -924,6 +974,16 @@ class ModalDesignProblem(DesignProblem):
                     )
                 )
         return tuple(out)
+
+
+def _scaled(parts: np.ndarray, g) -> np.ndarray:
+    """Receptance entries (objects with ``.real``, ``.imag``) times a real gain ``g``."""
+    from absorber_opt.design.modal_host import _Parts
+
+    out = np.empty(parts.shape, dtype=object)
+    for i, p in np.ndenumerate(parts):
+        out[i] = _Parts(p.real * g, p.imag * g)
+    return out
 
 
 def _hessian_without(nlp: dict, names):

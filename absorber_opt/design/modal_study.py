@@ -124,6 +124,7 @@ class ModalStudy:
     #: absorbers still to be placed (spec, candidates, count), else None: ``design`` places
     #: them (:func:`absorber_opt.design.placement.place`) before the study is solved
     placement: dict | None = None
+    output_quantity: str = "displacement"
 
     @property
     def mck(self) -> MCK | ModalModel:
@@ -151,7 +152,7 @@ class ModalStudy:
             prob.add_absorber(**spec)
         for c in self.load_cases:
             prob.add_load_case(c.forces, c.frequencies_hz, c.weights, c.name)
-        prob.set_outputs(self.outputs)
+        prob.set_outputs(self.outputs, self.output_quantity)
         prob.minimize(self.kind, self.bands_hz)
         prob.subject_to(stroke_m=self.stroke_m, total_mass_kg=self.total_mass_kg)
         return prob
@@ -194,6 +195,7 @@ class ModalStudy:
             "solutions": sols,
             "load_cases": [load_case_dict(c) for c in self.load_cases],
             "outputs": dict(self.outputs),
+            "output_quantity": self.output_quantity,
         }
         out["best"] = best_method(solutions)
         if out["best"] is not None:
@@ -525,9 +527,14 @@ def _outputs(root: Table, mck: MCK | ModalModel, reference: str) -> dict[str, fl
     return out
 
 
-def _objective(root: Table) -> tuple[str, tuple]:
+def _objective(root: Table) -> tuple[str, tuple, str]:
+    """``[objective]``: its ``kind``, its bands (Hz) and the ``output`` quantity measured
+    at every output point (``displacement``, ``velocity`` or ``acceleration``)."""
+    from absorber_opt.design.modal_problem import OUTPUT_ORDER
+
     t = root.table("objective")
     kind = t.string("kind", choices=["drive", "hinf", "h2"])
+    quantity = t.string("output", "displacement", choices=list(OUTPUT_ORDER))
     bands: tuple = ()
     if kind in ("hinf", "h2"):
         from absorber_opt.design.objectives import merge_bands
@@ -536,7 +543,7 @@ def _objective(root: Table) -> tuple[str, tuple]:
         given = _speed_bands(t) if t.has("speed_range_rpm") else _bands(t, "band_hz")
         bands = tuple(merge_bands(given))  # a union: overlaps counted once
     t.done()
-    return kind, bands
+    return kind, bands, quantity
 
 
 def _speed_bands(t: Table) -> list[tuple[float, float]]:
@@ -622,7 +629,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     specs, placement = _absorbers(root, structure)
     cases = _load_cases(root, structure, opts["reference"])
     outputs = _outputs(root, structure, opts["reference"])
-    kind, bands = _objective(root)
+    kind, bands, quantity = _objective(root)
     stroke, total = _constraints(root)
     methods, _ = _solver(root)
     check, points, tol = _check_table(root, cases, bands)
@@ -657,6 +664,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
         outputs=outputs,
         kind=kind,
         bands_hz=bands,
+        output_quantity=quantity,
         stroke_m=stroke,
         total_mass_kg=total,
         methods=methods,

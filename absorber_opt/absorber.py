@@ -26,17 +26,45 @@ class Host:
 
     @classmethod
     def from_frequency(cls, mass: float, frequency_hz: float, damping_ratio: float = 0.0) -> Host:
-        """Host of given mass (kg), natural frequency (Hz) and damping ratio (-)."""
+        """Host of given mass (kg), natural frequency (Hz) and damping ratio (-).
+
+        Parameters
+        ----------
+        mass : float
+            Host mass, kg.
+        frequency_hz : float
+            Undamped natural frequency of the host, Hz (not rad/s).
+        damping_ratio : float, optional
+            Viscous damping ratio of the host, -; 0 (the default) is an undamped host.
+
+        Returns
+        -------
+        Host
+            The host of stiffness ``mass (2 pi frequency_hz)^2`` (N/m) and damping
+            ``2 damping_ratio sqrt(k mass)`` (N s/m).
+        """
         k = mass * (2 * math.pi * frequency_hz) ** 2
         return cls(mass, k, 2 * damping_ratio * math.sqrt(k * mass))
 
     def reference_host(self) -> Host:
         """The 1-DOF host that mass ratios refer to: this host (a modal host answers the
-        same with its reference mass and first mode)."""
+        same with its reference mass and first mode).
+
+        Returns
+        -------
+        Host
+            This host itself.
+        """
         return self
 
     def as_dict(self) -> dict[str, float]:
-        """The JSON form used by ``design --json`` and ``design --export``."""
+        """The JSON form used by ``design --json`` and ``design --export``.
+
+        Returns
+        -------
+        dict of str to float
+            ``mass_kg`` (kg), ``stiffness_N_per_m`` (N/m) and ``damping_Ns_per_m`` (N s/m).
+        """
         return {
             "mass_kg": self.mass,
             "stiffness_N_per_m": self.stiffness,
@@ -96,14 +124,48 @@ class Absorber:
     def from_ratios(
         cls, host_mass: float, mass_ratio: float, tuning_hz: float, damping_ratio: float
     ) -> Absorber:
-        """Absorber from mass ratio m_a/m_host, tuning frequency (Hz) and own damping ratio."""
+        """Absorber from mass ratio m_a/m_host, tuning frequency (Hz) and own damping ratio.
+
+        Parameters
+        ----------
+        host_mass : float
+            Mass the ratio refers to, kg.
+        mass_ratio : float
+            Absorber mass over ``host_mass``, -.
+        tuning_hz : float
+            Natural frequency of the absorber on a fixed base, Hz (not rad/s).
+        damping_ratio : float
+            The absorber's own viscous damping ratio ``c / (2 m omega_a)``, -.
+
+        Returns
+        -------
+        Absorber
+            The TMD of mass ``m = mass_ratio host_mass`` (kg), stiffness ``m omega_a^2``
+            (N/m) and damping ``2 damping_ratio m omega_a`` (N s/m), with
+            ``omega_a = 2 pi tuning_hz`` (rad/s).
+        """
         m = mass_ratio * host_mass
         w = 2 * math.pi * tuning_hz
         return cls(m, m * w * w, 2 * damping_ratio * m * w)
 
     def as_dict(self, host_mass: float | None = None) -> dict[str, float | str]:
         """The JSON form used by ``design --json`` and ``design --export`` (the device's
-        keys only for a device other than the TMD)."""
+        keys only for a device other than the TMD).
+
+        Parameters
+        ----------
+        host_mass : float or None, optional
+            Mass the ratios refer to, kg. Given, the dict adds ``mass_ratio`` (and
+            ``inertance_ratio`` for an inerter device); None (the default) leaves them out.
+
+        Returns
+        -------
+        dict of str to float or str
+            ``mass_kg`` (kg), ``stiffness_N_per_m`` (N/m), ``damping_Ns_per_m`` (N s/m),
+            ``damping_ratio`` (-) and ``tuning_hz`` (Hz), plus ``device`` and its
+            ``loss_factor`` (-) or ``inertance_kg`` (kg) and ``flywheel_mass_kg`` (kg, when
+            nonzero) for a device other than the TMD.
+        """
         d: dict[str, float | str] = {
             "mass_kg": self.mass,
             "stiffness_N_per_m": self.stiffness,
@@ -127,13 +189,38 @@ class Absorber:
 
     def link(self, w):
         """Complex dynamic stiffness ``Y(w)`` (N/m) between the mass and its attachment at
-        angular frequencies ``w`` (rad/s, numpy)."""
+        angular frequencies ``w`` (rad/s, numpy).
+
+        Parameters
+        ----------
+        w : float or array_like
+            Angular frequencies, rad/s (not Hz), any shape.
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex ``Y(w)``, N/m, of the shape of ``w`` (``k + i c w`` for the TMD and
+            TMDI; see [`absorber_opt.devices`][] for the others).
+        """
         from absorber_opt.devices import link_complex
 
         extra = self.loss_factor if self.device == "hysteretic" else self.inertance
         return link_complex(self.device, w, self.damping, self.stiffness, extra)
 
     def transmissibility(self, w):
-        """Complex absorber motion per attachment motion ``T = Y / (Y - M w^2)`` (numpy)."""
+        """Complex absorber motion per attachment motion ``T = Y / (Y - M w^2)`` (numpy).
+
+        ``M`` is the [`dynamic_mass`][] and ``Y`` the [`link`][].
+
+        Parameters
+        ----------
+        w : float or array_like
+            Angular frequencies, rad/s (not Hz), any shape.
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex transmissibility ``T``, -, of the shape of ``w``.
+        """
         y = self.link(w)
         return y / (y - self.dynamic_mass * np.asarray(w, float) ** 2)

@@ -23,7 +23,15 @@ _OFF = {"off", "0", "no", "false", "none"}
 
 
 def cache_dir() -> Path | None:
-    """The cache folder (not created here), or None if caching is off."""
+    """The cache folder (not created here), or None if caching is off.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``ABSORBER_OPT_CACHE`` (``~`` expanded) if set, else
+        ``$XDG_CACHE_HOME/absorber_opt`` (``~/.cache/absorber_opt``); None if the variable
+        is empty or ``off``, ``0``, ``no``, ``false`` or ``none``.
+    """
     named = os.environ.get(ENV)
     if named is not None:
         if named.strip().lower() in _OFF or not named.strip():
@@ -34,14 +42,32 @@ def cache_dir() -> Path | None:
 
 
 def enabled() -> bool:
-    """False if the user turned caching off (``ABSORBER_OPT_CACHE=off``)."""
+    """False if the user turned caching off (``ABSORBER_OPT_CACHE=off``).
+
+    Returns
+    -------
+    bool
+        True if [`cache_dir`][] names a folder.
+    """
     return cache_dir() is not None
 
 
 def numba_cache_dir(package_dir: str | os.PathLike) -> Path | None:
     """The folder for numba's cache (``NUMBA_CACHE_DIR``), or None to leave numba its own
     choice (beside the package): ``<cache>/numba`` if the user named the cache folder or
-    the package folder is not writable, and the user did not set ``NUMBA_CACHE_DIR``."""
+    the package folder is not writable, and the user did not set ``NUMBA_CACHE_DIR``.
+
+    Parameters
+    ----------
+    package_dir : str or os.PathLike
+        The folder of the compiled module, where numba writes by default.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``<cache>/numba``, or None (caching off, ``NUMBA_CACHE_DIR`` set, or numba's own
+        folder beside the package usable).
+    """
     root = cache_dir()
     if root is None or os.environ.get("NUMBA_CACHE_DIR"):
         return None

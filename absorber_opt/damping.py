@@ -54,6 +54,23 @@ def rayleigh_fit(
 def rayleigh_damping_ratios(
     alpha: float, beta: float, frequencies_hz: Sequence[float]
 ) -> np.ndarray:
-    """Modal damping ratios ``zeta = (alpha / omega + beta omega) / 2`` of Rayleigh damping."""
+    """Modal damping ratios ``zeta = (alpha / omega + beta omega) / 2`` of Rayleigh damping.
+
+    The inverse of [`rayleigh_fit`][] (``omega`` in rad/s).
+
+    Parameters
+    ----------
+    alpha : float
+        Mass-proportional coefficient, 1/s.
+    beta : float
+        Stiffness-proportional coefficient, s.
+    frequencies_hz : sequence of float
+        (n,) undamped natural frequencies, Hz (not rad/s), nonzero.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) modal damping ratios, -.
+    """
     omega = TWO_PI * np.asarray(frequencies_hz, dtype=float)
     return 0.5 * (alpha / omega + beta * omega)

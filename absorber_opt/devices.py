@@ -80,7 +80,14 @@ class Device:
         return self.name in LINKS
 
     def quantities(self) -> tuple[str, ...]:
-        """Its design quantities, in the order of the design variables."""
+        """Its design quantities, in the order of the design variables.
+
+        Returns
+        -------
+        tuple of str
+            ``"mass_ratio"``, then ``"inertance_ratio"`` for an inerter device, then
+            ``"damping_ratio"`` (or ``"loss_factor"`` if undamped), then ``"tuning_hz"``.
+        """
         q = ["mass_ratio"]
         if self.extra == "inertance_ratio":
             q.append("inertance_ratio")
@@ -163,7 +170,19 @@ DEVICES: dict[str, Device] = {
 
 
 def device(name: str) -> Device:
-    """The registered device ``name`` (ValueError naming the known ones)."""
+    """The registered device ``name`` (ValueError naming the known ones).
+
+    Parameters
+    ----------
+    name : str
+        A key of ``DEVICES``: ``"tmd"``, ``"tmdi"``, ``"parallel"``, ``"series"`` or
+        ``"hysteretic"``.
+
+    Returns
+    -------
+    Device
+        Its registry entry.
+    """
     try:
         return DEVICES[name]
     except KeyError:
@@ -172,12 +191,51 @@ def device(name: str) -> Device:
 
 
 def link_parts(name: str, w, w2, c, k, extra):
-    """The link ``Y`` of a linked device as (re, im), N/m."""
+    """The link ``Y`` of a linked device as (re, im), N/m.
+
+    Parameters
+    ----------
+    name : str
+        A linked device: a key of ``LINKS`` (``"parallel"``, ``"series"``, ``"hysteretic"``).
+    w, w2
+        Angular frequency (rad/s) and its square (rad^2/s^2): numbers, numpy arrays or
+        CasADi symbols.
+    c, k
+        Damping (N s/m) and stiffness (N/m) of the link.
+    extra
+        Inertance ``b`` (kg) of an inerter device, or loss factor ``eta`` (-) of the
+        hysteretic one.
+
+    Returns
+    -------
+    (re, im)
+        Real and imaginary parts of ``Y``, N/m.
+    """
     return LINKS[name](w, w2, c, k, extra)
 
 
 def link_complex(name: str, w, c: float, k: float, extra: float):
-    """Complex numpy ``Y(w)`` of any device (the TMD's ``k + i c w`` when not linked)."""
+    """Complex numpy ``Y(w)`` of any device (the TMD's ``k + i c w`` when not linked).
+
+    Parameters
+    ----------
+    name : str
+        A device of ``DEVICES``.
+    w : float or array_like
+        Angular frequencies, rad/s (not Hz), any shape.
+    c : float
+        Damping, N s/m.
+    k : float
+        Stiffness, N/m.
+    extra : float
+        Inertance (kg) of an inerter device or loss factor (-) of the hysteretic one
+        (unused by ``tmd`` and ``tmdi``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex ``Y(w)``, N/m, of the shape of ``w``.
+    """
     import numpy as np
 
     w = np.asarray(w, dtype=float)
@@ -189,7 +247,30 @@ def link_complex(name: str, w, c: float, k: float, extra: float):
 
 def physical_parts(name: str, m: float, b: float, zeta: float, eta: float, f_hz: float):
     """``(m, k, c)`` of an absorber of mass ``m`` (kg), inertance ``b`` (kg), damping
-    ratio ``zeta``, loss factor ``eta`` (unused here) and tuning ``f_hz`` (Hz)."""
+    ratio ``zeta``, loss factor ``eta`` (unused here) and tuning ``f_hz`` (Hz).
+
+    Parameters
+    ----------
+    name : str
+        A device of ``DEVICES``; it says whether ``b`` counts in the inertia the tuning
+        refers to and whether there is a viscous damper.
+    m : float
+        Absorber mass, kg.
+    b : float
+        Inertance, kg (0 without an inerter).
+    zeta : float
+        Own viscous damping ratio, -, on the device's inertia.
+    eta : float
+        Loss factor, -; unused here (the hysteretic link carries it).
+    f_hz : float
+        Tuning frequency, Hz (not rad/s).
+
+    Returns
+    -------
+    m, k, c : float
+        Mass (kg), stiffness ``I (2 pi f)^2`` (N/m) and damping ``2 zeta I 2 pi f``
+        (N s/m, 0 for an undamped device), ``I`` the device's inertia.
+    """
     d = device(name)
     inertia = m + b if d.inertia_in_tuning else m
     w = 2 * math.pi * f_hz
@@ -208,6 +289,20 @@ def nastran_mapping(absorber) -> tuple[float, float | None, bool]:
     frequency response (SOL 108/111, as ``k (1 + i GE)``) and ignores it in SOL 103.
     ``parallel`` and ``series`` have no NASTRAN element (a two-terminal inerter):
     ValueError, one line.
+
+    Parameters
+    ----------
+    absorber : Absorber
+        The absorber (an object without ``device`` is a TMD).
+
+    Returns
+    -------
+    mass : float
+        CONM2 mass, kg (``m + b`` for the TMDI).
+    ge : float or None
+        CELAS2 structural damping coefficient ``GE`` (the loss factor), or None.
+    damper : bool
+        True if a CDAMP2 carries the viscous damping.
     """
     name = getattr(absorber, "device", "tmd")
     if name in ("parallel", "series"):

@@ -25,14 +25,42 @@ _LABEL = re.compile(r"^g(\d+)\.([TR])([123])$")
 
 
 def dof_label(grid: int, component: int) -> str:
-    """``"g{grid}.T{c}"`` for components 1-3, ``"g{grid}.R{c-3}"`` for 4-6."""
+    """``"g{grid}.T{c}"`` for components 1-3, ``"g{grid}.R{c-3}"`` for 4-6.
+
+    Parameters
+    ----------
+    grid : int
+        Grid (node) number.
+    component : int
+        NASTRAN component, 1 to 6: translations T1, T2, T3 then rotations R1, R2, R3.
+
+    Returns
+    -------
+    str
+        The label, e.g. ``"g12.T2"`` for ``(12, 2)`` and ``"g12.R1"`` for ``(12, 4)``.
+    """
     if not 1 <= int(component) <= 6:
         raise ValueError(f"component must be 1..6, got {component}")
     return f"g{int(grid)}.{COMPONENT_NAMES[int(component) - 1]}"
 
 
 def parse_dof_label(label: str) -> tuple[int, int]:
-    """``"g12.T2"`` -> ``(12, 2)``; ``"g12.R1"`` -> ``(12, 4)``."""
+    """``"g12.T2"`` -> ``(12, 2)``; ``"g12.R1"`` -> ``(12, 4)``.
+
+    The inverse of [`dof_label`][]; ValueError for a label of another form.
+
+    Parameters
+    ----------
+    label : str
+        A grid dof label ``"g<grid>.<T|R><1|2|3>"``.
+
+    Returns
+    -------
+    grid : int
+        Grid (node) number.
+    component : int
+        NASTRAN component, 1 to 6 (rotations are 4 to 6).
+    """
     m = _LABEL.match(label)
     if not m:
         raise ValueError(f"not a grid dof label like 'g12.T2': {label!r}")
@@ -110,14 +138,34 @@ class ModalModel:
     default_method = default_segments = None
 
     def mck(self, method=None, segments=None):
-        """Imported modes have no matrices: ``ValueError`` (check ``has_matrices``)."""
+        """Imported modes have no matrices: ``ValueError`` (check ``has_matrices``).
+
+        Parameters
+        ----------
+        method, segments
+            Unused: the structure protocol's discretisation, which imported modes lack.
+        """
         raise ValueError(
             f"{self.source or 'imported modes'}: imported modes carry no M, C, K; their "
             "modes are the model"
         )
 
     def modes(self, count: int | None = None, method=None, segments=None) -> ModalModel:
-        """The model itself (its first ``count`` modes if given)."""
+        """The model itself (its first ``count`` modes if given).
+
+        Parameters
+        ----------
+        count : int, optional
+            How many of the lowest modes to keep; None (the default) or at least
+            ``n_modes`` keeps them all.
+        method, segments
+            Unused: the structure protocol's discretisation, which imported modes lack.
+
+        Returns
+        -------
+        ModalModel
+            This model, or a copy holding its first ``count`` modes.
+        """
         if count is None or count >= self.n_modes:
             return self
         return replace(
@@ -130,7 +178,23 @@ class ModalModel:
         )
 
     def modes_report(self, segments=None, count=None, reference=None, name: str = "") -> dict:
-        """What ``absorber-opt modes FILE`` reports ([`absorber_opt.io.modes.modes_report`][])."""
+        """What ``absorber-opt modes FILE`` reports ([`absorber_opt.io.modes.modes_report`][]).
+
+        Parameters
+        ----------
+        segments, count, reference
+            Unused: the structure protocol's discretisation and reference, which imported
+            modes lack.
+        name : str, optional
+            The model's name in the report; empty (the default) takes the source file's stem.
+
+        Returns
+        -------
+        dict
+            The JSON report: the model, its source, units, normalisation, dof count,
+            attachment dof and per mode its frequency (Hz), damping ratio (-), generalised
+            mass and rigid-body flag.
+        """
         from absorber_opt.io.modes import modes_report
 
         return modes_report(self, name)
@@ -141,7 +205,13 @@ class ModalModel:
         return self.meta.get("attachment_dof")
 
     def flexible(self) -> ModalModel:
-        """The same model without its rigid-body modes."""
+        """The same model without its rigid-body modes.
+
+        Returns
+        -------
+        ModalModel
+            A copy holding the modes whose ``rigid_body`` flag is False.
+        """
         keep = ~np.asarray(self.rigid_body, bool)
         return replace(
             self,
@@ -153,12 +223,36 @@ class ModalModel:
         )
 
     def with_damping(self, damping_ratios) -> ModalModel:
-        """The same modes with other modal damping ratios (one per mode)."""
+        """The same modes with other modal damping ratios (one per mode).
+
+        Parameters
+        ----------
+        damping_ratios : float or array_like
+            Modal viscous damping ratios, -, ``(n_modes,)``; a scalar applies to every mode.
+
+        Returns
+        -------
+        ModalModel
+            A copy with these damping ratios.
+        """
         z = np.broadcast_to(np.asarray(damping_ratios, float), (self.n_modes,)).copy()
         return replace(self, damping_ratios=z)
 
     def index(self, dof: str | int | tuple[int, int]) -> int:
-        """Row of ``dof``: a label (``"g12.T2"``), ``(grid, component)`` or a row index."""
+        """Row of ``dof``: a label (``"g12.T2"``), ``(grid, component)`` or a row index.
+
+        Parameters
+        ----------
+        dof : str, int or tuple of int
+            ``"g12.T2"`` label, ``(grid, component)`` pair (component 1 to 6) or row index
+            (negative counts from the end).
+
+        Returns
+        -------
+        int
+            The row of ``dof`` in ``shapes`` and ``dofs``, from 0 (KeyError for a label the
+            model lacks, IndexError for a row out of range).
+        """
         if isinstance(dof, tuple):
             dof = dof_label(*dof)
         if isinstance(dof, int | np.integer) and not isinstance(dof, bool):
@@ -174,7 +268,20 @@ class ModalModel:
             ) from None
 
     def shape_at(self, dof: str | int | tuple[int, int]) -> np.ndarray:
-        """``(n_modes,)`` shape entries at one dof."""
+        """``(n_modes,)`` shape entries at one dof.
+
+        Parameters
+        ----------
+        dof : str, int or tuple of int
+            ``"g12.T2"`` label, ``(grid, component)`` pair (component 1 to 6) or row index
+            (negative counts from the end).
+
+        Returns
+        -------
+        numpy.ndarray
+            The mass-normalised shape entries, ``(n_modes,)``, kg^-1/2 (kg^-1/2 m^-1 on a
+            rotation).
+        """
         return self.shapes[self.index(dof)]
 
     def frf(self, freq_hz, out_dof, in_dof) -> np.ndarray:
@@ -182,6 +289,19 @@ class ModalModel:
 
         ``H(w) = sum_r phi_o,r phi_i,r / (w_r^2 - w^2 + 2 i zeta_r w_r w)``: plain numpy,
         no residual flexibility of truncated modes. Complex, shaped like ``freq_hz``.
+
+        Parameters
+        ----------
+        freq_hz : float or array_like
+            Frequencies, Hz (not rad/s), ``(n_freq,)`` or any shape.
+        out_dof, in_dof : str, int or tuple of int
+            Response and force dofs, each as for [`index`][].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex receptance, m/N between translations (rad/(N m) between rotations),
+            shaped like ``freq_hz``.
         """
         w = TWO_PI * np.asarray(freq_hz, float)
         wr = TWO_PI * np.asarray(self.frequencies_hz, float)
@@ -198,6 +318,25 @@ def one_mode_host(model: ModalModel, dof, mode: int | None = None) -> tuple[floa
     flexible mode that moves ``dof`` (or to flexible mode number ``mode``, 1-based). Modes
     of the same frequency (to 1e-6, e.g. the two bending planes of a round beam) are one
     resonance at the point: their ``phi_p^2`` add, whichever basis the file gave them in.
+
+    Parameters
+    ----------
+    model : ModalModel
+        The structure's modes.
+    dof : str, int or tuple of int
+        The attachment point, as for [`ModalModel.index`][].
+    mode : int, optional
+        Flexible mode number, 1-based (rigid-body modes not counted); None (the default)
+        takes the lowest flexible mode that moves ``dof``.
+
+    Returns
+    -------
+    mass : float
+        Modal mass at ``dof``, kg.
+    stiffness : float
+        Modal stiffness, N/m.
+    damping : float
+        Modal damping, N s/m.
 
     Raises
     ------
@@ -233,7 +372,24 @@ def one_mode_host(model: ModalModel, dof, mode: int | None = None) -> tuple[floa
 
 def absorber_dynamic_stiffness(freq_hz, mass_kg: float, stiffness: float, damping: float):
     """Force a base-excited absorber puts on its attachment per unit displacement, N/m:
-    ``D(w) = w^2 m s / (s - w^2 m)`` with ``s = k + i w c``."""
+    ``D(w) = w^2 m s / (s - w^2 m)`` with ``s = k + i w c``.
+
+    Parameters
+    ----------
+    freq_hz : float or array_like
+        Frequencies, Hz (not rad/s), any shape.
+    mass_kg : float
+        Absorber mass, kg.
+    stiffness : float
+        Absorber spring, N/m.
+    damping : float
+        Absorber damper, N s/m.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex ``D(w)``, N/m, shaped like ``freq_hz``.
+    """
     w = TWO_PI * np.asarray(freq_hz, float)
     s = stiffness + 1j * w * damping
     return w**2 * mass_kg * s / (s - w**2 * mass_kg)
@@ -246,6 +402,23 @@ def attached_frf(model: ModalModel, freq_hz, out_dof, in_dof, placements) -> np.
     ``damping`` in SI). The absorbers are eliminated through their dynamic stiffness at
     the attachment dofs P: ``H' = H_oi + H_oP D (I - H_PP D)^-1 H_Pi``, a solve of the
     size of P per frequency, with every ``H`` from [`ModalModel.frf`][].
+
+    Parameters
+    ----------
+    model : ModalModel
+        The structure's modes.
+    freq_hz : float or array_like
+        Frequencies, Hz (not rad/s), ``(n_freq,)``.
+    out_dof, in_dof : str, int or tuple of int
+        Response and force dofs, each as for [`ModalModel.index`][].
+    placements : sequence of tuple
+        ``(absorber, dof)`` pairs; an absorber of a device other than the TMD needs its
+        ``dynamic_mass`` and ``transmissibility`` ([`Absorber`][absorber_opt.absorber.Absorber]).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex receptance with the absorbers attached, m/N, ``(n_freq,)``.
     """
     f = np.atleast_1d(np.asarray(freq_hz, float))
     points = list(dict.fromkeys(model.dofs[model.index(d)] for _, d in placements))

@@ -70,7 +70,19 @@ class MCK:
         return len(self.dofs)
 
     def index(self, dof: str | int) -> int:
-        """Index of a degree of freedom given by label or index."""
+        """Index of a degree of freedom given by label or index.
+
+        Parameters
+        ----------
+        dof : str or int
+            A label of ``dofs`` or an index (negative counts from the end).
+
+        Returns
+        -------
+        int
+            The dof's row in M, C and K, from 0 (KeyError for an unknown label, IndexError
+            for an index out of range).
+        """
         if isinstance(dof, int | np.integer):
             if not -self.n <= dof < self.n:
                 raise IndexError(f"dof index {dof} out of range for {self.n} dofs")
@@ -92,6 +104,11 @@ class MCK:
         ------
         InputError
             if the model has more than [`DENSE_MAX_DOFS`][] dofs.
+
+        Returns
+        -------
+        MCK
+            This model if dense, else a copy with dense ``numpy`` matrices.
         """
         if not self.is_sparse:
             return self
@@ -105,11 +122,31 @@ class MCK:
         return replace(self, M=M, C=C, K=K, meta=dict(self.meta))
 
     def undamped(self) -> MCK:
-        """The same model with C = 0."""
+        """The same model with C = 0.
+
+        Returns
+        -------
+        MCK
+            A copy with a zero damping matrix (sparse if the model is) and no Rayleigh
+            coefficients.
+        """
         zero = scipy.sparse.csr_matrix(self.K.shape) if self.is_sparse else np.zeros_like(self.C)
         return replace(self, C=zero, rayleigh=None, meta=dict(self.meta))
 
     def with_rayleigh(self, alpha: float, beta: float) -> MCK:
-        """The same model with ``C = alpha M + beta K``."""
+        """The same model with ``C = alpha M + beta K``.
+
+        Parameters
+        ----------
+        alpha : float
+            Mass-proportional coefficient, 1/s.
+        beta : float
+            Stiffness-proportional coefficient, s.
+
+        Returns
+        -------
+        MCK
+            A copy with this damping matrix, recording ``rayleigh = (alpha, beta)``.
+        """
         C = alpha * self.M + beta * self.K
         return replace(self, C=C, rayleigh=(alpha, beta), meta=dict(self.meta))

@@ -47,10 +47,34 @@ class Variable:
         return f"absorbers[{self.absorber}].{self.quantity}"
 
     def value(self, s):
-        """Physical value from the scaled variable (numbers or CasADi symbols)."""
+        """Physical value from the scaled variable (numbers or CasADi symbols).
+
+        Parameters
+        ----------
+        s : float, numpy.ndarray or casadi.SX or casadi.MX
+            Scaled variable, 0 at ``low`` and 1 at ``high``.
+
+        Returns
+        -------
+        float, numpy.ndarray or casadi.SX or casadi.MX
+            ``low + (high - low) s``, in the quantity's unit (``UNITS``: - or Hz).
+        """
         return self.low + (self.high - self.low) * s
 
     def scaled(self, v: float) -> float:
+        """Scaled variable of a physical value (the inverse of [`value`][]).
+
+        Parameters
+        ----------
+        v : float
+            Physical value of the quantity, in its unit (``UNITS``: - or Hz).
+
+        Returns
+        -------
+        float
+            ``(v - low) / (high - low)``: 0 at ``low``, 1 at ``high`` (outside [0, 1]
+            when ``v`` is out of bounds).
+        """
         return (v - self.low) / (self.high - self.low)
 
 
@@ -79,7 +103,19 @@ def _low(v: float | tuple[float, float]) -> float:
 
 
 def undamped_reason(objective: Objective) -> str:
-    """Why ``objective`` refuses a zero absorber damping ratio on an undamped host."""
+    """Why ``objective`` refuses a zero absorber damping ratio on an undamped host.
+
+    Parameters
+    ----------
+    objective : Objective
+        The problem's objective; its ``kind`` (``"hinf"``, ``"h2"``, ...) picks the reason.
+
+    Returns
+    -------
+    str
+        One sentence for an error message: why the design can be unbounded and how to
+        avoid it.
+    """
     what = {
         "hinf": "its resonance peaks are infinite, so the peak objective (hinf) is too",
         "h2": "its white-noise response is unbounded, so the h2 objective is infinite",
@@ -198,6 +234,11 @@ class DesignProblem:
         flywheel_mass_kg
             The inerter's flywheel mass, kg, counted in the added mass (default 0: the
             inertance alone adds no mass).
+
+        Returns
+        -------
+        int
+            The index of the new absorber (0 for the first).
         """
         from absorber_opt.devices import device as device_of
 
@@ -238,6 +279,19 @@ class DesignProblem:
         return len(self.specs) - 1
 
     def minimize(self, objective: Objective) -> DesignProblem:
+        """Set the objective (a later call replaces it).
+
+        Parameters
+        ----------
+        objective : Objective
+            What to minimise: one of [`absorber_opt.design.objectives`][] (``drive``,
+            ``hinf``, ``h2``, ...) or a response objective.
+
+        Returns
+        -------
+        DesignProblem
+            This problem, so that the verbs chain.
+        """
         self.objective = objective
         return self
 
@@ -261,6 +315,11 @@ class DesignProblem:
             Largest total added mass, kg (a mass-ratio budget on the host's mass).
         stroke_m : float, optional
             Largest absorber stroke, m: a modal host's (its load cases give the strokes).
+
+        Returns
+        -------
+        DesignProblem
+            This problem, so that the verbs chain.
         """
         if stroke_m is not None:
             raise ValueError("stroke_m needs a modal host: its load cases give the strokes")
@@ -338,6 +397,13 @@ class DesignProblem:
         mode (a mode that moved no damper would hold the host still, and then no absorber
         could move either), but an undamped host whose absorbers are all undamped is an
         undamped system, with infinite peaks and variance.
+
+        Returns
+        -------
+        list of int
+            The absorbers' indices: all of them when the objective is ``hinf`` or ``h2``, the
+            host undamped and every absorber's damping ratio (or loss factor) allowed 0;
+            else empty.
         """
         if self.objective is None or self.objective.kind == "drive" or self.host.damping > 0:
             return []
@@ -350,7 +416,18 @@ class DesignProblem:
 
     def absorber_key(self, i: int) -> str:
         """What makes absorber ``i`` interchangeable with another: its specification (two
-        absorbers with equal keys may swap places without changing the design)."""
+        absorbers with equal keys may swap places without changing the design).
+
+        Parameters
+        ----------
+        i : int
+            Absorber index, as returned by [`add_absorber`][].
+
+        Returns
+        -------
+        str
+            The ``repr`` of its sorted specification (fixed values and bounds).
+        """
         return repr(sorted(self.specs[i].items()))
 
     @property
@@ -380,6 +457,21 @@ class DesignProblem:
 
         ``s`` and ``fixed_values`` may hold numbers or CasADi symbols (the latter lets a
         compiled solver take fixed values as parameters).
+
+        Parameters
+        ----------
+        s : sequence
+            Scaled free variables, ``(n_variables,)``, in the order of [`variables`][].
+        fixed_values : sequence, optional
+            Values of the fixed quantities, ``(n_fixed,)``, in the order of [`fixed`][];
+            None (the default) takes the values they were given.
+
+        Returns
+        -------
+        list of dict
+            Per absorber, its quantity name -> physical value (``mass_ratio`` -,
+            ``damping_ratio`` -, ``tuning_hz`` Hz, and a device's ``inertance_ratio`` - or
+            ``loss_factor`` -).
         """
         fv = [v for _, _, v in self.fixed] if fixed_values is None else fixed_values
         out: list[dict] = [dict() for _ in self.specs]
@@ -394,6 +486,23 @@ class DesignProblem:
 
         The dynamic mass is the absorber's mass, plus the inertance of a grounded TMDI
         ([`absorber_opt.devices`][]): in these three lists a TMDI is the TMD it equals.
+
+        Parameters
+        ----------
+        s : sequence
+            Scaled free variables, ``(n_variables,)`` (numbers or CasADi symbols).
+        host : sequence, optional
+            The host's ``(m, c, k)`` (kg, N s/m, N/m; numbers or symbols), of which only the
+            mass ``host[0]`` is read, as the mass the ratios refer to. None (the default)
+            takes [`host_mass`][].
+        fixed_values : sequence, optional
+            Values of the fixed quantities, ``(n_fixed,)``; None (the default) takes the
+            values they were given.
+
+        Returns
+        -------
+        masses, dampings, stiffnesses : list
+            Per absorber, its dynamic mass (kg), damping (N s/m) and stiffness (N/m).
         """
         m_host = self.host_mass if host is None else host[0]
         ma, ca, ka = [], [], []
@@ -422,8 +531,25 @@ class DesignProblem:
     def links(self, s, host=None, fixed_values: Sequence | None = None) -> list | None:
         """Per absorber ``None`` or ``(device, inertance kg or loss factor)`` (numbers or
         symbols) for [`receptance_parts`][absorber_opt.design.response.receptance_parts]; ``None``
-        when
-        no absorber is linked ([`linked`][])."""
+        when no absorber is linked ([`linked`][]).
+
+        Parameters
+        ----------
+        s : sequence
+            Scaled free variables, ``(n_variables,)`` (numbers or CasADi symbols).
+        host : sequence, optional
+            The host's ``(m, c, k)`` (kg, N s/m, N/m), of which only the mass ``host[0]``
+            is read; None (the default) takes [`host_mass`][].
+        fixed_values : sequence, optional
+            Values of the fixed quantities, ``(n_fixed,)``; None (the default) takes the
+            values they were given.
+
+        Returns
+        -------
+        list or None
+            Per absorber ``None`` (a TMD or TMDI) or ``(device name, extra)``, ``extra`` the
+            inertance (kg) or the loss factor (-); None when no absorber is linked.
+        """
         if not self.linked:
             return None
         m_host = self.host_mass if host is None else host[0]
@@ -435,14 +561,40 @@ class DesignProblem:
 
     def added_mass_ratio(self, q: Sequence[dict]):
         """Total added mass per host mass (-) of per-absorber quantities ``q``: the masses
-        and the flywheels (an inertance adds none of its own)."""
+        and the flywheels (an inertance adds none of its own).
+
+        Parameters
+        ----------
+        q : sequence of dict
+            Per absorber, its quantities as from [`quantities`][] (numbers or symbols).
+
+        Returns
+        -------
+        float or casadi.SX or casadi.MX
+            Sum of the mass ratios plus the flywheel masses over [`host_mass`][], -.
+        """
         total = sum(qq["mass_ratio"] for qq in q)
         fly = sum(spec.get("flywheel_mass_kg", 0.0) for spec in self.specs)
         return total + fly / self.host_mass if fly else total
 
     def dynamic_quantities(self, s, fixed_values: Sequence | None = None) -> list[dict]:
         """[`quantities`][] with a grounded TMDI's mass ratio ``mu + beta`` (the TMD it
-        equals); other devices as they are."""
+        equals); other devices as they are.
+
+        Parameters
+        ----------
+        s : sequence
+            Scaled free variables, ``(n_variables,)`` (numbers or CasADi symbols).
+        fixed_values : sequence, optional
+            Values of the fixed quantities, ``(n_fixed,)``; None (the default) takes the
+            values they were given.
+
+        Returns
+        -------
+        list of dict
+            Per absorber, its quantity name -> physical value (mass ratio and the other
+            ratios -, ``tuning_hz`` Hz).
+        """
         q = self.quantities(s, fixed_values)
         for spec, qq in zip(self.specs, q, strict=True):
             if spec.get("device") == "tmdi":
@@ -450,7 +602,19 @@ class DesignProblem:
         return q
 
     def absorbers_at(self, s: Sequence[float]) -> tuple[Absorber, ...]:
-        """The absorbers for a numeric scaled design ``s``."""
+        """The absorbers for a numeric scaled design ``s``.
+
+        Parameters
+        ----------
+        s : sequence of float
+            Scaled free variables, ``(n_variables,)``.
+
+        Returns
+        -------
+        tuple of Absorber
+            One per absorber, in SI units, with its device's inertance, loss factor and
+            flywheel mass.
+        """
         if not any("device" in spec for spec in self.specs):
             ma, ca, ka = self.physical(np.asarray(s, dtype=float))
             return tuple(
@@ -475,11 +639,34 @@ class DesignProblem:
         return tuple(out)
 
     def values_at(self, s: Sequence[float]) -> tuple[float, ...]:
-        """Physical values of the free quantities for scaled ``s``."""
+        """Physical values of the free quantities for scaled ``s``.
+
+        Parameters
+        ----------
+        s : sequence of float
+            Scaled free variables, ``(n_variables,)``.
+
+        Returns
+        -------
+        tuple of float
+            Per [`variables`][] entry, its value in its unit (- or Hz).
+        """
         return tuple(float(v.value(x)) for v, x in zip(self.variables, s, strict=True))
 
     def scaled_from(self, absorbers: Sequence[Absorber]) -> np.ndarray:
-        """Scaled free variables of a given design (e.g. a start design)."""
+        """Scaled free variables of a given design (e.g. a start design).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            One per absorber of the problem, in its order.
+
+        Returns
+        -------
+        numpy.ndarray
+            Scaled variables, ``(n_variables,)``: 0 at a lower bound, 1 at an upper one
+            (outside [0, 1] for a design out of bounds).
+        """
         s = []
         for v in self.variables:
             a = absorbers[v.absorber]
@@ -499,6 +686,11 @@ class DesignProblem:
         Free tunings of absorber ``i`` of ``N`` start at ``(i + 1)/(N + 1)`` of their range:
         identical absorbers started identically stay identical under Newton steps and end
         on the symmetric stationary point, which is a saddle when the optimum splits them.
+
+        Returns
+        -------
+        numpy.ndarray
+            Scaled starting point, ``(n_variables,)``, in [0, 1].
         """
         n = len(self.specs)
         return np.array(
@@ -509,7 +701,20 @@ class DesignProblem:
         )
 
     def constraint_violation(self, s: Sequence[float]) -> float:
-        """Largest bound or budget violation relative to the bound's magnitude (0 if feasible)."""
+        """Largest bound or budget violation relative to the bound's magnitude (0 if feasible).
+
+        Parameters
+        ----------
+        s : sequence of float
+            Scaled free variables, ``(n_variables,)``.
+
+        Returns
+        -------
+        float
+            The largest of ``(low - value) / |low|`` (``|high|`` for a zero lower bound),
+            ``(value - high) / |high|`` and ``(total - limit) / limit`` of the mass budget,
+            and 0, -.
+        """
         worst = 0.0
         for v, x in zip(self.variables, s, strict=True):
             val = v.value(x)
@@ -521,7 +726,18 @@ class DesignProblem:
         return float(worst)
 
     def evaluate(self, absorbers: Sequence[Absorber]) -> float:
-        """The objective of any design (e.g. a printed one) on this problem's host."""
+        """The objective of any design (e.g. a printed one) on this problem's host.
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per absorber of the problem (SI units).
+
+        Returns
+        -------
+        float
+            The objective's value (its own units: see [`absorber_opt.design.objectives`][]).
+        """
         self.check()
         return self.objective.value(self.host, absorbers)
 
@@ -533,8 +749,24 @@ class DesignProblem:
         """The exterior penalty method's first point ``z``, the objective's state and the
         scales ``(F_0, t_0)`` of F and of the epigraph level (its start value; 1 without).
 
-        ``x0``: scaled starting point (default: middle of every range), put into the box;
-        ``z`` is ``s``, or ``(s, t/t_0)`` (value 1) for an epigraph objective.
+        Parameters
+        ----------
+        x0 : array_like, optional
+            Scaled starting point, ``(n_variables,)``, clipped into [0, 1]; None (the
+            default) takes [`start`][].
+
+        Returns
+        -------
+        z : numpy.ndarray
+            The first point: ``s``, ``(n_variables,)``, or ``(s, t/t_0)`` with the value 1
+            appended for an epigraph objective.
+        state : object
+            The objective's state at that design (its grid or quadrature, or None).
+        f0 : float
+            Scale ``F_0`` of the objective: ``|F|`` at the start (1 if it is 0 or not finite,
+            and 1 for an epigraph objective).
+        t0 : float
+            Scale ``t_0`` of the epigraph level: the level at the start (1 without epigraph).
         """
         obj, host = self.objective, self.host
         x = self.start() if x0 is None else np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
@@ -564,6 +796,26 @@ class DesignProblem:
 
         A budget ``g = sum m_a / (B m_eff) - 1``; an epigraph objective (F = t, not smooth
         as a maximum) as ``g = q_j / t_0 - t / t_0`` at each of its state's terms ``q_j``.
+
+        Parameters
+        ----------
+        state : object
+            The objective's state (as from [`penalty_start`][] or a refinement).
+        f0 : float
+            Scale ``F_0`` of the objective (as from [`penalty_start`][]).
+        t0 : float
+            Scale ``t_0`` of the epigraph level (1 without epigraph).
+
+        Returns
+        -------
+        z : casadi.SX or casadi.MX
+            The variables: ``s`` ``(n_variables,)``, or ``(s, t/t_0)`` for an epigraph.
+        scaled : casadi.SX or casadi.MX
+            ``F / F_0``, or ``t / t_0`` for an epigraph.
+        f : casadi.SX or casadi.MX
+            The objective ``F`` (the level ``t`` for an epigraph).
+        g : list
+            The constraints ``g <= 0``, each of order one.
         """
         import casadi as cs
 
@@ -597,7 +849,25 @@ class DesignProblem:
     def penalty_assess(self, z, optimised: float, state, gtol: float) -> PenaltyVerdict:
         """A penalty cycle's design ``z``: F there, its bound/budget violation and
         (epigraph) the relative gap of the true peak over the level ``optimised``; the
-        state refined if the expressions were not exact there."""
+        state refined if the expressions were not exact there.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            The cycle's point (as [`penalty_terms`][]' ``z``): the scaled variables first.
+        optimised : float
+            The objective the cycle optimised at ``z`` (for an epigraph the level ``t``).
+        state : object
+            The objective's state the cycle used.
+        gtol : float
+            Relative epigraph gap, -, below which the cycle is trusted without a refinement.
+
+        Returns
+        -------
+        PenaltyVerdict
+            The true F, the violation (-), the epigraph gap (-), whether the cycle may
+            stop, and the state for the next cycle.
+        """
         obj = self.objective
         x = z[: len(self.variables)]
         absorbers = self.absorbers_at(x)

@@ -64,7 +64,24 @@ def dynamic_stiffness_parts(
 
 def transmissibility_parts(w, w2, mj, cj, kj, link=None):
     """``T_j`` as (re, im) for the TMD (``link`` None) or a linked device ``(name, extra)``:
-    ``T = Y / (Y - M w^2)`` with its link ``Y`` ([`absorber_opt.devices.link_parts`][])."""
+    ``T = Y / (Y - M w^2)`` with its link ``Y`` ([`absorber_opt.devices.link_parts`][]).
+
+    Parameters
+    ----------
+    w, w2
+        Angular frequency (rad/s) and its square (rad^2/s^2): numbers, numpy arrays or
+        CasADi symbols.
+    mj, cj, kj
+        The absorber's dynamic mass (kg), damping (N s/m) and stiffness (N/m).
+    link : tuple, optional
+        ``(device name, extra)`` of a linked device, ``extra`` its inertance (kg) or loss
+        factor (-); None (the default) for the TMD's spring and damper.
+
+    Returns
+    -------
+    (re, im)
+        Real and imaginary parts of ``T_j``, absorber motion per host motion, -.
+    """
     if link is None:
         return _transmissibility_parts(w, w2, mj, cj, kj)
     from absorber_opt.devices import link_parts
@@ -87,8 +104,27 @@ def _transmissibility_parts(w, w2, mj, cj, kj):
 def receptance_parts(w, m, c, k, ma: Sequence, ca: Sequence, ka: Sequence, links=None):
     """Host receptance ``X/F`` (m/N) as (real, imaginary, squared magnitude).
 
-    Same arguments as [`dynamic_stiffness_parts`][]. ``|X/F|^2 = 1/|Z|^2`` is returned
-    directly because the objectives need it and it avoids a square root of a difference.
+    ``|X/F|^2 = 1/|Z|^2`` is returned directly because the objectives need it and it
+    avoids a square root of a difference.
+
+    Parameters
+    ----------
+    w
+        Angular frequency, rad/s (number, numpy array or CasADi symbol).
+    m, c, k
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka
+        Per-absorber dynamic masses (kg), dampings (N s/m) and stiffnesses (N/m), as in
+        [`dynamic_stiffness_parts`][].
+    links
+        Per absorber ``None`` or ``(device, extra)``, as in [`dynamic_stiffness_parts`][];
+        None (the default) for all TMDs.
+
+    Returns
+    -------
+    (re, im, abs2)
+        Real and imaginary parts of ``X/F`` (m/N) and its squared magnitude (m^2/N^2), of
+        the shape of ``w``.
     """
     zr, zi = dynamic_stiffness_parts(w, m, c, k, ma, ca, ka, links)
     den = zr * zr + zi * zi
@@ -96,7 +132,26 @@ def receptance_parts(w, m, c, k, ma: Sequence, ca: Sequence, ka: Sequence, links
 
 
 def absorber_receptance_parts(w, m, c, k, ma: Sequence, ca: Sequence, ka: Sequence, links=None):
-    """Displacement per host force of each absorber mass, m/N: list of (re, im) pairs."""
+    """Displacement per host force of each absorber mass, m/N: list of (re, im) pairs.
+
+    Parameters
+    ----------
+    w
+        Angular frequency, rad/s (number, numpy array or CasADi symbol).
+    m, c, k
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka
+        Per-absorber dynamic masses (kg), dampings (N s/m) and stiffnesses (N/m), as in
+        [`dynamic_stiffness_parts`][].
+    links
+        Per absorber ``None`` or ``(device, extra)``, as in [`dynamic_stiffness_parts`][];
+        None (the default) for all TMDs.
+
+    Returns
+    -------
+    list of (re, im)
+        Per absorber, the real and imaginary parts of ``X_j/F``, m/N.
+    """
     xr, xi, _ = receptance_parts(w, m, c, k, ma, ca, ka, links)
     out = []
     w2 = w * w
@@ -120,6 +175,26 @@ def receptance(
 
     With ``absorber_motion=True`` also returns an array ``(n_freq, N)`` of the absorber
     displacements per host force (m/N).
+
+    Parameters
+    ----------
+    frequency_hz : float or array_like
+        Frequencies, Hz (not rad/s), ``(n_freq,)`` or any shape.
+    host : Host
+        The 1-DOF host (SI units).
+    absorbers : sequence of Absorber, optional
+        The ``N`` absorbers on it (any device); none (the default) for the bare host.
+    absorber_motion : bool, optional
+        Also return the absorbers' motion (default False).
+
+    Returns
+    -------
+    x : numpy.ndarray
+        Complex host receptance ``X/F``, m/N, of the shape of ``frequency_hz`` (0 where an
+        undamped absorber sits exactly at its tuning and blocks the host).
+    xa : numpy.ndarray
+        Only with ``absorber_motion``: complex absorber displacements per host force, m/N,
+        ``(n_freq, N)``.
     """
     w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
     ma, ca, ka = _arrays(host, absorbers)
@@ -148,7 +223,23 @@ def receptance(
 
 
 def amplification(frequency_hz, host: Host, absorbers: Sequence[Absorber] = ()):
-    """Dynamic amplification ``|X| k_host / F`` (-) at the given frequencies (Hz)."""
+    """Dynamic amplification ``|X| k_host / F`` (-) at the given frequencies (Hz).
+
+    Parameters
+    ----------
+    frequency_hz : float or array_like
+        Frequencies, Hz (not rad/s), ``(n_freq,)`` or any shape.
+    host : Host
+        The 1-DOF host (SI units).
+    absorbers : sequence of Absorber, optional
+        The absorbers on it; none (the default) for the bare host.
+
+    Returns
+    -------
+    numpy.ndarray
+        Host displacement over the static displacement ``F / k_host``, -, of the shape of
+        ``frequency_hz``.
+    """
     return np.abs(receptance(frequency_hz, host, absorbers)) * host.stiffness
 
 
@@ -159,6 +250,19 @@ def system_matrices(host: Host, absorbers: Sequence[Absorber] = ()):
     the masses like a spring couples the displacements. ``series`` (a massless node between
     damper and inerter) and ``hysteretic`` (a frequency-domain law) have no such matrices:
     ValueError.
+
+    Parameters
+    ----------
+    host : Host
+        The 1-DOF host (SI units).
+    absorbers : sequence of Absorber, optional
+        The ``N`` absorbers on it (``tmd``, ``tmdi`` or ``parallel``); none (the default)
+        for the bare host.
+
+    Returns
+    -------
+    M, C, K : numpy.ndarray
+        Mass (kg), damping (N s/m) and stiffness (N/m) matrices, ``(N + 1, N + 1)``.
     """
     n = len(absorbers) + 1
     M = np.zeros((n, n))
@@ -187,6 +291,19 @@ def first_order_matrices(M: np.ndarray, C: np.ndarray, K: np.ndarray):
     [`absorber_opt.analysis.lti.state_space`][].
 
     State ``z = (x, x')``; returns ``(A, B)`` with ``B`` of shape ``(2n, 1)``.
+
+    Parameters
+    ----------
+    M, C, K : numpy.ndarray
+        Mass (kg), damping (N s/m) and stiffness (N/m) matrices, ``(n, n)``; ``M``
+        invertible.
+
+    Returns
+    -------
+    A : numpy.ndarray
+        State matrix ``[[0, I], [-M^-1 K, -M^-1 C]]``, ``(2n, 2n)`` (1/s^2 and 1/s blocks).
+    B : numpy.ndarray
+        Input matrix of a force on DOF 0, ``(2n, 1)``, 1/kg in the velocity rows.
     """
     n = M.shape[0]
     Minv = np.linalg.inv(M)

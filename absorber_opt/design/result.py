@@ -62,7 +62,17 @@ class Solution:
     extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        """JSON form ``S`` of ``design --json`` (finite floats only)."""
+        """JSON form ``S`` of ``design --json`` (finite floats only).
+
+        Returns
+        -------
+        dict
+            ``absorbers`` (each [`Absorber.as_dict`][absorber_opt.absorber.Absorber.as_dict]
+            with its mass ratio), ``objective``, ``objective_kind``, ``success``,
+            ``status``, ``iterations``, ``max_constraint_violation`` (-), ``wall_time_s``
+            (s), ``active_constraints``, the penalty ``history`` when there is one, and the
+            ``extra`` keys; a float that is not finite is None.
+        """
 
         def fin(x: float) -> float | None:
             return float(x) if math.isfinite(x) else None
@@ -129,6 +139,12 @@ def solution(
         own evaluation (for hinf the true peak).
     active_constraints, history, extra
         Active constraints with multipliers, penalty cycles, solver-specific facts.
+
+    Returns
+    -------
+    Solution
+        The design's absorbers (SI units) on the problem's reference host, its objective,
+        its constraint violation (-, at least 0) and the solver's verdict.
     """
     import numpy as np
 

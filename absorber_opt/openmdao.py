@@ -43,7 +43,20 @@ UNITS = {"mass_ratio": None, "damping_ratio": None, "tuning_hz": "Hz"}
 
 
 def input_name(absorber: int, quantity: str) -> str:
-    """OpenMDAO name of a free quantity (``absorbers[0].mass_ratio`` cannot be one)."""
+    """OpenMDAO name of a free quantity (``absorbers[0].mass_ratio`` cannot be one).
+
+    Parameters
+    ----------
+    absorber : int
+        Absorber index in the problem, from 0.
+    quantity : str
+        Design quantity: ``"mass_ratio"``, ``"damping_ratio"``, ``"tuning_hz"``, ...
+
+    Returns
+    -------
+    str
+        ``"absorber<absorber>_<quantity>"``, e.g. ``"absorber0_tuning_hz"``.
+    """
     return f"absorber{absorber}_{quantity}"
 
 
@@ -98,6 +111,21 @@ def casadi_functions(problem):
     ``jacobian(v)`` their derivatives with respect to ``v`` (rows: outputs, columns: the
     variables in ``problem.variables`` order). The chain rule through the scaling
     ``s = (v - low) / (high - low)`` is CasADi's.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        A checked problem with a supported objective (``drive``, or ``h2`` over all
+        frequencies on a 1-DOF host; ValueError otherwise).
+
+    Returns
+    -------
+    value : casadi.Function
+        ``v -> (objective, total_mass_ratio, stroke_constraint)``, ``v`` the
+        ``(n_variables,)`` free quantities in physical units (- or Hz); the stroke rows are
+        empty without a stroke limit.
+    jacobian : casadi.Function
+        ``v -> `` the three outputs' Jacobians, each ``(n_out, n_variables)``.
     """
     import casadi as cs
 
@@ -121,9 +149,12 @@ class AbsorberComponent(om.ExplicitComponent):
     module docstring); option ``problem``: a `DesignProblem` with its objective."""
 
     def initialize(self):
+        """Declare the option ``problem`` (the DesignProblem, not recorded)."""
         self.options.declare("problem", recordable=False, desc="absorber_opt DesignProblem")
 
     def setup(self):
+        """Build the CasADi functions and add one input per free quantity (physical units,
+        starting at ``problem.start()``) and the outputs."""
         problem = self.options["problem"]
         self._value, self._jac = casadi_functions(problem)
         self._names = [input_name(v.absorber, v.quantity) for v in problem.variables]
@@ -141,6 +172,7 @@ class AbsorberComponent(om.ExplicitComponent):
             )
 
     def setup_partials(self):
+        """Declare the partials of the (output, input) pairs CasADi's Jacobian holds."""
         # only the pairs CasADi's Jacobian holds structurally (the mass sum has no damping
         # or tuning terms): OpenMDAO then checks and assembles only those
         self._pairs = set()
@@ -157,11 +189,30 @@ class AbsorberComponent(om.ExplicitComponent):
         return ["objective", "total_mass_ratio"] + (["stroke_constraint"] * bool(self._n_stroke))
 
     def compute(self, inputs, outputs):
+        """Evaluate the objective and constraints at the inputs.
+
+        Parameters
+        ----------
+        inputs : openmdao.vectors.vector.Vector
+            The free quantities, physical units (- or Hz).
+        outputs : openmdao.vectors.vector.Vector
+            Set here: ``objective``, ``total_mass_ratio`` (-) and any
+            ``stroke_constraint`` (-, <= 0 feasible).
+        """
         vals = self._value(self._v(inputs))
         for name, val in zip(self._out_names(), vals, strict=False):
             outputs[name] = np.array(val).ravel()
 
     def compute_partials(self, inputs, partials):
+        """The exact derivatives of the outputs at the inputs (CasADi's Jacobian).
+
+        Parameters
+        ----------
+        inputs : openmdao.vectors.vector.Vector
+            The free quantities, physical units (- or Hz).
+        partials : openmdao.jacobians.jacobian.Jacobian
+            Set here: the declared (output, input) derivatives, per unit of the input.
+        """
         jacs = self._jac(self._v(inputs))
         for out, J in zip(self._out_names(), jacs, strict=False):
             J = np.array(J)
@@ -183,7 +234,19 @@ def _problem_of(study):
 
 
 def mass_ratio_limit(problem) -> float | None:
-    """The limit on the total mass ratio (-) of a problem's constraints, if any."""
+    """The limit on the total mass ratio (-) of a problem's constraints, if any.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        A 1-DOF or modal host's problem.
+
+    Returns
+    -------
+    float or None
+        The mass budget (a modal host's ``total_mass_kg`` over its reference mass), -, or
+        None without one.
+    """
     if problem.is_modal:
         m = problem.total_mass_kg
         return None if m is None else m / problem.host_mass
@@ -198,6 +261,8 @@ class StudyGroup(om.Group):
     study : Study, str or DesignProblem
         A loaded study ([`absorber_opt.design.study.load_study`][]), a study name or
         file, or a problem with its objective.
+    **kwargs
+        OpenMDAO's options of an ``om.Group``.
     """
 
     def __init__(self, study=None, **kwargs):
@@ -205,6 +270,8 @@ class StudyGroup(om.Group):
         self.problem = _problem_of(study)
 
     def setup(self):
+        """Add the [`AbsorberComponent`][], the design variables within their bounds (scaled
+        to [0, 1]), the objective and the mass and stroke constraints."""
         p = self.problem
         self.add_subsystem("absorbers", AbsorberComponent(problem=p), promotes=["*"])
         for var in p.variables:
@@ -224,7 +291,18 @@ class StudyGroup(om.Group):
             self.add_constraint("stroke_constraint", upper=0.0)
 
     def values(self, prob: om.Problem) -> tuple[float, ...]:
-        """The free quantities (physical units) in ``prob``, in ``problem.variables`` order."""
+        """The free quantities (physical units) in ``prob``, in ``problem.variables`` order.
+
+        Parameters
+        ----------
+        prob : openmdao.api.Problem
+            A set-up problem holding this group.
+
+        Returns
+        -------
+        tuple of float
+            One value per free quantity, - or Hz.
+        """
         return tuple(
             float(
                 prob.get_val(
@@ -237,7 +315,18 @@ class StudyGroup(om.Group):
         )
 
     def scaled(self, prob: om.Problem) -> np.ndarray:
-        """The toolkit's scaled design ``s`` in ``[0, 1]`` of the values in ``prob``."""
+        """The toolkit's scaled design ``s`` in ``[0, 1]`` of the values in ``prob``.
+
+        Parameters
+        ----------
+        prob : openmdao.api.Problem
+            A set-up problem holding this group.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_variables,)`` scaled design, for ``problem.absorbers_at`` and the like.
+        """
         return np.array(
             [v.scaled(x) for v, x in zip(self.problem.variables, self.values(prob), strict=True)]
         )
@@ -247,6 +336,17 @@ def driver_problem(
     study, optimizer: str = "SLSQP", tol: float = 1e-12, maxiter: int = 500
 ) -> tuple[om.Problem, StudyGroup]:
     """An ``om.Problem`` with [`StudyGroup`][] as its model under ScipyOptimizeDriver.
+
+    Parameters
+    ----------
+    study : Study, str or DesignProblem
+        As for [`StudyGroup`][].
+    optimizer : str, optional
+        ``ScipyOptimizeDriver``'s optimizer (default ``"SLSQP"``).
+    tol : float, optional
+        The driver's convergence tolerance (default 1e-12).
+    maxiter : int, optional
+        The driver's largest number of iterations (default 500).
 
     Returns
     -------

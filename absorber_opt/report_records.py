@@ -46,7 +46,17 @@ def _plain(v: object) -> object:
 
 
 def write_record(run: StudyRun, folder: Path) -> None:
-    """Write ``folder/study.json``: the study's result (or failure) as data."""
+    """Write ``folder/study.json``: the study's result (or failure) as data.
+
+    The file is written atomically (whole or not at all); ``folder`` is created if needed.
+
+    Parameters
+    ----------
+    run : StudyRun
+        The run to record; its ``finished`` is set here to the current UTC time.
+    folder : pathlib.Path
+        The study's output folder.
+    """
     r = run.result
     run.finished = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     data = {
@@ -75,7 +85,19 @@ def write_record(run: StudyRun, folder: Path) -> None:
 
 
 def read_record(folder: Path) -> StudyRun | None:
-    """The run recorded in ``folder/study.json`` (None if absent or unreadable)."""
+    """The run recorded in ``folder/study.json`` (None if absent or unreadable).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        A study's output folder, as written by [`write_record`][].
+
+    Returns
+    -------
+    StudyRun or None
+        The recorded run, with ``folder`` set to this folder; None if the record is
+        missing or not a valid record.
+    """
     try:
         data = json.loads((folder / RECORD).read_text())
         r = data["result"]

@@ -38,6 +38,13 @@ class Table:
     source: str = ""
 
     def to_csv(self) -> str:
+        """The table as CSV text.
+
+        Returns
+        -------
+        str
+            A header row of the column names, then one line per row (``\\n`` line ends).
+        """
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(self.columns)
@@ -45,6 +52,14 @@ class Table:
         return buf.getvalue()
 
     def to_markdown(self) -> str:
+        """The table as Markdown text: its title in bold above a pipe table.
+
+        Returns
+        -------
+        str
+            The Markdown; floats with six significant digits, None as an empty cell.
+        """
+
         def cell(v: object) -> str:
             if isinstance(v, float):
                 return f"{v:.6g}"
@@ -60,7 +75,15 @@ class Table:
         return "\n".join(lines) + "\n"
 
     def write(self, out_dir: Path) -> None:
-        """Write ``<name>.csv`` and ``<name>.md`` into ``out_dir``."""
+        """Write ``<name>.csv`` and ``<name>.md`` into ``out_dir``.
+
+        Each file is written atomically (whole or not at all).
+
+        Parameters
+        ----------
+        out_dir : pathlib.Path
+            An existing folder, the study's output folder.
+        """
         write_text_atomic(out_dir / f"{self.name}.csv", self.to_csv())
         write_text_atomic(out_dir / f"{self.name}.md", self.to_markdown())
 
@@ -93,6 +116,20 @@ def save_figure(fig, path: Path, dpi: int = 120) -> str:
 
     The PNG carries a text description of its axes (``Description``), which the report
     uses as the image's alt text; it is also returned.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; it is closed afterwards.
+    path : pathlib.Path
+        The PNG file to write.
+    dpi : int, optional
+        Resolution, dots per inch (default 120).
+
+    Returns
+    -------
+    str
+        The figure's text description ([`describe_figure`][]).
     """
     import matplotlib.pyplot as plt
 
@@ -139,7 +176,19 @@ _GREEK = {
 
 
 def plain_text(label: str) -> str:
-    """A matplotlib label with its mathtext (``$\\omega_a$``) turned into plain text (ωa)."""
+    """A matplotlib label with its mathtext (``$\\omega_a$``) turned into plain text (ωa).
+
+    Parameters
+    ----------
+    label : str
+        A label, title or legend entry, with ``$...$`` mathtext or not.
+
+    Returns
+    -------
+    str
+        The text on one line: Greek letters and a few symbols as Unicode, ``\\mathrm``,
+        braces, ``_`` and ``^`` dropped.
+    """
     out = []
     for i, part in enumerate(label.split("$")):
         if i % 2:  # inside $...$
@@ -151,7 +200,19 @@ def plain_text(label: str) -> str:
 
 
 def describe_figure(fig) -> str:
-    """One sentence per panel: what is plotted against what, and the named curves."""
+    """One sentence per panel: what is plotted against what, and the named curves.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure to describe.
+
+    Returns
+    -------
+    str
+        E.g. ``"Plot: amplitude against frequency (Hz) (host; with absorber)."``; panels
+        without axis labels (colour bars) are skipped, and ``"Figure."`` if none is left.
+    """
     panels = []
     shared_x = next((a.get_xlabel() for a in reversed(fig.axes) if a.get_xlabel()), "")
     for ax in fig.axes:

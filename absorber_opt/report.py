@@ -62,7 +62,24 @@ from absorber_opt.workers import init_worker
 
 
 def study_main(run: Callable[[Path], StudyResult], argv: Sequence[str] | None = None) -> int:
-    """Command-line entry for a study script: ``python studies/X.py --out DIR``."""
+    """Command-line entry for a study script: ``python studies/X.py --out DIR``.
+
+    Runs the study into the folder (created), prints its tables as Markdown and its
+    discrepancies, and says what it wrote.
+
+    Parameters
+    ----------
+    run : callable
+        The study's ``run(out_dir) -> StudyResult``; the first line of its docstring is the
+        command's description.
+    argv : sequence of str, optional
+        The command-line arguments; None (the default) reads ``sys.argv``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     parser = argparse.ArgumentParser(description=(run.__doc__ or "").strip().splitlines()[0])
     parser.add_argument("--out", required=True, type=Path, help="output folder (created)")
     args = parser.parse_args(argv)
@@ -86,6 +103,16 @@ def case_packages(folder: Path | None = None) -> list[str]:
     """Names of the case packages in ``folder`` (default: the shipped studies folder).
 
     The folder is put on ``sys.path`` so that the packages import by name.
+
+    Parameters
+    ----------
+    folder : pathlib.Path, optional
+        A studies folder; None (the default) for the one shipped with the package.
+
+    Returns
+    -------
+    list of str
+        The names of its packages, sorted.
     """
     folder = Path(folder) if folder is not None else data_dir("studies")
     if str(folder) not in sys.path:
@@ -94,7 +121,19 @@ def case_packages(folder: Path | None = None) -> list[str]:
 
 
 def load_case(name: str | None = None):
-    """Import a case package (default: the only one shipped) and return the module."""
+    """Import a case package (default: the only one shipped) and return the module.
+
+    Parameters
+    ----------
+    name : str, optional
+        The case package's name; None (the default) for the only one in the studies
+        folder (LookupError if there are several).
+
+    Returns
+    -------
+    module
+        The imported package, whose ``CASE`` is its [`Case`][absorber_opt.report_results.Case].
+    """
     names = case_packages()
     if name is None:
         if len(names) != 1:
@@ -104,7 +143,19 @@ def load_case(name: str | None = None):
 
 
 def available_studies(case: str | None = None) -> list[str]:
-    """Names of the study modules of a case package, in its stated order."""
+    """Names of the study modules of a case package, in its stated order.
+
+    Parameters
+    ----------
+    case : str, optional
+        Name of the case package; None (the default) for the only one shipped.
+
+    Returns
+    -------
+    list of str
+        The modules of ``CASE.order`` that exist, in that order, or every module not
+        starting with ``_``, sorted, if the case states no order.
+    """
     pkg = load_case(case)
     found = {m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.ispkg}
     found = {n for n in found if not n.startswith("_")}
@@ -113,7 +164,24 @@ def available_studies(case: str | None = None) -> list[str]:
 
 
 def run_study(name: str, out_dir: Path, case: str | None = None) -> StudyRun:
-    """Run one study into ``out_dir``; never raises (a failure is returned as data)."""
+    """Run one study into ``out_dir``; never raises (a failure is returned as data).
+
+    The study's tables and its record ``study.json`` are written into ``out_dir`` too.
+
+    Parameters
+    ----------
+    name : str
+        A study module of the case, or a dotted module name outside it.
+    out_dir : pathlib.Path
+        The study's output folder (created).
+    case : str, optional
+        Name of the case package; None (the default) for the only one shipped.
+
+    Returns
+    -------
+    StudyRun
+        Its result and wall time (s), or its error and traceback.
+    """
     import matplotlib
 
     matplotlib.use("Agg")  # studies write files; never open a window
@@ -211,6 +279,11 @@ def reproduce(
         called with a line of text as each study starts and ends.
     case
         name of the case package (default: the only one shipped).
+
+    Returns
+    -------
+    list of StudyRun
+        The runs of the studies run, in the order of ``studies``.
     """
     names = list(studies) if studies else available_studies(case)
     info = load_case(case).CASE
@@ -245,14 +318,40 @@ def reproduce(
 
 
 def output_names(studies: Sequence[str]) -> list[str]:
-    """The entries `reproduce` writes into its folder, replacing earlier ones."""
+    """The entries `reproduce` writes into its folder, replacing earlier ones.
+
+    Parameters
+    ----------
+    studies : sequence of str
+        The names of the studies run.
+
+    Returns
+    -------
+    list of str
+        ``report.html``, ``discrepancies.md`` and one folder name per study.
+    """
     return ["report.html", "discrepancies.md", *studies]
 
 
 def report_runs(runs: Sequence[StudyRun], out_dir: Path, case: str | None = None) -> list[StudyRun]:
     """The studies a report shows: those just run, plus every other study of the case whose
     folder in ``out_dir`` holds a record of an earlier run (``reproduce --only`` updates
-    one study and keeps the rest of the report)."""
+    one study and keeps the rest of the report).
+
+    Parameters
+    ----------
+    runs : sequence of StudyRun
+        The studies just run.
+    out_dir : pathlib.Path
+        The report's folder, with the study folders of earlier runs.
+    case : str, optional
+        Name of the case package; None (the default) for the only one shipped.
+
+    Returns
+    -------
+    list of StudyRun
+        The runs to show, in the case's order (studies outside it last).
+    """
     new = {r.name: r for r in runs}
     known = [n for n in available_studies(case) if n not in new]
     earlier = {n: read_record(out_dir / n) for n in known if (out_dir / n / RECORD).is_file()}
@@ -266,7 +365,22 @@ def retire_study_folders(out_dir: Path, names: Sequence[str], case: str | None =
     file of an earlier run survives in them) and those holding a record of a study the case
     no longer has. Returns the folder they were moved to, to delete once the new files are
     in place. Folders without a record, or not absorber_opt's (see
-    [`foreign_entries`][]), are not the report's and are left alone."""
+    [`foreign_entries`][]), are not the report's and are left alone.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The report's folder.
+    names : sequence of str
+        The studies just run.
+    case : str, optional
+        Name of the case package; None (the default) for the only one shipped.
+
+    Returns
+    -------
+    pathlib.Path
+        A new hidden folder ``.replaced-*`` in ``out_dir`` holding the moved folders.
+    """
     known = set(available_studies(case)) | set(names)
     trash = Path(tempfile.mkdtemp(dir=out_dir, prefix=".replaced-"))
     for p in sorted(out_dir.iterdir()):

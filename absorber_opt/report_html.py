@@ -54,6 +54,17 @@ def pretty_html(text: str) -> str:
     Greek names become letters (``omega`` -> ω), one-letter symbols take subscripts
     (``T_t``, ``lambda_it``) and powers superscripts (``m/s^2``). Names of files and code
     (``test_beam``, ``fig_2_1_6.png``) are left alone: only one-letter bases are subscripted.
+
+    Parameters
+    ----------
+    text : str
+        Plain text, possibly with matplotlib mathtext (``$...$``, turned into plain text
+        first).
+
+    Returns
+    -------
+    str
+        HTML-escaped text with Unicode Greek letters, ``±`` and ``<sub>``/``<sup>`` tags.
     """
     t = html.escape(plain_text(text) if text.count("$") >= 2 else text, quote=False)
     t = t.replace("+/- ", "± ").replace("+/-", "±")
@@ -85,7 +96,20 @@ _WORDS = {"1dof": "1-DOF"}
 
 
 def readable_header(column: str) -> str:
-    """A column name as a reader expects it: ``mass_kg`` -> mass (kg), ``mu main`` -> μ main."""
+    """A column name as a reader expects it: ``mass_kg`` -> mass (kg), ``mu main`` -> μ main.
+
+    Parameters
+    ----------
+    column : str
+        A table's column name: a snake-case code name with a unit suffix (``_kg``,
+        ``_N_per_m``, ``_hz``, ...), a design variable (``absorbers[0].mass_ratio``, shown
+        1-based) or free text.
+
+    Returns
+    -------
+    str
+        The header as HTML ([`pretty_html`][]), its unit in brackets.
+    """
     v = _VARIABLE.fullmatch(column)
     if v:  # a design variable: absorbers[0].mass_ratio -> absorber_1_mass_ratio -> ...
         column = f"{v.group(1)}_{int(v.group(2)) + 1}_{v.group(3)}"
@@ -116,6 +140,18 @@ def format_column(values: Sequence[object], header: str = "") -> list[str]:
     value is exact with fewer (printed reference values keep their digits); percentages
     two decimals. Other columns get four significant digits each. Integers and text are
     shown as they are.
+
+    Parameters
+    ----------
+    values : sequence
+        The column's cells (floats, integers, text or None).
+    header : str, optional
+        The column's name; a ``%`` in it marks percentages.
+
+    Returns
+    -------
+    list of str
+        One HTML cell text per value (None as ``""``, text through [`pretty_html`][]).
     """
     nums = [abs(v) for v in values if isinstance(v, float) and math.isfinite(v) and v != 0.0]
     lo, hi = min(nums, default=1.0), max(nums, default=1.0)
@@ -169,7 +205,19 @@ def _table_html(t) -> str:
 
 
 def png_description(path: Path) -> str:
-    """The ``Description`` text chunk of a PNG (written by `save_figure`), or ''."""
+    """The ``Description`` text chunk of a PNG (written by `save_figure`), or ''.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        A PNG file.
+
+    Returns
+    -------
+    str
+        The description (a ``tEXt`` or uncompressed ``iTXt`` chunk before the image data),
+        or ``""`` if there is none.
+    """
     data = path.read_bytes()
     pos = 8
     while pos + 8 <= len(data):
@@ -201,7 +249,20 @@ def _figure_html(f, folder: Path) -> str:
 
 
 def plural(n: int, word: str) -> str:
-    """``1 table``, ``2 tables``, ``1 discrepancy``, ``3 discrepancies``."""
+    """``1 table``, ``2 tables``, ``1 discrepancy``, ``3 discrepancies``.
+
+    Parameters
+    ----------
+    n : int
+        The count.
+    word : str
+        The noun in the singular (a final ``y`` becomes ``ies``, else ``s`` is added).
+
+    Returns
+    -------
+    str
+        ``"<n> <word>"`` in the number ``n`` asks for.
+    """
     if n == 1:
         return f"1 {word}"
     return f"{n} {word[:-1]}ies" if word.endswith("y") else f"{n} {word}s"
@@ -268,6 +329,24 @@ def render_html(
     Each study's files are read from ``run.folder`` if set, else ``out_dir / run.name``.
     ``total_s`` (s) is the time of this run, which ran the studies ``ran`` (default all of
     ``runs``; fewer after ``reproduce --only``, the others shown from earlier runs).
+
+    Parameters
+    ----------
+    runs : sequence of StudyRun
+        The studies in report order, this run's and earlier ones'.
+    out_dir : pathlib.Path
+        The report's output folder, holding one folder per study.
+    total_s : float
+        Wall time of this run, s.
+    case : Case
+        The case study: title, introduction and departures section.
+    ran : sequence of str, optional
+        Names of the studies this run ran; None (the default) for all of ``runs``.
+
+    Returns
+    -------
+    str
+        The HTML page, its PNG figures embedded as base64.
     """
     from absorber_opt import __version__
 
@@ -330,6 +409,20 @@ def _took(runs: Sequence[StudyRun], total_s: float, ran: Sequence[str] | None) -
 
 
 def render_discrepancies_md(runs: Sequence[StudyRun], case: Case) -> str:
+    """The discrepancies of every study (and its failure, if it failed) as Markdown.
+
+    Parameters
+    ----------
+    runs : sequence of StudyRun
+        The studies in report order.
+    case : Case
+        The case study; its ``departures_title`` heads the page.
+
+    Returns
+    -------
+    str
+        One section per discrepancy: title and study, reference, toolkit and evidence.
+    """
     lines = [f"# {case.departures_title}", ""]
     for r in runs:
         if r.ok and r.result:

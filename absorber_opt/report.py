@@ -283,7 +283,7 @@ def reproduce(
     Returns
     -------
     list of StudyRun
-        The runs of the studies run, in the order of ``studies``.
+        The runs of the studies run, in the order of ``studies`` (the case's by default).
     """
     names = list(studies) if studies else available_studies(case)
     info = load_case(case).CASE

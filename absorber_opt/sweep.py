@@ -84,6 +84,19 @@ TABLE_FORMATS = ("csv", "parquet")
 def grid(**axes: Sequence[Any]) -> list[dict]:
     """Tasks for every combination of the named values, ids ``"0"``, ``"1"``, ... in order.
 
+    The last axis varies fastest (``itertools.product``); more than ``MAX_TASKS``
+    combinations is an [`InputError`][absorber_opt.errors.InputError].
+
+    Parameters
+    ----------
+    **axes : sequence
+        Parameter name -> its values, in the units the sweep's function takes.
+
+    Returns
+    -------
+    list of dict
+        One task per combination: ``{"id": str, name: value, ...}``.
+
     Examples
     --------
     >>> [t["rpm"] for t in grid(rpm=[1100.0, 1200.0])]
@@ -111,12 +124,37 @@ def _content(task: dict) -> dict:
 
 def task_key(task: dict, identity: dict) -> str:
     """The journal key of ``task`` in the sweep ``identity``: the SHA-256 of both, the id
-    aside, so a result is found again only for the same parameters of the same sweep."""
+    aside, so a result is found again only for the same parameters of the same sweep.
+
+    Parameters
+    ----------
+    task : dict
+        The task's parameters (its ``"id"`` is left out of the key).
+    identity : dict
+        The sweep's identity (JSON-able): the function, and for a design sweep the study
+        file's SHA-256, the method and the axes.
+
+    Returns
+    -------
+    str
+        Hex SHA-256 of the canonical JSON of the task's content and the identity.
+    """
     return _sha({"task": _content(task), "identity": identity})
 
 
 def default_identity(fn: Callable) -> dict:
-    """The identity of a sweep that names none: the function's qualified name."""
+    """The identity of a sweep that names none: the function's qualified name.
+
+    Parameters
+    ----------
+    fn : callable
+        The sweep's function ``fn(task) -> dict``.
+
+    Returns
+    -------
+    dict
+        ``{"fn": "<module>.<qualname>"}``.
+    """
     return {"fn": f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}"}
 
 
@@ -149,6 +187,24 @@ def scan_journal(
 
     A last line without its newline (cut by a kill) is skipped silently: its task runs
     again. ``check(result)`` may add a reason of its own (the shape of a design row).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The journal, ``journal.jsonl`` (absent: no results).
+    identity : dict
+        The sweep's identity (JSON-able): the function, and for a design sweep the study
+        file's SHA-256, the method and the axes.
+    check : callable, optional
+        ``check(result) -> str or None``: why a result cannot be used, or None; None (the
+        default) accepts every well-formed line.
+
+    Returns
+    -------
+    done : dict of str to dict
+        Task key -> its result, for the usable lines (a later line wins).
+    bad : list of str
+        Why each other line is not usable, ``"line <n>: <reason>"``.
     """
     done: dict[str, dict] = {}
     bad: list[str] = []
@@ -174,7 +230,23 @@ def read_journal(
     path: str | os.PathLike, identity: dict | None = None, check: Callable | None = None
 ) -> dict[str, dict]:
     """Usable results by task key ([`scan_journal`][]); ``identity`` defaults to the one
-    in the folder's ``sweep.json`` (none there: no results)."""
+    in the folder's ``sweep.json`` (none there: no results).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The journal, ``journal.jsonl``, in a sweep's folder.
+    identity : dict, optional
+        The sweep's identity; None (the default) reads it from ``sweep.json`` beside the
+        journal.
+    check : callable, optional
+        ``check(result) -> str or None``, as for [`scan_journal`][].
+
+    Returns
+    -------
+    dict of str to dict
+        Task key -> its result (empty if no identity can be read).
+    """
     path = Path(path)
     if identity is None:
         try:
@@ -284,7 +356,15 @@ def _append(fh, line: str) -> None:
 
 def append_line(path: str | os.PathLike, line: str) -> None:
     """Append one journal line from a worker process: opened here (never through a link),
-    so that its lock is its own and excludes the parent's and the other workers' writes."""
+    so that its lock is its own and excludes the parent's and the other workers' writes.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The journal, which must exist (and not be a symbolic link).
+    line : str
+        One journal line, ending in a newline.
+    """
     fd = os.open(path, os.O_RDWR | os.O_APPEND | os.O_NOFOLLOW)
     try:
         _locked_write(fd, line.encode("utf-8"))
@@ -328,7 +408,26 @@ def _check_tasks(tasks: Sequence[dict]) -> None:
 def runs(tasks: Sequence[dict], keys: Sequence[str], done: dict, size: int) -> list[tuple]:
     """The work of a block sweep: the tasks cut into fixed blocks of ``size`` (by task
     order, whatever is done), and in each block the runs of tasks not yet done, each with
-    ``(task, result)`` of the done task just before it in its block (None at its start)."""
+    ``(task, result)`` of the done task just before it in its block (None at its start).
+
+    Parameters
+    ----------
+    tasks : sequence of dict
+        All the sweep's tasks, in task order.
+    keys : sequence of str
+        Their journal keys ([`task_key`][]), one per task.
+    done : dict
+        Task key -> result of the tasks already done.
+    size : int
+        Tasks per block.
+
+    Returns
+    -------
+    list of tuple
+        ``(run, before)`` pairs: ``run`` a list of consecutive tasks not yet done in one
+        block, ``before`` the ``(task, result)`` done just before them in that block, or
+        None.
+    """
     out = []
     for b in range(0, len(tasks), size):
         run: list[dict] = []
@@ -509,12 +608,38 @@ def _connect(client_cls: Callable, address: str, timeout_s: float | None = None)
 
 def worker_count(jobs: int, tasks: int) -> int:
     """The worker processes to start: ``jobs``, but no more than the tasks to run nor the
-    CPUs (``--jobs 100000`` started about 1,578 processes for 2 tasks)."""
+    CPUs (``--jobs 100000`` started about 1,578 processes for 2 tasks).
+
+    Parameters
+    ----------
+    jobs : int
+        The worker processes asked for.
+    tasks : int
+        The tasks left to run.
+
+    Returns
+    -------
+    int
+        ``min(jobs, tasks, CPUs)``, at least 1.
+    """
     return max(1, min(jobs, tasks, os.cpu_count() or 1))
 
 
 def check_task_count(n: int, where: str = "sweep") -> int:
-    """``n`` if a sweep of ``n`` tasks is within `MAX_TASKS`, else [`InputError`][]."""
+    """``n`` if a sweep of ``n`` tasks is within `MAX_TASKS`, else [`InputError`][].
+
+    Parameters
+    ----------
+    n : int
+        The number of tasks.
+    where : str, optional
+        What the error message names first (default ``"sweep"``).
+
+    Returns
+    -------
+    int
+        ``n`` itself.
+    """
     if n > MAX_TASKS:
         raise InputError(
             f"{where}: {n:g} tasks; a sweep holds at most {MAX_TASKS:,} (each is a solve): "
@@ -740,6 +865,18 @@ def write_parquet(path: str | os.PathLike, rows: Sequence[dict]) -> Path:
 
     Column types come from the values (float, int, bool, str); a column whose values mix
     types is written as text, as in the CSV; missing values are nulls.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The Parquet file to write (replaced atomically).
+    rows : sequence of dict
+        The table's rows, column name -> value.
+
+    Returns
+    -------
+    pathlib.Path
+        The real path written.
     """
     pa = _pyarrow()
     data = {}
@@ -770,7 +907,19 @@ def _bar(total: int, initial: int, enabled: bool | None) -> Callable[[int | None
 
 
 def table_csv(rows: Iterable[dict]) -> str:
-    """CSV text of rows with the union of their keys as columns (first-seen order)."""
+    """CSV text of rows with the union of their keys as columns (first-seen order).
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        The table's rows, column name -> value.
+
+    Returns
+    -------
+    str
+        A header line, then one line per row: a missing value is an empty cell, a float
+        its full-precision ``repr`` (``nan``, ``inf``).
+    """
     rows = list(rows)
     columns = _columns(rows)
     buf = io.StringIO()

@@ -639,17 +639,6 @@ ALLOWED: set[str] = {
     "absorber_opt.structures.tail_boom:modes_report",
     "absorber_opt.structures.tail_boom:rigid_body_on_mounting_hz",
     "absorber_opt.structures.tail_boom:undamped_mck",
-    "absorber_opt.sweep:append_line",
-    "absorber_opt.sweep:check_task_count",
-    "absorber_opt.sweep:default_identity",
-    "absorber_opt.sweep:grid",
-    "absorber_opt.sweep:read_journal",
-    "absorber_opt.sweep:runs",
-    "absorber_opt.sweep:scan_journal",
-    "absorber_opt.sweep:table_csv",
-    "absorber_opt.sweep:task_key",
-    "absorber_opt.sweep:worker_count",
-    "absorber_opt.sweep:write_parquet",
 }
 
 

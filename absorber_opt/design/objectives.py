@@ -106,24 +106,106 @@ class Drive(_Exact):
     kind = "drive"
 
     def parameter_values(self, state, frequencies_hz=None, weights=None) -> list[float]:
+        """The numeric values of the compiled solver's objective parameters.
+
+        Parameters
+        ----------
+        state : None
+            The objective's state (``drive`` has none; not read).
+        frequencies_hz : sequence of float, optional
+            Excitation frequencies replacing the objective's own, Hz (e.g. a new rotor speed).
+        weights : sequence of float, optional
+            Dimensionless weights replacing the objective's own.
+
+        Returns
+        -------
+        list of float
+            The frequencies (Hz) followed by the weights: ``2 n_freq`` values, in the order of
+            the ``p`` symbols that `expressions` reads.
+        """
         f = self.frequencies_hz if frequencies_hz is None else frequencies_hz
         w = self.weights if weights is None else weights
         return [*f, *w]
 
     def expressions(self, m, c, k, ma, ca, ka, p, state, links=None):
+        """The objective as a CasADi expression of the solver's symbols (solver hook).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m): numbers, or the compiled
+            solver's host parameters.
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg; ``m + b`` for a grounded TMDI), damping (N s/m) and
+            stiffness (N/m), as numbers or CasADi expressions of the design variables.
+        p : casadi.SX
+            The objective's parameter symbols, ordered as `parameter_values` gives them: the
+            ``n_freq`` frequencies (Hz), then the ``n_freq`` weights.
+        state : None
+            The objective's state (``drive`` has none; not read).
+        links : sequence or None, optional
+            Per absorber ``None`` (a TMD) or ``(device, extra)``, as for
+            `absorber_opt.design.response.dynamic_stiffness_parts`; None (default): every
+            absorber a TMD.
+
+        Returns
+        -------
+        casadi.SX
+            ``sum_j w_j |X(f_j)| k / F`` (dimensionless), with the frequencies and weights as
+            parameters.
+        """
         nf = len(self.frequencies_hz)
         return self.symbolic(
             m, c, k, ma, ca, ka, [p[j] for j in range(nf)], [p[nf + j] for j in range(nf)], links
         )
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """The objective of a design, numpy: ``sum_j w_j |X(f_j)| k_host / F``.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+
+        Returns
+        -------
+        float
+            The weighted amplification (or measured response) at the excitation frequencies,
+            dimensionless.
+        """
         amp = _amplitude(self.response)(np.array(self.frequencies_hz), host, absorbers)
         return float(np.dot(self.weights, amp))
 
     def symbolic(self, m, c, k, ma, ca, ka, frequencies_hz=None, weights=None, links=None):
-        """CasADi (or numpy) expression; frequencies and weights may be symbols; ``links``
-        the devices' (see
-        [`dynamic_stiffness_parts`][absorber_opt.design.response.dynamic_stiffness_parts])."""
+        """The weighted amplification as a CasADi (or numpy) expression.
+
+        Frequencies and weights may be symbols (the compiled solver's parameters).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m): numbers, or the compiled
+            solver's host parameters.
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg; ``m + b`` for a grounded TMDI), damping (N s/m) and
+            stiffness (N/m), as numbers or CasADi expressions of the design variables.
+        frequencies_hz : sequence, optional
+            The excitation frequencies, Hz (numbers or symbols); default the objective's own.
+        weights : sequence, optional
+            The dimensionless weights (numbers or symbols); default the objective's own.
+        links : sequence or None, optional
+            The devices' links, see
+            [`dynamic_stiffness_parts`][absorber_opt.design.response.dynamic_stiffness_parts];
+            None (default): every absorber a TMD.
+
+        Returns
+        -------
+        casadi.SX or casadi.MX or float
+            ``sum_j w_j |X(f_j)| k / F`` (dimensionless; the measured response's amplitude when
+            the objective has one).
+        """
         import casadi as ca_
 
         f = self.frequencies_hz if frequencies_hz is None else frequencies_hz
@@ -204,6 +286,14 @@ class HInf:
         return self.bands_hz if self.bands_hz else (self.band_hz,)
 
     def grid_hz(self) -> np.ndarray:
+        """The seed grid of the epigraph constraints: ``grid`` log-spaced points per band.
+
+        Returns
+        -------
+        numpy.ndarray
+            Frequencies in Hz, shape ``(grid * n_bands,)``, band by band in ascending order (a
+            point shared by two touching bands is not merged).
+        """
         return np.concatenate([np.geomspace(lo, hi, self.grid) for lo, hi in self.intervals])
 
     def peaks(self, host: Host, absorbers: Sequence[Absorber]) -> tuple[np.ndarray, np.ndarray]:
@@ -211,6 +301,21 @@ class HInf:
 
         A dense log grid brackets each maximum, then a bounded Brent search polishes it. A
         band's ends count when the response in that band peaks there.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+
+        Returns
+        -------
+        frequencies_hz : numpy.ndarray
+            The peaks' frequencies, Hz, shape ``(n_peaks,)``.
+        amplifications : numpy.ndarray
+            The amplification ``|X| k / F`` (dimensionless; the measured response's amplitude
+            when the objective has one) at each peak, shape ``(n_peaks,)``.
         """
         amp = _amplitude(self.response)
         out = [self._band_peaks(lo, hi, host, absorbers, amp) for lo, hi in self.intervals]
@@ -238,6 +343,20 @@ class HInf:
         return np.array(fs), np.array(amps)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """The true peak amplification over the band(s), numpy (by [`peaks`][]).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+
+        Returns
+        -------
+        float
+            ``max_f |X(f)| k_host / F`` over the bands, dimensionless.
+        """
         return float(self.peaks(host, absorbers)[1].max())
 
     def symbolic_points(self, m, c, k, ma, ca, ka, frequencies_hz, links=None) -> list:
@@ -246,6 +365,28 @@ class HInf:
         Built once on the column of frequencies (CasADi's elementwise operations), not point
         by point: the same expressions, without a Python-level operation per point (that
         loop was most of the cost of building a solver).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m): numbers, or the compiled
+            solver's host parameters.
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg; ``m + b`` for a grounded TMDI), damping (N s/m) and
+            stiffness (N/m), as numbers or CasADi expressions of the design variables.
+        frequencies_hz : array_like or casadi.SX or casadi.MX
+            The constraint frequencies, Hz: numbers, shape ``(n_points,)``, or a column of a
+            compiled solver's parameters.
+        links : sequence or None, optional
+            Per absorber ``None`` (a TMD) or ``(device, extra)``, as for
+            `absorber_opt.design.response.dynamic_stiffness_parts`; None (default): every
+            absorber a TMD.
+
+        Returns
+        -------
+        list of casadi.SX or casadi.MX
+            One scalar expression per frequency: ``(|X| k / F)^2`` (dimensionless), or the
+            measured response's squared magnitude.
         """
         import casadi as cs
 
@@ -259,18 +400,53 @@ class HInf:
         return cs.vertsplit(mag2 * k * k)
 
     def slots(self, n_absorbers: int) -> int:
-        """Epigraph constraints of the first compiled solver: the seed grid alone. Spare
-        slots, even switched off, change IPOPT's path (on the beam_robust study, to a worse
-        local optimum), so they come only with the first refinement (``refine`` doubles
-        the room for added points when they fill it)."""
+        """Epigraph constraints of the first compiled solver: the seed grid alone.
+
+        Spare slots, even switched off, change IPOPT's path (on the beam_robust study, to a
+        worse local optimum), so they come only with the first refinement (``refine`` doubles
+        the room for added points when they fill it).
+
+        Parameters
+        ----------
+        n_absorbers : int
+            Number of absorbers of the problem (the hook's argument; the count does not depend
+            on it).
+
+        Returns
+        -------
+        int
+            The number of constraint slots, ``grid * n_bands``.
+        """
         return len(self.grid_hz())
 
     def exchange(self, points_hz, added_hz, slots: int) -> np.ndarray:
-        """``slots`` constraint frequencies (Hz): the seed grid, the points added so far
-        (``added_hz``: true peaks above the epigraph, kept: dropping a point no longer at a
-        peak lets a flat peak two-cycle between neighbouring points), and midpoints of the
-        seed grid in the free slots (distinct points: repeated constraints would make the
-        multipliers non-unique). Raises ``ValueError`` if they do not fit."""
+        """The ``slots`` constraint frequencies (Hz) of a compiled solver.
+
+        They are the seed grid, the points added so far (kept: dropping a point no longer at a
+        peak lets a flat peak two-cycle between neighbouring points), and midpoints of the seed
+        grid in the free slots (distinct points: repeated constraints would make the multipliers
+        non-unique).
+
+        Parameters
+        ----------
+        points_hz : array_like
+            The seed grid, Hz, as `grid_hz` gives it (the grid is recomputed from the
+            objective, so these values are not read).
+        added_hz : array_like
+            The true peaks added by the refinements so far, Hz, shape ``(n_added,)``.
+        slots : int
+            Number of constraint slots of the compiled solver.
+
+        Returns
+        -------
+        numpy.ndarray
+            The constraint frequencies, Hz, shape ``(slots,)``.
+
+        Raises
+        ------
+        ValueError
+            The seed grid and the added points need more than ``slots`` slots.
+        """
         seed = self.grid_hz()
         free = slots - len(seed) - len(added_hz)
         if free < 0:
@@ -293,51 +469,192 @@ class HInf:
         return self.response is None
 
     def start_objective(self) -> H2:
-        """The objective whose optimum starts peak tracking (solver hook): the mean square
-        over all frequencies. From the middle of the box (heavily damped absorbers) the
-        peaks only appear as the damping falls, and tracking needs extra rounds to follow
-        them (338 iterations for 16 absorbers on the N-absorber benchmark); the H2 optimum,
-        0.3 s by the Lyapunov engine, already has the equal-peak structure nearby (68
-        iterations, the same optimum to 1e-12 for 4, 8 and 16 absorbers)."""
+        """The objective whose optimum starts peak tracking (solver hook).
+
+        It is the mean square over all frequencies. From the middle of the box (heavily damped
+        absorbers) the peaks only appear as the damping falls, and tracking needs extra rounds
+        to follow them (338 iterations for 16 absorbers on the N-absorber benchmark); the H2
+        optimum, 0.3 s by the Lyapunov engine, already has the equal-peak structure nearby (68
+        iterations, the same optimum to 1e-12 for 4, 8 and 16 absorbers).
+
+        Returns
+        -------
+        H2
+            ``h2()``: the white-noise mean square of the host displacement, all frequencies.
+        """
         return h2()
 
     def initial_state(self, host: Host, absorbers) -> tuple[int, np.ndarray]:
+        """The state a first solve starts from (solver hook): the seed grid, no added point.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+
+        Returns
+        -------
+        (int, numpy.ndarray)
+            The number of constraint slots (`slots`) and the added peak frequencies, Hz
+            (empty, shape ``(0,)``).
+        """
         return (self.slots(len(absorbers)), np.zeros(0))
 
     def structure(self, state) -> int:
+        """The part of the state that fixes a compiled solver's shape (solver hook).
+
+        Parameters
+        ----------
+        state : (int, numpy.ndarray)
+            The objective's state: the slot count and the added peak frequencies (Hz).
+
+        Returns
+        -------
+        int
+            The slot count: a solver is rebuilt when it changes.
+        """
         return state[0]
 
     def parameter_values(self, state, frequencies_hz=None) -> list[float]:
+        """The compiled solver's objective parameters: the constraint frequencies (Hz).
+
+        Parameters
+        ----------
+        state : (int, numpy.ndarray)
+            The objective's state: the slot count and the added peak frequencies (Hz).
+        frequencies_hz : sequence of float, optional
+            Constraint frequencies to use instead, Hz (one per slot).
+
+        Returns
+        -------
+        list of float
+            One frequency per slot, Hz: ``frequencies_hz`` if given, else [`exchange`][] of the
+            seed grid and the added points.
+        """
         if frequencies_hz is not None:
             return list(frequencies_hz)
         return list(self.exchange(self.grid_hz(), state[1], state[0]))
 
     def expressions(self, m, c, k, ma, ca, ka, p, state, links=None) -> list:
+        """The epigraph quantities ``q_j`` as CasADi expressions (solver hook).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m): numbers, or the compiled
+            solver's host parameters.
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg; ``m + b`` for a grounded TMDI), damping (N s/m) and
+            stiffness (N/m), as numbers or CasADi expressions of the design variables.
+        p : casadi.SX
+            The constraint frequencies, Hz: the parameter symbols of `parameter_values`, one per
+            slot.
+        state : (int, numpy.ndarray)
+            The objective's state (not read: the frequencies come in ``p``).
+        links : sequence or None, optional
+            Per absorber ``None`` (a TMD) or ``(device, extra)``, as for
+            `absorber_opt.design.response.dynamic_stiffness_parts`; None (default): every
+            absorber a TMD.
+
+        Returns
+        -------
+        list of casadi.SX
+            ``(|X(f_j)| k / F)^2`` (dimensionless) at each slot's frequency; the solver bounds
+            each by the epigraph level ``t``.
+        """
         return self.symbolic_points(m, c, k, ma, ca, ka, p, links)
 
     def epigraph_upper(self, state) -> np.ndarray:
-        """Upper bound of each ``q_j - t`` (optional hook): 0 for the seed grid and the added
-        points, +inf for the spare slots, which IPOPT then ignores (no barrier term), so the
-        spares do not change the path of the solves."""
+        """Upper bound of each ``q_j - t`` (optional solver hook).
+
+        0 for the seed grid and the added points, +inf for the spare slots, which IPOPT then
+        ignores (no barrier term), so the spares do not change the path of the solves.
+
+        Parameters
+        ----------
+        state : (int, numpy.ndarray)
+            The objective's state: the slot count and the added peak frequencies (Hz).
+
+        Returns
+        -------
+        numpy.ndarray
+            The bounds, shape ``(slots,)``: 0.0 or ``inf``.
+        """
         used = len(self.grid_hz()) + len(state[1])
         return np.where(np.arange(state[0]) < used, 0.0, math.inf)
 
     def epigraph_value(self, t: float) -> float:
-        """The objective (peak amplification) at the epigraph level ``t`` (its square)."""
+        """The objective (peak amplification) at the epigraph level ``t`` (its square).
+
+        Parameters
+        ----------
+        t : float
+            The epigraph level, the squared amplification ``(|X| k / F)^2`` (dimensionless).
+
+        Returns
+        -------
+        float
+            ``sqrt(max(t, 0))``: the peak amplification, dimensionless.
+        """
         return math.sqrt(max(t, 0.0))
 
     def epigraph_level(self, value: float) -> float:
-        """The epigraph level ``t`` of an objective value (inverse of epigraph_value)."""
+        """The epigraph level ``t`` of an objective value (inverse of `epigraph_value`).
+
+        Parameters
+        ----------
+        value : float
+            A peak amplification, dimensionless.
+
+        Returns
+        -------
+        float
+            ``value^2``, the epigraph level.
+        """
         return value * value
 
     def epigraph_scale(self, t: float) -> float:
-        """d(objective)/dt at ``t``."""
+        """The derivative d(objective)/dt at ``t``: it converts multipliers on ``t``.
+
+        Parameters
+        ----------
+        t : float
+            The epigraph level (squared amplification, dimensionless).
+
+        Returns
+        -------
+        float
+            ``1 / (2 sqrt(t))`` (``t`` floored at 1e-300).
+        """
         return 1.0 / (2 * math.sqrt(max(t, 1e-300)))
 
     def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
-        """Done when the true peak is within ``rtol`` of the epigraph; else the true peaks
-        above it are added (kept: dropping points lets a flat peak two-cycle), in more
-        slots if they no longer fit."""
+        """The verdict on a solved design (solver hook): is the epigraph the true peak?
+
+        Done when the true peak is within ``rtol`` of the epigraph; else the true peaks above it
+        are added (kept: dropping points lets a flat peak two-cycle), in more slots if they no
+        longer fit (twice the added points' room).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+        state : (int, numpy.ndarray)
+            The state the design was solved on: the slot count and the added peaks (Hz).
+        optimised : float
+            The epigraph level ``t`` the solver reached (squared amplification).
+
+        Returns
+        -------
+        Refinement
+            ``done``, or the next state, its status line and the level ``start_t`` (the true
+            peak squared) to re-solve from; ``info`` holds ``epigraph_value`` and
+            ``constraint_points``.
+        """
         slots, added = state
         fp, ap = self.peaks(host, absorbers)
         peak2 = float(ap.max()) ** 2
@@ -358,10 +675,31 @@ class HInf:
 
 
 def dimensionless_state_space(host: Host, absorbers: Sequence[Absorber]):
-    """``(A, B)`` of host + absorbers in dimensionless form (time in ``1/omega_n``, force in
-    ``k_host``): matrices M/m, C/sqrt(k m), K/k, so the output ``x_0`` is ``k X`` and the
-    frequency is ``nu = omega/omega_n``. In SI units the system loses ~8 digits to the
-    spread of k/m and 1/m_a."""
+    """``(A, B)`` of host + absorbers in dimensionless form.
+
+    Time is in ``1/omega_n`` and force in ``k_host``: matrices M/m, C/sqrt(k m), K/k, so the
+    output ``x_0`` is ``k X`` and the frequency is ``nu = omega/omega_n``. In SI units the
+    system loses ~8 digits to the spread of k/m and 1/m_a.
+
+    Parameters
+    ----------
+    host : Host
+        The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+    absorbers : sequence of Absorber
+        The absorbers attached to it (may be empty: the bare host).
+
+    Returns
+    -------
+    A : numpy.ndarray
+        State matrix of ``z = (x, x')``, shape ``(2 (N + 1), 2 (N + 1))``, dimensionless.
+    B : numpy.ndarray
+        Input matrix of the force on the host (dof 0), shape ``(2 (N + 1), 1)``.
+
+    Raises
+    ------
+    ValueError
+        A device without mass, damping and stiffness matrices (``series``, ``hysteretic``).
+    """
     m, k = host.mass, host.stiffness
     M, C, K = system_matrices(host, absorbers)
     return first_order_matrices(M / m, C / math.sqrt(k * m), K / k)
@@ -376,10 +714,25 @@ def band_integral(A: np.ndarray, B: np.ndarray, lo: float, hi: float) -> float:
     ``r_k conj(r_l) (E_k + conj(E_l)) / -(lambda_k + conj(lambda_l))`` with
     ``E_k = -i [ln(i hi - lambda_k) - ln(i lo - lambda_k)]`` (a stable pole keeps
     ``i nu - lambda_k`` in the right half-plane, so the principal logarithm is continuous).
-    Returns ``inf`` for an undamped resonance inside the band (no finite mean square) or an
-    unstable pole. Falls back to adaptive quadrature (breakpoints at the resonances) for an
-    undamped pole outside the band (its terms are 0/0) and when the eigenvector basis is
-    too ill-conditioned for the sum to keep its digits.
+    Falls back to adaptive quadrature (breakpoints at the resonances) for an undamped pole
+    outside the band (its terms are 0/0) and when the eigenvector basis is too
+    ill-conditioned for the sum to keep its digits.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Dimensionless state matrix, shape ``(n, n)`` (as [`dimensionless_state_space`][]
+        gives it).
+    B : numpy.ndarray
+        Input matrix, shape ``(n, 1)``; the output is state 0.
+    lo, hi : float
+        The band in dimensionless frequency ``nu = omega / omega_n``, ``0 <= lo < hi``.
+
+    Returns
+    -------
+    float
+        The integral (dimensionless); ``inf`` for an undamped resonance inside the band
+        (no finite mean square) or an unstable pole.
     """
     lam, V = np.linalg.eig(A)
     undamped = lam.real >= -1e-12 * np.abs(lam)
@@ -435,6 +788,20 @@ def pole_following_edges(lo: float, hi: float, poles: np.ndarray) -> np.ndarray:
     integrand, however narrow the resonance. Splitting a panel keeps that bound, so the
     union of several such edge sets serves all their designs. The number of panels grows
     with the log of the band's width over the smallest pole damping.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The interval's ends, ``lo < hi``, in the unit of the poles (the design's
+        dimensionless frequency ``nu = omega / omega_n`` in [`H2.rule`][H2.rule]).
+    poles : numpy.ndarray
+        Complex poles, shape ``(n_poles,)``, in the same unit (eigenvalues of the state
+        matrix); may be empty (one panel).
+
+    Returns
+    -------
+    numpy.ndarray
+        Ascending edges from ``lo`` to ``hi``, shape ``(n_panels + 1,)``.
     """
     pr = poles.imag
     pi_ = np.maximum(np.abs(poles.real), 1e-300)
@@ -449,7 +816,23 @@ def pole_following_edges(lo: float, hi: float, poles: np.ndarray) -> np.ndarray:
 
 
 def gauss_panels(edges: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes and weights of an ``order``-point Gauss-Legendre rule on each panel."""
+    """Nodes and weights of an ``order``-point Gauss-Legendre rule on each panel.
+
+    Parameters
+    ----------
+    edges : numpy.ndarray
+        Ascending panel edges, shape ``(n_panels + 1,)``, in any unit of the variable of
+        integration (rad/s in [`H2.rule`][H2.rule]).
+    order : int
+        Gauss-Legendre points per panel.
+
+    Returns
+    -------
+    nodes : numpy.ndarray
+        The nodes, panel by panel, shape ``(n_panels * order,)``, in the unit of ``edges``.
+    weights : numpy.ndarray
+        Their weights, shape ``(n_panels * order,)``, in the unit of ``edges``.
+    """
     gx, gw = np.polynomial.legendre.leggauss(order)
     half = 0.5 * np.diff(edges)
     mid = 0.5 * (edges[1:] + edges[:-1])
@@ -478,9 +861,27 @@ class H2:
     kind = "h2"
 
     def rule(self, host: Host | None, designs: Sequence[Sequence[Absorber]] = ()):
-        """Nodes (rad/s) and weights of the band quadrature, graded to the poles of every
-        design in ``designs`` (each a sequence of absorbers on ``host``), on top of a
-        uniform base grid of about ``nodes`` points (6-point Gauss on every panel)."""
+        """Nodes (rad/s) and weights of the band quadrature, graded to the poles of designs.
+
+        The poles of every design in ``designs`` grade the panels (see
+        [`pole_following_edges`][]), on top of a uniform base grid of about ``nodes`` points;
+        every panel gets a 6-point Gauss-Legendre rule.
+
+        Parameters
+        ----------
+        host : Host or None
+            The 1-DOF host the designs are attached to (its ``omega_n`` scales the poles); may
+            be None when ``designs`` is empty.
+        designs : sequence of sequence of Absorber, optional
+            The designs whose poles grade the panels; default none: the base grid alone.
+
+        Returns
+        -------
+        nodes : numpy.ndarray
+            Angular frequencies over the band, rad/s, shape ``(n_nodes,)``.
+        weights : numpy.ndarray
+            Their quadrature weights, rad/s, shape ``(n_nodes,)``.
+        """
         lo, hi = (TWO_PI * f for f in self.band_hz)
         edges = [np.linspace(lo, hi, max(1, self.nodes // 6) + 1)]
         for absorbers in designs:
@@ -495,6 +896,25 @@ class H2:
         return gauss_panels(merged, 6)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """The exact objective of a design, numpy.
+
+        Over all frequencies by the Lyapunov equation, over a band by partial fractions
+        ([`band_integral`][]); another measured response by its own state space or an adaptive
+        quadrature.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+
+        Returns
+        -------
+        float
+            ``(1/omega_n) integral |X(omega) k_host / F|^2 d omega`` (per unit white-noise force
+            PSD, dimensionless); ``inf`` for an undamped resonance inside the band.
+        """
         if self.response is not None:
             return self._response_value(host, absorbers)
         A, B = dimensionless_state_space(host, absorbers)
@@ -535,15 +955,50 @@ class H2:
         )
 
     def quadrature_value(self, host: Host, absorbers: Sequence[Absorber], rule) -> float:
-        """The band objective as the quadrature ``rule`` (nodes rad/s, weights) gives it."""
+        """The band objective as the quadrature ``rule`` gives it (numpy).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+        rule : (numpy.ndarray, numpy.ndarray)
+            Nodes (rad/s) and weights (rad/s), shape ``(n_nodes,)`` each, as `rule` gives them.
+
+        Returns
+        -------
+        float
+            ``sum_i w_i |X(omega_i) k / F|^2 / omega_n``, dimensionless.
+        """
         nodes, weights = rule
         amp = _amplitude(self.response)(nodes / TWO_PI, host, absorbers)
         return float(np.dot(weights, amp**2) / math.sqrt(host.stiffness / host.mass))
 
     def symbolic(self, m, c, k, ma, ca, ka, rule=None):
-        """CasADi expression of the same value: the quadrature ``rule`` (default: the base
-        grid) for a band; over all frequencies a call of the Lyapunov callback of
-        [`absorber_opt.design.h2_lyapunov`][] (MX or numbers, not SX)."""
+        """CasADi expression of the same value (MX or numbers, not SX).
+
+        Over a band: the quadrature ``rule`` (default: the base grid), as a numpy callback with
+        exact derivatives ([`absorber_opt.design.h2_quadrature`][]); over all frequencies: a
+        call of the Lyapunov callback of [`absorber_opt.design.h2_lyapunov`][].
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m): numbers, or the compiled
+            solver's host parameters.
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg; ``m + b`` for a grounded TMDI), damping (N s/m) and
+            stiffness (N/m), as numbers or CasADi expressions of the design variables.
+        rule : (numpy.ndarray, numpy.ndarray), optional
+            Nodes (rad/s) and weights (rad/s) of a band quadrature; default `rule` without
+            designs (the uniform base grid). Not read over all frequencies.
+
+        Returns
+        -------
+        casadi.MX
+            The mean-square amplification, dimensionless.
+        """
         if self.response is not None:
             return self._response_symbolic(m, c, k, ma, ca, ka, rule)
         if self.band_hz is not None:
@@ -586,22 +1041,109 @@ class H2:
     symbol = "MX"
 
     def initial_state(self, host: Host, absorbers) -> object:
+        """The state a first solve starts from (solver hook).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+
+        Returns
+        -------
+        None or (Host, tuple)
+            None over all frequencies (exact); over a band the host and the one design
+            ``(tuple(absorbers),)`` whose poles grade the first quadrature.
+        """
         return None if self.band_hz is None else (host, (tuple(absorbers),))
 
     def structure(self, state) -> object:
+        """The part of the state that fixes a compiled solver's shape (solver hook).
+
+        Parameters
+        ----------
+        state : None or (Host, tuple)
+            The objective's state: None over all frequencies; over a band the host and the
+            designs (tuples of absorbers) whose poles grade the quadrature.
+
+        Returns
+        -------
+        object
+            The state itself: a new quadrature has a new size, so every new state rebuilds.
+        """
         return state  # a new rule has a new size: rebuild
 
     def parameter_values(self, state, **overrides) -> list[float]:
+        """The compiled solver's objective parameters (solver hook): none.
+
+        Parameters
+        ----------
+        state : None or (Host, tuple)
+            The objective's state: None over all frequencies; over a band the host and the
+            designs (tuples of absorbers) whose poles grade the quadrature.
+        **overrides
+            Parameter overrides by name; ``h2`` has no parameters, so none is read.
+
+        Returns
+        -------
+        list of float
+            Empty.
+        """
         return []
 
     def expressions(self, m, c, k, ma, ca, ka, p, state):
+        """The objective as a CasADi expression of the solver's symbols (solver hook).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m): numbers, or the compiled
+            solver's host parameters.
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg; ``m + b`` for a grounded TMDI), damping (N s/m) and
+            stiffness (N/m), as numbers or CasADi expressions of the design variables.
+        p : casadi.MX
+            The objective's parameter symbols (none for ``h2``; not read).
+        state : None or (Host, tuple)
+            The objective's state: None over all frequencies; over a band the host and the
+            designs (tuples of absorbers) whose poles grade the quadrature.
+
+        Returns
+        -------
+        casadi.MX
+            [`symbolic`][] on the state's quadrature rule (over a band) or the Lyapunov
+            callback (over all frequencies), dimensionless.
+        """
         if state is None:
             return self.symbolic(m, c, k, ma, ca, ka)
         return self.symbolic(m, c, k, ma, ca, ka, self.rule(*state))
 
     def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
-        """Over a band: done when the quadrature value the solver optimised agrees with the
-        exact value within ``rtol``; else the quadrature is graded to this design too."""
+        """The verdict on a solved design (solver hook): was the quadrature exact enough?
+
+        Over a band: done when the quadrature value the solver optimised agrees with the exact
+        value within ``rtol``; else the quadrature is graded to this design too. Over all
+        frequencies the expression is exact: always done.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it (may be empty: the bare host).
+        state : None or (Host, tuple)
+            The objective's state: None over all frequencies; over a band the host and the
+            designs (tuples of absorbers) whose poles grade the quadrature.
+        optimised : float
+            The objective value the solver reached (dimensionless).
+
+        Returns
+        -------
+        Refinement
+            ``done``, or the state with this design added and a status line; ``info`` holds
+            ``quadrature_nodes`` and ``quadrature_relative_error``.
+        """
         if state is None:
             return Refinement(True, state)
         exact = self.value(host, absorbers)
@@ -723,8 +1265,20 @@ def hinf(
 
 
 def merge_bands(bands: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
-    """The union of frequency bands (Hz) as disjoint sorted bands: overlapping or touching
-    ones merged."""
+    """The union of frequency bands as disjoint sorted bands.
+
+    Overlapping or touching bands are merged.
+
+    Parameters
+    ----------
+    bands : sequence of (float, float)
+        ``(low, high)`` bands, Hz, in any order.
+
+    Returns
+    -------
+    list of (float, float)
+        Disjoint bands, Hz, sorted by their low end.
+    """
     merged: list[tuple[float, float]] = []
     for lo, hi in sorted(bands):
         if merged and lo <= merged[-1][1]:
@@ -814,16 +1368,57 @@ def h2(
 
 
 def psd_h2(spectrum=None, **options):
-    """Mean square under a force of PSD ``spectrum``: see
-    `absorber_opt.design.spectra.psd_h2` (imported when used)."""
+    """Mean square under a force of PSD ``spectrum`` (imported when used).
+
+    See `absorber_opt.design.spectra.psd_h2`, which this calls.
+
+    Parameters
+    ----------
+    spectrum : RationalSpectrum or TableSpectrum or str or os.PathLike
+        The force spectrum: `kanai_tajimi` or `rotor_harmonics` (exact, by Lyapunov), a
+        table (`band_white`, `read_spectrum`), or the path of a CSV table. None is refused.
+    **options
+        Fields of ``H2`` (``nodes``, ``rtol``, ``max_rounds``) for a table spectrum; a
+        rational spectrum takes none.
+
+    Returns
+    -------
+    RationalPSDH2 or TablePSDH2
+        The spectrum-weighted mean-square objective (kind ``"psd_h2"``).
+
+    Raises
+    ------
+    ValueError
+        No spectrum, or options given with a rational spectrum.
+    """
     from absorber_opt.design.spectra import psd_h2 as factory
 
     return factory(spectrum, **options)
 
 
 def chatter(band_hz: tuple[float, float], **options):
-    """Chatter objective over the band (Hz): see
-    `absorber_opt.design.chatter.chatter` (imported when used)."""
+    """Chatter objective over the band (imported when used).
+
+    See `absorber_opt.design.chatter.chatter`, which this calls: the largest ``-Re H k``
+    over the band, whose inverse sets the stable depth of cut.
+
+    Parameters
+    ----------
+    band_hz : (float, float)
+        ``(low, high)`` chatter frequencies, Hz, ``0 < low < high``.
+    **options
+        Fields of ``Chatter`` as of [`HInf`][] (``grid``, ``rtol``, ``max_rounds``).
+
+    Returns
+    -------
+    Chatter
+        The objective ``max_f -Re H(f) k_host`` over the band (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        A band without ``0 < low < high``.
+    """
     from absorber_opt.design.chatter import chatter as factory
 
     return factory(band_hz, **options)
@@ -888,8 +1483,23 @@ def objective_spec(objective, bands_hz: Sequence[tuple[float, float]] = ()) -> t
 
 
 def band_objective(kind: str, bands_hz: Sequence[tuple[float, float]]) -> Objective:
-    """The objective object of a kind over bands (Hz): ``hinf`` over their union, ``h2``
-    over one band or the union of several."""
+    """The objective object of a kind over bands (Hz).
+
+    ``hinf`` over their union, ``h2`` over one band or the union of several.
+
+    Parameters
+    ----------
+    kind : {"hinf", "h2"}
+        The objective's kind (any other is taken as ``h2``).
+    bands_hz : sequence of (float, float)
+        ``(low, high)`` bands, Hz, at least one.
+
+    Returns
+    -------
+    HInf or H2
+        The objective over the bands; a several-band ``h2`` keeps their envelope in
+        ``band_hz`` and the bands in ``bands_hz``.
+    """
     if kind == "hinf":
         return hinf(list(bands_hz))
     if len(bands_hz) == 1:

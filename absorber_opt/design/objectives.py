@@ -793,7 +793,7 @@ def pole_following_edges(lo: float, hi: float, poles: np.ndarray) -> np.ndarray:
     ----------
     lo, hi : float
         The interval's ends, ``lo < hi``, in the unit of the poles (the design's
-        dimensionless frequency ``nu = omega / omega_n`` in [`H2.rule`][H2.rule]).
+        dimensionless frequency ``nu = omega / omega_n`` in `H2.rule`).
     poles : numpy.ndarray
         Complex poles, shape ``(n_poles,)``, in the same unit (eigenvalues of the state
         matrix); may be empty (one panel).
@@ -822,7 +822,7 @@ def gauss_panels(edges: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]
     ----------
     edges : numpy.ndarray
         Ascending panel edges, shape ``(n_panels + 1,)``, in any unit of the variable of
-        integration (rad/s in [`H2.rule`][H2.rule]).
+        integration (rad/s in `H2.rule`).
     order : int
         Gauss-Legendre points per panel.
 

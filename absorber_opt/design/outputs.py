@@ -106,7 +106,22 @@ class Response:
         return self.outputs == (Output(),) and self.load == "force"
 
     def check(self, n_absorbers: int, devices: Sequence[str] = ()) -> None:
-        """Refuse an output at a missing absorber, or a device this module cannot load."""
+        """Refuse an output at a missing absorber, or a device this module cannot load.
+
+        Parameters
+        ----------
+        n_absorbers : int
+            Number of absorbers of the design.
+        devices : sequence of str, optional
+            The absorbers' device names (``"tmd"``, ``"tmdi"``, ...); a ``tmdi`` is refused for
+            any response but the host displacement under a force.
+
+        Raises
+        ------
+        ValueError
+            An output's ``at`` is not an absorber index below ``n_absorbers``, or a ``tmdi``
+            with another response.
+        """
         for o in self.outputs:
             if o.at is not None and o.at >= n_absorbers:
                 raise ValueError(f"output at absorber {o.at}: there are {n_absorbers} absorbers")
@@ -119,18 +134,69 @@ class Response:
 
     # ------------------------------------------------------------ frequency response
     def mag2(self, w, m, c, k, ma, ca, ka, links=None):
-        """``sum_o w_o |H_o(w)|^2`` (see the module docstring); numbers, arrays or CasADi."""
+        """``sum_o w_o |H_o(w)|^2`` (see the module docstring); numbers, arrays or CasADi.
+
+        Parameters
+        ----------
+        w : float or numpy.ndarray or casadi.SX or casadi.MX
+            Angular frequency, rad/s (a number, an array or a CasADi symbol or column).
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m).
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg), damping (N s/m) and stiffness (N/m), numbers or
+            CasADi expressions.
+        links : sequence or None, optional
+            Per absorber ``None`` (a TMD) or ``(device, extra)`` (see [`absorber_opt.devices`][]);
+            None (default): every absorber a TMD.
+
+        Returns
+        -------
+        float or numpy.ndarray or casadi.SX or casadi.MX
+            The weighted sum of the squared normalised outputs (dimensionless), shaped like
+            ``w``.
+        """
         return response_mag2(w, m, c, k, ma, ca, ka, self, links)
 
     def complex(self, frequency_hz, host: Host, absorbers: Sequence[Absorber]) -> np.ndarray:
-        """Complex normalised outputs ``H_o``, shape ``(n_freq, n_outputs)`` (numpy)."""
+        """Complex normalised outputs ``H_o`` at the frequencies (numpy).
+
+        Parameters
+        ----------
+        frequency_hz : float or array_like
+            Frequencies, Hz, shape ``(n_freq,)`` (or a scalar).
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``H_o(f)`` (dimensionless, module docstring), complex, shape
+            ``(n_freq, n_outputs)``; the weights are not applied.
+        """
         w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
         ma, ca, ka, links = _numbers(self, host, absorbers)
         parts = response_parts(w, host.mass, host.damping, host.stiffness, ma, ca, ka, self, links)
         return np.stack([np.broadcast_to(r + 1j * i, w.shape) for r, i in parts], axis=-1)
 
     def amplitude(self, frequency_hz, host: Host, absorbers: Sequence[Absorber]) -> np.ndarray:
-        """``sqrt(sum_o w_o |H_o|^2)`` at the frequencies (Hz), numpy: the objectives' twin."""
+        """``sqrt(sum_o w_o |H_o|^2)`` at the frequencies (Hz), numpy: the objectives' twin.
+
+        Parameters
+        ----------
+        frequency_hz : float or array_like
+            Frequencies, Hz, shape ``(n_freq,)`` (or a scalar).
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it.
+
+        Returns
+        -------
+        numpy.ndarray
+            The weighted amplitude (dimensionless), shape of ``frequency_hz``.
+        """
         w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
         ma, ca, ka, links = _numbers(self, host, absorbers)
         m2 = self.mag2(w, host.mass, host.damping, host.stiffness, ma, ca, ka, links)
@@ -138,8 +204,34 @@ class Response:
 
     # ------------------------------------------------------------ state space (h2)
     def state_space(self, host: Host, absorbers: Sequence[Absorber]):
-        """Dimensionless ``(A, B, C)`` (time in ``1/omega_n``): ``sum_o w_o int_0^inf
-        |H_o|^2 d nu = pi tr(C P C^T)``, ``A P + P A^T + B B^T = 0``."""
+        """Dimensionless ``(A, B, C)`` for the mean square over all frequencies.
+
+        Time is in ``1/omega_n``: ``sum_o w_o int_0^inf |H_o|^2 d nu = pi tr(C P C^T)`` with
+        ``A P + P A^T + B B^T = 0``.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it.
+
+        Returns
+        -------
+        A : numpy.ndarray
+            State matrix of ``(x_0, x_1..x_N, v_0, v_1..v_N)``, shape ``(2 (N + 1), 2 (N + 1))``.
+        B : numpy.ndarray
+            The load's input vector, shape ``(2 (N + 1), 1)``.
+        C : numpy.ndarray
+            One output row per output, weights as square roots, shape
+            ``(n_outputs, 2 (N + 1))``.
+
+        Raises
+        ------
+        ValueError
+            An output with no finite or constant mean square over all frequencies (see
+            [`lyapunov_vectors`][]).
+        """
         from absorber_opt.design.objectives import dimensionless_state_space
 
         A, B = dimensionless_state_space(host, absorbers)
@@ -147,9 +239,30 @@ class Response:
         return A, b[:, None], C
 
     def lyapunov_vectors(self, n_absorbers: int) -> tuple[np.ndarray, np.ndarray]:
-        """The constant input vector ``b`` and output rows ``C`` (weights as square roots)
-        of the dimensionless state ``(x_0, x_1..x_N, v_0, v_1..v_N)``. ValueError for an
-        output whose mean square over all frequencies is infinite or state dependent."""
+        """The constant input vector ``b`` and output rows ``C`` of the dimensionless state.
+
+        The state is ``(x_0, x_1..x_N, v_0, v_1..v_N)``; the weights enter ``C`` as square
+        roots.
+
+        Parameters
+        ----------
+        n_absorbers : int
+            Number of absorbers ``N``.
+
+        Returns
+        -------
+        b : numpy.ndarray
+            The load's input vector, shape ``(2 (N + 1),)``: the host's acceleration row for a
+            force, every mass's for base excitation.
+        C : numpy.ndarray
+            Output rows, shape ``(n_outputs, 2 (N + 1))``.
+
+        Raises
+        ------
+        ValueError
+            An output whose mean square over all frequencies is infinite or state dependent
+            (acceleration, transmitted force, absolute motion), or one at a missing absorber.
+        """
         self.check(n_absorbers)
         nd = n_absorbers + 1
         b = np.zeros(2 * nd)
@@ -176,11 +289,28 @@ class Response:
 
 
 def response_of(output=None, load: str = "force", motion: str = "relative") -> Response | None:
-    """The `Response` of an objective's ``output=`` and ``load=`` arguments, or None
-    for today's (the host displacement under a force: the objectives' own code).
+    """The `Response` of an objective's ``output=``, ``load=`` and ``motion=`` arguments.
 
-    ``output``: None, a quantity name (at the host), an `Output`, a dict of its
-    fields, or a sequence of those.
+    Parameters
+    ----------
+    output : None or str or Output or dict or sequence of them, optional
+        None (the host displacement), a quantity name (at the host), an `Output`, a dict
+        of its fields, or a sequence of those.
+    load : {"force", "base"}
+        A harmonic force on the host (per N), or a support acceleration (per m/s^2).
+    motion : {"relative", "absolute"}
+        Motion relative to the support, or absolute (base excitation only).
+
+    Returns
+    -------
+    Response or None
+        The response, or None for today's (the host displacement under a force, weight 1:
+        the objectives' own code).
+
+    Raises
+    ------
+    ValueError
+        An unknown quantity, load or motion, a malformed output, or no positive weight.
     """
     if output is None:
         outs: tuple[Output, ...] = (Output(),)
@@ -220,7 +350,29 @@ def _numbers(resp: Response, host: Host, absorbers: Sequence[Absorber]):
 
 
 def response_mag2(w, m, c, k, ma, ca, ka, resp: Response, links=None):
-    """``sum_o w_o |H_o|^2`` at angular frequency ``w`` (rad/s); see `response_parts`."""
+    """``sum_o w_o |H_o|^2`` at angular frequency ``w`` (rad/s); see `response_parts`.
+
+    Parameters
+    ----------
+    w : float or numpy.ndarray or casadi.SX or casadi.MX
+        Angular frequency, rad/s (a number, an array or a CasADi symbol or column).
+    m, c, k : float or casadi.SX or casadi.MX
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka : sequence
+        Per absorber: dynamic mass (kg), damping (N s/m) and stiffness (N/m), numbers or
+        CasADi expressions.
+    resp : Response
+        The outputs, their weights, the load and the motion.
+    links : sequence or None, optional
+        Per absorber ``None`` (a TMD) or ``(device, extra)`` (see [`absorber_opt.devices`][]);
+        None (default): every absorber a TMD.
+
+    Returns
+    -------
+    float or numpy.ndarray or casadi.SX or casadi.MX
+        The weighted sum of the squared normalised outputs (dimensionless), shaped like
+        ``w``.
+    """
     total = 0
     for o, (re, im) in zip(
         resp.outputs, response_parts(w, m, c, k, ma, ca, ka, resp, links), strict=True
@@ -254,18 +406,28 @@ def _times_i_power(re, im, nu, n: int):
 def response_parts(w, m, c, k, ma, ca, ka, resp: Response, links=None) -> list:
     """The normalised outputs ``H_o`` (module docstring) as (re, im) pairs, one per output.
 
+    Written with ``+ - * /`` on real and imaginary parts, so numpy and CasADi share it.
+
     Parameters
     ----------
-    w
-        Angular frequency, rad/s (number, numpy array or CasADi symbol).
-    m, c, k
+    w : float or numpy.ndarray or casadi.SX or casadi.MX
+        Angular frequency, rad/s (a number, an array or a CasADi symbol or column).
+    m, c, k : float or casadi.SX or casadi.MX
         Host mass (kg), damping (N s/m) and stiffness (N/m).
-    ma, ca, ka
-        Absorber masses (kg), dampings (N s/m), stiffnesses (N/m): sequences.
-    resp
+    ma, ca, ka : sequence
+        Per absorber: dynamic mass (kg), damping (N s/m) and stiffness (N/m), numbers or
+        CasADi expressions.
+    resp : Response
         The outputs, load and motion.
-    links
-        Per absorber ``None`` or ``(device, extra)`` (see [`absorber_opt.devices`][]).
+    links : sequence or None, optional
+        Per absorber ``None`` (a TMD) or ``(device, extra)`` (see [`absorber_opt.devices`][]);
+        None (default): every absorber a TMD.
+
+    Returns
+    -------
+    list of (re, im)
+        One pair per output of ``resp.outputs``, in order: the real and imaginary parts of
+        ``H_o`` (dimensionless, normalised by ``F_ref / k``), each shaped like ``w``.
     """
     w2 = w * w
     tj, dj = [], []

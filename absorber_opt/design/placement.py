@@ -34,7 +34,32 @@ class Placement:
 
     @classmethod
     def of_study(cls, study, spec: dict, candidates: Sequence[str], count: int, method="ipopt"):
-        """The placement on ``study`` with its host rebuilt at the candidates too."""
+        """The placement on ``study`` with its host rebuilt at the candidates too.
+
+        Parameters
+        ----------
+        study : ModalStudy
+            The modal study the absorbers are placed on (its own absorbers stay).
+        spec : dict
+            The placed absorbers' specification: ``mass_ratio``, ``damping_ratio`` and
+            ``tuning_hz``, each a number (fixed) or a ``(low, high)`` range.
+        candidates : sequence of str
+            The candidate dof labels (distinct), e.g. ``"w5"``.
+        count : int
+            Absorbers to place, ``1 <= count <= len(candidates)``.
+        method : str, optional
+            The solver of every placement (default ``"ipopt"``).
+
+        Returns
+        -------
+        Placement
+            The placement, its study's host built at the study's points and every candidate.
+
+        Raises
+        ------
+        ValueError
+            ``count`` out of range, or repeated candidates.
+        """
         from absorber_opt.design.modal_study import build_host
 
         candidates = tuple(candidates)
@@ -45,16 +70,45 @@ class Placement:
         return cls(replace(study, host=host), dict(spec), candidates, int(count), method)
 
     def placements(self) -> list[tuple[str, ...]]:
-        """Every choice of ``count`` dofs among the candidates, in candidate order."""
+        """Every choice of ``count`` dofs among the candidates, in candidate order.
+
+        Returns
+        -------
+        list of tuple of str
+            The ``C(len(candidates), count)`` combinations of dof labels.
+        """
         return list(itertools.combinations(self.candidates, self.count))
 
     def problem(self, dofs: Sequence[str]):
-        """The design problem with the placed absorbers at ``dofs``."""
+        """The design problem with the placed absorbers at ``dofs``.
+
+        Parameters
+        ----------
+        dofs : sequence of str
+            One candidate dof label per placed absorber.
+
+        Returns
+        -------
+        DesignProblem
+            The study's modal problem, its own absorbers then the placed ones.
+        """
         placed = tuple({**self.spec, "at": d} for d in dofs)
         return replace(self.study, specs=(*self.study.specs, *placed)).problem()
 
     def solve(self, dofs: Sequence[str]) -> dict:
-        """One placement's row: dofs, objective, success, status and the solution."""
+        """One placement's row: dofs, objective, success, status and the solution.
+
+        Parameters
+        ----------
+        dofs : sequence of str
+            One candidate dof label per placed absorber.
+
+        Returns
+        -------
+        dict
+            ``dofs`` (list of str), ``objective`` (dimensionless), ``success`` (bool),
+            ``status`` (str) and ``solution`` (the `Solution`).
+        """
         sol = self.problem(dofs).solve(self.method)
         return {
             "dofs": list(dofs),
@@ -65,9 +119,24 @@ class Placement:
         }
 
     def run(self, workers: int = 1, engine: str = "processes") -> list[dict]:
-        """Every placement solved (on ``workers`` local processes, or ``engine="dask"``: an
-        embedded Dask cluster of ``workers`` processes) and ranked: successful solves by
-        objective, then the failed ones. The first row is the placement kept."""
+        """Every placement solved and ranked; the first row is the placement kept.
+
+        Successful solves come first, by objective, then the failed ones.
+
+        Parameters
+        ----------
+        workers : int, optional
+            Local worker processes (default 1: in this process), capped at the number of
+            placements and of CPUs.
+        engine : {"processes", "dask", "serial"}
+            Local processes (one BLAS thread each), an embedded Dask cluster of ``workers``
+            processes, or in this process.
+
+        Returns
+        -------
+        list of dict
+            One row per placement ([`solve`][]'s), ranked by [`rank`][].
+        """
         from absorber_opt.sweep import _dask_client, worker_count
 
         todo = self.placements()
@@ -120,12 +189,35 @@ def place(study, workers: int = 2, engine: str = "processes") -> tuple[object, l
 
 
 def rank(rows: list[dict]) -> list[dict]:
-    """Rows sorted: successful by objective, then failed (each group stable)."""
+    """Rows sorted: successful by objective, then failed (each group stable).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Placement rows with ``success`` and ``objective``.
+
+    Returns
+    -------
+    list of dict
+        The same rows, ranked best first.
+    """
     return sorted(rows, key=lambda r: (not r["success"], r["objective"] if r["success"] else 0))
 
 
 def table(rows: list[dict]) -> list[dict]:
-    """The ranking as plain data (for a design JSON): rank, dofs, objective, success."""
+    """The ranking as plain data (for a design JSON).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Ranked placement rows, best first (as [`rank`][] gives them).
+
+    Returns
+    -------
+    list of dict
+        Per row ``rank`` (from 1), ``dofs``, ``objective`` (dimensionless), ``success`` and
+        ``status``; the solution objects are left out.
+    """
     return [
         {
             "rank": i + 1,

@@ -31,9 +31,25 @@ PERCENTILES = (5.0, 50.0, 95.0)
 def pareto_front(study: str, budgets: Sequence[float], method: str = "ipopt") -> list[dict]:
     """Optimum against the total mass-ratio budget, warm-started along ascending budgets.
 
-    Returns rows ``{budget_mass_ratio, budget_mass_kg, total_mass_kg, objective, success,
-    status, multiplier_per_kg}``; ``multiplier_per_kg`` is d(objective)/d(budget mass),
-    1/kg (negative: more mass, lower objective), ``nan`` where the budget is not active.
+    Parameters
+    ----------
+    study : str
+        A study file (path or shipped name) of a 1-DOF host with free mass ratios.
+    budgets : sequence of float
+        Budgets on the total mass ratio (dimensionless, ``sum m_a / m_host``), solved in
+        ascending order whatever the order given; each replaces
+        ``constraints.total_mass_ratio``.
+    method : str, optional
+        The solver (default ``"ipopt"``), with the study's options for it.
+
+    Returns
+    -------
+    list of dict
+        One row per budget, ascending: ``budget_mass_ratio`` (-), ``budget_mass_kg`` (kg),
+        ``total_mass_kg`` (kg), ``objective`` (dimensionless), ``success``, ``status`` and
+        ``multiplier_per_kg``: d(objective)/d(budget mass), 1/kg (negative: more mass,
+        lower objective), ``nan`` where the budget is not active or the absorbers' own
+        mass-ratio bounds are too. A failed solve has ``nan`` mass and objective.
     """
     from absorber_opt.design.study import load_study
 
@@ -74,11 +90,33 @@ def modal_pareto_front(
 ) -> list[dict]:
     """Optimum of a modal study against its total-mass (kg) or stroke (m) limit.
 
-    Each limit replaces ``constraints.<key>`` of the study, which is then solved. Returns
-    rows ``{limit, limit_key, total_mass_kg, max_stroke_m, objective, success, status,
-    multiplier}``: ``multiplier`` is d(objective)/d(limit) in 1/kg or 1/m (the sum over
-    the active stroke constraints, which all share the limit), ``nan`` where none is active.
-    ``max_stroke_m`` is the largest absorber stroke under the study's load cases.
+    Each limit replaces ``constraints.<key>`` of the study, which is then solved.
+
+    Parameters
+    ----------
+    study : str
+        A modal study file (path or shipped name).
+    limits : sequence of float
+        The limits, solved in ascending order: kg for ``total_mass_kg``, m for
+        ``stroke_m``.
+    key : {"total_mass_kg", "stroke_m"}
+        The constraint the limits replace.
+    method : str, optional
+        The solver (default ``"ipopt"``).
+
+    Returns
+    -------
+    list of dict
+        One row per limit: ``limit``, ``limit_key``, ``total_mass_kg`` (kg),
+        ``max_stroke_m`` (m, the largest absorber stroke under the study's load cases),
+        ``objective`` (dimensionless), ``success``, ``status`` and ``multiplier``:
+        d(objective)/d(limit) in 1/kg or 1/m (the sum over the active stroke constraints,
+        which all share the limit), ``nan`` where none is active.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``key``, or a study that is not modal.
     """
     from absorber_opt.design.study import load_study
 
@@ -137,7 +175,25 @@ class Tolerances:
 
 
 def scenarios(n: int, n_absorbers: int, tol: Tolerances, seed: int = 0) -> np.ndarray:
-    """(n, 2 + 2 n_absorbers) relative factors: host frequency, rpm, tunings, dampings."""
+    """Seeded random scenarios: relative factors, uniform within the tolerances.
+
+    Parameters
+    ----------
+    n : int
+        Number of scenarios.
+    n_absorbers : int
+        Number of absorbers ``N``.
+    tol : Tolerances
+        Relative half-widths of the uniform distributions.
+    seed : int, optional
+        Seed of numpy's default generator (the same seed gives the same scenarios).
+
+    Returns
+    -------
+    numpy.ndarray
+        Factors around 1, shape ``(n, 2 + 2 N)``: per row the host frequency, the rotor
+        speed, the ``N`` absorber tunings and the ``N`` absorber damping ratios.
+    """
     rng = np.random.default_rng(seed)
     widths = [tol.host_frequency_tol, tol.rpm_tol]
     widths += [tol.tuning_tol] * n_absorbers + [tol.damping_tol] * n_absorbers
@@ -149,7 +205,26 @@ def perturbed(host, absorbers: Sequence[Absorber], factors: np.ndarray):
 
     A 1-DOF [`Host`][] has its natural frequency scaled by ``factors[0]``; a modal host
     every retained mode (and its residual flexibility by ``1 / factors[0]^2``), each
-    damping ratio kept.
+    damping ratio kept. Each absorber's tuning is scaled by its tuning factor and its
+    damping ratio by its damping factor.
+
+    Parameters
+    ----------
+    host : Host or ModalHost
+        The nominal host.
+    absorbers : sequence of Absorber
+        The nominal absorbers (may be empty: the bare host).
+    factors : numpy.ndarray
+        One scenario, a row of [`scenarios`][], shape ``(2 + 2 N,)`` with
+        ``N = len(absorbers)`` (without absorbers: the host and rpm factors only).
+
+    Returns
+    -------
+    host : Host or ModalHost
+        The scenario's host.
+    absorbers : tuple of Absorber
+        The scenario's absorbers: masses (kg) kept, stiffness (N/m) times the tuning
+        factor squared, damping (N s/m) times the tuning and damping factors.
     """
     fh, n = factors[0], len(absorbers)
     if isinstance(host, Host):
@@ -165,8 +240,25 @@ def perturbed(host, absorbers: Sequence[Absorber], factors: np.ndarray):
 
 
 def scenario_value(problem, host, absorbers: Sequence[Absorber], rpm_factor: float) -> float:
-    """The objective of ``absorbers`` on ``host`` (a scenario's), drive frequencies scaled
-    by ``rpm_factor``: on a 1-DOF problem or a modal one."""
+    """The objective of a scenario's design, on a 1-DOF problem or a modal one.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem whose objective (and, modal, load cases) is evaluated.
+    host : Host or ModalHost
+        The scenario's host (from [`perturbed`][]).
+    absorbers : sequence of Absorber
+        The scenario's absorbers (empty: the bare host).
+    rpm_factor : float
+        Scale of the drive frequencies (rotor speed over nominal); ignored by other
+        objectives.
+
+    Returns
+    -------
+    float
+        The objective, dimensionless.
+    """
     if not problem.is_modal:
         return float(_scenario_objective(problem, rpm_factor).value(host, absorbers))
     import copy
@@ -199,8 +291,31 @@ def monte_carlo(
 ) -> dict[str, dict]:
     """Percentiles of the objective and of the reduction for each design, same scenarios.
 
-    Returns ``{name: {"objective_p5", "objective_p50", "objective_p95", "reduction_p5",
-    ..., "objective_nominal", "worst_objective"}}`` (the reduction is dimensionless).
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem whose host and objective are evaluated.
+    designs : dict of str to sequence of Absorber
+        Named designs, each with the same number of absorbers.
+    n : int, optional
+        Number of scenarios (default 1000).
+    tol : Tolerances, optional
+        Relative half-widths of the uniform distributions.
+    seed : int, optional
+        Seed of the scenarios (the same for every design).
+
+    Returns
+    -------
+    dict of str to dict
+        Per design ``objective_p5``, ``objective_p50``, ``objective_p95``, ``reduction_p5``,
+        ``reduction_p50``, ``reduction_p95``, ``objective_nominal`` and
+        ``worst_objective``; the objective is dimensionless and the reduction
+        ``1 - J / J_bare`` (same scenario) too.
+
+    Raises
+    ------
+    ValueError
+        Designs with different numbers of absorbers.
     """
     n_abs = {len(d) for d in designs.values()}
     if len(n_abs) != 1:
@@ -244,9 +359,32 @@ def robust_design(
     below the percentile is minimised (every design's percentile is at most the worst of
     any ``k`` scenarios, so a step never raises it), until that set stops changing.
 
+    Parameters
+    ----------
+    problem : DesignProblem
+        A problem with the ``drive`` objective (1-DOF or modal host).
+    factors : numpy.ndarray
+        The scenarios, shape ``(S, 2 + 2 N)`` (one row is taken as one scenario).
+    options : dict, optional
+        Extra CasADi ``nlpsol``/IPOPT options.
+    percentile : float, optional
+        The percentile minimised, in (0, 100]; None (default) or 100: the worst case.
+
     Returns
     -------
-    (absorbers, worst objective or the percentile over the set, success, IPOPT status).
+    absorbers : tuple of Absorber
+        The robust design (nominal values).
+    value : float
+        Its worst objective over the scenarios, or its percentile (dimensionless).
+    success : bool
+        Whether IPOPT succeeded.
+    status : str
+        IPOPT's return status.
+
+    Raises
+    ------
+    ValueError
+        An objective other than ``drive``, or a percentile outside (0, 100].
     """
     problem.check()
     if problem.objective.kind != "drive":

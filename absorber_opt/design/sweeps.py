@@ -25,12 +25,43 @@ _ABSORBER_FIELDS = (
 
 
 def overrides_of(task: dict) -> dict:
-    """The dotted study keys of a task (every key but id, study and method)."""
+    """The dotted study keys of a task (every key but id, study and method).
+
+    Parameters
+    ----------
+    task : dict
+        A sweep task (module docstring).
+
+    Returns
+    -------
+    dict
+        Dotted study key to value, e.g. ``{"excitation.rpm": 1150.0}``.
+    """
     return {k: v for k, v in task.items() if k not in ("id", "study", "method")}
 
 
 def design_task(task: dict) -> dict:
-    """Solve one task's study; a flat, JSON-ready row (NaN design fields if it failed)."""
+    """Solve one task's study; a flat, JSON-ready row (NaN design fields if it failed).
+
+    Parameters
+    ----------
+    task : dict
+        ``{"id", "study", "method"?, <dotted study key>: value, ...}``; the method defaults
+        to ``"ipopt"``.
+
+    Returns
+    -------
+    dict
+        ``success``, ``status``, ``objective`` (dimensionless), ``iterations``, each
+        absorber's ``absorber<i>_mass_kg`` (kg), ``_stiffness_N_per_m`` (N/m),
+        ``_damping_Ns_per_m`` (N s/m), ``_tuning_hz`` (Hz) and ``_damping_ratio`` (-), and
+        ``total_mass_kg`` (kg); NaN design values for a failed solve.
+
+    Raises
+    ------
+    InputError
+        The study file, or a value a key gives it, is invalid (one line).
+    """
     from absorber_opt.design.study import load_study
 
     study = load_study(task["study"], overrides_of(task))
@@ -56,7 +87,25 @@ def _row(study, sol) -> dict:
 
 
 def parse_axis(spec: str) -> tuple[str, list[float]]:
-    """``KEY=a:b:n`` (n values from a to b) or ``KEY=v1,v2,...`` to ``(KEY, values)``."""
+    """A ``--over`` axis: ``KEY=a:b:n`` (n values from a to b) or ``KEY=v1,v2,...``.
+
+    Parameters
+    ----------
+    spec : str
+        The option's text, e.g. ``"excitation.rpm=1100:1300:5"``.
+
+    Returns
+    -------
+    key : str
+        The dotted study key.
+    values : list of float
+        Its finite values, in the order given (``a:b:n``: evenly spaced, ends included).
+
+    Raises
+    ------
+    InputError
+        No ``=``, no key, or bad values (one line naming the option).
+    """
     from absorber_opt.errors import InputError
 
     key, sep, values = spec.partition("=")
@@ -66,8 +115,25 @@ def parse_axis(spec: str) -> tuple[str, list[float]]:
 
 
 def parse_values(text: str, where: str) -> list[float]:
-    """``a:b:n`` (n values from a to b) or ``v1,v2,...``: finite numbers; ``where`` names
-    the option in the message (``--budgets '0:1:0'``)."""
+    """``a:b:n`` (n values from a to b) or ``v1,v2,...``: finite numbers.
+
+    Parameters
+    ----------
+    text : str
+        The values' text.
+    where : str
+        What the message names, e.g. ``"--budgets '0:1:0'"``.
+
+    Returns
+    -------
+    list of float
+        The values (``a:b:n``: ``n`` evenly spaced from ``a`` to ``b``, ends included).
+
+    Raises
+    ------
+    InputError
+        Not numbers, ``n`` outside ``1..MAX_TASKS``, or a value that is not finite.
+    """
     from absorber_opt.errors import InputError
     from absorber_opt.sweep import MAX_TASKS
 
@@ -89,7 +155,22 @@ def parse_values(text: str, where: str) -> list[float]:
 
 
 def design_tasks(study: str, method: str, axes: Sequence[tuple[str, list[float]]]) -> list[dict]:
-    """Tasks for every combination of the axes' values, for one study and method."""
+    """Tasks for every combination of the axes' values, for one study and method.
+
+    Parameters
+    ----------
+    study : str
+        The study file (path or shipped name), as every task names it.
+    method : str
+        The solver of every task.
+    axes : sequence of (str, list of float)
+        Dotted study keys and their values (as [`parse_axis`][] gives them).
+
+    Returns
+    -------
+    list of dict
+        One task per point of the grid (the product of the axes), with its ``id``.
+    """
     from absorber_opt.sweep import grid
 
     tasks = grid(**dict(axes))
@@ -97,8 +178,24 @@ def design_tasks(study: str, method: str, axes: Sequence[tuple[str, list[float]]
 
 
 def design_identity(study: str, method: str, axes: Sequence[tuple[str, list[float]]]) -> dict:
-    """What a design sweep computes, for its folder's ``sweep.json`` and its journal keys:
-    the study as named, the SHA-256 of the study file's bytes, the method and the axes."""
+    """What a design sweep computes, for its folder's ``sweep.json`` and its journal keys.
+
+    Parameters
+    ----------
+    study : str
+        The study as named (path or shipped name).
+    method : str
+        The solver of the sweep.
+    axes : sequence of (str, list of float)
+        The sweep's dotted study keys and their values.
+
+    Returns
+    -------
+    dict
+        ``fn`` (the block function's dotted name), ``block`` (tasks per block), ``study``,
+        ``study_sha256`` (SHA-256 of the study file's bytes), ``method`` and ``axes``
+        (lists of ``[key, values]``).
+    """
     import hashlib
 
     from absorber_opt.io.files import resolve
@@ -120,8 +217,20 @@ def _row_fields(n: int) -> set[str]:
 
 
 def check_row(row: dict) -> str | None:
-    """Why ``row`` (read back from a journal) cannot be one [`design_task`][] returned,
-    or None: its fields, their types, a finite design if it succeeded, NaN if not."""
+    """Why a row read back from a journal cannot be one [`design_task`][] returned.
+
+    Checks its fields, their types, a finite design if it succeeded and NaN if not.
+
+    Parameters
+    ----------
+    row : dict
+        A row as read back from a sweep journal.
+
+    Returns
+    -------
+    str or None
+        The reason in a few words, or None for a well-formed row.
+    """
     n = (len(row) - 5) // len(_ABSORBER_FIELDS)
     if n < 1 or set(row) != _row_fields(n):
         return "its fields are not those of a design row"
@@ -141,9 +250,24 @@ def check_row(row: dict) -> str | None:
 
 
 def inert_keys(study: str, axes: Sequence[tuple[str, list[float]]]) -> list[str]:
-    """The axes' keys that do not change the study's problem: the study loaded at an axis's
-    first value and at another is the same (`_fingerprint` of its fields); such a
-    key gives rows that are all the same. An axis of one value is not judged."""
+    """The axes' keys that do not change the study's problem.
+
+    The study loaded at an axis's first value and at another is the same (`_fingerprint`
+    of its fields); such a key gives rows that are all the same. An axis of one value is
+    not judged.
+
+    Parameters
+    ----------
+    study : str
+        The study file (path or shipped name).
+    axes : sequence of (str, list of float)
+        Dotted study keys and their values.
+
+    Returns
+    -------
+    list of str
+        The inert keys, in the axes' order.
+    """
     import dataclasses
 
     from absorber_opt.design.study import load_study
@@ -216,8 +340,24 @@ _COMPILED: dict[str, tuple] = {}  # per process: (default-start, warm) solvers b
 
 
 def slow_path_reason(study, method: str) -> str | None:
-    """Why tasks of ``study`` are solved one by one by ``design_task`` (None: they take the
-    fast path: one compiled IPOPT per problem structure, re-solved with new parameters)."""
+    """Why tasks of ``study`` are solved one by one by [`design_task`][].
+
+    Otherwise they take the fast path: one compiled IPOPT per problem structure, re-solved
+    with new parameters.
+
+    Parameters
+    ----------
+    study : Study or ModalStudy
+        The loaded study of a task.
+    method : str
+        The task's solver.
+
+    Returns
+    -------
+    str or None
+        The reason (another method, a modal study, an objective other than ``drive``), or
+        None for the fast path.
+    """
     from absorber_opt.design.objectives import Drive
     from absorber_opt.design.study import Study
 
@@ -231,9 +371,24 @@ def slow_path_reason(study, method: str) -> str | None:
 
 
 def structure_key(study, method: str) -> str:
-    """The problem's structure with the values a compiled solver takes as parameters
-    (host m, c, k; fixed absorber values; drive frequencies and weights) left out: tasks
-    with equal keys share one solver. Bounds and the mass budget are in the key."""
+    """The problem's structure, for sharing one compiled solver between tasks.
+
+    The values a compiled solver takes as parameters (host m, c, k; fixed absorber values;
+    drive frequencies and weights) are left out: tasks with equal keys share one solver.
+    Bounds, the mass budget and the solver options are in the key.
+
+    Parameters
+    ----------
+    study : Study
+        A 1-DOF ``drive`` study (a fast-path task's).
+    method : str
+        The task's solver.
+
+    Returns
+    -------
+    str
+        A comparable text of the structure.
+    """
     specs = [
         {q: ("range", *v) if isinstance(v, tuple) else "fixed" for q, v in spec.items()}
         for spec in study.specs
@@ -254,6 +409,21 @@ def design_block(
     ``BETTER_RTOL``; its status then says so). The neighbour's design is read back from
     its row, so a resumed sweep starts each task from the same point as an uninterrupted
     one. Other tasks are [`design_task`][]'s.
+
+    Parameters
+    ----------
+    tasks : sequence of dict
+        Consecutive tasks of one sweep (see [`design_tasks`][]).
+    before : (dict, dict), optional
+        The task before the first one and its row (a resumed block); None: the first task
+        starts from the default start only.
+
+    Yields
+    ------
+    task : dict
+        Each task, in order.
+    row : dict
+        Its row, as [`design_task`][] describes it.
     """
     from absorber_opt.design.study import host_memo, load_study
 

@@ -97,7 +97,38 @@ DEFAULT_STUDY = "beam_absorbers"
 @dataclass(frozen=True)
 class Study:
     """A parsed design study. [`problem`][absorber_opt.design.problem] builds a fresh
-    [`DesignProblem`][]."""
+    [`DesignProblem`][].
+
+    Parameters
+    ----------
+    name : str
+        The study's name (its file's stem).
+    title : str
+        ``[meta] title``, else the name.
+    host : Host
+        The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+    host_info : dict
+        Where the host came from (``reduction``; for a model: ``model``, ``dof``, ...).
+    objective : Objective
+        The objective, from ``[objective]``.
+    specs : tuple of dict
+        One ``add_absorber`` keyword dict per ``[[absorbers]]`` table: each quantity a
+        number (fixed) or a ``(low, high)`` range.
+    budget : MassBudget or None
+        ``[constraints] total_mass_ratio``, if given.
+    methods : tuple of str
+        The solvers to run, in order.
+    solver_options : dict
+        Method to its keyword arguments (from ``[solver.<method>]``).
+    reference_absorbers : tuple of Absorber, optional
+        A published design to evaluate beside ours.
+    reference_label : str
+        How the outputs name the reference design.
+    source : str
+        The study file's path.
+    warnings : tuple of str
+        One-line warnings found while reading (an imported host's checks).
+    """
 
     name: str
     title: str
@@ -114,6 +145,18 @@ class Study:
     warnings: tuple[str, ...] = ()
 
     def problem(self, host: Host | None = None) -> DesignProblem:
+        """A fresh design problem of the study: its absorbers, objective and budget.
+
+        Parameters
+        ----------
+        host : Host, optional
+            A host to build it on instead of the study's (e.g. a scenario's).
+
+        Returns
+        -------
+        DesignProblem
+            A new problem, ready to solve.
+        """
         prob = DesignProblem(self.host if host is None else host)
         for spec in self.specs:
             prob.add_absorber(**spec)
@@ -123,10 +166,30 @@ class Study:
         return prob
 
     def solve(self, method: str) -> Solution:
+        """Solve the study's problem with one method and the study's options for it.
+
+        Parameters
+        ----------
+        method : str
+            A solver name (``"ipopt"``, ``"penalty"``, ``"multistart"`` or a registered one).
+
+        Returns
+        -------
+        Solution
+            The solution (``success`` False for a failed solve).
+        """
         return self.problem().solve(method, **self.solver_options.get(method, {}))
 
     def run(self) -> tuple[dict, dict[str, Solution]]:
-        """Solve with each of the study's methods: see [`run`][absorber_opt.design.study.run]."""
+        """Solve with each of the study's methods: see [`run`][absorber_opt.design.study.run].
+
+        Returns
+        -------
+        result : dict
+            The JSON-ready result of ``design --json``.
+        solutions : dict of str to Solution
+            The solutions by method.
+        """
         return run(self)
 
 
@@ -136,10 +199,17 @@ _HOST_MEMO: dict | None = None
 
 @contextlib.contextmanager
 def host_memo(memo: dict):
-    """Within this block, a study's ``[host]`` table equal to one already read into
-    ``memo`` gives the host built then (a design sweep loads one study per task, and
-    building a beam model's host is most of a load). Off outside, so that a model file
-    edited between two loads is read again."""
+    """Within this block, a ``[host]`` table equal to one already read gives that host.
+
+    A design sweep loads one study per task, and building a beam model's host is most of a
+    load. Off outside, so that a model file edited between two loads is read again.
+
+    Parameters
+    ----------
+    memo : dict
+        The store of hosts built in the block, by the host table's content and file; it
+        may be reused by a later block.
+    """
     global _HOST_MEMO
     outer, _HOST_MEMO = _HOST_MEMO, memo
     try:
@@ -225,8 +295,30 @@ def _build_host(t: Table) -> tuple[Host, dict]:
 
 # --- imported modes (NASTRAN/UFF, absorber_opt.io.modes): the modal reduction only
 def discretisation(t: Table, structure) -> tuple[str | None, int | None]:
-    """``[host] method`` and ``segments``: a beam's discretisation is the study's choice;
-    other structures fix theirs in the model file (the keys are then unknown)."""
+    """``[host] method`` and ``segments`` of a structural model.
+
+    A beam's discretisation is the study's choice; other structures fix theirs in the model
+    file (the keys are then unknown).
+
+    Parameters
+    ----------
+    t : Table
+        The study's ``[host]`` table.
+    structure : object
+        The loaded structure (its ``default_method`` is None when it fixes its own).
+
+    Returns
+    -------
+    method : str or None
+        ``"lumped"`` or ``"fem"``, or None (the model's default or its own).
+    segments : int or None
+        Segments or elements, or None (the model's default).
+
+    Raises
+    ------
+    InputError
+        A bad method or segment count (one line naming the file and the key).
+    """
     if structure.default_method is None:
         return None, None
     method = t.string("method", None, choices=["lumped", "fem"])
@@ -464,11 +556,28 @@ def _response_keys(t: Table) -> dict:
 
 
 def device_keys(a: Table) -> dict:
-    """The device keys of one ``[[absorbers]]`` table ([`absorber_opt.devices`][]):
+    """The device keys of one ``[[absorbers]]`` table ([`absorber_opt.devices`][]).
+
     ``device`` (default ``"tmd"``, then no other key), ``inertance_ratio`` (-) and
     ``flywheel_mass_kg`` (kg) of an inerter device, ``loss_factor`` (-) of the hysteretic
-    one; a number or a ``[low, high]`` range. Returns the keyword arguments of
-    [`DesignProblem.add_absorber`][] they give (empty for a TMD)."""
+    one; each a number or a ``[low, high]`` range.
+
+    Parameters
+    ----------
+    a : Table
+        One ``[[absorbers]]`` table of the study.
+
+    Returns
+    -------
+    dict
+        The keyword arguments of [`DesignProblem.add_absorber`][] they give (empty for a
+        TMD).
+
+    Raises
+    ------
+    InputError
+        An unknown device, or a bad or empty range (one line naming the file and the key).
+    """
     from absorber_opt.devices import DEVICES
 
     name = a.string("device", "tmd", choices=list(DEVICES))
@@ -625,7 +734,21 @@ def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
 
 
 def host_dict(host: Host, info: dict | None = None) -> dict:
-    """JSON form of the host: mass_kg, stiffness_N_per_m, damping_Ns_per_m and more."""
+    """JSON form of the host: mass_kg, stiffness_N_per_m, damping_Ns_per_m and more.
+
+    Parameters
+    ----------
+    host : Host
+        The 1-DOF host.
+    info : dict, optional
+        Where it came from (``Study.host_info``); its entries that are not None are added.
+
+    Returns
+    -------
+    dict
+        The host's ``mass_kg``, ``stiffness_N_per_m`` and ``damping_Ns_per_m``, its
+        ``natural_frequency_hz`` (Hz) and ``damping_ratio`` (-), and ``info``.
+    """
     d = {
         **host.as_dict(),
         "natural_frequency_hz": host.natural_frequency_hz,
@@ -639,12 +762,23 @@ def host_dict(host: Host, info: dict | None = None) -> dict:
 def run(study: Study) -> tuple[dict, dict[str, Solution]]:
     """Solve a study with each of its methods.
 
-    Returns the JSON-ready result of ``design --json`` -- ``{"study", "title",
-    "objective_kind", "host", "solutions": {method: S}, "reference"?: {label, absorbers,
-    objective, outside_bounds}, "best": method or None}`` (``"thesis"`` repeats
-    ``"reference"`` for readers of files written before 0.2) -- and the [`Solution`][]
-    objects by method. Failed solves
-    are included with ``success: false``; the caller decides what a failure means.
+    Failed solves are included with ``success: false``; the caller decides what a failure
+    means.
+
+    Parameters
+    ----------
+    study : Study
+        The loaded study.
+
+    Returns
+    -------
+    result : dict
+        The JSON-ready result of ``design --json``: ``{"study", "title",
+        "objective_kind", "host", "solutions": {method: S}, "reference"?: {label,
+        absorbers, objective, outside_bounds}, "best": method or None, "warnings"?}``
+        (``"thesis"`` repeats ``"reference"`` for readers of files written before 0.2).
+    solutions : dict of str to Solution
+        The [`Solution`][] objects by method.
     """
     solutions = {m: study.solve(m) for m in study.methods}
     out = {
@@ -677,6 +811,23 @@ def outside_bounds(
 
     A published design is evaluated as printed; this says when it is not feasible for the
     problem it is compared on (e.g. a mass ratio of 0.1971 under a lower bound of 0.2).
+
+    Parameters
+    ----------
+    absorbers : tuple of Absorber
+        The design, one absorber per spec.
+    specs : tuple of dict
+        The study's absorber specs (numbers fixed, ``(low, high)`` ranges).
+    host_mass : float
+        The host mass the mass and inertance ratios refer to, kg.
+    rtol : float, optional
+        Relative slack on each bound (default 1e-9), so that a rounded value is inside.
+
+    Returns
+    -------
+    list of str
+        One line per quantity outside its bound, e.g. ``"absorber 1: mass_ratio 0.1971
+        outside [0.2, 0.25]"``.
     """
     lines = []
     for i, (a, spec) in enumerate(zip(absorbers, specs, strict=True), 1):
@@ -713,9 +864,24 @@ def _distinct(value: float, bound: float) -> str:
 
 
 def best_method(solutions: dict[str, Solution], rtol: float = 1e-6) -> str | None:
-    """The successful solution with the lowest objective; within ``rtol`` of it, the one
-    with the smallest constraint violation (an exterior penalty design gains a little
-    objective by violating its bounds slightly)."""
+    """The method of the best successful solution.
+
+    The lowest objective wins; within ``rtol`` of it, the one with the smallest constraint
+    violation (an exterior penalty design gains a little objective by violating its bounds
+    slightly).
+
+    Parameters
+    ----------
+    solutions : dict of str to Solution
+        Solutions by method.
+    rtol : float, optional
+        Relative objective tolerance of a tie (default 1e-6).
+
+    Returns
+    -------
+    str or None
+        The method's name, or None if no solution succeeded.
+    """
     ok = [s for s in solutions.values() if s.success]
     if not ok:
         return None
@@ -725,7 +891,23 @@ def best_method(solutions: dict[str, Solution], rtol: float = 1e-6) -> str | Non
 
 
 def study_path(name: str | os.PathLike | None) -> Path:
-    """The study file for a CLI argument (default: the shipped beam absorber study)."""
+    """The study file for a CLI argument (default: the shipped beam absorber study).
+
+    Parameters
+    ----------
+    name : str or os.PathLike or None
+        A study file's path or a shipped study's name; None or empty: ``beam_absorbers``.
+
+    Returns
+    -------
+    pathlib.Path
+        The study file.
+
+    Raises
+    ------
+    InputError
+        No such file or shipped study (one line).
+    """
     try:
         return resolve(name or DEFAULT_STUDY, "studies")
     except InputError:

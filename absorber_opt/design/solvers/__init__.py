@@ -68,12 +68,35 @@ def options_of(name: str) -> tuple:
 
 
 def available() -> tuple[str, ...]:
-    """The names of the registered and built-in solvers."""
+    """The names of the registered and built-in solvers.
+
+    Returns
+    -------
+    tuple of str
+        The built-in names first (``"ipopt"``, ``"penalty"``, ``"multistart"``), then the
+        registered ones, each once.
+    """
     return tuple(dict.fromkeys([*_BUILTIN, *_REGISTRY]))
 
 
 def get(name: str) -> Callable:
-    """The solver registered under ``name``; ``ValueError`` naming the known ones if none."""
+    """The solver registered under ``name`` (a built-in one is imported when first asked for).
+
+    Parameters
+    ----------
+    name : str
+        A solver's name.
+
+    Returns
+    -------
+    callable
+        ``solver(problem, **options) -> Solution``.
+
+    Raises
+    ------
+    ValueError
+        No solver of that name; the message names the known ones.
+    """
     if name in _REGISTRY:
         return _REGISTRY[name]
     if name in _BUILTIN:

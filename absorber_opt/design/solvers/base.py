@@ -28,6 +28,22 @@ def polish(problem, s, lam_x) -> np.ndarray:
     An interior-point iterate stops a hair inside an active bound (~tol / multiplier); put
     it on the bound where the multiplier says the bound is active (that can only lower the
     objective, to first order), and never outside a bound or the budget.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem (its ``constraint_violation`` checks the budget).
+    s : array_like
+        The scaled design IPOPT returned, shape ``(n_var,)``; clipped to ``[0, 1]``.
+    lam_x : array_like
+        IPOPT's bound multipliers, the design's first (shape at least ``(n_var,)``):
+        negative at an active lower bound, positive at an active upper one.
+
+    Returns
+    -------
+    numpy.ndarray
+        The scaled design, shape ``(n_var,)``: snapped onto its active bounds, or only
+        clipped if snapping would violate the constraints more.
     """
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
     lam = np.asarray(lam_x)[: len(s)]

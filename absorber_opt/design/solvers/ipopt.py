@@ -51,11 +51,11 @@ class CompiledIpopt:
 
     Parameters
     ----------
-    problem
+    problem : DesignProblem
         The design problem (its structure: absorbers, which quantities are free, objective).
-    state
+    state : object, optional
         The objective's state (default: its ``initial_state`` at the default start).
-    options
+    options : dict, optional
         Extra ``nlpsol`` options (e.g. ``{"ipopt.tol": 1e-8}``).
     """
 
@@ -115,10 +115,28 @@ class CompiledIpopt:
         self.lbx, self.ubx = lb, ub
 
     def parameters(self, host=None, fixed_values=None, state=None, **objective) -> np.ndarray:
-        """The parameter vector; defaults from the problem and the solver's state.
+        """The parameter vector of a solve; defaults from the problem and the solver's state.
 
-        ``objective`` overrides the objective's own parameters by name (``drive``:
-        ``frequencies_hz``, ``weights``; ``hinf``: ``frequencies_hz``, the epigraph points).
+        Parameters
+        ----------
+        host : Host, optional
+            The host whose mass (kg), damping (N s/m) and stiffness (N/m) are used; default
+            the problem's.
+        fixed_values : sequence of float, optional
+            Values of the fixed absorber quantities, in the order of ``problem.fixed``, in
+            their own units (ratios and loss factors -, tuning Hz); default the problem's.
+        state : object, optional
+            The objective's state; default the solver's.
+        **objective
+            Overrides of the objective's own parameters by name (``drive``:
+            ``frequencies_hz`` in Hz, ``weights``; ``hinf``: ``frequencies_hz``, the epigraph
+            points in Hz).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(m, c, k, fixed values..., objective parameters...)``, shape
+            ``(3 + n_fixed + n_objective,)``.
         """
         pr = self.problem
         h = pr.host if host is None else host
@@ -128,8 +146,21 @@ class CompiledIpopt:
         return np.array(p, dtype=float)
 
     def upper(self, state) -> np.ndarray:
-        """Upper bounds of the constraints for a state: the objective's optional
-        ``epigraph_upper`` (spare epigraph slots switched off), else the built ones."""
+        """Upper bounds of the constraints for a state.
+
+        The objective's optional ``epigraph_upper`` hook switches spare epigraph slots off;
+        without it (or without an epigraph) the bounds are the built ones.
+
+        Parameters
+        ----------
+        state : object
+            The objective's state.
+
+        Returns
+        -------
+        numpy.ndarray
+            The constraints' upper bounds, shape ``(n_constraints,)``.
+        """
         hook = getattr(self.problem.objective, "epigraph_upper", None)
         if not self.epigraph or hook is None:
             return self.ubg
@@ -139,7 +170,27 @@ class CompiledIpopt:
         return ubg
 
     def solve(self, p=None, x0=None, lam_x0=None, lam_g0=None, ubg=None) -> dict:
-        """Run IPOPT; returns a dict with x, f, lam_x, lam_g, success, status, iterations."""
+        """Run IPOPT from a start, with the given parameters.
+
+        Parameters
+        ----------
+        p : numpy.ndarray, optional
+            The parameter vector ([`parameters`][]); default the problem's and the state's.
+        x0 : array_like, optional
+            The scaled start, shape ``(n_var,)`` (an epigraph objective's level ``t`` starts at
+            0 then) or ``(n_var + 1,)`` with ``t`` last; default the problem's start.
+        lam_x0, lam_g0 : numpy.ndarray, optional
+            Warm-start multipliers of the bounds and of the constraints.
+        ubg : numpy.ndarray, optional
+            Upper bounds of the constraints ([`upper`][]); default the built ones.
+
+        Returns
+        -------
+        dict
+            ``x`` (the variables: the scaled design, then ``t`` for an epigraph objective),
+            ``f`` (the objective optimised), ``lam_x``, ``lam_g`` (the multipliers), ``success``
+            (bool), ``status`` (IPOPT's return status) and ``iterations``.
+        """
         p = self.parameters() if p is None else p
         if x0 is None:
             x0 = self.problem.start()
@@ -189,15 +240,42 @@ def _active(problem: DesignProblem, s, lam_x, lam_g, budget_index, obj_scale: fl
 
 
 def refined_rounds(engine, state, x, max_rounds: int, deadline: float = math.inf):
-    """The refined IPOPT loop of every host: solve on the state, let the engine refine it
-    (true peaks on the grid, a re-graded quadrature, a modal host's tracked peaks) and
-    re-solve from the last design until it says done; at most ``max_rounds`` solves, none
-    started after ``deadline`` (a `time.perf_counter` value).
+    """The refined IPOPT loop of every host.
 
-    ``engine`` has ``ipopt_prepare(state)`` (None, or why the round is refused),
-    ``ipopt_solve(state, x) -> r`` (IPOPT's result dict) and ``ipopt_refine(r, state, x) ->
-    (verdict, state, x, status)``, the verdict ``"done"``, ``"failed"`` or ``"again"``.
-    Returns the last result, the last ``x``, success, status, iterations and rounds.
+    Solve on the state, let the engine refine it (true peaks on the grid, a re-graded
+    quadrature, a modal host's tracked peaks) and re-solve from the last design until it
+    says done; at most ``max_rounds`` solves, none started after ``deadline``.
+
+    Parameters
+    ----------
+    engine : object
+        Has ``ipopt_prepare(state)`` (None, or why the round is refused),
+        ``ipopt_solve(state, x) -> r`` (IPOPT's result dict) and
+        ``ipopt_refine(r, state, x) -> (verdict, state, x, status)``, the verdict
+        ``"done"``, ``"failed"`` or ``"again"``.
+    state : object
+        The objective's (or the engine's) state of the first solve.
+    x : numpy.ndarray
+        The first solve's start, in the engine's variables.
+    max_rounds : int
+        Most solves.
+    deadline : float, optional
+        A `time.perf_counter` value (s) after which no round starts; default none.
+
+    Returns
+    -------
+    r : dict or None
+        The last IPOPT result (None if the first round was refused).
+    x : numpy.ndarray
+        The last start the engine gave.
+    success : bool
+        Whether the engine said done.
+    status : str
+        IPOPT's status, or why the loop stopped.
+    iterations : int
+        IPOPT iterations over every round.
+    rounds : int
+        Rounds run.
     """
     iterations, rounds, r = 0, 0, None
     ok, status = False, "refinement did not converge"
@@ -320,14 +398,16 @@ def solve_ipopt(
 
     Parameters
     ----------
-    x0
-        Scaled starting point (default: middle of every range).
-    options
+    problem : DesignProblem
+        The problem, a 1-DOF host's or a modal host's (that one by its own lifted NLP).
+    x0 : array_like, optional
+        Scaled starting point, shape ``(n_var,)`` (default: middle of every range).
+    options : dict, optional
         Extra ``nlpsol``/IPOPT options.
-    rtol
+    rtol : float, optional
         The objective's refinement tolerance (``hinf``: peak; band ``h2``: quadrature),
         default the objective's own ``rtol``.
-    engine
+    engine : {"auto", "tracking", "exchange"}
         For an objective that declares ``peak_tracking`` (``hinf``): ``"auto"`` solves by
         local reduction ([`.peak_tracking`][absorber_opt.design.solvers.peak_tracking]) from
         ``MIN_ABSORBERS`` absorbers on, and
@@ -335,6 +415,18 @@ def solve_ipopt(
         (the refined epigraph) forces one of them. Without ``x0``, tracking starts from
         the optimum of the objective's ``start_objective`` (`_warm_start`);
         ``extra["start"]`` says which.
+
+    Returns
+    -------
+    Solution
+        The design (polished onto its active bounds), its objective, success and status,
+        iterations, wall time (s), the active bounds and budget with their multipliers in
+        physical units, and ``extra`` (refinement rounds, engine, start).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``engine``, or ``"tracking"`` with a device other than the TMD.
 
     Notes
     -----

@@ -28,7 +28,23 @@ from absorber_opt.design.result import Solution
 
 
 def starts(problem: DesignProblem, n: int, seed: int = 0) -> np.ndarray:
-    """``n`` scaled starting points: the default start, then scrambled Sobol points."""
+    """``n`` scaled starting points: the default start, then scrambled Sobol points.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem (its default start and its number of free variables).
+    n : int
+        Number of starts.
+    seed : int, optional
+        Seed of the scrambled Sobol sequence (the same seed gives the same points).
+
+    Returns
+    -------
+    numpy.ndarray
+        Scaled points in ``[0, 1]^n_var``, shape ``(n, n_var)``; one row only if ``n <= 1``
+        or the problem has no free variable.
+    """
     import scipy.stats
 
     nvar = len(problem.variables)
@@ -47,8 +63,24 @@ def _solve_one(args) -> Solution:
 
 
 def canonical(problem: DesignProblem, s) -> np.ndarray:
-    """Scaled design with interchangeable absorbers (identical specs) sorted by their
-    physical tuning, so that permuted copies of one design compare equal."""
+    """Scaled design with interchangeable absorbers sorted by their physical tuning.
+
+    Absorbers of identical specs are interchangeable: sorted, permuted copies of one design
+    compare equal.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem (its specs say which absorbers are interchangeable).
+    s : array_like
+        A scaled design, shape ``(n_var,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The same design with each group's absorbers in ascending tuning (Hz), shape
+        ``(n_var,)``.
+    """
     s = np.asarray(s, dtype=float)
     groups: dict = {}
     for i in range(len(problem.specs)):
@@ -68,8 +100,25 @@ def canonical(problem: DesignProblem, s) -> np.ndarray:
 def distinct_optima(problem: DesignProblem, sols, rtol: float = 1e-6, xtol: float = 1e-3):
     """Group successful solutions into distinct local optima, best first.
 
-    Returns a list of ``(solution, count)``: the best solution of each group and how many
-    starts ended in it.
+    Two solutions are one optimum when their objectives agree to ``rtol`` (relative) and
+    their [`canonical`][] scaled designs to ``xtol`` (largest difference).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem the solutions solve.
+    sols : iterable of Solution
+        Local solutions; the failed ones are left out.
+    rtol : float, optional
+        Relative objective tolerance (default 1e-6).
+    xtol : float, optional
+        Tolerance on the scaled variables, in ``[0, 1]`` units (default 1e-3).
+
+    Returns
+    -------
+    list of (Solution, int)
+        The best solution of each group and how many starts ended in it, by ascending
+        objective.
     """
     ok = sorted((s for s in sols if s.success), key=lambda s: s.objective)
     groups: list[list] = []
@@ -135,27 +184,35 @@ def solve_multistart(
 
     Parameters
     ----------
-    starts_count
+    problem : DesignProblem
+        The problem to solve.
+    starts_count : int, optional
         Number of starts (the default start plus Sobol points over the scaled box).
-    seed
+    seed : int, optional
         Seed of the scrambled Sobol sequence (the result is deterministic for a seed).
-    local
+    local : str, optional
         The local method (``"ipopt"`` or ``"penalty"``).
-    processes
+    processes : int, optional
         Worker processes (``None`` or 1: in this process).
-    local_options
+    local_options : dict, optional
         Options passed to the local method.
-    rtol, xtol
+    rtol, xtol : float, optional
         Two optima are the same if their objectives agree to ``rtol`` (relative) and
         their canonical scaled variables to ``xtol``.
 
     Returns
     -------
-    The
-        best successful local solution (``success`` False if none succeeded), with
-        ``extra["multistart"]``: starts, successful starts, the number of distinct optima, their
-        objectives and counts, the relative spread of the objectives (worst - best)/best and the
-        largest scaled distance of a distinct optimum from the best.
+    Solution
+        The best successful local solution (``success`` False if none succeeded), with
+        ``extra["multistart"]``: starts, successful starts, the number of distinct optima,
+        their objectives and counts, the relative spread of the objectives
+        (worst - best)/best and the largest scaled distance of a distinct optimum from the
+        best.
+
+    Raises
+    ------
+    ValueError
+        ``local`` is ``"multistart"``.
     """
     if local == "multistart":
         raise ValueError("multistart needs a local method, e.g. 'ipopt'")

@@ -23,8 +23,7 @@ class Option:
     ----------
     key : str
         Its key in a study's ``[solver.<method>]`` table.
-    type
-        type
+    type : type
         ``float``, ``int`` or ``str``.
     default : object
         The solver's default (``None``: the solver chooses, see ``doc``).
@@ -52,7 +51,13 @@ class Option:
     target: str | None = None
 
     def bounds_text(self) -> str:
-        """The allowed values in words, e.g. ``> 0``, ``>= 1``, ``ipopt | penalty``."""
+        """The allowed values in words.
+
+        Returns
+        -------
+        str
+            E.g. ``> 0``, ``>= 1``, ``>= 0, <= 1``, ``ipopt | penalty``, or ``any``.
+        """
         if self.choices:
             return " | ".join(self.choices)
         parts = []
@@ -193,7 +198,13 @@ def parse(method: str, table) -> dict:
 
 
 def help_text() -> str:
-    """The options of every solver, one line each, for ``absorber-opt design --help``."""
+    """The options of every solver, one line each, for ``absorber-opt design --help``.
+
+    Returns
+    -------
+    str
+        A heading line, then per option ``method.key (type, allowed, default ...): doc``.
+    """
     lines = ["study [solver.<method>] options (declared in absorber_opt.design.solvers.options):"]
     for method, opts in OPTIONS.items():
         for o in opts:
@@ -206,7 +217,14 @@ def help_text() -> str:
 
 
 def markdown() -> str:
-    """The documentation table of every solver's options (``docs/solver_options.md``)."""
+    """The documentation table of every solver's options (``docs/solver_options.md``).
+
+    Returns
+    -------
+    str
+        The page's Markdown: a title, a paragraph and one table row per option, ending in
+        a newline.
+    """
     lines = [
         "# Solver options",
         "",

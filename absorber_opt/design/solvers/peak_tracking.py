@@ -103,7 +103,26 @@ def _transmissibility_rows(zeta, g, r, t0, t1=None, t2=None) -> list:
 
 
 def transmissibilities(zeta, g, r) -> np.ndarray:
-    """Numeric ``T, T', T''`` (rows: re, im of each) of every absorber at ratio ``r``."""
+    """Numeric ``T, T', T''`` of every absorber at the frequency ratio ``r``.
+
+    ``T = N / D`` with ``D = g^2 - r^2 + 2 i zeta g r`` and ``N = g^2 + 2 i zeta g r``; the
+    derivatives are in ``r``.
+
+    Parameters
+    ----------
+    zeta : numpy.ndarray
+        The absorbers' damping ratios, shape ``(N,)``.
+    g : numpy.ndarray
+        Their tunings over the host's natural frequency, ``f_a / f_host``, shape ``(N,)``.
+    r : float
+        The frequency ratio ``f / f_host``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Rows ``Re T, Im T, Re T', Im T', Re T'', Im T''``, shape ``(6, N)``
+        (dimensionless).
+    """
     d = g * g - r * r + 2j * zeta * g * r
     n = g * g + 2j * zeta * g * r
     dp = -2 * r + 2j * zeta * g
@@ -161,6 +180,18 @@ class TrackedNLP:
     and every absorber's transmissibility at each slot (``tt``: ``T, T', T''``).
     Frequencies are ratios ``r = f / f_host``. Spare slots (more slots than peaks) are
     made inert by their bounds.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        A 1-DOF ``hinf`` problem of TMD absorbers.
+    slots : list of int
+        Peak slots per band of the objective (see [`slot_counts`][]).
+    options : dict, optional
+        Extra ``nlpsol`` options; ``ipopt.max_iter`` defaults to ``ROUND_ITERATIONS``.
+    lift_fixed : bool, optional
+        Whether the fixed epigraph points get lifted ``Z/k`` variables (see
+        ``MIN_LIFTED``); default True.
     """
 
     def _add_slot_rows(
@@ -286,14 +317,40 @@ class TrackedNLP:
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
 
     def slot_hz(self, u: np.ndarray) -> np.ndarray:
-        """The slots' frequencies (Hz) at positions ``u``."""
+        """The slots' frequencies (Hz) at positions ``u``.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Each slot's position in its band, 0 at the low end and 1 at the high end, shape
+            ``(n_slots,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The frequencies, Hz, shape ``(n_slots,)``.
+        """
         lo = np.array([self.bands[b][0] for b in self.band_of])
         hi = np.array([self.bands[b][1] for b in self.band_of])
         return lo + (hi - lo) * u
 
     def auxiliary(self, s0, u0) -> np.ndarray:
-        """The lifted variables ``(za, ze, tt)`` consistent with design ``s0`` and
-        slots ``u0``, in the order of ``x``."""
+        """The lifted variables ``(za, ze, tt)`` consistent with a design and slot positions.
+
+        Parameters
+        ----------
+        s0 : array_like
+            The scaled design, shape ``(n_var,)``.
+        u0 : numpy.ndarray
+            The slots' positions in their bands, shape ``(n_slots,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The lifted ``Z/k`` and its derivatives at each slot, ``Z/k`` at each fixed point
+            (if lifted) and every absorber's transmissibilities at each slot, in the order of
+            ``x`` (``n_aux`` values, dimensionless).
+        """
         mu, zeta, gr = _ratios(self.problem, np.asarray(s0, dtype=float))
         h = self.problem.host
         zeta_h = h.damping / (2 * math.sqrt(h.stiffness * h.mass))
@@ -317,8 +374,23 @@ class TrackedNLP:
         return np.concatenate([np.ravel(za), ze_x, tt_x])
 
     def seeds(self, peaks_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Slot positions ``u`` for the interior peaks ``peaks_hz`` (Hz), and which slots
-        are in use: each band's peaks in order, its spare slots parked between its ends."""
+        """Slot positions for the interior peaks, and which slots are in use.
+
+        Each band's peaks take its first slots in order; its spare slots are parked between its
+        last peak and its high end.
+
+        Parameters
+        ----------
+        peaks_hz : numpy.ndarray
+            Peak frequencies of the design, Hz (those strictly inside a band are used).
+
+        Returns
+        -------
+        u : numpy.ndarray
+            Every slot's position in its band, in ``[0, 1]``, shape ``(n_slots,)``.
+        used : numpy.ndarray
+            Whether each slot holds a peak, bool, shape ``(n_slots,)``.
+        """
         u, used = np.zeros(self.ns), np.zeros(self.ns, dtype=bool)
         start = 0
         for b, (lo, hi) in enumerate(self.bands):
@@ -333,8 +405,30 @@ class TrackedNLP:
         return u, used
 
     def solve(self, s0, t0: float, u0, used, lam=None) -> dict:
-        """One IPOPT solve from the design ``s0``, level ``t0`` and slots ``u0`` (``used``:
-        the slots in play; the others are fixed, their constraints off)."""
+        """One IPOPT solve from a design, an epigraph level and slot positions.
+
+        The slots not ``used`` are fixed, their constraints off.
+
+        Parameters
+        ----------
+        s0 : array_like
+            The scaled start design, shape ``(n_var,)``.
+        t0 : float
+            The start epigraph level: the squared peak amplification ``(|X| k / F)^2``.
+        u0 : numpy.ndarray
+            The slots' start positions in their bands, shape ``(n_slots,)``.
+        used : numpy.ndarray
+            The slots in play, bool, shape ``(n_slots,)``.
+        lam : object, optional
+            Not read (no warm-start multipliers).
+
+        Returns
+        -------
+        dict
+            ``s`` (the scaled design), ``t`` (the level reached), ``lam_x`` (design first),
+            ``lam_g``, ``blocking`` (the largest stationarity multiplier of a used slot),
+            ``success``, ``status`` (IPOPT's) and ``iterations``.
+        """
         x0 = np.concatenate([s0, [t0], u0, self.auxiliary(s0, u0)])
         n_aux = self.n_aux
         lbx = np.concatenate(
@@ -370,7 +464,18 @@ class TrackedNLP:
 
 
 def slot_counts(problem: DesignProblem) -> list[int]:
-    """Slots per band: one per mode (host + absorbers), the most maxima a band can hold."""
+    """Slots per band: one per mode (host + absorbers), the most maxima a band can hold.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        A 1-DOF ``hinf`` problem.
+
+    Returns
+    -------
+    list of int
+        ``N + 1`` for each of the objective's bands.
+    """
     return [len(problem.specs) + 1] * len(problem.objective.intervals)
 
 
@@ -383,10 +488,39 @@ def solve_tracked(
 ):
     """Local-reduction solve of a ``hinf`` problem from the scaled start ``x0``.
 
-    Returns ``(nlp, result, ok, status, iterations, extra)`` like
-    `absorber_opt.design.solvers.ipopt._solve_refined`; ``result`` has the design
-    ``s``, level ``t``, multipliers ``lam_x`` (design first) and ``lam_g``. No round
-    starts after ``deadline`` (a `time.perf_counter` value); the status says so.
+    Each round seeds the slots at the design's true peaks, solves, and checks the peak on
+    the objective's fine grid; it stops when the true peak is within the objective's
+    ``rtol`` of ``t`` and no slot holds the design back.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        A 1-DOF ``hinf`` problem of TMD absorbers.
+    x0 : array_like
+        The scaled start, shape ``(n_var,)``.
+    options : dict, optional
+        Extra ``nlpsol`` options.
+    max_rounds : int, optional
+        Most rounds (solves), default 20.
+    deadline : float, optional
+        A `time.perf_counter` value (s) after which no round starts; the status says so.
+
+    Returns
+    -------
+    nlp : TrackedNLP
+        The reduced NLP.
+    result : dict or None
+        The last round's result (`TrackedNLP.solve`): the design ``s``, level ``t``,
+        multipliers ``lam_x`` (design first) and ``lam_g``.
+    ok : bool
+        Whether the tracking converged.
+    status : str
+        IPOPT's status, or why it stopped.
+    iterations : int
+        IPOPT iterations over every round.
+    extra : dict
+        ``refinement_rounds``, ``engine``, ``epigraph_value`` (the peak amplification,
+        dimensionless) and ``peak_slots``.
     """
     obj = problem.objective
     host = problem.host

@@ -56,16 +56,26 @@ from absorber_opt.design.result import Cycle, Solution, solution
 
 
 def pseudo_objective(problem: DesignProblem, state, f0: float, t0: float) -> cs.Function:
-    """``(z, p) -> (Phi, dPhi/dz, F)`` from the problem's
+    """The pseudo-objective ``(z, p) -> (Phi, dPhi/dz, F)`` of the penalty method.
+
+    Built from the problem's
     [`penalty_terms`][absorber_opt.design.problem.DesignProblem.penalty_terms]:
     z = s, or (s, t/t_0) for an epigraph objective; F unscaled.
 
     Parameters
     ----------
-    state
+    problem : DesignProblem
+        The problem (1-DOF or modal host).
+    state : object
         The objective's solver state (its frequency grid, its quadrature rule).
-    f0, t0
+    f0, t0 : float
         Scale of F (dimensionless), and of the epigraph level t (its start value).
+
+    Returns
+    -------
+    casadi.Function
+        ``phi(z, p)`` giving ``Phi = F/F_0 (or t/t_0) + p sum_j max(0, g_j)^2``, its
+        gradient in ``z`` and the unscaled F.
     """
     z, scaled, F, g = problem.penalty_terms(state, f0, t0)
     p = type(z).sym("p")
@@ -89,7 +99,27 @@ class Inner:
 
 
 def minimise(fun: cs.Function, z: np.ndarray, pk: float, bounds, inner_tol: float) -> Inner:
-    """L-BFGS-B on ``Phi(., pk)`` from z within ``bounds`` (pairs, ``inf`` for none)."""
+    """L-BFGS-B on ``Phi(., pk)`` from z within ``bounds``.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        The pseudo-objective of [`pseudo_objective`][].
+    z : numpy.ndarray
+        The start, shape ``(n_z,)``.
+    pk : float
+        The penalty multiplier of this cycle.
+    bounds : sequence of (float, float)
+        Bounds of each entry of ``z`` (``inf`` for none).
+    inner_tol : float
+        Projected-gradient tolerance of the minimisation.
+
+    Returns
+    -------
+    Inner
+        Where it stopped, its iterations, and whether it converged, left the objective's
+        domain, or was blocked next to points where F does not exist.
+    """
 
     visited = False  # a trial point where F does not exist (the line search backs off)
 
@@ -137,17 +167,26 @@ def solve_penalty(
 
     Parameters
     ----------
-    x0
+    problem : DesignProblem
+        The problem (1-DOF or modal host).
+    x0 : array_like, optional
         Scaled starting point (default: middle of every range, as for IPOPT).
-    penalty0, gamma
+    penalty0, gamma : float, optional
         Initial penalty multiplier and its growth factor per cycle.
-    ftol, gtol
+    ftol, gtol : float, optional
         Convergence: relative change of F in a cycle, and relative constraint violation.
-    max_cycles
+    max_cycles : int, optional
         Give up (``success=False``) after this many cycles (default 25 on a 1-DOF host,
         30 on a modal host, whose hinf grid grows each cycle).
-    inner_tol
+    inner_tol : float, optional
         Projected-gradient tolerance of each L-BFGS-B minimisation.
+
+    Returns
+    -------
+    Solution
+        The design, its objective, success and status, the L-BFGS-B iterations, wall time
+        (s), one ``Cycle`` per cycle in ``history``, and ``extra`` (``cycles``,
+        ``final_penalty``, ``unconstrained_minimiser``).
     """
     problem.check()
     max_cycles = problem.penalty_cycles if max_cycles is None else max_cycles

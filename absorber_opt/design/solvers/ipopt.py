@@ -13,6 +13,18 @@ optimised is the true one, or gives the state to re-solve on (warm-started from 
 design), rebuilding the solver only when the state's structure changes. That loop,
 [`refined_rounds`][], is every host's: a modal host's problem gives it its own steps
 (its lifted NLP, local reduction at its tracked peaks).
+
+Engines of [`solve_ipopt`][] for an objective that declares ``peak_tracking`` (``hinf``):
+``engine="auto"`` solves by local reduction
+([`.peak_tracking`][absorber_opt.design.solvers.peak_tracking]) from ``MIN_ABSORBERS``
+absorbers on, and falls back to the refined epigraph if that fails; ``"tracking"`` or
+``"exchange"`` (the refined epigraph) forces one of them. Without ``x0``, tracking starts
+from the optimum of the objective's ``start_objective`` (`_warm_start`);
+``extra["start"]`` says which.
+
+Caps: the whole solve is capped at ``options["ipopt.max_wall_time"]`` (default
+`WALL_TIME_S`, s) and the refined epigraph at `MAX_EPIGRAPH_TERMS`; a capped solve is a
+failed Solution whose status says why in one line.
 """
 
 from __future__ import annotations
@@ -394,45 +406,32 @@ def solve_ipopt(
     rtol: float | None = None,
     engine: str = "auto",
 ) -> Solution:
-    """Solve a design problem with IPOPT; see the module docstring.
+    """Solve a design problem with IPOPT: engines, warm start and caps as in the module docstring.
 
     Parameters
     ----------
     problem : DesignProblem
         The problem, a 1-DOF host's or a modal host's (that one by its own lifted NLP).
     x0 : array_like, optional
-        Scaled starting point, shape ``(n_var,)`` (default: middle of every range).
+        Scaled start, shape ``(n_var,)`` (default: middle of every range).
     options : dict, optional
-        Extra ``nlpsol``/IPOPT options.
+        Extra ``nlpsol``/IPOPT options; ``ipopt.max_wall_time`` (s) caps the whole solve.
     rtol : float, optional
-        The objective's refinement tolerance (``hinf``: peak; band ``h2``: quadrature),
-        default the objective's own ``rtol``.
+        Refinement tolerance (``hinf``: peak; band ``h2``: quadrature); default the objective's.
     engine : {"auto", "tracking", "exchange"}
-        For an objective that declares ``peak_tracking`` (``hinf``): ``"auto"`` solves by
-        local reduction ([`.peak_tracking`][absorber_opt.design.solvers.peak_tracking]) from
-        ``MIN_ABSORBERS`` absorbers on, and
-        falls back to the refined epigraph if that fails; ``"tracking"`` or ``"exchange"``
-        (the refined epigraph) forces one of them. Without ``x0``, tracking starts from
-        the optimum of the objective's ``start_objective`` (`_warm_start`);
-        ``extra["start"]`` says which.
+        For ``hinf``: ``"auto"`` tracks peaks, falling back to the refined epigraph;
+        ``"tracking"`` or ``"exchange"`` (the refined epigraph) forces one of them.
 
     Returns
     -------
     Solution
-        The design (polished onto its active bounds), its objective, success and status,
-        iterations, wall time (s), the active bounds and budget with their multipliers in
-        physical units, and ``extra`` (refinement rounds, engine, start).
+        The design, polished onto its active bounds, with their multipliers in physical
+        units; ``extra`` names the engine and the start. A capped solve fails, saying why.
 
     Raises
     ------
     ValueError
         An unknown ``engine``, or ``"tracking"`` with a device other than the TMD.
-
-    Notes
-    -----
-    The whole solve is capped at ``options["ipopt.max_wall_time"]`` (default
-    `WALL_TIME_S`, s) and the refined epigraph at `MAX_EPIGRAPH_TERMS`; a capped
-    solve is a failed Solution whose status says why in one line.
     """
     if problem.is_modal:  # a modal host: its lifted NLP, built by the problem itself
         return _modal(problem, x0, options, rtol)

@@ -12,6 +12,12 @@ scaled variables, after sorting interchangeable absorbers (equal bounds) by tuni
 
 Parallel solves run in worker processes, never threads: IPOPT's linear solver MUMPS is not
 thread-safe.
+
+The solution [`solve_multistart`][] returns is the best start's, with
+``extra["multistart"]``: the local method, the starts, the successful starts, the seed, the
+number of distinct optima, their objectives and counts, the relative spread of the
+objectives (worst - best)/best and the largest scaled distance of a distinct optimum from
+the best.
 """
 
 from __future__ import annotations
@@ -204,10 +210,7 @@ def solve_multistart(
     -------
     Solution
         The best successful local solution (``success`` False if none succeeded), with
-        ``extra["multistart"]``: starts, successful starts, the number of distinct optima,
-        their objectives and counts, the relative spread of the objectives
-        (worst - best)/best and the largest scaled distance of a distinct optimum from the
-        best.
+        ``extra["multistart"]`` as the module docstring lists it.
 
     Raises
     ------

@@ -39,6 +39,8 @@ hinf's grid and h2's quadrature as the state):
 - ``penalty_terms(state, F_0, t_0) -> (z, F/F_0 or t/t_0, F, g)``, CasADi;
 - ``penalty_assess(z, F, state, gtol) -> PenaltyVerdict`` (the true F, the violation, the
   epigraph's gap, whether the cycle may stop, the state refined or kept).
+
+A modal host is given 30 cycles by default, not 25: its hinf grid grows each cycle.
 """
 
 from __future__ import annotations
@@ -171,22 +173,16 @@ def solve_penalty(
         The problem (1-DOF or modal host).
     x0 : array_like, optional
         Scaled starting point (default: middle of every range, as for IPOPT).
-    penalty0, gamma : float, optional
-        Initial penalty multiplier and its growth factor per cycle.
-    ftol, gtol : float, optional
-        Convergence: relative change of F in a cycle, and relative constraint violation.
+    penalty0, gamma, ftol, gtol, inner_tol : float, optional
+        First penalty multiplier and its growth per cycle; the relative change of F in a
+        cycle and relative violation that end the cycles; L-BFGS-B's gradient tolerance.
     max_cycles : int, optional
-        Give up (``success=False``) after this many cycles (default 25 on a 1-DOF host,
-        30 on a modal host, whose hinf grid grows each cycle).
-    inner_tol : float, optional
-        Projected-gradient tolerance of each L-BFGS-B minimisation.
+        Cycles before giving up (``success=False``): default 25 (1-DOF), 30 (modal host).
 
     Returns
     -------
     Solution
-        The design, its objective, success and status, the L-BFGS-B iterations, wall time
-        (s), one ``Cycle`` per cycle in ``history``, and ``extra`` (``cycles``,
-        ``final_penalty``, ``unconstrained_minimiser``).
+        The design; ``history``: one ``Cycle`` per cycle; ``extra``: ``cycles``, ``final_penalty``.
     """
     problem.check()
     max_cycles = problem.penalty_cycles if max_cycles is None else max_cycles

@@ -39,6 +39,8 @@ hinf's grid and h2's quadrature as the state):
 - ``penalty_terms(state, F_0, t_0) -> (z, F/F_0 or t/t_0, F, g)``, CasADi;
 - ``penalty_assess(z, F, state, gtol) -> PenaltyVerdict`` (the true F, the violation, the
   epigraph's gap, whether the cycle may stop, the state refined or kept).
+
+A modal host is given 30 cycles by default, not 25: its hinf grid grows each cycle.
 """
 
 from __future__ import annotations
@@ -56,16 +58,26 @@ from absorber_opt.design.result import Cycle, Solution, solution
 
 
 def pseudo_objective(problem: DesignProblem, state, f0: float, t0: float) -> cs.Function:
-    """``(z, p) -> (Phi, dPhi/dz, F)`` from the problem's
+    """The pseudo-objective ``(z, p) -> (Phi, dPhi/dz, F)`` of the penalty method.
+
+    Built from the problem's
     [`penalty_terms`][absorber_opt.design.problem.DesignProblem.penalty_terms]:
     z = s, or (s, t/t_0) for an epigraph objective; F unscaled.
 
     Parameters
     ----------
-    state
+    problem : DesignProblem
+        The problem (1-DOF or modal host).
+    state : object
         The objective's solver state (its frequency grid, its quadrature rule).
-    f0, t0
+    f0, t0 : float
         Scale of F (dimensionless), and of the epigraph level t (its start value).
+
+    Returns
+    -------
+    casadi.Function
+        ``phi(z, p)`` giving ``Phi = F/F_0 (or t/t_0) + p sum_j max(0, g_j)^2``, its
+        gradient in ``z`` and the unscaled F.
     """
     z, scaled, F, g = problem.penalty_terms(state, f0, t0)
     p = type(z).sym("p")
@@ -89,7 +101,27 @@ class Inner:
 
 
 def minimise(fun: cs.Function, z: np.ndarray, pk: float, bounds, inner_tol: float) -> Inner:
-    """L-BFGS-B on ``Phi(., pk)`` from z within ``bounds`` (pairs, ``inf`` for none)."""
+    """L-BFGS-B on ``Phi(., pk)`` from z within ``bounds``.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        The pseudo-objective of [`pseudo_objective`][].
+    z : numpy.ndarray
+        The start, shape ``(n_z,)``.
+    pk : float
+        The penalty multiplier of this cycle.
+    bounds : sequence of (float, float)
+        Bounds of each entry of ``z`` (``inf`` for none).
+    inner_tol : float
+        Projected-gradient tolerance of the minimisation.
+
+    Returns
+    -------
+    Inner
+        Where it stopped, its iterations, and whether it converged, left the objective's
+        domain, or was blocked next to points where F does not exist.
+    """
 
     visited = False  # a trial point where F does not exist (the line search backs off)
 
@@ -137,17 +169,20 @@ def solve_penalty(
 
     Parameters
     ----------
-    x0
+    problem : DesignProblem
+        The problem (1-DOF or modal host).
+    x0 : array_like, optional
         Scaled starting point (default: middle of every range, as for IPOPT).
-    penalty0, gamma
-        Initial penalty multiplier and its growth factor per cycle.
-    ftol, gtol
-        Convergence: relative change of F in a cycle, and relative constraint violation.
-    max_cycles
-        Give up (``success=False``) after this many cycles (default 25 on a 1-DOF host,
-        30 on a modal host, whose hinf grid grows each cycle).
-    inner_tol
-        Projected-gradient tolerance of each L-BFGS-B minimisation.
+    penalty0, gamma, ftol, gtol, inner_tol : float, optional
+        First penalty multiplier and its growth per cycle; the relative change of F in a
+        cycle and relative violation that end the cycles; L-BFGS-B's gradient tolerance.
+    max_cycles : int, optional
+        Cycles before giving up (``success=False``): default 25 (1-DOF), 30 (modal host).
+
+    Returns
+    -------
+    Solution
+        The design; ``history``: one ``Cycle`` per cycle; ``extra``: ``cycles``, ``final_penalty``.
     """
     problem.check()
     max_cycles = problem.penalty_cycles if max_cycles is None else max_cycles

@@ -86,6 +86,22 @@ def den_hartog(mass_ratio: float) -> ClosedFormDesign:
     through both fixed points, and for any tuning one of them is at least this high);
     the true peak of this design is slightly higher (0.76 % above it at mu = 0.5, and
     0.22 % above the exact optimum of [`nishihara_asami_hinf`][]).
+
+    Parameters
+    ----------
+    mass_ratio : float
+        ``mu = m_a / m_host`` (-), finite and > 0.
+
+    Returns
+    -------
+    ClosedFormDesign
+        Tuning ratio ``omega_a / omega_host`` (-), the absorber's own damping ratio (-) and,
+        as ``optimum_value``, the fixed-point height of ``|X k/F|`` (-).
+
+    Raises
+    ------
+    ValueError
+        If ``mass_ratio`` is not finite and positive.
     """
     mu = _check_mass_ratio(mass_ratio)
     return ClosedFormDesign(
@@ -119,6 +135,22 @@ def nishihara_asami_hinf(mass_ratio: float) -> ClosedFormDesign:
     a brute-force minimax.
 
     ``optimum_value`` is that peak of ``|X k/F|`` over all frequencies.
+
+    Parameters
+    ----------
+    mass_ratio : float
+        ``mu = m_a / m_host`` (-), finite and > 0.
+
+    Returns
+    -------
+    ClosedFormDesign
+        Tuning ratio ``omega_a / omega_host`` (-), the absorber's own damping ratio (-) and,
+        as ``optimum_value``, the minimal peak of ``|X k/F|`` (-).
+
+    Raises
+    ------
+    ValueError
+        If ``mass_ratio`` is not finite and positive.
     """
     mu = _check_mass_ratio(mass_ratio)
     t = math.sqrt(4.0 + 3.0 * mu)
@@ -154,6 +186,26 @@ def white_noise_index(mass_ratio: float, tuning_ratio: float, damping_ratio: flo
     over ``-inf < omega < inf``) the host displacement variance is
     ``sigma_x^2 = 2 J S0 omega_host / k^2`` (m^2); for a one-sided density ``G``
     (N^2/Hz) it is ``G omega_host J / (2 pi k^2)``.
+
+    Parameters
+    ----------
+    mass_ratio : float
+        ``mu = m_a / m_host`` (-), > 0.
+    tuning_ratio : float
+        ``f = omega_a / omega_host`` (-), > 0.
+    damping_ratio : float
+        ``zeta = c_a / (2 m_a omega_a)``, the absorber's own damping ratio (-), > 0.
+
+    Returns
+    -------
+    float
+        The white-noise index ``J`` (-).
+
+    Raises
+    ------
+    ZeroDivisionError
+        For a zero mass ratio, tuning ratio or damping ratio (an undamped absorber's mean
+        square does not exist).
     """
     mu, f, z = float(mass_ratio), float(tuning_ratio), float(damping_ratio)
     num = (1 + mu) ** 2 * f**4 - (2 + mu) * f**2 + 4 * (1 + mu) * z**2 * f**2 + 1
@@ -172,6 +224,22 @@ def warburton_h2(mass_ratio: float) -> ClosedFormDesign:
     ``optimum_value`` is ``J``, the white-noise index of [`white_noise_index`][]
     (``integral_0^inf |X k/F|^2 d(omega/omega_host)``); it follows from putting ``f`` and
     ``zeta`` into that closed form, where both partial derivatives vanish.
+
+    Parameters
+    ----------
+    mass_ratio : float
+        ``mu = m_a / m_host`` (-), finite and > 0.
+
+    Returns
+    -------
+    ClosedFormDesign
+        Tuning ratio ``omega_a / omega_host`` (-), the absorber's own damping ratio (-) and,
+        as ``optimum_value``, the minimal white-noise index ``J`` (-).
+
+    Raises
+    ------
+    ValueError
+        If ``mass_ratio`` is not finite and positive.
     """
     mu = _check_mass_ratio(mass_ratio)
     f = math.sqrt(1.0 + mu / 2.0) / (1.0 + mu)

@@ -78,7 +78,19 @@ class RationalSpectrum:
         return tuple(c[0] for c in self.components)
 
     def psd(self, frequency_hz) -> np.ndarray:
-        """``S`` at the frequencies (Hz)."""
+        """``S`` at the frequencies (Hz).
+
+        Parameters
+        ----------
+        frequency_hz : float or array_like
+            Frequencies, Hz: a number or an array of any shape.
+
+        Returns
+        -------
+        numpy.ndarray
+            The sum of the components' PSDs, dimensionless (relative to the white-noise
+            level of ``h2``), the shape of ``frequency_hz``.
+        """
         f = np.asarray(frequency_hz, dtype=float)
         out = np.zeros_like(f)
         for shape, f0, zeta, level in self.components:
@@ -89,7 +101,19 @@ class RationalSpectrum:
 
     def data(self, omega_n) -> list:
         """The filters' constants for a host of natural frequency ``omega_n`` (rad/s; a
-        number or a CasADi symbol): ``(nu_0, zeta, level)`` per component."""
+        number or a CasADi symbol): ``(nu_0, zeta, level)`` per component.
+
+        Parameters
+        ----------
+        omega_n : float or casadi.SX or casadi.MX
+            The host's natural frequency ``sqrt(k/m)``, rad/s.
+
+        Returns
+        -------
+        list
+            ``3 n_components`` entries: per component ``nu_0 = 2 pi f0 / omega_n`` (-), its
+            damping ratio ``zeta`` (-) and its ``level`` (-); numbers or CasADi expressions.
+        """
         out = []
         for _, f0, zeta, level in self.components:
             out += [TWO_PI * f0 / omega_n, zeta, level]
@@ -98,7 +122,27 @@ class RationalSpectrum:
 
 def kanai_tajimi(f_g_hz: float, zeta_g: float, level: float = 1.0) -> RationalSpectrum:
     """Kanai-Tajimi PSD ``level (w_g^4 + 4 z^2 w_g^2 w^2) / ((w_g^2 - w^2)^2 + 4 z^2 w_g^2 w^2)``
-    (``w_g = 2 pi f_g_hz``, ``z = zeta_g``): white noise filtered by a damped oscillator."""
+    (``w_g = 2 pi f_g_hz``, ``z = zeta_g``): white noise filtered by a damped oscillator.
+
+    Parameters
+    ----------
+    f_g_hz : float
+        The filter's (ground's) natural frequency ``f_g``, Hz, > 0.
+    zeta_g : float
+        The filter's damping ratio (-), > 0.
+    level : float, optional
+        ``S(0)``, relative to the white-noise level (default 1).
+
+    Returns
+    -------
+    RationalSpectrum
+        One ``"kt"`` component.
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite and positive.
+    """
     _positive(f_g_hz=f_g_hz, zeta_g=zeta_g, level=level)
     return RationalSpectrum((("kt", float(f_g_hz), float(zeta_g), float(level)),))
 
@@ -108,7 +152,29 @@ def rotor_harmonics(
 ) -> RationalSpectrum:
     """Narrow-band peaks at rotor harmonics: one band-pass component per frequency (Hz),
     peak ``level`` there and half-power width ``spread_hz`` (Hz; exact for the second-order
-    band-pass, ``zeta = spread / (2 f0)``)."""
+    band-pass, ``zeta = spread / (2 f0)``).
+
+    Parameters
+    ----------
+    frequencies_hz : sequence of float
+        The harmonics' centre frequencies, Hz, each > 0.
+    spread_hz : float or sequence of float
+        Half-power width of each peak, Hz: one for all, or one per frequency.
+    levels : sequence of float, optional
+        Peak PSD of each component at its centre, relative to the white-noise level
+        (default 1 each).
+
+    Returns
+    -------
+    RationalSpectrum
+        One ``"bp"`` component per frequency.
+
+    Raises
+    ------
+    ValueError
+        If no frequency is given, the spreads or levels do not match the frequencies in
+        number, or a value is not finite and positive.
+    """
     f = [float(x) for x in frequencies_hz]
     spreads = [float(spread_hz)] * len(f) if np.isscalar(spread_hz) else list(spread_hz)
     lv = [1.0] * len(f) if levels is None else [float(x) for x in levels]
@@ -144,18 +210,65 @@ class TableSpectrum:
             raise ValueError("a PSD table's values must be finite, >= 0 and not all zero")
 
     def psd(self, frequency_hz) -> np.ndarray:
+        """``S`` at the frequencies (Hz): linear between the table's rows, zero outside.
+
+        Parameters
+        ----------
+        frequency_hz : float or array_like
+            Frequencies, Hz.
+
+        Returns
+        -------
+        numpy.ndarray
+            The interpolated PSD, in the table's units, the shape of ``frequency_hz``.
+        """
         return np.interp(frequency_hz, self.frequencies_hz, self.values, left=0.0, right=0.0)
 
 
 def band_white(band_hz: tuple[float, float], level: float = 1.0) -> TableSpectrum:
-    """A band-limited white noise of ``level`` over ``band_hz`` (Hz)."""
+    """A band-limited white noise of ``level`` over ``band_hz`` (Hz).
+
+    Parameters
+    ----------
+    band_hz : (float, float)
+        The band ``(low, high)``, Hz, ``0 <= low < high``.
+    level : float, optional
+        The PSD inside the band, relative to the white-noise level (default 1).
+
+    Returns
+    -------
+    TableSpectrum
+        The two-row table ``(low, level), (high, level)``.
+
+    Raises
+    ------
+    ValueError
+        If the band is not increasing and non-negative, or ``level`` is not positive.
+    """
     lo, hi = (float(x) for x in band_hz)
     return TableSpectrum((lo, hi), (float(level), float(level)))
 
 
 def read_spectrum(path: str | Path) -> TableSpectrum:
     """A PSD table from a CSV file of two columns, ``frequency_hz, psd`` (one header row
-    allowed). Raises [`InputError`][] naming the file and the row."""
+    allowed). Raises [`InputError`][] naming the file and the row.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file: frequencies in Hz (>= 0, strictly increasing) and PSD values
+        (>= 0, not all zero).
+
+    Returns
+    -------
+    TableSpectrum
+        The table, in the file's own PSD units.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, a row is not two numbers, or the table is invalid.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -181,7 +294,28 @@ def read_spectrum(path: str | Path) -> TableSpectrum:
 # ------------------------------------------------------------------ the augmented state space
 def augment(A: np.ndarray, B: np.ndarray, shapes: Sequence[str], data) -> tuple:
     """The structure ``(A, B)`` (force input ``B``) with the shaping filters of ``shapes``
-    in front: ``(A_aug, B_aug)``, one white-noise input per component."""
+    in front: ``(A_aug, B_aug)``, one white-noise input per component.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The structure's dimensionless state matrix, shape ``(n, n)``.
+    B : numpy.ndarray
+        Its force input, shape ``(n, m)``; the first column is used.
+    shapes : sequence of str
+        Each component's shape, ``"kt"`` or ``"bp"`` (see `SHAPES`).
+    data : sequence of float
+        The filters' constants ``(nu_0, zeta, level)`` per component
+        ([`RationalSpectrum.data`][]).
+
+    Returns
+    -------
+    A_aug : numpy.ndarray
+        Shape ``(n + 2 n_c, n + 2 n_c)``: the structure driven by the filters' outputs.
+    B_aug : numpy.ndarray
+        Shape ``(n + 2 n_c, n_c)``: a white-noise input per filter, scaled by
+        ``sqrt(level)``.
+    """
     n, nc = A.shape[0], len(shapes)
     Aa = np.zeros((n + 2 * nc, n + 2 * nc))
     Aa[:n, :n] = A
@@ -202,7 +336,15 @@ class ShapedLyapunovH2(LyapunovH2):
     filters: the same parameters ``theta`` (the filters do not depend on the design), the
     filters' constants as data ``(nu_0, zeta, level)`` per component. ``A`` stays affine in
     ``theta`` with the same ``E_i`` (zero on the filter block), so the adjoint gradient and
-    the Hessian's tangents are those of the white-noise engine on the larger system."""
+    the Hessian's tangents are those of the white-noise engine on the larger system.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N`` on the 1-DOF host.
+    shapes : sequence of str
+        Each spectrum component's shape, ``"kt"`` or ``"bp"`` (see `SHAPES`).
+    """
 
     def __init__(self, n_absorbers: int, shapes: Sequence[str]):
         super().__init__(n_absorbers)
@@ -232,12 +374,68 @@ class ShapedLyapunovH2(LyapunovH2):
         return self._point
 
     def value(self, theta, data=()) -> float:
+        """``J = pi P[0, 0]`` of the augmented Lyapunov equation.
+
+        Parameters
+        ----------
+        theta : array_like
+            The dimensionless design parameters of
+            [`dimensionless_parameters`][absorber_opt.design.h2_lyapunov.dimensionless_parameters],
+            shape ``(1 + 4 N,)``.
+        data : array_like, optional
+            The filters' constants ``(nu_0, zeta, level)`` per component
+            ([`RationalSpectrum.data`][]), shape ``(3 n_components,)``.
+
+        Returns
+        -------
+        float
+            The spectrum-weighted mean square ``J``, dimensionless.
+
+        Raises
+        ------
+        SingularLyapunov
+            If the mean square does not exist or is infinite.
+        """
         return self._at(theta, data).J
 
     def gradient(self, theta, data=()) -> np.ndarray:
+        """``dJ/dtheta`` by the adjoint (the data are constants).
+
+        Parameters
+        ----------
+        theta : array_like
+            The dimensionless design parameters of
+            [`dimensionless_parameters`][absorber_opt.design.h2_lyapunov.dimensionless_parameters],
+            shape ``(1 + 4 N,)``.
+        data : array_like, optional
+            The filters' constants ``(nu_0, zeta, level)`` per component
+            ([`RationalSpectrum.data`][]), shape ``(3 n_components,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``dJ/dtheta``, shape ``(1 + 4 N,)``.
+        """
         return self._at(theta, data).gradient()
 
     def hessian(self, theta, data=()) -> np.ndarray:
+        """``d2J/dtheta2``, exact (one tangent solve per parameter).
+
+        Parameters
+        ----------
+        theta : array_like
+            The dimensionless design parameters of
+            [`dimensionless_parameters`][absorber_opt.design.h2_lyapunov.dimensionless_parameters],
+            shape ``(1 + 4 N,)``.
+        data : array_like, optional
+            The filters' constants ``(nu_0, zeta, level)`` per component
+            ([`RationalSpectrum.data`][]), shape ``(3 n_components,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The symmetric Hessian, shape ``(1 + 4 N, 1 + 4 N)``.
+        """
         return self._at(theta, data).hessian()
 
 
@@ -246,7 +444,22 @@ _CALLBACKS: dict = {}
 
 def casadi_shaped_h2(n_absorbers: int, shapes: Sequence[str]):
     """``J(theta, data)`` as a CasADi callback with exact derivatives (one per size and
-    shapes, kept for the session)."""
+    shapes, kept for the session).
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N``.
+    shapes : sequence of str
+        Each spectrum component's shape, ``"kt"`` or ``"bp"``.
+
+    Returns
+    -------
+    casadi.Function
+        ``x -> J`` with ``x = (theta, data)`` one dense column of ``1 + 4 N + 3 n_c``
+        entries; derivatives with respect to ``theta`` only; NaN where the mean square
+        does not exist.
+    """
     key = (n_absorbers, tuple(shapes))
     fn = _CALLBACKS.get(key)
     if fn is None:
@@ -258,7 +471,23 @@ def casadi_shaped_h2(n_absorbers: int, shapes: Sequence[str]):
 
 def shaped_h2_expression(m, c, k, ma, ca, ka, spectrum: RationalSpectrum):
     """``J`` (module docstring) as a CasADi expression of the host and absorbers (as
-    [`h2_expression`][absorber_opt.design.h2_lyapunov.h2_expression], with the filters' data)."""
+    [`h2_expression`][absorber_opt.design.h2_lyapunov.h2_expression], with the filters' data).
+
+    Parameters
+    ----------
+    m, c, k : float or casadi.MX
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka : sequence
+        Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m): numbers or
+        CasADi MX symbols.
+    spectrum : RationalSpectrum
+        The force PSD.
+
+    Returns
+    -------
+    casadi.MX
+        ``J`` (dimensionless, 1 x 1), a call of [`casadi_shaped_h2`][]'s callback.
+    """
     x = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka), *spectrum.data(cs.sqrt(k / m)))
     if isinstance(x, cs.MX) and not x.is_constant():
         symbols = cs.symvar(x)
@@ -278,6 +507,24 @@ def weighted_band_integral(A: np.ndarray, B: np.ndarray, edges, values) -> float
     cancels against its conjugate in the sum). Falls back to adaptive quadrature where the
     eigenvector basis is too ill-conditioned, or a pole is undamped (``inf`` if it lies
     where ``S > 0``).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The dimensionless state matrix, shape ``(n, n)``.
+    B : numpy.ndarray
+        The input, shape ``(n, m)``; the first column is used.
+    edges : array_like
+        The table's breakpoints in ``nu = omega / omega_n`` (-), increasing, shape
+        ``(n_edges,)``.
+    values : array_like
+        ``S`` at the breakpoints (the table's units), shape ``(n_edges,)``.
+
+    Returns
+    -------
+    float
+        The integral over ``[edges[0], edges[-1]]``; ``inf`` for an unstable ``A`` or an
+        undamped pole where ``S > 0``.
     """
     edges, values = np.asarray(edges, dtype=float), np.asarray(values, dtype=float)
     lam, V = np.linalg.eig(A)
@@ -335,12 +582,42 @@ class RationalPSDH2(_Exact):
     symbol = "MX"
 
     def state_space(self, host: Host, absorbers: Sequence[Absorber]):
-        """The augmented dimensionless ``(A, B)`` (output: state 0, ``k_host X``)."""
+        """The augmented dimensionless ``(A, B)`` (output: state 0, ``k_host X``).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (kg, N s/m, N/m).
+        absorbers : sequence of Absorber
+            The design.
+
+        Returns
+        -------
+        A : numpy.ndarray
+            The augmented state matrix (time in ``1/omega_n``), shape
+            ``(2 (N + 1) + 2 n_c, 2 (N + 1) + 2 n_c)``.
+        B : numpy.ndarray
+            One white-noise input per component, shape ``(2 (N + 1) + 2 n_c, n_c)``.
+        """
         A, B = dimensionless_state_space(host, absorbers)
         wn = math.sqrt(host.stiffness / host.mass)
         return augment(A, B, self.spectrum.shapes, self.spectrum.data(wn))
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """The exact ``J`` (module docstring) by the augmented Lyapunov equation.
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (kg, N s/m, N/m).
+        absorbers : sequence of Absorber
+            The design.
+
+        Returns
+        -------
+        float
+            ``J``, dimensionless; ``inf`` for an unstable or undamped system.
+        """
         A, B = self.state_space(host, absorbers)
         if np.max(np.linalg.eigvals(A).real) >= 0:
             return math.inf
@@ -348,6 +625,24 @@ class RationalPSDH2(_Exact):
         return float(math.pi * P[0, 0])
 
     def expressions(self, m, c, k, ma, ca, ka, p, state):
+        """The solver's expression of ``J`` ([`shaped_h2_expression`][]).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m).
+        ma, ca, ka : sequence
+            Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m).
+        p : list
+            Solver parameters (none: unused).
+        state : None
+            The objective's state (none: the expression is exact).
+
+        Returns
+        -------
+        casadi.MX
+            ``J``, dimensionless.
+        """
         return shaped_h2_expression(m, c, k, ma, ca, ka, self.spectrum)
 
 
@@ -364,7 +659,23 @@ class TablePSDH2(H2):
     def rule(self, host: Host | None, designs: Sequence[Sequence[Absorber]] = ()):
         """Nodes (rad/s) and weights of the quadrature of ``|X k|^2 S``: Gauss panels split
         at the table's breakpoints (``S`` is linear on each panel) and graded to the poles of
-        every design in ``designs``."""
+        every design in ``designs``.
+
+        Parameters
+        ----------
+        host : Host or None
+            The 1-DOF host (needed only when ``designs`` is not empty).
+        designs : sequence of sequence of Absorber, optional
+            Designs whose poles grade the panels (default none: the breakpoints and a
+            uniform base grid).
+
+        Returns
+        -------
+        nodes : numpy.ndarray
+            Angular frequencies, rad/s, shape ``(Q,)``.
+        weights : numpy.ndarray
+            Gauss weights (rad/s) times ``S`` at the nodes, shape ``(Q,)``.
+        """
         bp = TWO_PI * np.asarray(self.spectrum.frequencies_hz)
         lo, hi = bp[0], bp[-1]
         edges = [bp, np.linspace(lo, hi, max(1, self.nodes // 6) + 1)]
@@ -380,12 +691,43 @@ class TablePSDH2(H2):
         return nodes, weights * self.spectrum.psd(nodes / TWO_PI)
 
     def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """The exact ``J`` by partial fractions ([`weighted_band_integral`][]).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (kg, N s/m, N/m).
+        absorbers : sequence of Absorber
+            The design.
+
+        Returns
+        -------
+        float
+            ``J``, dimensionless (times the table's PSD units); ``inf`` for an unstable
+            system or an undamped pole where ``S > 0``.
+        """
         A, B = dimensionless_state_space(host, absorbers)
         wn = math.sqrt(host.stiffness / host.mass)
         edges = TWO_PI * np.asarray(self.spectrum.frequencies_hz) / wn
         return weighted_band_integral(A, B, edges, self.spectrum.values)
 
     def quadrature_value(self, host: Host, absorbers: Sequence[Absorber], rule) -> float:
+        """``J`` as the quadrature ``rule`` gives it (the form the solvers optimise).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (kg, N s/m, N/m).
+        absorbers : sequence of Absorber
+            The design.
+        rule : (numpy.ndarray, numpy.ndarray)
+            Nodes (rad/s) and weights (rad/s times ``S``) of [`rule`][].
+
+        Returns
+        -------
+        float
+            ``sum_q w_q |X(omega_q) k|^2 / omega_n``, dimensionless.
+        """
         nodes, weights = rule
         amp = amplification(nodes / TWO_PI, host, absorbers)
         return float(np.dot(weights, amp**2) / math.sqrt(host.stiffness / host.mass))
@@ -395,7 +737,28 @@ def psd_h2(spectrum=None, **options):
     """The spectrum-weighted mean square (module docstring) of a spectrum:
     `kanai_tajimi`, `rotor_harmonics` (exact by Lyapunov), or a
     `TableSpectrum` (`band_white`, `read_spectrum`, or a path to a CSV
-    table), optimised by refined quadrature with ``options`` those of ``h2``."""
+    table), optimised by refined quadrature with ``options`` those of ``h2``.
+
+    Parameters
+    ----------
+    spectrum : RationalSpectrum or TableSpectrum or str or pathlib.Path
+        The force PSD, or the path of a CSV table ([`read_spectrum`][]).
+    **options
+        For a table: [`H2`][]'s options (``nodes``, ``rtol``, ``max_rounds``); a rational
+        spectrum takes none.
+
+    Returns
+    -------
+    RationalPSDH2 or TablePSDH2
+        The objective (dimensionless; ``kind = "psd_h2"``).
+
+    Raises
+    ------
+    ValueError
+        If no spectrum is given, or a rational spectrum is given options.
+    InputError
+        If a CSV table cannot be read.
+    """
     if isinstance(spectrum, str | Path):
         spectrum = read_spectrum(spectrum)
     if isinstance(spectrum, RationalSpectrum):
@@ -417,7 +780,25 @@ def study_objective(t, kind: str):
     ``psd_h2`` takes ``spectrum`` = ``"kanai_tajimi"`` (``f_g_hz``, ``zeta_g``),
     ``"rotor_harmonics"`` (``frequencies_hz``, ``spread_hz``, ``levels``),
     ``"band_white"`` (``band_hz``) or ``"table"`` (``file``: a CSV beside the study), and
-    ``level``. Bad values raise the table's one-line [`InputError`][]."""
+    ``level``. Bad values raise the table's one-line [`InputError`][].
+
+    Parameters
+    ----------
+    t : absorber_opt.io.files.Table
+        The study's ``[objective]`` table.
+    kind : str
+        ``"chatter"`` or ``"psd_h2"``.
+
+    Returns
+    -------
+    Chatter or RationalPSDH2 or TablePSDH2
+        The objective the table describes.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key of a bad value.
+    """
     from absorber_opt.io import limits
 
     top = limits.MAX_FREQUENCY_HZ

@@ -54,14 +54,40 @@ class SingularLyapunov(ArithmeticError):
 
 
 def n_parameters(n_absorbers: int) -> int:
-    """Length of ``theta`` for ``n_absorbers`` absorbers."""
+    """Length of ``theta`` for ``n_absorbers`` absorbers.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N`` on the host.
+
+    Returns
+    -------
+    int
+        ``1 + 4 N``: the host's ``c0``, then ``kd``, ``cd``, ``a`` and ``b`` per absorber.
+    """
     return 1 + PER_ABSORBER * n_absorbers
 
 
 def dimensionless_parameters(m, c, k, ma, ca, ka) -> list:
     """``theta = (c0, kd, cd, a, b)`` (see the module docstring) from the host's mass (kg),
     damping (N s/m), stiffness (N/m) and the absorbers' masses, dampings and stiffnesses
-    (sequences); numbers or CasADi symbols."""
+    (sequences); numbers or CasADi symbols.
+
+    Parameters
+    ----------
+    m, c, k : float or casadi.SX or casadi.MX
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka : sequence
+        Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m), of equal length
+        ``N``: numbers or CasADi symbols.
+
+    Returns
+    -------
+    list
+        The ``1 + 4 N`` dimensionless parameters in the order ``c0``, ``kd_1..kd_N``,
+        ``cd_1..cd_N``, ``a_1..a_N``, ``b_1..b_N``: numbers or CasADi expressions.
+    """
     skm = cs.sqrt(k * m)
     wn = cs.sqrt(k / m)
     kd = [kj / k for kj in ka]
@@ -88,6 +114,16 @@ def pattern(n_absorbers: int) -> Pattern:
 
     States ``(x_0, x_1..x_N, v_0, v_1..v_N)``; ``h = N + 1`` is the host's velocity (and
     acceleration row), ``h + j`` absorber ``j``'s.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N``.
+
+    Returns
+    -------
+    Pattern
+        The entries of every ``E_i`` and ``A_0`` (``2 (N + 1)`` square).
     """
     nd = n_absorbers + 1
     a0 = np.zeros((2 * nd, 2 * nd))
@@ -106,7 +142,20 @@ def pattern(n_absorbers: int) -> Pattern:
 
 
 def state_matrix(theta: np.ndarray, pat: Pattern) -> np.ndarray:
-    """``A(theta) = A_0 + sum_i theta_i E_i`` (dimensionless, time in ``1/omega_n``)."""
+    """``A(theta) = A_0 + sum_i theta_i E_i`` (dimensionless, time in ``1/omega_n``).
+
+    Parameters
+    ----------
+    theta : array_like
+        The dimensionless parameters (module docstring), shape ``(1 + 4 N,)``.
+    pat : Pattern
+        The affine structure of ``A`` ([`pattern`][]).
+
+    Returns
+    -------
+    numpy.ndarray
+        The state matrix, shape ``(2 (N + 1), 2 (N + 1))``.
+    """
     A = pat.a0.copy()
     np.add.at(A, (pat.row, pat.col), pat.value * np.asarray(theta)[pat.param])
     return A
@@ -135,6 +184,17 @@ class LyapunovH2:
     Hessian at one design factorises ``A`` once. Raises [`SingularLyapunov`][] where the
     mean square does not exist or is infinite (an unstable ``A``: exterior iterates of the
     penalty method), which the callbacks turn into NaN.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N`` on the 1-DOF host.
+    vectors : (numpy.ndarray, numpy.ndarray), optional
+        Another response's constant input vector ``b`` (shape ``(2 (N + 1),)``) and output
+        rows ``C`` (shape ``(n_out, 2 (N + 1))``), as
+        `absorber_opt.design.outputs.Response.lyapunov_vectors` gives them:
+        ``J = pi tr(C P C^T)``. Default None: the host displacement under a force on the
+        host (``J = pi P[0, 0]``, ``B = e_h``).
     """
 
     max_condition = 1e5  # rounding ~ eps cond(V) relative: ~2e-11 at most
@@ -165,7 +225,13 @@ class LyapunovH2:
     def input_matrix(self) -> np.ndarray | None:
         """The constant input matrix B (states x inputs), or None for the force on the
         host (``B = e_h``, the fast path): a shaping filter's ``B``, or another load's
-        vector ``b`` (absorber_opt.design.outputs) as one column."""
+        vector ``b`` (absorber_opt.design.outputs) as one column.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            ``B``, shape ``(n_states, n_inputs)`` (dimensionless), or None for ``B = e_h``.
+        """
         if self.B is not None:
             return self.B
         return None if self.b is None else self.b[:, None]
@@ -182,14 +248,66 @@ class LyapunovH2:
         return self._point
 
     def value(self, theta) -> float:
+        """The mean square ``J = pi P[0, 0]`` (or ``pi tr(C P C^T)``) at ``theta``.
+
+        Parameters
+        ----------
+        theta : array_like
+            ``theta = (c0, kd, cd, a, b)`` (dimensionless, module docstring), shape
+            ``(n_parameters(n_absorbers),)``.
+
+        Returns
+        -------
+        float
+            ``J``, dimensionless (the white-noise index of the host's response).
+
+        Raises
+        ------
+        SingularLyapunov
+            If the mean square does not exist or is infinite (undamped or unstable ``A``).
+        """
         return self._at(theta).J
 
     def gradient(self, theta) -> np.ndarray:
-        """``dJ/dtheta`` by the adjoint."""
+        """``dJ/dtheta`` by the adjoint.
+
+        Parameters
+        ----------
+        theta : array_like
+            ``theta = (c0, kd, cd, a, b)`` (dimensionless, module docstring), shape
+            ``(n_parameters(n_absorbers),)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``dJ/dtheta``, shape ``(1 + 4 N,)``.
+
+        Raises
+        ------
+        SingularLyapunov
+            As [`value`][].
+        """
         return self._at(theta).gradient()
 
     def hessian(self, theta) -> np.ndarray:
-        """``d2J/dtheta2`` from one tangent Lyapunov solve per parameter."""
+        """``d2J/dtheta2`` from one tangent Lyapunov solve per parameter.
+
+        Parameters
+        ----------
+        theta : array_like
+            ``theta = (c0, kd, cd, a, b)`` (dimensionless, module docstring), shape
+            ``(n_parameters(n_absorbers),)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The exact, symmetric Hessian, shape ``(1 + 4 N, 1 + 4 N)``.
+
+        Raises
+        ------
+        SingularLyapunov
+            As [`value`][].
+        """
         return self._at(theta).hessian()
 
 
@@ -379,6 +497,23 @@ def h2_expression(m, c, k, ma, ca, ka, vectors: tuple | None = None):
     ``theta`` is one SX function call of the symbols it depends on, so the MX graph of
     IPOPT's Hessian stays small: built from the MX scalar operations the inputs arrive
     in it had 29 000 nodes for N = 16, whose evaluation cost as much as the numerics.
+
+    Parameters
+    ----------
+    m, c, k : float or casadi.MX
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka : sequence
+        Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m): numbers or
+        CasADi MX symbols.
+    vectors : (numpy.ndarray, numpy.ndarray), optional
+        Another response's constant input ``b`` and output rows ``C`` (see
+        [`LyapunovH2`][]); None: the host displacement under a force.
+
+    Returns
+    -------
+    casadi.MX
+        ``J`` (dimensionless, 1 x 1), a call of the callback of [`casadi_h2`][]; NaN where
+        the mean square does not exist.
     """
     theta = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka))
     if isinstance(theta, cs.MX) and not theta.is_constant():
@@ -390,7 +525,23 @@ def h2_expression(m, c, k, ma, ca, ka, vectors: tuple | None = None):
 def casadi_h2(n_absorbers: int, vectors: tuple | None = None):
     """``J(theta)`` as a CasADi function (a `casadi.Callback`) with exact first and
     second derivatives, for ``n_absorbers`` absorbers; one per size, kept for the session
-    (CasADi holds the callbacks by reference)."""
+    (CasADi holds the callbacks by reference).
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N``.
+    vectors : (numpy.ndarray, numpy.ndarray), optional
+        Another response's constant input ``b`` and output rows ``C`` (see
+        [`LyapunovH2`][]); None: the host displacement under a force. Each distinct pair
+        gets its own callback.
+
+    Returns
+    -------
+    casadi.Function
+        ``theta -> J``: input a dense column of ``1 + 4 N`` dimensionless parameters,
+        output ``J`` (1 x 1), NaN where the mean square does not exist.
+    """
     if vectors is None:
         key, name = n_absorbers, f"h2_lyapunov_{n_absorbers}"
     else:
@@ -442,6 +593,24 @@ def callback(engine, name: str, data_size: int = 0):
     they are used in: their derivative blocks are structurally zero. They share the one
     input with ``phi``: as separate inputs CasADi called the Hessian callback once per
     design variable and iteration instead of once.
+
+    Parameters
+    ----------
+    engine : object
+        Has ``size`` (the length of ``phi``) and ``value``, ``gradient`` and ``hessian``
+        methods of ``(phi, data)`` (or of ``phi`` alone when ``data_size`` is 0) that may
+        raise [`SingularLyapunov`][] where the objective does not exist.
+    name : str
+        The CasADi function's name (unique per engine in a session).
+    data_size : int, optional
+        Length of the data after ``phi`` in the one input (default 0: no data).
+
+    Returns
+    -------
+    casadi.Callback
+        ``x -> value`` with ``x`` a dense column of ``engine.size + data_size`` entries;
+        NaN (value, gradient, Hessian) where the engine raises [`SingularLyapunov`][]. The
+        caller must keep it referenced while CasADi uses it.
     """
     return _Value(name, _Spec(engine, data_size))
 

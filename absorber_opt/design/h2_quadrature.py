@@ -36,14 +36,42 @@ import numpy as np
 
 
 def n_parameters(n_absorbers: int) -> int:
-    """Length of ``phi`` for ``n_absorbers`` absorbers."""
+    """Length of ``phi`` for ``n_absorbers`` absorbers.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N`` on the host.
+
+    Returns
+    -------
+    int
+        ``2 + 3 N``: the host's ``alpha`` and ``beta``, then ``mu``, ``a`` and ``b`` per
+        absorber.
+    """
     return 2 + 3 * n_absorbers
 
 
 def band_parameters(m, c, k, ma, ca, ka) -> list:
     """``phi = (alpha, beta, mu, a, b)`` (see the module docstring) from the host's mass
     (kg), damping (N s/m), stiffness (N/m) and the absorbers' masses, dampings and
-    stiffnesses (sequences); numbers or CasADi symbols."""
+    stiffnesses (sequences); numbers or CasADi symbols.
+
+    Parameters
+    ----------
+    m, c, k : float or casadi.SX or casadi.MX
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka : sequence
+        Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m), of equal length
+        ``N``: numbers or CasADi symbols.
+
+    Returns
+    -------
+    list
+        The ``2 + 3 N`` parameters ``alpha = m/k`` (s^2), ``beta = c/k`` (s),
+        ``mu_1..mu_N = m_j/k`` (s^2), ``a_1..a_N = k_j/m_j`` (1/s^2) and
+        ``b_1..b_N = c_j/m_j`` (1/s): numbers or CasADi expressions.
+    """
     mu = [mj / k for mj in ma]
     a = [kj / mj for kj, mj in zip(ka, ma, strict=True)]
     b = [cj / mj for cj, mj in zip(ca, ma, strict=True)]
@@ -55,6 +83,11 @@ class BandQuadrature:
 
     Remembers the last point, so a solver asking for the value, the gradient and the
     Hessian at one design evaluates the nodes once.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N`` on the 1-DOF host.
     """
 
     def __init__(self, n_absorbers: int):
@@ -94,7 +127,22 @@ class BandQuadrature:
         return self._c
 
     def value(self, phi, rule) -> float:
-        """``J``; ``rule`` is the nodes (rad/s) then the weights, one vector."""
+        """``J``; ``rule`` is the nodes (rad/s) then the weights, one vector.
+
+        Parameters
+        ----------
+        phi : array_like
+            ``phi = (alpha, beta, mu, a, b)`` in SI (module docstring), shape
+            ``(2 + 3 N,)``.
+        rule : array_like
+            The quadrature's nodes (rad/s, ``(Q,)``) then its weights (rad/s, ``(Q,)``),
+            one vector of ``2 Q`` entries.
+
+        Returns
+        -------
+        float
+            ``J = sqrt(alpha) sum_q w_q |X(omega_q) k|^2``, dimensionless.
+        """
         return self._at(phi, rule)["J"]
 
     def _dD(self, c) -> np.ndarray:
@@ -111,6 +159,22 @@ class BandQuadrature:
         return c["G"]
 
     def gradient(self, phi, rule) -> np.ndarray:
+        """``dJ/dphi``, exact (``dD/dphi`` in closed form at every node).
+
+        Parameters
+        ----------
+        phi : array_like
+            ``phi = (alpha, beta, mu, a, b)`` in SI (module docstring), shape
+            ``(2 + 3 N,)``.
+        rule : array_like
+            The quadrature's nodes (rad/s, ``(Q,)``) then its weights (rad/s, ``(Q,)``),
+            one vector of ``2 Q`` entries.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``dJ/dphi``, shape ``(2 + 3 N,)``, in the inverse units of ``phi``'s entries.
+        """
         c = self._at(phi, rule)
         if "g" not in c:
             G = self._dD(c)
@@ -124,6 +188,22 @@ class BandQuadrature:
         return c["g"]
 
     def hessian(self, phi, rule) -> np.ndarray:
+        """``d2J/dphi2``, exact (module docstring).
+
+        Parameters
+        ----------
+        phi : array_like
+            ``phi = (alpha, beta, mu, a, b)`` in SI (module docstring), shape
+            ``(2 + 3 N,)``.
+        rule : array_like
+            The quadrature's nodes (rad/s, ``(Q,)``) then its weights (rad/s, ``(Q,)``),
+            one vector of ``2 Q`` entries.
+
+        Returns
+        -------
+        numpy.ndarray
+            The symmetric Hessian, shape ``(2 + 3 N, 2 + 3 N)``.
+        """
         c = self._at(phi, rule)
         if "H" not in c:
             self.gradient(phi, rule)
@@ -164,6 +244,24 @@ def band_expression(m, c, k, ma, ca, ka, nodes, weights):
 
     ``phi`` is one SX function call of the symbols it depends on (see
     [`absorber_opt.design.h2_lyapunov.h2_expression`][]).
+
+    Parameters
+    ----------
+    m, c, k : float or casadi.MX
+        Host mass (kg), damping (N s/m) and stiffness (N/m).
+    ma, ca, ka : sequence
+        Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m): numbers or
+        CasADi MX symbols.
+    nodes : array_like
+        Quadrature nodes, angular frequencies in rad/s, shape ``(Q,)``.
+    weights : array_like
+        Quadrature weights, rad/s, shape ``(Q,)`` (numeric constants of the expression).
+
+    Returns
+    -------
+    casadi.MX
+        ``J`` (dimensionless, 1 x 1), a call of a numpy callback with exact gradient and
+        Hessian in ``phi``.
     """
     import casadi as cs
 

@@ -76,13 +76,48 @@ class ModalHost:
         return (TWO_PI * float(self.frequencies_hz[0])) ** 2 * self.reference_mass
 
     def index(self, point: str) -> int:
+        """The row of a point in ``shapes`` and ``residual``.
+
+        Parameters
+        ----------
+        point : str
+            A dof label among ``points``.
+
+        Returns
+        -------
+        int
+            Its index in ``points``.
+
+        Raises
+        ------
+        KeyError
+            If the point is not one of the host's, naming them.
+        """
         try:
             return self.points.index(point)
         except ValueError:
             raise KeyError(f"point {point!r} is not one of {', '.join(self.points)}") from None
 
     def receptance(self, frequency_hz, rows: Sequence[str], cols: Sequence[str]) -> np.ndarray:
-        """(len(rows), len(cols), n_freq) complex host receptance, m/N."""
+        """(len(rows), len(cols), n_freq) complex host receptance, m/N.
+
+        The modal sum over the retained modes plus the residual flexibility (module
+        docstring), without absorbers.
+
+        Parameters
+        ----------
+        frequency_hz : float or array_like
+            Frequencies, Hz: a number or shape ``(n_freq,)``.
+        rows : sequence of str
+            Response points (dof labels among ``points``).
+        cols : sequence of str
+            Force points (dof labels among ``points``).
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex ``H[row, col, freq]``, m/N, shape ``(len(rows), len(cols), n_freq)``.
+        """
         w = TWO_PI * np.atleast_1d(np.asarray(frequency_hz, float))
         wr = TWO_PI * np.asarray(self.frequencies_hz, float)
         zeta = np.asarray(self.damping_ratios, float)
@@ -95,7 +130,15 @@ class ModalHost:
 
     def reference_host(self) -> Host:
         """The 1-DOF host of mass ``reference_mass`` tuned to the first retained mode: the
-        host that mass ratios refer to ([`as_host`][] when the reference mass is modal)."""
+        host that mass ratios refer to ([`as_host`][] when the reference mass is modal).
+
+        Returns
+        -------
+        Host
+            Mass ``reference_mass`` (kg), stiffness ``(2 pi f_1)^2 m`` (N/m) and damping
+            ``2 zeta_1 (2 pi f_1) m`` (N s/m), ``f_1`` (Hz) and ``zeta_1`` the first
+            retained mode's.
+        """
         w1 = TWO_PI * float(self.frequencies_hz[0])
         m = self.reference_mass
         return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[0]) * w1 * m)
@@ -106,6 +149,13 @@ class ModalHost:
         Modes of the first mode's frequency (to 1e-6, e.g. the two bending planes of a
         round beam) are one resonance at the point: their ``phi_p^2`` add, whichever basis
         the file gave them in (as [`absorber_opt.modal_model.one_mode_host`][] does).
+
+        Returns
+        -------
+        Host
+            Mass ``1 / sum phi_p^2`` (kg) over that group of modes at ``reference``,
+            stiffness (N/m) and damping (N s/m) of the first retained mode's frequency and
+            damping ratio.
         """
         f = np.asarray(self.frequencies_hz, float)
         group = np.abs(f - f[0]) <= 1e-6 * f[0]
@@ -381,11 +431,20 @@ def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
         Per absorber ``{mass_ratio, damping_ratio, tuning_hz}`` (numbers or symbols).
     w
         Angular frequency, rad/s.
+    X
+        Per attachment point (n_P of them) its displacement times ``k_ref / F`` as an
+        ``(re, im)`` pair: the unknowns of the equalities.
+    Y
+        Per output (n_O of them) its displacement times ``k_ref / F`` as an ``(re, im)``
+        pair, defined by the equalities.
 
     Returns
     -------
-    (equalities, strokes) : residuals that vanish on the coupled response (a list), and the strokes
-    (dimensionless) as (re, im) pairs.
+    equalities : list
+        ``2 (n_P + n_O)`` residuals (real and imaginary parts) that vanish on the coupled
+        response.
+    strokes : list
+        Per absorber its stroke times ``k_ref / F`` (dimensionless), an ``(re, im)`` pair.
     """
     n_p = len(X)
     zr, zi = [0.0] * n_p, [0.0] * n_p
@@ -470,6 +529,25 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
     ``a`` stacks the absorber masses, dampings and stiffnesses (3 n_abs), ``w`` is rad/s and
     ``h`` the receptances as real numbers (see [`pack_receptances`][]). Built once per
     problem shape and mapped over frequency, so the NLP is one graph whatever the grid size.
+
+    Parameters
+    ----------
+    n_p : int
+        Number of distinct attachment points.
+    n_o : int
+        Number of outputs.
+    at : sequence of int
+        Attachment-point index (0..n_p-1) of each absorber.
+
+    Returns
+    -------
+    casadi.Function
+        ``(a, w, h) -> (out2, stroke2)``: ``a`` the masses (kg), dampings (N s/m) and
+        stiffnesses (N/m) of the absorbers, ``3 n_abs``; ``w`` in rad/s; ``h`` the packed
+        receptances of one frequency (a column, see [`pack_receptances`][]). Outputs the
+        squared output magnitudes ``(n_o, 1)`` and squared stroke magnitudes
+        ``(n_abs, 1)``, in the units of ``h`` squared (m^2 for receptances in m/N times
+        forces in N).
     """
     import casadi as cs
 
@@ -499,6 +577,26 @@ def symbolic_receptances(host: ModalHost, w, points: Sequence[str], load, scale:
     The modal sum's ``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)`` is written once per mode and
     shared by every entry; ``PP`` is real-weighted and symmetric, so each pair is written
     once with two real dot products; the residual flexibility is a constant.
+
+    Parameters
+    ----------
+    host : ModalHost
+        The retained modes and residual flexibility.
+    w : casadi.SX
+        Angular frequency, rad/s (a scalar symbol or expression).
+    points : sequence of str
+        The attachment points (dof labels of the host), rows and columns of ``"PP"``.
+    load : dict of str to complex
+        The load vector: point to complex force amplitude, N (or per a force scale).
+    scale : float, optional
+        Factor on every entry (default 1: receptances in m/N).
+
+    Returns
+    -------
+    dict
+        ``{"PL": (n_P,) object array, "PP": (n_P, n_P) object array}`` of entries with
+        CasADi ``.real`` and ``.imag``: ``H_PL f`` (m, per the load) and ``H_PP`` (m/N),
+        times ``scale``.
     """
     import casadi as cs
 
@@ -530,7 +628,21 @@ def symbolic_receptances(host: ModalHost, w, points: Sequence[str], load, scale:
 
 def pack_receptances(H: dict) -> np.ndarray:
     """(n_h, n_freq) real columns of the receptances ``PL, PP, OL, OP`` (each re then im)
-    with the frequency last, as [`point_function`][] reads them."""
+    with the frequency last, as [`point_function`][] reads them.
+
+    Parameters
+    ----------
+    H : dict
+        Complex numpy receptances with the frequency last: ``"PL"`` (n_P, n_freq), ``"PP"``
+        (n_P, n_P, n_freq), ``"OL"`` (n_O, n_freq), ``"OP"`` (n_O, n_P, n_freq), in any
+        consistent units (m/N, or scaled).
+
+    Returns
+    -------
+    numpy.ndarray
+        Real array of shape ``(n_h, n_freq)``, ``n_h = 2 (n_P + n_P^2 + n_O + n_O n_P)``:
+        for each key in turn its entries' real parts, then their imaginary parts.
+    """
     cols = []
     for key in ("PL", "PP", "OL", "OP"):
         v = np.asarray(H[key])
@@ -551,6 +663,29 @@ def coupled_response(
 
     ``load`` maps points to complex force amplitudes (N); ``at`` names each absorber's
     attachment point.
+
+    Parameters
+    ----------
+    host : ModalHost
+        The retained modes at the points.
+    frequency_hz : float or array_like
+        Frequencies, Hz: a number or shape ``(n_freq,)``.
+    absorbers : sequence of Absorber
+        The absorbers (any device of [`absorber_opt.devices`][]).
+    at : sequence of str
+        The attachment point (dof label of the host) of each absorber.
+    load : dict of str to complex
+        Point to complex harmonic force amplitude, N.
+    outputs : sequence of str
+        The points whose displacements are returned.
+
+    Returns
+    -------
+    outputs : numpy.ndarray
+        Complex displacement amplitudes at ``outputs``, m, shape ``(n_out, n_freq)``.
+    strokes : numpy.ndarray
+        Complex displacement of each absorber mass relative to its attachment point, m,
+        shape ``(n_abs, n_freq)``.
     """
     f = np.atleast_1d(np.asarray(frequency_hz, float))
     P = list(dict.fromkeys(at))

@@ -116,6 +116,16 @@ class ModalDesignProblem(DesignProblem):
         **device
             ``device`` and its quantities, as [`DesignProblem.add_absorber`][]'s; a
             modal host designs ``tmd`` and ``tmdi`` (the others: evaluated, not designed).
+
+        Returns
+        -------
+        int
+            The absorber's index (0 for the first added).
+
+        Raises
+        ------
+        KeyError
+            If ``at`` is not a point of the host.
         """
         self.host.index(at)
         index = super().add_absorber(mass_ratio, damping_ratio, tuning_hz, **device)
@@ -124,7 +134,24 @@ class ModalDesignProblem(DesignProblem):
 
     def add_load_case(self, forces: dict, frequencies_hz: Sequence[float], weights=None, name=""):
         """Add harmonic forces (N, complex amplitudes at points) at their frequencies (Hz),
-        each frequency weighted (drive)."""
+        each frequency weighted (drive).
+
+        Parameters
+        ----------
+        forces : dict of str to complex
+            Point (dof label of the host) to complex force amplitude, N.
+        frequencies_hz : sequence of float
+            The load case's excitation frequencies, Hz.
+        weights : sequence of float, optional
+            The drive objective's weight of each frequency (-); default 1 each.
+        name : str, optional
+            A label for reports (default empty).
+
+        Raises
+        ------
+        KeyError
+            If a point is not one of the host's.
+        """
         for p in forces:
             self.host.index(p)
         w = tuple(float(x) for x in (weights or [1.0] * len(frequencies_hz)))
@@ -132,7 +159,19 @@ class ModalDesignProblem(DesignProblem):
         self.load_cases.append(LoadCase({p: complex(v) for p, v in forces.items()}, f, w, name))
 
     def set_outputs(self, outputs: dict[str, float]) -> None:
-        """The weighted outputs: ``{point: weight}`` (default the reference point, 1)."""
+        """The weighted outputs: ``{point: weight}`` (default the reference point, 1).
+
+        Parameters
+        ----------
+        outputs : dict of str to float
+            Point (dof label of the host) to the weight (-) of its displacement in the
+            objective; replaces the outputs set before.
+
+        Raises
+        ------
+        KeyError
+            If a point is not one of the host's.
+        """
         for p in outputs:
             self.host.index(p)
         self.outputs = {p: float(w) for p, w in outputs.items()}
@@ -143,6 +182,24 @@ class ModalDesignProblem(DesignProblem):
 
         ``drive`` sums every load case at its own frequencies; ``hinf`` is the largest
         weighted output over the bands and every load case; ``h2`` the sum over them.
+
+        Parameters
+        ----------
+        objective : str or objective, optional
+            ``"drive"`` (default), ``"hinf"`` or ``"h2"``, or an objective object whose
+            bands are taken from it.
+        bands_hz : sequence of (float, float), optional
+            The frequency bands ``(low, high)``, Hz, of a named ``hinf`` or ``h2``.
+
+        Returns
+        -------
+        ModalDesignProblem
+            This problem, for chaining.
+
+        Raises
+        ------
+        ValueError
+            If ``hinf`` or ``h2`` is given no band.
         """
         from absorber_opt.design.objectives import objective_spec
 
@@ -174,6 +231,11 @@ class ModalDesignProblem(DesignProblem):
         stroke_m : float, optional
             Largest absorber stroke (relative to its attachment), m, at every load case's
             frequencies.
+
+        Returns
+        -------
+        ModalDesignProblem
+            This problem, for chaining.
         """
         if constraint is not None:
             total_mass_ratio = constraint.limit
@@ -186,7 +248,18 @@ class ModalDesignProblem(DesignProblem):
         return self
 
     def absorber_key(self, i: int) -> str:
-        """Absorbers swap places only at the same point with the same specification."""
+        """Absorbers swap places only at the same point with the same specification.
+
+        Parameters
+        ----------
+        i : int
+            The absorber's index.
+
+        Returns
+        -------
+        str
+            ``"point|spec"``: equal keys mark absorbers that are interchangeable.
+        """
         return f"{self.at[i]}|{super().absorber_key(i)}"
 
     def check(self) -> None:
@@ -208,7 +281,20 @@ class ModalDesignProblem(DesignProblem):
             self.objective = band_objective(self.kind, self.bands_hz)
 
     def constraint_violation(self, s) -> float:
-        """Largest relative violation of a bound, the stroke or the mass limit (0 if none)."""
+        """Largest relative violation of a bound, the stroke or the mass limit (0 if none).
+
+        Parameters
+        ----------
+        s : array_like
+            The scaled free variables, shape ``(n_variables,)`` (each in ``[0, 1]`` inside
+            its bounds).
+
+        Returns
+        -------
+        float
+            The largest relative excess over a variable's bound, ``stroke_m`` or
+            ``total_mass_kg`` (-); 0.0 when the design is feasible.
+        """
         s = np.asarray(s, dtype=float)
         bounds = super().constraint_violation(s)
         return max(bounds, self.violation(self.absorbers_at(s)), 0.0)
@@ -219,12 +305,44 @@ class ModalDesignProblem(DesignProblem):
         return list(outs), np.array(list(outs.values()))
 
     def response(self, absorbers, frequency_hz, case: LoadCase):
-        """Outputs (n_out, n_f) and strokes (n_abs, n_f), complex, m (numpy)."""
+        """Outputs (n_out, n_f) and strokes (n_abs, n_f), complex, m (numpy).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+        frequency_hz : float or array_like
+            Frequencies, Hz: a number or shape ``(n_f,)``.
+        case : LoadCase
+            The forces (N) acting.
+
+        Returns
+        -------
+        outputs : numpy.ndarray
+            Complex displacements at the output points, m, shape ``(n_out, n_f)``
+            (unweighted; the reference point when no output was set).
+        strokes : numpy.ndarray
+            Complex absorber displacements relative to their attachments, m, shape
+            ``(n_abs, n_f)``.
+        """
         names, _ = self._outs()
         return coupled_response(self.host, frequency_hz, absorbers, self.at, case.forces, names)
 
     def evaluate(self, absorbers: Sequence[Absorber]) -> float:
-        """The objective of a design (numpy; for hinf the peak on a dense grid, refined)."""
+        """The objective of a design (numpy; for hinf the peak on a dense grid, refined).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+
+        Returns
+        -------
+        float
+            The objective, dimensionless (``|x| k_ref / |F|``, module docstring): the
+            weighted drive sum, the converged h2 value ([`h2_value`][], NaN if it did
+            not converge) or the hinf peak.
+        """
         _, wo = self._outs()
         k = self.host.reference_stiffness
         if self.kind == "drive":
@@ -245,7 +363,23 @@ class ModalDesignProblem(DesignProblem):
     def h2_value(self, absorbers, rtol: float = 1e-12, max_splits: int = 8) -> float:
         """``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
         first load case: the graded Gauss rule of [`h2_rule`][] for this design, its
-        panels halved until two successive values agree within ``rtol``."""
+        panels halved until two successive values agree within ``rtol``.
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+        rtol : float, optional
+            Relative agreement of two successive halvings that ends the refinement.
+        max_splits : int, optional
+            Most halvings of the panels before giving up.
+
+        Returns
+        -------
+        float
+            The h2 objective, dimensionless; NaN if it did not converge in ``max_splits``
+            halvings (reported, never taken for a value).
+        """
         edges = self._h2_edges([absorbers])
         prev = None
         for k in range(1, max_splits + 1):
@@ -261,7 +395,23 @@ class ModalDesignProblem(DesignProblem):
         design's peaks, each read as a pole ``-h + i f_p`` (``h`` its half-power
         half-width, Hz;
         [`pole_following_edges`][absorber_opt.design.objectives.pole_following_edges]);
-        each panel split in two ``splits`` times."""
+        each panel split in two ``splits`` times.
+
+        Parameters
+        ----------
+        designs : sequence of sequence of Absorber
+            The designs whose response peaks grade the panels (may be empty: the base grid
+            alone).
+        splits : int, optional
+            How many times every panel is split in two (default 0).
+
+        Returns
+        -------
+        nodes : numpy.ndarray
+            Quadrature nodes over every band, Hz, shape ``(Q,)``.
+        weights : numpy.ndarray
+            Their weights, Hz, shape ``(Q,)``.
+        """
         return self._gauss(self._h2_edges(designs), splits)
 
     def _h2_edges(self, designs) -> list[np.ndarray]:
@@ -321,7 +471,21 @@ class ModalDesignProblem(DesignProblem):
         return gap, self.h2_rule(designs, splits=max(0, len(designs) - 3))
 
     def h2_quadrature(self, absorbers, rule) -> float:
-        """The h2 objective as the quadrature ``rule`` (nodes Hz, weights) gives it."""
+        """The h2 objective as the quadrature ``rule`` (nodes Hz, weights) gives it.
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+        rule : (numpy.ndarray, numpy.ndarray)
+            Nodes (Hz) and weights (Hz) of [`h2_rule`][], each of shape ``(Q,)``.
+
+        Returns
+        -------
+        float
+            ``sum_q w_q sum_curves y(f_q)^2 / f_1``, dimensionless (``f_1`` the first
+            retained mode's frequency, Hz).
+        """
         nodes, weights = rule
         return (
             float(weights @ np.sum(self._curves(absorbers, nodes) ** 2, axis=0)) * self._h2_scale()
@@ -329,7 +493,22 @@ class ModalDesignProblem(DesignProblem):
 
     def peaks(self, absorbers, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
         """Local maxima (Hz, value) of the weighted hinf response over the bands, each
-        output's curve on its own, refined to the continuous maximum (band edges count)."""
+        output's curve on its own, refined to the continuous maximum (band edges count).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+        n : int, optional
+            Points per band of the grid that brackets the maxima.
+
+        Returns
+        -------
+        frequencies : numpy.ndarray
+            The maxima's frequencies, Hz, shape ``(n_peaks,)``.
+        values : numpy.ndarray
+            The weighted responses there, dimensionless, shape ``(n_peaks,)``.
+        """
         table = self.peak_table(absorbers, n)
         return np.array([p[0] for p in table]), np.array([p[1] for p in table])
 
@@ -347,7 +526,24 @@ class ModalDesignProblem(DesignProblem):
         """``(f_hz, value, output, lo_hz, hi_hz)`` of every local maximum of each weighted
         output over the bands: found on an ``n``-point grid, then zoomed (9 points, the
         bracket shrunk 4 times each step) to the continuous maximum; ``lo, hi`` are the
-        valleys either side (equal to ``f`` at a band edge)."""
+        valleys either side (equal to ``f`` at a band edge).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+        n : int, optional
+            Points per band of the grid that brackets the maxima.
+        zooms : int, optional
+            9-point zoom steps per maximum.
+
+        Returns
+        -------
+        list of tuple
+            One ``(f_hz, value, row, lo_hz, hi_hz)`` per maximum: its frequency (Hz), the
+            weighted response there (dimensionless), the curve's row (``case * n_out +
+            output``) and the valleys' frequencies either side (Hz).
+        """
         out = []
         for lo, hi in self.bands_hz:
             f = np.linspace(lo, hi, n)
@@ -388,7 +584,27 @@ class ModalDesignProblem(DesignProblem):
         """The IPOPT loop's state, start ``(s, t)`` and rounds: hinf on a 60-point grid a
         band (30 rounds: local reduction at its peaks, exchange if that fails, to ``rtol``),
         h2 on a quadrature graded to the start design (8 rounds), drive in one solve.
-        ``x0``: scaled start (default the middle of the box, tunings staggered)."""
+        ``x0``: scaled start (default the middle of the box, tunings staggered).
+
+        Parameters
+        ----------
+        x0 : array_like, optional
+            Scaled start, shape ``(n_variables,)``; default
+            [`DesignProblem.start`][absorber_opt.design.problem.DesignProblem.start].
+        rtol : float, optional
+            Relative tolerance of the hinf epigraph level ``t`` (a squared peak) on the
+            design's true squared peak.
+
+        Returns
+        -------
+        state : dict
+            The loop's state: the epigraph or quadrature frequencies (Hz), their weights,
+            the tracked peaks, the round and, for h2, the rule and its designs.
+        x : (numpy.ndarray, None)
+            The start ``(s, t)``: the scaled design and no epigraph level yet.
+        max_rounds : int
+            The most solves: 30 for hinf, 8 for h2, 1 for drive.
+        """
         self.check()
         s = self.start() if x0 is None else np.asarray(x0, dtype=float)
         bands = [np.linspace(lo, hi, 60) for lo, hi in self.bands_hz]
@@ -407,10 +623,32 @@ class ModalDesignProblem(DesignProblem):
         return state, (s, None), {"hinf": 30, "h2": 8}.get(self.kind, 1)
 
     def ipopt_prepare(self, state) -> None:
-        """Nothing to refuse: the lifted NLP is built afresh each round."""
+        """Nothing to refuse: the lifted NLP is built afresh each round.
+
+        Parameters
+        ----------
+        state : dict
+            The loop's state (unused).
+        """
 
     def ipopt_solve(self, state, x) -> dict:
-        """One IPOPT solve of the lifted NLP on the state from ``x = (s, t)``."""
+        """One IPOPT solve of the lifted NLP on the state from ``x = (s, t)``.
+
+        Parameters
+        ----------
+        state : dict
+            The loop's state ([`ipopt_start`][]).
+        x : (numpy.ndarray, float or None)
+            The scaled start design and the start epigraph level (hinf; None: the start
+            design's squared peak).
+
+        Returns
+        -------
+        dict
+            IPOPT's result: ``s`` (scaled design), ``t`` (hinf level, else None),
+            ``lam_x``, ``lam_g`` (multipliers), ``success``, ``status``, ``iterations``
+            and ``names`` (each constraint's name).
+        """
         points = np.zeros(0) if state["tracked"] else state["points"]
         r, names = self._ipopt(points, x[0], x[1], state["tracked"], state["weights"])
         return {**r, "names": names}
@@ -420,7 +658,29 @@ class ModalDesignProblem(DesignProblem):
         rounds from the last design; h2's rule re-graded until it agrees with the design's
         converged value within ``H2_RTOL``; hinf done once the true peaks are within
         ``rtol`` of the epigraph, else they join the grid and those near the top (and the
-        band edges) are tracked by local reduction (8 rounds at most)."""
+        band edges) are tracked by local reduction (8 rounds at most).
+
+        Parameters
+        ----------
+        r : dict
+            The last solve's result ([`ipopt_solve`][]).
+        state : dict
+            The state it was solved on.
+        x : (numpy.ndarray, float or None)
+            The ``(s, t)`` it started from.
+
+        Returns
+        -------
+        verdict : str
+            ``"done"``, ``"failed"`` or ``"again"``.
+        state : dict
+            The next round's state.
+        x : (numpy.ndarray, float or None)
+            The next start ``(s, t)``: the polished design and, for another hinf round,
+            its true squared peak.
+        status : str
+            Why another round is needed (empty when done or failed).
+        """
         st = {**state, "round": state["round"] + 1}
         if state["tracked"] and not r["success"]:  # a tracked peak was lost
             return "again", {**st, "tracked": [], "local": False}, x, "hinf tracking lost a peak"
@@ -446,7 +706,30 @@ class ModalDesignProblem(DesignProblem):
         return "again", st, (s, top), "hinf not converged"
 
     def ipopt_solution(self, r, x, ok: bool, status: str, iterations: int, wall: float):
-        """The Solution of the loop's last solve ``r`` and design ``x = (s, t)``."""
+        """The Solution of the loop's last solve ``r`` and design ``x = (s, t)``.
+
+        Parameters
+        ----------
+        r : dict
+            The last solve's result ([`ipopt_solve`][]): its multipliers give the active
+            stroke and mass limits.
+        x : (numpy.ndarray, float or None)
+            The final scaled design and epigraph level.
+        ok : bool
+            Whether the loop converged.
+        status : str
+            The loop's status message.
+        iterations : int
+            IPOPT iterations over every round.
+        wall : float
+            Wall time of the loop, s.
+
+        Returns
+        -------
+        Solution
+            The ``"ipopt"`` solution, with the active stroke and mass constraints and
+            their sensitivities.
+        """
         active = self._active(x[0], r, r["names"])
         return solution(
             self,
@@ -465,7 +748,25 @@ class ModalDesignProblem(DesignProblem):
 
     def penalty_start(self, x0=None) -> tuple[np.ndarray, object, float, float]:
         """[`DesignProblem.penalty_start`][] on this host: the state is hinf's grid (60
-        points a band), h2's quadrature rule and the designs it is graded to, or None."""
+        points a band), h2's quadrature rule and the designs it is graded to, or None.
+
+        Parameters
+        ----------
+        x0 : array_like, optional
+            Scaled start, shape ``(n_variables,)``, clipped into ``[0, 1]``; default
+            [`DesignProblem.start`][absorber_opt.design.problem.DesignProblem.start].
+
+        Returns
+        -------
+        z : numpy.ndarray
+            The first point: ``s``, or ``(s, 1)`` for hinf (the level ``t / t_0``).
+        state : numpy.ndarray or tuple or None
+            hinf's grid (Hz), h2's ``(rule, designs)``, or None for drive.
+        f0 : float
+            Scale of F: the start design's objective (1 for hinf).
+        t0 : float
+            Scale of the hinf epigraph level: the start's squared peak (1 otherwise).
+        """
         self.check()
         s = self.start() if x0 is None else np.clip(np.asarray(x0, dtype=float), 0.0, 1.0)
         absorbers = self.absorbers_at(s)
@@ -479,7 +780,28 @@ class ModalDesignProblem(DesignProblem):
 
     def penalty_terms(self, state, f0: float, t0: float):
         """[`DesignProblem.penalty_terms`][] of the eliminated NLP (`_nlp`): its
-        stroke, mass and (hinf, per ``t0``) epigraph rows, each of order one."""
+        stroke, mass and (hinf, per ``t0``) epigraph rows, each of order one.
+
+        Parameters
+        ----------
+        state : numpy.ndarray or tuple or None
+            The objective's state ([`penalty_start`][]).
+        f0 : float
+            Scale of F (dimensionless).
+        t0 : float
+            Scale of the hinf epigraph level (a squared peak).
+
+        Returns
+        -------
+        z : casadi.MX
+            The variables: ``s``, and for hinf the scaled level ``t / t_0``.
+        scaled : casadi.MX
+            ``F / F_0``, or ``t / t_0`` for hinf.
+        F : casadi.MX
+            The objective itself (hinf: the squared level ``t``).
+        g : casadi.MX
+            The constraints ``g <= 0`` as one column (stroke, mass, hinf epigraph rows).
+        """
         if self.kind == "hinf":
             x, f, g, _ = self._nlp(state, t0=t0)
             return x, f, f * t0, g
@@ -490,7 +812,26 @@ class ModalDesignProblem(DesignProblem):
     def penalty_assess(self, z, optimised: float, state, gtol: float):
         """[`DesignProblem.penalty_assess`][] on this host: hinf's true peaks above the
         epigraph join the grid; h2's rule is re-graded until it agrees with the converged
-        value within ``H2_RTOL``."""
+        value within ``H2_RTOL``.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            A penalty cycle's point (``s``, then hinf's scaled level).
+        optimised : float
+            The F the cycle minimised there (hinf: the squared epigraph level).
+        state : numpy.ndarray or tuple or None
+            The state it was minimised on.
+        gtol : float
+            Relative tolerance of the hinf epigraph's gap.
+
+        Returns
+        -------
+        PenaltyVerdict
+            The true objective, the largest violation, hinf's relative gap
+            ``(peak^2 - t) / t``, whether the cycle may stop, and the state (refined or
+            the same object).
+        """
         from absorber_opt.design.problem import PenaltyVerdict
 
         s = z[: len(self.variables)]
@@ -521,7 +862,19 @@ class ModalDesignProblem(DesignProblem):
         return polish(self, r["s"], r["lam_x"][: len(self.variables)])
 
     def violation(self, absorbers) -> float:
-        """Largest relative excess of the stroke and mass limits (<= 0 when feasible)."""
+        """Largest relative excess of the stroke and mass limits (<= 0 when feasible).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, one absorber per added absorber (at the points of ``at``).
+
+        Returns
+        -------
+        float
+            ``max(|stroke| / stroke_m, total mass / total_mass_kg) - 1`` over every load
+            case's frequencies (-); 0.0 without such limits.
+        """
         v = -math.inf
         if self.stroke_m is not None:
             for c in self.load_cases:

@@ -95,7 +95,7 @@ VERTICAL_SIGN = -1.0  # hub y = z x x is the boom's -z
 
 @dataclass
 class ModalStudy:
-    """A parsed modal study; [`problem`][absorber_opt.design.problem] builds a fresh
+    """A parsed modal study; [`problem`][] builds a fresh
     [`ModalDesignProblem`][]."""
 
     name: str
@@ -139,6 +139,25 @@ class ModalStudy:
         return prob.objective
 
     def problem(self, host: ModalHost | None = None) -> ModalDesignProblem:
+        """A fresh problem of the study: its absorbers, load cases, outputs, objective and
+        constraints.
+
+        Parameters
+        ----------
+        host : ModalHost, optional
+            The host to pose it on (default the study's; the full-model check passes the
+            host without residual flexibility).
+
+        Returns
+        -------
+        ModalDesignProblem
+            The problem, ready to solve.
+
+        Raises
+        ------
+        InputError
+            If the study still has absorbers to place (``at`` a list of candidates).
+        """
         if self.placement is not None:  # not silently without the absorbers to place
             from absorber_opt.errors import InputError
 
@@ -157,14 +176,48 @@ class ModalStudy:
         return prob
 
     def solve(self, method: str) -> Solution:
+        """Solve a fresh [`problem`][] by one method.
+
+        Parameters
+        ----------
+        method : str
+            A registered solver's name, e.g. ``"ipopt"`` or ``"penalty"``.
+
+        Returns
+        -------
+        Solution
+            That method's design (``success`` false if it failed).
+        """
         return self.problem().solve(method)
 
     def host_without_residual(self) -> ModalHost:
+        """The study's host at the same points, without residual flexibility.
+
+        Returns
+        -------
+        ModalHost
+            The same retained modes with a zero residual, for the full-model check's
+            comparison.
+        """
         return build_host(self.structure, self.host.points, self.host_options | {"residual": False})
 
     def run(self) -> tuple[dict, dict[str, Solution]]:
         """The ``design --json`` result (today's schema plus ``at``, ``host.modes``,
-        ``load_cases`` and ``full_model_check``) and the solutions by method."""
+        ``load_cases`` and ``full_model_check``) and the solutions by method.
+
+        Every method of the study is solved; a successful design whose full-model check
+        differs by more than ``check_tolerance`` is marked failed, with the reason.
+
+        Returns
+        -------
+        result : dict
+            The JSON-ready result: study, title, objective kind, host (with its retained
+            modes, Hz), solutions by method (each absorber with its ``at``), load cases,
+            outputs, ``best`` (the best successful method, or None) and the best design's
+            ``full_model_check``.
+        solutions : dict of str to Solution
+            The solutions by method, after the check.
+        """
         from absorber_opt.design.study import best_method, host_dict
 
         solutions = {m: self.solve(m) for m in self.methods}
@@ -202,6 +255,19 @@ class ModalStudy:
 
 
 def load_case_dict(c: LoadCase) -> dict:
+    """A load case as JSON-ready data, with forces as amplitude and phase.
+
+    Parameters
+    ----------
+    c : LoadCase
+        The load case.
+
+    Returns
+    -------
+    dict
+        ``name``, ``forces`` (a list of ``{dof, amplitude_N, phase_deg}``; N and degrees),
+        ``frequencies_hz`` (Hz) and ``weights`` (-).
+    """
     return {
         "name": c.name,
         "forces": [
@@ -222,6 +288,29 @@ def full_model_response(
     An FE model (``MCK``): a direct solve with each absorber as its own dof (sparse LU
     beyond 400 dofs). Imported or identified modes: modal superposition of every flexible
     mode the model holds, the absorbers coupled exactly at their points.
+
+    Parameters
+    ----------
+    structure : MCK or ModalModel
+        The whole structure: an FE model's matrices, or imported or identified modes.
+    absorbers : sequence of Absorber
+        The design.
+    at : sequence of str
+        Each absorber's attachment dof label.
+    forces : dict of str to complex
+        Dof label to complex harmonic force amplitude, N.
+    frequency_hz : float or array_like
+        Frequencies, Hz: a number or shape ``(n_f,)``.
+    outputs : sequence of str
+        The dof labels whose displacements are returned.
+
+    Returns
+    -------
+    outputs : numpy.ndarray
+        Complex displacements at ``outputs``, m, shape ``(n_out, n_f)``.
+    strokes : numpy.ndarray
+        Complex absorber displacements relative to their attachments, m, shape
+        ``(n_abs, n_f)``.
     """
     if not structure.has_matrices:
         pts = list(dict.fromkeys([*at, *forces, *outputs]))
@@ -279,6 +368,22 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
     Relative difference at each frequency: ``max_o |x_modal - x_full| / max_o |x_full|``
     over the outputs; reported at the load cases' (drive) frequencies and over
     ``study.check_band_hz``, with and without residual flexibility.
+
+    Parameters
+    ----------
+    study : ModalStudy
+        The study: its host, structure, load cases, outputs and check band (Hz) and points.
+    absorbers : sequence of Absorber
+        The design, at the study's attachment points.
+
+    Returns
+    -------
+    dict
+        ``max_rel_diff`` (-, with residual flexibility, over the drive frequencies and the
+        band) and ``max_rel_diff_without_residual``; ``with_residual`` and
+        ``without_residual`` (each ``{drive, band}``); ``band_hz``, ``band_points``,
+        ``model_dofs``, ``full_model`` (how the full model was solved) and
+        ``wall_time_s`` (s).
     """
     t0 = time.perf_counter()
     outs = list(study.outputs)
@@ -314,6 +419,18 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
 
 # --------------------------------------------------------------------------- parsing
 def is_modal(root: Table) -> bool:
+    """Whether a parsed study file is a modal study (``[host] kind = "modal"``).
+
+    Parameters
+    ----------
+    root : Table
+        The study file's root table.
+
+    Returns
+    -------
+    bool
+        True if its ``[host]`` table says ``kind = "modal"``.
+    """
     h = root.data.get("host")
     return isinstance(h, dict) and h.get("kind") == "modal"
 
@@ -558,7 +675,24 @@ def _speed_bands(t: Table) -> list[tuple[float, float]]:
 def build_host(structure: MCK | ModalModel, points, opts: dict) -> ModalHost:
     """The modal host of an FE model ([`modal_host`][absorber_opt.design.modal_host]) or of imported
     modes
-    ([`modes_host`][]) at ``points``, with the study's host options."""
+    ([`modes_host`][]) at ``points``, with the study's host options.
+
+    Parameters
+    ----------
+    structure : MCK or ModalModel
+        An FE model (with matrices) or imported or identified modes.
+    points : sequence of str
+        Dof labels where absorbers attach, loads act and responses are read.
+    opts : dict
+        Keyword options of [`modal_host`][absorber_opt.design.modal_host.modal_host] or
+        [`modes_host`][]: ``n_modes`` or ``band_hz`` (Hz), ``reference``,
+        ``reference_mass`` (kg) and ``residual``.
+
+    Returns
+    -------
+    ModalHost
+        The retained modes at the points.
+    """
     if not structure.has_matrices:
         return modes_host(structure, points, **opts)
     return modal_host(structure, points, **opts)
@@ -610,7 +744,26 @@ def _constraints(root: Table) -> tuple[float | None, float | None]:
 
 
 def load_modal_study(p, root: Table) -> ModalStudy:
-    """Read and validate a modal study (``[host] kind = "modal"``) from its parsed root."""
+    """Read and validate a modal study (``[host] kind = "modal"``) from its parsed root.
+
+    Parameters
+    ----------
+    p : pathlib.Path
+        The study file's path: its stem names the study (and the title, when ``[meta]``
+        gives none), and it is recorded as the study's ``source``.
+    root : Table
+        The study file's parsed root table.
+
+    Returns
+    -------
+    ModalStudy
+        The validated study, its host built at every point the study names.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key of the first bad value.
+    """
     from absorber_opt.design.study import _solver
 
     meta = root.table("meta", {})

@@ -109,7 +109,25 @@ class ModalIdentification:
         return int(self.frequencies_hz.size)
 
     def modal_mass(self, mode: int = 0, point: int | None = None) -> float:
-        """Modal (effective) mass of a mode at a response point, ``1 / phi_p^2``, kg."""
+        """Modal (effective) mass of a mode at a response point, ``1 / phi_p^2``, kg.
+
+        Parameters
+        ----------
+        mode : int
+            Index of the mode, 0 for the first identified.
+        point : int, optional
+            Index of the response point in ``points``; default the driving point.
+
+        Returns
+        -------
+        float
+            The modal mass, kg: the inverse square of the mass-normalised shape at the point.
+
+        Raises
+        ------
+        InputError
+            The shapes are not mass-normalised (half-power, or no driving point measured).
+        """
         if not self.mass_normalised or self.shapes is None:
             raise InputError(
                 f"{self.source}: the {self.method} shapes are not mass-normalised (needs "
@@ -126,6 +144,12 @@ class ModalIdentification:
         ``modes_host(ident.modal_model(), points)`` designs on every identified mode.
         Only the identified modes are known: a host built on them has no residual
         flexibility of higher modes.
+
+        Returns
+        -------
+        ModalModel
+            The modes sorted by frequency (Hz), their damping ratios, the shapes at the
+            identified points (kg^-1/2) and unit generalised masses.
 
         Raises
         ------
@@ -152,7 +176,17 @@ class ModalIdentification:
         )
 
     def as_dict(self) -> dict:
-        """``{"method", "modes": [{frequency_hz, damping_ratio, shape?...}], ...}``."""
+        """The identification as JSON-ready data (the output of ``identify``).
+
+        Returns
+        -------
+        dict
+            ``method``, ``band_hz`` (low, high in Hz), ``points``, ``driving_point`` (its name
+            or None), ``options``, and ``modes``: one dict per mode with ``mode`` (from 1),
+            ``frequency_hz``, ``damping_ratio`` and, where known, ``shape`` (point -> value),
+            ``shape_normalisation`` and ``modal_mass_kg``; plus ``rayleigh``
+            (``alpha_per_s`` in 1/s, ``beta_s`` in s) when fitted.
+        """
         modes = []
         for r in range(self.n_modes):
             m = {
@@ -223,6 +257,26 @@ def peak_frequencies(
     `MIN_RELATIVE_HEIGHT` of the band's maximum (noise ripples where the response
     is small have a large relative prominence but a tiny absolute one); with ``n_modes``
     the most prominent ones are kept (in frequency order).
+
+    Parameters
+    ----------
+    frf : FRF
+        The measured FRFs; the mode indicator is the sum over the responses of |H|
+        normalised per response.
+    band_hz : tuple of float
+        (low, high) band searched, Hz.
+    n_modes : int, optional
+        Keep only the ``n_modes`` most prominent peaks; default every peak that counts.
+
+    Returns
+    -------
+    ndarray
+        (n_peaks,) peak frequencies in increasing order, Hz (lines of the FRF's axis).
+
+    Raises
+    ------
+    SolveError
+        No peak in the band.
     """
     f = frf.frequencies_hz
     y = _mode_indicator(frf)
@@ -400,28 +454,32 @@ def identify_lscf(
 
     Parameters
     ----------
-    frf
-        measured FRFs of one reference, uniform frequency axis, known form
-    band_hz
-        (low, high) band fitted, Hz; default from line `SKIP_LINES` to the
-        last excited line (excitation PSD >= `MIN_EXCITATION` of its median), or for
-        FRFs from a file the last with median coherence >= `MIN_COHERENCE`
-    approx_hz
-        approximate natural frequencies, Hz; default the peaks
-        ([`peak_frequencies`][])
-    n_modes
-        keep the ``n_modes`` most prominent peaks
-    max_order
-        highest LSCF model order
-    f_window_hz
-        sdypy-EMA's pole-picking window, Hz; default from the data (module
-        docstring)
+    frf : FRF
+        Measured FRFs of one reference, uniform frequency axis, known form.
+    band_hz : sequence of float, optional
+        (low, high) band fitted, Hz; default line `SKIP_LINES` to the last line whose excitation
+        PSD >= `MIN_EXCITATION` x its median (files: median coherence >= `MIN_COHERENCE`).
+    approx_hz : sequence of float, optional
+        Approximate natural frequencies, Hz; default the peaks ([`peak_frequencies`][]).
+    n_modes : int, optional
+        Keep the ``n_modes`` most prominent peaks (when ``approx_hz`` is not given).
+    max_order : int
+        Highest LSCF model order (sdypy-EMA's ``pol_order_high``).
+    f_window_hz : float, optional
+        sdypy-EMA's pole-picking window, Hz; default from the data (module docstring).
+
+    Returns
+    -------
+    ModalIdentification
+        Frequencies ``|lambda_r| / 2 pi`` (Hz), damping ratios, real shapes (kg^-1/2 if the
+        driving point is measured, else unit norm), residues (m/N/s) and the chart.
 
     Raises
     ------
+    InputError
+        The FRF's form is unknown or its frequency axis is not uniform.
     SolveError
-        No peak, a pick outside the band or far from its peak, a non-positive damping or
-        driving-point residue.
+        No peak, a pick off the band or far from its peak, a damping or driving-point residue <= 0.
     """
     ema = require_lab("sdypy.EMA")
     src = frf.source
@@ -486,7 +544,27 @@ def _chart(model, band: tuple[float, float]) -> Stabilisation:
 
 
 def plot_stabilisation(ident: ModalIdentification, frf: FRF, path: str | os.PathLike) -> Path:
-    """Write the stabilisation chart (poles per model order over the mode indicator)."""
+    """Write the stabilisation chart (poles per model order over the mode indicator) as PNG.
+
+    Parameters
+    ----------
+    ident : ModalIdentification
+        An LSCF identification (it holds the chart).
+    frf : FRF
+        The FRFs it was identified from; their mode indicator is drawn on a second axis.
+    path : str or os.PathLike
+        The PNG file, written completely or not at all.
+
+    Returns
+    -------
+    Path
+        The real path written.
+
+    Raises
+    ------
+    InputError
+        ``ident`` has no stabilisation chart (not LSCF), or the file cannot be written.
+    """
     chart = ident.stabilisation
     if chart is None:
         raise InputError("a stabilisation chart needs an LSCF identification")
@@ -550,6 +628,32 @@ def identify_half_power(
     shapes from the imaginary parts of all receptances at the peak frequencies
     ([`absorber_opt.analysis.identification.mode_shapes_from_frf`][]), and with two or more
     modes the Rayleigh coefficients from the damping ratios.
+
+    Parameters
+    ----------
+    frf : FRF
+        Measured FRFs of one reference, of known form (converted to receptance, m/N).
+    band_hz : sequence of float, optional
+        (low, high) band searched, Hz; default as in [`identify_lscf`][].
+    approx_hz : sequence of float, optional
+        Approximate peak frequencies, Hz; default the peaks ([`peak_frequencies`][]).
+    n_modes : int, optional
+        Keep the ``n_modes`` most prominent peaks (when ``approx_hz`` is not given).
+    point : str, optional
+        Response giving the damping ratios; default the driving point, else the largest peak's.
+
+    Returns
+    -------
+    ModalIdentification
+        Peak frequencies of |H| (Hz), half-power damping ratios, unit-norm real shapes
+        and, for two or more modes, the Rayleigh coefficients (alpha in 1/s, beta in s).
+
+    Raises
+    ------
+    InputError
+        The FRF's form is unknown, or ``point`` is not a response.
+    SolveError
+        No peak, or a peak whose half-power points are not found.
     """
     from absorber_opt.analysis.identification import (
         half_power_damping,
@@ -624,7 +728,22 @@ def identify(frf: FRF, method: str = "lscf", **options) -> ModalIdentification:
 
 # --------------------------------------------------------------------------- comparison
 def pair_modes(shapes: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each identified shape the reference shape of largest MAC: (indices, MAC values)."""
+    """For each identified shape the reference shape of largest MAC.
+
+    Parameters
+    ----------
+    shapes : ndarray
+        (n_points, n_modes) identified shapes.
+    reference : ndarray
+        (n_points, n_ref) reference shapes (e.g. a model's) at the same points.
+
+    Returns
+    -------
+    indices : ndarray
+        (n_modes,) int, the column of ``reference`` paired with each identified shape.
+    mac : ndarray
+        (n_modes,) the modal assurance criterion of each pair, 0 to 1.
+    """
     from absorber_opt.analysis.identification import mac
 
     m = mac(shapes, reference)
@@ -641,7 +760,25 @@ def comparison_table(
 
     Modes of the other methods (and of the model) are paired with the first's by
     frequency (the nearest) and, where the model's shapes at the same points are given,
-    the MAC against the model (``model_shapes``: (n_points, n_model_modes)).
+    the MAC against the model.
+
+    Parameters
+    ----------
+    results : sequence of ModalIdentification
+        Identifications of the same FRFs; the first one's modes make the rows.
+    model_frequencies_hz : sequence of float, optional
+        A model's natural frequencies, Hz; the nearest one is listed per row.
+    model_shapes : ndarray, optional
+        (n_points, n_model_modes) the model's shapes at the identified points; each
+        method's shape is given the MAC of its best-matching model shape.
+
+    Returns
+    -------
+    list of dict
+        One row per mode: ``mode`` (from 1), ``<method>_frequency_hz`` (Hz),
+        ``<method>_damping_ratio`` and, with ``model_shapes``, ``<method>_mac_model`` for every
+        method (``half-power`` written ``half_power``), and ``model_frequency_hz`` (Hz) with
+        ``model_frequencies_hz``. Empty for no results.
     """
     if not results:
         return []
@@ -666,7 +803,19 @@ def comparison_table(
 
 
 def table_text(rows: list[dict]) -> str:
-    """The comparison table as aligned text."""
+    """The comparison table as aligned text.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of [`comparison_table`][], all with the first row's keys.
+
+    Returns
+    -------
+    str
+        A header line and one right-aligned line per row (floats to 5 significant
+        digits), or ``"no modes"`` for no rows.
+    """
     if not rows:
         return "no modes"
     keys = list(rows[0])
@@ -735,8 +884,26 @@ MIN_LINES_PER_BANDWIDTH = 3.0
 
 
 def identification_warnings(ident: ModalIdentification, frequencies_hz) -> list[str]:
-    """One line per identified mode whose damping the FRF cannot resolve or whose value is
-    not physical, and one for a Rayleigh fit with a negative coefficient."""
+    """Warnings on identified damping the FRF cannot support.
+
+    One line per identified mode whose damping the FRF cannot resolve (a half-power
+    bandwidth ``2 zeta f`` narrower than `MIN_LINES_PER_BANDWIDTH` lines) or whose value is
+    not physical (outside 0 < zeta < 1), and one for a Rayleigh fit with a negative
+    coefficient.
+
+    Parameters
+    ----------
+    ident : ModalIdentification
+        The identified modes.
+    frequencies_hz : array_like
+        (n_f,) the frequency lines of the FRF they were identified from, Hz; their median
+        spacing is the resolution.
+
+    Returns
+    -------
+    list of str
+        The warning lines, each naming the source, the method and the mode; empty if none.
+    """
     f = np.asarray(frequencies_hz, float)
     df = float(np.median(np.diff(f))) if f.size > 1 else math.inf
     out = []

@@ -92,7 +92,18 @@ class FRF:
         return [r.name for r in self.responses]
 
     def index(self, name: str) -> int:
-        """Index of a response channel; an [`InputError`][] naming the file if absent."""
+        """Index of a response channel; an [`InputError`][] naming the file if absent.
+
+        Parameters
+        ----------
+        name : str
+            The response channel's name.
+
+        Returns
+        -------
+        int
+            Its row in ``values`` (and ``coherence``).
+        """
         if name not in self.names:
             raise InputError(
                 f"{self.source}: response {name!r} missing (responses: {', '.join(self.names)})"
@@ -119,7 +130,20 @@ class FRF:
     def receptance(self) -> tuple[np.ndarray, np.ndarray]:
         """``(frequencies_hz, values)`` as receptance (m/N), the 0 Hz line left out.
 
-        Mobility is divided by ``i omega``, accelerance by ``-omega^2``.
+        Mobility is divided by ``i omega``, accelerance by ``-omega^2`` (``omega = 2 pi f``,
+        rad/s).
+
+        Returns
+        -------
+        frequencies_hz : ndarray
+            (n_f,) the frequency lines above 0 Hz, Hz.
+        values : ndarray
+            (n_resp, n_f) complex receptances, m/N (for SI channels).
+
+        Raises
+        ------
+        InputError
+            The form is unknown (not displacement, velocity or acceleration per force).
         """
         if self.form not in _EXPONENT:
             raise InputError(
@@ -133,7 +157,18 @@ class FRF:
         return f, self.values[:, keep] / iw ** _EXPONENT[self.form]
 
     def as_dict(self) -> dict:
-        """Summary (no arrays): channels, form, averaging; the JSON of ``frf-estimate``."""
+        """Summary (no arrays): channels, form, averaging; the JSON of ``frf-estimate``.
+
+        Returns
+        -------
+        dict
+            ``source``, ``reference`` and ``responses`` (channel dicts), ``form``, ``units``,
+            ``estimator``, ``frequency_hz`` (first and last line, Hz), ``resolution_hz`` (median
+            spacing, Hz), ``lines``, ``driving_point`` (name or None); for estimates also
+            ``window``, ``overlap``, ``segment_s`` (s) and ``averages``; with coherence its
+            minimum and median per response (``coherence_min``, ``coherence_median``, 0 Hz line
+            left out).
+        """
         df = float(np.median(np.diff(self.frequencies_hz)))
         d = {
             "source": self.source,
@@ -161,7 +196,20 @@ class FRF:
 
     # ----------------------------------------------------------------- output
     def plot(self, path: str | os.PathLike, *, title: str | None = None) -> Path:
-        """Write magnitude, phase and (if known) coherence against frequency as a PNG."""
+        """Write magnitude, phase and (if known) coherence against frequency as a PNG.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The PNG file, written completely or not at all.
+        title : str, optional
+            The figure's title; default the source, estimator, form, reference and averaging.
+
+        Returns
+        -------
+        Path
+            The real path written.
+        """
         import matplotlib
 
         matplotlib.use("Agg", force=False)
@@ -200,10 +248,31 @@ class FRF:
     def write_uff(
         self, path: str | os.PathLike, *, binary: bool = False, double: bool = True
     ) -> Path:
-        """Write the FRFs as UFF 58 (function type 4), the coherence as type 6 and the
-        excitation's PSD as type 2 (auto spectrum at the reference).
+        """Write the FRFs as UFF 58, with the coherence and the excitation's PSD.
 
-        ``double=False``: ASCII in single precision (6 significant digits, smaller).
+        The FRFs are function type 4, the coherence type 6 and the excitation's PSD type 2
+        (auto spectrum at the reference, unit^2/Hz), each where known; written completely
+        or not at all.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The UFF file.
+        binary : bool
+            Write binary UFF 58b (always double precision) instead of ASCII.
+        double : bool
+            ASCII in double precision; ``double=False``: single precision (6 significant
+            digits, smaller).
+
+        Returns
+        -------
+        Path
+            The real path written.
+
+        Raises
+        ------
+        InputError
+            The frequency axis is not uniform (UFF 58 stores a start and a step).
         """
         f = self.frequencies_hz
         df = float(np.median(np.diff(f)))
@@ -258,7 +327,25 @@ class FRF:
 
 
 def save_figure(fig, path: str | os.PathLike) -> Path:
-    """Save a matplotlib figure as PNG completely or not at all."""
+    """Save a matplotlib figure as PNG (120 dpi) completely or not at all.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or os.PathLike
+        The PNG file; written through a temporary file and a rename.
+
+    Returns
+    -------
+    Path
+        The real path written.
+
+    Raises
+    ------
+    InputError
+        The file cannot be written, or ``path`` is not a regular file.
+    """
     from absorber_opt.io.files import write_atomic
 
     try:
@@ -510,7 +597,19 @@ LOW_COHERENCE = 0.5
 
 
 def coherence_warnings(frf: FRF) -> list[str]:
-    """One line per response whose median coherence is below `LOW_COHERENCE`."""
+    """One line per response whose median coherence is below `LOW_COHERENCE`.
+
+    Parameters
+    ----------
+    frf : FRF
+        Estimated or measured FRFs; without coherence there is nothing to warn about.
+
+    Returns
+    -------
+    list of str
+        The warning lines, each naming the source, the channel and the reference; empty
+        if none.
+    """
     if frf.coherence is None:
         return []
     out = []

@@ -47,7 +47,18 @@ _compiled: dict[str, object] = {}
 
 
 def numba_loops():
-    """``(fused, factors)``: the compiled loops (numba, cached on disk), or None without numba."""
+    """``(fused, factors)``: the compiled loops (numba, cached on disk), or None without numba.
+
+    Compiled once per process on the first call (the disk cache follows
+    [`absorber_opt.cache`][]).
+
+    Returns
+    -------
+    tuple of two numba functions, or None
+        ``fused(W, Wc, lam, c2, w2, re, im, block)``, the loop of [`fused_sum`][], and
+        ``factors(lam, c2, w2, gre, ginv)``, the per-block factors of [`blocked_sum`][];
+        None if numba is not installed.
+    """
     if "numba" not in _compiled:
         try:
             import numba
@@ -129,15 +140,50 @@ kernel spends on ~4e6 pairs; below, e.g. ``absorber-opt frf`` at one frequency, 
 
 
 def default_kernel(pairs: int) -> str:
-    """``"numba"`` if its loops are loaded already or the work (``pairs``) pays for
-    loading them, and numba is installed; else ``"numpy"``."""
+    """The kernel name for an amount of work: ``"numba"`` or ``"numpy"``.
+
+    ``"numba"`` if its loops are loaded already or the work (``pairs``) pays for
+    loading them (at least `NUMBA_MIN_PAIRS`), and numba is installed; else ``"numpy"``.
+
+    Parameters
+    ----------
+    pairs : int
+        The work: rows of W times modes times frequencies.
+
+    Returns
+    -------
+    str
+        ``"numba"`` or ``"numpy"``.
+    """
     if "numba" not in _compiled and pairs < NUMBA_MIN_PAIRS:
         return "numpy"
     return "numba" if numba_loops() is not None else "numpy"
 
 
 def fused_sum(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The kernel by the fused numba loop (see the module docstring); W (q, r) float."""
+    """The kernel by the fused numba loop (see the module docstring); for a few rows of W.
+
+    Parameters
+    ----------
+    W : ndarray
+        (q, r) real weights, float64 (products of modal participations), any units.
+    lam : ndarray
+        (r,) squared natural frequencies ``omega_r^2``, rad^2/s^2.
+    c : ndarray
+        (r,) modal damping ``2 zeta_r omega_r``, rad/s.
+    w : ndarray
+        (n_freq,) circular frequencies, rad/s.
+
+    Returns
+    -------
+    ndarray
+        (q, n_freq) complex ``Q``, in the units of W per (rad/s)^2.
+
+    Raises
+    ------
+    ImportError
+        numba is not installed.
+    """
     fused, _ = _loops()
     q, nf = W.shape[0], len(w)
     re, im = np.zeros((q, nf)), np.zeros((q, nf))
@@ -146,13 +192,50 @@ def fused_sum(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray) -> n
 
 
 def frequency_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
-    """The frequency blocks of [`blocked_sum`][] (shared with the benchmark's bound)."""
+    """The frequency blocks of [`blocked_sum`][] (shared with the benchmark's bound).
+
+    Each block holds about `BLOCK_ELEMENTS` (mode, frequency) pairs, at least one frequency.
+
+    Parameters
+    ----------
+    n_modes : int
+        Modes summed (columns of W).
+    n_frequencies : int
+        Frequencies evaluated.
+
+    Returns
+    -------
+    list of slice
+        Consecutive slices covering ``range(n_frequencies)``.
+    """
     step = max(1, min(n_frequencies, BLOCK_ELEMENTS // max(n_modes, 1)))
     return [slice(s, min(s + step, n_frequencies)) for s in range(0, n_frequencies, step)]
 
 
 def blocked_sum(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The kernel by numba factors per frequency block and BLAS sums (many rows of W)."""
+    """The kernel by numba factors per frequency block and BLAS sums (many rows of W).
+
+    Parameters
+    ----------
+    W : ndarray
+        (q, r) real weights, float64 (products of modal participations), any units.
+    lam : ndarray
+        (r,) squared natural frequencies ``omega_r^2``, rad^2/s^2.
+    c : ndarray
+        (r,) modal damping ``2 zeta_r omega_r``, rad/s.
+    w : ndarray
+        (n_freq,) circular frequencies, rad/s.
+
+    Returns
+    -------
+    ndarray
+        (q, n_freq) complex ``Q``, in the units of W per (rad/s)^2.
+
+    Raises
+    ------
+    ImportError
+        numba is not installed.
+    """
     _, factors = _loops()
     r, nf = len(lam), len(w)
     WT, WcT = W.T.copy(), (W * c[None, :]).T.copy()
@@ -172,13 +255,45 @@ def blocked_sum(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray) ->
 
 
 def mode_blocks(n_modes: int, n_frequencies: int) -> list[slice]:
-    """The mode blocks of [`numpy_sum`][]."""
+    """The mode blocks of [`numpy_sum`][].
+
+    Each block holds about `BLOCK_ELEMENTS` (mode, frequency) pairs, at least one mode.
+
+    Parameters
+    ----------
+    n_modes : int
+        Modes summed (columns of W).
+    n_frequencies : int
+        Frequencies evaluated.
+
+    Returns
+    -------
+    list of slice
+        Consecutive slices covering ``range(n_modes)``.
+    """
     step = max(1, min(n_modes, BLOCK_ELEMENTS // max(n_frequencies, 1)))
     return [slice(s, min(s + step, n_modes)) for s in range(0, n_modes, step)]
 
 
 def numpy_sum(W: np.ndarray, lam: np.ndarray, c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The kernel in numpy passes over mode blocks, summed by BLAS ``dgemm``."""
+    """The kernel in numpy passes over mode blocks, summed by BLAS ``dgemm``.
+
+    Parameters
+    ----------
+    W : ndarray
+        (q, r) real weights, float64 (products of modal participations), any units.
+    lam : ndarray
+        (r,) squared natural frequencies ``omega_r^2``, rad^2/s^2.
+    c : ndarray
+        (r,) modal damping ``2 zeta_r omega_r``, rad/s.
+    w : ndarray
+        (n_freq,) circular frequencies, rad/s.
+
+    Returns
+    -------
+    ndarray
+        (q, n_freq) complex ``Q``, in the units of W per (rad/s)^2.
+    """
     from scipy.linalg.blas import dgemm
 
     Wc = W * c[None, :]

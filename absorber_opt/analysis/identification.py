@@ -198,6 +198,13 @@ def static_regressors(load_position_m: float, measure_positions_m: Sequence[floa
     ``s_EI = min(x,a)^2 (3 max(x,a) - min(x,a)) / 6`` (A.1-1, A.2-2) and
     ``s_Kt = a x`` (A.1-2, A.2-3).
 
+    Parameters
+    ----------
+    load_position_m : float
+        Distance ``a`` of the unit force from the clamp, m.
+    measure_positions_m : sequence of float
+        (n_points,) distances ``x`` of the measuring points from the clamp, m.
+
     Returns
     -------
     (n_points, 2) array

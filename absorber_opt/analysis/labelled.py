@@ -85,10 +85,23 @@ def write_frf(r: ReceptanceResponse, path: str | os.PathLike) -> Path:
     The complex response is stored as float64 ``real`` and ``imag`` (dims ``frequency,
     output, input``), so every value round-trips exactly ([`read_frf`][]).
 
+    Parameters
+    ----------
+    r : ReceptanceResponse
+        Response per force (units in ``r.units``) at ``r.frequencies_hz`` (Hz), one input.
+    path : str or os.PathLike
+        The netCDF file (``.nc``).
+
     Returns
     -------
     Path
         The real path written.
+
+    Raises
+    ------
+    InputError
+        xarray or h5netcdf is not installed (the extra ``xarray``), or ``path`` is not a
+        regular file.
     """
     from absorber_opt.io.files import write_atomic_by_name
 
@@ -107,10 +120,22 @@ def write_frf(r: ReceptanceResponse, path: str | os.PathLike) -> Path:
 def read_frf(path: str | os.PathLike) -> ReceptanceResponse:
     """Read a file [`write_frf`][] wrote (one input); the values are the ones written.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The netCDF file.
+
+    Returns
+    -------
+    ReceptanceResponse
+        The frequencies (Hz), the complex response ``(n_out, n_freq)`` per force, the input
+        and output dof labels, the quantity and the label, as written.
+
     Raises
     ------
     InputError
-        The file is missing, not netCDF, or not an absorber_opt FRF file.
+        The file is missing, not netCDF, or not an absorber_opt FRF file; or xarray or
+        h5netcdf is not installed.
     """
     from absorber_opt.analysis.lti import RESPONSE_QUANTITIES, ReceptanceResponse
 
@@ -154,8 +179,8 @@ def plot_response(r: ReceptanceResponse, ax=None, other=None, phase: bool = Fals
     ----------
     r : ReceptanceResponse
         The response drawn with solid lines (e.g. the designed structure).
-    ax
-        matplotlib Axes, or a pair of them if ``phase``; new ones if None.
+    ax : matplotlib.axes.Axes or pair of Axes, optional
+        Axes to draw in, a pair (magnitude, phase) if ``phase``; new ones if None.
     other : ReceptanceResponse, optional
         A response drawn beside it with dashed lines (e.g. the bare structure).
     phase : bool
@@ -163,8 +188,8 @@ def plot_response(r: ReceptanceResponse, ax=None, other=None, phase: bool = Fals
 
     Returns
     -------
-    The
-        magnitude Axes, or ``(magnitude Axes, phase Axes)`` if ``phase``.
+    matplotlib.axes.Axes or tuple of Axes
+        The magnitude Axes, or ``(magnitude Axes, phase Axes)`` if ``phase``.
     """
     from absorber_opt.analysis.lti import _NAMES
 

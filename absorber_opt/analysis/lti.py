@@ -194,8 +194,20 @@ def signal_name(prefix: str, label: str) -> str:
     python-control refuses ``.`` in signal names (it separates system and signal), and dof
     labels use it (``"n8.uy"``, node 8's lateral translation): ``F[n8.uy]`` becomes
     ``F[n8_uy]``. Every other character is kept, so ``F[w10]`` and ``d[absorber1]`` read as
-    before. Prefixes: ``F`` force input (N); ``d``, ``v``, ``a`` displacement, velocity,
-    acceleration output.
+    before.
+
+    Parameters
+    ----------
+    prefix : str
+        ``F`` for a force input (N); ``d``, ``v``, ``a`` for a displacement, velocity or
+        acceleration output.
+    label : str
+        The dof label.
+
+    Returns
+    -------
+    str
+        The signal name, e.g. ``"F[n8_uy]"``.
     """
     return f"{prefix}[{label.replace('.', '_')}]"
 
@@ -334,8 +346,29 @@ def receptance(
 def receptance_method(
     mck: MCK, frequencies_hz, input_dof: Point, output_dofs: Sequence[Point]
 ) -> tuple[np.ndarray, str]:
-    """[`receptance`][] and the name of the method used
-    (``"modal"``, ``"coupled"``, ``"state-space"`` or ``"direct"``)."""
+    """[`receptance`][] and the name of the method used.
+
+    Parameters
+    ----------
+    mck : MCK
+        The structural model (kg, N s/m, N/m; any damping), or a modal form.
+    frequencies_hz : array_like
+        (n_freq,) frequencies, Hz.
+    input_dof : str, int or ndarray
+        Label or index of the dof the force (N) acts on, or a force distribution vector
+        of length ``mck.n``.
+    output_dofs : sequence of str, int or ndarray
+        Labels or indices of the response dofs, or output vectors ``s`` (the response
+        ``s . q``).
+
+    Returns
+    -------
+    H : ndarray
+        (n_out, n_freq) complex receptance ``x_o / F_in``, m/N (as [`receptance`][]).
+    method : str
+        The method the engine chose (module docstring): ``"banded"``, ``"coupled"``,
+        ``"modal"``, ``"state-space"`` or ``"direct"``.
+    """
     w = _omega(frequencies_hz)
     if isinstance(mck, ModalForm):
         return _form_receptance(mck, w, input_dof, output_dofs)
@@ -355,8 +388,20 @@ def nonproportionality(mck: MCK, input_dof: Point = 0) -> float:
     Rayleigh or diagonal damping; ``inf`` if there are no real modes (M singular) or a mode
     with ``D_rr <= 0`` is coupled. The engine projects damping with ``eta <=``
     [`PROJECTION_ETA`][] (error bound: [`projection_error_bound`][]) and solves the
-    rest in state space or directly. ``input_dof``: as in [`receptance`][] (a force on an
-    absorber mass makes the whole model the structure).
+    rest in state space or directly.
+
+    Parameters
+    ----------
+    mck : MCK
+        The structural model (kg, N s/m, N/m).
+    input_dof : str, int or ndarray
+        As in [`receptance`][]: a force on an absorber mass makes the whole model the
+        structure.
+
+    Returns
+    -------
+    float
+        ``eta`` (dimensionless, >= 0), or ``inf``.
     """
     plan = _plan(mck, _vector(mck, input_dof), eta_max=math.inf)
     return plan.basis.eta if plan.basis is not None else math.inf
@@ -380,9 +425,23 @@ def projection_error_bound(
     absorber's transmissibility ``z / (z - w^2 m)``, ``z = k + i w c``). Exact at w = 0,
     where damping does not act.
 
+    Parameters
+    ----------
+    mck : MCK
+        The structural model (kg, N s/m, N/m; any damping), or a modal form.
+    frequencies_hz : array_like
+        (n_freq,) frequencies, Hz.
+    input_dof : str, int or ndarray
+        Label or index of the dof the force (N) acts on, or a force distribution vector
+        of length ``mck.n``.
+    output_dofs : sequence of str, int or ndarray
+        Labels or indices of the response dofs, or output vectors ``s`` (the response
+        ``s . q``).
+
     Returns
     -------
-    (n_out, n_freq) bound, m/N; zeros where the engine's method is exact.
+    ndarray
+        (n_out, n_freq) bound, m/N; zeros where the engine's method is exact.
     """
     w = _omega(frequencies_hz)
     b, S = _vector(mck, input_dof), _selection(mck, output_dofs)
@@ -424,6 +483,18 @@ def modal_coordinates(mck: MCK) -> MCK:
     an input, output or [`attach`][] point). ``meta[MODAL_FORM]`` marks the diagonal form
     (see [`MODAL_FORM`][]); nearly proportional damping is projected (its
     ``meta["projection_eta"]``, see [`projection_error_bound`][]).
+
+    Parameters
+    ----------
+    mck : MCK
+        The structural model (kg, N s/m, N/m), (nearly) proportionally damped.
+
+    Returns
+    -------
+    MCK
+        The modal model: unit modal masses, ``K = diag(omega_r^2)`` in (rad/s)^2 and
+        ``C = diag(2 zeta_r omega_r)`` in rad/s, one dof per mode; the structure's
+        ``rayleigh``.
 
     Raises
     ------
@@ -474,8 +545,8 @@ def frequency_response(
     Returns
     -------
     ReceptanceResponse
-        ``.data`` the (n_out, n_freq) complex response per newton: m/N, m/s/N or
-        m/s^2/N.
+        ``.response`` the (n_out, n_freq) complex response per newton: m/N, m/s/N or
+        m/s^2/N (``.data`` the same as an xarray DataArray).
     """
     if quantity not in RESPONSE_QUANTITIES:
         choices = ", ".join(RESPONSE_QUANTITIES)

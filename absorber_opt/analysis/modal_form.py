@@ -89,18 +89,33 @@ def modal_form(
 
     Parameters
     ----------
-    source
-        (r,) natural frequencies, Hz (then ``damping_ratios`` (r,), ``shapes`` (k, r)
-        mass-normalised at the points and their ``points`` labels are needed); or a
-        [`ModalModel`][absorber_opt.modal_model.ModalModel] (its dofs are the points; pass
-        ``points`` to keep only those rows); or an MCK whose M, C, K are diagonal
-        (dense or ``scipy.sparse``; read in O(n)): its dofs are the points.
+    source : array_like, ModalModel or MCK
+        (r,) natural frequencies, Hz (then ``damping_ratios``, ``shapes`` and ``points``
+        are needed); or a [`ModalModel`][absorber_opt.modal_model.ModalModel] (its dofs are
+        the points; pass ``points`` to keep only those rows); or an MCK whose M, C, K are
+        diagonal (dense or ``scipy.sparse``; read in O(n)): its dofs are the points.
+    damping_ratios : array_like, optional
+        (r,) modal damping ratios, dimensionless, or one ratio for every mode; with
+        frequencies only.
+    shapes : array_like, optional
+        (k, r) mass-normalised shapes at the points, kg^-1/2 (kg^-1/2 m^-1 for rotations);
+        with frequencies only.
+    points : sequence of str, optional
+        (k,) unique labels of the rows of ``shapes``; with frequencies needed, with a
+        ModalModel the dofs kept (default all), with an MCK unused.
+
+    Returns
+    -------
+    ModalForm
+        ``lam = omega_r^2`` (rad^2/s^2), ``c = 2 zeta_r omega_r`` (rad/s), the shape rows and
+        their labels; no absorbers attached.
 
     Raises
     ------
     ValueError
-        shapes that do not fit, a non-positive mass, or an MCK that is not
-        diagonal.
+        shapes that do not fit, repeated point labels, an MCK that is not diagonal or has
+        a non-positive mass or a negative stiffness, or frequencies without damping
+        ratios, shapes or points.
     """
     from absorber_opt.modal_model import ModalModel
 

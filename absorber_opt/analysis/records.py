@@ -102,14 +102,34 @@ class Channel:
         return f"{self.node}{DIRECTIONS.get(self.direction or 0, f'dir{self.direction}')}"
 
     def same_point(self, other: Channel) -> bool:
-        """Same node and direction (a driving point), both known (node 0: none, as a
-        UFF file written from a CSV says)."""
+        """Whether two channels are at the same point: a driving point.
+
+        Same node and direction, both known (node 0: none, as a UFF file written from a CSV
+        says).
+
+        Parameters
+        ----------
+        other : Channel
+            The other channel (e.g. the FRF's reference).
+
+        Returns
+        -------
+        bool
+            True if this channel has a node (not 0) and shares node and direction with ``other``.
+        """
         return bool(self.node) and (self.node, self.direction) == (
             other.node,
             other.direction,
         )
 
     def as_dict(self) -> dict:
+        """The channel as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``name``, ``quantity``, ``units``, ``node`` and ``direction`` (None where unknown).
+        """
         return {
             "name": self.name,
             "quantity": self.quantity,
@@ -139,12 +159,34 @@ class Records:
         return self.series.columns
 
     def column(self, name: str) -> np.ndarray:
-        """One signal (SI); an [`InputError`][] naming the file if it is absent."""
+        """One signal (SI); an [`InputError`][] naming the file if it is absent.
+
+        Parameters
+        ----------
+        name : str
+            The channel's name.
+
+        Returns
+        -------
+        ndarray
+            (n_samples,) the channel's values in SI units (those of its ``units``).
+        """
         self.channel(name)
         return self.series.column(name)
 
     def channel(self, name: str) -> Channel:
-        """One channel's description; an [`InputError`][] naming the file if absent."""
+        """One channel's description; an [`InputError`][] naming the file if absent.
+
+        Parameters
+        ----------
+        name : str
+            The channel's name.
+
+        Returns
+        -------
+        Channel
+            Its quantity, units, node and direction as the file gave them.
+        """
         if name not in self.channels:
             raise InputError(
                 f"{self.source}: channel {name!r} missing (channels: {', '.join(self.columns)})"
@@ -154,7 +196,23 @@ class Records:
 
 # --------------------------------------------------------------------------- pyuff access
 def require_lab(package: str = "pyuff"):
-    """Import an optional dependency of the ``lab`` extra, or one line saying what to do."""
+    """Import an optional dependency of the ``lab`` extra, or one line saying what to do.
+
+    Parameters
+    ----------
+    package : str
+        The module to import (``"pyuff"``, ``"pyFRF"``, ``"sdypy.EMA"``, ...).
+
+    Returns
+    -------
+    module
+        The imported module.
+
+    Raises
+    ------
+    InputError
+        The package is not installed; the message names the extra to install.
+    """
     import importlib
 
     try:
@@ -167,7 +225,18 @@ def require_lab(package: str = "pyuff"):
 
 
 def is_uff(path: str | os.PathLike) -> bool:
-    """Whether a file looks like a universal file (its first non-blank line is ``-1``)."""
+    """Whether a file looks like a universal file (its first non-blank line is ``-1``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    bool
+        True for a UFF file; False otherwise, and for a file that cannot be read.
+    """
     try:
         with open(path, "rb") as fh:
             for raw in fh:
@@ -333,6 +402,18 @@ def frf_form(reference: Channel, responses: Sequence[Channel]) -> str:
     From the quantities (displacement, velocity, acceleration per force), else from the
     units (m, m/s, m/s^2 per N); a reference of no quantity and no units is taken as the
     force. Responses of different forms give ``""``.
+
+    Parameters
+    ----------
+    reference : Channel
+        The excitation channel (a force, N).
+    responses : sequence of Channel
+        The response channels.
+
+    Returns
+    -------
+    str
+        ``"receptance"``, ``"mobility"``, ``"accelerance"`` or ``""``.
     """
     ref_unit = _unit(reference.units)
     if not (reference.quantity == "force" or ref_unit == "n" or not reference.quantity + ref_unit):
@@ -353,12 +434,18 @@ def read_uff_records(
 
     Parameters
     ----------
-    path
-        the universal file
-    columns
-        channel names needed (others are ignored); None keeps all
-    sampling_rate_hz
-        if given, the file's rate must agree with it (Hz)
+    path : str or os.PathLike
+        The universal file.
+    columns : sequence of str, optional
+        Channel names needed (others are ignored); None keeps all.
+    sampling_rate_hz : float, optional
+        If given, the file's rate must agree with it, Hz.
+
+    Returns
+    -------
+    Records
+        The channels' values in SI units on their one uniform time axis (s), with each
+        channel's quantity, units, node and direction.
 
     Raises
     ------
@@ -413,8 +500,31 @@ def read_records(
     *,
     sampling_rate_hz: float | None = None,
 ) -> Records:
-    """Time histories from a UFF file ([`read_uff_records`][]) or a CSV file
-    ([`absorber_opt.io.timeseries.read_csv`][]), told apart by content, not by suffix."""
+    """Time histories from a UFF or a CSV file, told apart by content, not by suffix.
+
+    A UFF file is read by [`read_uff_records`][], a CSV file by
+    [`absorber_opt.io.timeseries.read_csv`][] (its channels carry only their names).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The UFF or CSV file.
+    columns : sequence of str, optional
+        Channel names needed (others are ignored); None keeps all.
+    sampling_rate_hz : float, optional
+        The sampling rate, Hz: checked against a UFF file's or a CSV's time column, or the
+        rate of a CSV without one.
+
+    Returns
+    -------
+    Records
+        The time histories (SI) and one channel description per signal.
+
+    Raises
+    ------
+    InputError
+        One line naming the file (and channel).
+    """
     if is_uff(path):
         return read_uff_records(path, columns, sampling_rate_hz=sampling_rate_hz)
     series = read_csv(path, columns, sampling_rate_hz=sampling_rate_hz)
@@ -422,13 +532,45 @@ def read_records(
 
 
 def uff_function_types(path: str | os.PathLike) -> list[int]:
-    """Function types of the datasets 58 of a UFF file (1 time response, 4 FRF, ...)."""
+    """Function types of the datasets 58 of a UFF file (1 time response, 4 FRF, ...).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The universal file.
+
+    Returns
+    -------
+    list of int
+        One function type per dataset 58, in file order (see `FUNCTION_TYPES`).
+
+    Raises
+    ------
+    InputError
+        The file is missing, unreadable, or holds no dataset 58.
+    """
     sets, _, _ = _read_uff(Path(path))
     return [int(d.get("func_type", 0)) for d in sets]
 
 
 def holds_frfs(path: str | os.PathLike) -> bool:
-    """Whether a file is a UFF file of FRFs (dataset 58, function type 4)."""
+    """Whether a file is a UFF file of FRFs (dataset 58, function type 4).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    bool
+        True if it is a UFF file with at least one FRF dataset.
+
+    Raises
+    ------
+    InputError
+        A UFF file that cannot be read or holds no dataset 58.
+    """
     return is_uff(path) and FREQUENCY_RESPONSE in uff_function_types(path)
 
 
@@ -436,11 +578,25 @@ def holds_frfs(path: str | os.PathLike) -> bool:
 def read_uff_frf(path: str | os.PathLike):
     """Measured FRFs from a UFF file: every dataset 58 of function type 4, one reference.
 
-    Returns an [`FRF`][absorber_opt.analysis.frf_estimation.FRF] whose form (receptance,
-    mobility, accelerance) follows the response quantity (or units) over an excitation
-    force ([`frf_form`][]).
-    Datasets of function type 6 (coherence) of the same responses are attached as the
-    coherence, one of type 2 (auto spectrum) at the reference as the excitation PSD.
+    The form (receptance, mobility, accelerance) follows the response quantity (or units)
+    over an excitation force ([`frf_form`][]). Datasets of function type 6 of the same
+    responses are the coherence, one of type 2 (auto spectrum) at the reference the PSD.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The universal file.
+
+    Returns
+    -------
+    FRF
+        An [`FRF`][absorber_opt.analysis.frf_estimation.FRF]: frequencies (Hz), complex values
+        ``(n_resp, n_f)`` (SI), channels, form, and coherence and PSD where the file has them.
+
+    Raises
+    ------
+    InputError
+        No FRF, FRFs on different frequency axes or references, or a fault the module lists.
     """
     from absorber_opt.analysis.frf_estimation import FRF
 
@@ -537,8 +693,22 @@ def write_uff_sets(
 ) -> Path:
     """Write datasets with pyuff, completely or not at all (temporary file, then rename).
 
-    ``double=False`` writes ASCII in single precision (6 significant digits, 2/3 the size);
-    binary data are always double precision.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The UFF file.
+    sets : list of dict
+        pyuff datasets (their ``binary`` and precision keys are set here).
+    binary : bool
+        Write binary UFF 58b (always double precision) instead of ASCII.
+    double : bool
+        ASCII in double precision; ``double=False`` writes single precision (6 significant
+        digits, 2/3 the size).
+
+    Returns
+    -------
+    Path
+        The real path written.
     """
     from absorber_opt.io.files import write_atomic_by_name
 
@@ -560,7 +730,25 @@ def write_uff_sets(
 def write_uff_records(
     path: str | os.PathLike, records: Records, *, binary: bool = False, double: bool = True
 ) -> Path:
-    """Write time histories as UFF 58 datasets of function type 1 (one per channel)."""
+    """Write time histories as UFF 58 datasets of function type 1 (one per channel).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The UFF file, written completely or not at all.
+    records : Records
+        The time histories (SI, time in s) and their channel descriptions.
+    binary : bool
+        Write binary UFF 58b (always double precision) instead of ASCII.
+    double : bool
+        ASCII in double precision; ``double=False`` writes single precision (6 significant
+        digits, 2/3 the size).
+
+    Returns
+    -------
+    Path
+        The real path written.
+    """
     ts = records.series
     dt = 1.0 / ts.sampling_rate_hz
     sets = []
@@ -588,8 +776,29 @@ def read_uff_modes(
     """A model's mode shapes (UFF 55, e.g. an FE program's export) at measured points.
 
     Each point's node and direction (+-1..3: translation x, y, z) picks the shape's
-    entry, with the direction's sign. Returns ``(frequencies_hz (n_modes,), shapes
-    (n_points, n_modes))`` for [`absorber_opt.analysis.ema.comparison_table`][].
+    entry, with the direction's sign. The result feeds
+    [`absorber_opt.analysis.ema.comparison_table`][].
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The universal file with datasets 55.
+    points : sequence of Channel
+        The measured points (node and translation direction of each).
+
+    Returns
+    -------
+    frequencies_hz : ndarray
+        (n_modes,) the datasets' frequencies, Hz.
+    shapes : ndarray
+        (n_points, n_modes) real shape entries at the points, in the file's units and
+        normalisation, signed by each point's direction.
+
+    Raises
+    ------
+    InputError
+        The file is missing, unreadable, holds no dataset 55, or lacks a translation at a
+        point.
     """
     p = Path(path)
     src = str(p)

@@ -137,14 +137,28 @@ def harmonic(
 
     Parameters
     ----------
-    rpm
-        shaft speed, rpm (> 0).
-    orders
-        harmonic orders n_k (per revolution, > 0; e.g. the blade-passing order).
-    amplitudes
-        complex amplitudes A_k, N (the phase of A_k is the harmonic's phase).
-    duration_s, rate_hz
-        record length (s) and sample rate (Hz).
+    rpm : float
+        Shaft speed, rpm (> 0).
+    orders : sequence of float
+        Harmonic orders n_k (per revolution, > 0; e.g. the blade-passing order).
+    amplitudes : sequence of complex
+        Complex amplitudes A_k, N (the phase of A_k is the harmonic's phase); one per order.
+    duration_s : float
+        Record length, s (> 0): ``round(duration_s rate_hz) + 1`` samples from t = 0.
+    rate_hz : float
+        Sample rate, Hz (> 0).
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples, with its complex envelope (N) and phase (rad) per
+        order, and the speed (rpm) at every sample.
+
+    Raises
+    ------
+    InputError
+        A non-positive speed, orders or amplitudes that do not match, or a duration and rate
+        that give fewer than 2 or more than 5e7 samples.
     """
     if not (math.isfinite(rpm) and rpm > 0):
         raise InputError(f"rpm: must be positive, got {rpm!r}")
@@ -168,7 +182,37 @@ def run_up(
 
     The phase is the integral of the frequency, ``phi_k = 2 pi n_k int_0^t rpm/60 dt``
     (never ``2 pi n_k (rpm(t)/60) t``, which sweeps at twice the rate). Amplitudes scale as
-    ``(rpm / rpm1)^speed_exponent`` (2 for aerodynamic loads, 0: constant).
+    ``(rpm / max(rpm0, rpm1))^speed_exponent`` (2 for aerodynamic loads, 0: constant).
+
+    Parameters
+    ----------
+    rpm0 : float
+        Shaft speed at t = 0, rpm (>= 0).
+    rpm1 : float
+        Shaft speed at the end of the record, rpm (>= 0; not both 0).
+    duration_s : float
+        Record length, s (> 0): ``round(duration_s rate_hz) + 1`` samples from t = 0.
+    rate_hz : float
+        Sample rate, Hz (> 0).
+    orders : sequence of float
+        Harmonic orders n_k (per revolution, > 0); default the first order.
+    amplitudes : sequence of complex
+        Complex amplitudes A_k at the higher of the two speeds, N; one per order.
+    speed_exponent : float
+        Exponent of the amplitudes' scaling with the speed, over the higher of ``rpm0``
+        and ``rpm1``; 0 keeps them constant.
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples, with its complex envelope (N) and phase (rad) per
+        order, and the speed (rpm) at every sample.
+
+    Raises
+    ------
+    InputError
+        Negative or both-zero speeds, orders or amplitudes that do not match, or a duration
+        and rate that give fewer than 2 or more than 5e7 samples.
     """
     if not all(math.isfinite(v) and v >= 0 for v in (rpm0, rpm1)) or max(rpm0, rpm1) <= 0:
         raise InputError(f"rpm0, rpm1: must be >= 0 and not both 0, got {rpm0!r}, {rpm1!r}")
@@ -193,6 +237,31 @@ def random_psd(
     the record, independent normal cosine and sine amplitudes of variance ``S(f_k) df``,
     so that the variance is ``int S df``. The PSD is interpolated linearly in the table
     and zero outside it and at and above the Nyquist frequency.
+
+    Parameters
+    ----------
+    freqs_hz : sequence of float
+        (n,) increasing table frequencies from >= 0, Hz; at least two.
+    psd : sequence of float
+        (n,) one-sided PSD of the force at those frequencies, N^2/Hz (>= 0).
+    duration_s : float
+        Record length, s (> 0): ``round(duration_s rate_hz) + 1`` samples from t = 0.
+    rate_hz : float
+        Sample rate, Hz (> 0).
+    seed : int or None
+        Seed of numpy's random generator (the same seed gives the same record); None for
+        fresh entropy.
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples t = k / rate_hz, linear between samples.
+
+    Raises
+    ------
+    InputError
+        A table that is not increasing, a negative or non-finite PSD, or a duration and
+        rate that give fewer than 2 or more than 5e7 samples.
     """
     f, s = np.asarray(freqs_hz, float), np.asarray(psd, float)
     if f.ndim != 1 or f.shape != s.shape or f.size < 2:
@@ -216,8 +285,36 @@ def random_psd(
 def white_band(
     level: float, f_lo: float, f_hi: float, duration_s: float, rate_hz: float, seed=0
 ) -> Load:
-    """Band-limited white force: one-sided PSD ``level`` (N^2/Hz) from ``f_lo`` to ``f_hi``
-    Hz (``f_hi`` is clipped just below the Nyquist frequency)."""
+    """Band-limited white force: a constant one-sided PSD between two frequencies.
+
+    ``f_hi`` is clipped just below the Nyquist frequency; built by [`random_psd`][].
+
+    Parameters
+    ----------
+    level : float
+        One-sided PSD of the force in the band, N^2/Hz (>= 0).
+    f_lo : float
+        Lower edge of the band, Hz (>= 0).
+    f_hi : float
+        Upper edge of the band, Hz (> f_lo).
+    duration_s : float
+        Record length, s (> 0): ``round(duration_s rate_hz) + 1`` samples from t = 0.
+    rate_hz : float
+        Sample rate, Hz (> 0).
+    seed : int or None
+        Seed of numpy's random generator; None for fresh entropy.
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples t = k / rate_hz, linear between samples.
+
+    Raises
+    ------
+    InputError
+        A band that is not ``0 <= f_lo < f_hi``, a negative level, or a duration and rate
+        that give fewer than 2 or more than 5e7 samples.
+    """
     if not (0 <= f_lo < f_hi) or not (math.isfinite(level) and level >= 0):
         raise InputError(f"band: need 0 <= f_lo < f_hi and level >= 0, got {f_lo}, {f_hi}")
     top = min(f_hi, rate_hz / 2 * (1 - 1e-12))
@@ -227,9 +324,34 @@ def white_band(
 def impulse(
     amplitude_n: float, width_s: float, duration_s: float, rate_hz: float, start_s: float = 0.0
 ) -> Load:
-    """A triangular pulse of peak ``amplitude_n`` (N) and base ``width_s`` (s) from
-    ``start_s``: impulse ``amplitude_n width_s / 2`` N s. The width is rounded to a whole,
-    even number of samples (at least 2), so that the pulse is exact between samples."""
+    """A triangular pulse of peak ``amplitude_n`` and base ``width_s`` from ``start_s``.
+
+    Its impulse is ``amplitude_n width_s / 2`` N s. The width is rounded to a whole,
+    even number of samples (at least 2), so that the pulse is exact between samples.
+
+    Parameters
+    ----------
+    amplitude_n : float
+        Peak force, N.
+    width_s : float
+        Base of the triangle, s (rounded as above; the width used is in ``params``).
+    duration_s : float
+        Record length, s (> 0): ``round(duration_s rate_hz) + 1`` samples from t = 0.
+    rate_hz : float
+        Sample rate, Hz (> 0).
+    start_s : float
+        Time the pulse starts, s (rounded to a sample).
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples t = k / rate_hz, linear between samples.
+
+    Raises
+    ------
+    InputError
+        A duration and rate that give fewer than 2 or more than 5e7 samples.
+    """
     t = _samples(duration_s, rate_hz)
     half = max(1, int(round(width_s * rate_hz / 2)))
     k0 = int(round(start_s * rate_hz))
@@ -242,15 +364,61 @@ def impulse(
 
 
 def step(amplitude_n: float, duration_s: float, rate_hz: float, start_s: float = 0.0) -> Load:
-    """A force stepping from 0 to ``amplitude_n`` (N) over one sample from ``start_s`` (s)."""
+    """A force stepping from 0 to ``amplitude_n`` over one sample from ``start_s``.
+
+    Parameters
+    ----------
+    amplitude_n : float
+        Force after the step, N.
+    duration_s : float
+        Record length, s (> 0): ``round(duration_s rate_hz) + 1`` samples from t = 0.
+    rate_hz : float
+        Sample rate, Hz (> 0).
+    start_s : float
+        Time the step starts, s: the force is ``amplitude_n`` from the first sample at
+        least half a sample after it.
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples t = k / rate_hz, linear between samples.
+
+    Raises
+    ------
+    InputError
+        A duration and rate that give fewer than 2 or more than 5e7 samples.
+    """
     t = _samples(duration_s, rate_hz)
     f = np.where(t >= start_s + 1.0 / rate_hz * 0.5, float(amplitude_n), 0.0)
     return Load(float(rate_hz), f, kind="step", params={"start_s": start_s})
 
 
 def record(time_s: Sequence[float], force_n: Sequence[float], rate_hz: float) -> Load:
-    """A measured force record, interpolated linearly onto samples at ``rate_hz`` from its
-    first time (taken as t = 0) to its last."""
+    """A measured force record, resampled onto ``rate_hz``.
+
+    Interpolated linearly onto samples at ``rate_hz`` from its first time (taken as
+    t = 0) to its last.
+
+    Parameters
+    ----------
+    time_s : sequence of float
+        (n,) increasing sample times of the record, s; at least two.
+    force_n : sequence of float
+        (n,) the force at those times, N (finite).
+    rate_hz : float
+        Sample rate of the load, Hz.
+
+    Returns
+    -------
+    Load
+        The force (N) at the samples t = k / rate_hz, linear between samples.
+
+    Raises
+    ------
+    InputError
+        Times that do not increase, non-finite forces, or a length and rate that give
+        fewer than 2 or more than 5e7 samples.
+    """
     t_in, f_in = np.asarray(time_s, float), np.asarray(force_n, float)
     if t_in.ndim != 1 or t_in.shape != f_in.shape or t_in.size < 2:
         raise InputError("record: give at least two (time, force) rows")
@@ -291,7 +459,19 @@ class DiagonalModel:
     info: dict = field(default_factory=dict)
 
     def frf(self, freqs_hz) -> np.ndarray:
-        """(n_out, n_freq) complex FRF of the outputs for the force, per N."""
+        """The FRF of the outputs for the force, from the diagonal form.
+
+        Parameters
+        ----------
+        freqs_hz : array_like
+            (n_freq,) frequencies, Hz.
+
+        Returns
+        -------
+        ndarray
+            (n_out, n_freq) complex response per N of the force: m/N for displacements and
+            strokes, N/N for absorber forces.
+        """
         s = 1j * TWO_PI * np.atleast_1d(np.asarray(freqs_hz, float))
         return (self.c * self.b) @ (1.0 / (s[None, :] - self.lam[:, None]))
 
@@ -308,6 +488,26 @@ def _first_order(M, C, K, u_in, rows_d, rows_v):
 
 def diagonalise(A: np.ndarray, B: np.ndarray, Cout: np.ndarray, max_cond: float = 1e12):
     """``(lam, b, c)`` of ``x' = A x + B f, y = Cout x`` after balancing ``A``.
+
+    Parameters
+    ----------
+    A : ndarray
+        (n_s, n_s) real state matrix, 1/s (``x = [q, q']``).
+    B : ndarray
+        (n_s,) input vector of the force.
+    Cout : ndarray
+        (n_out, n_s) output matrix.
+    max_cond : float
+        Largest condition number of the unit-norm eigenvector basis accepted.
+
+    Returns
+    -------
+    lam : ndarray
+        (n_s,) complex eigenvalues of ``A``, 1/s.
+    b : ndarray
+        (n_s,) complex modal input weights.
+    c : ndarray
+        (n_out, n_s) complex modal output weights: ``y = c z`` with ``z' = lam z + b f``.
 
     Raises
     ------
@@ -466,25 +666,40 @@ def prepare(
 
     Parameters
     ----------
-    structure
-        an [`MCK`][absorber_opt.model.MCK] (dense or sparse) or a
+    structure : MCK or ModalModel
+        An [`MCK`][absorber_opt.model.MCK] (dense or sparse; kg, N s/m, N/m) or a
         [`ModalModel`][absorber_opt.modal_model.ModalModel] (always propagated in its modes).
-    absorbers
-        absorbers (mass kg, stiffness N/m, damping N s/m).
-    each
-        the attachment dof of each absorber.
-    load_dof
-        the dof the force acts at (default: the model's attachment dof).
-    output_dofs
-        displacement outputs (default: the load dof); with absorbers, each
+    absorbers : sequence of Absorber
+        Absorbers (mass kg, stiffness N/m, damping N s/m).
+    each : sequence of str or int
+        The attachment dof of each absorber.
+    load_dof : str or int, optional
+        The dof the force acts at (default: the model's attachment dof).
+    output_dofs : sequence of str or int, optional
+        Displacement outputs (default: the load dof); with absorbers, each
         absorber's stroke (m) and force on the structure (N) follow.
-    rate_hz
-        sample rate (Hz): sets the default modal cut-off, its Nyquist frequency.
-    max_mode_hz
-        highest bare mode kept by the modal method, Hz.
-    method
+    rate_hz : float
+        Sample rate, Hz: sets the default modal cut-off, its Nyquist frequency.
+    max_mode_hz : float, optional
+        Highest bare mode kept by the modal method, Hz.
+    method : {"auto", "state-space", "modal"}
         ``"auto"`` (whole up to [`DIRECT_MAX_DOFS`][] dofs, else modal),
         ``"state-space"`` or ``"modal"``.
+
+    Returns
+    -------
+    DiagonalModel
+        Eigenvalues (1/s), modal input and output weights, the output names and ``info``
+        (states, modes kept, cut-off in Hz, static fraction, FRF check error).
+
+    Raises
+    ------
+    InputError
+        Attachment dofs that do not match the absorbers, an unknown dof or method, or a large
+        model whose damping is not proportional.
+    SolveError
+        An ill-conditioned eigenbasis, or a diagonal model that differs from a direct solve
+        by more than [`CHECK_RTOL`][].
     """
     if len(each) != len(absorbers):
         raise InputError("attachment dofs: give one per absorber")
@@ -529,6 +744,21 @@ def step_weights(z: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     With ``z = lam h`` and ``x = i omega h``: ``int_0^h e^{lam (h-s)} g ds =
     h (a0 W0 + (a1 - a0) W1)``, ``W0 = int_0^1 e^{z (1-u) + x u} du`` and ``W1`` the same
     with a factor ``u``. Closed forms, or series where ``x - z`` is small (no cancellation).
+
+    Parameters
+    ----------
+    z : array_like
+        ``lam h``: the complex eigenvalue (1/s) times the step (s), dimensionless.
+    x : array_like
+        ``i omega h``: i times the carrier's angular frequency (rad/s) times the step,
+        dimensionless; broadcast against ``z``.
+
+    Returns
+    -------
+    W0 : ndarray
+        Complex weight of the step's start value ``a0``.
+    W1 : ndarray
+        Complex weight of the step's change ``a1 - a0``.
     """
     z, x = np.broadcast_arrays(np.asarray(z, complex), np.asarray(x, complex))
     w = x - z
@@ -549,15 +779,32 @@ def _carriers(load: Load) -> list[tuple[np.ndarray, np.ndarray | None]]:
 def propagate(
     dm: DiagonalModel, load: Load, start: str = "rest", show_progress: bool = False
 ) -> np.ndarray:
-    """The outputs (n_out, N) of ``dm`` under ``load`` at the load's sample times.
+    """The outputs of ``dm`` under ``load`` at the load's sample times.
+
+    Each complex mode is propagated exactly over each step (module docstring).
 
     Parameters
     ----------
-    start
+    dm : DiagonalModel
+        The diagonal model ([`prepare`][]).
+    load : Load
+        The force history (N), at its sample rate.
+    start : {"rest", "steady"}
         ``"rest"`` (zero initial state) or ``"steady"`` (harmonic loads only: the
         periodic steady state at t = 0, so the record holds no transient).
-    show_progress
-        draw a progress bar over the modes (stderr, terminals only).
+    show_progress : bool
+        Draw a progress bar over the modes (stderr, terminals only).
+
+    Returns
+    -------
+    ndarray
+        (n_out, N) the outputs at the samples, in order ``dm.outputs``: displacements and
+        strokes in m, absorber forces in N.
+
+    Raises
+    ------
+    InputError
+        An unknown ``start``, or ``"steady"`` for a load that is not harmonic.
     """
     from absorber_opt.progress import progress
 
@@ -591,8 +838,21 @@ def propagate(
 
 # --------------------------------------------------------------------------- statistics
 def statistics(y: np.ndarray, percentiles: Sequence[float] = (95.0, 99.0)) -> dict:
-    """RMS, peak (largest ``|y|``), mean, standard deviation and percentiles of ``|y|``
-    of one signal, in its own units."""
+    """RMS, peak, mean, standard deviation and percentiles of one signal.
+
+    Parameters
+    ----------
+    y : sequence of float
+        (N,) the signal, any units (e.g. an output of [`propagate`][]).
+    percentiles : sequence of float
+        Percentiles of ``|y|`` reported, 0 to 100.
+
+    Returns
+    -------
+    dict
+        ``rms``, ``peak`` (largest ``|y|``), ``mean``, ``std`` and ``p<q>`` (e.g. ``p95``,
+        the q-th percentile of ``|y|``), all in the units of ``y``.
+    """
     y = np.asarray(y, float)
     out = {
         "rms": float(np.sqrt(np.mean(y**2))),
@@ -606,8 +866,25 @@ def statistics(y: np.ndarray, percentiles: Sequence[float] = (95.0, 99.0)) -> di
 
 
 def rainflow_cycles(y: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    """Rainflow ranges and counts (1 a full cycle, 0.5 a half cycle; ASTM E1049-85) of a
-    signal, by the ``rainflow`` package."""
+    """Rainflow ranges and counts of a signal (ASTM E1049-85), by the ``rainflow`` package.
+
+    Parameters
+    ----------
+    y : sequence of float
+        (N,) the signal, any units (e.g. an output of [`propagate`][]).
+
+    Returns
+    -------
+    ranges : ndarray
+        (n_cycles,) the cycles' ranges, units of ``y``.
+    counts : ndarray
+        (n_cycles,) 1 for a full cycle, 0.5 for a half cycle.
+
+    Raises
+    ------
+    InputError
+        The ``rainflow`` package is not installed.
+    """
     try:
         import rainflow
     except ImportError:
@@ -622,15 +899,54 @@ def rainflow_cycles(y: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fatigue_damage(y: Sequence[float], m: float, n_ref: float = 1.0, s_ref: float = 1.0) -> float:
-    """Miner's damage ``D = sum n_i / N(S_i)`` on the S-N line ``N(S) = n_ref (S/s_ref)^-m``
-    (``S`` a rainflow range, in the units of ``y`` like ``s_ref``)."""
+    """Miner's damage ``D = sum n_i / N(S_i)`` on the S-N line ``N(S) = n_ref (S/s_ref)^-m``.
+
+    ``S`` is a rainflow range, in the units of ``y`` like ``s_ref``.
+
+    Parameters
+    ----------
+    y : sequence of float
+        (N,) the signal, any units (e.g. an output of [`propagate`][]).
+    m : float
+        Woehler (S-N) exponent.
+    n_ref : float
+        Cycles to failure at the range ``s_ref``.
+    s_ref : float
+        Reference range of the S-N line, units of ``y``.
+
+    Returns
+    -------
+    float
+        The damage sum, dimensionless (1: failure).
+    """
     rng, count = rainflow_cycles(y)
     return float(np.sum(count * (rng / s_ref) ** m) / n_ref)
 
 
 def damage_equivalent_load(y: Sequence[float], m: float, n_eq: float) -> float:
-    """The constant range that does the same damage in ``n_eq`` cycles:
-    ``DEL = (sum n_i S_i^m / n_eq)^(1/m)``, units of ``y`` (Woehler exponent ``m``)."""
+    """The constant range that does the same damage in ``n_eq`` cycles.
+
+    ``DEL = (sum n_i S_i^m / n_eq)^(1/m)`` over the rainflow cycles.
+
+    Parameters
+    ----------
+    y : sequence of float
+        (N,) the signal, any units (e.g. an output of [`propagate`][]).
+    m : float
+        Woehler (S-N) exponent, > 0.
+    n_eq : float
+        Number of equivalent cycles, > 0.
+
+    Returns
+    -------
+    float
+        The damage-equivalent range, units of ``y``.
+
+    Raises
+    ------
+    InputError
+        ``m`` or ``n_eq`` not positive, or the ``rainflow`` package is not installed.
+    """
     if not (m > 0 and n_eq > 0):
         raise InputError(f"fatigue: need m > 0 and n_eq > 0, got {m!r}, {n_eq!r}")
     rng, count = rainflow_cycles(y)
@@ -649,8 +965,39 @@ def simulate(
     start: str = "rest",
     show_progress: bool = False,
 ) -> tuple[DiagonalModel, np.ndarray]:
-    """Prepare and propagate in one call: ``(model, outputs (n_out, N))``; the arguments
-    are those of [`prepare`][] and [`propagate`][]."""
+    """Prepare and propagate in one call ([`prepare`][], then [`propagate`][]).
+
+    Parameters
+    ----------
+    structure : MCK or ModalModel
+        The structure (kg, N s/m, N/m), or its modes.
+    load : Load
+        The force history (N); its sample rate also sets the default modal cut-off.
+    absorbers : sequence of Absorber
+        Absorbers (mass kg, stiffness N/m, damping N s/m).
+    each : sequence of str or int
+        The attachment dof of each absorber.
+    load_dof : str or int, optional
+        The dof the force acts at (default: the model's attachment dof).
+    output_dofs : sequence of str or int, optional
+        Displacement outputs (default: the load dof), then each absorber's stroke and force.
+    max_mode_hz : float, optional
+        Highest bare mode kept by the modal method, Hz; default the Nyquist frequency.
+    method : {"auto", "state-space", "modal"}
+        As in [`prepare`][].
+    start : {"rest", "steady"}
+        As in [`propagate`][].
+    show_progress : bool
+        Draw a progress bar over the modes.
+
+    Returns
+    -------
+    model : DiagonalModel
+        The diagonal model.
+    outputs : ndarray
+        (n_out, N) the outputs at the load's samples: m for displacements and strokes, N for
+        forces.
+    """
     dm = prepare(
         structure, absorbers, each, load_dof, output_dofs, load.rate_hz, max_mode_hz, method
     )

@@ -98,7 +98,16 @@ class ForceEstimate:
         )
 
     def as_dict(self) -> dict:
-        """The JSON form of ``absorber-opt estimate-force --json``."""
+        """The JSON form of ``absorber-opt estimate-force --json``.
+
+        Returns
+        -------
+        dict
+            ``quantity``, ``channels``, ``noise_rms`` (per channel, its units), ``consistency``
+            (reduced chi-square), ``model_p_value`` (None with one channel) and ``forces``: per
+            order ``order``, ``frequency_hz`` (Hz), ``amplitude_N`` and ``amplitude_std_N`` (N)
+            and ``phase_rad`` (rad, from the record's time origin).
+        """
         std = self.amplitude_std_N
         return {
             "quantity": self.quantity,
@@ -142,9 +151,26 @@ def absorber_transfer_functions(
 ) -> np.ndarray:
     """Hub force -> absorber-mass response, complex ``(n_absorbers, n_f)``.
 
-    ``mck`` is the structure without absorbers; the absorbers (`Absorber`) are
-    attached at ``hub_dof`` by [`absorber_opt.analysis.lti.attach`][]. Units: m/N, (m/s)/N or
-    (m/s^2)/N for ``quantity`` displacement, velocity or acceleration.
+    The absorbers are attached at ``hub_dof`` by [`absorber_opt.analysis.lti.attach`][].
+
+    Parameters
+    ----------
+    mck : MCK
+        The structure without absorbers (kg, N s/m, N/m).
+    absorbers : sequence of Absorber
+        The absorbers (mass kg, stiffness N/m, damping N s/m), all at the hub.
+    hub_dof : str or int
+        Label or index of the hub dof, where the force acts and the absorbers attach.
+    frequencies_hz : sequence of float
+        (n_f,) frequencies, Hz.
+    quantity : {"displacement", "velocity", "acceleration"}
+        The absorber masses' measured quantity.
+
+    Returns
+    -------
+    ndarray
+        (n_absorbers, n_f) complex response of each absorber mass per newton of hub force:
+        m/N, (m/s)/N or (m/s^2)/N for ``quantity`` displacement, velocity or acceleration.
     """
     from absorber_opt.analysis import lti
 
@@ -169,17 +195,23 @@ def estimate_forces(
 
     Parameters
     ----------
-    time_s
+    time_s : ndarray
         Sample times, s (``n_t``).
-    responses
+    responses : ndarray
         Measured responses, ``(n_channels, n_t)``, in the units of ``transfer`` times N.
-    transfer
+    transfer : ndarray
         ``H[j, k]``: response of channel ``j`` per newton of hub force at
         ``frequencies_hz[k]`` (complex, ``(n_channels, n_orders)``).
-    frequencies_hz
-        Frequencies of the force harmonics, Hz.
-    orders, channels, quantity
-        Labels carried into the result.
+    frequencies_hz : sequence of float
+        Frequencies of the force harmonics, Hz (``n_orders``).
+    orders, channels, quantity : optional
+        Labels carried into the result (default orders 1, 2, ..., channels ``ch0``, ...).
+
+    Returns
+    -------
+    ForceEstimate
+        The force phasors (N) and their covariance (N^2), each channel's noise RMS, the
+        reduced chi-square ``consistency`` and the excess chi-square for the model test.
     """
     t = np.asarray(time_s, dtype=float)
     Y = np.atleast_2d(np.asarray(responses, dtype=float))
@@ -241,9 +273,35 @@ def estimate_from_record(
 ) -> ForceEstimate:
     """Force harmonics from a validated record of absorber responses.
 
-    ``transfer_fn(frequencies_hz) -> (len(columns), n_f)`` gives the transfer functions
-    (e.g. ``lambda f: absorber_transfer_functions(mck, absorbers, hub, f, quantity)``).
-    The record is checked for the orders asked (Nyquist, length) before fitting.
+    The record is checked for the orders asked (Nyquist, length) and its channels for
+    zero, constant or clipped signals before fitting.
+
+    Parameters
+    ----------
+    series : TimeSeries
+        The record of the absorber responses (time in s, SI values).
+    rpm : float
+        Rotor speed during the record, rpm (> 0).
+    transfer_fn : callable
+        ``transfer_fn(frequencies_hz) -> (len(columns), n_f)`` complex transfer functions
+        per newton of hub force (e.g. ``lambda f: absorber_transfer_functions(mck,
+        absorbers, hub, f, quantity)``, or [`model_transfer_fn`][]).
+    orders : sequence of float
+        Rotor orders estimated, per revolution.
+    columns : sequence of str
+        The record's absorber columns, in the rows' order of ``transfer_fn``.
+    quantity : {"displacement", "velocity", "acceleration"}
+        The columns' quantity (a label carried into the result).
+
+    Returns
+    -------
+    ForceEstimate
+        The hub force phasors (N) of the orders, with covariance and model check.
+
+    Raises
+    ------
+    InputError
+        A missing, dead or clipped column, or orders the record cannot resolve.
     """
     from absorber_opt.monitoring.signals import check_channel
 
@@ -264,10 +322,31 @@ def estimate_from_record(
 def model_transfer_fn(model: str, absorbers: Sequence, quantity: str = "displacement"):
     """``f_hz -> H`` for absorbers on a shipped or given tail-boom model's hub.
 
-    ``absorbers``: [`Absorber`][absorber_opt.absorber.Absorber] objects (``estimate-force``
-    reads them from a design file, or takes a study's reference design). The model
-    is the damped FE tail boom ([`absorber_opt.structures.tail_boom.tail_boom_mck`][]),
-    absorbers attached at its ``attachment_dof`` (hub, lateral).
+    The model is the damped FE tail boom
+    ([`absorber_opt.structures.tail_boom.tail_boom_mck`][]), absorbers attached at its
+    ``attachment_dof`` (hub, lateral).
+
+    Parameters
+    ----------
+    model : str
+        A tail-boom model file or the name of a shipped one
+        ([`load_structure`][absorber_opt.structures.load_structure]).
+    absorbers : sequence of Absorber
+        [`Absorber`][absorber_opt.absorber.Absorber] objects (``estimate-force`` reads them
+        from a design file, or takes a study's reference design).
+    quantity : {"displacement", "velocity", "acceleration"}
+        The absorber masses' measured quantity.
+
+    Returns
+    -------
+    callable
+        ``frequencies_hz -> (n_absorbers, n_f)`` complex transfer functions per newton of
+        hub force ([`absorber_transfer_functions`][]).
+
+    Raises
+    ------
+    InputError
+        The model cannot be read or is not a tail boom.
     """
     from absorber_opt.errors import InputError
     from absorber_opt.structures import load_structure

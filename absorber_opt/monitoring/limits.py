@@ -81,7 +81,25 @@ _LABEL = re.compile(r"^\s*(?:(\d+(?:\.\d+)?)\s*)?(b)?\s*/\s*rev\s*$")
 
 
 def parse_order(label: str, blades: int) -> float:
-    """Rotor order of a label: ``"1/rev"`` -> 1, ``"b/rev"`` -> b, ``"2b/rev"`` -> 2b."""
+    """Rotor order of a label: ``"1/rev"`` -> 1, ``"b/rev"`` -> b, ``"2b/rev"`` -> 2b.
+
+    Parameters
+    ----------
+    label : str
+        ``"N/rev"`` (N a number), ``"b/rev"`` or ``"Nb/rev"``; blanks allowed.
+    blades : int
+        The rotor's blade count b.
+
+    Returns
+    -------
+    float
+        The order, per revolution (> 0).
+
+    Raises
+    ------
+    ValueError
+        A label of another form, or an order that is not positive.
+    """
     m = _LABEL.match(label)
     if not m or (m.group(1) is None and m.group(2) is None):
         raise ValueError(f"order label {label!r}: expected 'N/rev', 'b/rev' or 'Nb/rev'")
@@ -102,7 +120,23 @@ def _chart_key(label: str, blades: int) -> str | None:
 
 
 def causes_for(label: str, blades: int) -> tuple[Cause, ...]:
-    """The chart's causes for an order label (empty if the chart has no entry)."""
+    """The chart's causes for an order label (empty if the chart has no entry).
+
+    The chart has entries for 1/rev and b/rev; a label is matched by its order, so
+    ``"5/rev"`` of a five-bladed rotor is its b/rev.
+
+    Parameters
+    ----------
+    label : str
+        An order label (see [`parse_order`][]).
+    blades : int
+        The rotor's blade count b.
+
+    Returns
+    -------
+    tuple of Cause
+        The possible causes and their corrective actions, in the chart's order.
+    """
     key = _chart_key(label, blades)
     return MAINTENANCE_CHART.get(key, ()) if key else ()
 
@@ -127,7 +161,23 @@ class MonitorConfig:
     source: str = "<config>"
 
     def regime(self, name: str | None) -> RegimeLimits:
-        """The named regime (the only one if ``name`` is None and there is one)."""
+        """The named regime (the only one if ``name`` is None and there is one).
+
+        Parameters
+        ----------
+        name : str or None
+            The regime's name in the limits file; None if the file defines only one.
+
+        Returns
+        -------
+        RegimeLimits
+            Its limits by order label, in the signal's units.
+
+        Raises
+        ------
+        InputError
+            An unknown regime, or None with several regimes (naming the file).
+        """
         if name is None:
             if len(self.regimes) == 1:
                 return next(iter(self.regimes.values()))
@@ -143,7 +193,20 @@ class MonitorConfig:
 
 
 def limits_from_baseline(baseline: dict[str, float], factor: float) -> dict[str, float]:
-    """Limits as an analytical baseline amplitude times a margin factor (> 1)."""
+    """Limits as an analytical baseline amplitude times a margin factor (> 1).
+
+    Parameters
+    ----------
+    baseline : dict of str to float
+        Order label -> baseline amplitude, in the signal's units.
+    factor : float
+        The margin factor (the limits file asks for >= 1).
+
+    Returns
+    -------
+    dict of str to float
+        Order label -> limit, in the signal's units.
+    """
     return {k: float(v) * float(factor) for k, v in baseline.items()}
 
 
@@ -163,7 +226,25 @@ def _order_table(t: Table, key: str, blades: int) -> dict[str, float]:
 
 
 def load_limits(path: str | os.PathLike) -> MonitorConfig:
-    """Read a limits file (format in the module docstring); errors name file and key."""
+    """Read a limits file (format in the module docstring); errors name file and key.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML limits file.
+
+    Returns
+    -------
+    MonitorConfig
+        The monitored signal, its units label, the blade count (default 2) and each
+        regime's limits (explicit, or baseline times factor) in the signal's units.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and key: a missing or unknown key, a bad order label, a
+        non-positive limit, a factor below 1, both limits and baseline, or no regime.
+    """
     root = load_toml(path)
     mon = root.table("monitor", None)
     signal, units, blades = None, "", 2
@@ -228,6 +309,16 @@ class OrderCheck:
         return (self.measured.amplitude - self.limit) / s if s > 0 else float("inf")
 
     def as_dict(self) -> dict:
+        """The check as JSON-ready data (one entry of ``monitor --json``'s ``orders``).
+
+        Returns
+        -------
+        dict
+            The fitted order's fields ([`OrderAmplitude.as_dict`][]), plus ``label``, ``limit``
+            and ``ratio`` (None without a limit), ``margin_sigma`` (None if not finite),
+            ``exceeded``; ``exceeded_s`` (s) and ``window_max`` with windows; ``causes`` (cause
+            and action) when exceeded.
+        """
         d = self.measured.as_dict()
         d.update(
             label=self.label,
@@ -267,7 +358,15 @@ class MonitorReport:
         return tuple(c for c in self.checks if c.exceeded)
 
     def as_dict(self) -> dict:
-        """The JSON form of ``absorber-opt monitor --json``."""
+        """The JSON form of ``absorber-opt monitor --json``.
+
+        Returns
+        -------
+        dict
+            ``source``, ``signal``, ``units``, ``rpm`` (rev/min), ``blades``, ``regime``,
+            ``limit_basis``, ``orders`` (one [`OrderCheck.as_dict`][] each), ``exceedances``
+            (their labels), ``window_s`` and ``duration_s`` (s) and ``chart_reference``.
+        """
         return {
             "source": self.source,
             "signal": self.signal,
@@ -284,7 +383,13 @@ class MonitorReport:
         }
 
     def text(self) -> str:
-        """A plain report: a line per order, then each exceedance with causes and actions."""
+        """A plain report: a line per order, then each exceedance with causes and actions.
+
+        Returns
+        -------
+        str
+            The report's lines, joined by newlines; ``"no exceedance"`` when none.
+        """
         u = f" {self.units}" if self.units else ""
         lines = [
             f"{self.source}: signal {self.signal!r}, {self.rpm:g} rpm, {self.blades} blades, "
@@ -391,24 +496,29 @@ def monitor(
 
     Parameters
     ----------
-    series
-        The record
-        ([`absorber_opt.monitoring.signals.read_csv`][absorber_opt.io.timeseries.read_csv]).
-    rpm
+    series : TimeSeries
+        The record ([`read_csv`][absorber_opt.io.timeseries.read_csv]), time in s.
+    rpm : float
         Tail rotor speed, rev/min.
-    config, regime
-        Limits ([`load_limits`][]) and the regime's name (optional if only one).
-    signal
+    config : MonitorConfig
+        The limits ([`load_limits`][]).
+    regime : str, optional
+        The regime's name; optional if the config has only one.
+    signal : str, optional
         Column to monitor; default the config's, else the record's only column.
-    blades
+    blades : int, optional
         Tail rotor blade count; default the config's.
-    extra_orders
-        Orders extracted and reported without a limit (if not limited already).
-    window_s
-        If given, the record is also cut into consecutive windows of this length (s) and
-        each order is fitted per window: the report gives the time spent above each limit
-        (the exceedance duration of a cockpit warning), so an intermittent
-        exceedance that the whole-record average hides is still flagged.
+    extra_orders : sequence of str
+        Order labels reported without a limit (if not limited already, and resolvable).
+    window_s : float, optional
+        If given, each order is also fitted in consecutive windows of this length (s): the
+        report gives the time above each limit (a cockpit warning's exceedance duration), so
+        an intermittent exceedance that the whole-record average hides is still flagged.
+
+    Returns
+    -------
+    MonitorReport
+        Every order's amplitude (signal units) beside its limit, and the exceedances.
     """
     b = int(blades if blades is not None else config.blades)
     reg = config.regime(regime)

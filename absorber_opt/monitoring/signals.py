@@ -75,6 +75,14 @@ class OrderAmplitude:
         return _amplitude_std(self.phasor, self.covariance)
 
     def as_dict(self) -> dict[str, float]:
+        """The fitted order as JSON-ready numbers.
+
+        Returns
+        -------
+        dict
+            ``order``, ``frequency_hz`` (Hz), ``amplitude`` and ``amplitude_std`` (zero-to-peak,
+            the signal's units) and ``phase_rad`` (rad).
+        """
         return {
             "order": self.order,
             "frequency_hz": self.frequency_hz,
@@ -98,7 +106,20 @@ def _amplitude_std(phasor: complex, cov: np.ndarray) -> float:
 
 # --------------------------------------------------------------------------- checks
 def order_frequencies_hz(rpm: float, orders: Sequence[float]) -> np.ndarray:
-    """Frequencies of rotor orders, Hz: ``order * rpm / 60``."""
+    """Frequencies of rotor orders, Hz: ``order * rpm / 60``.
+
+    Parameters
+    ----------
+    rpm : float
+        Rotor speed, rpm.
+    orders : sequence of float
+        Rotor orders, per revolution (1 = 1/rev).
+
+    Returns
+    -------
+    ndarray
+        (n_orders,) the order frequencies, Hz.
+    """
     return np.asarray(orders, dtype=float) * float(rpm) / 60.0
 
 
@@ -112,10 +133,31 @@ def check_orders(
 ) -> np.ndarray:
     """Check that ``series`` can resolve the rotor ``orders`` at ``rpm``; return their Hz.
 
-    Raises [`InputError`][] (naming the file and column) if the rotor speed is not
-    positive, an order is not positive or repeated, the highest order frequency is not
-    below ``margin * fs / 2``, or the record is too short to separate the orders from each
-    other and from the mean (`MIN_SEPARATION_CYCLES` periods of the smallest spacing).
+    Parameters
+    ----------
+    series : TimeSeries
+        The record (uniform sampling rate, duration in s).
+    rpm : float
+        Rotor speed, rpm (> 0).
+    orders : sequence of float
+        Rotor orders, per revolution (> 0, not repeated).
+    column : str, optional
+        The column the orders are fitted in, named in the messages.
+    margin : float
+        Fraction of the Nyquist frequency ``fs / 2`` the highest order must stay below.
+
+    Returns
+    -------
+    ndarray
+        (n_orders,) the order frequencies ``order * rpm / 60``, Hz.
+
+    Raises
+    ------
+    InputError
+        Naming the file and column: the rotor speed is not positive, an order is not
+        positive or repeated, the highest order frequency is not below ``margin * fs / 2``,
+        or the record is too short to separate the orders from each other and from the mean
+        (`MIN_SEPARATION_CYCLES` periods of the smallest spacing).
     """
     where = f"{series.source}: column {column!r}" if column else series.source
     if not (math.isfinite(rpm) and rpm > 0):
@@ -152,6 +194,18 @@ def harmonic_design_matrix(time_s: np.ndarray, frequencies_hz: Sequence[float]) 
 
     With these columns the coefficients of a component are ``(Re X, Im X)`` of its phasor,
     since ``Re(X e^{iwt}) = Re X cos wt - Im X sin wt``.
+
+    Parameters
+    ----------
+    time_s : ndarray
+        (N,) sample times, s.
+    frequencies_hz : sequence of float
+        (n_f,) frequencies of the components, Hz (``w = 2 pi f`` in rad/s).
+
+    Returns
+    -------
+    ndarray
+        (N, 1 + 2 n_f) the least-squares design matrix.
     """
     t = np.asarray(time_s, dtype=float)
     cols = [np.ones_like(t)]
@@ -166,14 +220,22 @@ def fit_harmonics(
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Least-squares phasors of ``x`` at the given frequencies (a constant fitted too).
 
+    Parameters
+    ----------
+    time_s : ndarray
+        (N,) sample times, s.
+    x : ndarray
+        (N,) the signal, any units.
+    frequencies_hz : sequence of float
+        (n_f,) frequencies fitted, Hz.
+
     Returns
     -------
-    phasors : complex (n_f,)
-        ``X_k`` with ``x(t) ~ c + sum_k Re(X_k exp(i w_k t))``.
-    covariance
-        (n_f, 2, 2)
-        Covariance of ``(Re X_k, Im X_k)``: ``sigma^2 (A^T A)^-1`` with ``sigma^2`` the
-        residual variance (``RSS / (N - p)``).
+    phasors : ndarray
+        (n_f,) complex ``X_k`` with ``x(t) ~ c + sum_k Re(X_k exp(i w_k t))``, units of ``x``.
+    covariance : ndarray
+        (n_f, 2, 2) covariance of ``(Re X_k, Im X_k)``: ``sigma^2 (A^T A)^-1`` with
+        ``sigma^2`` the residual variance (``RSS / (N - p)``).
     residual_rms : float
         RMS of the residual, in the units of ``x``.
     """
@@ -198,6 +260,28 @@ def extract_orders(
 
     Validates the request ([`check_orders`][]) and fits all orders together, so that
     each is estimated with the others removed.
+
+    Parameters
+    ----------
+    series : TimeSeries
+        The record.
+    column : str
+        The signal's column.
+    rpm : float
+        Rotor speed, rpm (> 0).
+    orders : sequence of float
+        Rotor orders, per revolution (> 0, not repeated).
+
+    Returns
+    -------
+    list of OrderAmplitude
+        One per order, in the order asked: its frequency (Hz), phasor (units of the
+        column) and the phasor's covariance.
+
+    Raises
+    ------
+    InputError
+        A missing column, or an order request the record cannot resolve.
     """
     x = series.column(column)
     f = check_orders(series, rpm, orders, column)
@@ -216,7 +300,26 @@ def synthesize(
     noise_std: float = 0.0,
     rng: np.random.Generator | None = None,
 ) -> np.ndarray:
-    """``sum_k Re(X_k exp(i w_k t))`` plus white Gaussian noise (synthetic records)."""
+    """``sum_k Re(X_k exp(i w_k t))`` plus white Gaussian noise (synthetic records).
+
+    Parameters
+    ----------
+    time_s : ndarray
+        (N,) sample times, s.
+    frequencies_hz : sequence of float
+        (n_f,) frequencies of the components, Hz.
+    phasors : sequence of complex
+        (n_f,) the components' phasors ``X_k`` (amplitude and phase), signal units.
+    noise_std : float
+        Standard deviation of the added noise, signal units; 0 adds none.
+    rng : numpy.random.Generator, optional
+        The noise's generator; default a fresh one.
+
+    Returns
+    -------
+    ndarray
+        (N,) the synthetic signal.
+    """
     t = np.asarray(time_s, dtype=float)
     x = np.zeros_like(t)
     for fk, X in zip(frequencies_hz, phasors, strict=True):

@@ -33,7 +33,25 @@ class Excitation:
     def from_orders(
         cls, rpm: float, orders: list[int], amplitudes_N: list[float] | None = None, label: str = ""
     ) -> Excitation:
-        """Harmonics at rotor ``orders`` of a rotor at ``rpm`` (unit amplitudes by default)."""
+        """Harmonics at rotor ``orders`` of a rotor at ``rpm`` (unit amplitudes by default).
+
+        Parameters
+        ----------
+        rpm : float
+            Rotor speed [rev/min]; order n is at ``n rpm / 60`` Hz.
+        orders : list of int
+            Rotor orders [per rev] of the harmonics, e.g. ``[1, 2]`` for 1/rev and 2/rev.
+        amplitudes_N : list of float, optional
+            Amplitude of each order's force [N], one per entry of ``orders``; default 1 N each.
+        label : str, optional
+            Name of the excitation for reports.
+
+        Returns
+        -------
+        Excitation
+            One [`Harmonic`][absorber_opt.excitation.excitation.Harmonic] per order, in the
+            order given.
+        """
         amps = amplitudes_N if amplitudes_N is not None else [1.0] * len(orders)
         return cls(
             tuple(Harmonic(n, n * rpm / 60.0, a) for n, a in zip(orders, amps, strict=True)),

@@ -44,6 +44,13 @@ class FlappingCoefficients:
     B1: float
 
     def degrees(self) -> dict[str, float]:
+        """The three coefficients in degrees.
+
+        Returns
+        -------
+        dict of str to float
+            ``{"beta0": ..., "A1": ..., "B1": ...}`` [deg].
+        """
         return {k: math.degrees(getattr(self, k)) for k in ("beta0", "A1", "B1")}
 
 
@@ -55,6 +62,22 @@ def closed_form_flapping(
     ``beta0 = gamma/8 (theta (1 + mu^2) - 4/3 lambda_i)``,
     ``A1 = -mu (8/3 theta - 2 lambda_i) / (1 - mu^2/2)``,
     ``B1 = -4/3 mu beta0 / (1 + mu^2/2)``.
+
+    Parameters
+    ----------
+    theta_rad : float
+        Blade pitch (collective) [rad].
+    mu : float
+        Advance ratio V / (Omega R) [-], free stream in the disc plane.
+    lambda_i : float
+        Uniform induced inflow ratio v_i / (Omega R) [-], positive down through the disc.
+    lock_number : float
+        Lock number gamma = rho a c R^4 / I_b [-].
+
+    Returns
+    -------
+    FlappingCoefficients
+        Coning ``beta0`` and first harmonics ``A1``, ``B1`` [rad].
     """
     beta0 = lock_number / 8.0 * (theta_rad * (1.0 + mu**2) - 4.0 / 3.0 * lambda_i)
     a1 = -mu * (8.0 / 3.0 * theta_rad - 2.0 * lambda_i) / (1.0 - 0.5 * mu**2)
@@ -100,16 +123,56 @@ class FlappingSolution:
     ddbeta: np.ndarray
 
     def harmonics(self, n_max: int = 4) -> tuple[float, np.ndarray, np.ndarray]:
-        """(beta0, A[1..n_max], B[1..n_max]) of beta = beta0 + sum A_n cos n psi + B_n sin n psi."""
+        """Fourier coefficients of beta = beta0 + sum A_n cos n psi + B_n sin n psi.
+
+        Parameters
+        ----------
+        n_max : int, optional
+            Highest harmonic (per rev) returned.
+
+        Returns
+        -------
+        beta0 : float
+            Mean flapping (coning) [rad].
+        A : numpy.ndarray
+            Cosine coefficients A_1 to A_n_max [rad], shape ``(n_max,)``.
+        B : numpy.ndarray
+            Sine coefficients B_1 to B_n_max [rad], shape ``(n_max,)``.
+        """
         return fourier_coefficients(self.beta, n_max)
 
     def first_harmonics(self) -> FlappingCoefficients:
+        """Coning and first-harmonic flapping of this periodic solution.
+
+        Returns
+        -------
+        FlappingCoefficients
+            ``beta0``, ``A1``, ``B1`` [rad], comparable with [`closed_form_flapping`][].
+        """
         b0, a, b = self.harmonics(1)
         return FlappingCoefficients(b0, float(a[0]), float(b[0]))
 
 
 def fourier_coefficients(values: np.ndarray, n_max: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """Mean and cosine/sine coefficients of samples at psi_j = 2 pi j / n over one period."""
+    """Mean and cosine/sine coefficients of samples at psi_j = 2 pi j / n over one period.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Samples of a 2 pi-periodic function at ``n`` equispaced azimuths from 0, shape
+        ``(n,)``; any unit.
+    n_max : int
+        Highest harmonic returned; must be below ``n / 2`` to be resolved.
+
+    Returns
+    -------
+    mean : float
+        The mean value, in the unit of ``values``.
+    a : numpy.ndarray
+        Coefficients of cos(k psi), k = 1 to n_max, shape ``(n_max,)``.
+    b : numpy.ndarray
+        Coefficients of sin(k psi), k = 1 to n_max, shape ``(n_max,)``.
+    """
     n = len(values)
     c = np.fft.rfft(values) / n
     a = 2.0 * c[1 : n_max + 1].real
@@ -132,6 +195,29 @@ def periodic_flapping(
     = gamma/2 (theta I1 - lambda_i I2)`` has 2 pi-periodic coefficients; collocating it at
     ``n_points`` azimuths with spectral derivatives gives the periodic solution with all its
     harmonics (spectrally accurate; the span integrals I_k are by quadrature).
+
+    Parameters
+    ----------
+    theta_rad : float
+        Blade pitch (collective) [rad].
+    mu : float
+        Advance ratio V / (Omega R) [-], free stream in the disc plane.
+    lambda_i : float
+        Uniform induced inflow ratio v_i / (Omega R) [-], positive down through the disc.
+    lock_number : float
+        Lock number gamma = rho a c R^4 / I_b [-].
+    x_hinge : float, optional
+        Flapping-hinge offset over the rotor radius, e / R [-]; default 0 (central hinge).
+    epsilon : float, optional
+        Hinge-offset raise of the squared flap frequency, m r_cg e / I_b [-]; default 0.
+    n_points : int, optional
+        Collocation azimuths per revolution.
+
+    Returns
+    -------
+    FlappingSolution
+        beta [rad] and its first and second derivatives with respect to azimuth [rad/rad],
+        each of shape ``(n_points,)``, at ``psi = 2 pi j / n_points``.
     """
     psi = 2.0 * np.pi * np.arange(n_points) / n_points
     i1, i2, i3 = _span_integrals(psi, mu, x_hinge)
@@ -153,7 +239,33 @@ def flap_moment_ratio(
     lock_number: float,
     x_hinge: float = 0.0,
 ) -> float:
-    """M_A / (I_b Omega^2) by span quadrature of the blade-element lift."""
+    """M_A / (I_b Omega^2) by span quadrature of the blade-element lift.
+
+    Parameters
+    ----------
+    psi : float
+        Blade azimuth [rad], from downstream in the sense of rotation.
+    beta : float
+        Flapping angle [rad], positive towards the thrust.
+    dbeta : float
+        Flapping rate with respect to azimuth, d beta / d psi [rad/rad].
+    theta_rad : float
+        Blade pitch (collective) [rad].
+    mu : float
+        Advance ratio V / (Omega R) [-], free stream in the disc plane.
+    lambda_i : float
+        Uniform induced inflow ratio v_i / (Omega R) [-], positive down through the disc.
+    lock_number : float
+        Lock number gamma = rho a c R^4 / I_b [-].
+    x_hinge : float, optional
+        Flapping-hinge offset over the rotor radius, e / R [-]; default 0 (central hinge).
+
+    Returns
+    -------
+    float
+        The aerodynamic flap moment about the hinge over I_b Omega^2 [-], the right-hand
+        side of the flapping equation in azimuth.
+    """
     x, w = _gauss(x_hinge)
     ut = x + mu * math.sin(psi)
     up = -lambda_i - (x - x_hinge) * dbeta - mu * beta * math.cos(psi)
@@ -175,7 +287,41 @@ def integrate_flapping(
 
     Integrates ``revolutions`` revolutions with ``solve_ivp`` (DOP853), so that the transient
     (decaying like ``exp(-gamma/16 psi)`` in hover) is gone, and Fourier-fits the last one.
-    Returns (beta0, A[1..n_max], B[1..n_max]), rad.
+
+    Parameters
+    ----------
+    theta_rad : float
+        Blade pitch (collective) [rad].
+    mu : float
+        Advance ratio V / (Omega R) [-], free stream in the disc plane.
+    lambda_i : float
+        Uniform induced inflow ratio v_i / (Omega R) [-], positive down through the disc.
+    lock_number : float
+        Lock number gamma = rho a c R^4 / I_b [-].
+    x_hinge : float, optional
+        Flapping-hinge offset over the rotor radius, e / R [-]; default 0 (central hinge).
+    epsilon : float, optional
+        Hinge-offset raise of the squared flap frequency, m r_cg e / I_b [-]; default 0.
+    revolutions : int, optional
+        Revolutions integrated from rest; the last one is Fourier-fitted.
+    n_max : int, optional
+        Highest harmonic (per rev) returned.
+    rtol : float, optional
+        Relative tolerance of the integrator (the absolute one is 1e-2 times it) [-].
+
+    Returns
+    -------
+    beta0 : float
+        Mean flapping (coning) [rad].
+    A : numpy.ndarray
+        Cosine coefficients A_1 to A_n_max [rad], shape ``(n_max,)``.
+    B : numpy.ndarray
+        Sine coefficients B_1 to B_n_max [rad], shape ``(n_max,)``.
+
+    Raises
+    ------
+    SolveError
+        If ``solve_ivp`` fails.
     """
 
     def rhs(psi: float, y: np.ndarray) -> list[float]:

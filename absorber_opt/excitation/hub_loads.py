@@ -70,16 +70,56 @@ class HubLoads:
         return self.force_N[:, 0]
 
     def harmonics(self, component: int = 2, n_max: int = 12) -> np.ndarray:
-        """Amplitudes (N) of harmonics 0..n_max of a force component: mean, then sqrt(a^2+b^2)."""
+        """Amplitudes of the harmonics of a force component: mean, then sqrt(a^2 + b^2).
+
+        Parameters
+        ----------
+        component : int, optional
+            Column of ``force_N``: 0 the H-force (downstream), 1 the side force, 2 the
+            Z-force (thrust direction, the default).
+        n_max : int, optional
+            Highest harmonic [per rev] returned.
+
+        Returns
+        -------
+        numpy.ndarray
+            |mean| and the amplitudes of harmonics 1 to n_max [N], shape ``(n_max + 1,)``;
+            entry n is the n/rev harmonic.
+        """
         return amplitude_spectrum(self.force_N[:, component], n_max)
 
     def z_harmonics(self, n_max: int = 12) -> np.ndarray:
-        """Amplitudes (N) of the Z-force harmonics 0..n_max (per rev)."""
+        """Amplitudes of the Z-force harmonics (per rev), the force on the tail boom.
+
+        Parameters
+        ----------
+        n_max : int, optional
+            Highest harmonic [per rev] returned.
+
+        Returns
+        -------
+        numpy.ndarray
+            |mean| and the amplitudes of harmonics 1 to n_max [N], shape ``(n_max + 1,)``.
+        """
         return self.harmonics(2, n_max)
 
 
 def amplitude_spectrum(values: np.ndarray, n_max: int) -> np.ndarray:
-    """|mean| and the amplitudes of harmonics 1..n_max of one period sampled uniformly."""
+    """|mean| and the amplitudes of harmonics 1 to n_max of one period sampled uniformly.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Samples of one period at equispaced azimuths from 0, shape ``(n,)``; any unit.
+    n_max : int
+        Highest harmonic returned; must be below ``n / 2`` to be resolved.
+
+    Returns
+    -------
+    numpy.ndarray
+        |mean|, then sqrt(a_k^2 + b_k^2) of harmonic k = 1 to n_max, in the unit of
+        ``values``, shape ``(n_max + 1,)``.
+    """
     n = len(values)
     c = np.fft.rfft(values) / n
     amp = 2.0 * np.abs(c[: n_max + 1])
@@ -88,7 +128,19 @@ def amplitude_spectrum(values: np.ndarray, n_max: int) -> np.ndarray:
 
 
 def normalised_spectrum(amplitudes: np.ndarray) -> np.ndarray:
-    """Harmonic amplitudes 1.. divided by the largest of them."""
+    """Harmonic amplitudes from 1/rev on, divided by the largest of them.
+
+    Parameters
+    ----------
+    amplitudes : numpy.ndarray
+        Amplitudes of harmonics 0 to n (as from [`amplitude_spectrum`][]), shape ``(n + 1,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The same shape, entry 0 (the mean) set to 0 and the rest over their maximum [-];
+        unscaled if all are 0.
+    """
     out = np.array(amplitudes, dtype=float)
     out[0] = 0.0
     peak = out[1:].max()
@@ -177,20 +229,33 @@ def hub_loads(
 
     Parameters
     ----------
-    rotor
-        the rotor (its ``blades`` count sets the azimuth spacing)
-    density_kg_per_m3
-        air density
-    theta_rad
-        collective pitch
-    mu
-        advance ratio V / (Omega R), free stream in the disc plane
-    lambda_i
-        uniform induced inflow ratio, positive down through the disc
-    blades
-        the blades (default ``rotor.identical_blades()``); one may differ
-    n_points
-        azimuth samples per revolution
+    rotor : Rotor
+        The rotor (its ``blades`` count sets the azimuth spacing).
+    density_kg_per_m3 : float
+        Air density [kg/m^3].
+    theta_rad : float
+        Collective pitch [rad].
+    mu : float
+        Advance ratio V / (Omega R) [-], free stream in the disc plane.
+    lambda_i : float
+        Uniform induced inflow ratio [-], positive down through the disc.
+    blades : sequence of Blade, optional
+        The blades, one per blade of the rotor (default ``rotor.identical_blades()``); they
+        may differ.
+    n_points : int, optional
+        Azimuth samples per revolution.
+
+    Returns
+    -------
+    HubLoads
+        Hub force [N], shape ``(n_points, 3)``, and shaft torque [N m], shape ``(n_points,)``,
+        at blade 0's azimuths ``psi = 2 pi j / n_points`` [rad], with each blade's force and
+        flapping.
+
+    Raises
+    ------
+    ValueError
+        If the number of ``blades`` differs from ``rotor.blades``.
     """
     blades = tuple(blades) if blades is not None else rotor.identical_blades()
     b = rotor.blades
@@ -225,7 +290,20 @@ class RotorPoint:
         return self.trim.speed_m_s
 
     def as_dict(self, n_harmonics: int = 12) -> dict:
-        """Plain numbers (SI; angles in degrees) for JSON output."""
+        """Plain numbers (SI; angles in degrees) for JSON output.
+
+        Parameters
+        ----------
+        n_harmonics : int, optional
+            Highest Z-force harmonic [per rev] listed.
+
+        Returns
+        -------
+        dict
+            Speed [m/s], collective [deg], tail thrust [N], main and tail torques [N m], mean
+            H- and Z-forces [N], blade 0's flapping and its closed form [deg], and the Z-force
+            harmonic amplitudes 0 to ``n_harmonics`` [N].
+        """
         t = self.trim
         return {
             "speed_m_s": t.speed_m_s,
@@ -244,7 +322,28 @@ class RotorPoint:
 def operating_point(
     heli: Helicopter, speed_m_s: float, blades: Sequence[Blade] | None = None
 ) -> RotorPoint:
-    """Trim at ``speed_m_s`` and the tail rotor's flapping and hub loads there."""
+    """Trim at ``speed_m_s`` and the tail rotor's flapping and hub loads there.
+
+    Parameters
+    ----------
+    heli : Helicopter
+        The helicopter (atmosphere, both rotors, weight, drag area, tail arm).
+    speed_m_s : float
+        Forward speed in level flight [m/s], within 0 to ``heli.max_speed_m_s``.
+    blades : sequence of Blade, optional
+        The tail rotor's blades (default: identical nominal blades).
+
+    Returns
+    -------
+    RotorPoint
+        The trim, the tail-rotor hub loads, and blade 0's first-harmonic flapping from the
+        periodic solution and from Bramwell's closed form [rad].
+
+    Raises
+    ------
+    InputError
+        If the speed is outside the model's range.
+    """
     t = trim(heli, speed_m_s)
     tr, rho = heli.tail_rotor, heli.atmosphere.density_kg_per_m3
     loads = hub_loads(tr, rho, t.collective_rad, t.mu_tail, t.lambda_i_tail, blades)
@@ -265,6 +364,30 @@ def excitation(
     -> 20 and 40 Hz). Amplitudes: ``amplitudes_N`` if given; else the harmonics of
     ``loads.z_force_N`` if ``loads`` is given (identical blades give no 1/rev; dissimilar blades
     do); else unit amplitudes.
+
+    Parameters
+    ----------
+    rotor : Rotor
+        The rotor whose speed sets the frequencies.
+    orders : sequence of int, optional
+        Rotor orders [per rev], each >= 1; default ``(1, rotor.blades)``.
+    amplitudes_N : sequence of float, optional
+        Amplitude of each order [N], one per entry of ``orders``.
+    loads : HubLoads, optional
+        Hub loads whose Z-force harmonics give the amplitudes when ``amplitudes_N`` is not
+        given.
+    label : str, optional
+        Name of the excitation; default ``"<rotor name> Z-force"``.
+
+    Returns
+    -------
+    Excitation
+        One harmonic per order: frequency [Hz] and amplitude [N].
+
+    Raises
+    ------
+    ValueError
+        If an order is below 1.
     """
     orders = tuple(int(n) for n in (orders if orders is not None else (1, rotor.blades)))
     if any(n < 1 for n in orders):
@@ -290,6 +413,24 @@ def rotor_report(
     Speeds outside the model's range raise [`InputError`][]. Each
     speed is solved on its own, so the cost is linear in the number of speeds;
     ``show_progress`` draws a bar on a terminal ([`absorber_opt.progress.progress`][]).
+
+    Parameters
+    ----------
+    heli : Helicopter
+        The helicopter model.
+    speeds_m_s : sequence of float, optional
+        Forward speeds [m/s]; default hover, 15, 30 and 45 m/s.
+    n_harmonics : int, optional
+        Highest Z-force harmonic [per rev] listed per speed.
+    show_progress : bool, optional
+        Draw a progress bar over the speeds.
+
+    Returns
+    -------
+    dict
+        The model's name, tail arm [m], tail-rotor blade count, rpm [rev/min], 1/rev
+        frequency [Hz] and Lock number [-], and under ``"points"`` one
+        [`RotorPoint.as_dict`][absorber_opt.excitation.hub_loads.RotorPoint.as_dict] per speed.
     """
     from absorber_opt.progress import progress
 

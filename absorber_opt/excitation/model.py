@@ -139,18 +139,45 @@ class Rotor:
     def lock_number(
         self, density_kg_per_m3: float, flap_inertia_kgm2: float | None = None
     ) -> float:
-        """gamma = rho a c R^4 / I_b (aerodynamic over inertial flap moments)."""
+        """gamma = rho a c R^4 / I_b (aerodynamic over inertial flap moments).
+
+        Parameters
+        ----------
+        density_kg_per_m3 : float
+            Air density rho [kg/m^3].
+        flap_inertia_kgm2 : float, optional
+            Flap inertia I_b about the hinge [kg m^2]; default the nominal blade's
+            [`flap_inertia_kgm2`][absorber_opt.excitation.model.Rotor.flap_inertia_kgm2].
+
+        Returns
+        -------
+        float
+            The Lock number gamma [-].
+        """
         inertia = self.flap_inertia_kgm2 if flap_inertia_kgm2 is None else flap_inertia_kgm2
         return (
             density_kg_per_m3 * self.lift_slope_per_rad * self.chord_m * self.radius_m**4 / inertia
         )
 
     def blade(self) -> Blade:
-        """The nominal blade of this rotor."""
+        """The nominal blade of this rotor.
+
+        Returns
+        -------
+        Blade
+            The rotor's blade mass [kg], centre of gravity from the hinge [m] and flap
+            inertia about the hinge [kg m^2], with no pitch offset.
+        """
         return Blade(self.blade_mass_kg, self.cg_from_hinge_m, self.flap_inertia_kgm2)
 
     def identical_blades(self) -> tuple[Blade, ...]:
-        """``blades`` nominal blades."""
+        """``blades`` nominal blades.
+
+        Returns
+        -------
+        tuple of Blade
+            [`blade`][absorber_opt.excitation.model.Rotor.blade] repeated ``blades`` times.
+        """
         return (self.blade(),) * self.blades
 
 
@@ -162,6 +189,22 @@ def dissimilar_blades(
 
     A uniformly heavier blade and a mis-rigged pitch link are the two classic sources of the
     1/rev that identical blades cannot produce.
+
+    Parameters
+    ----------
+    rotor : Rotor
+        The rotor whose nominal blades are copied.
+    index : int, optional
+        Which blade differs (0 to ``rotor.blades - 1``).
+    mass_factor : float, optional
+        Factor on that blade's mass and flap inertia [-]; 1 keeps them.
+    pitch_offset_rad : float, optional
+        Pitch added to that blade [rad], e.g. a mis-rigged pitch link.
+
+    Returns
+    -------
+    tuple of Blade
+        ``rotor.blades`` blades, all nominal but blade ``index``.
     """
     blades = list(rotor.identical_blades())
     b = blades[index]
@@ -206,7 +249,23 @@ class Helicopter:
     name: str = "helicopter"
 
     def check_speed(self, speed_m_s: float) -> float:
-        """``speed_m_s`` if inside [0, max_speed_m_s], else [`InputError`][]."""
+        """``speed_m_s`` if inside [0, max_speed_m_s], else [`InputError`][].
+
+        Parameters
+        ----------
+        speed_m_s : float
+            Forward speed [m/s].
+
+        Returns
+        -------
+        float
+            The speed as a float [m/s].
+
+        Raises
+        ------
+        InputError
+            If the speed is not finite, negative or above ``max_speed_m_s``.
+        """
         from absorber_opt.errors import InputError
 
         v = float(speed_m_s)
@@ -254,6 +313,22 @@ def load_helicopter(name_or_path: str | os.PathLike = DEFAULT_MODEL) -> Helicopt
     Raises [`InputError`][] (one line naming file and key) on a missing
     or bad value: non-positive rpm, radius, mass; fewer than two blades; unknown keys; a speed
     range beyond advance ratio `MAX_ADVANCE_RATIO` on either rotor.
+
+    Parameters
+    ----------
+    name_or_path : str or os.PathLike, optional
+        A helicopter TOML file, or the name of a shipped model in ``models/``.
+
+    Returns
+    -------
+    Helicopter
+        The model in SI units (kg, m, N, rev/min for the rotor speeds), its ``name`` the
+        file's path; its trim is checked over the speed range to stay below blade stall.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key of a missing, unknown or implausible value.
     """
     path = resolve(name_or_path, "models")
     root = load_toml(path)

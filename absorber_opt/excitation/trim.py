@@ -34,6 +34,21 @@ def glauert_inflow(thrust_coefficient: float, mu: float, mu_z: float = 0.0) -> f
     non-dimensional with ``C_T = T/(rho A (Omega R)^2) = s t_c``; ``mu`` the free stream along the
     disc, ``mu_z >= 0`` the free stream down through it). With ``mu = mu_z = 0`` it is the
     actuator disc of hover, ``sqrt(C_T/2)``.
+
+    Parameters
+    ----------
+    thrust_coefficient : float
+        C_T = T / (rho A (Omega R)^2) [-], on the disc area (not the blade area).
+    mu : float
+        Free stream along the disc over the tip speed [-].
+    mu_z : float, optional
+        Free stream down through the disc over the tip speed [-], >= 0.
+
+    Returns
+    -------
+    float
+        The induced inflow ratio lambda_i = v_i / (Omega R) [-], positive down; 0 for a
+        thrust coefficient <= 0.
     """
     if thrust_coefficient <= 0.0:
         return 0.0
@@ -50,19 +65,63 @@ def collective_pitch(tc: float, mu: float, lambda_i: float, lift_slope: float) -
 
     ``theta_0 = 3/2 / (1 + 3 mu^2/2) * (4 t_c / a + lambda_i)`` (Bramwell's blade-element thrust
     with uniform inflow, the inflow term with its blade-element sign).
+
+    Parameters
+    ----------
+    tc : float
+        Blade-area thrust coefficient t_c = T / (rho s A (Omega R)^2) [-].
+    mu : float
+        Advance ratio V / (Omega R) [-].
+    lambda_i : float
+        Induced inflow ratio [-], positive down through the disc.
+    lift_slope : float
+        Blade section lift-curve slope a [1/rad].
+
+    Returns
+    -------
+    float
+        The collective pitch theta_0 [rad].
     """
     return 1.5 / (1.0 + 1.5 * mu**2) * (4.0 * tc / lift_slope + lambda_i)
 
 
 def thrust_coefficient(thrust_N: float, rotor: Rotor, density_kg_per_m3: float) -> float:
-    """t_c = T / (rho s A (Omega R)^2), Bramwell's blade-area thrust coefficient."""
+    """t_c = T / (rho s A (Omega R)^2), Bramwell's blade-area thrust coefficient.
+
+    Parameters
+    ----------
+    thrust_N : float
+        Rotor thrust T [N].
+    rotor : Rotor
+        The rotor (solidity s, disc area A, tip speed Omega R).
+    density_kg_per_m3 : float
+        Air density rho [kg/m^3].
+
+    Returns
+    -------
+    float
+        The thrust coefficient t_c [-].
+    """
     return thrust_N / (
         density_kg_per_m3 * rotor.solidity * rotor.disc_area_m2 * rotor.tip_speed_m_s**2
     )
 
 
 def torque_scale_Nm(rotor: Rotor, density_kg_per_m3: float) -> float:
-    """rho s A (Omega R)^2 R, N m: q_c times this is the torque."""
+    """rho s A (Omega R)^2 R, N m: q_c times this is the torque.
+
+    Parameters
+    ----------
+    rotor : Rotor
+        The rotor (solidity s, disc area A, tip speed Omega R, radius R).
+    density_kg_per_m3 : float
+        Air density rho [kg/m^3].
+
+    Returns
+    -------
+    float
+        The torque scale [N m].
+    """
     return (
         density_kg_per_m3
         * rotor.solidity
@@ -109,6 +168,24 @@ def trim(heli: Helicopter, speed_m_s: float) -> TrimPoint:
     balance).
 
     The speed is checked against the model's range (``InputError`` outside 0..max_speed_m_s).
+
+    Parameters
+    ----------
+    heli : Helicopter
+        The helicopter (atmosphere, rotors, weight, flat-plate area, tail arm).
+    speed_m_s : float
+        Forward speed in level flight [m/s].
+
+    Returns
+    -------
+    TrimPoint
+        The main rotor's disc incidence, inflow, torque [N m] and power [W], and the tail
+        rotor's thrust [N], inflow and collective pitch [rad] that balance that torque.
+
+    Raises
+    ------
+    InputError
+        If the speed is outside 0 to ``heli.max_speed_m_s``.
     """
     v = heli.check_speed(speed_m_s)
     rho = heli.atmosphere.density_kg_per_m3

@@ -19,7 +19,24 @@ _NASTRAN_REAL = re.compile(r"^([+-]?(?:\d+\.\d*|\.\d+))(?:[EeDd]([+-]?\d+)|([+-]
 
 
 def parse_nastran_real(text: str) -> float:
-    """Parse a NASTRAN real field: ``1.7703+4``, ``1.7703E+4``, ``.2825``, ``-3.``."""
+    """Parse a NASTRAN real field: ``1.7703+4``, ``1.7703E+4``, ``.2825``, ``-3.``.
+
+    Parameters
+    ----------
+    text : str
+        The field's characters; surrounding blanks are ignored. The exponent may be written
+        with ``E`` or ``D``, or implicitly as a sign after the mantissa.
+
+    Returns
+    -------
+    float
+        The value, in the deck's own units.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not a NASTRAN real (an integer without a decimal point is not).
+    """
     m = _NASTRAN_REAL.match(text.strip())
     if not m:
         raise ValueError(f"not a NASTRAN real: {text!r}")
@@ -53,6 +70,23 @@ def nastran_real(x: float, width: int = 8) -> str:
     Fixed-point (``3549.9``, ``.2825``) and implicit-exponent (``1.7703+4``) forms are
     tried; the one closest to ``x`` wins, the shorter one on a tie. Always has a decimal
     point, as NASTRAN requires of a real.
+
+    Parameters
+    ----------
+    x : float
+        The value, in the deck's units; must be finite.
+    width : int, optional
+        Field width in characters: 8 for small field, 16 for large field.
+
+    Returns
+    -------
+    str
+        At most ``width`` characters, unpadded; [`parse_nastran_real`][] reads it back.
+
+    Raises
+    ------
+    ValueError
+        If ``x`` is NaN or infinite.
     """
     x = float(x)
     if not math.isfinite(x):

@@ -32,6 +32,21 @@ def data_dir(kind: str) -> Path:
 
     In a wheel they are package data (``absorber_opt/models``); in a source checkout or
     an editable install they are the repository's top-level folders (one copy only).
+
+    Parameters
+    ----------
+    kind : str
+        ``"models"`` or ``"studies"``.
+
+    Returns
+    -------
+    Path
+        The folder holding the shipped ``kind`` files.
+
+    Raises
+    ------
+    InputError
+        If neither the package nor its parent holds the folder.
     """
     for candidate in (_PACKAGE_DIR / kind, _PACKAGE_DIR.parent / kind):
         if candidate.is_dir():
@@ -49,6 +64,26 @@ def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Pat
     file of the same name: if it does not exist, that is an error
     (``"mymodels/test_beam.toml"``, ``"/no/such/test_beam.toml"``; ``"models/test_beam.toml"``
     works in the repository folder, where that path exists).
+
+    Parameters
+    ----------
+    name : str or os.PathLike
+        A path, or the bare name of a shipped file (with or without ``.toml``).
+    kind : str
+        The shipped folder searched for a bare name: ``"models"`` or ``"studies"``.
+    base : Path, optional
+        Folder a relative ``name`` is also tried in (that of the file naming it).
+
+    Returns
+    -------
+    Path
+        The absolute, resolved path of an existing regular file.
+
+    Raises
+    ------
+    InputError
+        If ``name`` is empty, not found, or not a regular file; for a bare name the message
+        lists the shipped files.
     """
     if os.fspath(name) == "":
         raise InputError(f"{kind[:-1]} file: empty name")
@@ -82,6 +117,16 @@ class Table:
     """A TOML table that validates what is read from it and remembers what was read.
 
     Call [`done`][] after reading to refuse keys nobody asked for (typos).
+
+    Parameters
+    ----------
+    data : dict
+        The table's parsed TOML content.
+    file : str or Path
+        The file it was read from, named in every message.
+    prefix : str, optional
+        Dotted path of this table within the file (``"absorbers[0]."``), put before its keys
+        in messages.
     """
 
     def __init__(self, data: dict[str, Any], file: str | Path, prefix: str = ""):
@@ -97,16 +142,60 @@ class Table:
         return Path(self.file).resolve().parent
 
     def key(self, k: str) -> str:
+        """The full dotted name of key ``k``, as messages give it.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+
+        Returns
+        -------
+        str
+            ``prefix + k``, e.g. ``"absorbers[0].tuning_hz"``.
+        """
         return f"{self.prefix}{k}"
 
     def fail(self, k: str, msg: str) -> InputError:
-        """An [`InputError`][] for key ``k`` (raise it)."""
+        """An [`InputError`][] for key ``k`` (raise it).
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        msg : str
+            What is wrong with it.
+
+        Returns
+        -------
+        InputError
+            With the one-line message ``"<file>: <full key>: <msg>"``.
+        """
         return InputError(f"{self.file}: {self.key(k)}: {msg}")
 
     def has(self, k: str) -> bool:
+        """Whether the table holds key ``k`` (it is not marked as read).
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+
+        Returns
+        -------
+        bool
+            True if ``k`` is present.
+        """
         return k in self.data
 
     def keys(self) -> list[str]:
+        """The table's keys, in file order (none is marked as read).
+
+        Returns
+        -------
+        list of str
+            The keys, without the prefix.
+        """
         return list(self.data)
 
     def _get(self, k: str, default: Any) -> Any:
@@ -167,7 +256,29 @@ class Table:
         min: float | None = None,
         max: float | None = None,
     ) -> float:
-        """A finite float (ints accepted), optionally bounded."""
+        """A finite float (ints accepted), optionally bounded.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+        positive, nonnegative : bool, optional
+            Require > 0, or >= 0.
+        min, max : float, optional
+            Inclusive bounds, in the unit the key is given in.
+
+        Returns
+        -------
+        float
+            The value, or ``default`` if the key is absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -176,6 +287,27 @@ class Table:
     def integer(
         self, k: str, default: Any = _MISSING, *, min: int | None = None, max: int | None = None
     ) -> int:
+        """An integer (a bool or a float such as ``2.0`` is refused), optionally bounded.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+        min, max : int, optional
+            Inclusive bounds.
+
+        Returns
+        -------
+        int
+            The value, or ``default`` if the key is absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -188,6 +320,27 @@ class Table:
         return v
 
     def string(self, k: str, default: Any = _MISSING, *, choices: list[str] | None = None) -> str:
+        """A string, optionally one of ``choices``.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+        choices : list of str, optional
+            The admissible values.
+
+        Returns
+        -------
+        str
+            The value, or ``default`` if the key is absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -198,6 +351,25 @@ class Table:
         return v
 
     def boolean(self, k: str, default: Any = _MISSING) -> bool:
+        """A TOML ``true`` or ``false``.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : bool, optional
+            The value if the key is absent; without it the key is required.
+
+        Returns
+        -------
+        bool
+            The value.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if not isinstance(v, bool):
             raise self.fail(k, f"must be true or false, got {v!r}")
@@ -215,7 +387,34 @@ class Table:
         length: int | None = None,
         min_length: int = 1,
     ) -> list[float]:
-        """A list of finite floats."""
+        """A list of finite floats.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+        positive, nonnegative : bool, optional
+            Require > 0, or >= 0.
+        min, max : float, optional
+            Inclusive bounds, in the unit the key is given in.
+            Each entry is checked.
+        length : int, optional
+            The exact number of entries required.
+        min_length : int, optional
+            The fewest entries accepted.
+
+        Returns
+        -------
+        list of float
+            The values, or ``default`` if the key is absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -240,7 +439,30 @@ class Table:
         min: float | None = None,
         max: float | None = None,
     ) -> float | tuple[float, float]:
-        """A fixed number or a ``[low, high]`` range with ``low <= high``."""
+        """A fixed number or a ``[low, high]`` range with ``low <= high``.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+        positive, nonnegative : bool, optional
+            Require > 0, or >= 0.
+        min, max : float, optional
+            Inclusive bounds, in the unit the key is given in.
+            Both ends of a range are checked.
+
+        Returns
+        -------
+        float or tuple of float
+            The number, or ``(low, high)``, or ``default`` if the key is absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -255,6 +477,25 @@ class Table:
 
     # -- structure
     def table(self, k: str, default: Any = _MISSING) -> Table:
+        """A sub-table (``[k]``), itself validating.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+
+        Returns
+        -------
+        Table
+            The sub-table, its keys named ``"<this key>.<key>"``; or ``default`` if absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -263,7 +504,28 @@ class Table:
         return Table(v, self.file, f"{self.key(k)}.")
 
     def tables(self, k: str, default: Any = _MISSING, *, min_length: int = 1) -> list[Table]:
-        """An array of tables (``[[k]]``)."""
+        """An array of tables (``[[k]]``).
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+        min_length : int, optional
+            The fewest tables accepted.
+
+        Returns
+        -------
+        list of Table
+            One validating table per entry, its keys named ``"<key>[i].<key>"``; or
+            ``default`` if absent.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self._get(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -274,7 +536,27 @@ class Table:
         return [Table(x, self.file, f"{self.key(k)}[{i}].") for i, x in enumerate(v)]
 
     def path(self, k: str, kind: str, default: Any = _MISSING) -> Path:
-        """A file path, resolved relative to this file, then among the shipped ``kind`` files."""
+        """A file path, resolved relative to this file, then among the shipped ``kind`` files.
+
+        Parameters
+        ----------
+        k : str
+            The key, within this table.
+        kind : str
+            The shipped folder searched for a bare name: ``"models"`` or ``"studies"``.
+        default : optional
+            Returned as it is when the key is absent; without it the key is required.
+
+        Returns
+        -------
+        Path
+            The resolved path of an existing file (see [`resolve`][]), or ``default``.
+
+        Raises
+        ------
+        InputError
+            ``"<file>: <key>: ..."``, naming what is wrong.
+        """
         v = self.string(k, default)
         if v is default and default is not _MISSING:
             return v
@@ -290,6 +572,24 @@ def load_toml(path: str | os.PathLike, overrides: dict[str, Any] | None = None) 
     ``overrides`` maps dotted keys (``"excitation.rpm"``, ``"absorbers.0.tuning_hz"``: a
     number indexes an array of tables) to values that replace the file's before anything
     is validated, so a sweep varies a study exactly as an edited file would.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file.
+    overrides : dict of str to Any, optional
+        Dotted keys and the values that replace the file's.
+
+    Returns
+    -------
+    Table
+        The file's root table.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, unreadable or not valid TOML, or an override's key does not
+        lead through tables and array indices.
     """
     p = Path(path)
     if not p.is_file():
@@ -365,6 +665,18 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
     file it points to is replaced and the link kept), never a folder, device, pipe or
     socket, and its folder must exist and be writable.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file.
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+
+    Returns
+    -------
+    Path
+        The real path (links resolved) that will be written.
+
     Raises
     ------
     InputError
@@ -387,6 +699,18 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
 def output_dir_path(path: str | os.PathLike, what: str = "output folder") -> Path:
     """The real path of output folder ``path``: its parent folders resolved, the folder
     itself never (a symbolic link there, dangling or not, is refused, not followed).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output folder; it need not exist.
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+
+    Returns
+    -------
+    Path
+        The folder's parent resolved, joined with the folder's own name.
 
     Raises
     ------
@@ -424,6 +748,27 @@ def check_output_dir(
     it; and the folder it lives in must be writable (or creatable). With ``keep_others``
     other entries are accepted (they are kept), but not among ``replaces``, the top-level
     names the new output will write over.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output folder.
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+    keep_others : bool, optional
+        Accept (and keep) entries absorber_opt did not write, except among ``replaces``.
+    replaces : iterable of str, optional
+        With ``keep_others``: the top-level names the new output writes over.
+
+    Returns
+    -------
+    Path
+        The folder's real path (see [`output_dir_path`][]).
+
+    Raises
+    ------
+    InputError
+        One line naming ``what`` and the path, and the first entry in the way.
     """
     real = output_dir_path(path, what)
     if real.exists() and not real.is_dir():
@@ -454,6 +799,18 @@ def foreign_entries(folder: Path, names: Iterable[str] | None = None) -> list[st
     folder holding only recorded entries), are absorber_opt's; a symbolic link never is.
     ``names``: look at these top-level names only (those absent are skipped). A path
     below a top-level folder is given as ``"folder/name"``.
+
+    Parameters
+    ----------
+    folder : Path
+        An existing folder.
+    names : iterable of str, optional
+        Top-level names to look at; default all.
+
+    Returns
+    -------
+    list of str
+        Paths relative to ``folder`` of the entries absorber_opt did not write, sorted.
     """
     return [rel for rel, _ in _foreign(folder, names)]
 
@@ -539,6 +896,28 @@ def output_lock(
     Another process writing the same folder is refused at once (exit 2), not waited for:
     take it early, before a long solve, so that a busy or unwritable target fails in the
     first second. Re-entrant within one process. Also tidies what killed writers left.
+
+    Parameters
+    ----------
+    dest : str or os.PathLike
+        The output folder.
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+    keep_others : bool, optional
+        Accept (and keep) entries absorber_opt did not write, except among ``replaces``.
+    replaces : iterable of str, optional
+        With ``keep_others``: the top-level names the new output writes over.
+
+    Yields
+    ------
+    Path
+        The folder's real path, locked until the block ends.
+
+    Raises
+    ------
+    InputError
+        If the folder may not be written (see [`check_output_dir`][]), its lock cannot be
+        created, or another process holds it.
     """
     import fcntl
 
@@ -595,7 +974,19 @@ def _tidy(real: Path) -> None:
 
 
 def glob_escape(name: str) -> str:
-    """``name`` with glob's special characters quoted."""
+    """``name`` with glob's special characters quoted.
+
+    Parameters
+    ----------
+    name : str
+        A literal file name.
+
+    Returns
+    -------
+    str
+        ``name`` with each ``*``, ``?`` and ``[`` written as a one-character class, so that
+        ``Path.glob`` matches it literally.
+    """
     return "".join(f"[{c}]" if c in "*?[" else c for c in name)
 
 
@@ -702,6 +1093,27 @@ def atomic_dir(
     but an entry the new folder writes over (``replaces``, then whatever it holds) must be
     absorber_opt's; the marker records only absorber_opt's entries. ``dest`` is created
     (empty) at the start if missing, so the body may look into it.
+
+    Parameters
+    ----------
+    dest : str or os.PathLike
+        The output folder to replace.
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+    keep_others : bool, optional
+        Accept (and keep) entries absorber_opt did not write, except among ``replaces``.
+    replaces : iterable of str, optional
+        With ``keep_others``: the top-level names the new output writes over.
+
+    Yields
+    ------
+    Path
+        A new, empty temporary folder beside ``dest``, to write the output into.
+
+    Raises
+    ------
+    InputError
+        If ``dest`` may not be written, before the body runs or just before the exchange.
     """
     with output_lock(dest, what, keep_others, replaces) as real:
         created = keep_others and not real.exists()
@@ -753,6 +1165,18 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
 
     Follows a symbolic link (the file it names is replaced), refuses a target that is not a
     regular file, and gives the file the mode the umask allows (0666 & ~umask).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; missing parent folders are created.
+    text : str
+        The content, written as UTF-8.
+
+    Returns
+    -------
+    Path
+        The real path written.
     """
     data = text.encode("utf-8")
     return write_atomic(path, lambda fh: fh.write(data))
@@ -762,6 +1186,25 @@ def write_atomic(path: str | os.PathLike, write: Any, what: str = "output") -> P
     """Call ``write(binary_file)`` on a temporary file, then rename it onto ``path``.
 
     The rules of [`write_text_atomic`][]; returns the real path written.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; missing parent folders are created.
+    write : callable
+        Called once with the open temporary file (binary, for writing).
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+
+    Returns
+    -------
+    Path
+        The real path written.
+
+    Raises
+    ------
+    InputError
+        If the target exists and is not a regular file.
     """
     p = Path(os.path.realpath(path))
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -786,6 +1229,25 @@ def write_atomic_by_name(path: str | os.PathLike, write: Any, what: str = "outpu
 
     The temporary path does not exist when ``write`` is called (pyuff appends to a file
     that is there).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; missing parent folders are created.
+    write : callable
+        Called once with the temporary path (a ``str``), which it must create.
+    what : str, optional
+        What the message names, e.g. the option ``"--out"``.
+
+    Returns
+    -------
+    Path
+        The real path written.
+
+    Raises
+    ------
+    InputError
+        If the target exists and is not a regular file.
     """
     p = Path(os.path.realpath(path))
     p.parent.mkdir(parents=True, exist_ok=True)

@@ -41,6 +41,13 @@ class Range:
     covers: str
 
     def text(self) -> str:
+        """The range as the messages write it, e.g. ``"0.001 to 1000 m"``.
+
+        Returns
+        -------
+        str
+            ``"<low> to <high>"`` in ``%g`` form, followed by the unit if there is one.
+        """
         unit = f" {self.unit}" if self.unit else ""
         return f"{self.low:g} to {self.high:g}{unit}"
 
@@ -115,15 +122,25 @@ def check(value: float, quantity: str, where: str, scale: float = 1.0) -> float:
 
     Parameters
     ----------
-    value
-        the value as given (SI).
-    quantity
-        key of `RANGES`.
-    where
+    value : float
+        The value as given, in SI (the unit of ``RANGES[quantity]``).
+    quantity : str
+        Key of `RANGES`.
+    where : str
         ``"file: key"`` (or ``"--option"``) naming the value in the message.
-    scale
-        for a range of ratios, the reference the value is divided by; the message then
-        also gives the admissible absolute range.
+    scale : float, optional
+        For a range of ratios, the reference the value is divided by; the message then
+        also gives the admissible absolute range. Default 1: ``value`` itself is checked.
+
+    Returns
+    -------
+    float
+        ``value``, unchanged.
+
+    Raises
+    ------
+    InputError
+        One line naming ``where``, the value and the plausible range, if it is outside.
     """
     r = RANGES[quantity]
     ratio = value / scale
@@ -141,7 +158,20 @@ def check(value: float, quantity: str, where: str, scale: float = 1.0) -> float:
 
 
 def check_finite(values, where: str) -> None:
-    """Refuse an array holding NaN or inf (a shape, a record) in one line naming ``where``."""
+    """Refuse an array holding NaN or inf (a shape, a record) in one line naming ``where``.
+
+    Parameters
+    ----------
+    values : array_like
+        Numbers of any shape, convertible to a float array; any unit.
+    where : str
+        What the message names, e.g. ``"model.uff: mode 1 (58.1 Hz): shape"``.
+
+    Raises
+    ------
+    InputError
+        With the count of non-finite values and the index of the first, if any.
+    """
     import numpy as np
 
     a = np.asarray(values, dtype=float)
@@ -153,7 +183,33 @@ def check_finite(values, where: str) -> None:
 
 
 def check_table(t, key: str, value: float, quantity: str, scale: float = 1.0) -> float:
-    """[`check`][] for a key of a [`Table`][absorber_opt.io.files.Table] (None passes)."""
+    """[`check`][] for a key of a [`Table`][absorber_opt.io.files.Table] (None passes).
+
+    Parameters
+    ----------
+    t : Table
+        The table the value was read from; its file and the key's full name go in the
+        message.
+    key : str
+        The key within ``t``.
+    value : float or None
+        The value read, in SI; ``None`` (an absent optional key) and an infinite value (an
+        unbounded limit) pass unchecked.
+    quantity : str
+        Key of `RANGES`.
+    scale : float, optional
+        Reference the value is divided by for a range of ratios (see [`check`][]).
+
+    Returns
+    -------
+    float or None
+        ``value``, unchanged.
+
+    Raises
+    ------
+    InputError
+        ``"<file>: <key>: ..."`` if the value is outside the plausible range.
+    """
     if value is None or (isinstance(value, float) and math.isinf(value)):
         return value
     return check(value, quantity, f"{t.file}: {t.key(key)}", scale)
@@ -166,6 +222,21 @@ def check_rayleigh(frequencies_hz, damping_ratios, where: str) -> None:
     ``zeta_2 f_2 >= zeta_1 f_1`` and ``alpha >= 0`` needs ``zeta_2 f_1 <= zeta_1 f_2``.
     For more modes the least-squares fit of
     [`absorber_opt.damping.rayleigh_fit`][] is checked.
+
+    Parameters
+    ----------
+    frequencies_hz : sequence of float
+        Modal frequencies [Hz]; with fewer than two nothing is checked.
+    damping_ratios : sequence of float
+        Damping ratio of each mode [-], one per frequency.
+    where : str
+        What the message names, e.g. the file and key of the damping.
+
+    Raises
+    ------
+    InputError
+        If the fit gives alpha < 0 [1/s] or beta < 0 [s]; for two modes the message gives
+        the admissible damping ratios of the second.
     """
     from absorber_opt.damping import rayleigh_fit
 
@@ -191,7 +262,27 @@ def check_rayleigh(frequencies_hz, damping_ratios, where: str) -> None:
 
 
 def check_window(window_s: float, rpm: float, where: str = "--window") -> float:
-    """A monitoring window must hold at least one rotor revolution (``60 / rpm`` s)."""
+    """A monitoring window must hold at least one rotor revolution (``60 / rpm`` s).
+
+    Parameters
+    ----------
+    window_s : float
+        Window length [s].
+    rpm : float
+        Rotor speed [rev/min].
+    where : str, optional
+        What the message names (the option or key of the window).
+
+    Returns
+    -------
+    float
+        ``window_s``, unchanged.
+
+    Raises
+    ------
+    InputError
+        If the window is shorter than one revolution (or NaN).
+    """
     rev = 60.0 / rpm
     if not window_s >= rev:
         raise InputError(
@@ -202,7 +293,14 @@ def check_window(window_s: float, rpm: float, where: str = "--window") -> float:
 
 
 def describe() -> str:
-    """The table of `RANGES` as text, one quantity a line."""
+    """The table of `RANGES` as text, one quantity a line.
+
+    Returns
+    -------
+    str
+        A header line, one line per quantity (name, range with unit, what it covers), then
+        the hinf grid and trim limits; what ``python -m absorber_opt.io.limits`` prints.
+    """
     lines = [f"{'quantity':<22} {'plausible range':<34} covers"]
     for name, r in RANGES.items():
         lines.append(f"{name:<22} {r.text():<34} {r.covers}")

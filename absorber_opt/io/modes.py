@@ -90,7 +90,27 @@ def read_modes(
 
 
 def load_modal_model(root: Table) -> ModalModel:
-    """Build the [`ModalModel`][] of a model file's ``[modes]`` and ``[damping]``."""
+    """Build the [`ModalModel`][] of a model file's ``[modes]`` and ``[damping]``.
+
+    Parameters
+    ----------
+    root : Table
+        The model file's root table (the module docstring shows its keys); the file named
+        by ``modes.file`` (and ``modes.bdf``) is resolved relative to it.
+
+    Returns
+    -------
+    ModalModel
+        The file's normal modes in SI (Hz, mass-normalised shapes in kg^-1/2), without the
+        rigid-body modes unless ``include_rigid_body``, with the ``[damping]`` ratios if
+        given; ``meta`` holds ``attachment_dof`` and the model file's path.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key: a missing ``units`` for an OP2, an unknown
+        unit system or ``attachment_dof``, bad damping, or what the reader refuses.
+    """
     t = root.table("modes")
     path = t.path("file", "models")
     bdf = t.path("bdf", "models", None)
@@ -148,7 +168,22 @@ def _damping(d: Table, model: ModalModel) -> np.ndarray:
 
 
 def modes_report(model: ModalModel, name: str = "") -> dict:
-    """What ``absorber-opt modes FILE --json`` prints for an imported model."""
+    """What ``absorber-opt modes FILE --json`` prints for an imported model.
+
+    Parameters
+    ----------
+    model : ModalModel
+        The imported modes.
+    name : str, optional
+        The model's name in the report; default the stem of ``model.source``.
+
+    Returns
+    -------
+    dict
+        The name, source file, unit system, normalisation, number of dofs and attachment
+        dof, and under ``"modes"`` one entry per mode: its number (from 1), frequency [Hz],
+        damping ratio [-], generalised mass [kg] and whether it is a rigid-body mode.
+    """
     return {
         "model": name or Path(model.source).stem,
         "source": model.source,

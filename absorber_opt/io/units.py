@@ -37,10 +37,12 @@ class UnitSystem:
 
     @property
     def stiffness_N_per_m(self) -> float:
+        """One file stiffness unit (force / length) in N/m."""
         return self.force_N / self.length_m
 
     @property
     def damping_Ns_per_m(self) -> float:
+        """One file damping unit (force time / length) in N s/m."""
         return self.force_N / self.length_m
 
 
@@ -71,7 +73,27 @@ ALIASES = {
 
 def unit_system(name: str, where: str = "units") -> UnitSystem:
     """The [`UnitSystem`][] called ``name`` (an [`InputError`][] naming ``where`` if
-    unknown)."""
+    unknown).
+
+    Parameters
+    ----------
+    name : str
+        A name of `UNIT_SYSTEMS` (``"SI"``, ``"mm-t-s"``, ``"in-lbf-s"``, ...) or one of
+        `ALIASES` (``"m-kg-s"``, ``"mm-N-s"``, ...).
+    where : str, optional
+        What the message names, e.g. ``"model.op2: units"``.
+
+    Returns
+    -------
+    UnitSystem
+        The system, with the SI size of one file unit of length [m], force [N] and mass
+        [kg].
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not a known system; the message lists the known names.
+    """
     key = ALIASES.get(name, name)
     if key not in UNIT_SYSTEMS:
         known = ", ".join(list(UNIT_SYSTEMS) + list(ALIASES))
@@ -82,7 +104,23 @@ def unit_system(name: str, where: str = "units") -> UnitSystem:
 def from_factors(length_per_m: float, force_per_N: float, name: str = "") -> UnitSystem:
     """The system of UFF dataset 164's factors ("divide file values by them to get SI"):
     ``length_per_m`` file length units per metre, ``force_per_N`` file force units per N.
-    A known system is returned under its own name when the factors match it."""
+    A known system is returned under its own name when the factors match it.
+
+    Parameters
+    ----------
+    length_per_m : float
+        File length units per metre (1000 for mm) [1/m].
+    force_per_N : float
+        File force units per newton (1 for N) [1/N].
+    name : str, optional
+        Name of a system that matches no known one; default one built from the factors.
+
+    Returns
+    -------
+    UnitSystem
+        The known system within a relative 1e-6 of both factors, or a new one with
+        ``length_m = 1 / length_per_m`` [m] and ``force_N = 1 / force_per_N`` [N].
+    """
     length_m, force_N = 1.0 / length_per_m, 1.0 / force_per_N
     for u in UNIT_SYSTEMS.values():
         if abs(u.length_m / length_m - 1) < 1e-6 and abs(u.force_N / force_N - 1) < 1e-6:

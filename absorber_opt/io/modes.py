@@ -182,7 +182,8 @@ def modes_report(model: ModalModel, name: str = "") -> dict:
     dict
         The name, source file, unit system, normalisation, number of dofs and attachment
         dof, and under ``"modes"`` one entry per mode: its number (from 1), frequency [Hz],
-        damping ratio [-], generalised mass [kg] and whether it is a rigid-body mode.
+        damping ratio [-], generalised mass (as the file gives it, in its mass unit) and
+        whether it is a rigid-body mode.
     """
     return {
         "model": name or Path(model.source).stem,

@@ -72,7 +72,25 @@ class StCPlacement:
     location_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def directions(self, where: str) -> tuple[str, ...]:
-        """The StC directions this absorber moves in; InputError naming ``where``."""
+        """The StC directions this absorber moves in; InputError naming ``where``.
+
+        Parameters
+        ----------
+        where : str
+            What the message names, e.g. ``"OpenFAST StC absorber 1"``.
+
+        Returns
+        -------
+        tuple of str
+            ``(direction,)`` for mode 1, ``("X", "Y")`` for mode 2, ``("X", "Y", "Z")`` for
+            mode 3.
+
+        Raises
+        ------
+        InputError
+            An unsupported ``dof_mode``, a direction other than X, Y or Z for mode 1, or a
+            direction given for mode 2 or 3 other than the mode's own.
+        """
         if self.dof_mode not in DOF_MODES:
             raise InputError(
                 f"{where}: StC_DOF_MODE {self.dof_mode} is not supported (1: one DOF along X, "
@@ -94,7 +112,23 @@ class StCPlacement:
 
 
 def require_openfast_io() -> tuple[Any, Any, Any]:
-    """openfast-io's StC reader and writer classes and its default StC dict."""
+    """openfast-io's StC reader and writer classes and its default StC dict.
+
+    Returns
+    -------
+    reader : type
+        ``openfast_io.FAST_reader.InputReader_OpenFAST``.
+    writer : type
+        ``openfast_io.FAST_writer.InputWriter_OpenFAST``.
+    default_vt : callable
+        ``openfast_io.StC_defaults.default_StC_vt``, which returns a fresh default StC dict.
+
+    Raises
+    ------
+    InputError
+        If openfast-io (the ``openfast`` extra) is not installed; the message gives the
+        install command.
+    """
     try:
         from openfast_io.FAST_reader import InputReader_OpenFAST
         from openfast_io.FAST_writer import InputWriter_OpenFAST
@@ -130,8 +164,27 @@ def stc_values(
 ) -> dict[str, Any]:
     """The StC entries (openfast-io's ``read_StC`` keys) that carry one absorber's design.
 
-    Parameters are those of [`write_stc`][], for one absorber. Keys left out keep
-    openfast-io's defaults (no control, no spring table, no TLCD).
+    Keys left out keep openfast-io's defaults (no control, no spring table, no TLCD).
+
+    Parameters
+    ----------
+    absorber : Absorber
+        The absorber: mass [kg], stiffness [N/m] and damping [N s/m].
+    placement : StCPlacement
+        Its DOF mode, direction and location [m].
+    stroke_m : float
+        The stroke limit [m]: the stops sit at +stroke and -stroke in each moving direction.
+    gravity_m_s2 : float, optional
+        Gravitational acceleration [m/s^2], for ``preload="force"``.
+    vertical_axis : {"Z", None}, optional
+        The StC axis that points up; None (blade StCs) writes no preload.
+    preload : {"gravity", "force"}, optional
+        How the weight of a vertical absorber is offset: OpenFAST's ``"gravity"`` keyword,
+        or the weight m g as a force [N].
+    stop_stiffness_ratio : float, optional
+        Stop spring stiffness over the absorber's spring stiffness [-].
+    where : str, optional
+        What messages name (the absorber).
 
     Returns
     -------
@@ -140,6 +193,12 @@ def stc_values(
         ``StC_Omni_M`` (kg), ``StC_<d>_K`` and ``StC_<d>_KS`` (N/m), ``StC_<d>_C`` and
         ``StC_<d>_CS`` (N s/m), ``StC_<d>_PSP`` / ``StC_<d>_NSP`` (m) and ``StC_Z_PreLd``
         (``"gravity"``, ``"none"`` or N).
+
+    Raises
+    ------
+    InputError
+        One line naming ``where`` and the key of a non-finite or out-of-sign value, a bad
+        placement, vertical axis or preload.
     """
     moving = placement.directions(where)
     m = _finite(where, "mass_kg", absorber.mass, "positive")
@@ -215,12 +274,10 @@ def write_stc(
         The stroke limit, m: the stops sit at +stroke and -stroke in each moving direction.
     gravity_m_s2 : float
         Gravitational acceleration for ``preload="force"``, m/s^2.
-    vertical_axis
-        "Z" or None
+    vertical_axis : {"Z", None}
         The StC axis that points up (Z for nacelle, tower and substructure StCs); None for
         none (blade StCs): no preload is written.
-    preload
-        {"gravity", "force"}
+    preload : {"gravity", "force"}
         How the weight of a vertical absorber is offset: OpenFAST's ``"gravity"`` keyword,
         or the weight m g written as a force in N.
     stop_stiffness_ratio : float
@@ -276,6 +333,17 @@ def _write_one(path: Path, vt: dict[str, Any], writer_cls: Any) -> Path:
 
 def read_stc(path: str | os.PathLike) -> dict[str, Any]:
     """Read an StC input file with openfast-io's reader (``read_StC``); its dict as is.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The StC input file.
+
+    Returns
+    -------
+    dict
+        openfast-io's StC dict (``StC_DOF_MODE``, ``StC_X_M``, ``StC_X_K``, ...), in the
+        file's values (SI for a file [`write_stc`][] wrote).
 
     Raises
     ------

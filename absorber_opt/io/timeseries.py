@@ -51,7 +51,23 @@ class TimeSeries:
         return list(self.signals)
 
     def column(self, name: str) -> np.ndarray:
-        """One signal; an [`InputError`][] naming the file if it is absent."""
+        """One signal; an [`InputError`][] naming the file if it is absent.
+
+        Parameters
+        ----------
+        name : str
+            The column's name in the header.
+
+        Returns
+        -------
+        numpy.ndarray
+            The samples, in the unit the file gives them in, shape ``(n_samples,)``.
+
+        Raises
+        ------
+        InputError
+            If there is no such column; the message lists those there are.
+        """
         try:
             return self.signals[name]
         except KeyError:
@@ -111,16 +127,23 @@ def read_csv(
 
     Parameters
     ----------
-    path
+    path : str or os.PathLike
         CSV file with one header row of column names, then one row per sample.
-    columns
+    columns : sequence of str, optional
         Signal columns needed; each must be present (others are ignored). ``None`` keeps
         every column except the time column.
-    sampling_rate_hz
-        Sampling rate, Hz, for a file without a time column. If the file has one as well,
-        the two must agree.
-    time_column
-        Name of the time column (s).
+    sampling_rate_hz : float, optional
+        Sampling rate [Hz], for a file without a time column. If the file has one as well,
+        the two must agree to `TIME_JITTER`.
+    time_column : str, optional
+        Name of the time column [s].
+
+    Returns
+    -------
+    TimeSeries
+        Time [s] (from 0 at the sampling rate when the file has no time column), the
+        sampling rate [Hz] and the signals, each of shape ``(n_samples,)`` in the file's
+        units, in the order of ``columns`` (else the file's).
 
     Raises
     ------
@@ -253,7 +276,20 @@ def _check_time(t: np.ndarray, src: str, col: str) -> float:
 
 def worst_step(dt: np.ndarray) -> tuple[int, float]:
     """Index of the step farthest from the median step, and the median step (the test of
-    uniform sampling shared by every record reader)."""
+    uniform sampling shared by every record reader).
+
+    Parameters
+    ----------
+    dt : numpy.ndarray
+        Sample intervals [s], shape ``(n_samples - 1,)``, not empty.
+
+    Returns
+    -------
+    index : int
+        Position in ``dt`` of the interval farthest from the median.
+    median : float
+        The median interval [s].
+    """
     step = float(np.median(dt))
     return int(np.argmax(np.abs(dt - step))), step
 
@@ -272,6 +308,18 @@ def channel_fault(y: np.ndarray) -> str | None:
 
     Clipped: more than `CLIPPED_SHARE` of the samples sit at the maximum or the
     minimum (to 1e-9 of the range) in runs of at least `FLAT_RUN` samples.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        One channel's samples, shape ``(n_samples,)``, in any unit.
+
+    Returns
+    -------
+    str or None
+        The fault in words (also a sample beyond
+        [`MAX_RECORD_MAGNITUDE`][absorber_opt.io.limits.MAX_RECORD_MAGNITUDE]), or None for
+        a usable channel.
     """
     y = np.asarray(y, float)
     top, bottom = float(np.max(y)), float(np.min(y))
@@ -302,7 +350,22 @@ def _flat_share(at: np.ndarray) -> float:
 
 def check_channel(y: np.ndarray, where: str, use: str) -> None:
     """InputError naming ``where`` (``"file: channel 'x'"``) if [`channel_fault`][]
-    finds the channel unusable for ``use``."""
+    finds the channel unusable for ``use``.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        One channel's samples, shape ``(n_samples,)``, in any unit.
+    where : str
+        The file and channel, as the message names them.
+    use : str
+        What the channel is for, completing "not usable ...", e.g. ``"for an FRF"``.
+
+    Raises
+    ------
+    InputError
+        ``"<where>: <fault>: not usable <use>; ..."`` if the channel has a fault.
+    """
     fault = channel_fault(y)
     if fault is not None:
         raise InputError(f"{where}: {fault}: not usable {use}; check the sensor and its range")

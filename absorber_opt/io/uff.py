@@ -68,6 +68,19 @@ def check_complete(p: Path, uff) -> None:
 
     pyuff pairs the ``-1`` delimiter lines and silently drops an unpaired last one, so a
     file cut inside a mode (or record) reads as a complete file with fewer of them.
+
+    Parameters
+    ----------
+    p : Path
+        The UFF file, read again as bytes.
+    uff : pyuff.UFF
+        pyuff's reader of that file, after its scan of the datasets (its private
+        ``_block_ind`` gives where each complete dataset ends).
+
+    Raises
+    ------
+    InputError
+        If anything but blanks follows the last complete dataset.
     """
     data = Path(p).read_bytes()
     blocks = getattr(uff, "_block_ind", None) if len(uff.get_set_types()) else None
@@ -254,18 +267,31 @@ def read_uff(
 
     Parameters
     ----------
-    path
-        a UFF file with datasets 55 (or 2414, analysis type 2 "normal mode", data at
+    path : str or os.PathLike
+        A UFF file with datasets 55 (or 2414, analysis type 2 "normal mode", data at
         nodes), and optionally 164 (units) and 2411 or 15 (node coordinates).
-    units
-        the unit system, if the file has no dataset 164 (if it has, a stated one must
-        agree with it).
-    mass_normalised
-        the shapes are mass-normalised already; needed when the file's
-        modal masses are 0 (not given).
-    rigid_body_below_hz
-        modes below this frequency are flagged rigid-body.
+    units : str, optional
+        The unit system (see [`unit_system`][absorber_opt.io.units.unit_system]), if the
+        file has no dataset 164 (if it has, a stated one must agree with it).
+    mass_normalised : bool, optional
+        The shapes are mass-normalised already; needed when the file's modal masses are 0
+        (not given).
+    rigid_body_below_hz : float, optional
+        Modes below this frequency [Hz] are flagged rigid-body.
 
+    Returns
+    -------
+    ModalModel
+        The modes sorted by frequency [Hz], with their damping ratios [-], mass-normalised
+        shapes of shape ``(n_dofs, n_modes)`` [kg^-1/2, rad/(m kg^1/2) for rotations], node
+        coordinates [m] and the file's modal masses [file units].
+
+    Raises
+    ------
+    InputError
+        One line naming the file: unreadable or truncated, complex shapes, no unit system,
+        modes at different nodes, modal mass 0 without ``mass_normalised``, implausible or
+        non-finite values, or nodes in a local displacement system.
     """
     p = Path(path)
     sets = _read_sets(p)
@@ -349,7 +375,28 @@ def _units_set(system: UnitSystem) -> dict:
 def write_uff_modes(path: str | os.PathLike, model: ModalModel, units: str = "SI") -> Path:
     """Write a model's modes as UFF datasets 164, 2411 and 55 (mass-normalised, modal
     mass 1), in ``units``. A component a node lacks in the model is written as 0.
-    Returns the path (written completely or not at all)."""
+    Returns the path (written completely or not at all).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The UFF file to write.
+    model : ModalModel
+        The modes, in SI with mass-normalised shapes.
+    units : str, optional
+        The file's unit system (see [`unit_system`][absorber_opt.io.units.unit_system]);
+        the values are converted to it and a dataset 164 states it.
+
+    Returns
+    -------
+    Path
+        The real path written.
+
+    Raises
+    ------
+    InputError
+        If ``units`` is not a known system or pyuff is missing.
+    """
     pyuff = _pyuff()
     system = unit_system(units, "UFF export: units")
     grids = np.array(sorted({parse_dof_label(d)[0] for d in model.dofs}), int)
@@ -419,15 +466,29 @@ def write_uff_frf(
 
     Parameters
     ----------
-    frequencies_hz
-        the frequency lines, Hz (written evenly spaced when they are).
-    records
-        ``{"response": "g11.T2", "reference": "g11.T2", "data": H (m/N, complex),
-        "name": "bare"}`` dicts; translations only.
-    units
-        the file's unit system (a dataset 164 is written first).
-    binary
-        binary 58 (doubles throughout) instead of ASCII.
+    path : str or os.PathLike
+        The UFF file to write.
+    frequencies_hz : sequence of float
+        The frequency lines [Hz], shape ``(n_freq,)``, at least two (written evenly spaced
+        when they are).
+    records : sequence of dict
+        ``{"response": "g11.T2", "reference": "g11.T2", "data": H, "name": "bare"}`` dicts,
+        ``H`` the complex receptance [m/N], shape ``(n_freq,)``; translations only;
+        ``name`` is optional.
+    units : str, optional
+        The file's unit system (a dataset 164 is written first); ``H`` is converted to it.
+    binary : bool, optional
+        Binary 58 (doubles throughout) instead of ASCII.
+
+    Returns
+    -------
+    Path
+        The real path written (completely or not at all).
+
+    Raises
+    ------
+    InputError
+        Fewer than two frequencies, a rotation dof, or data of another length.
     """
     pyuff = _pyuff()
     system = unit_system(units, "UFF export: units")

@@ -23,6 +23,7 @@ The mapping (also in ``docs/openfast.md``), SI throughout:
 - gravity preload, where the absorber moves along Z and Z is vertical: ``StC_Z_PreLd`` =
   ``"gravity"`` (OpenFAST offsets the weight with its own gravity) or, with
   ``preload="force"``, the weight m g in N; ``"none"`` otherwise.
+- every other key keeps openfast-io's default: no control, no spring table, no TLCD.
 """
 
 from __future__ import annotations
@@ -164,8 +165,6 @@ def stc_values(
 ) -> dict[str, Any]:
     """The StC entries (openfast-io's ``read_StC`` keys) that carry one absorber's design.
 
-    Keys left out keep openfast-io's defaults (no control, no spring table, no TLCD).
-
     Parameters
     ----------
     absorber : Absorber
@@ -179,8 +178,7 @@ def stc_values(
     vertical_axis : {"Z", None}, optional
         The StC axis that points up; None (blade StCs) writes no preload.
     preload : {"gravity", "force"}, optional
-        How the weight of a vertical absorber is offset: OpenFAST's ``"gravity"`` keyword,
-        or the weight m g as a force [N].
+        How a vertical absorber's weight is offset: the ``"gravity"`` keyword, or m g [N].
     stop_stiffness_ratio : float, optional
         Stop spring stiffness over the absorber's spring stiffness [-].
     where : str, optional
@@ -191,14 +189,13 @@ def stc_values(
     dict
         ``StC_DOF_MODE``, ``StC_<d>_DOF``, ``StC_P_<d>`` (m), ``StC_<d>_M`` or
         ``StC_Omni_M`` (kg), ``StC_<d>_K`` and ``StC_<d>_KS`` (N/m), ``StC_<d>_C`` and
-        ``StC_<d>_CS`` (N s/m), ``StC_<d>_PSP`` / ``StC_<d>_NSP`` (m) and ``StC_Z_PreLd``
-        (``"gravity"``, ``"none"`` or N).
+        ``StC_<d>_CS`` (N s/m), ``StC_<d>_PSP`` / ``StC_<d>_NSP`` (m), ``StC_Z_PreLd``
+        (``"gravity"``, ``"none"`` or N); other keys keep openfast-io's defaults.
 
     Raises
     ------
     InputError
-        One line naming ``where`` and the key of a non-finite or out-of-sign value, a bad
-        placement, vertical axis or preload.
+        One line naming ``where`` and the key of a bad value, placement or option.
     """
     moving = placement.directions(where)
     m = _finite(where, "mass_kg", absorber.mass, "positive")

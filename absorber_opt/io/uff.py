@@ -6,6 +6,12 @@ coordinates (2411 or 15) and units (164) into a
 model back (164, 2411, 55); [`write_uff_frf`][] writes FRFs as dataset 58 for the test
 lab.
 
+Dataset 55 with three values per node gives components T1-T3; with six, T1-R3. A file
+[`read_uff`][] cannot read exactly is refused with one line naming it (an
+[`InputError`][absorber_opt.errors.InputError]): unreadable or truncated, complex shapes, no
+unit system, modes at different nodes, modal mass 0 without ``mass_normalised``,
+implausible or non-finite values, or nodes in a local displacement system.
+
 Precision is the format's: dataset 55 and 2414 store values as E13.5 (six significant
 digits); dataset 58 stores ASCII ordinates as E20.11 (twelve digits) and its abscissa
 start and step as E13.5, binary 58 stores doubles.
@@ -260,38 +266,26 @@ def read_uff(
     mass_normalised: bool = False,
     rigid_body_below_hz: float = RIGID_BODY_BELOW_HZ,
 ) -> ModalModel:
-    """Normal modes of a UFF file, mass-normalised and in SI.
+    """Normal modes of a UFF file, mass-normalised and in SI (see the module's notes).
 
-    Mass normalisation: a shape of modal mass ``m_r > 0`` is divided by ``sqrt(m_r)``.
-    Dataset 55 with three values per node gives components T1-T3; with six, T1-R3.
+    A shape of modal mass ``m_r > 0`` is divided by ``sqrt(m_r)``.
 
     Parameters
     ----------
     path : str or os.PathLike
-        A UFF file with datasets 55 (or 2414, analysis type 2 "normal mode", data at
-        nodes), and optionally 164 (units) and 2411 or 15 (node coordinates).
+        A UFF file with datasets 55 (or 2414, normal mode, data at nodes), and optionally
+        164 (units) and 2411 or 15 (node coordinates).
     units : str, optional
-        The unit system (see [`unit_system`][absorber_opt.io.units.unit_system]), if the
-        file has no dataset 164 (if it has, a stated one must agree with it).
+        The unit system if the file has no dataset 164 (else it must agree with it).
     mass_normalised : bool, optional
-        The shapes are mass-normalised already; needed when the file's modal masses are 0
-        (not given).
+        The shapes are mass-normalised already (needed when the modal masses are 0).
     rigid_body_below_hz : float, optional
         Modes below this frequency [Hz] are flagged rigid-body.
 
     Returns
     -------
     ModalModel
-        The modes sorted by frequency [Hz], with their damping ratios [-], mass-normalised
-        shapes of shape ``(n_dofs, n_modes)`` [kg^-1/2, rad/(m kg^1/2) for rotations], node
-        coordinates [m] and the file's modal masses [file units].
-
-    Raises
-    ------
-    InputError
-        One line naming the file: unreadable or truncated, complex shapes, no unit system,
-        modes at different nodes, modal mass 0 without ``mass_normalised``, implausible or
-        non-finite values, or nodes in a local displacement system.
+        Modes by frequency [Hz], shapes ``(n_dofs, n_modes)`` [kg^-1/2], coordinates [m].
     """
     p = Path(path)
     sets = _read_sets(p)

@@ -191,6 +191,23 @@ def read_bdf_model(path: str | os.PathLike):
     naming the file and line, in the deck and in every file it INCLUDEs; the
     design-optimisation cards pyNastran compiles into Python (DEQATN, DRESP2, DRESP3,
     DVCREL2, DVMREL2, DVPREL2) are skipped unread (nothing here uses them).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The NASTRAN bulk-data deck (``.bdf``, ``.dat``); INCLUDEd files are resolved
+        relative to its folder.
+
+    Returns
+    -------
+    pyNastran.bdf.bdf.BDF
+        The deck, cross-referenced, in its own units.
+
+    Raises
+    ------
+    InputError
+        One line naming the file: missing, a code header line, or a deck pyNastran cannot
+        read; or pyNastran (the ``nastran`` extra, numpy<2) is not installed.
     """
     BDF, _ = _pynastran()
     p = Path(path)
@@ -562,21 +579,32 @@ def absorber_include_text(
 
     Parameters
     ----------
-    model
-        the imported model (its ``meta`` gives the largest grid and element ids;
+    model : ModalModel
+        The imported model (its ``meta`` gives the largest grid and element ids;
         they are known only when the BDF was given to [`read_op2`][]).
-    placements
+    placements : sequence of (Absorber, str)
         ``(absorber, dof)`` pairs: an [`Absorber`][absorber_opt.absorber.Absorber]
-        (SI) and the label of the model dof it sits on, e.g. ``"g11.T2"`` (translations
-        only).
-    units
-        the deck's unit system (default: the one the model was imported from); the
+        (SI: kg, N/m, N s/m) and the label of the model dof it sits on, e.g. ``"g11.T2"``
+        (translations only).
+    units : str, optional
+        The deck's unit system (default: the one the model was imported from); the
         values are converted back from SI to it.
-    grid_start, element_start
-        first new grid / element id (default: one above the
-        model's largest grid (and scalar point) id and element (and mass, rigid element)
-        id, so nothing clashes).
+    grid_start, element_start : int, optional
+        First new grid / element id (default: one above the model's largest grid (and
+        scalar point) id and element (and mass, rigid element) id, so nothing clashes).
 
+    Returns
+    -------
+    str
+        The bulk-data cards, with ``$`` comment lines naming the model, the units and the
+        first new ids; newline-terminated.
+
+    Raises
+    ------
+    InputError
+        No absorber, unknown element ids (no BDF read with the OP2), an unknown unit
+        system, a dof the model lacks or that is not a translation, or a device without
+        NASTRAN cards (the parallel and series inerter links).
     """
     system = unit_system(units or model.units, "NASTRAN export: units")
     if not placements:
@@ -600,7 +628,21 @@ def absorber_include_text(
 
 
 def write_absorber_include(path: str | os.PathLike, *args, **kw) -> Path:
-    """Write [`absorber_include_text`][] atomically; returns the path."""
+    """Write [`absorber_include_text`][] atomically; returns the path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The include file to write (completely or not at all).
+    *args, **kw
+        Passed to [`absorber_include_text`][]: ``model``, ``placements``, ``units``,
+        ``grid_start``, ``element_start``.
+
+    Returns
+    -------
+    Path
+        The real path written.
+    """
     from absorber_opt.io.files import write_text_atomic
 
     return write_text_atomic(path, absorber_include_text(*args, **kw))

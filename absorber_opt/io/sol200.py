@@ -116,6 +116,20 @@ def parameter_bounds(spec: dict, host_mass: float) -> dict[str, tuple[float, flo
     ``spec`` holds ``mass_ratio``, ``tuning_hz`` and ``damping_ratio``, each a number
     (fixed) or a ``(lo, hi)`` range; ``host_mass`` (kg) is what the mass ratios refer
     to. See the module docstring for the mapping; fixed parameters are left out.
+
+    Parameters
+    ----------
+    spec : dict
+        One absorber's ``mass_ratio`` [-], ``tuning_hz`` [Hz] and ``damping_ratio`` [-],
+        each a number or a ``(lo, hi)`` pair.
+    host_mass : float
+        The mass the mass ratio refers to [kg].
+
+    Returns
+    -------
+    dict of str to (float, float)
+        ``"mass"`` [kg], ``"stiffness"`` [N/m] and ``"damping"`` [N s/m] as ``(lo, hi)``;
+        a fixed parameter's key is absent.
     """
 
     def rng(q):
@@ -136,7 +150,26 @@ def parameter_bounds(spec: dict, host_mass: float) -> dict[str, tuple[float, flo
 
 
 def design_responses(model: ModalModel, placements, forces: dict, outputs, freqs) -> dict:
-    """``{output: |x(f)|}`` (m per the forces, N) of ``model`` with the absorbers attached."""
+    """``{output: |x(f)|}`` (m per the forces, N) of ``model`` with the absorbers attached.
+
+    Parameters
+    ----------
+    model : ModalModel
+        The imported model, in SI.
+    placements : sequence of (Absorber, str)
+        The absorbers and the dof labels they sit on.
+    forces : dict of str to float
+        Force amplitudes [N] at dof labels, in phase.
+    outputs : iterable of str
+        The dof labels whose response is returned.
+    freqs : array_like
+        Frequencies [Hz], shape ``(n_freq,)``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Per output, the displacement amplitude [m] under ``forces``, shape ``(n_freq,)``.
+    """
     f = np.asarray(freqs, float)
     return {
         o: np.abs(sum(attached_frf(model, f, o, d, placements) * v for d, v in forces.items()))
@@ -175,16 +208,34 @@ def sol200_design(
 
     Parameters
     ----------
-    model, placements
-        the imported model (SI) and the design on it.
-    bounds
-        per absorber, [`parameter_bounds`][].
-    forces
-        force amplitudes (N, real) at dof labels; outputs : ``{dof: weight}``.
-    kind
+    model : ModalModel
+        The imported model, in SI.
+    placements : sequence of (Absorber, str)
+        The design on it: ``(absorber, dof)`` pairs.
+    bounds : sequence of dict
+        Per absorber, its [`parameter_bounds`][] (kg, N/m, N s/m).
+    forces : dict of str to float
+        Force amplitudes [N, real] at dof labels.
+    outputs : dict of str to float
+        ``{dof: weight}``: the outputs and their weights [-].
+    kind : str
         ``"drive"`` (``frequencies_hz`` with ``weights``) or ``"hinf"``/``"h2"``
         (``bands_hz``, each sampled by ``band_points`` log-spaced points plus the design's
         peaks there).
+    frequencies_hz : sequence of float, optional
+        Drive frequencies [Hz] (``kind="drive"``).
+    weights : sequence of float, optional
+        A weight [-] per drive frequency; default 1 each.
+    bands_hz : sequence of (float, float), optional
+        Frequency bands ``(lo, hi)`` [Hz] (``"hinf"`` and ``"h2"``).
+    band_points : int, optional
+        Log-spaced FREQ points per band.
+
+    Returns
+    -------
+    Sol200Design
+        The FREQ set [Hz] (nine significant digits) and, per output and frequency, its
+        weight and response limit [m]; the objective's response has no limit.
     """
     if kind == "drive":
         w = list(weights) if weights is not None else [1.0] * len(frequencies_hz)
@@ -212,6 +263,20 @@ def study_sol200_design(study, best, model: ModalModel) -> Sol200Design:
     ``study`` is a design study on the one-mode host of ``model`` (a unit force at its
     dof, the response there) or a modal study with one load case of real forces;
     ``best`` its solution. InputError for what a SOL 200 deck here cannot hold.
+
+    Parameters
+    ----------
+    study : DesignStudy
+        The design study (1-DOF host of the model's modes, or a modal study).
+    best : Solution
+        Its solution: the absorbers (SI).
+    model : ModalModel
+        The imported model the study's host came from.
+
+    Returns
+    -------
+    Sol200Design
+        See [`sol200_design`][].
     """
     dof = study.host_info["dof"]
     placements = [(a, sp.get("at", dof)) for a, sp in zip(best.absorbers, study.specs, strict=True)]
@@ -396,7 +461,21 @@ def _analysis_cards(bdf, design: Sol200Design, u, ids: dict) -> dict[str, int]:
 
 def case_control_text(used: dict[str, int], response: str = "displacement") -> str:
     """Executive and case control that run the SOL 200 section (``used``: the ids of
-    [`sol200_bdf`][]); the model's own selections (MPC, PARAMs, output) are the user's."""
+    [`sol200_bdf`][]); the model's own selections (MPC, PARAMs, output) are the user's.
+
+    Parameters
+    ----------
+    used : dict of str to int
+        The ids of the section: ``desobj``, ``method``, ``freq``, ``dload``, and optionally
+        ``spc`` (0 or absent: none) and ``dessub``.
+    response : str, optional
+        ``"displacement"`` or ``"acceleration"``: which output the case control requests.
+
+    Returns
+    -------
+    str
+        The lines from ``SOL 200`` to ``BEGIN BULK``, newline-terminated.
+    """
     out = "ACCELERATION" if response == "acceleration" else "DISPLACEMENT"
     lines = [
         "SOL 200",
@@ -421,17 +500,19 @@ def sol200_bdf(model: ModalModel, design: Sol200Design, units: str | None = None
 
     Parameters
     ----------
-    model
-        the imported model (its ``meta`` names the BDF whose ids are read).
-    design
-        [`sol200_design`][] or [`study_sol200_design`][].
-    units
-        the deck's unit system (default: the one the model was imported from).
+    model : ModalModel
+        The imported model (its ``meta`` names the BDF whose ids are read).
+    design : Sol200Design
+        From [`sol200_design`][] or [`study_sol200_design`][].
+    units : str, optional
+        The deck's unit system (default: the one the model was imported from).
 
     Returns
     -------
-    ``(bdf, used)``: the BDF (bulk data only) and ``{"desobj", "dessub", "dload", "freq", "method",
-    "spc"}`` ids.
+    bdf : pyNastran.bdf.bdf.BDF
+        The section's cards (bulk data only), in the deck's units.
+    used : dict of str to int
+        The ``desobj``, ``dessub``, ``dload``, ``freq``, ``method`` and ``spc`` ids.
     """
     from absorber_opt.io.nastran import _log, _pynastran
 
@@ -447,7 +528,22 @@ def sol200_bdf(model: ModalModel, design: Sol200Design, units: str | None = None
 
 def sol200_text(model: ModalModel, design: Sol200Design, units: str | None = None) -> str:
     """The SOL 200 bulk-data section as text: a comment header with its case control,
-    then the cards as pyNastran writes them (large field)."""
+    then the cards as pyNastran writes them (large field).
+
+    Parameters
+    ----------
+    model : ModalModel
+        The imported model (its ``meta`` names the BDF whose ids are read).
+    design : Sol200Design
+        From [`sol200_design`][] or [`study_sol200_design`][].
+    units : str, optional
+        The deck's unit system (default: the one the model was imported from).
+
+    Returns
+    -------
+    str
+        ``$`` comment lines (the case control to run it and the objective), then the cards.
+    """
     from absorber_opt.io.nastran import _quiet
 
     bdf, used = sol200_bdf(model, design, units)
@@ -470,7 +566,20 @@ def sol200_text(model: ModalModel, design: Sol200Design, units: str | None = Non
 
 
 def write_sol200(path: str | os.PathLike, *args, **kw) -> Path:
-    """Write [`sol200_text`][] atomically; returns the path."""
+    """Write [`sol200_text`][] atomically; returns the path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The bulk-data file to write (completely or not at all).
+    *args, **kw
+        Passed to [`sol200_text`][]: ``model``, ``design``, ``units``.
+
+    Returns
+    -------
+    Path
+        The real path written.
+    """
     from absorber_opt.io.files import write_text_atomic
 
     return write_text_atomic(path, sol200_text(*args, **kw))
@@ -478,7 +587,24 @@ def write_sol200(path: str | os.PathLike, *args, **kw) -> Path:
 
 def export_sol200(path: Path, study, best, model: ModalModel) -> list[Path]:
     """``design --export``: the study's SOL 200 deck at ``path``, or none with one warning
-    line on stderr where the study is one a SOL 200 deck here cannot hold."""
+    line on stderr where the study is one a SOL 200 deck here cannot hold.
+
+    Parameters
+    ----------
+    path : Path
+        The deck to write (``absorbers_sol200.bdf`` in the export folder).
+    study : DesignStudy
+        The design study.
+    best : Solution
+        Its solution.
+    model : ModalModel
+        The imported model of the study's host.
+
+    Returns
+    -------
+    list of Path
+        The path written, or empty when the study cannot be exported.
+    """
     try:
         design = study_sol200_design(study, best, model)
     except InputError as exc:

@@ -29,7 +29,9 @@ derived value alone is refused rather than silently ignored).
 The NASTRAN deck is an INCLUDE file of bulk data only (no ``BEGIN BULK``/``ENDDATA``),
 in small-field format (8-character fields) except for a card whose numbers would lose
 more than 1e-5 relative in 8 characters, which is written in large-field format
-(16-character fields). See [`bdf_text`][] for the cards.
+(16-character fields). See [`bdf_text`][] for the cards. Viscous CDAMP2 dampers act in
+frequency response (SOL 108/111; SOL 111 treats them as non-modal damping) and are ignored
+by real eigenvalue analysis (SOL 103).
 """
 
 from __future__ import annotations
@@ -117,7 +119,40 @@ def design_dict(
     attachment_grid: int = DEFAULT_ATTACHMENT_GRID,
     component: int = DEFAULT_COMPONENT,
 ) -> dict[str, Any]:
-    """The JSON-ready dictionary of a design (format ``absorber_opt.design/1``)."""
+    """The JSON-ready dictionary of a design (format ``absorber_opt.design/1``).
+
+    Parameters
+    ----------
+    host : Host or None
+        The 1-DOF design host (kg, N/m, N s/m); None when the design has none. With a host
+        each absorber also gets its ``mass_ratio``.
+    absorbers : sequence of Absorber
+        The absorbers (kg, N/m, N s/m).
+    meta : dict, optional
+        Free-form information kept under ``"meta"`` (objective, solver, ...).
+    attachment_dof : str or sequence of str, optional
+        The model's label of the attachment dof (``"w10"``), or one label per absorber for
+        a design on a modal host; None: the model's own attachment dof.
+    model : str, optional
+        Name of the structural model the design was made for.
+    attachment_grid : int, optional
+        NASTRAN id of the attachment grid (the first of them with per-absorber dofs).
+    component : int, optional
+        NASTRAN component (1 to 3, T1 to T3) of the absorbers' axis.
+
+    Returns
+    -------
+    dict
+        ``format``, ``units``, ``host``, ``absorbers``, ``attachment`` and ``meta``, as the
+        module docstring shows; with per-absorber dofs ``attachment`` also holds ``dofs``,
+        ``nastran_grids`` and ``nastran_components``.
+
+    Raises
+    ------
+    InputError
+        An empty or non-string label, a dof count other than the absorbers', or a dof on
+        a rotation.
+    """
     if isinstance(attachment_dof, str) or attachment_dof is None:
         _check_label("attachment_dof", attachment_dof)
     _check_label("model", model)
@@ -487,13 +522,6 @@ def bdf_text(
 ) -> str:
     """NASTRAN bulk-data INCLUDE file of the absorbers (SI units).
 
-    With ``at`` (one dof label per absorber, a design on a modal host) each absorber sits
-    at its own point and direction, see [`nastran_attachments`][]: ``GRID b+1`` (its
-    mass, PS on every component but its direction ``c``), ``CONM2 b+1``, and ``CELAS2
-    b+2`` / ``CDAMP2 b+3`` from component ``c`` of the mass grid straight to component
-    ``c`` of its attachment grid (a scalar spring and damper: no lever arm, whatever the
-    grids' positions). Without ``at``, all absorbers share ``attachment_grid`` as below.
-
     For absorber ``i`` (1, 2, ...) with ``b = id_start + 10 i``:
 
     - ``GRID b+1`` the absorber mass point and ``GRID b+2`` the connection point, both at
@@ -510,11 +538,34 @@ def bdf_text(
       (123456) of the connection grid, the thesis's "rigid links with all six degrees of
       freedom fixed" (Sec. 4.2.5.1).
 
-    The attachment grid itself is NOT defined here: it belongs to the user's model, and
-    ``attachment_grid`` must be renumbered to that grid. Components refer to the basic
-    coordinate system (CD blank); 2 (T2) is the lateral direction of the thesis's tail
-    boom. Viscous CDAMP2 dampers act in frequency response (SOL 108/111; SOL 111 treats
-    them as non-modal damping) and are ignored by real eigenvalue analysis (SOL 103).
+    Parameters
+    ----------
+    absorbers : sequence of Absorber
+        The absorbers, in SI (kg, N/m, N s/m), written as they are.
+    host : Host, optional
+        The 1-DOF design host, named in a comment line.
+    attachment_grid : int, optional
+        The model's attachment grid id (the first point's with ``at``). It is NOT defined
+        here: it belongs to the user's model, and must be renumbered to that grid.
+    component : int, optional
+        The absorbers' axis, 1, 2 or 3 (T1 to T3) in the basic system (CD blank; 2 is the
+        lateral direction of the thesis's tail boom); with ``at``, for labels without ux/uy/uz.
+    position_m : sequence of float, optional
+        ``(x, y, z)`` of the absorber grids [m], the attachment grid's location.
+    id_start : int, optional
+        Offset of the absorbers' grid and element ids.
+    at : sequence of str, optional
+        One dof label per absorber (a design on a modal host): each absorber then sits at
+        its own point and direction, see [`nastran_attachments`][]: ``GRID b+1`` (its
+        mass, PS on every component but its direction ``c``), ``CONM2 b+1``, and ``CELAS2
+        b+2`` / ``CDAMP2 b+3`` from component ``c`` of the mass grid straight to component
+        ``c`` of its attachment grid (a scalar spring and damper: no lever arm, whatever
+        the grids' positions). Without ``at``, all absorbers share ``attachment_grid``.
+
+    Returns
+    -------
+    str
+        The include's comment header and cards, newline-terminated.
     """
     _check_bdf_ids(len(absorbers), attachment_grid, component, id_start)
     if at is not None:
@@ -556,6 +607,25 @@ def nastran_attachments(
     model's grids are not known here: the deck says which to renumber). The component is
     the label's translation (``ux, uy, uz`` -> 1, 2, 3), else ``component``; an absorber on
     a rotation (``rx, ry, rz``) is refused.
+
+    Parameters
+    ----------
+    dofs : sequence of str
+        One dof label per absorber.
+    attachment_grid : int, optional
+        The grid id of the first point.
+    component : int, optional
+        The component (1 to 3) of a label without a translation suffix.
+
+    Returns
+    -------
+    list of (int, int, str)
+        Per absorber, its grid id, component and point name.
+
+    Raises
+    ------
+    InputError
+        If a label is a rotation.
     """
     grids: dict[str, int] = {}
     out = []
@@ -646,7 +716,23 @@ def _device_comment(a: Absorber) -> list[str]:
 
 
 def write_bdf(path: str | os.PathLike, absorbers: Sequence[Absorber], **options: Any) -> Path:
-    """Write [`bdf_text`][] to ``path`` atomically; returns the path."""
+    """Write [`bdf_text`][] to ``path`` atomically; returns the path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The include file to write (completely or not at all).
+    absorbers : sequence of Absorber
+        The absorbers (kg, N/m, N s/m).
+    **options
+        Passed to [`bdf_text`][]: ``host``, ``attachment_grid``, ``component``,
+        ``position_m``, ``id_start``, ``at``.
+
+    Returns
+    -------
+    Path
+        The real path written.
+    """
     return write_text_atomic(path, bdf_text(absorbers, **options))
 
 
@@ -848,7 +934,21 @@ def read_design(path: str | os.PathLike) -> DesignFile:
 
 def load_json(p: Path) -> Any:
     """Parse a JSON file; every failure (missing, unreadable, not JSON, nested too deep) is
-    one [`InputError`][] naming the file."""
+    one [`InputError`][] naming the file.
+
+    An integer of more than 18 characters is read as a float (inf beyond 1e308), and
+    ``NaN`` and ``Infinity`` as floats: the keys' own checks then refuse them by name.
+
+    Parameters
+    ----------
+    p : Path
+        The JSON file (UTF-8).
+
+    Returns
+    -------
+    Any
+        The parsed document (a dict for a design file).
+    """
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -878,7 +978,20 @@ def _parse_constant(name: str) -> float:
 
 
 def refuse_failed(p: Path, doc: dict) -> None:
-    """Refuse a file that records a failed solve: ``success`` false, at the top or in meta."""
+    """Refuse a file that records a failed solve: ``success`` false, at the top or in meta.
+
+    Parameters
+    ----------
+    p : Path
+        The file, named in the message.
+    doc : dict
+        Its parsed content.
+
+    Raises
+    ------
+    InputError
+        If ``success`` or ``meta.success`` is present and not ``true``.
+    """
     meta = doc.get("meta")
     for where, d in (("success", doc), ("meta.success", meta if isinstance(meta, dict) else {})):
         if "success" in d and d["success"] is not True:

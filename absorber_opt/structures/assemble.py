@@ -51,12 +51,26 @@ def beam_rayleigh(
     ratios (``beam.damping``) at the natural frequencies of the ``method`` model with
     ``n`` segments or elements.
 
+    Parameters
+    ----------
+    beam : Beam
+        The beam; it must carry measured damping (``beam.damping``, two modes at least).
+    method : {"lumped", "fem"}
+        The discrete model whose own natural frequencies the measured ratios are placed at.
+    n : int
+        Number of segments (lumped) or elements (fem) of that model.
+
     Returns
     -------
-    alpha
-        1/s
-    beta
-        s
+    alpha : float
+        Mass-proportional coefficient of ``C = alpha M + beta K``, 1/s.
+    beta : float
+        Stiffness-proportional coefficient, s.
+
+    Raises
+    ------
+    ValueError
+        The beam has no measured damping, or ``method`` is unknown.
     """
     if beam.damping is None:
         raise ValueError(f"{beam.name}: no measured damping to fit Rayleigh coefficients to")
@@ -100,13 +114,27 @@ BEAM_FREQUENCY_METHODS = ("lumped", "myklestad", "continuous", "fem")
 def beam_modes_report(beam: Beam, n: int = DEFAULT_SEGMENTS, count: int = 2) -> dict:
     """What ``absorber-opt modes <beam model>`` reports, as plain JSON-ready data.
 
+    Parameters
+    ----------
+    beam : Beam
+        The beam.
+    n : int
+        Number of segments or elements of the lumped, Myklestad and FE models (the
+        continuous model is exact and does not use it).
+    count : int
+        Number of lowest modes listed per method; at most ``n`` (the Myklestad model has
+        ``n`` modes).
+
     Returns
     -------
-    ``{"model", "segments", "frequencies_hz": {method: [f1, ...]}, "tip_mass_kg", "rayleigh":
-    {"alpha", "beta"} | None, "modal_damping_ratio": [...], "measured_damping": {"frequencies_hz",
-    "damping_ratios"} | None}``. The Rayleigh coefficients and modal damping ratios are those of the
-    damped lumped model ([`assemble`][absorber_opt.structures.assemble]); frequencies in Hz, alpha
-    in 1/s, beta in s.
+    dict
+        ``{"model", "segments", "frequencies_hz": {method: [f1, ...]}, "tip_mass_kg",
+        "rayleigh": {"alpha", "beta"} | None, "modal_damping_ratio": [...],
+        "measured_damping": {"frequencies_hz", "damping_ratios"} | None}``, one frequency
+        list per method of ``BEAM_FREQUENCY_METHODS``. The Rayleigh coefficients and modal
+        damping ratios are those of the damped lumped model
+        ([`assemble`][absorber_opt.structures.assemble.assemble]); frequencies in Hz, tip
+        mass in kg, alpha in 1/s, beta in s, damping ratios dimensionless.
     """
     import importlib
 

@@ -83,20 +83,68 @@ class Beam:
     default_method, default_segments = "lumped", 10  # of mck() and the FRF
 
     def mck(self, method: str | None = None, segments: int | None = None):
-        """The damped ``MCK`` of the beam ([`assemble`][absorber_opt.structures.assemble.assemble]):
-        ``method`` ``"lumped"`` (default) or ``"fem"``, ``segments`` (default 10)."""
+        """The damped ``MCK`` of the beam ([`assemble`][absorber_opt.structures.assemble.assemble]).
+
+        Parameters
+        ----------
+        method : {"lumped", "fem"}, optional
+            The discretisation; ``None`` for the default, ``"lumped"``.
+        segments : int, optional
+            Number of segments (lumped) or elements (fem); ``None`` for the default, 10.
+
+        Returns
+        -------
+        MCK
+            Mass (kg), damping (N s/m) and stiffness (N/m) matrices with Rayleigh damping
+            fitted to the measured ratios (undamped without them); ``attachment_dof`` is the
+            tip's deflection.
+        """
         from absorber_opt.structures.assemble import assemble
 
         return assemble(self, method, segments)
 
     def modes(self, count: int | None = None, method: str | None = None, segments=None):
-        """The beam's normal modes as a [`ModalModel`][absorber_opt.modal_model.ModalModel] (SI)."""
+        """The beam's normal modes as a [`ModalModel`][absorber_opt.modal_model.ModalModel] (SI).
+
+        Parameters
+        ----------
+        count : int, optional
+            Number of lowest modes; ``None`` for every mode of the discrete model.
+        method : {"lumped", "fem"}, optional
+            The discretisation (see [`mck`][absorber_opt.structures.beam.Beam.mck]).
+        segments : int, optional
+            Number of segments or elements (default 10).
+
+        Returns
+        -------
+        ModalModel
+            Natural frequencies (Hz), modal damping ratios of the damped model and
+            mass-normalised shapes (kg^-1/2) on the model's dofs.
+        """
         from absorber_opt.structures.modal import from_mck
 
         return from_mck(self.mck(method, segments), count)
 
     def modes_report(self, segments=None, count=None, reference=None, name: str = "") -> dict:
-        """What ``absorber-opt modes`` reports of a beam model (four methods side by side)."""
+        """What ``absorber-opt modes`` reports of a beam model (four methods side by side).
+
+        Parameters
+        ----------
+        segments : int, optional
+            Number of segments or elements of the discrete models (default 10).
+        count : int, optional
+            Unused: the beam report lists two modes per method (``count_range`` is ``None``).
+        reference : dict, optional
+            The model file's ``[reference]`` table, copied into the report.
+        name : str
+            Unused: the report is labelled with ``self.name``.
+
+        Returns
+        -------
+        dict
+            The report of [`beam_modes_report`][absorber_opt.structures.assemble.beam_modes_report]
+            with ``"reference"`` added (``{}`` when none is given).
+        """
         from absorber_opt.structures.assemble import DEFAULT_SEGMENTS, beam_modes_report
 
         report = beam_modes_report(self, n=segments or DEFAULT_SEGMENTS)
@@ -113,6 +161,11 @@ class Beam:
 
         ``1/k = L^3/(3 EI) + L^2/K_t``: the cantilever plus the rigid rotation about the
         root spring.
+
+        Returns
+        -------
+        float
+            The static tip stiffness, N/m (the tip mass plays no part).
         """
         flex = self.length**3 / (3 * self.bending_stiffness)
         if not self.rigid_clamp:
@@ -121,7 +174,27 @@ class Beam:
 
 
 def load_beam(root: Table, name: str = "beam") -> Beam:
-    """Build a [`Beam`][] from a parsed model file (tables ``[beam]``, ``[damping]``)."""
+    """Build a [`Beam`][] from a parsed model file (tables ``[beam]``, ``[damping]``).
+
+    Parameters
+    ----------
+    root : Table
+        The model file's top-level table; its ``[beam]`` table gives the properties in SI
+        units (m, Pa, m^4, kg/m^3, m^2, N m/rad, kg) and the optional ``[damping]`` table
+        the measured modal damping (two modes at least).
+    name : str
+        Label of the beam in reports (the model file's stem).
+
+    Returns
+    -------
+    Beam
+        The beam, with ``damping`` set when the file has a ``[damping]`` table.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key for a missing, malformed or implausible value.
+    """
     t = root.table("beam")
     beam_kw = dict(
         length=t.number("length", positive=True),

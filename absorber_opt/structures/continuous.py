@@ -31,8 +31,20 @@ _QUAD_POINTS = 400  # Gauss-Legendre points for the modal mass and stiffness int
 
 
 def parameters(beam: Beam) -> tuple[float, float]:
-    """Dimensionless ``(k_o, mu_L)`` of the frequency matrix: ``EI/(K_t L)`` (0 if rigid),
-    ``m_tip/M``."""
+    """Dimensionless ``(k_o, mu_L)`` of the frequency matrix.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+
+    Returns
+    -------
+    k_o : float
+        Root flexibility parameter ``EI / (K_t L)``, 0 for a rigid clamp (dimensionless).
+    mu_L : float
+        Tip mass ratio ``m_tip / M`` with ``M = rho A L`` the beam's mass (dimensionless).
+    """
     k_o = 0.0 if beam.rigid_clamp else beam.bending_stiffness / (beam.root_stiffness * beam.length)
     return k_o, beam.tip_mass / beam.mass
 
@@ -54,6 +66,20 @@ def frequency_matrix(beam: Beam, beta_L: float) -> np.ndarray:
     Every row is re-derived (the signs of the root-moment and tip-shear rows follow from the
     variation of ``V = 1/2 int EI w''^2 + 1/2 K_t w'(0)^2`` and the tip
     kinetic energy). Ill-conditioned for large ``l``; the solver uses the stable basis.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    beta_L : float
+        The dimensionless frequency parameter ``l = beta L``, with
+        ``beta^4 = omega^2 m / EI`` (omega in rad/s, m the mass per length in kg/m).
+
+    Returns
+    -------
+    ndarray
+        (4, 4) real matrix ``D`` with ``D c = 0`` for the coefficients ``c`` of a mode; its
+        determinant vanishes at the natural frequencies.
     """
     k, mu = parameters(beam)
     l = float(beta_L)
@@ -116,7 +142,21 @@ def _roots(k: float, mu: float, count: int) -> tuple[float, ...]:
 
 
 def frequency_parameters(beam: Beam, count: int = 2) -> np.ndarray:
-    """The first ``count`` roots ``beta_n L`` of ``det D = 0`` (dimensionless)."""
+    """The first ``count`` roots ``beta_n L`` of ``det D = 0`` (dimensionless).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    count : int
+        Number of lowest roots.
+
+    Returns
+    -------
+    ndarray
+        (count,) ascending roots ``beta_n L``; ``omega_n = (beta_n L)^2 sqrt(EI / (m L^4))``
+        in rad/s.
+    """
     k, mu = parameters(beam)
     return np.array(_roots(float(k), float(mu), int(count)))
 
@@ -129,7 +169,22 @@ def _omega(beam: Beam, beta_L: np.ndarray) -> np.ndarray:
 
 
 def natural_frequencies(beam: Beam, n: int = 10, count: int = 2) -> np.ndarray:
-    """Lowest ``count`` natural frequencies, Hz (``n`` is unused: the model is exact)."""
+    """Lowest ``count`` natural frequencies, Hz (``n`` is unused: the model is exact).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    n : int
+        Unused (the signature is that of the discrete methods).
+    count : int
+        Number of lowest modes.
+
+    Returns
+    -------
+    ndarray
+        (count,) ascending natural frequencies, Hz.
+    """
     return _omega(beam, frequency_parameters(beam, count)) / TWO_PI
 
 
@@ -191,6 +246,20 @@ def modal_mass_stiffness(beam: Beam, count: int = 2) -> tuple[np.ndarray, np.nda
     ``m_i = m int phi_i^2 dx + m_tip phi_i(L)^2``,
     ``k_i = EI int phi_i''^2 dx + K_t phi_i'(0)^2`` (Gauss-Legendre quadrature).
     Their ratio is ``omega_i^2`` (Rayleigh quotient), a check of the eigenfunctions.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    count : int
+        Number of lowest modes.
+
+    Returns
+    -------
+    modal_masses : ndarray
+        (count,) ``m_i``, kg, for the dimensionless shapes of unit coefficient vector.
+    modal_stiffnesses : ndarray
+        (count,) ``k_i``, N/m, for the same shapes; ``k_i / m_i = omega_i^2`` in rad^2/s^2.
     """
     _, _, m_hat, k_hat = _raw_modes(beam, count)
     return m_hat, k_hat
@@ -201,6 +270,22 @@ def mode_function(beam: Beam, mode_index: int, x_m, derivative: int = 0) -> np.n
 
     Normalised so that ``m int phi^2 dx + m_tip phi(L)^2 = 1`` (units kg^-1/2), tip value
     positive. ``mode_index`` is 0-based; ``x_m`` in m (array or scalar).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    mode_index : int
+        The mode, 0 for the first.
+    x_m : float or array_like
+        Positions along the beam from the root, m (0 to ``beam.length``).
+    derivative : int
+        Order ``k`` of the x-derivative (0: the deflection shape itself).
+
+    Returns
+    -------
+    ndarray
+        ``d^k phi_i / dx^k`` at ``x_m`` (same shape as ``x_m``), kg^-1/2 m^-k.
     """
     lams, coefs, m_hat, _ = _raw_modes(beam, mode_index + 1)
     lam, a = lams[mode_index], coefs[mode_index]
@@ -208,7 +293,25 @@ def mode_function(beam: Beam, mode_index: int, x_m, derivative: int = 0) -> np.n
 
 
 def mode_shapes(beam: Beam, n: int = 10, count: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenfunctions sampled at the stations ``x_i = i L / n``, of unit Euclidean norm."""
+    """Eigenfunctions sampled at the stations ``x_i = i L / n``, of unit Euclidean norm.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    n : int
+        Number of stations, the same as the discrete models' segments.
+    count : int
+        Number of lowest modes.
+
+    Returns
+    -------
+    x_m : ndarray
+        (n,) station positions ``i L / n``, i = 1..n, m.
+    shapes : ndarray
+        (n, count) deflection shapes at the stations, each column of unit Euclidean norm
+        with the tip entry positive (dimensionless).
+    """
     x = beam.length * np.arange(1, n + 1) / n
     lams, coefs, _, _ = _raw_modes(beam, count)
     shapes = np.column_stack([_evaluate(beam, l, a, x) for l, a in zip(lams, coefs, strict=True)])
@@ -228,6 +331,25 @@ def tip_receptance(
     ``c_i = 2 zeta_i omega_i m_i`` with ``zeta_i = alpha / (2 omega_i) + beta omega_i / 2``
     if ``rayleigh = (alpha, beta)`` is given (modal damping), else undamped as printed.
     ``n`` is unused (signature kept uniform across the four methods).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    frequencies_hz : array_like
+        (n_freq,) excitation frequencies, Hz.
+    n : int
+        Unused (the signature is that of the discrete methods).
+    rayleigh : tuple of float, optional
+        ``(alpha, beta)`` in 1/s and s, the Rayleigh damping whose modal ratios damp each
+        mode; ``None`` for the undamped beam.
+    n_modes : int
+        Number of modes summed.
+
+    Returns
+    -------
+    ndarray
+        (n_freq,) complex receptance ``w_tip / F_tip``, m/N.
     """
     lams, coefs, m_hat, k_hat = _raw_modes(beam, n_modes)
     tip = np.array([_evaluate(beam, l, a, beam.length) for l, a in zip(lams, coefs, strict=True)])

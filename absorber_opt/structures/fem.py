@@ -33,7 +33,21 @@ MASS_FORMULATIONS = ("lumped", "consistent")
 
 
 def element_stiffness(EI: float, h: float) -> np.ndarray:
-    """Euler-Bernoulli element stiffness, dofs ``(w1, theta1, w2, theta2)``, N/m and N m/rad."""
+    """Euler-Bernoulli element stiffness, dofs ``(w1, theta1, w2, theta2)``, N/m and N m/rad.
+
+    Parameters
+    ----------
+    EI : float
+        Bending stiffness, N m^2.
+    h : float
+        Element length, m.
+
+    Returns
+    -------
+    ndarray
+        (4, 4) symmetric stiffness: N/m between deflections, N/rad (N m/m) between a
+        deflection and a rotation, N m/rad between rotations.
+    """
     return (EI / h**3) * np.array(
         [
             [12.0, 6 * h, -12.0, 6 * h],
@@ -45,7 +59,29 @@ def element_stiffness(EI: float, h: float) -> np.ndarray:
 
 
 def element_mass(m_per_length: float, h: float, mass: str = "lumped") -> np.ndarray:
-    """Element mass matrix, dofs ``(w1, theta1, w2, theta2)``: ``"lumped"`` or ``"consistent"``."""
+    """Element mass matrix, dofs ``(w1, theta1, w2, theta2)``: ``"lumped"`` or ``"consistent"``.
+
+    Parameters
+    ----------
+    m_per_length : float
+        Mass per unit length ``rho A``, kg/m.
+    h : float
+        Element length, m.
+    mass : {"lumped", "consistent"}
+        ``"lumped"``: half the element's mass on each node's deflection, none on the
+        rotations; ``"consistent"``: the cubic Hermite mass matrix.
+
+    Returns
+    -------
+    ndarray
+        (4, 4) symmetric mass: kg between deflections, kg m between a deflection and a
+        rotation, kg m^2 between rotations.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``mass``.
+    """
     me = m_per_length * h
     if mass == "lumped":
         return np.diag([me / 2, 0.0, me / 2, 0.0])
@@ -116,14 +152,51 @@ def beam_mck(
 def natural_frequencies(
     beam: Beam, n: int = 10, count: int = 2, mass: str = "lumped"
 ) -> np.ndarray:
-    """Lowest ``count`` undamped natural frequencies, Hz."""
+    """Lowest ``count`` undamped natural frequencies, Hz.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    n : int
+        Number of equal elements.
+    count : int
+        Number of lowest modes.
+    mass : {"lumped", "consistent"}
+        The element mass formulation (see the module docstring).
+
+    Returns
+    -------
+    ndarray
+        (count,) ascending natural frequencies, Hz.
+    """
     return modal.modes(beam_mck(beam, n, mass=mass), count)[0]
 
 
 def mode_shapes(
     beam: Beam, n: int = 10, count: int = 2, mass: str = "lumped"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Node positions ``x_i = i L / n`` (m) and nodal deflection shapes, normalised as A.3-6."""
+    """Node positions ``x_i = i L / n`` (m) and nodal deflection shapes of unit Euclidean norm.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    n : int
+        Number of equal elements.
+    count : int
+        Number of lowest modes.
+    mass : {"lumped", "consistent"}
+        The element mass formulation (see the module docstring).
+
+    Returns
+    -------
+    x_m : ndarray
+        (n,) positions of nodes 1..n, m (the root node 0 is not included).
+    shapes : ndarray
+        (n, count) the modes' deflections at those nodes (rotations left out), each column
+        of unit Euclidean norm with the tip entry positive (dimensionless).
+    """
     mck = beam_mck(beam, n, mass=mass)
     _, V = modal.modes(mck, count)
     w_rows = [mck.index(f"n{i}.w") for i in range(1, n + 1)]
@@ -137,6 +210,25 @@ def tip_receptance(
     rayleigh: tuple[float, float] | None = None,
     mass: str = "lumped",
 ) -> np.ndarray:
-    """Tip displacement per tip force, m/N, complex: ``[(-w^2 M + i w C + K)^-1]_tip,tip``."""
+    """Tip displacement per tip force, m/N, complex: ``[(-w^2 M + i w C + K)^-1]_tip,tip``.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    frequencies_hz : array_like
+        (n_freq,) excitation frequencies, Hz.
+    n : int
+        Number of equal elements.
+    rayleigh : tuple of float, optional
+        ``(alpha, beta)`` in 1/s and s for ``C = alpha M + beta K``; ``None`` for ``C = 0``.
+    mass : {"lumped", "consistent"}
+        The element mass formulation (see the module docstring).
+
+    Returns
+    -------
+    ndarray
+        (n_freq,) complex receptance ``w_tip / F_tip``, m/N.
+    """
     mck = beam_mck(beam, n, rayleigh, mass)
     return modal.driving_point_receptance(mck, frequencies_hz, mck.attachment_dof)

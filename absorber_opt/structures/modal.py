@@ -197,15 +197,16 @@ def normalise_shape(shape: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    shape
+    shape : ndarray
         (n_points,) one shape sampled at the stations (root to tip), or
         (n_points, n_modes) one shape per column.
 
     Returns
     -------
-    The
-        shape(s) with unit Euclidean norm over the sampled points and the last (tip) entry positive
-        (if the tip entry is zero, the entry of largest magnitude is).
+    ndarray
+        The shape(s), of the input's shape, with unit Euclidean norm over the sampled points
+        and the last (tip) entry positive (if the tip entry is zero, the entry of largest
+        magnitude is); dimensionless.
     """
     u = np.array(shape, dtype=float)
     one = u.ndim == 1
@@ -224,6 +225,19 @@ def modal_damping_ratios(mck: MCK, count: int | None = None) -> np.ndarray:
 
     Exact for proportional (e.g. Rayleigh) damping, where ``C`` is diagonal in the modal
     basis; otherwise the usual diagonal approximation. Dimensionless.
+
+    Parameters
+    ----------
+    mck : MCK
+        The damped model (kg, N s/m, N/m).
+    count : int, optional
+        Number of lowest modes; ``None`` for all.
+
+    Returns
+    -------
+    ndarray
+        (count,) damping ratios of the modes in ascending frequency, dimensionless
+        (``omega_i`` in rad/s).
     """
     freqs, V = modes(mck, count)
     omega = TWO_PI * freqs
@@ -232,8 +246,21 @@ def modal_damping_ratios(mck: MCK, count: int | None = None) -> np.ndarray:
 
 
 def static_solve(mck: MCK, load: np.ndarray) -> np.ndarray:
-    """Static deflection ``K^-1 f`` (m, rad) of a dense or sparse model, ``load`` in N, N m
-    (one column per load case)."""
+    """Static deflection ``K^-1 f`` (m, rad) of a dense or sparse model.
+
+    Parameters
+    ----------
+    mck : MCK
+        The model; only ``K`` is used, and it must be regular (no rigid-body motion).
+    load : ndarray
+        (n_dofs,) or (n_dofs, n_cases) static forces on the dofs, N (N m on rotations),
+        one column per load case.
+
+    Returns
+    -------
+    ndarray
+        The deflections, of ``load``'s shape: m on translations, rad on rotations.
+    """
     if mck.is_sparse:
         lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(mck.K))
         return lu.solve(np.asarray(load, float))
@@ -279,6 +306,28 @@ def from_mck(mck, count: int | None = None, node_dofs: dict | None = None) -> Mo
     damping ratios ``phi^T C phi / (2 omega)`` (exact for Rayleigh damping).
     ``node_dofs`` maps each MCK dof label to ``(grid, component)``; without it, labels of
     the form ``"n7.uy"`` (frame models: ux uy uz rx ry rz) become grid 7, components 1-6.
+
+    Parameters
+    ----------
+    mck : MCK
+        The damped model (kg, N s/m, N/m), dense.
+    count : int, optional
+        Number of lowest modes kept; ``None`` for all.
+    node_dofs : dict, optional
+        ``{mck dof label: (grid, component)}``, component 1 to 6 (T1 T2 T3 R1 R2 R3), for
+        models whose labels are not ``"n{i}.ux"`` ... ``"n{i}.rz"``.
+
+    Returns
+    -------
+    ModalModel
+        Frequencies (Hz), damping ratios, mass-normalised shapes (kg^-1/2, generalised
+        masses 1) on dofs ``"g{grid}.T1"`` ...; node coordinates (m) from
+        ``mck.meta["node_coordinates_m"]`` when it has one row per grid, else NaN.
+
+    Raises
+    ------
+    ValueError
+        A dof label that cannot be named as grid and component without ``node_dofs``.
     """
     freqs, V = modes(mck, count)
     omega = TWO_PI * freqs

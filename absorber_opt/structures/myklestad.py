@@ -39,6 +39,21 @@ def field_matrix(beam: Beam, dx: float, bending_stiffness: complex | None = None
     """Field transfer matrix of a massless span of length ``dx``.
 
     ``bending_stiffness`` overrides ``EI`` (e.g. complex, for structural damping).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    dx : float
+        Length of the span, m.
+    bending_stiffness : complex, optional
+        ``EI`` to use instead of the beam's, N m^2; ``None`` for ``beam.bending_stiffness``.
+
+    Returns
+    -------
+    ndarray
+        (4, 4) matrix carrying the state ``(w, theta, M, f)`` (m, rad, N m, N) from the left
+        to the right end of the span; complex when ``bending_stiffness`` is.
     """
     EI = beam.bending_stiffness if bending_stiffness is None else bending_stiffness
     wM, wf = dx**2 / (2 * EI), dx**3 / (3 * EI)
@@ -58,6 +73,19 @@ def station_matrix(mass_kg, omega_rad_s) -> np.ndarray:
     """Station transfer matrix of a point mass, broadcast over ``omega``.
 
     ``mass_kg`` may be complex (mass-proportional damping). Shape ``omega.shape + (4, 4)``.
+
+    Parameters
+    ----------
+    mass_kg : float or complex
+        The point mass, kg.
+    omega_rad_s : float or array_like
+        Angular frequency or frequencies, rad/s.
+
+    Returns
+    -------
+    ndarray
+        ``omega.shape + (4, 4)``: the identity with ``-omega^2 m`` (N/m) in row ``f``,
+        column ``w``, the jump of the shear across the mass.
     """
     w = np.asarray(omega_rad_s)
     m = np.asarray(mass_kg)
@@ -79,6 +107,24 @@ def transfer_matrix(
     ``C = alpha M + beta K`` enters exactly as complex parameters,
     ``m -> m (1 + alpha / (i omega))`` and ``EI -> EI (1 + i omega beta)`` (and the same
     factor on ``K_t``, see [`root_flexibility`][]), which reproduces the damped lumped model.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    omega_rad_s : float or array_like
+        Angular frequency or frequencies, rad/s.
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+    rayleigh : tuple of float, optional
+        ``(alpha, beta)`` in 1/s and s; ``None`` for the undamped model.
+
+    Returns
+    -------
+    ndarray
+        (n_omega, 4, 4) transfer from the root state ``(w_1, theta_1, M_1, f_1)`` to the tip
+        state (m, rad, N m, N), one matrix per frequency (a scalar counts as one); complex
+        with damping.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, float))
     masses = np.concatenate([[0.0], station_masses(beam, n)])  # station 1 on the support
@@ -98,7 +144,25 @@ def transfer_matrix(
 
 
 def root_flexibility(beam: Beam, omega_rad_s=0.0, rayleigh=None):
-    """``1 / K_t`` (rad/(N m)), 0 for a rigid clamp; complex with stiffness damping."""
+    """``1 / K_t`` (rad/(N m)), 0 for a rigid clamp; complex with stiffness damping.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    omega_rad_s : float or array_like
+        Angular frequency or frequencies, rad/s.
+        Used only with ``rayleigh``.
+    rayleigh : tuple of float, optional
+        ``(alpha, beta)`` in 1/s and s: the root spring becomes ``K_t (1 + i omega beta)``;
+        ``None`` for the undamped spring.
+
+    Returns
+    -------
+    float or ndarray
+        The root flexibility, rad/(N m): 0.0 for a rigid clamp, a float undamped, a complex
+        array of ``omega``'s shape with ``rayleigh``.
+    """
     if beam.rigid_clamp:
         return 0.0
     if rayleigh is None:
@@ -109,7 +173,22 @@ def root_flexibility(beam: Beam, omega_rad_s=0.0, rayleigh=None):
 def frequency_matrix(beam: Beam, omega_rad_s, n: int = 10) -> np.ndarray:
     """The 2x2 frequency matrix ``D(omega)`` (rows: tip moment, tip shear; cols: M_1, f_1).
 
-    Vectorised over ``omega_rad_s``: shape ``omega.shape + (2, 2)``.
+    Vectorised over ``omega_rad_s`` (undamped).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    omega_rad_s : float or array_like
+        Angular frequency or frequencies, rad/s.
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+
+    Returns
+    -------
+    ndarray
+        (n_omega, 2, 2) real matrices (a scalar ``omega`` counts as one); ``D (M_1, f_1) = 0``
+        at a natural frequency.
     """
     return _D(transfer_matrix(beam, omega_rad_s, n), root_flexibility(beam))
 
@@ -126,7 +205,23 @@ def _D(T: np.ndarray, g) -> np.ndarray:
 
 
 def frequency_determinant(beam: Beam, omega_rad_s, n: int = 10) -> np.ndarray:
-    """``det D(omega)`` (real for the undamped model), vectorised."""
+    """``det D(omega)`` (real for the undamped model), vectorised.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    omega_rad_s : float or array_like
+        Angular frequency or frequencies, rad/s.
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+
+    Returns
+    -------
+    ndarray
+        (n_omega,) determinants (a scalar ``omega`` counts as one), zero at the natural
+        frequencies; ill-conditioned for high modes (the root search uses a stable form).
+    """
     D = frequency_matrix(beam, omega_rad_s, n)
     return D[..., 0, 0] * D[..., 1, 1] - D[..., 0, 1] * D[..., 1, 0]
 
@@ -182,6 +277,27 @@ def natural_frequencies(beam: Beam, n: int = 10, count: int = 2) -> np.ndarray:
     the number of sign changes no longer changes (no pair of close roots hidden in one
     interval) and extended until ``count`` roots are found. The discrete model has ``n``
     modes, so ``count <= n``.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+    count : int
+        Number of lowest modes, at most ``n``.
+
+    Returns
+    -------
+    ndarray
+        (count,) ascending natural frequencies, Hz.
+
+    Raises
+    ------
+    ValueError
+        ``count > n``.
+    RuntimeError
+        The root search did not settle or found fewer than ``count`` roots.
     """
     if count > n:
         raise ValueError(f"the {n}-segment Myklestad model has only {n} modes, asked for {count}")
@@ -216,6 +332,22 @@ def station_states(beam: Beam, omega_rad_s: float, n: int = 10) -> np.ndarray:
 
     The root unknowns are the null vector of ``D``, then the state is carried from station to
     station.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    omega_rad_s : float
+        A natural frequency, rad/s (elsewhere ``D`` has no null vector and the states are
+        meaningless).
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+
+    Returns
+    -------
+    ndarray
+        (n + 1, 4) states ``(w, theta, M, f)`` (m, rad, N m, N) at stations 1 (the root) to
+        n + 1 (the tip), of arbitrary common scale.
     """
     D = frequency_matrix(beam, omega_rad_s, n)[0]
     row = D[0] if np.abs(D[0]).sum() >= np.abs(D[1]).sum() else D[1]
@@ -233,7 +365,25 @@ def station_states(beam: Beam, omega_rad_s: float, n: int = 10) -> np.ndarray:
 
 def mode_shapes(beam: Beam, n: int = 10, count: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Station positions ``x_i = i L / n`` (m) and deflection shapes of unit Euclidean norm, tip
-    positive."""
+    positive.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+    count : int
+        Number of lowest modes, at most ``n``.
+
+    Returns
+    -------
+    x_m : ndarray
+        (n,) positions of the moving stations (the root station is left out), m.
+    shapes : ndarray
+        (n, count) deflections there, each column of unit Euclidean norm with the tip
+        entry positive (dimensionless).
+    """
     freqs = natural_frequencies(beam, n, count)
     shapes = np.column_stack([station_states(beam, TWO_PI * f, n)[1:, 0] for f in freqs])
     x = beam.length * np.arange(1, n + 1) / n
@@ -254,6 +404,22 @@ def tip_receptance(
     ``h = (T12/K_t + T13) M_1 / F + T14 f_1 / F``. Undamped by default; with
     ``rayleigh = (alpha, beta)`` damping enters as complex mass and stiffness (see
     [`transfer_matrix`][]), equivalent to ``C = alpha M + beta K`` of the lumped model.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam (SI properties; its ``damping`` is not used here).
+    frequencies_hz : array_like
+        (n_freq,) excitation frequencies, Hz (``omega = 2 pi f`` in rad/s).
+    n : int
+        Number of segments (massless fields of length ``L / n``).
+    rayleigh : tuple of float, optional
+        ``(alpha, beta)`` in 1/s and s; ``None`` for the undamped model.
+
+    Returns
+    -------
+    ndarray
+        (n_freq,) complex receptance ``w_tip / F_tip``, m/N.
     """
     w = TWO_PI * np.atleast_1d(np.asarray(frequencies_hz, float))
     T = transfer_matrix(beam, w, n, rayleigh)

@@ -163,9 +163,22 @@ def element_matrices(length: float, section: Section) -> tuple[np.ndarray, np.nd
 
     Dof order: ``ux1, uy1, uz1, rx1, ry1, rz1, ux2, ..., rz2`` in local axes.
 
+    Parameters
+    ----------
+    length : float
+        Element length, m.
+    section : Section
+        The element's cross-section and material (SI); its shear areas select
+        Timoshenko bending and ``rotary_inertia`` the section's rotary inertia.
+
     Returns
     -------
-    (K, M) : N/m-type stiffness and kg-type mass, symmetric.
+    K : ndarray
+        (12, 12) symmetric stiffness in local axes: N/m between translations (m), N m/rad
+        between rotations (rad), N/rad between the two.
+    M : ndarray
+        (12, 12) symmetric consistent mass in local axes: kg between translations, kg m^2
+        between rotations, kg m between the two.
     """
     L = float(length)
     s = section
@@ -200,7 +213,26 @@ _AX, _TOR, _XY, _XZ = (np.ix_(d, d) for d in ([0, 6], [3, 9], [1, 5, 7, 11], [2,
 def rotation_matrix(
     xi: Sequence[float], xj: Sequence[float], orientation: Sequence[float]
 ) -> np.ndarray:
-    """3x3 matrix whose rows are the element's local x, y, z axes in global coordinates."""
+    """3x3 matrix whose rows are the element's local x, y, z axes in global coordinates.
+
+    Parameters
+    ----------
+    xi, xj : sequence of float
+        (3,) global coordinates of the element's first and second node, m.
+    orientation : sequence of float
+        (3,) any vector in global axes not parallel to the element; the local y axis is its
+        part normal to the element (any length, dimensionless direction).
+
+    Returns
+    -------
+    ndarray
+        (3, 3) orthonormal rotation ``R`` with ``v_local = R v_global``.
+
+    Raises
+    ------
+    ValueError
+        The element has zero length, or ``orientation`` is parallel to it.
+    """
     # plain floats: assembly calls this once per element, numpy's overhead on 3-vectors
     # would dominate
     ex = [float(b) - float(a) for a, b in zip(xi, xj, strict=True)]
@@ -223,7 +255,25 @@ def rotation_matrix(
 def element_global(
     xi: Sequence[float], xj: Sequence[float], section: Section, orientation: Sequence[float]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Element stiffness and mass in global axes (12x12): ``T^T K_local T``."""
+    """Element stiffness and mass in global axes (12x12): ``T^T K_local T``.
+
+    Parameters
+    ----------
+    xi, xj : sequence of float
+        (3,) global coordinates of the element's first and second node, m.
+    section : Section
+        The element's cross-section and material (SI).
+    orientation : sequence of float
+        (3,) vector in global axes, not parallel to the element, that fixes the local
+        x-y plane (see [`rotation_matrix`][absorber_opt.structures.frame3d.rotation_matrix]).
+
+    Returns
+    -------
+    K : ndarray
+        (12, 12) stiffness on the two nodes' global dofs ``ux .. rz`` (N/m, N/rad, N m/rad).
+    M : ndarray
+        (12, 12) consistent mass on the same dofs (kg, kg m, kg m^2).
+    """
     R = rotation_matrix(xi, xj, orientation)
     L = math.dist(xi, xj)
     K, M = element_matrices(L, section)
@@ -238,7 +288,19 @@ _I3 = np.eye(3)
 
 # --------------------------------------------------------------------------- assembly
 def dof_labels(n_nodes: int) -> tuple[str, ...]:
-    """``("n0.ux", ..., "n{n-1}.rz")``."""
+    """``("n0.ux", ..., "n{n-1}.rz")``.
+
+    Parameters
+    ----------
+    n_nodes : int
+        Number of nodes.
+
+    Returns
+    -------
+    tuple of str
+        The ``6 * n_nodes`` labels, node by node, in the order ``ux, uy, uz, rx, ry, rz``
+        of the global matrices.
+    """
     return tuple(f"n{i}.{d}" for i in range(n_nodes) for d in DOF_NAMES)
 
 
@@ -253,16 +315,24 @@ def global_matrices(
 
     Parameters
     ----------
-    nodes
-        (n_nodes, 3) coordinates, m
-    elements, point_masses, springs
-        the model
-    sparse
-        return ``scipy.sparse.csr_matrix`` instead of dense arrays
+    nodes : ndarray
+        (n_nodes, 3) global coordinates, m.
+    elements : sequence of Element
+        The beam elements between nodes (by index).
+    point_masses : sequence of PointMass
+        Concentrated masses (kg) and rotary inertias (kg m^2) at nodes.
+    springs : sequence of GroundSpring
+        Springs to ground at nodes (N/m, N m/rad).
+    sparse : bool
+        Return ``scipy.sparse.csr_matrix`` instead of dense arrays.
 
     Returns
     -------
-    (K, M)
+    K : ndarray or scipy.sparse.csr_matrix
+        (6 n_nodes, 6 n_nodes) stiffness on the dofs of
+        [`dof_labels`][absorber_opt.structures.frame3d.dof_labels] (N/m, N/rad, N m/rad).
+    M : ndarray or scipy.sparse.csr_matrix
+        (6 n_nodes, 6 n_nodes) mass on the same dofs (kg, kg m, kg m^2).
     """
     nodes = np.asarray(nodes, float)
     n = 6 * len(nodes)
@@ -313,8 +383,32 @@ def frame_mck(
     """Assemble an undamped [`MCK`][] with the clamped nodes' dofs (and any dofs
     labelled in ``fixed_dofs``, e.g. ``"n3.ux"``) removed.
 
-    ``sparse``: hold ``scipy.sparse`` CSR matrices; default (``None``) from
-    [`absorber_opt.model.SPARSE_FROM_DOFS`][] dofs up, dense arrays below.
+    Parameters
+    ----------
+    nodes : ndarray
+        (n_nodes, 3) global coordinates, m.
+    elements : sequence of Element
+        The beam elements between nodes (by index).
+    point_masses : sequence of PointMass
+        Concentrated masses (kg) and rotary inertias (kg m^2) at nodes.
+    springs : sequence of GroundSpring
+        Springs to ground at nodes (N/m, N m/rad).
+    clamped : sequence of int
+        Indices of the nodes whose six dofs are all fixed.
+    fixed_dofs : sequence of str
+        Further single dofs to fix, by label (``"n3.ux"``).
+    meta : dict, optional
+        Free-form description stored as the model's ``meta`` (a copy).
+    sparse : bool, optional
+        Hold ``scipy.sparse`` CSR matrices; ``None`` (default) for sparse from
+        [`absorber_opt.model.SPARSE_FROM_DOFS`][] dofs up, dense arrays below.
+
+    Returns
+    -------
+    MCK
+        Mass (kg, kg m^2) and stiffness (N/m, N m/rad) on the free dofs, labelled
+        ``"n{i}.ux" ... "n{i}.rz"`` in node order; ``C`` is zero, no ``rayleigh``, no
+        ``attachment_dof``.
     """
     K, M = global_matrices(nodes, elements, point_masses, springs, sparse=True)
     labels = dof_labels(len(nodes))
@@ -340,8 +434,21 @@ def natural_modes(
     The shared modal analysis, [`absorber_opt.structures.modal.modes`][] (shift-invert
     Lanczos for a sparse model, dense LAPACK otherwise; ``method`` forces one).
 
+    Parameters
+    ----------
+    mck : MCK
+        The model; only ``M`` and ``K`` are used (dense or sparse).
+    count : int, optional
+        Number of lowest modes; ``None`` for all (a large sparse model needs a count).
+    method : {"auto", "dense", "sparse"}
+        The eigen-solver; ``"auto"`` picks by the model's storage.
+
     Returns
     -------
-    (frequencies_hz, shapes) with ``shapes[:, r]`` the r-th mode, ``shapes.T M shapes = I``.
+    frequencies_hz : ndarray
+        (count,) ascending natural frequencies, Hz.
+    shapes : ndarray
+        (n_dofs, count) mass-normalised modes, ``shapes[:, r]`` the r-th, with
+        ``shapes.T M shapes = I`` (kg^-1/2).
     """
     return modes(mck, count, method)

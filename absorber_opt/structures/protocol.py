@@ -35,11 +35,71 @@ class Structure(Protocol):
     default_method: str | None
     default_segments: int | None
 
-    def mck(self, method: str | None = None, segments: int | None = None) -> Any: ...
+    def mck(self, method: str | None = None, segments: int | None = None) -> Any:
+        """The damped assembled model.
 
-    def modes(self, count: int | None = None, method=None, segments=None) -> Any: ...
+        Parameters
+        ----------
+        method : str, optional
+            The discretisation, where the user may choose one (a beam's ``"lumped"`` or
+            ``"fem"``); ``None`` for ``default_method``.
+        segments : int, optional
+            Segments or elements of the discretisation, within ``segments_range``; ``None``
+            for the default (``default_segments``, or the model file's mesh).
 
-    def modes_report(self, segments=None, count=None, reference=None) -> dict: ...
+        Returns
+        -------
+        MCK
+            Mass (kg), damping (N s/m) and stiffness (N/m) matrices (kg m^2, N m s/rad,
+            N m/rad on rotations) with dof labels and ``attachment_dof``.
+
+        Raises
+        ------
+        ValueError
+            The structure has no matrices (imported modes, ``has_matrices`` false), or
+            ``method`` does not apply to it.
+        """
+        ...
+
+    def modes(self, count: int | None = None, method=None, segments=None) -> Any:
+        """Its normal modes.
+
+        Parameters
+        ----------
+        count : int, optional
+            Number of lowest modes; ``None`` for all.
+        method : str, optional
+            The discretisation, as for [`mck`][absorber_opt.structures.protocol.Structure.mck].
+        segments : int, optional
+            Segments or elements, as for ``mck``.
+
+        Returns
+        -------
+        ModalModel
+            Natural frequencies (Hz), damping ratios and shapes, in SI units.
+        """
+        ...
+
+    def modes_report(self, segments=None, count=None, reference=None) -> dict:
+        """What ``absorber-opt modes`` reports of the structure, as JSON-ready data.
+
+        Parameters
+        ----------
+        segments : int, optional
+            Segments or elements of the model, within ``segments_range`` (``None``: the
+            default; ignored where ``segments_range`` is ``None``).
+        count : int, optional
+            Number of modes listed, within ``count_range`` (``None``: the default).
+        reference : dict, optional
+            The model file's validated ``[reference]`` table
+            ([`absorber_opt.structures.load_reference`][]).
+
+        Returns
+        -------
+        dict
+            The report, laid out as ``report_kind`` names; frequencies in Hz.
+        """
+        ...
 
     @property
     def attachment_dof(self) -> str | None: ...

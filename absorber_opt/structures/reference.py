@@ -18,7 +18,28 @@ from dataclasses import dataclass
 
 
 def percent_difference(reference: float, value: float, relative_to: str = "reference") -> float:
-    """``100 (value - reference) / base`` with base the reference or the mean of the two."""
+    """``100 (value - reference) / base`` with base the reference or the mean of the two.
+
+    Parameters
+    ----------
+    reference : float
+        The reference (measured or published) value, e.g. a frequency in Hz.
+    value : float
+        The model's value, in the same unit.
+    relative_to : {"reference", "mean"}
+        The base of the percentage: the reference frequency, or the mean of the two (the
+        published correlation factors).
+
+    Returns
+    -------
+    float
+        The signed difference in percent (positive: the model is higher).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``relative_to``.
+    """
     if relative_to == "reference":
         base = reference
     elif relative_to == "mean":
@@ -45,7 +66,30 @@ def frequency_table(
     labels: Sequence[str] | None = None,
     relative_to: str = "reference",
 ) -> list[FrequencyRow]:
-    """Pair reference and model frequencies mode by mode (``None`` = not available)."""
+    """Pair reference and model frequencies mode by mode (``None`` = not available).
+
+    Parameters
+    ----------
+    reference_hz : sequence of float or None
+        (n_modes,) reference frequencies, Hz.
+    model_hz : sequence of float or None
+        (n_modes,) the model's frequencies, Hz, in the same mode order.
+    labels : sequence of str, optional
+        One label per mode; ``None`` for ``"mode 1"``, ``"mode 2"``, ...
+    relative_to : {"reference", "mean"}
+        The base of the percentage: the reference frequency, or the mean of the two (the
+        published correlation factors).
+
+    Returns
+    -------
+    list of FrequencyRow
+        One row per mode; its differences (Hz, %) are ``None`` where either frequency is.
+
+    Raises
+    ------
+    ValueError
+        ``reference_hz`` and ``model_hz`` differ in length.
+    """
     if len(reference_hz) != len(model_hz):
         raise ValueError("reference_hz and model_hz differ in length")
     labels = labels or [f"mode {i + 1}" for i in range(len(reference_hz))]
@@ -75,6 +119,14 @@ class CorrelationResult:
         return all(self.passed)
 
     def as_dict(self) -> dict:
+        """The result as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``{"tolerance_percent", "all_passed", "modes": [{"label", "reference_hz",
+            "model_hz", "difference_percent", "passed"}]}``; frequencies in Hz.
+        """
         return {
             "tolerance_percent": 100 * self.tolerance,
             "all_passed": self.all_passed,
@@ -102,13 +154,21 @@ def correlation_check(
 
     Parameters
     ----------
-    measured_hz, model_hz
-        paired frequencies, Hz
-    tolerance
-        fraction (0.05 = 5 %)
-    relative_to
+    measured_hz, model_hz : sequence of float
+        (n_modes,) paired measured and model frequencies, Hz (``None`` where one is
+        missing: that mode fails).
+    tolerance : float
+        Allowed difference as a fraction of the base (0.05 = 5 %).
+    labels : sequence of str, optional
+        One label per mode; ``None`` for ``"mode 1"``, ``"mode 2"``, ...
+    relative_to : {"reference", "mean"}
         ``"reference"`` (base = measured) or ``"mean"`` (the published
-        correlation factors)
+        correlation factors).
+
+    Returns
+    -------
+    CorrelationResult
+        The rows, whether each mode passed, and ``tolerance``.
     """
     rows = frequency_table(measured_hz, model_hz, labels, relative_to)
     passed = tuple(
@@ -132,7 +192,9 @@ def reference_correlation(first_of_kind: dict[str, float], rules: Sequence[dict]
 
     Returns
     -------
-    ``{"passed": bool, "checks": [{"label", "rtol", **CorrelationResult.as_dict()}]}``.
+    dict
+        ``{"passed": bool, "checks": [{"label", "rtol", **CorrelationResult.as_dict()}]}``:
+        one check per rule; ``passed`` when every mode of every rule passed.
     """
     checks = []
     for rule in rules:

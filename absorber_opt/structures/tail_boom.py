@@ -112,7 +112,19 @@ class BoxSegment:
     mass_factor: float = 1.0
 
     def section_at(self, s: float) -> BoxSection:
-        """Section at the fraction ``s`` (0 at the root end, 1 at the tip end)."""
+        """Section at the fraction ``s`` (0 at the root end, 1 at the tip end).
+
+        Parameters
+        ----------
+        s : float
+            Position along the segment as a fraction of its length (dimensionless, 0 to 1).
+
+        Returns
+        -------
+        BoxSection
+            Every dimension (m) and stiffener area (m^2) interpolated linearly between the
+            root and tip sections.
+        """
         a, b = self.root, self.tip
 
         def lerp(u: float, v: float) -> float:
@@ -186,19 +198,72 @@ class TailBoom:
     default_method = default_segments = None  # the model file gives its elements
 
     def mck(self, method: str | None = None, segments: int | None = None):
-        """The damped FE model ([`tail_boom_mck`][]), with ``segments`` elements."""
+        """The damped FE model ([`tail_boom_mck`][]), with ``segments`` elements.
+
+        Parameters
+        ----------
+        method : None
+            Must be ``None``: the boom has one discretisation.
+        segments : int, optional
+            Number of elements over the whole length; ``None`` for ``n_elements``.
+
+        Returns
+        -------
+        MCK
+            The mounted, Rayleigh-damped model (kg, N s/m, N/m; kg m^2, N m s/rad, N m/rad on
+            rotations) with ``attachment_dof`` the hub's lateral translation.
+
+        Raises
+        ------
+        ValueError
+            ``method`` is given.
+        """
         if method is not None:
             raise ValueError("method applies to beam models only")
         return tail_boom_mck(self, segments)
 
     def modes(self, count: int | None = None, method=None, segments=None):
-        """The boom's normal modes as a [`ModalModel`][absorber_opt.modal_model.ModalModel] (SI)."""
+        """The boom's normal modes as a [`ModalModel`][absorber_opt.modal_model.ModalModel] (SI).
+
+        Parameters
+        ----------
+        count : int, optional
+            Number of lowest modes; ``None`` for all (dense eigen-solution, so only for
+            small meshes).
+        method : None
+            Must be ``None`` (see [`mck`][absorber_opt.structures.tail_boom.TailBoom.mck]).
+        segments : int, optional
+            Number of elements; ``None`` for ``n_elements``.
+
+        Returns
+        -------
+        ModalModel
+            Natural frequencies (Hz), modal damping ratios of the damped model,
+            mass-normalised shapes (kg^-1/2) on grids ``g{i}`` and the node coordinates (m).
+        """
         from absorber_opt.structures.modal import from_mck
 
         return from_mck(self.mck(method, segments), count)
 
     def modes_report(self, segments=None, count=None, reference=None, name: str = "") -> dict:
-        """What ``absorber-opt modes`` reports of a tail boom (kinds, correlation)."""
+        """What ``absorber-opt modes`` reports of a tail boom (kinds, correlation).
+
+        Parameters
+        ----------
+        segments : int, optional
+            Number of elements; ``None`` for ``n_elements``.
+        count : int, optional
+            Number of lowest modes listed; ``None`` for 6.
+        reference : dict, optional
+            The model file's ``[reference]`` table; its correlation rules are applied.
+        name : str
+            Unused: the report is labelled with ``self.name``.
+
+        Returns
+        -------
+        dict
+            The report of [`modes_report`][absorber_opt.structures.tail_boom.modes_report].
+        """
         return modes_report(self, count=count or 6, reference=reference, n_elements=segments)
 
     @property
@@ -217,7 +282,19 @@ class TailBoom:
         return self.youngs_modulus / (2 * (1 + self.poisson_ratio))
 
     def structural_mass(self, n: int = 400) -> float:
-        """Mass of the boom without the concentrated masses, kg (midpoint rule)."""
+        """Mass of the boom without the concentrated masses, kg (midpoint rule).
+
+        Parameters
+        ----------
+        n : int
+            Number of midpoint-rule points per segment along its length.
+
+        Returns
+        -------
+        float
+            ``sum rho * mass_factor * integral of A(x) dx`` over the segments, kg (hub and
+            accelerometers left out).
+        """
         total = 0.0
         for seg in self.segments:
             s = (np.arange(n) + 0.5) / n
@@ -294,7 +371,28 @@ def _mesh(tb: TailBoom, n_elements: int) -> tuple[np.ndarray, list[frame3d.Eleme
 def undamped_mck(
     tb: TailBoom, n_elements: int | None = None, mounting: bool = True, sparse: bool | None = None
 ) -> MCK:
-    """The undamped FE model; see [`tail_boom_mck`][]."""
+    """The undamped FE model; see [`tail_boom_mck`][].
+
+    Parameters
+    ----------
+    tb : TailBoom
+        The tail boom.
+    n_elements : int, optional
+        Elements over the whole length; ``None`` for ``tb.n_elements``.
+    mounting : bool
+        Model the mounting's finite stiffnesses as springs at the root node (infinite ones
+        fix their dof); False, or a fully rigid mounting, clamps the root.
+    sparse : bool, optional
+        ``scipy.sparse`` matrices; ``None`` for sparse from
+        [`absorber_opt.model.SPARSE_FROM_DOFS`][] dofs up.
+
+    Returns
+    -------
+    MCK
+        Mass (kg, kg m^2) and stiffness (N/m, N m/rad) with ``C = 0``, ``attachment_dof`` the
+        hub's ``"n{hub}.uy"``, and ``meta``: ``name``, ``hub_node``, ``vertical_tip_dof``,
+        ``node_x_m``, ``node_coordinates_m``, ``mounting``, ``excitation_direction``.
+    """
     n_el = tb.n_elements if n_elements is None else int(n_elements)
     nodes, elements = _mesh(tb, n_el)
     x = nodes[:, 0]
@@ -398,6 +496,27 @@ def energy_fractions(
     (``K`` for ``energy="strain"``); lateral bending groups ``uy`` and ``rz``, vertical
     bending ``uz`` and ``ry``, torsion ``rx``, axial ``ux``. The fractions of a mode add
     up to 1.
+
+    Parameters
+    ----------
+    mck : MCK
+        A frame model of the boom along x (dof labels ``"n{i}.ux"`` ... ``"n{i}.rz"``).
+    shapes : ndarray
+        (n_dofs, n_modes) mode shapes on ``mck``'s dofs, one per column (a single
+        (n_dofs,) shape is taken as one column).
+    energy : {"kinetic", "strain"}
+        Weigh the dofs by ``M`` (kinetic energy) or ``K`` (strain energy).
+
+    Returns
+    -------
+    list of dict
+        One dict per mode, ``{"axial", "lateral bending", "vertical bending", "torsion":
+        fraction}`` (dimensionless, summing to 1).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``energy``.
     """
     shapes = np.atleast_2d(np.asarray(shapes, float).T).T
     if energy not in ("kinetic", "strain"):
@@ -417,8 +536,24 @@ def classify_modes(
 ) -> list[str]:
     """Name each mode by its dominant kinetic- (or strain-) energy fraction.
 
-    Returns ``"lateral bending"``, ``"vertical bending"``, ``"torsion"`` or ``"axial"`` when
-    one fraction exceeds ``dominant``; otherwise ``"mixed: a 0.55 / b 0.40"``.
+    Parameters
+    ----------
+    mck : MCK
+        A frame model of the boom along x (dof labels ``"n{i}.ux"`` ... ``"n{i}.rz"``).
+    shapes : ndarray
+        (n_dofs, n_modes) mode shapes on ``mck``'s dofs, one per column (a single
+        (n_dofs,) shape is taken as one column).
+    dominant : float
+        Fraction (dimensionless, 0 to 1) at or above which one motion type names the mode.
+    energy : {"kinetic", "strain"}
+        The energy whose fractions are compared (see [`energy_fractions`][]).
+
+    Returns
+    -------
+    list of str
+        Per mode, ``"lateral bending"``, ``"vertical bending"``, ``"torsion"`` or
+        ``"axial"`` when that fraction reaches ``dominant``; otherwise the two largest, as
+        ``"mixed: a 0.55 / b 0.40"``.
     """
     kinds = []
     for fr in energy_fractions(mck, shapes, energy):
@@ -431,7 +566,21 @@ def classify_modes(
 
 
 def first_of_kinds(freqs_hz: np.ndarray, kinds: list[str]) -> dict[str, float]:
-    """Lowest frequency of each pure kind present, Hz."""
+    """Lowest frequency of each kind present, Hz.
+
+    Parameters
+    ----------
+    freqs_hz : ndarray
+        (n_modes,) natural frequencies, Hz, ascending.
+    kinds : list of str
+        (n_modes,) the modes' kinds ([`classify_modes`][]).
+
+    Returns
+    -------
+    dict
+        ``{kind: Hz}``, the first frequency of each distinct kind label (a ``"mixed: ..."``
+        label is a kind of its own).
+    """
     out: dict[str, float] = {}
     for f, k in zip(freqs_hz, kinds, strict=True):
         out.setdefault(k, float(f))
@@ -440,6 +589,13 @@ def first_of_kinds(freqs_hz: np.ndarray, kinds: list[str]) -> dict[str, float]:
 
 def hub_host_mass(mck: MCK) -> dict[str, float]:
     """1-DOF reductions of the model at the hub's lateral dof.
+
+    Parameters
+    ----------
+    mck : MCK
+        The tail boom's model ([`tail_boom_mck`][] or [`undamped_mck`][]), whose
+        ``attachment_dof`` is the hub's lateral dof; its first lateral bending mode must be
+        among the 6 lowest.
 
     Returns
     -------
@@ -474,7 +630,17 @@ def rigid_body_on_mounting_hz(tb: TailBoom) -> np.ndarray:
     The check "point mass and inertia attached to the mounting plate": the boom's full mass and
     inertia, rigid, rotating about the root
     node on the three rotational springs (translations held, as in the mounted model).
-    Returns the three frequencies ascending.
+
+    Parameters
+    ----------
+    tb : TailBoom
+        The tail boom.
+        Its ``mounting_stiffness`` must have finite rotational stiffnesses (N m/rad).
+
+    Returns
+    -------
+    ndarray
+        (3,) the three frequencies, Hz, ascending.
     """
     mck = undamped_mck(tb, mounting=True)
     x = np.asarray(mck.meta["node_x_m"])
@@ -499,16 +665,23 @@ def modes_report(
 
     Parameters
     ----------
-    n_elements
-        elements of the boom (default: the model file's).
-    reference
-        the model file's ``[reference]`` table
+    tb : TailBoom
+        The tail boom.
+    count : int
+        Number of lowest modes listed.
+    reference : dict, optional
+        The model file's ``[reference]`` table
         ([`absorber_opt.structures.load_reference`][]); its correlation rules are applied.
+    n_elements : int, optional
+        Elements of the boom for the listed modes; ``None`` for the model file's.
 
     Returns
     -------
-    ``{"model", "modes": [{"frequency_hz", "kind", "energy_fractions"}], "reference"?,
-    "correlation"?}``; the correlation is [`correlate`][] of the reference's rules.
+    dict
+        ``{"model", "n_elements", "modes": [{"frequency_hz", "kind", "energy_fractions"}],
+        "reference"?, "correlation"?}`` of the model on its mounting (undamped,
+        frequencies in Hz); the correlation is [`correlate`][] of the reference's rules, on
+        the model file's mesh.
     """
     mck = undamped_mck(tb, n_elements)
     f, shapes = frame3d.natural_modes(mck, count)
@@ -539,6 +712,22 @@ def correlate(tb: TailBoom, rules: list[dict], n_elements: int | None = None) ->
 
     ``rules`` as in [`absorber_opt.structures.reference.reference_correlation`][]; the
     first lateral, vertical and torsion modes are found among the 8 lowest.
+
+    Parameters
+    ----------
+    tb : TailBoom
+        The tail boom.
+    rules : list of dict
+        ``[{"label", "rtol", "frequencies_hz": {kind: Hz}}]``, a model file's
+        ``[[reference.correlation]]`` tables.
+    n_elements : int, optional
+        Elements of the boom; ``None`` for ``tb.n_elements``.
+
+    Returns
+    -------
+    dict
+        ``{"passed": bool, "checks": [...]}`` of
+        [`reference_correlation`][absorber_opt.structures.reference.reference_correlation].
     """
     from absorber_opt.structures.reference import reference_correlation
 
@@ -572,11 +761,54 @@ def _mass(t: Table, name: str, position: float | None = None) -> ConcentratedMas
     return m
 
 
+def _segment(s: Table, index: int) -> BoxSegment:
+    """One ``[[tail_boom.segments]]`` table (the ``index``-th) as a checked segment."""
+    stringer_root = s.number("root_stringer_area", 0.0, nonnegative=True)
+    stringer_tip = s.number("tip_stringer_area", stringer_root, nonnegative=True)
+    longeron_root = s.number("root_longeron_area", 0.0, nonnegative=True)
+    longeron_tip = s.number("tip_longeron_area", longeron_root, nonnegative=True)
+    for key, v in (
+        ("root_stringer_area", stringer_root),
+        ("tip_stringer_area", stringer_tip),
+        ("root_longeron_area", longeron_root),
+        ("tip_longeron_area", longeron_tip),
+    ):
+        limits.check_table(s, key, v, "stiffener_area")
+    seg = BoxSegment(
+        name=s.string("name", f"segment {index}"),
+        length=limits.check_table(s, "length", s.number("length", positive=True), "length"),
+        root=_box(s, "root", stringer_root, longeron_root),
+        tip=_box(s, "tip", stringer_tip, longeron_tip),
+        mass_factor=s.number("mass_factor", 1.0, min=1.0),
+    )
+    s.done()
+    return seg
+
+
 def load_tail_boom(root: Table, name: str = "tail_boom") -> TailBoom:
     """Build a [`TailBoom`][] from a model file's ``[tail_boom]`` tables.
 
     Tables: ``[tail_boom]`` (material, mesh), ``[[tail_boom.segments]]``, ``[tail_boom.hub]``,
     ``[[tail_boom.accelerometers]]``, ``[tail_boom.mounting]``, ``[tail_boom.damping]``.
+
+    Parameters
+    ----------
+    root : Table
+        The model file's top-level table; values in SI units (Pa, kg/m^3, m, m^2, kg,
+        kg m^2, N/m, N m/rad).
+    name : str
+        Label of the boom in reports (the model file's stem).
+
+    Returns
+    -------
+    TailBoom
+        The boom, with the hub at the end of the last segment.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key for a missing, malformed or implausible value
+        (an accelerometer beyond the boom's length among them).
     """
     t = root.table("tail_boom")
     E = limits.check_table(
@@ -586,28 +818,7 @@ def load_tail_boom(root: Table, name: str = "tail_boom") -> TailBoom:
     rho = limits.check_table(t, "density", t.number("density", positive=True), "density")
     timo = t.boolean("timoshenko", True)
     n_el = t.integer("n_elements", 24, min=1, max=int(limits.RANGES["n_elements"].high))
-    segments = []
-    for s in t.tables("segments"):
-        stringer_root = s.number("root_stringer_area", 0.0, nonnegative=True)
-        stringer_tip = s.number("tip_stringer_area", stringer_root, nonnegative=True)
-        longeron_root = s.number("root_longeron_area", 0.0, nonnegative=True)
-        longeron_tip = s.number("tip_longeron_area", longeron_root, nonnegative=True)
-        for key, v in (
-            ("root_stringer_area", stringer_root),
-            ("tip_stringer_area", stringer_tip),
-            ("root_longeron_area", longeron_root),
-            ("tip_longeron_area", longeron_tip),
-        ):
-            limits.check_table(s, key, v, "stiffener_area")
-        seg = BoxSegment(
-            name=s.string("name", f"segment {len(segments)}"),
-            length=limits.check_table(s, "length", s.number("length", positive=True), "length"),
-            root=_box(s, "root", stringer_root, longeron_root),
-            tip=_box(s, "tip", stringer_tip, longeron_tip),
-            mass_factor=s.number("mass_factor", 1.0, min=1.0),
-        )
-        s.done()
-        segments.append(seg)
+    segments = [_segment(s, i) for i, s in enumerate(t.tables("segments"))]
     length = sum(s.length for s in segments)
     hub_t = t.table("hub")
     hub = _mass(hub_t, "hub", position=length)

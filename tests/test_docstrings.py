@@ -169,35 +169,11 @@ def all_problems() -> list[Problem]:
     return sorted(set(problems), key=str)
 
 
-# Not converted yet. This set must only shrink: fix a docstring and take its line out
-# (test_allowed_still_fail says when one can go); never add to it.
-ALLOWED: set[str] = {
-}
-
-
 def test_public_api_has_numpydoc_parameters():
-    problems = [p for p in all_problems() if p.where not in ALLOWED]
+    """Every public name, none excepted (the allow-list of names not yet converted is
+    gone: all 580 were converted, issue 25)."""
+    problems = all_problems()
     assert not problems, "\n".join(map(str, problems))
-
-
-def test_allowed_still_fail():
-    """An allowed name that now passes must leave ALLOWED, so the list only shrinks."""
-    failing = {p.where for p in all_problems()}
-    fixed = sorted(ALLOWED - failing)
-    assert not fixed, f"these pass now, take them out of ALLOWED: {fixed}"
-
-
-@pytest.mark.xfail(strict=True, reason="flat API and design/ not converted yet (issue 25)")
-def test_flat_api_is_strict():
-    """The flat API and design/ are never allowed to lack their sections."""
-    strict = [w for w in ALLOWED if w.startswith("absorber_opt.design")]
-    for module, names in flat_api().items():
-        strict += [w for w in ALLOWED if w.split(":")[0] == module and _top(w) in names]
-    assert not strict, strict
-
-
-def _top(where: str) -> str:
-    return where.split(":")[1].split(".")[0]
 
 
 PLANTED = '''

@@ -10,7 +10,17 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Host:
-    """A 1-DOF effective host: mass (kg), stiffness (N/m), damping (N s/m)."""
+    """A 1-DOF effective host: the structure's mode an absorber is tuned to.
+
+    Parameters
+    ----------
+    mass : float
+        Effective (modal) mass of the host, kg.
+    stiffness : float
+        Effective stiffness of the host, N/m.
+    damping : float, optional
+        Viscous damping of the host, N s/m; 0 (the default) is an undamped host.
+    """
 
     mass: float
     stiffness: float
@@ -74,13 +84,31 @@ class Host:
 
 @dataclass(frozen=True)
 class Absorber:
-    """One absorber: mass (kg), spring (N/m) and damper (N s/m) to its attachment point.
+    """One absorber: a mass on a spring and damper to its attachment point.
 
-    A device other than the viscous TMD ([`absorber_opt.devices`][]) adds its
-    ``inertance`` (kg, the inerter of ``tmdi``, ``parallel`` and ``series``) or its
-    ``loss_factor`` (-, ``hysteretic``: the link is ``k (1 + i eta)`` and ``damping`` is 0),
-    and optionally the ``flywheel_mass`` (kg) of its inerter, counted in [`total_mass`][].
-    ``Absorber(m, k, c)`` is the TMD.
+    ``Absorber(m, k, c)`` is the viscous TMD; another device
+    ([`absorber_opt.devices`][]) adds its inertance or its loss factor.
+
+    Parameters
+    ----------
+    mass : float
+        Absorber mass, kg (without the inertance).
+    stiffness : float
+        Spring to the attachment point, N/m.
+    damping : float
+        Viscous damper to the attachment point, N s/m (0 for ``hysteretic``).
+    device : str, optional
+        Device key of [`absorber_opt.devices`][]: ``"tmd"`` (the default), ``"tmdi"``,
+        ``"parallel"``, ``"series"`` or ``"hysteretic"``.
+    inertance : float, optional
+        Inertance of the inerter of ``tmdi``, ``parallel`` and ``series``, kg; 0 (the
+        default) for the other devices.
+    loss_factor : float, optional
+        Loss factor ``eta`` of ``hysteretic``, whose link is ``k (1 + i eta)``, -; 0 (the
+        default) for the other devices.
+    flywheel_mass : float, optional
+        Physical mass of the inerter's flywheel, kg, counted in [`total_mass`][]; 0 (the
+        default) counts the inertance in the dynamics only.
     """
 
     mass: float

@@ -48,21 +48,23 @@ class Device:
 
     Attributes
     ----------
-    name
+    name : str
         Registry key (``design JSON`` ``device``).
-    extra
+    extra : str
         Its design quantity beyond mass ratio and tuning (``"inertance_ratio"``,
         ``"loss_factor"``) or ``""``.
-    damped
+    damped : bool
         True if it has the viscous damping ratio as a design quantity.
-    inertia_in_tuning
+    inertia_in_tuning : bool
         True if its tuning and damping ratio refer to ``m + b``.
-    grounded
+    grounded : bool
         True if its inertance is to ground (folded into the dynamic mass).
-    state_space
+    state_space : bool
         True if its H2 over all frequencies is the Lyapunov solve of a state space.
-    nastran
+    nastran : str
         How the NASTRAN include maps it (or why it cannot).
+    description : str
+        One line saying what hangs between host and absorber mass.
     """
 
     name: str

@@ -69,12 +69,28 @@ TWO_PI = 2 * np.pi
 
 @dataclass(frozen=True, eq=False)
 class Stabilisation:
-    """The LSCF stabilisation chart: poles per model order, stable ones, the picks."""
+    """The LSCF stabilisation chart: poles per model order, stable ones, the picks.
 
-    orders: np.ndarray  # (n_orders,) model orders
-    pole_frequencies_hz: tuple[np.ndarray, ...]  # all poles with positive frequency
-    stable_frequencies_hz: tuple[np.ndarray, ...]  # poles stable in frequency and damping
-    picked_order_index: np.ndarray  # (n_modes,) index into ``orders`` of each pick
+    Attributes
+    ----------
+    orders : ndarray
+        (n_orders,) LSCF model orders, 2, 4, ..., 2 ``max_order``.
+    pole_frequencies_hz : tuple of ndarray
+        One array per model order: the frequencies of its poles (positive frequency) in
+        ``band_hz``, Hz.
+    stable_frequencies_hz : tuple of ndarray
+        One array per model order: the frequencies of its poles stable in frequency and
+        damping with the next lower order, in ``band_hz``, Hz (empty for the first order).
+    picked_order_index : ndarray
+        (n_modes,) int, the index into ``orders`` of the order each picked pole comes from.
+    band_hz : tuple of float
+        (low, high) band fitted and drawn, Hz.
+    """
+
+    orders: np.ndarray
+    pole_frequencies_hz: tuple[np.ndarray, ...]
+    stable_frequencies_hz: tuple[np.ndarray, ...]
+    picked_order_index: np.ndarray
     band_hz: tuple[float, float]
 
 
@@ -82,12 +98,41 @@ class Stabilisation:
 class ModalIdentification:
     """Identified modes of one FRF set.
 
-    frequencies_hz : (n_modes,) undamped natural frequencies |lambda_r| / 2 pi (lscf), or
-        the peak frequencies of |H| (half-power), Hz
-    damping_ratios : (n_modes,) -
-    shapes : (n_points, n_modes) real shapes at the responses: mass-normalised
-        (kg^-1/2) when ``mass_normalised``, else unit norm with the last point positive
-    residues : (n_points, n_modes) complex receptance residues A_jr (lscf), m/N/s
+    Attributes
+    ----------
+    method : str
+        The identification method: ``"lscf"`` or ``"half-power"``.
+    frequencies_hz : ndarray
+        (n_modes,) undamped natural frequencies ``|lambda_r| / 2 pi`` (lscf), or the peak
+        frequencies of ``|H|`` (half-power), Hz.
+    damping_ratios : ndarray
+        (n_modes,) modal damping ratios, -.
+    shapes : ndarray or None
+        (n_points, n_modes) real shapes at the responses: mass-normalised (kg^-1/2) when
+        ``mass_normalised``, else unit norm with the last point positive.
+    points : tuple of str
+        (n_points,) names of the response channels, the rows of ``shapes`` and ``residues``.
+    mass_normalised : bool
+        True if ``shapes`` are mass-normalised (LSCF with the driving point measured); False
+        (the default) for unit-norm shapes.
+    residues : ndarray or None
+        (n_points, n_modes) complex receptance residues ``A_jr``, m/N/s (lscf); None
+        (half-power).
+    driving_point : int or None
+        Index in ``points`` of the response at the reference, or None if not measured.
+    rayleigh : tuple of float or None
+        Rayleigh coefficients ``(alpha, beta)`` fitted to the damping ratios, alpha in 1/s and
+        beta in s (half-power with two or more modes); else None.
+    stabilisation : Stabilisation or None
+        The LSCF stabilisation chart (lscf); None (half-power).
+    band_hz : tuple of float
+        (low, high) band identified, Hz.
+    options : dict
+        The method's settings as used, JSON-ready (lscf: ``max_order``, ``f_window_hz`` in
+        Hz, ``approx_hz`` in Hz; half-power: ``damping_from``, the response giving the
+        damping ratios).
+    source : str
+        The FRFs' source (their file), for messages.
     """
 
     method: str

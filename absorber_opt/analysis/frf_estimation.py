@@ -59,15 +59,46 @@ _EXPONENT = {"receptance": 0, "mobility": 1, "accelerance": 2}
 class FRF:
     """Frequency response functions of several responses to one reference.
 
-    frequencies_hz : (n_f,) Hz
-    values : (n_resp, n_f) complex, response per unit reference (SI units of each)
-    responses, reference : the channels
-    form : "receptance" (m/N), "mobility" (m/s/N), "accelerance" (m/s^2/N) or "" (other)
-    coherence : (n_resp, n_f) ordinary coherence, or None
-    estimator : "H1", "H2" or "measured" (read from a file)
-    h1, h2 : (n_resp, n_f) both estimates, when estimated here
-    window, overlap, segment_s, averages : the spectral averaging used (estimates)
-    excitation_psd : (n_f,) one-sided PSD of the reference, unit^2/Hz (estimates)
+    Attributes
+    ----------
+    frequencies_hz : ndarray
+        (n_f,) frequency lines, Hz.
+    values : ndarray
+        (n_resp, n_f) complex, response per unit reference (SI units of each).
+    responses : tuple of Channel
+        (n_resp,) the response channels, the rows of ``values``.
+    reference : Channel
+        The reference (excitation) channel, usually a force in N.
+    form : str
+        ``"receptance"`` (m/N), ``"mobility"`` (m/s/N), ``"accelerance"`` (m/s^2/N) or
+        ``""`` (other or unknown, the default).
+    coherence : ndarray or None
+        (n_resp, n_f) ordinary coherence, -, or None (a file without it).
+    estimator : str
+        ``"H1"`` or ``"H2"`` (which estimate ``values`` is), or ``"measured"`` (the
+        default: read from a file).
+    h1 : ndarray or None
+        (n_resp, n_f) the H1 estimate, units of ``values``, when estimated here; else None.
+    h2 : ndarray or None
+        (n_resp, n_f) the H2 estimate, units of ``values``, when estimated here; else None.
+    window : str
+        Window of each averaged segment (``"hann"``, ...); ``""`` read from a file.
+    overlap : float
+        Fraction of a segment shared with the next, -; 0 read from a file.
+    segment_s : float or None
+        Length of an averaged segment, s (frequency resolution ``1 / segment_s``); None read
+        from a file.
+    averages : int
+        Number of averaged segments; 0 read from a file.
+    source : str
+        Where the FRFs come from (the record or FRF file), for messages; ``"<array>"`` by
+        default.
+    driving : str or None
+        Name of the response taken as the driving point (for files without nodes); None
+        (the default) finds it by node and direction.
+    excitation_psd : ndarray or None
+        (n_f,) one-sided PSD of the reference, its unit^2/Hz (N^2/Hz for a force), from an
+        estimate or a file that holds it; else None.
     """
 
     frequencies_hz: np.ndarray
@@ -84,8 +115,8 @@ class FRF:
     segment_s: float | None = None
     averages: int = 0
     source: str = "<array>"
-    driving: str | None = None  # response named as the driving point (files without nodes)
-    excitation_psd: np.ndarray | None = None  # (n_f,) of the reference, unit^2/Hz
+    driving: str | None = None
+    excitation_psd: np.ndarray | None = None
 
     @property
     def names(self) -> list[str]:

@@ -180,9 +180,14 @@ def mode_shapes_from_frf(
 class StaticCalibration:
     """Result of [`static_calibration`][].
 
-    bending_stiffness : EI, N m^2
-    root_stiffness : K_t, N m/rad
-    residuals_m : measured minus fitted deflections, m, shape of the measurements
+    Attributes
+    ----------
+    bending_stiffness : float
+        Effective bending stiffness EI of the beam, N m^2.
+    root_stiffness : float
+        Torsional stiffness K_t of the clamp (root spring), N m/rad.
+    residuals_m : ndarray
+        (n_loads, n_points) measured minus fitted deflections, m.
     """
 
     bending_stiffness: float
@@ -266,12 +271,20 @@ def static_calibration(
 class FitResult:
     """Result of [`fit_parameter`][].
 
-    value : the fitted parameter, in the unit ``predict`` takes
-    predicted_hz : natural frequencies predicted at ``value``, Hz
-    residuals_hz : predicted minus target, Hz
-    relative_residuals : residuals over targets, -
-    success : whether the optimiser converged
-    message : the optimiser's message
+    Attributes
+    ----------
+    value : float
+        The fitted parameter, in the unit ``predict`` takes.
+    predicted_hz : ndarray
+        (n,) natural frequencies predicted at ``value``, Hz.
+    residuals_hz : ndarray
+        (n,) predicted minus target frequencies, Hz.
+    relative_residuals : ndarray
+        (n,) residuals over targets (unweighted), -.
+    success : bool
+        Whether the optimiser (``scipy.optimize.least_squares``) converged.
+    message : str
+        The optimiser's message.
     """
 
     value: float

@@ -82,10 +82,21 @@ NAME_FIELD = 10  # characters of the entity-name fields of record 6
 class Channel:
     """One measured channel: its name and what the file says about it.
 
-    quantity : "displacement", "velocity", "acceleration", "force", ... or "" (unknown)
-    units : SI unit of the values ("m/s^2"), or the file's label for other quantities
-    node, direction : UFF node number and direction code (0 scalar, 1..3 = +x..+z
-        translations, 4..6 rotations, negative for the minus sense); None from a CSV
+    Attributes
+    ----------
+    name : str
+        The channel's name (CSV column or UFF entity name).
+    quantity : str
+        ``"displacement"``, ``"velocity"``, ``"acceleration"``, ``"force"``, ... or ``""``
+        (unknown, the default).
+    units : str
+        SI unit of the values (``"m/s^2"``), or the file's label for other quantities;
+        ``""`` (the default) if unknown.
+    node : int or None
+        UFF node number (0: none); None from a CSV.
+    direction : int or None
+        UFF direction code: 0 scalar, 1 to 3 the +x to +z translations, 4 to 6 the
+        rotations, negative for the minus sense; None from a CSV.
     """
 
     name: str
@@ -141,7 +152,15 @@ class Channel:
 
 @dataclass(frozen=True, eq=False)
 class Records:
-    """Measured time histories: a [`TimeSeries`][] and one [`Channel`][] per signal."""
+    """Measured time histories: a [`TimeSeries`][] and one [`Channel`][] per signal.
+
+    Attributes
+    ----------
+    series : TimeSeries
+        The signals (SI units) on one time axis (s), and their source.
+    channels : dict of str to Channel
+        Each column's name -> its description (quantity, units, node, direction).
+    """
 
     series: TimeSeries
     channels: dict[str, Channel]

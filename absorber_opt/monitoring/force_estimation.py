@@ -57,8 +57,33 @@ ABSORBER_COLUMNS = ("absorber1", "absorber2")
 class ForceEstimate:
     """Estimated hub force harmonics (N) with their covariance.
 
-    ``phasors_N[k]`` is ``F_k`` with ``f(t) = sum_k Re(F_k exp(i w_k t))``;
-    ``covariance`` is the ``(2n, 2n)`` covariance of ``(Re F_1, Im F_1, Re F_2, ...)``, N^2.
+    Attributes
+    ----------
+    orders : tuple of float
+        (n,) rotor order of each harmonic (per revolution), labels only.
+    frequencies_hz : tuple of float
+        (n,) frequency of each harmonic, Hz.
+    phasors_N : ndarray
+        (n,) complex ``F_k`` with ``f(t) = sum_k Re(F_k exp(i w_k t))``, N (phase relative
+        to the record's time origin).
+    covariance : ndarray
+        (2n, 2n) covariance of ``(Re F_1, Im F_1, Re F_2, ...)``, N^2.
+    channels : tuple of str
+        (n_channels,) names of the absorber response channels used.
+    noise_rms : tuple of float
+        (n_channels,) each channel's noise RMS from its own harmonic fit, in the units of
+        the measured ``quantity`` (m, m/s or m/s^2).
+    consistency : float
+        Reduced chi-square of the weighted joint fit, -: about 1 when the transfer functions
+        explain the record down to the noise, larger when they do not.
+    quantity : str
+        The measured quantity of the absorber masses: ``"displacement"`` (the default),
+        ``"velocity"`` or ``"acceleration"``.
+    excess_chi2 : float
+        Chi-square of the joint fit in excess of the channels' free fits, -: the statistic
+        of [`ForceEstimate.model_p_value`][].
+    excess_dof : int
+        Degrees of freedom of ``excess_chi2``, ``2 n (n_channels - 1)`` (0: nothing to test).
     """
 
     orders: tuple[float, ...]

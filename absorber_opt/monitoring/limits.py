@@ -48,7 +48,15 @@ from absorber_opt.monitoring.signals import (
 
 @dataclass(frozen=True)
 class Cause:
-    """A possible cause of a vibration and its check / corrective action."""
+    """A possible cause of a vibration and its check / corrective action.
+
+    Parameters
+    ----------
+    cause : str
+        The possible cause, as the maintenance chart words it.
+    action : str
+        The check or corrective action for it.
+    """
 
     cause: str
     action: str
@@ -143,16 +151,42 @@ def causes_for(label: str, blades: int) -> tuple[Cause, ...]:
 
 @dataclass(frozen=True)
 class RegimeLimits:
-    """Exceedance limits of one flight regime: order label -> amplitude (signal units)."""
+    """Exceedance limits of one flight regime.
+
+    Parameters
+    ----------
+    name : str
+        The regime's name (its key under ``regimes`` in the limits file).
+    limits : dict of str to float
+        Order label (``"1/rev"``, ``"b/rev"``, ...) -> amplitude limit, in the signal's units.
+    basis : str, optional
+        How the limits were set: ``"limits"`` (the default, given explicitly) or
+        ``"baseline x <factor>"`` (a baseline times a margin factor).
+    """
 
     name: str
     limits: dict[str, float]
-    basis: str = "limits"  # or "baseline x <factor>"
+    basis: str = "limits"
 
 
 @dataclass(frozen=True)
 class MonitorConfig:
-    """A limits file: monitored signal, its units, blade count and the regimes' limits."""
+    """A limits file: monitored signal, its units, blade count and the regimes' limits.
+
+    Parameters
+    ----------
+    regimes : dict of str to RegimeLimits
+        Regime name -> its limits.
+    signal : str or None, optional
+        Record column to monitor; None (the default) leaves it to the caller or to a record
+        of one column.
+    units : str, optional
+        Label of the signal's units (``"m/s"``), for reports only; ``""`` by default.
+    blades : int, optional
+        Tail rotor blade count b, giving the b/rev orders; 2 by default.
+    source : str, optional
+        The limits file, for messages; ``"<config>"`` by default.
+    """
 
     regimes: dict[str, RegimeLimits]
     signal: str | None = None
@@ -279,14 +313,30 @@ def load_limits(path: str | os.PathLike) -> MonitorConfig:
 
 @dataclass(frozen=True)
 class OrderCheck:
-    """One order's amplitude beside its limit (``limit`` None: extracted, not limited)."""
+    """One order's amplitude beside its limit.
+
+    Attributes
+    ----------
+    label : str
+        The order label (``"1/rev"``, ``"b/rev"``, ...).
+    measured : OrderAmplitude
+        The order fitted over the whole record (amplitude in the signal's units).
+    limit : float or None
+        The regime's limit, in the signal's units; None for an order extracted, not limited.
+    causes : tuple of Cause
+        The maintenance chart's causes for this order (empty if it has no entry).
+    exceeded_s : float or None
+        Time the windowed amplitude is above the limit, s; None without windows or limit.
+    window_max : float or None
+        Largest windowed amplitude, in the signal's units; None without windows.
+    """
 
     label: str
     measured: OrderAmplitude
     limit: float | None
     causes: tuple[Cause, ...]
-    exceeded_s: float | None = None  # time above the limit, from windowed amplitudes
-    window_max: float | None = None  # largest windowed amplitude
+    exceeded_s: float | None = None
+    window_max: float | None = None
 
     @property
     def exceeded(self) -> bool:
@@ -340,7 +390,31 @@ def _finite(x: float | None) -> float | None:
 
 @dataclass(frozen=True)
 class MonitorReport:
-    """The result of [`monitor`][]: every order checked, and the exceedances."""
+    """The result of [`monitor`][]: every order checked, and the exceedances.
+
+    Attributes
+    ----------
+    regime : str
+        The flight regime checked against.
+    basis : str
+        How its limits were set: ``"limits"`` or ``"baseline x <factor>"``.
+    signal : str
+        The record column monitored.
+    units : str
+        Label of the signal's units (from the limits file), ``""`` if none.
+    rpm : float
+        Tail rotor speed, rev/min.
+    blades : int
+        Tail rotor blade count b.
+    checks : tuple of OrderCheck
+        Every order fitted: the limited ones first, then the extra orders.
+    source : str
+        The record, for the report's first line.
+    window_s : float or None
+        Length of the windows the orders were also fitted in, s; None without windows.
+    duration_s : float or None
+        Length of the record, s.
+    """
 
     regime: str
     basis: str

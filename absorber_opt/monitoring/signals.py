@@ -53,12 +53,25 @@ MIN_SEPARATION_CYCLES = 2.0
 
 @dataclass(frozen=True)
 class OrderAmplitude:
-    """One rotor order fitted in a signal (amplitude in the signal's units)."""
+    """One rotor order fitted in a signal (amplitude in the signal's units).
+
+    Attributes
+    ----------
+    order : float
+        The rotor order, per revolution (1 for 1/rev).
+    frequency_hz : float
+        Its frequency at the record's rotor speed, Hz.
+    phasor : complex
+        ``X`` with ``x(t) ~ Re(X exp(i omega t))``, the signal's units (phase relative to the
+        record's time origin).
+    covariance : ndarray
+        (2, 2) covariance of ``(Re X, Im X)``, the signal's units squared.
+    """
 
     order: float
     frequency_hz: float
     phasor: complex
-    covariance: np.ndarray = field(repr=False)  # 2x2 of (Re X, Im X)
+    covariance: np.ndarray = field(repr=False)
 
     @property
     def amplitude(self) -> float:

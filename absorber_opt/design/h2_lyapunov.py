@@ -100,7 +100,26 @@ def dimensionless_parameters(m, c, k, ma, ca, ka) -> list:
 @dataclass(frozen=True)
 class Pattern:
     """The entries of every ``E_i``: parameter ``param[e]`` puts ``value[e]`` at
-    ``(row[e], col[e])`` of ``A``; ``a0`` is ``A`` at ``theta = 0``."""
+    ``(row[e], col[e])`` of ``A``, as [`pattern`][] returns them.
+
+    ``A`` is dimensionless (time in ``1/omega_n``), so all entries are too. With
+    ``n_e = 1 + 8 N`` entries for ``N`` absorbers and ``n = 2 (N + 1)`` states:
+
+    Attributes
+    ----------
+    row : numpy.ndarray
+        Row index in ``A`` of each entry, int, shape ``(n_e,)``.
+    col : numpy.ndarray
+        Column index in ``A`` of each entry, int, shape ``(n_e,)``.
+    value : numpy.ndarray
+        Coefficient (-) the entry's parameter is multiplied by, ``+1`` or ``-1``, float,
+        shape ``(n_e,)``.
+    param : numpy.ndarray
+        Index into ``theta`` of each entry's parameter, int, shape ``(n_e,)``.
+    a0 : numpy.ndarray
+        ``A`` at ``theta = 0`` (the kinematic identity block and the host's own stiffness),
+        shape ``(n, n)``.
+    """
 
     row: np.ndarray
     col: np.ndarray

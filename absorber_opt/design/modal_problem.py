@@ -60,7 +60,22 @@ H2_RTOL = 1e-8
 
 @dataclass(frozen=True)
 class LoadCase:
-    """Harmonic forces (N, complex amplitudes) at points, at each of its frequencies (Hz)."""
+    """Harmonic forces (N, complex amplitudes) at points, at each of its frequencies (Hz).
+
+    [`ModalDesignProblem.add_load_case`][] builds one.
+
+    Parameters
+    ----------
+    forces : dict of str to complex
+        Point (dof label of the host) to complex force amplitude, N; all act together at
+        each frequency. The largest magnitude (``scale_N``) normalises the objectives.
+    frequencies_hz : tuple of float
+        The excitation frequencies, Hz, shape ``(n_f,)``.
+    weights : tuple of float
+        The drive objective's weight (-) of each frequency, shape ``(n_f,)``.
+    name : str, optional
+        A label for reports (default empty).
+    """
 
     forces: dict[str, complex]
     frequencies_hz: tuple[float, ...]

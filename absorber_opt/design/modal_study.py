@@ -96,7 +96,75 @@ VERTICAL_SIGN = -1.0  # hub y = z x x is the boom's -z
 @dataclass
 class ModalStudy:
     """A parsed modal study; [`problem`][] builds a fresh
-    [`ModalDesignProblem`][]."""
+    [`ModalDesignProblem`][].
+
+    [`load_modal_study`][] builds one from a study file (see the module docstring).
+
+    Parameters
+    ----------
+    name : str
+        The study's name (its file's stem).
+    title : str
+        ``[meta] title``, else the name.
+    structure : MCK or ModalModel
+        The whole structure: an FE model's matrices, or imported or identified modes; the
+        full-model check solves it.
+    host : ModalHost
+        The retained modes at every point the study names (attachments, candidates,
+        forces, outputs).
+    host_info : dict
+        Where the host came from: ``model`` (path), ``reduction``, ``dof`` (the reference),
+        ``reference_mass_kg`` (kg), ``residual`` (bool), ``retained_modes``; for imported
+        modes also ``imported`` and ``residual_from``.
+    specs : tuple of dict
+        One [`ModalDesignProblem.add_absorber`][] keyword dict per absorber: ``at`` (dof
+        label), ``mass_ratio`` (-), ``damping_ratio`` (-), ``tuning_hz`` (Hz), each a
+        number (fixed) or a ``(low, high)`` range, and any device keys.
+    load_cases : tuple of LoadCase
+        The harmonic load cases (forces N, frequencies Hz).
+    outputs : dict of str to float
+        Output dof label to its weight (-); default the reference dof, weight 1.
+    kind : str
+        The objective: ``"drive"``, ``"hinf"`` or ``"h2"``.
+    bands_hz : tuple of (float, float)
+        The ``hinf`` and ``h2`` bands, Hz, merged (overlaps counted once); empty for
+        ``drive``.
+    stroke_m : float or None
+        Every absorber's stroke limit at every load case's frequencies, m; None: none.
+    total_mass_kg : float or None
+        The limit on the total added mass, kg; None: none.
+    methods : tuple of str
+        The solvers to run, in order.
+    check_band_hz : (float, float)
+        The full-model check's band, Hz: ``[check] band_hz``, else the objective's bands'
+        span, else 0.5 to 1.5 times the load cases' lowest and highest frequencies.
+    check_points : int, optional
+        Frequencies of the full-model check's grid over ``check_band_hz`` (default 200).
+    source : str, optional
+        The study file's path (default empty).
+    host_options : dict, optional
+        The [`build_host`][] options the host was built with (``n_modes`` or ``band_hz``
+        (Hz), ``reference``, ``reference_mass`` (kg), ``residual``), to rebuild it at other
+        points or without residual flexibility. Default empty.
+    check_tolerance : float, optional
+        The largest relative difference (-) between the modal prediction and the full
+        model for which a design stays a success (default ``CHECK_TOLERANCE``, 1e-2).
+    warnings : tuple of str, optional
+        One-line warnings found while reading (default none).
+    solver_options : dict, optional
+        Method to its keyword arguments; empty, as a modal study has no per-method
+        options (kept so every study answers it).
+    reference_absorbers : None, optional
+        Always None: a modal study prints no reference design (kept so every study
+        answers it).
+    reference_label : str, optional
+        How outputs would name a reference design (default ``"reference"``).
+    placement : dict or None, optional
+        The absorbers still to be placed: ``spec`` (as in ``specs``, without ``at``),
+        ``candidates`` (tuple of dof labels) and ``count``; else None (default). ``design``
+        places them ([`place`][absorber_opt.design.placement.place]) before the study is
+        solved.
+    """
 
     name: str
     title: str
@@ -117,12 +185,9 @@ class ModalStudy:
     host_options: dict = field(default_factory=dict)
     check_tolerance: float = CHECK_TOLERANCE
     warnings: tuple[str, ...] = ()
-    # what every study answers (a modal study has no per-method options or printed design)
     solver_options: dict = field(default_factory=dict)
     reference_absorbers: None = None
     reference_label: str = "reference"
-    #: absorbers still to be placed (spec, candidates, count), else None: ``design`` places
-    #: them (:func:`absorber_opt.design.placement.place`) before the study is solved
     placement: dict | None = None
 
     @property

@@ -57,10 +57,24 @@ TWO_PI = 2 * math.pi
 class Refinement:
     """An objective's verdict on a solved design (see the module docstring).
 
-    ``done``: the value the solver optimised is the objective's true value there (within
-    the objective's tolerance); else ``state`` is the state to re-solve on, from the
-    epigraph level ``start_t`` (epigraph objectives). ``status`` says what is still wrong;
-    ``info`` holds the counters a solution reports.
+    An objective's ``refine`` returns one; the solvers re-solve until ``done``.
+
+    Attributes
+    ----------
+    done : bool
+        True if the value the solver optimised is the objective's true value at the
+        design (within the objective's tolerance).
+    state : object
+        The objective's state to re-solve on when not done (e.g. ``hinf``'s slot count and
+        added peaks, Hz; a band ``h2``'s host and grading designs); else the state solved on.
+    status : str, optional
+        What is still wrong, one line (default empty: nothing).
+    start_t : float or None, optional
+        The epigraph level (dimensionless, e.g. the squared true peak) to re-solve from,
+        for epigraph objectives; default None: the solver's own start.
+    info : dict or None, optional
+        The counters a solution reports (e.g. ``constraint_points``,
+        ``quadrature_nodes``); default None: none.
     """
 
     done: bool
@@ -95,13 +109,21 @@ class Drive(_Exact):
     """Weighted sum of the amplification at the excitation frequencies (Hz).
 
     Its frequencies and weights are parameters of a compiled solver (re-solved for new
-    rotor speeds without a rebuild).
+    rotor speeds without a rebuild). [`drive`][] builds one.
+
+    Parameters
+    ----------
+    frequencies_hz : tuple of float
+        The excitation frequencies, Hz, shape ``(n_f,)``.
+    weights : tuple of float
+        The dimensionless weight of each frequency, shape ``(n_f,)``.
+    response : Response or None, optional
+        What it measures ([`Response`][absorber_opt.design.outputs.Response]); default
+        None: the host displacement under a force (today's amplification, its own code).
     """
 
     frequencies_hz: tuple[float, ...]
     weights: tuple[float, ...]
-    #: what it measures (:mod:`~absorber_opt.design.outputs`); None: the host displacement
-    #: under a force (today's amplification, its own code)
     response: Response | None = None
     kind = "drive"
 
@@ -270,6 +292,25 @@ class HInf:
     A multi-band objective (built by [`hinf`][] from a list of bands) keeps its disjoint,
     sorted bands in ``bands_hz`` and their envelope ``(lowest, highest)`` in ``band_hz``;
     ``bands_hz`` is empty for a single band. [`intervals`][] gives the bands either way.
+
+    Parameters
+    ----------
+    band_hz : (float, float)
+        ``(low, high)``, Hz, ``0 < low < high``: the band, or the envelope of ``bands_hz``.
+    grid : int, optional
+        Log-spaced seed points of the epigraph constraints per band (default 60).
+    rtol : float, optional
+        Relative tolerance (-) of the true peak squared over the epigraph level ``t``
+        (default 1e-11).
+    max_rounds : int, optional
+        Most solves (rounds of added peaks) before the refinement reports a failure
+        (default 30).
+    bands_hz : tuple of (float, float), optional
+        The disjoint, sorted bands, Hz, of a multi-band objective; default empty: the
+        single band ``band_hz``.
+    response : Response or None, optional
+        What it measures, as [`Drive`][]'s ``response``; default None: the host
+        displacement under a force.
     """
 
     band_hz: tuple[float, float]
@@ -277,7 +318,7 @@ class HInf:
     rtol: float = 1e-11  # on t = peak^2: 1e-7 left the damped-host optimum's zeta 5e-6 off
     max_rounds: int = 30
     bands_hz: tuple[tuple[float, float], ...] = ()
-    response: Response | None = None  # see Drive.response
+    response: Response | None = None
     kind = "hinf"
 
     @property
@@ -849,15 +890,35 @@ class H2:
     lets the optimiser hide narrow resonances between its nodes. The solvers re-build the
     rule for the poles of their optimum and re-solve until the objective they optimised
     agrees with `value` within ``rtol`` (at most ``max_rounds`` solves), and report
-    a failure otherwise. ``nodes`` is the size of a uniform base grid kept in every rule.
+    a failure otherwise.
+
+    Parameters
+    ----------
+    band_hz : (float, float) or None, optional
+        ``(low, high)``, Hz, ``0 <= low < high``; default None: all frequencies (exact, from
+        the Lyapunov equation). With ``bands_hz``, their envelope.
+    nodes : int, optional
+        About the number of nodes of the uniform base grid kept in every rule (panels of
+        6 Gauss-Legendre points; default 48).
+    rtol : float, optional
+        Largest relative gap (-) between the optimised quadrature value and the exact
+        `value` (default 1e-8).
+    max_rounds : int, optional
+        Most solves, each on a re-graded rule, before reporting a failure (default 8).
+    bands_hz : tuple of (float, float), optional
+        A modal host's union of bands, Hz (its problem integrates over each); default
+        empty: ``band_hz`` alone.
+    response : Response or None, optional
+        What it measures, as [`Drive`][]'s ``response``; default None: the host
+        displacement under a force.
     """
 
     band_hz: tuple[float, float] | None = None
     nodes: int = 48
     rtol: float = 1e-8
     max_rounds: int = 8
-    bands_hz: tuple[tuple[float, float], ...] = ()  # a modal host's union of bands
-    response: Response | None = None  # see Drive.response
+    bands_hz: tuple[tuple[float, float], ...] = ()
+    response: Response | None = None
     kind = "h2"
 
     def rule(self, host: Host | None, designs: Sequence[Sequence[Absorber]] = ()):

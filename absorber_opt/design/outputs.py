@@ -58,8 +58,25 @@ MOTIONS = ("relative", "absolute")
 class Output:
     """One weighted output: ``quantity`` at the host (``at=None``) or absorber ``at``.
 
-    ``stroke`` needs an absorber index; ``force`` (transmitted to ground) takes none.
-    ``weight`` multiplies its squared magnitude (-).
+    Its magnitude ``|H_o|`` is dimensionless, normalised as the module docstring says.
+
+    Parameters
+    ----------
+    quantity : str, optional
+        One of ``"displacement"`` (default), ``"velocity"``, ``"acceleration"``,
+        ``"stroke"`` (the absorber's motion relative to its attachment) or ``"force"``
+        (transmitted by the host's support spring and damper to ground).
+    at : int or None, optional
+        The absorber index ``j >= 0``, or None (default) for the host. ``stroke`` needs
+        an index; ``force`` takes none.
+    weight : float, optional
+        Finite, ``>= 0`` factor (-) on its squared magnitude ``|H_o|^2``; default 1.
+
+    Raises
+    ------
+    ValueError
+        An unknown quantity, a stroke without ``at``, a force with one, an ``at`` that is
+        not an index or a negative or non-finite weight.
     """
 
     quantity: str = "displacement"
@@ -84,7 +101,25 @@ class Output:
 
 @dataclass(frozen=True)
 class Response:
-    """What an objective measures: its outputs, the load and relative/absolute motion."""
+    """What an objective measures: its outputs, the load and relative/absolute motion.
+
+    Parameters
+    ----------
+    outputs : tuple of Output, optional
+        The weighted outputs, combined as ``sum_o w_o |H_o|^2``; at least one with a
+        positive weight. Default: the host displacement, weight 1.
+    load : str, optional
+        ``"force"`` (default: a harmonic force on the host, per N) or ``"base"`` (a
+        prescribed support acceleration ``a_g``, per m/s^2).
+    motion : str, optional
+        ``"relative"`` (default: motions relative to the support) or ``"absolute"``
+        (including the support's; base excitation only).
+
+    Raises
+    ------
+    ValueError
+        An unknown load or motion, absolute motion under a force, or no positive weight.
+    """
 
     outputs: tuple[Output, ...] = (Output(),)
     load: str = "force"

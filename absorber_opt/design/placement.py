@@ -19,12 +19,28 @@ from dataclasses import dataclass, replace
 
 @dataclass(frozen=True)
 class Placement:
-    """``count`` absorbers of ``spec`` (mass_ratio, damping_ratio, tuning_hz: numbers or
-    ranges) at distinct dofs among ``candidates`` of ``study`` (a
-    [`ModalStudy`][absorber_opt.design.modal_study.ModalStudy]), beside its own absorbers.
+    """``count`` absorbers of ``spec`` at distinct dofs among ``candidates`` of ``study``,
+    beside its own absorbers.
 
     ``study``'s host must have every candidate among its points (`of_study` builds
-    one that has)."""
+    one that has).
+
+    Parameters
+    ----------
+    study : ModalStudy
+        The [`ModalStudy`][absorber_opt.design.modal_study.ModalStudy] the absorbers are
+        placed on (its own absorbers stay).
+    spec : dict
+        The placed absorbers' specification: ``mass_ratio`` (-), ``damping_ratio`` (-)
+        and ``tuning_hz`` (Hz), each a number (fixed) or a ``(low, high)`` range.
+    candidates : tuple of str
+        The distinct candidate dof labels, e.g. ``"w5"``.
+    count : int
+        Absorbers to place, ``1 <= count <= len(candidates)``.
+    method : str, optional
+        The solver of every placement (default ``"ipopt"``), as
+        [`DesignProblem.solve`][absorber_opt.design.problem.DesignProblem.solve] takes it.
+    """
 
     study: object
     spec: dict

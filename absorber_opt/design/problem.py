@@ -35,7 +35,23 @@ UNITS = {"mass_ratio": "-", "damping_ratio": "-", "tuning_hz": "Hz"}
 
 @dataclass(frozen=True)
 class Variable:
-    """A free design quantity of one absorber with its bounds."""
+    """A free design quantity of one absorber with its bounds.
+
+    [`DesignProblem.variables`][] lists them; the solvers see each as ``s in [0, 1]``.
+
+    Attributes
+    ----------
+    absorber : int
+        The absorber's index, as [`DesignProblem.add_absorber`][] returned it.
+    quantity : str
+        The quantity's name, e.g. ``"mass_ratio"``, ``"damping_ratio"``, ``"tuning_hz"``
+        or a device's (``"inertance_ratio"``, ``"loss_factor"``, ...).
+    low : float
+        Lower bound, in the quantity's unit (``UNITS``: - for the ratios, Hz for
+        ``tuning_hz``); the scaled variable's 0.
+    high : float
+        Upper bound, same unit, above ``low``; the scaled variable's 1.
+    """
 
     absorber: int
     quantity: str
@@ -80,7 +96,16 @@ class Variable:
 
 @dataclass(frozen=True)
 class MassBudget:
-    """``sum of mass ratios <= limit``."""
+    """``sum of mass ratios <= limit``: the total added mass per host mass.
+
+    ``prob.subject_to(total_mass_ratio <= limit)`` builds one.
+
+    Parameters
+    ----------
+    limit : float
+        The largest total added mass ratio (-): the absorbers' mass ratios plus their
+        flywheel masses over the host mass; positive.
+    """
 
     limit: float
 
@@ -885,8 +910,24 @@ class DesignProblem:
 
 @dataclass(frozen=True)
 class PenaltyVerdict:
-    """A penalty cycle's result: F, the largest violation, the epigraph's relative gap,
-    whether the cycle may stop, and the objective's state for the next one."""
+    """A penalty cycle's result, as ``penalty_assess`` returns it.
+
+    Attributes
+    ----------
+    f : float
+        The true objective ``F`` at the cycle's design (dimensionless).
+    violation : float
+        The largest bound, budget (or stroke and mass) violation relative to its limit,
+        -, at least 0.
+    gap : float
+        The epigraph's relative gap of the true level over the optimised one,
+        ``(peak^2 - t) / t``, -, at least 0; 0 for objectives without an epigraph.
+    trusted : bool
+        Whether the cycle may stop: the refinement was done, or the epigraph gap is
+        within the penalty's tolerance.
+    state : object
+        The objective's state for the next cycle (refined, or the same object).
+    """
 
     f: float
     violation: float

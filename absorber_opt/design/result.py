@@ -17,6 +17,18 @@ class ActiveConstraint:
     positive for an active lower bound (raising it raises the optimum). From IPOPT's bound
     multipliers (CasADi's ``lam_x``: > 0 at an upper bound, < 0 at a lower bound, with
     ``grad f + lam_x = 0``) as ``-lam_x / (high - low)`` in the scaled variables.
+
+    Attributes
+    ----------
+    name : str
+        The constraint as text, e.g. ``"absorbers[0].mass_ratio <= 0.05"``,
+        ``"total_mass_ratio <= 0.1"`` or, on a modal host, a stroke (m) at a frequency
+        (Hz) or ``"total_mass <= 0.6 kg"``.
+    bound : float
+        The bound's value, in the constraint's unit (- for ratios, Hz, m or kg).
+    multiplier : float
+        d(optimum)/d(bound): the dimensionless objective's change per unit of the bound
+        (e.g. per Hz, m^-1 for a stroke, kg^-1 for a total mass).
     """
 
     name: str
@@ -26,7 +38,24 @@ class ActiveConstraint:
 
 @dataclass(frozen=True)
 class Cycle:
-    """One cycle of the exterior penalty method: multiplier, design values, F, violation."""
+    """One cycle of the exterior penalty method: multiplier, design values, F, violation.
+
+    Attributes
+    ----------
+    penalty : float
+        The cycle's penalty multiplier ``p`` (-) of the squared violations in
+        ``Phi = F/F_0 + p sum_j max(0, g_j)^2``.
+    values : tuple of float
+        The design's free quantities at the cycle's end, each in its unit (- or Hz), in
+        the order of [`Solution`][]'s ``variables``.
+    objective : float
+        The true objective ``F`` there (dimensionless).
+    max_constraint_violation : float
+        The largest relative violation (-, at least 0): of a bound or budget, or the
+        epigraph's gap.
+    iterations : int
+        The cycle's unconstrained (L-BFGS-B) iterations.
+    """
 
     penalty: float
     values: tuple[float, ...]
@@ -37,12 +66,47 @@ class Cycle:
 
 @dataclass(frozen=True)
 class Solution:
-    """A solved (or failed) design.
+    """A solved (or failed) design, as [`solution`][] builds it for every solver.
 
-    ``absorbers`` is the design; it is meaningful only when ``success`` is true.
-    ``objective`` is the objective evaluated on the numpy twin at the returned design (for
-    ``hinf`` the true peak). ``max_constraint_violation`` is the largest violation of a
-    bound or budget relative to the bound's magnitude (0 when feasible).
+    Attributes
+    ----------
+    method : str
+        The solver's name, e.g. ``"ipopt"`` or ``"penalty"``.
+    host : Host
+        The host the mass ratios refer to (mass kg, stiffness N/m, damping N s/m): the
+        problem's, or a modal host's reference host.
+    absorbers : tuple of Absorber
+        The design, SI; meaningful only when ``success`` is true.
+    objective : float
+        The objective (dimensionless) evaluated on the numpy twin at the returned design
+        (for ``hinf`` the true peak).
+    objective_kind : str
+        The objective's kind, e.g. ``"drive"``, ``"hinf"`` or ``"h2"``.
+    success : bool
+        Whether the solve succeeded: the solver converged and the design passed its
+        checks.
+    status : str
+        The solver's words on the verdict (e.g. ``"converged"`` or why it failed).
+    iterations : int
+        The solver's iteration count (for the penalty method, summed over its cycles).
+    max_constraint_violation : float
+        The largest violation of a bound or budget relative to the bound's magnitude
+        (-, 0 when feasible).
+    wall_time_s : float
+        The solve's wall time, s.
+    active_constraints : tuple of ActiveConstraint
+        The constraints at their bounds with the objective's sensitivity (IPOPT); empty
+        for the other solvers.
+    history : tuple of Cycle
+        The penalty method's cycles, in order; empty for the other solvers.
+    variables : tuple of str
+        The free quantities' labels, e.g. ``"absorbers[0].tuning_hz"``.
+    values : tuple of float
+        Their values at the design, each in its unit (- or Hz), in the order of
+        ``variables``.
+    extra : dict
+        Solver-specific facts (e.g. ``start``, ``cycles``, ``refinement_rounds``), added
+        to the JSON form.
     """
 
     method: str

@@ -68,8 +68,18 @@ DATA_PER_COMPONENT = 3  # nu_0 = omega_0/omega_n, zeta, level
 
 @dataclass(frozen=True)
 class RationalSpectrum:
-    """A sum of independent second-order spectra, ``components`` of
-    ``(shape, f0_hz, zeta, level)`` (see `SHAPES`)."""
+    """A sum of independent second-order spectra, each white noise through a shaping
+    filter ([`kanai_tajimi`][], [`rotor_harmonics`][] build them).
+
+    Parameters
+    ----------
+    components : tuple of (str, float, float, float)
+        One ``(shape, f0_hz, zeta, level)`` per component: ``shape`` one of `SHAPES`
+        (``"kt"`` Kanai-Tajimi, ``"bp"`` band-pass), ``f0_hz`` the filter's natural
+        (centre) frequency, Hz, ``zeta`` its damping ratio (-) and ``level`` the PSD
+        relative to the white-noise level of ``h2`` (-): ``S(0)`` for ``"kt"``, ``S`` at
+        ``f0_hz`` for ``"bp"``.
+    """
 
     components: tuple[tuple[str, float, float, float], ...]
 
@@ -195,7 +205,22 @@ def _positive(**values) -> None:
 
 @dataclass(frozen=True)
 class TableSpectrum:
-    """A piecewise-linear PSD through ``(frequencies_hz, values)``, zero outside them."""
+    """A piecewise-linear PSD through ``(frequencies_hz, values)``, zero outside them.
+
+    Parameters
+    ----------
+    frequencies_hz : tuple of float
+        The table's frequencies, Hz, ``>= 0`` and strictly increasing, at least two.
+    values : tuple of float
+        The PSD at each frequency, finite, ``>= 0`` and not all zero, one per frequency:
+        relative to the white-noise level of ``h2`` (-), or in the table's own units
+        (e.g. N^2/Hz), which carry through to the objective.
+
+    Raises
+    ------
+    ValueError
+        Fewer than two rows, unequal lengths, or a frequency or value out of range.
+    """
 
     frequencies_hz: tuple[float, ...]
     values: tuple[float, ...]
@@ -575,7 +600,13 @@ def _weighted_quad(A, B, edges, values, lam) -> float:
 @dataclass(frozen=True)
 class RationalPSDH2(_Exact):
     """``psd_h2`` of a rational spectrum: exact, the augmented Lyapunov equation (module
-    docstring); the solvers get `shaped_h2_expression` (MX: a numpy callback)."""
+    docstring); the solvers get `shaped_h2_expression` (MX: a numpy callback).
+
+    Parameters
+    ----------
+    spectrum : RationalSpectrum
+        The force PSD ``S``, relative to the white-noise level of ``h2`` (-).
+    """
 
     spectrum: RationalSpectrum
     kind = "psd_h2"
@@ -651,7 +682,17 @@ class TablePSDH2(H2):
     """``psd_h2`` of a piecewise-linear spectrum (a table, or a band-limited white noise):
     the exact value by `weighted_band_integral`; the solvers optimise the quadrature
     `rule` (the band ``h2`` machinery: pole-graded Gauss panels, refined until within
-    ``rtol`` of the exact value), its weights times ``S`` at the nodes."""
+    ``rtol`` of the exact value), its weights times ``S`` at the nodes.
+
+    [`psd_h2`][] builds one with [`H2`][]'s fields first: ``band_hz`` the table's span
+    (Hz), and ``nodes``, ``rtol`` and ``max_rounds`` as for ``h2``.
+
+    Parameters
+    ----------
+    spectrum : TableSpectrum or None, optional
+        The force PSD table (Hz, the table's units); None only as the dataclass default
+        after ``H2``'s defaulted fields: [`psd_h2`][] always gives one.
+    """
 
     spectrum: TableSpectrum | None = None
     kind = "psd_h2"

@@ -166,7 +166,23 @@ def _mass_ratio_range(specs) -> tuple[float, float]:
 
 @dataclasses.dataclass(frozen=True)
 class Tolerances:
-    """Relative half-widths of the uniform scenario distributions (0.05 = +/- 5 %)."""
+    """Relative half-widths of the uniform scenario distributions (0.05 = +/- 5 %).
+
+    Each is dimensionless; 0 keeps that quantity nominal.
+
+    Parameters
+    ----------
+    host_frequency_tol : float, optional
+        Of the host's natural frequency (every retained mode of a modal host), its
+        damping ratio kept (default 0.05).
+    tuning_tol : float, optional
+        Of each absorber's tuning frequency, independently (default 0.02).
+    damping_tol : float, optional
+        Of each absorber's damping ratio, independently (default 0.2).
+    rpm_tol : float, optional
+        Of the rotor speed, which scales a drive objective's frequencies; other
+        objectives ignore it (default 0).
+    """
 
     host_frequency_tol: float = 0.05
     tuning_tol: float = 0.02

@@ -91,13 +91,29 @@ def pseudo_objective(problem: DesignProblem, state, f0: float, t0: float) -> cs.
 
 @dataclass(frozen=True)
 class Inner:
-    """One bound-constrained minimisation of Phi: where it stopped and how."""
+    """One bound-constrained minimisation of Phi: where it stopped and how.
+
+    Attributes
+    ----------
+    z : numpy.ndarray
+        Where it stopped: the scaled free variables (each in ``[0, 1]``), then the
+        epigraph level for an epigraph objective (dimensionless), shape ``(n_z,)``.
+    iterations : int
+        L-BFGS-B's iterations.
+    ok : bool
+        Converged, or stopped by precision loss (no decrease found by the line search).
+    left_domain : bool
+        Stopped where F is undefined (Phi not finite).
+    blocked : bool
+        Stopped short of a minimum (not stationary), next to points where F does not
+        exist.
+    """
 
     z: np.ndarray
     iterations: int
-    ok: bool  # converged, or stopped by precision loss
-    left_domain: bool  # stopped where F is undefined
-    blocked: bool  # stopped short of a minimum, next to points where F does not exist
+    ok: bool
+    left_domain: bool
+    blocked: bool
 
 
 def minimise(fun: cs.Function, z: np.ndarray, pk: float, bounds, inner_tol: float) -> Inner:

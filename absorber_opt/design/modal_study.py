@@ -95,8 +95,79 @@ VERTICAL_SIGN = -1.0  # hub y = z x x is the boom's -z
 
 @dataclass
 class ModalStudy:
-    """A parsed modal study; [`problem`][absorber_opt.design.problem] builds a fresh
-    [`ModalDesignProblem`][]."""
+    """A parsed modal study; [`problem`][] builds a fresh
+    [`ModalDesignProblem`][].
+
+    [`load_modal_study`][] builds one from a study file (see the module docstring).
+
+    Parameters
+    ----------
+    name : str
+        The study's name (its file's stem).
+    title : str
+        ``[meta] title``, else the name.
+    structure : MCK or ModalModel
+        The whole structure: an FE model's matrices, or imported or identified modes; the
+        full-model check solves it.
+    host : ModalHost
+        The retained modes at every point the study names (attachments, candidates,
+        forces, outputs).
+    host_info : dict
+        Where the host came from: ``model`` (path), ``reduction``, ``dof`` (the reference),
+        ``reference_mass_kg`` (kg), ``residual`` (bool), ``retained_modes``; for imported
+        modes also ``imported`` and ``residual_from``.
+    specs : tuple of dict
+        One [`ModalDesignProblem.add_absorber`][] keyword dict per absorber: ``at`` (dof
+        label), ``mass_ratio`` (-), ``damping_ratio`` (-), ``tuning_hz`` (Hz), each a
+        number (fixed) or a ``(low, high)`` range, and any device keys.
+    load_cases : tuple of LoadCase
+        The harmonic load cases (forces N, frequencies Hz).
+    outputs : dict of str to float
+        Output dof label to its weight (-); default the reference dof, weight 1.
+    kind : str
+        The objective: ``"drive"``, ``"hinf"`` or ``"h2"``.
+    bands_hz : tuple of (float, float)
+        The ``hinf`` and ``h2`` bands, Hz, merged (overlaps counted once); empty for
+        ``drive``.
+    stroke_m : float or None
+        Every absorber's stroke limit at every load case's frequencies, m; None: none.
+    total_mass_kg : float or None
+        The limit on the total added mass, kg; None: none.
+    methods : tuple of str
+        The solvers to run, in order.
+    check_band_hz : (float, float)
+        The full-model check's band, Hz: ``[check] band_hz``, else the objective's bands'
+        span, else 0.5 to 1.5 times the load cases' lowest and highest frequencies.
+    check_points : int, optional
+        Frequencies of the full-model check's grid over ``check_band_hz`` (default 200).
+    source : str, optional
+        The study file's path (default empty).
+    host_options : dict, optional
+        The [`build_host`][] options the host was built with (``n_modes`` or ``band_hz``
+        (Hz), ``reference``, ``reference_mass`` (kg), ``residual``), to rebuild it at other
+        points or without residual flexibility. Default empty.
+    check_tolerance : float, optional
+        The largest relative difference (-) between the modal prediction and the full
+        model for which a design stays a success (default ``CHECK_TOLERANCE``, 1e-2).
+    warnings : tuple of str, optional
+        One-line warnings found while reading (default none).
+    solver_options : dict, optional
+        Method to its keyword arguments; empty, as a modal study has no per-method
+        options (kept so every study answers it).
+    reference_absorbers : None, optional
+        Always None: a modal study prints no reference design (kept so every study
+        answers it).
+    reference_label : str, optional
+        How outputs would name a reference design (default ``"reference"``).
+    placement : dict or None, optional
+        The absorbers still to be placed: ``spec`` (as in ``specs``, without ``at``),
+        ``candidates`` (tuple of dof labels) and ``count``; else None (default). ``design``
+        places them ([`place`][absorber_opt.design.placement.place]) before the study is
+        solved.
+    output_quantity : str, optional
+        What the objective measures at every output point: ``"displacement"`` (default),
+        ``"velocity"`` or ``"acceleration"`` (``[objective] output``).
+    """
 
     name: str
     title: str
@@ -117,12 +188,9 @@ class ModalStudy:
     host_options: dict = field(default_factory=dict)
     check_tolerance: float = CHECK_TOLERANCE
     warnings: tuple[str, ...] = ()
-    # what every study answers (a modal study has no per-method options or printed design)
     solver_options: dict = field(default_factory=dict)
     reference_absorbers: None = None
     reference_label: str = "reference"
-    #: absorbers still to be placed (spec, candidates, count), else None: ``design`` places
-    #: them (:func:`absorber_opt.design.placement.place`) before the study is solved
     placement: dict | None = None
     output_quantity: str = "displacement"
 
@@ -140,6 +208,25 @@ class ModalStudy:
         return prob.objective
 
     def problem(self, host: ModalHost | None = None) -> ModalDesignProblem:
+        """A fresh problem of the study: its absorbers, load cases, outputs, objective and
+        constraints.
+
+        Parameters
+        ----------
+        host : ModalHost, optional
+            The host to pose it on (default the study's; the full-model check passes the
+            host without residual flexibility).
+
+        Returns
+        -------
+        ModalDesignProblem
+            The problem, ready to solve.
+
+        Raises
+        ------
+        InputError
+            If the study still has absorbers to place (``at`` a list of candidates).
+        """
         if self.placement is not None:  # not silently without the absorbers to place
             from absorber_opt.errors import InputError
 
@@ -158,14 +245,48 @@ class ModalStudy:
         return prob
 
     def solve(self, method: str) -> Solution:
+        """Solve a fresh [`problem`][] by one method.
+
+        Parameters
+        ----------
+        method : str
+            A registered solver's name, e.g. ``"ipopt"`` or ``"penalty"``.
+
+        Returns
+        -------
+        Solution
+            That method's design (``success`` false if it failed).
+        """
         return self.problem().solve(method)
 
     def host_without_residual(self) -> ModalHost:
+        """The study's host at the same points, without residual flexibility.
+
+        Returns
+        -------
+        ModalHost
+            The same retained modes with a zero residual, for the full-model check's
+            comparison.
+        """
         return build_host(self.structure, self.host.points, self.host_options | {"residual": False})
 
     def run(self) -> tuple[dict, dict[str, Solution]]:
         """The ``design --json`` result (today's schema plus ``at``, ``host.modes``,
-        ``load_cases`` and ``full_model_check``) and the solutions by method."""
+        ``load_cases`` and ``full_model_check``) and the solutions by method.
+
+        Every method of the study is solved; a successful design whose full-model check
+        differs by more than ``check_tolerance`` is marked failed, with the reason.
+
+        Returns
+        -------
+        result : dict
+            The JSON-ready result: study, title, objective kind, host (with its retained
+            modes, Hz), solutions by method (each absorber with its ``at``), load cases,
+            outputs, ``best`` (the best successful method, or None) and the best design's
+            ``full_model_check``.
+        solutions : dict of str to Solution
+            The solutions by method, after the check.
+        """
         from absorber_opt.design.study import best_method, host_dict
 
         solutions = {m: self.solve(m) for m in self.methods}
@@ -204,6 +325,19 @@ class ModalStudy:
 
 
 def load_case_dict(c: LoadCase) -> dict:
+    """A load case as JSON-ready data, with forces as amplitude and phase.
+
+    Parameters
+    ----------
+    c : LoadCase
+        The load case.
+
+    Returns
+    -------
+    dict
+        ``name``, ``forces`` (a list of ``{dof, amplitude_N, phase_deg}``; N and degrees),
+        ``frequencies_hz`` (Hz) and ``weights`` (-).
+    """
     return {
         "name": c.name,
         "forces": [
@@ -224,6 +358,29 @@ def full_model_response(
     An FE model (``MCK``): a direct solve with each absorber as its own dof (sparse LU
     beyond 400 dofs). Imported or identified modes: modal superposition of every flexible
     mode the model holds, the absorbers coupled exactly at their points.
+
+    Parameters
+    ----------
+    structure : MCK or ModalModel
+        The whole structure: an FE model's matrices, or imported or identified modes.
+    absorbers : sequence of Absorber
+        The design.
+    at : sequence of str
+        Each absorber's attachment dof label.
+    forces : dict of str to complex
+        Dof label to complex harmonic force amplitude, N.
+    frequency_hz : float or array_like
+        Frequencies, Hz: a number or shape ``(n_f,)``.
+    outputs : sequence of str
+        The dof labels whose displacements are returned.
+
+    Returns
+    -------
+    outputs : numpy.ndarray
+        Complex displacements at ``outputs``, m, shape ``(n_out, n_f)``.
+    strokes : numpy.ndarray
+        Complex absorber displacements relative to their attachments, m, shape
+        ``(n_abs, n_f)``.
     """
     if not structure.has_matrices:
         pts = list(dict.fromkeys([*at, *forces, *outputs]))
@@ -281,6 +438,22 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
     Relative difference at each frequency: ``max_o |x_modal - x_full| / max_o |x_full|``
     over the outputs; reported at the load cases' (drive) frequencies and over
     ``study.check_band_hz``, with and without residual flexibility.
+
+    Parameters
+    ----------
+    study : ModalStudy
+        The study: its host, structure, load cases, outputs and check band (Hz) and points.
+    absorbers : sequence of Absorber
+        The design, at the study's attachment points.
+
+    Returns
+    -------
+    dict
+        ``max_rel_diff`` (-, with residual flexibility, over the drive frequencies and the
+        band) and ``max_rel_diff_without_residual``; ``with_residual`` and
+        ``without_residual`` (each ``{drive, band}``); ``band_hz``, ``band_points``,
+        ``model_dofs``, ``full_model`` (how the full model was solved) and
+        ``wall_time_s`` (s).
     """
     t0 = time.perf_counter()
     outs = list(study.outputs)
@@ -316,6 +489,18 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
 
 # --------------------------------------------------------------------------- parsing
 def is_modal(root: Table) -> bool:
+    """Whether a parsed study file is a modal study (``[host] kind = "modal"``).
+
+    Parameters
+    ----------
+    root : Table
+        The study file's root table.
+
+    Returns
+    -------
+    bool
+        True if its ``[host]`` table says ``kind = "modal"``.
+    """
     h = root.data.get("host")
     return isinstance(h, dict) and h.get("kind") == "modal"
 
@@ -565,7 +750,24 @@ def _speed_bands(t: Table) -> list[tuple[float, float]]:
 def build_host(structure: MCK | ModalModel, points, opts: dict) -> ModalHost:
     """The modal host of an FE model ([`modal_host`][absorber_opt.design.modal_host]) or of imported
     modes
-    ([`modes_host`][]) at ``points``, with the study's host options."""
+    ([`modes_host`][]) at ``points``, with the study's host options.
+
+    Parameters
+    ----------
+    structure : MCK or ModalModel
+        An FE model (with matrices) or imported or identified modes.
+    points : sequence of str
+        Dof labels where absorbers attach, loads act and responses are read.
+    opts : dict
+        Keyword options of [`modal_host`][absorber_opt.design.modal_host.modal_host] or
+        [`modes_host`][]: ``n_modes`` or ``band_hz`` (Hz), ``reference``,
+        ``reference_mass`` (kg) and ``residual``.
+
+    Returns
+    -------
+    ModalHost
+        The retained modes at the points.
+    """
     if not structure.has_matrices:
         return modes_host(structure, points, **opts)
     return modal_host(structure, points, **opts)
@@ -617,7 +819,26 @@ def _constraints(root: Table) -> tuple[float | None, float | None]:
 
 
 def load_modal_study(p, root: Table) -> ModalStudy:
-    """Read and validate a modal study (``[host] kind = "modal"``) from its parsed root."""
+    """Read and validate a modal study (``[host] kind = "modal"``) from its parsed root.
+
+    Parameters
+    ----------
+    p : pathlib.Path
+        The study file's path: its stem names the study (and the title, when ``[meta]``
+        gives none), and it is recorded as the study's ``source``.
+    root : Table
+        The study file's parsed root table.
+
+    Returns
+    -------
+    ModalStudy
+        The validated study, its host built at every point the study names.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key of the first bad value.
+    """
     from absorber_opt.design.study import _solver
 
     meta = root.table("meta", {})

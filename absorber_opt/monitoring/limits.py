@@ -48,7 +48,15 @@ from absorber_opt.monitoring.signals import (
 
 @dataclass(frozen=True)
 class Cause:
-    """A possible cause of a vibration and its check / corrective action."""
+    """A possible cause of a vibration and its check / corrective action.
+
+    Parameters
+    ----------
+    cause : str
+        The possible cause, as the maintenance chart words it.
+    action : str
+        The check or corrective action for it.
+    """
 
     cause: str
     action: str
@@ -81,7 +89,25 @@ _LABEL = re.compile(r"^\s*(?:(\d+(?:\.\d+)?)\s*)?(b)?\s*/\s*rev\s*$")
 
 
 def parse_order(label: str, blades: int) -> float:
-    """Rotor order of a label: ``"1/rev"`` -> 1, ``"b/rev"`` -> b, ``"2b/rev"`` -> 2b."""
+    """Rotor order of a label: ``"1/rev"`` -> 1, ``"b/rev"`` -> b, ``"2b/rev"`` -> 2b.
+
+    Parameters
+    ----------
+    label : str
+        ``"N/rev"`` (N a number), ``"b/rev"`` or ``"Nb/rev"``; blanks allowed.
+    blades : int
+        The rotor's blade count b.
+
+    Returns
+    -------
+    float
+        The order, per revolution (> 0).
+
+    Raises
+    ------
+    ValueError
+        A label of another form, or an order that is not positive.
+    """
     m = _LABEL.match(label)
     if not m or (m.group(1) is None and m.group(2) is None):
         raise ValueError(f"order label {label!r}: expected 'N/rev', 'b/rev' or 'Nb/rev'")
@@ -102,23 +128,65 @@ def _chart_key(label: str, blades: int) -> str | None:
 
 
 def causes_for(label: str, blades: int) -> tuple[Cause, ...]:
-    """The chart's causes for an order label (empty if the chart has no entry)."""
+    """The chart's causes for an order label (empty if the chart has no entry).
+
+    The chart has entries for 1/rev and b/rev; a label is matched by its order, so
+    ``"5/rev"`` of a five-bladed rotor is its b/rev.
+
+    Parameters
+    ----------
+    label : str
+        An order label (see [`parse_order`][]).
+    blades : int
+        The rotor's blade count b.
+
+    Returns
+    -------
+    tuple of Cause
+        The possible causes and their corrective actions, in the chart's order.
+    """
     key = _chart_key(label, blades)
     return MAINTENANCE_CHART.get(key, ()) if key else ()
 
 
 @dataclass(frozen=True)
 class RegimeLimits:
-    """Exceedance limits of one flight regime: order label -> amplitude (signal units)."""
+    """Exceedance limits of one flight regime.
+
+    Parameters
+    ----------
+    name : str
+        The regime's name (its key under ``regimes`` in the limits file).
+    limits : dict of str to float
+        Order label (``"1/rev"``, ``"b/rev"``, ...) -> amplitude limit, in the signal's units.
+    basis : str, optional
+        How the limits were set: ``"limits"`` (the default, given explicitly) or
+        ``"baseline x <factor>"`` (a baseline times a margin factor).
+    """
 
     name: str
     limits: dict[str, float]
-    basis: str = "limits"  # or "baseline x <factor>"
+    basis: str = "limits"
 
 
 @dataclass(frozen=True)
 class MonitorConfig:
-    """A limits file: monitored signal, its units, blade count and the regimes' limits."""
+    """A limits file: monitored signal, its units, blade count and the regimes' limits.
+
+    Parameters
+    ----------
+    regimes : dict of str to RegimeLimits
+        Regime name -> its limits.
+    signal : str or None, optional
+        Record column to monitor; None (the default) leaves it to the caller or to a record
+        of one column.
+    units : str, optional
+        Label of the signal's units (``"m/s"``), for reports only; ``""`` by default.
+    blades : int, optional
+        Tail rotor blade count b, giving the b/rev orders; 2 by default.
+    source : str, optional
+        The limits file, for messages; ``"<config>"`` by default.
+    """
 
     regimes: dict[str, RegimeLimits]
     signal: str | None = None
@@ -127,7 +195,23 @@ class MonitorConfig:
     source: str = "<config>"
 
     def regime(self, name: str | None) -> RegimeLimits:
-        """The named regime (the only one if ``name`` is None and there is one)."""
+        """The named regime (the only one if ``name`` is None and there is one).
+
+        Parameters
+        ----------
+        name : str or None
+            The regime's name in the limits file; None if the file defines only one.
+
+        Returns
+        -------
+        RegimeLimits
+            Its limits by order label, in the signal's units.
+
+        Raises
+        ------
+        InputError
+            An unknown regime, or None with several regimes (naming the file).
+        """
         if name is None:
             if len(self.regimes) == 1:
                 return next(iter(self.regimes.values()))
@@ -143,7 +227,20 @@ class MonitorConfig:
 
 
 def limits_from_baseline(baseline: dict[str, float], factor: float) -> dict[str, float]:
-    """Limits as an analytical baseline amplitude times a margin factor (> 1)."""
+    """Limits as an analytical baseline amplitude times a margin factor (> 1).
+
+    Parameters
+    ----------
+    baseline : dict of str to float
+        Order label -> baseline amplitude, in the signal's units.
+    factor : float
+        The margin factor (the limits file asks for >= 1).
+
+    Returns
+    -------
+    dict of str to float
+        Order label -> limit, in the signal's units.
+    """
     return {k: float(v) * float(factor) for k, v in baseline.items()}
 
 
@@ -163,7 +260,25 @@ def _order_table(t: Table, key: str, blades: int) -> dict[str, float]:
 
 
 def load_limits(path: str | os.PathLike) -> MonitorConfig:
-    """Read a limits file (format in the module docstring); errors name file and key."""
+    """Read a limits file (format in the module docstring); errors name file and key.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML limits file.
+
+    Returns
+    -------
+    MonitorConfig
+        The monitored signal, its units label, the blade count (default 2) and each
+        regime's limits (explicit, or baseline times factor) in the signal's units.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and key: a missing or unknown key, a bad order label, a
+        non-positive limit, a factor below 1, both limits and baseline, or no regime.
+    """
     root = load_toml(path)
     mon = root.table("monitor", None)
     signal, units, blades = None, "", 2
@@ -198,14 +313,30 @@ def load_limits(path: str | os.PathLike) -> MonitorConfig:
 
 @dataclass(frozen=True)
 class OrderCheck:
-    """One order's amplitude beside its limit (``limit`` None: extracted, not limited)."""
+    """One order's amplitude beside its limit.
+
+    Attributes
+    ----------
+    label : str
+        The order label (``"1/rev"``, ``"b/rev"``, ...).
+    measured : OrderAmplitude
+        The order fitted over the whole record (amplitude in the signal's units).
+    limit : float or None
+        The regime's limit, in the signal's units; None for an order extracted, not limited.
+    causes : tuple of Cause
+        The maintenance chart's causes for this order (empty if it has no entry).
+    exceeded_s : float or None
+        Time the windowed amplitude is above the limit, s; None without windows or limit.
+    window_max : float or None
+        Largest windowed amplitude, in the signal's units; None without windows.
+    """
 
     label: str
     measured: OrderAmplitude
     limit: float | None
     causes: tuple[Cause, ...]
-    exceeded_s: float | None = None  # time above the limit, from windowed amplitudes
-    window_max: float | None = None  # largest windowed amplitude
+    exceeded_s: float | None = None
+    window_max: float | None = None
 
     @property
     def exceeded(self) -> bool:
@@ -228,6 +359,16 @@ class OrderCheck:
         return (self.measured.amplitude - self.limit) / s if s > 0 else float("inf")
 
     def as_dict(self) -> dict:
+        """The check as JSON-ready data (one entry of ``monitor --json``'s ``orders``).
+
+        Returns
+        -------
+        dict
+            The fitted order's fields ([`OrderAmplitude.as_dict`][]), plus ``label``, ``limit``
+            and ``ratio`` (None without a limit), ``margin_sigma`` (None if not finite),
+            ``exceeded``; ``exceeded_s`` (s) and ``window_max`` with windows; ``causes`` (cause
+            and action) when exceeded.
+        """
         d = self.measured.as_dict()
         d.update(
             label=self.label,
@@ -249,7 +390,31 @@ def _finite(x: float | None) -> float | None:
 
 @dataclass(frozen=True)
 class MonitorReport:
-    """The result of [`monitor`][]: every order checked, and the exceedances."""
+    """The result of [`monitor`][]: every order checked, and the exceedances.
+
+    Attributes
+    ----------
+    regime : str
+        The flight regime checked against.
+    basis : str
+        How its limits were set: ``"limits"`` or ``"baseline x <factor>"``.
+    signal : str
+        The record column monitored.
+    units : str
+        Label of the signal's units (from the limits file), ``""`` if none.
+    rpm : float
+        Tail rotor speed, rev/min.
+    blades : int
+        Tail rotor blade count b.
+    checks : tuple of OrderCheck
+        Every order fitted: the limited ones first, then the extra orders.
+    source : str
+        The record, for the report's first line.
+    window_s : float or None
+        Length of the windows the orders were also fitted in, s; None without windows.
+    duration_s : float or None
+        Length of the record, s.
+    """
 
     regime: str
     basis: str
@@ -267,7 +432,15 @@ class MonitorReport:
         return tuple(c for c in self.checks if c.exceeded)
 
     def as_dict(self) -> dict:
-        """The JSON form of ``absorber-opt monitor --json``."""
+        """The JSON form of ``absorber-opt monitor --json``.
+
+        Returns
+        -------
+        dict
+            ``source``, ``signal``, ``units``, ``rpm`` (rev/min), ``blades``, ``regime``,
+            ``limit_basis``, ``orders`` (one [`OrderCheck.as_dict`][] each), ``exceedances``
+            (their labels), ``window_s`` and ``duration_s`` (s) and ``chart_reference``.
+        """
         return {
             "source": self.source,
             "signal": self.signal,
@@ -284,7 +457,13 @@ class MonitorReport:
         }
 
     def text(self) -> str:
-        """A plain report: a line per order, then each exceedance with causes and actions."""
+        """A plain report: a line per order, then each exceedance with causes and actions.
+
+        Returns
+        -------
+        str
+            The report's lines, joined by newlines; ``"no exceedance"`` when none.
+        """
         u = f" {self.units}" if self.units else ""
         lines = [
             f"{self.source}: signal {self.signal!r}, {self.rpm:g} rpm, {self.blades} blades, "
@@ -391,24 +570,29 @@ def monitor(
 
     Parameters
     ----------
-    series
-        The record
-        ([`absorber_opt.monitoring.signals.read_csv`][absorber_opt.io.timeseries.read_csv]).
-    rpm
+    series : TimeSeries
+        The record ([`read_csv`][absorber_opt.io.timeseries.read_csv]), time in s.
+    rpm : float
         Tail rotor speed, rev/min.
-    config, regime
-        Limits ([`load_limits`][]) and the regime's name (optional if only one).
-    signal
+    config : MonitorConfig
+        The limits ([`load_limits`][]).
+    regime : str, optional
+        The regime's name; optional if the config has only one.
+    signal : str, optional
         Column to monitor; default the config's, else the record's only column.
-    blades
+    blades : int, optional
         Tail rotor blade count; default the config's.
-    extra_orders
-        Orders extracted and reported without a limit (if not limited already).
-    window_s
-        If given, the record is also cut into consecutive windows of this length (s) and
-        each order is fitted per window: the report gives the time spent above each limit
-        (the exceedance duration of a cockpit warning), so an intermittent
-        exceedance that the whole-record average hides is still flagged.
+    extra_orders : sequence of str
+        Order labels reported without a limit (if not limited already, and resolvable).
+    window_s : float, optional
+        If given, each order is also fitted in consecutive windows of this length (s): the
+        report gives the time above each limit (a cockpit warning's exceedance duration), so
+        an intermittent exceedance that the whole-record average hides is still flagged.
+
+    Returns
+    -------
+    MonitorReport
+        Every order's amplitude (signal units) beside its limit, and the exceedances.
     """
     b = int(blades if blades is not None else config.blades)
     reg = config.regime(regime)

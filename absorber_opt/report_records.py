@@ -18,7 +18,29 @@ from absorber_opt.report_results import Discrepancy, Figure, StudyResult, Table
 
 @dataclass
 class StudyRun:
-    """The outcome of running one study."""
+    """The outcome of running one study.
+
+    Attributes
+    ----------
+    name : str
+        The study's name (its module name).
+    seconds : float
+        Wall-clock time the study took [s].
+    result : StudyResult or None
+        What it wrote and found; None if it failed.
+    error : str or None
+        ``"<exception type>: <message>"`` if it failed; None if it succeeded.
+    traceback : str
+        The failure's traceback text; empty if it succeeded.
+    figures_found : list of str
+        Names of figure files found for the study; nothing fills it at present (empty).
+    folder : pathlib.Path or None
+        Where its files are when not ``out_dir / name`` (a run read back from an earlier
+        record); None for the default.
+    finished : str
+        UTC time the study ended (``"2024-05-01 12:30 UTC"``), as recorded in its folder;
+        empty until recorded.
+    """
 
     name: str
     seconds: float
@@ -26,8 +48,8 @@ class StudyRun:
     error: str | None = None
     traceback: str = ""
     figures_found: list[str] = field(default_factory=list)
-    folder: Path | None = None  # where its files are, if not out_dir/name (earlier runs)
-    finished: str = ""  # UTC time the study ended, as recorded in its folder
+    folder: Path | None = None
+    finished: str = ""
 
     @property
     def ok(self) -> bool:

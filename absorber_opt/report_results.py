@@ -18,18 +18,46 @@ from absorber_opt.io.files import write_text_atomic
 
 @dataclass(frozen=True)
 class Figure:
-    """A PNG written by a study: file name in the output folder, caption, and the figure of the
-    reference it reproduces (``source``, empty if none)."""
+    """A PNG written by a study.
+
+    Parameters
+    ----------
+    file : str
+        The PNG's file name in the study's output folder (the study must have written it).
+    caption : str
+        The caption shown under the figure.
+    source : str, optional
+        The figure of the reference it reproduces (``"Fig. 3.2-4"``); empty (the default)
+        if none.
+    alt : str, optional
+        What the figure shows, for readers who cannot see it; empty (the default) takes the
+        PNG's own description, else the caption.
+    """
 
     file: str
     caption: str
     source: str = ""
-    alt: str = ""  # what the figure shows, for readers who cannot see it (default: from the PNG)
+    alt: str = ""
 
 
 @dataclass(frozen=True)
 class Table:
-    """A table: rows of values under named columns (units in the column names)."""
+    """A table: rows of values under named columns.
+
+    Parameters
+    ----------
+    name : str
+        File stem: the table is written as ``<name>.csv`` and ``<name>.md``, and anchored
+        under this name in the report.
+    title : str
+        The table's title in the report.
+    columns : tuple of str
+        Column names, each with its unit where it has one (``"f (Hz)"``).
+    rows : tuple of tuple
+        The rows, one value per column (numbers, strings or None for an empty cell).
+    source : str, optional
+        The table of the reference it reproduces; empty (the default) if none.
+    """
 
     name: str
     title: str
@@ -90,7 +118,19 @@ class Table:
 
 @dataclass(frozen=True)
 class Discrepancy:
-    """Where the toolkit departs from the reference it reproduces, with the evidence."""
+    """Where the toolkit departs from the reference it reproduces, with the evidence.
+
+    Parameters
+    ----------
+    title : str
+        A one-line statement of the departure.
+    reference : str
+        What the reference says (with its section or table).
+    toolkit : str
+        What the toolkit gives instead.
+    evidence : str
+        Why the toolkit's reading is right: the check or computation that decides it.
+    """
 
     title: str
     reference: str
@@ -100,7 +140,26 @@ class Discrepancy:
 
 @dataclass
 class StudyResult:
-    """What one study wrote and found."""
+    """What one study wrote and found.
+
+    Parameters
+    ----------
+    name : str
+        The study's name (its module name), its folder and anchor in the report.
+    title : str
+        The study's title in the report.
+    figures : list of Figure, optional
+        The PNG figures it wrote into its output folder; default none.
+    tables : list of Table, optional
+        Its tables (written as CSV and Markdown by the report runner); default none.
+    discrepancies : list of Discrepancy, optional
+        Where it departs from the reference; default none.
+    notes : list of str, optional
+        Paragraphs of text; lines after a note's first keep their layout (a tool's text
+        report); default none.
+    summary : list of str, optional
+        Headline results, shown in the report's summary table at the top; default none.
+    """
 
     name: str
     title: str
@@ -108,7 +167,7 @@ class StudyResult:
     tables: list[Table] = field(default_factory=list)
     discrepancies: list[Discrepancy] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
-    summary: list[str] = field(default_factory=list)  # headline results, shown at the top
+    summary: list[str] = field(default_factory=list)
 
 
 def save_figure(fig, path: Path, dpi: int = 120) -> str:

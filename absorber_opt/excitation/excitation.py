@@ -7,7 +7,17 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Harmonic:
-    """One harmonic of a periodic force: rotor order (per rev), frequency (Hz), amplitude (N)."""
+    """One harmonic of a periodic force.
+
+    Parameters
+    ----------
+    order : int
+        Rotor order of the harmonic [per rev], e.g. 2 for 2/rev.
+    frequency_hz : float
+        Frequency of the harmonic [Hz] (not rad/s).
+    amplitude_N : float
+        Amplitude of the force harmonic [N].
+    """
 
     order: int
     frequency_hz: float
@@ -16,7 +26,15 @@ class Harmonic:
 
 @dataclass(frozen=True)
 class Excitation:
-    """A periodic force as a set of harmonics (the constant part excluded)."""
+    """A periodic force as a set of harmonics (the constant part excluded).
+
+    Parameters
+    ----------
+    harmonics : tuple of Harmonic
+        The harmonics of the force, each with its order, frequency [Hz] and amplitude [N].
+    label : str, optional
+        Name of the excitation for reports; default empty.
+    """
 
     harmonics: tuple[Harmonic, ...]
     label: str = ""

@@ -37,7 +37,17 @@ N_COLLOCATION = 120  # azimuth points per revolution: divisible by 2, 3, 4, 5, 6
 
 @dataclass(frozen=True)
 class FlappingCoefficients:
-    """Coning and first-harmonic flapping, rad: beta = beta0 + A1 cos psi + B1 sin psi."""
+    """Coning and first-harmonic flapping: beta = beta0 + A1 cos psi + B1 sin psi.
+
+    Parameters
+    ----------
+    beta0 : float
+        Coning, the mean flapping angle [rad], positive towards the thrust.
+    A1 : float
+        Coefficient of cos psi [rad] (Bramwell's ``-a1``).
+    B1 : float
+        Coefficient of sin psi [rad] (Bramwell's ``-b1``).
+    """
 
     beta0: float
     A1: float
@@ -115,7 +125,21 @@ def _spectral_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class FlappingSolution:
-    """Periodic flapping sampled at ``psi`` (rad): beta, d beta/d psi, d^2 beta/d psi^2."""
+    """Periodic flapping over one revolution, sampled at equispaced azimuths.
+
+    Attributes
+    ----------
+    psi : numpy.ndarray
+        Blade azimuths ``2 pi j / n`` [rad], from downstream in the sense of rotation, shape
+        ``(n,)``.
+    beta : numpy.ndarray
+        Flapping angle at each azimuth [rad], positive towards the thrust, shape ``(n,)``.
+    dbeta : numpy.ndarray
+        Its first derivative with respect to azimuth, d beta / d psi [rad/rad], shape ``(n,)``.
+    ddbeta : numpy.ndarray
+        Its second derivative with respect to azimuth, d^2 beta / d psi^2 [rad/rad^2], shape
+        ``(n,)``.
+    """
 
     psi: np.ndarray
     beta: np.ndarray

@@ -48,11 +48,22 @@ from absorber_opt.excitation.trim import TrimPoint, trim
 
 @dataclass(frozen=True)
 class HubLoads:
-    """Hub loads over one revolution at rotor azimuths ``psi`` (rad, blade 0's azimuth).
+    """Hub loads over one revolution, in the non-rotating hub frame.
 
-    ``force_N[:, 0]`` H-force (downstream), ``[:, 1]`` side force, ``[:, 2]`` Z-force (thrust
-    direction); ``torque_Nm`` the shaft torque; ``blade_force_N[k]`` blade k's force on the hub
-    as a function of its OWN azimuth; ``flapping[k]`` its periodic flapping.
+    Attributes
+    ----------
+    psi : numpy.ndarray
+        Rotor azimuths, blade 0's azimuth ``2 pi j / n`` [rad], shape ``(n,)``.
+    force_N : numpy.ndarray
+        Force of all blades on the hub [N], shape ``(n, 3)``: column 0 the H-force
+        (downstream), 1 the side force, 2 the Z-force (thrust direction).
+    torque_Nm : numpy.ndarray
+        Shaft torque [N m], shape ``(n,)``.
+    blade_force_N : tuple of numpy.ndarray
+        Blade k's force on the hub as a function of its OWN azimuth [N], one array of shape
+        ``(n, 3)`` per blade, columns as in ``force_N``.
+    flapping : tuple of FlappingSolution
+        Blade k's periodic flapping versus its own azimuth, one per blade.
     """
 
     psi: np.ndarray
@@ -278,12 +289,24 @@ def hub_loads(
 
 @dataclass(frozen=True)
 class RotorPoint:
-    """Trim, tail-rotor flapping and hub loads at one forward speed."""
+    """Trim, tail-rotor flapping and hub loads at one forward speed.
+
+    Attributes
+    ----------
+    trim : TrimPoint
+        The level-flight trim at this speed (speed [m/s], collective [rad], torques [N m]).
+    loads : HubLoads
+        The tail rotor's hub forces [N] and shaft torque [N m] over one revolution.
+    flapping_closed_form : FlappingCoefficients
+        Blade 0's coning and first-harmonic flapping from Bramwell's closed form [rad].
+    flapping : FlappingCoefficients
+        The same from the first harmonics of blade 0's periodic solution [rad].
+    """
 
     trim: TrimPoint
     loads: HubLoads
     flapping_closed_form: FlappingCoefficients
-    flapping: FlappingCoefficients  # first harmonics of blade 0's periodic solution
+    flapping: FlappingCoefficients
 
     @property
     def speed_m_s(self) -> float:

@@ -24,7 +24,13 @@ MAX_ADVANCE_RATIO = 0.3
 
 @dataclass(frozen=True)
 class Atmosphere:
-    """Air: density in kg/m^3."""
+    """The air the rotors work in.
+
+    Parameters
+    ----------
+    density_kg_per_m3 : float
+        Air density [kg/m^3], e.g. 1.225 at sea level in the standard atmosphere.
+    """
 
     density_kg_per_m3: float
 

@@ -133,12 +133,46 @@ def torque_scale_Nm(rotor: Rotor, density_kg_per_m3: float) -> float:
 
 @dataclass(frozen=True)
 class TrimPoint:
-    """Trim state at one forward speed (angles in rad, forces in N, torques in N m).
+    """Trim state at one forward speed in level flight.
 
-    ``alpha_disc_rad`` is Bramwell's disc incidence, negative when the disc tilts forward;
-    ``lambda_main`` the main-rotor inflow ratio (positive up); ``lambda_i_*`` induced inflow
-    ratios (positive down); ``collective_opposite_inflow_sign_rad`` the same with the inflow
-    term's sign reversed.
+    Coefficients are Bramwell's, referred to the blade area (``rho s A (Omega R)^2``, times
+    ``R`` for torques).
+
+    Attributes
+    ----------
+    speed_m_s : float
+        Forward speed [m/s].
+    mu_main : float
+        Main-rotor advance ratio V / (Omega R) [-].
+    alpha_disc_rad : float
+        Bramwell's main-rotor disc incidence [rad], negative when the disc tilts forward.
+    tc_main : float
+        Main-rotor blade-area thrust coefficient t_c [-] (thrust = weight).
+    hc_main : float
+        Main-rotor profile H-force coefficient h_c [-], first approximation ``mu delta / 4``.
+    lambda_i_main : float
+        Main-rotor induced inflow ratio v_i / (Omega R) [-], positive down.
+    lambda_main : float
+        Main-rotor inflow ratio through the disc [-], positive up.
+    qc_main : float
+        Main-rotor blade-area torque coefficient q_c [-].
+    main_torque_Nm : float
+        Main-rotor shaft torque [N m].
+    main_power_W : float
+        Main-rotor shaft power, torque times Omega [W].
+    tail_thrust_N : float
+        Tail-rotor thrust that balances the main-rotor torque over the tail arm [N].
+    mu_tail : float
+        Tail-rotor advance ratio V / (Omega R) [-].
+    tc_tail : float
+        Tail-rotor blade-area thrust coefficient t_c [-].
+    lambda_i_tail : float
+        Tail-rotor induced inflow ratio [-], positive down through its disc.
+    collective_rad : float
+        Tail-rotor collective pitch that gives ``tail_thrust_N`` [rad].
+    collective_opposite_inflow_sign_rad : float
+        The same with the inflow term's sign reversed, the printed form kept for comparison
+        [rad].
     """
 
     speed_m_s: float

@@ -98,14 +98,33 @@ _MAX_ID = 99_999_999  # 8 digits: what an 8-character field holds
 
 @dataclass(frozen=True)
 class DesignFile:
-    """A design read back by [`read_design`][]."""
+    """A design read back by [`read_design`][].
+
+    Attributes
+    ----------
+    host : Host or None
+        The 1-DOF design host (kg, N/m, N s/m); None when the file has none (``"host": null``).
+    absorbers : tuple of Absorber
+        The absorbers (kg, N/m, N s/m), in the file's order.
+    attachment_dof : str or None
+        The model's label of the attachment dof (``"w10"``); None: the model's own
+        attachment dof.
+    meta : dict of str to Any
+        The free-form ``"meta"`` object as written (objective, solver, ...); empty if absent.
+    model : str or None
+        Name of the structural model the design was made for; None for a 1-DOF host given
+        directly.
+    attachment_dofs : tuple of str
+        Each absorber's own attachment dof label, one per absorber, for a design on a modal
+        host; empty when all share ``attachment_dof``.
+    """
 
     host: Host | None
     absorbers: tuple[Absorber, ...]
     attachment_dof: str | None = None
     meta: dict[str, Any] = field(default_factory=dict)
     model: str | None = None
-    attachment_dofs: tuple[str, ...] = ()  # each absorber's own dof (a modal design)
+    attachment_dofs: tuple[str, ...] = ()
 
 
 # --------------------------------------------------------------------------- JSON form

@@ -33,7 +33,20 @@ from absorber_opt.errors import InputError
 
 @dataclass(frozen=True)
 class Range:
-    """An admissible closed interval ``[low, high]`` in ``unit``, and what it covers."""
+    """An admissible closed interval ``[low, high]`` in ``unit``, and what it covers.
+
+    Parameters
+    ----------
+    low : float
+        Smallest admissible value, in ``unit`` (SI).
+    high : float
+        Largest admissible value, in ``unit`` (SI).
+    unit : str
+        The SI unit of both bounds as messages print it (``"kg"``, ``"N/m"``); empty for a
+        dimensionless quantity or a count.
+    covers : str
+        What the range spans, for messages and the table (``"foam to osmium"``).
+    """
 
     low: float
     high: float

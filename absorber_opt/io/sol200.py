@@ -71,23 +71,26 @@ class Sol200Design:
 
     Parameters
     ----------
-    placements
+    placements : tuple of (Absorber, str)
         ``(absorber, dof)`` pairs, as for
         [`absorber_include_text`][absorber_opt.io.nastran.absorber_include_text].
-    bounds
-        per absorber, ``{"mass": (lo, hi), "stiffness": ..., "damping": ...}`` in kg,
+    bounds : tuple of dict of str to (float, float)
+        Per absorber, ``{"mass": (lo, hi), "stiffness": ..., "damping": ...}`` in kg,
         N/m and N s/m; a missing key is a fixed parameter (no DESVAR).
-    forces
-        harmonic force amplitudes (N, real) at dof labels.
-    frequencies_hz
-        the FREQ set (Hz).
-    responses
-        ``{(output dof, frequency_hz): (weight, limit)}`` with the limit in m
+    forces : dict of str to float
+        Harmonic force amplitudes [N, real] at dof labels.
+    frequencies_hz : tuple of float
+        The FREQ set [Hz].
+    responses : dict of (str, float) to (float, float or None)
+        ``{(output dof, frequency_hz): (weight, limit)}``: the weight [-] and the limit in m
         (m/s^2 for accelerations), ``None`` for the objective's one response.
-    response
-        ``"displacement"`` or ``"acceleration"``.
-    kind
-        the design's objective, for the file's comments.
+    response : str, optional
+        ``"displacement"`` (the default) or ``"acceleration"``.
+    kind : str, optional
+        The design's objective, for the file's comments; default empty.
+    ids : dict of str to int, optional
+        First id of each card kind (``"grid"``, ``"element"``, ``"desvar"``, ``"freq"``,
+        ...) overriding the default: one above the model deck's largest id of that kind.
     """
 
     placements: tuple

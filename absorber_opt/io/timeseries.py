@@ -34,7 +34,21 @@ TIME_JITTER = 0.01
 
 @dataclass(frozen=True, eq=False)
 class TimeSeries:
-    """A uniformly sampled record: time (s), sampling rate (Hz) and named signals."""
+    """A uniformly sampled record: time, sampling rate and named signals.
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        Sample times [s], uniformly spaced, shape ``(n_samples,)``.
+    sampling_rate_hz : float
+        Sampling rate [Hz], the inverse of the sample interval.
+    signals : dict of str to numpy.ndarray
+        The signals by column name, each of shape ``(n_samples,)``, in the unit the source
+        gives them in.
+    source : str, optional
+        Where the record came from (a file path), for messages; ``"<array>"`` (the default)
+        for a record built in memory.
+    """
 
     time_s: np.ndarray
     sampling_rate_hz: float

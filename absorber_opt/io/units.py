@@ -23,7 +23,21 @@ _FOOT_M = 0.3048
 
 @dataclass(frozen=True)
 class UnitSystem:
-    """SI size of one file unit: ``length_m`` (m), ``force_N`` (N), ``mass_kg`` (kg)."""
+    """SI size of one file unit of length and force (mass and the rest follow).
+
+    Time is seconds in every system, so ``mass_kg = force_N / length_m`` (N s^2/m).
+
+    Attributes
+    ----------
+    name : str
+        The system's name as model files write it, ``length-mass-time`` (``"mm-t-s"``).
+    length_m : float
+        One file length unit in metres [m], e.g. 0.001 for mm.
+    force_N : float
+        One file force unit in newtons [N], e.g. 4.448 for lbf.
+    description : str
+        The system's units in words for messages and listings (``"mm, tonne, s, N"``).
+    """
 
     name: str
     length_m: float

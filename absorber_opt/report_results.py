@@ -27,8 +27,8 @@ class Figure:
     caption : str
         The caption shown under the figure.
     source : str, optional
-        The figure of the reference it reproduces (``"Fig. 3.2-4"``); empty (the default)
-        if none.
+        The figure of the reference it reproduces, as the report cites it (``"Figure 5"``);
+        empty (the default) if none.
     alt : str, optional
         What the figure shows, for readers who cannot see it; empty (the default) takes the
         PNG's own description, else the caption.
@@ -302,13 +302,13 @@ class Case:
 
     Parameters
     ----------
-    title, intro
+    title, intro : str
         Heading and first paragraph of the report.
-    order
+    order : tuple of str, optional
         Study module names in reading order. If given, it is the list of studies: other
         modules of the package (printed values, helpers) are not run. If empty, every module
         of the package not starting with ``_`` is a study.
-    departures_title, departures_intro
+    departures_title, departures_intro : str, optional
         Heading and paragraph of the section that gathers the discrepancies.
     """
 

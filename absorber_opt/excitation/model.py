@@ -41,14 +41,14 @@ class Blade:
 
     Parameters
     ----------
-    mass_kg
-        blade mass
-    cg_from_hinge_m
-        distance of the centre of gravity from the flapping hinge, along the span
-    flap_inertia_kgm2
-        moment of inertia about the flapping hinge
-    pitch_offset_rad
-        pitch added to the rotor's collective for this blade
+    mass_kg : float
+        Blade mass [kg].
+    cg_from_hinge_m : float
+        Distance of the centre of gravity from the flapping hinge, along the span [m].
+    flap_inertia_kgm2 : float
+        Moment of inertia about the flapping hinge [kg m^2].
+    pitch_offset_rad : float, optional
+        Pitch added to the rotor's collective for this blade [rad]; default 0.
     """
 
     mass_kg: float
@@ -63,24 +63,24 @@ class Rotor:
 
     Parameters
     ----------
-    blades
-        number of blades (>= 2)
-    blade_mass_kg
-        mass of one blade
-    cg_from_hinge_m
-        centre of gravity of a blade from its flapping hinge
-    chord_m, radius_m
-        blade chord and rotor radius (axis to tip)
-    rpm
-        rotor speed, rev/min
-    lift_slope_per_rad
-        blade section lift-curve slope a
-    profile_drag
-        mean profile drag coefficient delta
-    hinge_offset_m
-        flapping-hinge distance from the shaft axis
-    name
-        label
+    blades : int
+        Number of blades (>= 2).
+    blade_mass_kg : float
+        Mass of one blade [kg].
+    cg_from_hinge_m : float
+        Centre of gravity of a blade from its flapping hinge, along the span [m].
+    chord_m, radius_m : float
+        Blade chord and rotor radius (axis to tip) [m].
+    rpm : float
+        Rotor speed [rev/min].
+    lift_slope_per_rad : float
+        Blade section lift-curve slope a [1/rad].
+    profile_drag : float
+        Mean profile drag coefficient delta [-].
+    hinge_offset_m : float, optional
+        Flapping-hinge distance from the shaft axis [m]; default 0 (central hinge).
+    name : str, optional
+        Label of the rotor in reports.
     """
 
     blades: int
@@ -229,20 +229,20 @@ class Helicopter:
 
     Parameters
     ----------
-    atmosphere
-        air
-    main_rotor, tail_rotor
-        the two rotors
-    weight_N
-        W, equal to the main-rotor thrust in trim
-    flat_plate_area_m2
-        D_o, equivalent flat-plate drag area of the fuselage
-    tail_arm_m
-        l_t, main-rotor shaft to tail-rotor hub
-    max_speed_m_s
-        top of the forward-speed range the model is meant for
-    name
-        label
+    atmosphere : Atmosphere
+        The air (density [kg/m^3]).
+    main_rotor, tail_rotor : Rotor
+        The two rotors.
+    weight_N : float
+        Weight W [N], equal to the main-rotor thrust in trim.
+    flat_plate_area_m2 : float
+        D_o, equivalent flat-plate drag area of the fuselage [m^2].
+    tail_arm_m : float
+        l_t, distance from the main-rotor shaft to the tail-rotor hub [m].
+    max_speed_m_s : float, optional
+        Top of the forward-speed range the model is meant for [m/s]; default 45.
+    name : str, optional
+        Label of the helicopter in reports.
     """
 
     atmosphere: Atmosphere

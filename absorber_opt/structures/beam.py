@@ -11,7 +11,16 @@ from absorber_opt.io.files import Table
 
 @dataclass(frozen=True)
 class MeasuredDamping:
-    """Measured modal damping: ratios (-) at the measured natural frequencies (Hz)."""
+    """Measured modal damping, to which a Rayleigh damping ``C = alpha M + beta K`` is fitted.
+
+    Parameters
+    ----------
+    frequencies_hz : tuple of float
+        The measured natural frequencies [Hz], one per measured mode (two at least for the
+        two Rayleigh coefficients).
+    damping_ratios : tuple of float
+        The measured viscous damping ratio of each of those modes [-], same length.
+    """
 
     frequencies_hz: tuple[float, ...]
     damping_ratios: tuple[float, ...]
@@ -23,25 +32,28 @@ class Beam:
 
     Parameters
     ----------
-    length
-        m
-    youngs_modulus : Pa
-    second_moment
-        m^4, of the bending plane
-    density
-        kg/m^3
-    area
-        m^2
-    root_stiffness
-        N m/rad; ``math.inf`` for a rigid clamp
-    tip_mass
-        kg, concentrated at the free end
-    poisson_ratio
-        -, informative (Euler-Bernoulli ignores it)
-    damping
-        measured modal damping, if known
-    name
-        label for reports
+    length : float
+        Length from the root to the free end [m].
+    youngs_modulus : float
+        Young's modulus [Pa].
+    second_moment : float
+        Second moment of area of the cross-section in the bending plane [m^4].
+    density : float
+        Material density [kg/m^3].
+    area : float
+        Cross-section area [m^2].
+    root_stiffness : float, optional
+        Torsional stiffness of the root spring [N m/rad]; ``math.inf`` (the default) for a
+        rigid clamp.
+    tip_mass : float, optional
+        Mass concentrated at the free end [kg]; default 0.
+    poisson_ratio : float or None, optional
+        Poisson's ratio [-], informative only (Euler-Bernoulli ignores it); default None.
+    damping : MeasuredDamping or None, optional
+        Measured modal damping, if known, to which a Rayleigh damping is fitted; None (the
+        default) for an undamped beam.
+    name : str, optional
+        Label for reports.
     """
 
     length: float

@@ -43,22 +43,23 @@ class Section:
 
     Parameters
     ----------
-    youngs_modulus, shear_modulus : Pa
-    area
-        m^2
-    iy, iz
-        m^4, second moments about the local y and z axes
-    torsion_constant
-        m^4, St Venant J (GJ is the torsional stiffness)
-    density
-        kg/m^3
-    mass_factor
-        -, multiplies the structural mass (smeared stiffeners, rivets, paint)
-    shear_area_y, shear_area_z
-        m^2, effective shear areas for shear along local y and z;
-        ``None`` for Euler-Bernoulli bending in that plane
-    rotary_inertia
-        include the cross-section's rotary inertia in bending
+    youngs_modulus, shear_modulus : float
+        Young's modulus E and shear modulus G of the material [Pa].
+    area : float
+        Cross-section area [m^2].
+    iy, iz : float
+        Second moments of area about the local y and z axes [m^4].
+    torsion_constant : float
+        St Venant torsion constant J [m^4] (GJ is the torsional stiffness).
+    density : float
+        Material density [kg/m^3].
+    mass_factor : float, optional
+        Multiplies the structural mass (smeared stiffeners, rivets, paint) [-]; default 1.
+    shear_area_y, shear_area_z : float or None, optional
+        Effective shear areas for shear along local y and z [m^2]; ``None`` (the default)
+        for Euler-Bernoulli bending in that plane.
+    rotary_inertia : bool, optional
+        Include the cross-section's rotary inertia in bending; default False.
     """
 
     youngs_modulus: float
@@ -86,10 +87,19 @@ class Section:
 
 @dataclass(frozen=True)
 class Element:
-    """A beam element between node indices ``i`` and ``j``.
+    """A beam element between two nodes.
 
-    ``orientation`` is any vector (global axes) not parallel to the element; it fixes the
-    local x-y plane.
+    Parameters
+    ----------
+    i : int
+        0-based index of its first node (local x runs from it) in the nodes array.
+    j : int
+        0-based index of its second node.
+    section : Section
+        Its cross-section and material (SI).
+    orientation : tuple of float, optional
+        Any vector in global axes not parallel to the element, shape ``(3,)``,
+        dimensionless; it fixes the local x-y plane. Default global y.
     """
 
     i: int
@@ -100,8 +110,18 @@ class Element:
 
 @dataclass(frozen=True)
 class PointMass:
-    """Concentrated mass at a node: mass (kg) and rotary inertias about the global x, y, z
-    axes through the node (kg m^2)."""
+    """Concentrated mass at a node.
+
+    Parameters
+    ----------
+    node : int
+        0-based index of the node in the nodes array.
+    mass : float
+        The mass [kg], on each of the node's three translations.
+    inertia : tuple of float, optional
+        Rotary inertias about the global x, y, z axes through the node [kg m^2], shape
+        ``(3,)``; default none.
+    """
 
     node: int
     mass: float
@@ -110,8 +130,16 @@ class PointMass:
 
 @dataclass(frozen=True)
 class GroundSpring:
-    """Springs from a node to ground along/about the global axes: ``(kx, ky, kz)`` in N/m,
-    ``(krx, kry, krz)`` in N m/rad (``0`` for none)."""
+    """Springs from a node to ground along and about the global axes.
+
+    Parameters
+    ----------
+    node : int
+        0-based index of the node in the nodes array.
+    stiffness : tuple of float
+        ``(kx, ky, kz, krx, kry, krz)``, shape ``(6,)``: translational stiffnesses [N/m]
+        then rotational ones [N m/rad]; 0 for no spring on that dof.
+    """
 
     node: int
     stiffness: tuple[float, float, float, float, float, float]

@@ -51,7 +51,22 @@ def percent_difference(reference: float, value: float, relative_to: str = "refer
 
 @dataclass(frozen=True)
 class FrequencyRow:
-    """One mode: reference and model frequency (Hz), difference (Hz, %)."""
+    """One mode of a frequency table: reference and model frequency and their difference.
+
+    Attributes
+    ----------
+    label : str
+        The mode's label (``"mode 1"``, ``"lateral bending"``).
+    reference_hz : float or None
+        Reference (measured or published) frequency [Hz]; None if not available.
+    model_hz : float or None
+        The model's frequency [Hz]; None if not available.
+    difference_hz : float or None
+        ``model_hz - reference_hz`` [Hz]; None where either is.
+    difference_percent : float or None
+        The signed difference in percent of the reference or of the mean of the two (as the
+        table was built), positive when the model is higher; None where either is.
+    """
 
     label: str
     reference_hz: float | None
@@ -108,7 +123,17 @@ def frequency_table(
 
 @dataclass(frozen=True)
 class CorrelationResult:
-    """Outcome of the frequency rule: rows, pass per mode, overall pass, tolerance (-)."""
+    """Outcome of the frequency rule ``|f_model - f_measured| <= tolerance * base``.
+
+    Attributes
+    ----------
+    rows : tuple of FrequencyRow
+        One row per mode, with its frequencies [Hz] and differences [Hz, %].
+    passed : tuple of bool
+        Whether each mode passed, one per row (a mode with a missing frequency fails).
+    tolerance : float
+        Allowed difference as a fraction of the base [-] (0.05 = 5 %).
+    """
 
     rows: tuple[FrequencyRow, ...]
     passed: tuple[bool, ...]

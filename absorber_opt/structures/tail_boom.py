@@ -35,17 +35,17 @@ class BoxSection:
 
     Parameters
     ----------
-    width
-        m, along the lateral axis y
-    height
-        m, along the vertical axis z
-    thickness
-        m, skin (wall) thickness, the same on all four walls
-    stringer_area
-        m^2, area of EACH of the four corner stringers (angles)
-    longeron_area
-        m^2, area of EACH of the two longerons on the centre line of the top
-        and bottom walls (spine and keel: they stiffen vertical bending only)
+    width : float
+        Centre-line width along the lateral axis y [m].
+    height : float
+        Centre-line height along the vertical axis z [m].
+    thickness : float
+        Skin (wall) thickness, the same on all four walls [m].
+    stringer_area : float, optional
+        Area of EACH of the four corner stringers (angles) [m^2]; default 0 (none).
+    longeron_area : float, optional
+        Area of EACH of the two longerons on the centre line of the top and bottom walls
+        (spine and keel: they stiffen vertical bending only) [m^2]; default 0 (none).
     """
 
     width: float
@@ -102,7 +102,19 @@ class BoxSection:
 class BoxSegment:
     """A straight box segment tapering linearly from ``root`` to ``tip`` dimensions.
 
-    ``mass_factor`` smears the mass of frames, stiffeners and rivets over the skin mass.
+    Parameters
+    ----------
+    name : str
+        Label of the segment (``"segment 0"`` when a model file gives none).
+    length : float
+        Length along the boom axis x [m].
+    root : BoxSection
+        The section at the root end (towards the mounting).
+    tip : BoxSection
+        The section at the tip end (towards the hub).
+    mass_factor : float, optional
+        Multiplies the structural mass, smearing frames, stiffeners and rivets over the skin
+        [-], >= 1; default 1 (the bare section).
     """
 
     name: str
@@ -141,8 +153,20 @@ class BoxSegment:
 
 @dataclass(frozen=True)
 class ConcentratedMass:
-    """A mass (kg) at ``position`` (m from the root along the boom) with rotary inertias
-    about axes through it parallel to x, y, z (kg m^2)."""
+    """A concentrated mass on the boom (the hub, an accelerometer).
+
+    Parameters
+    ----------
+    name : str
+        Label of the mass (``"hub"``, ``"accelerometer 0"``).
+    position : float
+        Distance from the root along the boom [m]; the mesh puts a node there.
+    mass : float
+        The mass [kg].
+    inertia : tuple of float, optional
+        Rotary inertias about axes through it parallel to x, y, z [kg m^2], shape ``(3,)``;
+        default none.
+    """
 
     name: str
     position: float
@@ -156,25 +180,37 @@ class TailBoom:
 
     Parameters
     ----------
-    segments
-        box segments from the root to the hub
-    hub
-        the tail rotor hub and its fixture, at the end of the last segment
-    accelerometers
-        sensor masses along the boom
-    youngs_modulus, poisson_ratio, density
-        Pa, -, kg/m^3 (aluminium)
-    mounting_stiffness
-        ``(kx, ky, kz, krx, kry, krz)`` of the root springs that model the
-        mounting plate (N/m, N m/rad); ``math.inf`` = rigid in that direction
-    timoshenko
-        shear-corrected bending and rotary inertia
-    n_elements
-        default number of elements over the whole length
-    damping
-        measured modal damping (mode 1 and the torsion mode)
-    name
-        label
+    segments : tuple of BoxSegment
+        Box segments from the root to the hub.
+    hub : ConcentratedMass
+        The tail rotor hub and its fixture, at the end of the last segment.
+    accelerometers : tuple of ConcentratedMass, optional
+        Sensor masses along the boom; default none.
+    youngs_modulus : float, optional
+        Young's modulus of the boom material [Pa]; default 69e9 (aluminium).
+    poisson_ratio : float, optional
+        Poisson's ratio [-], which with ``youngs_modulus`` gives the shear modulus; default
+        0.25.
+    density : float, optional
+        Density of the boom material [kg/m^3]; default 2700 (aluminium).
+    mounting_stiffness : tuple of float, optional
+        ``(kx, ky, kz, krx, kry, krz)`` of the root springs that model the mounting plate
+        [N/m, N m/rad], shape ``(6,)``; ``math.inf`` is rigid in that direction, the
+        default in all six (a clamp).
+    timoshenko : bool, optional
+        Shear-corrected bending and rotary inertia (the default); False for
+        Euler-Bernoulli elements.
+    n_elements : int, optional
+        Default number of elements over the whole length; default 24.
+    damping : MeasuredDamping or None, optional
+        Measured modal damping: its first ratio goes to the first lateral bending mode and
+        its second to the torsion mode (a Rayleigh fit at the model's frequencies); None
+        (the default) for an undamped model.
+    name : str, optional
+        Label of the boom in reports.
+    notes : dict, optional
+        Free-form notes about the model, not used in any computation nor in comparisons
+        of two booms; default empty.
     """
 
     segments: tuple[BoxSegment, ...]

@@ -188,3 +188,116 @@ def test_an_unknown_quantity_is_refused():
     _, many = one_mode_pair("hinf", "displacement")
     with pytest.raises(ValueError, match="jerk"):
         many.set_outputs({"p": 1.0}, "jerk")
+
+
+# ------------------------------------------------------------------ a study, run as a user
+STUDY = """
+[meta]
+title = "Test beam, modal host: tip and mid-span accelerations"
+
+[host]
+kind = "modal"
+model = "test_beam"
+method = "lumped"
+segments = 10
+modes = 3
+residual = true
+reference = "w10"
+reference_mass = "modal"
+
+[objective]
+kind = "hinf"
+band_hz = [10.0, 60.0]
+output = "acceleration"
+
+[[absorbers]]
+at = "w10"
+mass_ratio = 0.2
+damping_ratio = [0.005, 0.5]
+tuning_hz = [15.0, 25.0]
+
+[[absorbers]]
+at = "w6"
+mass_ratio = 0.1
+damping_ratio = [0.005, 0.5]
+tuning_hz = [35.0, 45.0]
+
+[[load_cases]]
+forces = [{ dof = "w10", amplitude_N = 1.0, phase_deg = 0.0 }]
+frequencies_hz = [20.0, 40.0]
+
+[[outputs]]
+dof = "w10"
+weight = 1.0
+[[outputs]]
+dof = "w6"
+weight = 0.5
+
+[solver]
+methods = ["ipopt"]
+"""
+
+
+def test_study_designs_accelerations_end_to_end(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from test_one_engine import modal_response
+
+    path = tmp_path / "beam_modal_acceleration.toml"
+    path.write_text(STUDY)
+    run = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path), "--json"],
+        capture_output=True,
+        text=True,
+        env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    res = json.loads(run.stdout)
+    assert res["output_quantity"] == "acceleration"
+    assert "acceleration" in res["objective_measures"]  # the text output says what it is
+    sol = res["solutions"]["ipopt"]
+    assert sol["success"], sol["status"]
+    host = ao.load_study(path).host
+    absorbers = [
+        ao.Absorber(a["mass_kg"], a["stiffness_N_per_m"], a["damping_Ns_per_m"])
+        for a in sol["absorbers"]
+    ]
+    f1 = float(host.frequencies_hz[0])
+    k_ref = (TWO_PI * f1) ** 2 * host.reference_mass
+
+    def curve(f):  # max over the weighted outputs of (f/f1)^2 |x| k_ref / |F|
+        x, _ = modal_response(host, absorbers, ["w10", "w6"], {"w10": 1.0}, f, ["w10", "w6"])
+        return max(1.0 * abs(x[0]), 0.5 * abs(x[1])) * (f / f1) ** 2 * k_ref
+
+    f = np.linspace(10.0, 60.0, 5001)
+    y = np.array([curve(x) for x in f])
+    j = int(np.argmax(y))
+    r = scipy.optimize.minimize_scalar(
+        lambda x: -curve(x),
+        bounds=(f[max(j - 1, 0)], f[min(j + 1, 5000)]),
+        method="bounded",
+        options={"xatol": 1e-9},
+    )
+    assert sol["objective"] == pytest.approx(max(-r.fun, y.max()), rel=1e-6)
+    # the displacement design is another design: the quantity changed the optimum
+    disp = ao.load_study(path)
+    prob = disp.problem()
+    prob.set_outputs(dict(prob.outputs))
+    d = prob.solve("ipopt")
+    assert abs(d.absorbers[0].tuning_hz - absorbers[0].tuning_hz) > 1e-3
+
+
+def test_the_design_output_says_what_a_one_dof_objective_measures(capsys):
+    import json
+
+    from absorber_opt.cli import main
+
+    assert main(["design", "footbridge_acceleration", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["objective_measures"].startswith("dimensionless acceleration of the host")
+    assert main(["design", "beam_absorbers", "--json"]) == 0
+    assert "objective_measures" not in json.loads(capsys.readouterr().out)

@@ -87,7 +87,8 @@ def _text(out: dict) -> str:
         f"c {h['damping_Ns_per_m']:.5g} N s/m (f_n {h['natural_frequency_hz']:.5g} Hz, "
         f"zeta {h['damping_ratio']:.4g})"
         + (f", reduction {h['reduction']}" if h.get("reduction") else ""),
-        f"objective: {out['objective_kind']} ({_MEANING.get(out['objective_kind'], _AMP)})",
+        f"objective: {out['objective_kind']} "
+        f"({out.get('objective_measures') or _MEANING.get(out['objective_kind'], _AMP)})",
     ]
     if "reference" in out:
         ref = out["reference"]

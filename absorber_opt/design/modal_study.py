@@ -19,6 +19,7 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     kind = "drive"                # "drive" | "hinf" (max) | "h2" (sum): every load case
     band_hz = [10.0, 80.0]        # hinf, h2: [lo, hi] or a list of them, OR
     # speed_range_rpm = [1140.0, 1260.0]; orders = [1, 2]   # the bands n rpm / 60
+    output = "displacement"       # or "velocity", "acceleration" at every [[outputs]] dof
 
     [[absorbers]]
     at = "n24.uy"                 # dof label; several absorbers may share a point
@@ -318,6 +319,12 @@ class ModalStudy:
             "outputs": dict(self.outputs),
             "output_quantity": self.output_quantity,
         }
+        if self.output_quantity != "displacement":
+            n = {"velocity": 1, "acceleration": 2}[self.output_quantity]
+            out["objective_measures"] = (
+                f"dimensionless {self.output_quantity} (w/w_1)^{n} |X| k_host / F at the "
+                "weighted outputs, w_1 the host's first mode"
+            )
         out["best"] = best_method(solutions)
         if out["best"] is not None:
             out["full_model_check"] = checks[out["best"]]

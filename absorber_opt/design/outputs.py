@@ -167,6 +167,31 @@ class Response:
                 "the mass)"
             )
 
+    def describe(self) -> str:
+        """What the objective's number measures, in one line (for the design output).
+
+        Returns
+        -------
+        str
+            E.g. ``"acceleration of the host under a force on the host"``, the outputs
+            with their weights when there are several.
+        """
+        parts = []
+        for o in self.outputs:
+            if o.quantity == "force":
+                name = "force transmitted to ground"
+            elif o.quantity == "stroke":
+                name = f"stroke of absorber {o.at}"
+            else:
+                name = f"{o.quantity} of " + ("the host" if o.at is None else f"absorber {o.at}")
+            parts.append(name + (f" (weight {o.weight:g})" if len(self.outputs) > 1 else ""))
+        load = (
+            "a force on the host"
+            if self.load == "force"
+            else f"base acceleration ({self.motion} motion)"
+        )
+        return f"dimensionless {', '.join(parts)} under {load} (absorber_opt.design.outputs)"
+
     # ------------------------------------------------------------ frequency response
     def mag2(self, w, m, c, k, ma, ca, ka, links=None):
         """``sum_o w_o |H_o(w)|^2`` (see the module docstring); numbers, arrays or CasADi.

@@ -759,6 +759,15 @@ def host_dict(host: Host, info: dict | None = None) -> dict:
     return d
 
 
+def _measures(objective) -> dict:
+    """``{"objective_measures": text}`` where the objective measures other than the host
+    displacement under a force (else empty: the amplification, as ever)."""
+    response = getattr(objective, "response", None)
+    if response is None or response.is_default:
+        return {}
+    return {"objective_measures": response.describe()}
+
+
 def run(study: Study) -> tuple[dict, dict[str, Solution]]:
     """Solve a study with each of its methods.
 
@@ -786,6 +795,7 @@ def run(study: Study) -> tuple[dict, dict[str, Solution]]:
         "title": study.title,
         "objective_kind": study.objective.kind,
         "host": host_dict(study.host, study.host_info),
+        **_measures(study.objective),
         "solutions": {m: s.as_dict() for m, s in solutions.items()},
     }
     if study.reference_absorbers is not None:

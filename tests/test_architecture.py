@@ -89,6 +89,7 @@ LAYER_OF = {
     "absorber_opt.design": "design",
     "absorber_opt.sweep": "design",
     "absorber_opt.io.export": "export",
+    "absorber_opt.io.openfast_lin": "core",  # io: a reader, like io.modes
     "absorber_opt.report": "export",
     "absorber_opt.report_results": "export",  # the report's parts, re-exported by it
     "absorber_opt.report_records": "export",

@@ -235,10 +235,13 @@ def _export_imported(out_dir: Path, study, best) -> list[Path]:
     attachment dof as UFF 58, in the model's units (each file complete or absent)."""
     import numpy as np
 
-    from absorber_opt.modal_model import attached_frf
+    from absorber_opt.modal_model import ModalModel, attached_frf
     from absorber_opt.structures import load_structure
 
-    model = load_structure(study.host_info["model"])
+    # a modal study's own model (a .lin's pair comes from the study's keys)
+    model = getattr(study, "structure", None)
+    if not isinstance(model, ModalModel):
+        model = load_structure(study.host_info["model"])
     dof = study.host_info["dof"]  # the reference dof of a modal study
     each = [sp.get("at", dof) for sp in study.specs]  # a modal study: each absorber's own
     placements = list(zip(best.absorbers, each, strict=True))

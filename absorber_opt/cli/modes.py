@@ -18,14 +18,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "file's published values ([reference]), the tip mass, and the Rayleigh damping "
         "of the damped lumped model with "
         "its modal damping ratios. For a tail boom: its modes and their kinds. For imported "
-        "modes (a NASTRAN .op2, a UFF .uff/.unv, or a model TOML with [modes]): each mode's "
-        "frequency, damping, generalised mass as read and rigid-body flag.",
+        "modes (a NASTRAN .op2, a UFF .uff/.unv, an OpenFAST .lin, or a model TOML with "
+        "[modes]): each mode's frequency, damping, generalised mass as read and rigid-body "
+        "flag.",
     )
     p.add_argument(
         "model",
         nargs="?",
         default="test_beam",
-        help="model file (TOML, .op2, .uff) or shipped model name (default: test_beam)",
+        help="model file (TOML, .op2, .uff, .lin) or shipped model name (default: test_beam)",
     )
     p.add_argument(
         "--units",
@@ -66,7 +67,12 @@ def _run(args: argparse.Namespace) -> int:
     from absorber_opt.io.modes import MODAL_SUFFIXES, read_modes
     from absorber_opt.structures import load_reference, load_structure
 
-    if Path(args.model).suffix.lower() in MODAL_SUFFIXES:
+    if Path(args.model).suffix.lower() == ".lin":
+        from absorber_opt.io.openfast_lin import read_lin_or_modes
+
+        _no_flags(args, "an OpenFAST .lin file (SI)")
+        structure = read_lin_or_modes(args.model)  # the automatic pair's shapes, if any
+    elif Path(args.model).suffix.lower() in MODAL_SUFFIXES:
         opts = {"mass_normalised": True} if args.mass_normalised else {}
         structure = read_modes(args.model, args.units, bdf=args.bdf, **opts)
         if Path(args.model).suffix.lower() == ".op2" and args.units is None:
@@ -78,13 +84,7 @@ def _run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     else:
-        for flag, given in (
-            ("--units", args.units),
-            ("--bdf", args.bdf),
-            ("--mass-normalised", args.mass_normalised),
-        ):
-            if given:
-                raise InputError(f"{flag}: applies to a .op2 or .uff file given directly")
+        _no_flags(args, "a model TOML or shipped model")
         structure = load_structure(args.model)
     _check_sizes(structure, args)
     reference = load_reference(args.model) if structure.has_matrices else None
@@ -97,6 +97,17 @@ def _run(args: argparse.Namespace) -> int:
         text = {"beam": _beam_text, "tail_boom": _modes_text, "modes": _imported_text}
         print(text[structure.report_kind](report))
     return 0
+
+
+def _no_flags(args: argparse.Namespace, what: str) -> None:
+    """Refuse the flags of a .op2/.uff given directly for ``what``."""
+    for flag, given in (
+        ("--units", args.units),
+        ("--bdf", args.bdf),
+        ("--mass-normalised", args.mass_normalised),
+    ):
+        if given:
+            raise InputError(f"{flag}: applies to a .op2 or .uff file given directly, not {what}")
 
 
 def _check_sizes(structure, args: argparse.Namespace) -> None:

@@ -334,7 +334,10 @@ def _model(t: Table) -> tuple[MCK | ModalModel, str]:
     from absorber_opt.structures import load_structure
 
     path = t.path("model", "models")
-    structure = load_structure(path)
+    if path.suffix.lower() == ".lin" or t.has("lin_input") or t.has("lin_output"):
+        structure = _lin_model(t, path)
+    else:
+        structure = load_structure(path)
     if not structure.has_matrices:
         if structure.flexible().n_modes == 0:
             raise t.fail("model", "the file holds rigid-body modes only: nothing to design on")
@@ -344,6 +347,31 @@ def _model(t: Table) -> tuple[MCK | ModalModel, str]:
         return structure.mck(method, segments), str(path)
     except ValueError as exc:
         raise t.fail("model", str(exc)) from None
+
+
+def _lin_model(t: Table, path) -> ModalModel:
+    """``[host] model = "x.lin"`` with ``lin_input``/``lin_output`` (a description or a
+    1-based index each; see [`absorber_opt.io.openfast_lin.read_lin`][])."""
+    from absorber_opt.errors import InputError
+    from absorber_opt.io.openfast_lin import read_lin
+
+    sel = {}
+    for k in ("lin_input", "lin_output"):
+        v = t.data.get(k)
+        t._used.add(k)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, str))):
+            raise t.fail(k, f"give a description (text) or a 1-based index, got {v!r}")
+        if path.suffix.lower() != ".lin" and v is not None:
+            raise t.fail(k, "applies to an OpenFAST .lin model only")
+        sel[k] = v
+    try:
+        return read_lin(path, sel["lin_input"], sel["lin_output"])
+    except InputError as exc:
+        for k in sel:  # a bad selection names the study's key, the rest the .lin file
+            head = f"{path}: {k}: "
+            if str(exc).startswith(head):
+                raise t.fail(k, f"{path.name}: {str(exc)[len(head) :]}") from None
+        raise
 
 
 def _attachment(structure: MCK | ModalModel) -> str | None:

@@ -36,7 +36,8 @@ from absorber_opt.modal_model import ModalModel
 
 NASTRAN_SUFFIXES = (".op2",)
 UFF_SUFFIXES = (".uff", ".unv", ".uf")
-MODAL_SUFFIXES = NASTRAN_SUFFIXES + UFF_SUFFIXES
+LIN_SUFFIXES = (".lin",)  # OpenFAST linearisation (absorber_opt.io.openfast_lin)
+MODAL_SUFFIXES = NASTRAN_SUFFIXES + UFF_SUFFIXES + LIN_SUFFIXES
 
 
 def read_modes(
@@ -46,8 +47,9 @@ def read_modes(
     bdf: str | os.PathLike | None = None,
     **options,
 ) -> ModalModel:
-    """Read an OP2 (pyNastran) or UFF (pyuff) file by its suffix; see
-    [`absorber_opt.io.nastran.read_op2`][] and [`absorber_opt.io.uff.read_uff`][].
+    """Read an OP2 (pyNastran), UFF (pyuff) or OpenFAST ``.lin`` (openfast-io) file by its
+    suffix; see [`absorber_opt.io.nastran.read_op2`][], [`absorber_opt.io.uff.read_uff`][]
+    and [`absorber_opt.io.openfast_lin.read_lin`][] (its automatic pair).
 
     Parameters
     ----------
@@ -78,6 +80,12 @@ def read_modes(
 
         options.pop("mass_normalised", None)
         return read_op2(p, bdf, units or "SI", **options)
+    if suffix in LIN_SUFFIXES:
+        from absorber_opt.io.openfast_lin import read_lin
+
+        if bdf is not None or units not in (None, "SI"):
+            raise InputError(f"{p}: an OpenFAST .lin file is in SI and takes no BDF or units")
+        return read_lin(p)
     if suffix in UFF_SUFFIXES:
         from absorber_opt.io.uff import read_uff
 
@@ -98,7 +106,7 @@ def load_modal_model(root: Table) -> ModalModel:
     options = {"rigid_body_below_hz": t.number("rigid_body_below_hz", 0.1, positive=True)}
     if path.suffix.lower() in UFF_SUFFIXES:
         options["mass_normalised"] = t.boolean("mass_normalised", False)
-    elif units is None:
+    elif units is None and path.suffix.lower() not in LIN_SUFFIXES:
         raise t.fail("units", "missing required key: a NASTRAN deck's unit system, e.g. 'mm-t-s'")
     include_rigid = t.boolean("include_rigid_body", False)
     dof = t.string("attachment_dof", None)

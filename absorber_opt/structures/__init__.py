@@ -4,7 +4,8 @@ modes, a [`ModalModel`][absorber_opt.modal_model.ModalModel].
 ``load_structure(path)`` reads a model file and returns the structure it describes:
 a [`Beam`][absorber_opt.structures.beam.Beam] for a file with a ``[beam]`` table, a tail
 boom for a file with a ``[tail_boom]`` table, a ModalModel for a file with a ``[modes]``
-table (see [`absorber_opt.io.modes`][]) or for a NASTRAN OP2 / UFF file given directly.
+table (see [`absorber_opt.io.modes`][]) or for a NASTRAN OP2 / UFF file or an OpenFAST
+linearisation ``.lin`` ([`absorber_opt.io.openfast_lin`][]) given directly.
 A ``[meta]`` table (title, sources, notes)
 is free-form documentation and is not interpreted. A ``[reference]`` table holds published
 values to compare with (never model input), read by [`load_reference`][]:
@@ -64,6 +65,10 @@ def load_structure(name: str | os.PathLike = DEFAULT_MODEL) -> Beam | TailBoom |
 
         return read_modes(resolve(name, "models"))
     path = resolve(name, "models")
+    from absorber_opt.io.openfast_lin import OTHER_OPENFAST_SUFFIXES, refuse_other_openfast
+
+    if path.suffix.lower() in OTHER_OPENFAST_SUFFIXES:
+        refuse_other_openfast(path)
     root = load_toml(path)
     root.table("meta", {})
     _reference(root)

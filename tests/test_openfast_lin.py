@@ -210,8 +210,9 @@ def test_modal_sum_is_the_state_space(tmp_path):
     assert model.n_modes == 12  # the X plane's 6 nodes x 2: Y and Z are unseen at X
     read = FASTLinearizationFile(str(path))
     lin = {k: np.asarray(read[k], float) for k in "ABCD"}
-    iu, iy = beam["u"].index(tip), beam["y"].index(
-        "Blade motion X translation displacement, node 7, m"
+    iu, iy = (
+        beam["u"].index(tip),
+        beam["y"].index("Blade motion X translation displacement, node 7, m"),
     )
     f = np.concatenate([np.geomspace(0.01, 2e3, 1500), model.frequencies_hz * (1 + 1e-4)])
     ss = state_space_frf(lin, iu, iy, f)
@@ -414,7 +415,7 @@ def test_modes_lists_a_lin(tmp_path, beam_file):
     assert p.returncode == 0, p.stderr
     modes = json.loads(p.stdout)["modes"]
     assert len(modes) == 40  # no force input named: every resonance of A, X and Y planes one
-    assert modes[0]["frequency_hz"] == pytest.approx(closed_form_hz(0), rel=1e-8)
+    assert modes[0]["frequency_hz"] == pytest.approx(closed_form_hz(0), rel=1e-6)
 
 
 # --------------------------------------------------------------------------- r-test

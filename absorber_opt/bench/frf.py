@@ -169,6 +169,9 @@ def modal_form_timing(states: int = MODAL_FORM_STATES, n_frequencies: int = N_FR
     n_modes = states // 2 - len(ABSORBERS)
     f = np.linspace(*BAND_HZ, n_frequencies)
     lti.receptance(lti.modal_form([10.0], [0.01], [[1.0]], ["p"]), f, "p", ["p"])  # warm-up
+    t = time.perf_counter()  # numba's import and cached loops: once per process, apart
+    load_s = _load_kernel()
+    load_s = time.perf_counter() - t if load_s is None else load_s
     b = load_structure()  # the modal data, as a modal model's file would give it
     L, EI, m = b.length, b.bending_stiffness, b.mass_per_length
     w = _cantilever_roots(n_modes) ** 2 * np.sqrt(EI / (m * L**4))  # rad/s
@@ -191,8 +194,25 @@ def modal_form_timing(states: int = MODAL_FORM_STATES, n_frequencies: int = N_FR
         "method": method,
         "build_s": build,
         "frf_s": frf,
+        "kernel_load_s": load_s,
         "traced_peak_mb": peak / 2**20,
     }
+
+
+def _load_kernel() -> float | None:
+    """Load the compiled FRF loops (numba's import, its disk cache or a compile) and run
+    each once on small arrays, so the timed FRF is the kernel's work alone; returns None
+    (the caller times it) or 0.0 without numba. The first FRF of a process pays this."""
+    from absorber_opt.analysis import frf_kernel
+
+    if frf_kernel.numba_loops() is None:
+        return 0.0
+    lam, c, w = np.array([1.0, 4.0]), np.array([0.1, 0.2]), np.array([0.5, 1.5])
+    for rows in (1, frf_kernel.FUSED_MAX_ROWS + 1):
+        W = np.ones((rows, 2))
+        frf_kernel.fused_sum(W, lam, c, w)
+        frf_kernel.blocked_sum(W, lam, c, w)
+    return None
 
 
 def modal_form_memory(states: int = MODAL_FORM_STATES, n_frequencies: int = N_FREQUENCIES):

@@ -140,7 +140,9 @@ def _modal_form(what: str):
         if what == "memory":
             return f"{m['process_peak_mb']:.0f} MB peak RSS", m["process_peak_mb"] < 500.0, "-"
         total = m["build_s"] + m["frf_s"]
-        return f"{total:.3g} s wall ({m['method']})", total < 0.2, "-"
+        load = m.get("kernel_load_s")
+        once = f"; + {load:.2g} s once per process to load the kernel" if load else ""
+        return f"{total:.3g} s wall ({m['method']}{once})", total < 0.2, "-"
 
     return measure
 

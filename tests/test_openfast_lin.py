@@ -433,3 +433,69 @@ def test_openfast_written_ideal_beam(tmp_path):
     print("r-test: phi^2 mL/4 - 1 =", [m.shapes[0, r] ** 2 * MASS * L / 4 - 1 for r in range(3)])
     assert m.frequencies_hz[0] == pytest.approx(closed_form_hz(0), rel=5e-3)
     assert m.shapes[0, 0] ** 2 == pytest.approx(4 / (MASS * L), rel=5e-3)
+
+
+# --------------------------------------------------------------------------- r-test, ED
+ED_LIN = DATA / "5MW_Land_BD_Linear.1.ED.lin"  # OpenFAST's own ElastoDyn file (README there)
+
+
+def _numpy_eig_of_a(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """eig of A parsed with numpy alone (the 14 lines under "A: 14 x 14"), and the states'
+    descriptions (the text after the derivative order in "Order of continuous states")."""
+    lines = path.read_text().splitlines()
+    i = lines.index("A: 14 x 14")
+    A = np.loadtxt(lines[i + 1 : i + 15])
+    j = lines.index("Order of continuous states:") + 3
+    descs = [ln.split(None, 4)[4] for ln in lines[j : j + 14]]
+    lam, V = np.linalg.eig(A)
+    return lam, V, descs
+
+
+def test_openfast_written_elastodyn_is_read_by_openfast_io():
+    from openfast_io.FAST_linearization_reader import FASTLinearizationFile
+
+    read = FASTLinearizationFile(str(ED_LIN))
+    assert (len(read["x"]), len(read["u"]), len(read["y"])) == (14, 6, 22)
+    assert [np.shape(read[k]) for k in "ABC"] == [(14, 14), (14, 6), (22, 14)]
+    lines = ED_LIN.read_text().splitlines()
+    i = lines.index("A: 14 x 14")
+    assert np.array_equal(np.asarray(read["A"], float), np.loadtxt(lines[i + 1 : i + 15]))
+
+
+def test_openfast_written_elastodyn_modes(tmp_path):
+    """`modes` on an ElastoDyn .lin (no force input: yaw moment, generator torque, pitch)
+    lists every resonance of A without shapes: the poles with Im > 0 of an independent
+    eig; the real poles (generator azimuth 0, -0.0102 1/s) are not resonances. Its
+    1.2 mHz pair is unstable (Re > 0: yaw and azimuth at zero wind) and listed with
+    zeta < 0, as the file has it."""
+    p = _cli("modes", str(ED_LIN), "--json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["dofs"] == 0 and "no shapes" in out["normalisation"]
+    lam, V, descs = _numpy_eig_of_a(ED_LIN)
+    up = lam[lam.imag > 0]
+    up = up[np.argsort(np.abs(up))]
+    assert up.size == 6 and np.all(np.diff(np.abs(up)) > 1e-6 * np.abs(up[1:]))  # distinct
+    f = [m["frequency_hz"] for m in out["modes"]]
+    zeta = [m["damping_ratio"] for m in out["modes"]]
+    assert f == pytest.approx(np.abs(up) / TWO_PI, rel=1e-9)
+    assert zeta == pytest.approx(-up.real / np.abs(up), rel=1e-9)
+    # the first tower fore-aft mode: the pole whose shape is largest at that state
+    k_fa = descs.index("1st tower fore-aft bending mode DOF (internal DOF index = DOF_TFA1), m")
+    cand = [k for k in range(14) if lam[k].imag > 0 and np.argmax(np.abs(V[:7, k])) == k_fa]
+    (k,) = cand
+    f_fa = abs(lam[k]) / TWO_PI
+    print(
+        f"ED-only 1st tower fore-aft: {f_fa:.4f} Hz, zeta {-lam[k].real / abs(lam[k]):.4f} "
+        "(NREL 5 MW full system: 0.324 Hz; this A lacks the BeamDyn blades' mass)"
+    )
+    assert np.min(np.abs(np.array(f) / f_fa - 1.0)) < 1e-9  # `modes` lists it
+
+
+def test_openfast_written_elastodyn_design_refused(tmp_path):
+    """A design on it is refused in one line: no force input, so no collocated pair."""
+    model = tmp_path / ED_LIN.name
+    model.write_bytes(ED_LIN.read_bytes())
+    p = _cli("design", str(_study(tmp_path, model.name)), cwd=tmp_path)
+    _refused(p, ED_LIN.name, "no force input at a displacement output")
+    assert "no collocated pair" in p.stderr

@@ -208,6 +208,12 @@ def collocated_pair(path, lin: dict, lin_input=None, lin_output=None) -> tuple[i
         )
     if lin_input is None:
         forces = [i for i, d in enumerate(udesc) if _FORCE.match(d)]
+        if not forces:  # e.g. an ElastoDyn file: moments and commands only; naming none helps
+            raise InputError(
+                f"{p}: lin_input: no force input at a displacement output (none of the "
+                f"{len(udesc)} inputs is '<X|Y|Z> force, node <n>, N'): no collocated pair, "
+                "so no receptance; linearise with a point load at the absorber's point"
+            )
         if len(forces) != 1:
             raise InputError(
                 f"{p}: lin_input: {len(forces)} force inputs in the file: name one "

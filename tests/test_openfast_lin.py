@@ -5,8 +5,9 @@ BeamDyn descriptions of OpenFAST/r-test's Ideal_Beam_Fixed_Free_Linear.1.BD1.lin
 matrices) from an Euler-Bernoulli cantilever built here: Hermite cubic elements in two
 bending planes, the Ideal_Beam's properties (L = 100 m, m = 9517.14 kg/m, EI = 1.03713e12
 N m^2, from r-test's BeamDyn_Blade.dat) and mass-proportional damping. They are not files
-OpenFAST wrote: the r-test file (3 MB) could not be brought onto this machine. A test at
-the end runs on it where tests/data/openfast/ holds it (README there), and skips otherwise.
+OpenFAST wrote (the r-test BeamDyn file, 3 MB, could not be brought onto this machine).
+The tests at the end run on a file OpenFAST did write: r-test's ElastoDyn linearisation
+of the NREL 5 MW land turbine (tests/data/openfast/, README there).
 
 Oracles, none of them the toolkit's output:
 - the direct state space ``C (i w I - A)^-1 B + D`` of the matrices written;
@@ -19,7 +20,6 @@ Oracles, none of them the toolkit's output:
 
 from __future__ import annotations
 
-import gzip
 import json
 import math
 import os
@@ -43,7 +43,6 @@ BETA_L = [1.8751040687119611, 4.6940911329741746, 7.8547574382376126, 10.9955407
 BETA_L += [(2 * r - 1) * math.pi / 2 for r in range(5, 9)]
 ZETA1 = 0.01
 DATA = Path(__file__).with_name("data") / "openfast"
-RTEST = DATA / "Ideal_Beam_Fixed_Free_Linear.1.BD1.lin.gz"
 
 
 # --------------------------------------------------------------------------- the beam
@@ -416,23 +415,6 @@ def test_modes_lists_a_lin(tmp_path, beam_file):
     modes = json.loads(p.stdout)["modes"]
     assert len(modes) == 40  # no force input named: every resonance of A, X and Y planes one
     assert modes[0]["frequency_hz"] == pytest.approx(closed_form_hz(0), rel=1e-6)
-
-
-# --------------------------------------------------------------------------- r-test
-@pytest.mark.skipif(not RTEST.is_file(), reason=f"OpenFAST's own file not at {RTEST}")
-def test_openfast_written_ideal_beam(tmp_path):
-    """OpenFAST/r-test's BeamDyn linearisation of the Ideal_Beam (undamped; one element of
-    order 8; Timoshenko with rotary inertia 41979.2 kg m): the tip load (PointLoad node 9)
-    pairs with the tip motion (Blade motion node 11: 11 quadrature points), and the first
-    mode is the Euler-Bernoulli one to the shear and rotary-inertia effects (~1e-3)."""
-    lin = tmp_path / "beam.lin"
-    lin.write_bytes(gzip.decompress(RTEST.read_bytes()))
-    m = read_lin(lin, "PointLoad X force, node 9, N")
-    assert m.dofs == ("g11.T1",)
-    print("r-test: f/f_cf - 1 =", [m.frequencies_hz[r] / closed_form_hz(r) - 1 for r in range(3)])
-    print("r-test: phi^2 mL/4 - 1 =", [m.shapes[0, r] ** 2 * MASS * L / 4 - 1 for r in range(3)])
-    assert m.frequencies_hz[0] == pytest.approx(closed_form_hz(0), rel=5e-3)
-    assert m.shapes[0, 0] ** 2 == pytest.approx(4 / (MASS * L), rel=5e-3)
 
 
 # --------------------------------------------------------------------------- r-test, ED

@@ -405,7 +405,52 @@ def _solve_parts(H, zr, zi, solve):
     return [x[..., p] for p in range(n)], [x[..., n + p] for p in range(n)]
 
 
-def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
+def _lifted_transmissibility(qj: dict, w, device: str | None = None):
+    """``T_j`` of one absorber as (re, im), dimensionless, from its quantities ``qj``.
+
+    The TMD's ``T = (a + i b) / (a - 1 + i b)``, ``a = (w_j / w)^2``, ``b = 2 zeta_j w_j / w``
+    (a grounded TMDI enters as the TMD of ``mu + beta``). A linked device's ``T = Y / (Y -
+    m w^2)`` is the 1-DOF engine's
+    ([`transmissibility_parts`][absorber_opt.design.response.transmissibility_parts]) on its
+    link per ``m w^2``: ``k / (m w^2) = (I / m) a``, ``c / (m w) = (I / m) b``, inertance
+    ``b / m = beta / mu`` (``I = m + b`` for ``parallel``, ``m`` otherwise, as
+    [`absorber_opt.devices`][] tunes them); every link is homogeneous in ``(k, c w, b w^2)``,
+    so it takes ``w = 1`` there.
+
+    Parameters
+    ----------
+    qj : dict
+        ``mass_ratio``, ``tuning_hz`` (Hz), ``damping_ratio`` (-) unless hysteretic, and a
+        linked device's ``inertance_ratio`` or ``loss_factor`` (-): numbers or symbols.
+    w
+        Angular frequency, rad/s.
+    device : str, optional
+        A linked device's name (``parallel``, ``series``, ``hysteretic``); None for the TMD.
+
+    Returns
+    -------
+    (re, im)
+        Real and imaginary parts of ``T_j``, absorber motion per attachment motion, -.
+    """
+    wa = TWO_PI * qj["tuning_hz"] / w
+    a = wa * wa
+    if device is None:
+        b = 2.0 * qj["damping_ratio"] * wa
+        den = (a - 1.0) * (a - 1.0) + b * b
+        return (a * a - a + b * b) / den, -b / den
+    from absorber_opt.design.response import transmissibility_parts
+
+    if device == "hysteretic":
+        return transmissibility_parts(1.0, 1.0, 1.0, 0.0, a, (device, qj["loss_factor"]))
+    ratio = qj["inertance_ratio"] / qj["mass_ratio"]  # b / m
+    inertia = 1.0 + ratio if device == "parallel" else 1.0  # I / m
+    b = 2.0 * qj["damping_ratio"] * wa
+    return transmissibility_parts(1.0, 1.0, 1.0, inertia * b, inertia * a, (device, ratio))
+
+
+def lifted_point(
+    h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y, devices: Sequence | None = None
+):
     """The coupled system at one frequency with the attachment-point and output
     displacements as unknowns: ``(I + H_PP Z) x_P = H_PL f`` becomes linear equalities
     (no solve, symbolic or numeric), and ``x_O = H_OL f - H_OP Z x_P`` defines ``Y``.
@@ -414,8 +459,9 @@ def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
     (attachment points) and ``Y`` (outputs) are displacements times ``k_ref / F``, as
     (re, im) pairs of numbers or CasADi symbols. Each absorber enters through its
     transmissibility ``T_j = (a + i b) / (a - 1 + i b)``, ``a = (w_j / w)^2``,
-    ``b = 2 zeta_j w_j / w``, and ``Z / k_ref = -(w / w_1)^2 sum_j mu_j T_j`` at its point;
-    its stroke is ``(T_j - 1) x_p``.
+    ``b = 2 zeta_j w_j / w`` (a linked device's ``T_j = Y / (Y - m w^2)`` from its link,
+    `_lifted_transmissibility`), and ``Z / k_ref = -(w / w_1)^2 sum_j mu_j T_j`` at its
+    point; its stroke is ``(T_j - 1) x_p``.
 
     Parameters
     ----------
@@ -428,7 +474,9 @@ def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
     at
         Attachment-point index of each absorber.
     q
-        Per absorber ``{mass_ratio, damping_ratio, tuning_hz}`` (numbers or symbols).
+        Per absorber ``{mass_ratio, damping_ratio, tuning_hz}`` (numbers or symbols), and a
+        linked device's ``inertance_ratio`` or ``loss_factor`` (a hysteretic one has no
+        ``damping_ratio``).
     w
         Angular frequency, rad/s.
     X
@@ -437,6 +485,9 @@ def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
     Y
         Per output (n_O of them) its displacement times ``k_ref / F`` as an ``(re, im)``
         pair, defined by the equalities.
+    devices : sequence, optional
+        Per absorber None (a TMD; a grounded TMDI as the TMD of ``mu + beta``) or a linked
+        device's name; None (the default) for all TMDs.
 
     Returns
     -------
@@ -449,11 +500,8 @@ def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y):
     n_p = len(X)
     zr, zi = [0.0] * n_p, [0.0] * n_p
     trans = []
-    for qj, p in zip(q, at, strict=True):
-        wa = TWO_PI * qj["tuning_hz"] / w
-        a, b = wa * wa, 2.0 * qj["damping_ratio"] * wa
-        den = (a - 1.0) * (a - 1.0) + b * b
-        tr, ti = (a * a - a + b * b) / den, -b / den
+    for j, (qj, p) in enumerate(zip(q, at, strict=True)):
+        tr, ti = _lifted_transmissibility(qj, w, None if devices is None else devices[j])
         trans.append((tr, ti))
         m = -r * r * qj["mass_ratio"]
         zr[p], zi[p] = zr[p] + m * tr, zi[p] + m * ti
@@ -523,10 +571,11 @@ class _Parts:
         self.real, self.imag = re, im
 
 
-def point_function(n_p: int, n_o: int, at: Sequence[int]):
+def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | None = None):
     """CasADi function of one frequency: ``(a, w, h) -> (|x_O|^2, |stroke|^2)``.
 
-    ``a`` stacks the absorber masses, dampings and stiffnesses (3 n_abs), ``w`` is rad/s and
+    ``a`` stacks the absorber masses, dampings and stiffnesses (3 n_abs; with ``devices``
+    also each linked device's inertance or loss factor, 4 n_abs), ``w`` is rad/s and
     ``h`` the receptances as real numbers (see [`pack_receptances`][]). Built once per
     problem shape and mapped over frequency, so the NLP is one graph whatever the grid size.
 
@@ -538,12 +587,16 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
         Number of outputs.
     at : sequence of int
         Attachment-point index (0..n_p-1) of each absorber.
+    devices : sequence, optional
+        Per absorber None (a TMD, or a grounded TMDI by its dynamic mass) or a linked
+        device's name ([`absorber_opt.devices`][]); None (the default) for all TMDs.
 
     Returns
     -------
     casadi.Function
         ``(a, w, h) -> (out2, stroke2)``: ``a`` the masses (kg), dampings (N s/m) and
-        stiffnesses (N/m) of the absorbers, ``3 n_abs``; ``w`` in rad/s; ``h`` the packed
+        stiffnesses (N/m) of the absorbers, ``3 n_abs``, then with ``devices`` their
+        inertances (kg) or loss factors (-), ``n_abs`` more; ``w`` in rad/s; ``h`` the packed
         receptances of one frequency (a column, see [`pack_receptances`][]). Outputs the
         squared output magnitudes ``(n_o, 1)`` and squared stroke magnitudes
         ``(n_abs, 1)``, in the units of ``h`` squared (m^2 for receptances in m/N times
@@ -552,7 +605,7 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
     import casadi as cs
 
     n_a = len(at)
-    a, w = cs.SX.sym("a", 3 * n_a), cs.SX.sym("w")
+    a, w = cs.SX.sym("a", (3 if devices is None else 4) * n_a), cs.SX.sym("w")
     sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
     h = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
     H, k = {}, 0
@@ -562,7 +615,10 @@ def point_function(n_p: int, n_o: int, at: Sequence[int]):
         H[key] = np.array(parts, dtype=object).reshape(shape)
         k += 2 * m
     ma, ca, ka = ([a[q * n_a + j] for j in range(n_a)] for q in range(3))
-    o_r, o_i, s_r, s_i = coupled_parts(H, w, list(at), ma, ca, ka)
+    links = None
+    if devices is not None:  # the link (device, inertance or loss factor) of each
+        links = [None if d is None else (d, a[3 * n_a + j]) for j, d in enumerate(devices)]
+    o_r, o_i, s_r, s_i = coupled_parts(H, w, list(at), ma, ca, ka, links=links)
     out = cs.vertcat(*[o_r[j] ** 2 + o_i[j] ** 2 for j in range(n_o)])
     st = cs.vertcat(*[s_r[j] ** 2 + s_i[j] ** 2 for j in range(n_a)])
     return cs.Function("coupled_point", [a, w, h], [out, st])

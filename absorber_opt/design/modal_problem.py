@@ -132,8 +132,8 @@ class ModalDesignProblem(DesignProblem):
             Fixed, or ``(low, high)``: mass per the host's reference mass (-), own damping
             ratio (-) and tuning frequency (Hz).
         **device
-            ``device`` and its quantities, as [`DesignProblem.add_absorber`][]'s; a
-            modal host designs ``tmd`` and ``tmdi`` (the others: evaluated, not designed).
+            ``device`` and its quantities, as [`DesignProblem.add_absorber`][]'s: every
+            device of [`absorber_opt.devices`][] (its link in the coupling).
 
         Returns
         -------
@@ -346,11 +346,6 @@ class ModalDesignProblem(DesignProblem):
 
         if not self.at or not self.load_cases:
             raise ValueError("the problem needs absorbers and a load case")
-        if self.linked:
-            raise ValueError(
-                "a modal host designs tmd and tmdi absorbers (its lifted NLP has their "
-                "transmissibility); design this device on a 1-DOF host"
-            )
         if self.kind == "drive":
             f = [x for c in self.load_cases for x in c.frequencies_hz]
             w = [x for c in self.load_cases for x in c.weights]
@@ -976,7 +971,9 @@ class ModalDesignProblem(DesignProblem):
         hinf = self.kind == "hinf"
         x = cs.MX.sym("x", nvar + (1 if hinf else 0))
         ma, ca, ka = self.physical([x[j] for j in range(nvar)])
-        a = cs.vertcat(*ma, *ca, *ka)
+        links = self.links([x[j] for j in range(nvar)])  # None: TMDs and grounded TMDIs
+        extras = [] if links is None else [0.0 if ln is None else ln[1] for ln in links]
+        a = cs.vertcat(*ma, *ca, *ka, *extras)
         k = self.host.reference_stiffness
         names_o, wo = self._outs()
         fun = self._point_function()
@@ -1013,9 +1010,11 @@ class ModalDesignProblem(DesignProblem):
     def _point_function(self):
         from absorber_opt.design.modal_host import point_function
 
+        devices = self._devices()
         key = (len(dict.fromkeys(self.at)), len(self._outs()[0]), tuple(self._idx()))
+        key += (None if devices is None else tuple(devices),)
         if getattr(self, "_fun_key", None) != key:  # cached: built once per problem shape
-            self._fun, self._fun_key = point_function(*key), key
+            self._fun, self._fun_key = point_function(*key[:3], devices), key
         return self._fun
 
     def _mapped(self, fun, a, case: LoadCase, freqs):
@@ -1131,9 +1130,7 @@ class ModalDesignProblem(DesignProblem):
         import casadi as cs
 
         hinf, k = self.kind == "hinf", self.host.reference_stiffness
-        qv = cs.vertcat(
-            *[qj[key] for key in ("mass_ratio", "damping_ratio", "tuning_hz") for qj in q]
-        )
+        qv = self._coupling_vector(q)
         wo = self._outs()[1]
         z, z0, g, lbg, names, f = [], [], [], [], [], 0
         for ci, c in enumerate(self.load_cases):
@@ -1211,7 +1208,7 @@ class ModalDesignProblem(DesignProblem):
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
             X, Y = pairs[: len(P)], pairs[-1:]
-            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y)
+            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y, self._devices())
             eq = cs.vertcat(*eq)
             v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
             z0 = self._point_start(absorbers0, [f_hz], P, names_o[o], c)
@@ -1288,10 +1285,12 @@ class ModalDesignProblem(DesignProblem):
         from absorber_opt.design.modal_host import _Parts, lifted_point
 
         n_p, n_a, n_o = len(dict.fromkeys(self.at)), len(self.at), len(self._outs()[0])
-        key = (n_p, n_o, tuple(self._idx()))
+        devices = self._devices()
+        key = (n_p, n_o, tuple(self._idx()), None if devices is None else tuple(devices))
         if getattr(self, "_lifted_key", None) == key:
             return self._lifted_fun
-        qv, z = cs.SX.sym("q", 3 * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
+        n_q = 3 if devices is None else 4
+        qv, z = cs.SX.sym("q", n_q * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
         w, r = cs.SX.sym("w"), cs.SX.sym("r")
         sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
         hs = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
@@ -1306,12 +1305,15 @@ class ModalDesignProblem(DesignProblem):
             {"mass_ratio": qv[j], "damping_ratio": qv[n_a + j], "tuning_hz": qv[2 * n_a + j]}
             for j in range(n_a)
         ]
+        for j, d in enumerate(devices or ()):  # a linked device's own quantity, 4th column
+            if d is not None:
+                q[j]["loss_factor" if d == "hysteretic" else "inertance_ratio"] = qv[3 * n_a + j]
 
         def pairs(start, count):
             return [(z[start + j], z[start + count + j]) for j in range(count)]
 
         X, Y = pairs(0, n_p), pairs(2 * n_p, n_o)
-        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y)
+        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y, devices)
         outs = [
             cs.vertcat(*eq),
             cs.vertcat(*[a * a + b * b for a, b in Y]),
@@ -1320,6 +1322,29 @@ class ModalDesignProblem(DesignProblem):
         self._lifted_fun = cs.Function("lifted_point", [qv, z, w, r, hs], outs)
         self._lifted_key = key
         return self._lifted_fun
+
+    def _devices(self) -> list | None:
+        """Per absorber None or its linked device's name (its link in the coupling); None
+        when no absorber is linked (the TMD's coupling, a grounded TMDI by ``mu + beta``)."""
+        from absorber_opt.devices import LINKS
+
+        if not self.linked:
+            return None
+        return [spec.get("device") if spec.get("device") in LINKS else None for spec in self.specs]
+
+    def _coupling_vector(self, q):
+        """The absorbers' quantities as the lifted function reads them (CasADi SX column):
+        mass ratios, damping ratios, tunings (Hz), then with a linked device each one's
+        inertance ratio or loss factor (0 where it has none; a hysteretic damping ratio 0)."""
+        import casadi as cs
+
+        keys = ("mass_ratio", "damping_ratio", "tuning_hz")
+        devices = self._devices()
+        if devices is None:
+            return cs.vertcat(*[qj[key] for key in keys for qj in q])
+        cols = [qj.get(key, 0.0) for key in keys for qj in q]
+        cols += [qj.get("loss_factor", qj.get("inertance_ratio", 0.0)) for qj in q]
+        return cs.vertcat(*cols)
 
     def _idx(self) -> list[int]:
         P = list(dict.fromkeys(self.at))

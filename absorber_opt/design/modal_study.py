@@ -401,6 +401,8 @@ def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, output
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
+    from absorber_opt.devices import LINKS
+
     n, p = mck.n, len(absorbers)
     q = [mck.index(a) for a in at]
     rows, cols = np.arange(n, n + p), np.array(q)
@@ -425,9 +427,20 @@ def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, output
     o = [mck.index(d) for d in outputs]
     f = np.atleast_1d(np.asarray(frequency_hz, float))
     xo, st = np.empty((len(o), len(f)), complex), np.empty((p, len(f)), complex)
+    linked = [j for j, a in enumerate(absorbers) if a.device in LINKS]
     for k, fk in enumerate(f):
         w = TWO_PI * fk
         D = K - w * w * M + 1j * w * C
+        if linked:  # a linked device's Y(w) in place of its k + i c w
+            D = sp.lil_matrix(D)
+            for j in linked:
+                a, i = absorbers[j], n + j
+                dy = complex(a.link(w)) - (a.stiffness + 1j * w * a.damping)
+                D[i, i] += dy
+                D[q[j], q[j]] += dy
+                D[i, q[j]] -= dy
+                D[q[j], i] -= dy
+            D = D.tocsc()
         x = spla.spsolve(D, F) if n + p > 400 else np.linalg.solve(D.toarray(), F)
         xo[:, k], st[:, k] = x[o], x[rows] - x[cols]
     return xo, st

@@ -172,8 +172,9 @@ def _link(device, a, w):
     return a.stiffness * (1.0 + 1j * a.loss_factor)  # elastomer: complex stiffness
 
 
-def _direct(device, a, f_hz):
-    """(2, n_f) host displacements of host + absorber on x2: the 3x3 complex solve."""
+def _direct(device, a, f_hz, stroke=False):
+    """(2, n_f) host displacements of host + absorber on x2: the 3x3 complex solve (with
+    ``stroke``, the absorber's displacement relative to x2, (n_f,))."""
     w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))
     D = np.zeros((len(w), 3, 3), complex)
     D[:, :2, :2] = K2 - w[:, None, None] ** 2 * M2 + 1j * w[:, None, None] * C2
@@ -182,7 +183,8 @@ def _direct(device, a, f_hz):
     D[:, 1, 2] = D[:, 2, 1] = -y
     D[:, 2, 2] = y - a.mass * w * w
     F = np.array([LOAD["x1"], LOAD["x2"], 0.0])
-    return np.linalg.solve(D, np.broadcast_to(F, (len(w), 3))[..., None])[..., :2, 0].T
+    x = np.linalg.solve(D, np.broadcast_to(F, (len(w), 3))[..., None])[..., 0]
+    return x[:, 2] - x[:, 1] if stroke else x[:, :2].T
 
 
 def _reference():
@@ -251,6 +253,25 @@ def test_two_mode_hinf_is_the_direct_solve_peak(device):
     assert sol.objective <= _peak(device, _physical(device, mu, *x, m_ref)) * (1 + 1e-6)
     pen = prob.solve("penalty")
     assert pen.success and pen.objective == pytest.approx(sol.objective, rel=1e-6)
+
+
+@pytest.mark.parametrize("device", list(DEVICES))
+def test_two_mode_stroke_limit_holds_in_the_direct_solve(device):
+    mck = MCK(M2, C2, K2, ("x1", "x2"), (0.3, 1e-4), {}, "x2")
+    prob = ao.DesignProblem(modal_host(mck, ["x1", "x2"], n_modes=2, reference="x2"))
+    kw = dict(DEVICES[device])
+    zeta = kw.pop("damping_ratio", None)
+    prob.add_absorber("x2", 0.05, zeta, (10.0, 22.0), device=device, **kw)
+    freqs = [15.0, 16.0, 17.0]
+    prob.add_load_case(LOAD, freqs)
+    prob.set_outputs(OUTS)
+    prob.minimize("drive").subject_to(stroke_m=8e-4)
+    sol = prob.solve("ipopt")
+    assert sol.success, sol.status
+    active = [c.name for c in sol.active_constraints]
+    assert active and all(n.startswith("absorbers[0].stroke") for n in active), active
+    st = np.abs(_direct(device, sol.absorbers[0], freqs, stroke=True)).max()
+    assert st == pytest.approx(8e-4, rel=1e-9)  # the limit is active, in this file's solve
 
 
 # ------------------------------------------------------------ a study file, end to end

@@ -531,14 +531,19 @@ def diagonalise(A: np.ndarray, B: np.ndarray, Cout: np.ndarray, max_cond: float 
 
 def _check(dm: DiagonalModel, M, C, K, u_in, rows_d, rows_v, freqs_hz) -> float:
     """Largest difference between ``dm``'s FRF and a direct solve's, relative to each
-    output's largest magnitude over ``freqs_hz``."""
+    output's normwise size ``(|rows_d| + w |rows_v|) max|q|`` over ``freqs_hz`` (an output
+    the load does not reach, such as an absorber in the other bending plane, is zero up
+    to rounding: its own magnitude is no scale)."""
     H = dm.frf(freqs_hz)
     Y = np.empty_like(H)
+    size = np.zeros(H.shape)
+    nd, nv = np.abs(rows_d).sum(axis=1), np.abs(rows_v).sum(axis=1)
     for j, f in enumerate(freqs_hz):
         w = TWO_PI * f
         q = np.linalg.solve(K - w * w * M + 1j * w * C, u_in)
         Y[:, j] = rows_d @ q + 1j * w * (rows_v @ q)
-    scale = np.maximum(np.abs(Y).max(axis=1, keepdims=True), 1e-300)
+        size[:, j] = (nd + w * nv) * np.abs(q).max()
+    scale = np.maximum(size.max(axis=1, keepdims=True), 1e-300)
     return float(np.max(np.abs(H - Y) / scale))
 
 
@@ -573,6 +578,12 @@ def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
     """
     n, p = Ms.shape[0], len(absorbers)
     kinds = [_device(a) for a in absorbers]
+    # a series inerter of inertance 0 passes no force through its damper: the link is its
+    # spring alone (devices._series at b = 0), and a node of no inertia would make M singular
+    kinds = [
+        "spring" if k == "series" and not float(getattr(a, "inertance", 0.0)) else k
+        for k, a in zip(kinds, absorbers, strict=True)
+    ]
     nodes = {j: n + p + i for i, j in enumerate(j for j, k in enumerate(kinds) if k == "series")}
     N = n + p + len(nodes)
     M, C, K = (np.zeros((N, N)) for _ in range(3))
@@ -594,12 +605,13 @@ def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
             M += b * np.outer(g, g)
             links.append((r, a.stiffness * r, a.damping * d))
             continue
-        C += a.damping * np.outer(r, r)
+        c = 0.0 if kind == "spring" else a.damping
+        C += c * np.outer(r, r)
         if kind == "parallel":
             M += b * np.outer(r, r)
             links.append((r, None, None))
         else:
-            links.append((r, a.stiffness * r, a.damping * r))
+            links.append((r, a.stiffness * r, c * r))
     return M, C, K, links
 
 

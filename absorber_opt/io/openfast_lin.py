@@ -87,6 +87,8 @@ def _read(p: Path) -> dict:
     cls = _reader()
     if not p.is_file():
         raise InputError(f"{p}: file not found")
+    if p.stat().st_size == 0:  # openfast-io's own check names an exception it never defines
+        raise InputError(f"{p}: the file is empty")
     try:
         lin = cls(str(p))
     except Exception as exc:  # openfast-io raises bare Exceptions for malformed files
@@ -109,7 +111,7 @@ def _check_states(p: Path, lin: dict) -> None:
         )
     speed = lin.get("RotSpeed")
     rotating = sum(str(r).upper().startswith("T") for r in info["RotatingFrame"])
-    if rotating and speed is not None and abs(float(speed)) > 0.0:
+    if rotating and speed is not None and not float(speed) == 0.0:  # NaN is not at rest
         raise InputError(
             f"{p}: {rotating} states are in the rotating frame at rotor speed {float(speed):g} "
             "rad/s: apply an MBC transform first (or linearise at rotor speed 0)"
@@ -220,7 +222,9 @@ def collocated_pair(path, lin: dict, lin_input=None, lin_output=None) -> tuple[i
     else:
         iy = _find(p, ydesc, lin_output, "lin_output", _DISP, "translational displacement output")
     if _FORCE.match(udesc[iu])["dir"] != _DISP.match(ydesc[iy])["dir"]:
-        raise InputError(f"{p}: {udesc[iu]!r} and {ydesc[iy]!r} are not in the same direction")
+        raise InputError(
+            f"{p}: lin_output: {udesc[iu]!r} and {ydesc[iy]!r} are not in the same direction"
+        )
     return iu, iy
 
 
@@ -253,9 +257,11 @@ def _modes(p: Path, a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     phi2 = 2j * s.imag * r
     comp = np.abs(phi2) / wn**2  # each resonance's static compliance, m/N
     if s_real.size:
-        real_comp = np.abs(r_real) / np.maximum(np.abs(s_real), 1e-300)
+        # a pole at 0 (rigid body) with a residue has infinite static compliance
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            real_comp = np.nan_to_num(np.abs(r_real) / np.abs(s_real), nan=0.0, posinf=np.inf)
         top = max(comp.max(initial=0.0), real_comp.max())
-        if np.any(real_comp > SEEN_RTOL * top):
+        if np.any(np.isinf(real_comp) | (real_comp > SEEN_RTOL * top)):
             raise InputError(
                 f"{p}: the pair sees a real pole (rigid-body, overdamped or first-order "
                 f"dynamics) at {s_real[np.argmax(real_comp)].real:.6g} 1/s: not normal modes"

@@ -93,6 +93,11 @@ def _read(p: Path) -> dict:
         lin = cls(str(p))
     except Exception as exc:  # openfast-io raises bare Exceptions for malformed files
         msg = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        if isinstance(exc, IndexError):  # its matrix reader takes a one-column matrix as 1-D
+            msg += (
+                " (openfast-io reads no matrix of one column: a file with a single input "
+                "or output; linearise with at least two)"
+            )
         raise InputError(f"{p}: not a readable OpenFAST linearisation file: {msg}") from None
     if "A" not in lin or "x_info" not in lin:
         raise InputError(f"{p}: no continuous states or no A matrix (truncated, or not a .lin)")

@@ -16,14 +16,14 @@ Objectives (dimensionless, ``|x| k_ref / |F|`` with ``k_ref`` the host's referen
 stiffness and ``|F|`` the largest force of the load case):
 
 - ``"drive"``: sum over load cases, their frequencies and the weighted outputs;
-- ``"hinf"``: the peak over frequency bands of the weighted outputs under the first load
+- ``"hinf"``: the peak over frequency bands of the weighted outputs under every load
   case (each output's continuous maximum, [`ModalDesignProblem.peak_table`][]), in
   epigraph form: one IPOPT solve on a 60-point grid, then local reduction (each peak near
   the top gets its frequency as a variable, held at a maximum by stationarity and
   curvature constraints), repeated until the design's true peaks are within ``rtol`` of
   the epigraph; exchange rounds on a growing grid if a tracked peak is lost;
-- ``"h2"``: ``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
-  first load case, on a Gauss rule graded to the designs' peaks and re-graded to each
+- ``"h2"``: ``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` summed
+  over the load cases, on a Gauss rule graded to the designs' peaks and re-graded to each
   optimum until it agrees with the converged value ([`ModalDesignProblem.h2_value`][]).
 
 Constraints: each absorber's stroke (displacement relative to its attachment, m) at every
@@ -435,8 +435,8 @@ class ModalDesignProblem(DesignProblem):
         return TWO_PI / (TWO_PI * float(self.host.frequencies_hz[0]))
 
     def h2_value(self, absorbers, rtol: float = 1e-12, max_splits: int = 8) -> float:
-        """``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` under the
-        first load case: the graded Gauss rule of [`h2_rule`][] for this design, its
+        """``sum over bands of int sum_o (w_o |x_o| k_ref / |F|)^2 d(w / w_1)`` summed over
+        the load cases: the graded Gauss rule of [`h2_rule`][] for this design, its
         panels halved until two successive values agree within ``rtol``.
 
         Parameters

@@ -44,6 +44,13 @@ import numpy as np
 
 from absorber_opt.absorber import Absorber
 from absorber_opt.design.modal_host import ModalHost, coupled_response
+from absorber_opt.design.modal_objectives import (
+    EPIGRAPH_KINDS,
+    QUADRATURE_KINDS,
+    chatter_grid_rows,
+    chatter_penalty_rows,
+    chatter_point_rows,
+)
 from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, solution
 
@@ -208,18 +215,23 @@ class ModalDesignProblem(DesignProblem):
 
     def minimize(self, objective="drive", bands_hz: Sequence[tuple[float, float]] = ()):
         """Set the objective: an objective of [`absorber_opt.design.objectives`][]
-        (``drive()``, ``hinf(bands)``, ``h2(band)``) or its name with ``bands_hz``.
+        (``drive()``, ``hinf(bands)``, ``h2(band)``, ``psd_h2(spectrum)``,
+        ``chatter(band)``) or its name with ``bands_hz``.
 
         ``drive`` sums every load case at its own frequencies; ``hinf`` is the largest
-        weighted output over the bands and every load case; ``h2`` the sum over them.
+        weighted output over the bands and every load case; ``h2`` the sum over them;
+        ``psd_h2`` that sum weighted by the force spectrum; ``chatter`` the largest
+        ``-Re(x / F) k_ref`` at the tool point ([`absorber_opt.design.modal_objectives`][]).
 
         Parameters
         ----------
         objective : str or objective, optional
-            ``"drive"`` (default), ``"hinf"`` or ``"h2"``, or an objective object whose
-            bands are taken from it.
+            ``"drive"`` (default), ``"hinf"``, ``"h2"`` or ``"chatter"``, or an objective
+            object whose bands are taken from it.
         bands_hz : sequence of (float, float), optional
-            The frequency bands ``(low, high)``, Hz, of a named ``hinf`` or ``h2``.
+            The frequency bands ``(low, high)``, Hz, of a named ``hinf``, ``h2`` or
+            ``chatter`` (one band), or of a ``psd_h2`` (needed for a spectrum with no
+            finite band, e.g. ``kanai_tajimi``).
 
         Returns
         -------
@@ -229,11 +241,15 @@ class ModalDesignProblem(DesignProblem):
         Raises
         ------
         ValueError
-            If ``hinf`` or ``h2`` is given no band.
+            If ``hinf``, ``h2`` or ``chatter`` is given no band, or a ``psd_h2`` of a
+            spectrum with no finite band is given no ``bands_hz``.
         """
+        from absorber_opt.design.modal_objectives import modal_objective
         from absorber_opt.design.objectives import objective_spec
 
-        kind, bands = objective_spec(objective, bands_hz)
+        spec = modal_objective(objective, bands_hz)  # chatter, psd_h2: their own bands
+        kind, bands = spec[:2] if spec else objective_spec(objective, bands_hz)
+        objective = spec[2] if spec else objective
         if kind in ("hinf", "h2") and not bands:
             raise ValueError(f"{kind} needs bands_hz")
         if not isinstance(objective, str):
@@ -352,6 +368,10 @@ class ModalDesignProblem(DesignProblem):
             self.objective = drive(f, w)
         elif self.objective is None or self.objective.kind != self.kind:
             self.objective = band_objective(self.kind, self.bands_hz)
+        if self.kind == "chatter":
+            from absorber_opt.design.modal_objectives import check_chatter
+
+            check_chatter(self)
 
     def constraint_violation(self, s) -> float:
         """Largest relative violation of a bound, the stroke or the mass limit (0 if none).
@@ -425,7 +445,7 @@ class ModalDesignProblem(DesignProblem):
                 amp = wo @ (np.abs(x) * self.gain(c.frequencies_hz))
                 total += float(np.dot(c.weights, amp)) * k / c.scale_N
             return total
-        if self.kind == "h2":
+        if self.kind in QUADRATURE_KINDS:
             return self.h2_value(absorbers)
         return float(self.peaks(absorbers)[1].max())
 
@@ -491,9 +511,13 @@ class ModalDesignProblem(DesignProblem):
     def _h2_edges(self, designs) -> list[np.ndarray]:
         from absorber_opt.design.objectives import pole_following_edges
 
-        out = []
+        from absorber_opt.design.modal_objectives import spectrum_edges
+
+        out, spectrum = [], self._spectrum()
         for lo, hi in self.bands_hz:
             edges = [np.linspace(lo, hi, 9)]
+            if spectrum is not None:  # its breakpoints or its own poles
+                edges += spectrum_edges(spectrum, lo, hi)
             for absorbers in designs:
                 poles = self._peak_poles(absorbers, lo, hi)
                 if poles.size:
@@ -504,8 +528,9 @@ class ModalDesignProblem(DesignProblem):
             out.append(e)
         return out
 
-    @staticmethod
-    def _gauss(edges: list[np.ndarray], splits: int) -> tuple[np.ndarray, np.ndarray]:
+    def _gauss(self, edges: list[np.ndarray], splits: int) -> tuple[np.ndarray, np.ndarray]:
+        """6-point Gauss panels on ``edges`` (Hz), each split ``splits`` times; psd_h2's
+        weights carry the spectrum ``S`` at the nodes."""
         from absorber_opt.design.objectives import gauss_panels
 
         nodes, weights = [], []
@@ -515,7 +540,28 @@ class ModalDesignProblem(DesignProblem):
             x, w = gauss_panels(e, 6)
             nodes.append(x)
             weights.append(w)
-        return np.concatenate(nodes), np.concatenate(weights)
+        nodes, weights = np.concatenate(nodes), np.concatenate(weights)
+        spectrum = self._spectrum()
+        return nodes, weights if spectrum is None else weights * spectrum.psd(nodes)
+
+    def _level(self, value):
+        """The epigraph level of an objective value: hinf's square, chatter's value.
+
+        Parameters
+        ----------
+        value : float or numpy.ndarray
+            Objective values, dimensionless.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``value ** 2`` for hinf, ``value`` for chatter (dimensionless).
+        """
+        return value**2 if self.kind == "hinf" else value
+
+    def _spectrum(self):
+        """psd_h2's force spectrum (its ``psd`` of frequency in Hz), else None."""
+        return getattr(self.objective, "spectrum", None) if self.kind == "psd_h2" else None
 
     def _peak_poles(self, absorbers, lo: float, hi: float, n: int = 2000) -> np.ndarray:
         """Pseudo-poles ``-h + i f_p`` (Hz) of each output's squared-response peaks."""
@@ -588,7 +634,12 @@ class ModalDesignProblem(DesignProblem):
 
     def _curves(self, absorbers, f) -> np.ndarray:
         """(n_cases * n_out, n_f) weighted band responses, dimensionless: every output of
-        every load case, each case per its largest force (row ``case * n_out + output``)."""
+        every load case, each case per its largest force (row ``case * n_out + output``);
+        chatter's signed ``-Re(x / F) k_ref w`` per load case."""
+        if self.kind == "chatter":
+            from absorber_opt.design.modal_objectives import chatter_curves
+
+            return chatter_curves(self, absorbers, f)
         _, wo = self._outs()
         rows = []
         for c in self.load_cases:
@@ -687,15 +738,15 @@ class ModalDesignProblem(DesignProblem):
             "points": np.concatenate(bands or [[]]),
             "weights": None,
             "tracked": [],
-            "local": self.kind == "hinf",
+            "local": self.kind in EPIGRAPH_KINDS,
             "round": 0,
             "rtol": rtol,
         }
-        if self.kind == "h2":  # a quadrature graded to the start design, then to optima
+        if self.kind in QUADRATURE_KINDS:  # a quadrature graded to the start design, then optima
             state["designs"] = (self.absorbers_at(s),)
             state["rule"] = self.h2_rule(state["designs"])
             state["points"], state["weights"] = state["rule"]
-        return state, (s, None), {"hinf": 30, "h2": 8}.get(self.kind, 1)
+        return state, (s, None), {"hinf": 30, "chatter": 30, "h2": 8, "psd_h2": 8}.get(self.kind, 1)
 
     def ipopt_prepare(self, state) -> None:
         """Nothing to refuse: the lifted NLP is built afresh each round.
@@ -758,27 +809,28 @@ class ModalDesignProblem(DesignProblem):
         """
         st = {**state, "round": state["round"] + 1}
         if state["tracked"] and not r["success"]:  # a tracked peak was lost
-            return "again", {**st, "tracked": [], "local": False}, x, "hinf tracking lost a peak"
+            return "again", {**st, "tracked": [], "local": False}, x, "tracking lost a peak"
         s = self._polish(r)
-        if self.kind == "h2" and r["success"]:  # until the quadrature is exact enough
+        if self.kind in QUADRATURE_KINDS and r["success"]:  # until the quadrature is exact enough
             ab, designs = self.absorbers_at(s), list(state["designs"])
             gap, rule = self._h2_regraded(ab, state["rule"], designs, self.evaluate(ab), H2_RTOL)
             if gap <= H2_RTOL:
                 return "done", st, (s, None), ""
             st |= {"rule": rule, "points": rule[0], "weights": rule[1], "designs": designs}
             return "again", st, (s, None), "h2 quadrature not converged"
-        if self.kind != "hinf" or not r["success"]:
+        if self.kind not in EPIGRAPH_KINDS or not r["success"]:
             verdict = "done" if self.kind == "drive" and r["success"] else "failed"
             return verdict, st, (s, x[1]), ""
         table = self.peak_table(self.absorbers_at(s))
-        top = max(p[1] for p in table) ** 2
-        if top <= r["t"] * (1 + state["rtol"]):
+        top = max(self._level(p[1]) for p in table)
+        if top <= r["t"] + state["rtol"] * abs(r["t"]):
             return "done", st, (s, x[1]), ""
-        points = np.concatenate([state["points"], [p[0] for p in table if p[1] ** 2 > r["t"]]])
-        tracked = [p for p in table if p[1] ** 2 >= 0.8 * top or p[3] == p[4]]
+        above = [p[0] for p in table if self._level(p[1]) > r["t"]]
+        points = np.concatenate([state["points"], above])
+        tracked = [p for p in table if self._level(p[1]) >= top - 0.2 * abs(top) or p[3] == p[4]]
         tracked = tracked if state["local"] and state["round"] < 8 else []
         st |= {"points": points, "tracked": tracked}
-        return "again", st, (s, top), "hinf not converged"
+        return "again", st, (s, top), f"{self.kind} not converged"
 
     def ipopt_solution(self, r, x, ok: bool, status: str, iterations: int, wall: float):
         """The Solution of the loop's last solve ``r`` and design ``x = (s, t)``.
@@ -847,10 +899,11 @@ class ModalDesignProblem(DesignProblem):
         absorbers = self.absorbers_at(s)
         f = self.evaluate(absorbers)
         scale = abs(f) if math.isfinite(f) and f != 0 else 1.0
-        if self.kind == "hinf":
+        if self.kind in EPIGRAPH_KINDS:
             grid = np.concatenate([np.linspace(lo, hi, 60) for lo, hi in self.bands_hz])
-            return np.append(s, 1.0), grid, 1.0, scale**2
-        state = (self.h2_rule([absorbers]), (absorbers,)) if self.kind == "h2" else None
+            return np.append(s, 1.0), grid, 1.0, self._level(scale)
+        quadrature = self.kind in QUADRATURE_KINDS
+        state = (self.h2_rule([absorbers]), (absorbers,)) if quadrature else None
         return s, state, scale, 1.0
 
     def penalty_terms(self, state, f0: float, t0: float):
@@ -877,10 +930,10 @@ class ModalDesignProblem(DesignProblem):
         g : casadi.MX
             The constraints ``g <= 0`` as one column (stroke, mass, hinf epigraph rows).
         """
-        if self.kind == "hinf":
+        if self.kind in EPIGRAPH_KINDS:
             x, f, g, _ = self._nlp(state, t0=t0)
             return x, f, f * t0, g
-        rule = state[0] if self.kind == "h2" else (None, None)
+        rule = state[0] if self.kind in QUADRATURE_KINDS else (None, None)
         x, f, g, _ = self._nlp(rule[0], rule[1])
         return x, f / f0, f, g
 
@@ -912,16 +965,16 @@ class ModalDesignProblem(DesignProblem):
         s = z[: len(self.variables)]
         absorbers = self.absorbers_at(s)
         gap, trusted = 0.0, True
-        if self.kind == "hinf":
+        if self.kind in EPIGRAPH_KINDS:
             fp, ap = self.peaks(absorbers)
-            f = float(ap.max())
-            gap = max(0.0, (f**2 - optimised) / optimised)
+            f, level = float(ap.max()), self._level(ap)
+            gap = max(0.0, (self._level(f) - optimised) / max(abs(optimised), 1e-300))
             trusted = gap <= gtol
-            if (new := fp[ap**2 > optimised]).size:
+            if (new := fp[level > optimised]).size:
                 state = np.concatenate([state, new])
         else:
             f = self.evaluate(absorbers)
-        if self.kind == "h2":
+        if self.kind in QUADRATURE_KINDS:
             designs = list(state[1])
             rgap, rule = self._h2_regraded(absorbers, state[0], designs, f, H2_RTOL)
             if not (trusted := rgap <= H2_RTOL):
@@ -968,7 +1021,7 @@ class ModalDesignProblem(DesignProblem):
         import casadi as cs
 
         nvar = len(self.variables)
-        hinf = self.kind == "hinf"
+        hinf = self.kind in EPIGRAPH_KINDS
         x = cs.MX.sym("x", nvar + (1 if hinf else 0))
         ma, ca, ka = self.physical([x[j] for j in range(nvar)])
         links = self.links([x[j] for j in range(nvar)])  # None: TMDs and grounded TMDIs
@@ -978,12 +1031,15 @@ class ModalDesignProblem(DesignProblem):
         names_o, wo = self._outs()
         fun = self._point_function()
         f, g, names = 0, [], []
-        band = self.kind in ("hinf", "h2")  # every load case over the bands
+        band = self.kind != "drive"  # every load case over the bands
         for ci, c in enumerate(self.load_cases):
             grid = tuple(points_hz) if band else c.frequencies_hz
             o2, st2 = self._mapped(fun, a, c, grid)
             scale2 = (k / c.scale_N) ** 2
-            if hinf:  # column-major: every output at each frequency in turn
+            if self.kind == "chatter":
+                g.append(chatter_penalty_rows(self, a, c, grid) / t0 - x[nvar])
+                names += [("epigraph", fk) for fk in grid]
+            elif hinf:  # column-major: every output at each frequency in turn
                 g.append(cs.vec(o2 * cs.DM(wo**2 * scale2 / t0)) - x[nvar])
                 names += [("epigraph", fk) for fk in grid for _ in wo]
             elif band:
@@ -1053,7 +1109,7 @@ class ModalDesignProblem(DesignProblem):
         x = np.array(r["x"]).ravel()
         out = {
             "s": x[:nvar],
-            "t": x[nvar] if self.kind == "hinf" else None,
+            "t": x[nvar] if self.kind in EPIGRAPH_KINDS else None,
             "lam_x": np.array(r["lam_x"]).ravel(),
             "lam_g": np.array(r["lam_g"]).ravel(),
             "success": bool(st["success"]),
@@ -1079,7 +1135,7 @@ class ModalDesignProblem(DesignProblem):
         """
         import casadi as cs
 
-        nvar, hinf = len(self.variables), self.kind == "hinf"
+        nvar, hinf = len(self.variables), self.kind in EPIGRAPH_KINDS
         s = cs.SX.sym("s", nvar)
         t = cs.SX.sym("t", 1 if hinf else 0)
         # a grounded TMDI is the TMD of mass ratio mu + beta (its tuning and damping too)
@@ -1089,7 +1145,7 @@ class ModalDesignProblem(DesignProblem):
         px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
         if hinf:
             f = t
-            t0 = self.evaluate(absorbers0) ** 2 if t0 is None else t0
+            t0 = max(self._level(self.evaluate(absorbers0)), 0.0) if t0 is None else t0
             if tracked:
                 px, px0, plb, pub, gp, kinds = self._peak_constraints(q, t, tracked, absorbers0)
                 g += gp
@@ -1126,16 +1182,16 @@ class ModalDesignProblem(DesignProblem):
     def _grid_rows(self, q, t, points_hz, weights_hz, absorbers0):
         """The lifted grids of every load case: ``(z, z0, g, lbg, names, f)``, the variables
         and their start, the constraints with lower bounds and names, and the objective
-        (drive, h2; hinf's epigraph rows use ``t``)."""
+        (drive, h2; hinf's and chatter's epigraph rows use ``t``)."""
         import casadi as cs
 
-        hinf, k = self.kind == "hinf", self.host.reference_stiffness
+        hinf, k = self.kind in EPIGRAPH_KINDS, self.host.reference_stiffness
         qv = self._coupling_vector(q)
         wo = self._outs()[1]
         z, z0, g, lbg, names, f = [], [], [], [], [], 0
         for ci, c in enumerate(self.load_cases):
             grids = [("epigraph", points_hz)] if hinf and len(points_hz) else []
-            if self.kind == "h2":
+            if self.kind in QUADRATURE_KINDS:
                 grids.append(("h2", points_hz))
             elif self.kind == "drive":
                 grids.append(("drive", c.frequencies_hz))
@@ -1149,7 +1205,10 @@ class ModalDesignProblem(DesignProblem):
                 g.append(eq)
                 lbg.append(np.zeros(eq.numel()))
                 names += [("equality",)] * eq.numel()
-                if role == "epigraph":  # column-major: every output at each frequency
+                if role == "epigraph" and self.kind == "chatter":  # linear in the output
+                    g.append(chatter_grid_rows(self, zc, len(freqs), t, c))
+                    names += [("epigraph", fk) for fk in freqs]
+                elif role == "epigraph":  # column-major: every output at each frequency
                     g.append(cs.vec(y2 * cs.DM(wo**2)) - t)
                     names += [("epigraph", fk) for fk in freqs for _ in wo]
                 elif role == "h2":
@@ -1211,6 +1270,7 @@ class ModalDesignProblem(DesignProblem):
             eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y, self._devices())
             eq = cs.vertcat(*eq)
             v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
+            v = chatter_point_rows(self, c, Y[0])[0] if self.kind == "chatter" else v
             z0 = self._point_start(absorbers0, [f_hz], P, names_o[o], c)
             xs += [nu, z]
             x0 += [[(f_hz - lo) / (hi - lo)] if moving else [], z0]
@@ -1232,6 +1292,9 @@ class ModalDesignProblem(DesignProblem):
                 iy = (n_z // 2 - 1, n_z - 1)  # Y's re and im
                 stat = sum(Y[0][m] * dz[iy[m]] for m in range(2))
                 curv = sum(dz[i] ** 2 + Y[0][m] * d2z[i] for m, i in enumerate(iy))
+                if self.kind == "chatter":  # -w Re(Y u) is linear: its slope and curvature
+                    d = [(dz[iy[0]], dz[iy[1]]), (d2z[iy[0]], d2z[iy[1]])]
+                    stat, curv = chatter_point_rows(self, c, *d)
                 g += [deq, d2eq, stat, curv]
                 kinds += [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
         return (

@@ -20,6 +20,12 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     band_hz = [10.0, 80.0]        # hinf, h2: [lo, hi] or a list of them, OR
     # speed_range_rpm = [1140.0, 1260.0]; orders = [1, 2]   # the bands n rpm / 60
     output = "displacement"       # or "velocity", "acceleration" at every [[outputs]] dof
+    # kind = "chatter"; band_hz = [lo, hi]; grid = 60    # one output, the tool point, and
+    #   each load case one force there: max of -Re(x/F) k_ref over the band
+    # kind = "psd_h2"; spectrum = "kanai_tajimi"; f_g_hz = 20.0; zeta_g = 0.3; level = 1.0
+    #   band_hz = [lo, hi] (needed: kanai_tajimi, rotor_harmonics; optional for a table)
+    #   spectrum = "rotor_harmonics" (frequencies_hz, spread_hz, levels), "band_white"
+    #   (band_hz), "table" (file = CSV of frequency_hz, psd): keys as the 1-DOF study's
 
     [[absorbers]]
     at = "n24.uy"                 # dof label; several absorbers may share a point
@@ -126,7 +132,7 @@ class ModalStudy:
     outputs : dict of str to float
         Output dof label to its weight (-); default the reference dof, weight 1.
     kind : str
-        The objective: ``"drive"``, ``"hinf"`` or ``"h2"``.
+        The objective: ``"drive"``, ``"hinf"``, ``"h2"``, ``"chatter"`` or ``"psd_h2"``.
     bands_hz : tuple of (float, float)
         The ``hinf`` and ``h2`` bands, Hz, merged (overlaps counted once); empty for
         ``drive``.
@@ -168,6 +174,9 @@ class ModalStudy:
     output_quantity : str, optional
         What the objective measures at every output point: ``"displacement"`` (default),
         ``"velocity"`` or ``"acceleration"`` (``[objective] output``).
+    objective_object : object, optional
+        The ``chatter`` or ``psd_h2`` objective (its band, grid or spectrum), which
+        [`problem`][] minimises instead of ``kind`` by name; default None.
     """
 
     name: str
@@ -194,6 +203,7 @@ class ModalStudy:
     reference_label: str = "reference"
     placement: dict | None = None
     output_quantity: str = "displacement"
+    objective_object: object = None
 
     @property
     def mck(self) -> MCK | ModalModel:
@@ -241,7 +251,7 @@ class ModalStudy:
         for c in self.load_cases:
             prob.add_load_case(c.forces, c.frequencies_hz, c.weights, c.name)
         prob.set_outputs(self.outputs, self.output_quantity)
-        prob.minimize(self.kind, self.bands_hz)
+        prob.minimize(self.objective_object or self.kind, self.bands_hz)
         prob.subject_to(stroke_m=self.stroke_m, total_mass_kg=self.total_mass_kg)
         return prob
 
@@ -760,14 +770,18 @@ def _outputs(root: Table, mck: MCK | ModalModel, reference: str) -> dict[str, fl
     return out
 
 
-def _objective(root: Table) -> tuple[str, tuple, str]:
-    """``[objective]``: its ``kind``, its bands (Hz) and the ``output`` quantity measured
-    at every output point (``displacement``, ``velocity`` or ``acceleration``)."""
+def _objective(root: Table) -> tuple[str, tuple, str, object]:
+    """``[objective]``: its ``kind``, its bands (Hz), the ``output`` quantity measured
+    at every output point (``displacement``, ``velocity`` or ``acceleration``) and the
+    ``chatter`` or ``psd_h2`` objective object (else None)."""
     from absorber_opt.design.modal_problem import OUTPUT_ORDER
 
     t = root.table("objective")
-    kind = t.string("kind", choices=["drive", "hinf", "h2"])
+    kind = t.string("kind", choices=["drive", "hinf", "h2", "chatter", "psd_h2"])
     quantity = t.string("output", "displacement", choices=list(OUTPUT_ORDER))
+    if kind in ("chatter", "psd_h2"):
+        bands, objective = _spectral_objective(t, kind, quantity)
+        return kind, bands, quantity, objective
     bands: tuple = ()
     if kind in ("hinf", "h2"):
         from absorber_opt.design.objectives import merge_bands
@@ -776,7 +790,45 @@ def _objective(root: Table) -> tuple[str, tuple, str]:
         given = _speed_bands(t) if t.has("speed_range_rpm") else _bands(t, "band_hz")
         bands = tuple(merge_bands(given))  # a union: overlaps counted once
     t.done()
-    return kind, bands, quantity
+    return kind, bands, quantity, None
+
+
+def _spectral_objective(t: Table, kind: str, quantity: str) -> tuple[tuple, object]:
+    """The bands (Hz) and objective of ``kind = "chatter"`` or ``"psd_h2"``: the 1-DOF
+    study's keys ([`absorber_opt.design.spectra.study_objective`][]), and for ``psd_h2``
+    ``band_hz``, the band(s) it integrates over (needed where the spectrum has none)."""
+    from absorber_opt.design.modal_objectives import modal_objective
+    from absorber_opt.design.spectra import study_objective
+    from absorber_opt.design.study import _bands
+
+    if kind == "chatter" and quantity != "displacement":
+        raise t.fail("output", "chatter is the real part of the tool-point receptance")
+    given = _bands(t, "band_hz") if kind == "psd_h2" and t.has("band_hz") else []
+    try:
+        _, bands, objective = modal_objective(study_objective(t, kind), given)
+    except ValueError:  # a spectrum with no finite band, and no band_hz
+        raise t.fail(
+            "band_hz",
+            "a spectrum with no finite band (kanai_tajimi, rotor_harmonics) needs the band it "
+            "is integrated over on a modal host, within the retained modes",
+        ) from None
+    return bands, objective
+
+
+def _check_tool_point(root: Table, kind: str, outputs: dict, cases) -> None:
+    """Chatter: one output, the tool point, and every load case one force there."""
+    if kind != "chatter":
+        return
+    if len(outputs) != 1:
+        raise root.fail("outputs", f"chatter needs one output, the tool point; got {list(outputs)}")
+    (tool,) = outputs
+    for c in cases:
+        if set(c.forces) != {tool}:
+            raise root.fail(
+                "load_cases",
+                f"chatter needs each load case a single force at the tool point {tool!r}; "
+                f"{c.name} acts at {sorted(c.forces)}",
+            )
 
 
 def _speed_bands(t: Table) -> list[tuple[float, float]]:
@@ -898,11 +950,12 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     specs, placement = _absorbers(root, structure)
     cases = _load_cases(root, structure, opts["reference"])
     outputs = _outputs(root, structure, opts["reference"])
-    kind, bands, quantity = _objective(root)
+    kind, bands, quantity, objective = _objective(root)
     stroke, total = _constraints(root)
     methods, _ = _solver(root)
     check, points, tol = _check_table(root, cases, bands)
     root.done()
+    _check_tool_point(root, kind, outputs, cases)
     forced = [d for c in cases for d in c.forces]
     candidates = list(placement["candidates"]) if placement else []
     pts = list(dict.fromkeys([s["at"] for s in specs] + candidates + forced + list(outputs)))
@@ -943,4 +996,5 @@ def load_modal_study(p, root: Table) -> ModalStudy:
         host_options=opts,
         check_tolerance=tol,
         placement=placement,
+        objective_object=objective,
     )

@@ -329,7 +329,8 @@ def run_design(path: Path) -> subprocess.CompletedProcess:
     "objective",
     [
         'kind = "chatter"\nband_hz = [10.0, 60.0]',
-        'kind = "psd_h2"\nspectrum = "kanai_tajimi"\nf_g_hz = 20.0\nzeta_g = 0.4\nband_hz = [5.0, 60.0]',
+        'kind = "psd_h2"\nspectrum = "kanai_tajimi"\nf_g_hz = 20.0\nzeta_g = 0.4\n'
+        "band_hz = [5.0, 60.0]",
         'kind = "psd_h2"\nspectrum = "band_white"\nband_hz = [5.0, 60.0]\nlevel = 2.0',
     ],
     ids=["chatter", "kanai_tajimi", "band_white"],

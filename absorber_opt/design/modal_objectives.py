@@ -207,8 +207,9 @@ def chatter_point_rows(prob, case, *pairs) -> list:
 
 
 def chatter_function(n_p: int, at, devices=None):
-    """CasADi function of one frequency: ``(a, w, h) -> (Re x_O, Im x_O)`` (the eliminated
-    form, for the penalty method; as [`point_function`][absorber_opt.design.modal_host.point_function]).
+    """CasADi function of one frequency: ``(a, w, h) -> (Re x_O, Im x_O)``, the eliminated
+    form for the penalty method (as
+    [`point_function`][absorber_opt.design.modal_host.point_function]).
 
     Parameters
     ----------
@@ -310,7 +311,7 @@ def spectrum_edges(spectrum, lo: float, hi: float) -> list[np.ndarray]:
         return [f[(f > lo) & (f < hi)]]
     poles = []
     for _, f0, zeta, _ in spectrum.components:
-        # S(f) is singular where 1 - r^2 + 2 i zeta r = 0 (r = f / f0): r = i zeta +- sqrt(1 - zeta^2)
+        # S(f) is singular where 1 - r^2 + 2 i zeta r = 0, r = f / f0 = i zeta +- sqrt(1 - zeta^2)
         for r in 1j * zeta + np.array([1.0, -1.0]) * np.sqrt(complex(1.0 - zeta * zeta)):
             poles.append(complex(-abs(f0 * r.imag), abs(f0 * r.real)))
     return [pole_following_edges(lo, hi, np.array(poles))]

@@ -509,9 +509,8 @@ class ModalDesignProblem(DesignProblem):
         return self._gauss(self._h2_edges(designs), splits)
 
     def _h2_edges(self, designs) -> list[np.ndarray]:
-        from absorber_opt.design.objectives import pole_following_edges
-
         from absorber_opt.design.modal_objectives import spectrum_edges
+        from absorber_opt.design.objectives import pole_following_edges
 
         out, spectrum = [], self._spectrum()
         for lo, hi in self.bands_hz:

@@ -102,11 +102,35 @@ def check_function(fn, where: str, *, method: bool = False, cls_doc: str | None 
     return problems
 
 
+def _dataclass_fields(node: ast.ClassDef) -> list[str]:
+    """A dataclass's public fields (its constructor's parameters), else []: a dataclass
+    defines no ``__init__`` in the source, so its fields are what its docstring lists."""
+    decorators = {ast.unparse(d).split("(")[0].rsplit(".", 1)[-1] for d in node.decorator_list}
+    if "dataclass" not in decorators:
+        return []
+    if any(isinstance(i, ast.FunctionDef) and i.name == "__init__" for i in node.body):
+        return []
+    return [
+        i.target.id
+        for i in node.body
+        if isinstance(i, ast.AnnAssign)
+        and isinstance(i.target, ast.Name)
+        and not i.target.id.startswith("_")
+        and "ClassVar" not in ast.unparse(i.annotation)
+    ]
+
+
 def check_class(node: ast.ClassDef, where: str) -> list[Problem]:
     doc = ast.get_docstring(node)
     if doc is None:
         return [Problem(where, "no docstring")]
     problems = []
+    if fields := _dataclass_fields(node):  # Parameters (built by users) or Attributes
+        found = sections(doc)
+        listed = found.get("Parameters", []) + found.get("Attributes", [])
+        listed += found.get("Other Parameters", [])
+        if missing := [f for f in fields if f not in listed]:
+            problems.append(Problem(where, f"its fields leave out {', '.join(missing)}"))
     for item in node.body:
         if not isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef):
             continue
@@ -179,6 +203,8 @@ def test_public_api_has_numpydoc_parameters():
 PLANTED = '''
 """A module with one documented and some undocumented public functions."""
 
+from dataclasses import dataclass
+
 
 def documented(length: float, *, mass: float = 1.0) -> float:
     """The kinetic energy.
@@ -225,6 +251,20 @@ def no_returns(length: float) -> float:
 
 def _private(length):
     return length
+
+
+@dataclass(frozen=True)
+class Record:
+    """A record with one field documented.
+
+    Attributes
+    ----------
+    mass : float
+        The mass, kg.
+    """
+
+    mass: float
+    length: float
 '''
 
 
@@ -236,6 +276,7 @@ def test_a_planted_function_without_parameters_fails(tmp_path):
         "planted:no_parameters: no Parameters section",
         "planted:one_left_out: Parameters leaves out mass",
         "planted:no_returns: no Returns section",
+        "planted:Record: its fields leave out length",
     }
 
 

@@ -21,6 +21,23 @@ real and imaginary parts, so the same code evaluates numpy arrays and builds Cas
 expressions; [`coupled_response`][] is its complex numpy twin. With one retained mode and
 the absorbers at the reference point this is exactly the 1-DOF host of
 [`absorber_opt.design.reduction.reduce_to_host`][] with ``method="modal"``.
+
+Base excitation (a prescribed support acceleration ``a_g`` in one direction, supports moving
+together). In relative coordinates ``y = x - r x_g`` (``r`` the rigid translation in that
+direction: 1 at every translational dof of it, 0 elsewhere) the structure carries the load
+``-M r a_g`` and each absorber ``j`` its own ``-m_j a_g r_p``, which reaches the host as
+``-m_j T_j a_g r_p``: the absorber responds to its point's absolute motion
+``y_p + r_p x_g``, ``x_g = -a_g / w^2``. The host carries the base as a pseudo-point,
+``"base.<direction>"`` ([`base_load`][]): its shape row is ``Gamma_r / m_ref``
+(``Gamma = Phi^T M r``, kg^1/2) and its residual column
+``((K^-1 M r)_p - sum_r phi_pr Gamma_r / w_r^2) / m_ref``, so a force ``-m_ref a_g`` there
+is the structure's load. With ``X_P = y_P + r_P x_g`` the coupled solve keeps its form,
+
+    (I + H_PP Z) X_P = H_PL f + r_P x_g,      y_O = H_OL f - H_OP Z X_P,
+
+the strokes are ``(T_j - 1) X_p`` and absolute outputs add ``r_O x_g``
+([`support_motion`][]): the same [`coupled_parts`][] and [`lifted_point`][] on shifted
+receptances. Only an FE model's ``M`` gives ``M r``: imported modes take no base.
 """
 
 from __future__ import annotations
@@ -35,6 +52,10 @@ from absorber_opt.modal_model import ModalModel
 from absorber_opt.model import MCK
 
 TWO_PI = 2.0 * np.pi
+#: the label prefix of a base excitation's pseudo-point ("base.uy": the support moving in uy)
+BASE_PREFIX = "base."
+#: components of rotational dofs: a rigid translation does not move them
+ROTATIONS = ("rx", "ry", "rz")
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +77,9 @@ class ModalHost:
     reference_mass
         kg: the modal mass of the first retained mode at ``reference`` (``1/phi^2``) unless
         the study states another.
+    base
+        Labels of the base-excitation pseudo-points among ``points`` (``"base.uy"``; module
+        docstring); empty by default.
     """
 
     frequencies_hz: np.ndarray
@@ -65,6 +89,7 @@ class ModalHost:
     residual: np.ndarray
     reference: str
     reference_mass: float
+    base: tuple[str, ...] = ()
 
     @property
     def n_modes(self) -> int:
@@ -97,6 +122,32 @@ class ModalHost:
             return self.points.index(point)
         except ValueError:
             raise KeyError(f"point {point!r} is not one of {', '.join(self.points)}") from None
+
+    def base_point(self, direction: str) -> str:
+        """The pseudo-point of base excitation in ``direction`` (module docstring).
+
+        Parameters
+        ----------
+        direction : str
+            The dof component the support moves in, e.g. ``"uy"`` or ``"w"``.
+
+        Returns
+        -------
+        str
+            Its label among ``points``, ``"base.<direction>"``.
+
+        Raises
+        ------
+        ValueError
+            One line, if the host was built without that base direction.
+        """
+        label = BASE_PREFIX + str(direction)
+        if label not in self.base:
+            raise ValueError(
+                f"the modal host has no base direction {direction!r}: build it from M, C, K "
+                f"with modal_host(..., base=({direction!r},)) (imported modes give no M r)"
+            )
+        return label
 
     def receptance(self, frequency_hz, rows: Sequence[str], cols: Sequence[str]) -> np.ndarray:
         """(len(rows), len(cols), n_freq) complex host receptance, m/N.
@@ -174,6 +225,7 @@ def modal_host(
     reference: str | int | None = None,
     reference_mass: float | None = None,
     residual: bool = True,
+    base: Sequence[str] = (),
 ) -> ModalHost:
     """Build the modal host of a damped structural model at the given points.
 
@@ -192,15 +244,26 @@ def modal_host(
         first retained mode there) that mass ratios refer to.
     residual
         Add the static flexibility of the truncated modes (needs a non-singular ``K``).
+    base
+        Directions of base excitation (dof components as the model spells them: ``"uy"``
+        for ``n24.uy``, ``"w"`` for ``w10``): each adds its pseudo-point
+        ``"base.<direction>"`` (module docstring).
 
     Returns
     -------
     ModalHost
         The retained modes at ``points`` (Hz, damping ratios, mass-normalised shape rows)
         and, with ``residual``, the truncated modes' static flexibility (m/N).
+
+    Raises
+    ------
+    ValueError
+        A base direction that no translational dof of the model has, or a point that is a
+        pseudo-point.
     """
     from absorber_opt.structures.modal import modes
 
+    points = [p for p in points if not (isinstance(p, str) and p.startswith(BASE_PREFIX))]
     labels = tuple(mck.dofs[mck.index(p)] for p in points)
     ref = mck.dofs[mck.index(reference if reference is not None else mck.attachment_dof)]
     if ref not in labels:
@@ -224,7 +287,109 @@ def modal_host(
         R = 0.5 * (G + G.T) - (shapes / w**2) @ shapes.T
     p = labels.index(ref)
     m_ref = reference_mass if reference_mass is not None else 1.0 / float(shapes[p, 0]) ** 2
-    return ModalHost(freqs, zeta, shapes, labels, R, ref, float(m_ref))
+    if base:
+        shapes, R = _with_base(mck, V, w, idx, base, float(m_ref), R if residual else None)
+        labels = (*labels, *(BASE_PREFIX + d for d in base))
+    pseudo = tuple(BASE_PREFIX + d for d in base)
+    return ModalHost(freqs, zeta, shapes, labels, R, ref, float(m_ref), pseudo)
+
+
+def component(label: str) -> str:
+    """The component of a dof label: ``"uy"`` of ``"n24.uy"``, ``"w"`` of ``"w10"``.
+
+    Parameters
+    ----------
+    label : str
+        A dof label: ``node.component``, or a component followed by a node number.
+
+    Returns
+    -------
+    str
+        The text after the last dot, else the label without its trailing digits.
+    """
+    return label.rsplit(".", 1)[1] if "." in label else label.rstrip("0123456789")
+
+
+def influence(dofs: Sequence[str], direction: str) -> np.ndarray:
+    """The rigid translation ``r`` in ``direction``: 1 at its dofs, 0 elsewhere (-).
+
+    Parameters
+    ----------
+    dofs : sequence of str
+        Dof labels (a model's, or a host's points).
+    direction : str
+        A translational component, e.g. ``"uy"`` or ``"w"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``r``, shape ``(len(dofs),)``: 1.0 where ``component(dof) == direction``.
+    """
+    return np.array([1.0 if component(d) == direction else 0.0 for d in dofs])
+
+
+def _with_base(mck: MCK, V, w, idx, base, m_ref: float, R):
+    """Shapes and residual with the base pseudo-points appended (module docstring): rows
+    ``Gamma / m_ref``, residual columns ``((K^-1 M r)_P - Phi_P Gamma / w^2) / m_ref``."""
+    directions = list(base)
+    r = np.stack([influence(mck.dofs, d) for d in directions], axis=1)
+    for d, col in zip(directions, r.T, strict=True):
+        if d in ROTATIONS or not col.any():
+            raise ValueError(f"base direction {d!r}: no translational dof of the model has it")
+    Mr = np.asarray(mck.M @ r, float)
+    gamma = V.T @ Mr  # (n_modes, n_b), kg^1/2
+    shapes = np.vstack([V[idx], gamma.T / m_ref])
+    n, b = len(idx), len(directions)
+    full = np.zeros((n + b, n + b))
+    if R is not None:
+        G = np.linalg.solve(np.asarray(mck.K, float), Mr)  # K^-1 M r, m per m/s^2 kg
+        cross = (G[idx] - (V[idx] / w**2) @ gamma) / m_ref
+        full[:n, :n], full[:n, n:], full[n:, :n] = R, cross, cross.T
+        full[n:, n:] = (Mr.T @ G - (gamma.T / w**2) @ gamma) / m_ref**2
+    return shapes, full
+
+
+def base_load(host: ModalHost, direction: str, acceleration_m_s2: complex) -> dict[str, complex]:
+    """The load of a support acceleration: ``-m_ref a_g`` at the base's pseudo-point.
+
+    Parameters
+    ----------
+    host : ModalHost
+        A host built with that base direction ([`modal_host`][]).
+    direction : str
+        The component the support moves in, e.g. ``"uy"``.
+    acceleration_m_s2 : complex
+        The support's complex acceleration amplitude ``a_g``, m/s^2.
+
+    Returns
+    -------
+    dict of str to complex
+        ``{"base.<direction>": -m_ref a_g}``, N (the pseudo-force, module docstring).
+    """
+    return {host.base_point(direction): -host.reference_mass * complex(acceleration_m_s2)}
+
+
+def support_motion(direction: str, acceleration_m_s2: complex, frequency_hz, points):
+    """The support's displacement along each point, ``r_p x_g``, ``x_g = -a_g / w^2``, m.
+
+    Parameters
+    ----------
+    direction : str
+        The component the support moves in, e.g. ``"uy"``.
+    acceleration_m_s2 : complex
+        The support's complex acceleration amplitude ``a_g``, m/s^2.
+    frequency_hz : float or array_like
+        Frequencies, Hz, shape ``(n_f,)``.
+    points : sequence of str
+        Dof labels.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex ``r_p x_g``, m, shape ``(len(points), n_f)`` (0 at other components).
+    """
+    w = TWO_PI * np.atleast_1d(np.asarray(frequency_hz, float))
+    return influence(points, direction)[:, None] * (-complex(acceleration_m_s2) / w**2)[None, :]
 
 
 def modes_host(
@@ -714,11 +879,15 @@ def coupled_response(
     at: Sequence[str],
     load: dict[str, complex],
     outputs: Sequence[str],
+    support: tuple[str, complex] | None = None,
+    absolute: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Complex outputs (n_out, n_freq) and strokes (n_abs, n_freq), m, numpy.
 
     ``load`` maps points to complex force amplitudes (N); ``at`` names each absorber's
-    attachment point.
+    attachment point. Under base excitation ``load`` holds its pseudo-force
+    ([`base_load`][]) and ``support`` its direction and acceleration: the absorbers then
+    move with their points' absolute motion (module docstring).
 
     Parameters
     ----------
@@ -734,11 +903,18 @@ def coupled_response(
         Point to complex harmonic force amplitude, N.
     outputs : sequence of str
         The points whose displacements are returned.
+    support : (str, complex), optional
+        The base's direction and support acceleration ``a_g`` (m/s^2) when ``load`` holds
+        its pseudo-force; None (default): forces only.
+    absolute : bool, optional
+        Under base excitation, return absolute displacements (relative ones plus the
+        support's, ``r_o x_g``); default False.
 
     Returns
     -------
     outputs : numpy.ndarray
-        Complex displacement amplitudes at ``outputs``, m, shape ``(n_out, n_freq)``.
+        Complex displacement amplitudes at ``outputs``, m, shape ``(n_out, n_freq)``
+        (relative to the support under base excitation unless ``absolute``).
     strokes : numpy.ndarray
         Complex displacement of each absorber mass relative to its attachment point, m,
         shape ``(n_abs, n_freq)``.
@@ -750,6 +926,10 @@ def coupled_response(
     H_PL = np.einsum("plf,l->pf", host.receptance(f, P, L), fvec)
     H_OL = np.einsum("olf,l->of", host.receptance(f, outputs, L), fvec)
     H_PP, H_OP = host.receptance(f, P, P), host.receptance(f, outputs, P)
+    if support is not None:  # X_P = y_P + r_P x_g (module docstring)
+        H_PL = H_PL + support_motion(*support, f, P)
+        if absolute:
+            H_OL = H_OL + support_motion(*support, f, outputs)
     ma = [a.dynamic_mass for a in absorbers]
     ca = [a.damping for a in absorbers]
     ka = [a.stiffness for a in absorbers]

@@ -26,6 +26,12 @@ stiffness and ``|F|`` the largest force of the load case):
   over the load cases, on a Gauss rule graded to the designs' peaks and re-graded to each
   optimum until it agrees with the converged value ([`ModalDesignProblem.h2_value`][]).
 
+Base excitation: ``prob.add_base_case(1.0, "uy", [20.0, 40.0], motion="absolute")`` on a
+host built with ``modal_host(..., base=("uy",))`` is a support acceleration ``a_g`` (m/s^2)
+in that direction, as the load ``-m_ref a_g`` at the base's pseudo-point
+([`absorber_opt.design.modal_host`][] derives it), normalised by ``|F| = m_ref |a_g|`` as
+the 1-DOF host's ``m a_g``; outputs are relative to the support or absolute.
+
 Constraints: each absorber's stroke (displacement relative to its attachment, m) at every
 load case's frequencies below ``stroke_m``; the total added mass below ``total_mass_kg``.
 IPOPT solves the NLP lifted: the attachment-point and output displacements at every
@@ -43,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from absorber_opt.absorber import Absorber
-from absorber_opt.design.modal_host import ModalHost, coupled_response
+from absorber_opt.design.modal_host import ModalHost, coupled_response, support_motion
 from absorber_opt.design.modal_objectives import (
     EPIGRAPH_KINDS,
     QUADRATURE_KINDS,
@@ -84,12 +90,32 @@ class LoadCase:
         The drive objective's weight (-) of each frequency, shape ``(n_f,)``.
     name : str, optional
         A label for reports (default empty).
+    base_m_s2 : complex or None, optional
+        Base excitation: the support's complex acceleration amplitude ``a_g``, m/s^2
+        (``forces`` then holds its pseudo-force ``-m_ref a_g``); None (default): forces.
+    direction : str, optional
+        The component the support moves in (``"uy"``, ``"w"``), base excitation only.
+    motion : str, optional
+        ``"relative"`` (default: outputs relative to the support) or ``"absolute"``.
     """
 
     forces: dict[str, complex]
     frequencies_hz: tuple[float, ...]
     weights: tuple[float, ...]
     name: str = ""
+    base_m_s2: complex | None = None
+    direction: str = ""
+    motion: str = "relative"
+
+    @property
+    def support(self) -> tuple[str, complex] | None:
+        """``(direction, a_g)`` of base excitation (a_g in m/s^2), else None."""
+        return None if self.base_m_s2 is None else (self.direction, self.base_m_s2)
+
+    @property
+    def absolute(self) -> bool:
+        """Whether its outputs include the support's motion (base excitation)."""
+        return self.base_m_s2 is not None and self.motion == "absolute"
 
     @property
     def scale_N(self) -> float:
@@ -152,7 +178,7 @@ class ModalDesignProblem(DesignProblem):
         KeyError
             If ``at`` is not a point of the host.
         """
-        self.host.index(at)
+        self._real_point(at, "an absorber point")
         index = super().add_absorber(mass_ratio, damping_ratio, tuning_hz, **device)
         self.at.append(at)
         return index
@@ -178,10 +204,61 @@ class ModalDesignProblem(DesignProblem):
             If a point is not one of the host's.
         """
         for p in forces:
-            self.host.index(p)
+            self._real_point(p, "a force point (add_base_case loads the base)")
         w = tuple(float(x) for x in (weights or [1.0] * len(frequencies_hz)))
         f = tuple(float(x) for x in frequencies_hz)
         self.load_cases.append(LoadCase({p: complex(v) for p, v in forces.items()}, f, w, name))
+
+    def add_base_case(
+        self,
+        acceleration_m_s2: complex,
+        direction: str,
+        frequencies_hz: Sequence[float],
+        motion: str = "relative",
+        weights=None,
+        name: str = "",
+    ) -> None:
+        """Add base excitation: a support acceleration in ``direction`` at its frequencies.
+
+        Parameters
+        ----------
+        acceleration_m_s2 : complex
+            The support's complex acceleration amplitude ``a_g``, m/s^2 (non-zero, finite).
+        direction : str
+            The component the support moves in, one of the host's base directions
+            (``modal_host(..., base=(direction,))``).
+        frequencies_hz : sequence of float
+            The excitation frequencies, Hz.
+        motion : str, optional
+            ``"relative"`` (default: outputs relative to the support) or ``"absolute"``.
+        weights : sequence of float, optional
+            The drive objective's weight of each frequency (-); default 1 each.
+        name : str, optional
+            A label for reports (default empty).
+
+        Raises
+        ------
+        ValueError
+            One line: a host without that base direction (imported modes have none), an
+            unknown motion or a zero or non-finite acceleration.
+        """
+        from absorber_opt.design.modal_host import base_load
+
+        a = complex(acceleration_m_s2)
+        if not (math.isfinite(abs(a)) and abs(a) > 0):
+            raise ValueError(f"base acceleration must be finite and non-zero, got {a!r} m/s^2")
+        if motion not in ("relative", "absolute"):
+            raise ValueError(f"motion must be 'relative' or 'absolute', got {motion!r}")
+        forces = base_load(self.host, direction, a)
+        w = tuple(float(x) for x in (weights or [1.0] * len(frequencies_hz)))
+        f = tuple(float(x) for x in frequencies_hz)
+        self.load_cases.append(LoadCase(forces, f, w, name, a, direction, motion))
+
+    def _real_point(self, point: str, role: str) -> None:
+        """Refuse a point that is not the host's, or is a base pseudo-point (KeyError)."""
+        self.host.index(point)
+        if point in self.host.base:
+            raise KeyError(f"{point!r} is the base excitation's pseudo-point, not {role}")
 
     def set_outputs(self, outputs: dict[str, float], quantity: str = "displacement") -> None:
         """The weighted outputs: ``{point: weight}`` (default the reference point, 1).
@@ -209,7 +286,7 @@ class ModalDesignProblem(DesignProblem):
                 f"not {quantity!r}"
             )
         for p in outputs:
-            self.host.index(p)
+            self._real_point(p, "an output")
         self.outputs = {p: float(w) for p, w in outputs.items()}
         self.quantity = quantity
 
@@ -318,8 +395,8 @@ class ModalDesignProblem(DesignProblem):
         if response.load != "force" or not host_only or not measurable:
             raise ValueError(
                 "a modal host measures one quantity (displacement, velocity or acceleration) "
-                "at its output points under forces: strokes, transmitted force, base "
-                "excitation and mixed outputs are designed on a 1-DOF host"
+                "at its output points under its load cases (base excitation: add_base_case): "
+                "strokes, transmitted force and mixed outputs are designed on a 1-DOF host"
             )
         (q,) = quantities
         self.set_outputs(self.outputs, q)
@@ -362,6 +439,12 @@ class ModalDesignProblem(DesignProblem):
 
         if not self.at or not self.load_cases:
             raise ValueError("the problem needs absorbers and a load case")
+        base = any(c.base_m_s2 is not None for c in self.load_cases)
+        if base and any(spec.get("device") == "tmdi" for spec in self.specs):
+            raise ValueError(
+                "base excitation takes no tmdi (its grounded inerter moves with, but is not "
+                "loaded as, the mass)"
+            )
         if self.kind == "drive":
             f = [x for c in self.load_cases for x in c.frequencies_hz]
             w = [x for c in self.load_cases for x in c.weights]
@@ -419,7 +502,16 @@ class ModalDesignProblem(DesignProblem):
             ``(n_abs, n_f)``.
         """
         names, _ = self._outs()
-        return coupled_response(self.host, frequency_hz, absorbers, self.at, case.forces, names)
+        return coupled_response(
+            self.host,
+            frequency_hz,
+            absorbers,
+            self.at,
+            case.forces,
+            names,
+            case.support,
+            case.absolute,
+        )
 
     def evaluate(self, absorbers: Sequence[Absorber]) -> float:
         """The objective of a design (numpy; for hinf the peak on a dense grid, refined).
@@ -1238,11 +1330,11 @@ class ModalDesignProblem(DesignProblem):
         """
         import casadi as cs
 
-        from absorber_opt.design.modal_host import lifted_point, symbolic_receptances
+        from absorber_opt.design.modal_host import lifted_point
 
         names_o, wo = self._outs()
         P = list(dict.fromkeys(self.at))
-        k, w1 = self.host.reference_stiffness, TWO_PI * float(self.host.frequencies_hz[0])
+        w1 = TWO_PI * float(self.host.frequencies_hz[0])
         n_z = 2 * (len(P) + 1)
         xs, x0, lbx, ubx, g, kinds = [], [], [], [], [], []
         for f_hz, _, row, lo, hi in tracked:
@@ -1252,17 +1344,7 @@ class ModalDesignProblem(DesignProblem):
             moving = hi > lo
             nu = cs.SX.sym("nu") if moving else cs.SX(0, 1)
             w = TWO_PI * ((lo + (hi - lo) * nu) if moving else f_hz)
-            rows = list(dict.fromkeys([*P, names_o[o]]))  # the output is often a point
-            Hs = symbolic_receptances(self.host, w, rows, load, k)
-            io = rows.index(names_o[o])
-            n_p = len(P)
-            gain = (w / w1) ** OUTPUT_ORDER[self.quantity]  # the measured quantity's
-            H = {
-                "PL": Hs["PL"][:n_p],
-                "PP": Hs["PP"][:n_p, :n_p],
-                "OL": _scaled(Hs["PL"][io : io + 1], gain),
-                "OP": _scaled(Hs["PP"][io : io + 1, :n_p], gain),
-            }
+            H = self._peak_receptances(c, w, P, names_o[o], load)
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
             X, Y = pairs[: len(P)], pairs[-1:]
@@ -1305,12 +1387,36 @@ class ModalDesignProblem(DesignProblem):
             kinds,
         )
 
+    def _peak_receptances(self, c: LoadCase, w, P, output: str, load) -> dict:
+        """Receptances at a symbolic ``w`` (rad/s) for one tracked peak, times ``k_ref``
+        (the load's per its scale): the points' and the output's, as ``_H`` writes them
+        (shifted by the support's motion under base excitation, the output times its
+        gain)."""
+        from absorber_opt.design.modal_host import _Parts, influence, symbolic_receptances
+
+        k, w1 = self.host.reference_stiffness, TWO_PI * float(self.host.frequencies_hz[0])
+        rows = list(dict.fromkeys([*P, output]))  # the output is often a point
+        Hs = symbolic_receptances(self.host, w, rows, load, k)
+        io, n_p = rows.index(output), len(P)
+        PL, OL = Hs["PL"][:n_p], Hs["PL"][io : io + 1]
+        if c.support is not None:  # + r_p x_g k_ref / F, x_g = -a_g / w^2
+            c0, inv = complex(-c.base_m_s2 * k / c.scale_N), 1.0 / (w * w)
+            x_g = _Parts(c0.real * inv, c0.imag * inv)
+            PL = _shifted(PL, influence(P, c.direction), x_g)
+            if c.absolute:
+                OL = _shifted(OL, influence([output], c.direction), x_g)
+        gain = (w / w1) ** OUTPUT_ORDER[self.quantity]  # the measured quantity's
+        return {
+            "PL": PL,
+            "PP": Hs["PP"][:n_p, :n_p],
+            "OL": _scaled(OL, gain),
+            "OP": _scaled(Hs["PP"][io : io + 1, :n_p], gain),
+        }
+
     def _point_start(self, absorbers, f_hz, P, output, c: LoadCase) -> np.ndarray:
         """Lifted start ``(X, Y)`` re then im, dimensionless, at one frequency, under
         load case ``c``."""
-        x, _ = coupled_response(self.host, f_hz, absorbers, self.at, c.forces, P + [output])
-        z = x[:, 0]
-        z[-1] *= self.gain(f_hz)[0]  # the output as measured (the points: displacements)
+        z = self._lifted_rows(absorbers, f_hz, c, P, [output])[:, 0]
         return np.concatenate([z.real, z.imag]) * (self.host.reference_stiffness / c.scale_N)
 
     def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0):
@@ -1329,8 +1435,7 @@ class ModalDesignProblem(DesignProblem):
             {key: v * k / (scale if key in ("PL", "OL") else 1.0) for key, v in H.items()}
         )
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
-        x, _ = coupled_response(self.host, freqs, absorbers0, self.at, case.forces, P + names_o)
-        x[len(P) :] *= self.gain(freqs)[None, :]
+        x = self._lifted_rows(absorbers0, freqs, case, P, names_o)
         z0 = np.concatenate([x.real, x.imag]) * (k / scale)
         fun = self._lifted_function()
         n = len(freqs)
@@ -1420,12 +1525,27 @@ class ModalDesignProblem(DesignProblem):
         fvec = np.array([case.forces[p] for p in L])
         h = self.host.receptance
         g = self.gain(f_hz)  # outputs as measured: (w / w_1)^n times the displacement
-        return {
-            "PL": np.einsum("plf,l->pf", h(f_hz, P, L), fvec),
-            "PP": h(f_hz, P, P),
-            "OL": np.einsum("olf,l->of", h(f_hz, names, L), fvec) * g,
-            "OP": h(f_hz, names, P) * g,
-        }
+        PL = np.einsum("plf,l->pf", h(f_hz, P, L), fvec)
+        OL = np.einsum("olf,l->of", h(f_hz, names, L), fvec)
+        if case.support is not None:  # X_P = y_P + r_P x_g (modal_host's docstring)
+            PL = PL + support_motion(*case.support, f_hz, P)
+            if case.absolute:
+                OL = OL + support_motion(*case.support, f_hz, names)
+        return {"PL": PL, "PP": h(f_hz, P, P), "OL": OL * g, "OP": h(f_hz, names, P) * g}
+
+    def _lifted_rows(self, absorbers, f_hz, case: LoadCase, P, names) -> np.ndarray:
+        """The lifted unknowns of a design, m, ``(len(P) + len(names), n_f)``: the points'
+        ``X_P`` (their absolute motion under base excitation, as ``_H`` shifts them) and
+        the outputs' displacements as measured (relative or absolute, times the gain)."""
+        x, _ = coupled_response(
+            self.host, f_hz, absorbers, self.at, case.forces, P + names, case.support
+        )
+        if case.support is not None:
+            x[: len(P)] += support_motion(*case.support, f_hz, P)
+            if case.absolute:
+                x[len(P) :] += support_motion(*case.support, f_hz, names)
+        x[len(P) :] *= self.gain(f_hz)[None, :]
+        return x
 
     def _active(self, s, r, names) -> tuple[ActiveConstraint, ...]:
         """Active stroke and mass limits with d(objective)/d(limit) in m^-1 and kg^-1."""
@@ -1457,6 +1577,17 @@ def _scaled(parts: np.ndarray, g) -> np.ndarray:
     out = np.empty(parts.shape, dtype=object)
     for i, p in np.ndenumerate(parts):
         out[i] = _Parts(p.real * g, p.imag * g)
+    return out
+
+
+def _shifted(parts: np.ndarray, r: np.ndarray, x_g) -> np.ndarray:
+    """Receptance entries plus ``r_i x_g`` (``x_g`` a complex constant over a symbolic
+    ``w^2``: ``x_g.real``, ``x_g.imag`` as CasADi expressions)."""
+    from absorber_opt.design.modal_host import _Parts
+
+    out = np.empty(parts.shape, dtype=object)
+    for i, p in np.ndenumerate(parts):
+        out[i] = _Parts(p.real + r[i[0]] * x_g.real, p.imag + r[i[0]] * x_g.imag)
     return out
 
 

@@ -46,6 +46,12 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     orders = [2]                  # default [1, blades]; frequency n rpm_tail / 60
     lateral_dof = "n24.uy"        # hub Z-force (thrust direction); default the reference
     vertical_dof = "n24.uz"       # hub side force (optional)
+    [[load_cases]]                # ... OR base excitation (an FE model's M, C, K only)
+    base_acceleration_m_s2 = 1.0  # the support's acceleration amplitude, m/s^2
+    phase_deg = 0.0               # optional
+    direction = "uy"              # the dof component it moves in ("w" for beam dofs w10)
+    motion = "absolute"           # optional: outputs "relative" (default) to the support
+    frequencies_hz = [20.0, 40.0] # or orders; weights as above
 
     [[outputs]]                   # default: the reference dof, weight 1
     dof = "n24.uy"
@@ -67,6 +73,9 @@ thrust (the boom's lateral +y), y = z x x (the boom's -z, downward). The rotor's
 forces per order are the complex Fourier coefficients of one revolution, so the lateral
 and vertical forces keep their phase. Rotor load cases are weighted by their largest force
 relative to the largest of all rotor cases, so the objective ranks the speeds physically.
+Base excitation moves every support together; its load is normalised by ``m_ref |a_g|``
+(so the absolute acceleration is the transmissibility ``|a / a_g|`` times ``(w/w_1)^2``
+scaling as for forces; [`absorber_opt.design.modal_host`][] derives it).
 
 [`full_model_check`][] re-evaluates a design by a direct solve of the full structure
 with the absorbers as extra dofs (sparse beyond a few hundred dofs) and states how far the
@@ -249,7 +258,12 @@ class ModalStudy:
         for spec in self.specs:
             prob.add_absorber(**spec)
         for c in self.load_cases:
-            prob.add_load_case(c.forces, c.frequencies_hz, c.weights, c.name)
+            if c.base_m_s2 is not None:
+                prob.add_base_case(
+                    c.base_m_s2, c.direction, c.frequencies_hz, c.motion, c.weights, c.name
+                )
+            else:
+                prob.add_load_case(c.forces, c.frequencies_hz, c.weights, c.name)
         prob.set_outputs(self.outputs, self.output_quantity)
         prob.minimize(self.objective_object or self.kind, self.bands_hz)
         prob.subject_to(stroke_m=self.stroke_m, total_mass_kg=self.total_mass_kg)
@@ -353,8 +367,20 @@ def load_case_dict(c: LoadCase) -> dict:
     -------
     dict
         ``name``, ``forces`` (a list of ``{dof, amplitude_N, phase_deg}``; N and degrees),
-        ``frequencies_hz`` (Hz) and ``weights`` (-).
+        ``frequencies_hz`` (Hz) and ``weights`` (-); base excitation gives no forces but
+        ``base_acceleration_m_s2`` (m/s^2), ``phase_deg``, ``direction`` and ``motion``.
     """
+    if c.base_m_s2 is not None:
+        return {
+            "name": c.name,
+            "forces": [],
+            "base_acceleration_m_s2": abs(c.base_m_s2),
+            "phase_deg": math.degrees(cmath.phase(c.base_m_s2)),
+            "direction": c.direction,
+            "motion": c.motion,
+            "frequencies_hz": list(c.frequencies_hz),
+            "weights": list(c.weights),
+        }
     return {
         "name": c.name,
         "forces": [
@@ -368,7 +394,14 @@ def load_case_dict(c: LoadCase) -> dict:
 
 # --------------------------------------------------------------------------- full model
 def full_model_response(
-    structure: MCK | ModalModel, absorbers, at, forces: dict, frequency_hz, outputs
+    structure: MCK | ModalModel,
+    absorbers,
+    at,
+    forces: dict,
+    frequency_hz,
+    outputs,
+    support: tuple[str, complex] | None = None,
+    absolute: bool = False,
 ):
     """Outputs (n_out, n_f) and strokes (n_abs, n_f), complex m, of the whole structure.
 
@@ -390,6 +423,12 @@ def full_model_response(
         Frequencies, Hz: a number or shape ``(n_f,)``.
     outputs : sequence of str
         The dof labels whose displacements are returned.
+    support : (str, complex), optional
+        Base excitation: its direction and support acceleration ``a_g`` (m/s^2); the base's
+        pseudo-force in ``forces`` is then left out (the structure's ``-M r a_g`` and each
+        absorber's ``-m_j a_g`` load it). FE models only.
+    absolute : bool, optional
+        Under base excitation, absolute displacements (default: relative to the support).
 
     Returns
     -------
@@ -398,7 +437,22 @@ def full_model_response(
     strokes : numpy.ndarray
         Complex absorber displacements relative to their attachments, m, shape
         ``(n_abs, n_f)``.
+
+    Raises
+    ------
+    ValueError
+        Base excitation of imported modes (no ``M`` for ``M r``).
     """
+    if support is not None:
+        from absorber_opt.design.modal_host import BASE_PREFIX, support_motion
+
+        if not structure.has_matrices:
+            raise ValueError("base excitation needs the model's M (imported modes give no M r)")
+        forces = {d: v for d, v in forces.items() if not d.startswith(BASE_PREFIX)}
+        x, st = _direct_response(structure, absorbers, at, forces, frequency_hz, outputs, support)
+        if absolute:
+            x = x + support_motion(*support, frequency_hz, list(outputs))
+        return x, st
     if not structure.has_matrices:
         pts = list(dict.fromkeys([*at, *forces, *outputs]))
         every = modes_host(structure, pts, residual=False)
@@ -406,8 +460,9 @@ def full_model_response(
     return _direct_response(structure, absorbers, at, forces, frequency_hz, outputs)
 
 
-def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, outputs):
-    """[`full_model_response`][] of an FE model, by direct solves."""
+def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, outputs, support=None):
+    """[`full_model_response`][] of an FE model, by direct solves (in coordinates relative
+    to the support under base excitation)."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
@@ -434,6 +489,8 @@ def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, output
     F = np.zeros(n + p, complex)
     for d, v in forces.items():
         F[mck.index(d)] += v
+    if support is not None:
+        F += _base_forces(mck, absorbers, q, *support)
     o = [mck.index(d) for d in outputs]
     f = np.atleast_1d(np.asarray(frequency_hz, float))
     xo, st = np.empty((len(o), len(f)), complex), np.empty((p, len(f)), complex)
@@ -454,6 +511,16 @@ def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, output
         x = spla.spsolve(D, F) if n + p > 400 else np.linalg.solve(D.toarray(), F)
         xo[:, k], st[:, k] = x[o], x[rows] - x[cols]
     return xo, st
+
+
+def _base_forces(mck: MCK, absorbers, q, direction: str, a_g: complex) -> np.ndarray:
+    """The loads of a support acceleration ``a_g`` (m/s^2) in relative coordinates, N:
+    ``-M r a_g`` on the structure, ``-m_j r_q a_g`` on each absorber (its own mass)."""
+    from absorber_opt.design.modal_host import influence
+
+    r = influence(mck.dofs, direction)
+    own = [-a.mass * r[qj] * a_g for a, qj in zip(absorbers, q, strict=True)]
+    return np.concatenate([-np.asarray(mck.M @ r, float) * a_g, np.asarray(own, complex)])
 
 
 def _full_model_kind(structure: MCK | ModalModel) -> str:
@@ -497,7 +564,9 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
         for c in study.load_cases:
             for which, f in (("drive", c.frequencies_hz), ("band", band)):
                 x_m, _ = prob.response(absorbers, f, c)
-                x_f, _ = full_model_response(study.structure, absorbers, at, c.forces, f, outs)
+                x_f, _ = full_model_response(
+                    study.structure, absorbers, at, c.forces, f, outs, c.support, c.absolute
+                )
                 e = np.max(np.abs(x_m - x_f), axis=0) / np.max(np.abs(x_f), axis=0)
                 if which == "drive":
                     drive_err = max(drive_err, float(e.max()))
@@ -709,6 +778,9 @@ def _load_cases(root: Table, mck: MCK | ModalModel, reference: str) -> list[Load
         if t.has("rotor"):
             cases += _rotor_cases(t, mck, reference)
             continue
+        if t.has("base_acceleration_m_s2"):
+            cases.append(_base_case(t, mck, rpm, f"case {i + 1}"))
+            continue
         forces = _forces(t, mck)
         freqs = _frequencies(t, rpm)
         w = t.numbers("weights", [1.0] * len(freqs), nonnegative=True, length=len(freqs))
@@ -716,6 +788,51 @@ def _load_cases(root: Table, mck: MCK | ModalModel, reference: str) -> list[Load
         t.done()
         cases.append(LoadCase(forces, tuple(freqs), tuple(w), name))
     return cases
+
+
+def _base_case(t: Table, mck: MCK | ModalModel, rpm: float | None, default: str) -> LoadCase:
+    """A ``[[load_cases]]`` entry of base excitation; its pseudo-force (which needs the
+    host's reference mass) is added by `_with_base_forces`."""
+    from absorber_opt.design.modal_host import ROTATIONS, component
+
+    key = "base_acceleration_m_s2"
+    if t.has("forces"):
+        raise t.fail("forces", f"give forces or {key}, not both")
+    if not mck.has_matrices:
+        raise t.fail(
+            key,
+            "imported modes give no mass matrix for the base's load M r: "
+            "base excitation needs an FE model",
+        )
+    amp = t.number(key, positive=True)
+    phase = t.number("phase_deg", 0.0)
+    direction = t.string("direction")
+    parts = {component(d) for d in mck.dofs} - set(ROTATIONS)
+    if direction not in parts:
+        raise t.fail(
+            "direction",
+            f"{direction!r} is no translational component of the model's "
+            f"dofs ({', '.join(sorted(parts))})",
+        )
+    motion = t.string("motion", "relative", choices=["relative", "absolute"])
+    freqs = _frequencies(t, rpm)
+    w = t.numbers("weights", [1.0] * len(freqs), nonnegative=True, length=len(freqs))
+    name = t.string("name", default)
+    t.done()
+    a = amp * cmath.exp(1j * math.radians(phase))
+    return LoadCase({}, tuple(freqs), tuple(w), name, a, direction, motion)
+
+
+def _with_base_forces(cases, host: ModalHost) -> list[LoadCase]:
+    """Base cases completed with their pseudo-force ``-m_ref a_g`` on the built host."""
+    from absorber_opt.design.modal_host import base_load
+
+    return [
+        replace(c, forces=base_load(host, c.direction, c.base_m_s2))
+        if c.base_m_s2 is not None
+        else c
+        for c in cases
+    ]
 
 
 def _absorbers(root: Table, mck: MCK | ModalModel) -> tuple[tuple[dict, ...], dict | None]:
@@ -861,7 +978,8 @@ def build_host(structure: MCK | ModalModel, points, opts: dict) -> ModalHost:
     opts : dict
         Keyword options of [`modal_host`][absorber_opt.design.modal_host.modal_host] or
         [`modes_host`][]: ``n_modes`` or ``band_hz`` (Hz), ``reference``,
-        ``reference_mass`` (kg) and ``residual``.
+        ``reference_mass`` (kg), ``residual`` and ``base`` (directions of base excitation,
+        FE models only).
 
     Returns
     -------
@@ -959,10 +1077,14 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     forced = [d for c in cases for d in c.forces]
     candidates = list(placement["candidates"]) if placement else []
     pts = list(dict.fromkeys([s["at"] for s in specs] + candidates + forced + list(outputs)))
+    base = tuple(dict.fromkeys(c.direction for c in cases if c.base_m_s2 is not None))
+    if base:
+        opts["base"] = base
     try:
         host = build_host(structure, pts, opts)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise h.fail("band_hz" if "band_hz" in opts else "residual", str(exc)) from None
+    cases = _with_base_forces(cases, host)
     _check_bands(h, structure, host, bands)
     info = {
         "model": model_path,

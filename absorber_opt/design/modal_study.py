@@ -835,6 +835,19 @@ def _with_base_forces(cases, host: ModalHost) -> list[LoadCase]:
     ]
 
 
+def _study_host(h: Table, structure, pts, opts: dict, cases) -> tuple[ModalHost, list]:
+    """The study's host at ``pts`` (with its base directions, recorded in ``opts``) and
+    its load cases, base cases completed with their pseudo-force."""
+    base = tuple(dict.fromkeys(c.direction for c in cases if c.base_m_s2 is not None))
+    if base:
+        opts["base"] = base
+    try:
+        host = build_host(structure, pts, opts)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise h.fail("band_hz" if "band_hz" in opts else "residual", str(exc)) from None
+    return host, _with_base_forces(cases, host)
+
+
 def _absorbers(root: Table, mck: MCK | ModalModel) -> tuple[tuple[dict, ...], dict | None]:
     """The absorbers at given dofs, and the placement (``at`` a list of candidate dofs with
     ``count``: spec, candidates, count) if a table gives one."""
@@ -1077,14 +1090,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     forced = [d for c in cases for d in c.forces]
     candidates = list(placement["candidates"]) if placement else []
     pts = list(dict.fromkeys([s["at"] for s in specs] + candidates + forced + list(outputs)))
-    base = tuple(dict.fromkeys(c.direction for c in cases if c.base_m_s2 is not None))
-    if base:
-        opts["base"] = base
-    try:
-        host = build_host(structure, pts, opts)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        raise h.fail("band_hz" if "band_hz" in opts else "residual", str(exc)) from None
-    cases = _with_base_forces(cases, host)
+    host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
     info = {
         "model": model_path,

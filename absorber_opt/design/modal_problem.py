@@ -490,13 +490,14 @@ class ModalDesignProblem(DesignProblem):
         frequency_hz : float or array_like
             Frequencies, Hz: a number or shape ``(n_f,)``.
         case : LoadCase
-            The forces (N) acting.
+            The forces (N) acting, or the base excitation.
 
         Returns
         -------
         outputs : numpy.ndarray
             Complex displacements at the output points, m, shape ``(n_out, n_f)``
-            (unweighted; the reference point when no output was set).
+            (unweighted; the reference point when no output was set; under base excitation
+            relative to the support, or absolute as the case says).
         strokes : numpy.ndarray
             Complex absorber displacements relative to their attachments, m, shape
             ``(n_abs, n_f)``.

@@ -258,3 +258,17 @@ def test_a_free_mass_is_designed_through_dvcrel1_on_the_conm2(written, tmp_path)
     held = deck.dresps[dc.dresp_id].attb
     assert held == [400.0, 500.0][int(np.argmin(r * [1.0, 2.0]))]
     assert dc.uid == pytest.approx(r[[400.0, 500.0].index(held)], rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["footbridge_acceleration", "chatter_tool_point"])
+def test_an_objective_the_deck_cannot_measure_is_refused_in_one_line(name):
+    """The deck's responses are FRDISP displacements under forces: a design of another
+    quantity (acceleration) or objective (chatter) would be refined for the wrong goal."""
+    from absorber_opt.design.study import load_study, study_path
+    from absorber_opt.errors import InputError
+    from absorber_opt.io.sol200 import study_sol200_design
+
+    study = load_study(study_path(name))
+    with pytest.raises(InputError) as exc:
+        study_sol200_design(study, None, None)
+    assert "SOL 200 export" in str(exc.value) and "\n" not in str(exc.value)

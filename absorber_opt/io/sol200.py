@@ -260,6 +260,28 @@ def sol200_design(
     return Sol200Design(tuple(placements), tuple(bounds), dict(forces), freqs, responses, kind=kind)
 
 
+def _refuse_what_no_deck_holds(study) -> None:
+    """InputError, one line, for an objective the deck's FRDISP responses do not measure:
+    chatter, a force spectrum, velocity or acceleration, strokes, transmitted forces or
+    base excitation (the deck would refine another objective than the design's)."""
+    modal = hasattr(study, "load_cases")
+    kind = study.kind if modal else study.objective.kind
+    if kind not in ("drive", "hinf", "h2"):
+        raise InputError(f"SOL 200 export: a {kind} objective has no DRESP1 here (FRDISP only)")
+    if modal:
+        measured = getattr(study, "output_quantity", "displacement")
+        base = any(getattr(c, "base_m_s2", None) for c in study.load_cases)
+    else:
+        response = getattr(study.objective, "response", None)
+        measured = "displacement" if response is None or response.is_default else "other"
+        base = False
+    if measured != "displacement" or base:
+        raise InputError(
+            "SOL 200 export: the deck refines displacements under forces (FRDISP); this "
+            "study measures another quantity or a base excitation"
+        )
+
+
 def study_sol200_design(study, best, model: ModalModel) -> Sol200Design:
     """The [`Sol200Design`][] of a study's solution on imported modes.
 
@@ -281,6 +303,7 @@ def study_sol200_design(study, best, model: ModalModel) -> Sol200Design:
     Sol200Design
         See [`sol200_design`][].
     """
+    _refuse_what_no_deck_holds(study)
     dof = study.host_info["dof"]
     placements = [(a, sp.get("at", dof)) for a, sp in zip(best.absorbers, study.specs, strict=True)]
     host_mass = study.host.reference_host().mass

@@ -269,7 +269,9 @@ def test_two_mode_stroke_limit_holds_in_the_direct_solve(device):
     sol = prob.solve("ipopt")
     assert sol.success, sol.status
     active = [c.name for c in sol.active_constraints]
-    assert active and all(n.startswith("absorbers[0].stroke") for n in active), active
+    # the stroke limit is active (bounds may be too: a modal Solution lists them as well)
+    assert any(n.startswith("absorbers[0].stroke") for n in active), active
+    assert all(n.startswith(("absorbers[0].stroke", "absorbers[0].inertance")) for n in active)
     st = np.abs(_direct(device, sol.absorbers[0], freqs, stroke=True)).max()
     assert st == pytest.approx(8e-4, rel=1e-9)  # the limit is active, in this file's solve
 

@@ -1549,11 +1549,14 @@ class ModalDesignProblem(DesignProblem):
         return x
 
     def _active(self, s, r, names) -> tuple[ActiveConstraint, ...]:
-        """Active stroke and mass limits with d(objective)/d(limit) in m^-1 and kg^-1."""
-        out = []
+        """Active bounds (per their quantities' units), stroke and mass limits (per m and
+        per kg), each with d(objective)/d(limit)."""
+        from absorber_opt.design.solvers.base import bound_multipliers
+
         obj_scale = 1.0
         if self.kind == "hinf":
             obj_scale = 1.0 / (2.0 * math.sqrt(max(r["t"], 1e-300)))
+        out = list(bound_multipliers(self, s, r["lam_x"], obj_scale))
         for lam, name in zip(r["lam_g"], names, strict=True):
             if abs(lam) < 1e-10 or name[0] not in ("stroke", "mass"):
                 continue

@@ -82,7 +82,8 @@ def pareto_front(study: str, budgets: Sequence[float], method: str = "ipopt") ->
     return rows
 
 
-LIMIT_KEYS = {"total_mass_kg": "total_mass", "stroke_m": "absorbers["}
+#: the limit's name in a Solution's active constraints (bounds there are named too)
+LIMIT_KEYS = {"total_mass_kg": "total_mass <=", "stroke_m": ".stroke <="}
 
 
 def modal_pareto_front(
@@ -128,7 +129,7 @@ def modal_pareto_front(
         if not st.problem().is_modal:
             raise ValueError(f"{study}: a stroke or kg front needs a modal study")
         sol = st.solve(method)
-        act = [c.multiplier for c in sol.active_constraints if c.name.startswith(LIMIT_KEYS[key])]
+        act = [c.multiplier for c in sol.active_constraints if LIMIT_KEYS[key] in c.name]
         prob = st.problem()
         strokes = (
             [

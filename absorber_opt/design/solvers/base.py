@@ -22,6 +22,41 @@ DEFAULT_OPTIONS = {
 }
 
 
+def bound_multipliers(problem, s, lam_x, obj_scale: float = 1.0) -> tuple:
+    """The active bounds of a design, with ``d(objective)/d(bound)`` per physical unit.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        Its design variables (each scaled to ``[0, 1]`` between ``low`` and ``high``).
+    s : array_like
+        The scaled design, shape ``(n_var,)``, polished onto its active bounds.
+    lam_x : array_like
+        IPOPT's bound multipliers of ``s`` (at least ``n_var`` of them).
+    obj_scale : float, optional
+        ``d(objective)/d(f)`` of the NLP's objective ``f`` (e.g. ``1 / (2 peak)`` for
+        an epigraph on the squared peak); default 1.
+
+    Returns
+    -------
+    tuple of ActiveConstraint
+        One per bound the design sits on (within 1e-6 of the scaled range), its
+        multiplier in objective units per the quantity's unit (-, Hz, ...).
+    """
+    from absorber_opt.design.result import ActiveConstraint
+
+    out = []
+    for j, v in enumerate(problem.variables):
+        for side, at in (("low", s[j] <= 1e-6), ("high", s[j] >= 1 - 1e-6)):
+            if at:
+                # d f*/d(upper bound) = -lam; per physical unit of the quantity.
+                mult = -lam_x[j] / (v.high - v.low) * obj_scale
+                op = ">=" if side == "low" else "<="
+                bound = v.low if side == "low" else v.high
+                out.append(ActiveConstraint(f"{v.label} {op} {bound:g}", bound, float(mult)))
+    return tuple(out)
+
+
 def polish(problem, s, lam_x) -> np.ndarray:
     """Put an IPOPT design exactly on its active bounds.
 

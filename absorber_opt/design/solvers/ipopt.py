@@ -20,7 +20,11 @@ Engines of [`solve_ipopt`][] for an objective that declares ``peak_tracking`` (`
 absorbers on, and falls back to the refined epigraph if that fails; ``"tracking"`` or
 ``"exchange"`` (the refined epigraph) forces one of them. Without ``x0``, tracking starts
 from the optimum of the objective's ``start_objective`` (`_warm_start`);
-``extra["start"]`` says which.
+``extra["start"]`` says which. The 1-DOF tracking lifts the TMD's host displacement; a
+``hinf`` with another device or a velocity or acceleration output is solved by
+``"auto"`` as the equal one-mode modal problem ([`one_mode_problem`][]), whose tracking
+takes any link and output (``extra["engine"]`` says so; ``"exchange"`` keeps the 1-DOF
+refined epigraph).
 
 Caps: the whole solve is capped at ``options["ipopt.max_wall_time"]`` (default
 `WALL_TIME_S`, s) and the refined epigraph at `MAX_EPIGRAPH_TERMS`; a capped solve is a
@@ -31,13 +35,14 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace as _replace
 
 import casadi as cs
 import numpy as np
 
 from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, Solution, solution
-from absorber_opt.design.solvers.base import DEFAULT_OPTIONS, polish
+from absorber_opt.design.solvers.base import DEFAULT_OPTIONS, bound_multipliers, polish
 
 #: wall-time cap (s) of one ``hinf``/``h2`` solve by :func:`solve_ipopt`, tracking and its
 #: fallback together (IPOPT's ``max_wall_time`` per solve, checked between rounds): a
@@ -231,15 +236,7 @@ class CompiledIpopt:
 
 def _active(problem: DesignProblem, s, lam_x, lam_g, budget_index, obj_scale: float):
     """Active bounds and budget with multipliers d(objective)/d(bound) in physical units."""
-    out = []
-    for j, v in enumerate(problem.variables):
-        for side, at in (("low", s[j] <= 1e-6), ("high", s[j] >= 1 - 1e-6)):
-            if at:
-                # d f*/d(upper bound) = -lam; per physical unit of the quantity.
-                mult = -lam_x[j] / (v.high - v.low) * obj_scale
-                op = ">=" if side == "low" else "<="
-                bound = v.low if side == "low" else v.high
-                out.append(ActiveConstraint(f"{v.label} {op} {bound:g}", bound, float(mult)))
+    out = list(bound_multipliers(problem, s, lam_x, obj_scale))
     if budget_index is not None and abs(lam_g[budget_index]) > 1e-12:
         out.append(
             ActiveConstraint(
@@ -398,6 +395,92 @@ def _uses_tracking(problem: DesignProblem, engine: str) -> bool:
     return tracked
 
 
+def one_mode_problem(problem: DesignProblem):
+    """The modal problem of one mode at one point equal to a 1-DOF ``hinf`` problem that
+    the 1-DOF peak tracking does not take, or None.
+
+    The 1-DOF tracking lifts the TMD's host displacement under a force; a modal host
+    tracks the peaks of any device's link and of velocity and acceleration outputs. Its
+    one-mode case (shape ``1/sqrt(m)``, no residual) is this host exactly (the objectives
+    agree to 1e-12: tests/test_modal_devices.py, tests/test_modal_outputs.py), and its
+    design variables are the same, so the design carries over unchanged.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        A 1-DOF host's problem.
+
+    Returns
+    -------
+    ModalDesignProblem or None
+        The equal problem, for a ``hinf`` objective with a device other than the TMD or an
+        output of the host's velocity or acceleration (weight 1) under a force, with at
+        most a mass budget; None otherwise (the 1-DOF engines take it).
+    """
+    from absorber_opt.design.modal_host import ModalHost
+    from absorber_opt.design.modal_problem import OUTPUT_ORDER, ModalDesignProblem
+
+    obj = problem.objective
+    if getattr(obj, "kind", None) != "hinf" or problem.is_modal:
+        return None
+    resp = getattr(obj, "response", None)
+    plain = resp is None or resp.is_default
+    if not plain:
+        (o, *more) = resp.outputs
+        if resp.load != "force" or more or o.at is not None or o.weight != 1.0:
+            return None
+        if o.quantity not in OUTPUT_ORDER:
+            return None
+    if plain and all(spec.get("device", "tmd") == "tmd" for spec in problem.specs):
+        return None
+    h = problem.host
+    m, f_n = h.mass, h.natural_frequency_hz
+    host = ModalHost(
+        frequencies_hz=np.array([f_n]),
+        damping_ratios=np.array([h.damping_ratio]),
+        shapes=np.array([[1.0 / math.sqrt(m)]]),
+        points=("host",),
+        residual=np.zeros((1, 1)),
+        reference="host",
+        reference_mass=m,
+    )
+    one = ModalDesignProblem(host)
+    for spec in problem.specs:
+        one.add_absorber("host", **spec)
+    one.add_load_case({"host": 1.0}, [f_n])
+    one.minimize(obj)
+    if problem.budget is not None:
+        one.subject_to(total_mass_ratio=problem.budget.limit)
+    return one
+
+
+def _via_one_mode(problem: DesignProblem, one, x0, options, t0: float) -> Solution:
+    """Solve ``problem`` as its one-mode modal problem ``one``; the Solution is
+    ``problem``'s (its mass budget's multiplier per unit mass ratio)."""
+    sol = one.solve("ipopt", x0=x0, **({"options": options} if options else {}))
+    active = []
+    for a in sol.active_constraints:
+        if a.name.startswith("total_mass <="):  # per kg -> per unit mass ratio
+            limit = problem.budget.limit
+            mult = a.multiplier * problem.host_mass
+            active.append(ActiveConstraint(f"total_mass_ratio <= {limit:g}", limit, mult))
+        else:
+            active.append(a)
+    # the same variables: the design's scaled values (round-off off its bounds clipped)
+    s = np.clip(problem.scaled_from(sol.absorbers), 0.0, 1.0)
+    return solution(
+        problem,
+        "ipopt",
+        s,
+        success=sol.success,
+        status=sol.status,
+        iterations=sol.iterations,
+        wall_time_s=time.perf_counter() - t0,
+        active_constraints=tuple(active),
+        extra={**sol.extra, "engine": "peak tracking on the one-mode modal host"},
+    )
+
+
 def solve_ipopt(
     problem: DesignProblem,
     *,
@@ -436,12 +519,9 @@ def solve_ipopt(
     if problem.is_modal:  # a modal host: its lifted NLP, built by the problem itself
         return _modal(problem, x0, options, rtol)
     t0 = time.perf_counter()
+    if rtol is not None and hasattr(problem.objective, "rtol"):
+        problem = _with_objective(problem, _replace(problem.objective, rtol=rtol))
     obj = problem.objective
-    if rtol is not None and hasattr(obj, "rtol"):
-        from dataclasses import replace
-
-        problem = _with_objective(problem, replace(obj, rtol=rtol))
-        obj = problem.objective
     if engine not in ("auto", "tracking", "exchange"):
         raise ValueError(f"engine must be 'auto', 'tracking' or 'exchange', got {engine!r}")
     given = x0 is not None
@@ -449,6 +529,8 @@ def solve_ipopt(
     deadline = t0 + cap
     x0 = problem.start() if x0 is None else np.asarray(x0, dtype=float)
     tracked = _uses_tracking(problem, engine)
+    if not tracked and engine == "auto" and (one := one_mode_problem(problem)) is not None:
+        return _via_one_mode(problem, one, x0, options, t0)
     fallback = False
     if tracked:
         x0, comp, r, ok, status, iterations, extra = _tracked(problem, x0, given, options, deadline)

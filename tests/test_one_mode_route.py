@@ -1,5 +1,5 @@
 """A 1-DOF hinf problem that the 1-DOF peak tracking cannot take (a device other than
-the TMD, a velocity or acceleration output) is solved as the equal one-mode modal
+the TMD, a velocity or acceleration output, base excitation) is solved as the equal one-mode modal
 problem, whose peak tracking takes any link and output (issues 20 and 22).
 
 Oracle: the 1-DOF engine's own refined epigraph (``engine="exchange"``), a second method
@@ -17,21 +17,24 @@ from absorber_opt.design.problem import MassBudget
 
 BAND = (0.5, 1.6)
 CASES = {
-    "tmdi": ({"device": "tmdi", "inertance_ratio": (0.0, 0.2)}, None),
-    "parallel": ({"device": "parallel", "inertance_ratio": (0.0, 0.2)}, None),
-    "series": ({"device": "series", "inertance_ratio": (0.001, 0.2)}, None),
-    "hysteretic": ({"device": "hysteretic", "loss_factor": (0.01, 1.0)}, None),
-    "acceleration": ({}, "acceleration"),
-    "velocity": ({}, "velocity"),
+    "tmdi": ({"device": "tmdi", "inertance_ratio": (0.0, 0.2)}, {}),
+    "parallel": ({"device": "parallel", "inertance_ratio": (0.0, 0.2)}, {}),
+    "series": ({"device": "series", "inertance_ratio": (0.001, 0.2)}, {}),
+    "hysteretic": ({"device": "hysteretic", "loss_factor": (0.01, 1.0)}, {}),
+    "acceleration": ({}, {"output": "acceleration"}),
+    "velocity": ({}, {"output": "velocity"}),
+    "base relative": ({}, {"load": "base"}),
+    "base absolute": ({}, {"output": "acceleration", "load": "base", "motion": "absolute"}),
+    "series, base": ({"device": "series", "inertance_ratio": (0.001, 0.2)}, {"load": "base"}),
 }
 
 
 def problem(name: str, budget: float | None = None):
-    device, output = CASES[name]
+    device, response = CASES[name]
     p = ao.DesignProblem(ao.Host.from_frequency(1.0, 1.0, 0.01))
     zeta = None if name == "hysteretic" else (0.01, 0.6)
     p.add_absorber((0.02, 0.08), zeta, BAND, **device)
-    p.minimize(ao.hinf(BAND, output=output) if output else ao.hinf(BAND))
+    p.minimize(ao.hinf(BAND, **response))
     if budget is not None:
         p.subject_to(MassBudget(budget))
     return p
@@ -65,3 +68,13 @@ def test_the_tmd_keeps_its_own_tracking():
     p.add_absorber(0.05, (0.01, 0.6), BAND)
     p.minimize(ao.hinf(BAND))
     assert "one-mode" not in str(p.solve("ipopt").extra.get("engine", ""))
+
+
+def test_strokes_and_transmitted_force_keep_the_one_dof_engine():
+    from absorber_opt.design.outputs import Output
+
+    for output in (Output("stroke", 0), "force"):
+        p = ao.DesignProblem(ao.Host.from_frequency(1.0, 1.0, 0.01))
+        p.add_absorber(0.05, (0.01, 0.6), BAND)
+        p.minimize(ao.hinf(BAND, output=output))
+        assert "one-mode" not in str(p.solve("ipopt").extra.get("engine", ""))

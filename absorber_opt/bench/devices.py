@@ -6,8 +6,10 @@ band 0.5 to 1.6 Hz, damping ratio in (0.01, 0.6) (the hysteretic device: loss fa
 peak amplification over the band, solved by ``DesignProblem.solve("ipopt")``, build
 included. Every repetition solves the TMD and each device in turn (so load changes hit
 all alike), in CPU time of this process; a device's ratio is the median of the per-
-repetition ratios device / TMD, with their range as its spread. Target (issue 22): each
-device within 2x the TMD's cost. ``python -m absorber_opt.bench.devices [--quick]``
+repetition ratios device / TMD, with their range as its spread. The outputs (velocity,
+acceleration, stroke, transmitted force, base excitation) are each the TMD's hinf of that
+output, timed the same way. Target (issue 22): each device and output within 2x the
+TMD's cost. ``python -m absorber_opt.bench.devices [--quick]``
 prints JSON.
 """
 
@@ -26,16 +28,33 @@ DEVICES = {
     "series": {"inertance_ratio": (0.001, 0.2)},
     "hysteretic": {"loss_factor": (0.01, 1.0)},
 }
+#: the outputs (issue 22), each a TMD's hinf of that output: ``hinf`` keyword arguments
+OUTPUTS = {
+    "velocity": {"output": "velocity"},
+    "acceleration": {"output": "acceleration"},
+    "stroke": {"output": ("stroke", 0)},
+    "force": {"output": "force"},
+    "base relative": {"load": "base"},
+    "base absolute acc.": {"output": "acceleration", "load": "base", "motion": "absolute"},
+}
 TARGET_RATIO = 2.0
 
 
 def problem(name: str):
-    """The one-absorber hinf problem with the device ``name``."""
+    """The one-absorber hinf problem with the device, or the TMD's output, ``name``."""
     from absorber_opt.absorber import Host
     from absorber_opt.design.objectives import hinf
+    from absorber_opt.design.outputs import Output
     from absorber_opt.design.problem import DesignProblem
 
     p = DesignProblem(Host.from_frequency(1.0, 1.0, 0.0))
+    if name in OUTPUTS:
+        kw = dict(OUTPUTS[name])
+        if isinstance(kw.get("output"), tuple):
+            kw["output"] = Output(*kw["output"])
+        p.add_absorber(0.05, (0.01, 0.6), BAND_HZ)
+        p.minimize(hinf(BAND_HZ, **kw))
+        return p
     zeta = None if name == "hysteretic" else (0.01, 0.6)
     p.add_absorber(0.05, zeta, BAND_HZ, device=name, **DEVICES[name])
     p.minimize(hinf(BAND_HZ))
@@ -52,11 +71,12 @@ def _solve(name: str) -> tuple[float, float, int, bool, float]:
 
 def run(quick: bool = False) -> dict:
     repeats = 2 if quick else 7
-    for name in DEVICES:  # first solves load libraries and compile: not timed
+    names = [*DEVICES, *OUTPUTS]
+    for name in names:  # first solves load libraries and compile: not timed
         _solve(name)
-    raw: dict[str, list] = {name: [] for name in DEVICES}
+    raw: dict[str, list] = {name: [] for name in names}
     for _ in range(repeats):
-        for name in DEVICES:
+        for name in names:
             raw[name].append(_solve(name))
     tmd = [r[0] for r in raw["tmd"]]
     rows = []

@@ -255,6 +255,17 @@ def rows(result: dict, quick: bool = False) -> list[dict]:
             (f"device {d} design / TMD's", "<= 2x", _device(d), q("2 repeats"))
             for d in ("tmdi", "parallel", "series", "hysteretic")
         ],
+        *[
+            (f"output {o} design / TMD's", "<= 2x", _device(o), q("2 repeats"))
+            for o in (
+                "velocity",
+                "acceleration",
+                "stroke",
+                "force",
+                "base relative",
+                "base absolute acc.",
+            )
+        ],
         ("simulate tail boom 6394 st. 10 s 2 kHz", "< 10 s wall", _simulate, None),
     ]
     out = []

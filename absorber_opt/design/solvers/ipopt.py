@@ -414,8 +414,9 @@ def one_mode_problem(problem: DesignProblem):
     -------
     ModalDesignProblem or None
         The equal problem, for a ``hinf`` objective with a device other than the TMD or an
-        output of the host's velocity or acceleration (weight 1) under a force, with at
-        most a mass budget; None otherwise (the 1-DOF engines take it).
+        output of the host's displacement, velocity or acceleration (weight 1) under a
+        force or a base acceleration (relative or absolute), with at most a mass budget;
+        None otherwise (strokes and transmitted force: the 1-DOF engines take it).
     """
     from absorber_opt.design.modal_host import ModalHost
     from absorber_opt.design.modal_problem import OUTPUT_ORDER, ModalDesignProblem
@@ -425,30 +426,39 @@ def one_mode_problem(problem: DesignProblem):
         return None
     resp = getattr(obj, "response", None)
     plain = resp is None or resp.is_default
+    devices = {spec.get("device", "tmd") for spec in problem.specs}
     if not plain:
         (o, *more) = resp.outputs
-        if resp.load != "force" or more or o.at is not None or o.weight != 1.0:
+        if more or o.at is not None or o.weight != 1.0 or o.quantity not in OUTPUT_ORDER:
             return None
-        if o.quantity not in OUTPUT_ORDER:
-            return None
-    if plain and all(spec.get("device", "tmd") == "tmd" for spec in problem.specs):
+        if resp.load == "base" and "tmdi" in devices:
+            return None  # refused by the 1-DOF host itself, in its words
+    if plain and devices == {"tmd"}:
         return None
     h = problem.host
     m, f_n = h.mass, h.natural_frequency_hz
+    base = not plain and resp.load == "base"
+    shape = 1.0 / math.sqrt(m)  # the base's pseudo-point too: Gamma / m = sqrt(m) / m
     host = ModalHost(
         frequencies_hz=np.array([f_n]),
         damping_ratios=np.array([h.damping_ratio]),
-        shapes=np.array([[1.0 / math.sqrt(m)]]),
-        points=("host",),
-        residual=np.zeros((1, 1)),
-        reference="host",
+        shapes=np.full((2 if base else 1, 1), shape),
+        points=("host.x", "base.x") if base else ("host.x",),  # both move in x
+        residual=np.zeros((2, 2) if base else (1, 1)),
+        reference="host.x",
         reference_mass=m,
+        base=("base.x",) if base else (),
     )
     one = ModalDesignProblem(host)
     for spec in problem.specs:
-        one.add_absorber("host", **spec)
-    one.add_load_case({"host": 1.0}, [f_n])
-    one.minimize(obj)
+        one.add_absorber("host.x", **spec)
+    if base:  # the modal host takes the load as a load case, the quantity as its outputs
+        one.add_base_case(1.0, "x", [f_n], motion=resp.motion)
+        one.minimize(_replace(obj, response=None))
+        one.set_outputs({"host.x": 1.0}, resp.outputs[0].quantity)
+    else:
+        one.add_load_case({"host.x": 1.0}, [f_n])
+        one.minimize(obj)
     if problem.budget is not None:
         one.subject_to(total_mass_ratio=problem.budget.limit)
     return one

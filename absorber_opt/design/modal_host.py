@@ -474,7 +474,7 @@ def _impedance_parts(w, w2, ma, ca, ka, link=None):
     return -w2 * ma * tr, -w2 * ma * ti, tr, ti
 
 
-def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None, links=None):
+def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None, links=None, to=None):
     """Outputs and absorber strokes of the coupled system, as real and imaginary parts.
 
     Parameters
@@ -495,6 +495,10 @@ def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None, links=N
     links
         Per absorber ``None`` or a linked device's ``(name, extra)``; ``None``: all TMDs
         (``ma`` holds the dynamic masses, a grounded TMDI's ``m + b``).
+    to
+        Per absorber ``None`` or a TMDI's inerter ``(q, b)``: its other point's index and
+        its inertance (kg), ``ma`` holding ``m + b`` ([`inerter_block`][]); ``None``: no
+        inerter reaches another point.
 
     Returns
     -------
@@ -502,13 +506,22 @@ def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None, links=N
     """
     n_p = H["PP"].shape[0]
     w2 = w * w
-    zr, zi = [0.0] * n_p, [0.0] * n_p
+    zr, zi, off = [0.0] * n_p, [0.0] * n_p, {}
     trans = []
     for j, p in enumerate(at):
         link = None if links is None else links[j]
         a, b, tr, ti = _impedance_parts(w, w2, ma[j], ca[j], ka[j], link)
         zr[p], zi[p] = zr[p] + a, zi[p] + b
         trans.append((tr, ti))
+        if to is not None and to[j] is not None:
+            q, inert = to[j]
+            blk = inerter_block(tr, ti, w2 * inert, inert / ma[j])
+            trans[-1] = (tr, ti, q, inert / ma[j])
+            _add_block(zr, zi, off, p, q, blk)
+    if off:  # a full impedance matrix: the general solve and product
+        xr, xi = _solve_parts(H, zr, zi, solve, off)
+        yr, yi = _z_times(zr, zi, off, xr, xi)
+        return _outputs_strokes(H, yr, yi, xr, xi, trans, at)
     if n_p == 1:  # a complex division: x_P = h_PL / (1 + h_PP z)
         hr, hi = H["PP"][0, 0].real, H["PP"][0, 0].imag
         gr, gi = 1.0 + hr * zr[0] - hi * zi[0], hr * zi[0] + hi * zr[0]
@@ -520,6 +533,13 @@ def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None, links=N
     # Z x_P, then x_O = H_OL - H_OP (Z x_P)
     yr = [zr[p] * xr[p] - zi[p] * xi[p] for p in range(n_p)]
     yi = [zr[p] * xi[p] + zi[p] * xr[p] for p in range(n_p)]
+    return _outputs_strokes(H, yr, yi, xr, xi, trans, at)
+
+
+def _outputs_strokes(H, yr, yi, xr, xi, trans, at):
+    """``x_O = H_OL - H_OP (Z x_P)`` and the strokes, in parts (see [`coupled_parts`][]);
+    a TMDI's to another point ``q`` is ``(T - 1)(x_p - (b / M) x_q)``."""
+    n_p = len(xr)
     out_r, out_i = [], []
     for o in range(H["OL"].shape[0]):
         re, im = H["OL"][o].real, H["OL"][o].imag
@@ -529,12 +549,95 @@ def coupled_parts(H: dict, w, at: Sequence[int], ma, ca, ka, solve=None, links=N
             im = im - (hr * yi[p] + hi * yr[p])
         out_r.append(re)
         out_i.append(im)
-    st_r = [xr[p] * (tr - 1.0) - xi[p] * ti for (tr, ti), p in zip(trans, at, strict=True)]
-    st_i = [xr[p] * ti + xi[p] * (tr - 1.0) for (tr, ti), p in zip(trans, at, strict=True)]
+    st_r, st_i = [], []
+    for t, p in zip(trans, at, strict=True):
+        tr, ti = t[0], t[1]
+        ur, ui = xr[p], xi[p]
+        if len(t) == 4:  # x_p - (b / M) x_q
+            ur, ui = ur - t[3] * xr[t[2]], ui - t[3] * xi[t[2]]
+        st_r.append(ur * (tr - 1.0) - ui * ti)
+        st_i.append(ur * ti + ui * (tr - 1.0))
     return out_r, out_i, st_r, st_i
 
 
-def _solve_parts(H, zr, zi, solve):
+def inerter_block(tr, ti, bw2, ratio):
+    """The impedance block of a TMDI whose inerter goes to another host point ``q``.
+
+    Mass ``m`` at ``y``, link ``Y`` to ``p``, inerter ``b`` to ``q``: ``y = (Y x_p - w^2 b
+    x_q) / (Y - w^2 M)``, ``M = m + b``. With ``T = Y / (Y - w^2 M)`` (the grounded TMDI's)
+    the host feels ``-Z x``, ``Z_pp = -w^2 M T`` (the grounded TMDI's own, added by the
+    caller), ``Z_pq = Z_qp = w^2 b T`` and ``Z_qq = -w^2 b (1 + (b / M)(T - 1))``.
+
+    Parameters
+    ----------
+    tr, ti
+        Real and imaginary parts of ``T`` (-), numbers, arrays or CasADi symbols.
+    bw2
+        ``w^2 b`` (N/m), or its dimensionless counterpart ``(w / w_1)^2 beta``.
+    ratio
+        ``b / M`` (-): inertance over the dynamic mass ``m + b``.
+
+    Returns
+    -------
+    (pq_re, pq_im, qq_re, qq_im)
+        ``Z_pq`` and ``Z_qq`` in the units of ``bw2``.
+    """
+    return bw2 * tr, bw2 * ti, -bw2 * (1.0 + ratio * (tr - 1.0)), -bw2 * ratio * ti
+
+
+def _add_block(zr, zi, off, p, q, blk):
+    """Add an inerter block (see [`inerter_block`][]) to the impedance: diagonal lists
+    ``zr, zi`` and off-diagonal ``off[(row, col)] = [re, im]``; ``q == p`` folds it onto
+    the diagonal (the parallel inerter)."""
+    pr, pi, qr, qi = blk
+    if q == p:
+        zr[p], zi[p] = zr[p] + 2.0 * pr + qr, zi[p] + 2.0 * pi + qi
+        return
+    zr[q], zi[q] = zr[q] + qr, zi[q] + qi
+    for key in ((p, q), (q, p)):
+        re, im = off.get(key, (0.0, 0.0))
+        off[key] = (re + pr, im + pi)
+
+
+def _z_entry(zr, zi, off, c, b):
+    """``Z[c, b]`` as (re, im), or None where it is zero."""
+    if c == b:
+        return zr[c], zi[c]
+    return off.get((c, b))
+
+
+def _z_times(zr, zi, off, xr, xi):
+    """``Z x`` in parts for a full impedance (diagonal ``zr, zi`` and ``off``)."""
+    n = len(xr)
+    yr, yi = [], []
+    for c in range(n):
+        re, im = 0.0, 0.0
+        for b in range(n):
+            z = _z_entry(zr, zi, off, c, b)
+            if z is not None:
+                re, im = re + z[0] * xr[b] - z[1] * xi[b], im + z[0] * xi[b] + z[1] * xr[b]
+        yr.append(re)
+        yi.append(im)
+    return yr, yi
+
+
+def _system_entry(H, zr, zi, off, a, b):
+    """``(I + H_PP Z)[a, b]`` as (re, im): ``H[a, b] Z[b, b]`` for a diagonal ``Z`` (as
+    always written), the sum over ``c`` of ``H[a, c] Z[c, b]`` with inerter blocks."""
+    one = 1.0 if a == b else 0.0
+    if not off:
+        hr, hi = H["PP"][a, b].real, H["PP"][a, b].imag
+        return one + hr * zr[b] - hi * zi[b], hr * zi[b] + hi * zr[b]
+    gr, gi = one, 0.0
+    for c in range(len(zr)):
+        z = _z_entry(zr, zi, off, c, b)
+        if z is not None:
+            hr, hi = H["PP"][a, c].real, H["PP"][a, c].imag
+            gr, gi = gr + hr * z[0] - hi * z[1], gi + hr * z[1] + hi * z[0]
+    return gr, gi
+
+
+def _solve_parts(H, zr, zi, solve, off=None):
     """x_P of ``(I + H_PP Z) x_P = H_PL`` through its real 2 n_P form.
 
     Numeric entries may be arrays over frequency (a batched solve); CasADi entries build
@@ -542,20 +645,19 @@ def _solve_parts(H, zr, zi, solve):
     """
     import casadi as cs
 
-    n = len(zr)
-    symbolic = any(isinstance(v, cs.SX | cs.MX) for v in (*zr, *zi))
+    n, off = len(zr), off or {}
+    cells = (*zr, *zi, *(v for z in off.values() for v in z))
+    symbolic = any(isinstance(v, cs.SX | cs.MX) for v in cells)
     if symbolic and solve is None:
-        return _eliminate(H, zr, zi)
+        return _eliminate(H, zr, zi, off)
     if symbolic:
         A = cs.SX.zeros(2 * n, 2 * n)
     else:
-        shape = np.broadcast(*zr, *zi, H["PP"][0, 0].real).shape
+        shape = np.broadcast(*cells, H["PP"][0, 0].real).shape
         A = np.zeros((*shape, 2 * n, 2 * n))
     for a in range(n):
         for b in range(n):
-            hr, hi = H["PP"][a, b].real, H["PP"][a, b].imag
-            gr = (1.0 if a == b else 0.0) + hr * zr[b] - hi * zi[b]
-            gi = hr * zi[b] + hi * zr[b]
+            gr, gi = _system_entry(H, zr, zi, off, a, b)
             if symbolic:
                 A[a, b], A[a, n + b], A[n + a, b], A[n + a, n + b] = gr, -gi, gi, gr
             else:
@@ -613,9 +715,7 @@ def _lifted_transmissibility(qj: dict, w, device: str | None = None):
     return transmissibility_parts(1.0, 1.0, 1.0, inertia * b, inertia * a, (device, ratio))
 
 
-def lifted_point(
-    h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y, devices: Sequence | None = None
-):
+def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y, devices=None, to=None):
     """The coupled system at one frequency with the attachment-point and output
     displacements as unknowns: ``(I + H_PP Z) x_P = H_PL f`` becomes linear equalities
     (no solve, symbolic or numeric), and ``x_O = H_OL f - H_OP Z x_P`` defines ``Y``.
@@ -653,6 +753,11 @@ def lifted_point(
     devices : sequence, optional
         Per absorber None (a TMD; a grounded TMDI as the TMD of ``mu + beta``) or a linked
         device's name; None (the default) for all TMDs.
+    to : sequence, optional
+        Per absorber None or the point index ``q`` of a TMDI's inerter (its ``mass_ratio``
+        then ``mu + beta``, with ``inertance_ratio`` beta): ``Z`` is then a full matrix
+        ([`inerter_block`][]), the stroke ``(T - 1)(x_p - (beta / (mu + beta)) x_q)``.
+        None (the default): no inerter reaches another point.
 
     Returns
     -------
@@ -662,15 +767,12 @@ def lifted_point(
     strokes : list
         Per absorber its stroke times ``k_ref / F`` (dimensionless), an ``(re, im)`` pair.
     """
-    n_p = len(X)
-    zr, zi = [0.0] * n_p, [0.0] * n_p
-    trans = []
-    for j, (qj, p) in enumerate(zip(q, at, strict=True)):
-        tr, ti = _lifted_transmissibility(qj, w, None if devices is None else devices[j])
-        trans.append((tr, ti))
-        m = -r * r * qj["mass_ratio"]
-        zr[p], zi[p] = zr[p] + m * tr, zi[p] + m * ti
-    zx = [(zr[p] * x[0] - zi[p] * x[1], zr[p] * x[1] + zi[p] * x[0]) for p, x in enumerate(X)]
+    zr, zi, off, trans = _lifted_impedance(len(X), r, at, q, w, devices, to)
+    if off:
+        xr, xi = _z_times(zr, zi, off, [x[0] for x in X], [x[1] for x in X])
+        zx = list(zip(xr, xi, strict=True))
+    else:
+        zx = [(zr[p] * x[0] - zi[p] * x[1], zr[p] * x[1] + zi[p] * x[0]) for p, x in enumerate(X)]
 
     def hz(row):  # sum_p row[p] (Z x)_p, complex
         re, im = 0.0, 0.0
@@ -686,14 +788,31 @@ def lifted_point(
     for o, y in enumerate(Y):
         re, im = hz(h["OP"][o])
         eq += [y[0] + re - h["OL"][o].real, y[1] + im - h["OL"][o].imag]
-    strokes = [
-        ((tr - 1.0) * X[p][0] - ti * X[p][1], (tr - 1.0) * X[p][1] + ti * X[p][0])
-        for (tr, ti), p in zip(trans, at, strict=True)
-    ]
-    return eq, strokes
+    _, _, sr, si = _outputs_strokes(
+        {"OL": np.zeros(0)}, [], [], [x[0] for x in X], [x[1] for x in X], trans, at
+    )
+    return eq, list(zip(sr, si, strict=True))
 
 
-def _eliminate(H, zr, zi):
+def _lifted_impedance(n_p: int, r, at, q, w, devices, to):
+    """``Z / k_ref`` of [`lifted_point`][] as diagonal ``zr, zi`` and off-diagonal ``off``,
+    with each absorber's ``(T re, T im)`` (and ``q, b / M`` for an inerter to point q)."""
+    zr, zi, off = [0.0] * n_p, [0.0] * n_p, {}
+    trans = []
+    for j, (qj, p) in enumerate(zip(q, at, strict=True)):
+        tr, ti = _lifted_transmissibility(qj, w, None if devices is None else devices[j])
+        trans.append((tr, ti))
+        m = -r * r * qj["mass_ratio"]
+        zr[p], zi[p] = zr[p] + m * tr, zi[p] + m * ti
+        if to is not None and to[j] is not None:
+            ratio = qj["inertance_ratio"] / qj["mass_ratio"]  # b / M
+            blk = inerter_block(tr, ti, r * r * qj["inertance_ratio"], ratio)
+            trans[-1] = (tr, ti, to[j], ratio)
+            _add_block(zr, zi, off, p, to[j], blk)
+    return zr, zi, off, trans
+
+
+def _eliminate(H, zr, zi, off=None):
     """x_P of ``(I + H_PP Z) x_P = H_PL`` by complex Gaussian elimination in parts, without
     pivoting (the matrix is the identity plus the absorbers' coupling): a much smaller
     symbolic expression than a general solve, for the few attachment points there are."""
@@ -701,8 +820,7 @@ def _eliminate(H, zr, zi):
     A = [[None] * n for _ in range(n)]
     for a in range(n):
         for b in range(n):
-            hr, hi = H["PP"][a, b].real, H["PP"][a, b].imag
-            A[a][b] = ((1.0 if a == b else 0.0) + hr * zr[b] - hi * zi[b], hr * zi[b] + hi * zr[b])
+            A[a][b] = _system_entry(H, zr, zi, off or {}, a, b)
     x = [(h.real, h.imag) for h in H["PL"]]
 
     def mul(u, v):
@@ -736,7 +854,7 @@ class _Parts:
         self.real, self.imag = re, im
 
 
-def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | None = None):
+def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | None = None, to=None):
     """CasADi function of one frequency: ``(a, w, h) -> (|x_O|^2, |stroke|^2)``.
 
     ``a`` stacks the absorber masses, dampings and stiffnesses (3 n_abs; with ``devices``
@@ -755,6 +873,10 @@ def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | No
     devices : sequence, optional
         Per absorber None (a TMD, or a grounded TMDI by its dynamic mass) or a linked
         device's name ([`absorber_opt.devices`][]); None (the default) for all TMDs.
+    to : sequence, optional
+        Per absorber None or the point index of a TMDI's inerter ([`coupled_parts`][]):
+        ``a`` then ends with every absorber's inertance (kg, ``n_abs`` more; ``a``'s
+        masses are the dynamic ``m + b``). None (the default): no such inerter.
 
     Returns
     -------
@@ -770,7 +892,8 @@ def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | No
     import casadi as cs
 
     n_a = len(at)
-    a, w = cs.SX.sym("a", (3 if devices is None else 4) * n_a), cs.SX.sym("w")
+    n_blocks = (3 if devices is None else 4) + (0 if to is None else 1)
+    a, w = cs.SX.sym("a", n_blocks * n_a), cs.SX.sym("w")
     sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
     h = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
     H, k = {}, 0
@@ -783,7 +906,11 @@ def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | No
     links = None
     if devices is not None:  # the link (device, inertance or loss factor) of each
         links = [None if d is None else (d, a[3 * n_a + j]) for j, d in enumerate(devices)]
-    o_r, o_i, s_r, s_i = coupled_parts(H, w, list(at), ma, ca, ka, links=links)
+    pairs = None
+    if to is not None:  # the inertances, the last block
+        base = (n_blocks - 1) * n_a
+        pairs = [None if t is None else (t, a[base + j]) for j, t in enumerate(to)]
+    o_r, o_i, s_r, s_i = coupled_parts(H, w, list(at), ma, ca, ka, links=links, to=pairs)
     out = cs.vertcat(*[o_r[j] ** 2 + o_i[j] ** 2 for j in range(n_o)])
     st = cs.vertcat(*[s_r[j] ** 2 + s_i[j] ** 2 for j in range(n_a)])
     return cs.Function("coupled_point", [a, w, h], [out, st])
@@ -881,6 +1008,7 @@ def coupled_response(
     outputs: Sequence[str],
     support: tuple[str, complex] | None = None,
     absolute: bool = False,
+    to: Sequence[str | None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Complex outputs (n_out, n_freq) and strokes (n_abs, n_freq), m, numpy.
 
@@ -909,6 +1037,9 @@ def coupled_response(
     absolute : bool, optional
         Under base excitation, return absolute displacements (relative ones plus the
         support's, ``r_o x_g``); default False.
+    to : sequence of str or None, optional
+        Per absorber None or the host point its TMDI's inerter goes to (the absorber's
+        ``inertance`` then couples the mass to that point, not to ground); default None.
 
     Returns
     -------
@@ -920,7 +1051,7 @@ def coupled_response(
         shape ``(n_abs, n_freq)``.
     """
     f = np.atleast_1d(np.asarray(frequency_hz, float))
-    P = list(dict.fromkeys(at))
+    P = list(dict.fromkeys([*at, *(t for t in (to or ()) if t is not None)]))
     L = list(load)
     fvec = np.array([load[p] for p in L], complex)
     H_PL = np.einsum("plf,l->pf", host.receptance(f, P, L), fvec)
@@ -930,19 +1061,29 @@ def coupled_response(
         H_PL = H_PL + support_motion(*support, f, P)
         if absolute:
             H_OL = H_OL + support_motion(*support, f, outputs)
-    ma = [a.dynamic_mass for a in absorbers]
-    ca = [a.damping for a in absorbers]
-    ka = [a.stiffness for a in absorbers]
-    links = _links(absorbers)
+    ma, ca, ka = (
+        [getattr(a, k) for a in absorbers] for k in ("dynamic_mass", "damping", "stiffness")
+    )
     idx = [P.index(p) for p in at]
     if not absorbers:
         return H_OL, np.zeros((0, len(f)), complex)
     # the same formula as the NLP's, on arrays over frequency (one batched solve)
     H = {"PL": H_PL, "PP": H_PP, "OL": H_OL, "OP": H_OP}
-    o_r, o_i, s_r, s_i = coupled_parts(H, TWO_PI * f, idx, ma, ca, ka, links=links)
+    links, pairs = _links(absorbers), _pairs(absorbers, to, P)
+    o_r, o_i, s_r, s_i = coupled_parts(H, TWO_PI * f, idx, ma, ca, ka, links=links, to=pairs)
     out = np.array(o_r) + 1j * np.array(o_i)
     stroke = np.array(s_r) + 1j * np.array(s_i)
     return out.reshape(len(outputs), len(f)), stroke.reshape(len(absorbers), len(f))
+
+
+def _pairs(absorbers: Sequence[Absorber], to, P: list[str]) -> list | None:
+    """Per absorber None or its inerter's ``(point index in P, inertance kg)`` for
+    [`coupled_parts`][]; None when no inerter goes to another point."""
+    if to is None or all(t is None for t in to):
+        return None
+    return [
+        None if t is None else (P.index(t), a.inertance) for a, t in zip(absorbers, to, strict=True)
+    ]
 
 
 def _links(absorbers: Sequence[Absorber]) -> list | None:

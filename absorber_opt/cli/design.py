@@ -163,6 +163,11 @@ def _solve_and_report(args: argparse.Namespace, study) -> int:
     from absorber_opt.cli import print_json
 
     stc = openfast_stc_export(args, study)  # None, or checked before the solve
+    if args.export is not None and any(s.get("inerter_to") for s in study.specs):
+        raise InputError(
+            f"{study.source}: absorbers.inerter_to: NASTRAN has no inerter element (a "
+            "two-terminal mass): a TMDI to another dof cannot be exported"
+        )
     ranking = None
     if getattr(study, "placement", None) is not None:  # the best placement is solved below
         from absorber_opt.design.placement import place, table

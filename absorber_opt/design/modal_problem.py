@@ -142,6 +142,8 @@ class ModalDesignProblem(DesignProblem):
     def __init__(self, host: ModalHost, options: dict | None = None):
         super().__init__(host)
         self.at: list[str] = []
+        #: per absorber None or the host point its TMDI's inerter goes to
+        self.inerter_to: list[str | None] = []
         self.load_cases: list[LoadCase] = []
         self.outputs: dict[str, float] = {}
         self.quantity = "displacement"
@@ -153,7 +155,7 @@ class ModalDesignProblem(DesignProblem):
 
     # ------------------------------------------------------------------ verbs
     def add_absorber(
-        self, at: str, mass_ratio, damping_ratio=None, tuning_hz=None, **device
+        self, at: str, mass_ratio, damping_ratio=None, tuning_hz=None, inerter_to=None, **device
     ) -> int:
         """Add an absorber at point ``at``; returns its index.
 
@@ -164,6 +166,11 @@ class ModalDesignProblem(DesignProblem):
         mass_ratio, damping_ratio, tuning_hz : float or (float, float)
             Fixed, or ``(low, high)``: mass per the host's reference mass (-), own damping
             ratio (-) and tuning frequency (Hz).
+        inerter_to : str, optional
+            A ``tmdi``'s inerter goes from the absorber mass to this host point (dof
+            label) instead of to ground: ``p`` and it couple through a 2x2 impedance
+            block ([`absorber_opt.design.modal_host.inerter_block`][]); ``at`` itself
+            gives the parallel inerter. None (default): grounded.
         **device
             ``device`` and its quantities, as [`DesignProblem.add_absorber`][]'s: every
             device of [`absorber_opt.devices`][] (its link in the coupling).
@@ -176,11 +183,18 @@ class ModalDesignProblem(DesignProblem):
         Raises
         ------
         KeyError
-            If ``at`` is not a point of the host.
+            If ``at`` (or ``inerter_to``) is not a point of the host.
+        ValueError
+            ``inerter_to`` on a device other than ``tmdi``.
         """
         self._real_point(at, "an absorber point")
+        if inerter_to is not None:
+            if device.get("device") != "tmdi":
+                raise ValueError("inerter_to: only a tmdi has an inerter from its mass")
+            self._real_point(inerter_to, "an inerter's point")
         index = super().add_absorber(mass_ratio, damping_ratio, tuning_hz, **device)
         self.at.append(at)
+        self.inerter_to.append(inerter_to)
         return index
 
     def add_load_case(self, forces: dict, frequencies_hz: Sequence[float], weights=None, name=""):
@@ -431,7 +445,8 @@ class ModalDesignProblem(DesignProblem):
         str
             ``"point|spec"``: equal keys mark absorbers that are interchangeable.
         """
-        return f"{self.at[i]}|{super().absorber_key(i)}"
+        to = self.inerter_to[i]
+        return f"{self.at[i]}{'' if to is None else '>' + to}|{super().absorber_key(i)}"
 
     def check(self) -> None:
         """Refuse an incomplete problem (ValueError); give the objective its object."""
@@ -451,6 +466,8 @@ class ModalDesignProblem(DesignProblem):
             self.objective = drive(f, w)
         elif self.objective is None or self.objective.kind != self.kind:
             self.objective = band_objective(self.kind, self.bands_hz)
+        if self.kind == "chatter" and self._to() is not None:
+            raise ValueError("chatter takes no tmdi with inerter_to (use drive or hinf)")
         if self.kind == "chatter":
             from absorber_opt.design.modal_objectives import check_chatter
 
@@ -512,6 +529,7 @@ class ModalDesignProblem(DesignProblem):
             names,
             case.support,
             case.absolute,
+            self._to_points(),
         )
 
     def evaluate(self, absorbers: Sequence[Absorber]) -> float:
@@ -1118,6 +1136,9 @@ class ModalDesignProblem(DesignProblem):
         ma, ca, ka = self.physical([x[j] for j in range(nvar)])
         links = self.links([x[j] for j in range(nvar)])  # None: TMDs and grounded TMDIs
         extras = [] if links is None else [0.0 if ln is None else ln[1] for ln in links]
+        if self._to() is not None:  # the inertances of the inerters to other points
+            qs = self.quantities([x[j] for j in range(nvar)])
+            extras += [qq.get("inertance_ratio", 0.0) * self.host_mass for qq in qs]
         a = cs.vertcat(*ma, *ca, *ka, *extras)
         k = self.host.reference_stiffness
         names_o, wo = self._outs()
@@ -1158,11 +1179,11 @@ class ModalDesignProblem(DesignProblem):
     def _point_function(self):
         from absorber_opt.design.modal_host import point_function
 
-        devices = self._devices()
-        key = (len(dict.fromkeys(self.at)), len(self._outs()[0]), tuple(self._idx()))
-        key += (None if devices is None else tuple(devices),)
+        devices, to = self._devices(), self._to()
+        key = (len(self._points()), len(self._outs()[0]), tuple(self._idx()))
+        key += (None if devices is None else tuple(devices), None if to is None else tuple(to))
         if getattr(self, "_fun_key", None) != key:  # cached: built once per problem shape
-            self._fun, self._fun_key = point_function(*key[:3], devices), key
+            self._fun, self._fun_key = point_function(*key[:3], devices, to), key
         return self._fun
 
     def _mapped(self, fun, a, case: LoadCase, freqs):
@@ -1334,7 +1355,7 @@ class ModalDesignProblem(DesignProblem):
         from absorber_opt.design.modal_host import lifted_point
 
         names_o, wo = self._outs()
-        P = list(dict.fromkeys(self.at))
+        P = self._points()
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
         n_z = 2 * (len(P) + 1)
         xs, x0, lbx, ubx, g, kinds = [], [], [], [], [], []
@@ -1349,7 +1370,7 @@ class ModalDesignProblem(DesignProblem):
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
             X, Y = pairs[: len(P)], pairs[-1:]
-            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y, self._devices())
+            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y, self._devices(), self._to())
             eq = cs.vertcat(*eq)
             v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
             v = chatter_point_rows(self, c, Y[0])[0] if self.kind == "chatter" else v
@@ -1428,7 +1449,7 @@ class ModalDesignProblem(DesignProblem):
 
         from absorber_opt.design.modal_host import pack_receptances
 
-        P = list(dict.fromkeys(self.at))
+        P = self._points()
         names_o = self._outs()[0]
         k, scale = self.host.reference_stiffness, case.scale_N
         H = self._H(case, freqs)
@@ -1452,12 +1473,13 @@ class ModalDesignProblem(DesignProblem):
 
         from absorber_opt.design.modal_host import _Parts, lifted_point
 
-        n_p, n_a, n_o = len(dict.fromkeys(self.at)), len(self.at), len(self._outs()[0])
-        devices = self._devices()
+        n_p, n_a, n_o = len(self._points()), len(self.at), len(self._outs()[0])
+        devices, to = self._devices(), self._to()
         key = (n_p, n_o, tuple(self._idx()), None if devices is None else tuple(devices))
+        key += (None if to is None else tuple(to),)
         if getattr(self, "_lifted_key", None) == key:
             return self._lifted_fun
-        n_q = 3 if devices is None else 4
+        n_q = 3 if devices is None and to is None else 4
         qv, z = cs.SX.sym("q", n_q * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
         w, r = cs.SX.sym("w"), cs.SX.sym("r")
         sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
@@ -1476,12 +1498,15 @@ class ModalDesignProblem(DesignProblem):
         for j, d in enumerate(devices or ()):  # a linked device's own quantity, 4th column
             if d is not None:
                 q[j]["loss_factor" if d == "hysteretic" else "inertance_ratio"] = qv[3 * n_a + j]
+        for j, t in enumerate(to or ()):  # a TMDI's inertance ratio, 4th column
+            if t is not None:
+                q[j]["inertance_ratio"] = qv[3 * n_a + j]
 
         def pairs(start, count):
             return [(z[start + j], z[start + count + j]) for j in range(count)]
 
         X, Y = pairs(0, n_p), pairs(2 * n_p, n_o)
-        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y, devices)
+        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y, devices, to)
         outs = [
             cs.vertcat(*eq),
             cs.vertcat(*[a * a + b * b for a, b in Y]),
@@ -1507,20 +1532,36 @@ class ModalDesignProblem(DesignProblem):
         import casadi as cs
 
         keys = ("mass_ratio", "damping_ratio", "tuning_hz")
-        devices = self._devices()
-        if devices is None:
+        if self._devices() is None and self._to() is None:
             return cs.vertcat(*[qj[key] for key in keys for qj in q])
         cols = [qj.get(key, 0.0) for key in keys for qj in q]
         cols += [qj.get("loss_factor", qj.get("inertance_ratio", 0.0)) for qj in q]
         return cs.vertcat(*cols)
 
     def _idx(self) -> list[int]:
-        P = list(dict.fromkeys(self.at))
+        P = self._points()
         return [P.index(p) for p in self.at]
+
+    def _points(self) -> list[str]:
+        """The distinct attachment points, then the inerters' other points (the rows of
+        ``X_P``)."""
+        return list(dict.fromkeys([*self.at, *(t for t in self.inerter_to if t is not None)]))
+
+    def _to_points(self) -> list[str | None] | None:
+        """Per absorber None or its inerter's point; None when no inerter has one."""
+        return self.inerter_to if any(t is not None for t in self.inerter_to) else None
+
+    def _to(self) -> list[int | None] | None:
+        """``_to_points`` as indices into `_points`."""
+        to = self._to_points()
+        if to is None:
+            return None
+        P = self._points()
+        return [None if t is None else P.index(t) for t in to]
 
     def _H(self, case: LoadCase, f_hz) -> dict:
         """Numeric host receptances for `coupled_parts`, frequency (Hz) last."""
-        P = list(dict.fromkeys(self.at))
+        P = self._points()
         names, _ = self._outs()
         L = list(case.forces)
         fvec = np.array([case.forces[p] for p in L])
@@ -1539,7 +1580,14 @@ class ModalDesignProblem(DesignProblem):
         ``X_P`` (their absolute motion under base excitation, as ``_H`` shifts them) and
         the outputs' displacements as measured (relative or absolute, times the gain)."""
         x, _ = coupled_response(
-            self.host, f_hz, absorbers, self.at, case.forces, P + names, case.support
+            self.host,
+            f_hz,
+            absorbers,
+            self.at,
+            case.forces,
+            P + names,
+            case.support,
+            to=self._to_points(),
         )
         if case.support is not None:
             x[: len(P)] += support_motion(*case.support, f_hz, P)

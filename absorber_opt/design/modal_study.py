@@ -328,8 +328,10 @@ class ModalStudy:
         sols = {}
         for m, s in solutions.items():
             d = s.as_dict()
-            for a, at in zip(d["absorbers"], (sp["at"] for sp in self.specs), strict=True):
-                a["at"] = at
+            for a, sp in zip(d["absorbers"], self.specs, strict=True):
+                a["at"] = sp["at"]
+                if sp.get("inerter_to") is not None:
+                    a["inerter_to"] = sp["inerter_to"]
             sols[m] = d
         host = host_dict(self.host.as_host(), self.host_info)
         host["modes"] = [float(f) for f in self.host.frequencies_hz]
@@ -402,6 +404,7 @@ def full_model_response(
     outputs,
     support: tuple[str, complex] | None = None,
     absolute: bool = False,
+    to=None,
 ):
     """Outputs (n_out, n_f) and strokes (n_abs, n_f), complex m, of the whole structure.
 
@@ -429,6 +432,9 @@ def full_model_response(
         absorber's ``-m_j a_g`` load it). FE models only.
     absolute : bool, optional
         Under base excitation, absolute displacements (default: relative to the support).
+    to : sequence of str or None, optional
+        Per absorber None or the dof its TMDI's inerter goes to (instead of ground);
+        default None.
 
     Returns
     -------
@@ -454,15 +460,18 @@ def full_model_response(
             x = x + support_motion(*support, frequency_hz, list(outputs))
         return x, st
     if not structure.has_matrices:
-        pts = list(dict.fromkeys([*at, *forces, *outputs]))
+        pts = list(dict.fromkeys([*at, *(t for t in to or () if t), *forces, *outputs]))
         every = modes_host(structure, pts, residual=False)
-        return coupled_response(every, frequency_hz, absorbers, at, forces, list(outputs))
-    return _direct_response(structure, absorbers, at, forces, frequency_hz, outputs)
+        return coupled_response(every, frequency_hz, absorbers, at, forces, list(outputs), to=to)
+    return _direct_response(structure, absorbers, at, forces, frequency_hz, outputs, None, to)
 
 
-def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, outputs, support=None):
+def _direct_response(
+    mck: MCK, absorbers, at, forces: dict, frequency_hz, outputs, support=None, to=None
+):
     """[`full_model_response`][] of an FE model, by direct solves (in coordinates relative
-    to the support under base excitation)."""
+    to the support under base excitation); a TMDI's inerter to a dof of ``to`` is a
+    two-terminal mass between the absorber's dof and that one."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
@@ -483,7 +492,15 @@ def _direct_response(mck: MCK, absorbers, at, forces: dict, frequency_hz, output
                 A[q[j], i] -= v
         return A.tocsc()
 
-    M = augment(mck.M, [a.dynamic_mass for a in absorbers], mass=True)  # tmdi: m + b
+    to = to or [None] * p
+    own = [a.dynamic_mass if t is None else a.mass for a, t in zip(absorbers, to, strict=True)]
+    M = sp.lil_matrix(augment(mck.M, own, mass=True))  # grounded tmdi: m + b
+    for j, t in enumerate(to):
+        if t is not None:  # b (y - x_t): the inerter between the absorber and dof t
+            i, d, b = n + j, mck.index(t), absorbers[j].inertance
+            M[i, i], M[d, d] = M[i, i] + b, M[d, d] + b
+            M[i, d], M[d, i] = M[i, d] - b, M[d, i] - b
+    M = M.tocsc()
     C = augment(mck.C, [a.damping for a in absorbers])
     K = augment(mck.K, [a.stiffness for a in absorbers])
     F = np.zeros(n + p, complex)
@@ -555,6 +572,7 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
     t0 = time.perf_counter()
     outs = list(study.outputs)
     at = [s["at"] for s in study.specs]
+    to = [s.get("inerter_to") for s in study.specs]
     band = np.linspace(*study.check_band_hz, study.check_points)
     hosts = {"residual": study.host, "no_residual": study.host_without_residual()}
     res: dict = {}
@@ -565,7 +583,7 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
             for which, f in (("drive", c.frequencies_hz), ("band", band)):
                 x_m, _ = prob.response(absorbers, f, c)
                 x_f, _ = full_model_response(
-                    study.structure, absorbers, at, c.forces, f, outs, c.support, c.absolute
+                    study.structure, absorbers, at, c.forces, f, outs, c.support, c.absolute, to
                 )
                 e = np.max(np.abs(x_m - x_f), axis=0) / np.max(np.abs(x_f), axis=0)
                 if which == "drive":
@@ -861,6 +879,10 @@ def _absorbers(root: Table, mck: MCK | ModalModel) -> tuple[tuple[dict, ...], di
         else:
             spec = {"at": _dof(a, "at", mck)}
         spec.update(device_keys(a))
+        if a.has("inerter_to"):
+            if spec.get("device") != "tmdi" or placement is not None and spec is placement["spec"]:
+                raise a.fail("inerter_to", "only a tmdi at a given dof (not placed) takes it")
+            spec["inerter_to"] = _dof(a, "inerter_to", mck)
         for q in ABSORBER_PARAMETERS:
             if q == "damping_ratio" and spec.get("device") == "hysteretic":
                 continue  # a loss factor instead
@@ -1089,7 +1111,8 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     _check_tool_point(root, kind, outputs, cases)
     forced = [d for c in cases for d in c.forces]
     candidates = list(placement["candidates"]) if placement else []
-    pts = list(dict.fromkeys([s["at"] for s in specs] + candidates + forced + list(outputs)))
+    ends = [s[k] for s in specs for k in ("at", "inerter_to") if s.get(k) is not None]
+    pts = list(dict.fromkeys(ends + candidates + forced + list(outputs)))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
     info = {

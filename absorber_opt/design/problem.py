@@ -241,6 +241,7 @@ class DesignProblem:
         inertance_ratio: float | tuple[float, float] | None = None,
         loss_factor: float | tuple[float, float] | None = None,
         flywheel_mass_kg: float = 0.0,
+        inerter_to: str | None = None,
     ) -> int:
         """Add an absorber (each quantity fixed, or ``(low, high)``); returns its index.
 
@@ -259,6 +260,9 @@ class DesignProblem:
         flywheel_mass_kg
             The inerter's flywheel mass, kg, counted in the added mass (default 0: the
             inertance alone adds no mass).
+        inerter_to
+            A modal host's point for a TMDI's inerter (see
+            [`ModalDesignProblem.add_absorber`][]); the 1-DOF host has none: ValueError.
 
         Returns
         -------
@@ -266,6 +270,9 @@ class DesignProblem:
             The index of the new absorber (0 for the first).
         """
         from absorber_opt.devices import device as device_of
+
+        if inerter_to is not None:
+            raise ValueError("inerter_to: the 1-DOF host has no other dof (use a modal host)")
 
         dev = device_of(device)
         given = {

@@ -596,6 +596,8 @@ def _absorbers(root: Table) -> tuple[dict, ...]:
     specs = []
     for a in root.tables("absorbers"):
         spec = device_keys(a)
+        if a.has("inerter_to"):
+            raise a.fail("inerter_to", "the 1-DOF host has no other dof (use a modal host)")
         for q in ABSORBER_PARAMETERS:
             if q == "damping_ratio" and spec.get("device") == "hysteretic":
                 continue  # a loss factor instead

@@ -1,0 +1,233 @@
+"""The TMDI whose inerter goes from the absorber mass to another dof of a modal host
+(issue 22): against the parallel inerter (its own attachment), a direct solve of the whole
+(3 + 1)-dof chain written here, and the full-model check of a study."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.optimize import minimize, minimize_scalar
+
+from absorber_opt.absorber import Host
+from absorber_opt.design.modal_host import modal_host
+from absorber_opt.design.modal_problem import ModalDesignProblem
+from absorber_opt.design.problem import DesignProblem
+from absorber_opt.model import MCK
+
+ROOT = Path(__file__).resolve().parents[1]
+M3 = np.diag([2.0, 1.5, 1.0])  # kg
+K3 = np.array([[3e4, -1.5e4, 0.0], [-1.5e4, 2.5e4, -1e4], [0.0, -1e4, 1e4]])  # N/m
+C3 = 2e-4 * K3 + 0.5 * M3  # N s/m, Rayleigh
+DOFS = ("x1", "x2", "x3")
+
+
+def chain_host():
+    """The chain's modal host with all three modes (exact at its points)."""
+    mck = MCK(M3, C3, K3, DOFS, (0.5, 2e-4), {}, "x3")
+    return modal_host(mck, list(DOFS), n_modes=3)
+
+
+def reference():
+    """``(f_1 Hz, k_ref N/m)`` from the chain's own eigenproblem: the first mode, its modal
+    stiffness at x3 (``w_1^2 / phi_3^2``, ``phi`` mass-normalised)."""
+    lam, V = sla.eigh(K3, M3)
+    w1 = np.sqrt(lam[0])
+    return w1 / (2 * np.pi), w1**2 / V[2, 0] ** 2
+
+
+def direct(a, f_hz, load: int, out: int, to: int):
+    """Output displacement and stroke per unit force of the (3 + 1)-dof system: absorber
+    mass ``a.mass`` at dof 3, spring and damper to x3, inerter ``a.inertance`` between
+    dof 3 and dof ``to``."""
+    M, C, K = (np.zeros((4, 4)) for _ in range(3))
+    M[:3, :3], C[:3, :3], K[:3, :3] = M3, C3, K3
+    M[3, 3] += a.mass
+    for A, v, (i, j) in (
+        (K, a.stiffness, (2, 3)),
+        (C, a.damping, (2, 3)),
+        (M, a.inertance, (to, 3)),
+    ):
+        A[i, i] += v
+        A[j, j] += v
+        A[i, j] -= v
+        A[j, i] -= v
+    w = 2 * np.pi * np.atleast_1d(np.asarray(f_hz, float))
+    D = K[None] + 1j * w[:, None, None] * C[None] - w[:, None, None] ** 2 * M[None]
+    F = np.zeros((len(w), 4, 1), complex)
+    F[:, load, 0] = 1.0
+    x = np.linalg.solve(D, F)[..., 0]
+    return x[:, out], x[:, 3] - x[:, 2]
+
+
+def direct_peak(a, band, to: int, n: int = 20001) -> float:
+    """The continuous peak of ``|x3| k_ref / F`` over the band: a dense grid, then a
+    bounded search around each grid maximum."""
+    _, k_ref = reference()
+    f = np.linspace(*band, n)
+    y = np.abs(direct(a, f, 2, 2, to)[0]) * k_ref
+    best = float(y.max())
+    interior = np.flatnonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:])) + 1
+    for j in interior:
+        r = minimize_scalar(
+            lambda x: -abs(direct(a, [x], 2, 2, to)[0][0]) * k_ref,
+            bounds=(f[j - 1], f[j + 1]),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        best = max(best, -float(r.fun))
+    return best
+
+
+def chain_problem(kind: str, device="tmdi", to="x1", beta=(0.0, 0.1), stroke=None):
+    f1, _ = reference()
+    # IPOPT to 1e-12: the default 1e-8 leaves the hinf optimum ~1e-7 (relative) short
+    p = ModalDesignProblem(chain_host(), {"ipopt.tol": 1e-12})
+    kw = {"inerter_to": to} if to is not None else {}
+    p.add_absorber(
+        "x3", 0.05, (0.01, 0.5), (0.5 * f1, 1.5 * f1), device=device, inertance_ratio=beta, **kw
+    )
+    p.add_load_case({"x3": 1.0}, [0.8 * f1, f1, 1.2 * f1])
+    p.set_outputs({"x3": 1.0})
+    p.minimize(kind, [(0.5 * f1, 2.0 * f1)])
+    p.subject_to(stroke_m=stroke)
+    return p
+
+
+# ----------------------------------------------------- (a) q = p: the parallel inerter
+@pytest.mark.parametrize("kind", ["hinf", "drive"])
+def test_inerter_to_its_own_point_is_the_parallel_inerter(kind):
+    # the lifted IPOPT to 1e-9; the eliminated penalty form stops within its own gtol
+    for method, tol in (("ipopt", 1e-9), ("penalty", 1e-6)):
+        own = chain_problem(kind, to="x3", beta=0.02).solve(method)
+        par = chain_problem(kind, device="parallel", to=None, beta=0.02).solve(method)
+        assert own.success and par.success, (own.status, par.status)
+        assert own.objective == pytest.approx(par.objective, rel=tol)
+        a, b = own.absorbers[0], par.absorbers[0]
+        for x, y in ((a.stiffness, b.stiffness), (a.damping, b.damping)):
+            assert x == pytest.approx(y, rel=1e-6)
+    # the same dynamics at one design, numpy path: outputs and strokes
+    p, q = chain_problem("hinf", to="x3", beta=0.02), chain_problem("hinf", "parallel", None, 0.02)
+    s = np.full(len(p.variables), 0.4)
+    f = np.linspace(5.0, 40.0, 50)
+    xa, sa = p.response(p.absorbers_at(s), f, p.load_cases[0])
+    xb, sb = q.response(q.absorbers_at(s), f, q.load_cases[0])
+    assert np.abs(xa - xb).max() <= 1e-12 * np.abs(xb).max()
+    assert np.abs(sa - sb).max() <= 1e-12 * np.abs(sb).max()
+
+
+# ------------------------------------------- (b) the (3 + 1)-dof chain solved directly
+def test_response_and_stroke_equal_the_direct_solve():
+    p = chain_problem("hinf", beta=0.05)
+    a = p.absorbers_at(np.full(len(p.variables), 0.3))
+    f = np.linspace(3.0, 60.0, 97)
+    for load in ("x1", "x2", "x3"):
+        p.load_cases[0] = type(p.load_cases[0])({load: 1.0}, (10.0,), (1.0,))
+        x, st = p.response(a, f, p.load_cases[0])
+        xd, sd = direct(a[0], f, DOFS.index(load), 2, 0)
+        assert np.abs(x[0] - xd).max() <= 1e-12 * np.abs(xd).max()
+        assert np.abs(st[0] - sd).max() <= 1e-12 * np.abs(sd).max()
+
+
+def test_hinf_optimum_equals_the_direct_peak_and_nelder_mead():
+    f1, _ = reference()
+    band = (0.5 * f1, 2.0 * f1)
+    p = chain_problem("hinf")
+    sol = p.solve("ipopt")
+    assert sol.success, sol.status
+    a = sol.absorbers[0]
+    assert a.inertance > 0.0  # the inerter to x1 is used
+    assert sol.objective == pytest.approx(direct_peak(a, band, 0), rel=1e-6)
+
+    lo, hi = np.array([0.01, 0.5 * f1, 0.0]), np.array([0.5, 1.5 * f1, 0.1])
+    m_ref = p.host_mass
+
+    def peak(v):  # (zeta, f_hz, beta) -> the direct peak, bounds by clipping
+        z, fa, beta = np.clip(v, lo, hi)
+        m, b = 0.05 * m_ref, beta * m_ref
+        w = 2 * np.pi * fa
+        absorber = type(a)(m, (m + b) * w * w, 2 * z * (m + b) * w, "tmdi", b)
+        return direct_peak(absorber, band, 0, n=4001)
+
+    x0 = [a.damping_ratio, a.tuning_hz, a.inertance / m_ref]
+    nm = minimize(peak, x0, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-12})
+    assert sol.objective <= nm.fun * (1 + 1e-6)
+
+
+def test_drive_value_and_stroke_limit_equal_the_direct_solve():
+    p = chain_problem("drive", stroke=1e-3)  # unconstrained: 3.7e-3 m
+    sol = p.solve("ipopt")
+    assert sol.success, sol.status
+    _, k_ref = reference()
+    a, f = sol.absorbers[0], p.load_cases[0].frequencies_hz
+    x, st = direct(a, f, 2, 2, 0)
+    assert sol.objective == pytest.approx(float(np.abs(x).sum()) * k_ref, rel=1e-9)
+    assert np.abs(st).max() == pytest.approx(1e-3, rel=1e-6)  # active
+
+
+# --------------------------------------------------------------------------- refusals
+def test_refusals():
+    with pytest.raises(ValueError, match="1-DOF host has no other dof"):
+        DesignProblem(Host(1.0, 1e4, 1.0)).add_absorber(
+            0.05, 0.1, 10.0, device="tmdi", inertance_ratio=0.1, inerter_to="x1"
+        )
+    with pytest.raises(ValueError, match="only a tmdi"):
+        ModalDesignProblem(chain_host()).add_absorber("x3", 0.05, 0.1, 10.0, inerter_to="x1")
+    with pytest.raises(KeyError):
+        ModalDesignProblem(chain_host()).add_absorber(
+            "x3", 0.05, 0.1, 10.0, device="tmdi", inertance_ratio=0.1, inerter_to="x9"
+        )
+
+
+def _run(args, cwd=ROOT):
+    return subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=os.environ.copy(),
+    )
+
+
+def _beam_study(tmp_path) -> Path:
+    text = (ROOT / "studies" / "beam_modal.toml").read_text()
+    first = 'at = "w10"\nmass_ratio = [0.2, 0.25]\n'
+    assert first in text
+    tmdi = 'at = "w10"\ndevice = "tmdi"\ninertance_ratio = [0.0, 0.3]\ninerter_to = "w4"\n'
+    path = tmp_path / "beam_tmdi_to.toml"
+    path.write_text(text.replace(first, tmdi + "mass_ratio = [0.2, 0.25]\n", 1))
+    return path
+
+
+# ---------------------------------------------------- (c) a study's full-model check
+def test_a_study_with_inerter_to_passes_the_full_model_check(tmp_path):
+    r = _run(["design", str(_beam_study(tmp_path)), "--json"])
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    for s in d["solutions"].values():
+        assert s["success"], s.get("status")
+        assert s["absorbers"][0]["inerter_to"] == "w4"
+    assert d["full_model_check"]["max_rel_diff"] < 1e-3
+    # the export refuses before the solve, in one line
+    r = _run(["design", str(_beam_study(tmp_path)), "--export", str(tmp_path / "out")])
+    assert r.returncode == 2 and "no inerter element" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out" / "design.json").exists()
+
+
+def test_a_1dof_study_refuses_inerter_to(tmp_path):
+    text = (ROOT / "studies" / "beam_absorbers.toml").read_text()
+    first = "[[absorbers]]       # absorber 1: tuned to 1/rev\n"
+    assert first in text
+    keys = 'device = "tmdi"\ninertance_ratio = 0.1\ninerter_to = "w4"\n'
+    path = tmp_path / "one.toml"
+    path.write_text(text.replace(first, first + keys, 1))
+    r = _run(["design", str(path), "--json"])
+    assert r.returncode == 2 and "1-DOF host has no other dof" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

@@ -231,3 +231,24 @@ def test_a_1dof_study_refuses_inerter_to(tmp_path):
     r = _run(["design", str(path), "--json"])
     assert r.returncode == 2 and "1-DOF host has no other dof" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_robust_design_refuses_an_inerter_to_a_dof_in_one_line():
+    from absorber_opt.design.tradeoffs import robust_design
+
+    mck = MCK(M3, C3, K3, DOFS, attachment_dof="x3")
+    prob = DesignProblem(modal_host(mck, list(DOFS), n_modes=3, reference="x3"))
+    prob.add_absorber(
+        "x3",
+        0.05,
+        (0.01, 0.5),
+        (5.0, 30.0),
+        device="tmdi",
+        inertance_ratio=(0.0, 0.1),
+        inerter_to="x1",
+    )
+    prob.add_load_case({"x3": 1.0}, [15.0])
+    prob.minimize("drive")
+    with pytest.raises(ValueError) as exc:
+        robust_design(prob, [[1.0, 1.0]])
+    assert "inerter_to" in str(exc.value) and "\n" not in str(exc.value)

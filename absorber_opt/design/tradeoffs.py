@@ -401,11 +401,14 @@ def robust_design(
     Raises
     ------
     ValueError
-        An objective other than ``drive``, or a percentile outside (0, 100].
+        An objective other than ``drive``, an inerter to another dof, or a percentile
+        outside (0, 100].
     """
     problem.check()
     if problem.objective.kind != "drive":
         raise ValueError("robust_design: the scenario NLP is written for the drive objective")
+    if any(t is not None for t in getattr(problem, "inerter_to", ())):
+        raise ValueError("robust_design: the scenario NLP takes no tmdi with inerter_to")
     factors = np.atleast_2d(np.asarray(factors, dtype=float))
     if percentile is None or percentile >= 100.0:
         s, ok, status = _scenario_nlp(problem, factors, options, None, problem.start())

@@ -34,6 +34,8 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     tuning_hz = [15.0, 25.0]
     # at = ["n20.uy", "n24.uy", "n28.uy"]; count = 2   # placement: design solves every
     # choice of 2 of these dofs (one such table per study) and keeps the best
+    # device = "tmdi"; inertance_ratio = [0.0, 0.3]; inerter_to = "n20.uy"   # an inerter
+    # from the absorber mass to another dof (without inerter_to: to ground)
 
     [[load_cases]]                # EITHER forces given as numbers ...
     name = "hub"                  # optional

@@ -14,8 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("pyuff", reason="pyuff not installed: pip install -e '.[lab]'")
-
 from absorber_opt.analysis.records import (  # noqa: E402
     Records,
     TimeSeries,

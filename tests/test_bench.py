@@ -99,7 +99,9 @@ def test_cli_text_and_json(capsys, monkeypatch, quick):
     # a module that failed still lets every other run, and its rows say so
     assert got["devices"] == {"error": "boom"} and got["nabs"] == NABS
     names = [t["name"] for t in got["targets"]]
-    assert len(names) == len(set(names)) == 30  # every target named in issues 21-23 (6 of them outputs)
+    assert (
+        len(names) == len(set(names)) == 30
+    )  # every target named in issues 21-23 (6 of them outputs)
     assert main(["bench", "--quick"]) == 0
     out = capsys.readouterr().out
     assert "division bound" in out and "target" in out and "OPENBLAS_NUM_THREADS=1" in out

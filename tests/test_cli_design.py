@@ -103,7 +103,8 @@ def test_failed_solve_exit_1(capsys, tmp_path):
 
 
 def test_export_writes_best_design(capsys, tmp_path):
-    export = pytest.importorskip("absorber_opt.io.export")
+    from absorber_opt.io import export
+
     out_dir = tmp_path / "out"
     code, out = run_json(capsys, ["design", "--json", "--export", str(out_dir)])
     assert code == 0

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import scipy.optimize
 
+from absorber_opt.design import closed_form
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.objectives import drive, h2, hinf
 from absorber_opt.design.problem import DesignProblem, total_mass_ratio
@@ -31,7 +32,7 @@ def one_absorber(mu, objective, method="ipopt", **options):
 
 @pytest.mark.parametrize("mu", MASS_RATIOS)
 def test_hinf_matches_nishihara_asami(mu):
-    cf = pytest.importorskip("absorber_opt.design.closed_form").nishihara_asami_hinf(mu)
+    cf = closed_form.nishihara_asami_hinf(mu)
     f, zeta, peak, _ = one_absorber(mu, hinf((3.0, 25.0)))
     assert f == pytest.approx(cf.tuning_ratio, abs=1e-3)
     assert zeta == pytest.approx(cf.damping_ratio, abs=1e-3)
@@ -40,7 +41,7 @@ def test_hinf_matches_nishihara_asami(mu):
 
 @pytest.mark.parametrize("mu", MASS_RATIOS)
 def test_h2_matches_warburton(mu):
-    cf = pytest.importorskip("absorber_opt.design.closed_form").warburton_h2(mu)
+    cf = closed_form.warburton_h2(mu)
     f, zeta, value, _ = one_absorber(mu, h2())
     assert f == pytest.approx(cf.tuning_ratio, abs=1e-3)
     assert zeta == pytest.approx(cf.damping_ratio, abs=1e-3)
@@ -241,7 +242,7 @@ def test_h2_free_mass_ratio_on_undamped_host_reaches_warburton(method):
     Warburton's optimum for that ratio. The exterior penalty method's unconstrained steps
     cross zeta = 0, where an undamped system's h2 does not exist (singular Lyapunov
     equation): it must step back, not crash or stop there."""
-    cf = pytest.importorskip("absorber_opt.design.closed_form").warburton_h2(0.1)
+    cf = closed_form.warburton_h2(0.1)
     prob = DesignProblem(undamped_host())
     prob.add_absorber(mass_ratio=(0.05, 0.1), damping_ratio=(0.01, 0.3), tuning_hz=(7.0, 12.0))
     prob.minimize(h2())

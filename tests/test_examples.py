@@ -141,7 +141,7 @@ def test_ex04_export_and_read_back(tmp_path, monkeypatch):
 
 
 def test_ex05_openmdao(tmp_path, monkeypatch):
-    pytest.importorskip("openmdao")
+    pytest.importorskip("openmdao", reason="needs the openmdao extra: pip install -e '.[openmdao]'")
     g = run_example("ex05_openmdao.py", tmp_path, monkeypatch)
     assert list(tmp_path.iterdir()) == []  # no OpenMDAO report folders left behind
     for name, r in g["results"].items():
@@ -218,7 +218,7 @@ def modal_point(freqs, zetas, phi, f_hz, absorbers=()) -> np.ndarray:
 
 
 def test_ex06_imported_structure(tmp_path, monkeypatch):
-    pyuff = pytest.importorskip("pyuff")
+    import pyuff
     import scipy.optimize
 
     g = run_example("ex06_imported_structure.py", tmp_path, monkeypatch)

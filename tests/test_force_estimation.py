@@ -172,7 +172,7 @@ def _fe_absorber_response(f_hz):
     Independent of the attached model: X_hub = H / (1 + H sum Z_j) with H the bare FE hub
     receptance, then X_j = X_hub (k_j + i c_j w) / (k_j - m_j w^2 + i c_j w).
     """
-    lti = pytest.importorskip("absorber_opt.analysis.lti")
+    from absorber_opt.analysis import lti
     from absorber_opt.structures import load_structure
     from absorber_opt.structures.tail_boom import tail_boom_mck
 
@@ -235,7 +235,6 @@ def test_cli_estimate_force_on_fe_tail_boom(tmp_path, capsys):
 
 
 def test_applications_study_runs(tmp_path):
-    pytest.importorskip("absorber_opt.analysis.lti")
     from thesis_case.applications import run
 
     res = run(tmp_path)

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 UFF = ROOT / "models" / "nastran" / "beam_modes" / "beam_modes_modes.uff"
 TIP = "g11.T2"
 
-pyuff = pytest.importorskip("pyuff")
+import pyuff  # noqa: E402  (a dependency)
 
 
 def _modes_from_pyuff():

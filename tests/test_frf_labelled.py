@@ -18,9 +18,10 @@ from absorber_opt.errors import InputError
 from absorber_opt.structures import load_structure
 from absorber_opt.structures.assemble import assemble
 
-xr = pytest.importorskip("xarray")
-h5py = pytest.importorskip("h5py")
-pytest.importorskip("h5netcdf")
+WHY = "needs the xarray extra: pip install -e '.[xarray]'"
+xr = pytest.importorskip("xarray", reason=WHY)
+h5py = pytest.importorskip("h5py", reason=WHY)
+pytest.importorskip("h5netcdf", reason=WHY)
 
 ABSORBERS = (Absorber(0.2248, 3549.9, 0.2825), Absorber(0.2804, 17703.0, 0.7048))
 F_HZ = np.linspace(0.5, 100.0, 97)

@@ -109,7 +109,8 @@ def test_value_matches_the_sdof_closed_form_and_python_control():
     """No absorber: J = pi/(4 zeta); with two, python-control's H2 norm squared (its own
     Lyapunov solve, SLICOT) times pi (J is the one-sided integral, the norm's 1/(2 pi)
     two-sided)."""
-    control = pytest.importorskip("control")
+    import control
+
     zeta = 0.03
     host = Host.from_frequency(2.0, 5.0, zeta)
     eng = LyapunovH2(0)

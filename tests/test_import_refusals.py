@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-pyuff = pytest.importorskip("pyuff", reason="pyuff not installed: pip install -e '.[uff]'")
+import pyuff  # noqa: E402  (a dependency)
 
 from absorber_opt.errors import InputError  # noqa: E402
 from absorber_opt.io.uff import read_uff  # noqa: E402

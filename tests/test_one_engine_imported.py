@@ -30,10 +30,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import pyuff  # noqa: E402  (a dependency)
 import scipy.linalg
 import scipy.optimize
-
-pyuff = pytest.importorskip("pyuff", reason="pyuff not installed: pip install -e '.[uff]'")
 
 REPO = Path(__file__).resolve().parents[1]
 # pyuff's sample files sit in ../shared/data beside the repository (or beside the folder of

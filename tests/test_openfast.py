@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-pytest.importorskip("openfast_io")
+pytest.importorskip("openfast_io", reason="needs the openfast extra: pip install -e '.[openfast]'")
 
 from openfast_io.FAST_reader import InputReader_OpenFAST  # noqa: E402
 

@@ -17,7 +17,9 @@ import absorber_opt as ao
 from absorber_opt.design.study import load_study
 from absorber_opt.errors import InputError
 
-om = pytest.importorskip("openmdao.api")
+om = pytest.importorskip(
+    "openmdao.api", reason="needs the openmdao extra: pip install -e '.[openmdao]'"
+)
 aom = pytest.importorskip("absorber_opt.openmdao")
 
 STUDIES = ("beam_absorbers", "beam_modal")  # a 1-DOF drive study, a modal one

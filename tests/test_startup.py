@@ -46,7 +46,6 @@ print(json.dumps({"hits": sum(fused.stats.cache_hits.values()),
 
 
 def test_numba_loops_cached_in_the_named_folder(tmp_path):
-    pytest.importorskip("numba")
     env = {cache.ENV: str(tmp_path), "NUMBA_CACHE_DIR": ""}
     first = json.loads(_python(_KERNEL, **env))
     assert list((tmp_path / "numba").rglob("*fused*.nbi")), "no index in the named folder"
@@ -55,7 +54,6 @@ def test_numba_loops_cached_in_the_named_folder(tmp_path):
 
 
 def test_numba_cache_off_writes_nothing(tmp_path):
-    pytest.importorskip("numba")
     home = tmp_path / "home"
     env = {cache.ENV: "off", "NUMBA_CACHE_DIR": "", "XDG_CACHE_HOME": str(home)}
     stats = json.loads(_python(_KERNEL, **env))

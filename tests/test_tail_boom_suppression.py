@@ -24,8 +24,6 @@ from absorber_opt.design.absorber import Absorber
 THESIS = (Absorber(0.4618, 7292.4, 0.5803), Absorber(0.5426, 34278.0, 1.3638))
 F_CHECK = np.array([20.0, 40.0])
 
-lti = pytest.importorskip("absorber_opt.analysis.lti")
-
 
 @pytest.fixture(scope="module")
 def fe():

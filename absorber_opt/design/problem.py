@@ -261,8 +261,9 @@ class DesignProblem:
             The inerter's flywheel mass, kg, counted in the added mass (default 0: the
             inertance alone adds no mass).
         inerter_to
-            A modal host's point for a TMDI's inerter (see
-            [`ModalDesignProblem.add_absorber`][]); the 1-DOF host has none: ValueError.
+            A modal host's point for a TMDI's inerter (see `add_absorber` of
+            [`ModalDesignProblem`][absorber_opt.design.modal_problem.ModalDesignProblem]);
+            the 1-DOF host has none: ValueError.
 
         Returns
         -------

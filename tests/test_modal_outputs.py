@@ -175,6 +175,7 @@ def test_two_mode_acceleration_hinf_against_a_direct_solve():
         lambda: ao.hinf(BAND, output=Output("stroke", 0)),
         lambda: ao.hinf(BAND, output="force"),
         lambda: ao.hinf(BAND, output="acceleration", load="base"),
+        lambda: ao.hinf(BAND, output=Output("acceleration", weight=4.0)),  # was ignored
     ],
 )
 def test_what_a_modal_host_cannot_measure_is_refused(objective):

@@ -403,16 +403,12 @@ class ModalDesignProblem(DesignProblem):
         """
         if response is None or response.is_default:
             return
-        quantities = {o.quantity for o in response.outputs}
-        host_only = all(o.at is None for o in response.outputs)
-        measurable = quantities <= set(OUTPUT_ORDER) and len(response.outputs) == 1
-        if response.load != "force" or not host_only or not measurable:
+        if response.load != "force":
             raise ValueError(
-                "a modal host measures one quantity (displacement, velocity or acceleration) "
-                "at its output points under its load cases (base excitation: add_base_case): "
-                "strokes, transmitted force and mixed outputs are designed on a 1-DOF host"
+                "a modal host takes base excitation as a load case (add_base_case), not "
+                "from the objective's response (a 1-DOF host takes it there)"
             )
-        (q,) = quantities
+        q = measured_quantity(response)
         self.set_outputs(self.outputs, q)
 
     def gain(self, f_hz) -> np.ndarray:
@@ -1620,6 +1616,40 @@ class ModalDesignProblem(DesignProblem):
                     )
                 )
         return tuple(out)
+
+
+def measured_quantity(response) -> str:
+    """The quantity a modal host measures at its output points for an objective's
+    response: its one output's, of the host, with weight 1 (the output points carry the
+    weights, [`ModalDesignProblem.set_outputs`][]).
+
+    Parameters
+    ----------
+    response : Response or None
+        The objective's [`Response`][absorber_opt.design.outputs.Response] (None: the
+        displacement).
+
+    Returns
+    -------
+    str
+        ``"displacement"``, ``"velocity"`` or ``"acceleration"``.
+
+    Raises
+    ------
+    ValueError
+        One line, for what a modal host cannot measure (never silently designed as the
+        displacement): strokes, transmitted force, several or weighted outputs.
+    """
+    if response is None or response.is_default:
+        return "displacement"
+    (o, *more) = response.outputs
+    if more or o.at is not None or o.quantity not in OUTPUT_ORDER or o.weight != 1.0:
+        raise ValueError(
+            "a modal host measures one quantity (displacement, velocity or acceleration) "
+            "at its output points, weighted there (set_outputs): strokes, transmitted "
+            "force and several or weighted outputs are designed on a 1-DOF host"
+        )
+    return o.quantity
 
 
 def _scaled(parts: np.ndarray, g) -> np.ndarray:

@@ -419,7 +419,7 @@ def one_mode_problem(problem: DesignProblem):
         None otherwise (strokes and transmitted force: the 1-DOF engines take it).
     """
     from absorber_opt.design.modal_host import ModalHost
-    from absorber_opt.design.modal_problem import OUTPUT_ORDER, ModalDesignProblem
+    from absorber_opt.design.modal_problem import ModalDesignProblem, measured_quantity
 
     obj = problem.objective
     if getattr(obj, "kind", None) != "hinf" or problem.is_modal:
@@ -427,14 +427,14 @@ def one_mode_problem(problem: DesignProblem):
     resp = getattr(obj, "response", None)
     plain = resp is None or resp.is_default
     devices = {spec.get("device", "tmd") for spec in problem.specs}
-    if not plain:
-        (o, *more) = resp.outputs
-        if more or o.at is not None or o.weight != 1.0 or o.quantity not in OUTPUT_ORDER:
-            return None
-        if resp.load == "base" and "tmdi" in devices:
-            return None  # refused by the 1-DOF host itself, in its words
+    try:
+        quantity = measured_quantity(resp)
+    except ValueError:  # strokes, transmitted force: the 1-DOF engines
+        return None
     if plain and devices == {"tmd"}:
         return None
+    if not plain and resp.load == "base" and "tmdi" in devices:
+        return None  # refused by the 1-DOF host itself, in its words
     h = problem.host
     m, f_n = h.mass, h.natural_frequency_hz
     base = not plain and resp.load == "base"
@@ -455,7 +455,7 @@ def one_mode_problem(problem: DesignProblem):
     if base:  # the modal host takes the load as a load case, the quantity as its outputs
         one.add_base_case(1.0, "x", [f_n], motion=resp.motion)
         one.minimize(_replace(obj, response=None))
-        one.set_outputs({"host.x": 1.0}, resp.outputs[0].quantity)
+        one.set_outputs({"host.x": 1.0}, quantity)
     else:
         one.add_load_case({"host.x": 1.0}, [f_n])
         one.minimize(obj)

@@ -82,6 +82,11 @@ def _reader():
     return FASTLinearizationFile
 
 
+class PairError(InputError):
+    """No usable collocated pair in a readable file: none, an ambiguous one, or one that
+    is not a force and a displacement (``modes`` then lists the modes of A alone)."""
+
+
 def _read(p: Path) -> dict:
     """openfast-io's reading of ``p``, its errors as one line."""
     cls = _reader()
@@ -129,7 +134,7 @@ def _check_states(p: Path, lin: dict) -> None:
 def _unit(desc: str, table: dict, what: str, p: Path, key: str) -> float:
     unit = desc.rsplit(",", 1)[-1].strip().strip("()")
     if unit not in table:
-        raise InputError(
+        raise PairError(
             f"{p}: {key}: {desc!r} is not a {what} in {' or '.join(table)} (unit {unit!r})"
         )
     return table[unit]
@@ -138,19 +143,19 @@ def _unit(desc: str, table: dict, what: str, p: Path, key: str) -> float:
 def _find(p: Path, descs: list[str], sel, key: str, pattern: re.Pattern, what: str) -> int:
     """0-based index of ``sel`` (a 1-based index or a description) among ``descs``."""
     if isinstance(sel, bool) or not isinstance(sel, (int, str)):
-        raise InputError(f"{p}: {key}: give a description (text) or a 1-based index")
+        raise PairError(f"{p}: {key}: give a description (text) or a 1-based index")
     if isinstance(sel, int):
         if not 1 <= sel <= len(descs):
-            raise InputError(f"{p}: {key}: index {sel} is not in 1..{len(descs)}")
+            raise PairError(f"{p}: {key}: index {sel} is not in 1..{len(descs)}")
         i = sel - 1
     else:
         norm = [" ".join(d.split()).lower() for d in descs]
         want = " ".join(sel.split()).lower()
         if want not in norm:
-            raise InputError(f"{p}: {key}: no {what} described {sel!r} in the file")
+            raise PairError(f"{p}: {key}: no {what} described {sel!r} in the file")
         i = norm.index(want)
     if not pattern.match(descs[i]):
-        raise InputError(f"{p}: {key}: {descs[i]!r} is not a {what}")
+        raise PairError(f"{p}: {key}: {descs[i]!r} is not a {what}")
     return i
 
 
@@ -166,14 +171,14 @@ def _auto_output(p: Path, udesc: list[str], ydesc: list[str], iu: int) -> int:
     meshes = {m["mesh"] for _, m in disp}
     if len(meshes) != 1:
         found = "no" if not meshes else f"{len(meshes)}"
-        raise InputError(
+        raise PairError(
             f"{p}: lin_output: {found} displacement outputs in {f['dir']} to pair with "
             f"{udesc[iu]!r}: name the output (its description or 1-based row)"
         )
     n_out = max(int(m["node"]) for _, m in disp)
     node = int(f["node"])
     if n_out != n_in and node != n_in:
-        raise InputError(
+        raise PairError(
             f"{p}: lin_output: the load mesh has {n_in} nodes and the motion mesh {n_out}: "
             f"which output is at {udesc[iu]!r} is not known; name it"
         )
@@ -216,13 +221,13 @@ def collocated_pair(path, lin: dict, lin_input=None, lin_output=None) -> tuple[i
     if lin_input is None:
         forces = [i for i, d in enumerate(udesc) if _FORCE.match(d)]
         if not forces:  # e.g. an ElastoDyn file: moments and commands only; naming none helps
-            raise InputError(
+            raise PairError(
                 f"{p}: lin_input: no force input at a displacement output (none of the "
                 f"{len(udesc)} inputs is '<X|Y|Z> force, node <n>, N'): no collocated pair, "
                 "so no receptance; linearise with a point load at the absorber's point"
             )
         if len(forces) != 1:
-            raise InputError(
+            raise PairError(
                 f"{p}: lin_input: {len(forces)} force inputs in the file: name one "
                 "(its description, e.g. 'PointLoad X force, node 9, N', or 1-based column)"
             )
@@ -233,7 +238,7 @@ def collocated_pair(path, lin: dict, lin_input=None, lin_output=None) -> tuple[i
     else:
         iy = _find(p, ydesc, lin_output, "lin_output", _DISP, "translational displacement output")
     if _FORCE.match(udesc[iu])["dir"] != _DISP.match(ydesc[iy])["dir"]:
-        raise InputError(
+        raise PairError(
             f"{p}: lin_output: {udesc[iu]!r} and {ydesc[iy]!r} are not in the same direction"
         )
     return iu, iy
@@ -325,7 +330,11 @@ def read_lin(path: str | os.PathLike, lin_input=None, lin_output=None) -> ModalM
     p = Path(path)
     lin = _read(p)
     _check_states(p, lin)
-    iu, iy = collocated_pair(p, lin, lin_input, lin_output)
+    return _at_pair(p, lin, *collocated_pair(p, lin, lin_input, lin_output))
+
+
+def _at_pair(p: Path, lin: dict, iu: int, iy: int) -> ModalModel:
+    """The modes of a read and checked file at input ``iu`` and output ``iy`` (0-based)."""
     udesc, ydesc = lin["u_info"]["Description"], lin["y_info"]["Description"]
     su = _unit(udesc[iu], FORCE_UNITS, "force", p, "lin_input")
     sy = _unit(ydesc[iy], LENGTH_UNITS, "displacement", p, "lin_output")
@@ -387,6 +396,11 @@ def lin_modes(path: str | os.PathLike) -> ModalModel:
     p = Path(path)
     lin = _read(p)
     _check_states(p, lin)
+    return _all_modes(p, lin)
+
+
+def _all_modes(p: Path, lin: dict) -> ModalModel:
+    """The resonances of a read and checked file's A matrix, without shapes."""
     n = np.asarray(lin["A"], float).shape[0]
     s, _, _ = _poles(np.asarray(lin["A"], float), np.zeros(n), np.zeros(n))
     f = np.abs(s) / TWO_PI
@@ -420,9 +434,10 @@ def read_lin_or_modes(path: str | os.PathLike) -> ModalModel:
     ModalModel
         The modes at the automatic pair, or the modes of A without shapes.
     """
+    p = Path(path)
+    lin = _read(p)  # read once: the pair's modes, or A's alone where no pair is usable
+    _check_states(p, lin)
     try:
-        return read_lin(path)
-    except InputError as exc:
-        if "lin_input" not in str(exc) and "lin_output" not in str(exc):
-            raise
-        return lin_modes(path)
+        return _at_pair(p, lin, *collocated_pair(p, lin))
+    except PairError:
+        return _all_modes(p, lin)

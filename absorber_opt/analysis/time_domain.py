@@ -593,7 +593,7 @@ def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
         r = np.zeros(N)
         r[:n], r[n + j] = -U[:, j], 1.0  # stroke: q_a - u . q
         b = float(getattr(a, "inertance", 0.0))
-        M[n + j, n + j] += a.mass + (b if kind == "tmdi" else 0.0)
+        M[n + j, n + j] += a.dynamic_mass  # m + b for the tmdi (its grounded inerter)
         K += a.stiffness * np.outer(r, r)
         if kind == "series":
             z = nodes[j]

@@ -894,14 +894,7 @@ def point_function(n_p: int, n_o: int, at: Sequence[int], devices: Sequence | No
     n_a = len(at)
     n_blocks = (3 if devices is None else 4) + (0 if to is None else 1)
     a, w = cs.SX.sym("a", n_blocks * n_a), cs.SX.sym("w")
-    sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
-    h = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
-    H, k = {}, 0
-    for key, shape in sizes.items():
-        m = int(np.prod(shape))
-        parts = [_Parts(h[k + i], h[k + m + i]) for i in range(m)]
-        H[key] = np.array(parts, dtype=object).reshape(shape)
-        k += 2 * m
+    h, H = unpacked_receptances(n_p, n_o)
     ma, ca, ka = ([a[q * n_a + j] for j in range(n_a)] for q in range(3))
     links = None
     if devices is not None:  # the link (device, inertance or loss factor) of each
@@ -997,6 +990,38 @@ def pack_receptances(H: dict) -> np.ndarray:
         v = v.reshape(-1, v.shape[-1])
         cols += [v.real, v.imag]
     return np.concatenate(cols, axis=0)
+
+
+def unpacked_receptances(n_p: int, n_o: int) -> tuple:
+    """A CasADi symbol of packed receptances and its entries, the inverse of
+    [`pack_receptances`][] for the symbolic functions built once per problem shape.
+
+    Parameters
+    ----------
+    n_p : int
+        Distinct attachment points.
+    n_o : int
+        Outputs.
+
+    Returns
+    -------
+    h : casadi.SX
+        The packed column: per block ``PL`` ``(n_p,)``, ``PP`` ``(n_p, n_p)``, ``OL``
+        ``(n_o,)``, ``OP`` ``(n_o, n_p)`` its real then its imaginary parts.
+    H : dict of str to numpy.ndarray
+        Each block's entries as objects with ``.real`` and ``.imag`` (entries of ``h``).
+    """
+    import casadi as cs
+
+    sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
+    h = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
+    H, k = {}, 0
+    for key, shape in sizes.items():
+        m = int(np.prod(shape))
+        parts = [_Parts(h[k + i], h[k + m + i]) for i in range(m)]
+        H[key] = np.array(parts, dtype=object).reshape(shape)
+        k += 2 * m
+    return h, H
 
 
 def coupled_response(

@@ -231,17 +231,11 @@ def chatter_function(n_p: int, at, devices=None):
     """
     import casadi as cs
 
-    from absorber_opt.design.modal_host import _Parts, coupled_parts
+    from absorber_opt.design.modal_host import coupled_parts, unpacked_receptances
 
     n_a = len(at)
     a, w = cs.SX.sym("a", (3 if devices is None else 4) * n_a), cs.SX.sym("w")
-    sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (1,), "OP": (1, n_p)}
-    h = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
-    H, k = {}, 0
-    for key, shape in sizes.items():
-        m = int(np.prod(shape))
-        H[key] = np.array([_Parts(h[k + i], h[k + m + i]) for i in range(m)]).reshape(shape)
-        k += 2 * m
+    h, H = unpacked_receptances(n_p, 1)
     ma, ca, ka = ([a[q * n_a + j] for j in range(n_a)] for q in range(3))
     links = None
     if devices is not None:  # the link (device, inertance or loss factor) of each

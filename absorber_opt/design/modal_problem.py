@@ -1467,7 +1467,7 @@ class ModalDesignProblem(DesignProblem):
         ``(q, z, w, r, h) -> (equalities, |Y|^2, |stroke|^2)``, built once per shape."""
         import casadi as cs
 
-        from absorber_opt.design.modal_host import _Parts, lifted_point
+        from absorber_opt.design.modal_host import lifted_point, unpacked_receptances
 
         n_p, n_a, n_o = len(self._points()), len(self.at), len(self._outs()[0])
         devices, to = self._devices(), self._to()
@@ -1478,15 +1478,7 @@ class ModalDesignProblem(DesignProblem):
         n_q = 3 if devices is None and to is None else 4
         qv, z = cs.SX.sym("q", n_q * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
         w, r = cs.SX.sym("w"), cs.SX.sym("r")
-        sizes = {"PL": (n_p,), "PP": (n_p, n_p), "OL": (n_o,), "OP": (n_o, n_p)}
-        hs = cs.SX.sym("h", 2 * sum(int(np.prod(v)) for v in sizes.values()))
-        H, i = {}, 0
-        for name, shape in sizes.items():
-            m = int(np.prod(shape))
-            H[name] = np.array(
-                [_Parts(hs[i + j], hs[i + m + j]) for j in range(m)], dtype=object
-            ).reshape(shape)
-            i += 2 * m
+        hs, H = unpacked_receptances(n_p, n_o)
         q = [
             {"mass_ratio": qv[j], "damping_ratio": qv[n_a + j], "tuning_hz": qv[2 * n_a + j]}
             for j in range(n_a)

@@ -74,7 +74,7 @@ def _returns_value(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
     return not (isinstance(r, ast.Constant) and r.value is None) and ast.unparse(r) != "None"
 
 
-def _decorators(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> set[str]:
+def _decorators(fn: ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef) -> set[str]:
     return {ast.unparse(d).split("(")[0].rsplit(".", 1)[-1] for d in fn.decorator_list}
 
 
@@ -105,8 +105,7 @@ def check_function(fn, where: str, *, method: bool = False, cls_doc: str | None 
 def _dataclass_fields(node: ast.ClassDef) -> list[str]:
     """A dataclass's public fields (its constructor's parameters), else []: a dataclass
     defines no ``__init__`` in the source, so its fields are what its docstring lists."""
-    decorators = {ast.unparse(d).split("(")[0].rsplit(".", 1)[-1] for d in node.decorator_list}
-    if "dataclass" not in decorators:
+    if "dataclass" not in _decorators(node):
         return []
     if any(isinstance(i, ast.FunctionDef) and i.name == "__init__" for i in node.body):
         return []

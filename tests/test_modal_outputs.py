@@ -172,8 +172,7 @@ def test_two_mode_acceleration_hinf_against_a_direct_solve():
 @pytest.mark.parametrize(
     "objective",
     [
-        lambda: ao.hinf(BAND, output=Output("stroke", 0)),
-        lambda: ao.hinf(BAND, output="force"),
+        lambda: ao.hinf(BAND, output=Output("velocity", 0)),  # an absorber's own motion
         lambda: ao.hinf(BAND, output="acceleration", load="base"),
         lambda: ao.hinf(BAND, output=Output("acceleration", weight=4.0)),  # was ignored
     ],

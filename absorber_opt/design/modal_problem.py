@@ -71,6 +71,8 @@ TRACKING_GRID = 20
 H2_RTOL = 1e-8
 #: the quantities a modal host measures at its output points: order of the derivative
 OUTPUT_ORDER = {"displacement": 0, "velocity": 1, "acceleration": 2}
+#: everything a modal host measures: motions at points, absorbers' strokes, mount forces
+MODAL_QUANTITIES = (*OUTPUT_ORDER, "stroke", "force")
 
 
 @dataclass(frozen=True)
@@ -147,6 +149,8 @@ class ModalDesignProblem(DesignProblem):
         self.load_cases: list[LoadCase] = []
         self.outputs: dict[str, float] = {}
         self.quantity = "displacement"
+        #: the force output's mount to ground: stiffness (N/m) and damping (N s/m)
+        self.mount: tuple[float, float] | None = None
         self.kind = "drive"
         self.bands_hz: tuple[tuple[float, float], ...] = ()
         self.stroke_m: float | None = None
@@ -274,33 +278,53 @@ class ModalDesignProblem(DesignProblem):
         if point in self.host.base:
             raise KeyError(f"{point!r} is the base excitation's pseudo-point, not {role}")
 
-    def set_outputs(self, outputs: dict[str, float], quantity: str = "displacement") -> None:
+    def set_outputs(
+        self,
+        outputs: dict,
+        quantity: str = "displacement",
+        mount: tuple[float, float] | None = None,
+    ) -> None:
         """The weighted outputs: ``{point: weight}`` (default the reference point, 1).
 
         Parameters
         ----------
-        outputs : dict of str to float
+        outputs : dict
             Point (dof label of the host) to the weight (-) of its measured quantity in
-            the objective; replaces the outputs set before.
+            the objective; for ``"stroke"`` absorber index (int) to weight. Replaces the
+            outputs set before.
         quantity : str
-            What is measured at every output point: ``"displacement"``, ``"velocity"`` or
-            ``"acceleration"``; the n-th derivative counts as ``(w / w_1)^n`` times the
-            displacement's ``|x| k_ref / |F|`` (``w_1`` the host's first mode, rad/s).
+            What is measured: ``"displacement"``, ``"velocity"`` or ``"acceleration"`` at
+            every output point, the n-th derivative counting as ``(w / w_1)^n`` times the
+            displacement's ``|x| k_ref / |F|`` (``w_1`` the host's first mode, rad/s);
+            ``"stroke"``, each listed absorber's motion relative to its attachment, as
+            ``|s| k_ref / |F|``; or ``"force"``, the force ``(k + i w c) x`` that the
+            ``mount`` carries from each output point to ground (relative to a moving
+            support), per the load: ``|F_t| / |F|``.
+        mount : (float, float), optional
+            For ``"force"`` (and only for it): the mount's stiffness ``k`` (N/m, > 0) and
+            damping ``c`` (N s/m, >= 0). The host's modes already hold it; this names the
+            connection whose force is measured.
 
         Raises
         ------
         KeyError
-            If a point is not one of the host's.
+            If a point is not one of the host's, or a stroke's key is not an index.
         ValueError
-            If ``quantity`` is not one a modal host measures.
+            If ``quantity`` is not one a modal host measures, or the mount is missing,
+            misplaced or not finite and positive.
         """
-        if quantity not in OUTPUT_ORDER:
+        if quantity not in MODAL_QUANTITIES:
             raise ValueError(
-                f"a modal host measures {', '.join(OUTPUT_ORDER)} at its output points, "
-                f"not {quantity!r}"
+                f"a modal host measures {', '.join(MODAL_QUANTITIES)}, not {quantity!r}"
             )
+        self.mount = _checked_mount(quantity, mount)
+        if quantity == "stroke" and not outputs:
+            raise ValueError("a stroke output names the absorbers: {index: weight}")
         for p in outputs:
-            self._real_point(p, "an output")
+            if quantity != "stroke":
+                self._real_point(p, "an output")
+            elif isinstance(p, bool) or not isinstance(p, int) or p < 0:
+                raise KeyError(f"a stroke output names an absorber's index, not {p!r}")
         self.outputs = {p: float(w) for p, w in outputs.items()}
         self.quantity = quantity
 
@@ -409,11 +433,17 @@ class ModalDesignProblem(DesignProblem):
                 "from the objective's response (a 1-DOF host takes it there)"
             )
         q = measured_quantity(response)
-        self.set_outputs(self.outputs, q)
+        if q == "force":
+            raise ValueError(
+                "a modal host's force output names its mount: "
+                "set_outputs(points, 'force', mount=(stiffness N/m, damping N s/m))"
+            )
+        at = response.outputs[0].at
+        self.set_outputs({at: 1.0} if q == "stroke" else self.outputs, q)
 
     def gain(self, f_hz) -> np.ndarray:
-        """The measured quantity per displacement, ``(w / w_1)^n``, for its ``n``-th
-        derivative (``1`` for displacement; ``w_1`` the host's first mode, rad/s).
+        """The measured quantity per displacement at the output points (``1`` for the
+        displacement and for strokes; see [`gain_at`][]).
 
         Parameters
         ----------
@@ -425,8 +455,30 @@ class ModalDesignProblem(DesignProblem):
         numpy.ndarray
             The gains (-), shape of ``f_hz``.
         """
-        f = np.asarray(f_hz, dtype=float)
-        return (f / float(self.host.frequencies_hz[0])) ** OUTPUT_ORDER[self.quantity]
+        return np.asarray(self.gain_at(TWO_PI * np.asarray(f_hz, dtype=float)), dtype=float)
+
+    def gain_at(self, w):
+        """``(w / w_1)^n`` for the n-th derivative (``w_1`` the host's first mode), or the
+        mount's ``|k + i w c| / k_ref`` for the force; 1 for displacement and strokes.
+
+        One formula for numpy and CasADi: the grids and the tracked peaks share it.
+
+        Parameters
+        ----------
+        w : float or numpy.ndarray or casadi.SX
+            Angular frequency, rad/s.
+
+        Returns
+        -------
+        float or numpy.ndarray or casadi.SX
+            The gain (-), shaped like ``w``.
+        """
+        if self.quantity == "force":
+            k, c = self.mount
+            kr = self.host.reference_stiffness
+            return ((k / kr) ** 2 + (w * (c / kr)) ** 2) ** 0.5
+        w1 = TWO_PI * float(self.host.frequencies_hz[0])
+        return (w / w1) ** OUTPUT_ORDER.get(self.quantity, 0)
 
     def absorber_key(self, i: int) -> str:
         """Absorbers swap places only at the same point with the same specification.
@@ -462,6 +514,15 @@ class ModalDesignProblem(DesignProblem):
             self.objective = drive(f, w)
         elif self.objective is None or self.objective.kind != self.kind:
             self.objective = band_objective(self.kind, self.bands_hz)
+        if self.quantity == "stroke" and max(self.outputs) >= len(self.at):
+            raise ValueError(
+                f"a stroke output at absorber {max(self.outputs)}: there are "
+                f"{len(self.at)} absorbers"
+            )
+        if self.kind == "chatter" and self.quantity in ("stroke", "force"):
+            raise ValueError(
+                f"chatter measures the tool point's displacement, not {self.quantity!r}"
+            )
         if self.kind == "chatter" and self._to() is not None:
             raise ValueError("chatter takes no tmdi with inerter_to (use drive or hinf)")
         if self.kind == "chatter":
@@ -490,8 +551,25 @@ class ModalDesignProblem(DesignProblem):
 
     # ------------------------------------------------------------------ evaluation
     def _outs(self) -> tuple[list[str], np.ndarray]:
+        """The output points and their weights; for strokes the reference point, weight
+        1, whose lifted motion is carried but not measured ([`_measured`][])."""
+        if self.quantity == "stroke":
+            return [self.host.reference], np.ones(1)
         outs = self.outputs or {self.host.reference: 1.0}
         return list(outs), np.array(list(outs.values()))
+
+    def _weights(self) -> np.ndarray:
+        """The weights of the measured rows: the outputs', or the listed strokes'."""
+        if self.quantity != "stroke":
+            return self._outs()[1]
+        return np.array(list(self.outputs.values()))
+
+    def _measured(self, outputs, strokes):
+        """The rows the objective measures and their weights: the outputs', or the listed
+        absorbers' strokes (numpy arrays or CasADi matrices, one row each)."""
+        if self.quantity != "stroke":
+            return outputs, self._weights()
+        return strokes[list(self.outputs), :], self._weights()
 
     def response(self, absorbers, frequency_hz, case: LoadCase):
         """Outputs (n_out, n_f) and strokes (n_abs, n_f), complex, m (numpy).
@@ -543,12 +621,11 @@ class ModalDesignProblem(DesignProblem):
             weighted drive sum, the converged h2 value ([`h2_value`][], NaN if it did
             not converge) or the hinf peak.
         """
-        _, wo = self._outs()
         k = self.host.reference_stiffness
         if self.kind == "drive":
             total = 0.0
             for c in self.load_cases:
-                x, _ = self.response(absorbers, c.frequencies_hz, c)
+                x, wo = self._measured(*self.response(absorbers, c.frequencies_hz, c))
                 amp = wo @ (np.abs(x) * self.gain(c.frequencies_hz))
                 total += float(np.dot(c.weights, amp)) * k / c.scale_N
             return total
@@ -746,10 +823,9 @@ class ModalDesignProblem(DesignProblem):
             from absorber_opt.design.modal_objectives import chatter_curves
 
             return chatter_curves(self, absorbers, f)
-        _, wo = self._outs()
         rows = []
         for c in self.load_cases:
-            x, _ = self.response(absorbers, f, c)
+            x, wo = self._measured(*self.response(absorbers, f, c))
             scale = self.gain(f)[None, :] * (self.host.reference_stiffness / c.scale_N)
             rows.append(np.abs(x) * wo[:, None] * scale)
         return np.concatenate(rows, axis=0)
@@ -1137,13 +1213,13 @@ class ModalDesignProblem(DesignProblem):
             extras += [qq.get("inertance_ratio", 0.0) * self.host_mass for qq in qs]
         a = cs.vertcat(*ma, *ca, *ka, *extras)
         k = self.host.reference_stiffness
-        names_o, wo = self._outs()
         fun = self._point_function()
         f, g, names = 0, [], []
         band = self.kind != "drive"  # every load case over the bands
         for ci, c in enumerate(self.load_cases):
             grid = tuple(points_hz) if band else c.frequencies_hz
             o2, st2 = self._mapped(fun, a, c, grid)
+            o2, wo = self._measured(o2, st2)
             scale2 = (k / c.scale_N) ** 2
             if self.kind == "chatter":
                 g.append(chatter_penalty_rows(self, a, c, grid) / t0 - x[nvar])
@@ -1296,7 +1372,6 @@ class ModalDesignProblem(DesignProblem):
 
         hinf, k = self.kind in EPIGRAPH_KINDS, self.host.reference_stiffness
         qv = self._coupling_vector(q)
-        wo = self._outs()[1]
         z, z0, g, lbg, names, f = [], [], [], [], [], 0
         for ci, c in enumerate(self.load_cases):
             grids = [("epigraph", points_hz)] if hinf and len(points_hz) else []
@@ -1309,6 +1384,7 @@ class ModalDesignProblem(DesignProblem):
             for role, freqs in grids:
                 freqs = np.asarray(freqs, float)
                 zc, z0c, eq, y2, st2 = self._lifted_grid(qv, c, freqs, absorbers0)
+                y2, wo = self._measured(y2, st2)
                 z.append(zc)
                 z0.append(z0c)
                 g.append(eq)
@@ -1350,27 +1426,29 @@ class ModalDesignProblem(DesignProblem):
 
         from absorber_opt.design.modal_host import lifted_point
 
-        names_o, wo = self._outs()
+        names_o, wo = self._outs()[0], self._weights()
         P = self._points()
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
         n_z = 2 * (len(P) + 1)
         xs, x0, lbx, ubx, g, kinds = [], [], [], [], [], []
         for f_hz, _, row, lo, hi in tracked:
-            ci, o = divmod(row, len(wo))  # the curve's load case and output
+            ci, o = divmod(row, len(wo))  # the curve's load case and measured row
             c = self.load_cases[ci]
+            out = names_o[0 if self.quantity == "stroke" else o]
             load = {p: v / c.scale_N for p, v in c.forces.items()}
             moving = hi > lo
             nu = cs.SX.sym("nu") if moving else cs.SX(0, 1)
             w = TWO_PI * ((lo + (hi - lo) * nu) if moving else f_hz)
-            H = self._peak_receptances(c, w, P, names_o[o], load)
+            H = self._peak_receptances(c, w, P, out, load)
             z = cs.SX.sym("zp", n_z)
             pairs = [(z[i], z[n_z // 2 + i]) for i in range(n_z // 2)]
             X, Y = pairs[: len(P)], pairs[-1:]
-            eq, _ = lifted_point(H, w / w1, self._idx(), q, w, X, Y, self._devices(), self._to())
+            eq, S = lifted_point(H, w / w1, self._idx(), q, w, X, Y, self._devices(), self._to())
             eq = cs.vertcat(*eq)
-            v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2)
+            y = S[list(self.outputs)[o]] if self.quantity == "stroke" else None
+            v = wo[o] ** 2 * (Y[0][0] ** 2 + Y[0][1] ** 2 if y is None else y[0] ** 2 + y[1] ** 2)
             v = chatter_point_rows(self, c, Y[0])[0] if self.kind == "chatter" else v
-            z0 = self._point_start(absorbers0, [f_hz], P, names_o[o], c)
+            z0 = self._point_start(absorbers0, [f_hz], P, out, c)
             xs += [nu, z]
             x0 += [[(f_hz - lo) / (hi - lo)] if moving else [], z0]
             lbx += [[0.0] if moving else [], np.full(n_z, -math.inf)]
@@ -1378,30 +1456,59 @@ class ModalDesignProblem(DesignProblem):
             g += [eq, v - t]
             kinds += [("equality",)] * n_z + [("epigraph", f_hz)]
             if moving:  # first and second derivatives in nu: a maximum, not any stationary point
-                dz, d2z = cs.SX.sym("dzp", n_z), cs.SX.sym("d2zp", n_z)
-                deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
-                d2eq = cs.jtimes(deq, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
-                h = 1e-4 * (hi - lo)
-                out = names_o[o]
-                zm, zp = (self._point_start(absorbers0, [f_hz + e], P, out, c) for e in (-h, h))
-                xs += [dz, d2z]
-                x0 += [(zp - zm) * (hi - lo) / (2 * h), (zp - 2 * z0 + zm) * ((hi - lo) / h) ** 2]
-                lbx += [np.full(2 * n_z, -math.inf)]
-                ubx += [np.full(2 * n_z, math.inf)]
-                iy = (n_z // 2 - 1, n_z - 1)  # Y's re and im
-                stat = sum(Y[0][m] * dz[iy[m]] for m in range(2))
-                curv = sum(dz[i] ** 2 + Y[0][m] * d2z[i] for m, i in enumerate(iy))
-                if self.kind == "chatter":  # -w Re(Y u) is linear: its slope and curvature
-                    d = [(dz[iy[0]], dz[iy[1]]), (d2z[iy[0]], d2z[iy[1]])]
-                    stat, curv = chatter_point_rows(self, c, *d)
-                g += [deq, d2eq, stat, curv]
-                kinds += [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+                rows = self._slope_rows(c, eq, z, nu, y, (absorbers0, f_hz, lo, hi, P, out, z0))
+                for acc, part in zip((xs, x0, lbx, ubx, g, kinds), rows, strict=True):
+                    acc += part
         return (
             cs.vertcat(*xs),
             np.concatenate(x0),
             np.concatenate(lbx),
             np.concatenate(ubx),
             g,
+            kinds,
+        )
+
+    def _slope_rows(self, c: LoadCase, eq, z, nu, y, start):
+        """A moving peak's first and second derivatives in ``nu`` (variables ``dz``,
+        ``d2z`` tied by the derivatives of the equalities ``eq``), its stationarity and
+        curvature: ``(x, x0, lbx, ubx, g, kinds)``, each a list to extend by. ``y`` is the
+        measured stroke's (re, im) expression, or None for the lifted output itself."""
+        import casadi as cs
+
+        absorbers0, f_hz, lo, hi, P, out, z0 = start
+        n_z = z.numel()
+        dz, d2z = cs.SX.sym("dzp", n_z), cs.SX.sym("d2zp", n_z)
+        deq = cs.jtimes(eq, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
+        d2eq = cs.jtimes(deq, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
+        h = 1e-4 * (hi - lo)
+        zm, zp = (self._point_start(absorbers0, [f_hz + e], P, out, c) for e in (-h, h))
+        x0 = [(zp - zm) * (hi - lo) / (2 * h), (zp - 2 * z0 + zm) * ((hi - lo) / h) ** 2]
+        iy = (n_z // 2 - 1, n_z - 1)  # Y's re and im
+        if y is None:  # the lifted output: its derivatives are variables
+            Y = (z[iy[0]], z[iy[1]])
+            stat = sum(Y[m] * dz[iy[m]] for m in range(2))
+            curv = sum(dz[i] ** 2 + Y[m] * d2z[i] for m, i in enumerate(iy))
+        else:  # a stroke, an expression of the lifted motions and the frequency
+            ys = cs.vertcat(*y)
+            dy = cs.jtimes(ys, cs.vertcat(z, nu), cs.vertcat(dz, 1.0))
+            d2y = cs.jtimes(dy, cs.vertcat(z, nu, dz), cs.vertcat(dz, 1.0, d2z))
+            stat = cs.dot(ys, dy)
+            curv = cs.dot(dy, dy) + cs.dot(ys, d2y)
+        if self.kind == "chatter":  # -w Re(Y u) is linear: its slope and curvature
+            d = [(dz[iy[0]], dz[iy[1]]), (d2z[iy[0]], d2z[iy[1]])]
+            stat, curv = chatter_point_rows(self, c, *d)
+        kinds = [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+        return (
+            [dz, d2z],
+            x0,
+            [np.full(2 * n_z, -math.inf)],
+            [np.full(2 * n_z, math.inf)],
+            [
+                deq,
+                d2eq,
+                stat,
+                curv,
+            ],
             kinds,
         )
 
@@ -1412,7 +1519,7 @@ class ModalDesignProblem(DesignProblem):
         gain)."""
         from absorber_opt.design.modal_host import _Parts, influence, symbolic_receptances
 
-        k, w1 = self.host.reference_stiffness, TWO_PI * float(self.host.frequencies_hz[0])
+        k = self.host.reference_stiffness
         rows = list(dict.fromkeys([*P, output]))  # the output is often a point
         Hs = symbolic_receptances(self.host, w, rows, load, k)
         io, n_p = rows.index(output), len(P)
@@ -1423,7 +1530,7 @@ class ModalDesignProblem(DesignProblem):
             PL = _shifted(PL, influence(P, c.direction), x_g)
             if c.absolute:
                 OL = _shifted(OL, influence([output], c.direction), x_g)
-        gain = (w / w1) ** OUTPUT_ORDER[self.quantity]  # the measured quantity's
+        gain = self.gain_at(w)  # the measured quantity's
         return {
             "PL": PL,
             "PP": Hs["PP"][:n_p, :n_p],
@@ -1611,9 +1718,9 @@ class ModalDesignProblem(DesignProblem):
 
 
 def measured_quantity(response) -> str:
-    """The quantity a modal host measures at its output points for an objective's
-    response: its one output's, of the host, with weight 1 (the output points carry the
-    weights, [`ModalDesignProblem.set_outputs`][]).
+    """The quantity a modal host measures for an objective's response: its one output's,
+    with weight 1 (the output points carry the weights,
+    [`ModalDesignProblem.set_outputs`][]).
 
     Parameters
     ----------
@@ -1624,24 +1731,44 @@ def measured_quantity(response) -> str:
     Returns
     -------
     str
-        ``"displacement"``, ``"velocity"`` or ``"acceleration"``.
+        ``"displacement"``, ``"velocity"``, ``"acceleration"`` (of the host),
+        ``"stroke"`` (of the output's absorber ``at``) or ``"force"``.
 
     Raises
     ------
     ValueError
         One line, for what a modal host cannot measure (never silently designed as the
-        displacement): strokes, transmitted force, several or weighted outputs.
+        displacement): an absorber's own motion, several or weighted outputs.
     """
     if response is None or response.is_default:
         return "displacement"
     (o, *more) = response.outputs
-    if more or o.at is not None or o.quantity not in OUTPUT_ORDER or o.weight != 1.0:
+    own_motion = o.at is not None and o.quantity != "stroke"
+    if more or own_motion or o.quantity not in MODAL_QUANTITIES or o.weight != 1.0:
         raise ValueError(
-            "a modal host measures one quantity (displacement, velocity or acceleration) "
-            "at its output points, weighted there (set_outputs): strokes, transmitted "
-            "force and several or weighted outputs are designed on a 1-DOF host"
+            "a modal host measures one quantity (a motion or a mount's force at its "
+            "output points, or absorbers' strokes), weighted there (set_outputs): an "
+            "absorber's own motion and several or weighted outputs are designed on a "
+            "1-DOF host"
         )
     return o.quantity
+
+
+def _checked_mount(quantity: str, mount) -> tuple[float, float] | None:
+    """The force output's mount ``(k N/m, c N s/m)``, checked; None for other quantities."""
+    if quantity != "force":
+        if mount is not None:
+            raise ValueError(f"a mount belongs to the force output, not to {quantity!r}")
+        return None
+    try:
+        k, c = (float(v) for v in mount)
+    except (TypeError, ValueError):
+        raise ValueError(
+            "the force output needs its mount: (stiffness N/m, damping N s/m)"
+        ) from None
+    if not (math.isfinite(k) and math.isfinite(c) and k > 0 and c >= 0):
+        raise ValueError(f"a mount needs stiffness > 0 and damping >= 0, got ({k}, {c})")
+    return k, c
 
 
 def _scaled(parts: np.ndarray, g) -> np.ndarray:

@@ -479,10 +479,10 @@ def _modal_scenario_term(problem, s, fac):
     ft, fz = fac[2 : 2 + n], fac[2 + n :]
     ca_i = [ca[j] * ft[j] * fz[j] for j in range(n)]
     a = cs.vertcat(*ma, *ca_i, *[ka[j] * ft[j] ** 2 for j in range(n)])
-    fun, (_, wo) = scenario._point_function(), scenario._outs()
+    fun = scenario._point_function()
     k, total = scenario.host.reference_stiffness, 0
     for c in scenario.load_cases:
-        o2, _ = scenario._mapped(fun, a, c, c.frequencies_hz)
+        o2, wo = scenario._measured(*scenario._mapped(fun, a, c, c.frequencies_hz))
         amps = cs.sqrt(o2) * (k / c.scale_N)
         total = total + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
     return total

@@ -413,10 +413,12 @@ def one_mode_problem(problem: DesignProblem):
     Returns
     -------
     ModalDesignProblem or None
-        The equal problem, for a ``hinf`` objective with a device other than the TMD or an
-        output of the host's displacement, velocity or acceleration (weight 1) under a
-        force or a base acceleration (relative or absolute), with at most a mass budget;
-        None otherwise (strokes and transmitted force: the 1-DOF engines take it).
+        The equal problem, for a ``hinf`` objective with a device other than the TMD or
+        one output (weight 1): the host's displacement, velocity or acceleration, an
+        absorber's stroke or the force transmitted to ground, under a force or a base
+        acceleration (relative or absolute; the force relative), with at most a mass
+        budget; None otherwise (an absorber's own motion, several outputs: the 1-DOF
+        engines take it).
     """
     from absorber_opt.design.modal_host import ModalHost
     from absorber_opt.design.modal_problem import ModalDesignProblem, measured_quantity
@@ -429,12 +431,14 @@ def one_mode_problem(problem: DesignProblem):
     devices = {spec.get("device", "tmd") for spec in problem.specs}
     try:
         quantity = measured_quantity(resp)
-    except ValueError:  # strokes, transmitted force: the 1-DOF engines
+    except ValueError:  # an absorber's own motion, several outputs: the 1-DOF engines
         return None
     if plain and devices == {"tmd"}:
         return None
     if not plain and resp.load == "base" and "tmdi" in devices:
         return None  # refused by the 1-DOF host itself, in its words
+    if quantity == "force" and resp.motion == "absolute":
+        return None  # the support spring's force is the relative motion's
     h = problem.host
     m, f_n = h.mass, h.natural_frequency_hz
     base = not plain and resp.load == "base"
@@ -452,13 +456,16 @@ def one_mode_problem(problem: DesignProblem):
     one = ModalDesignProblem(host)
     for spec in problem.specs:
         one.add_absorber("host.x", **spec)
-    if base:  # the modal host takes the load as a load case, the quantity as its outputs
+    if base:  # the modal host takes the load as a load case
         one.add_base_case(1.0, "x", [f_n], motion=resp.motion)
-        one.minimize(_replace(obj, response=None))
-        one.set_outputs({"host.x": 1.0}, quantity)
     else:
         one.add_load_case({"host.x": 1.0}, [f_n])
-        one.minimize(obj)
+    one.minimize(obj if plain else _replace(obj, response=None))
+    if quantity == "stroke":  # of the output's absorber, k (y_j - y) / F as on the host
+        one.set_outputs({resp.outputs[0].at: 1.0}, "stroke")
+    elif not plain:  # the host's support spring and damper are the force's mount
+        mount = (h.stiffness, h.damping) if quantity == "force" else None
+        one.set_outputs({"host.x": 1.0}, quantity, mount=mount)
     if problem.budget is not None:
         one.subject_to(total_mass_ratio=problem.budget.limit)
     return one

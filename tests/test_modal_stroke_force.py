@@ -1,0 +1,253 @@
+"""Absorber strokes and a mount's transmitted force as outputs of a modal host (issue 22).
+
+Oracles, each computed here:
+
+- One mode at one point is the 1-DOF host, whose stroke ``k (y_j - y) / F`` and
+  transmitted force ``(k + i c w) y / F`` are written in ``absorber_opt.design.outputs``
+  (tested against a direct solve in tests/test_outputs22.py). The modal host's drive, hinf
+  and h2 optima of both equal the 1-DOF engine's: hinf by its refined epigraph
+  (``engine="exchange"``), which does not go through the modal host.
+- A two-dof chain grounded by a mount (spring 2e5 N/m, dashpot 20 N s/m) with two
+  absorbers: the stroke and the mount's force are solved here from the coupled M, C, K,
+  ``F_t = (k + i w c) x_a`` and ``s_j = x_j - x_b``. The reported hinf peak equals this
+  solve's peak (4001-point grid refined by a bounded search), for IPOPT and the penalty
+  method, and a Nelder-Mead polish from the design does not beat it.
+- A nearly undamped host's force is ``k y``: its hinf equals the displacement's.
+- What cannot be measured is refused in one line.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.optimize
+
+import absorber_opt as ao
+from absorber_opt.design.modal_host import ModalHost
+from absorber_opt.design.outputs import Output
+
+TWO_PI = 2.0 * math.pi
+M_HOST, F_HOST, Z_HOST = 4.0, 20.0, 0.01
+BAND = (10.0, 40.0)
+SPEC = {"mass_ratio": 0.05, "damping_ratio": (0.01, 0.5), "tuning_hz": (10.0, 40.0)}
+
+
+def one_mode_pair(kind: str, quantity: str, zeta: float = Z_HOST):
+    """The 1-DOF problem and the equal one-mode modal problem, measuring ``quantity``."""
+    w = TWO_PI * F_HOST
+    k, c = M_HOST * w * w, 2 * zeta * M_HOST * w
+    host = ao.Host(M_HOST, k, c)
+    modal = ModalHost(
+        frequencies_hz=np.array([F_HOST]),
+        damping_ratios=np.array([zeta]),
+        shapes=np.array([[1.0 / math.sqrt(M_HOST)]]),
+        points=("p",),
+        residual=np.zeros((1, 1)),
+        reference="p",
+        reference_mass=M_HOST,
+    )
+    one, many = ao.DesignProblem(host), ao.DesignProblem(modal)
+    one.add_absorber(**SPEC)
+    many.add_absorber("p", **SPEC)
+    many.add_load_case({"p": 1.0}, [18.0, 22.0])
+    if quantity == "stroke":
+        output = Output("stroke", 0)
+        many.set_outputs({0: 1.0}, "stroke")
+    else:
+        output = "force"
+        many.set_outputs({"p": 1.0}, "force", mount=(k, c))
+    objective = {"hinf": ao.hinf, "h2": ao.h2}.get(kind)
+    if objective is None:
+        one.minimize(ao.drive([18.0, 22.0], output=output))
+        many.minimize("drive")
+    else:
+        one.minimize(objective(BAND, output=output))
+        many.minimize(kind, [BAND])
+    return one, many
+
+
+@pytest.mark.parametrize("kind", ["hinf", "h2", "drive"])
+@pytest.mark.parametrize("quantity", ["stroke", "force"])
+def test_one_mode_stroke_and_force_are_the_one_dof_engines(kind, quantity):
+    # a damped host, so that the transmitted force is not its displacement (times k)
+    one, many = one_mode_pair(kind, quantity, zeta=0.1)
+    # one start for both: a drive at 18 and 22 Hz has a local optimum near each
+    x0 = [0.3, 0.4]  # scaled (damping ratio, tuning) in their bounds
+    a = one.solve("ipopt", x0=x0, **({"engine": "exchange"} if kind == "hinf" else {}))
+    b = many.solve("ipopt", x0=x0)
+    assert a.success and b.success, (a.status, b.status)
+    assert b.objective == pytest.approx(a.objective, rel=1e-9)
+    assert many.evaluate(a.absorbers) == pytest.approx(a.objective, rel=1e-9)
+    # and not the displacement's value
+    many.set_outputs({"p": 1.0})
+    assert many.evaluate(b.absorbers) != pytest.approx(b.objective, rel=1e-3)
+
+
+@pytest.mark.parametrize("output", [Output("stroke", 0), "force"])
+@pytest.mark.parametrize("load", ["force", "base"])
+def test_the_one_dof_hinf_of_strokes_and_force_takes_the_one_mode_host(output, load):
+    """The default engine now tracks these peaks on the one-mode modal host; the refined
+    epigraph of the 1-DOF host is the oracle."""
+    p = ao.DesignProblem(ao.Host(M_HOST, M_HOST * (TWO_PI * F_HOST) ** 2, 5.0))
+    p.add_absorber(**SPEC)
+    p.minimize(ao.hinf(BAND, output=output, load=load))
+    a, b = p.solve("ipopt"), p.solve("ipopt", engine="exchange")
+    assert a.success and b.success
+    assert "one-mode modal host" in a.extra["engine"]
+    assert a.objective == pytest.approx(b.objective, rel=1e-9)
+    assert p.objective.value(p.host, a.absorbers) == pytest.approx(a.objective, rel=1e-9)
+
+
+def test_an_undamped_hosts_force_is_its_stiffness_times_the_displacement():
+    # zeta 1e-7: |k + i c w| = k (1 + 2e-14 at the band's top); exactly 0 would put a pole
+    # of the bare host's receptance on the band's grid
+    one, many = one_mode_pair("hinf", "force", zeta=1e-7)
+    sol = many.solve("ipopt")
+    many.set_outputs({"p": 1.0})  # |k y| / |F| = |y| k_ref / |F| with k = k_ref
+    assert many.evaluate(sol.absorbers) == pytest.approx(sol.objective, rel=1e-12)
+
+
+# ------------------------------------------------------------------ two dofs, direct solve
+MS = np.diag([3.0, 2.0])
+K_MOUNT, C_MOUNT = 2.0e5, 20.0  # dof a to ground: K's and C's (a, a) minus the a-b link
+KS = np.array([[3.0e5, -1.0e5], [-1.0e5, 1.0e5]])
+CS = 1e-4 * KS
+DOFS = ("a", "b")
+
+
+def chain_host() -> tuple[ModalHost, np.ndarray]:
+    lam, phi = scipy.linalg.eigh(KS, MS)  # mass-normalised: phi^T M phi = I
+    w = np.sqrt(lam)
+    host = ModalHost(
+        frequencies_hz=w / TWO_PI,
+        damping_ratios=0.5e-4 * w,  # C = 1e-4 K: zeta_r = 1e-4 w_r / 2
+        shapes=phi,
+        points=DOFS,
+        residual=np.zeros((2, 2)),
+        reference="b",
+        reference_mass=float(MS[1, 1]),
+    )
+    return host, w
+
+
+def direct(absorbers, f_hz) -> np.ndarray:
+    """Every dof's complex displacement per N at b, absorbers at b: (n_f, 2 + n_abs)."""
+    n = 2 + len(absorbers)
+    M, C, K = (np.zeros((n, n)) for _ in range(3))
+    M[:2, :2], C[:2, :2], K[:2, :2] = MS, CS, KS
+    for j, a in enumerate(absorbers):
+        i = 2 + j
+        M[i, i] = a.mass
+        for X, v in ((C, a.damping), (K, a.stiffness)):
+            X[np.ix_([1, i], [1, i])] += v * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))
+    Z = K[None] - (w * w)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
+    F = np.zeros((w.size, n, 1))
+    F[:, 1, 0] = 1.0
+    return np.linalg.solve(Z, F)[:, :, 0]
+
+
+def curve(quantity: str, absorbers, f_hz) -> np.ndarray:
+    """|F_t| / |F| of the mount, or |s_0| k_ref / |F| of absorber 0's stroke."""
+    x = direct(absorbers, f_hz)
+    if quantity == "force":
+        w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))
+        return np.abs((K_MOUNT + 1j * w * C_MOUNT) * x[:, 0])
+    w1 = math.sqrt(scipy.linalg.eigh(KS, MS, eigvals_only=True)[0])
+    return np.abs(x[:, 2] - x[:, 1]) * MS[1, 1] * w1 * w1
+
+
+def peak(quantity: str, absorbers, lo: float, hi: float) -> float:
+    """The largest local maximum over [lo, hi]: a 4001-point grid, each grid maximum then
+    refined by a bounded scalar search between its neighbours."""
+    f = np.linspace(lo, hi, 4001)
+    y = curve(quantity, absorbers, f)
+    best = y.max()
+    for j in np.flatnonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:])) + 1:
+        r = scipy.optimize.minimize_scalar(
+            lambda x: -curve(quantity, absorbers, x)[0],
+            bounds=(f[j - 1], f[j + 1]),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        best = max(best, -r.fun)
+    return best
+
+
+def chain_problem(quantity: str):
+    host, w = chain_host()
+    band = (0.5 * w[0] / TWO_PI, 1.5 * w[1] / TWO_PI)
+    prob = ao.DesignProblem(host)
+    for f0 in w / TWO_PI:
+        prob.add_absorber("b", 0.05, (0.01, 0.4), (0.7 * f0, 1.3 * f0))
+    prob.add_load_case({"b": 1.0}, [float(w[0] / TWO_PI)])
+    if quantity == "force":
+        prob.set_outputs({"a": 1.0}, "force", mount=(K_MOUNT, C_MOUNT))
+    else:
+        prob.set_outputs({0: 1.0}, "stroke")
+    prob.minimize("hinf", [band])
+    return prob, band
+
+
+@pytest.mark.parametrize("quantity", ["stroke", "force"])
+def test_two_dof_hinf_against_a_direct_solve(quantity):
+    prob, band = chain_problem(quantity)
+    sol = prob.solve("ipopt")
+    assert sol.success, sol.status
+    assert sol.objective == pytest.approx(peak(quantity, sol.absorbers, *band), rel=1e-6)
+
+    def f(v):  # the peak of the design (zeta, tuning) per absorber
+        ab = []
+        for a, (z, t) in zip(sol.absorbers, np.reshape(v, (-1, 2)), strict=True):
+            ww = TWO_PI * t
+            ab.append(ao.Absorber(a.mass, a.mass * ww * ww, 2 * z * a.mass * ww))
+        return peak(quantity, ab, *band)
+
+    x0 = [q for a in sol.absorbers for q in (a.damping_ratio, a.tuning_hz)]
+    bounds = [b for s in prob.specs for b in (s["damping_ratio"], s["tuning_hz"])]
+    nm = scipy.optimize.minimize(
+        f,
+        x0,
+        method="Nelder-Mead",
+        bounds=bounds,  # the design's own bounds: IPOPT's optimum may sit on them
+        options={"xatol": 1e-7, "fatol": 1e-12, "maxfev": 200},
+    )
+    assert sol.objective <= nm.fun * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("quantity", ["stroke", "force"])
+def test_two_dof_penalty_reports_what_its_design_does(quantity):
+    prob, band = chain_problem(quantity)
+    sol = prob.solve("penalty")
+    assert sol.success, sol.status
+    assert sol.objective == pytest.approx(peak(quantity, sol.absorbers, *band), rel=1e-6)
+
+
+# ------------------------------------------------------------------ refusals, one line each
+@pytest.mark.parametrize(
+    ("call", "error"),
+    [
+        (lambda p: p.set_outputs({"a": 1.0}, "force"), ValueError),  # no mount
+        (lambda p: p.set_outputs({"a": 1.0}, "force", mount=(0.0, 1.0)), ValueError),
+        (lambda p: p.set_outputs({"a": 1.0}, "force", mount=(1.0, math.nan)), ValueError),
+        (lambda p: p.set_outputs({"a": 1.0}, "displacement", mount=(1.0, 0.0)), ValueError),
+        (lambda p: p.set_outputs({}, "stroke"), ValueError),
+        (lambda p: p.set_outputs({"a": 1.0}, "stroke"), KeyError),  # a point, not an index
+        (lambda p: p.minimize(ao.hinf(BAND, output="force")), ValueError),  # which mount?
+    ],
+)
+def test_what_cannot_be_measured_is_refused_in_one_line(call, error):
+    prob, _ = chain_problem("stroke")
+    with pytest.raises(error) as exc:
+        call(prob)
+    assert "\n" not in str(exc.value)
+
+
+def test_a_stroke_of_a_missing_absorber_is_refused():
+    prob, _ = chain_problem("stroke")
+    prob.set_outputs({2: 1.0}, "stroke")
+    with pytest.raises(ValueError, match="there are 2 absorbers"):
+        prob.solve("ipopt")

@@ -251,3 +251,147 @@ def test_a_stroke_of_a_missing_absorber_is_refused():
     prob.set_outputs({2: 1.0}, "stroke")
     with pytest.raises(ValueError, match="there are 2 absorbers"):
         prob.solve("ipopt")
+
+
+# ------------------------------------------------------------------ studies, run as a user
+STUDY = """
+[meta]
+title = "Test beam, modal host: {title}"
+
+[host]
+kind = "modal"
+model = "test_beam"
+method = "lumped"
+segments = 10
+modes = 3
+residual = true
+reference = "w10"
+reference_mass = "modal"
+
+[objective]
+kind = "hinf"
+band_hz = [10.0, 60.0]
+{objective}
+
+[[absorbers]]
+at = "w10"
+mass_ratio = 0.2
+damping_ratio = [0.005, 0.5]
+tuning_hz = [15.0, 25.0]
+
+[[absorbers]]
+at = "w6"
+mass_ratio = 0.1
+damping_ratio = [0.005, 0.5]
+tuning_hz = [35.0, 45.0]
+
+[[load_cases]]
+forces = [{{ dof = "w10", amplitude_N = 1.0, phase_deg = 0.0 }}]
+frequencies_hz = [20.0, 40.0]
+
+{outputs}
+
+[solver]
+methods = ["ipopt", "penalty"]
+"""
+STROKE_STUDY = {
+    "title": "absorber strokes",
+    "objective": 'output = "stroke"',
+    "outputs": "[[outputs]]\nabsorber = 0\nweight = 1.0\n[[outputs]]\nabsorber = 1\nweight = 0.5",
+}
+FORCE_STUDY = {
+    "title": "the force through a mount at w6",
+    "objective": 'output = "force"\nmount_stiffness_N_m = 4.0e4\nmount_damping_N_s_m = 30.0',
+    "outputs": '[[outputs]]\ndof = "w6"',
+}
+
+
+def run_design(tmp_path, text: str):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    run = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path), "--json"],
+        capture_output=True,
+        text=True,
+        env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
+        timeout=600,
+    )
+    return path, run, (json.loads(run.stdout) if run.returncode == 0 else None)
+
+
+def band_peak(curve, lo: float, hi: float) -> float:
+    """The largest value of ``curve`` over [lo, hi]: a 5001-point grid, its maximum then
+    refined by a bounded scalar search between its neighbours."""
+    f = np.linspace(lo, hi, 5001)
+    y = np.array([curve(x) for x in f])
+    j = int(np.argmax(y))
+    r = scipy.optimize.minimize_scalar(
+        lambda x: -curve(x),
+        bounds=(f[max(j - 1, 0)], f[min(j + 1, 5000)]),
+        method="bounded",
+        options={"xatol": 1e-9},
+    )
+    return max(-r.fun, y.max())
+
+
+@pytest.mark.parametrize("which", ["stroke", "force"])
+def test_study_designs_strokes_and_mount_forces_end_to_end(tmp_path, which):
+    from test_one_engine import modal_response
+
+    spec = STROKE_STUDY if which == "stroke" else FORCE_STUDY
+    path, run, res = run_design(tmp_path, STUDY.format(**spec))
+    assert run.returncode == 0, run.stderr
+    assert res["output_quantity"] == which
+    assert which in res["objective_measures"]
+    host = ao.load_study(path).host
+    f1 = float(host.frequencies_hz[0])
+    k_ref = (TWO_PI * f1) ** 2 * host.reference_mass
+    for method in ("ipopt", "penalty"):
+        sol = res["solutions"][method]
+        assert sol["success"], sol["status"]
+        absorbers = [
+            ao.Absorber(a["mass_kg"], a["stiffness_N_per_m"], a["damping_Ns_per_m"])
+            for a in sol["absorbers"]
+        ]
+
+        def curve(f, absorbers=absorbers):  # the weighted measured quantity, per 1 N
+            x, s = modal_response(host, absorbers, ["w10", "w6"], {"w10": 1.0}, f, ["w6"])
+            if which == "stroke":  # |s_j| k_ref / |F|, weights 1 and 0.5
+                return max(abs(s[0]), 0.5 * abs(s[1])) * k_ref
+            return abs((4.0e4 + 1j * TWO_PI * f * 30.0) * x[0])  # |F_t| / |F|
+
+        assert sol["objective"] == pytest.approx(band_peak(curve, 10.0, 60.0), rel=1e-6)
+    assert res["full_model_check"]["max_rel_diff"] < 1e-2
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (lambda t: t.replace("mount_stiffness_N_m = 4.0e4\n", ""), "mount_stiffness_N_m"),
+        (lambda t: t.replace("4.0e4", "-1.0"), "mount_stiffness_N_m"),
+        (lambda t: t.replace('output = "force"', 'output = "velocity"'), "mount_stiffness_N_m"),
+    ],
+)
+def test_a_bad_mount_is_one_line_naming_its_key(tmp_path, edit, key):
+    _, run, _ = run_design(tmp_path, edit(STUDY.format(**FORCE_STUDY)))
+    assert run.returncode == 2
+    assert run.stderr.count("\n") == 1 and key in run.stderr and "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (lambda t: t.replace("absorber = 1\n", "absorber = 2\n"), "absorber"),
+        (lambda t: t.replace("absorber = 0\n", 'dof = "w10"\n'), "absorber"),
+        (lambda t: t.split("[[outputs]]")[0] + '\n[solver]\nmethods = ["ipopt"]\n', "outputs"),
+    ],
+)
+def test_a_bad_stroke_output_is_one_line_naming_its_key(tmp_path, edit, key):
+    _, run, _ = run_design(tmp_path, edit(STUDY.format(**STROKE_STUDY)))
+    assert run.returncode == 2, run.stdout
+    assert run.stderr.count("\n") == 1 and key in run.stderr and "Traceback" not in run.stderr

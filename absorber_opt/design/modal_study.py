@@ -19,7 +19,10 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     kind = "drive"                # "drive" | "hinf" (max) | "h2" (sum): every load case
     band_hz = [10.0, 80.0]        # hinf, h2: [lo, hi] or a list of them, OR
     # speed_range_rpm = [1140.0, 1260.0]; orders = [1, 2]   # the bands n rpm / 60
-    output = "displacement"       # or "velocity", "acceleration" at every [[outputs]] dof
+    output = "displacement"       # or "velocity", "acceleration" at every [[outputs]] dof,
+    #   "stroke" (each [[outputs]] names an absorber: absorber = 0, its index in [[absorbers]])
+    #   or "force" through a mount to ground at each [[outputs]] dof, with its
+    #   mount_stiffness_N_m = 2.0e5 and mount_damping_N_s_m = 20.0 (here)
     # kind = "chatter"; band_hz = [lo, hi]; grid = 60    # one output, the tool point, and
     #   each load case one force there: max of -Re(x/F) k_ref over the band
     # kind = "psd_h2"; spectrum = "kanai_tajimi"; f_g_hz = 20.0; zeta_g = 0.3; level = 1.0
@@ -183,8 +186,12 @@ class ModalStudy:
         places them ([`place`][absorber_opt.design.placement.place]) before the study is
         solved.
     output_quantity : str, optional
-        What the objective measures at every output point: ``"displacement"`` (default),
-        ``"velocity"`` or ``"acceleration"`` (``[objective] output``).
+        What the objective measures (``[objective] output``): ``"displacement"``
+        (default), ``"velocity"`` or ``"acceleration"`` at every output point,
+        ``"stroke"`` of every output absorber (``outputs`` keyed by absorber index) or
+        ``"force"`` through the ``mount`` at every output point.
+    mount : (float, float) or None, optional
+        The force output's mount: stiffness (N/m) and damping (N s/m); else None.
     objective_object : object, optional
         The ``chatter`` or ``psd_h2`` objective (its band, grid or spectrum), which
         [`problem`][] minimises instead of ``kind`` by name; default None.
@@ -197,7 +204,7 @@ class ModalStudy:
     host_info: dict
     specs: tuple[dict, ...]
     load_cases: tuple[LoadCase, ...]
-    outputs: dict[str, float]
+    outputs: dict
     kind: str
     bands_hz: tuple[tuple[float, float], ...]
     stroke_m: float | None
@@ -215,6 +222,7 @@ class ModalStudy:
     placement: dict | None = None
     output_quantity: str = "displacement"
     objective_object: object = None
+    mount: tuple[float, float] | None = None
 
     @property
     def mck(self) -> MCK | ModalModel:
@@ -266,7 +274,7 @@ class ModalStudy:
                 )
             else:
                 prob.add_load_case(c.forces, c.frequencies_hz, c.weights, c.name)
-        prob.set_outputs(self.outputs, self.output_quantity)
+        prob.set_outputs(self.outputs, self.output_quantity, mount=self.mount)
         prob.minimize(self.objective_object or self.kind, self.bands_hz)
         prob.subject_to(stroke_m=self.stroke_m, total_mass_kg=self.total_mass_kg)
         return prob
@@ -348,15 +356,26 @@ class ModalStudy:
             "output_quantity": self.output_quantity,
         }
         if self.output_quantity != "displacement":
-            n = {"velocity": 1, "acceleration": 2}[self.output_quantity]
-            out["objective_measures"] = (
-                f"dimensionless {self.output_quantity} (w/w_1)^{n} |X| k_host / F at the "
-                "weighted outputs, w_1 the host's first mode"
-            )
+            out["objective_measures"] = _measures(self.output_quantity)
+        if self.mount is not None:
+            out["mount"] = {"stiffness_N_m": self.mount[0], "damping_N_s_m": self.mount[1]}
         out["best"] = best_method(solutions)
         if out["best"] is not None:
             out["full_model_check"] = checks[out["best"]]
         return out, solutions
+
+
+def _measures(quantity: str) -> str:
+    """What a study's objective number measures, for the design JSON."""
+    if quantity == "stroke":
+        return "dimensionless stroke |s| k_host / F of the weighted output absorbers"
+    if quantity == "force":
+        return "|F_t| / |F|: the force (k + i w c) x through the mount at the weighted outputs"
+    n = {"velocity": 1, "acceleration": 2}[quantity]
+    return (
+        f"dimensionless {quantity} (w/w_1)^{n} |X| k_host / F at the weighted outputs, "
+        "w_1 the host's first mode"
+    )
 
 
 def load_case_dict(c: LoadCase) -> dict:
@@ -572,7 +591,8 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
         ``wall_time_s`` (s).
     """
     t0 = time.perf_counter()
-    outs = list(study.outputs)
+    strokes = study.output_quantity == "stroke"  # then the measured strokes are compared
+    outs = [study.host.reference] if strokes else list(study.outputs)
     at = [s["at"] for s in study.specs]
     to = [s.get("inerter_to") for s in study.specs]
     band = np.linspace(*study.check_band_hz, study.check_points)
@@ -583,10 +603,12 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
         prob = study.problem(host)
         for c in study.load_cases:
             for which, f in (("drive", c.frequencies_hz), ("band", band)):
-                x_m, _ = prob.response(absorbers, f, c)
-                x_f, _ = full_model_response(
+                x_m, s_m = prob.response(absorbers, f, c)
+                x_f, s_f = full_model_response(
                     study.structure, absorbers, at, c.forces, f, outs, c.support, c.absolute, to
                 )
+                if strokes:
+                    x_m, x_f = s_m[list(study.outputs)], s_f[list(study.outputs)]
                 e = np.max(np.abs(x_m - x_f), axis=0) / np.max(np.abs(x_f), axis=0)
                 if which == "drive":
                     drive_err = max(drive_err, float(e.max()))
@@ -914,28 +936,37 @@ def _placement(a: Table, mck: MCK | ModalModel) -> dict:
     return {"spec": {}, "candidates": tuple(given), "count": count}
 
 
-def _outputs(root: Table, mck: MCK | ModalModel, reference: str) -> dict[str, float]:
+def _outputs(root: Table, mck: MCK | ModalModel, reference: str, quantity: str, n_abs: int):
+    """``[[outputs]]``: dof to weight, or for ``output = "stroke"`` absorber index to
+    weight (default the reference dof, weight 1; a stroke output names its absorbers)."""
     if not root.has("outputs"):
+        if quantity == "stroke":
+            raise root.fail("outputs", 'output = "stroke" needs [[outputs]] absorber = j')
         return {reference: 1.0}
-    out = {}
+    out: dict = {}
     for o in root.tables("outputs"):
-        out[_dof(o, "dof", mck)] = o.number("weight", 1.0, nonnegative=True)
+        if quantity == "stroke":
+            key = o.integer("absorber", min=0, max=n_abs - 1)
+        else:
+            key = _dof(o, "dof", mck)
+        out[key] = o.number("weight", 1.0, nonnegative=True)
         o.done()
     return out
 
 
-def _objective(root: Table) -> tuple[str, tuple, str, object]:
+def _objective(root: Table) -> tuple[str, tuple, str, object, tuple | None]:
     """``[objective]``: its ``kind``, its bands (Hz), the ``output`` quantity measured
-    at every output point (``displacement``, ``velocity`` or ``acceleration``) and the
-    ``chatter`` or ``psd_h2`` objective object (else None)."""
-    from absorber_opt.design.modal_problem import OUTPUT_ORDER
+    (a motion at every output point, strokes, or a mount's force), the ``chatter`` or
+    ``psd_h2`` objective object (else None) and the force output's mount (else None)."""
+    from absorber_opt.design.modal_problem import MODAL_QUANTITIES
 
     t = root.table("objective")
     kind = t.string("kind", choices=["drive", "hinf", "h2", "chatter", "psd_h2"])
-    quantity = t.string("output", "displacement", choices=list(OUTPUT_ORDER))
+    quantity = t.string("output", "displacement", choices=list(MODAL_QUANTITIES))
+    mount = _mount(t, quantity)
     if kind in ("chatter", "psd_h2"):
         bands, objective = _spectral_objective(t, kind, quantity)
-        return kind, bands, quantity, objective
+        return kind, bands, quantity, objective, mount
     bands: tuple = ()
     if kind in ("hinf", "h2"):
         from absorber_opt.design.objectives import merge_bands
@@ -944,7 +975,21 @@ def _objective(root: Table) -> tuple[str, tuple, str, object]:
         given = _speed_bands(t) if t.has("speed_range_rpm") else _bands(t, "band_hz")
         bands = tuple(merge_bands(given))  # a union: overlaps counted once
     t.done()
-    return kind, bands, quantity, None
+    return kind, bands, quantity, None, mount
+
+
+def _mount(t: Table, quantity: str) -> tuple[float, float] | None:
+    """``output = "force"``'s mount: ``mount_stiffness_N_m`` (> 0) and
+    ``mount_damping_N_s_m`` (>= 0, default 0); refused with any other output."""
+    keys = ("mount_stiffness_N_m", "mount_damping_N_s_m")
+    if quantity != "force":
+        for k in keys:
+            if t.has(k):
+                raise t.fail(k, 'a mount belongs to output = "force"')
+        return None
+    if not t.has(keys[0]):
+        raise t.fail(keys[0], 'output = "force" needs the mount\'s stiffness, N/m')
+    return t.number(keys[0], positive=True), t.number(keys[1], 0.0, nonnegative=True)
 
 
 def _spectral_objective(t: Table, kind: str, quantity: str) -> tuple[tuple, object]:
@@ -1104,8 +1149,8 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     h.done()
     specs, placement = _absorbers(root, structure)
     cases = _load_cases(root, structure, opts["reference"])
-    outputs = _outputs(root, structure, opts["reference"])
-    kind, bands, quantity, objective = _objective(root)
+    kind, bands, quantity, objective, mount = _objective(root)
+    outputs = _outputs(root, structure, opts["reference"], quantity, len(specs))
     stroke, total = _constraints(root)
     methods, _ = _solver(root)
     check, points, tol = _check_table(root, cases, bands)
@@ -1114,7 +1159,8 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     forced = [d for c in cases for d in c.forces]
     candidates = list(placement["candidates"]) if placement else []
     ends = [s[k] for s in specs for k in ("at", "inerter_to") if s.get(k) is not None]
-    pts = list(dict.fromkeys(ends + candidates + forced + list(outputs)))
+    dofs = [] if quantity == "stroke" else list(outputs)  # a stroke's keys are absorbers
+    pts = list(dict.fromkeys(ends + candidates + forced + dofs))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
     info = {
@@ -1140,6 +1186,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
         kind=kind,
         bands_hz=bands,
         output_quantity=quantity,
+        mount=mount,
         stroke_m=stroke,
         total_mass_kg=total,
         methods=methods,

@@ -594,7 +594,7 @@ class _Spec:
         """The engine's ``method`` at ``x``; NaN where the objective does not exist (a
         raised exception would do as well for CasADi, the call fails, but CasADi prints
         its traceback on stderr)."""
-        x = _as_vector(x)
+        x = _as_vector(x).copy()  # a buffer CasADi reuses: the engine may keep x
         args = (x[: self.L], x[self.L :]) if self.data_size else (x,)
         try:
             return getattr(self.engine, method)(*args)
@@ -634,6 +634,17 @@ def callback(engine, name: str, data_size: int = 0):
     return _Value(name, _Spec(engine, data_size))
 
 
+def _write(buffer, values) -> int:
+    """Write ``values`` (their column-major nonzeros) into an output buffer of a callback.
+
+    CasADi's numeric calls pass memory to write into (``eval_buffer``): converting the
+    result to a ``DM`` instead cost 6 ms for a 257 x 257 Hessian (h2 with 64 absorbers:
+    1.4 s of a 12.7 s solve), writing it 0.4 ms."""
+    out = np.frombuffer(buffer, dtype=float)
+    out[:] = np.asarray(values, dtype=float).ravel(order="F")
+    return 0
+
+
 class _Value(cs.Callback):
     def __init__(self, name, spec: _Spec):
         super().__init__()
@@ -654,6 +665,12 @@ class _Value(cs.Callback):
 
     def eval(self, arg):
         return [float(self.spec.call("value", arg[0], ()))]
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        return _write(res[0], [self.spec.call("value", np.frombuffer(arg[0]), ())])
 
     def has_jacobian(self):
         return True
@@ -685,6 +702,12 @@ class _Gradient(cs.Callback):
 
     def eval(self, arg):
         return [cs.DM(self.spec.grad, self.spec.call("gradient", arg[0], self.spec.L))]
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        return _write(res[0], self.spec.call("gradient", np.frombuffer(arg[0]), self.spec.L))
 
     def has_jacobian(self):
         return True
@@ -718,3 +741,10 @@ class _Hessian(cs.Callback):
         spec = self.spec
         H = spec.call("hessian", arg[0], (spec.L, spec.L))
         return [cs.DM(spec.hess, H.ravel(order="F")), cs.DM(cs.Sparsity(spec.n, 1))]
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):  # the second output is structurally zero: no entries
+        spec = self.spec
+        return _write(res[0], spec.call("hessian", np.frombuffer(arg[0]), (spec.L, spec.L)))

@@ -40,6 +40,7 @@ def test_every_example_is_run_here():
         "ex09_user_objective.py",
         "ex10_chatter.py",
         "ex11_footbridge.py",
+        "ex12_mount_force.py",
     }
     assert {p.name for p in EXAMPLES.glob("ex*.py")} == tested
 
@@ -385,3 +386,66 @@ def test_ex11_footbridge(tmp_path, monkeypatch, capsys):
         design = (a["mass_kg"], a["stiffness_N_per_m"], a["damping_Ns_per_m"])
         assert s["objective"] * force / m == pytest.approx(peak(design), rel=1e-6)
         assert s["objective"] * force / m == pytest.approx(best, rel=1e-4)
+
+
+def mount_and_hub(absorbers, f_hz) -> tuple[np.ndarray, np.ndarray]:
+    """ex12's gearbox (60 kg) on its mount (4e6 N/m) and hub (20 kg, shaft 8e6 N/m),
+    C = 2e-4 K, absorbers on the gearbox, 1 N at the hub: the mount's force (N) and the
+    hub's displacement (m) by direct solves of the coupled M, C, K written here."""
+    n = 2 + len(absorbers)
+    M, C, K = (np.zeros((n, n)) for _ in range(3))
+    M[0, 0], M[1, 1] = 60.0, 20.0
+    K[:2, :2] = [[1.2e7, -8.0e6], [-8.0e6, 8.0e6]]
+    C[:2, :2] = 2.0e-4 * K[:2, :2]
+    for j, a in enumerate(absorbers, 2):
+        M[j, j] = a.mass
+        for A, v in ((C, a.damping), (K, a.stiffness)):
+            A[np.ix_([0, j], [0, j])] += v * np.array([[1, -1], [-1, 1]])
+    w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))[:, None, None]
+    b = np.zeros((w.shape[0], n, 1))
+    b[:, 1] = 1.0
+    x = np.linalg.solve(K - w * w * M + 1j * w * C, b)[:, :, 0]
+    return (4.0e6 + 1j * w[:, 0, 0] * 800.0) * x[:, 0], x[:, 1]
+
+
+def test_ex12_mount_force(tmp_path, monkeypatch, capsys):
+    import scipy.optimize
+
+    g = run_example("ex12_mount_force.py", tmp_path, monkeypatch)
+    assert "lowers it by" in capsys.readouterr().out
+    # the first mode of the 2-dof chain, and the modal mass at the gearbox, written here
+    import scipy.linalg
+
+    lam, phi = scipy.linalg.eigh(
+        np.array([[1.2e7, -8.0e6], [-8.0e6, 8.0e6]]), np.diag([60.0, 20.0])
+    )
+    f1 = math.sqrt(lam[0]) / TWO_PI
+    shape = phi[:, 0]  # mass-normalised by eigh
+    k_ref = (TWO_PI * f1) ** 2 / shape[0] ** 2
+    band = (0.5 * f1, 1.5 * f1)
+
+    def peak(absorbers, which):
+        def curve(f):
+            force, hub = mount_and_hub(absorbers, f)
+            return np.abs(force) if which == "mount" else np.abs(hub) * k_ref
+
+        f = np.linspace(*band, 4001)
+        y = curve(f)
+        j = int(np.argmax(y))
+        r = scipy.optimize.minimize_scalar(
+            lambda x: -curve(x)[0],
+            bounds=(f[max(j - 1, 0)], f[min(j + 1, 4000)]),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        return max(-r.fun, y.max())
+
+    assert g["bare"]["mount"] == pytest.approx(peak([], "mount"), rel=1e-6)
+    assert g["bare"]["hub"] == pytest.approx(peak([], "hub"), rel=1e-6)
+    for what, sol in g["designs"].items():
+        assert sol.absorbers[0].mass == pytest.approx(0.05 / shape[0] ** 2)
+        for judged in ("hub", "mount"):
+            assert g["table"][what, judged] == pytest.approx(peak(sol.absorbers, judged), rel=1e-6)
+    # each design is the better one by its own measure
+    assert g["table"]["mount", "mount"] < g["table"]["hub", "mount"]
+    assert g["table"]["hub", "hub"] < g["table"]["mount", "hub"]

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from absorber_opt.errors import InputError
-from absorber_opt.io.files import OUTPUT_MARKER, atomic_dir, load_toml, resolve
+from absorber_opt.io.files import OUTPUT_MARKER, atomic_dir, load_toml, parse_memo, resolve
 from absorber_opt.structures import load_structure
 
 
@@ -96,3 +96,23 @@ def test_one_damped_mode_is_not_enough_for_rayleigh(tmp_path):
     )
     with pytest.raises(InputError, match="damping.measured_frequencies_hz: must have at least 2"):
         load_structure(p)
+
+
+def test_parse_memo_parses_a_file_once_and_reads_edits(tmp_path, monkeypatch):
+    """Within a memo the same bytes are parsed once, each load gets its own data (an
+    override never leaks into the next load) and an edited file is parsed anew."""
+    import tomllib
+
+    parses = []
+    real = tomllib.loads
+    monkeypatch.setattr(tomllib, "loads", lambda s, **kw: parses.append(s) or real(s, **kw))
+    p = write(tmp_path, GOOD)
+    with parse_memo({}):
+        a = load_toml(p, {"beam.length": 2.0})
+        b = load_toml(p)
+        assert len(parses) == 1
+        assert a.data["beam"]["length"] == 2.0 and b.data["beam"]["length"] == 1.0
+        p.write_text(GOOD.replace("length = 1.0", "length = 3.0"))
+        assert load_toml(p).data["beam"]["length"] == 3.0 and len(parses) == 2
+    load_toml(p)
+    assert len(parses) == 3  # off outside the block

@@ -78,6 +78,16 @@ def test_design_path_imports_neither_plotting_nor_control():
     assert not {"matplotlib", "control", "numba", "pyuff"} & set(loaded)
 
 
+def test_a_design_sweep_does_not_load_scipy_optimize(tmp_path):
+    """A drive sweep's IPOPT path needs no SciPy optimiser (its import is ~0.2 s of start-up)."""
+    code = "from absorber_opt.cli import main\nimport contextlib, io\n"
+    code += "with contextlib.redirect_stdout(io.StringIO()):\n"
+    code += "    assert main(['sweep', 'beam_absorbers', '--over', 'excitation.rpm=1100,1200', "
+    code += f"'--engine', 'serial', '--out', {str(tmp_path / 's')!r}]) == 0\n"
+    code += "import sys; print(json.dumps('scipy.optimize' in sys.modules))"
+    assert json.loads(_python(f"import json\n{code}").splitlines()[-1]) is False
+
+
 def test_frf_at_one_frequency_does_not_load_numba(tmp_path):
     code = "from absorber_opt.cli import main\nimport contextlib, io\n"
     code += "with contextlib.redirect_stdout(io.StringIO()):\n"

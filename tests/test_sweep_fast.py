@@ -68,6 +68,28 @@ def _slsqp_chain(rpms):
     return np.array(out)
 
 
+def test_a_block_parses_its_study_once_and_gives_the_rows_of_fresh_loads(monkeypatch):
+    """The block's memo spares the parse, not the validation: each task's row is that of
+    the study loaded afresh at its value (the slow path), bit for bit from the default start."""
+    import tomllib
+    import tomllib._parser
+
+    tasks = design_tasks("beam_absorbers", "ipopt", [("excitation.rpm", RPMS[:3])])
+    parses = []
+    real = tomllib.loads
+    for module in (tomllib, tomllib._parser):  # tomllib.load calls the parser's own loads
+        monkeypatch.setattr(module, "loads", lambda s, **kw: parses.append(s) or real(s, **kw))
+    rows = [row for _, row in design_block(tasks)]
+    assert len([s for s in parses if "[[absorbers]]" in s]) == 1  # the study, not its model
+    monkeypatch.undo()
+    for task, row in zip(tasks, rows, strict=True):
+        if "neighbour" not in row["status"]:
+            slow = design_task(task)
+            assert row.keys() == slow.keys()
+            for k, v in slow.items():
+                assert row[k] == (pytest.approx(v, rel=1e-12) if isinstance(v, float) else v), k
+
+
 def test_fast_optima_are_no_worse_than_an_slsqp_continuation():
     tasks = design_tasks("beam_absorbers", "ipopt", AXES)
     fast = np.array([row["objective"] for _, row in design_block(tasks)])

@@ -38,8 +38,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
 from absorber_opt.absorber import Absorber, Host
 from absorber_opt.design.outputs import Response, response_of
@@ -980,6 +978,8 @@ class H2:
             return self._response_value(host, absorbers)
         A, B = dimensionless_state_space(host, absorbers)
         if self.band_hz is None:
+            import scipy.linalg  # here: scipy costs the start-up of every command ~0.3 s
+
             P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
             return float(math.pi * P[0, 0])
         wn = math.sqrt(host.stiffness / host.mass)
@@ -996,6 +996,8 @@ class H2:
             else (*dimensionless_state_space(host, absorbers), None)
         )
         if self.band_hz is None:
+            import scipy.linalg
+
             P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
             return float(math.pi * np.trace(C @ P @ C.T))
         from scipy import integrate

@@ -70,19 +70,25 @@ def design_task(task: dict) -> dict:
 
 def _row(study, sol) -> dict:
     """The table row of a study's solution (see the module docstring)."""
+    return _design_row(study, sol.success, sol.status, sol.objective, sol.iterations, sol.absorbers)
+
+
+def _design_row(study, success, status, objective, iterations, absorbers) -> dict:
+    """The table row of a design: the solver's verdict, the objective (dimensionless) and
+    the absorbers (SI units) on the study's host (see the module docstring)."""
     row: dict = {
-        "success": bool(sol.success),
-        "status": sol.status,
-        "objective": float(sol.objective) if sol.success else math.nan,
-        "iterations": int(sol.iterations),
+        "success": bool(success),
+        "status": status,
+        "objective": float(objective) if success else math.nan,
+        "iterations": int(iterations),
     }  # no wall time: the table must not depend on where or when it ran
     n = len(study.specs)
     host_mass = study.host.reference_host().mass  # what mass ratios refer to, any host
     for i in range(n):
-        a = sol.absorbers[i].as_dict(host_mass) if sol.success else {}
+        a = absorbers[i].as_dict(host_mass) if success else {}
         for f in _ABSORBER_FIELDS:
             row[f"absorber{i + 1}_{f}"] = float(a.get(f, math.nan))
-    row["total_mass_kg"] = float(sum(a.mass for a in sol.absorbers)) if sol.success else math.nan
+    row["total_mass_kg"] = float(sum(a.mass for a in absorbers)) if success else math.nan
     return row
 
 
@@ -425,39 +431,45 @@ def design_block(
     row : dict
         Its row, as [`design_task`][] describes it.
     """
-    from absorber_opt.design.study import host_memo, load_study
-
     memo: dict = {}
     prev = None if before is None else _chain(*before, memo)
     for task in tasks:
-        with host_memo(memo):
-            study = load_study(task["study"], overrides_of(task))
+        study = _load(task, memo)
         method = task.get("method", "ipopt")
         if slow_path_reason(study, method) is not None:
             row, prev = _row(study, study.solve(method)), None
         else:
-            row = _fast_row(study, method, prev)
-            prev = _point(study, method, row)
+            problem, key = study.problem(), structure_key(study, method)
+            row = _fast_row(study, problem, key, method, prev)
+            prev = _point(problem, key, row)
         yield task, row
+
+
+def _load(task: dict, memo: dict):
+    """A task's study; ``memo`` keeps the hosts built and the files parsed in the block."""
+    from absorber_opt.design.study import host_memo, load_study
+    from absorber_opt.io.files import parse_memo
+
+    with host_memo(memo.setdefault("hosts", {})), parse_memo(memo.setdefault("toml", {})):
+        return load_study(task["study"], overrides_of(task))
 
 
 def _chain(task: dict, row: dict, memo: dict):
     """The start a task's row gives its successor: ``(structure key, scaled design)``."""
-    from absorber_opt.design.study import host_memo, load_study
-
-    with host_memo(memo):
-        study = load_study(task["study"], overrides_of(task))
+    study = _load(task, memo)
     method = task.get("method", "ipopt")
-    return None if slow_path_reason(study, method) else _point(study, method, row)
+    if slow_path_reason(study, method):
+        return None
+    return _point(study.problem(), structure_key(study, method), row)
 
 
-def _point(study, method: str, row: dict):
+def _point(problem, key: str, row: dict):
     """``(structure key, scaled design)`` of a solved row, or None if it failed."""
     from absorber_opt.design.absorber import Absorber
 
     if not row["success"]:
         return None
-    n = len(study.specs)
+    n = len(problem.specs)
     absorbers = [
         Absorber(
             row[f"absorber{i}_mass_kg"],
@@ -466,8 +478,7 @@ def _point(study, method: str, row: dict):
         )
         for i in range(1, n + 1)
     ]
-    s = study.problem().scaled_from(absorbers)
-    return structure_key(study, method), np.clip(s, 0.0, 1.0)
+    return key, np.clip(problem.scaled_from(absorbers), 0.0, 1.0)
 
 
 def _solvers(key: str, problem, options: dict) -> tuple:
@@ -484,17 +495,15 @@ def _solvers(key: str, problem, options: dict) -> tuple:
     return _COMPILED[key]
 
 
-def _fast_row(study, method: str, prev) -> dict:
-    """One fast-path task: the better of the default-started and neighbour-started optima."""
-    import time
+def _fast_row(study, problem, key: str, method: str, prev) -> dict:
+    """One fast-path task: the better of the default-started and neighbour-started optima.
 
-    from absorber_opt.design.result import solution
+    The row is built from the optimum's absorbers and objective as they were compared
+    (the same values ``solution`` would recompute), not through a full Solution.
+    """
     from absorber_opt.design.solvers.base import polish
 
-    t0 = time.perf_counter()
-    problem = study.problem()
     problem.check()
-    key = structure_key(study, method)
     options = study.solver_options.get(method, {}).get("options", {})
     cold, warm = _solvers(key, problem, options)
     obj = problem.objective
@@ -506,8 +515,8 @@ def _fast_row(study, method: str, prev) -> dict:
     )
 
     def optimum(r):
-        s = polish(problem, r["x"], r["lam_x"])
-        return problem.evaluate(problem.absorbers_at(s)), s, r
+        absorbers = problem.absorbers_at(polish(problem, r["x"], r["lam_x"]))
+        return problem.evaluate(absorbers), absorbers, r
 
     best = optimum(cold.solve(p=p, x0=problem.start()))
     status = best[2]["status"]
@@ -516,14 +525,5 @@ def _fast_row(study, method: str, prev) -> dict:
         ok, now = best[2]["success"], other[2]["success"]
         if now and (not ok or other[0] < best[0] - BETTER_RTOL * abs(best[0])):
             best, status = other, f"{other[2]['status']} (from the neighbour's optimum)"
-    _, s, r = best
-    sol = solution(
-        problem,
-        method,
-        s,
-        success=r["success"],
-        status=status,
-        iterations=r["iterations"],
-        wall_time_s=time.perf_counter() - t0,
-    )
-    return _row(study, sol)
+    f, absorbers, r = best
+    return _design_row(study, r["success"], status, f, r["iterations"], absorbers)

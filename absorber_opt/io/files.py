@@ -566,6 +566,49 @@ class Table:
             raise self.fail(k, f"file {v!r} not found") from None
 
 
+#: parsed TOML by the file's bytes, while :func:`parse_memo` is on
+_PARSED: dict | None = None
+
+
+@contextlib.contextmanager
+def parse_memo(memo: dict) -> Iterator[None]:
+    """Within this block, a TOML file whose bytes were parsed already is not parsed again.
+
+    A design sweep reads its study file once per task; parsing is most of a read. The
+    file is still read every time and the memo is keyed by its bytes, so an edited file
+    is parsed anew; each read gets its own copy of the data (overrides change it).
+
+    Parameters
+    ----------
+    memo : dict
+        The store of parsed files, by their bytes; it may be reused by a later block.
+    """
+    global _PARSED
+    outer, _PARSED = _PARSED, memo
+    try:
+        yield
+    finally:
+        _PARSED = outer
+
+
+def _parsed(raw: bytes) -> dict:
+    """``raw`` parsed as TOML (as ``tomllib.load`` does), through the memo if it is on."""
+    if _PARSED is None:
+        return tomllib.loads(raw.decode())
+    if raw not in _PARSED:
+        _PARSED[raw] = tomllib.loads(raw.decode())
+    return _copy(_PARSED[raw])
+
+
+def _copy(obj: Any) -> Any:
+    """A copy of parsed TOML: its tables and arrays new, its values (immutable) shared."""
+    if isinstance(obj, dict):
+        return {k: _copy(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_copy(v) for v in obj]
+    return obj
+
+
 def load_toml(path: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Table:
     """Parse a TOML file into a validating [`Table`][].
 
@@ -595,8 +638,7 @@ def load_toml(path: str | os.PathLike, overrides: dict[str, Any] | None = None) 
     if not p.is_file():
         raise InputError(f"{p}: file not found")
     try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
+        data = _parsed(p.read_bytes())
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{p}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -414,7 +414,8 @@ def design_block(
     that task and its row, for the first one); the better optimum is kept (by more than
     ``BETTER_RTOL``; its status then says so). The neighbour's design is read back from
     its row, so a resumed sweep starts each task from the same point as an uninterrupted
-    one. Other tasks are [`design_task`][]'s.
+    one. Other tasks are [`design_task`][]'s. Every task's study is loaded and validated
+    at its own values; within the block its file is parsed and its host built once.
 
     Parameters
     ----------

@@ -571,7 +571,7 @@ _PARSED: dict | None = None
 
 
 @contextlib.contextmanager
-def parse_memo(memo: dict) -> Iterator[None]:
+def parse_memo(memo: dict):
     """Within this block, a TOML file whose bytes were parsed already is not parsed again.
 
     A design sweep reads its study file once per task; parsing is most of a read. The

@@ -60,4 +60,7 @@ def test_reference_builds_strictly(tmp_path):
     design = (site / "api" / "design" / "index.html").read_text()
     assert 'id="absorber_opt.design.problem.DesignProblem"' in design
     examples = (site / "examples" / "index.html").read_text()
-    assert examples.count("import absorber_opt as ao") == 11  # the eleven files, included
+    # every numbered example file, included whole
+    assert examples.count("import absorber_opt as ao") == len(
+        list((ROOT / "docs" / "examples").glob("ex*.py"))
+    )

@@ -1009,7 +1009,13 @@ class ModalDesignProblem(DesignProblem):
             return "done", st, (s, x[1]), ""
         above = [p[0] for p in table if self._level(p[1]) > r["t"]]
         points = np.concatenate([state["points"], above])
-        tracked = [p for p in table if self._level(p[1]) >= top - 0.2 * abs(top) or p[3] == p[4]]
+        tracked = [
+            p
+            for p in table
+            if self._level(p[1]) >= top - 0.2 * abs(top)
+            or p[3] == p[4]
+            or _still_tracked(p, state["tracked"])
+        ]
         tracked = tracked if state["local"] and state["round"] < 8 else []
         st |= {"points": points, "tracked": tracked}
         return "again", st, (s, top), f"{self.kind} not converged"
@@ -1769,6 +1775,19 @@ def _checked_mount(quantity: str, mount) -> tuple[float, float] | None:
     if not (math.isfinite(k) and math.isfinite(c) and k > 0 and c >= 0):
         raise ValueError(f"a mount needs stiffness > 0 and damping >= 0, got ({k}, {c})")
     return k, c
+
+
+def _still_tracked(peak: tuple, tracked: Sequence[tuple]) -> bool:
+    """Whether ``peak`` (a [`ModalDesignProblem.peak_table`][] row) is one the last round
+    tracked: the same curve, its valleys ``[lo, hi]`` (Hz) around a tracked frequency.
+
+    A round's tracked peaks end level at its epigraph; a peak it missed between the fixed
+    points can end far above them. Chosen only by their level against that top, they were
+    dropped, and the next round held the missed peak alone while they rose unseen (8
+    absorbers on the hub's lateral dof: 537, 174, then 1000 iterations and exchange).
+    """
+    _, _, row, lo, hi = peak
+    return lo < hi and any(q[2] == row and lo <= q[0] <= hi for q in tracked)
 
 
 def _scaled(parts: np.ndarray, g) -> np.ndarray:

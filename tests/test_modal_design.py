@@ -217,3 +217,15 @@ def test_tracked_rounds_keep_fixed_points_and_eight_absorbers_converge_quickly()
     assert sol.success and sol.iterations < 400
     top = max(p[1] for p in prob.peak_table(sol.absorbers))
     assert sol.objective == pytest.approx(top, rel=1e-6)
+
+
+def test_a_tracked_round_keeps_the_peaks_it_tracked():
+    """A peak the last round tracked stays tracked while one it missed overshoots: the same
+    curve (row), its valleys around the tracked frequency; a band edge is not matched."""
+    from absorber_opt.design.modal_problem import _still_tracked
+
+    tracked = [(30.0, 1.0, 0, 28.0, 33.0), (45.0, 1.0, 1, 40.0, 50.0)]
+    assert _still_tracked((30.4, 0.7, 0, 27.5, 32.0), tracked)  # moved within its valleys
+    assert not _still_tracked((30.4, 0.7, 1, 27.5, 32.0), tracked)  # another curve
+    assert not _still_tracked((36.0, 0.7, 0, 33.5, 39.0), tracked)  # no tracked one inside
+    assert not _still_tracked((45.0, 0.7, 1, 45.0, 45.0), tracked)  # a band edge

@@ -219,6 +219,30 @@ def test_tracked_rounds_keep_fixed_points_and_eight_absorbers_converge_quickly()
     assert sol.objective == pytest.approx(top, rel=1e-6)
 
 
+@pytest.mark.parametrize("kind", ["drive", "hinf", "h2"])
+def test_the_lifted_start_solves_the_coupled_equations(beam, kind):
+    """The lifted variables start at the start design's response (its equalities hold):
+    they were stored points' re, outputs' re, then the imaginary parts, against the NLP's
+    order (points re, im, then outputs re, im), so every solve started ~20 (in units of
+    the response) off its equalities."""
+    import casadi as cs
+
+    prob = ModalDesignProblem(modal_host(beam, ["w5", "w7", "w10"], n_modes=4))
+    prob.add_absorber("w10", (0.05, 0.1), (0.01, 0.2), (20.0, 40.0))
+    prob.add_absorber("w5", (0.05, 0.1), (0.01, 0.2), (30.0, 60.0))
+    prob.add_load_case({"w10": 1.0, "w7": 0.3j}, [20.0, 45.0])
+    prob.set_outputs({"w7": 1.0, "w10": 0.5})
+    prob.minimize(kind, [] if kind == "drive" else [(10.0, 80.0)])
+    prob.subject_to(stroke_m=0.01)
+    state, (s0, _), _ = prob.ipopt_start()
+    nlp = prob._lifted_nlp(state["points"], s0, None, (), state["weights"])
+    g = cs.Function("g", [nlp["nlp"]["x"]], [nlp["nlp"]["g"]])(nlp["x0"])
+    eq = np.array([n[0] == "equality" for n in nlp["names"]])
+    z0 = nlp["x0"][len(prob.variables) + (kind == "hinf") :]
+    assert eq.sum() == z0.size > 0
+    assert np.max(np.abs(np.array(g).ravel()[eq])) < 1e-9 * np.max(np.abs(z0))
+
+
 def test_a_tracked_round_keeps_the_peaks_it_tracked():
     """A peak the last round tracked stays tracked while one it missed overshoots: the same
     curve (row), its valleys around the tracked frequency; a band edge is not matched."""

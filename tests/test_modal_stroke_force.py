@@ -5,8 +5,12 @@ Oracles, each computed here:
 - One mode at one point is the 1-DOF host, whose stroke ``k (y_j - y) / F`` and
   transmitted force ``(k + i c w) y / F`` are written in ``absorber_opt.design.outputs``
   (tested against a direct solve in tests/test_outputs22.py). The modal host's drive, hinf
-  and h2 optima of both equal the 1-DOF engine's: hinf by its refined epigraph
-  (``engine="exchange"``), which does not go through the modal host.
+  and h2 optima of both, best of three starts, equal the 1-DOF engine's: hinf by its
+  refined epigraph (``engine="exchange"``), which does not go through the modal host.
+- The 1-DOF hinf of a stroke or a transmitted force, now solved on the one-mode modal
+  host, is no worse than the refined epigraph and than differential evolution with
+  Nelder-Mead over the design box (the stroke's optimum sits in a corner, where the
+  refined epigraph stops at another local optimum).
 - A two-dof chain grounded by a mount (spring 2e5 N/m, dashpot 20 N s/m) with two
   absorbers: the stroke and the mount's force are solved here from the coupled M, C, K,
   ``F_t = (k + i w c) x_a`` and ``s_j = x_j - x_b``. The reported hinf peak equals this
@@ -74,10 +78,12 @@ def one_mode_pair(kind: str, quantity: str, zeta: float = Z_HOST):
 def test_one_mode_stroke_and_force_are_the_one_dof_engines(kind, quantity):
     # a damped host, so that the transmitted force is not its displacement (times k)
     one, many = one_mode_pair(kind, quantity, zeta=0.1)
-    # one start for both: a drive at 18 and 22 Hz has a local optimum near each
-    x0 = [0.3, 0.4]  # scaled (damping ratio, tuning) in their bounds
-    a = one.solve("ipopt", x0=x0, **({"engine": "exchange"} if kind == "hinf" else {}))
-    b = many.solve("ipopt", x0=x0)
+    # the best of the same starts for both (scaled damping ratio, tuning): a drive at 18
+    # and 22 Hz has a local optimum near each
+    engine = {"engine": "exchange"} if kind == "hinf" else {}
+    starts = ([0.3, 0.4], [0.5, 0.5], [0.7, 0.6])
+    a = min((one.solve("ipopt", x0=x0, **engine) for x0 in starts), key=lambda s: s.objective)
+    b = min((many.solve("ipopt", x0=x0) for x0 in starts), key=lambda s: s.objective)
     assert a.success and b.success, (a.status, b.status)
     assert b.objective == pytest.approx(a.objective, rel=1e-9)
     assert many.evaluate(a.absorbers) == pytest.approx(a.objective, rel=1e-9)
@@ -97,8 +103,21 @@ def test_the_one_dof_hinf_of_strokes_and_force_takes_the_one_mode_host(output, l
     a, b = p.solve("ipopt"), p.solve("ipopt", engine="exchange")
     assert a.success and b.success
     assert "one-mode modal host" in a.extra["engine"]
-    assert a.objective == pytest.approx(b.objective, rel=1e-9)
     assert p.objective.value(p.host, a.absorbers) == pytest.approx(a.objective, rel=1e-9)
+    # no worse than the refined epigraph (both local), nor than a global search here:
+    # differential evolution over the (damping ratio, tuning) box, Nelder-Mead after it
+    assert a.objective <= b.objective * (1 + 1e-9)
+    mass = SPEC["mass_ratio"] * M_HOST
+    box = [SPEC["damping_ratio"], SPEC["tuning_hz"]]
+
+    def peak(v):
+        ww = TWO_PI * v[1]
+        tmd = ao.Absorber(mass, mass * ww * ww, 2 * v[0] * mass * ww)
+        return p.objective.value(p.host, [tmd])
+
+    de = scipy.optimize.differential_evolution(peak, box, seed=1, maxiter=30, polish=False)
+    nm = scipy.optimize.minimize(peak, de.x, method="Nelder-Mead", bounds=box)
+    assert a.objective <= min(de.fun, nm.fun) * (1 + 1e-6)
 
 
 def test_an_undamped_hosts_force_is_its_stiffness_times_the_displacement():

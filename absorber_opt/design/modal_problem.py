@@ -1566,8 +1566,9 @@ class ModalDesignProblem(DesignProblem):
             {key: v * k / (scale if key in ("PL", "OL") else 1.0) for key, v in H.items()}
         )
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
-        x = self._lifted_rows(absorbers0, freqs, case, P, names_o)
-        z0 = np.concatenate([x.real, x.imag]) * (k / scale)
+        x = self._lifted_rows(absorbers0, freqs, case, P, names_o) * (k / scale)
+        X, Y = x[: len(P)], x[len(P) :]  # z's order (_lifted_function): X re, im, Y re, im
+        z0 = np.concatenate([X.real, X.imag, Y.real, Y.imag])
         fun = self._lifted_function()
         n = len(freqs)
         z = cs.SX.sym("z", fun.size1_in(1), n)

@@ -589,9 +589,46 @@ def _modal(problem, x0, options, rtol) -> Solution:
     if options:
         problem = copy.copy(problem)
         problem.options = {**problem.options, **options}
+    sol = _modal_from(problem, x0, rtol, t0)
+    if sol.success or x0 is not None or problem.stroke_m is None:
+        return sol
+    # a stroke limit is not convex: IPOPT's restoration can stop at a local minimum of
+    # its violation. Heavier, more damped absorbers move less: one more start there.
+    again = _modal_from(problem, stroke_start(problem), rtol, t0)
+    if not again.success:
+        return sol
+    start = "heaviest and most damped (the default start ended: " + sol.status + ")"
+    return _replace(
+        again, iterations=sol.iterations + again.iterations, extra={**again.extra, "start": start}
+    )
+
+
+def _modal_from(problem, x0, rtol, t0: float) -> Solution:
+    """One run of the modal problem's refined rounds from ``x0`` (None: its default)."""
     state, x, rounds = problem.ipopt_start(x0, **({} if rtol is None else {"rtol": rtol}))
     r, x, ok, status, iterations, _ = refined_rounds(problem, state, x, rounds)
     return problem.ipopt_solution(r, x, ok, status, iterations, time.perf_counter() - t0)
+
+
+def stroke_start(problem: DesignProblem) -> np.ndarray:
+    """The scaled start whose absorbers move least: masses, inertances, damping ratios
+    and loss factors at their upper bounds, tunings where the default start puts them.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The design problem (its free variables).
+
+    Returns
+    -------
+    numpy.ndarray
+        Scaled start, shape ``(n_variables,)``, in [0, 1].
+    """
+    s = problem.start()
+    for i, v in enumerate(problem.variables):
+        if v.quantity != "tuning_hz":
+            s[i] = 1.0
+    return s
 
 
 def _tracked(problem: DesignProblem, x0, given: bool, options, deadline: float = math.inf):

@@ -96,6 +96,33 @@ def test_frf_at_one_frequency_does_not_load_numba(tmp_path):
     assert "numba" not in loaded and "matplotlib" not in loaded
 
 
+_RUN = """
+from absorber_opt.design.study import load_study, study_path
+out, sols = load_study(study_path(None), {0}).run()
+assert all(s.success for s in sols.values()) and list(sols) == {1}
+"""
+MODAL = (
+    "absorber_opt.design.modal_study",
+    "absorber_opt.design.modal_problem",
+    "absorber_opt.design.modal_host",
+)
+
+
+def _loaded_by(code: str, names) -> list[str]:
+    script = f"import json\n{code}\n" + _LOADED.format(tuple(names))
+    return json.loads(_python(script).splitlines()[-1])
+
+
+def test_one_dof_study_does_not_load_the_modal_modules():
+    assert _loaded_by(_RUN.format(None, ["ipopt", "penalty"]), MODAL) == []
+
+
+def test_ipopt_only_study_does_not_load_scipy_optimize():
+    # the default study with IPOPT alone: L-BFGS-B (penalty) is the only user of scipy.optimize
+    code = _RUN.format({"solver.methods": ["ipopt"]}, ["ipopt"])
+    assert _loaded_by(code, ("scipy.optimize", *MODAL)) == []
+
+
 @pytest.mark.dask
 def test_dask_workers_get_one_blas_thread(monkeypatch):
     pytest.importorskip("distributed")

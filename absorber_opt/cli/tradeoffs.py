@@ -91,7 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _pareto(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
-    from absorber_opt.design.modal_study import is_modal
+    from absorber_opt.design.study import is_modal
     from absorber_opt.design.sweeps import parse_values
     from absorber_opt.design.tradeoffs import modal_pareto_front, pareto_front
     from absorber_opt.errors import InputError

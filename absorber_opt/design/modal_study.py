@@ -629,23 +629,6 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
 
 
 # --------------------------------------------------------------------------- parsing
-def is_modal(root: Table) -> bool:
-    """Whether a parsed study file is a modal study (``[host] kind = "modal"``).
-
-    Parameters
-    ----------
-    root : Table
-        The study file's root table.
-
-    Returns
-    -------
-    bool
-        True if its ``[host]`` table says ``kind = "modal"``.
-    """
-    h = root.data.get("host")
-    return isinstance(h, dict) and h.get("kind") == "modal"
-
-
 def _dof(t: Table, k: str, mck: MCK | ModalModel, default=None) -> str:
     v = t.string(k, default)
     if v is None:

@@ -663,6 +663,23 @@ def _solver(root: Table) -> tuple[tuple[str, ...], dict]:
     return tuple(dict.fromkeys(methods)), options
 
 
+def is_modal(root: Table) -> bool:
+    """Whether a parsed study file is a modal study (``[host] kind = "modal"``).
+
+    Parameters
+    ----------
+    root : Table
+        The study file's root table.
+
+    Returns
+    -------
+    bool
+        True if its ``[host]`` table says ``kind = "modal"``.
+    """
+    h = root.data.get("host")
+    return isinstance(h, dict) and h.get("kind") == "modal"
+
+
 def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
     """Read and validate a study file (path or shipped study name).
 
@@ -686,11 +703,11 @@ def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
     InputError
         One line naming the file and the key of a missing or malformed entry.
     """
-    from absorber_opt.design import modal_study
-
     p = resolve(path, "studies")
     root = load_toml(p, overrides)
-    if modal_study.is_modal(root):  # [host] kind = "modal": absorbers anywhere (issue 11)
+    if is_modal(root):  # [host] kind = "modal": absorbers anywhere (issue 11)
+        from absorber_opt.design import modal_study  # a 1-DOF study never loads it
+
         return modal_study.load_modal_study(p, root)
     meta = root.table("meta", {})
     title = meta.data.get("title", p.stem) if isinstance(meta, Table) else p.stem

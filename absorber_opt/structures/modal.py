@@ -25,7 +25,6 @@ import re
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-import scipy.sparse.linalg
 
 from absorber_opt.errors import SolveError
 from absorber_opt.modal_model import ModalModel, dof_label, parse_dof_label
@@ -100,6 +99,8 @@ def _shift_and_factor(M, K):
     multiplies the relative error of ``theta`` by ``1 + |sigma| / lambda`` (a shift scaled to
     the stiffest dof, -6e6, cost 0.24 % on a 2000-element cantilever; -1 costs nothing).
     """
+    import scipy.sparse.linalg  # sparse models only: a dense one starts without it
+
     sigma = -1.0
     try:
         return sigma, scipy.sparse.linalg.splu((K - sigma * M).tocsc())
@@ -116,6 +117,8 @@ def _eig_sparse(
     ``m`` part of the solution of ``(K - sigma M) x = [v, 0]`` (block elimination), so the
     problem solved is exactly the condensed one of the dense path.
     """
+    import scipy.sparse.linalg
+
     n = K.shape[0]
     free = _massless(M)
     m = np.flatnonzero(~free)
@@ -262,6 +265,8 @@ def static_solve(mck: MCK, load: np.ndarray) -> np.ndarray:
         The deflections, of ``load``'s shape: m on translations, rad on rotations.
     """
     if mck.is_sparse:
+        import scipy.sparse.linalg
+
         lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(mck.K))
         return lu.solve(np.asarray(load, float))
     return np.linalg.solve(np.asarray(mck.K, float), load)

@@ -420,12 +420,13 @@ def one_mode_problem(problem: DesignProblem):
         budget; None otherwise (an absorber's own motion, several outputs: the 1-DOF
         engines take it).
     """
-    from absorber_opt.design.modal_host import ModalHost
-    from absorber_opt.design.modal_problem import ModalDesignProblem, measured_quantity
-
     obj = problem.objective
     if getattr(obj, "kind", None) != "hinf" or problem.is_modal:
         return None
+    # imported past that test: every other 1-DOF study starts without the modal modules
+    from absorber_opt.design.modal_host import ModalHost
+    from absorber_opt.design.modal_problem import ModalDesignProblem, measured_quantity
+
     resp = getattr(obj, "response", None)
     plain = resp is None or resp.is_default
     devices = {spec.get("device", "tmd") for spec in problem.specs}

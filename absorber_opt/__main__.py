@@ -1,5 +1,3 @@
-import sys
+from absorber_opt.cli import run
 
-from absorber_opt.cli import main
-
-sys.exit(main())
+run()

@@ -5,11 +5,15 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import pytest
 
 from absorber_opt import cache
 from absorber_opt.workers import BLAS_ENV
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _python(code: str, **env) -> str:
@@ -121,6 +125,26 @@ def test_ipopt_only_study_does_not_load_scipy_optimize():
     # the default study with IPOPT alone: L-BFGS-B (penalty) is the only user of scipy.optimize
     code = _RUN.format({"solver.methods": ["ipopt"]}, ["ipopt"])
     assert _loaded_by(code, ("scipy.optimize", *MODAL)) == []
+
+
+_ENTRY = """
+import gc, runpy, sys
+sys.argv = ["absorber-opt", "design", "no_such_study"]
+try:
+    {}
+except SystemExit as exc:
+    print(exc.code, gc.get_freeze_count() > 0)
+"""
+
+
+def test_the_command_exits_with_its_objects_frozen():
+    # the process's entry point skips the exit-time collections; main() itself does not
+    command = _ENTRY.format('runpy.run_module("absorber_opt", run_name="__main__")')
+    assert _python(command).split() == ["2", "True"]
+    in_process = _ENTRY.format("from absorber_opt.cli import main; sys.exit(main(sys.argv[1:]))")
+    assert _python(in_process).split() == ["2", "False"]
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["absorber-opt"] == "absorber_opt.cli:run"
 
 
 @pytest.mark.dask

@@ -12,6 +12,7 @@ line on stderr, never a traceback; so does anything else that escapes a command 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import os
@@ -28,6 +29,7 @@ __all__ = [
     "build_parser",
     "main",
     "print_json",
+    "run",
     "seed",
 ]
 
@@ -142,5 +144,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_SOLVE
 
 
+def run() -> None:
+    """The ``absorber-opt`` process: [`main`][], then exit with its code.
+
+    Every object left is frozen (``gc.freeze``) before the interpreter shuts down, so its
+    final garbage collections skip the ~5e4 objects (numpy, scipy, CasADi ...) whose
+    memory the OS frees anyway (0.05-0.1 s of ``design``'s ~0.7 s wall, measured for
+    issue 21). atexit handlers still run; objects caught in reference cycles are not
+    finalised at exit, which Python never promises (every file here is closed by then).
+    Only the process's entry point does this: an in-process ``main()`` (tests) does not.
+    """
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -5,11 +5,15 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import pytest
 
 from absorber_opt import cache
 from absorber_opt.workers import BLAS_ENV
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _python(code: str, **env) -> str:
@@ -94,6 +98,53 @@ def test_frf_at_one_frequency_does_not_load_numba(tmp_path):
     code += "    assert main(['frf', '--freq-hz', '20']) == 0"
     loaded = _loaded(code)
     assert "numba" not in loaded and "matplotlib" not in loaded
+
+
+_RUN = """
+from absorber_opt.design.study import load_study, study_path
+out, sols = load_study(study_path(None), {0}).run()
+assert all(s.success for s in sols.values()) and list(sols) == {1}
+"""
+MODAL = (
+    "absorber_opt.design.modal_study",
+    "absorber_opt.design.modal_problem",
+    "absorber_opt.design.modal_host",
+)
+
+
+def _loaded_by(code: str, names) -> list[str]:
+    script = f"import json\n{code}\n" + _LOADED.format(tuple(names))
+    return json.loads(_python(script).splitlines()[-1])
+
+
+def test_one_dof_study_does_not_load_the_modal_modules():
+    assert _loaded_by(_RUN.format(None, ["ipopt", "penalty"]), MODAL) == []
+
+
+def test_ipopt_only_study_does_not_load_scipy_optimize():
+    # the default study with IPOPT alone: L-BFGS-B (penalty) is the only user of scipy.optimize
+    code = _RUN.format({"solver.methods": ["ipopt"]}, ["ipopt"])
+    assert _loaded_by(code, ("scipy.optimize", *MODAL)) == []
+
+
+_ENTRY = """
+import gc, runpy, sys
+sys.argv = ["absorber-opt", "design", "no_such_study"]
+try:
+    {}
+except SystemExit as exc:
+    print(exc.code, gc.get_freeze_count() > 0)
+"""
+
+
+def test_the_command_exits_with_its_objects_frozen():
+    # the process's entry point skips the exit-time collections; main() itself does not
+    command = _ENTRY.format('runpy.run_module("absorber_opt", run_name="__main__")')
+    assert _python(command).split() == ["2", "True"]
+    in_process = _ENTRY.format("from absorber_opt.cli import main; sys.exit(main(sys.argv[1:]))")
+    assert _python(in_process).split() == ["2", "False"]
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["absorber-opt"] == "absorber_opt.cli:run"
 
 
 @pytest.mark.dask

@@ -70,11 +70,16 @@ def test_the_tmd_keeps_its_own_tracking():
     assert "one-mode" not in str(p.solve("ipopt").extra.get("engine", ""))
 
 
-def test_strokes_and_transmitted_force_keep_the_one_dof_engine():
+def test_an_absorbers_own_motion_and_several_outputs_keep_the_one_dof_engine():
+    """What a modal host does not measure stays on the 1-DOF engines (strokes and the
+    transmitted force take the one-mode host since issue 22's modal outputs:
+    tests/test_modal_stroke_force.py)."""
     from absorber_opt.design.outputs import Output
 
-    for output in (Output("stroke", 0), "force"):
+    several = (Output("displacement"), Output("stroke", 0, weight=0.1))
+    for output in (Output("velocity", 0), several):
         p = ao.DesignProblem(ao.Host.from_frequency(1.0, 1.0, 0.01))
         p.add_absorber(0.05, (0.01, 0.6), BAND)
         p.minimize(ao.hinf(BAND, output=output))
-        assert "one-mode" not in str(p.solve("ipopt").extra.get("engine", ""))
+        sol = p.solve("ipopt")
+        assert sol.success and "one-mode" not in str(sol.extra.get("engine", ""))

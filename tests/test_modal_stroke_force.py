@@ -325,6 +325,10 @@ FORCE_STUDY = {
 }
 
 
+FORCE_AT_TIP = 'forces = [{ dof = "w10", amplitude_N = 1.0, phase_deg = 0.0 }]'
+ABSOLUTE_BASE = 'base_acceleration_m_s2 = 1.0\ndirection = "w"\nmotion = "absolute"'
+
+
 def run_design(tmp_path, text: str):
     import json
     import os
@@ -394,6 +398,7 @@ def test_study_designs_strokes_and_mount_forces_end_to_end(tmp_path, which):
         (lambda t: t.replace("mount_stiffness_N_m = 4.0e4\n", ""), "mount_stiffness_N_m"),
         (lambda t: t.replace("4.0e4", "-1.0"), "mount_stiffness_N_m"),
         (lambda t: t.replace('output = "force"', 'output = "velocity"'), "mount_stiffness_N_m"),
+        (lambda t: t.replace(FORCE_AT_TIP, ABSOLUTE_BASE), "load_cases"),  # not relative
     ],
 )
 def test_a_bad_mount_is_one_line_naming_its_key(tmp_path, edit, key):
@@ -408,9 +413,112 @@ def test_a_bad_mount_is_one_line_naming_its_key(tmp_path, edit, key):
         (lambda t: t.replace("absorber = 1\n", "absorber = 2\n"), "absorber"),
         (lambda t: t.replace("absorber = 0\n", 'dof = "w10"\n'), "absorber"),
         (lambda t: t.split("[[outputs]]")[0] + '\n[solver]\nmethods = ["ipopt"]\n', "outputs"),
+        (lambda t: t.replace('at = "w6"', 'at = ["w6", "w8"]\ncount = 1'), "outputs"),  # to place
     ],
 )
 def test_a_bad_stroke_output_is_one_line_naming_its_key(tmp_path, edit, key):
     _, run, _ = run_design(tmp_path, edit(STUDY.format(**STROKE_STUDY)))
     assert run.returncode == 2, run.stdout
     assert run.stderr.count("\n") == 1 and key in run.stderr and "Traceback" not in run.stderr
+
+
+# ------------------------------------------------------------------ base excitation, 2 dofs
+def base_chain():
+    """The chain as an FE model whose support moves in uy (every dof's influence 1)."""
+    from absorber_opt.design.modal_host import modal_host
+    from absorber_opt.model import MCK
+
+    mck = MCK(MS, CS, KS, ("a.uy", "b.uy"), rayleigh=(0.0, 1e-4), attachment_dof="b.uy")
+    return modal_host(mck, ["a.uy", "b.uy"], n_modes=2, residual=False, base=("uy",))
+
+
+def relative_direct(absorbers, f_hz) -> np.ndarray:
+    """Motions relative to the support per m/s^2 of its acceleration, absorbers at b: every
+    mass carries its own inertia load ``-m a_g`` (n_f, 2 + n_abs)."""
+    n = 2 + len(absorbers)
+    M, C, K = (np.zeros((n, n)) for _ in range(3))
+    M[:2, :2], C[:2, :2], K[:2, :2] = MS, CS, KS
+    for j, a in enumerate(absorbers):
+        i = 2 + j
+        M[i, i] = a.mass
+        for X, v in ((C, a.damping), (K, a.stiffness)):
+            X[np.ix_([1, i], [1, i])] += v * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))
+    Z = K[None] - (w * w)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
+    F = -np.diag(M)[None, :, None] * np.ones((w.size, 1, 1))
+    return np.linalg.solve(Z, F)[:, :, 0]
+
+
+@pytest.mark.parametrize("quantity", ["stroke", "force"])
+def test_base_excitation_strokes_and_mount_force_against_a_relative_solve(quantity):
+    host = base_chain()
+    band = (10.0, 80.0)
+    prob = ao.DesignProblem(host)
+    prob.add_absorber("b.uy", 0.05, (0.01, 0.4), (10.0, 60.0))
+    prob.add_base_case(1.0, "uy", [float(host.frequencies_hz[0])])
+    if quantity == "force":
+        prob.set_outputs({"a.uy": 1.0}, "force", mount=(K_MOUNT, C_MOUNT))
+    else:
+        prob.set_outputs({0: 1.0}, "stroke")
+    prob.minimize("hinf", [band])
+    sol = prob.solve("ipopt")
+    assert sol.success, sol.status
+    m_ref, w1 = host.reference_mass, TWO_PI * float(host.frequencies_hz[0])
+
+    def curve(f):  # per the reference force m_ref a_g (a_g = 1 m/s^2)
+        y = relative_direct(sol.absorbers, f)
+        if quantity == "force":
+            ww = TWO_PI * np.atleast_1d(f)
+            return np.abs((K_MOUNT + 1j * ww * C_MOUNT) * y[:, 0]) / m_ref
+        return np.abs(y[:, 2] - y[:, 1]) * w1 * w1  # k_ref / (m_ref a_g) = w_1^2
+
+    f = np.linspace(*band, 4001)
+    y = curve(f)
+    j = int(np.argmax(y))
+    r = scipy.optimize.minimize_scalar(
+        lambda x: -curve(x)[0],
+        bounds=(f[j - 1], f[j + 1]),
+        method="bounded",
+        options={"xatol": 1e-10},
+    )
+    assert sol.objective == pytest.approx(max(-r.fun, y.max()), rel=1e-6)
+
+
+def test_a_mount_force_under_absolute_motion_is_refused():
+    prob = ao.DesignProblem(base_chain())
+    prob.add_absorber("b.uy", 0.05, (0.01, 0.4), (10.0, 60.0))
+    prob.add_base_case(1.0, "uy", [20.0], motion="absolute")
+    prob.set_outputs({"a.uy": 1.0}, "force", mount=(K_MOUNT, C_MOUNT))
+    prob.minimize("hinf", [(10.0, 80.0)])
+    with pytest.raises(ValueError, match="relative") as exc:
+        prob.solve("ipopt")
+    assert "\n" not in str(exc.value)
+
+
+def test_an_objective_after_a_stroke_output_measures_the_reference_point():
+    prob, _ = chain_problem("stroke")
+    prob.minimize(ao.hinf(BAND, output="velocity"))
+    assert prob.quantity == "velocity" and prob._outs()[0] == ["b"]
+
+
+def test_an_exported_force_design_says_what_it_measures(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY.format(**FORCE_STUDY).replace('"ipopt", "penalty"', '"ipopt"'))
+    out = tmp_path / "design"
+    run = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path), "--export", str(out)],
+        capture_output=True,
+        text=True,
+        env=os.environ | {"OPENBLAS_NUM_THREADS": "1"},
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    (design,) = out.glob("*.json")
+    meta = json.loads(design.read_text())["meta"]
+    assert meta["output_quantity"] == "force"
+    assert meta["mount"] == {"stiffness_N_m": 4.0e4, "damping_N_s_m": 30.0}

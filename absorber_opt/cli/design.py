@@ -213,6 +213,11 @@ def _export(args: argparse.Namespace, study, stc, best) -> list[str]:
         "objective": best.objective,
         "host_reduction": study.host_info,
     }
+    quantity = getattr(study, "output_quantity", "displacement")  # a modal study's
+    if quantity != "displacement":  # what the objective's number measures
+        meta["output_quantity"] = quantity
+    if getattr(study, "mount", None) is not None:
+        meta["mount"] = {"stiffness_N_m": study.mount[0], "damping_N_s_m": study.mount[1]}
     host = study.host.reference_host()  # what the mass ratios refer to, any host
     at = [s["at"] for s in study.specs] if study.problem().is_modal else None
     extra = None

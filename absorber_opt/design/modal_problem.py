@@ -303,7 +303,8 @@ class ModalDesignProblem(DesignProblem):
         mount : (float, float), optional
             For ``"force"`` (and only for it): the mount's stiffness ``k`` (N/m, > 0) and
             damping ``c`` (N s/m, >= 0). The host's modes already hold it; this names the
-            connection whose force is measured.
+            connection whose force is measured. They are fixed numbers: robust scenarios
+            that scale the host's frequencies do not scale them.
 
         Raises
         ------
@@ -433,13 +434,15 @@ class ModalDesignProblem(DesignProblem):
                 "from the objective's response (a 1-DOF host takes it there)"
             )
         q = measured_quantity(response)
+        if q == "force" and self.quantity == "force":
+            return  # the mount's force is measured already, at the points set
         if q == "force":
             raise ValueError(
                 "a modal host's force output names its mount: "
                 "set_outputs(points, 'force', mount=(stiffness N/m, damping N s/m))"
             )
-        at = response.outputs[0].at
-        self.set_outputs({at: 1.0} if q == "stroke" else self.outputs, q)
+        points = {} if self.quantity == "stroke" else self.outputs  # keys: points, not indices
+        self.set_outputs({response.outputs[0].at: 1.0} if q == "stroke" else points, q)
 
     def gain(self, f_hz) -> np.ndarray:
         """The measured quantity per displacement at the output points (``1`` for the
@@ -518,6 +521,11 @@ class ModalDesignProblem(DesignProblem):
             raise ValueError(
                 f"a stroke output at absorber {max(self.outputs)}: there are "
                 f"{len(self.at)} absorbers"
+            )
+        if self.quantity == "force" and any(c.absolute for c in self.load_cases):
+            raise ValueError(
+                "a mount's force is the motion relative to the support: base excitation "
+                "with the force output takes motion 'relative'"
             )
         if self.kind == "chatter" and self.quantity in ("stroke", "force"):
             raise ValueError(

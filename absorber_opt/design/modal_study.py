@@ -961,6 +961,20 @@ def _objective(root: Table) -> tuple[str, tuple, str, object, tuple | None]:
     return kind, bands, quantity, None, mount
 
 
+def _check_measured(root: Table, quantity: str, cases, placement) -> None:
+    """A mount's force is relative to a moving support; a stroke output names absorbers
+    by their index, which absorbers still to place do not have yet."""
+    if quantity == "force" and any(c.absolute for c in cases):
+        raise root.fail(
+            "load_cases",
+            'a mount\'s force is the motion relative to the support: motion = "relative"',
+        )
+    if quantity == "stroke" and placement is not None:
+        raise root.fail(
+            "outputs", "stroke outputs name absorbers by index: not with absorbers to place"
+        )
+
+
 def _mount(t: Table, quantity: str) -> tuple[float, float] | None:
     """``output = "force"``'s mount: ``mount_stiffness_N_m`` (> 0) and
     ``mount_damping_N_s_m`` (>= 0, default 0); refused with any other output."""
@@ -1133,6 +1147,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     specs, placement = _absorbers(root, structure)
     cases = _load_cases(root, structure, opts["reference"])
     kind, bands, quantity, objective, mount = _objective(root)
+    _check_measured(root, quantity, cases, placement)
     outputs = _outputs(root, structure, opts["reference"], quantity, len(specs))
     stroke, total = _constraints(root)
     methods, _ = _solver(root)

@@ -591,17 +591,22 @@ def _modal(problem, x0, options, rtol) -> Solution:
         problem = copy.copy(problem)
         problem.options = {**problem.options, **options}
     sol = _modal_from(problem, x0, rtol, t0)
-    if sol.success or x0 is not None or problem.stroke_m is None:
+    if sol.status != INFEASIBLE or x0 is not None or problem.stroke_m is None:
         return sol
     # a stroke limit is not convex: IPOPT's restoration can stop at a local minimum of
     # its violation. Heavier, more damped absorbers move less: one more start there.
     again = _modal_from(problem, stroke_start(problem), rtol, t0)
+    iterations = sol.iterations + again.iterations  # both runs' work, either way
     if not again.success:
-        return sol
-    start = "heaviest and most damped (the default start ended: " + sol.status + ")"
-    return _replace(
-        again, iterations=sol.iterations + again.iterations, extra={**again.extra, "start": start}
-    )
+        note = f"the heaviest, most damped start ended too: {again.status}"
+        extra = {**sol.extra, "second_start": note}
+        return _replace(sol, iterations=iterations, wall_time_s=again.wall_time_s, extra=extra)
+    start = f"heaviest and most damped (the default start ended: {sol.status})"
+    return _replace(again, iterations=iterations, extra={**again.extra, "start": start})
+
+
+#: IPOPT's status for a local minimum of the constraint violation
+INFEASIBLE = "Infeasible_Problem_Detected"
 
 
 def _modal_from(problem, x0, rtol, t0: float) -> Solution:

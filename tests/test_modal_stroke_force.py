@@ -8,9 +8,9 @@ Oracles, each computed here:
   and h2 optima of both, best of three starts, equal the 1-DOF engine's: hinf by its
   refined epigraph (``engine="exchange"``), which does not go through the modal host.
 - The 1-DOF hinf of a stroke or a transmitted force, now solved on the one-mode modal
-  host, is no worse than the refined epigraph and than differential evolution with
-  Nelder-Mead over the design box (the stroke's optimum sits in a corner, where the
-  refined epigraph stops at another local optimum).
+  host, is no worse than the refined epigraph; its multistart is no worse than
+  differential evolution with Nelder-Mead over the design box (the stroke's optimum sits
+  in a corner, where one start of either engine stops at another local optimum).
 - A two-dof chain grounded by a mount (spring 2e5 N/m, dashpot 20 N s/m) with two
   absorbers: the stroke and the mount's force are solved here from the coupled M, C, K,
   ``F_t = (k + i w c) x_a`` and ``s_j = x_j - x_b``. The reported hinf peak equals this
@@ -104,9 +104,13 @@ def test_the_one_dof_hinf_of_strokes_and_force_takes_the_one_mode_host(output, l
     assert a.success and b.success
     assert "one-mode modal host" in a.extra["engine"]
     assert p.objective.value(p.host, a.absorbers) == pytest.approx(a.objective, rel=1e-9)
-    # no worse than the refined epigraph (both local), nor than a global search here:
-    # differential evolution over the (damping ratio, tuning) box, Nelder-Mead after it
+    # no worse than the refined epigraph (both local); multistart no worse than a global
+    # search here: differential evolution over the (damping ratio, tuning) box, then
+    # Nelder-Mead (the stroke's optimum is the box's corner, where one IPOPT start from the
+    # box's middle does not go: 17.44 against 16.03 under a force)
     assert a.objective <= b.objective * (1 + 1e-9)
+    best = p.solve("multistart")
+    assert best.success
     mass = SPEC["mass_ratio"] * M_HOST
     box = [SPEC["damping_ratio"], SPEC["tuning_hz"]]
 
@@ -117,7 +121,8 @@ def test_the_one_dof_hinf_of_strokes_and_force_takes_the_one_mode_host(output, l
 
     de = scipy.optimize.differential_evolution(peak, box, seed=1, maxiter=30, polish=False)
     nm = scipy.optimize.minimize(peak, de.x, method="Nelder-Mead", bounds=box)
-    assert a.objective <= min(de.fun, nm.fun) * (1 + 1e-6)
+    assert best.objective <= min(de.fun, nm.fun) * (1 + 1e-6)
+    assert best.objective <= a.objective * (1 + 1e-9)
 
 
 def test_an_undamped_hosts_force_is_its_stiffness_times_the_displacement():

@@ -241,29 +241,6 @@ class LyapunovH2:
         self._key: bytes | None = None
         self._point = None
 
-    def distinct_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``R``'s rows up to sign: ``R[l] = sign[l] * Rd[index[l]]`` (a stiffness and a
-        damping parameter of an absorber move the host's and the absorber's rows by the
-        same difference of states, opposite in sign: about half of ``R``'s rows).
-
-        Returns
-        -------
-        Rd : numpy.ndarray
-            The distinct rows, shape ``(D, n_states)``.
-        index : numpy.ndarray
-            Per parameter its row of ``Rd``, shape ``(n_parameters,)``.
-        sign : numpy.ndarray
-            Per parameter ``+1`` or ``-1``, shape ``(n_parameters,)``.
-        """
-        cached = getattr(self, "_distinct", None)
-        if cached is None or cached[3] is not self.R:  # a subclass may set its own R
-            R = self.R
-            first = R[np.arange(len(R)), np.argmax(R != 0, axis=1)]
-            sign = np.where(first < 0, -1.0, 1.0)
-            Rd, index = np.unique(R * sign[:, None], axis=0, return_inverse=True)
-            self._distinct = cached = (Rd, np.ravel(index), sign, R)
-        return cached[:3]
-
     def input_matrix(self) -> np.ndarray | None:
         """The constant input matrix B (states x inputs), or None for the force on the
         host (``B = e_h``, the fast path): a shaping filter's ``B``, or another load's
@@ -458,12 +435,8 @@ class _Eigen:
         KJ, RvJ, XuJ = K[J], Rv[:, J], Xu[J]
         n, nu = Xu.shape
         # term x_l y_l: sum_k Yh[l,k] A1[i,u_l,k],
-        # A1[i,g,k] = sum_j Rv[i,j] Xu[j,g] K[j,k] Zu[k,u_i]: the sum over j once per
-        # distinct row of R (distinct_rows), T[g, d, k]; A1 one row group g at a time in
-        # the loop below (as a whole, 35 MB at N = 64, its products cost twice the sum)
-        Rd, d, sign = eng.distinct_rows()
-        T = (XuJ.T[:, None, :] * (Rd @ self.V)[:, J][None, :, :]) @ KJ
-        SZ = sign[:, None] * Zu[:, u].T  # (L, n)
+        # A1[i,g,k] = sum_j Rv[i,j] Xu[j,g] K[j,k] Zu[k,u_i]
+        A1 = ((RvJ[:, None, :] * XuJ.T[None, :, :]) @ KJ) * Zu[:, u].T[:, None, :]
         # term (x_l y_l)^H: sum_j conj(Yh[l,j]) Rv[i,j] B2[j,u_l,u_i],
         # B2[j,g,h] = sum_k K[j,k] conj(Xu[k,g]) Zu[k,h]
         B2 = KJ @ (Xu.conj()[:, :, None] * Zu[:, None, :]).reshape(n, nu * nu)
@@ -471,8 +444,7 @@ class _Eigen:
         YhJ = Yh[:, J].conj()
         M = np.empty((eng.size, eng.size), dtype=complex)
         for g, rows in enumerate(eng.groups):  # the parameters of one row
-            A1g = T[g][d] * SZ  # A1[:, g, :]
-            M[rows] = Yh[rows] @ A1g.T + YhJ[rows] @ (RvJ.T * B2[:, g, u])
+            M[rows] = Yh[rows] @ A1[:, g, :].T + YhJ[rows] @ (RvJ.T * B2[:, g, u])
         return 2 * M.real if twice else M
 
 

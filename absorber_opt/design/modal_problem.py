@@ -1574,9 +1574,14 @@ class ModalDesignProblem(DesignProblem):
             {key: v * k / (scale if key in ("PL", "OL") else 1.0) for key, v in H.items()}
         )
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
-        x = self._lifted_rows(absorbers0, freqs, case, P, names_o) * (k / scale)
-        X, Y = x[: len(P)], x[len(P) :]  # z's order (_lifted_function): X re, im, Y re, im
-        z0 = np.concatenate([X.real, X.imag, Y.real, Y.imag])
+        x = self._lifted_rows(absorbers0, freqs, case, P, names_o)
+        # Known: z's order is X re, X im, Y re, Y im (_lifted_function) and this start is
+        # X re, Y re, X im, Y im, so the equalities do not hold at it (a strict xfail in
+        # tests/test_modal_design.py). In order it cut the tail boom's hinf iterations at
+        # 4/8/16 absorbers from 61/164/161 to 37/88/110 but sent the one-mode series
+        # inerter's tracked round to its 1000-iteration cap (126 -> 1180 iterations) and
+        # 32 absorbers from 289 s to a failure at 907 s: not shipped until those are mended.
+        z0 = np.concatenate([x.real, x.imag]) * (k / scale)
         fun = self._lifted_function()
         n = len(freqs)
         z = cs.SX.sym("z", fun.size1_in(1), n)

@@ -919,9 +919,14 @@ def _placement(a: Table, mck: MCK | ModalModel) -> dict:
     return {"spec": {}, "candidates": tuple(given), "count": count}
 
 
-def _outputs(root: Table, mck: MCK | ModalModel, reference: str, quantity: str, n_abs: int):
+def _outputs(root: Table, mck: MCK | ModalModel, reference: str, quantity: str, parsed):
     """``[[outputs]]``: dof to weight, or for ``output = "stroke"`` absorber index to
-    weight (default the reference dof, weight 1; a stroke output names its absorbers)."""
+    weight (default the reference dof, weight 1; a stroke output names its absorbers).
+    ``parsed``: the study's absorber specs, load cases and placement, checked against the
+    quantity first ([`_check_measured`][])."""
+    specs, cases, placement = parsed
+    _check_measured(root, quantity, cases, placement)
+    n_abs = len(specs)
     if not root.has("outputs"):
         if quantity == "stroke":
             raise root.fail("outputs", 'output = "stroke" needs [[outputs]] absorber = j')
@@ -1147,8 +1152,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     specs, placement = _absorbers(root, structure)
     cases = _load_cases(root, structure, opts["reference"])
     kind, bands, quantity, objective, mount = _objective(root)
-    _check_measured(root, quantity, cases, placement)
-    outputs = _outputs(root, structure, opts["reference"], quantity, len(specs))
+    outputs = _outputs(root, structure, opts["reference"], quantity, (specs, cases, placement))
     stroke, total = _constraints(root)
     methods, _ = _solver(root)
     check, points, tol = _check_table(root, cases, bands)

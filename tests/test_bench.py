@@ -285,3 +285,22 @@ def test_command_timing_counts_the_childs_cpu_and_reports_a_failure():
     with pytest.raises(RuntimeError, match="exited with 2"):
         run_command(["design", "no_such_study_file.toml"])
     assert spread([3.0, 1.0, 2.0]) == {"median": 2.0, "min": 1.0, "max": 3.0, "runs": 3}
+
+
+def test_a_childs_peak_memory_is_its_own_not_its_parents():
+    """The modal-form row's memory is read in a fresh process: a child's ``ru_maxrss``
+    starts at the parent's resident size at the fork (Linux keeps it across execve), so
+    from a benchmark grown to 1.3 GB the row read 1348 MB for a 185 MB case."""
+    import os
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    held = np.ones(40_000_000)  # 305 MB resident in this process, touched
+    code = "from absorber_opt.bench.frf import peak_rss_mb; print(peak_rss_mb())"
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=os.environ
+    )
+    assert held.sum() == 40_000_000
+    assert float(out.stdout) < 250.0  # python, numpy and the package: well under 305 MB

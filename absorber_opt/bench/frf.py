@@ -215,6 +215,30 @@ def _load_kernel() -> float | None:
     return None
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB: Linux's ``VmHWM`` (its own address
+    space's high-water mark), else ``ru_maxrss``. A child's ``ru_maxrss`` starts at its
+    parent's resident size when it was forked (Linux keeps it across ``execve``): run from
+    the benchmark after its large solves, the modal-form row read 1348 MB where this reads
+    185 MB.
+
+    Returns
+    -------
+    float
+        Peak resident memory, MB (2^20 bytes).
+    """
+    import resource
+
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return float(line.split()[1]) / 1024  # kB
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
+
+
 def modal_form_memory(states: int = MODAL_FORM_STATES, n_frequencies: int = N_FREQUENCIES):
     """`modal_form_timing` in a fresh process (so that its peak resident memory,
     ``ru_maxrss``, is this case's and not the rest of the benchmark's), with verdicts
@@ -223,10 +247,9 @@ def modal_form_memory(states: int = MODAL_FORM_STATES, n_frequencies: int = N_FR
     import subprocess
 
     code = (
-        "import json, resource, sys; from absorber_opt.bench.frf import modal_form_timing; "
+        "import json, sys; from absorber_opt.bench.frf import modal_form_timing, peak_rss_mb; "
         f"r = modal_form_timing({int(states)}, {int(n_frequencies)}); "
-        "r['process_peak_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024; "
-        "json.dump(r, sys.stdout)"
+        "r['process_peak_mb'] = peak_rss_mb(); json.dump(r, sys.stdout)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=os.environ

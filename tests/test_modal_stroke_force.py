@@ -157,8 +157,10 @@ def chain_host() -> tuple[ModalHost, np.ndarray]:
     return host, w
 
 
-def direct(absorbers, f_hz) -> np.ndarray:
-    """Every dof's complex displacement per N at b, absorbers at b: (n_f, 2 + n_abs)."""
+def direct(absorbers, f_hz, base: bool = False) -> np.ndarray:
+    """Every dof's complex displacement, absorbers at b: (n_f, 2 + n_abs). Per N at b, or
+    with ``base`` relative to the support per m/s^2 of its acceleration (every mass then
+    carries its own inertia load ``-m a_g``)."""
     n = 2 + len(absorbers)
     M, C, K = (np.zeros((n, n)) for _ in range(3))
     M[:2, :2], C[:2, :2], K[:2, :2] = MS, CS, KS
@@ -170,7 +172,10 @@ def direct(absorbers, f_hz) -> np.ndarray:
     w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))
     Z = K[None] - (w * w)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
     F = np.zeros((w.size, n, 1))
-    F[:, 1, 0] = 1.0
+    if base:
+        F[:, :, 0] = -np.diag(M)
+    else:
+        F[:, 1, 0] = 1.0
     return np.linalg.solve(Z, F)[:, :, 0]
 
 
@@ -437,23 +442,6 @@ def base_chain():
     return modal_host(mck, ["a.uy", "b.uy"], n_modes=2, residual=False, base=("uy",))
 
 
-def relative_direct(absorbers, f_hz) -> np.ndarray:
-    """Motions relative to the support per m/s^2 of its acceleration, absorbers at b: every
-    mass carries its own inertia load ``-m a_g`` (n_f, 2 + n_abs)."""
-    n = 2 + len(absorbers)
-    M, C, K = (np.zeros((n, n)) for _ in range(3))
-    M[:2, :2], C[:2, :2], K[:2, :2] = MS, CS, KS
-    for j, a in enumerate(absorbers):
-        i = 2 + j
-        M[i, i] = a.mass
-        for X, v in ((C, a.damping), (K, a.stiffness)):
-            X[np.ix_([1, i], [1, i])] += v * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    w = TWO_PI * np.atleast_1d(np.asarray(f_hz, float))
-    Z = K[None] - (w * w)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
-    F = -np.diag(M)[None, :, None] * np.ones((w.size, 1, 1))
-    return np.linalg.solve(Z, F)[:, :, 0]
-
-
 @pytest.mark.parametrize("quantity", ["stroke", "force"])
 def test_base_excitation_strokes_and_mount_force_against_a_relative_solve(quantity):
     host = base_chain()
@@ -471,7 +459,7 @@ def test_base_excitation_strokes_and_mount_force_against_a_relative_solve(quanti
     m_ref, w1 = host.reference_mass, TWO_PI * float(host.frequencies_hz[0])
 
     def curve(f):  # per the reference force m_ref a_g (a_g = 1 m/s^2)
-        y = relative_direct(sol.absorbers, f)
+        y = direct(sol.absorbers, f, base=True)
         if quantity == "force":
             ww = TWO_PI * np.atleast_1d(f)
             return np.abs((K_MOUNT + 1j * ww * C_MOUNT) * y[:, 0]) / m_ref

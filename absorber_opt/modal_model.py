@@ -398,10 +398,8 @@ def absorber_dynamic_stiffness(freq_hz, mass_kg: float, stiffness: float, dampin
 def attached_frf(model: ModalModel, freq_hz, out_dof, in_dof, placements) -> np.ndarray:
     """Receptance ``H_out,in`` (m/N) of ``model`` with absorbers attached.
 
-    ``placements`` are ``(absorber, dof)`` pairs (an object with ``mass``, ``stiffness``,
-    ``damping`` in SI). The absorbers are eliminated through their dynamic stiffness at
-    the attachment dofs P: ``H' = H_oi + H_oP D (I - H_PP D)^-1 H_Pi``, a solve of the
-    size of P per frequency, with every ``H`` from [`ModalModel.frf`][].
+    The modal superposition of the file's modes, with the absorbers eliminated as
+    [`attached_receptance`][] does.
 
     Parameters
     ----------
@@ -412,8 +410,8 @@ def attached_frf(model: ModalModel, freq_hz, out_dof, in_dof, placements) -> np.
     out_dof, in_dof : str, int or tuple of int
         Response and force dofs, each as for [`ModalModel.index`][].
     placements : sequence of tuple
-        ``(absorber, dof)`` pairs; an absorber of a device other than the TMD needs its
-        ``dynamic_mass`` and ``transmissibility`` ([`Absorber`][absorber_opt.absorber.Absorber]).
+        ``(absorber, dof)`` or ``(absorber, dof, inerter_to)`` (see
+        [`attached_receptance`][]).
 
     Returns
     -------
@@ -421,21 +419,83 @@ def attached_frf(model: ModalModel, freq_hz, out_dof, in_dof, placements) -> np.
         Complex receptance with the absorbers attached, m/N, ``(n_freq,)``.
     """
     f = np.atleast_1d(np.asarray(freq_hz, float))
-    points = list(dict.fromkeys(model.dofs[model.index(d)] for _, d in placements))
-    n = len(points)
-    D = np.zeros((len(f), n, n), complex)
-    for a, d in placements:
-        j = points.index(model.dofs[model.index(d)])
-        if getattr(a, "device", "tmd") == "tmd":
+
+    def columns(inp, outs):
+        return np.stack([model.frf(f, o, inp) for o in outs])
+
+    return attached_receptance(
+        columns, f, out_dof, in_dof, placements, lambda d: model.dofs[model.index(d)]
+    )
+
+
+def attached_receptance(columns, freq_hz, out_dof, in_dof, placements, label=str) -> np.ndarray:
+    """Receptance ``H_out,in`` (m/N) of a structure with absorbers attached, from the bare
+    structure's receptances.
+
+    Each absorber is eliminated through the dynamic stiffness ``D`` it adds at the points
+    P it touches: ``H' = H_oi + H_oP D (I - H_PP D)^-1 H_Pi``, a solve of the size of P per
+    frequency. An absorber on one point adds ``w^2 M T`` (any device, [`Absorber`][
+    absorber_opt.absorber.Absorber]'s dynamic mass and transmissibility). A ``tmdi`` whose
+    inerter ``b`` ends at a dof ``t`` joins its point ``a`` and ``t`` through its mass node:
+    with the link ``y1 = Y``, the inerter ``y2 = -w^2 b`` and the mass ``y0 = -w^2 m``,
+    the node's elimination gives ``D = -[[y1 (y0 + y2), -y1 y2], [-y1 y2, y2 (y0 + y1)]] / s``,
+    ``s = y0 + y1 + y2``.
+
+    Parameters
+    ----------
+    columns : callable
+        ``columns(in_dof, out_dofs) -> (len(out_dofs), n_freq)`` complex bare receptances,
+        m/N, at ``freq_hz``.
+    freq_hz : array_like
+        Frequencies, Hz, ``(n_freq,)``.
+    out_dof, in_dof : str, int or tuple of int
+        Response and force dofs, as ``columns`` takes them.
+    placements : sequence of tuple
+        ``(absorber, dof)`` or ``(absorber, dof, inerter_to)``; ``inerter_to`` (None: to
+        ground) only for a ``tmdi``.
+    label : callable, optional
+        The dof's label, so that one point named two ways is one point.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex receptance with the absorbers attached, m/N, ``(n_freq,)``.
+    """
+    f = np.atleast_1d(np.asarray(freq_hz, float))
+    ends = [(p[0], p[1], p[2] if len(p) > 2 else None) for p in placements]
+    points = list(dict.fromkeys(label(d) for _, a, t in ends for d in (a, t) if d is not None))
+    by = {label(d): d for _, a, t in ends for d in (a, t) if d is not None}
+    D = _added_stiffness(
+        f,
+        ends,
+        [points.index(label(d)) for _, d, _ in ends],
+        [None if t is None else points.index(label(t)) for _, _, t in ends],
+        len(points),
+    )
+    H_pp = np.stack([columns(by[q], [by[p] for p in points]) for q in points], axis=-1)
+    H_op = np.stack([columns(by[p], [out_dof])[0] for p in points], axis=-1)[:, None, :]
+    H_pi = columns(in_dof, [by[p] for p in points]).T[:, :, None]
+    x_p = np.linalg.solve(np.eye(len(points)) - np.moveaxis(H_pp, 0, 1) @ D, H_pi)
+    return columns(in_dof, [out_dof])[0] + (H_op @ D @ x_p)[:, 0, 0]
+
+
+def _added_stiffness(f, ends, at, to, n: int) -> np.ndarray:
+    """``D`` (n_freq, n, n), N/m, at ``f`` Hz: what the absorbers add to the structure's
+    dynamic stiffness at its points (sign of [`attached_receptance`][]'s formula)."""
+    w = TWO_PI * f
+    D = np.zeros((w.size, n, n), complex)
+    for (a, _, t), j, k in zip(ends, at, to, strict=True):
+        if t is None and getattr(a, "device", "tmd") == "tmd":
             D[:, j, j] += absorber_dynamic_stiffness(f, a.mass, a.stiffness, a.damping)
-        else:  # any device (absorber_opt.devices): w^2 M T with its transmissibility
-            w = TWO_PI * f
+        elif t is None:  # any device (absorber_opt.devices): w^2 M T
             D[:, j, j] += w**2 * a.dynamic_mass * a.transmissibility(w)
-    H_pp = np.empty((len(f), n, n), complex)
-    for i, p in enumerate(points):
-        for j, q in enumerate(points):
-            H_pp[:, i, j] = model.frf(f, p, q)
-    H_op = np.stack([model.frf(f, out_dof, p) for p in points], axis=-1)[:, None, :]
-    H_pi = np.stack([model.frf(f, p, in_dof) for p in points], axis=-1)[:, :, None]
-    x_p = np.linalg.solve(np.eye(n) - H_pp @ D, H_pi)
-    return model.frf(f, out_dof, in_dof) + (H_op @ D @ x_p)[:, 0, 0]
+        else:
+            if getattr(a, "device", "tmd") != "tmdi":
+                raise ValueError(f"inerter_to: a {a.device} absorber has no inerter of its own")
+            y0, y1, y2 = -(w**2) * a.mass, a.link(w), -(w**2) * a.inertance
+            s = y0 + y1 + y2
+            D[:, j, j] -= y1 * (y0 + y2) / s
+            D[:, k, k] -= y2 * (y0 + y1) / s
+            D[:, j, k] += y1 * y2 / s
+            D[:, k, j] += y1 * y2 / s
+    return D

@@ -126,3 +126,46 @@ def test_cli_simulates_a_tmdi_design(tmp_path, capsys):
     H = np.linalg.solve(Kx - w * w * Mx + 1j * w * Cx, f)[t]
     y_k = np.real(2 * H * np.exp(1j * w * np.arange(1001) / 1000.0))
     assert res["design"][f"d[{tip}]"]["rms"] == pytest.approx(np.sqrt(np.mean(y_k**2)), rel=1e-9)
+
+
+@pytest.mark.parametrize("device", ["parallel", "series", "hysteretic"])
+def test_frf_of_a_beam_with_any_device_equals_its_matrices(tmp_path, capsys, device):
+    # the beam's M, C, K with the device written in: the parallel inerter b between the
+    # mass and the tip, the series one through a node z (damper mass-z, inerter z-tip),
+    # the hysteretic spring as the complex stiffness k (1 + i eta)
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.assemble import assemble
+
+    mck = assemble(load_structure("test_beam"), "lumped", 10).dense()
+    tip = mck.attachment_dof
+    kw = {"loss_factor": 0.15} if device == "hysteretic" else {"inertance": 0.08}
+    a = Absorber(0.2, 3500.0, 0.0 if device == "hysteretic" else 0.3, device=device, **kw)
+    files = write_design(tmp_path / "d", None, [a], {}, tip, model="test_beam")
+    assert (device == "hysteretic") == any(f.name == "design.bdf" for f in files)
+    f = np.array([9.0, 16.5, 21.0, 33.0])
+    argv = ["frf", "test_beam", "--design", str(tmp_path / "d" / "design.json"), "--json"]
+    assert main(argv + ["--freq-hz", *map(str, f)]) == 0
+    got = json.loads(capsys.readouterr().out)["receptance_m_per_N"]
+    h = np.array(got["real"]) + 1j * np.array(got["imag"])
+    n, t = mck.n, mck.index(tip)
+    N = n + (2 if device == "series" else 1)
+    M, C, K = (np.zeros((N, N), complex) for _ in range(3))
+    M[:n, :n], C[:n, :n], K[:n, :n] = mck.M, mck.C, mck.K
+    M[n, n] = a.mass
+    pair = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    k = a.stiffness * (1 + 1j * a.loss_factor) if device == "hysteretic" else a.stiffness
+    K[np.ix_([t, n], [t, n])] += k * pair
+    if device == "parallel":
+        C[np.ix_([t, n], [t, n])] += a.damping * pair
+        M[np.ix_([t, n], [t, n])] += a.inertance * pair
+    elif device == "series":
+        C[np.ix_([n, n + 1], [n, n + 1])] += a.damping * pair
+        M[np.ix_([n + 1, t], [n + 1, t])] += a.inertance * pair
+    exact = []
+    for x in f:
+        w = 2 * np.pi * x
+        rhs = np.zeros(N)
+        rhs[t] = 1.0
+        exact.append(np.linalg.solve(K - w * w * M + 1j * w * C, rhs)[t])
+    exact = np.array(exact)
+    assert np.max(np.abs(h - exact)) <= 1e-9 * np.abs(exact).max()

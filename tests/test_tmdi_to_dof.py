@@ -214,11 +214,98 @@ def test_a_study_with_inerter_to_passes_the_full_model_check(tmp_path):
         assert s["success"], s.get("status")
         assert s["absorbers"][0]["inerter_to"] == "w4"
     assert d["full_model_check"]["max_rel_diff"] < 1e-3
-    # the export refuses before the solve, in one line
-    r = _run(["design", str(_beam_study(tmp_path)), "--export", str(tmp_path / "out")])
-    assert r.returncode == 2 and "no inerter element" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert not (tmp_path / "out" / "design.json").exists()
+
+
+def beam_direct(absorbers, at, to, f_hz):
+    """The test beam's tip receptance (m/N) with the absorbers written into its M, C, K
+    here: absorber ``j``'s mass on a dof of its own, its spring and damper to ``at[j]``,
+    its inertance between its mass and ``to[j]`` (or to ground, None)."""
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.assemble import assemble
+
+    mck = assemble(load_structure("test_beam"), "lumped", 10).dense()
+    n, p = mck.n, len(absorbers)
+    M, C, K = (np.zeros((n + p, n + p)) for _ in range(3))
+    M[:n, :n], C[:n, :n], K[:n, :n] = mck.M, mck.C, mck.K
+    pair = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    for j, (a, d, t) in enumerate(zip(absorbers, at, to, strict=True)):
+        q = n + j
+        M[q, q] += a.mass
+        K[np.ix_([mck.index(d), q], [mck.index(d), q])] += a.stiffness * pair
+        C[np.ix_([mck.index(d), q], [mck.index(d), q])] += a.damping * pair
+        if t is None:
+            M[q, q] += a.inertance
+        else:
+            M[np.ix_([mck.index(t), q], [mck.index(t), q])] += a.inertance * pair
+    tip = mck.index(mck.attachment_dof)
+    out = []
+    for f in np.atleast_1d(f_hz):
+        w = 2 * np.pi * f
+        rhs = np.zeros(n + p)
+        rhs[tip] = 1.0
+        out.append(np.linalg.solve(K - w * w * M + 1j * w * C, rhs)[tip])
+    return np.array(out)
+
+
+def test_an_inerter_to_a_dof_is_exported_and_frf_and_simulate_see_it(tmp_path):
+    from absorber_opt.io.export import read_design
+
+    out = tmp_path / "out"
+    r = _run(["design", str(_beam_study(tmp_path)), "--export", str(out)])
+    assert r.returncode == 0, r.stderr
+    # NASTRAN has no element for it: no deck, said in one line and in the design's meta
+    assert "no NASTRAN include" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (out / "design.bdf").exists()
+    assert {"design.json", "design.toml", "design.csv"} <= {f.name for f in out.iterdir()}
+    design = read_design(out / "design.json")
+    assert design.inerter_to == ("w4", None)
+    assert "inerter element" in design.meta["nastran"]
+    f = [8.0, 17.3, 21.0, 40.0]
+    r = _run(
+        ["frf", "test_beam", "--design", str(out / "design.json"), "--freq-hz"]
+        + [str(x) for x in f]
+        + ["--json"]
+    )
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)["receptance_m_per_N"]
+    h = np.array(got["real"]) + 1j * np.array(got["imag"])
+    exact = beam_direct(design.absorbers, design.attachment_dofs, design.inerter_to, f)
+    assert np.max(np.abs(h - exact)) <= 1e-9 * np.abs(exact).max()
+    grounded = beam_direct(design.absorbers, design.attachment_dofs, (None, None), f)
+    assert np.max(np.abs(h - grounded)) > 1e-3 * np.abs(exact).max()  # the end matters
+    # simulate: a harmonic steady state at 20 Hz is the direct solve's amplitude
+    argv = ["simulate", "test_beam", str(out / "design.json"), "--load", "harmonic"]
+    argv += ["--rpm", "1200", "--amplitudes", "2", "--duration-s", "1", "--rate-hz", "1000"]
+    r = _run(argv + ["--start", "steady", "--json"])
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    H = beam_direct(design.absorbers, design.attachment_dofs, design.inerter_to, [20.0])[0]
+    y = np.real(2 * H * np.exp(2j * np.pi * 20.0 * np.arange(1001) / 1000.0))
+    assert res["design"]["d[w10]"]["rms"] == pytest.approx(np.sqrt(np.mean(y**2)), rel=1e-9)
+
+
+def test_a_design_file_with_a_bad_inerter_end_is_refused_in_one_line(tmp_path):
+    from absorber_opt.design.absorber import Absorber
+    from absorber_opt.io.export import write_design
+
+    a = Absorber(0.2, 3500.0, 0.3, device="tmdi", inertance=0.1)
+    write_design(tmp_path / "d", None, [a], {}, ["w10"], model="test_beam", inerter_to=["w4"])
+    path = tmp_path / "d" / "design.json"
+    doc = json.loads(path.read_text())
+    for bad, key in (("w99", "attachment.inerter_to"), (3, "attachment.inerter_to")):
+        doc["attachment"]["inerter_to"] = [bad]
+        path.write_text(json.dumps(doc))
+        r = _run(["frf", "test_beam", "--design", str(path), "--freq-hz", "10"])
+        assert r.returncode == 2 and key in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+    tmd = Absorber(0.2, 3500.0, 0.3)
+    write_design(tmp_path / "e", None, [tmd], {}, ["w10"], model="test_beam")
+    path = tmp_path / "e" / "design.json"
+    doc = json.loads(path.read_text())
+    doc["attachment"]["inerter_to"] = ["w4"]
+    path.write_text(json.dumps(doc))
+    r = _run(["frf", "test_beam", "--design", str(path), "--freq-hz", "10"])
+    assert r.returncode == 2 and "attachment.inerter_to[0]" in r.stderr and "not a tmdi" in r.stderr
 
 
 def test_a_1dof_study_refuses_inerter_to(tmp_path):

@@ -561,7 +561,7 @@ def _device(a) -> str:
     return name
 
 
-def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
+def _attach_absorbers(Ms, Cs, Ks, absorbers, U, V=None) -> tuple:
     """``(M, C, K, links)``: the structure's ``(n, n)`` matrices with each absorber's mass
     dof, and one extra dof per ``series`` absorber (the node between its damper and its
     inerter), coupled in. ``links[j] = (stroke, force_d, force_v)``: the rows of absorber
@@ -574,7 +574,9 @@ def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
     inerter to ground); ``parallel`` adds ``b r r^T`` to the mass matrix (an inerter beside
     the spring); ``series`` puts the damper between the absorber and a node ``z`` and the
     inerter between ``z`` and the attachment point, so ``z`` carries inertia ``b`` and no
-    massless dof appears.
+    massless dof appears. ``V[j]``, if given and not None, is where a ``tmdi``'s inerter
+    ends (the point ``v . q``): ``b g g^T`` joins the mass matrix, ``g = e_a - v``, in place of
+    its grounded ``b``.
     """
     n, p = Ms.shape[0], len(absorbers)
     kinds = [_device(a) for a in absorbers]
@@ -593,8 +595,14 @@ def _attach_absorbers(Ms, Cs, Ks, absorbers, U) -> tuple:
         r = np.zeros(N)
         r[:n], r[n + j] = -U[:, j], 1.0  # stroke: q_a - u . q
         b = float(getattr(a, "inertance", 0.0))
-        M[n + j, n + j] += a.dynamic_mass  # m + b for the tmdi (its grounded inerter)
         K += a.stiffness * np.outer(r, r)
+        if V is not None and V[j] is not None:  # a tmdi's inerter from its mass to a point
+            g = np.zeros(N)
+            g[:n], g[n + j] = -V[j], 1.0
+            M[n + j, n + j] += a.mass
+            M += b * np.outer(g, g)
+        else:
+            M[n + j, n + j] += a.dynamic_mass  # m + b for the tmdi (its grounded inerter)
         if kind == "series":
             z = nodes[j]
             d = np.zeros(N)  # damper: absorber to z
@@ -676,9 +684,10 @@ def _index(structure, dof) -> int:
         raise InputError(f"dof: {exc.args[0] if exc.args else dof}") from None
 
 
-def _coupled(structure, absorbers, each, load_dof, output_dofs, cutoff_hz, method="auto"):
+def _coupled(structure, absorbers, each, load_dof, output_dofs, cutoff_hz, method="auto", to=()):
     """Second-order matrices of the structure (whole or modal) with the absorbers, and the
-    load, displacement and absorber rows: ``(M, C, K, u_in, rows_d, rows_v, names, info)``."""
+    load, displacement and absorber rows: ``(M, C, K, u_in, rows_d, rows_v, names, info)``.
+    ``to``: each absorber's inerter end (a dof, or None to ground)."""
     from absorber_opt.model import MCK
 
     p = len(absorbers)
@@ -709,7 +718,10 @@ def _coupled(structure, absorbers, each, load_dof, output_dofs, cutoff_hz, metho
         info = dict(info, method="modal", modes=int(w.size), cutoff_hz=float(cutoff_hz))
         info["highest_mode_hz"] = float(w[-1] / TWO_PI)
     U = np.array([point(d) for d in each]).reshape(p, n).T
-    M, C, K, links = _attach_absorbers(Ms, Cs, Ks, absorbers, U)
+    V = None
+    if any(t is not None for t in to):
+        V = [None if t is None else point(t) for t in to]
+    M, C, K, links = _attach_absorbers(Ms, Cs, Ks, absorbers, U, V)
     N = M.shape[0]
     pad = np.zeros(N - n)
     u_in = np.concatenate([point(load_dof), pad])
@@ -730,6 +742,7 @@ def prepare(
     rate_hz: float = 2000.0,
     max_mode_hz: float | None = None,
     method: str = "auto",
+    inerter_to: Sequence = (),
 ) -> DiagonalModel:
     """The diagonal model of ``structure`` with ``absorbers`` attached at dofs ``each``.
 
@@ -754,6 +767,9 @@ def prepare(
     method : {"auto", "state-space", "modal"}
         ``"auto"`` (whole up to [`DIRECT_MAX_DOFS`][] dofs, else modal),
         ``"state-space"`` or ``"modal"``.
+    inerter_to : sequence of str, int or None, optional
+        Per absorber, the dof a ``tmdi``'s inerter ends at (None: to ground); empty: all
+        to ground.
 
     Returns
     -------
@@ -770,8 +786,11 @@ def prepare(
         An ill-conditioned eigenbasis, or a diagonal model that differs from a direct solve
         by more than [`CHECK_RTOL`][].
     """
-    if len(each) != len(absorbers):
+    if len(each) != len(absorbers) or (inerter_to and len(inerter_to) != len(absorbers)):
         raise InputError("attachment dofs: give one per absorber")
+    for a, t in zip(absorbers, inerter_to, strict=False):
+        if t is not None and getattr(a, "device", "tmd") != "tmdi":
+            raise InputError(f"inerter_to: a {a.device} absorber has no inerter of its own")
     if load_dof is None:
         load_dof = getattr(structure, "attachment_dof", None) or structure.meta.get(
             "attachment_dof"
@@ -779,7 +798,7 @@ def prepare(
     outs = list(output_dofs) if output_dofs else [load_dof]
     cutoff = float(max_mode_hz) if max_mode_hz is not None else 0.5 * float(rate_hz)
     M, C, K, u_in, rd, rv, names, info = _coupled(
-        structure, absorbers, each, load_dof, outs, cutoff, method
+        structure, absorbers, each, load_dof, outs, cutoff, method, tuple(inerter_to)
     )
     A, B, Cout = _first_order(M, C, K, u_in, rd, rv)
     lam, b, c = diagonalise(A, B, Cout)
@@ -1033,6 +1052,7 @@ def simulate(
     method: str = "auto",
     start: str = "rest",
     show_progress: bool = False,
+    inerter_to: Sequence = (),
 ) -> tuple[DiagonalModel, np.ndarray]:
     """Prepare and propagate in one call ([`prepare`][], then [`propagate`][]).
 
@@ -1058,6 +1078,8 @@ def simulate(
         As in [`propagate`][].
     show_progress : bool
         Draw a progress bar over the modes.
+    inerter_to : sequence of str, int or None, optional
+        As in [`prepare`][].
 
     Returns
     -------
@@ -1068,6 +1090,14 @@ def simulate(
         forces.
     """
     dm = prepare(
-        structure, absorbers, each, load_dof, output_dofs, load.rate_hz, max_mode_hz, method
+        structure,
+        absorbers,
+        each,
+        load_dof,
+        output_dofs,
+        load.rate_hz,
+        max_mode_hz,
+        method,
+        inerter_to,
     )
     return dm, propagate(dm, load, start, show_progress)

@@ -163,11 +163,6 @@ def _solve_and_report(args: argparse.Namespace, study) -> int:
     from absorber_opt.cli import print_json
 
     stc = openfast_stc_export(args, study)  # None, or checked before the solve
-    if args.export is not None and any(s.get("inerter_to") for s in study.specs):
-        raise InputError(
-            f"{study.source}: absorbers.inerter_to: NASTRAN has no inerter element (a "
-            "two-terminal mass): a TMDI to another dof cannot be exported"
-        )
     ranking = None
     if getattr(study, "placement", None) is not None:  # the best placement is solved below
         from absorber_opt.design.placement import place, table
@@ -203,7 +198,7 @@ def _solve_and_report(args: argparse.Namespace, study) -> int:
 
 def _export(args: argparse.Namespace, study, stc, best) -> list[str]:
     """Write the best design (and the imported host's files) into ``args.export``."""
-    from absorber_opt.io.export import write_design
+    from absorber_opt.io.export import nastran_refusal, write_design
 
     meta = {
         "study": study.name,
@@ -228,6 +223,7 @@ def _export(args: argparse.Namespace, study, stc, best) -> list[str]:
 
     if stc is not None:
         extra = stc(best, extra)
+    to = [s.get("inerter_to") for s in study.specs] if at else None
     paths = write_design(
         args.export,
         host,
@@ -236,7 +232,11 @@ def _export(args: argparse.Namespace, study, stc, best) -> list[str]:
         at or study.host_info.get("dof"),
         model=study.host_info.get("model_name"),
         extra_files=extra,
+        inerter_to=to,
     )
+    refusal = nastran_refusal(best.absorbers, to or ())
+    if refusal is not None:  # the other files are written; say why the deck is not
+        print(f"design: no NASTRAN include written: {refusal}", file=sys.stderr)
     return [str(p) for p in paths]
 
 
@@ -246,6 +246,7 @@ def _export_imported(out_dir: Path, study, best) -> list[Path]:
     attachment dof as UFF 58, in the model's units (each file complete or absent)."""
     import numpy as np
 
+    from absorber_opt.io.export import nastran_refusal
     from absorber_opt.modal_model import ModalModel, attached_frf
     from absorber_opt.structures import load_structure
 
@@ -255,9 +256,14 @@ def _export_imported(out_dir: Path, study, best) -> list[Path]:
         model = load_structure(study.host_info["model"])
     dof = study.host_info["dof"]  # the reference dof of a modal study
     each = [sp.get("at", dof) for sp in study.specs]  # a modal study: each absorber's own
-    placements = list(zip(best.absorbers, each, strict=True))
+    to = [sp.get("inerter_to") for sp in study.specs]
+    placements = [
+        (a, d) if t is None else (a, d, t)
+        for a, d, t in zip(best.absorbers, each, to, strict=True)
+    ]
     written = []
-    if model.meta.get("format") == "nastran-op2":
+    cards = nastran_refusal(best.absorbers, to) is None  # else no element holds a device
+    if model.meta.get("format") == "nastran-op2" and cards:
         from absorber_opt.io.nastran import write_absorber_include
 
         written.append(write_absorber_include(out_dir / "absorbers_nastran.bdf", model, placements))

@@ -139,33 +139,44 @@ def _attach(mck, args: argparse.Namespace):
     if at is None or (at == "tip" and "tip" not in mck.dofs):  # "tip": files before 0.3
         at = _tip(mck)
     each = list(design.attachment_dofs) or [at] * len(design.absorbers)
-    for d in each:
+    ends = [("attachment.dof", d) for d in each]
+    ends += [("attachment.inerter_to", t) for t in design.inerter_to if t is not None]
+    for key, d in ends:
         if d not in mck.dofs:
             raise InputError(
-                f"{args.design}: attachment.dof: {d!r} is not a dof of {name} as assembled "
+                f"{args.design}: {key}: {d!r} is not a dof of {name} as assembled "
                 f"({len(mck.dofs)} dofs; its attachment dof is {_tip(mck)!r}; another "
                 "--method?)"
             )
     return design, each
 
 
-def _response(model, freqs, tip: str, absorbers=(), each=(), label: str = ""):
-    """The driving-point receptance at ``tip`` with the absorbers at their dofs: a direct
-    solve of an ``MCK``, or the modal superposition of imported modes."""
+def _response(model, freqs, tip: str, absorbers=(), each=(), label: str = "", to=()):
+    """The driving-point receptance at ``tip`` with the absorbers at their dofs (``to``:
+    each ``tmdi``'s inerter end, None to ground): a direct solve of an ``MCK`` with the
+    TMDs in it, the bare solve with any other device eliminated at its points, or the
+    modal superposition of imported modes."""
     import numpy as np
 
     from absorber_opt.analysis import lti
-    from absorber_opt.modal_model import attached_frf
+    from absorber_opt.modal_model import attached_frf, attached_receptance
 
+    f = np.atleast_1d(np.asarray(freqs, float))
+    to = list(to) or [None] * len(absorbers)
+    placements = [
+        (a, d) if t is None else (a, d, t) for a, d, t in zip(absorbers, each, to, strict=True)
+    ]
     if not isinstance(model, lti.MCK):  # imported modes: superposition of the file's modes
         flex = model.flexible()
-        placements = list(zip(absorbers, each, strict=True))
-        h = (
-            attached_frf(flex, freqs, tip, tip, placements)
-            if placements
-            else flex.frf(np.asarray(freqs, float), tip, tip)
-        )
-        f = np.asarray(freqs, float)
+        h = attached_frf(flex, f, tip, tip, placements) if placements else flex.frf(f, tip, tip)
+        return lti.ReceptanceResponse(f, np.atleast_2d(h), tip, (tip,), label=label)
+    linked = any(getattr(a, "device", "tmd") not in ("tmd", "tmdi") for a in absorbers)
+    if linked or any(t is not None for t in to):  # no M, C, K of their own: eliminated
+
+        def columns(inp, outs):
+            return lti.receptance(model, f, inp, outs)
+
+        h = attached_receptance(columns, f, tip, tip, placements)
         return lti.ReceptanceResponse(f, np.atleast_2d(h), tip, (tip,), label=label)
     mck = model
     for d in dict.fromkeys(each):  # the absorbers at each point, point by point
@@ -200,7 +211,8 @@ def _run(args: argparse.Namespace) -> int:
         design, each = _attach(bare, args)
     label = "with absorbers" if design else "bare structure"
     absorbers = design.absorbers if design else ()
-    r = _response(bare, freqs, tip, absorbers, each, label)
+    to = design.inerter_to if design else ()
+    r = _response(bare, freqs, tip, absorbers, each, label, to)
     h = r.response[0]
     if args.netcdf is not None:  # the xarray extra; exactly what read_frf gives back
         from absorber_opt.io.files import check_output_file

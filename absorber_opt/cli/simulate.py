@@ -258,9 +258,18 @@ def _run(args: argparse.Namespace) -> int:
         if d not in bare.dofs:
             raise InputError(f"--load-dof/--output: {d!r} is not a dof of {args.model}")
     runs = {}
-    for label, absorbers, at in (("design", design.absorbers, each), ("bare", (), ())):
+    runs_of = (("design", design.absorbers, each, design.inerter_to), ("bare", (), (), ()))
+    for label, absorbers, at, to in runs_of:
         dm = td.prepare(
-            bare, absorbers, at, load_dof, outs, args.rate_hz, args.max_mode_hz, args.integrator
+            bare,
+            absorbers,
+            at,
+            load_dof,
+            outs,
+            args.rate_hz,
+            args.max_mode_hz,
+            args.integrator,
+            to,
         )
         runs[label] = (dm, td.propagate(dm, load, args.start, show_progress=not args.json))
     dm = runs["design"][0]

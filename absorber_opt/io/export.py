@@ -1,8 +1,11 @@
 """Export of an absorber design: JSON (the contract), TOML, CSV and a NASTRAN bulk-data include.
 
 [`write_design`][] writes ``design.json``, ``design.toml``, ``design.csv`` and
-``design.bdf`` into a folder, all or nothing. [`read_design`][] reads the JSON back with
-validation; the other commands (e.g. ``frf --design``) use it.
+``design.bdf`` into a folder, all or nothing. A design that NASTRAN has no element for (the
+``parallel`` and ``series`` inerters, a ``tmdi`` whose inerter ends at another dof) gets no
+``design.bdf``: its ``meta.nastran`` says why, and the other three files are written.
+[`read_design`][] reads the JSON back with validation; the other commands (e.g. ``frf
+--design``, ``simulate``) use it.
 
 JSON format ``absorber_opt.design/1``::
 
@@ -13,7 +16,8 @@ JSON format ``absorber_opt.design/1``::
      "absorbers": [{"mass_kg", "stiffness_N_per_m", "damping_Ns_per_m",
                     "mass_ratio" (only with a host), "damping_ratio", "tuning_hz"}, ...],
      "attachment": {"model": "test_beam" | null, "dof": "w10" | null,
-                    "nastran_grid": 1000, "nastran_component": 2},
+                    "nastran_grid": 1000, "nastran_component": 2,
+                    "inerter_to": [null, "w6", ...] (only with a tmdi to a dof)},
      "meta": {...}}
 
 ``attachment.model`` names the structural model the design was made for (null for a 1-DOF
@@ -59,6 +63,7 @@ __all__ = [
     "bdf_text",
     "design_dict",
     "nastran_attachments",
+    "nastran_refusal",
     "nastran_real",
     "parse_nastran_real",
     "read_design",
@@ -117,6 +122,9 @@ class DesignFile:
     attachment_dofs : tuple of str
         Each absorber's own attachment dof label, one per absorber, for a design on a modal
         host; empty when all share ``attachment_dof``.
+    inerter_to : tuple of str or None
+        Per absorber, the dof label its ``tmdi`` inerter ends at (None: to ground); empty
+        when no inerter ends at a dof.
     """
 
     host: Host | None
@@ -125,6 +133,7 @@ class DesignFile:
     meta: dict[str, Any] = field(default_factory=dict)
     model: str | None = None
     attachment_dofs: tuple[str, ...] = ()
+    inerter_to: tuple[str | None, ...] = ()
 
 
 # --------------------------------------------------------------------------- JSON form
@@ -137,6 +146,7 @@ def design_dict(
     model: str | None = None,
     attachment_grid: int = DEFAULT_ATTACHMENT_GRID,
     component: int = DEFAULT_COMPONENT,
+    inerter_to: Sequence[str | None] | None = None,
 ) -> dict[str, Any]:
     """The JSON-ready dictionary of a design (format ``absorber_opt.design/1``).
 
@@ -158,13 +168,16 @@ def design_dict(
         NASTRAN id of the attachment grid (the first of them with per-absorber dofs).
     component : int, optional
         NASTRAN component (1 to 3, T1 to T3) of the absorbers' axis.
+    inerter_to : sequence of str or None, optional
+        Per absorber, the dof label a ``tmdi``'s inerter ends at (None: to ground).
 
     Returns
     -------
     dict
         ``format``, ``units``, ``host``, ``absorbers``, ``attachment`` and ``meta``, as the
         module docstring shows; with per-absorber dofs ``attachment`` also holds ``dofs``,
-        ``nastran_grids`` and ``nastran_components``.
+        ``nastran_grids`` and ``nastran_components``, and with an inerter to a dof
+        ``inerter_to``. ``meta.nastran`` says why a design has no NASTRAN include.
 
     Raises
     ------
@@ -184,6 +197,8 @@ def design_dict(
             "nastran_grids": [g for g, _, _ in placed],
             "nastran_components": [c for _, c, _ in placed],
         }
+    to = _inerter_ends(absorbers, inerter_to)
+    refusal = nastran_refusal(absorbers, to)
     return {
         "format": FORMAT,
         "units": dict(UNITS),
@@ -195,9 +210,58 @@ def design_dict(
             "nastran_grid": attachment_grid,
             "nastran_component": component,
         }
-        | each,
-        "meta": dict(meta or {}),
+        | each
+        | ({"inerter_to": to} if to else {}),
+        "meta": dict(meta or {}) | ({"nastran": f"no design.bdf: {refusal}"} if refusal else {}),
     }
+
+
+def _inerter_ends(absorbers: Sequence[Absorber], inerter_to) -> list[str | None]:
+    """Each absorber's inerter end (a dof label or None), or [] when none has one."""
+    if inerter_to is None or all(t is None for t in inerter_to):
+        return []
+    to = list(inerter_to)
+    if len(to) != len(absorbers):
+        raise InputError(
+            f"design export: inerter_to: {len(to)} ends for {len(absorbers)} absorbers"
+        )
+    for i, (a, t) in enumerate(zip(absorbers, to, strict=True)):
+        _check_label("inerter_to", t)
+        if t is not None and a.device != "tmdi":
+            raise InputError(f"design export: inerter_to: absorber {i} is a {a.device}, not a tmdi")
+    return to
+
+
+def nastran_refusal(
+    absorbers: Sequence[Absorber], inerter_to: Sequence[str | None] = ()
+) -> str | None:
+    """Why no NASTRAN include can hold the design, or None if every absorber has cards.
+
+    Parameters
+    ----------
+    absorbers : sequence of Absorber
+        The absorbers.
+    inerter_to : sequence of str or None, optional
+        Per absorber, the dof its ``tmdi`` inerter ends at (None: to ground).
+
+    Returns
+    -------
+    str or None
+        One line naming the first absorber NASTRAN has no element for.
+    """
+    from absorber_opt.devices import nastran_mapping
+
+    for i, a in enumerate(absorbers):
+        if i < len(inerter_to) and inerter_to[i] is not None:
+            return f"absorber {i}: a tmdi with its inerter to {inerter_to[i]!r}: {_NO_TWO_TERMINAL}"
+        try:
+            nastran_mapping(a)
+        except ValueError as exc:
+            return f"absorber {i}: {exc}"
+    return None
+
+
+_NO_TWO_TERMINAL = "NASTRAN has no inerter element (a two-terminal mass)"
 
 
 def _each_at(attachment_dof, n: int) -> dict:
@@ -245,12 +309,17 @@ def _design_texts(
     Returns
     -------
     dict
-        file name -> its text, in the order json, toml, csv, bdf
+        file name -> its text, in the order json, toml, csv, bdf (no bdf for a design
+        NASTRAN cannot hold: its ``meta.nastran`` says why)
     """
-    return {
+    texts = {
         "design.json": json.dumps(data, indent=2, allow_nan=False) + "\n",
         "design.toml": _toml_text(data),
         "design.csv": _csv_text(data),
+    }
+    if nastran_refusal(absorbers, data["attachment"].get("inerter_to", ())) is not None:
+        return texts
+    return texts | {
         "design.bdf": bdf_text(
             absorbers,
             host=host,
@@ -276,6 +345,7 @@ def write_design(
     position_m: Sequence[float] = (0.0, 0.0, 0.0),
     id_start: int = DEFAULT_ID_START,
     extra_files: Any = None,
+    inerter_to: Sequence[str | None] | None = None,
 ) -> list[Path]:
     """Write ``design.json``, ``design.toml``, ``design.csv`` and ``design.bdf`` atomically.
 
@@ -304,11 +374,14 @@ def write_design(
     extra_files : callable, optional
         ``extra_files(folder) -> list of Path``: more files written into the folder being
         built, so that they arrive in the same unit (e.g. an imported model's own deck).
+    inerter_to : sequence of str or None, optional
+        Per absorber, the dof label a ``tmdi``'s inerter ends at (None: to ground).
 
     Returns
     -------
     list of Path
-        The four files written, in the order json, toml, csv, bdf.
+        The files written, in the order json, toml, csv, bdf (no bdf for a device NASTRAN
+        has no element for: [`nastran_refusal`][]).
     """
     if len(absorbers) == 0:
         raise InputError("design export: absorbers: no absorber to export")
@@ -320,6 +393,7 @@ def write_design(
         model=model,
         attachment_grid=attachment_grid,
         component=component,
+        inerter_to=inerter_to,
     )
     # Build every text first: a bad option fails before anything is written.
     texts = _design_texts(data, absorbers, host, attachment_grid, component, position_m, id_start)
@@ -947,8 +1021,29 @@ def read_design(path: str | os.PathLike) -> DesignFile:
     if dofs and len(dofs) != len(absorbers):
         raise _fail(p, "attachment.dofs", f"{len(dofs)} dofs for {len(absorbers)} absorbers")
     return DesignFile(
-        host, tuple(absorbers), labels["dof"], meta, labels["model"], attachment_dofs=tuple(dofs)
+        host,
+        tuple(absorbers),
+        labels["dof"],
+        meta,
+        labels["model"],
+        attachment_dofs=tuple(dofs),
+        inerter_to=_read_inerter_to(p, att, absorbers),
     )
+
+
+def _read_inerter_to(p: Path, att: dict, absorbers: list[Absorber]) -> tuple[str | None, ...]:
+    """``attachment.inerter_to``: one dof label or null per absorber, labels only on a tmdi."""
+    to = att.get("inerter_to", [])
+    if not isinstance(to, list) or not all(t is None or (isinstance(t, str) and t) for t in to):
+        raise _fail(p, "attachment.inerter_to", "must be a list of dof labels or nulls")
+    if to and len(to) != len(absorbers):
+        raise _fail(p, "attachment.inerter_to", f"{len(to)} ends for {len(absorbers)} absorbers")
+    for i, (t, a) in enumerate(zip(to, absorbers, strict=False)):
+        if t is not None and a.device != "tmdi":
+            raise _fail(
+                p, f"attachment.inerter_to[{i}]", f"absorber {i} is a {a.device}, not a tmdi"
+            )
+    return tuple(to)
 
 
 def load_json(p: Path) -> Any:

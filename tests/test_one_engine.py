@@ -138,23 +138,46 @@ OLD_ENGINE = {
 # by up to 3e-8, so below the optimum by as much: where the old engine's two methods found
 # one optimum, the penalty's oracle is that optimum (the old IPOPT value) to PENALTY_RTOL.
 PENALTY_RTOL, PENALTY_DESIGN_RTOL = 1e-6, 1e-3
-# beam_robust: the old penalty stopped at another point (0.483538, second absorber at its
-# 50 Hz / 0.3 corner), not IPOPT's 0.481449; the reworked one stops near it, at 0.483606
-BEAM_ROBUST_PENALTY = pytest.mark.xfail(
-    strict=True,
-    reason="beam_robust penalty moved from 0.4835376 (da62930) to 0.4836060 with a28a559; "
-    "neither is IPOPT's 0.4814492",
-)
+# beam_robust: the penalty method ends in another local minimum than IPOPT's (its second
+# absorber at the 50 Hz / zeta 0.3 corner, not 30 Hz; see the study's comment), and which
+# one moved with a28a559 (da62930: 0.483538 with absorber 2 at its lightest; now 0.483606
+# at its heaviest). Its oracle is a local search from its design, below.
+LOCAL_MINIMA = {("beam_robust", "penalty")}
 
 
 def _case(key):
     marks = [pytest.mark.nastran] if key[0] == "beam_modes_absorbers" else []
-    if key == ("beam_robust", "penalty"):
-        marks.append(BEAM_ROBUST_PENALTY)
     return pytest.param(*key, marks=marks, id=f"{key[0]}-{key[1]}")
 
 
-@pytest.mark.parametrize(("study", "method"), [_case(k) for k in OLD_ENGINE])
+def test_beam_robust_penalty_ends_at_a_local_minimum_above_ipopts():
+    # a bounded Nelder-Mead on the study's own numpy objective, from the penalty's design,
+    # gains no more than the penalty's convergence (1e-7 relative); IPOPT's optimum is the
+    # better one, and is still the old engine's
+    from scipy.optimize import minimize
+
+    st = ao.load_study("beam_robust")
+    prob = st.problem()
+    prob.check()
+    sol = st.solve("penalty")
+    assert sol.success, sol.status
+    x0 = np.clip(prob.scaled_from(sol.absorbers), 0.0, 1.0)
+
+    def f(x):
+        return prob.evaluate(prob.absorbers_at(np.clip(x, 0.0, 1.0)))
+
+    assert f(x0) == pytest.approx(sol.objective, rel=1e-12)
+    opts = {"xatol": 1e-10, "fatol": 1e-13, "maxfev": 4000}
+    r = minimize(f, x0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * x0.size, options=opts)
+    assert r.fun >= sol.objective * (1 - 1e-7)
+    optimum = OLD_ENGINE["beam_robust", "ipopt"][0]
+    assert st.solve("ipopt").objective == pytest.approx(optimum, rel=1e-9)
+    assert sol.objective > optimum * (1 + 1e-3)  # a local minimum, not IPOPT's
+
+
+@pytest.mark.parametrize(
+    ("study", "method"), [_case(k) for k in OLD_ENGINE if k not in LOCAL_MINIMA]
+)
 def test_every_shipped_study_keeps_its_optimum(study, method):
     st = ao.load_study(study)
     assert method in st.methods

@@ -339,3 +339,34 @@ def test_robust_design_refuses_an_inerter_to_a_dof_in_one_line():
     with pytest.raises(ValueError) as exc:
         robust_design(prob, [[1.0, 1.0]])
     assert "inerter_to" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_imported_modes_see_an_inerter_to_a_dof():
+    # the chain's three modes as an imported model (proportional damping: the superposition
+    # of all modes is exact), the tmdi's inerter from its mass at x3 to x1, against the
+    # direct solve of the (3 + 1)-dof system
+    from absorber_opt.design.absorber import Absorber
+    from absorber_opt.modal_model import ModalModel, attached_frf
+
+    lam, V = sla.eigh(K3, M3)  # mass-normalised: V^T M V = I
+    w = np.sqrt(lam)
+    zeta = (0.5 / w + 2e-4 * w) / 2  # C3 = 2e-4 K3 + 0.5 M3
+    mm = ModalModel(
+        w / (2 * np.pi),
+        zeta,
+        V,
+        DOFS,
+        np.arange(1, 4),
+        np.zeros((3, 3)),
+        np.zeros(3, bool),
+        np.ones(3),
+    )
+    a = Absorber(0.3, 1.2e3, 2.0, device="tmdi", inertance=0.4)
+    f = np.linspace(2.0, 40.0, 77)
+    got = attached_frf(mm, f, "x3", "x3", [(a, "x3", "x1")])
+    exact = direct(a, f, 2, 2, to=0)[0]
+    assert np.max(np.abs(got - exact)) <= 1e-9 * np.abs(exact).max()
+    to_itself = attached_frf(mm, f, "x3", "x3", [(a, "x3", "x3")])  # the parallel inerter
+    parallel = Absorber(0.3, 1.2e3, 2.0, device="parallel", inertance=0.4)
+    same = attached_frf(mm, f, "x3", "x3", [(parallel, "x3")])
+    assert np.max(np.abs(to_itself - same)) <= 1e-12 * np.abs(same).max()

@@ -443,7 +443,7 @@ class DesignProblem:
         zero = [
             i
             for i, spec in enumerate(self.specs)
-            if _low(spec.get("loss_factor", spec["damping_ratio"])) == 0
+            if _low(spec["loss_factor"] if "loss_factor" in spec else spec["damping_ratio"]) == 0
         ]
         return zero if len(zero) == len(self.specs) else []
 
@@ -907,7 +907,8 @@ class DesignProblem:
         f = obj.value(self.host, absorbers)
         gap = 0.0
         if obj.epigraph:  # the epigraph's violation at the true value
-            gap = max(0.0, (obj.epigraph_level(f) - optimised) / abs(optimised))
+            level = obj.epigraph_level(f)  # a level the penalty drove to 0 is no bound
+            gap = max(0.0, (level - optimised) / abs(optimised)) if optimised else math.inf
         ref = obj.refine(self.host, absorbers, state, optimised)
         # an epigraph is trusted once its violation is within gtol (the penalty's own
         # exterior gap); other refinements must be done

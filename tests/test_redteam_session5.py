@@ -1,0 +1,144 @@
+"""Regressions from the session-5 red-team trial, each against an oracle written here.
+
+- a hysteretic absorber on an undamped host (imported modes are undamped) designs, and its
+  hinf optimum is no worse than a differential-evolution + Nelder-Mead search on the 2-DOF
+  receptance written here (it raised KeyError 'damping_ratio');
+- the penalty method on a parallel inerter whose epigraph level it drives to 0 reports a
+  design no worse than IPOPT's (it raised ZeroDivisionError).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy.optimize
+
+ROOT = Path(__file__).resolve().parents[1]
+M_H, F_H = 20000.0, 2.0  # kg, Hz: the footbridge study's host
+K_H = M_H * (2 * math.pi * F_H) ** 2
+BAND = (1.6, 2.4)
+
+
+def _design(tmp_path: Path, text: str) -> dict:
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path), "--json"],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def _peak(link, m: float, zeta_h: float, band, quantity: str) -> float:
+    """``max |H| k`` (times ``(w/w_h)^2`` for the acceleration) over the band: a grid and
+    a bounded refinement of each of its maxima; host + absorber, link ``Y(w)``."""
+    c_h = 2 * zeta_h * math.sqrt(K_H * M_H)
+
+    def amp(f):
+        w = 2 * math.pi * np.atleast_1d(f)
+        y = link(w)
+        d_a = y - m * w * w
+        h = d_a / ((K_H - M_H * w * w + 1j * c_h * w + y) * d_a - y * y)
+        g = (f / F_H) ** 2 if quantity == "acceleration" else 1.0
+        return np.abs(h) * K_H * g
+
+    f = np.linspace(*band, 4001)
+    a = amp(f)
+    best = max(a[0], a[-1])
+    for i in np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])) + 1:
+        r = scipy.optimize.minimize_scalar(
+            lambda x: -amp(x)[0],
+            bounds=(f[i - 1], f[i + 1]),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        best = max(best, a[i], -r.fun)
+    return float(best)
+
+
+def test_a_hysteretic_absorber_designs_on_an_undamped_host(tmp_path):
+    text = """
+[host]
+mass = 20000.0
+stiffness = 3158273.4
+damping_ratio = 0.0
+
+[objective]
+kind = "hinf"
+band_hz = [1.6, 2.4]
+output = "acceleration"
+
+[[absorbers]]
+device = "hysteretic"
+mass_ratio = 0.02
+loss_factor = [0.01, 1.0]
+tuning_hz = [1.6, 2.4]
+
+[solver]
+methods = ["ipopt", "penalty"]
+"""
+    out = _design(tmp_path, text)
+    m = 0.02 * M_H
+
+    def peak(v):
+        eta, ft = np.clip(v, [0.01, 1.6], [1.0, 2.4])
+        k = m * (2 * math.pi * ft) ** 2
+        return _peak(lambda w: k * (1 + 1j * eta) + 0 * w, m, 0.0, BAND, "acceleration")
+
+    box = [(0.01, 1.0), BAND]
+    de = scipy.optimize.differential_evolution(peak, box, seed=2, tol=1e-10, maxiter=200)
+    nm = scipy.optimize.minimize(
+        peak, de.x, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12}
+    )
+    search = min(de.fun, nm.fun)
+    for method, s in out["solutions"].items():
+        assert s["success"], (method, s["status"])
+        a = s["absorbers"][0]
+        k, eta = a["stiffness_N_per_m"], a["loss_factor"]
+        mine = _peak(
+            lambda w, k=k, eta=eta: k * (1 + 1j * eta) + 0 * w, m, 0.0, BAND, "acceleration"
+        )
+        assert abs(mine - s["objective"]) <= 1e-6 * mine  # its number is its design's peak
+        assert s["objective"] <= search * (1 + 1e-6)
+
+
+def test_the_penalty_method_designs_a_parallel_inerter_it_once_divided_by_zero(tmp_path):
+    text = """
+[host]
+mass = 20000.0
+stiffness = 3158273.4
+damping_ratio = 0.005
+
+[objective]
+kind = "hinf"
+band_hz = [1.0, 3.0]
+
+[[absorbers]]
+device = "parallel"
+mass_ratio = 0.02
+inertance_ratio = [0.0, 0.2]
+damping_ratio = [0.01, 0.3]
+tuning_hz = [1.6, 2.4]
+
+[solver]
+methods = ["ipopt", "penalty"]
+"""
+    out = _design(tmp_path, text)
+    sols = out["solutions"]
+    assert sols["penalty"]["success"] and sols["ipopt"]["success"]
+    a = sols["penalty"]["absorbers"][0]
+    k, c, b = a["stiffness_N_per_m"], a["damping_Ns_per_m"], a.get("inertance_kg", 0.0)
+    mine = _peak(
+        lambda w: k + 1j * c * w - b * w * w, 0.02 * M_H, 0.005, (1.0, 3.0), "displacement"
+    )
+    assert abs(mine - sols["penalty"]["objective"]) <= 1e-6 * mine
+    assert sols["penalty"]["objective"] <= sols["ipopt"]["objective"] * (1 + 1e-5)

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import scipy.optimize
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,3 +143,37 @@ methods = ["ipopt", "penalty"]
     )
     assert abs(mine - sols["penalty"]["objective"]) <= 1e-6 * mine
     assert sols["penalty"]["objective"] <= sols["ipopt"]["objective"] * (1 + 1e-5)
+
+
+def test_a_robustness_scenario_keeps_the_device():
+    # a scenario's absorbers are the design's with the scattered stiffness and damping:
+    # its peak equals this file's 2-DOF peak with the inertance (or the loss factor
+    # scattered as the damping) kept; before, every device came back as a plain TMD
+    from absorber_opt.absorber import Absorber, Host
+    from absorber_opt.design.objectives import hinf
+    from absorber_opt.design.problem import DesignProblem
+    from absorber_opt.design.tradeoffs import perturbed, scenario_value
+
+    host = Host(M_H, K_H, 2 * 0.005 * math.sqrt(K_H * M_H))
+    m = 0.02 * M_H
+    prob = DesignProblem(host)
+    prob.add_absorber(0.02, 0.1, BAND)
+    prob.minimize(hinf(BAND))
+    factors = np.array([1.0, 1.0, 1.05, 1.2])  # host, rpm, tuning, damping
+    for a in (
+        Absorber(m, 6.0e4, 800.0, device="tmdi", inertance=0.3 * m),
+        Absorber(m, 6.0e4, 0.0, device="hysteretic", loss_factor=0.2),
+        Absorber(m, 6.0e4, 800.0, device="parallel", inertance=0.1 * m),
+    ):
+        _, (b,) = perturbed(host, [a], factors)
+        assert b.device == a.device and b.inertance == a.inertance
+        k, c = a.stiffness * 1.05**2, a.damping * 1.05 * 1.2
+        if a.device == "tmdi":
+            link, inertia = (lambda w, k=k, c=c: k + 1j * c * w), m + a.inertance
+        elif a.device == "parallel":
+            link, inertia = (lambda w, k=k, c=c, e=a.inertance: k + 1j * c * w - e * w * w), m
+        else:
+            eta = a.loss_factor * 1.2
+            link, inertia = (lambda w, k=k, eta=eta: k * (1 + 1j * eta) + 0 * w), m
+        mine = _peak(link, inertia, 0.005, BAND, "displacement")
+        assert scenario_value(prob, host, [b], 1.0) == pytest.approx(mine, rel=1e-6)

@@ -240,8 +240,9 @@ def perturbed(host, absorbers: Sequence[Absorber], factors: np.ndarray):
     host : Host or ModalHost
         The scenario's host.
     absorbers : tuple of Absorber
-        The scenario's absorbers: masses (kg) kept, stiffness (N/m) times the tuning
-        factor squared, damping (N s/m) times the tuning and damping factors.
+        The scenario's absorbers: masses (kg), devices and inertances (kg) kept,
+        stiffness (N/m) times the tuning factor squared, damping (N s/m) times the tuning
+        and damping factors, a hysteretic absorber's loss factor times the damping factor.
     """
     fh, n = factors[0], len(absorbers)
     if isinstance(host, Host):
@@ -252,7 +253,13 @@ def perturbed(host, absorbers: Sequence[Absorber], factors: np.ndarray):
         )
     out = []
     for a, ft, fz in zip(absorbers, factors[2 : 2 + n], factors[2 + n :], strict=True):
-        out.append(Absorber(a.mass, a.stiffness * ft**2, a.damping * ft * fz))
+        # the device kept (inertance as built); an elastomer's loss factor is its damping
+        loss = {"loss_factor": a.loss_factor * fz} if a.device == "hysteretic" else {}
+        out.append(
+            dataclasses.replace(
+                a, stiffness=a.stiffness * ft**2, damping=a.damping * ft * fz, **loss
+            )
+        )
     return h, tuple(out)
 
 

@@ -272,3 +272,24 @@ def test_an_objective_the_deck_cannot_measure_is_refused_in_one_line(name):
     with pytest.raises(InputError) as exc:
         study_sol200_design(study, None, None)
     assert "SOL 200 export" in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("device", ["tmdi", "hysteretic"])
+def test_a_device_other_than_the_tmd_gets_no_deck(device):
+    """The deck's design variables are a TMD's CONM2 mass, PELAS spring and PDAMP damper:
+    a TMDI's CONM2 there carried m alone (tuned 2.6 times too high), an elastomer's
+    damper nothing. Refused in one line (``design --export`` then warns and writes no
+    deck)."""
+    from types import SimpleNamespace
+
+    from absorber_opt.design.absorber import Absorber
+    from absorber_opt.design.study import load_study, study_path
+    from absorber_opt.errors import InputError
+    from absorber_opt.io.sol200 import study_sol200_design
+
+    kw = {"inertance": 0.1} if device == "tmdi" else {"loss_factor": 0.2}
+    a = Absorber(0.2, 3500.0, 0.3 if device == "tmdi" else 0.0, device=device, **kw)
+    study = load_study(study_path("beam_absorbers"))
+    with pytest.raises(InputError) as exc:
+        study_sol200_design(study, SimpleNamespace(absorbers=[a, a]), None)
+    assert device in str(exc.value) and "\n" not in str(exc.value)

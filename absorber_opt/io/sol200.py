@@ -304,6 +304,12 @@ def study_sol200_design(study, best, model: ModalModel) -> Sol200Design:
         See [`sol200_design`][].
     """
     _refuse_what_no_deck_holds(study)
+    devices = sorted({a.device for a in best.absorbers} - {"tmd"})
+    if devices:  # its DESVARs are a CONM2 mass, a PELAS spring and a PDAMP damper
+        raise InputError(
+            f"SOL 200 export: a {devices[0]} absorber's design quantities are not a TMD's "
+            "mass, spring and damper (the deck's design variables)"
+        )
     dof = study.host_info["dof"]
     placements = [(a, sp.get("at", dof)) for a, sp in zip(best.absorbers, study.specs, strict=True)]
     host_mass = study.host.reference_host().mass

@@ -177,3 +177,25 @@ def test_a_robustness_scenario_keeps_the_device():
             link, inertia = (lambda w, k=k, eta=eta: k * (1 + 1j * eta) + 0 * w), m
         mine = _peak(link, inertia, 0.005, BAND, "displacement")
         assert scenario_value(prob, host, [b], 1.0) == pytest.approx(mine, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("study", "says"),
+    [
+        ("tail_boom_tmdi", "absorbers[0].device"),  # the StC file dropped its inertance
+        ("tail_boom_modal", "absorbers.at"),  # n24.uy and n24.uz along one direction
+    ],
+)
+def test_an_stc_export_refuses_what_an_stc_cannot_hold_before_the_solve(tmp_path, study, says):
+
+    out = tmp_path / "out"
+    argv = ["design", study, "--export", str(out), "--openfast-stc", "--stc-stroke", "0.01"]
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *argv],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2 and says in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""
+    assert not out.exists()

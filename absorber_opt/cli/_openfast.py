@@ -72,6 +72,7 @@ def stc_export(args: argparse.Namespace, study):
     from absorber_opt.design.absorber import Absorber
     from absorber_opt.io.openfast import StCPlacement, require_openfast_io, stc_values
 
+    _refuse_what_stc_cannot_hold(study, args.stc_dof_mode)
     require_openfast_io()  # a missing extra is named before the solve
     direction = args.stc_direction or ("X" if args.stc_dof_mode == 1 else None)
     place = StCPlacement(args.stc_dof_mode, direction, tuple(args.stc_location))
@@ -89,3 +90,30 @@ def stc_export(args: argparse.Namespace, study):
         return both
 
     return add
+
+
+def _refuse_what_stc_cannot_hold(study, dof_mode: int) -> None:
+    """InputError, one line naming the study's key, before the solve: a device other than
+    the TMD (an StC is a mass on a spring and a damper: a TMDI's inertance or an
+    elastomer's loss factor would be dropped), or one-direction absorbers at dofs of more
+    than one direction (one ``--stc-direction`` holds them all)."""
+    from absorber_opt.errors import InputError
+
+    where = getattr(study, "source", "") or study.name
+    placement = getattr(study, "placement", None)
+    specs = [*study.specs, *([placement["spec"]] if placement else [])]
+    for i, spec in enumerate(specs):
+        device = spec.get("device", "tmd")
+        if device != "tmd":
+            raise InputError(
+                f"{where}: absorbers[{i}].device: --openfast-stc: an StC is a mass on a "
+                f"spring and a damper; a {device} absorber has no StC form"
+            )
+    at = [s["at"] for s in study.specs if isinstance(s.get("at"), str)]
+    at += list(placement["candidates"]) if placement else []
+    axes = sorted({d.rsplit(".", 1)[-1] for d in at})
+    if dof_mode == 1 and len(axes) > 1:
+        raise InputError(
+            f"{where}: absorbers.at: --openfast-stc: one-direction StCs along one "
+            f"--stc-direction, but the absorbers move along {', '.join(axes)}"
+        )

@@ -199,3 +199,51 @@ def test_an_stc_export_refuses_what_an_stc_cannot_hold_before_the_solve(tmp_path
     assert r.returncode == 2 and says in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""
     assert not out.exists()
+
+
+def test_a_sweep_table_carries_each_devices_own_parameters(tmp_path):
+    # the footbridge host with a grounded TMDI whose inertance is free: each row's
+    # objective is this file's 2-DOF peak of the row's own m, k, c and b (m + b in the
+    # absorber's equation); a table without b could not say which design it holds
+    import csv
+
+    text = """
+[host]
+mass = 20000.0
+stiffness = 3158273.4
+damping_ratio = 0.005
+
+[objective]
+kind = "hinf"
+band_hz = [1.6, 2.4]
+
+[[absorbers]]
+device = "tmdi"
+mass_ratio = 0.01
+inertance_ratio = [0.0, 0.02]
+damping_ratio = [0.01, 0.3]
+tuning_hz = [1.6, 2.4]
+
+[solver]
+methods = ["ipopt"]
+"""
+    path = tmp_path / "tmdi.toml"
+    path.write_text(text)
+    argv = ["sweep", str(path), "--over", "absorbers.0.mass_ratio=0.01,0.02"]
+    argv += ["--engine", "serial", "--out", str(tmp_path / "s")]
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *argv],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((tmp_path / "s" / "table.csv").open()))
+    assert len(rows) == 2
+    for row in rows:
+        m, k = float(row["absorber1_mass_kg"]), float(row["absorber1_stiffness_N_per_m"])
+        c, b = float(row["absorber1_damping_Ns_per_m"]), float(row["absorber1_inertance_kg"])
+        assert float(row["absorber1_inertance_ratio"]) == pytest.approx(b / M_H, rel=1e-12)
+        mine = _peak(lambda w, k=k, c=c: k + 1j * c * w, m + b, 0.005, BAND, "displacement")
+        assert float(row["objective"]) == pytest.approx(mine, rel=1e-6)
+        assert b > 0.5 * 0.02 * M_H  # the inertance is worth having here: near its bound

@@ -84,12 +84,24 @@ def _design_row(study, success, status, objective, iterations, absorbers) -> dic
     }  # no wall time: the table must not depend on where or when it ran
     n = len(study.specs)
     host_mass = study.host.reference_host().mass  # what mass ratios refer to, any host
-    for i in range(n):
+    for i, spec in enumerate(study.specs[:n]):
         a = absorbers[i].as_dict(host_mass) if success else {}
-        for f in _ABSORBER_FIELDS:
+        for f in (*_ABSORBER_FIELDS, *_device_fields(spec)):
             row[f"absorber{i + 1}_{f}"] = float(a.get(f, math.nan))
-    row["total_mass_kg"] = float(sum(a.mass for a in absorbers)) if success else math.nan
+    total = sum(a.total_mass for a in absorbers)  # flywheels counted
+    row["total_mass_kg"] = float(total) if success else math.nan
     return row
+
+
+def _device_fields(spec: dict) -> tuple[str, ...]:
+    """A device's own columns, from its specification (the same for every row): the
+    inertance (kg) of an inerter, the loss factor (-) of a hysteretic absorber, and the
+    flywheel mass (kg) where one is given; none for a TMD."""
+    device = spec.get("device", "tmd")
+    if device == "tmd":
+        return ()
+    fields = ("loss_factor",) if device == "hysteretic" else ("inertance_kg", "inertance_ratio")
+    return fields + (("flywheel_mass_kg",) if spec.get("flywheel_mass_kg") else ())
 
 
 def parse_axis(spec: str) -> tuple[str, list[float]]:
@@ -470,15 +482,22 @@ def _point(problem, key: str, row: dict):
 
     if not row["success"]:
         return None
-    n = len(problem.specs)
-    absorbers = [
-        Absorber(
-            row[f"absorber{i}_mass_kg"],
-            row[f"absorber{i}_stiffness_N_per_m"],
-            row[f"absorber{i}_damping_Ns_per_m"],
+    absorbers = []
+    for i, spec in enumerate(problem.specs, start=1):
+        extra = {  # the device's own columns (_device_fields), so its start is its own
+            k: row[f"absorber{i}_{c}"]
+            for k, c in (("inertance", "inertance_kg"), ("loss_factor", "loss_factor"))
+            if f"absorber{i}_{c}" in row
+        }
+        absorbers.append(
+            Absorber(
+                row[f"absorber{i}_mass_kg"],
+                row[f"absorber{i}_stiffness_N_per_m"],
+                row[f"absorber{i}_damping_Ns_per_m"],
+                device=spec.get("device", "tmd"),
+                **extra,
+            )
         )
-        for i in range(1, n + 1)
-    ]
     return key, np.clip(problem.scaled_from(absorbers), 0.0, 1.0)
 
 

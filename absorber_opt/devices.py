@@ -290,7 +290,8 @@ def nastran_mapping(absorber) -> tuple[float, float | None, bool]:
     structural damping coefficient ``GE = eta`` and no damper: NASTRAN applies GE in
     frequency response (SOL 108/111, as ``k (1 + i GE)``) and ignores it in SOL 103.
     ``parallel`` and ``series`` have no NASTRAN element (a two-terminal inerter):
-    ValueError, one line.
+    ValueError, one line; at inertance 0 they are the TMD's cards (``series`` without its
+    damper, which then carries no force).
 
     Parameters
     ----------
@@ -307,6 +308,9 @@ def nastran_mapping(absorber) -> tuple[float, float | None, bool]:
         True if a CDAMP2 carries the viscous damping.
     """
     name = getattr(absorber, "device", "tmd")
+    if name in ("parallel", "series") and not absorber.inertance:
+        # no inerter: the parallel link is the TMD's, the series one its spring alone
+        return absorber.mass, None, name == "parallel"
     if name in ("parallel", "series"):
         raise ValueError(f"a {name} inerter absorber: {_NO_INERTER}")
     if name == "hysteretic":

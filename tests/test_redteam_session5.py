@@ -247,3 +247,18 @@ methods = ["ipopt"]
         mine = _peak(lambda w, k=k, c=c: k + 1j * c * w, m + b, 0.005, BAND, "displacement")
         assert float(row["objective"]) == pytest.approx(mine, rel=1e-6)
         assert b > 0.5 * 0.02 * M_H  # the inertance is worth having here: near its bound
+
+
+def test_an_inerter_of_inertance_zero_gets_the_tmds_nastran_cards():
+    # parallel at b = 0 is k + i c w: the TMD; series at b = 0 passes no force through its
+    # damper: its spring alone. Both had been refused (NASTRAN has no inerter element)
+    from absorber_opt.absorber import Absorber
+    from absorber_opt.io.export import bdf_text, nastran_refusal
+
+    m, k, c = 0.2, 3500.0, 0.3
+    tmd = bdf_text([Absorber(m, k, c)])
+    assert bdf_text([Absorber(m, k, c, device="parallel", inertance=0.0)]) == tmd
+    series = bdf_text([Absorber(m, k, c, device="series", inertance=0.0)]).splitlines()
+    assert not any(line.startswith("CDAMP2") for line in series)
+    assert series == [line for line in tmd.splitlines() if not line.startswith("CDAMP2")]
+    assert nastran_refusal([Absorber(m, k, c, device="series", inertance=0.1)]) is not None

@@ -242,11 +242,52 @@ def test_special_files_and_folders_are_never_replaced(tmp_path, capsys):
 
 
 def test_a_symlinked_plot_replaces_its_target_and_keeps_the_link(tmp_path, capsys):
-    target = write(tmp_path, "real.png", "old")
+    target = tmp_path / "real.png"
+    assert run(capsys, "frf", "--freq-hz", "20", "--plot", str(target))[0] == 0
+    first = target.read_bytes()
     link = tmp_path / "link.png"
     link.symlink_to(target)
-    assert run(capsys, "frf", "--freq-hz", "20", "--plot", str(link))[0] == 0
+    assert run(capsys, "frf", "--freq-hz", "30", "--plot", str(link))[0] == 0
     assert link.is_symlink() and target.read_bytes()[:4] == b"\x89PNG"
+    assert target.read_bytes() != first  # replaced: it was absorber_opt's
+
+
+@pytest.mark.parametrize(
+    ("argv", "name", "mine"),
+    [
+        (["frf", "--freq-hz", "20", "--plot"], "a.png", b"my notes"),
+        (["frf", "--freq-hz", "20", "--plot"], "b.png", None),  # a PNG not ours
+        (["frf", "--freq-hz", "20", "--netcdf"], "a.nc", b"my data"),
+        (
+            [
+                "frf-estimate",
+                str(REPO / "studies" / "records" / "tail_boom_shaker_random.uff"),
+                "--input",
+                "force",
+                "--uff",
+            ],
+            "a.uff",
+            b"    -1\n    58\nnot mine\n    -1\n",
+        ),
+    ],
+)
+def test_an_output_file_of_the_users_is_never_replaced(tmp_path, capsys, argv, name, mine):
+    target = tmp_path / name
+    if mine is None:  # a real PNG, written by matplotlib but not by absorber_opt
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure()
+        fig.savefig(target, format="png")
+        plt.close(fig)
+        mine = target.read_bytes()
+    else:
+        target.write_bytes(mine)
+    code, out, err = run(capsys, *argv, str(target))
+    assert code == 2 and "absorber_opt did not write it" in one_line(err)
+    assert target.read_bytes() == mine
 
 
 # --------------------------------------------------------------------------- item 9
@@ -521,3 +562,28 @@ def test_hosts_are_exported_without_an_invented_dof(tmp_path, capsys):
     assert run(capsys, "design", str(study), "--export", str(tmp_path / "out"))[0] == 0
     d = read_design(tmp_path / "out" / "design.json")
     assert d.model is None and d.attachment_dof is None and d.host == Host(1.0, 4.0e4, 2.0)
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["frf", "--freq-hz", "20", "--plot"], "a.png"),
+        (["frf", "--freq-hz", "20", "--netcdf"], "a.nc"),
+        (
+            ["frf-estimate", str(REPO / "studies" / "records" / "tail_boom_shaker_random.uff")]
+            + ["--input", "force", "--uff"],
+            "a.uff",
+        ),
+        (
+            ["frf-estimate", str(REPO / "studies" / "records" / "tail_boom_shaker_random.uff")]
+            + ["--input", "force", "--plot"],
+            "b.png",
+        ),
+    ],
+)
+def test_an_output_file_absorber_opt_wrote_is_replaced(tmp_path, capsys, argv, name):
+    if name.endswith(".nc"):
+        pytest.importorskip("h5netcdf", reason="the xarray extra writes netCDF")
+    target = tmp_path / name
+    assert run(capsys, *argv, str(target))[0] == 0
+    assert run(capsys, *argv, str(target))[0] == 0  # its own file: replaced, not refused

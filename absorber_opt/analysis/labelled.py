@@ -117,6 +117,27 @@ def write_frf(r: ReceptanceResponse, path: str | os.PathLike) -> Path:
     )
 
 
+def is_frf_file(path: Path) -> bool:
+    """True if ``path`` is an FRF file absorber_opt wrote ([`write_frf`][]: its ``format``
+    attribute; a file of the user's is never replaced).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    bool
+        Whether [`read_frf`][] reads it.
+    """
+    try:
+        read_frf(path)
+    except InputError:
+        return False
+    return True
+
+
 def read_frf(path: str | os.PathLike) -> ReceptanceResponse:
     """Read a file [`write_frf`][] wrote (one input); the values are the ones written.
 

@@ -267,6 +267,33 @@ def is_uff(path: str | os.PathLike) -> bool:
     return False
 
 
+#: the ``id2`` line of every dataset absorber_opt writes (how a later run knows its own)
+WRITTEN_BY = "written by absorber_opt"
+
+
+def uff_is_ours(path: Path) -> bool:
+    """True if pyuff reads ``path`` as a universal file whose every dataset 58 says in its
+    ``id2`` that absorber_opt wrote it (a file of the user's is never replaced).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    bool
+        Whether every dataset 58 carries ``WRITTEN_BY``; False for anything else.
+    """
+    if not is_uff(path):
+        return False
+    try:
+        sets, _, _ = _read_uff(Path(path))
+    except InputError:
+        return False
+    return bool(sets) and all(str(d.get("id2", "")).strip() == WRITTEN_BY for d in sets)
+
+
 def _read_uff(path: Path) -> tuple[list[dict], float, float]:
     """All datasets 58 of a file, and the length and force factors "file units -> SI"."""
     src = str(path)
@@ -686,7 +713,7 @@ def _dataset(
         "type": 58,
         "func_type": func_type,
         "id1": name[:80],
-        "id2": "written by absorber_opt",
+        "id2": WRITTEN_BY,
         "rsp_ent_name": name[:NAME_FIELD],
         "rsp_node": int(channel.node or 0),
         "rsp_dir": int(channel.direction or 0),

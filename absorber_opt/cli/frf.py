@@ -114,9 +114,10 @@ def _model(args: argparse.Namespace):
 
 def _write_png(fig, path: Path) -> None:
     """Save a figure completely or not at all (a regular file or a new path only)."""
-    from absorber_opt.io.files import write_atomic
+    from absorber_opt.io.files import PNG_SOFTWARE, write_atomic
 
-    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=120), "--plot")
+    meta = {"Software": PNG_SOFTWARE}  # how a later run knows the file is its own
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=120, metadata=meta), "--plot")
 
 
 def _tip(model) -> str:
@@ -201,9 +202,9 @@ def _run(args: argparse.Namespace) -> int:
     freqs = frequencies_from_args(args)
     plot = None
     if args.plot is not None:
-        from absorber_opt.io.files import check_output_file
+        from absorber_opt.io.files import check_output_file, png_is_ours
 
-        plot = check_output_file(args.plot, "--plot")  # before any work
+        plot = check_output_file(args.plot, "--plot", png_is_ours)  # before any work
     bare, method, segments = _model(args)
     tip = _tip(bare)
     design, each = None, []
@@ -215,9 +216,10 @@ def _run(args: argparse.Namespace) -> int:
     r = _response(bare, freqs, tip, absorbers, each, label, to)
     h = r.response[0]
     if args.netcdf is not None:  # the xarray extra; exactly what read_frf gives back
+        from absorber_opt.analysis.labelled import is_frf_file
         from absorber_opt.io.files import check_output_file
 
-        r.to_netcdf(check_output_file(args.netcdf, "--netcdf"))
+        r.to_netcdf(check_output_file(args.netcdf, "--netcdf", is_frf_file))
     if plot is not None:
         import matplotlib
 

@@ -56,12 +56,13 @@ def form_warning(frf) -> str:
 
 
 def handler(args) -> int:
+    from absorber_opt.analysis.records import uff_is_ours
     from absorber_opt.cli._records import estimated
-    from absorber_opt.io.files import check_output_file
+    from absorber_opt.io.files import check_output_file, png_is_ours
 
-    for opt, path in (("--uff", args.uff), ("--plot", args.plot)):
+    for opt, path, ours in (("--uff", args.uff, uff_is_ours), ("--plot", args.plot, png_is_ours)):
         if path is not None:
-            check_output_file(path, opt)  # before any work: a regular file or a new path
+            check_output_file(path, opt, ours)  # before any work: a new path or ours
     frf = estimated(args)
     silent = [c for c in (frf.reference, *frf.responses) if not (c.quantity or c.units)]
     if not frf.form and silent:  # a ratio of stated non-FRF quantities is left as it is

@@ -120,9 +120,9 @@ def handler(args) -> int:
 
     _check(args)
     if args.plot is not None:
-        from absorber_opt.io.files import check_output_file
+        from absorber_opt.io.files import check_output_file, png_is_ours
 
-        check_output_file(args.plot, "--plot")  # before any work: a regular file or a new path
+        check_output_file(args.plot, "--plot", png_is_ours)  # before any work: new or ours
     frf = load_frf(args)
     ident = identify(frf, args.method, **_options(args, args.method))
     for line in identification_warnings(ident, frf.frequencies_hz):

@@ -16,7 +16,7 @@ import shutil
 import stat
 import tempfile
 import tomllib
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -700,12 +700,41 @@ def _fail_path(what: str, path: str | os.PathLike, msg: str) -> InputError:
     return InputError(f"{what}: {os.fspath(path) or repr('')}: {msg}")
 
 
-def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
+#: the PNG ``Software`` text of the figures absorber_opt writes (how it knows its own)
+PNG_SOFTWARE = "absorber_opt"
+
+
+def png_is_ours(path: Path) -> bool:
+    """True if ``path`` is a PNG whose ``Software`` text says absorber_opt wrote it.
+
+    Parameters
+    ----------
+    path : Path
+        An existing file.
+
+    Returns
+    -------
+    bool
+        Whether Pillow (matplotlib's own dependency) reads it as a PNG with that text.
+    """
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            return im.format == "PNG" and str(im.info.get("Software", "")).startswith(PNG_SOFTWARE)
+    except (OSError, UnidentifiedImageError, ValueError):
+        return False
+
+
+def check_output_file(
+    path: str | os.PathLike, what: str = "output", ours: Callable[[Path], bool] | None = None
+) -> Path:
     """Check that ``path`` may be written, before any work starts; return its real path.
 
-    The target must be a new path or a regular file (a symbolic link is followed, so the
-    file it points to is replaced and the link kept), never a folder, device, pipe or
-    socket, and its folder must exist and be writable.
+    The target must be a new path or a file absorber_opt wrote (``ours`` says which: a
+    file of the user's is never replaced), never a folder, device, pipe or socket, and its
+    folder must exist and be writable. A symbolic link is followed, so the file it points
+    to is replaced and the link kept.
 
     Parameters
     ----------
@@ -713,6 +742,9 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
         The output file.
     what : str, optional
         What the message names, e.g. the option ``"--out"``.
+    ours : callable, optional
+        ``ours(real_path) -> bool``: whether an existing file is one absorber_opt wrote
+        (e.g. [`png_is_ours`][]); None: no existing file may be replaced.
 
     Returns
     -------
@@ -735,6 +767,10 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
         raise _fail_path(what, path, f"folder {real.parent} does not exist")
     if not os.access(real.parent, os.W_OK | os.X_OK):
         raise _fail_path(what, path, f"folder {real.parent} is not writable")
+    if real.exists() and (ours is None or not ours(real)):
+        raise _fail_path(
+            what, path, "exists and absorber_opt did not write it: name a new file or remove it"
+        )
     return real
 
 

@@ -42,6 +42,7 @@ method use the eliminated form [`absorber_opt.design.modal_host.coupled_parts`][
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -864,35 +865,43 @@ class ModalDesignProblem(DesignProblem):
         for lo, hi in self.bands_hz:
             f = np.linspace(lo, hi, n)
             a = self._curves(absorbers, f)
+            rows, inner = [], []  # this band's maxima; the interior ones zoomed together
             for o, y in enumerate(a):
                 up = np.r_[True, y[1:] >= y[:-1]]
                 down = np.r_[y[:-1] >= y[1:], True]
                 for j in np.flatnonzero(up & down):
                     if j in (0, n - 1):
-                        out.append((f[j], y[j], o, f[j], f[j]))
+                        rows.append((f[j], y[j], o, f[j], f[j]))
                         continue
                     left = j - 1 - np.argmax(~up[j - 1 :: -1] | (np.arange(j, 0, -1) == 1))
                     right = j + 1 + np.argmax(~down[j + 1 :] | (np.arange(j + 1, n) == n - 1))
-                    out.append(
-                        (
-                            *self._zoom(absorbers, o, f[j - 1], f[j + 1], zooms),
-                            o,
-                            f[max(left, 0)],
-                            f[min(right, n - 1)],
-                        )
-                    )
+                    inner.append((len(rows), o, f[j - 1], f[j + 1]))
+                    rows.append([None, None, o, f[max(left, 0)], f[min(right, n - 1)]])
+            brackets = [(o, lo_j, hi_j) for _, o, lo_j, hi_j in inner]
+            for (i, *_), peak in zip(inner, self._zoom(absorbers, brackets, zooms), strict=True):
+                rows[i][:2] = peak
+            out += [tuple(r) for r in rows]
         return out
 
-    def _zoom(self, absorbers, o: int, lo: float, hi: float, steps: int) -> tuple[float, float]:
-        """The maximum of output ``o`` in ``[lo, hi]`` by repeated 9-point zooming."""
+    def _zoom(self, absorbers, brackets, steps: int) -> list[tuple[float, float]]:
+        """The maximum ``(f_hz, value)`` of output ``o`` in ``[lo, hi]`` for each bracket
+        ``(o, lo, hi)`` by repeated 9-point zooming, every bracket's points in one
+        evaluation per step (each frequency's response is its own: the same numbers as one
+        bracket at a time, in a tenth of the calls)."""
+        rows = [o for o, _, _ in brackets]
+        box = [(lo, hi) for _, lo, hi in brackets]
+        if not box:
+            return []
         for _ in range(steps):
-            f = np.linspace(lo, hi, 9)
-            y = self._curves(absorbers, f)[o]
-            j = int(np.argmax(y))
-            h = (hi - lo) / 8.0
-            lo, hi = max(f[j] - h, lo), min(f[j] + h, hi)
-        fm = 0.5 * (lo + hi)
-        return float(fm), float(self._curves(absorbers, [fm])[o, 0])
+            f = np.concatenate([np.linspace(lo, hi, 9) for lo, hi in box])
+            a = self._curves(absorbers, f)
+            for i, (o, (lo, hi)) in enumerate(zip(rows, box, strict=True)):
+                j = int(np.argmax(a[o, 9 * i : 9 * i + 9]))
+                h = (hi - lo) / 8.0
+                box[i] = (max(f[9 * i + j] - h, lo), min(f[9 * i + j] + h, hi))
+        fm = [0.5 * (lo + hi) for lo, hi in box]
+        a = self._curves(absorbers, fm)
+        return [(float(fm[i]), float(a[o, i])) for i, o in enumerate(rows)]
 
     # ------------------------------------------------------------------ IPOPT
     # the steps of the refined IPOPT loop, :func:`absorber_opt.design.solvers.ipopt.refined_rounds`
@@ -922,6 +931,7 @@ class ModalDesignProblem(DesignProblem):
             The most solves: 30 for hinf, 8 for h2, 1 for drive.
         """
         self.check()
+        self._done_peak = None  # set by a converged hinf round (ipopt_refine)
         s = self.start() if x0 is None else np.asarray(x0, dtype=float)
         bands = [np.linspace(lo, hi, 60) for lo, hi in self.bands_hz]
         state = {
@@ -1014,6 +1024,7 @@ class ModalDesignProblem(DesignProblem):
         table = self.peak_table(self.absorbers_at(s))
         top = max(self._level(p[1]) for p in table)
         if top <= r["t"] + state["rtol"] * abs(r["t"]):
+            self._done_peak = (s, max(p[1] for p in table))  # evaluate's, for the Solution
             return "done", st, (s, x[1]), ""
         above = [p[0] for p in table if self._level(p[1]) > r["t"]]
         points = np.concatenate([state["points"], above])
@@ -1054,6 +1065,9 @@ class ModalDesignProblem(DesignProblem):
             their sensitivities.
         """
         active = self._active(x[0], r, r["names"])
+        # the peak the last hinf round measured at this design: evaluate's own value
+        done, self._done_peak = getattr(self, "_done_peak", None), None
+        same = done is not None and np.array_equal(done[0], x[0])
         return solution(
             self,
             "ipopt",
@@ -1063,6 +1077,7 @@ class ModalDesignProblem(DesignProblem):
             iterations=iterations,
             wall_time_s=wall,
             active_constraints=active,
+            objective=done[1] if same else None,
         )
 
     # ------------------------------------------------------------------ penalty method
@@ -1298,7 +1313,7 @@ class ModalDesignProblem(DesignProblem):
         # automatic choice (measured on the tail boom, 8 absorbers)
         opts = dict(DEFAULT_OPTIONS) | {"ipopt.mumps_pivot_order": 0} | self.options
         if any(n[0] in DERIVATIVE_ROWS for n in nlp["names"]):
-            opts["hess_lag"] = _hessian_without(nlp["nlp"], nlp["names"])
+            opts["hess_lag"] = _hessian_without(nlp["nlp"], nlp["names"], self.linked)
         solver = cs.nlpsol("modal", "ipopt", nlp["nlp"], opts)
         args = {k: nlp[k] for k in ("x0", "lbx", "ubx")}
         if nlp["lbg"].size:
@@ -1340,7 +1355,11 @@ class ModalDesignProblem(DesignProblem):
         # a grounded TMDI is the TMD of mass ratio mu + beta (its tuning and damping too)
         q = self.dynamic_quantities([s[j] for j in range(nvar)])
         absorbers0 = self.absorbers_at(s0)
-        z, z0, g, lbg, names, f = self._grid_rows(q, t, points_hz, weights_hz, absorbers0)
+        # a linked device's tracked round starts on its equalities (see _lifted_grid)
+        ordered = bool(len(tracked)) and self.linked
+        z, z0, g, lbg, names, f = self._grid_rows(
+            q, t, points_hz, weights_hz, absorbers0, ordered
+        )
         px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
         if hinf:
             f = t
@@ -1378,10 +1397,11 @@ class ModalDesignProblem(DesignProblem):
             "names": names,
         }
 
-    def _grid_rows(self, q, t, points_hz, weights_hz, absorbers0):
+    def _grid_rows(self, q, t, points_hz, weights_hz, absorbers0, ordered: bool = False):
         """The lifted grids of every load case: ``(z, z0, g, lbg, names, f)``, the variables
-        and their start, the constraints with lower bounds and names, and the objective
-        (drive, h2; hinf's and chatter's epigraph rows use ``t``)."""
+        and their start (``ordered``: in z's order, see `_lifted_grid`), the constraints
+        with lower bounds and names, and the objective (drive, h2; hinf's and chatter's
+        epigraph rows use ``t``)."""
         import casadi as cs
 
         hinf, k = self.kind in EPIGRAPH_KINDS, self.host.reference_stiffness
@@ -1397,7 +1417,7 @@ class ModalDesignProblem(DesignProblem):
                 grids.append(("stroke", c.frequencies_hz))
             for role, freqs in grids:
                 freqs = np.asarray(freqs, float)
-                zc, z0c, eq, y2, st2 = self._lifted_grid(qv, c, freqs, absorbers0)
+                zc, z0c, eq, y2, st2 = self._lifted_grid(qv, c, freqs, absorbers0, ordered)
                 y2, wo = self._measured(y2, st2)
                 z.append(zc)
                 z0.append(z0c)
@@ -1511,7 +1531,8 @@ class ModalDesignProblem(DesignProblem):
         if self.kind == "chatter":  # -w Re(Y u) is linear: its slope and curvature
             d = [(dz[iy[0]], dz[iy[1]]), (d2z[iy[0]], d2z[iy[1]])]
             stat, curv = chatter_point_rows(self, c, *d)
-        kinds = [("derivative",)] * (2 * n_z) + [("stationary", f_hz), ("curvature", f_hz)]
+        kinds = [("derivative", 1)] * n_z + [("derivative", 2)] * n_z
+        kinds += [("stationary", f_hz), ("curvature", f_hz)]
         return (
             [dz, d2z],
             x0,
@@ -1558,10 +1579,11 @@ class ModalDesignProblem(DesignProblem):
         z = self._lifted_rows(absorbers, f_hz, c, P, [output])[:, 0]
         return np.concatenate([z.real, z.imag]) * (self.host.reference_stiffness / c.scale_N)
 
-    def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0):
-        """Lifted variables ``z`` (their start ``z0`` solves the equalities for the design
-        ``absorbers0``), equalities, squared outputs (n_out, n_f) and squared strokes
-        (n_abs, n_f), dimensionless, of one load case on a grid (CasADi SX)."""
+    def _lifted_grid(self, qv, case: LoadCase, freqs, absorbers0, ordered: bool = False):
+        """Lifted variables ``z`` (their start ``z0`` the design ``absorbers0``'s response;
+        ``ordered``: in z's order, so that it solves the equalities), equalities, squared
+        outputs (n_out, n_f) and squared strokes (n_abs, n_f), dimensionless, of one load
+        case on a grid (CasADi SX)."""
         import casadi as cs
 
         from absorber_opt.design.modal_host import pack_receptances
@@ -1574,14 +1596,20 @@ class ModalDesignProblem(DesignProblem):
             {key: v * k / (scale if key in ("PL", "OL") else 1.0) for key, v in H.items()}
         )
         w1 = TWO_PI * float(self.host.frequencies_hz[0])
-        x = self._lifted_rows(absorbers0, freqs, case, P, names_o)
-        # Known: z's order is X re, X im, Y re, Y im (_lifted_function) and this start is
-        # X re, Y re, X im, Y im, so the equalities do not hold at it (a strict xfail in
-        # tests/test_modal_design.py). In order it cut the tail boom's hinf iterations at
-        # 4/8/16 absorbers from 61/164/161 to 37/88/110 but sent the one-mode series
-        # inerter's tracked round to its 1000-iteration cap (126 -> 1180 iterations) and
-        # 32 absorbers from 289 s to a failure at 907 s: not shipped until those are mended.
-        z0 = np.concatenate([x.real, x.imag]) * (k / scale)
+        x = self._lifted_rows(absorbers0, freqs, case, P, names_o) * (k / scale)
+        # Known: z's order is X re, X im, Y re, Y im (_lifted_function) and the unordered
+        # start is X re, Y re, X im, Y im, so the equalities do not hold at it (a strict
+        # xfail in tests/test_modal_design.py). In order everywhere it cut the tail boom's
+        # hinf iterations at 4/8/16 absorbers from 61/164/161 to 37/88/110 but sent 32
+        # absorbers from 289 s to a failure at 907 s and moved 4 tests' optima: only a
+        # linked device's tracked round takes it, with the Hessian that mends its other
+        # failure (_hessian_without: the one-mode series inerter's tracked round 89 -> 19
+        # iterations; alone, the ordered start took it to 471).
+        if ordered:
+            n_p = len(P)
+            z0 = np.concatenate([x[:n_p].real, x[:n_p].imag, x[n_p:].real, x[n_p:].imag])
+        else:
+            z0 = np.concatenate([x.real, x.imag])
         fun = self._lifted_function()
         n = len(freqs)
         z = cs.SX.sym("z", fun.size1_in(1), n)
@@ -1591,45 +1619,12 @@ class ModalDesignProblem(DesignProblem):
 
     def _lifted_function(self):
         """[`lifted_point`][absorber_opt.design.modal_host.lifted_point] as a CasADi SX function
-        ``(q, z, w, r, h) -> (equalities, |Y|^2, |stroke|^2)``, built once per shape."""
-        import casadi as cs
-
-        from absorber_opt.design.modal_host import lifted_point, unpacked_receptances
-
-        n_p, n_a, n_o = len(self._points()), len(self.at), len(self._outs()[0])
+        ``(q, z, w, r, h) -> (equalities, |Y|^2, |stroke|^2)``, built once per shape
+        (`_lifted_point_function`)."""
         devices, to = self._devices(), self._to()
-        key = (n_p, n_o, tuple(self._idx()), None if devices is None else tuple(devices))
-        key += (None if to is None else tuple(to),)
-        if getattr(self, "_lifted_key", None) == key:
-            return self._lifted_fun
-        n_q = 3 if devices is None and to is None else 4
-        qv, z = cs.SX.sym("q", n_q * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
-        w, r = cs.SX.sym("w"), cs.SX.sym("r")
-        hs, H = unpacked_receptances(n_p, n_o)
-        q = [
-            {"mass_ratio": qv[j], "damping_ratio": qv[n_a + j], "tuning_hz": qv[2 * n_a + j]}
-            for j in range(n_a)
-        ]
-        for j, d in enumerate(devices or ()):  # a linked device's own quantity, 4th column
-            if d is not None:
-                q[j]["loss_factor" if d == "hysteretic" else "inertance_ratio"] = qv[3 * n_a + j]
-        for j, t in enumerate(to or ()):  # a TMDI's inertance ratio, 4th column
-            if t is not None:
-                q[j]["inertance_ratio"] = qv[3 * n_a + j]
-
-        def pairs(start, count):
-            return [(z[start + j], z[start + count + j]) for j in range(count)]
-
-        X, Y = pairs(0, n_p), pairs(2 * n_p, n_o)
-        eq, S = lifted_point(H, r, self._idx(), q, w, X, Y, devices, to)
-        outs = [
-            cs.vertcat(*eq),
-            cs.vertcat(*[a * a + b * b for a, b in Y]),
-            cs.vertcat(*[a * a + b * b for a, b in S]),
-        ]
-        self._lifted_fun = cs.Function("lifted_point", [qv, z, w, r, hs], outs)
-        self._lifted_key = key
-        return self._lifted_fun
+        key = (len(self._points()), len(self._outs()[0]), tuple(self._idx()))
+        key += (None if devices is None else tuple(devices), None if to is None else tuple(to))
+        return _lifted_point_function(*key)
 
     def _devices(self) -> list | None:
         """Per absorber None or its linked device's name (its link in the coupling); None
@@ -1791,6 +1786,45 @@ def _checked_mount(quantity: str, mount) -> tuple[float, float] | None:
     return k, c
 
 
+@functools.lru_cache(maxsize=32)
+def _lifted_point_function(n_p: int, n_o: int, idx: tuple, devices, to):
+    """The CasADi function of `ModalDesignProblem._lifted_function` for ``n_p`` points,
+    ``n_o`` outputs, absorbers at the points ``idx``, their ``devices`` and inerters ``to``
+    (tuples or None): it depends on nothing else, so every problem of one shape (each
+    one-mode problem a 1-DOF solve builds) shares it."""
+    import casadi as cs
+
+    from absorber_opt.design.modal_host import lifted_point, unpacked_receptances
+
+    n_a = len(idx)
+    n_q = 3 if devices is None and to is None else 4
+    qv, z = cs.SX.sym("q", n_q * n_a), cs.SX.sym("z", 2 * (n_p + n_o))
+    w, r = cs.SX.sym("w"), cs.SX.sym("r")
+    hs, H = unpacked_receptances(n_p, n_o)
+    q = [
+        {"mass_ratio": qv[j], "damping_ratio": qv[n_a + j], "tuning_hz": qv[2 * n_a + j]}
+        for j in range(n_a)
+    ]
+    for j, d in enumerate(devices or ()):  # a linked device's own quantity, 4th column
+        if d is not None:
+            q[j]["loss_factor" if d == "hysteretic" else "inertance_ratio"] = qv[3 * n_a + j]
+    for j, t in enumerate(to or ()):  # a TMDI's inertance ratio, 4th column
+        if t is not None:
+            q[j]["inertance_ratio"] = qv[3 * n_a + j]
+
+    def pairs(start, count):
+        return [(z[start + j], z[start + count + j]) for j in range(count)]
+
+    X, Y = pairs(0, n_p), pairs(2 * n_p, n_o)
+    eq, S = lifted_point(H, r, list(idx), q, w, X, Y, devices, to)
+    outs = [
+        cs.vertcat(*eq),
+        cs.vertcat(*[a * a + b * b for a, b in Y]),
+        cs.vertcat(*[a * a + b * b for a, b in S]),
+    ]
+    return cs.Function("lifted_point", [qv, z, w, r, hs], outs)
+
+
 def _still_tracked(peak: tuple, tracked: Sequence[tuple]) -> bool:
     """Whether ``peak`` (a [`ModalDesignProblem.peak_table`][] row) is one the last round
     tracked: the same curve, its valleys ``[lo, hi]`` (Hz) around a tracked frequency.
@@ -1825,19 +1859,25 @@ def _shifted(parts: np.ndarray, r: np.ndarray, x_g) -> np.ndarray:
     return out
 
 
-def _hessian_without(nlp: dict, names):
-    """IPOPT's Hessian of the Lagrangian without the local reduction's derivative rows.
+def _hessian_without(nlp: dict, names, first: bool = False):
+    """IPOPT's Hessian of the Lagrangian without the local reduction's derivative rows
+    (``first``: with the rows of the first frequency derivative).
 
     At a solution the multipliers of the stationarity, the curvature and the equalities
     that define the response's frequency derivatives are zero (the peak value is
     stationary in its frequency), so leaving their second derivatives (third and fourth
     derivatives of the response) out keeps the Hessian exact there and IPOPT's local
-    convergence intact, at a fraction of the symbolic work.
+    convergence intact, at a fraction of the symbolic work. On the way there they are
+    not zero: a linked device's response bends more in frequency and design than the
+    TMD's, and without the first derivative's rows the one-mode series inerter's tracked
+    round took 89 (ordered start: 471) iterations of inertia corrections, with them 19;
+    on TMDs (the tail boom) their symbolic work cost more than they saved.
     """
     import casadi as cs
 
     x, f, g = nlp["x"], nlp["f"], nlp["g"]
-    keep = [i for i, n in enumerate(names) if n[0] not in DERIVATIVE_ROWS]
+    kept = [("derivative", 1)] if first else []
+    keep = [i for i, n in enumerate(names) if n[0] not in DERIVATIVE_ROWS or n in kept]
     lam_f, lam_g = cs.SX.sym("lam_f"), cs.SX.sym("lam_g", g.numel())
     lag = lam_f * f + cs.dot(lam_g[keep], g[keep])
     hess = cs.triu(cs.hessian(lag, x)[0])

@@ -1357,9 +1357,7 @@ class ModalDesignProblem(DesignProblem):
         absorbers0 = self.absorbers_at(s0)
         # a linked device's tracked round starts on its equalities (see _lifted_grid)
         ordered = bool(len(tracked)) and self.linked
-        z, z0, g, lbg, names, f = self._grid_rows(
-            q, t, points_hz, weights_hz, absorbers0, ordered
-        )
+        z, z0, g, lbg, names, f = self._grid_rows(q, t, points_hz, weights_hz, absorbers0, ordered)
         px, px0, plb, pub = cs.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0)
         if hinf:
             f = t

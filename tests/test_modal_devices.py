@@ -276,6 +276,71 @@ def test_two_mode_stroke_limit_holds_in_the_direct_solve(device):
     assert st == pytest.approx(8e-4, rel=1e-9)  # the limit is active, in this file's solve
 
 
+# ------------------------------------------------------------ the tracked round's cost
+def _bench_one_mode(device: str):
+    """The bench's device row (absorber_opt.bench.devices) as its one-mode modal problem."""
+    from absorber_opt.bench.devices import problem
+    from absorber_opt.design.solvers.ipopt import one_mode_problem
+
+    return one_mode_problem(problem(device))
+
+
+@pytest.mark.parametrize("device", list(DEVICES))
+def test_a_linked_tracked_round_starts_on_its_equalities(device):
+    """A linked device's tracked round starts its lifted variables at the start design's
+    coupled response: the equalities hold there (the oracle: the equalities themselves;
+    the grid's start was stored points re, outputs re, then im, off z's order)."""
+    import casadi as cs
+
+    prob = _bench_one_mode(device)
+    state, x, _ = prob.ipopt_start()
+    r = prob.ipopt_solve(state, x)
+    verdict, state, x, _ = prob.ipopt_refine(r, state, x)
+    assert verdict == "again" and state["tracked"]
+    nlp = prob._lifted_nlp(prob._tracking_grid(), x[0], x[1], state["tracked"])
+    g = np.array(cs.Function("g", [nlp["nlp"]["x"]], [nlp["nlp"]["g"]])(nlp["x0"])).ravel()
+    eq = np.array([n[0] == "equality" for n in nlp["names"]])
+    z0 = nlp["x0"][len(prob.variables) + 1 :]
+    assert eq.sum() > 0
+    assert np.max(np.abs(g[eq])) < 1e-9 * np.max(np.abs(z0))
+
+
+def test_the_series_inerter_tracked_round_converges_without_wandering():
+    """The bench's series inerter (hinf, one-mode host): its tracked round took 89 IPOPT
+    iterations of inertia corrections (126 in all) with the Hessian that leaves out the
+    frequency derivative's rows; with them and the ordered start, 19 (56 in all). Its
+    optimum beats the TMD's, the inerter at its upper bound (the TMD is its limit
+    ``b -> inf``), and is the 1-DOF receptance's peak found by a bounded scalar search."""
+    from absorber_opt.bench.devices import problem
+
+    p = problem("series")
+    sol = p.solve("ipopt")
+    assert sol.success, sol.status
+    assert sol.iterations <= 80
+    tmd = problem("tmd").solve("ipopt")
+    assert sol.objective <= tmd.objective
+    a, h = sol.absorbers[0], p.host
+
+    def amp(f):  # minus |X k / F|: the series link written from its physics, here
+        w = TWO_PI * f
+        cw, bw = 1j * a.damping * w, -a.inertance * w * w  # damper, inerter: N/m
+        y = a.stiffness + cw * bw / (cw + bw)  # the spring beside them in series
+        z = h.stiffness - h.mass * w * w + 1j * h.damping * w
+        z += y * (-a.mass * w * w) / (y - a.mass * w * w)
+        return -abs(h.stiffness / z)
+
+    f = np.linspace(0.5, 1.6, 4001)
+    y = [-amp(fi) for fi in f]
+    best = max(y[0], y[-1])
+    for i in range(1, len(f) - 1):
+        if y[i] >= y[i - 1] and y[i] >= y[i + 1]:
+            r = scipy.optimize.minimize_scalar(
+                amp, bounds=(f[i - 1], f[i + 1]), method="bounded", options={"xatol": 1e-10}
+            )
+            best = max(best, -r.fun)
+    assert sol.objective == pytest.approx(best, rel=1e-9)
+
+
 # ------------------------------------------------------------ a study file, end to end
 @pytest.mark.parametrize("device", ["series", "hysteretic"])
 def test_a_modal_study_designs_the_device(tmp_path, device):

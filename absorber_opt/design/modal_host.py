@@ -703,16 +703,55 @@ def _lifted_transmissibility(qj: dict, w, device: str | None = None):
     a = wa * wa
     if device is None:
         b = 2.0 * qj["damping_ratio"] * wa
-        den = (a - 1.0) * (a - 1.0) + b * b
-        return (a * a - a + b * b) / den, -b / den
-    from absorber_opt.design.response import transmissibility_parts
+        return _unit_quotient(a, b)
+    from absorber_opt.devices import link_parts
 
     if device == "hysteretic":
-        return transmissibility_parts(1.0, 1.0, 1.0, 0.0, a, (device, qj["loss_factor"]))
+        return _unit_quotient(*link_parts(device, 1.0, 1.0, 0.0, a, qj["loss_factor"]))
     ratio = qj["inertance_ratio"] / qj["mass_ratio"]  # b / m
     inertia = 1.0 + ratio if device == "parallel" else 1.0  # I / m
     b = 2.0 * qj["damping_ratio"] * wa
-    return transmissibility_parts(1.0, 1.0, 1.0, inertia * b, inertia * a, (device, ratio))
+    if device == "series":
+        return _series_transmissibility(a, b, ratio)
+    return _unit_quotient(*link_parts(device, 1.0, 1.0, inertia * b, inertia * a, ratio))
+
+
+def _unit_quotient(yr, yi):
+    """``T = Y / (Y - 1)`` of a link ``Y = yr + i yi`` per ``m w^2`` as (re, im): the
+    TMD's form, ``Re T = (yr^2 - yr + yi^2) / den``, ``Im T = -yi / den``, ``den = (yr -
+    1)^2 + yi^2`` (the general quotient's ``(yi dr - yr yi) / den`` is ``-yi / den``, in
+    fewer symbolic operations to differentiate)."""
+    den = (yr - 1.0) * (yr - 1.0) + yi * yi
+    return (yr * yr - yr + yi * yi) / den, -yi / den
+
+
+def _series_transmissibility(a, b, beta):
+    """The series inerter's ``T = Y / (Y - 1)`` per ``m w^2`` as one quotient.
+
+    With ``C = i b`` (the damper) and ``B = -beta`` (the inerter, ``beta = b / m``) the
+    link is ``Y = a + C B / (C + B)``; times ``C + B``, ``T = N / D`` with ``N = -a beta +
+    i b u``, ``D = beta (1 - a) + i b (u - 1)``, ``u = a - beta``, and ``N conj(D)``
+    reduces to ``beta^2 a (a - 1) + b^2 u (u - 1) - i b beta^2``. The same ``T`` as the
+    link's two nested quotients, whose symbolic Hessian on the bench's 60-point lifted
+    grid was 33,091 instructions (the TMD's 13,945; this form's 23,851): the series
+    inerter's build and every Hessian evaluation paid for them. ``beta -> inf`` gives the
+    TMD's ``(a + i b) / (a - 1 + i b)``.
+
+    Parameters
+    ----------
+    a, b
+        ``(w_j / w)^2`` and ``2 zeta_j w_j / w`` (-): numbers or CasADi symbols.
+    beta
+        Inertance per absorber mass, ``b / m`` (-).
+
+    Returns
+    -------
+    (re, im)
+        Real and imaginary parts of ``T``, absorber motion per attachment motion, -.
+    """
+    b2, g2, u = b * b, beta * beta, a - beta
+    den = g2 * (a - 1.0) * (a - 1.0) + b2 * (u - 1.0) * (u - 1.0)
+    return (g2 * a * (a - 1.0) + b2 * u * (u - 1.0)) / den, -b * g2 / den
 
 
 def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y, devices=None, to=None):

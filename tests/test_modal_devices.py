@@ -305,6 +305,32 @@ def test_a_linked_tracked_round_starts_on_its_equalities(device):
     assert np.max(np.abs(g[eq])) < 1e-9 * np.max(np.abs(z0))
 
 
+@pytest.mark.parametrize("device", list(DEVICES))
+def test_the_lifted_transmissibility_is_the_link_over_its_mass(device):
+    """The lifted NLP's ``T = Y / (Y - m w^2)`` (one reduced quotient per device) equals
+    the link written here from its physics, a spring ``k`` beside the damper and inerter
+    (side by side, or damper then inerter in series), or ``k (1 + i eta)``, on a host
+    frequency grid crossing the absorber's resonance."""
+    from absorber_opt.design.modal_host import _lifted_transmissibility
+
+    m, b_kg, zeta, eta, f_a = 0.05, 0.004, 0.08, 0.3, 18.0
+    inertia = m + b_kg if device == "parallel" else m
+    wa = TWO_PI * f_a
+    k, c = inertia * wa * wa, 2 * zeta * inertia * wa
+    q = {"mass_ratio": m, "tuning_hz": f_a, "damping_ratio": zeta}  # ratios per 1 kg
+    q |= {"loss_factor": eta} if device == "hysteretic" else {"inertance_ratio": b_kg}
+    for f in np.linspace(5.0, 40.0, 71):
+        w = TWO_PI * f
+        cw, bw = 1j * c * w, -b_kg * w * w  # the damper's and the inerter's N/m
+        y = {
+            "parallel": k + cw + bw,
+            "series": k + cw * bw / (cw + bw),
+            "hysteretic": k * (1 + 1j * eta),
+        }[device]
+        t = complex(*_lifted_transmissibility(q, w, device))
+        assert t == pytest.approx(y / (y - m * w * w), rel=1e-12)
+
+
 def test_the_series_inerter_tracked_round_converges_without_wandering():
     """The bench's series inerter (hinf, one-mode host): its tracked round took 89 IPOPT
     iterations of inertia corrections (126 in all) with the Hessian that leaves out the

@@ -169,15 +169,23 @@ class ModalHost:
         numpy.ndarray
             Complex ``H[row, col, freq]``, m/N, shape ``(len(rows), len(cols), n_freq)``.
         """
+        return self._receptances(frequency_hz, [(rows, cols)])[0]
+
+    def _receptances(self, frequency_hz, blocks) -> list[np.ndarray]:
+        """[`receptance`][] of each ``(rows, cols)`` block at the same frequencies (Hz), the
+        modal factors ``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)`` computed once for all."""
         w = TWO_PI * np.atleast_1d(np.asarray(frequency_hz, float))
         wr = TWO_PI * np.asarray(self.frequencies_hz, float)
         zeta = np.asarray(self.damping_ratios, float)
         den = wr[:, None] ** 2 - w[None, :] ** 2 + 2j * zeta[:, None] * wr[:, None] * w[None, :]
-        i = [self.index(p) for p in rows]
-        j = [self.index(p) for p in cols]
-        phi_i, phi_j = self.shapes[i], self.shapes[j]
-        H = np.einsum("ar,br,rf->abf", phi_i, phi_j, 1.0 / den)
-        return H + self.residual[np.ix_(i, j)][:, :, None]
+        inv = 1.0 / den
+        out = []
+        for rows, cols in blocks:
+            i = [self.index(p) for p in rows]
+            j = [self.index(p) for p in cols]
+            H = np.einsum("ar,br,rf->abf", self.shapes[i], self.shapes[j], inv)
+            out.append(H + self.residual[np.ix_(i, j)][:, :, None])
+        return out
 
     def reference_host(self) -> Host:
         """The 1-DOF host of mass ``reference_mass`` tuned to the first retained mode: the
@@ -1118,9 +1126,9 @@ def coupled_response(
     P = list(dict.fromkeys([*at, *(t for t in (to or ()) if t is not None)]))
     L = list(load)
     fvec = np.array([load[p] for p in L], complex)
-    H_PL = np.einsum("plf,l->pf", host.receptance(f, P, L), fvec)
-    H_OL = np.einsum("olf,l->of", host.receptance(f, outputs, L), fvec)
-    H_PP, H_OP = host.receptance(f, P, P), host.receptance(f, outputs, P)
+    PL, OL, H_PP, H_OP = host._receptances(f, [(P, L), (outputs, L), (P, P), (outputs, P)])
+    H_PL = np.einsum("plf,l->pf", PL, fvec)
+    H_OL = np.einsum("olf,l->of", OL, fvec)
     if support is not None:  # X_P = y_P + r_P x_g (module docstring)
         H_PL = H_PL + support_motion(*support, f, P)
         if absolute:

@@ -169,15 +169,23 @@ class ModalHost:
         numpy.ndarray
             Complex ``H[row, col, freq]``, m/N, shape ``(len(rows), len(cols), n_freq)``.
         """
+        return self._receptances(frequency_hz, [(rows, cols)])[0]
+
+    def _receptances(self, frequency_hz, blocks) -> list[np.ndarray]:
+        """[`receptance`][] of each ``(rows, cols)`` block at the same frequencies (Hz), the
+        modal factors ``1 / (w_r^2 - w^2 + 2 i zeta_r w_r w)`` computed once for all."""
         w = TWO_PI * np.atleast_1d(np.asarray(frequency_hz, float))
         wr = TWO_PI * np.asarray(self.frequencies_hz, float)
         zeta = np.asarray(self.damping_ratios, float)
         den = wr[:, None] ** 2 - w[None, :] ** 2 + 2j * zeta[:, None] * wr[:, None] * w[None, :]
-        i = [self.index(p) for p in rows]
-        j = [self.index(p) for p in cols]
-        phi_i, phi_j = self.shapes[i], self.shapes[j]
-        H = np.einsum("ar,br,rf->abf", phi_i, phi_j, 1.0 / den)
-        return H + self.residual[np.ix_(i, j)][:, :, None]
+        inv = 1.0 / den
+        out = []
+        for rows, cols in blocks:
+            i = [self.index(p) for p in rows]
+            j = [self.index(p) for p in cols]
+            H = np.einsum("ar,br,rf->abf", self.shapes[i], self.shapes[j], inv)
+            out.append(H + self.residual[np.ix_(i, j)][:, :, None])
+        return out
 
     def reference_host(self) -> Host:
         """The 1-DOF host of mass ``reference_mass`` tuned to the first retained mode: the
@@ -703,16 +711,55 @@ def _lifted_transmissibility(qj: dict, w, device: str | None = None):
     a = wa * wa
     if device is None:
         b = 2.0 * qj["damping_ratio"] * wa
-        den = (a - 1.0) * (a - 1.0) + b * b
-        return (a * a - a + b * b) / den, -b / den
-    from absorber_opt.design.response import transmissibility_parts
+        return _unit_quotient(a, b)
+    from absorber_opt.devices import link_parts
 
     if device == "hysteretic":
-        return transmissibility_parts(1.0, 1.0, 1.0, 0.0, a, (device, qj["loss_factor"]))
+        return _unit_quotient(*link_parts(device, 1.0, 1.0, 0.0, a, qj["loss_factor"]))
     ratio = qj["inertance_ratio"] / qj["mass_ratio"]  # b / m
     inertia = 1.0 + ratio if device == "parallel" else 1.0  # I / m
     b = 2.0 * qj["damping_ratio"] * wa
-    return transmissibility_parts(1.0, 1.0, 1.0, inertia * b, inertia * a, (device, ratio))
+    if device == "series":
+        return _series_transmissibility(a, b, ratio)
+    return _unit_quotient(*link_parts(device, 1.0, 1.0, inertia * b, inertia * a, ratio))
+
+
+def _unit_quotient(yr, yi):
+    """``T = Y / (Y - 1)`` of a link ``Y = yr + i yi`` per ``m w^2`` as (re, im): the
+    TMD's form, ``Re T = (yr^2 - yr + yi^2) / den``, ``Im T = -yi / den``, ``den = (yr -
+    1)^2 + yi^2`` (the general quotient's ``(yi dr - yr yi) / den`` is ``-yi / den``, in
+    fewer symbolic operations to differentiate)."""
+    den = (yr - 1.0) * (yr - 1.0) + yi * yi
+    return (yr * yr - yr + yi * yi) / den, -yi / den
+
+
+def _series_transmissibility(a, b, beta):
+    """The series inerter's ``T = Y / (Y - 1)`` per ``m w^2`` as one quotient.
+
+    With ``C = i b`` (the damper) and ``B = -beta`` (the inerter, ``beta = b / m``) the
+    link is ``Y = a + C B / (C + B)``; times ``C + B``, ``T = N / D`` with ``N = -a beta +
+    i b u``, ``D = beta (1 - a) + i b (u - 1)``, ``u = a - beta``, and ``N conj(D)``
+    reduces to ``beta^2 a (a - 1) + b^2 u (u - 1) - i b beta^2``. The same ``T`` as the
+    link's two nested quotients, whose symbolic Hessian on the bench's 60-point lifted
+    grid was 33,091 instructions (the TMD's 13,945; this form's 23,851): the series
+    inerter's build and every Hessian evaluation paid for them. ``beta -> inf`` gives the
+    TMD's ``(a + i b) / (a - 1 + i b)``.
+
+    Parameters
+    ----------
+    a, b
+        ``(w_j / w)^2`` and ``2 zeta_j w_j / w`` (-): numbers or CasADi symbols.
+    beta
+        Inertance per absorber mass, ``b / m`` (-).
+
+    Returns
+    -------
+    (re, im)
+        Real and imaginary parts of ``T``, absorber motion per attachment motion, -.
+    """
+    b2, g2, u = b * b, beta * beta, a - beta
+    den = g2 * (a - 1.0) * (a - 1.0) + b2 * (u - 1.0) * (u - 1.0)
+    return (g2 * a * (a - 1.0) + b2 * u * (u - 1.0)) / den, -b * g2 / den
 
 
 def lifted_point(h: dict, r, at: Sequence[int], q: Sequence[dict], w, X, Y, devices=None, to=None):
@@ -1079,9 +1126,9 @@ def coupled_response(
     P = list(dict.fromkeys([*at, *(t for t in (to or ()) if t is not None)]))
     L = list(load)
     fvec = np.array([load[p] for p in L], complex)
-    H_PL = np.einsum("plf,l->pf", host.receptance(f, P, L), fvec)
-    H_OL = np.einsum("olf,l->of", host.receptance(f, outputs, L), fvec)
-    H_PP, H_OP = host.receptance(f, P, P), host.receptance(f, outputs, P)
+    PL, OL, H_PP, H_OP = host._receptances(f, [(P, L), (outputs, L), (P, P), (outputs, P)])
+    H_PL = np.einsum("plf,l->pf", PL, fvec)
+    H_OL = np.einsum("olf,l->of", OL, fvec)
     if support is not None:  # X_P = y_P + r_P x_g (module docstring)
         H_PL = H_PL + support_motion(*support, f, P)
         if absolute:

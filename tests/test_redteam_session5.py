@@ -262,3 +262,28 @@ def test_an_inerter_of_inertance_zero_gets_the_tmds_nastran_cards():
     assert not any(line.startswith("CDAMP2") for line in series)
     assert series == [line for line in tmd.splitlines() if not line.startswith("CDAMP2")]
     assert nastran_refusal([Absorber(m, k, c, device="series", inertance=0.1)]) is not None
+
+
+def test_a_series_inerter_of_inertance_zero_is_refused_as_input(tmp_path):
+    # its damper carries no force: an undamped spring, whose hinf cannot converge (it was
+    # reported as a failed solve after 30 rounds)
+    from absorber_opt.absorber import Host
+    from absorber_opt.design.problem import DesignProblem
+
+    text = (ROOT / "studies" / "footbridge_acceleration.toml").read_text()
+    first = "[[absorbers]]\n"
+    assert text.count(first) == 1
+    path = tmp_path / "series0.toml"
+    path.write_text(text.replace(first, first + 'device = "series"\ninertance_ratio = 0.0\n'))
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path)],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2, r.stderr
+    assert "absorbers[0].inertance_ratio" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    with pytest.raises(ValueError, match="spring alone"):
+        DesignProblem(Host(1.0, 1.0, 0.0)).add_absorber(
+            0.05, 0.1, 1.0, device="series", inertance_ratio=0.0
+        )

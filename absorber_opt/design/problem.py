@@ -298,6 +298,11 @@ class DesignProblem:
             zero_ok = q in ("damping_ratio", "inertance_ratio", "loss_factor")
             if lo < 0 or (lo == 0 and not zero_ok):
                 raise ValueError(f"{q} must be > 0{' or 0' if zero_ok else ''}, got {v}")
+        if device == "series" and spec["inertance_ratio"] == 0.0:
+            raise ValueError(
+                "inertance_ratio: a series inerter of inertance 0 passes no force through its "
+                "damper (a spring alone, undamped): give a positive value or range"
+            )
         extra = set(given) - set(spec) - {"damping_ratio"}
         for q in sorted(extra):
             if given[q] is not None:

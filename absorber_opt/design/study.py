@@ -587,6 +587,8 @@ def device_keys(a: Table) -> dict:
     out = {"device": name, extra: a.number_or_range(extra, nonnegative=True, max=100.0)}
     if isinstance(out[extra], tuple) and out[extra][0] == out[extra][1]:
         raise a.fail(extra, f"range is empty: {list(out[extra])} (give a number to fix it)")
+    if name == "series" and out[extra] == 0.0:  # its damper then carries no force
+        raise a.fail(extra, "a series inerter of inertance 0 is a spring alone: give b > 0")
     if extra == "inertance_ratio" and a.has("flywheel_mass_kg"):
         out["flywheel_mass_kg"] = a.number("flywheel_mass_kg", positive=True)
     return out

@@ -287,3 +287,107 @@ def test_a_series_inerter_of_inertance_zero_is_refused_as_input(tmp_path):
         DesignProblem(Host(1.0, 1.0, 0.0)).add_absorber(
             0.05, 0.1, 1.0, device="series", inertance_ratio=0.0
         )
+
+
+PSD_STUDY = """
+[host]
+mass = 20000.0
+stiffness = 3158273.4
+damping_ratio = 0.005
+
+[objective]
+kind = "psd_h2"
+spectrum = "band_white"
+band_hz = [1.0, 3.0]
+level = 2.0
+output = "{output}"
+
+[[absorbers]]
+mass_ratio = 0.02
+damping_ratio = [0.01, 0.3]
+tuning_hz = [1.6, 2.4]
+
+[solver]
+methods = ["ipopt", "penalty"]
+"""
+
+
+def _psd_h2(m, k, c, power: int, band=(1.0, 3.0), level=2.0) -> float:
+    """``(1/w_n) int |(w/w_n)^p X k / F|^2 S dw`` over a white band (default 1-3 Hz, S =
+    2), ``scipy.integrate.quad`` on the host + TMD written here, split at its resonances."""
+    from scipy import integrate
+
+    c_h = 2 * 0.005 * math.sqrt(K_H * M_H)
+    wn = math.sqrt(K_H / M_H)
+
+    def f(w):
+        y = k + 1j * c * w
+        d_a = y - m * w * w
+        h = d_a / ((K_H - M_H * w * w + 1j * c_h * w + y) * d_a - y * y)
+        return abs(h * K_H * (w / wn) ** power) ** 2 * level
+
+    lo, hi = 2 * math.pi * band[0], 2 * math.pi * band[1]
+    cuts = sorted({lo, hi, *(2 * math.pi * f for f in (1.8, 2.0, 2.2) if band[0] < f < band[1])})
+    parts = [
+        integrate.quad(f, a, b, epsabs=0, epsrel=1e-12, limit=400)[0]
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+    ]
+    return sum(parts) / wn
+
+
+@pytest.mark.parametrize(("output", "power"), [("velocity", 1), ("acceleration", 2)])
+def test_a_1dof_force_spectrum_h2_of_velocity_or_acceleration(tmp_path, output, power):
+    # the red-team found psd_h2 on the 1-DOF host measured the displacement only
+    # ("output: unknown key"); the value is quad of |H|^2 S here, the optimum a search's
+    out = _design(tmp_path, PSD_STUDY.format(output=output))
+    m = 0.02 * M_H
+    for method, s in out["solutions"].items():
+        assert s["success"], (method, s["status"])
+        a = s["absorbers"][0]
+        mine = _psd_h2(m, a["stiffness_N_per_m"], a["damping_Ns_per_m"], power)
+        assert s["objective"] == pytest.approx(mine, rel=1e-8)
+
+    def J(v):
+        zeta, ft = np.clip(v, [0.01, 1.6], [0.3, 2.4])
+        w = 2 * math.pi * ft
+        return _psd_h2(m, m * w * w, 2 * zeta * m * w, power)
+
+    nm = scipy.optimize.minimize(
+        J, [0.1, 2.0], method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-12}
+    )
+    assert out["solutions"]["ipopt"]["objective"] <= nm.fun * (1 + 1e-6)
+    displacement = _design(tmp_path, PSD_STUDY.replace('output = "{output}"\n', ""))
+    f_d = displacement["solutions"]["ipopt"]["absorbers"][0]["tuning_hz"]
+    assert out["solutions"]["ipopt"]["absorbers"][0]["tuning_hz"] > f_d  # tuned higher
+
+
+def test_a_rational_spectrum_with_another_output_is_refused_in_one_line(tmp_path):
+    text = PSD_STUDY.format(output="acceleration").replace(
+        'spectrum = "band_white"\nband_hz = [1.0, 3.0]',
+        'spectrum = "kanai_tajimi"\nf_g_hz = 2.0\nzeta_g = 0.3',
+    )
+    path = tmp_path / "kt.toml"
+    path.write_text(text)
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path)],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2 and "objective.output" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_the_shipped_random_footbridge_study_is_its_quadrature():
+    # studies/footbridge_random.toml: the objective it reports is quad's of its design
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", "footbridge_random", "--json"],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)["solutions"]["ipopt"]
+    a = s["absorbers"][0]
+    mine = _psd_h2(400.0, a["stiffness_N_per_m"], a["damping_Ns_per_m"], 2, BAND, 1.0)
+    assert s["objective"] == pytest.approx(mine, rel=1e-8)

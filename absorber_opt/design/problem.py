@@ -167,6 +167,22 @@ def _is_linked(name: str) -> bool:
     return name in LINKS
 
 
+def _check_signs(device: str, spec: dict) -> None:
+    """ValueError, one line, for a negative quantity, a zero one that must be positive, or a
+    series inerter of inertance 0 (its damper then carries no force: a spring alone)."""
+    for q, v in spec.items():
+        lo = v[0] if isinstance(v, tuple) else v
+        # an undamped absorber (damping ratio 0) is the classical anti-resonance absorber
+        zero_ok = q in ("damping_ratio", "inertance_ratio", "loss_factor")
+        if lo < 0 or (lo == 0 and not zero_ok):
+            raise ValueError(f"{q} must be > 0{' or 0' if zero_ok else ''}, got {v}")
+    if device == "series" and spec["inertance_ratio"] == 0.0:
+        raise ValueError(
+            "inertance_ratio: a series inerter of inertance 0 passes no force through its "
+            "damper (a spring alone, undamped): give a positive value or range"
+        )
+
+
 def _device_parts(name: str, q: dict, m_host):
     """``(M, c, k, extra, m)`` of a device absorber from its quantities ``q`` (numbers or
     symbols): dynamic mass, damping, stiffness, inertance (kg) or loss factor, and mass.
@@ -292,17 +308,7 @@ class DesignProblem:
             if given[q] is None:
                 raise ValueError(f"{q}: a {device} absorber needs it")
             spec[q] = _spec(q, given[q])
-        for q, v in spec.items():
-            lo = v[0] if isinstance(v, tuple) else v
-            # an undamped absorber (damping ratio 0) is the classical anti-resonance absorber
-            zero_ok = q in ("damping_ratio", "inertance_ratio", "loss_factor")
-            if lo < 0 or (lo == 0 and not zero_ok):
-                raise ValueError(f"{q} must be > 0{' or 0' if zero_ok else ''}, got {v}")
-        if device == "series" and spec["inertance_ratio"] == 0.0:
-            raise ValueError(
-                "inertance_ratio: a series inerter of inertance 0 passes no force through its "
-                "damper (a spring alone, undamped): give a positive value or range"
-            )
+        _check_signs(device, spec)
         extra = set(given) - set(spec) - {"damping_ratio"}
         for q in sorted(extra):
             if given[q] is not None:

@@ -750,7 +750,33 @@ class TablePSDH2(H2):
         A, B = dimensionless_state_space(host, absorbers)
         wn = math.sqrt(host.stiffness / host.mass)
         edges = TWO_PI * np.asarray(self.spectrum.frequencies_hz) / wn
+        if self.response is not None:
+            return self._weighted_response_value(host, absorbers, A, edges)
         return weighted_band_integral(A, B, edges, self.spectrum.values)
+
+    def _weighted_response_value(self, host: Host, absorbers, A, edges) -> float:
+        """`value` of another response (velocity, acceleration, a stroke, a force, under a
+        force or a base acceleration): the adaptive quadrature of its squared amplitude
+        times ``S``, split at the table's breakpoints and the resonances (``S`` is linear
+        and the amplitude smooth on each piece)."""
+        from scipy import integrate
+
+        wn = math.sqrt(host.stiffness / host.mass)
+        amp, psd = self.response.amplitude, self.spectrum.psd
+        poles = np.abs(np.linalg.eigvals(A).imag)
+        cuts = sorted({*map(float, edges), *(float(x) for x in poles if edges[0] < x < edges[-1])})
+
+        def f(nu):
+            hz = nu * wn / TWO_PI
+            a = float(np.ravel(amp(hz, host, absorbers))[0])
+            return a * a * float(np.ravel(psd(np.array([hz])))[0])
+
+        return float(
+            sum(
+                integrate.quad(f, a, b, epsabs=0, epsrel=1e-13, limit=500)[0]
+                for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+            )
+        )
 
     def quadrature_value(self, host: Host, absorbers: Sequence[Absorber], rule) -> float:
         """``J`` as the quadrature ``rule`` gives it (the form the solvers optimise).
@@ -770,11 +796,12 @@ class TablePSDH2(H2):
             ``sum_q w_q |X(omega_q) k|^2 / omega_n``, dimensionless.
         """
         nodes, weights = rule
-        amp = amplification(nodes / TWO_PI, host, absorbers)
+        measured = amplification if self.response is None else self.response.amplitude
+        amp = measured(nodes / TWO_PI, host, absorbers)
         return float(np.dot(weights, amp**2) / math.sqrt(host.stiffness / host.mass))
 
 
-def psd_h2(spectrum=None, **options):
+def psd_h2(spectrum=None, *, output=None, load: str = "force", motion: str = "relative", **options):
     """The spectrum-weighted mean square (module docstring) of a spectrum:
     `kanai_tajimi`, `rotor_harmonics` (exact by Lyapunov), or a
     `TableSpectrum` (`band_white`, `read_spectrum`, or a path to a CSV
@@ -783,7 +810,11 @@ def psd_h2(spectrum=None, **options):
     Parameters
     ----------
     spectrum : RationalSpectrum or TableSpectrum or str or pathlib.Path
-        The force PSD, or the path of a CSV table ([`read_spectrum`][]).
+        The force PSD (or, with ``load="base"``, the support acceleration's), or the path
+        of a CSV table ([`read_spectrum`][]).
+    output, load, motion
+        What is measured, as for [`h2`][absorber_opt.design.objectives.h2] (default the
+        host displacement under a force); another response needs a table spectrum.
     **options
         For a table: [`H2`][]'s options (``nodes``, ``rtol``, ``max_rounds``); a rational
         spectrum takes none.
@@ -796,26 +827,36 @@ def psd_h2(spectrum=None, **options):
     Raises
     ------
     ValueError
-        If no spectrum is given, or a rational spectrum is given options.
+        If no spectrum is given, a rational spectrum is given options or another response
+        than the host displacement under a force.
     InputError
         If a CSV table cannot be read.
     """
+    from absorber_opt.design.outputs import response_of
+
     if isinstance(spectrum, str | Path):
         spectrum = read_spectrum(spectrum)
+    resp = response_of(output, load, motion)
     if isinstance(spectrum, RationalSpectrum):
         if options:
             raise ValueError(f"a rational spectrum takes no options, got {sorted(options)}")
+        if resp is not None:  # its Lyapunov solve is of the filtered host displacement
+            raise ValueError(
+                "output: a rational spectrum (kanai_tajimi, rotor_harmonics) measures the "
+                "host displacement under a force; another response needs a table spectrum "
+                "(band_white, a table) or the modal host"
+            )
         return RationalPSDH2(spectrum)
     if isinstance(spectrum, TableSpectrum):
         band = (spectrum.frequencies_hz[0], spectrum.frequencies_hz[-1])
-        return TablePSDH2(band, spectrum=spectrum, **options)
+        return TablePSDH2(band, spectrum=spectrum, response=resp, **options)
     raise ValueError(
         "psd_h2 needs a spectrum: kanai_tajimi(...), rotor_harmonics(...), band_white(...), "
         f"a TableSpectrum or a CSV path; got {spectrum!r}"
     )
 
 
-def study_objective(t, kind: str):
+def study_objective(t, kind: str, **response):
     """The ``chatter`` or ``psd_h2`` objective of a study's ``[objective]`` table ``t``
     (an [`absorber_opt.io.files.Table`][]): ``chatter`` takes ``band_hz`` and ``grid``;
     ``psd_h2`` takes ``spectrum`` = ``"kanai_tajimi"`` (``f_g_hz``, ``zeta_g``),
@@ -829,6 +870,9 @@ def study_objective(t, kind: str):
         The study's ``[objective]`` table.
     kind : str
         ``"chatter"`` or ``"psd_h2"``.
+    **response
+        A 1-DOF ``psd_h2``'s ``output``, ``load`` and ``motion`` (its study's keys, read
+        before): what [`psd_h2`][] measures.
 
     Returns
     -------
@@ -875,4 +919,7 @@ def study_objective(t, kind: str):
         table = read_spectrum(t.path("file", "spectra"))
         spec = TableSpectrum(table.frequencies_hz, tuple(level * v for v in table.values))
     t.done()
-    return psd_h2(spec)
+    try:
+        return psd_h2(spec, **response)
+    except ValueError as e:  # another response under a rational spectrum
+        raise t.fail("output", str(e)) from None

@@ -519,7 +519,7 @@ def _objective(root: Table) -> Objective:
     if kind in ("chatter", "psd_h2"):
         from absorber_opt.design.spectra import study_objective
 
-        return study_objective(t, kind)
+        return study_objective(t, kind, **(_response_keys(t) if kind == "psd_h2" else {}))
     band = t.numbers("band_hz", None, nonnegative=True, length=2, max=limits.MAX_FREQUENCY_HZ)
     resp = _response_keys(t)
     t.done()

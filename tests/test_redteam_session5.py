@@ -391,3 +391,22 @@ def test_the_shipped_random_footbridge_study_is_its_quadrature():
     a = s["absorbers"][0]
     mine = _psd_h2(400.0, a["stiffness_N_per_m"], a["damping_Ns_per_m"], 2, BAND, 1.0)
     assert s["objective"] == pytest.approx(mine, rel=1e-8)
+
+
+def test_the_frf_plot_of_a_design_draws_the_bare_structure_beside_it(tmp_path, monkeypatch):
+    from absorber_opt.absorber import Absorber
+    from absorber_opt.cli import frf as frf_cli
+    from absorber_opt.cli import main
+    from absorber_opt.io.export import write_design
+
+    write_design(tmp_path / "d", None, [Absorber(0.2, 3500.0, 0.3)], {}, "w10", model="test_beam")
+    drawn = {}
+
+    def keep(fig, path):
+        drawn["labels"] = [line.get_label() for line in fig.axes[0].lines]
+
+    monkeypatch.setattr(frf_cli, "_write_png", keep)
+    design = str(tmp_path / "d" / "design.json")
+    argv = ["frf", "test_beam", "--design", design, "--freq-hz", "10", "20", "--json"]
+    assert main([*argv, "--plot", str(tmp_path / "p.png")]) == 0
+    assert sorted(drawn["labels"]) == ["bare structure", "with absorbers"]

@@ -196,15 +196,42 @@ def _response_dict(h) -> dict:
     }
 
 
+def _outputs(args: argparse.Namespace):
+    """``(--plot, --netcdf)`` real paths, each a new file or one absorber_opt wrote (a file
+    of the user's is refused before any work), or None."""
+    from absorber_opt.io.files import check_output_file, png_is_ours
+
+    plot = netcdf = None
+    if args.plot is not None:
+        plot = check_output_file(args.plot, "--plot", png_is_ours)
+    if args.netcdf is not None:
+        from absorber_opt.analysis.labelled import is_frf_file
+
+        netcdf = check_output_file(args.netcdf, "--netcdf", is_frf_file)
+    return plot, netcdf
+
+
+def _plot(path: Path, title: str, r, bare=None) -> None:
+    """The response (solid) and the bare structure's beside it (dashed) as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    r.plot(ax, other=bare)
+    ax.set_title(title)
+    try:
+        _write_png(fig, path)
+    finally:
+        plt.close(fig)
+
+
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
 
     freqs = frequencies_from_args(args)
-    plot = None
-    if args.plot is not None:
-        from absorber_opt.io.files import check_output_file, png_is_ours
-
-        plot = check_output_file(args.plot, "--plot", png_is_ours)  # before any work
+    plot, netcdf = _outputs(args)  # checked before any work
     bare, method, segments = _model(args)
     tip = _tip(bare)
     design, each = None, []
@@ -215,24 +242,11 @@ def _run(args: argparse.Namespace) -> int:
     to = design.inerter_to if design else ()
     r = _response(bare, freqs, tip, absorbers, each, label, to)
     h = r.response[0]
-    if args.netcdf is not None:  # the xarray extra; exactly what read_frf gives back
-        from absorber_opt.analysis.labelled import is_frf_file
-        from absorber_opt.io.files import check_output_file
-
-        r.to_netcdf(check_output_file(args.netcdf, "--netcdf", is_frf_file))
+    plain = _response(bare, freqs, tip, label="bare structure") if design else None
+    if netcdf is not None:  # the xarray extra; exactly what read_frf gives back
+        r.to_netcdf(netcdf)
     if plot is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(7, 4))
-        r.plot(ax)
-        ax.set_title(f"{args.model}: tip receptance")
-        try:
-            _write_png(fig, plot)
-        finally:
-            plt.close(fig)
+        _plot(plot, f"{args.model}: tip receptance", r, plain)
     out = {
         "model": str(args.model),
         "method": method,
@@ -245,8 +259,8 @@ def _run(args: argparse.Namespace) -> int:
         "frequencies_hz": [float(f) for f in freqs],
         "receptance_m_per_N": _response_dict(h),
     }
-    if design is not None:
-        out["bare_receptance_m_per_N"] = _response_dict(_response(bare, freqs, tip).response[0])
+    if plain is not None:
+        out["bare_receptance_m_per_N"] = _response_dict(plain.response[0])
     if args.json:
         print_json(out)
         return 0

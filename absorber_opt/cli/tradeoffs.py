@@ -179,6 +179,12 @@ def _robustness(args: argparse.Namespace) -> int:
             f"{args.study}: --robust: the scenario-robust design is written for the drive "
             f"objective, not {prob.objective.kind!r} (leave out --robust for the Monte Carlo)"
         )
+    to = [i for i, spec in enumerate(st.specs) if spec.get("inerter_to") is not None]
+    if args.robust and to:  # robust_design's scenario NLP has no inerter to a dof
+        raise InputError(
+            f"{st.source}: absorbers[{to[0]}].inerter_to: --robust: the scenario-robust "
+            "design takes no tmdi with inerter_to (leave out --robust for the Monte Carlo)"
+        )
     sol = prob.solve(st.methods[0], **st.solver_options.get(st.methods[0], {}))
     if not sol.success:
         raise SolveError(f"the nominal design failed: {sol.status}")

@@ -1016,6 +1016,37 @@ def _spectral_objective(t: Table, kind: str, quantity: str) -> tuple[tuple, obje
     return bands, objective
 
 
+def _check_combinations(root: Table, kind: str, outputs: dict, cases) -> None:
+    """What the problem's check would refuse with a ValueError (an internal error to the
+    user), refused here at the study's key: ``_check_tool_point``, ``_check_devices``."""
+    _check_tool_point(root, kind, outputs, cases)
+    _check_devices(root, kind)
+
+
+def _check_devices(root: Table, kind: str) -> None:
+    """A tmdi's grounded inerter is not loaded by a moving support, and chatter's engine
+    has no inerter to another dof: refused at the key (the problem's check would raise a
+    ValueError, a report of an internal error). The tables as written (validated already),
+    so that an index is the file's (a table of candidates, a rotor's several cases)."""
+    tables = root.data.get("absorbers", [])
+    for i, a in enumerate(tables):
+        if "inerter_to" in a and kind == "chatter":
+            raise root.fail(
+                f"absorbers[{i}].inerter_to",
+                "chatter takes no tmdi with inerter_to (use drive or hinf)",
+            )
+    tmdi = [i for i, a in enumerate(tables) if a.get("device") == "tmdi"]
+    base = [
+        j for j, c in enumerate(root.data.get("load_cases", [])) if "base_acceleration_m_s2" in c
+    ]
+    if tmdi and base:
+        raise root.fail(
+            f"load_cases[{base[0]}].base_acceleration_m_s2",
+            f"base excitation takes no tmdi (absorbers[{tmdi[0]}] is one: its grounded inerter "
+            "moves with, but is not loaded as, the mass)",
+        )
+
+
 def _check_tool_point(root: Table, kind: str, outputs: dict, cases) -> None:
     """Chatter: one output, the tool point, and every load case one force there."""
     if kind != "chatter":
@@ -1157,7 +1188,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     methods, _ = _solver(root)
     check, points, tol = _check_table(root, cases, bands)
     root.done()
-    _check_tool_point(root, kind, outputs, cases)
+    _check_combinations(root, kind, outputs, cases)
     forced = [d for c in cases for d in c.forces]
     candidates = list(placement["candidates"]) if placement else []
     ends = [s[k] for s in specs for k in ("at", "inerter_to") if s.get(k) is not None]

@@ -614,6 +614,39 @@ def _absorbers(root: Table) -> tuple[dict, ...]:
     return tuple(specs)
 
 
+def _check_response(root: Table, objective: Objective, specs: tuple) -> None:
+    """Refuse, at the objective's key, an ``output_absorber`` past the absorbers, and a
+    ``tmdi`` with any response but the host displacement under a force (the problem's
+    own check would only raise a ValueError, a report of an internal error)."""
+    response = getattr(objective, "response", None)
+    if response is None:
+        return
+    t = root.table("objective")
+    for o in response.outputs:
+        if o.at is not None and o.at >= len(specs):
+            raise t.fail(
+                "output_absorber",
+                f"{o.at} names no absorber: the study has {len(specs)} (indices from 0)",
+            )
+    tmdi = [i for i, s in enumerate(specs) if s.get("device") == "tmdi"]
+    if tmdi and not response.is_default:
+        key = "load" if response.load == "base" else "output"
+        raise t.fail(
+            key,
+            f"absorbers[{tmdi[0]}] is a tmdi, which takes only the host displacement under "
+            "a force (its grounded inerter moves with, but is not loaded as, the mass)",
+        )
+
+
+def _least_mass_ratio(specs: tuple, host: Host) -> float:
+    """The least total added mass ratio (-): every mass ratio at its lower bound, plus the
+    inerters' flywheels (kg) over the host mass."""
+    lows = (
+        s["mass_ratio"][0] if isinstance(s["mass_ratio"], tuple) else s["mass_ratio"] for s in specs
+    )
+    return sum(lows) + sum(s.get("flywheel_mass_kg", 0.0) for s in specs) / host.mass
+
+
 def _check_undamped(root: Table, host: Host, objective: Objective, specs: tuple) -> None:
     """Refuse a zero damping ratio where the objective can be infinite (hinf, h2)."""
     prob = DesignProblem(host).minimize(objective)
@@ -722,15 +755,14 @@ def load_study(path: str | os.PathLike, overrides: dict | None = None) -> Study:
         c = root.table("constraints")
         budget = MassBudget(c.number("total_mass_ratio", positive=True))
         c.done()
-        fixed_total = sum(
-            s["mass_ratio"][0] if isinstance(s["mass_ratio"], tuple) else s["mass_ratio"]
-            for s in specs
-        )
-        if fixed_total > budget.limit:
+        fixed_total = _least_mass_ratio(specs, host)
+        if fixed_total > budget.limit * (1 + 1e-12):  # the problem's own check's slack
             raise c.fail(
                 "total_mass_ratio",
-                f"{budget.limit:g} is below the smallest total mass ratio {fixed_total:g}",
+                f"{budget.limit:g} is below the smallest total mass ratio {fixed_total:g} "
+                "(every mass ratio at its lower bound, with any flywheel's mass)",
             )
+    _check_response(root, objective, specs)
     _check_undamped(root, host, objective, specs)
     methods, options = _solver(root)
     printed, label = _reference(root)

@@ -125,12 +125,29 @@ def _tip(model) -> str:
     return model.attachment_dof
 
 
+def _for_a_given_host(design) -> bool:
+    """Whether a design was made for a 1-DOF host given directly (mass, stiffness): it has
+    a host but names no model, neither in ``attachment.model`` nor, as a modal or imported
+    study's export does, in ``meta.host_reduction.model``. A design with neither host nor
+    model (written through the API) attaches anywhere."""
+    if design.model is not None or design.host is None:
+        return False
+    reduction = design.meta.get("host_reduction")
+    return not (isinstance(reduction, dict) and reduction.get("model"))
+
+
 def _attach(mck, args: argparse.Namespace):
-    """The design and each absorber's dof; refuses a design made for another model."""
+    """The design and each absorber's dof; refuses a design made for another model, or for
+    a 1-DOF host given directly (a design with neither host nor model attaches anywhere)."""
     from absorber_opt.io.export import read_design
 
     design = read_design(args.design)
     name = Path(str(args.model)).stem
+    if _for_a_given_host(design):  # its absorbers fit that host only
+        raise InputError(
+            f"{args.design}: attachment.model: null: the design was made for a 1-DOF host "
+            f"given directly, not for a model ({name}); design it on the model's host"
+        )
     if design.model is not None and design.model != name:
         raise InputError(
             f"{args.design}: attachment.model: the design was made for model "

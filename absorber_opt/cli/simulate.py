@@ -239,6 +239,18 @@ def _write(dest: str, summary: dict, load, runs: dict, title: str) -> None:
         (tmp / "summary.csv").write_text(_csv_text(summary))
 
 
+def _check_devices(absorbers, path) -> None:
+    """Refuse, naming the design file, a device with no time-domain model (hysteretic)."""
+    from absorber_opt.analysis.time_domain import _device
+
+    for i, a in enumerate(absorbers):
+        try:
+            _device(a)
+        except InputError as exc:  # "absorbers: why": now with the file and the absorber
+            why = str(exc).removeprefix("absorbers: ")
+            raise InputError(f"{path}: absorbers[{i}].device: {why}") from None
+
+
 def _run(args: argparse.Namespace) -> int:
     from absorber_opt.analysis import time_domain as td
     from absorber_opt.cli import print_json
@@ -252,6 +264,7 @@ def _run(args: argparse.Namespace) -> int:
     load = build_load(args)
     bare, method, _ = _model(args)
     design, each = _attach(bare, args)
+    _check_devices(design.absorbers, args.design)
     load_dof = args.load_dof or _tip(bare)
     outs = args.output or [load_dof]
     for d in [load_dof, *outs]:

@@ -57,8 +57,8 @@ def data_dir(kind: str) -> Path:
 def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Path:
     """Find a model or study file.
 
-    ``name`` is tried as given (relative to the current folder), then relative to ``base``
-    (the folder of the file that refers to it). A bare name without a folder (``"test_beam"``
+    ``name`` is tried relative to ``base`` (the folder of the file that refers to it), then
+    as given (relative to the current folder). A bare name without a folder (``"test_beam"``
     or ``"test_beam.toml"``) is also looked up among the shipped ``kind`` files, with
     ``.toml`` appended if missing. A path with a folder in it is never replaced by a shipped
     file of the same name: if it does not exist, that is an error
@@ -70,9 +70,10 @@ def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Pat
     name : str or os.PathLike
         A path, or the bare name of a shipped file (with or without ``.toml``).
     kind : str
-        The shipped folder searched for a bare name: ``"models"`` or ``"studies"``.
+        The shipped folder searched for a bare name: ``"models"`` or ``"studies"``; another
+        kind (``"spectra"``) has none, and only the folders are searched.
     base : Path, optional
-        Folder a relative ``name`` is also tried in (that of the file naming it).
+        Folder a relative ``name`` is tried in first (that of the file naming it).
 
     Returns
     -------
@@ -89,10 +90,16 @@ def resolve(name: str | os.PathLike, kind: str, base: Path | None = None) -> Pat
         raise InputError(f"{kind[:-1]} file: empty name")
     p = Path(name)
     candidates = [p]
-    if base is not None and not p.is_absolute():
-        candidates.append(base / p)
+    if base is not None and not p.is_absolute():  # the referring file's folder first
+        candidates.insert(0, base / p)
     bare = not p.is_absolute() and len(p.parts) == 1
-    shipped = data_dir(kind) if bare else None
+    shipped = None
+    if bare:
+        try:
+            shipped = data_dir(kind)
+        except InputError:  # a kind nothing is shipped of (spectra): the folders only
+            if kind in ("models", "studies"):
+                raise
     if shipped is not None:
         candidates += [shipped / p.name, shipped / (p.name + ".toml")]
     for c in candidates:

@@ -176,7 +176,11 @@ def absorber_transfer_functions(
 ) -> np.ndarray:
     """Hub force -> absorber-mass response, complex ``(n_absorbers, n_f)``.
 
-    The absorbers are attached at ``hub_dof`` by [`absorber_opt.analysis.lti.attach`][].
+    TMDs and TMDIs are attached at ``hub_dof`` by [`absorber_opt.analysis.lti.attach`][].
+    A device with no M, C, K of its own (``parallel``, ``series``, ``hysteretic``) is
+    eliminated through its dynamic stiffness
+    ([`absorber_opt.modal_model.attached_receptance`][]): the hub's receptance with the
+    absorbers, times each mass's transmissibility ``T_j = y_j / x_hub``.
 
     Parameters
     ----------
@@ -200,10 +204,27 @@ def absorber_transfer_functions(
     from absorber_opt.analysis import lti
 
     f = np.asarray(frequencies_hz, dtype=float)
+    if any(getattr(a, "device", "tmd") not in ("tmd", "tmdi") for a in absorbers):
+        return _to_quantity(_linked_transfer(mck, absorbers, hub_dof, f), f, quantity)
     full = lti.attach(mck, list(absorbers), hub_dof)
     labels = [f"absorber{i + 1}" for i in range(len(absorbers))]
     H = np.asarray(lti.receptance(full, f, hub_dof, labels))
     return _to_quantity(H, f, quantity)
+
+
+def _linked_transfer(mck, absorbers: Sequence, hub_dof: str | int, f: np.ndarray) -> np.ndarray:
+    """Hub force -> absorber-mass displacement, complex ``(n_absorbers, n_f)``, m/N, for
+    any devices: ``y_j = T_j(w) x_hub``, the hub's receptance with every absorber
+    eliminated at the hub from the bare structure's (no M, C, K of the devices needed)."""
+    from absorber_opt.analysis import lti
+    from absorber_opt.modal_model import attached_receptance
+
+    def columns(inp, outs):
+        return np.asarray(lti.receptance(mck, f, inp, outs))
+
+    x_hub = attached_receptance(columns, f, hub_dof, hub_dof, [(a, hub_dof) for a in absorbers])
+    w = 2 * np.pi * f
+    return np.array([a.transmissibility(w) * x_hub for a in absorbers])
 
 
 def estimate_forces(

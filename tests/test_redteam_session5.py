@@ -410,3 +410,24 @@ def test_the_frf_plot_of_a_design_draws_the_bare_structure_beside_it(tmp_path, m
     argv = ["frf", "test_beam", "--design", design, "--freq-hz", "10", "20", "--json"]
     assert main([*argv, "--plot", str(tmp_path / "p.png")]) == 0
     assert sorted(drawn["labels"]) == ["bare structure", "with absorbers"]
+
+
+def test_a_modal_designs_export_names_its_model_and_frf_refuses_another(tmp_path):
+    # its attachment.model was null, so only unmatched dof labels kept it off another model
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", "beam_modal", "--export", str(out)],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "design.json").read_text())["attachment"]["model"] == "test_beam"
+    argv = ["frf", "tail_boom", "--design", str(out / "design.json"), "--freq-hz", "20"]
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *argv],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2 and "attachment.model" in r.stderr and "test_beam" in r.stderr

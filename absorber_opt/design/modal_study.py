@@ -91,6 +91,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import os
 import time
 from dataclasses import dataclass, field, replace
 
@@ -636,6 +637,24 @@ def _dof(t: Table, k: str, mck: MCK | ModalModel, default=None) -> str:
     if v not in mck.dofs:
         raise t.fail(k, f"dof {v!r} is not in the model (e.g. {', '.join(mck.dofs[:6])}...)")
     return v
+
+
+def _host_info(model_path: str, opts: dict, host, structure) -> dict:
+    """What a modal study's host is, for its report and its export (``model_name``: the
+    export's ``attachment.model``)."""
+    info = {
+        "model": model_path,
+        "model_name": os.path.splitext(os.path.basename(model_path))[0],
+        "reduction": "modal host",
+        "dof": opts["reference"],
+        "reference_mass_kg": host.reference_mass,
+        "residual": opts["residual"],
+        "retained_modes": host.n_modes,
+    }
+    if not structure.has_matrices:
+        info["imported"] = structure.source
+        info["residual_from"] = "the file's flexible modes that are not retained"
+    return info
 
 
 def _model(t: Table) -> tuple[MCK | ModalModel, str]:
@@ -1196,17 +1215,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     pts = list(dict.fromkeys(ends + candidates + forced + dofs))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
-    info = {
-        "model": model_path,
-        "reduction": "modal host",
-        "dof": opts["reference"],
-        "reference_mass_kg": host.reference_mass,
-        "residual": opts["residual"],
-        "retained_modes": host.n_modes,
-    }
-    if not structure.has_matrices:
-        info["imported"] = structure.source
-        info["residual_from"] = "the file's flexible modes that are not retained"
+    info = _host_info(model_path, opts, host, structure)
     return ModalStudy(
         name=p.stem,
         title=str(title),

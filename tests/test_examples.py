@@ -387,6 +387,32 @@ def test_ex11_footbridge(tmp_path, monkeypatch, capsys):
         assert s["objective"] * force / m == pytest.approx(peak(design), rel=1e-6)
         assert s["objective"] * force / m == pytest.approx(best, rel=1e-4)
 
+    # the random crowd force: the acceleration mean square is quad's of |(w/w_n)^2 X k|^2
+    # (S = 1 N^2/Hz over the pace band), and the design beats Den Hartog's on it
+    from scipy import integrate
+
+    wn = math.sqrt(k / m)
+
+    def mean_square(tmd):
+        ma, ka, ca = tmd
+
+        def f(w):
+            y = ka + 1j * ca * w
+            d_a = y - ma * w * w
+            h = d_a / ((k - m * w * w + 1j * c * w + y) * d_a - y * y)
+            return abs(h * k * (w / wn) ** 2) ** 2
+
+        cuts = [TWO_PI * x for x in (1.6, 1.8, 2.0, 2.2, 2.4)]
+        parts = [
+            integrate.quad(f, a, b, epsabs=0, epsrel=1e-12, limit=400)[0]
+            for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+        ]
+        return sum(parts) / wn
+
+    (r,) = g["sol"].absorbers
+    assert g["sol"].objective == pytest.approx(mean_square((r.mass, r.stiffness, r.damping)), 1e-8)
+    assert g["sol"].objective < mean_square((dh.mass, dh.stiffness, dh.damping))
+
 
 def mount_and_hub(absorbers, f_hz) -> tuple[np.ndarray, np.ndarray]:
     """ex12's gearbox (60 kg) on its mount (4e6 N/m) and hub (20 kg, shaft 8e6 N/m),

@@ -1441,8 +1441,10 @@ def psd_h2(spectrum=None, **options):
         The force spectrum: `kanai_tajimi` or `rotor_harmonics` (exact, by Lyapunov), a
         table (`band_white`, `read_spectrum`), or the path of a CSV table. None is refused.
     **options
-        Fields of ``H2`` (``nodes``, ``rtol``, ``max_rounds``) for a table spectrum; a
-        rational spectrum takes none.
+        ``output``, ``load`` and ``motion`` as for [`h2`][] (another response than the
+        host displacement under a force needs a table spectrum), and fields of ``H2``
+        (``nodes``, ``rtol``, ``max_rounds``) for a table spectrum; a rational spectrum
+        takes none.
 
     Returns
     -------

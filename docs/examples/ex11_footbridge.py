@@ -14,6 +14,10 @@ higher in acceleration; the acceleration-optimal TMD is tuned a little higher, w
 the upper peak and raises the lower one until both accelerations are level (about 1 % in
 tuning, 9 % in peak acceleration here).
 
+Under a random crowd force (a band-limited white noise over the paces) the acceleration's
+mean square is the objective (``psd_h2(band_white(band), output="acceleration")``): its
+optimum is tuned higher again (about 1.993 Hz against Den Hartog's 1.959 Hz here).
+
 Run: ``python docs/examples/ex11_footbridge.py`` (a few seconds). The same design from a
 study file: ``absorber-opt design studies/footbridge_acceleration.toml``.
 """
@@ -58,4 +62,23 @@ print(
     f"the acceleration-optimal TMD's peak is {gain:.1%} below the displacement-optimal one's; "
     f"either cuts the bare span's {peak['bare span']:.3f} m/s^2 by "
     f"{peak['bare span'] / peak['acceleration-optimal']:.1f} times"
+)
+
+# A stream of pedestrians is a random load: a band-limited white force over the paces
+# (studies/footbridge_random.toml). Under it the acceleration's mean square weighs the upper
+# split resonance by (f_upper / f_lower)^4, and its optimum is tuned higher again.
+crowd = ao.band_white(band)  # force PSD 1 N^2/Hz over the pace band
+random_acc = ao.psd_h2(crowd, output="acceleration")
+prob = ao.DesignProblem(host)
+prob.add_absorber(mass_ratio=mu, damping_ratio=(0.01, 0.3), tuning_hz=band)
+prob.minimize(random_acc)
+sol = prob.solve("ipopt")
+if not sol.success:
+    raise SystemExit(f"IPOPT failed (random load): {sol.status}")
+den_hartog = designs["displacement-optimal"]  # the peak-displacement optimum above
+gain = 1.0 - sol.objective / random_acc.value(host, den_hartog)
+print(
+    f"random crowd force: the TMD optimal for the acceleration mean square is tuned to "
+    f"{sol.absorbers[0].tuning_hz:.4f} Hz (the peak-displacement one: "
+    f"{den_hartog[0].tuning_hz:.4f} Hz); its acceleration mean square is {gain:.1%} lower"
 )

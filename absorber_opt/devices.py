@@ -119,8 +119,8 @@ def _hysteretic(w, w2, c, k, eta):
 LINKS = {"parallel": _parallel, "series": _series, "hysteretic": _hysteretic}
 
 _NO_INERTER = (
-    "NASTRAN has no inerter element (a two-terminal mass): this device cannot be exported; "
-    "export the tmdi (its grounded inerter is a mass on the absorber grid)"
+    "NASTRAN has no inerter element (a two-terminal mass): no card holds this device (a "
+    "grounded tmdi's inerter is a mass on its grid)"
 )
 
 DEVICES: dict[str, Device] = {

@@ -251,10 +251,12 @@ def test_frf_and_simulate_refuse_a_design_for_a_1dof_host_given_directly(tmp_pat
     assert "1-DOF host" in line
     argv = ["simulate", "test_beam", path, "--load", "harmonic", "--rpm", "1200"]
     refused(capsys, path, "attachment.model", *argv, "--amplitudes", "1", "--duration-s", "0.1")
-    # the API's design with a host and no model: the same
-    tmd = Absorber.from_ratios(20000.0, 0.02, 1.96, 0.07)
-    api = write_design(tmp_path / "api", Host(20000.0, 3158273.4, 2513.0), [tmd], {})[0]
-    refused(capsys, api, "attachment.model", "frf", "--design", api, "--freq-hz", "2")
+    # the API's design with a host and no model (ex04 writes one for the beam's reduced
+    # host, and older files are so): attached as its attachment.dof says, as before
+    tmd = Absorber(0.2248, 3549.9, 0.2825)
+    api = write_design(tmp_path / "api", Host(0.9, 4.0e4, 5.0), [tmd], {}, "w10")[0]
+    code, out, err = run(capsys, "frf", "--design", api, "--freq-hz", "20")
+    assert code == 0 and "with absorbers" in out, err
     # no host and no model (the API's design "for any model"): still attached; a modal
     # study's export (a host, its model in meta.host_reduction): tests/test_tmdi_to_dof.py
     free = write_design(tmp_path / "free", None, [Absorber(0.2248, 3549.9, 0.2825)], {})[0]

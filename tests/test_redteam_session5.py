@@ -238,8 +238,19 @@ methods = ["ipopt"]
         env=os.environ.copy(),
     )
     assert r.returncode == 0, r.stderr
+    table = (tmp_path / "s" / "table.csv").read_bytes()
     rows = list(csv.DictReader((tmp_path / "s" / "table.csv").open()))
     assert len(rows) == 2
+    # a re-run keeps its journal's device rows (they were rejected as malformed, and run
+    # again, with a warning)
+    again = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *argv],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert again.returncode == 0 and "ignored" not in again.stderr, again.stderr
+    assert (tmp_path / "s" / "table.csv").read_bytes() == table
     for row in rows:
         m, k = float(row["absorber1_mass_kg"]), float(row["absorber1_stiffness_N_per_m"])
         c, b = float(row["absorber1_damping_Ns_per_m"]), float(row["absorber1_inertance_kg"])
@@ -431,3 +442,66 @@ def test_a_modal_designs_export_names_its_model_and_frf_refuses_another(tmp_path
         env=os.environ.copy(),
     )
     assert r.returncode == 2 and "attachment.model" in r.stderr and "test_beam" in r.stderr
+
+
+def test_estimate_force_refuses_a_tmdi_whose_inerter_ends_at_a_dof(tmp_path):
+    # it attached every absorber at the hub alone: the inerter's end was dropped and the
+    # force came out as the grounded tmdi's
+    from absorber_opt.absorber import Absorber
+    from absorber_opt.io.export import write_design
+
+    t = np.arange(1500) / 500.0
+    rows = "".join(f"{a:.6f},{1e-4 * math.sin(2 * math.pi * 20 * a):.10g}\n" for a in t)
+    (tmp_path / "r.csv").write_text("time_s,absorber1\n" + rows)
+    a = Absorber(2.0, 2.0 * (2 * math.pi * 20) ** 2, 5.0, device="tmdi", inertance=1.0)
+    path = write_design(
+        tmp_path / "d", None, [a], {}, ["n24.uy"], model="tail_boom", inerter_to=["n2.uy"]
+    )[0]
+    argv = ["estimate-force", str(tmp_path / "r.csv"), "--rpm", "1200", "--design", str(path)]
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *argv],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2 and "attachment.inerter_to[0]" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_huge_png_of_the_users_is_refused_in_one_line(tmp_path):
+    # Pillow refuses to open a 30000 x 30000 PNG (a decompression bomb): it was an
+    # internal error; it is a file absorber_opt did not write
+    import struct
+    import zlib
+
+    ihdr = struct.pack(">IIBBBBB", 30000, 30000, 8, 2, 0, 0, 0)
+    chunk = struct.pack(">I", len(ihdr)) + b"IHDR" + ihdr
+    chunk += struct.pack(">I", zlib.crc32(b"IHDR" + ihdr) & 0xFFFFFFFF)
+    big = tmp_path / "big.png"
+    big.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk)
+    mine = big.read_bytes()
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "frf", "--freq-hz", "20", "--plot", str(big)],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2 and "did not write it" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and big.read_bytes() == mine
+
+
+def test_a_rational_spectrum_under_a_base_load_names_the_load_key(tmp_path):
+    text = PSD_STUDY.replace('output = "{output}"', 'load = "base"').replace(
+        'spectrum = "band_white"\nband_hz = [1.0, 3.0]',
+        'spectrum = "kanai_tajimi"\nf_g_hz = 2.0\nzeta_g = 0.3',
+    )
+    path = tmp_path / "kt.toml"
+    path.write_text(text)
+    r = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(path)],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 2 and "objective.load" in r.stderr, r.stderr
+    assert "output: a rational" not in r.stderr and len(r.stderr.strip().splitlines()) == 1

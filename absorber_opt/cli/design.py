@@ -258,8 +258,7 @@ def _export_imported(out_dir: Path, study, best) -> list[Path]:
     each = [sp.get("at", dof) for sp in study.specs]  # a modal study: each absorber's own
     to = [sp.get("inerter_to") for sp in study.specs]
     placements = [
-        (a, d) if t is None else (a, d, t)
-        for a, d, t in zip(best.absorbers, each, to, strict=True)
+        (a, d) if t is None else (a, d, t) for a, d, t in zip(best.absorbers, each, to, strict=True)
     ]
     written = []
     cards = nastran_refusal(best.absorbers, to) is None  # else no element holds a device

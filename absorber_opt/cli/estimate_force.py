@@ -109,7 +109,15 @@ def load_design(path) -> tuple:
     p = Path(path)
     doc = load_json(p)
     if isinstance(doc, dict) and "format" in doc:
-        return read_design(p).absorbers
+        design = read_design(p)
+        ends = [(i, t) for i, t in enumerate(design.inerter_to) if t is not None]
+        if ends:  # its inerter's other end is not the hub this command attaches to
+            i, t = ends[0]
+            raise InputError(
+                f"{p}: attachment.inerter_to[{i}]: {t!r}: estimate-force attaches each "
+                "absorber at the hub alone; a tmdi whose inerter ends at a dof is not that"
+            )
+        return design.absorbers
     if isinstance(doc, dict) and "solutions" in doc:  # `design --json`: its best solution
         best, sols = doc.get("best"), doc["solutions"]
         if best is None:

@@ -126,14 +126,14 @@ def _tip(model) -> str:
 
 
 def _for_a_given_host(design) -> bool:
-    """Whether a design was made for a 1-DOF host given directly (mass, stiffness): it has
-    a host but names no model, neither in ``attachment.model`` nor, as a modal or imported
-    study's export does, in ``meta.host_reduction.model``. A design with neither host nor
-    model (written through the API) attaches anywhere."""
+    """Whether a design was made by a study on a 1-DOF host given directly (mass,
+    stiffness): it has a host, names no model in ``attachment.model``, and its study's
+    ``meta.host_reduction`` names none either. A design written through the API (no
+    ``host_reduction``: ex04's, older files) attaches as its ``attachment.dof`` says."""
     if design.model is not None or design.host is None:
         return False
     reduction = design.meta.get("host_reduction")
-    return not (isinstance(reduction, dict) and reduction.get("model"))
+    return isinstance(reduction, dict) and not reduction.get("model")
 
 
 def _attach(mck, args: argparse.Namespace):

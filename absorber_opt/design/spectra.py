@@ -842,8 +842,8 @@ def psd_h2(spectrum=None, *, output=None, load: str = "force", motion: str = "re
             raise ValueError(f"a rational spectrum takes no options, got {sorted(options)}")
         if resp is not None:  # its Lyapunov solve is of the filtered host displacement
             raise ValueError(
-                "output: a rational spectrum (kanai_tajimi, rotor_harmonics) measures the "
-                "host displacement under a force; another response needs a table spectrum "
+                "a rational spectrum (kanai_tajimi, rotor_harmonics) measures the host "
+                "displacement under a force; another response needs a table spectrum "
                 "(band_white, a table) or the modal host"
             )
         return RationalPSDH2(spectrum)
@@ -921,5 +921,5 @@ def study_objective(t, kind: str, **response):
     t.done()
     try:
         return psd_h2(spec, **response)
-    except ValueError as e:  # another response under a rational spectrum
-        raise t.fail("output", str(e)) from None
+    except ValueError as e:  # another response under a rational spectrum: the key given
+        raise t.fail("output" if "output" in response else "load", str(e)) from None

@@ -234,6 +234,26 @@ def _row_fields(n: int) -> set[str]:
     return {"success", "status", "objective", "iterations", "total_mass_kg", *absorbers}
 
 
+#: the columns a device adds to its absorber's (`_device_fields`)
+_DEVICE_COLUMNS = ("inertance_kg", "inertance_ratio", "loss_factor", "flywheel_mass_kg")
+
+
+def _device_columns(row: dict, n: int) -> set[str]:
+    """The row's device columns of absorbers 1..n (`_device_fields`), each in a set its
+    device writes: an inerter's inertance (kg, ratio, any flywheel) or a loss factor."""
+    out = set()
+    for i in range(1, n + 1):
+        have = {f for f in _DEVICE_COLUMNS if f"absorber{i}_{f}" in row}
+        if have and have not in (
+            {"loss_factor"},
+            set(_DEVICE_COLUMNS[:2]),
+            set(_DEVICE_COLUMNS[:2] + ("flywheel_mass_kg",)),
+        ):
+            return {"?"}  # a mixture no device writes
+        out |= {f"absorber{i}_{f}" for f in have}
+    return out
+
+
 def check_row(row: dict) -> str | None:
     """Why a row read back from a journal cannot be one [`design_task`][] returned.
 
@@ -249,8 +269,14 @@ def check_row(row: dict) -> str | None:
     str or None
         The reason in a few words, or None for a well-formed row.
     """
-    n = (len(row) - 5) // len(_ABSORBER_FIELDS)
-    if n < 1 or set(row) != _row_fields(n):
+    n = sum(
+        1
+        for k in row
+        if k.startswith("absorber")
+        and k.endswith("_mass_kg")
+        and not k.endswith("flywheel_mass_kg")
+    )
+    if n < 1 or set(row) != _row_fields(n) | _device_columns(row, n):
         return "its fields are not those of a design row"
     if not isinstance(row["success"], bool) or not isinstance(row["status"], str):
         return "success or status has the wrong type"

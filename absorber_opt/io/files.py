@@ -724,12 +724,12 @@ def png_is_ours(path: Path) -> bool:
     bool
         Whether Pillow (matplotlib's own dependency) reads it as a PNG with that text.
     """
-    from PIL import Image, UnidentifiedImageError
+    from PIL import Image
 
     try:
         with Image.open(path) as im:
             return im.format == "PNG" and str(im.info.get("Software", "")).startswith(PNG_SOFTWARE)
-    except (OSError, UnidentifiedImageError, ValueError):
+    except Exception:  # anything Pillow cannot read as a PNG (or a decompression bomb)
         return False
 
 

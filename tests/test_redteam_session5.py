@@ -505,3 +505,67 @@ def test_a_rational_spectrum_under_a_base_load_names_the_load_key(tmp_path):
     )
     assert r.returncode == 2 and "objective.load" in r.stderr, r.stderr
     assert "output: a rational" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def _cli(*argv):
+    return subprocess.run(
+        [sys.executable, "-m", "absorber_opt", *map(str, argv)],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+
+
+def test_frf_estimate_never_replaces_records_even_absorber_opts_own(tmp_path):
+    # the shipped records say "written by absorber_opt" too: as measured data (time
+    # records) they are not outputs to replace, and the input is never an output
+    import shutil
+
+    records = tmp_path / "in.uff"
+    shutil.copy(ROOT / "studies" / "records" / "tail_boom_shaker_random.uff", records)
+    mine = records.read_bytes()
+    r = _cli("frf-estimate", records, "--input", "force", "--uff", records)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    other = tmp_path / "copy.uff"
+    shutil.copy(records, other)
+    r = _cli("frf-estimate", records, "--input", "force", "--uff", other)
+    assert r.returncode == 2 and "did not write it" in r.stderr, r.stderr
+    assert records.read_bytes() == mine and other.read_bytes() == mine
+    # its own FRF file is replaced on a second run
+    out = tmp_path / "frf.uff"
+    assert _cli("frf-estimate", records, "--input", "force", "--uff", out).returncode == 0
+    assert _cli("frf-estimate", records, "--input", "force", "--uff", out).returncode == 0
+
+
+def test_two_outputs_of_one_command_at_one_path_are_refused(tmp_path):
+    r = _cli("frf", "--freq-hz", "20", "--netcdf", tmp_path / "s.out", "--plot", tmp_path / "s.out")
+    assert r.returncode == 2 and "is also --plot" in r.stderr, r.stderr
+    assert not (tmp_path / "s.out").exists()
+    rec = ROOT / "studies" / "records" / "tail_boom_shaker_random.uff"
+    out = tmp_path / "t.out"
+    r = _cli("frf-estimate", rec, "--input", "force", "--uff", out, "--plot", out)
+    assert r.returncode == 2 and "is also --uff" in r.stderr, r.stderr
+    assert not out.exists()
+
+
+def test_a_sweep_folder_of_rows_without_device_columns_is_another_sweep(tmp_path):
+    # a folder written before the rows' format 2 (no device columns, flywheels outside
+    # total_mass_kg): resuming it would mix two row formats in one table
+    out = tmp_path / "s"
+    argv = ["sweep", "beam_absorbers", "--over", "excitation.rpm=1100,1200"]
+    argv += ["--engine", "serial", "--out", out]
+    assert _cli(*argv).returncode == 0
+    manifest = json.loads((out / "sweep.json").read_text())
+    del manifest["identity"]["rows"]  # as the earlier code wrote it
+    (out / "sweep.json").write_text(json.dumps(manifest))
+    r = _cli(*argv)
+    assert r.returncode == 2 and "rows is null there" in r.stderr, r.stderr
+
+
+def test_a_stroke_output_without_its_absorber_names_the_studys_key(tmp_path):
+    text = (ROOT / "studies" / "footbridge_acceleration.toml").read_text()
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace('output = "acceleration"', 'output = "stroke"'))
+    r = _cli("design", path)
+    assert r.returncode == 2 and "objective.output_absorber" in r.stderr, r.stderr
+    assert "at=j" not in r.stderr and len(r.stderr.strip().splitlines()) == 1

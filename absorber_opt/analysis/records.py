@@ -271,9 +271,16 @@ def is_uff(path: str | os.PathLike) -> bool:
 WRITTEN_BY = "written by absorber_opt"
 
 
+#: the function types of what absorber_opt computes into a UFF: FRFs (4), coherences (6)
+#: and auto spectra (2); time records (1), even its own, are measured data
+COMPUTED_TYPES = (2, 4, 6)
+
+
 def uff_is_ours(path: Path) -> bool:
-    """True if pyuff reads ``path`` as a universal file whose every dataset 58 says in its
-    ``id2`` that absorber_opt wrote it (a file of the user's is never replaced).
+    """True if pyuff reads ``path`` as a universal file of FRFs absorber_opt computed: every
+    dataset 58 says in its ``id2`` that absorber_opt wrote it and is of a computed type
+    (``COMPUTED_TYPES``). A file of the user's, and time records (measured data, even
+    those absorber_opt wrote), are never replaced.
 
     Parameters
     ----------
@@ -283,7 +290,8 @@ def uff_is_ours(path: Path) -> bool:
     Returns
     -------
     bool
-        Whether every dataset 58 carries ``WRITTEN_BY``; False for anything else.
+        Whether every dataset 58 carries ``WRITTEN_BY`` and a computed function type;
+        False for anything else.
     """
     if not is_uff(path):
         return False
@@ -291,7 +299,10 @@ def uff_is_ours(path: Path) -> bool:
         sets, _, _ = _read_uff(Path(path))
     except InputError:
         return False
-    return bool(sets) and all(str(d.get("id2", "")).strip() == WRITTEN_BY for d in sets)
+    return bool(sets) and all(
+        str(d.get("id2", "")).strip() == WRITTEN_BY and int(d.get("func_type", 0)) in COMPUTED_TYPES
+        for d in sets
+    )
 
 
 def _read_uff(path: Path) -> tuple[list[dict], float, float]:

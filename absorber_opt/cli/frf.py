@@ -225,6 +225,8 @@ def _outputs(args: argparse.Namespace):
         from absorber_opt.analysis.labelled import is_frf_file
 
         netcdf = check_output_file(args.netcdf, "--netcdf", is_frf_file)
+        if netcdf == plot:  # the second would replace the first
+            raise InputError(f"--netcdf: {args.netcdf}: is also --plot: name another file")
     return plot, netcdf
 
 

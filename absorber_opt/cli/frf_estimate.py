@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from absorber_opt.cli import print_json
 from absorber_opt.cli._records import add_estimation_arguments
+from absorber_opt.errors import InputError
 
 HELP = """\
 Estimate FRFs of response channels to an excitation channel from measured time records
@@ -60,9 +62,13 @@ def handler(args) -> int:
     from absorber_opt.cli._records import estimated
     from absorber_opt.io.files import check_output_file, png_is_ours
 
+    seen = {os.path.realpath(args.records): "RECORDS"}  # an output never replaces an input
     for opt, path, ours in (("--uff", args.uff, uff_is_ours), ("--plot", args.plot, png_is_ours)):
         if path is not None:
-            check_output_file(path, opt, ours)  # before any work: a new path or ours
+            real = str(check_output_file(path, opt, ours))  # before any work: new or ours
+            if real in seen:
+                raise InputError(f"{opt}: {path}: is also {seen[real]}: name another file")
+            seen[real] = opt
     frf = estimated(args)
     silent = [c for c in (frf.reference, *frf.responses) if not (c.quantity or c.units)]
     if not frf.form and silent:  # a ratio of stated non-FRF quantities is left as it is

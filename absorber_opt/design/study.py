@@ -542,9 +542,11 @@ def _response_keys(t: Table) -> dict:
     if t.has("output") or t.has("output_absorber"):
         q = t.string("output", "displacement", choices=list(QUANTITIES))
         at = t.integer("output_absorber", None, min=0)
+        if q == "stroke" and at is None:  # the study's key, not the API's at=j
+            raise t.fail("output_absorber", "a stroke output needs output_absorber = j (from 0)")
         try:
             out["output"] = Output(q, at)
-        except ValueError as e:  # a stroke without its absorber, a force with one
+        except ValueError as e:  # a force with an absorber
             raise t.fail("output", str(e)) from None
     if t.has("load"):
         out["load"] = t.string("load", choices=list(LOADS))

@@ -195,6 +195,11 @@ def design_tasks(study: str, method: str, axes: Sequence[tuple[str, list[float]]
     return [{"id": t["id"], "study": study, "method": method, **overrides_of(t)} for t in tasks]
 
 
+#: the rows' format, in a design sweep's identity: a folder of rows without the devices'
+#: columns (and flywheels outside total_mass_kg), written before 2, is another sweep's
+ROW_FORMAT = 2
+
+
 def design_identity(study: str, method: str, axes: Sequence[tuple[str, list[float]]]) -> dict:
     """What a design sweep computes, for its folder's ``sweep.json`` and its journal keys.
 
@@ -210,9 +215,9 @@ def design_identity(study: str, method: str, axes: Sequence[tuple[str, list[floa
     Returns
     -------
     dict
-        ``fn`` (the block function's dotted name), ``block`` (tasks per block), ``study``,
-        ``study_sha256`` (SHA-256 of the study file's bytes), ``method`` and ``axes``
-        (lists of ``[key, values]``).
+        ``fn`` (the block function's dotted name), ``block`` (tasks per block), ``rows``
+        (the rows' format, ``ROW_FORMAT``), ``study``, ``study_sha256`` (SHA-256 of the
+        study file's bytes), ``method`` and ``axes`` (lists of ``[key, values]``).
     """
     import hashlib
 
@@ -222,6 +227,7 @@ def design_identity(study: str, method: str, axes: Sequence[tuple[str, list[floa
     return {
         "fn": f"{design_block.__module__}.{design_block.__qualname__}",
         "block": BLOCK,
+        "rows": ROW_FORMAT,
         "study": study,
         "study_sha256": digest,
         "method": method,

@@ -569,3 +569,28 @@ def test_a_stroke_output_without_its_absorber_names_the_studys_key(tmp_path):
     r = _cli("design", path)
     assert r.returncode == 2 and "objective.output_absorber" in r.stderr, r.stderr
     assert "at=j" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_frf_refuses_a_design_made_on_another_file_of_the_same_name(tmp_path):
+    # the model check was by file stem: an edited test_beam.toml (a longer beam) took a
+    # design made on the shipped one; the export records the model file's SHA-256
+    import hashlib
+
+    out = tmp_path / "d"
+    assert _cli("design", "--export", out).returncode == 0
+    meta = json.loads((out / "design.json").read_text())["meta"]
+    shipped = ROOT / "models" / "test_beam.toml"
+    assert meta["model_file"] == "test_beam.toml"
+    assert meta["model_sha256"] == hashlib.sha256(shipped.read_bytes()).hexdigest()
+    edited = tmp_path / "edited" / "test_beam.toml"
+    edited.parent.mkdir()
+    text = shipped.read_text()
+    assert text.count("\nlength = 1.0") == 1
+    edited.write_text(text.replace("\nlength = 1.0", "\nlength = 1.2"))
+    r = _cli("frf", edited, "--design", out / "design.json", "--freq-hz", "20")
+    assert r.returncode == 2 and "meta.model_sha256" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    same = tmp_path / "same" / "test_beam.toml"  # a byte-identical copy is the same model
+    same.parent.mkdir()
+    same.write_bytes(shipped.read_bytes())
+    assert _cli("frf", same, "--design", out / "design.json", "--freq-hz", "20").returncode == 0

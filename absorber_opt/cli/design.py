@@ -213,6 +213,12 @@ def _export(args: argparse.Namespace, study, stc, best) -> list[str]:
         meta["output_quantity"] = quantity
     if getattr(study, "mount", None) is not None:
         meta["mount"] = {"stiffness_N_m": study.mount[0], "damping_N_s_m": study.mount[1]}
+    model_file = Path(str(study.host_info.get("model") or ""))
+    if model_file.name and model_file.is_file():  # what frf and simulate check against
+        import hashlib
+
+        meta["model_file"] = model_file.name
+        meta["model_sha256"] = hashlib.sha256(model_file.read_bytes()).hexdigest()
     host = study.host.reference_host()  # what the mass ratios refer to, any host
     at = [s["at"] for s in study.specs] if study.problem().is_modal else None
     extra = None

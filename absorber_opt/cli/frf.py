@@ -136,6 +136,27 @@ def _for_a_given_host(design) -> bool:
     return isinstance(reduction, dict) and not reduction.get("model")
 
 
+def _check_model_file(args: argparse.Namespace, design) -> None:
+    """Refuse a design whose ``meta.model_sha256`` (the model file it was designed on, as
+    ``design --export`` records it with ``meta.model_file``) is not the model file given
+    under that file name: an edited copy of the same name is another structure. Another
+    file of the model (its OP2 beside its TOML) is checked by name only."""
+    import hashlib
+
+    from absorber_opt.io.files import resolve
+
+    want, name = design.meta.get("model_sha256"), design.meta.get("model_file")
+    given = resolve(args.model, "models")
+    if not isinstance(want, str) or name != given.name:
+        return  # written through the API, before the hash was recorded, or another file
+    got = hashlib.sha256(given.read_bytes()).hexdigest()
+    if got != want:
+        raise InputError(
+            f"{args.design}: meta.model_sha256: the design was made on another file of model "
+            f"{Path(str(args.model)).stem!r} (its contents differ from {args.model})"
+        )
+
+
 def _attach(mck, args: argparse.Namespace):
     """The design and each absorber's dof; refuses a design made for another model, or for
     a 1-DOF host given directly (a design with neither host nor model attaches anywhere)."""
@@ -153,6 +174,7 @@ def _attach(mck, args: argparse.Namespace):
             f"{args.design}: attachment.model: the design was made for model "
             f"{design.model!r}, not {name!r}"
         )
+    _check_model_file(args, design)
     at = design.attachment_dof
     if at is None or (at == "tip" and "tip" not in mck.dofs):  # "tip": files before 0.3
         at = _tip(mck)

@@ -377,13 +377,10 @@ def save_figure(fig, path: str | os.PathLike) -> Path:
     InputError
         The file cannot be written, or ``path`` is not a regular file.
     """
-    from absorber_opt.io.files import PNG_SOFTWARE, write_atomic
+    from absorber_opt.io.files import write_png
 
-    meta = {"Software": PNG_SOFTWARE}  # how a later run knows the file is its own
     try:
-        return write_atomic(
-            path, lambda fh: fig.savefig(fh, format="png", dpi=120, metadata=meta), "--plot"
-        )
+        return write_png(fig, path)
     except OSError as exc:
         raise InputError(f"{path}: cannot write: {exc.strerror}") from None
 

@@ -129,7 +129,7 @@ def attach(mck: MCK, absorbers: Sequence[Absorber], dof: str | int | np.ndarray)
         if getattr(a, "device", "tmd") not in ("tmd", "tmdi"):
             raise ValueError(
                 f"attach: a {a.device} absorber has no M, C, K (its link is not a spring "
-                f"and a damper); its frequency response is modal_model.attached_frf's"
+                f"and a damper); its frequency response is receptance_with_absorbers'"
             )
     if isinstance(mck, ModalForm):
         return _attach_form(mck, absorbers, dof)
@@ -341,6 +341,47 @@ def receptance(
     """
     H, _ = receptance_method(mck, frequencies_hz, input_dof, output_dofs)
     return H
+
+
+def receptance_with_absorbers(
+    mck: MCK, frequencies_hz, input_dof: Point, output_dof: Point, placements
+) -> np.ndarray:
+    """Receptance (m/N) from ``input_dof`` to ``output_dof`` with absorbers of any device.
+
+    TMDs and grounded TMDIs are assembled into M, C, K ([`attach`][], point by point); any
+    other device, or a tmdi whose inerter ends at a dof, has no M, C, K of its own and is
+    eliminated at its points from the bare structure's receptances
+    ([`absorber_opt.modal_model.attached_receptance`][]).
+
+    Parameters
+    ----------
+    mck : MCK
+        The bare structure.
+    frequencies_hz : array_like
+        (n_freq,) frequencies, Hz.
+    input_dof, output_dof : str or int
+        Label or index of the force's dof and of the response's.
+    placements : sequence of tuple
+        ``(absorber, dof)`` or ``(absorber, dof, inerter_to)`` (None: to ground).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n_freq,) complex receptance, m/N.
+    """
+    from absorber_opt.modal_model import attached_receptance
+
+    f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+    ends = [(p[0], p[1], p[2] if len(p) > 2 else None) for p in placements]
+    if all(getattr(a, "device", "tmd") in ("tmd", "tmdi") and t is None for a, _, t in ends):
+        for d in dict.fromkeys(d for _, d, _ in ends):  # the absorbers at each point
+            mck = attach(mck, [a for a, e, _ in ends if e == d], d)
+        return receptance(mck, f, input_dof, [output_dof])[0]
+
+    def columns(inp, outs):
+        return np.asarray(receptance(mck, f, inp, outs))
+
+    return attached_receptance(columns, f, output_dof, input_dof, ends)
 
 
 def receptance_method(

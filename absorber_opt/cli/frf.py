@@ -114,10 +114,9 @@ def _model(args: argparse.Namespace):
 
 def _write_png(fig, path: Path) -> None:
     """Save a figure completely or not at all (a regular file or a new path only)."""
-    from absorber_opt.io.files import PNG_SOFTWARE, write_atomic
+    from absorber_opt.io.files import write_png
 
-    meta = {"Software": PNG_SOFTWARE}  # how a later run knows the file is its own
-    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=120, metadata=meta), "--plot")
+    write_png(fig, path)
 
 
 def _tip(model) -> str:
@@ -193,35 +192,22 @@ def _attach(mck, args: argparse.Namespace):
 
 def _response(model, freqs, tip: str, absorbers=(), each=(), label: str = "", to=()):
     """The driving-point receptance at ``tip`` with the absorbers at their dofs (``to``:
-    each ``tmdi``'s inerter end, None to ground): a direct solve of an ``MCK`` with the
-    TMDs in it, the bare solve with any other device eliminated at its points, or the
-    modal superposition of imported modes."""
+    each ``tmdi``'s inerter end, None to ground): of an ``MCK``
+    ([`absorber_opt.analysis.lti.receptance_with_absorbers`][]), or the modal superposition
+    of imported modes."""
     import numpy as np
 
     from absorber_opt.analysis import lti
-    from absorber_opt.modal_model import attached_frf, attached_receptance
+    from absorber_opt.modal_model import attached_frf
 
     f = np.atleast_1d(np.asarray(freqs, float))
-    to = list(to) or [None] * len(absorbers)
-    placements = [
-        (a, d) if t is None else (a, d, t) for a, d, t in zip(absorbers, each, to, strict=True)
-    ]
-    if not isinstance(model, lti.MCK):  # imported modes: superposition of the file's modes
+    placements = list(zip(absorbers, each, list(to) or [None] * len(absorbers), strict=True))
+    if isinstance(model, lti.MCK):
+        h = lti.receptance_with_absorbers(model, f, tip, tip, placements)
+    else:  # imported modes: superposition of the file's modes
         flex = model.flexible()
         h = attached_frf(flex, f, tip, tip, placements) if placements else flex.frf(f, tip, tip)
-        return lti.ReceptanceResponse(f, np.atleast_2d(h), tip, (tip,), label=label)
-    linked = any(getattr(a, "device", "tmd") not in ("tmd", "tmdi") for a in absorbers)
-    if linked or any(t is not None for t in to):  # no M, C, K of their own: eliminated
-
-        def columns(inp, outs):
-            return lti.receptance(model, f, inp, outs)
-
-        h = attached_receptance(columns, f, tip, tip, placements)
-        return lti.ReceptanceResponse(f, np.atleast_2d(h), tip, (tip,), label=label)
-    mck = model
-    for d in dict.fromkeys(each):  # the absorbers at each point, point by point
-        mck = lti.attach(mck, [a for a, e in zip(absorbers, each, strict=True) if e == d], d)
-    return lti.frequency_response(mck, freqs, tip, [tip], label=label)
+    return lti.ReceptanceResponse(f, np.atleast_2d(h), tip, (tip,), label=label)
 
 
 def _response_dict(h) -> dict:

@@ -711,6 +711,32 @@ def _fail_path(what: str, path: str | os.PathLike, msg: str) -> InputError:
 PNG_SOFTWARE = "absorber_opt"
 
 
+def write_png(fig, path: str | os.PathLike, what: str = "--plot", dpi: int = 120) -> Path:
+    """Save a matplotlib figure as a PNG completely or not at all, marked as absorber_opt's
+    (``Software`` text: what [`png_is_ours`][] reads back).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or os.PathLike
+        The PNG file.
+    what : str, optional
+        What a message names (the option).
+    dpi : int, optional
+        Resolution, dots per inch.
+
+    Returns
+    -------
+    Path
+        The real path written.
+    """
+    meta = {"Software": PNG_SOFTWARE}
+    return write_atomic(
+        path, lambda fh: fig.savefig(fh, format="png", dpi=dpi, metadata=meta), what
+    )
+
+
 def png_is_ours(path: Path) -> bool:
     """True if ``path`` is a PNG whose ``Software`` text says absorber_opt wrote it.
 

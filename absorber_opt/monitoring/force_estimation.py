@@ -179,7 +179,7 @@ def absorber_transfer_functions(
     TMDs and TMDIs are attached at ``hub_dof`` by [`absorber_opt.analysis.lti.attach`][].
     A device with no M, C, K of its own (``parallel``, ``series``, ``hysteretic``) is
     eliminated through its dynamic stiffness
-    ([`absorber_opt.modal_model.attached_receptance`][]): the hub's receptance with the
+    ([`absorber_opt.analysis.lti.receptance_with_absorbers`][]): the hub's receptance with the
     absorbers, times each mass's transmissibility ``T_j = y_j / x_hub``.
 
     Parameters
@@ -217,12 +217,10 @@ def _linked_transfer(mck, absorbers: Sequence, hub_dof: str | int, f: np.ndarray
     any devices: ``y_j = T_j(w) x_hub``, the hub's receptance with every absorber
     eliminated at the hub from the bare structure's (no M, C, K of the devices needed)."""
     from absorber_opt.analysis import lti
-    from absorber_opt.modal_model import attached_receptance
 
-    def columns(inp, outs):
-        return np.asarray(lti.receptance(mck, f, inp, outs))
-
-    x_hub = attached_receptance(columns, f, hub_dof, hub_dof, [(a, hub_dof) for a in absorbers])
+    x_hub = lti.receptance_with_absorbers(
+        mck, f, hub_dof, hub_dof, [(a, hub_dof) for a in absorbers]
+    )
     w = 2 * np.pi * f
     return np.array([a.transmissibility(w) * x_hub for a in absorbers])
 

@@ -102,6 +102,11 @@ class ModalModel:
     meta
         free-form facts from the file (e.g. NASTRAN's largest grid and element ids,
         the grids' displacement coordinate systems), used by the exporters.
+    participation
+        base direction (a translational component, ``"T1"``) to the modal participation
+        factors ``Gamma_r = phi_r^T M r`` of the rigid translation ``r`` in it, (n_modes,),
+        kg^1/2, as the file gives them (NASTRAN's MEFFMASS); empty if it gives none. They
+        are what base excitation needs of a structure known only by its modes.
     """
 
     frequencies_hz: np.ndarray
@@ -116,12 +121,16 @@ class ModalModel:
     units: str = "SI"
     normalisation: str = ""
     meta: dict = field(default_factory=dict)
+    participation: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n_dof, n_modes = np.shape(self.shapes)
         for name in ("frequencies_hz", "damping_ratios", "rigid_body", "generalised_masses"):
             if np.shape(getattr(self, name)) != (n_modes,):
                 raise ValueError(f"ModalModel.{name}: expected {n_modes} entries")
+        for d, g in self.participation.items():
+            if np.shape(g) != (n_modes,):
+                raise ValueError(f"ModalModel.participation[{d!r}]: expected {n_modes} entries")
         if len(self.dofs) != n_dof:
             raise ValueError(f"ModalModel.dofs: expected {n_dof} labels, got {len(self.dofs)}")
 
@@ -168,14 +177,7 @@ class ModalModel:
         """
         if count is None or count >= self.n_modes:
             return self
-        return replace(
-            self,
-            frequencies_hz=self.frequencies_hz[:count],
-            damping_ratios=self.damping_ratios[:count],
-            shapes=self.shapes[:, :count],
-            rigid_body=self.rigid_body[:count],
-            generalised_masses=self.generalised_masses[:count],
-        )
+        return self._subset(np.arange(self.n_modes) < count)
 
     def modes_report(self, segments=None, count=None, reference=None, name: str = "") -> dict:
         """What ``absorber-opt modes FILE`` reports ([`absorber_opt.io.modes.modes_report`][]).
@@ -200,6 +202,21 @@ class ModalModel:
         return modes_report(self, name)
 
     @property
+    def known_to_hz(self) -> float:
+        """Hz up to which the file holds every mode of the structure: the top of the
+        eigenvalue search that found them all (NASTRAN's EIGRL V2), else its highest mode.
+        Above it, modes the file does not hold may lie."""
+        top = float(np.max(self.frequencies_hz)) if self.n_modes else 0.0
+        return max(top, float(self.meta.get("modes_complete_to_hz", top)))
+
+    def range_text(self) -> str:
+        """What the file says of its modes' range, in words (for a band refused beyond it)."""
+        f_max = float(np.max(self.flexible().frequencies_hz))
+        if self.known_to_hz > f_max:
+            return f"every mode up to {self.known_to_hz:g} Hz, the top of its eigenvalue search"
+        return f"its highest flexible mode is {f_max:.6g} Hz"
+
+    @property
     def attachment_dof(self) -> str | None:
         """The dof the model file names for hosts and absorbers (``[modes] attachment_dof``)."""
         return self.meta.get("attachment_dof")
@@ -212,7 +229,11 @@ class ModalModel:
         ModalModel
             A copy holding the modes whose ``rigid_body`` flag is False.
         """
-        keep = ~np.asarray(self.rigid_body, bool)
+        return self._subset(~np.asarray(self.rigid_body, bool))
+
+    def _subset(self, keep: np.ndarray) -> ModalModel:
+        """A copy holding the modes where ``keep`` (a boolean mask over modes) is True: every
+        per-mode array is cut the same way."""
         return replace(
             self,
             frequencies_hz=self.frequencies_hz[keep],
@@ -220,6 +241,7 @@ class ModalModel:
             shapes=self.shapes[:, keep],
             rigid_body=self.rigid_body[keep],
             generalised_masses=self.generalised_masses[keep],
+            participation={d: np.asarray(g)[keep] for d, g in self.participation.items()},
         )
 
     def with_damping(self, damping_ratios) -> ModalModel:

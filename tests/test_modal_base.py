@@ -280,7 +280,8 @@ def test_imported_modes_refuse_base_excitation(tmp_path):
     with pytest.raises(InputError) as e:
         load_study(path)
     msg = str(e.value)
-    assert "\n" not in msg and "load_cases[0].base_acceleration_m_s2" in msg and "M r" in msg
+    assert "\n" not in msg and "load_cases[0].base_acceleration_m_s2" in msg
+    assert "participation factors" in msg
 
 
 def test_pseudo_points_imported_hosts_and_tmdi_are_refused():

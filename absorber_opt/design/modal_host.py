@@ -37,7 +37,9 @@ is the structure's load. With ``X_P = y_P + r_P x_g`` the coupled solve keeps it
 
 the strokes are ``(T_j - 1) X_p`` and absolute outputs add ``r_O x_g``
 ([`support_motion`][]): the same [`coupled_parts`][] and [`lifted_point`][] on shifted
-receptances. Only an FE model's ``M`` gives ``M r``: imported modes take no base.
+receptances. An FE model's ``M`` gives ``M r``; imported modes give ``Gamma`` where their
+file holds it (NASTRAN's MEFFMASS: the ``participation`` of
+[`ModalModel`][absorber_opt.modal_model.ModalModel]).
 """
 
 from __future__ import annotations
@@ -144,8 +146,8 @@ class ModalHost:
         label = BASE_PREFIX + str(direction)
         if label not in self.base:
             raise ValueError(
-                f"the modal host has no base direction {direction!r}: build it from M, C, K "
-                f"with modal_host(..., base=({direction!r},)) (imported modes give no M r)"
+                f"the modal host has no base direction {direction!r}: build it with "
+                f"modal_host(..., base=({direction!r},)) or modes_host(..., base=...)"
             )
         return label
 
@@ -203,7 +205,7 @@ class ModalHost:
         return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[0]) * w1 * m)
 
     def as_host(self) -> Host:
-        """The 1-DOF host of the first retained mode at the reference point.
+        """The 1-DOF host of the lowest retained mode that moves the reference point.
 
         Modes of the first mode's frequency (to 1e-6, e.g. the two bending planes of a
         round beam) are one resonance at the point: their ``phi_p^2`` add, whichever basis
@@ -213,15 +215,19 @@ class ModalHost:
         -------
         Host
             Mass ``1 / sum phi_p^2`` (kg) over that group of modes at ``reference``,
-            stiffness (N/m) and damping (N s/m) of the first retained mode's frequency and
-            damping ratio.
+            stiffness (N/m) and damping (N s/m) of that mode's frequency and damping
+            ratio.
         """
         f = np.asarray(self.frequencies_hz, float)
-        group = np.abs(f - f[0]) <= 1e-6 * f[0]
-        phi = self.shapes[self.index(self.reference)][group]
-        w1 = TWO_PI * float(f[0])
-        m = 1.0 / float(np.sum(phi**2))
-        return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[0]) * w1 * m)
+        row = self.shapes[self.index(self.reference)]
+        # the lowest mode that moves the point (an axial point sees no bending mode)
+        real = [i for i, p in enumerate(self.points) if p not in self.base]
+        moves = np.abs(row) > 1e-9 * float(np.max(np.abs(self.shapes[real])))
+        first = int(np.argmax(moves)) if moves.any() else 0
+        group = np.abs(f - f[first]) <= 1e-6 * f[first]
+        w1 = TWO_PI * float(f[first])
+        m = 1.0 / float(np.sum(row[group] ** 2))
+        return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[first]) * w1 * m)
 
 
 def modal_host(
@@ -409,6 +415,7 @@ def modes_host(
     reference: str | None = None,
     reference_mass: float | None = None,
     residual: bool = True,
+    base: Sequence[str] = (),
 ) -> ModalHost:
     """Build the modal host of imported or identified modes at the given points.
 
@@ -431,11 +438,21 @@ def modes_host(
         Add the static flexibility ``sum phi phi^T / w^2`` (m/N) of the model's flexible
         modes that are not retained. Modes beyond those the file holds are unknown and
         are not represented.
+    base
+        Directions of base excitation, each one of ``model.participation`` (the file's
+        modal participation factors, e.g. ``"T1"``): each adds its pseudo-point
+        ``"base.<direction>"`` (module docstring), with ``Gamma`` from the file and the
+        residual of the file's modes that are not retained.
 
     Returns
     -------
     ModalHost
         The retained modes at the points, with ``residual`` as above.
+
+    Raises
+    ------
+    ValueError
+        A base direction the file gives no participation factors for.
     """
     from absorber_opt.modal_model import one_mode_host
 
@@ -445,17 +462,13 @@ def modes_host(
     ref = reference if reference is not None else model.meta.get("attachment_dof")
     if ref is None:
         raise ValueError("the model gives no attachment_dof: name the reference dof")
+    points = [p for p in points if not p.startswith(BASE_PREFIX)]  # rebuilt from ``base``
     labels = tuple(flex.dofs[flex.index(p)] for p in points)
     ref = flex.dofs[flex.index(ref)]
     if ref not in labels:
         labels = (ref, *labels)
     freqs = np.asarray(flex.frequencies_hz, float)
-    if band_hz is not None:
-        keep = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
-        if not keep.any():
-            raise ValueError(f"no mode in the band {band_hz[0]:g}-{band_hz[1]:g} Hz")
-    else:
-        keep = np.arange(flex.n_modes) < (flex.n_modes if n_modes is None else n_modes)
+    keep = _retained(freqs, n_modes, band_hz)
     V = flex.shapes[[flex.index(p) for p in labels]]
     w = TWO_PI * freqs
     R = np.zeros((len(labels), len(labels)))
@@ -463,7 +476,53 @@ def modes_host(
         R = (V[:, ~keep] / w[~keep] ** 2) @ V[:, ~keep].T
     m_ref = reference_mass if reference_mass is not None else one_mode_host(flex, ref)[0]
     zeta = np.asarray(flex.damping_ratios, float)[keep]
-    return ModalHost(freqs[keep], zeta, V[:, keep], labels, R, ref, float(m_ref))
+    if not base:
+        return ModalHost(freqs[keep], zeta, V[:, keep], labels, R, ref, float(m_ref))
+    gamma = _file_participation(flex, base)
+    shapes, R = _modes_base(V, gamma, w, keep, float(m_ref), R, residual)
+    pseudo = tuple(BASE_PREFIX + d for d in base)
+    return ModalHost(freqs[keep], zeta, shapes, (*labels, *pseudo), R, ref, float(m_ref), pseudo)
+
+
+def _retained(freqs: np.ndarray, n_modes: int | None, band_hz) -> np.ndarray:
+    """The mask of the modes retained: those in ``band_hz`` (Hz, at least one), else the
+    lowest ``n_modes`` (default all)."""
+    if band_hz is None:
+        return np.arange(len(freqs)) < (len(freqs) if n_modes is None else n_modes)
+    keep = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
+    if not keep.any():
+        raise ValueError(f"no mode in the band {band_hz[0]:g}-{band_hz[1]:g} Hz")
+    return keep
+
+
+def _file_participation(model: ModalModel, base: Sequence[str]) -> np.ndarray:
+    """(n_modes, n_b) participation factors ``Gamma`` (kg^1/2) of ``base``'s directions."""
+    for d in base:
+        if d not in model.participation:
+            why = model.meta.get("participation_refused", "the file gives none")
+            raise ValueError(
+                f"base direction {d!r}: {model.source or 'the model'} gives no modal "
+                f"participation factors for it ({why}); base excitation of imported modes "
+                f"needs them (NASTRAN MEFFMASS), or an FE model's M"
+            )
+    return np.stack([np.asarray(model.participation[d], float) for d in base], axis=1)
+
+
+def _modes_base(V, gamma, w, keep, m_ref: float, R, residual: bool):
+    """Shapes and residual of imported modes with the base pseudo-points appended: rows
+    ``Gamma / m_ref`` of the retained modes; with ``residual``, the file's other modes'
+    ``sum phi Gamma / w^2`` and ``sum Gamma^2 / w^2`` (the FE form's ``K^-1 M r`` over the
+    modes the file holds)."""
+    shapes = np.vstack([V[:, keep], gamma[keep].T / m_ref])
+    n, b = V.shape[0], gamma.shape[1]
+    full = np.zeros((n + b, n + b))
+    full[:n, :n] = R
+    if residual and (~keep).any():
+        g, wo = gamma[~keep], w[~keep]
+        cross = (V[:, ~keep] / wo**2) @ g / m_ref
+        full[:n, n:], full[n:, :n] = cross, cross.T
+        full[n:, n:] = (g.T / wo**2) @ g / m_ref**2
+    return shapes, full
 
 
 def _impedance_parts(w, w2, ma, ca, ka, link=None):

@@ -51,7 +51,7 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     orders = [2]                  # default [1, blades]; frequency n rpm_tail / 60
     lateral_dof = "n24.uy"        # hub Z-force (thrust direction); default the reference
     vertical_dof = "n24.uz"       # hub side force (optional)
-    [[load_cases]]                # ... OR base excitation (an FE model's M, C, K only)
+    [[load_cases]]                # ... OR base excitation (an FE model, or modes with MEFFMASS)
     base_acceleration_m_s2 = 1.0  # the support's acceleration amplitude, m/s^2
     phase_deg = 0.0               # optional
     direction = "uy"              # the dof component it moves in ("w" for beam dofs w10)
@@ -450,8 +450,9 @@ def full_model_response(
         The dof labels whose displacements are returned.
     support : (str, complex), optional
         Base excitation: its direction and support acceleration ``a_g`` (m/s^2); the base's
-        pseudo-force in ``forces`` is then left out (the structure's ``-M r a_g`` and each
-        absorber's ``-m_j a_g`` load it). FE models only.
+        pseudo-force in ``forces`` is then left out (the structure's ``-M r a_g``, or for
+        imported modes ``-Gamma a_g`` from their file, and each absorber's ``-m_j a_g`` load
+        it).
     absolute : bool, optional
         Under base excitation, absolute displacements (default: relative to the support).
     to : sequence of str or None, optional
@@ -469,13 +470,15 @@ def full_model_response(
     Raises
     ------
     ValueError
-        Base excitation of imported modes (no ``M`` for ``M r``).
+        Base excitation of imported modes whose file gives no participation factors.
     """
     if support is not None:
         from absorber_opt.design.modal_host import BASE_PREFIX, support_motion
 
         if not structure.has_matrices:
-            raise ValueError("base excitation needs the model's M (imported modes give no M r)")
+            return _modes_base_response(
+                structure, absorbers, at, frequency_hz, outputs, support, absolute, to
+            )
         forces = {d: v for d, v in forces.items() if not d.startswith(BASE_PREFIX)}
         x, st = _direct_response(structure, absorbers, at, forces, frequency_hz, outputs, support)
         if absolute:
@@ -486,6 +489,21 @@ def full_model_response(
         every = modes_host(structure, pts, residual=False)
         return coupled_response(every, frequency_hz, absorbers, at, forces, list(outputs), to=to)
     return _direct_response(structure, absorbers, at, forces, frequency_hz, outputs, None, to)
+
+
+def _modes_base_response(
+    model: ModalModel, absorbers, at, frequency_hz, outputs, support, absolute, to
+):
+    """Base excitation of imported modes by superposition of every flexible mode the file
+    holds, the load ``-Gamma a_g`` from its participation factors."""
+    from absorber_opt.design.modal_host import base_load
+
+    pts = list(dict.fromkeys([*at, *(t for t in to or () if t), *outputs]))
+    every = modes_host(model, pts, residual=False, base=(support[0],))
+    load = base_load(every, *support)
+    return coupled_response(
+        every, frequency_hz, absorbers, at, load, list(outputs), support, absolute, to
+    )
 
 
 def _direct_response(
@@ -837,21 +855,20 @@ def _load_cases(root: Table, mck: MCK | ModalModel, reference: str) -> list[Load
 def _base_case(t: Table, mck: MCK | ModalModel, rpm: float | None, default: str) -> LoadCase:
     """A ``[[load_cases]]`` entry of base excitation; its pseudo-force (which needs the
     host's reference mass) is added by `_with_base_forces`."""
-    from absorber_opt.design.modal_host import ROTATIONS, component
-
     key = "base_acceleration_m_s2"
     if t.has("forces"):
         raise t.fail("forces", f"give forces or {key}, not both")
-    if not mck.has_matrices:
+    if not mck.has_matrices and not mck.participation:
+        why = mck.meta.get("participation_refused", "the file gives none")
         raise t.fail(
             key,
-            "imported modes give no mass matrix for the base's load M r: "
-            "base excitation needs an FE model",
+            f"imported modes need the file's modal participation factors for the base's "
+            f"load (NASTRAN MEFFMASS): {why}",
         )
     amp = t.number(key, positive=True)
     phase = t.number("phase_deg", 0.0)
     direction = t.string("direction")
-    parts = {component(d) for d in mck.dofs} - set(ROTATIONS)
+    parts = _base_directions(mck)
     if direction not in parts:
         raise t.fail(
             "direction",
@@ -865,6 +882,16 @@ def _base_case(t: Table, mck: MCK | ModalModel, rpm: float | None, default: str)
     t.done()
     a = amp * cmath.exp(1j * math.radians(phase))
     return LoadCase({}, tuple(freqs), tuple(w), name, a, direction, motion)
+
+
+def _base_directions(structure: MCK | ModalModel) -> set[str]:
+    """The components a support may move in: an FE model's translations, or those imported
+    modes carry participation factors for."""
+    from absorber_opt.design.modal_host import ROTATIONS, component
+
+    if not structure.has_matrices:
+        return set(structure.participation)
+    return {component(d) for d in structure.dofs} - set(ROTATIONS)
 
 
 def _with_base_forces(cases, host: ModalHost) -> list[LoadCase]:
@@ -1112,8 +1139,8 @@ def build_host(structure: MCK | ModalModel, points, opts: dict) -> ModalHost:
     opts : dict
         Keyword options of [`modal_host`][absorber_opt.design.modal_host.modal_host] or
         [`modes_host`][]: ``n_modes`` or ``band_hz`` (Hz), ``reference``,
-        ``reference_mass`` (kg), ``residual`` and ``base`` (directions of base excitation,
-        FE models only).
+        ``reference_mass`` (kg), ``residual`` and ``base`` (directions of base excitation:
+        an FE model's translations, or those imported modes give participation factors for).
 
     Returns
     -------
@@ -1131,11 +1158,12 @@ def _check_bands(h: Table, structure, host: ModalHost, bands) -> None:
     if not bands:
         return
     top, f_max = bands[-1][1], float(np.max(host.frequencies_hz))
-    if top <= f_max:
+    every = not structure.has_matrices and _mode_count(structure) == host.n_modes
+    if top <= (structure.known_to_hz if every else f_max):
         return
     key = "band_hz" if h.has("band_hz") else "modes"
-    if not structure.has_matrices and _mode_count(structure) == host.n_modes:
-        why = f"beyond the modes the file holds (its highest flexible mode is {f_max:.6g} Hz)"
+    if every:
+        why = f"beyond the modes the file holds ({structure.range_text()})"
         objective = Table({}, h.file, "objective.")
         raise objective.fail("band_hz", f"reaches {top:g} Hz, {why}")
     raise h.fail(

@@ -381,12 +381,10 @@ def _imported_host_checks(root: Table, host: Host, info: dict, objective: Object
     band = getattr(objective, "intervals", None) or (
         [objective.band_hz] if getattr(objective, "band_hz", None) else []
     )
-    if band and max(hi for _, hi in band) > f_top:
+    if band and max(hi for _, hi in band) > model.known_to_hz:
         top = max(hi for _, hi in band)
         raise root.table("objective").fail(
-            "band_hz",
-            f"reaches {top:g} Hz, beyond the modes the file holds (its highest flexible mode "
-            f"is {f_top:.6g} Hz)",
+            "band_hz", f"reaches {top:g} Hz, beyond the modes the file holds ({model.range_text()})"
         )
     f = _objective_band(objective, f_top)
     h_all = model.frf(f, info["dof"], info["dof"])

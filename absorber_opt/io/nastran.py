@@ -308,6 +308,26 @@ def _norm_of(bdf) -> str | None:
     return str(methods[0].norm or "MASS").upper()
 
 
+def _deck_meta(deck, bdf: Path, n_found: int, f_max: float) -> dict:
+    """The deck's path and, when its eigenvalue search found every mode below its top
+    (``_search_top``, Hz), that top as ``modes_complete_to_hz``."""
+    meta: dict = {"bdf": str(bdf.resolve())}
+    top = _search_top(deck, n_found)
+    if top is not None and top >= f_max:
+        meta["modes_complete_to_hz"] = top
+    return meta
+
+
+def _search_top(bdf, n_found: int) -> float | None:
+    """The top of the deck's eigenvalue search, Hz, when it found every mode below it: one
+    EIGRL with V2 and no ND, or with ND above the modes found; else None."""
+    methods = [m for m in bdf.methods.values() if m.type == "EIGRL"]
+    if len(methods) != 1 or methods[0].v2 is None:
+        return None
+    nd = methods[0].nd
+    return float(methods[0].v2) if nd is None or n_found < int(nd) else None
+
+
 def _generalised_masses(
     p: Path,
     table: Any,
@@ -418,7 +438,7 @@ def read_op2(
     xyz, meta = _geometry(op2, deck, nids, system)
     meta.update({"format": "nastran-op2", "subcase": int(subcase)})
     if deck is not None:
-        meta["bdf"] = str(Path(bdf).resolve())
+        meta.update(_deck_meta(deck, Path(bdf), len(lam), float(freqs.max())))
     return ModalModel(
         frequencies_hz=freqs,
         damping_ratios=np.zeros(len(freqs)),
@@ -432,7 +452,56 @@ def read_op2(
         units=system.name,
         normalisation=how,
         meta=meta,
+        participation=_participation(op2, len(lam), gm, system, meta),
     )
+
+
+def _matrix(op2, name: str) -> np.ndarray | None:
+    """A dense float array of the OP2 matrix ``name``, None if the file has none."""
+    m = op2.matrices.get(name)
+    if m is None:
+        return None
+    data = m.data.toarray() if hasattr(m.data, "toarray") else m.data
+    return np.asarray(data, float)
+
+
+def _participation(op2, n_modes: int, gm: np.ndarray, u: UnitSystem, meta: dict) -> dict:
+    """[`_meffmass`][]'s factors; the reason it gives none is kept in ``meta``."""
+    participation, why = _meffmass(op2, len(op2.eigenvectors), n_modes, gm, u, meta)
+    if why:
+        meta["participation_refused"] = why
+    return participation
+
+
+def _meffmass(
+    op2, n_subcases: int, n_modes: int, gm: np.ndarray, u: UnitSystem, meta: dict
+) -> tuple[dict, str]:
+    """The modal participation factors of the rigid translations, from MEFFMASS's tables.
+
+    ``Gamma_r = phi_r^T M r`` of the mass-normalised shapes (kg^1/2, SI) is taken as the
+    sign of MPFACS (6 x n) times the root of MEFMASS, the modal effective mass ``Gamma_r^2``
+    (the file's mass unit): that holds whether a file's participation factor is divided by
+    the generalised mass or not, and the factor itself must agree with it under one of the
+    two. Returns ``({"T1": Gamma, ...}, "")``, or ``({}, reason)`` when the file's tables
+    cannot be read exactly as the shapes' (none, another size, another subcase, grids whose
+    displacement systems are not the basic one that MEFFMASS uses).
+    """
+    mpf, eff = _matrix(op2, "MPFACS"), _matrix(op2, "MEFMASS")
+    if mpf is None or eff is None:
+        return {}, "the OP2 holds no MEFFMASS tables (MPFACS, MEFMASS)"
+    if mpf.shape != (6, n_modes) or eff.shape != (6, n_modes) or n_subcases != 1:
+        return {}, f"its MEFFMASS tables are not those of the {n_modes} modes read"
+    if any(meta.get("grid_cd", {}).values()):
+        return {}, "some grids' displacement systems are not the basic one of MEFFMASS"
+    if not (np.isfinite(mpf).all() and np.isfinite(eff).all()) or (eff < 0).any():
+        return {}, "its MEFFMASS tables hold a non-finite or negative value"
+    mag = np.sqrt(eff[:3])  # (3, n), file mass^1/2
+    scale = max(float(mag.max()), 1e-300)
+    agree = [np.abs(np.abs(mpf[:3]) * f - mag).max() <= 1e-6 * scale for f in (gm**0.5, gm**-0.5)]
+    if not any(agree):
+        return {}, "its participation factors (MPFACS) disagree with its effective masses"
+    gamma = np.sign(mpf[:3]) * mag * math.sqrt(u.mass_kg)
+    return {c: gamma[i].copy() for i, c in enumerate(("T1", "T2", "T3"))}, ""
 
 
 def _check_deck_grids(p: Path, bdf: Path, deck, nids: np.ndarray) -> None:
@@ -482,7 +551,8 @@ def _geometry(op2, deck, nids: np.ndarray, u: UnitSystem) -> tuple[np.ndarray, d
     else:
         bgpdt = getattr(op2.op2_results, "bgpdt", None)
         eqexin = getattr(op2.op2_results, "eqexin", None)
-        if bgpdt is not None and eqexin is not None and len(eqexin.nid) == len(bgpdt.xyz):
+        # a BGPDT of another layout (pyNastran reads Simcenter 2022's as 5 columns) gives none
+        if bgpdt is not None and eqexin is not None and np.shape(bgpdt.xyz) == (len(eqexin.nid), 3):
             pos = dict(
                 zip(np.asarray(eqexin.nid, int).tolist(), np.asarray(bgpdt.xyz, float), strict=True)
             )

@@ -473,6 +473,18 @@ def _participation(op2, n_modes: int, gm: np.ndarray, u: UnitSystem, meta: dict)
     return participation
 
 
+def _displacement_systems(op2, meta: dict) -> list[int] | None:
+    """The grids' displacement (CD) system ids: the deck's, else the OP2's GPDT; None when
+    neither gives them (shapes in unknown systems cannot meet MEFFMASS's basic ``r``)."""
+    if "grid_cd" in meta:
+        return list(meta["grid_cd"].values())
+    gpdt = getattr(op2.op2_results, "gpdt", None)
+    table = getattr(gpdt, "nid_cp_cd_ps", None)
+    if table is None or np.ndim(table) != 2 or np.shape(table)[1] < 3:
+        return None
+    return [int(c) for c in np.asarray(table)[:, 2]]
+
+
 def _meffmass(
     op2, n_subcases: int, n_modes: int, gm: np.ndarray, u: UnitSystem, meta: dict
 ) -> tuple[dict, str]:
@@ -491,7 +503,10 @@ def _meffmass(
         return {}, "the OP2 holds no MEFFMASS tables (MPFACS, MEFMASS)"
     if mpf.shape != (6, n_modes) or eff.shape != (6, n_modes) or n_subcases != 1:
         return {}, f"its MEFFMASS tables are not those of the {n_modes} modes read"
-    if any(meta.get("grid_cd", {}).values()):
+    cds = _displacement_systems(op2, meta)
+    if cds is None:
+        return {}, "without its deck ([modes] bdf) or a GPDT table the grids' systems are unknown"
+    if any(c > 0 for c in cds):
         return {}, "some grids' displacement systems are not the basic one of MEFFMASS"
     if not (np.isfinite(mpf).all() and np.isfinite(eff).all()) or (eff < 0).any():
         return {}, "its MEFFMASS tables hold a non-finite or negative value"

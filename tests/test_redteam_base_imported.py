@@ -60,3 +60,31 @@ def test_without_the_deck_or_a_gpdt_no_participation(monkeypatch):
 def test_without_the_deck_a_basic_gpdt_keeps_the_factors(monkeypatch):
     model = _read_with_gpdt(monkeypatch, lambda results: None)  # every CD 0 in this file
     assert set(model.participation) == {"T1", "T2", "T3"}
+
+
+def test_an_output_at_the_clamped_grid_is_refused_in_one_line(tmp_path):
+    """Grid 1 is the deck's SPC 123456 grid: every mode's shape is 0 there, so a mount's
+    force through it is 0 whatever the absorber (the design reported objective 0 and a
+    full-model check of 0/0 passed as 0)."""
+    import os
+    import subprocess
+    import sys
+
+    text = (REPO / "studies" / "pn_mwe_base.toml").read_text()
+    text = text.replace(
+        'output = "acceleration"',
+        'output = "force"\nmount_stiffness_N_m = 1.0e6\nmount_damping_N_s_m = 20.0',
+    ).replace('motion = "absolute"', 'motion = "relative"')
+    study = tmp_path / "mount_at_base.toml"
+    study.write_text(text + '\n[[outputs]]\ndof = "g1.T1"\n')
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    run = subprocess.run(
+        [sys.executable, "-m", "absorber_opt", "design", str(study)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert run.returncode == 2
+    assert run.stderr.count("\n") == 1 and "outputs[0].dof" in run.stderr
+    assert "Traceback" not in run.stderr

@@ -983,9 +983,20 @@ def _outputs(root: Table, mck: MCK | ModalModel, reference: str, quantity: str, 
             key = o.integer("absorber", min=0, max=n_abs - 1)
         else:
             key = _dof(o, "dof", mck)
+            _check_moves(o, mck, key)
         out[key] = o.number("weight", 1.0, nonnegative=True)
         o.done()
     return out
+
+
+def _check_moves(o: Table, structure: MCK | ModalModel, dof: str) -> None:
+    """Refuse an output at a dof no imported mode moves (a clamped grid): its response is
+    zero, or the support's, whatever the absorbers, and the full-model check's relative
+    difference of it is 0/0."""
+    if structure.has_matrices:
+        return
+    if not np.any(structure.shapes[structure.index(dof)]):
+        raise o.fail("dof", f"{dof}: no mode of the file moves it (a constrained dof?)")
 
 
 def _objective(root: Table) -> tuple[str, tuple, str, object, tuple | None]:

@@ -205,12 +205,24 @@ class ModalModel:
     def known_to_hz(self) -> float:
         """Hz up to which the file holds every mode of the structure: the top of the
         eigenvalue search that found them all (NASTRAN's EIGRL V2), else its highest mode.
-        Above it, modes the file does not hold may lie."""
+        Above it, modes the file does not hold may lie.
+
+        Returns
+        -------
+        float
+            That frequency, Hz.
+        """
         top = float(np.max(self.frequencies_hz)) if self.n_modes else 0.0
         return max(top, float(self.meta.get("modes_complete_to_hz", top)))
 
     def range_text(self) -> str:
-        """What the file says of its modes' range, in words (for a band refused beyond it)."""
+        """What the file says of its modes' range, in words (for a band refused beyond it).
+
+        Returns
+        -------
+        str
+            The top of a complete eigenvalue search (Hz), or the highest flexible mode (Hz).
+        """
         f_max = float(np.max(self.flexible().frequencies_hz))
         if self.known_to_hz > f_max:
             return f"every mode up to {self.known_to_hz:g} Hz, the top of its eigenvalue search"

@@ -21,10 +21,12 @@ def run_json(capsys, *argv) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-def direct_tip(mck, freqs, absorbers=()) -> np.ndarray:
-    """Independent oracle: augment the matrices by hand, one dense solve per frequency."""
+def direct_tip(mck, freqs, absorbers=(), drive: str | None = None) -> np.ndarray:
+    """Independent oracle: augment the matrices by hand, one dense solve per frequency; the
+    absorbers at the attachment dof, force and response at ``drive`` (default the same)."""
     n, p = mck.n, len(absorbers)
     t = mck.index(mck.attachment_dof)
+    d = t if drive is None else mck.index(drive)
     M, C, K = (np.zeros((n + p, n + p)) for _ in range(3))
     M[:n, :n], C[:n, :n], K[:n, :n] = mck.M, mck.C, mck.K
     for j, a in enumerate(absorbers):
@@ -35,11 +37,11 @@ def direct_tip(mck, freqs, absorbers=()) -> np.ndarray:
         C[[t, i], [t, i]] += a.damping
         C[t, i] = C[i, t] = -a.damping
     e = np.zeros(n + p)
-    e[t] = 1.0
+    e[d] = 1.0
     out = []
     for f in freqs:
         w = 2 * np.pi * f
-        out.append(np.linalg.solve(K - w * w * M + 1j * w * C, e)[t])
+        out.append(np.linalg.solve(K - w * w * M + 1j * w * C, e)[d])
     return np.array(out)
 
 
@@ -66,6 +68,23 @@ def test_design_attached_at_tip(capsys, tmp_path):
     mck = assemble(load_structure(), "lumped", 10)
     h = as_complex(out["receptance_m_per_N"])
     np.testing.assert_allclose(h, direct_tip(mck, freqs, ABSORBERS), rtol=1e-9)
+
+
+def test_driving_point_elsewhere(capsys, tmp_path):
+    """``--dof``: the force and the response at another dof, the absorbers where the design
+    put them (the tip)."""
+    write_design(tmp_path, None, ABSORBERS, {"source": "thesis §4.2.4.1"})
+    freqs = [12.0, 20.0, 40.0]
+    args = ("--design", str(tmp_path / "design.json"), "--dof", "w5", "--freq-hz", "12", "20", "40")
+    out = run_json(capsys, *args)
+    assert out["dof"] == "w5" and out["attachment_dof"] == "w10"
+    mck = assemble(load_structure(), "lumped", 10)
+    h = as_complex(out["receptance_m_per_N"])
+    np.testing.assert_allclose(h, direct_tip(mck, freqs, ABSORBERS, drive="w5"), rtol=1e-9)
+    assert np.max(np.abs(h / direct_tip(mck, freqs, ABSORBERS) - 1)) > 1e-2  # not the tip's
+    assert main(["frf", "--dof", "w99", "--freq-hz", "20"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--dof: 'w99' is not a dof of test_beam" in err
 
 
 def test_fem_method_and_plot(capsys, tmp_path):

@@ -1,7 +1,7 @@
-"""``absorber-opt frf [MODEL] [--design DESIGN.json] --freq-hz F ...``: tip receptance.
+"""``absorber-opt frf [MODEL] [--design DESIGN.json] [--dof DOF] --freq-hz F ...``.
 
 The driving-point receptance (m/N) at the structure's tip (``attachment_dof``: the beam's
-free end, the tail boom's hub) for a tip force, with a design's absorbers attached if one
+free end, the tail boom's hub), or at ``--dof``, for a force there, with a design's absorbers attached if one
 is given, at the design's ``attachment.dof`` (the model's attachment dof if the design
 names none). A design made for another model is refused, and so is a dof the model does not
 have. Computed by [`absorber_opt.analysis.lti.frequency_response`][].
@@ -46,6 +46,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs=3,
         metavar=("START", "STOP", "N"),
         help="N frequencies evenly spaced from START to STOP, Hz",
+    )
+    p.add_argument(
+        "--dof",
+        metavar="DOF",
+        help="the driving point: force and response there (default the model's attachment "
+        "dof; e.g. the dof of a design's absorbers, where its effect shows)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the |receptance| plot as PNG")
@@ -120,8 +126,21 @@ def _write_png(fig, path: Path) -> None:
 
 
 def _tip(model) -> str:
-    """The driving-point dof: the model's attachment dof."""
+    """The model's attachment dof."""
     return model.attachment_dof
+
+
+def _driving_dof(model, args: argparse.Namespace) -> str:
+    """The driving-point dof: ``--dof``, checked against the model's dofs, else the model's
+    attachment dof."""
+    if args.dof is None:
+        return _tip(model)
+    if args.dof not in model.dofs:
+        raise InputError(
+            f"--dof: {args.dof!r} is not a dof of {args.model} ({len(model.dofs)} dofs; its "
+            f"attachment dof is {_tip(model)!r})"
+        )
+    return args.dof
 
 
 def _for_a_given_host(design) -> bool:
@@ -260,7 +279,7 @@ def _run(args: argparse.Namespace) -> int:
     freqs = frequencies_from_args(args)
     plot, netcdf = _outputs(args)  # checked before any work
     bare, method, segments = _model(args)
-    tip = _tip(bare)
+    tip = _driving_dof(bare, args)
     design, each = None, []
     if args.design is not None:
         design, each = _attach(bare, args)
@@ -291,7 +310,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(out)
         return 0
-    print(f"{args.model} ({method or 'model'}), tip dof {tip}, {label}")
+    print(f"{args.model} ({method or 'model'}), driving point {tip}, {label}")
     bare_mag = out.get("bare_receptance_m_per_N", {}).get("magnitude")
     head = f"{'frequency (Hz)':>16} {'|H| (m/N)':>14} {'phase (deg)':>12}"
     print(head + (f" {'bare |H| (m/N)':>15}" if bare_mag else ""))

@@ -1,10 +1,10 @@
 """``absorber-opt frf [MODEL] [--design DESIGN.json] [--dof DOF] --freq-hz F ...``.
 
 The driving-point receptance (m/N) at the structure's tip (``attachment_dof``: the beam's
-free end, the tail boom's hub), or at ``--dof``, for a force there, with a design's absorbers attached if one
-is given, at the design's ``attachment.dof`` (the model's attachment dof if the design
-names none). A design made for another model is refused, and so is a dof the model does not
-have. Computed by [`absorber_opt.analysis.lti.frequency_response`][].
+free end, the tail boom's hub), or at ``--dof``, for a force there, with a design's
+absorbers attached if one is given, at the design's ``attachment.dof`` (the model's
+attachment dof if the design names none). A design made for another model is refused, and
+so is a dof the model does not have. Computed by [`absorber_opt.analysis.lti.frequency_response`][].
 
 JSON (``--json``): model, method, segments, design, absorbers, attachment_dof, dof,
 frequencies_hz and ``receptance_m_per_N`` = {real, imag, magnitude, phase_deg} (m/N, m/N,

@@ -733,6 +733,23 @@ def _mode_count(structure: MCK | ModalModel) -> int:
     return structure.n
 
 
+def _check_pair_kept(t: Table, freqs, n: int) -> None:
+    """Refuse ``modes = n`` that keeps one of modes of one frequency (to 1e-6) and drops
+    another: a file's basis of such a group is arbitrary (a round beam's two bending planes
+    in any orientation), so keeping part of it keeps an arbitrary direction of the motion."""
+    f = np.asarray(freqs, float)
+    if n >= len(f) or abs(f[n] - f[n - 1]) > 1e-6 * f[n - 1]:
+        return
+    same = np.abs(f - f[n - 1]) <= 1e-6 * f[n - 1]
+    lo, hi = int(np.argmax(same)), len(f) - int(np.argmax(same[::-1]))
+    keep = f"{lo} or {hi}" if lo else f"{hi}"
+    raise t.fail(
+        "modes",
+        f"{n} splits the {int(same.sum())} modes at {f[n - 1]:.6g} Hz (one frequency, a "
+        f"basis of the file's choosing): retain {keep}",
+    )
+
+
 def _host_spec(t: Table, mck: MCK | ModalModel) -> dict:
     """The modal host's options. Imported modes retain all their flexible modes by default
     (an FE model its first mode, as before): the modes a file holds are all it knows."""
@@ -749,6 +766,8 @@ def _host_spec(t: Table, mck: MCK | ModalModel) -> dict:
         top = _mode_count(mck)
         default = 1 if mck.has_matrices else top
         opts["n_modes"] = t.integer("modes", default, min=1, max=top)
+        if not mck.has_matrices:
+            _check_pair_kept(t, mck.flexible().frequencies_hz, opts["n_modes"])
     opts["reference"] = _dof(t, "reference", mck, _attachment(mck))
     if opts["reference"] is None:
         raise t.fail("reference", "the model has no attachment dof: give one")

@@ -61,3 +61,28 @@ def test_modes_that_keep_whole_pairs_load(tmp_path, modes):
     assert st.host.n_modes == modes
     f = np.asarray(st.host.frequencies_hz)
     assert np.unique(np.round(f, 6)).size == modes // 2  # whole pairs
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda td: td.harmonic(60_000.0, [1.0], [1.0], 1.0, 2000.0),  # 1000 Hz at 2000 Hz
+        lambda td: td.harmonic(30_000.0, [1.0, 2.5], [1.0, 1.0], 1.0, 2000.0),  # 1250 Hz
+        lambda td: td.run_up(100.0, 1200.0, 1.0, 40.0, [1.0, 2.0], [1.0, 1.0]),  # 40 Hz at 40
+    ],
+)
+def test_harmonics_at_or_above_nyquist_are_refused(make):
+    """Sampled at or above half the rate, a harmonic aliases to a lower frequency: the
+    simulation ran at the alias, silently."""
+    from absorber_opt.analysis import time_domain as td
+
+    with pytest.raises(InputError, match="Nyquist"):
+        make(td)
+
+
+def test_harmonics_below_nyquist_run():
+    from absorber_opt.analysis import time_domain as td
+
+    load = td.harmonic(59_000.0, [1.0], [1.0], 0.05, 2000.0)  # 983.3 Hz
+    t = load.time_s
+    np.testing.assert_allclose(load.force, np.cos(2 * np.pi * 59_000.0 / 60.0 * t), atol=1e-9)

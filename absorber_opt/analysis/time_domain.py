@@ -120,6 +120,12 @@ def _orders(orders: Sequence[float], amplitudes: Sequence[complex]) -> tuple:
 def _rotor_load(t, rpm, cycles, orders, amplitudes, kind, params, scale=None) -> Load:
     """Harmonics of the shaft: ``cycles`` (revolutions since t = 0) at the samples."""
     o, a = _orders(orders, amplitudes)
+    top, nyquist = float(o.max() * np.max(rpm)) / 60.0, 0.5 / float(t[1] - t[0])
+    if top >= nyquist:  # sampled, it would alias to a lower frequency, silently
+        raise InputError(
+            f"rate_hz: the highest harmonic, {top:g} Hz, is at or above the Nyquist "
+            f"frequency {nyquist:g} Hz: raise the sample rate above {2 * top:g} Hz"
+        )
     phase = TWO_PI * o[:, None] * cycles[None, :]
     env = np.repeat(a[:, None], len(t), axis=1) * (1.0 if scale is None else scale[None, :])
     force = np.real(env * np.exp(1j * phase)).sum(axis=0)

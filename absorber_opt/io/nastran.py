@@ -466,7 +466,7 @@ def _matrix(op2, name: str) -> np.ndarray | None:
 
 
 def _participation(op2, n_modes: int, gm: np.ndarray, u: UnitSystem, meta: dict) -> dict:
-    """[`_meffmass`][]'s factors; the reason it gives none is kept in ``meta``."""
+    """`_meffmass`'s factors; the reason it gives none is kept in ``meta``."""
     participation, why = _meffmass(op2, len(op2.eigenvectors), n_modes, gm, u, meta)
     if why:
         meta["participation_refused"] = why

@@ -44,6 +44,7 @@ file holds it (NASTRAN's MEFFMASS: the ``participation`` of
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -77,8 +78,8 @@ class ModalHost:
     reference
         The point that mass ratios and the normalisation refer to.
     reference_mass
-        kg: the modal mass of the first retained mode at ``reference`` (``1/phi^2``) unless
-        the study states another.
+        kg: the modal mass at ``reference`` (``1/phi^2``) of the lowest retained mode that
+        moves it (as [`as_host`][]) unless the study states another.
     base
         Labels of the base-excitation pseudo-points among ``points`` (``"base.uy"``; module
         docstring); empty by default.
@@ -191,7 +192,8 @@ class ModalHost:
 
     def reference_host(self) -> Host:
         """The 1-DOF host of mass ``reference_mass`` tuned to the first retained mode: the
-        host that mass ratios refer to ([`as_host`][] when the reference mass is modal).
+        host that mass ratios refer to (of [`as_host`][]'s mass when the reference mass is
+        modal; its frequency is the first retained mode's, which may not move the point).
 
         Returns
         -------
@@ -218,16 +220,39 @@ class ModalHost:
             stiffness (N/m) and damping (N s/m) of that mode's frequency and damping
             ratio.
         """
-        f = np.asarray(self.frequencies_hz, float)
-        row = self.shapes[self.index(self.reference)]
-        # the lowest mode that moves the point (an axial point sees no bending mode)
         real = [i for i, p in enumerate(self.points) if p not in self.base]
-        moves = np.abs(row) > 1e-9 * float(np.max(np.abs(self.shapes[real])))
-        first = int(np.argmax(moves)) if moves.any() else 0
-        group = np.abs(f - f[first]) <= 1e-6 * f[first]
-        w1 = TWO_PI * float(f[first])
-        m = 1.0 / float(np.sum(row[group] ** 2))
+        row = self.shapes[self.index(self.reference)]
+        m, first = _moving_mode_mass(row, self.shapes[real], self.frequencies_hz)
+        w1 = TWO_PI * float(self.frequencies_hz[first])
         return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[first]) * w1 * m)
+
+
+def _moving_mode_mass(row: np.ndarray, shapes: np.ndarray, freqs) -> tuple[float, int]:
+    """The modal mass (kg) at a point of the lowest mode that moves it (an axial point sees
+    no bending mode), its group of one frequency (to 1e-6) summed, and that mode's index.
+
+    Parameters
+    ----------
+    row : numpy.ndarray
+        (n_modes,) mass-normalised shape entries at the point, kg^-1/2.
+    shapes : numpy.ndarray
+        (n_points, n_modes) the shapes at the real points: "moves" is relative to them.
+    freqs : array_like
+        (n_modes,) natural frequencies, Hz.
+
+    Returns
+    -------
+    mass : float
+        ``1 / sum phi_p^2`` over the group, kg (inf if no mode moves the point).
+    first : int
+        The index of the lowest mode that moves the point (0 if none does).
+    """
+    f = np.asarray(freqs, float)
+    moves = np.abs(row) > 1e-9 * float(np.max(np.abs(shapes)))
+    first = int(np.argmax(moves)) if moves.any() else 0
+    group = np.abs(f - f[first]) <= 1e-6 * f[first]
+    total = float(np.sum(row[group] ** 2))
+    return (1.0 / total if total > 0.0 else math.inf), first
 
 
 def modal_host(
@@ -254,8 +279,10 @@ def modal_host(
         Retain the lowest ``n_modes`` modes, or those with frequencies in ``band_hz`` (Hz,
         and at least one). Default: 1.
     reference, reference_mass
-        Point (default ``mck.attachment_dof``) and mass (kg, default the modal mass of the
-        first retained mode there) that mass ratios refer to.
+        Point (default ``mck.attachment_dof``) and mass (kg, default the modal mass there
+        of the lowest retained mode that moves it, as
+        [`as_host`][absorber_opt.design.modal_host.ModalHost.as_host]) that mass
+        ratios refer to.
     residual
         Add the static flexibility of the truncated modes (needs a non-singular ``K``).
     base
@@ -299,8 +326,13 @@ def modal_host(
         E[idx, np.arange(len(idx))] = 1.0
         G = np.linalg.solve(np.asarray(mck.K, float), E)[idx]
         R = 0.5 * (G + G.T) - (shapes / w**2) @ shapes.T
-    p = labels.index(ref)
-    m_ref = reference_mass if reference_mass is not None else 1.0 / float(shapes[p, 0]) ** 2
+    # the mass ratio's mass is the host line's (``as_host``): the lowest retained mode that
+    # moves the reference, not the first (a vertical mode at a lateral point gave 1e26 kg)
+    m_ref = reference_mass
+    if m_ref is None:
+        m_ref = _moving_mode_mass(shapes[labels.index(ref)], shapes, freqs)[0]
+        if math.isinf(m_ref):
+            raise ValueError(f"no retained mode moves the reference {ref}")
     if base:
         shapes, R = _with_base(mck, V, w, idx, base, float(m_ref), R if residual else None)
         labels = (*labels, *(BASE_PREFIX + d for d in base))

@@ -9,7 +9,7 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     modes = 30                    # retained modes (or band_hz = [0.0, 400.0], Hz)
     residual = true               # static flexibility of the truncated modes (default true)
     reference = "n24.uy"          # dof of the mass ratios (default: the model's attachment dof)
-    reference_mass = "modal"      # "modal" (1/phi_1^2 at reference) or a mass in kg
+    reference_mass = "modal"      # "modal" (1/phi^2 at reference, its lowest mode) or kg
     # method = "lumped"; segments = 10   # beam models, as for the 1-DOF host
 
     [excitation]                  # optional: rpm for load cases given by orders
@@ -499,7 +499,11 @@ def _modes_base_response(
     from absorber_opt.design.modal_host import base_load
 
     pts = list(dict.fromkeys([*at, *(t for t in to or () if t), *outputs]))
-    every = modes_host(model, pts, residual=False, base=(support[0],))
+    # any reference and mass: the base's pseudo-force -m a_g on the row Gamma / m is the
+    # same load (a model without attachment_dof has a study's [host] reference, not this)
+    every = modes_host(
+        model, pts, reference=pts[0], reference_mass=1.0, residual=False, base=(support[0],)
+    )
     load = base_load(every, *support)
     return coupled_response(
         every, frequency_hz, absorbers, at, load, list(outputs), support, absolute, to

@@ -227,6 +227,16 @@ class ModalHost:
         return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[first]) * w1 * m)
 
 
+def _reference_mass(shapes: np.ndarray, freqs, p: int, ref: str) -> float:
+    """The default reference mass of an FE modal host, kg: [`_moving_mode_mass`][] at row
+    ``p`` (label ``ref``) of the retained ``shapes``; ValueError if no mode moves it (a
+    vertical mode at a lateral point gave 1e26 kg as the mass ratios' mass)."""
+    m = _moving_mode_mass(shapes[p], shapes, freqs)[0]
+    if math.isinf(m):
+        raise ValueError(f"no retained mode moves the reference {ref}")
+    return m
+
+
 def _moving_mode_mass(row: np.ndarray, shapes: np.ndarray, freqs) -> tuple[float, int]:
     """The modal mass (kg) at a point of the lowest mode that moves it (an axial point sees
     no bending mode), its group of one frequency (to 1e-6) summed, and that mode's index.
@@ -326,18 +336,13 @@ def modal_host(
         E[idx, np.arange(len(idx))] = 1.0
         G = np.linalg.solve(np.asarray(mck.K, float), E)[idx]
         R = 0.5 * (G + G.T) - (shapes / w**2) @ shapes.T
-    # the mass ratio's mass is the host line's (``as_host``): the lowest retained mode that
-    # moves the reference, not the first (a vertical mode at a lateral point gave 1e26 kg)
-    m_ref = reference_mass
-    if m_ref is None:
-        m_ref = _moving_mode_mass(shapes[labels.index(ref)], shapes, freqs)[0]
-        if math.isinf(m_ref):
-            raise ValueError(f"no retained mode moves the reference {ref}")
+    if reference_mass is None:  # as_host's: the lowest mode that moves it, not the first
+        reference_mass = _reference_mass(shapes, freqs, labels.index(ref), ref)
     if base:
-        shapes, R = _with_base(mck, V, w, idx, base, float(m_ref), R if residual else None)
+        shapes, R = _with_base(mck, V, w, idx, base, float(reference_mass), R if residual else None)
         labels = (*labels, *(BASE_PREFIX + d for d in base))
     pseudo = tuple(BASE_PREFIX + d for d in base)
-    return ModalHost(freqs, zeta, shapes, labels, R, ref, float(m_ref), pseudo)
+    return ModalHost(freqs, zeta, shapes, labels, R, ref, float(reference_mass), pseudo)
 
 
 def component(label: str) -> str:

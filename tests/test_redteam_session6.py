@@ -86,3 +86,16 @@ def test_harmonics_below_nyquist_run():
     load = td.harmonic(59_000.0, [1.0], [1.0], 0.05, 2000.0)  # 983.3 Hz
     t = load.time_s
     np.testing.assert_allclose(load.force, np.cos(2 * np.pi * 59_000.0 / 60.0 * t), atol=1e-9)
+
+
+def test_a_reference_no_mode_moves_is_named(tmp_path):
+    """The beam_modes cantilever is clamped at grid 1: no mode moves it, so it has no modal
+    mass for the mass ratios. The line named ``host.residual``; it names the reference."""
+    model = load_structure("beam_modes_uff")
+    assert not np.any(model.shapes[model.index("g1.T2")])  # clamped, as the file holds it
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY.format(modes=2).replace('reference = "g11.T2"', 'reference = "g1.T2"'))
+    with pytest.raises(InputError) as e:
+        load_study(path)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"{path}: host.reference: ") and "g1.T2" in msg, msg

@@ -227,13 +227,18 @@ class ModalHost:
         return Host(m, w1 * w1 * m, 2.0 * float(self.damping_ratios[first]) * w1 * m)
 
 
+class UnmovedReferenceError(ValueError):
+    """No retained mode moves a host's reference point: it has no modal mass for the
+    mass ratios (a study names its ``reference`` for it)."""
+
+
 def _reference_mass(shapes: np.ndarray, freqs, p: int, ref: str) -> float:
     """The default reference mass of an FE modal host, kg: [`_moving_mode_mass`][] at row
     ``p`` (label ``ref``) of the retained ``shapes``; ValueError if no mode moves it (a
     vertical mode at a lateral point gave 1e26 kg as the mass ratios' mass)."""
     m = _moving_mode_mass(shapes[p], shapes, freqs)[0]
     if math.isinf(m):
-        raise ValueError(f"no retained mode moves the reference {ref}")
+        raise UnmovedReferenceError(f"no retained mode moves the reference {ref}")
     return m
 
 
@@ -489,9 +494,9 @@ def modes_host(
     Raises
     ------
     ValueError
-        A base direction the file gives no participation factors for.
+        A base direction the file gives no participation factors for;
+        [`UnmovedReferenceError`][] if no flexible mode moves the reference.
     """
-    from absorber_opt.modal_model import one_mode_host
 
     flex = model.flexible()
     if flex.n_modes == 0:
@@ -511,7 +516,7 @@ def modes_host(
     R = np.zeros((len(labels), len(labels)))
     if residual and (~keep).any():
         R = (V[:, ~keep] / w[~keep] ** 2) @ V[:, ~keep].T
-    m_ref = reference_mass if reference_mass is not None else one_mode_host(flex, ref)[0]
+    m_ref = reference_mass if reference_mass is not None else _modes_reference_mass(flex, ref)
     zeta = np.asarray(flex.damping_ratios, float)[keep]
     if not base:
         return ModalHost(freqs[keep], zeta, V[:, keep], labels, R, ref, float(m_ref))
@@ -530,6 +535,17 @@ def _retained(freqs: np.ndarray, n_modes: int | None, band_hz) -> np.ndarray:
     if not keep.any():
         raise ValueError(f"no mode in the band {band_hz[0]:g}-{band_hz[1]:g} Hz")
     return keep
+
+
+def _modes_reference_mass(model: ModalModel, ref: str) -> float:
+    """The default reference mass of imported modes, kg: their 1-DOF modal host's at
+    ``ref``; [`UnmovedReferenceError`][] if no mode moves it (a clamped grid)."""
+    from absorber_opt.modal_model import one_mode_host
+
+    try:
+        return one_mode_host(model, ref)[0]
+    except ValueError as exc:
+        raise UnmovedReferenceError(str(exc)) from None
 
 
 def _file_participation(model: ModalModel, base: Sequence[str]) -> np.ndarray:

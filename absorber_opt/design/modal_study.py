@@ -935,8 +935,12 @@ def _study_host(h: Table, structure, pts, opts: dict, cases) -> tuple[ModalHost,
     base = tuple(dict.fromkeys(c.direction for c in cases if c.base_m_s2 is not None))
     if base:
         opts["base"] = base
+    from absorber_opt.design.modal_host import UnmovedReferenceError
+
     try:
         host = build_host(structure, pts, opts)
+    except UnmovedReferenceError as exc:
+        raise h.fail("reference", str(exc)) from None
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise h.fail("band_hz" if "band_hz" in opts else "residual", str(exc)) from None
     return host, _with_base_forces(cases, host)

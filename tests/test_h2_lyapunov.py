@@ -8,6 +8,7 @@ import casadi as cs
 import numpy as np
 import pytest
 import scipy.integrate
+import scipy.linalg
 
 from absorber_opt.design.absorber import Absorber, Host
 from absorber_opt.design.h2_lyapunov import (
@@ -15,6 +16,8 @@ from absorber_opt.design.h2_lyapunov import (
     SingularLyapunov,
     dimensionless_parameters,
     h2_expression,
+    pattern,
+    state_matrix,
 )
 from absorber_opt.design.objectives import h2
 from absorber_opt.design.problem import DesignProblem, total_mass_ratio
@@ -171,6 +174,41 @@ def test_gradient_and_hessian_match_finite_differences(n, schur):
     assert np.abs(g - g_fd).max() <= 1e-7 * np.abs(g).max()
     assert np.abs(H - H_fd).max() <= 1e-6 * np.abs(H).max()
     assert np.array_equal(H, H.T)
+
+
+def tangent_hessian(theta, n):
+    """The exact Hessian from one scipy Lyapunov solve per tangent, in physical
+    coordinates: A P + P A^T + e_h e_h^T = 0, A^T Q + Q A + pi e_0 e_0^T = 0,
+    A dP_l + dP_l A^T + E_l P + P E_l^T = 0, H_il = 2 tr(Q E_i dP_l) + 2 tr(Q E_l dP_i)."""
+    pat = pattern(n)
+    A = state_matrix(theta, pat)
+    E = [state_matrix(np.eye(len(theta))[l], pat) - pat.a0 for l in range(len(theta))]
+    B = np.zeros((len(A), 1))
+    B[n + 1, 0] = 1.0
+    P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
+    e0 = np.zeros((len(A), 1))
+    e0[0, 0] = 1.0
+    Q = scipy.linalg.solve_continuous_lyapunov(A.T, -math.pi * e0 @ e0.T)
+    dP = [scipy.linalg.solve_continuous_lyapunov(A, -(El @ P + P @ El.T)) for El in E]
+    M = np.array([[np.trace(Q @ Ei @ dPl) for Ei in E] for dPl in dP])
+    return 2 * (M + M.T)
+
+
+@pytest.mark.parametrize(("n", "zeta"), [(6, 0.1), (9, 0.4), (3, 1.5)])
+def test_structured_hessian_equals_one_lyapunov_solve_per_tangent(n, zeta):
+    """The O(N^3) Hessian (resolvents of the arrowhead host-absorber matrix) against the
+    tangents solved one by one; zeta 1.5: overdamped absorbers, real eigenvalues."""
+    host, absorbers = host_and_absorbers(n, seed=20 + n)
+    absorbers = [
+        Absorber.from_ratios(1.7, a.mass / host.mass, 3.0 * (1 + 0.05 * i), zeta)
+        for i, a in enumerate(absorbers)
+    ]
+    theta = theta_of(host, absorbers)
+    eng = LyapunovH2(n)
+    assert type(eng._at(theta)).__name__ == "_Eigen"
+    H = eng.hessian(theta)
+    H_ref = tangent_hessian(theta, n)
+    assert np.abs(H - H_ref).max() <= 1e-10 * np.abs(H_ref).max()
 
 
 def test_casadi_expression_derivatives_match_finite_differences_of_a_kronecker_solve():

@@ -241,6 +241,21 @@ class LyapunovH2:
         self._key: bytes | None = None
         self._point = None
 
+    def sparse_rows(self):
+        """The rows ``r_l`` of every ``E_l = e_{b_l} r_l^T`` (``R``) as a sparse matrix
+        (at most two entries a row), for products in O(entries).
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix
+            ``R``, shape ``(1 + 4 N, n_states)`` (dimensionless).
+        """
+        if getattr(self, "_sparse_R", None) is None or self._sparse_R.shape != self.R.shape:
+            import scipy.sparse
+
+            self._sparse_R = scipy.sparse.csr_matrix(self.R)
+        return self._sparse_R
+
     def input_matrix(self) -> np.ndarray | None:
         """The constant input matrix B (states x inputs), or None for the force on the
         host (``B = e_h``, the fast path): a shaping filter's ``B``, or another load's
@@ -337,6 +352,11 @@ def _gradient_from(PQ: np.ndarray, engine: LyapunovH2) -> np.ndarray:
     return 2 * np.bincount(pat.param, pat.value * PQ, minlength=engine.size)
 
 
+def _real_product(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``Re(X @ Y)`` of complex ``X``, ``Y`` as one real product (half the work)."""
+    return np.hstack([X.real, X.imag]) @ np.vstack([Y.real, -Y.imag])
+
+
 def _check_stable(real_parts: np.ndarray) -> None:
     """Raise [`SingularLyapunov`][] for an unstable ``A`` (an exterior iterate of the
     penalty method, with a negative mass, stiffness or damping): its mean square is
@@ -359,10 +379,11 @@ class _Eigen:
             return None
         if not np.linalg.norm(V, 1) * np.linalg.norm(Vi, 1) <= engine.max_condition:
             return None
-        return cls(lam, V, Vi, engine)
+        return cls(lam, V, Vi, engine, A)
 
-    def __init__(self, lam, V, Vi, engine: LyapunovH2):
+    def __init__(self, lam, V, Vi, engine: LyapunovH2, A: np.ndarray | None = None):
         _check_stable(lam.real)
+        self.A = A
         D = lam[:, None] + lam.conj()[None, :]
         if np.min(np.abs(D)) <= 1e-13 * max(float(np.max(np.abs(lam))), 1.0):
             raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
@@ -404,9 +425,68 @@ class _Eigen:
     def hessian(self) -> np.ndarray:
         if self._H is None:
             self.gradient()
-            M = -self._tangent_traces().real
+            arrow = self.A is not None and len(self.A) == 2 * (self.engine.n_absorbers + 1)
+            M = -(self._arrowhead_traces() if arrow else self._tangent_traces()).real
             self._H = 2 * (M + M.T)
         return self._H
+
+    def _pair_half(self) -> tuple[np.ndarray, bool]:
+        """The eigen-indices to sum over, and whether the sum is to be doubled: ``A`` is
+        real, its eigenvalues come in conjugate pairs, and a summand at a pair's conjugate
+        is the conjugate of that at the pair, so one of each pair gives ``M / 2`` up to an
+        imaginary part (discarded). With a real eigenvalue: every index, not doubled."""
+        J = np.flatnonzero(self.lam.imag > 0)
+        if 2 * len(J) == len(self.lam):
+            return J, True
+        return np.arange(len(self.lam)), False
+
+    def _arrowhead_traces(self) -> np.ndarray:
+        """``M[l, i] = tr(Q E_i dP_l)`` as [`_tangent_traces`][], in O(N^3) instead of
+        O(N^4), for the host with its absorbers alone (no filter states).
+
+        The sums over one eigen-index of ``K`` are resolvents:
+        ``sum_j V[c, j] V^-1[j, g] K[j, k] = (A + mu_k I)^-1[c, g]`` with
+        ``mu_k = conj(lambda_k)``. For an acceleration row ``g`` that column is
+        ``(-x, mu_k x)`` with ``D(mu) x = e_g``, ``D(mu) = mu^2 I + mu A_vv - A_vx``:
+        an arrowhead matrix (the host coupled to each absorber), whose inverse is
+        ``diag(delta) + w1 w2^T / sigma``. Each trace is then a sum over one
+        eigen-index: six products of (L, n/2) by (n/2, L) matrices.
+        """
+        eng, A, lam = self.engine, self.A, self.lam
+        U = eng.n_absorbers + 1
+        u = eng.row_index  # parameter -> its row (0 host, j absorber j)
+        J, twice = self._pair_half()
+        mu = lam[J].conj()
+        Axv, Avv = A[U:, :U], A[U:, U:]
+        # D(mu) = [[d0, p^T], [q, diag(d)]] per mu, and its inverse's factors
+        dg = mu[:, None] ** 2 + mu[:, None] * np.diag(Avv) - np.diag(Axv)
+        p = mu[:, None] * Avv[0, 1:] - Axv[0, 1:]
+        q = mu[:, None] * Avv[1:, 0] - Axv[1:, 0]
+        sigma = dg[:, 0] - np.sum(p * q / dg[:, 1:], axis=1)
+        one = np.ones((len(mu), 1))
+        delta = np.hstack([0 * one, 1 / dg[:, 1:]])
+        w1 = np.hstack([one, -q / dg[:, 1:]])
+        w2 = np.hstack([one, -p / dg[:, 1:]]) / sigma[:, None]
+        Rs = eng.sparse_rows()
+        RvJ = Rs @ self.V[:, J]  # r_i^T V, (L, m)
+        Yh = Rs @ (self.V @ self.Ph[:, J])  # r_l^T V Ph, (L, m)
+        Zq = self.Qh @ self.Vi[:, U:]  # V^H Q e_g, (n, U)
+        Qg = (self.Vi.conj().T @ Zq).real  # Q's columns g, (n, U)
+        Qxv, Qvv = Qg[:U], Qg[U:]
+        Rx, Rv = eng.R[:, :U], eng.R[:, U : 2 * U]
+        Zg = Zq[J][:, u]
+        alpha = mu[:, None] * (w1 @ Rv.T) - w1 @ Rx.T  # (m, L)
+        beta = mu.conj()[:, None] * (w1.conj() @ Qvv) - w1.conj() @ Qxv  # (m, U)
+        L = eng.size
+        # only real parts are needed (Re conj(a) b = Re a conj(b)): real products
+        Rc = RvJ.T.conj()
+        S = _real_product(
+            Yh * delta[:, u].T, np.hstack([mu[:, None] * Zg, Zg, mu[:, None] * Rc, Rc])
+        )
+        T = S[:, :L] * Rv.T[u] - S[:, L : 2 * L] * Rx.T[u]
+        T += S[:, 2 * L : 3 * L] * Qvv[np.ix_(u, u)] - S[:, 3 * L :] * Qxv[np.ix_(u, u)]
+        T += _real_product(Yh * w2[:, u].T, Zg * alpha + Rc * beta[:, u].conj())
+        return 2 * T if twice else T
 
     def _tangent_traces(self) -> np.ndarray:
         """``M[l, i] = tr(Q E_i dP_l)``, without forming the tangents ``dP_l``.

@@ -237,6 +237,36 @@ def test_casadi_expression_derivatives_match_finite_differences_of_a_kronecker_s
     assert np.abs(H - H_fd).max() <= 1e-6 * np.abs(H_fd).max()
 
 
+def test_chained_derivatives_in_host_and_absorber_symbols_of_several_shapes():
+    """The chain rule applied in numpy (one callback of every symbol theta depends on:
+    here a host 3-vector and a 2 x n matrix, the stiffnesses fixed numbers) against
+    differences of the oracle solve in all of them."""
+    host, absorbers = host_and_absorbers(3, seed=4)
+    n = len(absorbers)
+    hs, X = cs.MX.sym("host", 3), cs.MX.sym("X", 2, n)
+    ka = [a.stiffness for a in absorbers]
+    J = h2_expression(
+        hs[0], hs[1], hs[2], [X[0, j] for j in range(n)], [X[1, j] for j in range(n)], ka
+    )
+    y = cs.veccat(hs, X)
+    f = cs.Function("f", [y], [J, cs.gradient(J, y), cs.hessian(J, y)[0]])
+    y0 = np.concatenate(
+        [[host.mass, host.damping, host.stiffness]] + [[a.mass, a.damping] for a in absorbers]
+    )
+
+    def oracle(v):
+        h = Host(mass=v[0], stiffness=v[2], damping=v[1])
+        return kronecker_h2(h, [Absorber(v[3 + 2 * j], ka[j], v[4 + 2 * j]) for j in range(n)])
+
+    v, g, H = (np.array(o) for o in f(y0))
+    assert v.item() == pytest.approx(oracle(y0), rel=1e-11)
+    g_fd = central_differences(oracle, y0)
+    assert np.abs(g.ravel() - g_fd).max() <= 1e-6 * np.abs(g_fd).max()
+    H_fd = central_differences(lambda w: np.array(f(w)[1]).ravel(), y0)
+    assert np.abs(H - H_fd).max() <= 1e-6 * np.abs(H_fd).max()
+    assert np.array_equal(H, H.T)
+
+
 def test_an_undamped_system_has_no_mean_square():
     """Undamped host and absorber: the Lyapunov equation is singular. The engine raises,
     and through CasADi the value is NaN (silently: what the penalty method steps back from

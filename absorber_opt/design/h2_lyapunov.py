@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import casadi as cs
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
 PER_ABSORBER = 4  # kd, cd, a, b
 
@@ -251,8 +252,6 @@ class LyapunovH2:
             ``R``, shape ``(1 + 4 N, n_states)`` (dimensionless).
         """
         if getattr(self, "_sparse_R", None) is None or self._sparse_R.shape != self.R.shape:
-            import scipy.sparse
-
             self._sparse_R = scipy.sparse.csr_matrix(self.R)
         return self._sparse_R
 
@@ -478,14 +477,19 @@ class _Eigen:
         alpha = mu[:, None] * (w1 @ Rv.T) - w1 @ Rx.T  # (m, L)
         beta = mu.conj()[:, None] * (w1.conj() @ Qvv) - w1.conj() @ Qxv  # (m, U)
         L = eng.size
-        # only real parts are needed (Re conj(a) b = Re a conj(b)): real products
+        # only real parts are needed (Re conj(a) b = Re a conj(b)): real products. The
+        # terms in delta vanish on the host's row (delta_0 = 0): only absorbers' rows
+        a = np.flatnonzero(u != 0)
+        Ya = Yh[a] * delta[:, u[a]].T
         Rc = RvJ.T.conj()
-        S = _real_product(
-            Yh * delta[:, u].T, np.hstack([mu[:, None] * Zg, Zg, mu[:, None] * Rc, Rc])
-        )
-        T = S[:, :L] * Rv.T[u] - S[:, L : 2 * L] * Rx.T[u]
-        T += S[:, 2 * L : 3 * L] * Qvv[np.ix_(u, u)] - S[:, 3 * L :] * Qxv[np.ix_(u, u)]
-        T += _real_product(Yh * w2[:, u].T, Zg * alpha + Rc * beta[:, u].conj())
+        T = _real_product(Yh * w2[:, u].T, Zg * alpha + Rc * beta[:, u].conj())
+        S = _real_product(Ya, np.hstack([mu[:, None] * Rc, Rc]))
+        T[a] += S[:, :L] * Qvv[np.ix_(u[a], u)] - S[:, L:] * Qxv[np.ix_(u[a], u)]
+        # and rho_k[i, u_l] is nonzero at a few (l, i) only: r_i's entries in row u_l
+        for mask, scale in ((Rv.T[u[a]], mu), (-Rx.T[u[a]], None)):
+            la, i = np.nonzero(mask)
+            Zs = Zg[:, i] if scale is None else scale[:, None] * Zg[:, i]
+            T[a[la], i] += mask[la, i] * np.einsum("kj,jk->k", Ya[la], Zs).real
         return 2 * T if twice else T
 
     def _tangent_traces(self) -> np.ndarray:
@@ -617,8 +621,113 @@ def h2_expression(m, c, k, ma, ca, ka, vectors: tuple | None = None):
     theta = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka))
     if isinstance(theta, cs.MX) and not theta.is_constant():
         symbols = cs.symvar(theta)
-        theta = cs.Function("h2_theta", symbols, [theta]).expand()(*symbols)
+        phi = cs.Function("h2_theta", symbols, [theta]).expand()
+        z = cs.vertcat(*(cs.vec(x) for x in symbols))
+        return chained_h2(len(ma), phi, vectors)(z)
     return casadi_h2(len(ma), vectors)(theta)
+
+
+def chained_h2(n_absorbers: int, phi: cs.Function, vectors: tuple | None = None):
+    """``J(phi(z))`` as one CasADi callback of the symbols ``z`` that ``theta`` depends
+    on, the chain rule applied in numpy ([`Chained`][]); one per structure (the same
+    ``phi``), kept for the session (CasADi holds the callbacks by reference).
+
+    Through CasADi's own chain rule (the callback of ``theta`` after an SX function of
+    ``z``) IPOPT's Hessian cost a forward-over-adjoint sweep per design variable:
+    28 ms a call and a 2 s build at N = 64, against 8 ms for ``d2J/dtheta2`` itself.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N``.
+    phi : casadi.Function
+        SX function of the symbols (any shapes, in ``z``'s order) to ``theta``
+        (``1 + 4 N`` dimensionless parameters, [`dimensionless_parameters`][]).
+    vectors : (numpy.ndarray, numpy.ndarray), optional
+        Another response's constant input ``b`` and output rows ``C`` (see
+        [`LyapunovH2`][]); None: the host displacement under a force.
+
+    Returns
+    -------
+    casadi.Function
+        ``z -> J``: input the symbols' entries stacked in one dense column, output ``J``
+        (1 x 1), NaN where the mean square does not exist.
+    """
+    vkey = None if vectors is None else tuple(np.asarray(v, float).tobytes() for v in vectors)
+    key = ("chained", n_absorbers, vkey, phi.serialize())
+    fn = _CALLBACKS.get(key)
+    if fn is None:
+        engine = Chained(LyapunovH2(n_absorbers, vectors), phi)
+        fn = _CALLBACKS[key] = callback(engine, f"h2_chained_{n_absorbers}_{len(_CALLBACKS)}")
+    return fn
+
+
+class Chained:
+    """An engine of ``z`` (value, gradient, Hessian) for an engine of ``theta`` and an
+    SX function ``theta = phi(z)``: ``dJ/dz = J_phi^T g``, ``d2J/dz2 = J_phi^T H J_phi
+    + sum_i g_i d2 phi_i / dz2``, with ``J_phi`` and the last term sparse (each
+    ``theta_i`` depends on one absorber's variables and the host's).
+
+    Parameters
+    ----------
+    inner : LyapunovH2
+        The engine of ``theta``.
+    phi : casadi.Function
+        SX function of the symbols to ``theta`` (column of ``inner.size``).
+    """
+
+    def __init__(self, inner, phi: cs.Function):
+        self.inner = inner
+        sizes = [phi.sparsity_in(i) for i in range(phi.n_in())]
+        self.size = sum(sp.numel() for sp in sizes)
+        z = cs.SX.sym("z", self.size)
+        w = cs.SX.sym("w", inner.size)
+        parts, at = [], 0
+        for sp in sizes:  # the symbols' entries, column-major, back to their shapes
+            parts.append(cs.reshape(z[at : at + sp.numel()], sp.size1(), sp.size2()))
+            at += sp.numel()
+        theta = phi(*parts)
+        jac = cs.jacobian(theta, z)
+        # J_phi's pattern is fixed: one sparse matrix whose entries are updated in place
+        # (CasADi's column-compressed storage is scipy's CSC)
+        sp = jac.sparsity()
+        self._phi = cs.Function("phi_jac", [z], [theta, cs.vertcat(*jac.nonzeros())])
+        self._curv = cs.Function("phi_curv", [z, w], [cs.hessian(cs.dot(w, theta), z)[0]])
+        self._jac = scipy.sparse.csc_matrix(
+            (np.zeros(sp.nnz()), np.array(sp.row()), np.array(sp.colind())), shape=sp.size()
+        )
+        self._jac_t = self._jac.T  # shares the entries
+        self._key: bytes | None = None
+
+    def _at(self, z) -> None:
+        z = np.asarray(z, dtype=float).ravel()
+        key = z.tobytes()
+        if key != self._key:
+            self._key = None
+            theta, nz = self._phi(z)
+            self._jac.data[:] = np.asarray(nz).ravel()
+            self._z, self._theta, self._H, self._key = z, np.asarray(theta).ravel(), None, key
+
+    def value(self, z) -> float:
+        """``J(phi(z))`` (raises as [`LyapunovH2.value`][])."""
+        self._at(z)
+        return self.inner.value(self._theta)
+
+    def gradient(self, z) -> np.ndarray:
+        """``dJ/dz``, shape ``(size,)``."""
+        self._at(z)
+        return self._jac_t @ self.inner.gradient(self._theta)
+
+    def hessian(self, z) -> np.ndarray:
+        """``d2J/dz2``, symmetric, shape ``(size, size)``; remembered for the point
+        (CasADi asks for it once per 64 design variables)."""
+        self._at(z)
+        if self._H is None:
+            g = self.inner.gradient(self._theta)
+            HJ = self.inner.hessian(self._theta) @ self._jac  # dense (L, size)
+            H = np.asarray(self._jac_t @ HJ) + self._curv(self._z, g).full()
+            self._H = (H + H.T) / 2
+        return self._H
 
 
 def casadi_h2(n_absorbers: int, vectors: tuple | None = None):

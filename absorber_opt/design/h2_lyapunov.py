@@ -20,8 +20,9 @@ ill-conditioned, [`LyapunovH2`][]):
 
 The parameters ``theta`` are chosen so that ``A`` is affine in them,
 ``A = A_0 + sum_i theta_i E_i``, each ``E_i`` one or two entries of one row (so ``d2A = 0``
-and the traces are cheap); CasADi applies the chain rule from the physical quantities
-([`dimensionless_parameters`][]). Per absorber ``j`` (host mass ``m``, stiffness ``k``,
+and the traces are cheap); the chain rule from the physical quantities
+([`dimensionless_parameters`][]) is applied in numpy with the sparse Jacobian of an SX
+function ([`Chained`][]). Per absorber ``j`` (host mass ``m``, stiffness ``k``,
 ``omega_n = sqrt(k/m)``)::
 
     kd_j = k_j / k,  cd_j = c_j / sqrt(k m)               (the host's row of A)
@@ -29,11 +30,16 @@ and the traces are cheap); CasADi applies the chain rule from the physical quant
 
 and ``c0 = c / sqrt(k m)`` for the host, in the order ``theta = (c0, kd, cd, a, b)``.
 
-Cost per IPOPT iteration: O(N^3) for the value and gradient, O(N^4) for the Hessian (its
-``4 N + 1`` tangents contracted over the N + 1 distinct rows). Measured on 2 loaded cores:
-~7 ms at N = 8, ~10 ms at N = 16, ~55 ms at N = 32 (half of it the Hessian), so a design
-grows about linearly in N up to N ~ 16 and faster beyond, also because IPOPT needs more
-iterations (27, 54, 72 for N = 8, 16, 32, as with the old expression).
+Cost per IPOPT iteration: O(N^3) for the value, the gradient and the Hessian. The
+Hessian's traces need no tangent: their sums over one eigen-index are resolvents
+``(A + mu I)^-1`` at the acceleration rows, and for the host with its absorbers
+``D(mu) = mu^2 I + mu A_vv - A_vx`` is an arrowhead matrix, inverted in closed form
+(diagonal plus rank one, [`_Eigen._arrowhead_traces`][]); with filter states (spectra)
+the O(N^4) contraction over the N + 1 distinct rows remains. Measured on 2 loaded cores,
+one BLAS thread (CPU per Hessian call): 1.3 ms at N = 32 and ~5 ms at N = 64, against
+12 and 72 ms for the contraction; the eigen-decomposition (3 ms and 9 ms) is then the
+largest part of an iteration. IPOPT needs about 27, 54, 72, 79 iterations for N = 8, 16,
+32, 64 (as with the old expression; rounding can add one).
 """
 
 from __future__ import annotations
@@ -662,6 +668,18 @@ def chained_h2(n_absorbers: int, phi: cs.Function, vectors: tuple | None = None)
     return fn
 
 
+def _buffered(fn: cs.Function, args: list, results: list):
+    """A call of ``fn`` reading its inputs from the arrays ``args`` and writing its
+    outputs' nonzeros into ``results`` (float arrays, kept referenced by the caller)."""
+    buf, run = fn.buffer()
+    for i, a in enumerate(args):
+        buf.set_arg(i, memoryview(a))
+    for i, r in enumerate(results):
+        buf.set_res(i, memoryview(r))
+    run.buffer = buf  # the buffer lives as long as its trigger
+    return run
+
+
 class Chained:
     """An engine of ``z`` (value, gradient, Hessian) for an engine of ``theta`` and an
     SX function ``theta = phi(z)``: ``dJ/dz = J_phi^T g``, ``d2J/dz2 = J_phi^T H J_phi
@@ -688,15 +706,32 @@ class Chained:
             at += sp.numel()
         theta = phi(*parts)
         jac = cs.jacobian(theta, z)
-        # J_phi's pattern is fixed: one sparse matrix whose entries are updated in place
-        # (CasADi's column-compressed storage is scipy's CSC)
+        curv = cs.hessian(cs.dot(w, theta), z)[0]
+        # J_phi's pattern is fixed: one sparse matrix whose entries CasADi writes in place
+        # (its column-compressed storage is scipy's CSC); numeric calls through buffers
+        # (a DM call and its conversion cost ~0.3 ms)
         sp = jac.sparsity()
-        self._phi = cs.Function("phi_jac", [z], [theta, cs.vertcat(*jac.nonzeros())])
-        self._curv = cs.Function("phi_curv", [z, w], [cs.hessian(cs.dot(w, theta), z)[0]])
         self._jac = scipy.sparse.csc_matrix(
             (np.zeros(sp.nnz()), np.array(sp.row()), np.array(sp.colind())), shape=sp.size()
         )
         self._jac_t = self._jac.T  # shares the entries
+        self._z, self._w, self._theta = (
+            np.zeros(self.size),
+            np.zeros(inner.size),
+            np.zeros(inner.size),
+        )
+        self._curv_rows, self._curv_cols = curv.sparsity().get_triplet()
+        self._curv_nz = np.zeros(curv.nnz())
+        self._phi = _buffered(
+            cs.Function("phi_jac", [z], [cs.densify(theta), cs.vertcat(*jac.nonzeros())]),
+            [self._z],
+            [self._theta, self._jac.data],
+        )
+        self._curv = _buffered(
+            cs.Function("phi_curv", [z, w], [cs.vertcat(*curv.nonzeros())]),
+            [self._z, self._w],
+            [self._curv_nz],
+        )
         self._key: bytes | None = None
 
     def _at(self, z) -> None:
@@ -704,9 +739,9 @@ class Chained:
         key = z.tobytes()
         if key != self._key:
             self._key = None
-            theta, nz = self._phi(z)
-            self._jac.data[:] = np.asarray(nz).ravel()
-            self._z, self._theta, self._H, self._key = z, np.asarray(theta).ravel(), None, key
+            self._z[:] = z
+            self._phi()
+            self._H, self._key = None, key
 
     def value(self, z) -> float:
         """``J(phi(z))`` (raises as [`LyapunovH2.value`][])."""
@@ -725,7 +760,10 @@ class Chained:
         if self._H is None:
             g = self.inner.gradient(self._theta)
             HJ = self.inner.hessian(self._theta) @ self._jac  # dense (L, size)
-            H = np.asarray(self._jac_t @ HJ) + self._curv(self._z, g).full()
+            H = np.asarray(self._jac_t @ HJ)
+            self._w[:] = g
+            self._curv()
+            H[self._curv_rows, self._curv_cols] += self._curv_nz
             self._H = (H + H.T) / 2
         return self._H
 

@@ -176,7 +176,7 @@ def test_gradient_and_hessian_match_finite_differences(n, schur):
     assert np.array_equal(H, H.T)
 
 
-def tangent_hessian(theta, n):
+def tangent_hessian(theta, n, b=None, C=None):
     """The exact Hessian from one scipy Lyapunov solve per tangent, in physical
     coordinates: A P + P A^T + e_h e_h^T = 0, A^T Q + Q A + pi e_0 e_0^T = 0,
     A dP_l + dP_l A^T + E_l P + P E_l^T = 0, H_il = 2 tr(Q E_i dP_l) + 2 tr(Q E_l dP_i)."""
@@ -185,29 +185,36 @@ def tangent_hessian(theta, n):
     E = [state_matrix(np.eye(len(theta))[l], pat) - pat.a0 for l in range(len(theta))]
     B = np.zeros((len(A), 1))
     B[n + 1, 0] = 1.0
+    if b is not None:
+        B = b[:, None]
     P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
-    e0 = np.zeros((len(A), 1))
-    e0[0, 0] = 1.0
-    Q = scipy.linalg.solve_continuous_lyapunov(A.T, -math.pi * e0 @ e0.T)
+    if C is None:
+        C = np.zeros((1, len(A)))
+        C[0, 0] = 1.0
+    Q = scipy.linalg.solve_continuous_lyapunov(A.T, -math.pi * C.T @ C)
     dP = [scipy.linalg.solve_continuous_lyapunov(A, -(El @ P + P @ El.T)) for El in E]
     M = np.array([[np.trace(Q @ Ei @ dPl) for Ei in E] for dPl in dP])
     return 2 * (M + M.T)
 
 
+@pytest.mark.parametrize("vectors", [False, True])
 @pytest.mark.parametrize(("n", "zeta"), [(6, 0.1), (9, 0.4), (3, 1.5)])
-def test_structured_hessian_equals_one_lyapunov_solve_per_tangent(n, zeta):
+def test_structured_hessian_equals_one_lyapunov_solve_per_tangent(n, zeta, vectors):
     """The O(N^3) Hessian (resolvents of the arrowhead host-absorber matrix) against the
-    tangents solved one by one; zeta 1.5: overdamped absorbers, real eigenvalues."""
+    tangents solved one by one; zeta 1.5: overdamped absorbers, real eigenvalues;
+    vectors: another input b and two output rows C (J = pi tr(C P C^T))."""
     host, absorbers = host_and_absorbers(n, seed=20 + n)
     absorbers = [
         Absorber.from_ratios(1.7, a.mass / host.mass, 3.0 * (1 + 0.05 * i), zeta)
         for i, a in enumerate(absorbers)
     ]
     theta = theta_of(host, absorbers)
-    eng = LyapunovH2(n)
+    rng = np.random.default_rng(n)
+    b, C = (rng.standard_normal(2 * n + 2), rng.standard_normal((2, 2 * n + 2)))
+    eng = LyapunovH2(n, (b, C) if vectors else None)
     assert type(eng._at(theta)).__name__ == "_Eigen"
     H = eng.hessian(theta)
-    H_ref = tangent_hessian(theta, n)
+    H_ref = tangent_hessian(theta, n, *((b, C) if vectors else ()))
     assert np.abs(H - H_ref).max() <= 1e-10 * np.abs(H_ref).max()
 
 
@@ -265,6 +272,28 @@ def test_chained_derivatives_in_host_and_absorber_symbols_of_several_shapes():
     H_fd = central_differences(lambda w: np.array(f(w)[1]).ravel(), y0)
     assert np.abs(H - H_fd).max() <= 1e-6 * np.abs(H_fd).max()
     assert np.array_equal(H, H.T)
+
+
+def test_past_the_chained_cap_casadis_chain_rule_gives_the_same_derivatives(monkeypatch):
+    """Past MAX_CHAINED structures no callback is kept: the callback of theta after
+    CasADi's chain rule, with the same value, gradient and Hessian."""
+    import absorber_opt.design.h2_lyapunov as mod
+
+    host, absorbers = host_and_absorbers(2, seed=5)
+    x = cs.MX.sym("x", 4)
+    ka = [a.stiffness * 1.01 for a in absorbers]  # constants no other test has
+    out = []
+    for cap in (0, mod.MAX_CHAINED):  # a new structure refused first, then kept
+        monkeypatch.setattr(mod, "MAX_CHAINED", cap)
+        J = h2_expression(host.mass, host.damping, host.stiffness, [x[0], x[1]], [x[2], x[3]], ka)
+        names = [f.name() for f in cs.Function("f", [x], [J]).find_functions()]
+        f = cs.Function("f", [x], [J, cs.gradient(J, x), cs.hessian(J, x)[0]])
+        x0 = [absorbers[0].mass, absorbers[1].mass, absorbers[0].damping, absorbers[1].damping]
+        out.append(([np.array(o) for o in f(x0)], names))
+    (plain, n2), (chained, n1) = out
+    assert any("chained" in n for n in n1) and not any("chained" in n for n in n2)
+    for a, b in zip(chained, plain, strict=True):
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
 
 
 def test_an_undamped_system_has_no_mean_square():

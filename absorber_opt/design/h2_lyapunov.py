@@ -44,6 +44,7 @@ largest part of an iteration. IPOPT needs about 27, 54, 72, 79 iterations for N 
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -628,9 +629,17 @@ def h2_expression(m, c, k, ma, ca, ka, vectors: tuple | None = None):
     if isinstance(theta, cs.MX) and not theta.is_constant():
         symbols = cs.symvar(theta)
         phi = cs.Function("h2_theta", symbols, [theta]).expand()
-        z = cs.vertcat(*(cs.vec(x) for x in symbols))
-        return chained_h2(len(ma), phi, vectors)(z)
+        fn = chained_h2(len(ma), phi, vectors)
+        if fn is not None:
+            return fn(cs.vertcat(*(cs.vec(x) for x in symbols)))
+        theta = phi(*symbols)  # CasADi's chain rule: slower, no callback kept
     return casadi_h2(len(ma), vectors)(theta)
+
+
+#: chained callbacks kept for the session at most (one per structure and constants in
+#: ``phi``: a study baking many hosts' numbers into its expressions would otherwise keep
+#: one each); past it, CasADi's own chain rule on the callback of ``theta``
+MAX_CHAINED = 64
 
 
 def chained_h2(n_absorbers: int, phi: cs.Function, vectors: tuple | None = None):
@@ -655,17 +664,27 @@ def chained_h2(n_absorbers: int, phi: cs.Function, vectors: tuple | None = None)
 
     Returns
     -------
-    casadi.Function
+    casadi.Function or None
         ``z -> J``: input the symbols' entries stacked in one dense column, output ``J``
-        (1 x 1), NaN where the mean square does not exist.
+        (1 x 1), NaN where the mean square does not exist; None past `MAX_CHAINED`
+        structures.
     """
     vkey = None if vectors is None else tuple(np.asarray(v, float).tobytes() for v in vectors)
-    key = ("chained", n_absorbers, vkey, phi.serialize())
+    digest = hashlib.sha256(phi.serialize().encode()).hexdigest()
+    key = ("chained", n_absorbers, vkey, digest)
     fn = _CALLBACKS.get(key)
     if fn is None:
-        engine = Chained(LyapunovH2(n_absorbers, vectors), phi)
+        if sum(isinstance(k, tuple) and k[0] == "chained" for k in _CALLBACKS) >= MAX_CHAINED:
+            return None
+        inner = _ENGINES.get((n_absorbers, vkey))
+        if inner is None:
+            inner = _ENGINES[(n_absorbers, vkey)] = LyapunovH2(n_absorbers, vectors)
+        engine = Chained(inner, phi)
         fn = _CALLBACKS[key] = callback(engine, f"h2_chained_{n_absorbers}_{len(_CALLBACKS)}")
     return fn
+
+
+_ENGINES: dict = {}  # the engines of theta the chained callbacks share
 
 
 def _buffered(fn: cs.Function, args: list, results: list):

@@ -34,7 +34,7 @@ Cost per IPOPT iteration: O(N^3) for the value, the gradient and the Hessian. Th
 Hessian's traces need no tangent: their sums over one eigen-index are resolvents
 ``(A + mu I)^-1`` at the acceleration rows, and for the host with its absorbers
 ``D(mu) = mu^2 I + mu A_vv - A_vx`` is an arrowhead matrix, inverted in closed form
-(diagonal plus rank one, [`_Eigen._arrowhead_traces`][]); with filter states (spectra)
+(diagonal plus rank one, `_Eigen._arrowhead_traces`); with filter states (spectra)
 the O(N^4) contraction over the N + 1 distinct rows remains. Measured on 2 loaded cores,
 one BLAS thread (CPU per Hessian call): 1.3 ms at N = 32 and ~5 ms at N = 64, against
 12 and 72 ms for the contraction; the eigen-decomposition (3 ms and 9 ms) is then the
@@ -447,7 +447,7 @@ class _Eigen:
         return np.arange(len(self.lam)), False
 
     def _arrowhead_traces(self) -> np.ndarray:
-        """``M[l, i] = tr(Q E_i dP_l)`` as [`_tangent_traces`][], in O(N^3) instead of
+        """``M[l, i] = tr(Q E_i dP_l)`` as `_tangent_traces`, in O(N^3) instead of
         O(N^4), for the host with its absorbers alone (no filter states).
 
         The sums over one eigen-index of ``K`` are resolvents:

@@ -20,8 +20,9 @@ ill-conditioned, [`LyapunovH2`][]):
 
 The parameters ``theta`` are chosen so that ``A`` is affine in them,
 ``A = A_0 + sum_i theta_i E_i``, each ``E_i`` one or two entries of one row (so ``d2A = 0``
-and the traces are cheap); CasADi applies the chain rule from the physical quantities
-([`dimensionless_parameters`][]). Per absorber ``j`` (host mass ``m``, stiffness ``k``,
+and the traces are cheap); the chain rule from the physical quantities
+([`dimensionless_parameters`][]) is applied in numpy with the sparse Jacobian of an SX
+function ([`Chained`][]). Per absorber ``j`` (host mass ``m``, stiffness ``k``,
 ``omega_n = sqrt(k/m)``)::
 
     kd_j = k_j / k,  cd_j = c_j / sqrt(k m)               (the host's row of A)
@@ -29,21 +30,28 @@ and the traces are cheap); CasADi applies the chain rule from the physical quant
 
 and ``c0 = c / sqrt(k m)`` for the host, in the order ``theta = (c0, kd, cd, a, b)``.
 
-Cost per IPOPT iteration: O(N^3) for the value and gradient, O(N^4) for the Hessian (its
-``4 N + 1`` tangents contracted over the N + 1 distinct rows). Measured on 2 loaded cores:
-~7 ms at N = 8, ~10 ms at N = 16, ~55 ms at N = 32 (half of it the Hessian), so a design
-grows about linearly in N up to N ~ 16 and faster beyond, also because IPOPT needs more
-iterations (27, 54, 72 for N = 8, 16, 32, as with the old expression).
+Cost per IPOPT iteration: O(N^3) for the value, the gradient and the Hessian. The
+Hessian's traces need no tangent: their sums over one eigen-index are resolvents
+``(A + mu I)^-1`` at the acceleration rows, and for the host with its absorbers
+``D(mu) = mu^2 I + mu A_vv - A_vx`` is an arrowhead matrix, inverted in closed form
+(diagonal plus rank one, `_Eigen._arrowhead_traces`); with filter states (spectra)
+the O(N^4) contraction over the N + 1 distinct rows remains. Measured on 2 loaded cores,
+one BLAS thread (CPU per Hessian call): 1.3 ms at N = 32 and ~5 ms at N = 64, against
+12 and 72 ms for the contraction; the eigen-decomposition (3 ms and 9 ms) is then the
+largest part of an iteration. IPOPT needs about 27, 54, 72, 79 iterations for N = 8, 16,
+32, 64 (as with the old expression; rounding can add one).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
 import casadi as cs
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
 PER_ABSORBER = 4  # kd, cd, a, b
 
@@ -241,6 +249,19 @@ class LyapunovH2:
         self._key: bytes | None = None
         self._point = None
 
+    def sparse_rows(self):
+        """The rows ``r_l`` of every ``E_l = e_{b_l} r_l^T`` (``R``) as a sparse matrix
+        (at most two entries a row), for products in O(entries).
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix
+            ``R``, shape ``(1 + 4 N, n_states)`` (dimensionless).
+        """
+        if getattr(self, "_sparse_R", None) is None or self._sparse_R.shape != self.R.shape:
+            self._sparse_R = scipy.sparse.csr_matrix(self.R)
+        return self._sparse_R
+
     def input_matrix(self) -> np.ndarray | None:
         """The constant input matrix B (states x inputs), or None for the force on the
         host (``B = e_h``, the fast path): a shaping filter's ``B``, or another load's
@@ -337,6 +358,11 @@ def _gradient_from(PQ: np.ndarray, engine: LyapunovH2) -> np.ndarray:
     return 2 * np.bincount(pat.param, pat.value * PQ, minlength=engine.size)
 
 
+def _real_product(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``Re(X @ Y)`` of complex ``X``, ``Y`` as one real product (half the work)."""
+    return np.hstack([X.real, X.imag]) @ np.vstack([Y.real, -Y.imag])
+
+
 def _check_stable(real_parts: np.ndarray) -> None:
     """Raise [`SingularLyapunov`][] for an unstable ``A`` (an exterior iterate of the
     penalty method, with a negative mass, stiffness or damping): its mean square is
@@ -359,10 +385,11 @@ class _Eigen:
             return None
         if not np.linalg.norm(V, 1) * np.linalg.norm(Vi, 1) <= engine.max_condition:
             return None
-        return cls(lam, V, Vi, engine)
+        return cls(lam, V, Vi, engine, A)
 
-    def __init__(self, lam, V, Vi, engine: LyapunovH2):
+    def __init__(self, lam, V, Vi, engine: LyapunovH2, A: np.ndarray | None = None):
         _check_stable(lam.real)
+        self.A = A
         D = lam[:, None] + lam.conj()[None, :]
         if np.min(np.abs(D)) <= 1e-13 * max(float(np.max(np.abs(lam))), 1.0):
             raise SingularLyapunov("singular Lyapunov equation (an undamped system?)")
@@ -404,9 +431,73 @@ class _Eigen:
     def hessian(self) -> np.ndarray:
         if self._H is None:
             self.gradient()
-            M = -self._tangent_traces().real
+            arrow = self.A is not None and len(self.A) == 2 * (self.engine.n_absorbers + 1)
+            M = -(self._arrowhead_traces() if arrow else self._tangent_traces()).real
             self._H = 2 * (M + M.T)
         return self._H
+
+    def _pair_half(self) -> tuple[np.ndarray, bool]:
+        """The eigen-indices to sum over, and whether the sum is to be doubled: ``A`` is
+        real, its eigenvalues come in conjugate pairs, and a summand at a pair's conjugate
+        is the conjugate of that at the pair, so one of each pair gives ``M / 2`` up to an
+        imaginary part (discarded). With a real eigenvalue: every index, not doubled."""
+        J = np.flatnonzero(self.lam.imag > 0)
+        if 2 * len(J) == len(self.lam):
+            return J, True
+        return np.arange(len(self.lam)), False
+
+    def _arrowhead_traces(self) -> np.ndarray:
+        """``M[l, i] = tr(Q E_i dP_l)`` as `_tangent_traces`, in O(N^3) instead of
+        O(N^4), for the host with its absorbers alone (no filter states).
+
+        The sums over one eigen-index of ``K`` are resolvents:
+        ``sum_j V[c, j] V^-1[j, g] K[j, k] = (A + mu_k I)^-1[c, g]`` with
+        ``mu_k = conj(lambda_k)``. For an acceleration row ``g`` that column is
+        ``(-x, mu_k x)`` with ``D(mu) x = e_g``, ``D(mu) = mu^2 I + mu A_vv - A_vx``:
+        an arrowhead matrix (the host coupled to each absorber), whose inverse is
+        ``diag(delta) + w1 w2^T / sigma``. Each trace is then a sum over one
+        eigen-index: six products of (L, n/2) by (n/2, L) matrices.
+        """
+        eng, A, lam = self.engine, self.A, self.lam
+        U = eng.n_absorbers + 1
+        u = eng.row_index  # parameter -> its row (0 host, j absorber j)
+        J, twice = self._pair_half()
+        mu = lam[J].conj()
+        Axv, Avv = A[U:, :U], A[U:, U:]
+        # D(mu) = [[d0, p^T], [q, diag(d)]] per mu, and its inverse's factors
+        dg = mu[:, None] ** 2 + mu[:, None] * np.diag(Avv) - np.diag(Axv)
+        p = mu[:, None] * Avv[0, 1:] - Axv[0, 1:]
+        q = mu[:, None] * Avv[1:, 0] - Axv[1:, 0]
+        sigma = dg[:, 0] - np.sum(p * q / dg[:, 1:], axis=1)
+        one = np.ones((len(mu), 1))
+        delta = np.hstack([0 * one, 1 / dg[:, 1:]])
+        w1 = np.hstack([one, -q / dg[:, 1:]])
+        w2 = np.hstack([one, -p / dg[:, 1:]]) / sigma[:, None]
+        Rs = eng.sparse_rows()
+        RvJ = Rs @ self.V[:, J]  # r_i^T V, (L, m)
+        Yh = Rs @ (self.V @ self.Ph[:, J])  # r_l^T V Ph, (L, m)
+        Zq = self.Qh @ self.Vi[:, U:]  # V^H Q e_g, (n, U)
+        Qg = (self.Vi.conj().T @ Zq).real  # Q's columns g, (n, U)
+        Qxv, Qvv = Qg[:U], Qg[U:]
+        Rx, Rv = eng.R[:, :U], eng.R[:, U : 2 * U]
+        Zg = Zq[J][:, u]
+        alpha = mu[:, None] * (w1 @ Rv.T) - w1 @ Rx.T  # (m, L)
+        beta = mu.conj()[:, None] * (w1.conj() @ Qvv) - w1.conj() @ Qxv  # (m, U)
+        L = eng.size
+        # only real parts are needed (Re conj(a) b = Re a conj(b)): real products. The
+        # terms in delta vanish on the host's row (delta_0 = 0): only absorbers' rows
+        a = np.flatnonzero(u != 0)
+        Ya = Yh[a] * delta[:, u[a]].T
+        Rc = RvJ.T.conj()
+        T = _real_product(Yh * w2[:, u].T, Zg * alpha + Rc * beta[:, u].conj())
+        S = _real_product(Ya, np.hstack([mu[:, None] * Rc, Rc]))
+        T[a] += S[:, :L] * Qvv[np.ix_(u[a], u)] - S[:, L:] * Qxv[np.ix_(u[a], u)]
+        # and rho_k[i, u_l] is nonzero at a few (l, i) only: r_i's entries in row u_l
+        for mask, scale in ((Rv.T[u[a]], mu), (-Rx.T[u[a]], None)):
+            la, i = np.nonzero(mask)
+            Zs = Zg[:, i] if scale is None else scale[:, None] * Zg[:, i]
+            T[a[la], i] += mask[la, i] * np.einsum("kj,jk->k", Ya[la], Zs).real
+        return 2 * T if twice else T
 
     def _tangent_traces(self) -> np.ndarray:
         """``M[l, i] = tr(Q E_i dP_l)``, without forming the tangents ``dP_l``.
@@ -537,8 +628,163 @@ def h2_expression(m, c, k, ma, ca, ka, vectors: tuple | None = None):
     theta = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka))
     if isinstance(theta, cs.MX) and not theta.is_constant():
         symbols = cs.symvar(theta)
-        theta = cs.Function("h2_theta", symbols, [theta]).expand()(*symbols)
+        phi = cs.Function("h2_theta", symbols, [theta]).expand()
+        fn = chained_h2(len(ma), phi, vectors)
+        if fn is not None:
+            return fn(cs.vertcat(*(cs.vec(x) for x in symbols)))
+        theta = phi(*symbols)  # CasADi's chain rule: slower, no callback kept
     return casadi_h2(len(ma), vectors)(theta)
+
+
+#: chained callbacks kept for the session at most (one per structure and constants in
+#: ``phi``: a study baking many hosts' numbers into its expressions would otherwise keep
+#: one each); past it, CasADi's own chain rule on the callback of ``theta``
+MAX_CHAINED = 64
+
+
+def chained_h2(n_absorbers: int, phi: cs.Function, vectors: tuple | None = None):
+    """``J(phi(z))`` as one CasADi callback of the symbols ``z`` that ``theta`` depends
+    on, the chain rule applied in numpy ([`Chained`][]); one per structure (the same
+    ``phi``), kept for the session (CasADi holds the callbacks by reference).
+
+    Through CasADi's own chain rule (the callback of ``theta`` after an SX function of
+    ``z``) IPOPT's Hessian cost a forward-over-adjoint sweep per design variable:
+    28 ms a call and a 2 s build at N = 64, against 8 ms for ``d2J/dtheta2`` itself.
+
+    Parameters
+    ----------
+    n_absorbers : int
+        Number of absorbers ``N``.
+    phi : casadi.Function
+        SX function of the symbols (any shapes, in ``z``'s order) to ``theta``
+        (``1 + 4 N`` dimensionless parameters, [`dimensionless_parameters`][]).
+    vectors : (numpy.ndarray, numpy.ndarray), optional
+        Another response's constant input ``b`` and output rows ``C`` (see
+        [`LyapunovH2`][]); None: the host displacement under a force.
+
+    Returns
+    -------
+    casadi.Function or None
+        ``z -> J``: input the symbols' entries stacked in one dense column, output ``J``
+        (1 x 1), NaN where the mean square does not exist; None past `MAX_CHAINED`
+        structures.
+    """
+    vkey = None if vectors is None else tuple(np.asarray(v, float).tobytes() for v in vectors)
+    digest = hashlib.sha256(phi.serialize().encode()).hexdigest()
+    key = ("chained", n_absorbers, vkey, digest)
+    fn = _CALLBACKS.get(key)
+    if fn is None:
+        if sum(isinstance(k, tuple) and k[0] == "chained" for k in _CALLBACKS) >= MAX_CHAINED:
+            return None
+        inner = _ENGINES.get((n_absorbers, vkey))
+        if inner is None:
+            inner = _ENGINES[(n_absorbers, vkey)] = LyapunovH2(n_absorbers, vectors)
+        engine = Chained(inner, phi)
+        fn = _CALLBACKS[key] = callback(engine, f"h2_chained_{n_absorbers}_{len(_CALLBACKS)}")
+    return fn
+
+
+_ENGINES: dict = {}  # the engines of theta the chained callbacks share
+
+
+def _buffered(fn: cs.Function, args: list, results: list):
+    """A call of ``fn`` reading its inputs from the arrays ``args`` and writing its
+    outputs' nonzeros into ``results`` (float arrays, kept referenced by the caller)."""
+    buf, run = fn.buffer()
+    for i, a in enumerate(args):
+        buf.set_arg(i, memoryview(a))
+    for i, r in enumerate(results):
+        buf.set_res(i, memoryview(r))
+    run.buffer = buf  # the buffer lives as long as its trigger
+    return run
+
+
+class Chained:
+    """An engine of ``z`` (value, gradient, Hessian) for an engine of ``theta`` and an
+    SX function ``theta = phi(z)``: ``dJ/dz = J_phi^T g``, ``d2J/dz2 = J_phi^T H J_phi
+    + sum_i g_i d2 phi_i / dz2``, with ``J_phi`` and the last term sparse (each
+    ``theta_i`` depends on one absorber's variables and the host's).
+
+    Parameters
+    ----------
+    inner : LyapunovH2
+        The engine of ``theta``.
+    phi : casadi.Function
+        SX function of the symbols to ``theta`` (column of ``inner.size``).
+    """
+
+    def __init__(self, inner, phi: cs.Function):
+        self.inner = inner
+        sizes = [phi.sparsity_in(i) for i in range(phi.n_in())]
+        self.size = sum(sp.numel() for sp in sizes)
+        z = cs.SX.sym("z", self.size)
+        w = cs.SX.sym("w", inner.size)
+        parts, at = [], 0
+        for sp in sizes:  # the symbols' entries, column-major, back to their shapes
+            parts.append(cs.reshape(z[at : at + sp.numel()], sp.size1(), sp.size2()))
+            at += sp.numel()
+        theta = phi(*parts)
+        jac = cs.jacobian(theta, z)
+        curv = cs.hessian(cs.dot(w, theta), z)[0]
+        # J_phi's pattern is fixed: one sparse matrix whose entries CasADi writes in place
+        # (its column-compressed storage is scipy's CSC); numeric calls through buffers
+        # (a DM call and its conversion cost ~0.3 ms)
+        sp = jac.sparsity()
+        self._jac = scipy.sparse.csc_matrix(
+            (np.zeros(sp.nnz()), np.array(sp.row()), np.array(sp.colind())), shape=sp.size()
+        )
+        self._jac_t = self._jac.T  # shares the entries
+        self._z, self._w, self._theta = (
+            np.zeros(self.size),
+            np.zeros(inner.size),
+            np.zeros(inner.size),
+        )
+        self._curv_rows, self._curv_cols = curv.sparsity().get_triplet()
+        self._curv_nz = np.zeros(curv.nnz())
+        self._phi = _buffered(
+            cs.Function("phi_jac", [z], [cs.densify(theta), cs.vertcat(*jac.nonzeros())]),
+            [self._z],
+            [self._theta, self._jac.data],
+        )
+        self._curv = _buffered(
+            cs.Function("phi_curv", [z, w], [cs.vertcat(*curv.nonzeros())]),
+            [self._z, self._w],
+            [self._curv_nz],
+        )
+        self._key: bytes | None = None
+
+    def _at(self, z) -> None:
+        z = np.asarray(z, dtype=float).ravel()
+        key = z.tobytes()
+        if key != self._key:
+            self._key = None
+            self._z[:] = z
+            self._phi()
+            self._H, self._key = None, key
+
+    def value(self, z) -> float:
+        """``J(phi(z))`` (raises as [`LyapunovH2.value`][])."""
+        self._at(z)
+        return self.inner.value(self._theta)
+
+    def gradient(self, z) -> np.ndarray:
+        """``dJ/dz``, shape ``(size,)``."""
+        self._at(z)
+        return self._jac_t @ self.inner.gradient(self._theta)
+
+    def hessian(self, z) -> np.ndarray:
+        """``d2J/dz2``, symmetric, shape ``(size, size)``; remembered for the point
+        (CasADi asks for it once per 64 design variables)."""
+        self._at(z)
+        if self._H is None:
+            g = self.inner.gradient(self._theta)
+            HJ = self.inner.hessian(self._theta) @ self._jac  # dense (L, size)
+            H = np.asarray(self._jac_t @ HJ)
+            self._w[:] = g
+            self._curv()
+            H[self._curv_rows, self._curv_cols] += self._curv_nz
+            self._H = (H + H.T) / 2
+        return self._H
 
 
 def casadi_h2(n_absorbers: int, vectors: tuple | None = None):

@@ -763,18 +763,51 @@ class Chained:
             self._H, self._key = None, key
 
     def value(self, z) -> float:
-        """``J(phi(z))`` (raises as [`LyapunovH2.value`][])."""
+        """``J(phi(z))`` (raises as [`LyapunovH2.value`][]).
+
+        Parameters
+        ----------
+        z : array_like
+            The outer symbols' values, shape ``(size,)`` (the units of ``phi``'s inputs).
+
+        Returns
+        -------
+        float
+            The H2 value, in the inner engine's units.
+        """
         self._at(z)
         return self.inner.value(self._theta)
 
     def gradient(self, z) -> np.ndarray:
-        """``dJ/dz``, shape ``(size,)``."""
+        """``dJ/dz``.
+
+        Parameters
+        ----------
+        z : array_like
+            The outer symbols' values, shape ``(size,)`` (the units of ``phi``'s inputs).
+
+        Returns
+        -------
+        numpy.ndarray
+            The gradient, shape ``(size,)``.
+        """
         self._at(z)
         return self._jac_t @ self.inner.gradient(self._theta)
 
     def hessian(self, z) -> np.ndarray:
-        """``d2J/dz2``, symmetric, shape ``(size, size)``; remembered for the point
-        (CasADi asks for it once per 64 design variables)."""
+        """``d2J/dz2``, remembered for the point (CasADi asks for it once per 64 design
+        variables).
+
+        Parameters
+        ----------
+        z : array_like
+            The outer symbols' values, shape ``(size,)`` (the units of ``phi``'s inputs).
+
+        Returns
+        -------
+        numpy.ndarray
+            The symmetric Hessian, shape ``(size, size)``.
+        """
         self._at(z)
         if self._H is None:
             g = self.inner.gradient(self._theta)

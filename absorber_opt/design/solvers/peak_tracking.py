@@ -149,26 +149,109 @@ def _host_stiffness(zeta_h, r, mu, t0, t1=None, t2=None) -> list:
     return z
 
 
-def _fixed_rows(zeta_h: float, mu, zeta, g, r: np.ndarray, t, ze) -> cs.SX:
-    """The epigraph rows at the fixed frequency ratios ``r``, built on whole rows (one
-    CasADi operation per step, not one per point: the point loop was most of the build
-    time for one or two absorbers). With lifted ``Z/k`` (``ze``, two rows of ``len(r)``
-    columns) each point gives ``ze - Z = 0`` (re, im) and ``1/|ze|^2 - t <= 0``, in that
-    order point by point; without (``ze`` empty) only ``1/|Z|^2 - t <= 0``."""
-    na, nf = g.shape[0], len(r)
-    rr = cs.DM(r.reshape(1, -1))
-    gg = cs.repmat(g, 1, nf)
-    dr_ = cs.repmat(g * g, 1, nf) - cs.DM(np.tile(r * r, (na, 1)))
-    di = cs.repmat(2 * zeta * g, 1, nf) * cs.repmat(rr, na, 1)
-    nr, den = gg * gg, dr_ * dr_ + di * di
+def _fixed_point(zeta_h: float, mu, zeta, g, r, t, ze) -> cs.SX:
+    """The epigraph rows at one fixed frequency ratio ``r``: with lifted ``Z/k`` (``ze``,
+    two values) ``ze - Z = 0`` (re, im) and ``1/|ze|^2 - t <= 0``, in that order;
+    without (``ze`` empty) only ``1/|Z|^2 - t <= 0``."""
+    dr_ = g * g - r * r
+    di = 2 * zeta * g * r
+    nr, den = g * g, dr_ * dr_ + di * di
     tr, ti = (nr * dr_ + di * di) / den, (di * dr_ - nr * di) / den
-    r2 = cs.DM((r * r).reshape(1, -1))
+    r2 = r * r
     z0 = 1 - r2 - r2 * cs.mtimes(mu.T, tr)
-    z1 = 2 * zeta_h * rr - r2 * cs.mtimes(mu.T, ti)
+    z1 = 2 * zeta_h * r - r2 * cs.mtimes(mu.T, ti)
     if ze.numel() == 0:
-        return cs.vec(1 / (z0 * z0 + z1 * z1) - t)
-    a, b = ze[0, :], ze[1, :]
-    return cs.vec(cs.vertcat(a - z0, b - z1, 1 / (a * a + b * b) - t))
+        return 1 / (z0 * z0 + z1 * z1) - t
+    return cs.vertcat(ze[0] - z0, ze[1] - z1, 1 / (ze[0] * ze[0] + ze[1] * ze[1]) - t)
+
+
+class _Block:
+    """``K`` instances of one row shape: the rows as a Function of its variables,
+    differentiated once and mapped over the instances (CasADi's derivatives of the whole
+    NLP cost its graph times its colours: for 16 absorbers 1.0 s, half of the solve).
+
+    Parameters
+    ----------
+    rows : casadi.Function
+        One instance's rows from its variables (inputs, vectorised in order: their
+        positions in ``x`` must increase) and then its parameters.
+    args : list
+        The arguments of the instances, each horizontally stacked over them (or shared).
+    idx : numpy.ndarray
+        The positions in ``x`` of each instance's variables, shape ``(K, n_local)``.
+    n_vars : int
+        How many of ``rows``' inputs are variables.
+    """
+
+    def __init__(self, rows: cs.Function, args: list, idx: np.ndarray, n_vars: int):
+        loc = rows.sx_in()
+        z = cs.vertcat(*[cs.vec(v) for v in loc[:n_vars]])
+        g = rows(*loc)
+        lam = cs.SX.sym("lam", g.numel())
+        k = idx.shape[0]
+        jac = cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z)])
+        hess = cs.Function(
+            rows.name() + "_hess", [*loc, lam], [cs.triu(cs.hessian(cs.dot(lam, g), z)[0])]
+        )
+        mapped = [f.map(k) if k > 1 else f for f in (rows, jac, hess)]
+        self.args, self.idx, self.n_rows = args, idx, g.numel()
+        self.g = cs.vec(mapped[0](*args))
+        self.jac = mapped[1](*args)
+        self._hess = mapped[2]
+
+    def hess(self, lam: cs.SX) -> cs.SX:
+        """The instances' Hessian blocks (stacked horizontally), multipliers ``lam``."""
+        return self._hess(*self.args, cs.reshape(lam, self.n_rows, self.idx.shape[0]))
+
+
+def _assemble(rows: np.ndarray, cols: np.ndarray, vals: cs.SX, shape: tuple) -> cs.SX:
+    """The sparse matrix with ``vals[i]`` at ``(rows[i], cols[i])``, duplicates summed."""
+    sp, nz = cs.Sparsity.triplet(shape[0], shape[1], rows.tolist(), cols.tolist(), True)
+    n = len(nz)
+    add = cs.DM(cs.Sparsity.triplet(sp.nnz(), n, nz, list(range(n))), 1.0)
+    return cs.SX(sp, cs.mtimes(add, vals))
+
+
+def _derivatives(x: cs.SX, blocks: list) -> dict:
+    """``nlpsol``'s ``jac_g`` and ``hess_lag`` assembled from blocks of rows.
+
+    Parameters
+    ----------
+    x : casadi.SX
+        The NLP's variables.
+    blocks : list of _Block
+        In the order of the constraints.
+
+    Returns
+    -------
+    dict
+        The options ``jac_g`` and ``hess_lag`` (the objective ``t`` is linear).
+    """
+    nx = x.numel()
+    g = cs.vertcat(*[blk.g for blk in blocks])
+    p, lam_f, lam_g = cs.SX.sym("p", 0), cs.SX.sym("lam_f"), cs.SX.sym("lam_g", g.numel())
+    jr, jc, jv, hr, hc, hv, first = [], [], [], [], [], [], 0
+    for blk in blocks:
+        n, nloc = blk.g.numel(), blk.idx.shape[1]
+        r, c = (np.array(v, dtype=int) for v in blk.jac.sparsity().get_triplet())
+        jr.append(first + blk.n_rows * (c // nloc) + r)
+        jc.append(blk.idx[c // nloc, c % nloc])
+        jv.append(cs.vec(blk.jac.nz[:]))
+        h = blk.hess(lam_g[first : first + n])
+        r, c = (np.array(v, dtype=int) for v in h.sparsity().get_triplet())
+        hr.append(blk.idx[c // nloc, r])
+        hc.append(blk.idx[c // nloc, c % nloc])
+        hv.append(cs.vec(h.nz[:]))
+        first += n
+    jac = _assemble(np.concatenate(jr), np.concatenate(jc), cs.vertcat(*jv), (g.numel(), nx))
+    hess = _assemble(np.concatenate(hr), np.concatenate(hc), cs.vertcat(*hv), (nx, nx))
+    names = ["x", "p", "lam_f", "lam_g"]
+    return {
+        "jac_g": cs.Function("nlp_jac_g", [x, p], [g, jac], names[:2], ["g", "jac_g_x"]),
+        "hess_lag": cs.Function(
+            "nlp_hess_l", [x, p, lam_f, lam_g], [hess], names, ["triu_hess_gamma_x_x"]
+        ),
+    }
 
 
 class TrackedNLP:
@@ -194,58 +277,104 @@ class TrackedNLP:
         ``MIN_LIFTED``); default True.
     """
 
-    def _add_slot_rows(
-        self,
-        g: list,
-        lbg: list[float],
-        ubg: list[float],
-        syms: tuple,
-        ratios: tuple,
-        na: int,
-    ) -> None:
-        """Append each slot's lifted transmissibility and peak constraints to ``g``.
-
-        Also records each slot's rows in ``slot_rows`` and ``slot_all_rows``.
+    def _slot_function(self, band: tuple, na: int) -> cs.Function:
+        """One slot's rows in band ``band`` as a Function of ``(s, t, u, za, tt)`` (the
+        design, the bound, the slot's position, its six lifted ``Z/k`` terms and its
+        ``na x 6`` transmissibility terms): ``6 na`` transmissibility rows
+        (`_transmissibility_rows`, by kind then absorber), then ``PER_SLOT`` rows: ``Z/k``
+        and its two derivatives (re, im), stationarity, curvature and the epigraph.
 
         Parameters
         ----------
-        g, lbg, ubg
-            the constraint expressions and their bounds so far; appended to
-        syms
-            the symbols ``(t, u, za, tt)``: the bound, the slots' band positions (0..1)
-            and their lifted host stiffness and transmissibility terms
-        ratios
-            ``(mu, zeta, gr, zeta_h)``: mass ratios, damping ratios and tuning ratios
-            of the absorbers (expressions) and the host's damping ratio
-        na
-            number of absorbers
+        band : tuple of float
+            The band's ends, Hz.
+        na : int
+            Number of absorbers.
         """
-        t, u, za, tt = syms
-        mu, zeta, gr, zeta_h = ratios
-        for j, b in enumerate(self.band_of):
-            lo, hi = self.bands[b]
-            w = (hi - lo) / self.f_host  # d/du = w d/dr
-            r = (lo + (hi - lo) * u[j]) / self.f_host
-            # T' and T'' lifted too: as rational expressions of a lifted T (a third of
-            # the variables) the solve took 4.2 s against 3.1 s for 16 absorbers
-            tv = [(tt[:, 6 * j + 2 * d], tt[:, 6 * j + 2 * d + 1]) for d in range(3)]
-            rows = _transmissibility_rows(zeta, gr, r, *tv)
-            first = sum(x.numel() for x in g)
-            g += rows
-            lbg += [0.0] * (na * len(rows))
-            ubg += [0.0] * (na * len(rows))
-            z = _host_stiffness(zeta_h, r, mu, *tv)
-            a = [za[i, j] for i in range(6)]
-            self.slot_rows.append(sum(x.numel() for x in g))
-            g += [a[0] - z[0], a[1] - z[1], w * (a[2] - z[2]), w * (a[3] - z[3]),
-                  w * w * (a[4] - z[4]), w * w * (a[5] - z[5])]  # fmt: skip
-            den = a[0] * a[0] + a[1] * a[1]
-            g.append(w * (a[0] * a[2] + a[1] * a[3]) / den)  # (d ln|Z|^2/du) / 2
-            g.append(w * w * (a[2] * a[2] + a[3] * a[3] + a[0] * a[4] + a[1] * a[5]) / den)
-            g.append(1 / den - t)
-            self.slot_all_rows.append(np.arange(first, self.slot_rows[-1] + PER_SLOT))
-            lbg += [0.0] * 7 + [0.0, -math.inf]
-            ubg += [0.0] * 7 + [math.inf, 0.0]
+        sym = cs.SX.sym
+        syms = (sym("s", self.nvar), sym("t"), sym("u"), sym("za", 6), sym("tt", na, 6))
+        s, t, u, za, tt = syms
+        mu, zeta, gr = _ratios(self.problem, s)
+        lo, hi = band
+        w = (hi - lo) / self.f_host  # d/du = w d/dr
+        r = (lo + (hi - lo) * u) / self.f_host
+        # T' and T'' lifted too: as rational expressions of a lifted T (a third of
+        # the variables) the solve took 4.2 s against 3.1 s for 16 absorbers
+        tv = [(tt[:, 2 * d], tt[:, 2 * d + 1]) for d in range(3)]
+        g = _transmissibility_rows(zeta, gr, r, *tv)
+        z = _host_stiffness(self.zeta_h, r, mu, *tv)
+        a = [za[i] for i in range(6)]
+        g += [a[0] - z[0], a[1] - z[1], w * (a[2] - z[2]), w * (a[3] - z[3]),
+              w * w * (a[4] - z[4]), w * w * (a[5] - z[5])]  # fmt: skip
+        den = a[0] * a[0] + a[1] * a[1]
+        g.append(w * (a[0] * a[2] + a[1] * a[3]) / den)  # (d ln|Z|^2/du) / 2
+        g.append(w * w * (a[2] * a[2] + a[3] * a[3] + a[0] * a[4] + a[1] * a[5]) / den)
+        g.append(1 / den - t)
+        return cs.Function("hinf_slot", list(syms), [cs.vertcat(*g)])
+
+    def _blocks(self, syms: tuple, na: int, lbg: list, ubg: list) -> list:
+        """The NLP's rows as `_Block`s, in order: each band's slots, the fixed epigraph
+        points, then the slots' order and the mass budget (bounds appended to ``lbg``,
+        ``ubg``; the rows' positions recorded).
+
+        Parameters
+        ----------
+        syms : tuple of casadi.SX
+            The NLP's symbols ``(s, t, u, za, ze, tt)``.
+        na : int
+            Number of absorbers.
+        lbg, ubg : list of float
+            Appended to.
+
+        Returns
+        -------
+        list of _Block
+        """
+        s, t, u, za, ze, tt = syms
+        nvar, ns, nf = self.nvar, self.ns, self.nf
+        out, per = [], 6 * na + PER_SLOT
+        for b, band in enumerate(self.bands):
+            j = np.flatnonzero(self.band_of == b)
+            j0, j1 = j[0], j[-1] + 1
+            args = [s, t, u[j0:j1].T, za[:, j0:j1], tt[:, 6 * j0 : 6 * j1]]
+            idx = np.array([np.concatenate([np.arange(nvar + 1), self.slot_vars[k]]) for k in j])
+            out.append(_Block(self._slot_function(band, na), args, idx, 5))
+        lbg += ([0.0] * (6 * na + 7) + [0.0, -math.inf]) * ns
+        ubg += ([0.0] * (6 * na + 7) + [math.inf, 0.0]) * ns
+        self.slot_rows = [j * per + 6 * na for j in range(ns)]  # each slot's PER_SLOT rows
+        self.slot_all_rows = [j * per + np.arange(per) for j in range(ns)]  # all its rows
+        # T rational here, not lifted: lifted, the extra variables made IPOPT's linear
+        # algebra cost more than the smaller Hessian saved (6.0 s against 3.3 s, N = 16)
+        loc = (cs.SX.sym("s", nvar), cs.SX.sym("t"), cs.SX.sym("ze", 2 if self.lift_fixed else 0))
+        r = cs.SX.sym("r")
+        mu, zeta, gr = _ratios(self.problem, loc[0])
+        rows = _fixed_point(self.zeta_h, mu, zeta, gr, r, loc[1], loc[2])
+        fix = cs.Function("hinf_fixed", [*loc, r], [rows])
+        ze_at = nvar + 1 + 7 * ns + np.arange(ze.numel()).reshape(nf, -1)
+        idx = np.hstack([np.tile(np.arange(nvar + 1), (nf, 1)), ze_at])
+        zarg = ze if self.lift_fixed else cs.SX(0, nf)
+        r_fix = cs.DM((self.fixed_hz / self.f_host).reshape(1, -1))
+        out.append(_Block(fix, [s, t, zarg, r_fix], idx, 3))
+        lbg += ([0.0, 0.0, -math.inf] if self.lift_fixed else [-math.inf]) * nf
+        ubg += [0.0] * (rows.numel() * nf)
+        self.order_index = len(lbg)
+        self.order_pairs = [j for j in range(ns - 1) if self.band_of[j] == self.band_of[j + 1]]
+        sl, ul = cs.SX.sym("s", nvar), cs.SX.sym("u", ns)
+        g = [ul[j + 1] - ul[j] for j in self.order_pairs]  # slots ordered: distinct peaks
+        lbg += [1e-9] * len(g)
+        ubg += [math.inf] * len(g)
+        self.budget_index = None
+        if self.problem.budget is not None:
+            self.budget_index = len(lbg)
+            g.append(cs.sum1(_ratios(self.problem, sl)[0]))
+            lbg.append(-math.inf)
+            ubg.append(self.problem.budget.limit)
+        if g:
+            idx = np.concatenate([np.arange(nvar), nvar + 1 + np.arange(ns)])[None, :]
+            out.append(
+                _Block(cs.Function("hinf_other", [sl, ul], [cs.vertcat(*g)]), [s, u], idx, 2)
+            )
+        return out
 
     def __init__(
         self,
@@ -261,7 +390,7 @@ class TrackedNLP:
         self.bands = obj.intervals
         self.slots = list(slots)
         self.f_host = math.sqrt(h.stiffness / h.mass) / TWO_PI
-        zeta_h = h.damping / (2 * math.sqrt(h.stiffness * h.mass))
+        self.zeta_h = h.damping / (2 * math.sqrt(h.stiffness * h.mass))
         self.fixed_hz = np.unique(
             np.concatenate([obj.grid_hz(), *[np.array(b) for b in self.bands]])
         )
@@ -271,32 +400,7 @@ class TrackedNLP:
         s, t, u = cs.SX.sym("s", nvar), cs.SX.sym("t"), cs.SX.sym("u", ns)
         za, ze = cs.SX.sym("za", 6, ns), cs.SX.sym("ze", 2, nf if lift_fixed else 0)
         tt = cs.SX.sym("tt", na, 6 * ns)
-        mu, zeta, gr = _ratios(problem, s)
-        g, lbg, ubg = [], [], []
         self.band_of = np.array([b for b, n in enumerate(slots) for _ in range(n)], dtype=int)
-        self.slot_rows = []  # first row of each slot's PER_SLOT constraints
-        self.slot_all_rows = []  # all its rows, its transmissibilities' first
-        ratios = (mu, zeta, gr, zeta_h)
-        self._add_slot_rows(g, lbg, ubg, (t, u, za, tt), ratios, na)
-        # T rational here, not lifted: lifted, the extra variables made IPOPT's linear
-        # algebra cost more than the smaller Hessian saved (6.0 s against 3.3 s, N = 16)
-        rows = _fixed_rows(zeta_h, mu, zeta, gr, self.fixed_hz / self.f_host, t, ze)
-        g.append(rows)
-        per = 3 if lift_fixed else 1
-        lbg += ([0.0, 0.0, -math.inf] if lift_fixed else [-math.inf]) * nf
-        ubg += [0.0] * (per * nf)
-        self.order_index = sum(x.numel() for x in g)
-        self.order_pairs = [j for j in range(ns - 1) if self.band_of[j] == self.band_of[j + 1]]
-        for j in self.order_pairs:  # slots ordered within a band: distinct peaks
-            g.append(u[j + 1] - u[j])
-            lbg.append(1e-9)
-            ubg.append(math.inf)
-        self.budget_index = None
-        if problem.budget is not None:
-            self.budget_index = sum(x.numel() for x in g)
-            g.append(cs.sum1(mu))
-            lbg.append(-math.inf)
-            ubg.append(problem.budget.limit)
         x = cs.vertcat(s, t, u, cs.vec(za), cs.vec(ze), cs.vec(tt))
         self.n_aux = x.numel() - nvar - 1 - ns
         base, tt0 = nvar + 1 + ns, nvar + 1 + 7 * ns + ze.numel()
@@ -306,13 +410,16 @@ class TrackedNLP:
             )
             for j in range(ns)
         ]
+        lbg, ubg = [], []
+        blocks = self._blocks((s, t, u, za, ze, tt), na, lbg, ubg)
         opts = dict(DEFAULT_OPTIONS)
         # short rounds: a slot per peak only helps once the peak exists, so re-seeding
         # after ROUND_ITERATIONS steps (from a far start, peaks appear as the damping
         # falls) halved the iterations for 16 absorbers (589 against 1261)
         opts["ipopt.max_iter"] = ROUND_ITERATIONS
+        opts.update(_derivatives(x, blocks))
         opts.update(options or {})
-        nlp = {"x": x, "f": t, "g": cs.vertcat(*g)}
+        nlp = {"x": x, "f": t, "g": cs.vertcat(*[blk.g for blk in blocks])}
         self.solver = cs.nlpsol("hinf_tracked", "ipopt", nlp, opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
 

@@ -29,10 +29,15 @@ derivatives at each slot) are NLP variables tied by equality constraints to the 
 the absorbers, and at each slot so is every absorber's transmissibility ``T = N/D`` with
 its two derivatives, tied by the polynomials ``T D = N`` (and derivatives). Each
 constraint is then small and the Lagrangian's Hessian sparse, and the exact CasADi Hessian
-stays: for 16 absorbers its expression has 0.26 M nodes, against 1.33 M with the rational
+stays: for 16 absorbers its expression had 0.26 M nodes, against 1.33 M with the rational
 ``Z`` and its derivatives differentiated at each slot (1 s build and 268 iterations at
 ~6 ms, against 5.5 s and ~16 ms). The cost per iteration is O(N^2) (N + 1 peaks, each a
 sum over N absorbers) plus IPOPT's linear algebra; see `absorber_opt.bench.nabs`.
+
+Built by blocks: each row shape (a band's slots, the fixed points, the order and budget
+rows) is one small SX Function, differentiated once and mapped over its instances in an
+MX NLP whose ``jac_g`` and ``hess_lag`` are assembled from those blocks (`_Block`): the
+build of 16 absorbers went from 1.7 s to 0.11 s, the iterations and optima unchanged.
 """
 
 from __future__ import annotations
@@ -166,9 +171,14 @@ def _fixed_point(zeta_h: float, mu, zeta, g, r, t, ze) -> cs.SX:
 
 
 class _Block:
-    """``K`` instances of one row shape: the rows as a Function of its variables,
-    differentiated once and mapped over the instances (CasADi's derivatives of the whole
-    NLP cost its graph times its colours: for 16 absorbers 1.0 s, half of the solve).
+    """``K`` instances of one row shape in the NLP: the rows as an SX Function of its
+    variables, differentiated once and mapped over the instances (the slots of a band,
+    the fixed points), called on the NLP's MX variables.
+
+    Why: built as one SX graph and differentiated whole by CasADi, the NLP's Jacobian
+    and Hessian cost that graph times their colours, 1.25 s of a 2.2 s solve for 16
+    absorbers; the same blocks inlined into SX still took 0.85 s to build, and as MX
+    calls 0.11 s, at the same cost per iteration within 0.1 ms.
 
     Parameters
     ----------
@@ -199,25 +209,26 @@ class _Block:
         self.jac = mapped[1](*args)
         self._hess = mapped[2]
 
-    def hess(self, lam: cs.SX) -> cs.SX:
-        """The instances' Hessian blocks (stacked horizontally), multipliers ``lam``."""
+    def hess(self, lam: cs.MX) -> cs.MX:
+        """The upper triangles of the instances' Hessians of ``lam . rows`` in their
+        variables, side by side (``lam``: the block's multipliers, instance by instance)."""
         return self._hess(*self.args, cs.reshape(lam, self.n_rows, self.idx.shape[0]))
 
 
-def _assemble(rows: np.ndarray, cols: np.ndarray, vals: cs.SX, shape: tuple) -> cs.SX:
+def _assemble(rows: np.ndarray, cols: np.ndarray, vals: cs.MX, shape: tuple) -> cs.MX:
     """The sparse matrix with ``vals[i]`` at ``(rows[i], cols[i])``, duplicates summed."""
     sp, nz = cs.Sparsity.triplet(shape[0], shape[1], rows.tolist(), cols.tolist(), True)
     n = len(nz)
     add = cs.DM(cs.Sparsity.triplet(sp.nnz(), n, nz, list(range(n))), 1.0)
-    return cs.SX(sp, cs.mtimes(add, vals))
+    return cs.MX(sp, cs.mtimes(add, vals))
 
 
-def _derivatives(x: cs.SX, blocks: list) -> dict:
+def _derivatives(x: cs.MX, blocks: list) -> dict:
     """``nlpsol``'s ``jac_g`` and ``hess_lag`` assembled from blocks of rows.
 
     Parameters
     ----------
-    x : casadi.SX
+    x : casadi.MX
         The NLP's variables.
     blocks : list of _Block
         In the order of the constraints.
@@ -229,7 +240,7 @@ def _derivatives(x: cs.SX, blocks: list) -> dict:
     """
     nx = x.numel()
     g = cs.vertcat(*[blk.g for blk in blocks])
-    p, lam_f, lam_g = cs.SX.sym("p", 0), cs.SX.sym("lam_f"), cs.SX.sym("lam_g", g.numel())
+    p, lam_f, lam_g = cs.MX.sym("p", 0), cs.MX.sym("lam_f"), cs.MX.sym("lam_g", g.numel())
     jr, jc, jv, hr, hc, hv, first = [], [], [], [], [], [], 0
     for blk in blocks:
         n, nloc = blk.g.numel(), blk.idx.shape[1]
@@ -319,8 +330,8 @@ class TrackedNLP:
 
         Parameters
         ----------
-        syms : tuple of casadi.SX
-            The NLP's symbols ``(s, t, u, za, ze, tt)``.
+        syms : tuple of casadi.MX
+            The NLP's variables ``(s, t, u, za, ze, tt)``, as matrices.
         na : int
             Number of absorbers.
         lbg, ubg : list of float
@@ -335,7 +346,9 @@ class TrackedNLP:
         out, per = [], 6 * na + PER_SLOT
         for b, band in enumerate(self.bands):
             j = np.flatnonzero(self.band_of == b)
-            j0, j1 = j[0], j[-1] + 1
+            if not len(j):
+                continue
+            j0, j1 = j[0], j[-1] + 1  # a band's slots are contiguous
             args = [s, t, u[j0:j1].T, za[:, j0:j1], tt[:, 6 * j0 : 6 * j1]]
             idx = np.array([np.concatenate([np.arange(nvar + 1), self.slot_vars[k]]) for k in j])
             out.append(_Block(self._slot_function(band, na), args, idx, 5))
@@ -352,7 +365,7 @@ class TrackedNLP:
         fix = cs.Function("hinf_fixed", [*loc, r], [rows])
         ze_at = nvar + 1 + 7 * ns + np.arange(ze.numel()).reshape(nf, -1)
         idx = np.hstack([np.tile(np.arange(nvar + 1), (nf, 1)), ze_at])
-        zarg = ze if self.lift_fixed else cs.SX(0, nf)
+        zarg = ze if self.lift_fixed else cs.MX(0, nf)
         r_fix = cs.DM((self.fixed_hz / self.f_host).reshape(1, -1))
         out.append(_Block(fix, [s, t, zarg, r_fix], idx, 3))
         lbg += ([0.0, 0.0, -math.inf] if self.lift_fixed else [-math.inf]) * nf
@@ -397,11 +410,13 @@ class TrackedNLP:
         nvar, ns, nf = len(problem.variables), sum(slots), len(self.fixed_hz)
         na = len(problem.specs)
         self.nvar, self.ns, self.nf = nvar, ns, nf
-        s, t, u = cs.SX.sym("s", nvar), cs.SX.sym("t"), cs.SX.sym("u", ns)
-        za, ze = cs.SX.sym("za", 6, ns), cs.SX.sym("ze", 2, nf if lift_fixed else 0)
-        tt = cs.SX.sym("tt", na, 6 * ns)
+        nze = 2 * nf if lift_fixed else 0
+        x = cs.MX.sym("x", nvar + 1 + 7 * ns + nze + 6 * na * ns)
+        s, t, u, za, ze, tt = cs.vertsplit(
+            x, np.cumsum([0, nvar, 1, ns, 6 * ns, nze, 6 * na * ns]).tolist()
+        )
+        za, ze, tt = cs.reshape(za, 6, ns), cs.reshape(ze, 2, nze // 2), cs.reshape(tt, na, 6 * ns)
         self.band_of = np.array([b for b, n in enumerate(slots) for _ in range(n)], dtype=int)
-        x = cs.vertcat(s, t, u, cs.vec(za), cs.vec(ze), cs.vec(tt))
         self.n_aux = x.numel() - nvar - 1 - ns
         base, tt0 = nvar + 1 + ns, nvar + 1 + 7 * ns + ze.numel()
         self.slot_vars = [

@@ -70,7 +70,7 @@ def test_block_derivatives_match_the_whole_graph(make):
 
 def test_build_of_16_absorbers_is_cheap():
     # differentiated whole by CasADi the NLP took 1.7 s to build (1.25 s in nlpsol);
-    # by blocks 0.11 s
+    # by blocks 0.14 s
     p = problem(16, "hinf")
     c0 = time.process_time()
     TrackedNLP(p, slot_counts(p))

@@ -37,7 +37,7 @@ sum over N absorbers) plus IPOPT's linear algebra; see `absorber_opt.bench.nabs`
 Built by blocks: each row shape (a band's slots, the fixed points, the order and budget
 rows) is one small SX Function, differentiated once and mapped over its instances in an
 MX NLP whose ``jac_g`` and ``hess_lag`` are assembled from those blocks (`_Block`): the
-build of 16 absorbers went from 1.7 s to 0.11 s, the iterations and optima unchanged.
+build of 16 absorbers went from 1.9 s to 0.14 s CPU (32: 7.9 s to 0.34 s), the optima unchanged.
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ class _Block:
     Why: built as one SX graph and differentiated whole by CasADi, the NLP's Jacobian
     and Hessian cost that graph times their colours, 1.25 s of a 2.2 s solve for 16
     absorbers; the same blocks inlined into SX still took 0.85 s to build, and as MX
-    calls 0.11 s, at the same cost per iteration within 0.1 ms.
+    calls 0.14 s, at about the same cost per iteration (Hessian 2.6 ms against 2.2 ms).
 
     Parameters
     ----------

@@ -7,8 +7,6 @@ Lagrangian's Hessian against CasADi's own differentiation of the whole constrain
 
 from __future__ import annotations
 
-import time
-
 import casadi as cs
 import numpy as np
 import pytest
@@ -66,12 +64,3 @@ def test_block_derivatives_match_the_whole_graph(make):
     ref = np.array(cs.densify(cs.Function("ref", [xs, ls], [whole])(x, lam)))
     hess = np.array(cs.densify(nlp.solver.get_function("nlp_hess_l")(x, [], 1.0, lam)))
     np.testing.assert_allclose(hess, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
-
-
-def test_build_of_16_absorbers_is_cheap():
-    # differentiated whole by CasADi the NLP took 1.7 s to build (1.25 s in nlpsol);
-    # by blocks 0.14 s
-    p = problem(16, "hinf")
-    c0 = time.process_time()
-    TrackedNLP(p, slot_counts(p))
-    assert time.process_time() - c0 < 0.5

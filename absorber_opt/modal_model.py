@@ -344,6 +344,30 @@ class ModalModel:
         return (num / den).sum(axis=-1)
 
 
+#: a mode moves a point where its shape there exceeds this fraction of the largest entry
+MOVES = 1e-9
+
+
+def lowest_moving_mode(row: np.ndarray, scale: float) -> int | None:
+    """The index of the lowest mode that moves a point, None if none does.
+
+    Parameters
+    ----------
+    row : numpy.ndarray
+        (n_modes,) mass-normalised shape entries at the point, kg^-1/2, modes ascending.
+    scale : float
+        The largest shape entry the test is relative to, kg^-1/2 (a mode moves the point
+        where ``|phi_p| > MOVES scale``).
+
+    Returns
+    -------
+    int or None
+        The mode's index, or None.
+    """
+    moves = np.abs(np.asarray(row, float)) > MOVES * scale
+    return int(np.argmax(moves)) if moves.any() else None
+
+
 def one_mode_host(model: ModalModel, dof, mode: int | None = None) -> tuple[float, float, float]:
     """The 1-DOF host (mass kg, stiffness N/m, damping N s/m) of ``model`` at ``dof``.
 
@@ -386,11 +410,12 @@ def one_mode_host(model: ModalModel, dof, mode: int | None = None) -> tuple[floa
     phi_p = flex.shapes[p]
     f = flex.frequencies_hz
     scale = np.max(np.abs(flex.shapes)) if flex.shapes.size else 0.0
-    moves = np.abs(phi_p) > 1e-9 * scale
+    moves = np.abs(phi_p) > MOVES * scale
     if mode is None:
-        if not moves.any():
+        lowest = lowest_moving_mode(phi_p, scale)
+        if lowest is None:
             raise ValueError(f"no flexible mode moves {flex.dofs[p]}")
-        r = int(np.argmax(moves))
+        r = lowest
     else:
         if not 1 <= mode <= flex.n_modes:
             raise ValueError(f"mode must be 1..{flex.n_modes} (flexible modes), got {mode}")

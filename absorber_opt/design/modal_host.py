@@ -262,9 +262,10 @@ def _moving_mode_mass(row: np.ndarray, shapes: np.ndarray, freqs) -> tuple[float
     first : int
         The index of the lowest mode that moves the point (0 if none does).
     """
+    from absorber_opt.modal_model import lowest_moving_mode
+
     f = np.asarray(freqs, float)
-    moves = np.abs(row) > 1e-9 * float(np.max(np.abs(shapes)))
-    first = int(np.argmax(moves)) if moves.any() else 0
+    first = lowest_moving_mode(row, float(np.max(np.abs(shapes)))) or 0
     group = np.abs(f - f[first]) <= 1e-6 * f[first]
     total = float(np.sum(row[group] ** 2))
     return (1.0 / total if total > 0.0 else math.inf), first
@@ -328,9 +329,7 @@ def modal_host(
     count = n_modes if band_hz is None else None
     freqs, V = modes(mck, count=count if count is not None else (mck.n if band_hz else 1))
     if band_hz is not None:
-        keep = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
-        if not keep.any():
-            raise ValueError(f"no mode in the band {band_hz[0]:g}-{band_hz[1]:g} Hz")
+        keep = _retained(freqs, None, band_hz)
         freqs, V = freqs[keep], V[:, keep]
     w = TWO_PI * freqs
     zeta = np.einsum("ir,ij,jr->r", V, np.asarray(mck.C, float), V) / (2.0 * w)

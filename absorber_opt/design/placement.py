@@ -20,6 +20,17 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
+
+#: the most starts one placement is solved from by a local method, the default one included
+MAX_STARTS = 8
+#: host modes per placed absorber that a start tunes it to: those its dof moves most
+MODES_PER_ABSORBER = 2
+#: the methods solved from each start (they take ``x0``); others are run once
+LOCAL_METHODS = ("ipopt", "penalty")
+#: a drive objective of at most this many load frequencies gets a notch start at each
+MAX_NOTCHES = 4
+
 
 @dataclass(frozen=True)
 class Placement:
@@ -44,6 +55,9 @@ class Placement:
     method : str, optional
         The solver of every placement (default ``"ipopt"``), as
         [`DesignProblem.solve`][absorber_opt.design.problem.DesignProblem.solve] takes it.
+    max_starts : int, optional
+        The most starts a placement is solved from by a local method (default
+        ``MAX_STARTS``, 8), the default start included ([`starts`][]).
     """
 
     study: object
@@ -51,6 +65,7 @@ class Placement:
     candidates: tuple[str, ...]
     count: int
     method: str = "ipopt"
+    max_starts: int = MAX_STARTS
 
     @classmethod
     def of_study(cls, study, spec: dict, candidates: Sequence[str], count: int, method="ipopt"):
@@ -116,7 +131,11 @@ class Placement:
         return replace(self.study, specs=(*self.study.specs, *placed)).problem()
 
     def solve(self, dofs: Sequence[str]) -> dict:
-        """One placement's row: dofs, objective, success, status and the solution.
+        """One placement's row: its best solve from the physical [`starts`][].
+
+        A local method (``"ipopt"``, ``"penalty"``) is run from every start and the best
+        successful solution kept; any other method (``"multistart"``, a registered one)
+        once, as it chooses its own starts.
 
         Parameters
         ----------
@@ -127,16 +146,27 @@ class Placement:
         -------
         dict
             ``dofs`` (list of str), ``objective`` (dimensionless), ``success`` (bool),
-            ``status`` (str) and ``solution`` (the `Solution`).
+            ``status`` (str), ``solution`` (the `Solution`), ``starts`` (solves run) and
+            ``start`` (the scaled start of the kept solution, None for a method run once).
         """
         options = self.study.solver_options.get(self.method, {})  # [solver.<method>]
-        sol = self.problem(dofs).solve(self.method, **options)
+        problem = self.problem(dofs)
+        if self.method in LOCAL_METHODS and "x0" not in options:
+            placed = range(len(self.study.specs), len(problem.specs))
+            x0s = starts(problem, placed, self.max_starts)
+            sols = [problem.solve(self.method, x0=x0, **options) for x0 in x0s]
+        else:
+            x0s, sols = [None], [problem.solve(self.method, **options)]
+        ok = [i for i, s in enumerate(sols) if s.success]
+        i = min(ok, key=lambda j: sols[j].objective) if ok else 0
         return {
             "dofs": list(dofs),
-            "objective": float(sol.objective),
-            "success": bool(sol.success),
-            "status": sol.status,
-            "solution": sol,
+            "objective": float(sols[i].objective),
+            "success": bool(sols[i].success),
+            "status": sols[i].status,
+            "solution": sols[i],
+            "starts": len(sols),
+            "start": x0s[i],
         }
 
     def run(self, workers: int = 1, engine: str = "processes") -> list[dict]:
@@ -179,10 +209,109 @@ class Placement:
         return rank(rows)
 
 
+def starts(problem, placed: Sequence[int], max_starts: int = MAX_STARTS) -> list[np.ndarray]:
+    """Scaled starts of one placement: the default start, then physical tunings.
+
+    Each start gives every placed absorber one of its [`targets`][] (different absorbers
+    different targets, or any when there are fewer targets than absorbers); the other
+    quantities and absorbers keep the default start's values. Repeated starts are dropped.
+
+    Parameters
+    ----------
+    problem : ModalDesignProblem
+        The placement's problem.
+    placed : sequence of int
+        The indices of its placed absorbers.
+    max_starts : int, optional
+        The most starts returned (default ``MAX_STARTS``), the default start first.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Scaled starts in ``[0, 1]``, each ``(n_variables,)``.
+    """
+    out = [problem.start()]
+    index = {(v.absorber, v.quantity): j for j, v in enumerate(problem.variables)}
+    options = [targets(problem, i) or [(None, {})] for i in placed]
+    for distinct in (True, False):  # any assignment only if no distinct one exists
+        for combo in itertools.product(*options):
+            if len(out) >= max_starts:
+                return out
+            if distinct and len({label for label, _ in combo}) < len(combo):
+                continue
+            s = out[0].copy()
+            for i, (_, values) in zip(placed, combo, strict=True):
+                for q, value in values.items():
+                    if (j := index.get((i, q))) is not None:
+                        s[j] = min(max(problem.variables[j].scaled(value), 0.0), 1.0)
+            if not any(np.array_equal(s, t) for t in out):
+                out.append(s)
+        if len(out) > 1:
+            break
+    return out
+
+
+def targets(problem, i: int) -> list[tuple[tuple, dict]]:
+    """Physical tunings of absorber ``i`` of a modal problem, as starts take them.
+
+    For a ``drive`` objective of at most ``MAX_NOTCHES`` distinct load frequencies, a notch
+    at each (an undamped absorber tuned to a forcing frequency holds its point still): that
+    tuning, damping at its lower bound. Then, of the host modes whose Den Hartog tuning
+    (for the absorber's start mass over the mode's modal mass at its dof, ``1/phi^2``) lies
+    within its tuning bounds (and the mode within a band of the objective, if it has
+    bands), the ``MODES_PER_ABSORBER`` its dof moves most: that tuning and damping.
+
+    Parameters
+    ----------
+    problem : ModalDesignProblem
+        The problem; absorber ``i`` has a free tuning, else it has no targets.
+    i : int
+        The absorber's index.
+
+    Returns
+    -------
+    list of (tuple, dict)
+        Per target a label (``("load", f)`` or ``("mode", r)``) and its values:
+        ``tuning_hz`` (Hz) and ``damping_ratio`` (-).
+    """
+    from absorber_opt.design.closed_form import den_hartog
+
+    bounds = {v.quantity: (v.low, v.high) for v in problem.variables if v.absorber == i}
+    if "tuning_hz" not in bounds:
+        return []
+    low, high = bounds["tuning_hz"]
+    zeta_low = bounds.get("damping_ratio", (None,))[0]
+    out = []
+    loads = sorted({f for c in problem.load_cases for f in c.frequencies_hz})
+    if problem.kind == "drive" and len(loads) <= MAX_NOTCHES:
+        out += [(("load", f), {"tuning_hz": f, "damping_ratio": zeta_low}) for f in loads]
+    host = problem.host
+    phi = host.shapes[host.index(problem.at[i])]
+    mass_kg = problem.quantities(problem.start())[i]["mass_ratio"] * problem.host_mass
+    modes = []
+    for r in np.argsort(-(phi**2), kind="stable"):
+        f_r = float(host.frequencies_hz[r])
+        if phi[r] == 0 or not _in_bands(problem.bands_hz, f_r):
+            continue
+        dh = den_hartog(mass_kg * float(phi[r]) ** 2)
+        if low <= f_r * dh.tuning_ratio <= high:
+            values = {"tuning_hz": f_r * dh.tuning_ratio, "damping_ratio": dh.damping_ratio}
+            modes.append((("mode", int(r)), values))
+    out += modes[:MODES_PER_ABSORBER]
+    return [(label, {q: v for q, v in values.items() if v is not None}) for label, values in out]
+
+
+def _in_bands(bands_hz, f_hz: float) -> bool:
+    """Whether ``f_hz`` lies in one of ``bands_hz`` (Hz), or there are none."""
+    return not bands_hz or any(a <= f_hz <= b for a, b in bands_hz)
+
+
 def place(study, workers: int = 2, engine: str = "processes") -> tuple[object, list[dict]]:
     """A modal study with its placement (``study.placement``) resolved.
 
-    Every placement is solved by the study's first method and ranked (:meth:`Placement.run`).
+    Every placement is solved by the study's first method, from its physical starts, and
+    ranked ([`Placement.run`][]); the kept placement's local methods (``ipopt``,
+    ``penalty``) then start from the start that won it, so ``run`` finds its ranked design.
 
     Parameters
     ----------
@@ -206,8 +335,14 @@ def place(study, workers: int = 2, engine: str = "processes") -> tuple[object, l
     placement = Placement.of_study(base, p["spec"], p["candidates"], p["count"], base.methods[0])
     rows = placement.run(workers, engine)
     placed = tuple({**placement.spec, "at": d} for d in rows[0]["dofs"])
-    return replace(placement.study, specs=(*base.specs, *placed)), rows
-
+    kept = replace(placement.study, specs=(*base.specs, *placed))
+    if rows[0]["success"] and rows[0]["start"] is not None:  # solved again from its best start
+        options = dict(kept.solver_options)
+        for m in base.methods:
+            if m in LOCAL_METHODS and "x0" not in options.get(m, {}):
+                options[m] = {**options.get(m, {}), "x0": rows[0]["start"]}
+        kept = replace(kept, solver_options=options)
+    return kept, rows
 
 def rank(rows: list[dict]) -> list[dict]:
     """Rows sorted: successful by objective, then failed (each group stable).
@@ -236,8 +371,8 @@ def table(rows: list[dict]) -> list[dict]:
     Returns
     -------
     list of dict
-        Per row ``rank`` (from 1), ``dofs``, ``objective`` (dimensionless), ``success`` and
-        ``status``; the solution objects are left out.
+        Per row ``rank`` (from 1), ``dofs``, ``objective`` (dimensionless), ``success``,
+        ``status`` and ``starts`` (solves run); the solutions and starts are left out.
     """
     return [
         {
@@ -246,6 +381,7 @@ def table(rows: list[dict]) -> list[dict]:
             "objective": r["objective"],
             "success": r["success"],
             "status": r["status"],
+            "starts": r.get("starts", 1),
         }
         for i, r in enumerate(rows)
     ]

@@ -1,6 +1,7 @@
 """Issue 22, placement through a study file and ``absorber-opt design``: ``at`` lists
 candidate dofs, ``count`` absorbers are placed. The oracle solves every pair here, each
-on its own design problem built by hand on the same modal host."""
+on its own design problem built by hand on the same modal host, by a multistart of the
+test's own (IPOPT from Sobol points of a seed of the test's)."""
 
 from __future__ import annotations
 
@@ -50,14 +51,20 @@ band_hz = [5.0, 60.0]
 """
 
 
-def _direct_objectives(path) -> dict:
-    """Every pair solved on a ModalDesignProblem built here (beam_modal's beam, 3 modes)."""
+def _direct_objectives(sobol_log2: int) -> dict:
+    """Every pair solved on a ModalDesignProblem built here (beam_modal's beam, 3 modes),
+    each by a multistart of the test's own: IPOPT from the problem's default start and from
+    ``2**sobol_log2`` scrambled Sobol points of the scaled box (a seed of the test's), the
+    best successful kept. The placement's physical starts are not used."""
+    from scipy.stats import qmc
+
     from absorber_opt.design.modal_host import modal_host
     from absorber_opt.design.modal_problem import ModalDesignProblem
     from absorber_opt.structures import load_structure
 
     mck = load_structure("models/test_beam.toml").mck("lumped", 10)
     host = modal_host(mck, list(CANDIDATES), n_modes=3, residual=True, reference="w10")
+    points = qmc.Sobol(6, scramble=True, seed=2024).random_base2(sobol_log2)
     out = {}
     for pair in combinations(CANDIDATES, 2):
         prob = ModalDesignProblem(host)
@@ -66,30 +73,50 @@ def _direct_objectives(path) -> dict:
         prob.add_load_case({"w10": 1.0}, (20.0, 40.0), (1.0, 1.0), "tip")
         prob.set_outputs({"w10": 1.0, "w6": 0.5})
         prob.minimize("drive")
-        sol = prob.solve("ipopt")
-        assert sol.success
-        out[pair] = sol.objective
+        sols = [prob.solve("ipopt"), *(prob.solve("ipopt", x0=x0) for x0 in points)]
+        assert any(s.success for s in sols)
+        out[pair] = min(s.objective for s in sols if s.success)
     return out
 
 
-def test_design_places_two_absorbers_at_the_best_pair(tmp_path, capsys):
-    path = tmp_path / "place.toml"
-    path.write_text(STUDY)
-    assert main(["design", str(path), "--json", "--jobs", "2"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    direct = _direct_objectives(path)
+def _placed(path, capsys, *args) -> dict:
+    assert main(["design", str(path), "--json", *args]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def _check_ranking(out: dict, direct: dict) -> None:
+    """The kept pair is the best of the direct solves, at its objective to 1e-6; no row is
+    worse than its pair's direct multistart."""
     best = min(direct, key=direct.get)
     rows = out["placement"]
     assert len(rows) == 15 and all(r["success"] for r in rows)
     assert tuple(rows[0]["dofs"]) == best
+    assert rows[0]["objective"] == pytest.approx(direct[best], rel=1e-6)
     assert [r["objective"] for r in rows] == sorted(r["objective"] for r in rows)
-    assert sorted(r["objective"] for r in rows) == pytest.approx(sorted(direct.values()), rel=1e-6)
-    sol = out["solutions"]["ipopt"]  # the kept design is the best pair's
+    for r in rows:
+        assert r["objective"] <= direct[tuple(r["dofs"])] * (1 + 1e-6), r
+    sol = out["solutions"]["ipopt"]  # the kept design is the best pair's, at its optimum
     assert [a["at"] for a in sol["absorbers"]] == list(best)
     assert sol["objective"] == pytest.approx(direct[best], rel=1e-6)
 
+
+def test_design_places_two_absorbers_at_the_best_pair(tmp_path, capsys):
+    """The Must-hold: 6 candidates, 2 absorbers, the chosen pair the best of all 15 pairs,
+    each solved here by a 5-start multistart."""
+    path = tmp_path / "place.toml"
+    path.write_text(STUDY)
+    _check_ranking(_placed(path, capsys, "--jobs", "2"), _direct_objectives(2))
+
+
+@pytest.mark.slow
+def test_the_best_pair_holds_against_a_17_start_multistart(tmp_path, capsys):
+    path = tmp_path / "place.toml"
+    path.write_text(STUDY)
+    out = _placed(path, capsys, "--engine", "serial")
+    _check_ranking(out, _direct_objectives(4))
     assert main(["design", str(path), "--engine", "serial"]) == 0
     text = capsys.readouterr().out
+    best = out["placement"][0]["dofs"]
     assert "placement: 15 placements ranked" in text and ", ".join(best) in text
 
 

@@ -277,8 +277,8 @@ def test_a_parallel_inerter_maps_to_a_two_terminal_cmass2():
 def test_a_placements_value_is_not_a_poor_local_optimum():
     """The audit found the pair (w5, w9) ranked at 15.97, stuck at its bounds, against its
     multistart optimum 0.249; since the lifted start solves its equations, one start
-    reaches 0.249. Other pairs' single starts still stop at local optima (the placement
-    module's docstring): this pair is the regression check."""
+    reaches 0.249. Other pairs' single starts stopped at local optima; each placement is now
+    solved from physical starts (tests/test_placement_cli.py): this pair is the regression check."""
     from absorber_opt.design.placement import Placement
     from absorber_opt.design.study import load_study
 

@@ -3,14 +3,22 @@
 ``count`` absorbers of one specification go to distinct dofs among ``candidates`` on a
 modal host (absorbers of equal specification are interchangeable, so a placement is a
 combination, not a permutation: 15 placements of 2 among 6). Each placement is a design
-problem of its own, solved by the study's method; the placements run in parallel on local
-processes (one BLAS thread each, dying with the parent: [`absorber_opt.workers.init_worker`][])
-and are ranked by objective, failed solves last. A local optimiser is run from the same
-start on every placement, so the ranking compares those local optima: on
-``beam_modal``'s beam, 2 absorbers among w5-w10, single IPOPT starts stopped above the
-pair's 8-start optimum on 6 of the 15 pairs (the best pair, (w9, w10), was still chosen,
-at 0.149 against its 0.127). For a ranking of global optima put ``"multistart"`` first
-in the study's ``[solver] methods``: every placement is then solved by multistart.
+problem of its own; the placements run in parallel on local processes (one BLAS thread
+each, dying with the parent: [`absorber_opt.workers.init_worker`][]) or an embedded Dask
+cluster, and are ranked by objective, failed solves last.
+
+The ranking is of each placement's best design, not of one local optimum: a local method
+(``ipopt``, ``penalty``) solves each placement from a few physical starts ([`starts`][]),
+at most ``MAX_STARTS`` (8), and keeps the best successful solve. Beside the default start
+(staggered tunings), each start gives every placed absorber one of its targets
+([`targets`][]): a notch at a load frequency of a ``drive`` objective, or Den Hartog's
+tuning to a host mode its dof moves much, for its start mass over that mode's modal mass
+at the dof. On ``beam_modal``'s beam, 2 absorbers among w5-w10, these 7 starts per pair
+reach the 8-start multistart optimum on all 15 pairs (a single start missed it on 6, the
+best pair (w9, w10) at 0.149 against 0.127), at 4x a single start's CPU (half the 8-start
+multistart's). The kept placement is solved again from its winning start. A
+``"multistart"`` (or registered) first method is run once per placement, with its own
+starts.
 """
 
 from __future__ import annotations

@@ -170,6 +170,59 @@ DEVICES: dict[str, Device] = {
 }
 
 
+#: the devices every engine knows by name (a registered one is keyed by its link alone)
+BUILTIN = tuple(DEVICES)
+
+
+def register_device(name: str, device: Device, link=None) -> None:
+    """Register a device under ``name`` (replacing a registered one, never a built-in).
+
+    A registered device is a new link between the absorber mass and its attachment: its
+    ``Y`` enters ``T = Y / (Y - m w^2)`` on every host and engine that takes a link (the
+    one-mode modal route of a 1-DOF ``hinf``, ``chatter`` or table ``psd_h2``, the modal
+    host, ``frf``), with the TMD's quantities (mass ratio, damping ratio, tuning) or an
+    inertance ratio as its extra. It has no M, C, K form (no state-space H2) and no
+    NASTRAN cards (the export refuses it).
+
+    Parameters
+    ----------
+    name : str
+        The device's key (``device`` in design JSON and study files), not a built-in.
+    device : Device
+        Its entry: ``name`` equal to the key, ``extra`` ``""`` or ``"inertance_ratio"``,
+        ``damped`` True, and ``inertia_in_tuning``, ``grounded`` and ``state_space`` False
+        (those are built-in devices' behaviours, keyed by their names).
+    link : callable
+        ``link(w, w2, c, k, b) -> (re Y, im Y)``, N/m, as the ``LINKS`` entries: ``w``
+        (rad/s), ``w2`` (rad^2/s^2), damping ``c`` (N s/m), stiffness ``k`` (N/m),
+        inertance ``b`` (kg, 0 without one), written with ``+ - * /`` so that numpy and
+        CasADi symbols both pass, and homogeneous of degree 1 in ``(k, c w, b w^2)``
+        (the lifted engines evaluate it per ``m w^2`` at ``w = 1``).
+
+    Raises
+    ------
+    ValueError
+        A bad name, a built-in's name, a device entry outside the rules above, or a
+        link that is not callable.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError("a device needs a non-empty name")
+    if name in BUILTIN:
+        raise ValueError(f"device {name!r} is built in: register under another name")
+    if not isinstance(device, Device) or device.name != name:
+        raise ValueError(f"device {name!r}: give a Device whose name is {name!r}")
+    if device.extra not in ("", "inertance_ratio") or not device.damped:
+        raise ValueError(f"device {name!r}: extra must be '' or 'inertance_ratio', damped")
+    if device.inertia_in_tuning or device.grounded or device.state_space:
+        raise ValueError(
+            f"device {name!r}: inertia_in_tuning, grounded and state_space must be False"
+        )
+    if not callable(link):
+        raise ValueError(f"device {name!r}: needs a link(w, w2, c, k, b) -> (re, im)")
+    DEVICES[name] = device
+    LINKS[name] = link
+
+
 def device(name: str) -> Device:
     """The registered device ``name`` (ValueError naming the known ones).
 
@@ -320,6 +373,8 @@ def nastran_mapping(
         or None (no inerter, or the grounded one in the CONM2).
     """
     name = getattr(absorber, "device", "tmd")
+    if name not in BUILTIN:  # a registered link: no card maps it
+        raise ValueError(f"a registered {name!r} device has no NASTRAN cards")
     b = float(getattr(absorber, "inertance", 0.0))
     if name in ("parallel", "series") and not b:
         # no inerter: the parallel link is the TMD's, the series one its spring alone

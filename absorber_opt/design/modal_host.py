@@ -827,7 +827,7 @@ def _lifted_transmissibility(qj: dict, w, device: str | None = None):
 
     if device == "hysteretic":
         return _unit_quotient(*link_parts(device, 1.0, 1.0, 0.0, a, qj["loss_factor"]))
-    ratio = qj["inertance_ratio"] / qj["mass_ratio"]  # b / m
+    ratio = qj.get("inertance_ratio", 0.0) / qj["mass_ratio"]  # b / m (a registered link: 0)
     inertia = 1.0 + ratio if device == "parallel" else 1.0  # I / m
     b = 2.0 * qj["damping_ratio"] * wa
     if device == "series":

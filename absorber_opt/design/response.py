@@ -270,7 +270,7 @@ def system_matrices(host: Host, absorbers: Sequence[Absorber] = ()):
     K = np.zeros((n, n))
     M[0, 0], C[0, 0], K[0, 0] = host.mass, host.damping, host.stiffness
     for j, a in enumerate(absorbers, start=1):
-        if a.device in ("series", "hysteretic"):
+        if a.device not in ("tmd", "tmdi", "parallel"):  # series, hysteretic, registered
             raise ValueError(f"absorber {j - 1}: a {a.device} absorber has no M, C, K form")
         M[j, j] = a.dynamic_mass
         links = ((C, a.damping), (K, a.stiffness))

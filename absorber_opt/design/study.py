@@ -585,6 +585,8 @@ def device_keys(a: Table) -> dict:
     if name == "tmd":
         return {}
     extra = DEVICES[name].extra
+    if not extra:  # a registered link of the TMD's quantities
+        return {"device": name}
     out = {"device": name, extra: a.number_or_range(extra, nonnegative=True, max=100.0)}
     if isinstance(out[extra], tuple) and out[extra][0] == out[extra][1]:
         raise a.fail(extra, f"range is empty: {list(out[extra])} (give a number to fix it)")

@@ -352,6 +352,7 @@ def place(study, workers: int = 2, engine: str = "processes") -> tuple[object, l
         kept = replace(kept, solver_options=options)
     return kept, rows
 
+
 def rank(rows: list[dict]) -> list[dict]:
     """Rows sorted: successful by objective, then failed (each group stable).
 

@@ -54,6 +54,8 @@ _LAZY = {
     "register_objective": ("absorber_opt.design.objectives", "register_objective"),
     "OBJECTIVES": ("absorber_opt.design.objectives", "OBJECTIVES"),
     "register_solver": ("absorber_opt.design.solvers", "register"),
+    "register_device": ("absorber_opt.devices", "register_device"),
+    "DEVICES": ("absorber_opt.devices", "DEVICES"),
     "reduce_to_host": ("absorber_opt.design.reduction", "reduce_to_host"),
     "load_study": ("absorber_opt.design.study", "load_study"),
     "attach": ("absorber_opt.analysis.lti", "attach"),

@@ -29,6 +29,8 @@ ENGINE_NAMES = {
     "register_objective": ("absorber_opt.design.objectives", "register_objective"),
     "OBJECTIVES": ("absorber_opt.design.objectives", "OBJECTIVES"),
     "register_solver": ("absorber_opt.design.solvers", "register"),
+    "register_device": ("absorber_opt.devices", "register_device"),
+    "DEVICES": ("absorber_opt.devices", "DEVICES"),
     "LoadCase": ("absorber_opt.design.modal_problem", "LoadCase"),
 }
 

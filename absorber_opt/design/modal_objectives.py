@@ -17,6 +17,14 @@ two of the 1-DOF host's objectives ([`absorber_opt.design.chatter`][],
   divides out). Its epigraph level ``t`` is the value itself, bounded below by 0 as on the
   1-DOF host; its rows are linear in the lifted output ``Y = x k_ref / |F|``:
   ``-w (Re Y Re u - Im Y Im u) <= t`` with ``u = |F| / F``.
+
+An objective written once against the host protocol (``on_response``,
+[`absorber_opt.design.objectives.OnResponse`][]) is handed the modal host's response as
+``response(f_hz) -> [(weight, re, im), ...]``: one term per load case and measured row
+(output point, or listed stroke), ``(w_o, x_o g k_ref / |F|)`` with ``g`` the measured
+quantity's gain, the terms ``drive`` sums. The solvers use its eliminated form
+([`response_function`][]), numpy evaluation the coupled solve
+([`absorber_opt.design.modal_host.coupled_response`][]).
 """
 
 from __future__ import annotations
@@ -309,3 +317,160 @@ def spectrum_edges(spectrum, lo: float, hi: float) -> list[np.ndarray]:
         for r in 1j * zeta + np.array([1.0, -1.0]) * np.sqrt(complex(1.0 - zeta * zeta)):
             poles.append(complex(-abs(f0 * r.imag), abs(f0 * r.real)))
     return [pole_following_edges(lo, hi, np.array(poles))]
+
+
+def response_function(n_p: int, n_o: int, at, devices=None, to=None):
+    """CasADi function of one frequency: ``(a, w, h) -> (Re x_O, Im x_O, Re s, Im s)``, the
+    outputs and strokes in parts (``point_function``'s inputs, not squared).
+
+    Parameters
+    ----------
+    n_p : int
+        Distinct attachment points (then the inerters' other points).
+    n_o : int
+        Outputs.
+    at : sequence of int
+        Attachment-point index of each absorber.
+    devices : sequence, optional
+        Per absorber None or its linked device's name; None (the default): no link.
+    to : sequence, optional
+        Per absorber None or its inerter's point index; None (the default): none.
+
+    Returns
+    -------
+    casadi.Function
+        ``a`` as for [`absorber_opt.design.modal_host.point_function`][] (masses kg,
+        dampings N s/m, stiffnesses N/m, then links' and inerters' quantities), ``w`` rad/s,
+        ``h`` the packed receptances of one frequency -> columns ``(n_o, 1)`` twice and
+        ``(n_abs, 1)`` twice, in the units of ``h``.
+    """
+    import casadi as cs
+
+    from absorber_opt.design.modal_host import coupled_parts, unpacked_receptances
+
+    n_a = len(at)
+    n_blocks = (3 if devices is None else 4) + (0 if to is None else 1)
+    a, w = cs.SX.sym("a", n_blocks * n_a), cs.SX.sym("w")
+    h, H = unpacked_receptances(n_p, n_o)
+    ma, ca, ka = ([a[q * n_a + j] for j in range(n_a)] for q in range(3))
+    links = None
+    if devices is not None:
+        links = [None if d is None else (d, a[3 * n_a + j]) for j, d in enumerate(devices)]
+    pairs = None
+    if to is not None:  # the inertances, the last block
+        base = (n_blocks - 1) * n_a
+        pairs = [None if t is None else (t, a[base + j]) for j, t in enumerate(to)]
+    parts = coupled_parts(H, w, list(at), ma, ca, ka, links=links, to=pairs)
+    return cs.Function("response_parts", [a, w, h], [cs.vertcat(*v) for v in parts])
+
+
+def on_response_expression(prob, a, ma, ca, ka):
+    """The problem's ``on_response`` objective as a CasADi expression of the design.
+
+    Parameters
+    ----------
+    prob : ModalDesignProblem
+        The problem (its load cases, outputs and measured quantity).
+    a : casadi.MX or casadi.SX
+        The absorbers' stacked quantities, as [`response_function`][] reads them.
+    ma, ca, ka : sequence
+        Per absorber: dynamic mass (kg), damping (N s/m), stiffness (N/m), as expressions.
+
+    Returns
+    -------
+    casadi.MX or casadi.SX
+        The objective, dimensionless.
+    """
+    import casadi as cs
+
+    from absorber_opt.design.modal_host import pack_receptances
+    from absorber_opt.design.objectives import ResponseDesign
+
+    devices, to = prob._devices(), prob._to()
+    key = (len(prob._points()), len(prob._outs()[0]), tuple(prob._idx()))
+    key += (None if devices is None else tuple(devices), None if to is None else tuple(to))
+    if getattr(prob, "_response_key", None) != key:  # built once per problem shape
+        prob._response_fun, prob._response_key = response_function(*key), key
+    k = prob.host.reference_stiffness
+
+    def response(f_hz):
+        f = np.array([float(f_hz)])
+        terms = []
+        for c in prob.load_cases:
+            h = cs.DM(pack_receptances(prob._H(c, f)))
+            o_r, o_i, s_r, s_i = prob._response_fun(a, TWO_PI * f[0], h)
+            re, wo = prob._measured(o_r, s_r)
+            im, _ = prob._measured(o_i, s_i)
+            terms += [
+                (float(wj), re[j] * k / c.scale_N, im[j] * k / c.scale_N) for j, wj in enumerate(wo)
+            ]
+        return terms
+
+    host = prob.host
+    design = ResponseDesign(tuple(ma), tuple(ca), tuple(ka), host.reference_mass, k)
+    return prob.objective.on_response(response, design)
+
+
+def on_response_value(prob, absorbers) -> float:
+    """The problem's ``on_response`` objective of a design, numpy (its ``value_on_response``
+    on the coupled solve).
+
+    Parameters
+    ----------
+    prob : ModalDesignProblem
+        The problem.
+    absorbers : sequence of Absorber
+        The design, one absorber per added absorber.
+
+    Returns
+    -------
+    float
+        The objective, dimensionless.
+    """
+    from absorber_opt.design.objectives import ResponseDesign
+
+    k = prob.host.reference_stiffness
+
+    def response(f_hz):
+        f = np.array([float(f_hz)])
+        terms = []
+        for c in prob.load_cases:
+            x, wo = prob._measured(*prob.response(absorbers, f, c))
+            y = x[:, 0] * prob.gain(f)[0] * k / c.scale_N
+            terms += [(float(wj), float(y[j].real), float(y[j].imag)) for j, wj in enumerate(wo)]
+        return terms
+
+    cols = ([a.dynamic_mass for a in absorbers], [a.damping for a in absorbers])
+    cols += ([a.stiffness for a in absorbers],)
+    ma, ca, ka = (tuple(float(v) for v in col) for col in cols)
+    design = ResponseDesign(ma, ca, ka, float(prob.host.reference_mass), k)
+    return prob.objective.value_on_response(response, design)
+
+
+def on_response_nlp(prob, s0) -> dict:
+    """The IPOPT NLP of an ``on_response`` objective: the eliminated form (the penalty
+    method's ``_nlp``, its stroke and mass rows), as ``_lifted_nlp`` returns it.
+
+    Parameters
+    ----------
+    prob : ModalDesignProblem
+        The problem.
+    s0 : array_like
+        The scaled start design, shape ``(n_variables,)``.
+
+    Returns
+    -------
+    dict
+        ``nlp`` (CasADi MX), ``x0``, ``lbx``, ``ubx`` (the box ``[0, 1]``), ``lbg`` (every
+        row ``<= 0``) and ``names`` of the rows.
+    """
+    x, f, g, names = prob._nlp(())
+    n = len(prob.variables)
+    return {
+        "nlp": {"x": x, "f": f, "g": g},
+        "x0": np.asarray(s0, float),
+        "lbx": np.zeros(n),
+        "ubx": np.ones(n),
+        "lbg": np.full(g.numel(), -math.inf),
+        "names": names,
+    }

@@ -57,6 +57,9 @@ from absorber_opt.design.modal_objectives import (
     chatter_grid_rows,
     chatter_penalty_rows,
     chatter_point_rows,
+    on_response_expression,
+    on_response_nlp,
+    on_response_value,
 )
 from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, solution
@@ -83,6 +86,8 @@ TRACKING_LOSSES = 2
 OUTPUT_ORDER = {"displacement": 0, "velocity": 1, "acceleration": 2}
 #: everything a modal host measures: motions at points, absorbers' strokes, mount forces
 MODAL_QUANTITIES = (*OUTPUT_ORDER, "stroke", "force")
+#: the objectives a modal host takes by name alone (others: by their factory's arguments)
+MODAL_NAMES = ("drive", "hinf", "h2", "chatter", "psd_h2")
 
 
 @dataclass(frozen=True)
@@ -339,10 +344,13 @@ class ModalDesignProblem(DesignProblem):
         self.outputs = {p: float(w) for p, w in outputs.items()}
         self.quantity = quantity
 
-    def minimize(self, objective="drive", bands_hz: Sequence[tuple[float, float]] = ()):
+    def minimize(
+        self, objective="drive", bands_hz: Sequence[tuple[float, float]] = (), **arguments
+    ):
         """Set the objective: an objective of [`absorber_opt.design.objectives`][]
         (``drive()``, ``hinf(bands)``, ``h2(band)``, ``psd_h2(spectrum)``,
-        ``chatter(band)``) or its name with ``bands_hz``.
+        ``chatter(band)``, or one of your own with an ``on_response`` hook) or its name with
+        ``bands_hz`` (a registered objective's name with its factory's ``arguments``).
 
         ``drive`` sums every load case at its own frequencies; ``hinf`` is the largest
         weighted output over the bands and every load case; ``h2`` the sum over them;
@@ -358,6 +366,9 @@ class ModalDesignProblem(DesignProblem):
             The frequency bands ``(low, high)``, Hz, of a named ``hinf``, ``h2`` or
             ``chatter`` (one band), or of a ``psd_h2`` (needed for a spectrum with no
             finite band, e.g. ``kanai_tajimi``).
+        **arguments
+            The keyword arguments of a registered objective's factory, given by name
+            ([`absorber_opt.design.objectives.objective_by_name`][]).
 
         Returns
         -------
@@ -368,11 +379,14 @@ class ModalDesignProblem(DesignProblem):
         ------
         ValueError
             If ``hinf``, ``h2`` or ``chatter`` is given no band, or a ``psd_h2`` of a
-            spectrum with no finite band is given no ``bands_hz``.
+            spectrum with no finite band is given no ``bands_hz``; an objective a modal
+            host cannot take (no ``on_response`` hook), one line.
         """
         from absorber_opt.design.modal_objectives import modal_objective
-        from absorber_opt.design.objectives import objective_spec
+        from absorber_opt.design.objectives import objective_by_name, objective_spec
 
+        if isinstance(objective, str) and (arguments or objective not in MODAL_NAMES):
+            objective = objective_by_name(objective, **arguments)  # a registered factory's
         spec = modal_objective(objective, bands_hz)  # chatter, psd_h2: their own bands
         kind, bands = spec[:2] if spec else objective_spec(objective, bands_hz)
         objective = spec[2] if spec else objective
@@ -639,6 +653,8 @@ class ModalDesignProblem(DesignProblem):
             weighted drive sum, the converged h2 value ([`h2_value`][], NaN if it did
             not converge) or the hinf peak.
         """
+        if self._on_response:
+            return on_response_value(self, absorbers)
         k = self.host.reference_stiffness
         if self.kind == "drive":
             total = 0.0
@@ -650,6 +666,12 @@ class ModalDesignProblem(DesignProblem):
         if self.kind in QUADRATURE_KINDS:
             return self.h2_value(absorbers)
         return float(self.peaks(absorbers)[1].max())
+
+    @property
+    def _on_response(self) -> bool:
+        """Whether the objective is one written against the host protocol (``on_response``,
+        [`absorber_opt.design.modal_objectives`][]): its own expression, no kind switch."""
+        return callable(getattr(self.objective, "on_response", None))
 
     # ------------------------------------------------------------------ h2 over bands
     def _h2_scale(self) -> float:
@@ -1033,7 +1055,7 @@ class ModalDesignProblem(DesignProblem):
             st |= {"rule": rule, "points": rule[0], "weights": rule[1], "designs": designs}
             return "again", st, (s, None), "h2 quadrature not converged"
         if self.kind not in EPIGRAPH_KINDS or not r["success"]:
-            verdict = "done" if self.kind == "drive" and r["success"] else "failed"
+            verdict = "done" if r["success"] else "failed"  # drive, on_response: exact
             return verdict, st, (s, x[1]), ""
         table = self.peak_table(self.absorbers_at(s))
         top = max(self._level(p[1]) for p in table)
@@ -1266,7 +1288,8 @@ class ModalDesignProblem(DesignProblem):
         k = self.host.reference_stiffness
         fun = self._point_function()
         f, g, names = 0, [], []
-        band = self.kind != "drive"  # every load case over the bands
+        user = self._on_response  # its own expression, below
+        band = self.kind != "drive" and not user  # every load case over the bands
         for ci, c in enumerate(self.load_cases):
             grid = tuple(points_hz) if band else c.frequencies_hz
             o2, st2 = self._mapped(fun, a, c, grid)
@@ -1281,7 +1304,7 @@ class ModalDesignProblem(DesignProblem):
             elif band:
                 sq = cs.mtimes(cs.DM(wo**2 * scale2).T, o2)
                 f = f + self._h2_scale() * cs.mtimes(sq, cs.DM(weights_hz))
-            else:
+            elif not user:
                 amps = cs.sqrt(o2) * (k / c.scale_N)
                 f = f + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
             if self.stroke_m is not None:
@@ -1293,6 +1316,8 @@ class ModalDesignProblem(DesignProblem):
                 ]
         if hinf:
             f = x[nvar]
+        if user:
+            f = on_response_expression(self, a, ma, ca, ka)
         if self.total_mass_kg is not None:
             q = self.quantities([x[j] for j in range(nvar)])
             g.append(self.added_mass_ratio(q) * self.host_mass / self.total_mass_kg - 1.0)
@@ -1380,6 +1405,8 @@ class ModalDesignProblem(DesignProblem):
 
         if self.kind == "hinf":
             return self._blocked_nlp(points_hz, s0, t0, tracked, memo)
+        if self._on_response:  # its own expression: the eliminated NLP
+            return on_response_nlp(self, s0)
         nvar, hinf = len(self.variables), self.kind in EPIGRAPH_KINDS
         s = cs.SX.sym("s", nvar)
         t = cs.SX.sym("t", 1 if hinf else 0)

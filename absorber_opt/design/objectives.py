@@ -29,6 +29,27 @@ needs (the solvers never ask which objective they have):
   parameters `parameter_values` (changed between solves without a rebuild);
 - `refine`: after a solve, whether the value the solver optimised is the true one at
   its design, else the next state (a [`Refinement`][]).
+
+An exact objective of your own is written once, for every host, by subclassing
+[`OnResponse`][] and giving it ``on_response(response, design)``, which returns the
+objective from two things the problem hands it (numbers or CasADi expressions; the same
+code builds the solver's expression and, by [`OnResponse.value_on_response`][], the
+numpy value that ``evaluate`` and the full-model checks read):
+
+- ``response(f_hz)``: the problem's measured output per unit load at ``f_hz`` (Hz), as
+  the terms ``[(weight, re, im), ...]``, normalised as the problem's ``drive`` is
+  (``x k_ref / |F|``), one term per load case and weighted output, so that
+  ``sum weight |re + i im|`` ([`amplitude`][]) is what ``drive`` sums at that
+  frequency. On a 1-DOF host one term: ``(1, X k / F)``. On a modal host one per load
+  case and output point (or listed stroke) of ``set_outputs``, its weight the output's,
+  the measured quantity's gain included;
+- ``design`` ([`ResponseDesign`][]): the absorbers' (dynamic) masses (kg), dampings
+  (N s/m) and stiffnesses (N/m), and the host's reference mass (kg) and stiffness (N/m).
+
+Such an objective takes no state and no parameters (its frequencies are constants of its
+expression); IPOPT and the penalty method (and multistart, which calls them) solve it on
+either host, by object or by its registered name (``minimize(name, **arguments)``).
+A registered objective without ``on_response`` is refused on a modal host in one line.
 """
 
 from __future__ import annotations
@@ -100,6 +121,160 @@ class _Exact:
 
     def refine(self, host: Host, absorbers, state, optimised: float) -> Refinement:
         return Refinement(True, state)
+
+
+@dataclass(frozen=True)
+class ResponseDesign:
+    """What an [`OnResponse`][] objective reads of a design (numbers or CasADi expressions).
+
+    Attributes
+    ----------
+    masses : tuple
+        Per absorber its dynamic mass, kg (``m + b`` for a grounded TMDI, else ``m``).
+    dampings : tuple
+        Per absorber its damping, N s/m.
+    stiffnesses : tuple
+        Per absorber its stiffness, N/m.
+    reference_mass : float or casadi.SX
+        The host's reference mass, kg (the 1-DOF host's mass; a modal host's
+        ``reference_mass``), that mass ratios refer to.
+    reference_stiffness : float or casadi.SX
+        The host's reference stiffness, N/m (the 1-DOF host's stiffness; a modal host's
+        ``reference_stiffness``), that normalises the response.
+    """
+
+    masses: tuple
+    dampings: tuple
+    stiffnesses: tuple
+    reference_mass: object
+    reference_stiffness: object
+
+
+def amplitude(response, frequency_hz):
+    """The problem's ``drive`` measure at one frequency: ``sum weight |re + i im|``.
+
+    Parameters
+    ----------
+    response : callable
+        ``response(f_hz) -> [(weight, re, im), ...]``, as an [`OnResponse`][] objective
+        is handed it (numbers or CasADi expressions, dimensionless).
+    frequency_hz : float
+        The frequency, Hz.
+
+    Returns
+    -------
+    float or casadi.SX or casadi.MX
+        The weighted amplitude, dimensionless (``|X| k / F`` on a 1-DOF host).
+    """
+    return sum(w * (re * re + im * im) ** 0.5 for w, re, im in response(frequency_hz))
+
+
+class OnResponse(_Exact):
+    """Base of an exact objective written once for every host (module docstring).
+
+    A subclass sets ``kind`` (its registered name) and defines ``on_response(response,
+    design)``; the 1-DOF host's hooks (`value`, `expressions`) and the modal host call it.
+    """
+
+    kind = "on_response"
+
+    def on_response(self, response, design: ResponseDesign):
+        """The objective from the measured response and the design (to be overridden).
+
+        Parameters
+        ----------
+        response : callable
+            ``response(f_hz) -> [(weight, re, im), ...]`` (module docstring), dimensionless.
+        design : ResponseDesign
+            The absorbers' masses (kg), dampings (N s/m), stiffnesses (N/m) and the host's
+            reference mass (kg) and stiffness (N/m).
+
+        Returns
+        -------
+        float or casadi.SX or casadi.MX
+            The objective (dimensionless): a number for numbers, an expression for symbols.
+        """
+        raise NotImplementedError(f"{type(self).__name__} defines no on_response")
+
+    def value_on_response(self, response, design: ResponseDesign) -> float:
+        """The numpy value: `on_response` on numbers (override for another formula).
+
+        Parameters
+        ----------
+        response : callable
+            ``response(f_hz) -> [(weight, re, im), ...]`` of floats, dimensionless.
+        design : ResponseDesign
+            The design as floats (kg, N s/m, N/m).
+
+        Returns
+        -------
+        float
+            The objective, dimensionless.
+        """
+        return float(self.on_response(response, design))
+
+    def value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """The objective of a design on a 1-DOF host, numpy ([`value_on_response`][]).
+
+        Parameters
+        ----------
+        host : Host
+            The 1-DOF host (mass kg, stiffness N/m, damping N s/m).
+        absorbers : sequence of Absorber
+            The absorbers attached to it.
+
+        Returns
+        -------
+        float
+            The objective, dimensionless.
+        """
+        from absorber_opt.design.response import receptance
+
+        def response(f_hz):
+            x = complex(receptance(float(f_hz), host, absorbers)) * host.stiffness
+            return [(1.0, x.real, x.imag)]
+
+        ma, ca, ka = (tuple(float(v) for v in col) for col in _arrays_of(absorbers))
+        return self.value_on_response(
+            response, ResponseDesign(ma, ca, ka, host.mass, host.stiffness)
+        )
+
+    def expressions(self, m, c, k, ma, ca, ka, p, state, links=None):
+        """The objective as a CasADi expression on a 1-DOF host (solver hook).
+
+        Parameters
+        ----------
+        m, c, k : float or casadi.SX or casadi.MX
+            Host mass (kg), damping (N s/m) and stiffness (N/m).
+        ma, ca, ka : sequence
+            Per absorber: dynamic mass (kg), damping (N s/m) and stiffness (N/m).
+        p : sequence
+            The objective's parameters (none; not read).
+        state : None
+            The objective's state (none; not read).
+        links : sequence or None, optional
+            The devices' links, as for [`Drive.expressions`][]; None: every absorber a TMD.
+
+        Returns
+        -------
+        casadi.SX or casadi.MX
+            `on_response` of the host's ``X k / F`` and the design.
+        """
+
+        def response(f_hz):
+            re, im, _ = receptance_parts(TWO_PI * f_hz, m, c, k, ma, ca, ka, links)
+            return [(1.0, re * k, im * k)]
+
+        return self.on_response(response, ResponseDesign(tuple(ma), tuple(ca), tuple(ka), m, k))
+
+
+def _arrays_of(absorbers: Sequence[Absorber]):
+    """Dynamic masses (kg), dampings (N s/m) and stiffnesses (N/m) of the absorbers."""
+    return (
+        [a.dynamic_mass for a in absorbers],
+        [a.damping for a in absorbers],
+        [a.stiffness for a in absorbers],
+    )
 
 
 @dataclass(frozen=True)
@@ -1531,8 +1706,10 @@ def objective_spec(objective, bands_hz: Sequence[tuple[float, float]] = ()) -> t
             known = ", ".join(repr(k) for k in OBJECTIVES)
             raise ValueError(f"objective must be one of {known}, got {objective!r}")
         if objective not in ("drive", "hinf", "h2"):
-            raise ValueError(f"objective {objective!r} is not available on a modal host")
+            raise ValueError(_not_modal(objective))
         return objective, tuple(tuple(b) for b in bands_hz)
+    if callable(getattr(objective, "on_response", None)):  # written once, for every host
+        return objective.kind, ()
     kind = objective.kind
     if kind == "hinf":
         return kind, tuple(objective.intervals)
@@ -1544,7 +1721,44 @@ def objective_spec(objective, bands_hz: Sequence[tuple[float, float]] = ()) -> t
         return kind, (tuple(objective.band_hz),)
     if kind == "drive":
         return kind, ()
-    raise ValueError(f"objective {kind!r} is not available on a modal host")
+    raise ValueError(_not_modal(kind))
+
+
+def _not_modal(kind: str) -> str:
+    """The one line refusing an objective a modal host cannot take."""
+    return (
+        f"objective {kind!r} is not available on a modal host: it has no "
+        "on_response(response, design) hook (absorber_opt.design.objectives.OnResponse)"
+    )
+
+
+def objective_by_name(name: str, **arguments):
+    """The objective a registered factory builds from ``arguments`` (``minimize(name, ...)``).
+
+    Parameters
+    ----------
+    name : str
+        A name of [`OBJECTIVES`][] (e.g. one added by [`register_objective`][]).
+    **arguments
+        The factory's keyword arguments (e.g. ``frequencies_hz=[18.0, 22.0]``).
+
+    Returns
+    -------
+    object
+        The objective object.
+
+    Raises
+    ------
+    ValueError
+        One line: an unknown name, or arguments the factory does not take.
+    """
+    if name not in OBJECTIVES:
+        known = ", ".join(repr(k) for k in OBJECTIVES)
+        raise ValueError(f"objective must be one of {known}, got {name!r}")
+    try:
+        return OBJECTIVES[name](**arguments)
+    except TypeError as err:
+        raise ValueError(f"objective {name!r}: {err}") from None
 
 
 def band_objective(kind: str, bands_hz: Sequence[tuple[float, float]]) -> Objective:

@@ -369,20 +369,28 @@ class DesignProblem:
         self.specs.append(spec)
         return len(self.specs) - 1
 
-    def minimize(self, objective: Objective) -> DesignProblem:
+    def minimize(self, objective: Objective | str, **arguments) -> DesignProblem:
         """Set the objective (a later call replaces it).
 
         Parameters
         ----------
-        objective : Objective
+        objective : Objective or str
             What to minimise: one of [`absorber_opt.design.objectives`][] (``drive``,
-            ``hinf``, ``h2``, ...) or a response objective.
+            ``hinf``, ``h2``, ...), a response objective, one of your own (e.g. an
+            ``OnResponse``), or the name of a registered objective.
+        **arguments
+            With a name: its factory's keyword arguments
+            ([`objective_by_name`][absorber_opt.design.objectives.objective_by_name]).
 
         Returns
         -------
         DesignProblem
             This problem, so that the verbs chain.
         """
+        if isinstance(objective, str):
+            from absorber_opt.design.objectives import objective_by_name
+
+            objective = objective_by_name(objective, **arguments)
         self.objective = objective
         return self
 

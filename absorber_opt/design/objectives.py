@@ -1738,7 +1738,7 @@ def objective_by_name(name: str, **arguments):
     Parameters
     ----------
     name : str
-        A name of [`OBJECTIVES`][] (e.g. one added by [`register_objective`][]).
+        A name of ``OBJECTIVES`` (e.g. one added by [`register_objective`][]).
     **arguments
         The factory's keyword arguments (e.g. ``frequencies_hz=[18.0, 22.0]``).
 

@@ -34,7 +34,8 @@ class DriveWithMass(OnResponse):
 
     def on_response(self, response, design):
         """The objective, numbers or CasADi expressions alike, on any host."""
-        amp = sum(w * amplitude(response, f) for f, w in zip(self.frequencies_hz, self.weights))
+        pairs = zip(self.frequencies_hz, self.weights, strict=True)
+        amp = sum(w * amplitude(response, f) for f, w in pairs)
         return amp + self.penalty * sum(design.masses) / design.reference_mass
 
 

@@ -405,9 +405,13 @@ def test_placement_picks_the_best_of_all_pairs():
         sol = prob.solve("ipopt")
         assert sol.success
         direct[pair] = sol.objective
+    # each pair solved here from one default start: the placement, from its physical
+    # starts, is no worse on any pair (better on 6, single starts stopping at local optima;
+    # test_placement_cli holds the ranking against a multistart of the test's own)
     best = min(direct, key=direct.get)
     assert tuple(rows[0]["dofs"]) == best
-    assert rows[0]["objective"] == pytest.approx(direct[best], rel=1e-9)
+    assert rows[0]["objective"] <= direct[best] * (1 + 1e-9)
+    for r in rows:
+        assert r["objective"] <= direct[tuple(r["dofs"])] * (1 + 1e-9), r
     ranked = [r["objective"] for r in table(rows)]
     assert ranked == sorted(ranked)
-    assert sorted(ranked) == pytest.approx(sorted(direct.values()), rel=1e-9)

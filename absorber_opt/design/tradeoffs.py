@@ -9,9 +9,14 @@ per kg: what the next kilogram buys.
 [`monte_carlo`][] evaluates designs over seeded random scenarios: host natural frequency
 off by a relative ``host_frequency_tol`` (uniform), each absorber's tuning and damping ratio
 off by ``tuning_tol`` and ``damping_tol`` (manufacturing tolerance, uniform and
-independent), and, for a drive objective, the rotor speed spread by ``rpm_tol`` (the drive
-frequencies scale with it). It gives percentiles of the objective and of the reduction
-``1 - J(with absorbers) / J(bare host)`` under the same scenario.
+independent), and the rotor speed spread by ``rpm_tol`` (the drive frequencies scale with
+it, and a 1-DOF hinf objective's bands; ``h2`` has none). It gives percentiles of the
+objective and of the reduction ``1 - J(with absorbers) / J(bare host)`` under the same
+scenario.
+
+[`robust_design`][] minimises the worst case (or a percentile) of the objective over such
+scenarios: ``drive``, ``hinf`` (refined by exchange of each scenario's true peaks) and
+``h2`` on a 1-DOF host, ``drive`` on a modal one.
 """
 
 from __future__ import annotations
@@ -181,8 +186,8 @@ class Tolerances:
     damping_tol : float, optional
         Of each absorber's damping ratio, independently (default 0.2).
     rpm_tol : float, optional
-        Of the rotor speed, which scales a drive objective's frequencies; other
-        objectives ignore it (default 0).
+        Of the rotor speed, which scales a drive objective's frequencies and, on a 1-DOF
+        host, a hinf objective's bands; ``h2`` ignores it (default 0).
     """
 
     host_frequency_tol: float = 0.05
@@ -275,8 +280,8 @@ def scenario_value(problem, host, absorbers: Sequence[Absorber], rpm_factor: flo
     absorbers : sequence of Absorber
         The scenario's absorbers (empty: the bare host).
     rpm_factor : float
-        Scale of the drive frequencies (rotor speed over nominal); ignored by other
-        objectives.
+        Scale of the drive frequencies and, on a 1-DOF host, of the hinf bands (rotor
+        speed over nominal); ignored by ``h2``.
 
     Returns
     -------
@@ -298,12 +303,18 @@ def scenario_value(problem, host, absorbers: Sequence[Absorber], rpm_factor: flo
 
 
 def _scenario_objective(problem: DesignProblem, rpm_factor: float):
+    """The 1-DOF objective of a scenario: a drive objective's frequencies and a hinf
+    objective's bands (Hz) scaled by the rotor speed factor; ``h2`` as it is."""
     obj = problem.objective
-    if obj.kind == "drive" and rpm_factor != 1.0:
+    if rpm_factor == 1.0 or obj.kind not in ("drive", "hinf"):
+        return obj
+    if obj.kind == "drive":
         return dataclasses.replace(
             obj, frequencies_hz=tuple(f * rpm_factor for f in obj.frequencies_hz)
         )
-    return obj
+    lo, hi = obj.band_hz
+    bands = tuple((a * rpm_factor, b * rpm_factor) for a, b in obj.bands_hz)
+    return dataclasses.replace(obj, band_hz=(lo * rpm_factor, hi * rpm_factor), bands_hz=bands)
 
 
 def monte_carlo(
@@ -367,18 +378,24 @@ def robust_design(
     options: dict | None = None,
     percentile: float | None = None,
 ) -> tuple[tuple[Absorber, ...], float, bool, str]:
-    """Minimise the worst drive objective, or a stated percentile of it, over scenarios.
+    """Minimise the worst objective, or a stated percentile of it, over scenarios.
 
-    Worst case (``percentile`` None or 100), one NLP: ``min t`` subject to ``J_i(s) <= t``
-    for every scenario ``i`` (rows of ``factors``, as [`scenarios`][] gives them: host
+    Worst case (``percentile`` None or 100): ``min t`` subject to ``q_ij(s) <= t`` for
+    every scenario ``i`` (rows of ``factors``, as [`scenarios`][] gives them: host
     frequency, rpm, absorber tunings and dampings) and the problem's bounds and mass
     budget. The absorbers' nominal values are the variables; each scenario sees them
-    mistuned by its factors.
+    mistuned by its factors, with its own objective ([`scenario_value`][]). The ``q_ij``
+    are the objective's own expressions: ``drive`` and ``h2`` one per scenario (``h2``
+    the Lyapunov callback, or over a band its graded quadrature); ``hinf`` the squared
+    amplification at each scenario's epigraph points, refined by exchange: after each
+    solve the true peaks of every scenario above the level (the objective's ``rtol``)
+    are added to its points and the NLP re-solved warm, until none is (at most the
+    objective's ``max_rounds`` solves, else a failure).
 
     Percentile ``p`` in (0, 100): the sample percentile (the ``k``-th smallest ``J_i``,
     ``k = ceil(p S / 100)`` of ``S`` scenarios) is not smooth, so the NLP minimises the
     conditional value at risk (Rockafellar-Uryasev: ``t + sum(u_i) / (S - k)`` with
-    ``u_i >= J_i - t``, ``u_i >= 0``), a smooth upper bound of the percentile. The design
+    ``u_i >= q_ij - t``, ``u_i >= 0``), a smooth upper bound of the percentile. The design
     is then improved on the percentile itself: the worst case over the ``k`` scenarios
     below the percentile is minimised (every design's percentile is at most the worst of
     any ``k`` scenarios, so a step never raises it), until that set stops changing.
@@ -386,7 +403,8 @@ def robust_design(
     Parameters
     ----------
     problem : DesignProblem
-        A problem with the ``drive`` objective (1-DOF or modal host).
+        A 1-DOF problem with the ``drive``, ``hinf`` or ``h2`` objective, or a modal
+        problem with ``drive``.
     factors : numpy.ndarray
         The scenarios, shape ``(S, 2 + 2 N)`` (one row is taken as one scenario).
     options : dict, optional
@@ -399,23 +417,21 @@ def robust_design(
     absorbers : tuple of Absorber
         The robust design (nominal values).
     value : float
-        Its worst objective over the scenarios, or its percentile (dimensionless).
+        Its worst objective over the scenarios, or its percentile (dimensionless), from
+        the numpy objective, independent of the NLP.
     success : bool
-        Whether IPOPT succeeded.
+        Whether IPOPT succeeded (and the refinement converged).
     status : str
-        IPOPT's return status.
+        IPOPT's return status, or why the refinement stopped.
 
     Raises
     ------
     ValueError
-        An objective other than ``drive``, an inerter to another dof, or a percentile
-        outside (0, 100].
+        Another objective, ``hinf`` or ``h2`` on a modal host, an inerter to another dof,
+        or a percentile outside (0, 100].
     """
     problem.check()
-    if problem.objective.kind != "drive":
-        raise ValueError("robust_design: the scenario NLP is written for the drive objective")
-    if any(t is not None for t in getattr(problem, "inerter_to", ())):
-        raise ValueError("robust_design: the scenario NLP takes no tmdi with inerter_to")
+    _check_robust(problem)
     factors = np.atleast_2d(np.asarray(factors, dtype=float))
     if percentile is None or percentile >= 100.0:
         s, ok, status = _scenario_nlp(problem, factors, options, None, problem.start())
@@ -425,6 +441,33 @@ def robust_design(
         raise ValueError(f"percentile must be in (0, 100], got {percentile}")
     k = max(1, math.ceil(percentile * len(factors) / 100.0))
     s, ok, status = _scenario_nlp(problem, factors, options, k, problem.start())
+    s, value, status = _percentile_rounds(problem, factors, options, k, s, ok, status)
+    return problem.absorbers_at(s), value, ok, status
+
+
+#: the objectives the scenario NLP takes (1-DOF host; a modal host: drive only)
+ROBUST_KINDS = ("drive", "hinf", "h2")
+
+
+def _check_robust(problem: DesignProblem) -> None:
+    """Refuse, in one line, what the scenario NLP does not take."""
+    kind = problem.kind if problem.is_modal else problem.objective.kind
+    if problem.is_modal and kind != "drive":
+        raise ValueError(
+            f"robust_design: on a modal host the scenario NLP takes the drive objective "
+            f"only, not {kind!r}"
+        )
+    if kind not in ROBUST_KINDS:
+        raise ValueError(
+            f"robust_design: the scenario NLP takes {', '.join(ROBUST_KINDS)}, not {kind!r}"
+        )
+    if any(t is not None for t in getattr(problem, "inerter_to", ())):
+        raise ValueError("robust_design: the scenario NLP takes no tmdi with inerter_to")
+
+
+def _percentile_rounds(problem, factors, options, k: int, s, ok: bool, status: str):
+    """From the CVaR design ``s``, min-max steps over the ``k`` scenarios below the
+    percentile while they lower it. Returns (scaled design, percentile, status)."""
     best = _percentile_of(problem, problem.absorbers_at(s), factors, k)
     for _ in range(10):  # each round: min-max over the k scenarios below the percentile
         if not ok:
@@ -437,34 +480,41 @@ def robust_design(
         s, best, status = s2, trial, status2
         if np.array_equal(np.sort(np.argsort(trial[1])[:k]), keep):
             break
-    return problem.absorbers_at(s), best[0], ok, status
+    return s, best[0], status
 
 
-def _scenario_terms(problem: DesignProblem, s, factors: np.ndarray) -> list:
-    """Symbolic drive objective ``J_i(s)`` of each scenario (CasADi)."""
+def _scenario_terms(problem: DesignProblem, s, factors: np.ndarray, objs, states) -> list:
+    """Per scenario, the CasADi quantities whose maximum is its objective (one for
+    ``drive`` and ``h2``; ``hinf``: the squared amplification at its live epigraph
+    points), from the scenario objective's own ``expressions`` hook."""
     if problem.is_modal:
-        return [_modal_scenario_term(problem, s, fac) for fac in factors]
-    obj, n, h = problem.objective, len(problem.specs), problem.host
+        return [[_modal_scenario_term(problem, s, fac)] for fac in factors]
+    n, h = len(problem.specs), problem.host
     ma, ca, ka = problem.physical(s)
+    links = problem.links(s)
     out = []
-    for fac in factors:
+    for fac, obj, state in zip(factors, objs, states, strict=True):
         ft, fz = fac[2 : 2 + n], fac[2 + n :]
         ka_i = [ka[j] * ft[j] ** 2 for j in range(n)]
         ca_i = [ca[j] * ft[j] * fz[j] for j in range(n)]
-        freqs = [f * fac[1] for f in obj.frequencies_hz]
-        out.append(
-            obj.symbolic(
-                h.mass,
-                h.damping * fac[0],
-                h.stiffness * fac[0] ** 2,
-                ma,
-                ca_i,
-                ka_i,
-                freqs,
-                obj.weights,
-            )
-        )
+        extra = {} if links is None else {"links": _scenario_links(links, fz)}
+        m, c, k = h.mass, h.damping * fac[0], h.stiffness * fac[0] ** 2
+        q = obj.expressions(m, c, k, ma, ca_i, ka_i, obj.parameter_values(state), state, **extra)
+        if not obj.epigraph:
+            out.append([q])
+            continue
+        live = np.isfinite(obj.epigraph_upper(state))  # spare slots left out, not switched off
+        out.append([qj for qj, on in zip(q, live, strict=True) if on])
     return out
+
+
+def _scenario_links(links: list, fz: np.ndarray) -> list:
+    """A scenario's device links: a hysteretic loss factor times its damping factor, as
+    [`perturbed`][] scales it; inertances kept."""
+    return [
+        None if ln is None else (ln[0], ln[1] * fz[j] if ln[0] == "hysteretic" else ln[1])
+        for j, ln in enumerate(links)
+    ]
 
 
 def _modal_scenario_term(problem, s, fac):
@@ -507,17 +557,83 @@ def _mass_row(problem, s) -> tuple | None:
 
 def _scenario_nlp(problem: DesignProblem, factors, options, k: int | None, s0):
     """Solve the worst-case NLP (``k`` None) or the CVaR NLP of the ``k``-th smallest of
-    the scenarios, from the scaled design ``s0``. Returns (scaled design, success, status)."""
+    the scenarios, from the scaled design ``s0``, re-solving warm while a scenario
+    objective's ``refine`` hook asks for it (``hinf``: its true peaks above the level
+    added; a band ``h2``: its quadrature graded to the design). Returns (scaled design,
+    success, status)."""
+    n_s = len(factors)
+    n_u = 0 if k is None or k >= n_s else n_s
+    objs, states, rounds = None, None, 1  # a modal host: its drive term is exact
+    if not problem.is_modal:
+        objs = [_scenario_objective(problem, fac[1]) for fac in factors]
+        states = _initial_states(problem, objs, s0, factors)
+        rounds = problem.objective.max_rounds
+    s = s0
+    for r in range(rounds):
+        x0 = _scenario_start(problem, s, factors, k if n_u else None, r == 0)
+        s, t, u, j, ok, status = _scenario_solve(problem, factors, objs, states, options, x0, k)
+        if not ok or problem.is_modal:
+            return s, ok, status
+        states, above = _scenario_refine(problem, factors, objs, states, s, t, u, j)
+        if not above:
+            return s, True, status
+    return (
+        s,
+        False,
+        (
+            f"robust refinement not converged after {rounds} solves: {above} scenarios' "
+            "true objective still above the level solved for"
+        ),
+    )
+
+
+def _initial_states(problem: DesignProblem, objs, s0, factors) -> list:
+    """Each scenario objective's first state, at the start design on its host."""
+    out = []
+    for obj, fac in zip(objs, factors, strict=True):
+        host, absorbers = perturbed(problem.host, problem.absorbers_at(s0), fac)
+        out.append(obj.initial_state(host, absorbers))
+    return out
+
+
+def _level(problem: DesignProblem, values: np.ndarray) -> np.ndarray:
+    """The NLP's level of objective values (``hinf``: the squared peaks)."""
+    obj = problem.objective
+    if problem.is_modal or not obj.epigraph:
+        return values
+    return np.array([obj.epigraph_level(float(v)) for v in values])
+
+
+def _scenario_start(problem: DesignProblem, s, factors, k: int | None, first: bool):
+    """The NLP start ``(s, t, u)`` at the scaled design ``s``: ``t`` its true worst level
+    (or its ``k``-th smallest), each ``u_i`` the excess over it (none for the worst case).
+
+    An epigraph objective's first solve starts ``t`` at 0, as the plain solver does
+    (from the start design's level the beam_robust study went to its worse local optimum,
+    0.4836 instead of 0.4814); its re-solves at the true level."""
+    level = _level(problem, _scenario_values(problem, problem.absorbers_at(s), factors))
+    t0 = max(float(np.sort(level)[k - 1]) if k else float(level.max()), 1e-12)
+    if first and not problem.is_modal and problem.objective.epigraph:
+        t0 = 0.0
+    u0 = np.maximum(level - t0, 0.0) if k else np.zeros(0)
+    return np.concatenate([s, [t0], u0])
+
+
+def _scenario_solve(problem: DesignProblem, factors, objs, states, options, x0, k):
+    """One IPOPT solve of the scenario NLP on the objectives' states, from ``x0``.
+    Returns the scaled design, ``t``, the ``u_i``, each scenario's first term at the
+    optimum (its objective, for a non-epigraph objective), success and status."""
     import casadi as cs
 
     from absorber_opt.design.solvers.base import DEFAULT_OPTIONS
 
     nvar, n_s = len(problem.variables), len(factors)
-    n_u = 0 if k is None or k >= n_s else n_s
-    x = (cs.MX if problem.is_modal else cs.SX).sym("x", nvar + 1 + n_u)
+    n_u = len(x0) - nvar - 1
+    sym = cs.MX if problem.is_modal else getattr(cs, problem.objective.symbol)
+    x = sym.sym("x", nvar + 1 + n_u)
     s, t, u = [x[j] for j in range(nvar)], x[nvar], x[nvar + 1 :]
-    terms = _scenario_terms(problem, s, factors)
-    g = [j_i - t - (u[i] if n_u else 0.0) for i, j_i in enumerate(terms)]
+    terms = _scenario_terms(problem, s, factors, objs, states)
+    g = [q - t - (u[i] if n_u else 0.0) for i, qs in enumerate(terms) for q in qs]
     f = t + cs.sum1(u) / (n_s - k) if n_u else t
     lbg, ubg = [-math.inf] * len(g), [0.0] * len(g)
     if (row := _mass_row(problem, s)) is not None:
@@ -526,20 +642,30 @@ def _scenario_nlp(problem: DesignProblem, factors, options, k: int | None, s0):
         ubg.append(row[1])
     opts = dict(DEFAULT_OPTIONS) | (options or {})
     solver = cs.nlpsol("robust", "ipopt", {"x": x, "f": f, "g": cs.vertcat(*g)}, opts)
-    vals = _scenario_values(problem, problem.absorbers_at(s0), factors)
-    t0 = max(float(np.sort(vals)[k - 1]) if n_u else float(vals.max()), 1e-12)
-    u0 = np.maximum(vals - t0, 0.0) if n_u else np.zeros(0)
     lbx = [0.0] * nvar + [-math.inf if n_u else 0.0] + [0.0] * n_u
-    r = solver(
-        x0=np.concatenate([s0, [t0], u0]),
-        lbx=lbx,
-        ubx=[1.0] * nvar + [math.inf] * (1 + n_u),
-        lbg=lbg,
-        ubg=ubg,
-    )
+    ubx = [1.0] * nvar + [math.inf] * (1 + n_u)
+    r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
-    sx = np.clip(np.array(r["x"]).ravel()[:nvar], 0.0, 1.0)
-    return sx, bool(stats.get("success")), str(stats.get("return_status"))
+    xs = np.array(r["x"]).ravel()
+    first = cs.Function("first", [x], [cs.vertcat(*[qs[0] for qs in terms])])
+    j = np.array(first(xs)).ravel()
+    sx = np.clip(xs[:nvar], 0.0, 1.0)
+    ok, status = bool(stats.get("success")), str(stats.get("return_status"))
+    return sx, float(xs[nvar]), xs[nvar + 1 :], j, ok, status
+
+
+def _scenario_refine(problem: DesignProblem, factors, objs, states, s, t, u, j):
+    """Each scenario objective's verdict at the design ``s`` (its ``refine`` hook, on the
+    scenario's host and absorbers), given the level it was held to (epigraph: ``t + u_i``)
+    or the value the NLP optimised. Returns (the next states, how many were not done)."""
+    absorbers, out, above = problem.absorbers_at(s), [], 0
+    for i, (obj, state, fac) in enumerate(zip(objs, states, factors, strict=True)):
+        host, absorbers_i = perturbed(problem.host, absorbers, fac)
+        level = t + (u[i] if len(u) else 0.0) if obj.epigraph else float(j[i])
+        ref = obj.refine(host, absorbers_i, state, level)
+        above += not ref.done
+        out.append(ref.state)
+    return out, above
 
 
 def _scenario_values(problem: DesignProblem, absorbers, factors: np.ndarray) -> np.ndarray:

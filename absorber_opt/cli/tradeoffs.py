@@ -39,8 +39,9 @@ percentiles and in the worst scenario, and "red. p5": the reduction 1 - J/J_bare
 5th percentile (95 % of the scenarios reduce the bare host's response by at least this).
 
 --robust N adds the design that minimises the worst case over N scenarios in one NLP
-(drive objective), or with --percentile P their P-th percentile, evaluated under the same
-Monte Carlo. --json prints {"tolerances", "samples", "designs", "robust"}.
+(drive, hinf or h2; a modal study: drive), or with --percentile P their P-th percentile,
+evaluated under the same Monte Carlo. The rotor speed scales the drive frequencies and a
+1-DOF hinf objective's bands. --json prints {"tolerances", "samples", "designs", "robust"}.
 Exit code 0; 1 if a solve fails; 2 for bad input.
 """
 
@@ -76,7 +77,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--host-frequency-tol", type=float, default=0.05, help="relative, uniform")
     r.add_argument("--tuning-tol", type=float, default=0.02, help="relative, uniform")
     r.add_argument("--damping-tol", type=float, default=0.2, help="relative, uniform")
-    r.add_argument("--rpm-tol", type=float, default=0.0, help="relative, uniform (drive)")
+    r.add_argument("--rpm-tol", type=float, default=0.0, help="relative, uniform (drive, hinf)")
     r.add_argument("--robust", type=int, default=0, metavar="N", help="scenarios of a robust NLP")
     r.add_argument(
         "--percentile",
@@ -161,7 +162,13 @@ def _pareto_figure(rows: list[dict], path: Path) -> None:
 def _robustness(args: argparse.Namespace) -> int:
     from absorber_opt.cli import print_json
     from absorber_opt.design.study import load_study
-    from absorber_opt.design.tradeoffs import Tolerances, monte_carlo, robust_design, scenarios
+    from absorber_opt.design.tradeoffs import (
+        ROBUST_KINDS,
+        Tolerances,
+        monte_carlo,
+        robust_design,
+        scenarios,
+    )
     from absorber_opt.errors import InputError, SolveError
 
     if not 1 <= args.samples <= 1_000_000 or not 0 <= args.robust <= 2000:
@@ -174,10 +181,12 @@ def _robustness(args: argparse.Namespace) -> int:
     st = load_study(args.study)
     prob = st.problem()
     prob.check()
-    if args.robust and prob.objective.kind != "drive":
+    kind = prob.kind if prob.is_modal else prob.objective.kind
+    if args.robust and kind not in (("drive",) if prob.is_modal else ROBUST_KINDS):
+        where = "a modal study takes drive only" if prob.is_modal else "drive, hinf or h2 only"
         raise InputError(
-            f"{args.study}: --robust: the scenario-robust design is written for the drive "
-            f"objective, not {prob.objective.kind!r} (leave out --robust for the Monte Carlo)"
+            f"{args.study}: [objective] kind: --robust: the scenario-robust design takes "
+            f"{where}, not {kind!r} (leave out --robust for the Monte Carlo)"
         )
     to = [i for i, spec in enumerate(st.specs) if spec.get("inerter_to") is not None]
     if args.robust and to:  # robust_design's scenario NLP has no inerter to a dof

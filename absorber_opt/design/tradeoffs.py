@@ -633,9 +633,11 @@ def _scenario_solve(problem: DesignProblem, factors, objs, states, options, x0, 
     x = sym.sym("x", nvar + 1 + n_u)
     s, t, u = [x[j] for j in range(nvar)], x[nvar], x[nvar + 1 :]
     terms = _scenario_terms(problem, s, factors, objs, states)
-    g = [q - t - (u[i] if n_u else 0.0) for i, qs in enumerate(terms) for q in qs]
+    # one column per scenario: a Python operation per point cost as much as the solve
+    g = [cs.vertcat(*qs) - (t + u[i] if n_u else t) for i, qs in enumerate(terms)]
     f = t + cs.sum1(u) / (n_s - k) if n_u else t
-    lbg, ubg = [-math.inf] * len(g), [0.0] * len(g)
+    n_g = sum(len(qs) for qs in terms)
+    lbg, ubg = [-math.inf] * n_g, [0.0] * n_g
     if (row := _mass_row(problem, s)) is not None:
         g.append(row[0])
         lbg.append(-math.inf)

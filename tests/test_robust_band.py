@@ -66,11 +66,18 @@ def peak(fac, zeta: float, f_t: float) -> float:
     x0, x1 = f[i - 1], f[i + 1]
     c, d = x1 - GOLDEN * (x1 - x0), x0 + GOLDEN * (x1 - x0)
     fc, fd = amplitude(c, fac, zeta, f_t), amplitude(d, fac, zeta, f_t)
-    while len(i) and np.any(x1 - x0 > 1e-10 * x1):
-        left = fc > fd  # the maximum lies in [x0, d]
+    # 1e-8 in frequency: the amplitude near a maximum is off by its square, ~1e-16
+    while len(i) and np.any(x1 - x0 > 1e-8 * x1):
+        left = fc > fd  # the maximum lies in [x0, d]: d becomes the new c
         x0, x1 = np.where(left, x0, c), np.where(left, d, x1)
-        c, d = x1 - GOLDEN * (x1 - x0), x0 + GOLDEN * (x1 - x0)
-        fc, fd = amplitude(c, fac, zeta, f_t), amplitude(d, fac, zeta, f_t)
+        new = np.where(left, x1 - GOLDEN * (x1 - x0), x0 + GOLDEN * (x1 - x0))
+        f_new = amplitude(new, fac, zeta, f_t)  # one new point per bracket
+        c, d, fc, fd = (
+            np.where(left, new, d),
+            np.where(left, c, new),
+            np.where(left, f_new, fd),
+            np.where(left, fc, f_new),
+        )
     return float(max(a[0], a[-1], *fc, *fd))
 
 
@@ -124,7 +131,7 @@ def nelder_mead_worst(fun, factors, starts) -> float:
             x0,
             method="Nelder-Mead",
             bounds=BOX,
-            options={"xatol": 1e-9, "fatol": 1e-12, "maxfev": 200},
+            options={"xatol": 1e-7, "fatol": 1e-10, "maxfev": 200},
         )
         best = min(best, float(r.fun))
     return best

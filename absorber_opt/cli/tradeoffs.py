@@ -200,9 +200,10 @@ def _robustness(args: argparse.Namespace) -> int:
     designs = {"optimum": sol.absorbers}
     if st.reference_absorbers is not None:
         designs[st.reference_label] = st.reference_absorbers
+    value = None
     if args.robust:
         fac = scenarios(args.robust, len(st.specs), tol, args.seed + 1)
-        robust, _, ok, status = robust_design(prob, fac, percentile=args.percentile)
+        robust, value, ok, status = robust_design(prob, fac, percentile=args.percentile)
         if not ok:
             raise SolveError(f"the robust design failed: {status}")
         designs["robust"] = robust
@@ -213,12 +214,24 @@ def _robustness(args: argparse.Namespace) -> int:
                 "tolerances": vars(tol),
                 "samples": args.samples,
                 "designs": mc,
-                "robust": {"scenarios": args.robust, "percentile": args.percentile},
+                "robust": _robust_json(args, prob, designs.get("robust"), value),
             }
         )
         return 0
     _robustness_text(args, tol, mc, designs, st)
     return 0
+
+
+def _robust_json(args: argparse.Namespace, prob, absorbers, value: float | None) -> dict:
+    """``robust`` of ``robustness --json``: the scenario count and percentile, and with
+    ``--robust`` the robust design's absorbers (kg, N/m, N s/m; mass ratios on a 1-DOF host)
+    and its worst case (or percentile) over the NLP's own scenarios (dimensionless)."""
+    out: dict = {"scenarios": args.robust, "percentile": args.percentile}
+    if absorbers is not None:
+        host_mass = None if prob.is_modal else prob.host.mass
+        out["absorbers"] = [a.as_dict(host_mass) for a in absorbers]
+        out["value"] = float(value)
+    return out
 
 
 def _robustness_text(args: argparse.Namespace, tol, mc: dict, designs: dict, st) -> None:

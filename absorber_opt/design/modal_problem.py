@@ -79,6 +79,8 @@ H2_RTOL = 1e-8
 TRACKED_ITERATIONS = 150
 #: rounds of tracked peaks that may lose a peak before the exchange rounds alone go on
 TRACKING_LOSSES = 2
+#: a peak is tracked if its level is within this fraction of the solve's epigraph level
+TRACKED_BELOW = 0.2
 #: the quantities a modal host measures at its output points: order of the derivative
 OUTPUT_ORDER = {"displacement": 0, "velocity": 1, "acceleration": 2}
 #: everything a modal host measures: motions at points, absorbers' strokes, mount forces
@@ -1020,9 +1022,15 @@ class ModalDesignProblem(DesignProblem):
             Why another round is needed (empty when done or failed).
         """
         st = {**state, "round": state["round"] + 1}
-        if state["tracked"] and not r["success"]:  # a tracked peak was lost
+        if state["tracked"] and not r["success"]:  # a tracked peak was lost, or the cap hit
             losses = state.get("losses", 0) + 1
             st |= {"tracked": [], "local": losses < TRACKING_LOSSES, "losses": losses}
+            s = self._polish(r)
+            table = self.peak_table(self.absorbers_at(s))
+            top = max(self._level(p[1]) for p in table)
+            if st["local"] and x[1] is not None and top < x[1]:  # yet lower than its start
+                st["tracked"] = self._tracked(table, top, r["t"], state["tracked"])
+                return "again", st, (s, top), "tracking stopped short"
             return "again", st, x, "tracking lost a peak"
         s = self._polish(r)
         if self.kind in QUADRATURE_KINDS and r["success"]:  # until the quadrature is exact enough
@@ -1042,16 +1050,47 @@ class ModalDesignProblem(DesignProblem):
             return "done", st, (s, x[1]), ""
         above = [p[0] for p in table if self._level(p[1]) > r["t"]]
         points = np.concatenate([state["points"], above])
-        tracked = [
-            p
-            for p in table
-            if self._level(p[1]) >= top - 0.2 * abs(top)
-            or p[3] == p[4]
-            or _still_tracked(p, state["tracked"])
-        ]
+        tracked = self._tracked(table, top, r["t"], state["tracked"])
         tracked = tracked if state["local"] and state["round"] < 8 else []
         st |= {"points": points, "tracked": tracked}
         return "again", st, (s, top), f"{self.kind} not converged"
+
+    def _tracked(self, table: list, top: float, t: float, tracked: Sequence[tuple]) -> list:
+        """The peaks of ``table`` ([`peak_table`][]) the next round tracks: those within
+        TRACKED_BELOW of the level the solve reached (``t``, or the true squared peak
+        ``top`` if lower), the band edges and the peaks the last round tracked
+        (`_still_tracked`).
+
+        Why the solve's level and not the top: a grid misses peaks between its points, and
+        the design's top can stand far above the level its other peaks were pressed to
+        (32 absorbers on the tail boom: 12 of 16 peaks at the grid's 2.41, the top 3.12).
+        Chosen within 20 % of the top, those 12 went untracked and rose unseen between the
+        fixed points (to 75): two lost rounds, then exchange rounds that had not converged
+        after 600 s. Every peak at the level: converged in 4 rounds.
+
+        Parameters
+        ----------
+        table : list of tuple
+            The design's peaks, ``(f_hz, value, row, lo_hz, hi_hz)``.
+        top : float
+            Their largest epigraph level (a squared peak for hinf), dimensionless.
+        t : float
+            The epigraph level the solve reached, dimensionless.
+        tracked : sequence of tuple
+            The peaks the solve tracked.
+
+        Returns
+        -------
+        list of tuple
+            The rows of ``table`` to track, in its order.
+        """
+        floor = min(top, t)
+        floor -= TRACKED_BELOW * abs(floor)
+        return [
+            p
+            for p in table
+            if self._level(p[1]) >= floor or p[3] == p[4] or _still_tracked(p, tracked)
+        ]
 
     def _pinned(self, r, state) -> bool:
         """Whether a tracked peak's frequency ended held at one of its valleys (its ``nu``

@@ -994,11 +994,13 @@ class ModalDesignProblem(DesignProblem):
         return {**r, "names": names}
 
     def ipopt_refine(self, r, state, x):
-        """``(verdict, state, x, status)`` after a solve: a lost tracked peak means exchange
-        rounds from the last design; h2's rule re-graded until it agrees with the design's
-        converged value within ``H2_RTOL``; hinf done once the true peaks are within
-        ``rtol`` of the epigraph, else they join the grid and those near the top (and the
-        band edges) are tracked by local reduction (8 rounds at most).
+        """``(verdict, state, x, status)`` after a solve: a failed tracked round means
+        exchange rounds from the last design (or, if its own design's true peak is lower
+        than its start's, tracking again from that design); h2's rule re-graded until it
+        agrees with the design's converged value within ``H2_RTOL``; hinf done once the
+        true peaks are within ``rtol`` of the epigraph, else they join the grid and those
+        near the solve's level (`_tracked`, and the band edges) are tracked by local
+        reduction (8 rounds at most).
 
         Parameters
         ----------

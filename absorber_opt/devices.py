@@ -278,6 +278,46 @@ def physical_parts(name: str, m: float, b: float, zeta: float, eta: float, f_hz:
     return m, inertia * w * w, 2 * zeta * inertia * w if d.damped else 0.0
 
 
+def equivalent_tmd(name: str, mass_ratio: float, inertance_ratio: float) -> tuple[float, float]:
+    """The TMD that an absorber of device ``name`` is on its host, exactly: ``(mass ratio
+    on the heavier host, host mass factor)``, with the device's own tuning and damping ratio.
+
+    ``tmd`` is itself and the grounded ``tmdi`` the TMD of ``mu + beta`` (module docstring).
+    The ``parallel`` inerter's dynamic mass on the host, ``m (Y - b w^2) / (Y - I w^2)``
+    with ``Y = k + i c w`` and ``I = m + b``, is ``m b / I + (m / I)^2 I Y / (Y - I w^2)``:
+    a mass ``m b / I`` fixed to the host and a TMD of mass ``m^2 / I``, stiffness and
+    damping ``(m / I)^2`` times the link's, so of the same tuning ``sqrt(k / I)`` and own
+    damping ratio. Its effective mass ratio ``mu^2 / (mu + beta)`` is far below the inertia's
+    ``mu + beta`` the tuning refers to, and it falls as ``beta`` grows. ``series`` and
+    ``hysteretic`` are no TMD at any frequency: their own quantities are returned.
+
+    Parameters
+    ----------
+    name : str
+        A device of ``DEVICES``.
+    mass_ratio : float
+        Absorber mass per host mass ``mu``, -.
+    inertance_ratio : float
+        Inertance per host mass ``beta``, - (unused without an inerter).
+
+    Returns
+    -------
+    mass_ratio : float
+        The equivalent TMD's mass per mass of the heavier host, -.
+    host_factor : float
+        The host's mass over its own, -: ``1 + mu beta / (mu + beta)`` for ``parallel``,
+        else 1.
+    """
+    mu, beta = float(mass_ratio), float(inertance_ratio)
+    if name == "tmdi":
+        return mu + beta, 1.0
+    if name != "parallel" or beta == 0.0:
+        return mu, 1.0
+    inertia = mu + beta
+    factor = 1.0 + mu * beta / inertia
+    return mu * mu / inertia / factor, factor
+
+
 def nastran_mapping(
     absorber, inerter_to_dof: bool = False
 ) -> tuple[float, float | None, bool, str | None]:

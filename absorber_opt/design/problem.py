@@ -775,18 +775,52 @@ class DesignProblem:
         identical absorbers started identically stay identical under Newton steps and end
         on the symmetric stationary point, which is a saddle when the optimum splits them.
 
+        A ``parallel`` inerter starts near its own optimum instead ([`_parallel_start`][]).
+
         Returns
         -------
         numpy.ndarray
             Scaled starting point, ``(n_variables,)``, in [0, 1].
         """
         n = len(self.specs)
-        return np.array(
+        s = np.array(
             [
                 (v.absorber + 1) / (n + 1) if v.quantity == "tuning_hz" else 0.5
                 for v in self.variables
             ]
         )
+        return self._parallel_start(s)
+
+    def _parallel_start(self, s: np.ndarray) -> np.ndarray:
+        """``s`` with each ``parallel`` absorber's damping ratio at Den Hartog's for the TMD
+        it equals ([`equivalent_tmd`][absorber_opt.devices.equivalent_tmd]), and its tuning
+        too when it is a 1-DOF host's only absorber (a modal host has no one frequency,
+        and several keep their stagger), each clipped into its range.
+
+        Why: that TMD's mass ratio ``mu^2 / (mu + beta)`` is far below the inertia's, so the
+        middle of the damping range, a TMD's fair start, damps it several times too much:
+        the bench's (``absorber_opt.bench.devices``) started at a peak of 44 and took 69
+        IPOPT iterations (61 in its first round), from here a peak of 11 and 23, the TMD's.
+        """
+        if not any(spec.get("device") == "parallel" for spec in self.specs):
+            return s
+        from absorber_opt.design.closed_form import den_hartog
+        from absorber_opt.devices import equivalent_tmd
+
+        out, q = s.copy(), self.quantities(s)
+        for i, spec in enumerate(self.specs):
+            if spec.get("device") != "parallel":
+                continue
+            mu, factor = equivalent_tmd("parallel", q[i]["mass_ratio"], q[i]["inertance_ratio"])
+            design = den_hartog(mu)
+            target = {"damping_ratio": design.damping_ratio}
+            if not self.is_modal and len(self.specs) == 1:  # the held host's f_n, heavier
+                f_n = self.host.natural_frequency_hz / math.sqrt(factor)
+                target["tuning_hz"] = design.tuning_ratio * f_n
+            for j, v in enumerate(self.variables):
+                if v.absorber == i and v.quantity in target:
+                    out[j] = min(max(v.scaled(target[v.quantity]), 0.0), 1.0)
+        return out
 
     def constraint_violation(self, s: Sequence[float]) -> float:
         """Largest bound or budget violation relative to the bound's magnitude (0 if feasible).

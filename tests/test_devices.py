@@ -206,6 +206,62 @@ def test_flywheel_mass_counts_in_the_budget():
     assert sol.objective == pytest.approx(nishihara_asami_peak(mu + 0.3), rel=1e-6)
 
 
+def _parallel_equivalent(mu, beta):
+    """This file's derivation: the parallel inerter's dynamic mass on the host,
+    m (Y - b w^2) / (Y - I w^2) with I = m + b, is m b / I + (m/I)^2 I Y / (Y - I w^2):
+    a mass m b / I on the host and a TMD of mass m^2 / I (ratio on that heavier host)."""
+    heavier = 1 + mu * beta / (mu + beta)
+    return mu * mu / (mu + beta) / heavier, heavier
+
+
+def test_parallel_inerter_is_a_lighter_tmd_on_a_heavier_host_to_1e_12():
+    from absorber_opt.devices import equivalent_tmd
+
+    mu, beta, zeta, f = 0.05, 0.1, 0.12, 0.95
+    m, b = mu * HOST.mass, beta * HOST.mass
+    w_t, inertia = 2 * math.pi * f, m + b
+    k, c = inertia * w_t**2, 2 * zeta * inertia * w_t
+    fr = np.linspace(0.3, 2.0, 301)
+    link = _links("parallel")(k, c, b)
+    oracle = two_dof(fr, HOST.mass, HOST.stiffness, HOST.damping, m, link)
+    r = (m / inertia) ** 2  # the equivalent TMD's mass, stiffness and damping per the link's
+    heavier = HOST.mass + m * b / inertia
+
+    def tmd_link(w):
+        return r * (k + 1j * c * w)
+
+    tmd = two_dof(fr, heavier, HOST.stiffness, HOST.damping, r * inertia, tmd_link)
+    assert np.max(np.abs(tmd - oracle) / np.abs(oracle)) < 1e-12
+    assert equivalent_tmd("parallel", mu, beta) == pytest.approx(_parallel_equivalent(mu, beta))
+    assert equivalent_tmd("tmdi", mu, beta) == (mu + beta, 1.0)
+    assert equivalent_tmd("series", mu, beta) == (mu, 1.0)
+
+
+def test_parallel_inerter_starts_near_den_hartog_and_costs_the_tmds_iterations():
+    """The default start of a parallel inerter is Den Hartog's design of the TMD it equals,
+    so its true peak is within 1 % of that TMD's fixed-point height sqrt(1 + 2/mu_e) (a
+    lower bound of every design's, on a host of the same stiffness): the middle of the
+    ranges, a TMD's start, peaked at 44, four times that, and its first IPOPT round
+    took 61 iterations. Its whole design takes at most twice the TMD's iterations on
+    the same host (issue 22's 2x, counted in iterations, not time)."""
+    prob = DesignProblem(HOST)
+    prob.add_absorber(0.05, (0.01, 0.6), BAND, device="parallel", inertance_ratio=(0.0, 0.2))
+    prob.minimize(hinf(BAND))
+    s = prob.start()
+    mu_e, _ = _parallel_equivalent(0.05, 0.1)  # the start's inertance: the middle, 0.1 kg
+    height = math.sqrt(1 + 2 / mu_e)
+    assert height <= prob.evaluate(prob.absorbers_at(s)) <= 1.01 * height
+    assert s[0] == 0.5  # the inertance keeps the middle of its range
+    tmd = DesignProblem(HOST)
+    tmd.add_absorber(0.05, (0.01, 0.6), BAND)
+    tmd.minimize(hinf(BAND))
+    assert list(tmd.start()) == [0.5, 0.5]  # other devices keep the middle
+    sol, ref = prob.solve("ipopt"), tmd.solve("ipopt")
+    assert sol.success and ref.success
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9)  # its optimum: inertance 0
+    assert sol.iterations <= 2 * ref.iterations
+
+
 def _cost(name, kw):
     prob = DesignProblem(HOST)
     prob.add_absorber(0.05, kw.pop("zeta", (0.01, 0.6)), BAND, device=name, **kw)

@@ -211,6 +211,12 @@ class ModalDesignProblem(DesignProblem):
         self.inerter_to.append(inerter_to)
         return index
 
+    def _is_parallel(self, i: int) -> bool:
+        """A parallel inerter, or a ``tmdi`` whose inerter ends at its own point: the same
+        link, so the same start ([`DesignProblem.start`][])."""
+        own = self.specs[i].get("device") == "tmdi" and self.inerter_to[i] == self.at[i]
+        return own or super()._is_parallel(i)
+
     def add_load_case(self, forces: dict, frequencies_hz: Sequence[float], weights=None, name=""):
         """Add harmonic forces (N, complex amplitudes at points) at their frequencies (Hz),
         each frequency weighted (drive).

@@ -802,15 +802,14 @@ class DesignProblem:
         the bench's (``absorber_opt.bench.devices``) started at a peak of 44 and took 69
         IPOPT iterations (61 in its first round), from here a peak of 11 and 23, the TMD's.
         """
-        if not any(spec.get("device") == "parallel" for spec in self.specs):
+        parallel = [i for i in range(len(self.specs)) if self._is_parallel(i)]
+        if not parallel:
             return s
         from absorber_opt.design.closed_form import den_hartog
         from absorber_opt.devices import equivalent_tmd
 
         out, q = s.copy(), self.quantities(s)
-        for i, spec in enumerate(self.specs):
-            if spec.get("device") != "parallel":
-                continue
+        for i in parallel:
             mu, factor = equivalent_tmd("parallel", q[i]["mass_ratio"], q[i]["inertance_ratio"])
             design = den_hartog(mu)
             target = {"damping_ratio": design.damping_ratio}
@@ -821,6 +820,10 @@ class DesignProblem:
                 if v.absorber == i and v.quantity in target:
                     out[j] = min(max(v.scaled(target[v.quantity]), 0.0), 1.0)
         return out
+
+    def _is_parallel(self, i: int) -> bool:
+        """Whether absorber ``i`` is a parallel inerter (`_parallel_start`)."""
+        return self.specs[i].get("device") == "parallel"
 
     def constraint_violation(self, s: Sequence[float]) -> float:
         """Largest bound or budget violation relative to the bound's magnitude (0 if feasible).

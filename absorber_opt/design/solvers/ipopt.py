@@ -605,7 +605,8 @@ def solve_ipopt(
     problem : DesignProblem
         The problem, a 1-DOF host's or a modal host's (that one by its own lifted NLP).
     x0 : array_like, optional
-        Scaled start, shape ``(n_var,)`` (default: middle of every range).
+        Scaled start, shape ``(n_var,)`` (default: the problem's ``start()``: the middle
+        of every range, tunings staggered, a parallel inerter near its own optimum).
     options : dict, optional
         Extra ``nlpsol``/IPOPT options; ``ipopt.max_wall_time`` (s) caps the whole solve.
     rtol : float, optional

@@ -190,7 +190,7 @@ def solve_penalty(
     problem : DesignProblem
         The problem (1-DOF or modal host).
     x0 : array_like, optional
-        Scaled starting point (default: middle of every range, as for IPOPT).
+        Scaled starting point (default: the problem's ``start()``, as for IPOPT).
     penalty0, gamma, ftol, gtol, inner_tol : float, optional
         First penalty multiplier and its growth per cycle; the relative change of F in a
         cycle and relative violation that end the cycles; L-BFGS-B's gradient tolerance.

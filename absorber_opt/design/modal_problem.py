@@ -380,13 +380,19 @@ class ModalDesignProblem(DesignProblem):
         ValueError
             If ``hinf``, ``h2`` or ``chatter`` is given no band, or a ``psd_h2`` of a
             spectrum with no finite band is given no ``bands_hz``; an objective a modal
-            host cannot take (no ``on_response`` hook), one line.
+            host cannot take (no ``on_response`` hook), or an ``on_response`` one whose
+            ``kind`` is a built-in's, one line.
         """
         from absorber_opt.design.modal_objectives import modal_objective
-        from absorber_opt.design.objectives import objective_by_name, objective_spec
+        from absorber_opt.design.objectives import (
+            objective_by_name,
+            objective_spec,
+            refuse_builtin_kind,
+        )
 
         if isinstance(objective, str) and (arguments or objective not in MODAL_NAMES):
             objective = objective_by_name(objective, **arguments)  # a registered factory's
+        refuse_builtin_kind(objective)  # check() would rebuild a "drive" as the built-in
         spec = modal_objective(objective, bands_hz)  # chatter, psd_h2: their own bands
         kind, bands = spec[:2] if spec else objective_spec(objective, bands_hz)
         objective = spec[2] if spec else objective

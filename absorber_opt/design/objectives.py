@@ -172,7 +172,8 @@ def amplitude(response, frequency_hz):
 class OnResponse(_Exact):
     """Base of an exact objective written once for every host (module docstring).
 
-    A subclass sets ``kind`` (its registered name) and defines ``on_response(response,
+    A subclass sets ``kind`` (its registered name, not a built-in's: `minimize` refuses
+    ``"drive"``, ``"hinf"``, ...) and defines ``on_response(response,
     design)``; the 1-DOF host's hooks (`value`, `expressions`) and the modal host call it.
     """
 
@@ -1730,6 +1731,34 @@ def _not_modal(kind: str) -> str:
         f"objective {kind!r} is not available on a modal host: it has no "
         "on_response(response, design) hook (absorber_opt.design.objectives.OnResponse)"
     )
+
+
+#: the built-in objectives' kinds: the solvers and studies switch on them
+BUILTIN_KINDS = ("drive", "hinf", "h2", "psd_h2", "chatter")
+
+
+def refuse_builtin_kind(objective) -> None:
+    """Refuse an ``on_response`` objective whose ``kind`` is a built-in's (ValueError, one
+    line): the solvers switch on ``kind`` (a modal ``"drive"`` rebuilt the built-in drive
+    in its place, silently), so a user objective takes a name of its own.
+
+    Parameters
+    ----------
+    objective : object
+        The objective given to ``minimize``.
+
+    Raises
+    ------
+    ValueError
+        An ``on_response`` objective of kind ``drive``, ``hinf``, ``h2``, ``psd_h2`` or
+        ``chatter``.
+    """
+    kind = getattr(objective, "kind", None)
+    if callable(getattr(objective, "on_response", None)) and kind in BUILTIN_KINDS:
+        raise ValueError(
+            f"objective kind {kind!r} is a built-in objective's: give your on_response "
+            "objective a kind of its own (its registered name)"
+        )
 
 
 def objective_by_name(name: str, **arguments):

@@ -386,11 +386,18 @@ class DesignProblem:
         -------
         DesignProblem
             This problem, so that the verbs chain.
-        """
-        if isinstance(objective, str):
-            from absorber_opt.design.objectives import objective_by_name
 
+        Raises
+        ------
+        ValueError
+            One line: an unknown name, arguments its factory does not take, or an
+            ``on_response`` objective whose ``kind`` is a built-in's.
+        """
+        from absorber_opt.design.objectives import objective_by_name, refuse_builtin_kind
+
+        if isinstance(objective, str):
             objective = objective_by_name(objective, **arguments)
+        refuse_builtin_kind(objective)  # the solvers switch on kind
         self.objective = objective
         return self
 

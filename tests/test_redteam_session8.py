@@ -7,14 +7,17 @@ a Nelder-Mead minimum (scipy) of that objective.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.optimize
 
 import absorber_opt as ao
+from absorber_opt.cli import main
 from absorber_opt.design.objectives import OBJECTIVES, OnResponse, amplitude, register_objective
 
 TWO_PI = 2 * math.pi
@@ -128,3 +131,73 @@ def test_a_registered_objective_called_with_wrong_arguments_is_one_line():
                 assert "\n" not in str(err.value) and "'rt8_mp'" in str(err.value)
     finally:
         OBJECTIVES.pop("rt8_mp", None)
+
+
+# ---------------------------------------------------------------- placement
+PLACE = """
+[host]
+kind = "modal"
+model = "test_beam"
+method = "lumped"
+segments = 10
+modes = 3
+reference = "w10"
+
+[objective]
+kind = "drive"
+
+[[absorbers]]
+at = ["w8", "w9", "w10"]
+count = 1
+mass_ratio = [0.05, 0.15]
+damping_ratio = [0.005, 0.5]
+tuning_hz = [15.0, 45.0]
+
+[[load_cases]]
+forces = [{ dof = "w10", amplitude_N = 1.0 }]
+frequencies_hz = [20.0, 40.0]
+
+[[outputs]]
+dof = "w10"
+
+[solver]
+methods = ["penalty", "ipopt"]
+
+[check]
+band_hz = [5.0, 60.0]
+"""
+
+
+def test_a_second_local_method_starts_the_kept_placement_from_its_own_best(tmp_path, capsys):
+    """Found: with ``methods = ["penalty", "ipopt"]`` the kept placement's IPOPT was handed
+    penalty's winning start, from which it ends at 13.3 (28x the placement's optimum):
+    the placement's physical starts served the first method only. Oracle: the drive of the
+    full 10-dof lumped beam with the absorber at the kept dof, minimised by Nelder-Mead."""
+    from absorber_opt.structures import load_structure
+
+    path = tmp_path / "place.toml"
+    path.write_text(PLACE)
+    assert main(["design", str(path), "--json", "--engine", "serial"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    dof = out["placement"][0]["dofs"][0]
+    mck = load_structure("models/test_beam.toml").mck("lumped", 10)
+    M, C, K = mck.M, mck.C, mck.K
+    lam, V = scipy.linalg.eigh(K, M)
+    tip, p = mck.dofs.index("w10"), mck.dofs.index(dof)
+    m_ref = 1.0 / V[tip, 0] ** 2
+    k_ref = lam[0] * m_ref
+
+    def j(x):  # mass ratio, damping ratio, tuning (Hz), clipped to the study's box
+        mu, zeta, f = np.clip(x, (0.05, 0.005, 15.0), (0.15, 0.5, 45.0))
+        m, w = mu * m_ref, TWO_PI * f
+        a = ao.Absorber(mass=m, stiffness=m * w * w, damping=2 * zeta * m * w)
+        return sum(abs(_direct(M, C, K, a, p, TWO_PI * g, tip)[tip]) * k_ref for g in (20, 40))
+
+    best = min(
+        scipy.optimize.minimize(j, x0, method="Nelder-Mead", options={"fatol": 1e-10}).fun
+        for x0 in ((0.15, 0.01, 21.0), (0.1, 0.1, 30.0), (0.15, 0.005, 40.0))
+    )
+    for method in ("penalty", "ipopt"):
+        sol = out["solutions"][method]
+        assert sol["success"] and [a["at"] for a in sol["absorbers"]] == [dof]
+        assert sol["objective"] == pytest.approx(best, rel=1e-3), method

@@ -319,7 +319,8 @@ def place(study, workers: int = 2, engine: str = "processes") -> tuple[object, l
 
     Every placement is solved by the study's first method, from its physical starts, and
     ranked ([`Placement.run`][]); the kept placement's local methods (``ipopt``,
-    ``penalty``) then start from the start that won it, so ``run`` finds its ranked design.
+    ``penalty``) then start from the start that won it, so ``run`` finds its ranked design
+    (another local method of the study from its own best of the kept placement's starts).
 
     Parameters
     ----------
@@ -344,13 +345,18 @@ def place(study, workers: int = 2, engine: str = "processes") -> tuple[object, l
     rows = placement.run(workers, engine)
     placed = tuple({**placement.spec, "at": d} for d in rows[0]["dofs"])
     kept = replace(placement.study, specs=(*base.specs, *placed))
-    if rows[0]["success"] and rows[0]["start"] is not None:  # solved again from its best start
-        options = dict(kept.solver_options)
-        for m in base.methods:
-            if m in LOCAL_METHODS and "x0" not in options.get(m, {}):
-                options[m] = {**options.get(m, {}), "x0": rows[0]["start"]}
-        kept = replace(kept, solver_options=options)
-    return kept, rows
+    options = dict(kept.solver_options)
+    for m in dict.fromkeys(base.methods):
+        if m not in LOCAL_METHODS or "x0" in options.get(m, {}):
+            continue
+        # each local method from its own best start: the first method's winning start
+        # can be a poor one for another (penalty's won at 0.479 where IPOPT ends at 13.3)
+        row = (
+            rows[0] if m == base.methods[0] else replace(placement, method=m).solve(rows[0]["dofs"])
+        )
+        if row["success"] and row["start"] is not None:  # solved again from that start
+            options[m] = {**options.get(m, {}), "x0": row["start"]}
+    return replace(kept, solver_options=options), rows
 
 
 def rank(rows: list[dict]) -> list[dict]:

@@ -201,3 +201,19 @@ def test_a_second_local_method_starts_the_kept_placement_from_its_own_best(tmp_p
         sol = out["solutions"][method]
         assert sol["success"] and [a["at"] for a in sol["absorbers"]] == [dof]
         assert sol["objective"] == pytest.approx(best, rel=1e-3), method
+
+
+def test_a_modal_study_of_a_user_objective_reports_its_kind(tmp_path):
+    """Found: ``ModalStudy.run`` labelled the JSON ``objective_kind`` with the study file's
+    kind ("drive") while its solutions were of the ``objective_object`` given."""
+    from dataclasses import replace
+
+    from absorber_opt.design.study import load_study
+
+    path = tmp_path / "one.toml"
+    path.write_text(PLACE.replace('["w8", "w9", "w10"]', '"w10"').replace("count = 1\n", ""))
+    study = replace(load_study(path), objective_object=MassPenalised((20.0, 40.0), 1.0))
+    study = replace(study, methods=("ipopt",))
+    out, sols = study.run()
+    assert sols["ipopt"].success and sols["ipopt"].objective_kind == "rt8_mass_penalised"
+    assert out["objective_kind"] == "rt8_mass_penalised"

@@ -349,7 +349,7 @@ class ModalStudy:
         out = {
             "study": self.name,
             "title": self.title,
-            "objective_kind": self.kind,
+            "objective_kind": getattr(self.objective_object, "kind", self.kind),  # as solved
             "host": host,
             "solutions": sols,
             "load_cases": [load_case_dict(c) for c in self.load_cases],

@@ -217,3 +217,23 @@ def test_a_modal_study_of_a_user_objective_reports_its_kind(tmp_path):
     out, sols = study.run()
     assert sols["ipopt"].success and sols["ipopt"].objective_kind == "rt8_mass_penalised"
     assert out["objective_kind"] == "rt8_mass_penalised"
+
+
+@pytest.mark.parametrize("name", ["drive", "hinf", "h2", "psd_h2", "chatter"])
+def test_register_objective_refuses_a_builtin_name(name):
+    """Replacing a built-in in the registry would leave every kind switch reading the
+    built-in's fields from the user's object."""
+    from absorber_opt.design.objectives import OBJECTIVES, register_objective
+
+    before = OBJECTIVES[name]
+    with pytest.raises(ValueError, match="built in"):
+        register_objective(name, lambda *a, **k: None)
+    assert OBJECTIVES[name] is before
+
+
+def test_register_objective_refuses_a_factory_that_is_not_callable():
+    from absorber_opt.design.objectives import OBJECTIVES, register_objective
+
+    with pytest.raises(ValueError, match="callable"):
+        register_objective("not_callable_objective", 3.0)
+    assert "not_callable_objective" not in OBJECTIVES

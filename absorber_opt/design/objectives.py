@@ -1672,18 +1672,28 @@ OBJECTIVES: dict = {"drive": drive, "hinf": hinf, "h2": h2, "psd_h2": psd_h2, "c
 
 
 def register_objective(name: str, factory) -> None:
-    """Register an objective factory under ``name`` (replacing any).
+    """Register an objective factory under ``name`` (replacing a user's, never a built-in).
 
     Parameters
     ----------
     name : str
-        The objective's name (its ``kind``).
+        The objective's name (its ``kind``), not one of ``BUILTIN_KINDS``: the solvers and
+        studies switch on those.
     factory : callable
         ``factory(*args, **kwargs)`` returning an objective object: a ``kind`` and the
         hooks the solvers read (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        An empty name, a built-in's name, or a factory that is not callable.
     """
     if not isinstance(name, str) or not name:
         raise ValueError("an objective needs a non-empty name")
+    if name in BUILTIN_KINDS:
+        raise ValueError(f"objective {name!r} is built in: register yours under another name")
+    if not callable(factory):
+        raise ValueError(f"objective {name!r}: the factory must be callable")
     OBJECTIVES[name] = factory
 
 

@@ -790,7 +790,7 @@ class DesignProblem:
         identical absorbers started identically stay identical under Newton steps and end
         on the symmetric stationary point, which is a saddle when the optimum splits them.
 
-        A ``parallel`` inerter starts near its own optimum instead ([`_parallel_start`][]).
+        A ``parallel`` inerter starts near its own optimum instead (``_parallel_start``).
 
         Returns
         -------

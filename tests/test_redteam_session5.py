@@ -373,10 +373,12 @@ def test_a_1dof_force_spectrum_h2_of_velocity_or_acceleration(tmp_path, output, 
     assert out["solutions"]["ipopt"]["absorbers"][0]["tuning_hz"] > f_d  # tuned higher
 
 
-def test_a_rational_spectrum_with_another_output_is_refused_in_one_line(tmp_path):
-    text = PSD_STUDY.format(output="acceleration").replace(
+def test_a_rational_spectrum_with_an_infinite_output_is_refused_in_one_line(tmp_path):
+    # a rational spectrum takes every output now (tests/test_psd_rational_outputs.py); the
+    # absolute displacement under its base acceleration is infinite (S/w^4 at 0 Hz)
+    text = PSD_STUDY.format(output="displacement").replace(
         'spectrum = "band_white"\nband_hz = [1.0, 3.0]',
-        'spectrum = "kanai_tajimi"\nf_g_hz = 2.0\nzeta_g = 0.3',
+        'spectrum = "kanai_tajimi"\nf_g_hz = 2.0\nzeta_g = 0.3\nload = "base"\nmotion = "absolute"',
     )
     path = tmp_path / "kt.toml"
     path.write_text(text)
@@ -387,7 +389,7 @@ def test_a_rational_spectrum_with_another_output_is_refused_in_one_line(tmp_path
         env=os.environ.copy(),
     )
     assert r.returncode == 2 and "objective.output" in r.stderr, r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
+    assert "infinite" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 def test_the_shipped_random_footbridge_study_is_its_quadrature():
@@ -491,8 +493,9 @@ def test_a_huge_png_of_the_users_is_refused_in_one_line(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and big.read_bytes() == mine
 
 
-def test_a_rational_spectrum_under_a_base_load_names_the_load_key(tmp_path):
-    text = PSD_STUDY.replace('output = "{output}"', 'load = "base"').replace(
+def test_a_rational_spectrum_under_an_infinite_base_motion_names_the_motion_key(tmp_path):
+    # no output key: the host displacement, absolute under a Kanai-Tajimi base acceleration
+    text = PSD_STUDY.replace('output = "{output}"', 'load = "base"\nmotion = "absolute"').replace(
         'spectrum = "band_white"\nband_hz = [1.0, 3.0]',
         'spectrum = "kanai_tajimi"\nf_g_hz = 2.0\nzeta_g = 0.3',
     )
@@ -504,8 +507,8 @@ def test_a_rational_spectrum_under_a_base_load_names_the_load_key(tmp_path):
         text=True,
         env=os.environ.copy(),
     )
-    assert r.returncode == 2 and "objective.load" in r.stderr, r.stderr
-    assert "output: a rational" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.returncode == 2 and "objective.motion" in r.stderr, r.stderr
+    assert "infinite" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 def _cli(*argv):

@@ -58,6 +58,7 @@ from absorber_opt.design.objectives import (
     gauss_panels,
     pole_following_edges,
 )
+from absorber_opt.design.outputs import ORDER, Response
 from absorber_opt.errors import InputError
 
 #: component shapes: "kt" Kanai-Tajimi (low-pass with a resonance, S(0) = level),
@@ -317,21 +318,30 @@ def read_spectrum(path: str | Path) -> TableSpectrum:
 
 
 # ------------------------------------------------------------------ the augmented state space
-def augment(A: np.ndarray, B: np.ndarray, shapes: Sequence[str], data) -> tuple:
-    """The structure ``(A, B)`` (force input ``B``) with the shaping filters of ``shapes``
+def augment(A: np.ndarray, B: np.ndarray, shapes: Sequence[str], data, shift: int = 0) -> tuple:
+    """The structure ``(A, B)`` (load input ``B``) with the shaping filters of ``shapes``
     in front: ``(A_aug, B_aug)``, one white-noise input per component.
+
+    Each filter ``y'' + 2 zeta nu_0 y' + nu_0^2 y = sqrt(level) w`` gives the load
+    ``u = alpha y + beta y'`` (``alpha = nu_0^2`` for ``"kt"``, 0 for ``"bp"``;
+    ``beta = 2 zeta nu_0``): strictly proper. With ``shift = 1`` the structure is driven by
+    ``u' = -beta nu_0^2 y + (alpha - 2 zeta nu_0 beta) y' + beta sqrt(level) w`` instead,
+    whose feedthrough ``beta sqrt(level)`` enters ``B_aug``'s structural rows: the velocity
+    state then responds as the acceleration does to ``u`` (module docstring, "Outputs").
 
     Parameters
     ----------
     A : numpy.ndarray
         The structure's dimensionless state matrix, shape ``(n, n)``.
     B : numpy.ndarray
-        Its force input, shape ``(n, m)``; the first column is used.
+        Its load input, shape ``(n, m)``; the first column is used.
     shapes : sequence of str
         Each component's shape, ``"kt"`` or ``"bp"`` (see `SHAPES`).
     data : sequence of float
         The filters' constants ``(nu_0, zeta, level)`` per component
         ([`RationalSpectrum.data`][]).
+    shift : {0, 1}, optional
+        Drive the structure by the load (0, default) or by its time derivative (1).
 
     Returns
     -------
@@ -339,7 +349,7 @@ def augment(A: np.ndarray, B: np.ndarray, shapes: Sequence[str], data) -> tuple:
         Shape ``(n + 2 n_c, n + 2 n_c)``: the structure driven by the filters' outputs.
     B_aug : numpy.ndarray
         Shape ``(n + 2 n_c, n_c)``: a white-noise input per filter, scaled by
-        ``sqrt(level)``.
+        ``sqrt(level)`` (and its feedthrough into the structure with ``shift = 1``).
     """
     n, nc = A.shape[0], len(shapes)
     Aa = np.zeros((n + 2 * nc, n + 2 * nc))
@@ -347,13 +357,215 @@ def augment(A: np.ndarray, B: np.ndarray, shapes: Sequence[str], data) -> tuple:
     Ba = np.zeros((n + 2 * nc, nc))
     for c, shape in enumerate(shapes):
         nu, zeta, level = (float(x) for x in data[3 * c : 3 * c + 3])
-        y = n + 2 * c
+        y, s = n + 2 * c, math.sqrt(level)
         Aa[y, y + 1] = 1.0
         Aa[y + 1, y], Aa[y + 1, y + 1] = -nu * nu, -2 * zeta * nu
-        Ba[y + 1, c] = math.sqrt(level)
-        out = [nu * nu if shape == "kt" else 0.0, 2 * zeta * nu]  # force from (y, y')
+        Ba[y + 1, c] = s
+        alpha, beta = (nu * nu if shape == "kt" else 0.0), 2 * zeta * nu
+        out = [alpha, beta]  # the load from (y, y')
+        if shift:  # its derivative: y'' from the filter's own equation
+            out = [-beta * nu * nu, alpha - 2 * zeta * nu * beta]
+            Ba[:n, c] += B[:, 0] * beta * s
         Aa[:n, y : y + 2] += B[:, :1] @ np.array([out])
     return Aa, Ba
+
+
+def ground_row(shapes: Sequence[str], data, order: int) -> np.ndarray:
+    """The row over the filters' states of the support's own motion ``(i nu)^order u``:
+    the load ``u = alpha y + beta y'`` itself (``order = 0``, an absolute acceleration), or
+    its integral ``beta y`` (``order = -1``, an absolute velocity; band-pass components
+    only, ``alpha = 0``: a Kanai-Tajimi component's is not a state, and infinite).
+
+    Parameters
+    ----------
+    shapes : sequence of str
+        Each component's shape, ``"kt"`` or ``"bp"``.
+    data : sequence of float
+        The filters' constants ``(nu_0, zeta, level)`` per component.
+    order : {0, -1}
+        The derivative order of the support's motion.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(2 n_c,)``: the coefficients of ``(y_1, y_1', y_2, ...)`` (dimensionless).
+    """
+    row = np.zeros(2 * len(shapes))
+    for c, shape in enumerate(shapes):
+        nu, zeta = float(data[3 * c]), float(data[3 * c + 1])
+        alpha, beta = (nu * nu if shape == "kt" else 0.0), 2 * zeta * nu
+        row[2 * c : 2 * c + 2] = (alpha, beta) if order == 0 else (beta, 0.0)
+    return row
+
+
+@dataclass(frozen=True)
+class ShapedTerm:
+    """One Lyapunov solve of a measured response behind the shaping filters:
+    ``J_t = pi tr(C P C^T)`` of the augmented system, ``C = [rows, scales x ground]``.
+
+    Attributes
+    ----------
+    load : str
+        ``"force"`` (input on the host's acceleration row) or ``"base"`` (on every mass's).
+    shift : int
+        0: the structure is driven by the load; 1: by its derivative ([`augment`][]).
+    rows : tuple of tuple of float
+        Output rows over the structure's states (weights as square roots), shape
+        ``(n_rows, 2 (N + 1))``.
+    scales : tuple of float
+        Per row, the factor on the support's own motion (0 for relative motion).
+    ground : int
+        The order of the support's motion the rows add (`ground_row`): 0 or -1.
+    poly : tuple of float
+        ``J`` takes ``(poly[0] + poly[1] c0 + poly[2] c0^2) J_t``, with ``c0 = c / sqrt(k m)``
+        the host's damping (the transmitted force's polarisation terms; else ``(1, 0, 0)``).
+    """
+
+    load: str
+    shift: int
+    rows: tuple
+    scales: tuple
+    ground: int
+    poly: tuple = (1.0, 0.0, 0.0)
+
+    def factor(self, c0):
+        """``poly[0] + poly[1] c0 + poly[2] c0^2`` (a number or a CasADi expression).
+
+        Parameters
+        ----------
+        c0 : float or casadi.MX
+            The host's damping ``c / sqrt(k m)`` (-).
+
+        Returns
+        -------
+        float or casadi.MX
+            The term's factor (-).
+        """
+        p0, p1, p2 = self.poly
+        return p0 if p1 == p2 == 0 else p0 + (p1 + p2 * c0) * c0
+
+    def matrices(self, A: np.ndarray, shapes: Sequence[str], data) -> tuple:
+        """``(A_aug, B_aug, C)`` of this term for the structure's state matrix ``A``.
+
+        Parameters
+        ----------
+        A : numpy.ndarray
+            The structure's dimensionless state matrix, shape ``(2 (N + 1), 2 (N + 1))``.
+        shapes : sequence of str
+            The spectrum's component shapes.
+        data : sequence of float
+            The filters' constants ([`RationalSpectrum.data`][]).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``A_aug`` and ``B_aug`` of [`augment`][] and ``C``, shape ``(n_rows, n_aug)``.
+        """
+        n = A.shape[0]
+        b = np.zeros((n, 1))
+        if self.load == "force":
+            b[n // 2, 0] = 1.0  # the host's acceleration row, force / host mass
+        else:
+            b[n // 2 :, 0] = -1.0  # every mass carries its own inertia load
+        Aa, Ba = augment(A, b, shapes, data, self.shift)
+        g = ground_row(shapes, data, self.ground)
+        C = np.hstack([np.array(self.rows, float), np.outer(self.scales, g)])
+        return Aa, Ba, C
+
+
+def shaped_terms(resp, n_absorbers: int, spectrum: RationalSpectrum) -> list[ShapedTerm]:
+    """The Lyapunov solves whose weighted sum is a response's spectrum-weighted mean square.
+
+    Per output (``nd = N + 1`` dofs, ``dof`` its own): a displacement or velocity is a
+    state; an acceleration the velocity state under the load's derivative (``shift = 1``);
+    a stroke ``x_j - x_0``; the transmitted force ``x_0 + c0 v_0`` three solves by
+    polarisation (``c0`` is a design-independent host constant but a CasADi symbol of the
+    compiled solver, so not in ``C``). Absolute motion adds the support's own.
+
+    Parameters
+    ----------
+    resp : Response
+        The outputs, load and motion (`absorber_opt.design.outputs`).
+    n_absorbers : int
+        Number of absorbers ``N``.
+    spectrum : RationalSpectrum
+        The load's PSD.
+
+    Returns
+    -------
+    list of ShapedTerm
+        The solves, their polynomial factors in ``c0`` and weights included.
+
+    Raises
+    ------
+    ValueError
+        An output with an infinite mean square under this spectrum (`finite_reason`), or
+        one at a missing absorber.
+    """
+    resp.check(n_absorbers)
+    why = finite_reason(resp, spectrum)
+    if why:
+        raise ValueError(why)
+    nd = n_absorbers + 1
+    absolute = resp.motion == "absolute"
+    terms = []
+    for o in resp.outputs:
+        w, dof = math.sqrt(o.weight), 0 if o.at is None else 1 + o.at
+        row = np.zeros(2 * nd)
+        if o.quantity == "force":
+            v = np.zeros(2 * nd)
+            row[0], v[nd] = w, w
+            for r, poly in ((row, (1.0, -1.0, 0.0)), (row + v, (0.0, 1.0, 0.0)), (v, (0, -1, 1))):
+                terms.append(ShapedTerm(resp.load, 0, (tuple(r),), (0.0,), 0, poly))
+            continue
+        if o.quantity == "stroke":
+            row[dof], row[0] = w, -w
+        else:
+            row[dof + nd * min(ORDER[o.quantity], 1)] = w
+        order = ORDER.get(o.quantity, 2) - 2
+        scale = w if absolute and o.quantity != "stroke" else 0.0
+        shift = 1 if o.quantity == "acceleration" else 0
+        terms.append(ShapedTerm(resp.load, shift, (tuple(row),), (scale,), max(order, -1)))
+    return terms
+
+
+def finite_reason(resp, spectrum: RationalSpectrum) -> str:
+    """Why a response's spectrum-weighted mean square is infinite, or ``""`` if finite.
+
+    Every filter is strictly proper (``|u|^2 = S ~ nu^-2`` at high frequency), so every
+    relative output, and the absolute acceleration, is finite. The support's own
+    displacement ``S / nu^4`` diverges at 0 Hz for every spectrum (a band-pass has
+    ``S ~ nu^2`` there), its velocity ``S / nu^2`` where a Kanai-Tajimi component has
+    ``S(0) > 0``.
+
+    Parameters
+    ----------
+    resp : Response
+        The outputs, load and motion.
+    spectrum : RationalSpectrum
+        The load's PSD.
+
+    Returns
+    -------
+    str
+        One line naming the output and the reason, or empty.
+    """
+    if resp.motion != "absolute":
+        return ""
+    for o in resp.outputs:
+        if o.weight <= 0 or o.quantity in ("stroke", "force", "acceleration"):
+            continue
+        if o.quantity == "displacement":
+            return (
+                "the absolute displacement under a base acceleration of a rational spectrum "
+                "has an infinite mean square (the support's own, S/omega^4, diverges at 0 Hz)"
+            )
+        if "kt" in spectrum.shapes:
+            return (
+                "the absolute velocity under a Kanai-Tajimi base acceleration has an infinite "
+                "mean square (the support's own, S/omega^2 with S(0) > 0, diverges at 0 Hz)"
+            )
+    return ""
 
 
 class ShapedLyapunovH2(LyapunovH2):
@@ -369,11 +581,16 @@ class ShapedLyapunovH2(LyapunovH2):
         Number of absorbers ``N`` on the 1-DOF host.
     shapes : sequence of str
         Each spectrum component's shape, ``"kt"`` or ``"bp"`` (see `SHAPES`).
+    term : ShapedTerm or None, optional
+        Another measured response's solve ([`shaped_terms`][]): its load, shift and output
+        rows, ``J = pi tr(C P C^T)`` (``B`` and ``C`` constant in ``theta``: the adjoint and
+        the tangents keep their form). Default None: the host displacement under a force,
+        ``J = pi P[0, 0]``.
     """
 
-    def __init__(self, n_absorbers: int, shapes: Sequence[str]):
+    def __init__(self, n_absorbers: int, shapes: Sequence[str], term: ShapedTerm | None = None):
         super().__init__(n_absorbers)
-        self.shapes = tuple(shapes)
+        self.shapes, self.term = tuple(shapes), term
         self.n_struct = n = 2 * (n_absorbers + 1)
         nt = n + 2 * len(self.shapes)
         a0 = np.zeros((nt, nt))
@@ -392,7 +609,10 @@ class ShapedLyapunovH2(LyapunovH2):
             self._key, self._point = None, None
             n = self.n_struct
             A = state_matrix(theta, self.pat)
-            Aa, self.B = augment(A[:n, :n], self._b_struct, self.shapes, data)
+            if self.term is None:
+                Aa, self.B = augment(A[:n, :n], self._b_struct, self.shapes, data)
+            else:  # C depends on the data only (the support's motion through the filters)
+                Aa, self.B, self.C = self.term.matrices(A[:n, :n], self.shapes, data)
             point = _Eigen.build(Aa, self) if self.max_condition > 0 else None
             self._point = point if point is not None else _Schur(Aa, self)
             self._key = key
@@ -467,9 +687,9 @@ class ShapedLyapunovH2(LyapunovH2):
 _CALLBACKS: dict = {}
 
 
-def casadi_shaped_h2(n_absorbers: int, shapes: Sequence[str]):
-    """``J(theta, data)`` as a CasADi callback with exact derivatives (one per size and
-    shapes, kept for the session).
+def casadi_shaped_h2(n_absorbers: int, shapes: Sequence[str], term: ShapedTerm | None = None):
+    """``J(theta, data)`` as a CasADi callback with exact derivatives (one per size,
+    shapes and term, kept for the session).
 
     Parameters
     ----------
@@ -477,6 +697,9 @@ def casadi_shaped_h2(n_absorbers: int, shapes: Sequence[str]):
         Number of absorbers ``N``.
     shapes : sequence of str
         Each spectrum component's shape, ``"kt"`` or ``"bp"``.
+    term : ShapedTerm or None, optional
+        Another response's solve ([`shaped_terms`][]); None: the host displacement under a
+        force.
 
     Returns
     -------
@@ -485,18 +708,21 @@ def casadi_shaped_h2(n_absorbers: int, shapes: Sequence[str]):
         entries; derivatives with respect to ``theta`` only; NaN where the mean square
         does not exist.
     """
-    key = (n_absorbers, tuple(shapes))
+    key = (n_absorbers, tuple(shapes), term)
     fn = _CALLBACKS.get(key)
     if fn is None:
-        engine = ShapedLyapunovH2(n_absorbers, shapes)
-        name = f"psd_h2_{n_absorbers}_{'_'.join(shapes)}"
+        engine = ShapedLyapunovH2(n_absorbers, shapes, term)
+        name = f"psd_h2_{n_absorbers}_{'_'.join(shapes)}_{len(_CALLBACKS)}"
         fn = _CALLBACKS[key] = callback(engine, name, DATA_PER_COMPONENT * len(shapes))
     return fn
 
 
-def shaped_h2_expression(m, c, k, ma, ca, ka, spectrum: RationalSpectrum):
+def shaped_h2_expression(
+    m, c, k, ma, ca, ka, spectrum: RationalSpectrum, response: Response | None = None
+):
     """``J`` (module docstring) as a CasADi expression of the host and absorbers (as
-    [`h2_expression`][absorber_opt.design.h2_lyapunov.h2_expression], with the filters' data).
+    [`h2_expression`][absorber_opt.design.h2_lyapunov.h2_expression], with the filters' data):
+    for another response the sum of its terms' callbacks ([`shaped_terms`][]).
 
     Parameters
     ----------
@@ -506,18 +732,27 @@ def shaped_h2_expression(m, c, k, ma, ca, ka, spectrum: RationalSpectrum):
         Per-absorber masses (kg), dampings (N s/m) and stiffnesses (N/m): numbers or
         CasADi MX symbols.
     spectrum : RationalSpectrum
-        The force PSD.
+        The load's PSD.
+    response : Response or None, optional
+        What is measured (`absorber_opt.design.outputs`); None: the host displacement under
+        a force.
 
     Returns
     -------
     casadi.MX
-        ``J`` (dimensionless, 1 x 1), a call of [`casadi_shaped_h2`][]'s callback.
+        ``J`` (dimensionless, 1 x 1): calls of [`casadi_shaped_h2`][]'s callbacks.
     """
     x = cs.vertcat(*dimensionless_parameters(m, c, k, ma, ca, ka), *spectrum.data(cs.sqrt(k / m)))
     if isinstance(x, cs.MX) and not x.is_constant():
         symbols = cs.symvar(x)
         x = cs.Function("psd_h2_theta", symbols, [x]).expand()(*symbols)
-    return casadi_shaped_h2(len(ma), spectrum.shapes)(x)
+    if response is None:
+        return casadi_shaped_h2(len(ma), spectrum.shapes)(x)
+    c0 = x[0]  # c / sqrt(k m), the first of theta
+    total = 0
+    for t in shaped_terms(response, len(ma), spectrum):
+        total = total + t.factor(c0) * casadi_shaped_h2(len(ma), spectrum.shapes, t)(x)
+    return total
 
 
 # ------------------------------------------------------------------ piecewise-linear spectra
@@ -605,10 +840,16 @@ class RationalPSDH2(_Exact):
     Parameters
     ----------
     spectrum : RationalSpectrum
-        The force PSD ``S``, relative to the white-noise level of ``h2`` (-).
+        The load's PSD ``S``, relative to the white-noise level of ``h2`` (-).
+    response : Response or None, optional
+        What it measures (`absorber_opt.design.outputs`: velocity, acceleration, stroke,
+        transmitted force; a force or a base acceleration, relative or absolute motion),
+        as a weighted sum of Lyapunov solves ([`shaped_terms`][]); default None: the host
+        displacement under a force.
     """
 
     spectrum: RationalSpectrum
+    response: Response | None = None
     kind = "psd_h2"
     symbol = "MX"
 
@@ -649,11 +890,28 @@ class RationalPSDH2(_Exact):
         float
             ``J``, dimensionless; ``inf`` for an unstable or undamped system.
         """
+        if self.response is not None:
+            return self._response_value(host, absorbers)
         A, B = self.state_space(host, absorbers)
         if np.max(np.linalg.eigvals(A).real) >= 0:
             return math.inf
         P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
         return float(math.pi * P[0, 0])
+
+    def _response_value(self, host: Host, absorbers: Sequence[Absorber]) -> float:
+        """`value` of another response: the weighted sum of its terms' Lyapunov solves."""
+        self.response.check(len(absorbers), [a.device for a in absorbers])
+        A, _ = dimensionless_state_space(host, absorbers)
+        wn = math.sqrt(host.stiffness / host.mass)
+        data, c0 = self.spectrum.data(wn), host.damping / math.sqrt(host.stiffness * host.mass)
+        total = 0.0
+        for t in shaped_terms(self.response, len(absorbers), self.spectrum):
+            Aa, Ba, C = t.matrices(A, self.spectrum.shapes, data)
+            if np.max(np.linalg.eigvals(Aa).real) >= 0:
+                return math.inf
+            P = scipy.linalg.solve_continuous_lyapunov(Aa, -Ba @ Ba.T)
+            total += t.factor(c0) * math.pi * float(np.trace(C @ P @ C.T))
+        return total
 
     def expressions(self, m, c, k, ma, ca, ka, p, state):
         """The solver's expression of ``J`` ([`shaped_h2_expression`][]).
@@ -674,7 +932,7 @@ class RationalPSDH2(_Exact):
         casadi.MX
             ``J``, dimensionless.
         """
-        return shaped_h2_expression(m, c, k, ma, ca, ka, self.spectrum)
+        return shaped_h2_expression(m, c, k, ma, ca, ka, self.spectrum, self.response)
 
 
 @dataclass(frozen=True)
@@ -852,13 +1110,10 @@ def psd_h2(spectrum=None, *, output=None, load: str = "force", motion: str = "re
     if isinstance(spectrum, RationalSpectrum):
         if options:
             raise ValueError(f"a rational spectrum takes no options, got {sorted(options)}")
-        if resp is not None:  # its Lyapunov solve is of the filtered host displacement
-            raise ValueError(
-                "a rational spectrum (kanai_tajimi, rotor_harmonics) measures the host "
-                "displacement under a force; another response needs a table spectrum "
-                "(band_white, a table) or the modal host"
-            )
-        return RationalPSDH2(spectrum)
+        why = "" if resp is None else finite_reason(resp, spectrum)
+        if why:  # an infinite mean square: the support's own motion diverges at 0 Hz
+            raise ValueError(why)
+        return RationalPSDH2(spectrum, resp)
     if isinstance(spectrum, TableSpectrum):
         band = (spectrum.frequencies_hz[0], spectrum.frequencies_hz[-1])
         return TablePSDH2(band, spectrum=spectrum, response=resp, **options)
@@ -933,5 +1188,6 @@ def study_objective(t, kind: str, **response):
     t.done()
     try:
         return psd_h2(spec, **response)
-    except ValueError as e:  # another response under a rational spectrum: the key given
-        raise t.fail("output" if "output" in response else "load", str(e)) from None
+    except ValueError as e:  # an infinite mean square (absolute motion): the key given
+        key = next((k for k in ("output", "motion") if k in response), "load")
+        raise t.fail(key, str(e)) from None

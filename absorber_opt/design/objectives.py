@@ -1617,8 +1617,8 @@ def psd_h2(spectrum=None, **options):
         The force spectrum: `kanai_tajimi` or `rotor_harmonics` (exact, by Lyapunov), a
         table (`band_white`, `read_spectrum`), or the path of a CSV table. None is refused.
     **options
-        ``output``, ``load`` and ``motion`` as for [`h2`][] (another response than the
-        host displacement under a force needs a table spectrum), and fields of ``H2``
+        ``output``, ``load`` and ``motion`` as for [`h2`][] (any spectrum; under a rational
+        one, an infinite mean square is refused), and fields of ``H2``
         (``nodes``, ``rtol``, ``max_rounds``) for a table spectrum; a rational spectrum
         takes none.
 
@@ -1630,7 +1630,8 @@ def psd_h2(spectrum=None, **options):
     Raises
     ------
     ValueError
-        No spectrum, or options given with a rational spectrum.
+        No spectrum, options given with a rational spectrum, or a response whose mean
+        square under it is infinite.
     """
     from absorber_opt.design.spectra import psd_h2 as factory
 

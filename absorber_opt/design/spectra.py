@@ -1,4 +1,5 @@
-"""Spectrum-weighted h2: the mean square of the host under a force of a given PSD.
+"""Spectrum-weighted h2: the mean square of the host under a force (or of another response
+under a force or a base acceleration, "Outputs" below) of a given PSD.
 
 The objective generalises [`H2`][] (white noise,
 ``S = 1``) to a force PSD ``S(omega)`` (dimensionless, relative to the white-noise level of
@@ -25,6 +26,25 @@ The objective generalises [`H2`][] (white noise,
   poles, refined like today's band ``h2`` until it agrees with the exact value to ``rtol``.
   A Butterworth band-pass "approximation" of a band-limited noise would not be exact, so
   none is used.
+
+Outputs. Every response the 1-DOF ``h2`` measures (`absorber_opt.design.outputs`: a
+displacement, velocity or acceleration of the host or an absorber, a stroke, the force to
+ground; under a force or a base acceleration, relative or absolute motion) is exact under a
+rational spectrum too, as a weighted sum of Lyapunov solves of the augmented system with
+constant ``B`` and ``C`` ([`shaped_terms`][]), so the adjoint and the exact Hessian hold.
+Each filter's load ``u = alpha y + beta y'`` is strictly proper (``S ~ nu^-2`` at high
+frequency), so every relative output is finite, the acceleration too, whose own
+feedthrough from the load (``u / m`` on the host under a force, ``-u`` under a base
+acceleration) would put a design-dependent row ``e_h^T A`` into ``C``: it is computed
+instead as the velocity state under the load's derivative ``u' = (i nu) u``, which is not
+strictly proper (for Kanai-Tajimi and the band-pass alike: the feedthrough
+``beta sqrt(level)`` of [`augment`][] with ``shift = 1``) and enters ``B``. Absolute motion
+adds the support's own ``(i nu)^(n - 2) u`` through the filter states ([`ground_row`][]):
+the acceleration ``u``; the velocity ``beta y``, a state only for band-pass components
+(``S ~ nu^2`` at 0 Hz); the displacement never. Those two, the absolute displacement
+(``S / nu^4``) and the absolute velocity under Kanai-Tajimi (``S / nu^2``, ``S(0) > 0``),
+diverge at 0 Hz and are refused in one line ([`finite_reason`][]). The transmitted force
+``x_0 + c0 v_0`` is three solves by polarisation in the host's damping ``c0``.
 """
 
 from __future__ import annotations
@@ -1084,7 +1104,8 @@ def psd_h2(spectrum=None, *, output=None, load: str = "force", motion: str = "re
         of a CSV table ([`read_spectrum`][]).
     output, load, motion
         What is measured, as for [`h2`][absorber_opt.design.objectives.h2] (default the
-        host displacement under a force); another response needs a table spectrum.
+        host displacement under a force): every output and load, under a rational spectrum
+        too (module docstring, "Outputs"), but for an infinite mean square.
     **options
         For a table: [`H2`][]'s options (``nodes``, ``rtol``, ``max_rounds``); a rational
         spectrum takes none.
@@ -1097,8 +1118,9 @@ def psd_h2(spectrum=None, *, output=None, load: str = "force", motion: str = "re
     Raises
     ------
     ValueError
-        If no spectrum is given, a rational spectrum is given options or another response
-        than the host displacement under a force.
+        If no spectrum is given, a rational spectrum is given options, or the response's
+        mean square under a rational spectrum is infinite (`finite_reason`: the absolute
+        displacement; the absolute velocity under Kanai-Tajimi).
     InputError
         If a CSV table cannot be read.
     """

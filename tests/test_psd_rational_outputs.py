@@ -316,3 +316,40 @@ methods = ["ipopt"]
         SPECTRA["kanai_tajimi"][1], "acceleration", None, "base", "absolute", HOST, design
     )
     assert s["objective"] == pytest.approx(oracle, rel=1e-8)
+
+
+def test_weighted_outputs_sum_their_mean_squares():
+    name = "rotor_harmonics"
+    outs = [Output("acceleration", None, 2.0), Output("stroke", 0, 0.5), Output("force", None, 1.5)]
+    obj = spectra.psd_h2(SPECTRA[name][0], output=outs, load="base")
+    psd = SPECTRA[name][1]
+    oracle = sum(o.weight * _quad(psd, o.quantity, o.at, "base", "relative") for o in outs)
+    assert obj.value(HOST, TMD) == pytest.approx(oracle, rel=1e-8)
+
+
+def test_the_schur_path_gives_the_same_derivatives_for_a_shaped_term():
+    """The engine's ill-conditioned path (real Schur form) on a term with a feedthrough
+    (acceleration: shift 1) and the support's motion in C (absolute)."""
+    from absorber_opt.design.h2_lyapunov import dimensionless_parameters
+    from absorber_opt.design.outputs import Response
+
+    spectrum = spectra.kanai_tajimi(25.0, 0.3, 2.0)
+    resp = Response((Output("acceleration"),), "base", "absolute")
+    (term,) = spectra.shaped_terms(resp, 2, spectrum)
+    eng = spectra.ShapedLyapunovH2(2, spectrum.shapes, term)
+    theta = np.array(
+        dimensionless_parameters(1.0, 0.01, 1.0, [0.05, 0.03], [0.01, 0.008], [0.045, 0.03]),
+        dtype=float,
+    )
+    data = np.array(spectrum.data(2 * math.pi * 25.0 / 1.2), dtype=float)  # nu_0 = 1.2
+    h = 1e-4 * np.maximum(np.abs(theta), 1e-2)
+    g, H = eng.gradient(theta, data), eng.hessian(theta, data)
+    assert (
+        np.max(np.abs(g - _fd4(lambda x: eng.value(x, data), theta, h))) <= 1e-7 * np.abs(g).max()
+    )
+    H_fd = _fd4(lambda x: eng.gradient(x, data).copy(), theta, h)
+    assert np.max(np.abs(H - H_fd)) <= 1e-6 * np.max(np.abs(H))
+    eng.max_condition = 0
+    eng._key = None
+    assert np.allclose(eng.gradient(theta, data), g, rtol=1e-9, atol=1e-12 * np.abs(g).max())
+    assert np.allclose(eng.hessian(theta, data), H, rtol=1e-8, atol=1e-10 * np.abs(H).max())

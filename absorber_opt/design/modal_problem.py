@@ -1620,9 +1620,18 @@ class ModalDesignProblem(DesignProblem):
     def _peak_function(self, row: int, moving: bool) -> tuple:
         """A tracked peak's rows (`_peak_rows`) as an SX Function of ``(s, t, px, lohi)``
         (the design, the epigraph level, the peak's variables, its valleys in Hz),
-        differentiated (``peak_tracking.block_functions``): its Hessian leaves the
-        derivative rows out (a linked device keeps the first frequency derivative's), as
-        `_hessian_without` does."""
+        differentiated (``peak_tracking.block_functions``) with the exact Hessian: every
+        row, the derivative rows included.
+
+        Why not `_hessian_without`'s: its Hessian is exact only where the derivative rows'
+        multipliers vanish, at a solution. A round whose peaks must move far is not near
+        one: 32 absorbers on the tail boom, its 16 tracked peaks 0.02-1 % above their
+        valleys, reached t = 2.4327 in 20 iterations and then stalled at an infeasibility
+        of 1e-2 in a tracked peak's second-derivative rows (its frequency jumping across
+        its valleys) until the 150-iteration cap, for an exchange round and a third
+        tracked round. With these rows: 41 and 34 iterations, the same optimum. The cost:
+        a Hessian block about 9 times longer (16 absorbers: about 0.25 s more a solve).
+        """
         import casadi as cs
 
         from absorber_opt.design.solvers.peak_tracking import block_functions
@@ -1633,10 +1642,7 @@ class ModalDesignProblem(DesignProblem):
         v, rows = self._peak_rows(q, t, row, moving, lohi[0], lohi[1])
         px = cs.vertcat(*v)
         fun = cs.Function("modal_peak", [s, t, px, lohi], [cs.vertcat(*rows)])
-        kept = [("derivative", 1)] if self.linked else []
-        kinds = self._peak_kinds(None, v[1].numel(), moving)
-        hess = [i for i, n in enumerate(kinds) if n[0] not in DERIVATIVE_ROWS or n in kept]
-        return block_functions(fun, 3, hess)
+        return block_functions(fun, 3)
 
     def _grid_starts(self, points_hz, absorbers0) -> list:
         """The grids of `_blocked_nlp`: per load case the epigraph on ``points_hz`` and

@@ -5,9 +5,10 @@ assembled from small differentiated Functions. Oracles: central finite differenc
 the constraints (Jacobian) and CasADi's own differentiation of the whole constraint graph
 (both), at a perturbed lifted point, for the 60-point grid round and a tracked round
 (interior peaks and band edges), with strokes, a mass budget, linked devices, an inerter
-to another point and several weighted outputs. The tracked round's Hessian leaves out the
-rows of the peaks' frequency derivatives (a linked device keeps the first's), as the SX
-build's did (``_hessian_without``): the oracle drops the same rows.
+to another point and several weighted outputs. The tracked round's Hessian is the exact
+one, the rows of the peaks' frequency derivatives included: the reduced one of the SX
+build (``_hessian_without``, exact only at a solution) stalled 32 absorbers on the tail
+boom's first tracked round for 150 iterations.
 """
 
 from __future__ import annotations
@@ -97,11 +98,13 @@ def test_block_derivatives_match_the_whole_graph(beam, linked, quantity, tracked
         e[i] = h
         fd[:, i] = np.array(gfun(x + e) - gfun(x - e)).ravel() / (2 * h)
     np.testing.assert_allclose(jac, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
-    kept = [("derivative", 1)] if linked else []
-    mask = np.array([n[0] not in DERIVATIVE_ROWS or n in kept for n in nlp["names"]], float)
-    assert tracked == (mask.sum() < mask.size)
+    derivative = np.array([n[0] in DERIVATIVE_ROWS for n in nlp["names"]])
+    assert tracked == derivative.any()
     ls = cs.MX.sym("lam", G.numel())
-    whole = cs.triu(cs.hessian(cs.dot(ls * cs.DM(mask), G), X)[0])
-    ref = np.array(cs.densify(cs.Function("h", [X, ls], [whole])(x, lam)))
+    whole = cs.Function("h", [X, ls], [cs.triu(cs.hessian(cs.dot(ls, G), X)[0])])
+    ref = np.array(cs.densify(whole(x, lam)))
     hess = np.array(cs.densify(nlp["derivatives"]["hess_lag"](x, [], 1.0, lam)))
     np.testing.assert_allclose(hess, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
+    if tracked:  # the derivative rows' own second derivatives count, away from a solution
+        part = np.array(cs.densify(whole(x, np.where(derivative, lam, 0.0))))
+        assert np.abs(part).max() > 1e-3 * np.abs(ref).max()

@@ -1493,10 +1493,11 @@ class ModalDesignProblem(DesignProblem):
         blocks, as the 1-DOF peak tracking builds its own: each grid's equalities and
         epigraph (or stroke) rows are one small SX Function of one frequency's variables
         (`_grid_functions`), differentiated once and mapped over the grid; the tracked
-        peaks and the mass budget one more, whose Hessian leaves the derivative rows out
-        as `_hessian_without` does. The NLP is MX, its ``jac_g`` and ``hess_lag``
-        (``derivatives``) assembled from the blocks. ``memo`` (a dict, one solve's) keeps
-        the differentiated blocks for the next rounds, which build the same ones.
+        peaks and the mass budget one more, with the exact Hessian (`_peak_function`;
+        the SX build's `_hessian_without` leaves the derivative rows out). The NLP is
+        MX, its ``jac_g`` and ``hess_lag`` (``derivatives``) assembled from the blocks.
+        ``memo`` (a dict, one solve's) keeps the differentiated blocks for the next
+        rounds, which build the same ones.
 
         Why: built as one SX graph, each round's derivatives cost that graph times their
         colours: the one-mode TMDI of ``absorber_opt.bench.devices`` spent about 70 ms

@@ -139,21 +139,46 @@ def transmissibilities(zeta, g, r) -> np.ndarray:
     return np.stack([t0.real, t0.imag, t1.real, t1.imag, t2.real, t2.imag])
 
 
-def _rational_transmissibilities(zeta, g, r) -> tuple:
-    """``T, T', T''`` (re, im) of every absorber at the frequency ratio ``r`` as
-    expressions (SX) of its damping ratios ``zeta`` and tunings ``g`` (columns): the
-    symbolic twin of `transmissibilities`, three pairs for `_host_stiffness`."""
-    dr_, di = g * g - r * r, 2 * zeta * g * r
+def _inverse_sums(mu, zeta, g, r) -> tuple:
+    """``sum(mu E)``, ``sum(mu E')``, ``sum(mu E'')`` (re, im), ``E = 1/D`` and its
+    ``r``-derivatives, ``D = g^2 - r^2 + 2 i zeta g r``, as expressions (SX) of the
+    absorbers' mass ratios ``mu``, damping ratios ``zeta`` and tunings ``g`` (columns).
+
+    Why ``1/D``: ``T = N/D = 1 + r^2/D`` (``N = D + r^2``), so ``r^2 T`` and its derivatives
+    are polynomials in ``r`` times these three sums, and each absorber's share is one
+    complex reciprocal and two products (``E' = -E^2 D'``, ``E'' = 2 E^2 - 2 E E' D'``):
+    fewer operations per absorber than ``N/D`` and its quotient rule, in the rows and in
+    their Jacobian (-29 %) and Hessian (-22 %) for 32 absorbers.
+    """
+    zg = zeta * g
+    dr_, di = g * g - r * r, 2 * r * zg
     inv = 1 / (dr_ * dr_ + di * di)
-    ir, ii = dr_ * inv, -di * inv  # 1/D
-    pr, pi = -2 * r, 2 * zeta * g  # D' (and N' = i pi)
-    mul = lambda ar, ai, br, bi: (ar * br - ai * bi, ar * bi + ai * br)  # noqa: E731
-    t0 = mul(g * g, di, ir, ii)  # N/D
-    q = mul(t0[0], t0[1], pr, pi)
-    t1 = mul(-q[0], pi - q[1], ir, ii)  # (N' - T D')/D
-    q = mul(t1[0], t1[1], pr, pi)
-    t2 = mul(2 * (t0[0] - q[0]), 2 * (t0[1] - q[1]), ir, ii)  # (2 T - 2 T' D')/D
-    return t0, t1, t2
+    er, ei = dr_ * inv, -di * inv  # E
+    pr, pi = -2 * r, 2 * zg  # D'
+    e2r, e2i = er * er - ei * ei, 2 * er * ei  # E^2
+    e1r, e1i = e2i * pi - e2r * pr, -(e2r * pi + e2i * pr)  # E' = -E^2 D'
+    qr, qi = er * e1r - ei * e1i, er * e1i + ei * e1r  # E E'
+    e3r = 2 * (e2r - (qr * pr - qi * pi))  # E'' = 2 E^2 - 2 E E' D'
+    e3i = 2 * (e2i - (qr * pi + qi * pr))
+    return tuple(cs.dot(mu, v) for v in (er, ei, e1r, e1i, e3r, e3i))
+
+
+def _slot_stiffness(zeta_h, r, mu, zeta, g) -> list:
+    """``Z/k`` (re, im) and its two ``r``-derivatives at ratio ``r`` as expressions (SX),
+    ``Z/k = 1 - r^2 + 2 i zeta_h r - r^2 sum(mu T)`` with ``r^2 T = r^2 + r^4 E``: the
+    values of `_host_stiffness` from the sums of `_inverse_sums`."""
+    p0r, p0i, p1r, p1i, p2r, p2i = _inverse_sums(mu, zeta, g, r)
+    m = cs.sum1(mu)
+    r2 = r * r
+    r3, r4 = r2 * r, r2 * r2
+    return [
+        1 - r2 - r2 * m - r4 * p0r,
+        2 * zeta_h * r - r4 * p0i,
+        -2 * r - 2 * r * m - 4 * r3 * p0r - r4 * p1r,
+        2 * zeta_h - 4 * r3 * p0i - r4 * p1i,
+        -2 - 2 * m - 12 * r2 * p0r - 8 * r3 * p1r - r4 * p2r,
+        -12 * r2 * p0i - 8 * r3 * p1i - r4 * p2i,
+    ]
 
 
 def _host_stiffness(zeta_h, r, mu, t0, t1=None, t2=None) -> list:
@@ -177,13 +202,12 @@ def _fixed_point(zeta_h: float, mu, zeta, g, r, t, ze) -> cs.SX:
     """The epigraph rows at one fixed frequency ratio ``r``: with lifted ``Z/k`` (``ze``,
     two values) ``ze - Z = 0`` (re, im) and ``1/|ze|^2 - t <= 0``, in that order;
     without (``ze`` empty) only ``1/|Z|^2 - t <= 0``."""
-    dr_ = g * g - r * r
-    di = 2 * zeta * g * r
-    nr, den = g * g, dr_ * dr_ + di * di
-    tr, ti = (nr * dr_ + di * di) / den, (di * dr_ - nr * di) / den
     r2 = r * r
-    z0 = 1 - r2 - r2 * cs.mtimes(mu.T, tr)
-    z1 = 2 * zeta_h * r - r2 * cs.mtimes(mu.T, ti)
+    dr_, di = g * g - r2, 2 * r * (zeta * g)
+    inv = 1 / (dr_ * dr_ + di * di)  # r^2 T = r^2 + r^4 / D, see _inverse_sums
+    r4 = r2 * r2
+    z0 = 1 - r2 - r2 * cs.sum1(mu) - r4 * cs.dot(mu, dr_ * inv)
+    z1 = 2 * zeta_h * r + r4 * cs.dot(mu, di * inv)
     if ze.numel() == 0:
         return 1 / (z0 * z0 + z1 * z1) - t
     return cs.vertcat(ze[0] - z0, ze[1] - z1, 1 / (ze[0] * ze[0] + ze[1] * ze[1]) - t)
@@ -359,7 +383,7 @@ class TrackedNLP:
         # terms depend on its own variables and r only, so the rows' Hessian is
         # block-diagonal per absorber (and u); lifted too, the 6 N T-terms per slot made
         # IPOPT's KKT system 15 times larger (6.8k against 450 rows for 32 absorbers)
-        z = _host_stiffness(self.zeta_h, r, mu, *_rational_transmissibilities(zeta, gr, r))
+        z = _slot_stiffness(self.zeta_h, r, mu, zeta, gr)
         # derivatives lifted per self.h (see __init__), the k-th derivative rows times h^k
         h = self.h
         a = [za[i] / h ** (i // 2) for i in range(6)]
@@ -483,6 +507,7 @@ class TrackedNLP:
         opts.update(options or {})
         nlp = {"x": x, "f": t, "g": cs.vertcat(*[blk.g for blk in blocks])}
         self._cold = (nlp, opts)  # built on first use: every round starts warm now
+        self._options = dict(options or {})
         warm = {**opts, **WARM_OPTIONS, **(options or {})}
         self.warm_solver = cs.nlpsol("hinf_tracked_warm", "ipopt", nlp, warm)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
@@ -604,8 +629,10 @@ class TrackedNLP:
             The slots' start positions in their bands, shape ``(n_slots,)``.
         used : numpy.ndarray
             The slots in play, bool, shape ``(n_slots,)``.
-        lam : object, optional
-            Not read (no warm-start multipliers).
+        lam : dict, optional
+            Resume a capped round (`_resume`): IPOPT starts from the barrier ``lam["mu"]``
+            and the multipliers ``lam["lam_x"]``, ``lam["lam_g"]`` (those of a round with
+            the same slots in play); default a fresh start.
         warm : bool, optional
             Start IPOPT warm (``WARM_OPTIONS``): the start is a former round's design.
 
@@ -614,7 +641,8 @@ class TrackedNLP:
         dict
             ``s`` (the scaled design), ``t`` (the level reached), ``lam_x`` (design first),
             ``lam_g``, ``blocking`` (the largest stationarity multiplier of a used slot),
-            ``success``, ``status`` (IPOPT's) and ``iterations``.
+            ``success``, ``status`` (IPOPT's), ``iterations`` and ``mu`` (the last
+            barrier parameter, NaN without iterations).
         """
         x0 = np.concatenate([s0, [t0], u0, self.auxiliary(s0, u0)])
         n_aux = self.n_aux
@@ -634,8 +662,13 @@ class TrackedNLP:
         off = np.array([not (used[j] and used[j + 1]) for j in self.order_pairs], dtype=bool)
         lbg[order_rows[off]] = -math.inf
         solver = self.warm_solver if warm else self.solver
-        r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        mult = {}
+        if lam is not None:  # resume a capped round: its barrier and multipliers
+            solver = self._resumed(lam["mu"])
+            mult = {"lam_x0": lam["lam_x"], "lam_g0": lam["lam_g"]}
+        r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **mult)
         st = solver.stats()
+        mus = st.get("iterations", {}).get("mu", [])
         x = np.array(r["x"]).ravel()
         lam_g = np.array(r["lam_g"]).ravel()
         stat = lam_g[np.array(self.slot_rows, dtype=int) + 6] if self.ns else np.zeros(0)
@@ -648,7 +681,42 @@ class TrackedNLP:
             "success": bool(st.get("success", False)),
             "status": str(st.get("return_status", "unknown")),
             "iterations": int(st.get("iter_count", 0)),
+            "mu": float(mus[-1]) if len(mus) else math.nan,
         }
+
+    def _resumed(self, mu: float):
+        """The warm solver starting from barrier ``mu`` and given multipliers, every
+        point pushed as little off its bounds as in ``WARM_OPTIONS`` (built on first use
+        per ``mu``, 5 to 7 ms each).
+
+        Parameters
+        ----------
+        mu : float
+            IPOPT's initial barrier parameter.
+
+        Returns
+        -------
+        casadi.Function
+        """
+        cache = self.__dict__.setdefault("_resumed_solvers", {})
+        if mu not in cache:
+            nlp, opts = self._cold
+            resume = {
+                "ipopt.mu_init": mu,
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.warm_start_bound_push": 1e-8,
+                "ipopt.warm_start_bound_frac": 1e-8,
+                "ipopt.warm_start_slack_bound_push": 1e-8,
+                "ipopt.warm_start_slack_bound_frac": 1e-8,
+                "ipopt.warm_start_mult_bound_push": 1e-8,
+            }
+            cache[mu] = cs.nlpsol(
+                "hinf_tracked_resumed",
+                "ipopt",
+                nlp,
+                {**opts, **WARM_OPTIONS, **self._options, **resume},
+            )
+        return cache[mu]
 
 
 def slot_counts(problem: DesignProblem) -> list[int]:
@@ -665,6 +733,22 @@ def slot_counts(problem: DesignProblem) -> list[int]:
         ``N + 1`` for each of the objective's bands.
     """
     return [len(problem.specs) + 1] * len(problem.objective.intervals)
+
+
+def _resume(r: dict | None, used: np.ndarray, prev: np.ndarray | None) -> dict | None:
+    """What a round resumes from: the barrier ``mu`` and multipliers of the last round when
+    it stopped at its iteration cap with the same slots in play (else None, a fresh warm
+    round).
+
+    Why: a capped round's successor restarting from the barrier 1e-4 walked the whole
+    barrier path again; for 32 absorbers the third round started 1e-7 off the optimum and
+    took 51 iterations, resumed at the second round's barrier (1e-9) 4.
+    """
+    if r is None or prev is None or r["status"] != "Maximum_Iterations_Exceeded":
+        return None
+    if not np.array_equal(used, prev) or not math.isfinite(r["mu"]):
+        return None
+    return {"mu": r["mu"], "lam_x": r["lam_x"], "lam_g": r["lam_g"]}
 
 
 def solve_tracked(
@@ -717,12 +801,13 @@ def solve_tracked(
     )
     s = np.asarray(x0, dtype=float)
     iterations, ok, status, r = 0, False, "peak tracking did not converge", None
-    rounds = 0
+    rounds, prev = 0, None
     fp, ap = obj.peaks(host, problem.absorbers_at(s))
     for rounds in range(1, max_rounds + 1):
         u0, used = nlp.seeds(fp)
+        lam, prev = _resume(r, used, prev), used
         # from the design's true level, warm (see WARM_OPTIONS)
-        r = nlp.solve(s, float(ap.max()) ** 2, u0, used, warm=True)
+        r = nlp.solve(s, float(ap.max()) ** 2, u0, used, lam=lam, warm=True)
         iterations += r["iterations"]
         if not r["success"] and r["status"] not in (
             "Infeasible_Problem_Detected",

@@ -75,3 +75,38 @@ def test_the_lifted_derivatives_are_of_the_stiffness_size():
     g = np.array(nlp.solver.get_function("nlp_g")(x, [])).ravel()
     rows = np.concatenate([nlp.slot_rows[j] + np.arange(6) for j in np.flatnonzero(used)])
     assert np.abs(g[rows]).max() <= 1e-6 * max(big)
+
+
+def test_the_fixed_points_rows_hold_at_the_stiffness():
+    p = problem(8, "hinf")
+    nlp = TrackedNLP(p, slot_counts(p))  # 8 absorbers: Z/k lifted at the fixed points
+    s = np.tile([0.3, 0.2, 0.6], 8)
+    fp, ap = p.objective.peaks(p.host, p.absorbers_at(s))
+    u, used = nlp.seeds(fp)
+    t = float(ap.max()) ** 2
+    z = np.array([_z_over_k(p, s, f / nlp.f_host) for f in nlp.fixed_hz])
+    x = np.concatenate([s, [t], u, nlp.auxiliary(s, u)])
+    x[nlp.nvar + 1 + 7 * nlp.ns :] = np.ravel([[c.real, c.imag] for c in z])
+    g = np.array(nlp.solver.get_function("nlp_g")(x, [])).ravel()
+    fixed = g[9 * nlp.ns : 9 * nlp.ns + 3 * nlp.nf].reshape(-1, 3)
+    assert np.abs(fixed[:, :2]).max() <= 1e-12 * np.abs(z).max()  # ze - Z/k = 0
+    np.testing.assert_allclose(fixed[:, 2], 1 / np.abs(z) ** 2 - t, rtol=1e-12, atol=1e-12 * t)
+
+
+def test_a_round_after_a_capped_one_resumes_from_its_barrier(monkeypatch):
+    # rounds of 12 iterations: 8 absorbers reach their optimum over several capped rounds
+    from absorber_opt.design.solvers import peak_tracking as pt
+
+    p = problem(8, "hinf")
+    oracle = p.solve("ipopt")  # uncapped rounds
+    x0 = p.scaled_from(oracle.absorbers) * 0.9 + 0.05  # off the optimum, inside the box
+    runs = {}
+    for label, resume in (("resumed", pt._resume), ("fresh", lambda *a: None)):
+        monkeypatch.setattr(pt, "_resume", resume)
+        _, r, ok, _, iterations, _ = pt.solve_tracked(p, x0, {"ipopt.max_iter": 12})
+        assert ok
+        runs[label] = iterations
+        peak = p.objective.value(p.host, p.absorbers_at(np.clip(r["s"], 0.0, 1.0)))
+        assert abs(peak - oracle.objective) <= 1e-9 * oracle.objective
+    # a fresh round walks the barrier path from 1e-4 again after every cap
+    assert runs["resumed"] < runs["fresh"]

@@ -247,7 +247,10 @@ class _Block:
         mapped = [f.map(k) if k > 1 else f for f in funs]
         self.args, self.idx, self.n_rows = args, idx, funs[0].numel_out(0)
         self.g = cs.vec(mapped[0](*args))
-        self.jac = mapped[1](*args)
+        # the Jacobian's Function gives the rows too: nlp_jac_g takes them from there, not
+        # from a second evaluation of the rows (2.9k of the 14k SX instructions of a slot)
+        jac, g = mapped[1](*args)
+        self.jac, self.g_jac = jac, cs.vec(g)
         self._hess = mapped[2]
 
     def hess(self, lam: cs.MX) -> cs.MX:
@@ -259,7 +262,8 @@ class _Block:
 def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
     """A `_Block`'s rows differentiated: ``(rows, jacobian, hessian)``, the last two
     Functions of ``rows``' inputs (and the rows' multipliers) giving the Jacobian in its
-    first ``n_vars`` inputs and the upper triangle of the Hessian of the multipliers
+    first ``n_vars`` inputs (and the rows, its second output) and the upper triangle of
+    the Hessian of the multipliers
     times the rows (only the rows ``hess_rows``, default all). A caller that builds the
     same rows again (a modal host's next round) passes them back to `_Block` as they are.
 
@@ -280,7 +284,7 @@ def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
     z = cs.vertcat(*[cs.vec(v) for v in loc[:n_vars]])
     g = rows(*loc)
     lam = cs.SX.sym("lam", g.numel())
-    jac = cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z)])
+    jac = cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z), g])
     kept = slice(None) if hess_rows is None else list(hess_rows)
     lag = cs.dot(lam[kept], g[kept])
     hess = cs.Function(rows.name() + "_hess", [*loc, lam], [cs.triu(cs.hessian(lag, z)[0])])
@@ -311,7 +315,7 @@ def _derivatives(x: cs.MX, blocks: list) -> dict:
         The options ``jac_g`` and ``hess_lag`` (the objective ``t`` is linear).
     """
     nx = x.numel()
-    g = cs.vertcat(*[blk.g for blk in blocks])
+    g = cs.vertcat(*[blk.g_jac for blk in blocks])
     p, lam_f, lam_g = cs.MX.sym("p", 0), cs.MX.sym("lam_f"), cs.MX.sym("lam_g", g.numel())
     jr, jc, jv, hr, hc, hv, first = [], [], [], [], [], [], 0
     for blk in blocks:

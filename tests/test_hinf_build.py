@@ -15,7 +15,7 @@ from absorber_opt.absorber import Host
 from absorber_opt.bench.nabs import problem
 from absorber_opt.design.objectives import hinf
 from absorber_opt.design.problem import DesignProblem, total_mass_ratio
-from absorber_opt.design.solvers.peak_tracking import TrackedNLP, slot_counts
+from absorber_opt.design.solvers.peak_tracking import MIN_CHAINED, TrackedNLP, slot_counts
 
 
 def _two_bands(n: int) -> DesignProblem:
@@ -40,8 +40,32 @@ def _point(nlp: TrackedNLP, p: DesignProblem, seed: int) -> np.ndarray:
     return x * (1 + 1e-3 * rng.standard_normal(x.size))
 
 
+def _some_fixed(n: int) -> DesignProblem:
+    """`_two_bands` with every third absorber's mass ratio and every fourth's damping ratio
+    fixed (numbers in the rows, not variables)."""
+    p = DesignProblem(Host.from_frequency(1.0, 1.0, 0.02))
+    for i in range(n):
+        lo = 0.8 + 0.4 * i / n
+        p.add_absorber(
+            mass_ratio=0.003 if i % 3 == 0 else (0.002, 0.05),
+            damping_ratio=0.05 if i % 4 == 0 else (0.01, 0.3),
+            tuning_hz=(lo, lo + 0.4 / n),
+        )
+    p.minimize(hinf([(0.5, 0.95), (1.05, 1.5)]))
+    p.subject_to(total_mass_ratio <= 0.05)
+    return p
+
+
 @pytest.mark.parametrize(
-    "make", [lambda: problem(2, "hinf"), lambda: problem(3, "hinf"), lambda: _two_bands(3)]
+    "make",
+    [
+        lambda: problem(2, "hinf"),
+        lambda: problem(3, "hinf"),
+        lambda: _two_bands(3),
+        # from MIN_CHAINED absorbers on, the slots' Hessian by the chain rule through P
+        lambda: problem(MIN_CHAINED, "hinf"),
+        lambda: _some_fixed(MIN_CHAINED),
+    ],
 )
 def test_block_derivatives_match_the_whole_graph(make):
     p = make()

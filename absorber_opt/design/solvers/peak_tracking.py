@@ -72,6 +72,11 @@ MIN_ABSORBERS = 1
 #: lifted and 0.4814 (the refined epigraph's optimum) unlifted; from 4 absorbers on
 #: lifted is faster (2.1 s against 4.4 s for 16)
 MIN_LIFTED = 3
+#: a slot's Hessian by the chain rule through its sums (`TrackedNLP._slot_derivatives`)
+#: from this many absorbers on: it costs ~20 ms more to build than CasADi's AD (about
+#: 0.02 s against 0.002 s for one absorber) and saves 40 % of the slot Hessian's
+#: instructions, which pays from about 8 absorbers (32: 3.8-4.2 s -> 3.1-3.5 s CPU)
+MIN_CHAINED = 12
 #: IPOPT iterations per round (see TrackedNLP)
 ROUND_ITERATIONS = 60
 #: IPOPT's options of every round, which starts from the last round's design (the first
@@ -167,8 +172,13 @@ def _slot_stiffness(zeta_h, r, mu, zeta, g) -> list:
     """``Z/k`` (re, im) and its two ``r``-derivatives at ratio ``r`` as expressions (SX),
     ``Z/k = 1 - r^2 + 2 i zeta_h r - r^2 sum(mu T)`` with ``r^2 T = r^2 + r^4 E``: the
     values of `_host_stiffness` from the sums of `_inverse_sums`."""
-    p0r, p0i, p1r, p1i, p2r, p2i = _inverse_sums(mu, zeta, g, r)
-    m = cs.sum1(mu)
+    return _stiffness_from_sums(zeta_h, r, cs.sum1(mu), _inverse_sums(mu, zeta, g, r))
+
+
+def _stiffness_from_sums(zeta_h, r, m, p) -> list:
+    """`_slot_stiffness` from the total mass ratio ``m`` and the six sums ``p`` of
+    `_inverse_sums` (linear in both: the Hessian of the slot rows in them is zero)."""
+    p0r, p0i, p1r, p1i, p2r, p2i = p
     r2 = r * r
     r3, r4 = r2 * r, r2 * r2
     return [
@@ -179,6 +189,62 @@ def _slot_stiffness(zeta_h, r, mu, zeta, g) -> list:
         -2 - 2 * m - 12 * r2 * p0r - 8 * r3 * p1r - r4 * p2r,
         -12 * r2 * p0i - 8 * r3 * p1i - r4 * p2i,
     ]
+
+
+def _cmul(a, b) -> tuple:
+    """The product of two complex numbers held as (re, im) pairs (numbers or SX)."""
+    return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+
+def _inverse_derivatives(zeta, g, r) -> tuple:
+    """Per absorber, ``e_j = d^j E / dr^j`` (``E = 1/D``, j = 0, 1, 2) and their first and
+    second partial derivatives in ``x = (zeta, g, r)``, by the chain rule through
+    ``D = g^2 - r^2 + 2 i zeta g r`` and ``B = dD/dr``, both polynomials: ``e_0 = E``,
+    ``e_1 = -B E^2``, ``e_2 = 2 B^2 E^3 + 2 E^2`` (complex pairs of SX columns).
+
+    Returns
+    -------
+    tuple
+        ``(e, e_d, e_b, e_dd, e_db, e_bb, d_x, b_x, d_xy, b_xy)``: ``e[j]`` and its
+        partials in ``D`` and ``B``; the partials of ``D`` and ``B`` in ``x`` (three
+        each) and their second partials (dicts keyed by index pairs, zero ones left out).
+    """
+    zg = zeta * g
+    dr_, di = g * g - r * r, 2 * r * zg
+    inv = 1 / (dr_ * dr_ + di * di)
+    e1_ = (dr_ * inv, -di * inv)  # E
+    b = (-2 * r, 2 * zg)  # B = D'
+    e2_ = _cmul(e1_, e1_)
+    e3_ = _cmul(e2_, e1_)
+    e4_ = _cmul(e3_, e1_)
+    b2 = _cmul(b, b)
+    be2, be3, be4 = _cmul(b, e2_), _cmul(b, e3_), _cmul(b, e4_)
+    b2e3, b2e4, b2e5 = _cmul(b2, e3_), _cmul(b2, e4_), _cmul(b2, _cmul(e4_, e1_))
+    sc = lambda c, *ts: tuple(sum(k * t[i] for k, t in zip(c, ts, strict=True)) for i in (0, 1))  # noqa: E731
+    zero = (0, 0)
+    e = [e1_, sc((-1,), be2), sc((2, 2), b2e3, e2_)]
+    e_d = [sc((-1,), e2_), sc((2,), be3), sc((-6, -4), b2e4, e3_)]
+    e_b = [zero, sc((-1,), e2_), sc((4,), be3)]
+    e_dd = [sc((2,), e3_), sc((-6,), be4), sc((24, 12), b2e5, e4_)]
+    e_db = [zero, sc((2,), e3_), sc((-12,), be4)]
+    e_bb = [zero, zero, sc((4,), e3_)]
+    d_x = [(0, 2 * g * r), (2 * g, 2 * zeta * r), b]
+    b_x = [(0, 2 * g), (0, 2 * zeta), (-2, 0)]
+    d_xy = {(0, 1): (0, 2 * r), (0, 2): (0, 2 * g), (1, 1): (2, 0), (1, 2): (0, 2 * zeta)}
+    d_xy[2, 2] = (-2, 0)
+    b_xy = {(0, 1): (0, 2)}
+    return e, e_d, e_b, e_dd, e_db, e_bb, d_x, b_x, d_xy, b_xy
+
+
+def _re_sum(*pairs) -> object:
+    """The real part of the sum of products of complex pairs ``(a, b)``."""
+    return sum(a[0] * b[0] - a[1] * b[1] for a, b in pairs)
+
+
+def _weighted(gam: list, parts: list) -> tuple:
+    """``sum_j gam_j p_j`` for complex weights ``gam`` and complex terms ``parts``."""
+    out = [_cmul(w, p) for w, p in zip(gam, parts, strict=True)]
+    return (sum(o[0] for o in out), sum(o[1] for o in out))
 
 
 def _host_stiffness(zeta_h, r, mu, t0, t1=None, t2=None) -> list:
@@ -211,6 +277,96 @@ def _fixed_point(zeta_h: float, mu, zeta, g, r, t, ze) -> cs.SX:
     if ze.numel() == 0:
         return 1 / (z0 * z0 + z1 * z1) - t
     return cs.vertcat(ze[0] - z0, ze[1] - z1, 1 / (ze[0] * ze[0] + ze[1] * ze[1]) - t)
+
+
+def _slot_sums_derivatives(zeta, g, r, jo, ho, lam) -> dict:
+    """Per absorber, the derivatives in ``x = (zeta, g, r)`` of two weighted sums of its
+    terms ``e`` (`_inverse_derivatives`): ``psi = sum_c (dL/dP_c) e_c`` (``L`` the
+    multipliers times the rows, ``P`` the sums of `_inverse_sums`) to second order and
+    ``phi = sum_c (d^2 L/dr dP_c) e_c`` to first.
+
+    Parameters
+    ----------
+    zeta, g, r :
+        The absorbers' damping ratios and tunings (SX columns), the frequency ratio.
+    jo, ho : casadi.SX
+        The Jacobian of the rows in ``y = (za, t, r, m, p)`` and the Hessian of ``lam``
+        times them.
+    lam : casadi.SX
+        The rows' multipliers.
+
+    Returns
+    -------
+    dict
+        ``psi_x[x]``, ``psi_xy[x, y]`` (``x <= y``), ``phi`` and ``phi_x[x]``.
+    """
+    e, e_d, e_b, e_dd, e_db, e_bb, d_x, b_x, d_xy, b_xy = _inverse_derivatives(zeta, g, r)
+    gam, eta = cs.mtimes(lam.T, jo[:, 9:15]), ho[7, 9:15]
+    wts = [(gam[2 * j], -gam[2 * j + 1]) for j in range(3)]  # Re(w e) = gam . (re, im)
+    ets = [(eta[2 * j], -eta[2 * j + 1]) for j in range(3)]
+    o_d, o_b = _weighted(wts, e_d), _weighted(wts, e_b)
+    o_dd, o_db, o_bb = _weighted(wts, e_dd), _weighted(wts, e_db), _weighted(wts, e_bb)
+    t_d, t_b = _weighted(ets, e_d), _weighted(ets, e_b)
+    # U_x = psi's D-row of the second derivatives times D_x, V_x its B-row
+    u_x, v_x = [], []
+    for x in range(3):
+        a, b = _cmul(o_dd, d_x[x]), _cmul(o_db, b_x[x])
+        u_x.append((a[0] + b[0], a[1] + b[1]))
+        a, b = _cmul(o_db, d_x[x]), _cmul(o_bb, b_x[x])
+        v_x.append((a[0] + b[0], a[1] + b[1]))
+    psi_xy = {}
+    for x in range(3):
+        for y in range(x, 3):
+            terms = [(u_x[x], d_x[y]), (v_x[x], b_x[y])]
+            if (x, y) in d_xy:
+                terms.append((o_d, d_xy[x, y]))
+            if (x, y) in b_xy:
+                terms.append((o_b, b_xy[x, y]))
+            psi_xy[x, y] = _re_sum(*terms)
+    return {
+        "psi_x": [_re_sum((o_d, d_x[x]), (o_b, b_x[x])) for x in range(3)],
+        "psi_xy": psi_xy,
+        "phi": _re_sum(*[(w, c) for w, c in zip(ets, e, strict=True)]),
+        "phi_x": [_re_sum((t_d, d_x[x]), (t_b, b_x[x])) for x in range(3)],
+    }
+
+
+def _hessian_entries(ho, d: dict, where: list, nvar: int, w: float, mu) -> cs.SX:
+    """The upper triangle of a slot's Hessian of the multipliers times its rows in
+    ``(s, t, u, za)``: per absorber ``mu psi`` (its ``P`` enter the rows linearly), the
+    border in ``u`` through ``r``, and ``za``'s own block."""
+    rows, cols, vals = [], [], []
+
+    def put(a, b, v):
+        rows.append(a)
+        cols.append(b)
+        vals.append(v)
+
+    px, pxy, ur = d["psi_x"], d["psi_xy"], nvar + 1
+    for v1, (i, q1, s1) in enumerate(where):
+        for v2 in range(v1, nvar):
+            i2, q2, s2 = where[v2]
+            if i2 != i or q1 + q2 == 0:
+                continue
+            lo_q, hi_q = min(q1, q2), max(q1, q2)
+            h = px[hi_q - 1][i] if lo_q == 0 else mu[i] * pxy[lo_q - 1, hi_q - 1][i]
+            put(v1, v2, s1 * s2 * h)
+        if q1 == 0:
+            own = px[2][i] + d["phi"][i] + ho[7, 8]
+        else:
+            own = mu[i] * (pxy[q1 - 1, 2][i] + d["phi_x"][q1 - 1][i])
+        put(v1, ur, w * s1 * own)
+    rr = cs.dot(mu, pxy[2, 2] + 2 * d["phi_x"][2]) + ho[7, 7]
+    put(ur, ur, w * w * rr)
+    for k in range(6):
+        for m in range(k, 6):
+            put(ur + 1 + k, ur + 1 + m, ho[k, m])
+    n = nvar + 8
+    sp, mapping = cs.Sparsity.triplet(n, n, rows, cols, True)
+    nz = [None] * sp.nnz()
+    for j, v in zip(mapping, vals, strict=True):
+        nz[j] = v
+    return cs.SX(sp, cs.vertcat(*nz))
 
 
 class _Block:
@@ -388,6 +544,11 @@ class TrackedNLP:
         # block-diagonal per absorber (and u); lifted too, the 6 N T-terms per slot made
         # IPOPT's KKT system 15 times larger (6.8k against 450 rows for 32 absorbers)
         z = _slot_stiffness(self.zeta_h, r, mu, zeta, gr)
+        return cs.Function("hinf_slot", list(syms), [cs.vertcat(*self._slot_rows(z, za, t, w))])
+
+    def _slot_rows(self, z: list, za, t, w: float) -> list:
+        """A slot's rows from ``Z/k`` and its derivatives ``z`` (re, im), the lifted ``za``,
+        the level ``t`` and ``w = dr/du``."""
         # derivatives lifted per self.h (see __init__), the k-th derivative rows times h^k
         h = self.h
         a = [za[i] / h ** (i // 2) for i in range(6)]
@@ -396,7 +557,67 @@ class TrackedNLP:
         g.append(w * (a[0] * a[2] + a[1] * a[3]) / den)  # (d ln|Z|^2/du) / 2
         g.append(w * w * (a[2] * a[2] + a[3] * a[3] + a[0] * a[4] + a[1] * a[5]) / den)
         g.append(1 / den - t)
-        return cs.Function("hinf_slot", list(syms), [cs.vertcat(*g)])
+        return g
+
+    def _slot_derivatives(self, band: tuple, rows: cs.Function) -> tuple:
+        """A slot's ``(rows, jacobian, hessian)`` as `block_functions` gives them (same
+        inputs, outputs and sparsity), the derivatives by the chain rule through the sums
+        of `_inverse_sums` (`_slot_sums_derivatives`) in place of CasADi's AD of the whole
+        rows.
+
+        Why: the rows depend on each absorber through ``E = 1/D`` and its ``r``-derivatives,
+        analytic in ``D`` and ``dD/dr``, polynomials; AD of the real arithmetic took 750 SX
+        instructions per absorber for the Hessian, 340 for the Jacobian (32 absorbers).
+
+        Parameters
+        ----------
+        band : tuple of float
+            The band's ends, Hz.
+        rows : casadi.Function
+            The slot's rows (`_slot_function`), whose Jacobian and Hessian these are.
+        """
+        loc = rows.sx_in()
+        s, t, u, za = loc
+        nvar = self.nvar
+        mu, zeta, gr = _ratios(self.problem, s)
+        lo, hi = band
+        w = (hi - lo) / self.f_host
+        r = (lo + (hi - lo) * u) / self.f_host
+        # the rows as a Function of y = (za, t, r, m, p): small, differentiated by AD
+        ys = cs.SX.sym("y", 15)
+        zs = _stiffness_from_sums(self.zeta_h, ys[7], ys[8], [ys[9 + i] for i in range(6)])
+        go = cs.vertcat(*self._slot_rows(zs, ys[:6], ys[6], w))
+        lam = cs.SX.sym("lam", go.numel())
+        outer = cs.Function(
+            "outer", [ys, lam], [cs.jacobian(go, ys), cs.hessian(cs.dot(lam, go), ys)[0]]
+        )
+        y = cs.vertcat(za, t, r, cs.sum1(mu), *_inverse_sums(mu, zeta, gr, r))
+        jo, ho = outer(y, lam)
+        d = _slot_sums_derivatives(zeta, gr, r, jo, ho, lam)
+        g = rows(*loc)
+        z = cs.vertcat(*[cs.vec(v) for v in loc])
+        hess = _hessian_entries(ho, d, self._variable_map(), nvar, w, mu)
+        hess = cs.project(hess, cs.triu(cs.jacobian_sparsity(cs.gradient(cs.dot(lam, g), z), z)))
+        # the Jacobian by AD: the chain rule through P took more instructions (12.7k
+        # against 11.6k for 32 absorbers)
+        return (
+            rows,
+            cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z), g]),
+            cs.Function(rows.name() + "_hess", [*loc, lam], [hess]),
+        )
+
+    def _variable_map(self) -> list | None:
+        """Per design variable ``(absorber, quantity index, d quantity / d s)``, quantity 0
+        the mass ratio, 1 the damping ratio, 2 the tuning over the host's frequency; None
+        if a variable is another quantity."""
+        names = {"mass_ratio": 0, "damping_ratio": 1, "tuning_hz": 2}
+        out = []
+        for v in self.problem.variables:
+            if v.quantity not in names:
+                return None
+            q = names[v.quantity]
+            out.append((v.absorber, q, (v.high - v.low) / (self.f_host if q == 2 else 1.0)))
+        return out
 
     def _blocks(self, syms: tuple, na: int, lbg: list, ubg: list) -> list:
         """The NLP's rows as `_Block`s, in order: each band's slots, the fixed epigraph
@@ -426,7 +647,10 @@ class TrackedNLP:
             j0, j1 = j[0], j[-1] + 1  # a band's slots are contiguous
             args = [s, t, u[j0:j1].T, za[:, j0:j1]]
             idx = np.array([np.concatenate([np.arange(nvar + 1), self.slot_vars[k]]) for k in j])
-            out.append(_Block(self._slot_function(band, na), args, idx, 4))
+            rows = self._slot_function(band, na)
+            chained = na >= MIN_CHAINED and self._variable_map() is not None
+            funs = self._slot_derivatives(band, rows) if chained else rows
+            out.append(_Block(funs, args, idx, 4))
         lbg += ([0.0] * 7 + [0.0, -math.inf]) * ns
         ubg += ([0.0] * 7 + [math.inf, 0.0]) * ns
         self.slot_rows = [j * per for j in range(ns)]  # each slot's first row

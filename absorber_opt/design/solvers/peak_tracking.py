@@ -40,6 +40,9 @@ Built by blocks: each row shape (a band's slots, the fixed points, the order and
 rows) is one small SX Function, differentiated once and mapped over its instances in an
 MX NLP whose ``jac_g`` and ``hess_lag`` are assembled from those blocks (`_Block`): the
 build of 16 absorbers went from 1.9 s to 0.14 s CPU (32: 7.9 s to 0.34 s), the optima unchanged.
+From ``MIN_CHAINED`` absorbers on a slot's Hessian is chained by hand through the sums over
+the absorbers that its rows are linear in (`TrackedNLP._slot_derivatives`), 40 % fewer
+instructions than CasADi's AD of the whole rows.
 """
 
 from __future__ import annotations
@@ -1033,8 +1036,7 @@ def solve_tracked(
     fp, ap = obj.peaks(host, problem.absorbers_at(s))
     for rounds in range(1, max_rounds + 1):
         u0, used = nlp.seeds(fp)
-        lam, prev = _resume(r, used, prev), used
-        # from the design's true level, warm (see WARM_OPTIONS)
+        lam, prev = _resume(r, used, prev), used  # from the true level, warm (WARM_OPTIONS)
         r = nlp.solve(s, float(ap.max()) ** 2, u0, used, lam=lam, warm=True)
         iterations += r["iterations"]
         if not r["success"] and r["status"] not in (

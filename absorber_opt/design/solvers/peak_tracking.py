@@ -78,7 +78,7 @@ MIN_LIFTED = 3
 #: a slot's Hessian by the chain rule through its sums (`TrackedNLP._slot_derivatives`)
 #: from this many absorbers on: it costs ~20 ms more to build than CasADi's AD (about
 #: 0.02 s against 0.002 s for one absorber) and saves 40 % of the slot Hessian's
-#: instructions, which pays from about 8 absorbers (32: 3.8-4.2 s -> 3.1-3.5 s CPU)
+#: instructions, which pays from about 8 absorbers (32: 3.8 to 4.2 s CPU before, 3.1 to 3.5 after)
 MIN_CHAINED = 12
 #: IPOPT iterations per round (see TrackedNLP)
 ROUND_ITERATIONS = 60

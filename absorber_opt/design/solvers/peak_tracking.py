@@ -40,6 +40,9 @@ Built by blocks: each row shape (a band's slots, the fixed points, the order and
 rows) is one small SX Function, differentiated once and mapped over its instances in an
 MX NLP whose ``jac_g`` and ``hess_lag`` are assembled from those blocks (`_Block`): the
 build of 16 absorbers went from 1.9 s to 0.14 s CPU (32: 7.9 s to 0.34 s), the optima unchanged.
+From ``MIN_CHAINED`` absorbers on a slot's Hessian is chained by hand through the sums over
+the absorbers that its rows are linear in (`TrackedNLP._slot_derivatives`), 40 % fewer
+instructions than CasADi's AD of the whole rows.
 """
 
 from __future__ import annotations
@@ -72,6 +75,11 @@ MIN_ABSORBERS = 1
 #: lifted and 0.4814 (the refined epigraph's optimum) unlifted; from 4 absorbers on
 #: lifted is faster (2.1 s against 4.4 s for 16)
 MIN_LIFTED = 3
+#: a slot's Hessian by the chain rule through its sums (`TrackedNLP._slot_derivatives`)
+#: from this many absorbers on: it costs ~20 ms more to build than CasADi's AD (about
+#: 0.02 s against 0.002 s for one absorber) and saves 40 % of the slot Hessian's
+#: instructions, which pays from about 8 absorbers (32: 3.8 to 4.2 s CPU before, 3.1 to 3.5 after)
+MIN_CHAINED = 12
 #: IPOPT iterations per round (see TrackedNLP)
 ROUND_ITERATIONS = 60
 #: IPOPT's options of every round, which starts from the last round's design (the first
@@ -139,21 +147,107 @@ def transmissibilities(zeta, g, r) -> np.ndarray:
     return np.stack([t0.real, t0.imag, t1.real, t1.imag, t2.real, t2.imag])
 
 
-def _rational_transmissibilities(zeta, g, r) -> tuple:
-    """``T, T', T''`` (re, im) of every absorber at the frequency ratio ``r`` as
-    expressions (SX) of its damping ratios ``zeta`` and tunings ``g`` (columns): the
-    symbolic twin of `transmissibilities`, three pairs for `_host_stiffness`."""
-    dr_, di = g * g - r * r, 2 * zeta * g * r
+def _inverse_sums(mu, zeta, g, r) -> tuple:
+    """``sum(mu E)``, ``sum(mu E')``, ``sum(mu E'')`` (re, im), ``E = 1/D`` and its
+    ``r``-derivatives, ``D = g^2 - r^2 + 2 i zeta g r``, as expressions (SX) of the
+    absorbers' mass ratios ``mu``, damping ratios ``zeta`` and tunings ``g`` (columns).
+
+    Why ``1/D``: ``T = N/D = 1 + r^2/D`` (``N = D + r^2``), so ``r^2 T`` and its derivatives
+    are polynomials in ``r`` times these three sums, and each absorber's share is one
+    complex reciprocal and two products (``E' = -E^2 D'``, ``E'' = 2 E^2 - 2 E E' D'``):
+    fewer operations per absorber than ``N/D`` and its quotient rule, in the rows and in
+    their Jacobian (-29 %) and Hessian (-22 %) for 32 absorbers.
+    """
+    zg = zeta * g
+    dr_, di = g * g - r * r, 2 * r * zg
     inv = 1 / (dr_ * dr_ + di * di)
-    ir, ii = dr_ * inv, -di * inv  # 1/D
-    pr, pi = -2 * r, 2 * zeta * g  # D' (and N' = i pi)
-    mul = lambda ar, ai, br, bi: (ar * br - ai * bi, ar * bi + ai * br)  # noqa: E731
-    t0 = mul(g * g, di, ir, ii)  # N/D
-    q = mul(t0[0], t0[1], pr, pi)
-    t1 = mul(-q[0], pi - q[1], ir, ii)  # (N' - T D')/D
-    q = mul(t1[0], t1[1], pr, pi)
-    t2 = mul(2 * (t0[0] - q[0]), 2 * (t0[1] - q[1]), ir, ii)  # (2 T - 2 T' D')/D
-    return t0, t1, t2
+    er, ei = dr_ * inv, -di * inv  # E
+    pr, pi = -2 * r, 2 * zg  # D'
+    e2r, e2i = er * er - ei * ei, 2 * er * ei  # E^2
+    e1r, e1i = e2i * pi - e2r * pr, -(e2r * pi + e2i * pr)  # E' = -E^2 D'
+    qr, qi = er * e1r - ei * e1i, er * e1i + ei * e1r  # E E'
+    e3r = 2 * (e2r - (qr * pr - qi * pi))  # E'' = 2 E^2 - 2 E E' D'
+    e3i = 2 * (e2i - (qr * pi + qi * pr))
+    return tuple(cs.dot(mu, v) for v in (er, ei, e1r, e1i, e3r, e3i))
+
+
+def _slot_stiffness(zeta_h, r, mu, zeta, g) -> list:
+    """``Z/k`` (re, im) and its two ``r``-derivatives at ratio ``r`` as expressions (SX),
+    ``Z/k = 1 - r^2 + 2 i zeta_h r - r^2 sum(mu T)`` with ``r^2 T = r^2 + r^4 E``: the
+    values of `_host_stiffness` from the sums of `_inverse_sums`."""
+    return _stiffness_from_sums(zeta_h, r, cs.sum1(mu), _inverse_sums(mu, zeta, g, r))
+
+
+def _stiffness_from_sums(zeta_h, r, m, p) -> list:
+    """`_slot_stiffness` from the total mass ratio ``m`` and the six sums ``p`` of
+    `_inverse_sums` (linear in both: the Hessian of the slot rows in them is zero)."""
+    p0r, p0i, p1r, p1i, p2r, p2i = p
+    r2 = r * r
+    r3, r4 = r2 * r, r2 * r2
+    return [
+        1 - r2 - r2 * m - r4 * p0r,
+        2 * zeta_h * r - r4 * p0i,
+        -2 * r - 2 * r * m - 4 * r3 * p0r - r4 * p1r,
+        2 * zeta_h - 4 * r3 * p0i - r4 * p1i,
+        -2 - 2 * m - 12 * r2 * p0r - 8 * r3 * p1r - r4 * p2r,
+        -12 * r2 * p0i - 8 * r3 * p1i - r4 * p2i,
+    ]
+
+
+def _cmul(a, b) -> tuple:
+    """The product of two complex numbers held as (re, im) pairs (numbers or SX)."""
+    return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+
+def _inverse_derivatives(zeta, g, r) -> tuple:
+    """Per absorber, ``e_j = d^j E / dr^j`` (``E = 1/D``, j = 0, 1, 2) and their first and
+    second partial derivatives in ``x = (zeta, g, r)``, by the chain rule through
+    ``D = g^2 - r^2 + 2 i zeta g r`` and ``B = dD/dr``, both polynomials: ``e_0 = E``,
+    ``e_1 = -B E^2``, ``e_2 = 2 B^2 E^3 + 2 E^2`` (complex pairs of SX columns).
+
+    Returns
+    -------
+    tuple
+        ``(e, e_d, e_b, e_dd, e_db, e_bb, d_x, b_x, d_xy, b_xy)``: ``e[j]`` and its
+        partials in ``D`` and ``B``; the partials of ``D`` and ``B`` in ``x`` (three
+        each) and their second partials (dicts keyed by index pairs, zero ones left out).
+    """
+    zg = zeta * g
+    dr_, di = g * g - r * r, 2 * r * zg
+    inv = 1 / (dr_ * dr_ + di * di)
+    e1_ = (dr_ * inv, -di * inv)  # E
+    b = (-2 * r, 2 * zg)  # B = D'
+    e2_ = _cmul(e1_, e1_)
+    e3_ = _cmul(e2_, e1_)
+    e4_ = _cmul(e3_, e1_)
+    b2 = _cmul(b, b)
+    be2, be3, be4 = _cmul(b, e2_), _cmul(b, e3_), _cmul(b, e4_)
+    b2e3, b2e4, b2e5 = _cmul(b2, e3_), _cmul(b2, e4_), _cmul(b2, _cmul(e4_, e1_))
+    sc = lambda c, *ts: tuple(sum(k * t[i] for k, t in zip(c, ts, strict=True)) for i in (0, 1))  # noqa: E731
+    zero = (0, 0)
+    e = [e1_, sc((-1,), be2), sc((2, 2), b2e3, e2_)]
+    e_d = [sc((-1,), e2_), sc((2,), be3), sc((-6, -4), b2e4, e3_)]
+    e_b = [zero, sc((-1,), e2_), sc((4,), be3)]
+    e_dd = [sc((2,), e3_), sc((-6,), be4), sc((24, 12), b2e5, e4_)]
+    e_db = [zero, sc((2,), e3_), sc((-12,), be4)]
+    e_bb = [zero, zero, sc((4,), e3_)]
+    d_x = [(0, 2 * g * r), (2 * g, 2 * zeta * r), b]
+    b_x = [(0, 2 * g), (0, 2 * zeta), (-2, 0)]
+    d_xy = {(0, 1): (0, 2 * r), (0, 2): (0, 2 * g), (1, 1): (2, 0), (1, 2): (0, 2 * zeta)}
+    d_xy[2, 2] = (-2, 0)
+    b_xy = {(0, 1): (0, 2)}
+    return e, e_d, e_b, e_dd, e_db, e_bb, d_x, b_x, d_xy, b_xy
+
+
+def _re_sum(*pairs) -> object:
+    """The real part of the sum of products of complex pairs ``(a, b)``."""
+    return sum(a[0] * b[0] - a[1] * b[1] for a, b in pairs)
+
+
+def _weighted(gam: list, parts: list) -> tuple:
+    """``sum_j gam_j p_j`` for complex weights ``gam`` and complex terms ``parts``."""
+    out = [_cmul(w, p) for w, p in zip(gam, parts, strict=True)]
+    return (sum(o[0] for o in out), sum(o[1] for o in out))
 
 
 def _host_stiffness(zeta_h, r, mu, t0, t1=None, t2=None) -> list:
@@ -177,16 +271,105 @@ def _fixed_point(zeta_h: float, mu, zeta, g, r, t, ze) -> cs.SX:
     """The epigraph rows at one fixed frequency ratio ``r``: with lifted ``Z/k`` (``ze``,
     two values) ``ze - Z = 0`` (re, im) and ``1/|ze|^2 - t <= 0``, in that order;
     without (``ze`` empty) only ``1/|Z|^2 - t <= 0``."""
-    dr_ = g * g - r * r
-    di = 2 * zeta * g * r
-    nr, den = g * g, dr_ * dr_ + di * di
-    tr, ti = (nr * dr_ + di * di) / den, (di * dr_ - nr * di) / den
     r2 = r * r
-    z0 = 1 - r2 - r2 * cs.mtimes(mu.T, tr)
-    z1 = 2 * zeta_h * r - r2 * cs.mtimes(mu.T, ti)
+    dr_, di = g * g - r2, 2 * r * (zeta * g)
+    inv = 1 / (dr_ * dr_ + di * di)  # r^2 T = r^2 + r^4 / D, see _inverse_sums
+    r4 = r2 * r2
+    z0 = 1 - r2 - r2 * cs.sum1(mu) - r4 * cs.dot(mu, dr_ * inv)
+    z1 = 2 * zeta_h * r + r4 * cs.dot(mu, di * inv)
     if ze.numel() == 0:
         return 1 / (z0 * z0 + z1 * z1) - t
     return cs.vertcat(ze[0] - z0, ze[1] - z1, 1 / (ze[0] * ze[0] + ze[1] * ze[1]) - t)
+
+
+def _slot_sums_derivatives(zeta, g, r, jo, ho, lam) -> dict:
+    """Per absorber, the derivatives in ``x = (zeta, g, r)`` of two weighted sums of its
+    terms ``e`` (`_inverse_derivatives`): ``psi = sum_c (dL/dP_c) e_c`` (``L`` the
+    multipliers times the rows, ``P`` the sums of `_inverse_sums`) to second order and
+    ``phi = sum_c (d^2 L/dr dP_c) e_c`` to first.
+
+    Parameters
+    ----------
+    zeta, g, r :
+        The absorbers' damping ratios and tunings (SX columns), the frequency ratio.
+    jo, ho : casadi.SX
+        The Jacobian of the rows in ``y = (za, t, r, m, p)`` and the Hessian of ``lam``
+        times them.
+    lam : casadi.SX
+        The rows' multipliers.
+
+    Returns
+    -------
+    dict
+        ``psi_x[x]``, ``psi_xy[x, y]`` (``x <= y``), ``phi`` and ``phi_x[x]``.
+    """
+    e, e_d, e_b, e_dd, e_db, e_bb, d_x, b_x, d_xy, b_xy = _inverse_derivatives(zeta, g, r)
+    gam, eta = cs.mtimes(lam.T, jo[:, 9:15]), ho[7, 9:15]
+    wts = [(gam[2 * j], -gam[2 * j + 1]) for j in range(3)]  # Re(w e) = gam . (re, im)
+    ets = [(eta[2 * j], -eta[2 * j + 1]) for j in range(3)]
+    o_d, o_b = _weighted(wts, e_d), _weighted(wts, e_b)
+    o_dd, o_db, o_bb = _weighted(wts, e_dd), _weighted(wts, e_db), _weighted(wts, e_bb)
+    t_d, t_b = _weighted(ets, e_d), _weighted(ets, e_b)
+    # U_x = psi's D-row of the second derivatives times D_x, V_x its B-row
+    u_x, v_x = [], []
+    for x in range(3):
+        a, b = _cmul(o_dd, d_x[x]), _cmul(o_db, b_x[x])
+        u_x.append((a[0] + b[0], a[1] + b[1]))
+        a, b = _cmul(o_db, d_x[x]), _cmul(o_bb, b_x[x])
+        v_x.append((a[0] + b[0], a[1] + b[1]))
+    psi_xy = {}
+    for x in range(3):
+        for y in range(x, 3):
+            terms = [(u_x[x], d_x[y]), (v_x[x], b_x[y])]
+            if (x, y) in d_xy:
+                terms.append((o_d, d_xy[x, y]))
+            if (x, y) in b_xy:
+                terms.append((o_b, b_xy[x, y]))
+            psi_xy[x, y] = _re_sum(*terms)
+    return {
+        "psi_x": [_re_sum((o_d, d_x[x]), (o_b, b_x[x])) for x in range(3)],
+        "psi_xy": psi_xy,
+        "phi": _re_sum(*[(w, c) for w, c in zip(ets, e, strict=True)]),
+        "phi_x": [_re_sum((t_d, d_x[x]), (t_b, b_x[x])) for x in range(3)],
+    }
+
+
+def _hessian_entries(ho, d: dict, where: list, nvar: int, w: float, mu) -> cs.SX:
+    """The upper triangle of a slot's Hessian of the multipliers times its rows in
+    ``(s, t, u, za)``: per absorber ``mu psi`` (its ``P`` enter the rows linearly), the
+    border in ``u`` through ``r``, and ``za``'s own block."""
+    rows, cols, vals = [], [], []
+
+    def put(a, b, v):
+        rows.append(a)
+        cols.append(b)
+        vals.append(v)
+
+    px, pxy, ur = d["psi_x"], d["psi_xy"], nvar + 1
+    for v1, (i, q1, s1) in enumerate(where):
+        for v2 in range(v1, nvar):
+            i2, q2, s2 = where[v2]
+            if i2 != i or q1 + q2 == 0:
+                continue
+            lo_q, hi_q = min(q1, q2), max(q1, q2)
+            h = px[hi_q - 1][i] if lo_q == 0 else mu[i] * pxy[lo_q - 1, hi_q - 1][i]
+            put(v1, v2, s1 * s2 * h)
+        if q1 == 0:
+            own = px[2][i] + d["phi"][i] + ho[7, 8]
+        else:
+            own = mu[i] * (pxy[q1 - 1, 2][i] + d["phi_x"][q1 - 1][i])
+        put(v1, ur, w * s1 * own)
+    rr = cs.dot(mu, pxy[2, 2] + 2 * d["phi_x"][2]) + ho[7, 7]
+    put(ur, ur, w * w * rr)
+    for k in range(6):
+        for m in range(k, 6):
+            put(ur + 1 + k, ur + 1 + m, ho[k, m])
+    n = nvar + 8
+    sp, mapping = cs.Sparsity.triplet(n, n, rows, cols, True)
+    nz = [None] * sp.nnz()
+    for j, v in zip(mapping, vals, strict=True):
+        nz[j] = v
+    return cs.SX(sp, cs.vertcat(*nz))
 
 
 class _Block:
@@ -223,7 +406,10 @@ class _Block:
         mapped = [f.map(k) if k > 1 else f for f in funs]
         self.args, self.idx, self.n_rows = args, idx, funs[0].numel_out(0)
         self.g = cs.vec(mapped[0](*args))
-        self.jac = mapped[1](*args)
+        # the Jacobian's Function gives the rows too: nlp_jac_g takes them from there, not
+        # from a second evaluation of the rows (2.9k of the 14k SX instructions of a slot)
+        jac, g = mapped[1](*args)
+        self.jac, self.g_jac = jac, cs.vec(g)
         self._hess = mapped[2]
 
     def hess(self, lam: cs.MX) -> cs.MX:
@@ -235,7 +421,8 @@ class _Block:
 def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
     """A `_Block`'s rows differentiated: ``(rows, jacobian, hessian)``, the last two
     Functions of ``rows``' inputs (and the rows' multipliers) giving the Jacobian in its
-    first ``n_vars`` inputs and the upper triangle of the Hessian of the multipliers
+    first ``n_vars`` inputs (and the rows, its second output) and the upper triangle of
+    the Hessian of the multipliers
     times the rows (only the rows ``hess_rows``, default all). A caller that builds the
     same rows again (a modal host's next round) passes them back to `_Block` as they are.
 
@@ -256,7 +443,7 @@ def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
     z = cs.vertcat(*[cs.vec(v) for v in loc[:n_vars]])
     g = rows(*loc)
     lam = cs.SX.sym("lam", g.numel())
-    jac = cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z)])
+    jac = cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z), g])
     kept = slice(None) if hess_rows is None else list(hess_rows)
     lag = cs.dot(lam[kept], g[kept])
     hess = cs.Function(rows.name() + "_hess", [*loc, lam], [cs.triu(cs.hessian(lag, z)[0])])
@@ -287,7 +474,7 @@ def _derivatives(x: cs.MX, blocks: list) -> dict:
         The options ``jac_g`` and ``hess_lag`` (the objective ``t`` is linear).
     """
     nx = x.numel()
-    g = cs.vertcat(*[blk.g for blk in blocks])
+    g = cs.vertcat(*[blk.g_jac for blk in blocks])
     p, lam_f, lam_g = cs.MX.sym("p", 0), cs.MX.sym("lam_f"), cs.MX.sym("lam_g", g.numel())
     jr, jc, jv, hr, hc, hv, first = [], [], [], [], [], [], 0
     for blk in blocks:
@@ -359,7 +546,12 @@ class TrackedNLP:
         # terms depend on its own variables and r only, so the rows' Hessian is
         # block-diagonal per absorber (and u); lifted too, the 6 N T-terms per slot made
         # IPOPT's KKT system 15 times larger (6.8k against 450 rows for 32 absorbers)
-        z = _host_stiffness(self.zeta_h, r, mu, *_rational_transmissibilities(zeta, gr, r))
+        z = _slot_stiffness(self.zeta_h, r, mu, zeta, gr)
+        return cs.Function("hinf_slot", list(syms), [cs.vertcat(*self._slot_rows(z, za, t, w))])
+
+    def _slot_rows(self, z: list, za, t, w: float) -> list:
+        """A slot's rows from ``Z/k`` and its derivatives ``z`` (re, im), the lifted ``za``,
+        the level ``t`` and ``w = dr/du``."""
         # derivatives lifted per self.h (see __init__), the k-th derivative rows times h^k
         h = self.h
         a = [za[i] / h ** (i // 2) for i in range(6)]
@@ -368,7 +560,67 @@ class TrackedNLP:
         g.append(w * (a[0] * a[2] + a[1] * a[3]) / den)  # (d ln|Z|^2/du) / 2
         g.append(w * w * (a[2] * a[2] + a[3] * a[3] + a[0] * a[4] + a[1] * a[5]) / den)
         g.append(1 / den - t)
-        return cs.Function("hinf_slot", list(syms), [cs.vertcat(*g)])
+        return g
+
+    def _slot_derivatives(self, band: tuple, rows: cs.Function) -> tuple:
+        """A slot's ``(rows, jacobian, hessian)`` as `block_functions` gives them (same
+        inputs, outputs and sparsity), the derivatives by the chain rule through the sums
+        of `_inverse_sums` (`_slot_sums_derivatives`) in place of CasADi's AD of the whole
+        rows.
+
+        Why: the rows depend on each absorber through ``E = 1/D`` and its ``r``-derivatives,
+        analytic in ``D`` and ``dD/dr``, polynomials; AD of the real arithmetic took 750 SX
+        instructions per absorber for the Hessian, 340 for the Jacobian (32 absorbers).
+
+        Parameters
+        ----------
+        band : tuple of float
+            The band's ends, Hz.
+        rows : casadi.Function
+            The slot's rows (`_slot_function`), whose Jacobian and Hessian these are.
+        """
+        loc = rows.sx_in()
+        s, t, u, za = loc
+        nvar = self.nvar
+        mu, zeta, gr = _ratios(self.problem, s)
+        lo, hi = band
+        w = (hi - lo) / self.f_host
+        r = (lo + (hi - lo) * u) / self.f_host
+        # the rows as a Function of y = (za, t, r, m, p): small, differentiated by AD
+        ys = cs.SX.sym("y", 15)
+        zs = _stiffness_from_sums(self.zeta_h, ys[7], ys[8], [ys[9 + i] for i in range(6)])
+        go = cs.vertcat(*self._slot_rows(zs, ys[:6], ys[6], w))
+        lam = cs.SX.sym("lam", go.numel())
+        outer = cs.Function(
+            "outer", [ys, lam], [cs.jacobian(go, ys), cs.hessian(cs.dot(lam, go), ys)[0]]
+        )
+        y = cs.vertcat(za, t, r, cs.sum1(mu), *_inverse_sums(mu, zeta, gr, r))
+        jo, ho = outer(y, lam)
+        d = _slot_sums_derivatives(zeta, gr, r, jo, ho, lam)
+        g = rows(*loc)
+        z = cs.vertcat(*[cs.vec(v) for v in loc])
+        hess = _hessian_entries(ho, d, self._variable_map(), nvar, w, mu)
+        hess = cs.project(hess, cs.triu(cs.jacobian_sparsity(cs.gradient(cs.dot(lam, g), z), z)))
+        # the Jacobian by AD: the chain rule through P took more instructions (12.7k
+        # against 11.6k for 32 absorbers)
+        return (
+            rows,
+            cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z), g]),
+            cs.Function(rows.name() + "_hess", [*loc, lam], [hess]),
+        )
+
+    def _variable_map(self) -> list | None:
+        """Per design variable ``(absorber, quantity index, d quantity / d s)``, quantity 0
+        the mass ratio, 1 the damping ratio, 2 the tuning over the host's frequency; None
+        if a variable is another quantity."""
+        names = {"mass_ratio": 0, "damping_ratio": 1, "tuning_hz": 2}
+        out = []
+        for v in self.problem.variables:
+            if v.quantity not in names:
+                return None
+            q = names[v.quantity]
+            out.append((v.absorber, q, (v.high - v.low) / (self.f_host if q == 2 else 1.0)))
+        return out
 
     def _blocks(self, syms: tuple, na: int, lbg: list, ubg: list) -> list:
         """The NLP's rows as `_Block`s, in order: each band's slots, the fixed epigraph
@@ -398,7 +650,10 @@ class TrackedNLP:
             j0, j1 = j[0], j[-1] + 1  # a band's slots are contiguous
             args = [s, t, u[j0:j1].T, za[:, j0:j1]]
             idx = np.array([np.concatenate([np.arange(nvar + 1), self.slot_vars[k]]) for k in j])
-            out.append(_Block(self._slot_function(band, na), args, idx, 4))
+            rows = self._slot_function(band, na)
+            chained = na >= MIN_CHAINED and self._variable_map() is not None
+            funs = self._slot_derivatives(band, rows) if chained else rows
+            out.append(_Block(funs, args, idx, 4))
         lbg += ([0.0] * 7 + [0.0, -math.inf]) * ns
         ubg += ([0.0] * 7 + [math.inf, 0.0]) * ns
         self.slot_rows = [j * per for j in range(ns)]  # each slot's first row
@@ -483,6 +738,7 @@ class TrackedNLP:
         opts.update(options or {})
         nlp = {"x": x, "f": t, "g": cs.vertcat(*[blk.g for blk in blocks])}
         self._cold = (nlp, opts)  # built on first use: every round starts warm now
+        self._options = dict(options or {})
         warm = {**opts, **WARM_OPTIONS, **(options or {})}
         self.warm_solver = cs.nlpsol("hinf_tracked_warm", "ipopt", nlp, warm)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
@@ -604,8 +860,10 @@ class TrackedNLP:
             The slots' start positions in their bands, shape ``(n_slots,)``.
         used : numpy.ndarray
             The slots in play, bool, shape ``(n_slots,)``.
-        lam : object, optional
-            Not read (no warm-start multipliers).
+        lam : dict, optional
+            Resume a capped round (`_resume`): IPOPT starts from the barrier ``lam["mu"]``
+            and the multipliers ``lam["lam_x"]``, ``lam["lam_g"]`` (those of a round with
+            the same slots in play); default a fresh start.
         warm : bool, optional
             Start IPOPT warm (``WARM_OPTIONS``): the start is a former round's design.
 
@@ -614,7 +872,8 @@ class TrackedNLP:
         dict
             ``s`` (the scaled design), ``t`` (the level reached), ``lam_x`` (design first),
             ``lam_g``, ``blocking`` (the largest stationarity multiplier of a used slot),
-            ``success``, ``status`` (IPOPT's) and ``iterations``.
+            ``success``, ``status`` (IPOPT's), ``iterations`` and ``mu`` (the last
+            barrier parameter, NaN without iterations).
         """
         x0 = np.concatenate([s0, [t0], u0, self.auxiliary(s0, u0)])
         n_aux = self.n_aux
@@ -634,8 +893,13 @@ class TrackedNLP:
         off = np.array([not (used[j] and used[j + 1]) for j in self.order_pairs], dtype=bool)
         lbg[order_rows[off]] = -math.inf
         solver = self.warm_solver if warm else self.solver
-        r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        mult = {}
+        if lam is not None:  # resume a capped round: its barrier and multipliers
+            solver = self._resumed(lam["mu"])
+            mult = {"lam_x0": lam["lam_x"], "lam_g0": lam["lam_g"]}
+        r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **mult)
         st = solver.stats()
+        mus = st.get("iterations", {}).get("mu", [])
         x = np.array(r["x"]).ravel()
         lam_g = np.array(r["lam_g"]).ravel()
         stat = lam_g[np.array(self.slot_rows, dtype=int) + 6] if self.ns else np.zeros(0)
@@ -648,7 +912,42 @@ class TrackedNLP:
             "success": bool(st.get("success", False)),
             "status": str(st.get("return_status", "unknown")),
             "iterations": int(st.get("iter_count", 0)),
+            "mu": float(mus[-1]) if len(mus) else math.nan,
         }
+
+    def _resumed(self, mu: float):
+        """The warm solver starting from barrier ``mu`` and given multipliers, every
+        point pushed as little off its bounds as in ``WARM_OPTIONS`` (built on first use
+        per ``mu``, 5 to 7 ms each).
+
+        Parameters
+        ----------
+        mu : float
+            IPOPT's initial barrier parameter.
+
+        Returns
+        -------
+        casadi.Function
+        """
+        cache = self.__dict__.setdefault("_resumed_solvers", {})
+        if mu not in cache:
+            nlp, opts = self._cold
+            resume = {
+                "ipopt.mu_init": mu,
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.warm_start_bound_push": 1e-8,
+                "ipopt.warm_start_bound_frac": 1e-8,
+                "ipopt.warm_start_slack_bound_push": 1e-8,
+                "ipopt.warm_start_slack_bound_frac": 1e-8,
+                "ipopt.warm_start_mult_bound_push": 1e-8,
+            }
+            cache[mu] = cs.nlpsol(
+                "hinf_tracked_resumed",
+                "ipopt",
+                nlp,
+                {**opts, **WARM_OPTIONS, **self._options, **resume},
+            )
+        return cache[mu]
 
 
 def slot_counts(problem: DesignProblem) -> list[int]:
@@ -665,6 +964,22 @@ def slot_counts(problem: DesignProblem) -> list[int]:
         ``N + 1`` for each of the objective's bands.
     """
     return [len(problem.specs) + 1] * len(problem.objective.intervals)
+
+
+def _resume(r: dict | None, used: np.ndarray, prev: np.ndarray | None) -> dict | None:
+    """What a round resumes from: the barrier ``mu`` and multipliers of the last round when
+    it stopped at its iteration cap with the same slots in play (else None, a fresh warm
+    round).
+
+    Why: a capped round's successor restarting from the barrier 1e-4 walked the whole
+    barrier path again; for 32 absorbers the third round started 1e-7 off the optimum and
+    took 51 iterations, resumed at the second round's barrier (1e-9) 4.
+    """
+    if r is None or prev is None or r["status"] != "Maximum_Iterations_Exceeded":
+        return None
+    if not np.array_equal(used, prev) or not math.isfinite(r["mu"]):
+        return None
+    return {"mu": r["mu"], "lam_x": r["lam_x"], "lam_g": r["lam_g"]}
 
 
 def solve_tracked(
@@ -717,12 +1032,12 @@ def solve_tracked(
     )
     s = np.asarray(x0, dtype=float)
     iterations, ok, status, r = 0, False, "peak tracking did not converge", None
-    rounds = 0
+    rounds, prev = 0, None
     fp, ap = obj.peaks(host, problem.absorbers_at(s))
     for rounds in range(1, max_rounds + 1):
         u0, used = nlp.seeds(fp)
-        # from the design's true level, warm (see WARM_OPTIONS)
-        r = nlp.solve(s, float(ap.max()) ** 2, u0, used, warm=True)
+        lam, prev = _resume(r, used, prev), used  # from the true level, warm (WARM_OPTIONS)
+        r = nlp.solve(s, float(ap.max()) ** 2, u0, used, lam=lam, warm=True)
         iterations += r["iterations"]
         if not r["success"] and r["status"] not in (
             "Infeasible_Problem_Detected",

@@ -395,9 +395,9 @@ class _Block:
     n_vars : int
         How many of ``rows``' inputs are variables.
     hess_rows : sequence of int, optional
-        The rows whose second derivatives enter the Hessian (default all; a modal host's
-        local reduction leaves its derivative rows out, see
-        ``absorber_opt.design.modal_problem._hessian_without``).
+        The rows whose second derivatives enter the Hessian (default all, the exact
+        Hessian, as every caller now takes it: a modal host's tracked peaks keep their
+        derivative rows, see ``absorber_opt.design.modal_problem._peak_function``).
     """
 
     def __init__(self, rows, args: list, idx: np.ndarray, n_vars: int, hess_rows=None):

@@ -237,3 +237,28 @@ def test_register_objective_refuses_a_factory_that_is_not_callable():
     with pytest.raises(ValueError, match="callable"):
         register_objective("not_callable_objective", 3.0)
     assert "not_callable_objective" not in OBJECTIVES
+
+
+def test_an_objective_of_another_class_may_not_take_a_builtin_kind():
+    """A registered objective that is not an on_response one but calls itself "drive" would
+    have its fields read as the built-in drive's by every kind switch (review)."""
+    from dataclasses import dataclass
+
+    import absorber_opt as ao
+    from absorber_opt.design.objectives import _Exact
+
+    @dataclass(frozen=True)
+    class Impostor(_Exact):
+        kind = "drive"
+
+        def value(self, host, absorbers) -> float:
+            return 0.0
+
+        def expressions(self, m, c, k, ma, ca, ka, p, state):
+            return 0.0
+
+    prob = ao.DesignProblem(ao.Host.from_frequency(mass=1.0, frequency_hz=1.0, damping_ratio=0.01))
+    prob.add_absorber(mass_ratio=0.05, damping_ratio=(0.01, 0.3), tuning_hz=(0.5, 1.5))
+    with pytest.raises(ValueError, match="built-in"):
+        prob.minimize(Impostor())
+    prob.minimize(ao.drive([1.0]))  # the built-in itself is taken

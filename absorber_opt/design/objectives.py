@@ -1749,8 +1749,8 @@ BUILTIN_KINDS = ("drive", "hinf", "h2", "psd_h2", "chatter")
 
 
 def refuse_builtin_kind(objective) -> None:
-    """Refuse an ``on_response`` objective whose ``kind`` is a built-in's (ValueError, one
-    line): the solvers switch on ``kind`` (a modal ``"drive"`` rebuilt the built-in drive
+    """Refuse a user's objective whose ``kind`` is a built-in's (ValueError, one line): the
+    solvers switch on ``kind`` (a modal ``"drive"`` rebuilt the built-in drive
     in its place, silently), so a user objective takes a name of its own.
 
     Parameters
@@ -1761,15 +1761,34 @@ def refuse_builtin_kind(objective) -> None:
     Raises
     ------
     ValueError
-        An ``on_response`` objective of kind ``drive``, ``hinf``, ``h2``, ``psd_h2`` or
-        ``chatter``.
+        An objective of kind ``drive``, ``hinf``, ``h2``, ``psd_h2`` or ``chatter`` that is
+        an ``on_response`` objective or not of that built-in's class.
     """
     kind = getattr(objective, "kind", None)
-    if callable(getattr(objective, "on_response", None)) and kind in BUILTIN_KINDS:
+    if kind not in BUILTIN_KINDS:
+        return
+    if callable(getattr(objective, "on_response", None)) or not isinstance(
+        objective, _builtin_classes()[kind]
+    ):
         raise ValueError(
-            f"objective kind {kind!r} is a built-in objective's: give your on_response "
-            "objective a kind of its own (its registered name)"
+            f"objective kind {kind!r} is a built-in objective's: give your objective a "
+            "kind of its own (its registered name)"
         )
+
+
+def _builtin_classes() -> dict[str, tuple[type, ...]]:
+    """The classes of each built-in kind (the solvers read their fields by kind)."""
+    # imported here: spectra and chatter import this module
+    from absorber_opt.design.chatter import Chatter
+    from absorber_opt.design.spectra import RationalPSDH2, TablePSDH2
+
+    return {
+        "drive": (Drive,),
+        "hinf": (HInf,),
+        "h2": (H2,),
+        "psd_h2": (RationalPSDH2, TablePSDH2),
+        "chatter": (Chatter,),
+    }
 
 
 def objective_by_name(name: str, **arguments):

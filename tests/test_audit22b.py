@@ -1,0 +1,95 @@
+"""Audit 22b of issue 22 (after f472426): what a user meets that the library gets wrong.
+
+Each test is a strict xfail until the library is fixed; its oracle is computed here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+CANDIDATES = ("w5", "w6", "w7", "w8", "w9", "w10")
+SPEC = {"mass_ratio": (0.05, 0.15), "damping_ratio": (0.005, 0.5), "tuning_hz": (15.0, 45.0)}
+BAND = (15.0, 60.0)  # Hz
+
+
+def _full_beam_peak(absorbers, at, k_ref: float) -> float:
+    """max over BAND of max(|x_w10|, 0.5 |x_w6|) k_ref per unit tip force: the test beam's
+    full M, C, K (10 lumped segments) with each TMD's mass, spring and damper written in
+    here, solved directly; a dense grid, each local maximum polished by bounded Brent."""
+    from absorber_opt.structures import load_structure
+    from absorber_opt.structures.assemble import assemble
+
+    mck = assemble(load_structure("test_beam"), "lumped", 10).dense()
+    n, p = mck.n, len(absorbers)
+    tip, mid = mck.index("w10"), mck.index("w6")
+
+    def amp(f_hz: float) -> float:
+        w = 2 * np.pi * f_hz
+        z = np.zeros((n + p, n + p), complex)
+        z[:n, :n] = mck.K - w * w * mck.M + 1j * w * mck.C
+        for j, (a, d) in enumerate(zip(absorbers, at, strict=True)):
+            q, i, y = n + j, mck.index(d), a.stiffness + 1j * w * a.damping
+            z[i, i] += y
+            z[q, q] += y - w * w * a.mass
+            z[i, q] -= y
+            z[q, i] -= y
+        rhs = np.zeros(n + p)
+        rhs[tip] = 1.0
+        x = np.linalg.solve(z, rhs)
+        return max(abs(x[tip]), 0.5 * abs(x[mid])) * k_ref
+
+    f = np.linspace(*BAND, 4501)
+    a = np.array([amp(x) for x in f])
+    best = float(a.max())
+    for i in np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])) + 1:
+        r = scipy.optimize.minimize_scalar(
+            lambda x: -amp(x), bounds=(f[i - 1], f[i + 1]), method="bounded"
+        )
+        best = max(best, -float(r.fun))
+    return best
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="placement's physical starts are drive-objective starts: under hinf a pair gets 2 "
+    "starts (both absorbers on the one in-band mode), and (w5, w6) is ranked at a local "
+    "optimum 0.59 % above a 16-point multistart's (the kept pair (w9, w10): 1.7e-4 above)",
+)
+def test_a_hinf_placements_value_is_not_a_local_optimum():
+    """beam_modal's beam, hinf over 15-60 Hz, 2 absorbers among w5-w10: the pair (w5, w6)'s
+    ranked design is no worse than the best of IPOPT from 16 Sobol points of a seed of the
+    test's, both judged by the test's own full-beam response."""
+    from scipy.stats import qmc
+
+    from absorber_opt.design.placement import Placement
+
+    study = _hinf_study()
+    placement = Placement.of_study(study, SPEC, CANDIDATES, 2)
+    pair = ("w5", "w6")
+    row = placement.solve(pair)
+    assert row["success"]
+    prob = placement.problem(pair)
+    points = qmc.Sobol(6, scramble=True, seed=7).random_base2(4)
+    sols = [s for s in (prob.solve("ipopt", x0=x0) for x0 in points) if s.success]
+    k_ref = placement.study.host.reference_stiffness
+    searched = min(_full_beam_peak(s.absorbers, pair, k_ref) for s in sols)
+    ranked = _full_beam_peak(row["solution"].absorbers, pair, k_ref)
+    assert ranked <= searched * (1 + 1e-6)
+
+
+def _hinf_study():
+    """beam_modal's study with the hinf objective over BAND, loaded from text written here."""
+    import pathlib
+    import tempfile
+
+    from absorber_opt.design.study import load_study
+
+    text = pathlib.Path("studies/beam_modal.toml").read_text()
+    text = text.replace('kind = "drive"', f'kind = "hinf"\nband_hz = [{BAND[0]}, {BAND[1]}]')
+    with tempfile.TemporaryDirectory() as d:
+        path = pathlib.Path(d) / "beam_modal_hinf.toml"
+        path.write_text(text)
+        loaded = load_study(path)
+    return type(loaded)(**{**loaded.__dict__, "specs": ()})

@@ -93,3 +93,84 @@ def _hinf_study():
         path.write_text(text)
         loaded = load_study(path)
     return type(loaded)(**{**loaded.__dict__, "specs": ()})
+
+
+# ------------------------------------------- linked devices, several absorbers on a 1-DOF host
+HOST_M, HOST_K = 1.0, (2 * np.pi) ** 2  # 1 kg at 1 Hz, undamped (the bench's host)
+BAND_1 = (0.5, 1.6)  # Hz
+MUS = (0.03, 0.02)
+
+
+def _series_peak(x: np.ndarray) -> float:
+    """max over BAND_1 of |X| k of the host with two series inerters, ``x`` = per absorber
+    (tuning Hz, damping ratio, inertance ratio): each absorber of mass m held by k beside
+    c-then-b in series, ``Y = k + (i c w)(-b w^2) / (i c w - b w^2)``, adding
+    ``Y (-m w^2) / (Y - m w^2)`` to the host's dynamic stiffness (written here)."""
+
+    def amp(f):
+        w = 2 * np.pi * np.atleast_1d(f)
+        z = HOST_K - HOST_M * w * w + 0j
+        for j, mu in enumerate(MUS):
+            ft, zeta, beta = x[3 * j : 3 * j + 3]
+            m, wt = mu * HOST_M, 2 * np.pi * ft
+            k, c, b = m * wt * wt, 2 * zeta * m * wt, beta * HOST_M
+            y = k + (1j * c * w) * (-b * w * w) / (1j * c * w - b * w * w)
+            z = z + y * (-m * w * w) / (y - m * w * w)
+        return np.abs(HOST_K / z)
+
+    f = np.linspace(*BAND_1, 3001)
+    a = amp(f)
+    best = float(a.max())
+    for i in np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])) + 1:
+        r = scipy.optimize.minimize_scalar(
+            lambda v: -float(amp(v)[0]), bounds=(f[i - 1], f[i + 1]), method="bounded"
+        )
+        best = max(best, -float(r.fun))
+    return best
+
+
+def _two(device: str, inertance_ratio):
+    from absorber_opt.absorber import Host
+    from absorber_opt.design.objectives import hinf
+    from absorber_opt.design.problem import DesignProblem
+
+    p = DesignProblem(Host(HOST_M, HOST_K, 0.0))
+    for mu in MUS:
+        kw = {} if device == "tmd" else {"device": device, "inertance_ratio": inertance_ratio}
+        p.add_absorber(mu, (0.01, 0.6), BAND_1, **kw)
+    return p.minimize(hinf(BAND_1))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="two series inerters with inertance_ratio (0, 0.2) on the 1-DOF host: IPOPT stops "
+    "at Maximum_Iterations_Exceeded (1486 iterations) at a peak of 11.48, twice a local "
+    "search's 5.695 (one series absorber with the same bounds designs in 38)",
+)
+def test_two_series_inerters_design_on_a_1dof_host():
+    sol = _two("series", (0.0, 0.2)).solve("ipopt")
+    lo = [0.5, 0.01, 0.0] * 2
+    hi = [1.6, 0.6, 0.2] * 2
+
+    def j(x):
+        return _series_peak(np.clip(x, lo, hi))
+
+    nm = scipy.optimize.minimize(
+        j, [0.92, 0.1, 0.2, 1.02, 0.1, 0.2], method="Nelder-Mead", options={"maxiter": 3000}
+    )
+    assert sol.success, sol.status
+    assert sol.objective <= nm.fun * (1 + 1e-6)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the 2x cost target holds for one absorber only: two parallel inerters take 160 "
+    "IPOPT iterations against two TMDs' 39, two series (inertance_ratio (0.001, 0.2)) 1056",
+)
+@pytest.mark.parametrize("device, beta", [("parallel", (0.0, 0.2)), ("series", (0.001, 0.2))])
+def test_two_linked_absorbers_cost_at_most_twice_the_tmds_iterations(device, beta):
+    """Counted in iterations (as tests/test_devices.py counts one absorber's), not time."""
+    ref = _two("tmd", None).solve("ipopt")
+    sol = _two(device, beta).solve("ipopt")
+    assert ref.success and sol.success
+    assert sol.iterations <= 2 * ref.iterations

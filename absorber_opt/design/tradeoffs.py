@@ -445,17 +445,17 @@ def robust_design(
     return problem.absorbers_at(s), value, ok, status
 
 
-#: the objectives the scenario NLP takes (1-DOF host; a modal host: drive only)
+#: the objectives the scenario NLP takes, on a 1-DOF host and on a modal one
 ROBUST_KINDS = ("drive", "hinf", "h2")
 
 
 def _check_robust(problem: DesignProblem) -> None:
     """Refuse, in one line, what the scenario NLP does not take."""
     kind = problem.kind if problem.is_modal else problem.objective.kind
-    if problem.is_modal and kind != "drive":
+    if problem.is_modal and problem._on_response:
         raise ValueError(
-            f"robust_design: on a modal host the scenario NLP takes the drive objective "
-            f"only, not {kind!r}"
+            f"robust_design: on a modal host the scenario NLP takes the built-in "
+            f"{', '.join(ROBUST_KINDS)}, not the on_response objective {kind!r}"
         )
     if kind not in ROBUST_KINDS:
         raise ValueError(
@@ -487,8 +487,8 @@ def _scenario_terms(problem: DesignProblem, s, factors: np.ndarray, objs, states
     """Per scenario, the CasADi quantities whose maximum is its objective (one for
     ``drive`` and ``h2``; ``hinf``: the squared amplification at its live epigraph
     points), from the scenario objective's own ``expressions`` hook."""
-    if problem.is_modal:
-        return [[_modal_scenario_term(problem, s, fac)] for fac in factors]
+    if problem.is_modal:  # each scenario's own terms (ModalScenario)
+        return [obj.terms(s, state) for obj, state in zip(objs, states, strict=True)]
     n, h = len(problem.specs), problem.host
     ma, ca, ka = problem.physical(s)
     links = problem.links(s)
@@ -517,32 +517,129 @@ def _scenario_links(links: list, fz: np.ndarray) -> list:
     ]
 
 
-def _modal_scenario_term(problem, s, fac):
-    """The drive objective of one scenario on a modal host (CasADi MX): the host's modes
-    and the drive frequencies scaled, each absorber mistuned, as [`scenario_value`][]
-    evaluates it."""
-    import copy
+class ModalScenario:
+    """One scenario's objective on a modal host, as the scenario NLP takes it: the modal
+    problem on the scenario's host (every mode and the residual scaled, [`perturbed`][];
+    ``drive``: its frequencies times the rotor speed factor), each absorber mistuned by the
+    scenario's factors, as [`scenario_value`][] evaluates it.
 
-    import casadi as cs
+    ``drive`` is one exact term. ``hinf`` is an epigraph: the squared weighted amplitude
+    of every output of every load case at the state's frequency points (Hz), refined by
+    exchange (the scenario's true peaks above its level are added) until its true squared
+    peak is within ``rtol`` of the level. ``h2`` is the scenario host's graded quadrature
+    over the bands, regraded to each solved design until it agrees with the converged
+    value within ``rtol``.
 
-    n = len(problem.specs)
-    scenario = copy.copy(problem)
-    scenario.host, _ = perturbed(problem.host, (), fac[:2])
-    scenario.load_cases = [
-        dataclasses.replace(c, frequencies_hz=tuple(f * fac[1] for f in c.frequencies_hz))
-        for c in problem.load_cases
-    ]
-    ma, ca, ka = problem.physical(s)
-    ft, fz = fac[2 : 2 + n], fac[2 + n :]
-    ca_i = [ca[j] * ft[j] * fz[j] for j in range(n)]
-    a = cs.vertcat(*ma, *ca_i, *[ka[j] * ft[j] ** 2 for j in range(n)])
-    fun = scenario._point_function()
-    k, total = scenario.host.reference_stiffness, 0
-    for c in scenario.load_cases:
-        o2, wo = scenario._measured(*scenario._mapped(fun, a, c, c.frequencies_hz))
-        amps = cs.sqrt(o2) * (k / c.scale_N)
-        total = total + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
-    return total
+    Parameters
+    ----------
+    problem : ModalDesignProblem
+        The nominal problem (``drive``, ``hinf`` or ``h2``).
+    factors : numpy.ndarray
+        The scenario, a row of [`scenarios`][], shape ``(2 + 2 N,)``.
+    """
+
+    def __init__(self, problem, factors: np.ndarray):
+        import copy
+
+        self.nominal, self.factors = problem, np.asarray(factors, dtype=float)
+        self.problem = copy.copy(problem)  # the scenario's: its host, its frequencies
+        self.problem.host, _ = perturbed(problem.host, (), self.factors[:2])
+        if problem.kind == "drive":
+            self.problem.load_cases = [
+                dataclasses.replace(
+                    c, frequencies_hz=tuple(f * factors[1] for f in c.frequencies_hz)
+                )
+                for c in problem.load_cases
+            ]
+        default = {"hinf": 1e-6, "h2": 1e-8}.get(problem.kind, 0.0)  # the modal solve's
+        self.rtol = float(getattr(problem.objective, "rtol", default))
+        self.max_rounds = int(getattr(problem.objective, "max_rounds", 30))
+        self.epigraph = problem.kind == "hinf"
+
+    def absorbers(self, s) -> tuple[Absorber, ...]:
+        """The scenario's absorbers at the scaled nominal design ``s``."""
+        return perturbed(self.nominal.host, self.nominal.absorbers_at(s), self.factors)[1]
+
+    def initial_state(self, s):
+        """``hinf``: the epigraph points (Hz), 60 a band and the start design's peaks;
+        ``h2``: the quadrature rule graded to the start design and that design; else None."""
+        p, absorbers = self.problem, self.absorbers(s)
+        if p.kind == "hinf":
+            grid = [np.linspace(lo, hi, 60) for lo, hi in p.bands_hz]
+            return np.unique(np.concatenate([*grid, [q[0] for q in p.peak_table(absorbers)]]))
+        if p.kind == "h2":
+            return p.h2_rule([absorbers]), [absorbers]
+        return None
+
+    def coupling(self, s):
+        """The point function's absorber vector of the scenario (CasADi MX): masses (kg),
+        damping (N s/m) times ``f_t f_z``, stiffness (N/m) times ``f_t^2``, then a linked
+        device's inertance (kg) or loss factor (times ``f_z``), as [`perturbed`][]."""
+        import casadi as cs
+
+        n = len(self.nominal.specs)
+        ma, ca, ka = self.nominal.physical(s)
+        ft, fz = self.factors[2 : 2 + n], self.factors[2 + n :]
+        parts = [*ma, *[ca[j] * ft[j] * fz[j] for j in range(n)]]
+        parts += [ka[j] * ft[j] ** 2 for j in range(n)]
+        links = self.nominal.links(s)
+        if links is not None:
+            parts += [0.0 if ln is None else ln[1] for ln in _scenario_links(links, fz)]
+        return cs.vertcat(*parts)
+
+    def terms(self, s, state) -> list:
+        """The CasADi MX whose largest entry is the scenario's objective (squared for
+        ``hinf``, one column over its points, every load case and output)."""
+        import casadi as cs
+
+        p, a = self.problem, self.coupling(s)
+        fun, k, total, cols = p._point_function(), p.host.reference_stiffness, 0, []
+        for c in p.load_cases:
+            grid = (
+                c.frequencies_hz if p.kind == "drive" else state if self.epigraph else state[0][0]
+            )
+            o2, wo = p._measured(*p._mapped(fun, a, c, grid))
+            if p.kind == "drive":
+                amps = cs.sqrt(o2) * (k / c.scale_N)
+                total = total + cs.mtimes(cs.mtimes(cs.DM(wo).T, amps), cs.DM(c.weights))
+                continue
+            sq = cs.mtimes(cs.diag(cs.DM(wo**2 * (k / c.scale_N) ** 2)), o2)  # (n_out, n_f)
+            if self.epigraph:
+                cols.append(cs.vec(sq))
+            else:
+                total = total + p._h2_scale() * cs.mtimes(cs.sum1(sq), cs.DM(state[0][1]))
+        return [cs.vertcat(*cols)] if self.epigraph else [total]
+
+    def refine(self, s, state, level: float) -> tuple[bool, object]:
+        """``(done, next state)`` at the solved design ``s``: ``hinf`` done when the true
+        squared peak (the modal problem's numpy [`peak_table`][]) is within ``rtol`` of
+        ``level``, else its peaks above ``level`` added; ``h2`` done when the quadrature
+        agrees with the design's converged value within ``rtol``, else regraded."""
+        p, absorbers = self.problem, self.absorbers(s)
+        if p.kind == "hinf":
+            table = p.peak_table(absorbers)
+            if max(q[1] ** 2 for q in table) <= level * (1 + self.rtol):
+                return True, state
+            above = [q for q in table if q[1] ** 2 > level]
+            return False, np.unique(np.r_[state, *[_cluster(q) for q in above]])
+        if p.kind == "h2":
+            designs = list(state[1])
+            gap, rule = p._h2_regraded(
+                absorbers, state[0], designs, p.evaluate(absorbers), self.rtol
+            )
+            return gap <= self.rtol, (rule, designs)
+        return True, state
+
+
+def _cluster(peak: tuple) -> np.ndarray:
+    """Epigraph points (Hz) at a peak ``(f, value, row, lo, hi)`` of
+    [`peak_table`][absorber_opt.design.modal_problem.ModalDesignProblem.peak_table] and
+    beside it, within its valleys: the next design moves the peak a little, and a point on
+    either side holds it there (the peak alone converged linearly, 17 solves on a 3-dof
+    chain)."""
+    f, lo, hi = peak[0], peak[3], peak[4]
+    d = min(f - lo, hi - f) if lo < f < hi else max(hi - lo, f * 1e-2)
+    return np.clip(f + d * np.array([-1e-2, -2e-3, 0.0, 2e-3, 1e-2]), lo, hi)
 
 
 def _mass_row(problem, s) -> tuple | None:
@@ -563,16 +660,24 @@ def _scenario_nlp(problem: DesignProblem, factors, options, k: int | None, s0):
     success, status)."""
     n_s = len(factors)
     n_u = 0 if k is None or k >= n_s else n_s
-    objs, states, rounds = None, None, 1  # a modal host: its drive term is exact
-    if not problem.is_modal:
+    if problem.is_modal:  # each scenario's modal problem, on its own host
+        objs = [ModalScenario(problem, fac) for fac in factors]
+        states = [obj.initial_state(s0) for obj in objs]
+        rounds = 1 if problem.kind == "drive" else objs[0].max_rounds
+    else:
         objs = [_scenario_objective(problem, fac[1]) for fac in factors]
         states = _initial_states(problem, objs, s0, factors)
         rounds = problem.objective.max_rounds
     s = s0
     for r in range(rounds):
         x0 = _scenario_start(problem, s, factors, k if n_u else None, r == 0)
-        s, t, u, j, ok, status = _scenario_solve(problem, factors, objs, states, options, x0, k)
-        if not ok or problem.is_modal:
+        opts = options
+        if problem.is_modal and r:  # a re-solve starts at the last design: warm
+            from absorber_opt.design.solvers.peak_tracking import WARM_OPTIONS
+
+            opts = WARM_OPTIONS | (options or {})
+        s, t, u, j, ok, status = _scenario_solve(problem, factors, objs, states, opts, x0, k)
+        if not ok:
             return s, ok, status
         states, above = _scenario_refine(problem, factors, objs, states, s, t, u, j)
         if not above:
@@ -599,7 +704,9 @@ def _initial_states(problem: DesignProblem, objs, s0, factors) -> list:
 def _level(problem: DesignProblem, values: np.ndarray) -> np.ndarray:
     """The NLP's level of objective values (``hinf``: the squared peaks)."""
     obj = problem.objective
-    if problem.is_modal or not obj.epigraph:
+    if problem.is_modal:
+        return values**2 if problem.kind == "hinf" else values
+    if not obj.epigraph:
         return values
     return np.array([obj.epigraph_level(float(v)) for v in values])
 
@@ -636,7 +743,7 @@ def _scenario_solve(problem: DesignProblem, factors, objs, states, options, x0, 
     # one column per scenario: a Python operation per point cost as much as the solve
     g = [cs.vertcat(*qs) - (t + u[i] if n_u else t) for i, qs in enumerate(terms)]
     f = t + cs.sum1(u) / (n_s - k) if n_u else t
-    n_g = sum(len(qs) for qs in terms)
+    n_g = sum(gi.size1() for gi in g)
     lbg, ubg = [-math.inf] * n_g, [0.0] * n_g
     if (row := _mass_row(problem, s)) is not None:
         g.append(row[0])
@@ -649,7 +756,7 @@ def _scenario_solve(problem: DesignProblem, factors, objs, states, options, x0, 
     r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
     xs = np.array(r["x"]).ravel()
-    first = cs.Function("first", [x], [cs.vertcat(*[qs[0] for qs in terms])])
+    first = cs.Function("first", [x], [cs.vertcat(*[qs[0][0] for qs in terms])])
     j = np.array(first(xs)).ravel()
     sx = np.clip(xs[:nvar], 0.0, 1.0)
     ok, status = bool(stats.get("success")), str(stats.get("return_status"))
@@ -661,6 +768,13 @@ def _scenario_refine(problem: DesignProblem, factors, objs, states, s, t, u, j):
     scenario's host and absorbers), given the level it was held to (epigraph: ``t + u_i``)
     or the value the NLP optimised. Returns (the next states, how many were not done)."""
     absorbers, out, above = problem.absorbers_at(s), [], 0
+    if problem.is_modal:  # ModalScenario.refine, on the scenario's own problem
+        for i, (obj, state) in enumerate(zip(objs, states, strict=True)):
+            level = t + (u[i] if len(u) else 0.0) if obj.epigraph else float(j[i])
+            done, state = obj.refine(s, state, level)
+            above += not done
+            out.append(state)
+        return out, above
     for i, (obj, state, fac) in enumerate(zip(objs, states, factors, strict=True)):
         host, absorbers_i = perturbed(problem.host, absorbers, fac)
         level = t + (u[i] if len(u) else 0.0) if obj.epigraph else float(j[i])

@@ -39,7 +39,7 @@ percentiles and in the worst scenario, and "red. p5": the reduction 1 - J/J_bare
 5th percentile (95 % of the scenarios reduce the bare host's response by at least this).
 
 --robust N adds the design that minimises the worst case over N scenarios in one NLP
-(drive, hinf or h2; a modal study: drive), or with --percentile P their P-th percentile,
+(drive, hinf or h2, on a 1-DOF or a modal study), or with --percentile P their P-th percentile,
 evaluated under the same Monte Carlo. The rotor speed scales the drive frequencies and a
 1-DOF hinf objective's bands. --json prints {"tolerances", "samples", "designs", "robust"}.
 Exit code 0; 1 if a solve fails; 2 for bad input.
@@ -182,11 +182,10 @@ def _robustness(args: argparse.Namespace) -> int:
     prob = st.problem()
     prob.check()
     kind = prob.kind if prob.is_modal else prob.objective.kind
-    if args.robust and kind not in (("drive",) if prob.is_modal else ROBUST_KINDS):
-        where = "a modal study takes drive only" if prob.is_modal else "drive, hinf or h2 only"
+    if args.robust and kind not in ROBUST_KINDS:
         raise InputError(
             f"{args.study}: [objective] kind: --robust: the scenario-robust design takes "
-            f"{where}, not {kind!r} (leave out --robust for the Monte Carlo)"
+            f"drive, hinf or h2 only, not {kind!r} (leave out --robust for the Monte Carlo)"
         )
     to = [i for i, spec in enumerate(st.specs) if spec.get("inerter_to") is not None]
     if args.robust and to:  # robust_design's scenario NLP has no inerter to a dof

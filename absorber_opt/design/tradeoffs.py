@@ -565,8 +565,9 @@ class ModalScenario:
         ``h2``: the quadrature rule graded to the start design and that design; else None."""
         p, absorbers = self.problem, self.absorbers(s)
         if p.kind == "hinf":
+            peaks = np.array([q[0] for q in p.peak_table(absorbers)])
             grid = [np.linspace(lo, hi, 60) for lo, hi in p.bands_hz]
-            return np.unique(np.concatenate([*grid, [q[0] for q in p.peak_table(absorbers)]]))
+            return np.unique(np.concatenate([*grid, peaks])), peaks
         if p.kind == "h2":
             return p.h2_rule([absorbers]), [absorbers]
         return None
@@ -596,7 +597,11 @@ class ModalScenario:
         fun, k, total, cols = p._point_function(), p.host.reference_stiffness, 0, []
         for c in p.load_cases:
             grid = (
-                c.frequencies_hz if p.kind == "drive" else state if self.epigraph else state[0][0]
+                c.frequencies_hz
+                if p.kind == "drive"
+                else state[0]
+                if self.epigraph
+                else state[0][0]
             )
             o2, wo = p._measured(*p._mapped(fun, a, c, grid))
             if p.kind == "drive":
@@ -621,7 +626,8 @@ class ModalScenario:
             if max(q[1] ** 2 for q in table) <= level * (1 + self.rtol):
                 return True, state
             above = [q for q in table if q[1] ** 2 > level]
-            return False, np.unique(np.r_[state, *[_cluster(q) for q in above]])
+            points = np.r_[state[0], *[_cluster(q, state[1]) for q in above]]
+            return False, (np.unique(points), np.r_[state[1], [q[0] for q in above]])
         if p.kind == "h2":
             designs = list(state[1])
             gap, rule = p._h2_regraded(
@@ -631,15 +637,21 @@ class ModalScenario:
         return True, state
 
 
-def _cluster(peak: tuple) -> np.ndarray:
+def _cluster(peak: tuple, previous: np.ndarray) -> np.ndarray:
     """Epigraph points (Hz) at a peak ``(f, value, row, lo, hi)`` of
     [`peak_table`][absorber_opt.design.modal_problem.ModalDesignProblem.peak_table] and
-    beside it, within its valleys: the next design moves the peak a little, and a point on
-    either side holds it there (the peak alone converged linearly, 17 solves on a 3-dof
-    chain)."""
+    either side of it, within its valleys, at fractions of the step the peak made from the
+    nearest peak added before (``previous``, Hz; none: 1 % of the distance to a valley).
+
+    Why: the peak alone is a bisection, the next design hides its peak between two points
+    (the squared gap fell 4 times a solve, 17 solves on a 3-dof chain); points beside it
+    at the scale it moves on bracket the next peak closely."""
     f, lo, hi = peak[0], peak[3], peak[4]
     d = min(f - lo, hi - f) if lo < f < hi else max(hi - lo, f * 1e-2)
-    return np.clip(f + d * np.array([-1e-2, -2e-3, 0.0, 2e-3, 1e-2]), lo, hi)
+    near = previous[(previous >= lo) & (previous <= hi)]
+    step = min(float(np.abs(near - f).min()), 1e-2 * d) if near.size else 1e-2 * d
+    offsets = max(step, 1e-9 * f) * np.array([0.0, 0.125, 0.25, 0.5, 1.0])
+    return np.clip(f + np.r_[-offsets[1:], offsets], lo, hi)
 
 
 def _mass_row(problem, s) -> tuple | None:

@@ -194,19 +194,3 @@ def test_percentile_hinf_is_the_kth_smallest_peak_and_beats_its_rivals():
     rivals = [design_of(prob.solve("ipopt").absorbers), (0.1, 50.0), (0.2, 60.0)]
     for r in rivals:
         assert value <= np.sort([peak(fac, *r) for fac in factors])[k - 1] * (1 + 1e-7)
-
-
-def test_a_modal_hinf_problem_is_refused_in_one_line():
-    from absorber_opt.design.modal_host import modal_host
-    from absorber_opt.model import MCK
-
-    m, k = np.diag([1.0, 1.0]), np.array([[2e4, -1e4], [-1e4, 1e4]])  # kg, N/m
-    mck = MCK(m, 1e-4 * k, k, ("x1", "x2"), attachment_dof="x2")
-    host = modal_host(mck, ["x1", "x2"], n_modes=2, reference="x2")
-    prob = DesignProblem(host)
-    prob.add_absorber("x2", 0.05, (0.01, 0.5), (5.0, 30.0))
-    prob.add_load_case({"x2": 1.0}, [15.0])
-    prob.minimize("hinf", bands_hz=[(5.0, 30.0)])
-    with pytest.raises(ValueError) as exc:
-        robust_design(prob, np.ones((1, 4)))
-    assert "drive objective only, not 'hinf'" in str(exc.value) and "\n" not in str(exc.value)

@@ -196,3 +196,95 @@ def test_psd_h2_on_a_modal_host_is_refused_in_one_line():
     with pytest.raises(ValueError) as exc:
         robust_design(prob, np.ones((1, 4)))
     assert "not 'psd_h2'" in str(exc.value) and "\n" not in str(exc.value)
+
+
+# ----------------------------------------------------------------------------- the CLI
+STUDY = """
+[meta]
+title = "Test beam, modal host: tip absorber, hinf over the first mode's band"
+[host]
+kind = "modal"
+model = "test_beam"
+method = "lumped"
+segments = 10
+modes = 3
+residual = true
+reference = "w10"
+reference_mass = "modal"
+[objective]
+kind = "hinf"
+band_hz = [10.0, 30.0]
+[[absorbers]]
+at = "w10"
+mass_ratio = 0.05
+damping_ratio = [0.005, 0.5]
+tuning_hz = [10.0, 30.0]
+[[load_cases]]
+name = "tip force"
+forces = [{ dof = "w10", amplitude_N = 1.0, phase_deg = 0.0 }]
+frequencies_hz = [20.0]
+[[outputs]]
+dof = "w10"
+weight = 1.0
+[[outputs]]
+dof = "w6"
+weight = 0.5
+"""
+
+
+def beam_peak(host, fac, absorber, band=(10.0, 30.0), n=4001) -> float:
+    """The study's hinf in one scenario by modal superposition of the host's modes (its
+    frequencies times ``f_h``, damping ratios kept, residual over ``f_h^2``) with the
+    absorber's point impedance at w10; a dense grid, then golden sections."""
+    i10, i6 = host.points.index("w10"), host.points.index("w6")
+    w_r = 2 * np.pi * host.frequencies_hz * fac[0]
+    k_ref = w_r[0] ** 2 * host.reference_mass
+    m, k, c = absorber.mass, absorber.stiffness * fac[2] ** 2, absorber.damping * fac[2] * fac[3]
+
+    def y(f):
+        w = 2 * np.pi * np.atleast_1d(f)[:, None]
+        den = w_r**2 - w**2 + 2j * host.damping_ratios * w_r * w
+
+        def H(a, b):  # the receptance between points a and b
+            modal = (host.shapes[a] * host.shapes[b] / den).sum(1)
+            return modal + host.residual[a, b] / fac[0] ** 2
+
+        z = -(w[:, 0] ** 2) * m * (k + 1j * w[:, 0] * c) / (k - m * w[:, 0] ** 2 + 1j * w[:, 0] * c)
+        xp = H(i10, i10) / (1 + H(i10, i10) * z)
+        x6 = H(i6, i10) - H(i6, i10) * z * xp
+        return np.array([np.abs(xp), 0.5 * np.abs(x6)]) * k_ref
+
+    f = np.linspace(*band, n)
+    v = y(f)
+    best = float(v.max())
+    for r, vr in enumerate(v):
+        for j in np.flatnonzero((vr[1:-1] >= vr[:-2]) & (vr[1:-1] >= vr[2:])) + 1:
+            a, b = f[j - 1], f[j + 1]
+            for _ in range(30):
+                cc, dd = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
+                yc, yd = y([cc, dd])[r]
+                a, b = (a, dd) if yc > yd else (cc, b)
+            best = max(best, float(y([0.5 * (a + b)])[r, 0]))
+    return best
+
+
+def test_robustness_cli_on_a_modal_hinf_study(tmp_path, capsys):
+    import json
+
+    from absorber_opt.cli import main
+    from absorber_opt.design.study import load_study
+
+    path = tmp_path / "beam_modal_hinf.toml"
+    path.write_text(STUDY)
+    assert main(["robustness", str(path), "--robust", "4", "--samples", "20"]) == 0
+    table = capsys.readouterr().out
+    assert any(line.startswith("robust ") for line in table.splitlines()), table
+    assert main(["robustness", str(path), "--robust", "4", "--samples", "20", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["robust"]
+    (a,) = out["absorbers"]
+    host = load_study(str(path)).problem().host
+    factors = scenarios(4, 1, Tolerances(), seed=1)  # the CLI's: its seed (0) + 1
+    absorber = type("A", (), {"mass": a["mass_kg"], "stiffness": a["stiffness_N_per_m"]})()
+    absorber.damping = a["damping_Ns_per_m"]
+    worst_peak = max(beam_peak(host, fac, absorber) for fac in factors)
+    assert out["value"] == pytest.approx(worst_peak, rel=1e-7)

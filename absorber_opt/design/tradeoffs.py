@@ -16,7 +16,8 @@ scenario.
 
 [`robust_design`][] minimises the worst case (or a percentile) of the objective over such
 scenarios: ``drive``, ``hinf`` (refined by exchange of each scenario's true peaks) and
-``h2`` on a 1-DOF host, ``drive`` on a modal one.
+``h2``, on a 1-DOF host and on a modal one (there each scenario is the modal problem on its
+perturbed host: hinf over its bands, every load case and output; h2 its graded quadrature).
 """
 
 from __future__ import annotations
@@ -403,8 +404,10 @@ def robust_design(
     Parameters
     ----------
     problem : DesignProblem
-        A 1-DOF problem with the ``drive``, ``hinf`` or ``h2`` objective, or a modal
-        problem with ``drive``.
+        A 1-DOF or a modal problem with the ``drive``, ``hinf`` or ``h2`` objective (a
+        modal hinf over its bands, every load case and output; its tolerance ``rtol`` and
+        ``max_rounds`` its objective's: hinf's 1e-11 on the squared peak and 30 solves,
+        stricter than the plain modal solve's 1e-6).
     factors : numpy.ndarray
         The scenarios, shape ``(S, 2 + 2 N)`` (one row is taken as one scenario).
     options : dict, optional
@@ -427,7 +430,8 @@ def robust_design(
     Raises
     ------
     ValueError
-        Another objective, ``hinf`` or ``h2`` on a modal host, an inerter to another dof,
+        Another objective (``psd_h2``, ``chatter``, an ``on_response`` one), an inerter to
+        another dof,
         or a percentile outside (0, 100].
     """
     problem.check()
@@ -487,7 +491,7 @@ def _scenario_terms(problem: DesignProblem, s, factors: np.ndarray, objs, states
     """Per scenario, the CasADi quantities whose maximum is its objective (one for
     ``drive`` and ``h2``; ``hinf``: the squared amplification at its live epigraph
     points), from the scenario objective's own ``expressions`` hook."""
-    if problem.is_modal:  # each scenario's own terms (ModalScenario)
+    if problem.is_modal:  # each scenario's own terms (_ModalScenario)
         return [obj.terms(s, state) for obj, state in zip(objs, states, strict=True)]
     n, h = len(problem.specs), problem.host
     ma, ca, ka = problem.physical(s)
@@ -517,7 +521,7 @@ def _scenario_links(links: list, fz: np.ndarray) -> list:
     ]
 
 
-class ModalScenario:
+class _ModalScenario:
     """One scenario's objective on a modal host, as the scenario NLP takes it: the modal
     problem on the scenario's host (every mode and the residual scaled, [`perturbed`][];
     ``drive``: its frequencies times the rotor speed factor), each absorber mistuned by the
@@ -673,7 +677,7 @@ def _scenario_nlp(problem: DesignProblem, factors, options, k: int | None, s0):
     n_s = len(factors)
     n_u = 0 if k is None or k >= n_s else n_s
     if problem.is_modal:  # each scenario's modal problem, on its own host
-        objs = [ModalScenario(problem, fac) for fac in factors]
+        objs = [_ModalScenario(problem, fac) for fac in factors]
         states = [obj.initial_state(s0) for obj in objs]
         rounds = 1 if problem.kind == "drive" else objs[0].max_rounds
     else:
@@ -780,7 +784,7 @@ def _scenario_refine(problem: DesignProblem, factors, objs, states, s, t, u, j):
     scenario's host and absorbers), given the level it was held to (epigraph: ``t + u_i``)
     or the value the NLP optimised. Returns (the next states, how many were not done)."""
     absorbers, out, above = problem.absorbers_at(s), [], 0
-    if problem.is_modal:  # ModalScenario.refine, on the scenario's own problem
+    if problem.is_modal:  # _ModalScenario.refine, on the scenario's own problem
         for i, (obj, state) in enumerate(zip(objs, states, strict=True)):
             level = t + (u[i] if len(u) else 0.0) if obj.epigraph else float(j[i])
             done, state = obj.refine(s, state, level)

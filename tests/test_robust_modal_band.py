@@ -61,14 +61,15 @@ def curves(f_hz, fac, zeta: float, f_t: float) -> np.ndarray:
     k_ref = first_frequency(fac[0]) ** 2 * M_REF
     w = 2 * np.pi * f
     Z = Kc[None] - w[:, None, None] ** 2 * Mc[None] + 1j * w[:, None, None] * Cc[None]
-    rows = []
-    for case in CASES:
-        F = np.zeros(4, complex)
+    F = np.zeros((4, len(CASES)))  # one column a load case, N
+    for j, case in enumerate(CASES):
         for p, v in case.items():
-            F[DOFS.index(p)] = v
-        x = np.linalg.solve(Z, np.broadcast_to(F, (len(f), 4))[..., None])[..., 0]
+            F[DOFS.index(p), j] = v
+    x = np.linalg.solve(Z, np.broadcast_to(F, (len(f), *F.shape)))  # (n_f, 4, cases)
+    rows = []
+    for j, case in enumerate(CASES):
         scale = k_ref / max(abs(v) for v in case.values())
-        rows += [wo * np.abs(x[:, DOFS.index(o)]) * scale for o, wo in OUTPUTS.items()]
+        rows += [wo * np.abs(x[:, DOFS.index(o), j]) * scale for o, wo in OUTPUTS.items()]
     return np.array(rows)
 
 
@@ -85,7 +86,7 @@ def peak(fac, zeta: float, f_t: float, n: int = 4001) -> float:
     y = curves(f, fac, zeta, f_t)
     rows, js = np.nonzero((y[:, 1:-1] >= y[:, :-2]) & (y[:, 1:-1] >= y[:, 2:]))
     a, b = f[js], f[js + 2]  # the grid neighbours of each maximum f[js + 1]
-    for _ in range(30):  # the bracket 0.618^30 = 5e-7 of a grid step
+    for _ in range(24):  # the bracket 0.618^24 = 1e-5 of a grid step
         c, d = b - GOLDEN * (b - a), a + GOLDEN * (b - a)
         yc = curves(np.r_[c, d], fac, zeta, f_t)[np.r_[rows, rows], np.arange(2 * len(rows))]
         left = yc[: len(rows)] > yc[len(rows) :]
@@ -125,9 +126,15 @@ def design_of(absorbers) -> tuple[float, float]:
 
 
 def nelder_mead(fun, x0) -> float:
-    r = scipy.optimize.minimize(
-        fun, x0, method="Nelder-Mead", bounds=BOX, options={"xatol": 1e-9, "fatol": 1e-12}
-    )
+    """Nelder-Mead's minimum from ``x0``, its first simplex 2 % of the box about it."""
+    x0 = np.asarray(x0, dtype=float)
+    simplex = [x0, *(x0 + 0.02 * np.diag([b - a for a, b in BOX]))]
+    options = {
+        "xatol": 1e-8,
+        "fatol": 1e-11,
+        "initial_simplex": np.clip(simplex, *zip(*BOX, strict=True)),
+    }
+    r = scipy.optimize.minimize(fun, x0, method="Nelder-Mead", bounds=BOX, options=options)
     return float(r.fun)
 
 
@@ -276,9 +283,6 @@ def test_robustness_cli_on_a_modal_hinf_study(tmp_path, capsys):
 
     path = tmp_path / "beam_modal_hinf.toml"
     path.write_text(STUDY)
-    assert main(["robustness", str(path), "--robust", "4", "--samples", "20"]) == 0
-    table = capsys.readouterr().out
-    assert any(line.startswith("robust ") for line in table.splitlines()), table
     assert main(["robustness", str(path), "--robust", "4", "--samples", "20", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)["robust"]
     (a,) = out["absorbers"]

@@ -292,3 +292,27 @@ def test_robustness_cli_on_a_modal_hinf_study(tmp_path, capsys):
     absorber.damping = a["damping_Ns_per_m"]
     worst_peak = max(beam_peak(host, fac, absorber) for fac in factors)
     assert out["value"] == pytest.approx(worst_peak, rel=1e-7)
+
+
+def test_worst_case_modal_drive_takes_a_hysteretic_absorber():
+    # its loss factor is a linked device's extra in the coupling: the drive scenario NLP
+    # left it out and failed inside CasADi ("Error in Function::call for 'coupled_point'")
+    mck = MCK(M, C, K, DOFS, attachment_dof="x3")
+    host = modal_host(mck, list(DOFS), n_modes=3, reference="x3", reference_mass=M_REF)
+    prob = DesignProblem(host)
+    prob.add_absorber("x3", MU, tuning_hz=BOX[1], device="hysteretic", loss_factor=(0.02, 0.6))
+    prob.add_load_case({"x3": 1.0}, [7.0])
+    absorbers, value, ok, status = robust_design(prob.minimize("drive"), FACTORS)
+    assert ok, status
+    (a,) = absorbers
+
+    def drive(fac) -> float:  # |x3| k_ref / F at 7 Hz, the absorber k (1 + i eta) to x3
+        k_a = a.stiffness * fac[2] ** 2 * (1 + 1j * a.loss_factor * fac[3])
+        Z = np.zeros((4, 4), complex)
+        Z[:3, :3] = K * fac[0] ** 2 - (2 * np.pi * 7.0) ** 2 * M + 2j * np.pi * 7.0 * C * fac[0]
+        Z[3, 3] = -((2 * np.pi * 7.0) ** 2) * a.mass
+        Z[np.ix_([2, 3], [2, 3])] += k_a * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        x = np.linalg.solve(Z, np.array([0.0, 0.0, 1.0, 0.0]))
+        return abs(x[2]) * first_frequency(fac[0]) ** 2 * M_REF
+
+    assert value == pytest.approx(max(drive(fac) for fac in FACTORS), rel=1e-9)

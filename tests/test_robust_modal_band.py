@@ -316,3 +316,18 @@ def test_worst_case_modal_drive_takes_a_hysteretic_absorber():
         return abs(x[2]) * first_frequency(fac[0]) ** 2 * M_REF
 
     assert value == pytest.approx(max(drive(fac) for fac in FACTORS), rel=1e-9)
+
+
+def test_a_stroke_limit_is_refused_in_one_line_not_ignored(tmp_path, capsys):
+    # the scenario NLP builds no stroke rows: its design would not meet the limit
+    prob = problem("hinf").subject_to(stroke_m=1e-3)
+    with pytest.raises(ValueError) as exc:
+        robust_design(prob, FACTORS)
+    assert "stroke_m" in str(exc.value) and "\n" not in str(exc.value)
+    from absorber_opt.cli import main
+
+    path = tmp_path / "stroke.toml"
+    path.write_text(STUDY + "[constraints]\nstroke_m = 0.002\n")
+    assert main(["robustness", str(path), "--robust", "3", "--samples", "5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "[constraints] stroke_m" in err[0] and str(path) in err[0], err

@@ -193,6 +193,11 @@ def _robustness(args: argparse.Namespace) -> int:
             f"{st.source}: absorbers[{to[0]}].inerter_to: --robust: the scenario-robust "
             "design takes no tmdi with inerter_to (leave out --robust for the Monte Carlo)"
         )
+    if args.robust and getattr(st, "stroke_m", None) is not None:  # robust_design refuses it
+        raise InputError(
+            f"{st.source}: [constraints] stroke_m: --robust: the scenario-robust design takes "
+            "no stroke limit (leave out --robust for the Monte Carlo)"
+        )
     sol = prob.solve(st.methods[0], **st.solver_options.get(st.methods[0], {}))
     if not sol.success:
         raise SolveError(f"the nominal design failed: {sol.status}")

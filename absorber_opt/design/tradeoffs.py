@@ -467,6 +467,8 @@ def _check_robust(problem: DesignProblem) -> None:
         )
     if any(t is not None for t in getattr(problem, "inerter_to", ())):
         raise ValueError("robust_design: the scenario NLP takes no tmdi with inerter_to")
+    if getattr(problem, "stroke_m", None) is not None:  # its rows are not built: refused
+        raise ValueError("robust_design: the scenario NLP takes no stroke_m limit")
 
 
 def _percentile_rounds(problem, factors, options, k: int, s, ok: bool, status: str):

@@ -183,6 +183,7 @@ def test_worst_case_h2_over_scenarios():
     assert max(by_quad) <= rival * (1 + 1e-6)
 
 
+@pytest.mark.slow  # 5-11 s of CPU: CI's slow suite runs it
 def test_percentile_hinf_is_the_kth_smallest_peak_and_beats_its_rivals():
     prob = problem(hinf(BAND))
     factors = scenarios(4, 1, Tolerances(rpm_tol=0.03), seed=5)

@@ -165,6 +165,7 @@ def test_one_unit_scenario_is_the_plain_modal_hinf_solve():
     assert value == pytest.approx(peak(np.ones(4), *design_of(absorbers)), rel=1e-7)
 
 
+@pytest.mark.slow  # 5-11 s of CPU: CI's slow suite runs it
 def test_worst_case_modal_hinf_is_the_oracles_minimax():
     prob = problem(hinf([BAND], rtol=1e-8))  # on the squared peak: within 1e-6 of it
     nominal = design_of(prob.solve("ipopt").absorbers)
@@ -177,6 +178,7 @@ def test_worst_case_modal_hinf_is_the_oracles_minimax():
     assert value < worst(FACTORS, *nominal)  # and better than the nominal optimum
 
 
+@pytest.mark.slow  # 5-11 s of CPU: CI's slow suite runs it
 def test_percentile_modal_hinf_is_the_oracles_kth_smallest():
     factors = scenarios(4, 1, Tolerances(0.05, 0.03, 0.2), seed=5)
     absorbers, value, ok, status = robust_design(

@@ -139,3 +139,32 @@ def test_a_block_sweep_is_the_same_table_on_every_engine(tmp_path):
         run_sweep(design_block, tasks, tmp_path / engine, engine=engine, **kw)
         tables[engine] = (tmp_path / engine / TABLE).read_bytes()
     assert tables["processes"] == tables["serial"] == tables["dask"]
+
+
+def test_the_neighbour_started_solve_starts_from_the_neighbours_multipliers(monkeypatch):
+    """The warm solve gets the bound multipliers IPOPT itself ended the neighbour's solve
+    with (the oracle: the neighbour solved alone by the compiled solver), rebuilt from the
+    neighbour's row, so a resumed sweep starts from the same point."""
+    from absorber_opt.design.solvers.base import polish
+    from absorber_opt.design.solvers.ipopt import CompiledIpopt
+
+    tasks = design_tasks("beam_absorbers", "ipopt", [("excitation.rpm", RPMS[:2])])
+    starts = []
+    real = CompiledIpopt.solve
+    monkeypatch.setattr(
+        CompiledIpopt,
+        "solve",
+        lambda self, **kw: starts.append(kw.get("lam_x0")) or real(self, **kw),
+    )
+    list(design_block(tasks))
+    monkeypatch.undo()
+    lam0 = starts[-1]  # the second task's neighbour-started solve
+    assert lam0 is not None
+    prob = load_study("beam_absorbers", {"excitation.rpm": RPMS[0]}).problem()
+    own = CompiledIpopt(prob)
+    r = own.solve()
+    s = polish(prob, r["x"], r["lam_x"])
+    active = (s <= 0.0) | (s >= 1.0)
+    assert active.any()
+    assert lam0[active] == pytest.approx(r["lam_x"][active], rel=1e-5)
+    assert np.all(lam0[~active] == 0.0)

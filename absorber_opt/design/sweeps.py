@@ -500,7 +500,8 @@ def _load(task: dict, memo: dict):
 
 
 def _chain(task: dict, row: dict, memo: dict):
-    """The start a task's row gives its successor: ``(structure key, scaled design)``."""
+    """The start a task's row gives its successor: ``(structure key, scaled design,
+    problem)``."""
     study = _load(task, memo)
     method = task.get("method", "ipopt")
     if slow_path_reason(study, method):
@@ -509,7 +510,7 @@ def _chain(task: dict, row: dict, memo: dict):
 
 
 def _point(problem, key: str, row: dict):
-    """``(structure key, scaled design)`` of a solved row, or None if it failed."""
+    """``(structure key, scaled design, problem)`` of a solved row, or None if it failed."""
     from absorber_opt.design.absorber import Absorber
 
     if not row["success"]:
@@ -530,7 +531,7 @@ def _point(problem, key: str, row: dict):
                 **extra,
             )
         )
-    return key, np.clip(problem.scaled_from(absorbers), 0.0, 1.0)
+    return key, np.clip(problem.scaled_from(absorbers), 0.0, 1.0), problem
 
 
 def _solvers(key: str, problem, options: dict) -> tuple:
@@ -547,6 +548,29 @@ def _solvers(key: str, problem, options: dict) -> tuple:
     return _COMPILED[key]
 
 
+def _parameters(solver, problem) -> np.ndarray:
+    """The compiled solver's parameter vector for a problem of its structure: host m, c, k
+    (kg, N s/m, N/m), fixed absorber values, drive frequencies (Hz) and weights."""
+    obj = problem.objective
+    return solver.parameters(
+        host=problem.host,
+        fixed_values=[v for *_, v in problem.fixed],
+        frequencies_hz=list(obj.frequencies_hz),
+        weights=list(obj.weights),
+    )
+
+
+def _bound_multipliers(solver, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The bound multipliers of a design on its active bounds: the objective's gradient
+    at ``x`` and parameters ``p`` (KKT: ``grad f + lam_x = 0``), kept where its sign says
+    the bound holds the design, zero elsewhere. They start the neighbour-started solve
+    where the neighbour's optimum ended, as IPOPT's own multipliers would, from the row
+    alone (a resumed sweep starts from the same point)."""
+    _, grad = solver.solver.get_function("nlp_grad_f")(x, p)
+    g = np.array(grad, dtype=float).ravel()
+    return np.where(((x <= 0.0) & (g > 0)) | ((x >= 1.0) & (g < 0)), -g, 0.0)
+
+
 def _fast_row(study, problem, key: str, method: str, prev) -> dict:
     """One fast-path task: the better of the default-started and neighbour-started optima.
 
@@ -558,13 +582,7 @@ def _fast_row(study, problem, key: str, method: str, prev) -> dict:
     problem.check()
     options = study.solver_options.get(method, {}).get("options", {})
     cold, warm = _solvers(key, problem, options)
-    obj = problem.objective
-    p = cold.parameters(
-        host=problem.host,
-        fixed_values=[v for *_, v in problem.fixed],
-        frequencies_hz=list(obj.frequencies_hz),
-        weights=list(obj.weights),
-    )
+    p = _parameters(cold, problem)
 
     def optimum(r):
         absorbers = problem.absorbers_at(polish(problem, r["x"], r["lam_x"]))
@@ -573,7 +591,9 @@ def _fast_row(study, problem, key: str, method: str, prev) -> dict:
     best = optimum(cold.solve(p=p, x0=problem.start()))
     status = best[2]["status"]
     if prev is not None and prev[0] == key:
-        other = optimum(warm.solve(p=p, x0=prev[1]))
+        x0 = prev[1]
+        lam = _bound_multipliers(warm, x0, _parameters(warm, prev[2]))
+        other = optimum(warm.solve(p=p, x0=x0, lam_x0=lam))
         ok, now = best[2]["success"], other[2]["success"]
         if now and (not ok or other[0] < best[0] - BETTER_RTOL * abs(best[0])):
             best, status = other, f"{other[2]['status']} (from the neighbour's optimum)"

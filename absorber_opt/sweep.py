@@ -348,10 +348,12 @@ def _open_journal(path: Path):
     return os.fdopen(fd, "a", encoding="utf-8")
 
 
-def _append(fh, line: str) -> None:
-    """Append one line to the journal open as ``fh``, under its lock (see [`append_line`][])."""
+def _append(fh, line: str, sync: bool = True) -> None:
+    """Append one line to the journal open as ``fh``, under its lock (see [`append_line`][]);
+    ``sync`` False leaves the fsync to a later line (the line is in the file already: a
+    killed process loses none of it, only a crash of the machine could)."""
     fh.flush()
-    _locked_write(fh.fileno(), line.encode("utf-8"))
+    _locked_write(fh.fileno(), line.encode("utf-8"), sync)
 
 
 def append_line(path: str | os.PathLike, line: str) -> None:
@@ -372,10 +374,11 @@ def append_line(path: str | os.PathLike, line: str) -> None:
         os.close(fd)
 
 
-def _locked_write(fd: int, data: bytes) -> None:
+def _locked_write(fd: int, data: bytes, sync: bool = True) -> None:
     """Write ``data`` at the end of the file ``fd`` (opened O_APPEND) under an exclusive
-    ``flock``, then sync. A last line a killed writer cut (it died holding the lock, so
-    the lock is ours now) is cut off first: the new line never joins a fragment."""
+    ``flock``, then sync (unless ``sync`` is False). A last line a killed writer cut (it
+    died holding the lock, so the lock is ours now) is cut off first: the new line never
+    joins a fragment."""
     import fcntl
 
     fcntl.flock(fd, fcntl.LOCK_EX)
@@ -387,7 +390,8 @@ def _locked_write(fd: int, data: bytes) -> None:
             os.ftruncate(fd, size - len(tail) + cut + 1 if cut >= 0 else 0)
         while data:
             data = data[os.write(fd, data) :]
-        os.fsync(fd)
+        if sync:
+            os.fsync(fd)
     finally:
         fcntl.flock(fd, fcntl.LOCK_UN)
 
@@ -698,7 +702,8 @@ def _run_todo(
     block: int | None,
     bar: Callable,
 ) -> None:
-    """Run the tasks not done, journal each result as it arrives and add it to ``done``.
+    """Run the tasks not done, journal each result as it arrives and add it to ``done``
+    (a block sweep written here fsyncs its journal once per ``block`` lines and at the end).
 
     Parameters
     ----------
@@ -726,13 +731,21 @@ def _run_todo(
             work = runs(tasks, keys, done, block)
             where = (str(journal), identity)
             finished = _completed_runs(fn, work, engine, jobs, scheduler, where)
-        for task, result, written in finished:
-            result = _result(task, result)
-            key = key_of[task["id"]]
-            if not written:  # a worker that wrote it journaled it as it finished
-                _append(fh, _line(key, task, result))
-            done[key] = result
-            bar(1)
+        unsynced = 0  # a block sweep syncs once per `block` lines, and at the end
+        try:
+            for task, result, written in finished:
+                result = _result(task, result)
+                key = key_of[task["id"]]
+                if not written:  # a worker that wrote it journaled it as it finished
+                    unsynced += 1
+                    sync = block is None or unsynced >= block
+                    _append(fh, _line(key, task, result), sync)
+                    unsynced = 0 if sync else unsynced
+                done[key] = result
+                bar(1)
+        finally:
+            if unsynced:
+                os.fsync(fh.fileno())
 
 
 def run_sweep(

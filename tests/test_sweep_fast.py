@@ -168,3 +168,24 @@ def test_the_neighbour_started_solve_starts_from_the_neighbours_multipliers(monk
     assert active.any()
     assert lam0[active] == pytest.approx(r["lam_x"][active], rel=1e-5)
     assert np.all(lam0[~active] == 0.0)
+
+
+def test_a_serial_block_sweep_syncs_its_journal_once_per_block(tmp_path, monkeypatch):
+    """Every row is in the journal as it finishes (a killed sweep loses none), but the
+    fsync is paid once per block of rows and at the end, not once per row."""
+    import os
+
+    import absorber_opt.sweep as sweep_mod
+    from absorber_opt.sweep import JOURNAL
+
+    syncs = []
+    real = os.fsync
+    monkeypatch.setattr(sweep_mod.os, "fsync", lambda fd: syncs.append(fd) or real(fd))
+    axes = [("excitation.rpm", RPMS[:7])]
+    tasks = design_tasks("beam_absorbers", "ipopt", axes)
+    ident = design_identity("beam_absorbers", "ipopt", axes)
+    kw = dict(engine="serial", progress=False, identity=ident, check=check_row, block=5)
+    run_sweep(design_block, tasks, tmp_path / "s", **kw)
+    lines = (tmp_path / "s" / JOURNAL).read_text().splitlines()
+    assert len(lines) == len(tasks)
+    assert len(syncs) == 2  # 7 rows in blocks of 5: after row 5 and at the end

@@ -35,6 +35,7 @@ failed Solution whose status says why in one line.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 import time
@@ -639,7 +640,7 @@ def solve_ipopt(
     x0 = problem.start() if x0 is None else np.asarray(x0, dtype=float)
     tracked = _uses_tracking(problem, engine)
     if not tracked and engine == "auto" and (one := one_mode_problem(problem)) is not None:
-        return via_one_mode(problem, one, "ipopt", t0, x0=x0, options=options)
+        return _via_tmd_start(problem, one, t0, x0, given, options)
     fallback = False
     if tracked:
         x0, comp, r, ok, status, iterations, extra = _tracked(problem, x0, given, options, deadline)
@@ -669,6 +670,66 @@ def solve_ipopt(
         active_constraints=active,
         extra=extra,
     )
+
+
+#: a 1-DOF ``hinf`` with this many linked absorbers starts from its TMDs' start (`_tmd_start`)
+MIN_LINKED_START = 2
+
+
+def _via_tmd_start(problem: DesignProblem, one, t0: float, x0, given: bool, options):
+    """[`via_one_mode`][] of a 1-DOF ``hinf`` with linked devices, started (unless ``x0``
+    is ``given``) from [`_tmd_start`][] with peak_tracking's WARM_OPTIONS, that start's
+    iterations counted and ``extra["start"]`` saying so.
+
+    Why: from the middle of the box two series inerters took 1056 IPOPT iterations (two
+    TMDs, which track from their h2 optimum: 39), and with an inertance ratio down to 0
+    stopped at 1486 at twice the optimum's peak; two parallel ones took 160.
+    """
+    if given or len(problem.specs) < MIN_LINKED_START:
+        return via_one_mode(problem, one, "ipopt", t0, x0=x0, options=options)
+    from absorber_opt.design.solvers.peak_tracking import WARM_OPTIONS
+
+    label, pre, start = _tmd_start(problem, options)
+    warm = {**WARM_OPTIONS, **(options or {})} if label != "middle of the box" else options
+    sol = via_one_mode(problem, one, "ipopt", t0, x0=start, options=warm)
+    extra = {**sol.extra, "start": f"the equal TMDs' {label}"}
+    return _replace(sol, iterations=sol.iterations + pre, extra=extra)
+
+
+def _tmd_start(problem: DesignProblem, options) -> tuple[str, int, np.ndarray]:
+    """``(label, iterations, scaled start)``: the start of `_warm_start` (the h2 optimum)
+    of the TMDs of the same masses, tunings and bounds (a loss factor's range halved into a
+    damping ratio's), each made its device near its tuning: a ``tmdi``'s and a
+    ``parallel``'s inertance at its lower bound (0: that TMD exactly), a ``series``' at
+    its upper, its stiffness ``k + c^2 / b`` (the link ``k + i c w / (1 - i c / (b w))``
+    is ``k + c^2 / b + i c w`` to first order in ``c / (b w)``), a ``hysteretic``'s loss
+    factor ``c w_t / k = 2 zeta`` (its damping at the tuning)."""
+    twin = copy.copy(problem)
+    twin.specs = [_tmd_spec(spec) for spec in problem.specs]
+    label, pre, s = _warm_start(twin, twin.start(), options)
+    m = problem.host_mass
+    out = []
+    for spec, a in zip(problem.specs, twin.absorbers_at(s), strict=True):
+        device, k = spec.get("device", "tmd"), a.stiffness
+        b = spec.get("inertance_ratio", 0.0)
+        b = m * (b[1] if device == "series" else b[0]) if isinstance(b, tuple) else m * b
+        if device == "series":
+            k = k + a.damping**2 / b if b > 0 else k
+        eta = a.damping * math.sqrt(k / a.mass) / k if device == "hysteretic" else 0.0
+        damping = 0.0 if device == "hysteretic" else a.damping
+        out.append(_replace(a, device=device, stiffness=k, damping=damping, inertance=b,
+                            loss_factor=eta))
+    return label, pre, np.clip(problem.scaled_from(out), 0.0, 1.0)
+
+
+def _tmd_spec(spec: dict) -> dict:
+    """The TMD spec of a linked absorber's ``spec``: its mass, tuning and damping ratio (a
+    hysteretic one's loss factor halved)."""
+    out = {q: v for q, v in spec.items() if q in ("mass_ratio", "damping_ratio", "tuning_hz")}
+    if spec.get("device") == "hysteretic":
+        eta = spec["loss_factor"]
+        out["damping_ratio"] = tuple(0.5 * v for v in eta) if isinstance(eta, tuple) else 0.5 * eta
+    return out
 
 
 def _modal(problem, x0, options, rtol) -> Solution:

@@ -141,12 +141,6 @@ def _two(device: str, inertance_ratio):
     return p.minimize(hinf(BAND_1))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="two series inerters with inertance_ratio (0, 0.2) on the 1-DOF host: IPOPT stops "
-    "at Maximum_Iterations_Exceeded (1486 iterations) at a peak of 11.48, twice a local "
-    "search's 5.695 (one series absorber with the same bounds designs in 38)",
-)
 def test_two_series_inerters_design_on_a_1dof_host():
     sol = _two("series", (0.0, 0.2)).solve("ipopt")
     lo = [0.5, 0.01, 0.0] * 2
@@ -162,12 +156,22 @@ def test_two_series_inerters_design_on_a_1dof_host():
     assert sol.objective <= nm.fun * (1 + 1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the 2x cost target holds for one absorber only: two parallel inerters take 160 "
-    "IPOPT iterations against two TMDs' 39, two series (inertance_ratio (0.001, 0.2)) 1056",
+@pytest.mark.parametrize(
+    "device, beta",
+    [
+        ("parallel", (0.0, 0.2)),
+        pytest.param(
+            "series",
+            (0.001, 0.2),
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="two series inerters (inertance_ratio (0.001, 0.2)) take 287 IPOPT "
+                "iterations from the equal TMDs' start against two TMDs' 39: a tracked round "
+                "runs its 150 and loses its peaks",
+            ),
+        ),
+    ],
 )
-@pytest.mark.parametrize("device, beta", [("parallel", (0.0, 0.2)), ("series", (0.001, 0.2))])
 def test_two_linked_absorbers_cost_at_most_twice_the_tmds_iterations(device, beta):
     """Counted in iterations (as tests/test_devices.py counts one absorber's), not time."""
     ref = _two("tmd", None).solve("ipopt")

@@ -8,9 +8,10 @@ included. Every repetition solves the TMD and each device in turn (so load chang
 all alike), in CPU time of this process; a device's ratio is the median of the per-
 repetition ratios device / TMD, with their range as its spread. The outputs (velocity,
 acceleration, stroke, transmitted force, base excitation) are each the TMD's hinf of that
-output, timed the same way. Target (issue 22): each device and output within 2x the
-TMD's cost. ``python -m absorber_opt.bench.devices [--quick]``
-prints JSON.
+output, timed the same way. The rows ``2 x <device>`` put two absorbers of mass ratios
+0.03 and 0.02 (the same bounds) on the same host, their ratio against ``2 x tmd``'s.
+Target (issue 22): each device and output within 2x the TMD's cost.
+``python -m absorber_opt.bench.devices [--quick]`` prints JSON.
 """
 
 from __future__ import annotations
@@ -38,10 +39,14 @@ OUTPUTS = {
     "base absolute acc.": {"output": "acceleration", "load": "base", "motion": "absolute"},
 }
 TARGET_RATIO = 2.0
+#: the mass ratios of the two-absorber rows ``2 x <device>``
+PAIR_MASS_RATIOS = (0.03, 0.02)
+PAIR = "2 x "
 
 
 def problem(name: str):
-    """The one-absorber hinf problem with the device, or the TMD's output, ``name``."""
+    """The hinf problem of ``name``: one absorber of the device, or the TMD's output, or
+    (``"2 x <device>"``) two of the device."""
     from absorber_opt.absorber import Host
     from absorber_opt.design.objectives import hinf
     from absorber_opt.design.outputs import Output
@@ -55,8 +60,10 @@ def problem(name: str):
         p.add_absorber(0.05, (0.01, 0.6), BAND_HZ)
         p.minimize(hinf(BAND_HZ, **kw))
         return p
-    zeta = None if name == "hysteretic" else (0.01, 0.6)
-    p.add_absorber(0.05, zeta, BAND_HZ, device=name, **DEVICES[name])
+    device = name.removeprefix(PAIR)
+    zeta = None if device == "hysteretic" else (0.01, 0.6)
+    for mu in PAIR_MASS_RATIOS if name.startswith(PAIR) else (0.05,):
+        p.add_absorber(mu, zeta, BAND_HZ, device=device, **DEVICES[device])
     p.minimize(hinf(BAND_HZ))
     return p
 
@@ -71,16 +78,16 @@ def _solve(name: str) -> tuple[float, float, int, bool, float]:
 
 def run(quick: bool = False) -> dict:
     repeats = 2 if quick else 7
-    names = [*DEVICES, *OUTPUTS]
+    names = [*DEVICES, *OUTPUTS, *(PAIR + d for d in DEVICES)]
     for name in names:  # first solves load libraries and compile: not timed
         _solve(name)
     raw: dict[str, list] = {name: [] for name in names}
     for _ in range(repeats):
         for name in names:
             raw[name].append(_solve(name))
-    tmd = [r[0] for r in raw["tmd"]]
     rows = []
     for name, runs in raw.items():
+        tmd = [r[0] for r in raw[PAIR + "tmd" if name.startswith(PAIR) else "tmd"]]
         cpu = [r[0] for r in runs]
         ratios = [c / t for c, t in zip(cpu, tmd, strict=True)]
         rows.append(

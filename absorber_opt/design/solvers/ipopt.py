@@ -683,9 +683,12 @@ def _via_tmd_start(problem: DesignProblem, one, t0: float, x0, given: bool, opti
 
     Why: from the middle of the box two series inerters took 1056 IPOPT iterations (two
     TMDs, which track from their h2 optimum: 39), and with an inertance ratio down to 0
-    stopped at 1486 at twice the optimum's peak; two parallel ones took 160.
+    stopped at 1486 at twice the optimum's peak; two parallel ones took 160. Only with a
+    parallel or series inerter among them: two TMDIs (34) and hysteretic absorbers (37)
+    took as many as two TMDs already, the TMDIs 92 from this start.
     """
-    if given or len(problem.specs) < MIN_LINKED_START:
+    inerters = {spec.get("device") for spec in problem.specs} & {"parallel", "series"}
+    if given or len(problem.specs) < MIN_LINKED_START or not inerters:
         return via_one_mode(problem, one, "ipopt", t0, x0=x0, options=options)
     from absorber_opt.design.solvers.peak_tracking import WARM_OPTIONS
 
@@ -717,8 +720,9 @@ def _tmd_start(problem: DesignProblem, options) -> tuple[str, int, np.ndarray]:
             k = k + a.damping**2 / b if b > 0 else k
         eta = a.damping * math.sqrt(k / a.mass) / k if device == "hysteretic" else 0.0
         damping = 0.0 if device == "hysteretic" else a.damping
-        out.append(_replace(a, device=device, stiffness=k, damping=damping, inertance=b,
-                            loss_factor=eta))
+        out.append(
+            _replace(a, device=device, stiffness=k, damping=damping, inertance=b, loss_factor=eta)
+        )
     return label, pre, np.clip(problem.scaled_from(out), 0.0, 1.0)
 
 

@@ -12,19 +12,42 @@ above [`DENSE_MAX_DOFS`][] with one line instead of exhausting the memory.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field, replace
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
-import scipy.sparse
 
 from absorber_opt.errors import InputError
+
+if TYPE_CHECKING:
+    import scipy.sparse
 
 SPARSE_FROM_DOFS = 1000
 """The toolkit's own FE assemblies return sparse matrices from this many dofs up."""
 DENSE_MAX_DOFS = 4000
 """Largest model turned into dense matrices (4000 dofs: 128 MB per matrix; a dense eigen-
 decomposition of that size takes about half a minute on one core)."""
+
+
+def issparse(a: object) -> bool:
+    """True if ``a`` is a ``scipy.sparse`` matrix or array, without importing SciPy.
+
+    A sparse matrix exists only once ``scipy.sparse`` is loaded, so a process that never
+    loaded it holds none; importing it only to ask would cost every command's start-up.
+
+    Parameters
+    ----------
+    a : object
+        Any object (a matrix of an [`MCK`][], an array, a scalar).
+
+    Returns
+    -------
+    bool
+        ``scipy.sparse.issparse(a)``.
+    """
+    sparse = sys.modules.get("scipy.sparse")
+    return sparse is not None and bool(sparse.issparse(a))
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +118,7 @@ class MCK:
     @property
     def is_sparse(self) -> bool:
         """True if the matrices are ``scipy.sparse`` matrices."""
-        return scipy.sparse.issparse(self.K)
+        return issparse(self.K)
 
     def dense(self) -> MCK:
         """The same model with dense matrices (itself if already dense).
@@ -130,7 +153,12 @@ class MCK:
             A copy with a zero damping matrix (sparse if the model is) and no Rayleigh
             coefficients.
         """
-        zero = scipy.sparse.csr_matrix(self.K.shape) if self.is_sparse else np.zeros_like(self.C)
+        if self.is_sparse:
+            import scipy.sparse  # loaded already: the model holds sparse matrices
+
+            zero = scipy.sparse.csr_matrix(self.K.shape)
+        else:
+            zero = np.zeros_like(self.C)
         return replace(self, C=zero, rayleigh=None, meta=dict(self.meta))
 
     def with_rayleigh(self, alpha: float, beta: float) -> MCK:

@@ -157,3 +157,29 @@ def test_dask_workers_get_one_blas_thread(monkeypatch):
     keys = sorted(BLAS_ENV)
     got = dict(sweep._dask_completed(os.getenv, keys, 1, None))
     assert got == BLAS_ENV
+
+
+def test_design_modules_import_no_scipy():
+    # any SciPy submodule costs a start-up ~0.3 s (its array-API layer loads numpy.f2py,
+    # numpy.testing, numpy.ma); a design imports scipy.linalg, optimize where it solves
+    code = "import absorber_opt.design.study, absorber_opt.cli.design, absorber_opt.structures"
+    assert _loaded_by(code, ("scipy", "numpy.f2py")) == []
+
+
+def test_ipopt_only_study_does_not_load_scipy_sparse():
+    # a dense 1-DOF study: eigh (scipy.linalg) is its only SciPy call
+    code = _RUN.format({"solver.methods": ["ipopt"]}, ["ipopt"])
+    assert _loaded_by(code, ("scipy.sparse",)) == []
+
+
+def test_issparse_without_scipy_agrees_with_scipy():
+    code = "import numpy as np\nfrom absorber_opt.model import issparse\n"
+    code += "print(json.dumps([issparse(np.eye(2)), 'scipy.sparse' in sys.modules]))"
+    assert json.loads(_python(f"import json, sys\n{code}")) == [False, False]
+    import numpy as np
+    import scipy.sparse
+
+    from absorber_opt.model import issparse
+
+    cases = [np.eye(2), scipy.sparse.eye(2), scipy.sparse.csr_array(np.eye(2)), 3.0, None]
+    assert [issparse(a) for a in cases] == [scipy.sparse.issparse(a) for a in cases]

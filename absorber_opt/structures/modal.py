@@ -21,14 +21,16 @@ solves (block elimination), never by forming the dense condensed stiffness.
 from __future__ import annotations
 
 import re
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse
 
 from absorber_opt.errors import SolveError
 from absorber_opt.modal_model import ModalModel, dof_label, parse_dof_label
-from absorber_opt.model import DENSE_MAX_DOFS, MCK
+from absorber_opt.model import DENSE_MAX_DOFS, MCK, issparse
+
+if TYPE_CHECKING:
+    import scipy.sparse
 
 TWO_PI = 2.0 * np.pi
 EIG_METHODS = ("auto", "dense", "sparse")
@@ -36,7 +38,9 @@ EIG_METHODS = ("auto", "dense", "sparse")
 
 def _massless(M) -> np.ndarray:
     """Boolean mask of the dofs that carry no mass (their row of M is zero)."""
-    if scipy.sparse.issparse(M):
+    if issparse(M):
+        import scipy.sparse  # loaded already: M is sparse
+
         A = abs(scipy.sparse.csr_matrix(M))
         scale = A.diagonal().max() if M.shape[0] else 1.0
         return np.asarray(A.max(axis=1).toarray()).ravel() <= 1e-14 * scale
@@ -51,6 +55,8 @@ def _eig(mck: MCK, count: int | None, method: str = "auto") -> tuple[np.ndarray,
     sparse = mck.is_sparse if method == "auto" else method == "sparse"
     n_massive = mck.n - int(_massless(mck.M).sum())
     if sparse and count is not None and count < n_massive - 1:  # ARPACK needs k < n
+        import scipy.sparse  # here: only a sparse solve needs it
+
         return _eig_sparse(scipy.sparse.csr_matrix(mck.M), scipy.sparse.csr_matrix(mck.K), count)
     if mck.is_sparse and mck.n > DENSE_MAX_DOFS:
         raise ValueError(
@@ -79,7 +85,11 @@ def _eig(mck: MCK, count: int | None, method: str = "auto") -> tuple[np.ndarray,
 def _eig_dense(M: np.ndarray, K: np.ndarray, count: int | None) -> tuple[np.ndarray, np.ndarray]:
     n = M.shape[0]
     if count is not None and n > 400 and count <= n // 20 and _sparse(M, K):
+        import scipy.sparse  # here: only a sparse solve needs it
+
         return _eig_sparse(scipy.sparse.csr_matrix(M), scipy.sparse.csr_matrix(K), count)
+    import scipy.linalg  # here: importing this module (every design) needs no SciPy
+
     subset = None if count is None else (0, min(count, n) - 1)
     lam, V = scipy.linalg.eigh(K, M, subset_by_index=subset)
     return lam, V
@@ -265,6 +275,7 @@ def static_solve(mck: MCK, load: np.ndarray) -> np.ndarray:
         The deflections, of ``load``'s shape: m on translations, rad on rotations.
     """
     if mck.is_sparse:
+        import scipy.sparse
         import scipy.sparse.linalg
 
         lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(mck.K))

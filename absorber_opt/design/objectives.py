@@ -1768,7 +1768,7 @@ def refuse_builtin_kind(objective) -> None:
     if kind not in BUILTIN_KINDS:
         return
     if callable(getattr(objective, "on_response", None)) or not isinstance(
-        objective, _builtin_classes()[kind]
+        objective, _builtin_classes(kind)
     ):
         raise ValueError(
             f"objective kind {kind!r} is a built-in objective's: give your objective a "
@@ -1776,19 +1776,17 @@ def refuse_builtin_kind(objective) -> None:
         )
 
 
-def _builtin_classes() -> dict[str, tuple[type, ...]]:
-    """The classes of each built-in kind (the solvers read their fields by kind)."""
-    # imported here: spectra and chatter import this module
-    from absorber_opt.design.chatter import Chatter
-    from absorber_opt.design.spectra import RationalPSDH2, TablePSDH2
+def _builtin_classes(kind: str) -> tuple[type, ...]:
+    """The classes of a built-in kind (the solvers read their fields by kind)."""
+    if kind == "psd_h2":  # imported only for its kind: spectra loads scipy.sparse
+        from absorber_opt.design.spectra import RationalPSDH2, TablePSDH2
 
-    return {
-        "drive": (Drive,),
-        "hinf": (HInf,),
-        "h2": (H2,),
-        "psd_h2": (RationalPSDH2, TablePSDH2),
-        "chatter": (Chatter,),
-    }
+        return (RationalPSDH2, TablePSDH2)
+    if kind == "chatter":  # chatter imports this module
+        from absorber_opt.design.chatter import Chatter
+
+        return (Chatter,)
+    return {"drive": (Drive,), "hinf": (HInf,), "h2": (H2,)}[kind]
 
 
 def objective_by_name(name: str, **arguments):

@@ -52,6 +52,7 @@ _LAZY = {
     "read_spectrum": ("absorber_opt.design.spectra", "read_spectrum"),
     "speed_bands_hz": ("absorber_opt.design.objectives", "speed_bands_hz"),
     "register_objective": ("absorber_opt.design.objectives", "register_objective"),
+    "OnResponse": ("absorber_opt.design.objectives", "OnResponse"),
     "OBJECTIVES": ("absorber_opt.design.objectives", "OBJECTIVES"),
     "register_solver": ("absorber_opt.design.solvers", "register"),
     "register_device": ("absorber_opt.devices", "register_device"),

@@ -27,6 +27,7 @@ ENGINE_NAMES = {
     "identify": ("absorber_opt.analysis.ema", "identify"),
     "identified_host": ("absorber_opt.analysis.ema", "identified_host"),
     "register_objective": ("absorber_opt.design.objectives", "register_objective"),
+    "OnResponse": ("absorber_opt.design.objectives", "OnResponse"),
     "OBJECTIVES": ("absorber_opt.design.objectives", "OBJECTIVES"),
     "register_solver": ("absorber_opt.design.solvers", "register"),
     "register_device": ("absorber_opt.devices", "register_device"),

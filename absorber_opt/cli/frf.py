@@ -221,7 +221,7 @@ def _response(model, freqs, tip: str, absorbers=(), each=(), label: str = "", to
 
     f = np.atleast_1d(np.asarray(freqs, float))
     placements = list(zip(absorbers, each, list(to) or [None] * len(absorbers), strict=True))
-    if isinstance(model, lti.MCK):
+    if model.has_matrices:  # the structure protocol's flag: an assembled M, C, K
         h = lti.receptance_with_absorbers(model, f, tip, tip, placements)
     else:  # imported modes: superposition of the file's modes
         flex = model.flexible()

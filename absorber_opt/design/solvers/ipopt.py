@@ -802,8 +802,9 @@ def _tracked(problem: DesignProblem, x0, given: bool, options, deadline: float =
     from absorber_opt.design.solvers.peak_tracking import solve_tracked
 
     start, pre, x0 = ("given", 0, x0) if given else _warm_start(problem, x0, options)
+    budget = (options or {}).get("ipopt.max_iter", math.inf)  # the user's, over every solve
     comp, r, ok, status, iterations, extra = solve_tracked(
-        problem, x0, _capped(options, deadline), deadline=deadline
+        problem, x0, _capped(options, deadline), deadline=deadline, max_iterations=budget - pre
     )
     return x0, comp, r, ok, status, iterations + pre, {**extra, "start": start}
 

@@ -982,12 +982,31 @@ def _resume(r: dict | None, used: np.ndarray, prev: np.ndarray | None) -> dict |
     return {"mu": r["mu"], "lam_x": r["lam_x"], "lam_g": r["lam_g"]}
 
 
+def _unconverged(
+    rounds: int, last: str, iterations: int, max_iterations: float, deadline: float
+) -> tuple[str, bool]:
+    """The status of an unconverged tracking after ``rounds`` solves, and whether to stop:
+    at the time cap (``deadline``, a `time.perf_counter` value) or once the rounds' IPOPT
+    iterations reach ``max_iterations`` (a round's own cap is only ``ROUND_ITERATIONS``:
+    without a total, ``max_iter = 2`` ran 12 resumed rounds and reported success)."""
+    if iterations >= max_iterations:
+        return (
+            f"hinf peak tracking stopped at max_iter = {max_iterations:g} IPOPT iterations "
+            f"after {rounds} solves (Maximum_Iterations_Exceeded)",
+            True,
+        )
+    if time.perf_counter() > deadline:
+        return f"hinf peak tracking stopped at its time cap after {rounds} solves", True
+    return f"hinf peak tracking not converged after {rounds} solves ({last})", False
+
+
 def solve_tracked(
     problem: DesignProblem,
     x0,
     options: dict | None = None,
     max_rounds: int = 20,
     deadline: float = math.inf,
+    max_iterations: float = math.inf,
 ):
     """Local-reduction solve of a ``hinf`` problem from the scaled start ``x0``.
 
@@ -1005,8 +1024,9 @@ def solve_tracked(
         Extra ``nlpsol`` options.
     max_rounds : int, optional
         Most rounds (solves), default 20.
-    deadline : float, optional
-        A `time.perf_counter` value (s) after which no round starts; the status says so.
+    deadline, max_iterations : float, optional
+        A `time.perf_counter` value (s), and IPOPT iterations over every round (the
+        user's ``max_iter``), after which no round starts; the status says which.
 
     Returns
     -------
@@ -1025,12 +1045,10 @@ def solve_tracked(
         ``refinement_rounds``, ``engine``, ``epigraph_value`` (the peak amplification,
         dimensionless) and ``peak_slots``.
     """
-    obj = problem.objective
-    host = problem.host
+    obj, host, s = problem.objective, problem.host, np.asarray(x0, dtype=float)
     nlp = TrackedNLP(
         problem, slot_counts(problem), options, lift_fixed=len(problem.specs) >= MIN_LIFTED
     )
-    s = np.asarray(x0, dtype=float)
     iterations, ok, status, r = 0, False, "peak tracking did not converge", None
     rounds, prev = 0, None
     fp, ap = obj.peaks(host, problem.absorbers_at(s))
@@ -1051,9 +1069,8 @@ def solve_tracked(
         if r["success"] and exact and r["blocking"] <= BLOCKING * (1 + abs(r["t"])):
             ok, status = True, r["status"]
             break
-        status = f"hinf peak tracking not converged after {rounds} solves ({r['status']})"
-        if time.perf_counter() > deadline:
-            status = f"hinf peak tracking stopped at its time cap after {rounds} solves"
+        status, stop = _unconverged(rounds, r["status"], iterations, max_iterations, deadline)
+        if stop:
             break
     extra = {
         "refinement_rounds": rounds,

@@ -80,6 +80,16 @@ H2_RTOL = 1e-8
 #: through 8 exchange rounds to 2.3e-7 above the optimum (warm: one round of 11
 #: iterations, at it); one that still loses a peak is cut short here
 TRACKED_ITERATIONS = 150
+#: IPOPT's options of a round started from a former design, its lifted variables that
+#: design's (a tracked round, or every round of a 1-DOF hinf started from its TMDs'
+#: design): the filter refuses points whose lifted ties are violated by more than 10
+#: (IPOPT's default 1e4 times the start's violation, at least 1, accepted the lifted
+#: ``Z/k``, of order 0.1-1 there, wrong by 1e3: two series inerters' first tracked round
+#: went from t = 32.65 to an infeasibility of 3.8e3 in 6 iterations and spent its 150 in
+#: the restoration phase (287 iterations in all, 79 with this cap); their first grid round
+#: with inertance ratios up to 0.3, 523 iterations (91 in all, against 751)); a tracked
+#: round that still needs the restoration phase has lost its peaks and stops there
+TIED_START = {"ipopt.theta_max_fact": 10.0}
 #: rounds of tracked peaks that may lose a peak before the exchange rounds alone go on
 TRACKING_LOSSES = 2
 #: a peak is tracked if its level is within this fraction of the solve's epigraph level
@@ -1415,7 +1425,8 @@ class ModalDesignProblem(DesignProblem):
         # automatic choice (measured on the tail boom, 8 absorbers)
         opts = dict(DEFAULT_OPTIONS) | {"ipopt.mumps_pivot_order": 0}
         if len(tracked):  # started from the last round's design: warm, and capped
-            opts |= WARM_OPTIONS | {"ipopt.max_iter": TRACKED_ITERATIONS}
+            opts |= WARM_OPTIONS | TIED_START | {"ipopt.max_iter": TRACKED_ITERATIONS}
+            opts["ipopt.max_resto_iter"] = 0
         opts |= self.options
         if "derivatives" in nlp:  # built by blocks (_blocked_nlp)
             opts |= nlp["derivatives"]

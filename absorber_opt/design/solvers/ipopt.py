@@ -690,10 +690,12 @@ def _via_tmd_start(problem: DesignProblem, one, t0: float, x0, given: bool, opti
     inerters = {spec.get("device") for spec in problem.specs} & {"parallel", "series"}
     if given or len(problem.specs) < MIN_LINKED_START or not inerters:
         return via_one_mode(problem, one, "ipopt", t0, x0=x0, options=options)
+    from absorber_opt.design.modal_problem import TIED_START
     from absorber_opt.design.solvers.peak_tracking import WARM_OPTIONS
 
     label, pre, start = _tmd_start(problem, options)
-    warm = {**WARM_OPTIONS, **(options or {})} if label != "middle of the box" else options
+    tied = {**WARM_OPTIONS, **TIED_START, **(options or {})}
+    warm = tied if label != "middle of the box" else options
     sol = via_one_mode(problem, one, "ipopt", t0, x0=start, options=warm)
     extra = {**sol.extra, "start": f"the equal TMDs' {label}"}
     return _replace(sol, iterations=sol.iterations + pre, extra=extra)

@@ -165,9 +165,10 @@ def test_two_series_inerters_design_on_a_1dof_host():
             (0.001, 0.2),
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="two series inerters (inertance_ratio (0.001, 0.2)) take 287 IPOPT "
-                "iterations from the equal TMDs' start against two TMDs' 39: a tracked round "
-                "runs its 150 and loses its peaks",
+                reason="two series inerters (inertance_ratio (0.001, 0.2)) take 79 IPOPT "
+                "iterations from the equal TMDs' start against two TMDs' 39 (287 before the "
+                "modal rounds' TIED_START): 18 for the TMDs' h2 start, 29 a grid round, 32 "
+                "a tracked one",
             ),
         ),
     ],

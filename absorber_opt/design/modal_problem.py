@@ -84,7 +84,7 @@ TRACKED_ITERATIONS = 150
 #: design's (a tracked round, or every round of a 1-DOF hinf started from its TMDs'
 #: design): the filter refuses points whose lifted ties are violated by more than 10
 #: (IPOPT's default 1e4 times the start's violation, at least 1, accepted the lifted
-#: ``Z/k``, of order 0.1-1 there, wrong by 1e3: two series inerters' first tracked round
+#: ``Z/k``, between 0.1 and 1 there, wrong by 1e3: two series inerters' first tracked round
 #: went from t = 32.65 to an infeasibility of 3.8e3 in 6 iterations and spent its 150 in
 #: the restoration phase (287 iterations in all, 79 with this cap); their first grid round
 #: with inertance ratios up to 0.3, 523 iterations (91 in all, against 751)); a tracked

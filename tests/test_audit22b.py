@@ -51,23 +51,11 @@ def _full_beam_peak(absorbers, at, k_ref: float) -> float:
     return best
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="placement's physical starts are drive-objective starts: under hinf a pair gets 2 "
-    "starts (both absorbers on the one in-band mode), and (w5, w6) is ranked at a local "
-    "optimum 0.59 % above a 16-point multistart's (the kept pair (w9, w10): 1.7e-4 above)",
-)
-def test_a_hinf_placements_value_is_not_a_local_optimum():
-    """beam_modal's beam, hinf over 15-60 Hz, 2 absorbers among w5-w10: the pair (w5, w6)'s
-    ranked design is no worse than the best of IPOPT from 16 Sobol points of a seed of the
-    test's, both judged by the test's own full-beam response."""
+def _searched_and_ranked(placement, pair) -> tuple[float, float]:
+    """The pair's ranked design and the best of IPOPT from 16 Sobol points of a seed of
+    the test's, both judged by the test's own full-beam response."""
     from scipy.stats import qmc
 
-    from absorber_opt.design.placement import Placement
-
-    study = _hinf_study()
-    placement = Placement.of_study(study, SPEC, CANDIDATES, 2)
-    pair = ("w5", "w6")
     row = placement.solve(pair)
     assert row["success"]
     prob = placement.problem(pair)
@@ -75,8 +63,30 @@ def test_a_hinf_placements_value_is_not_a_local_optimum():
     sols = [s for s in (prob.solve("ipopt", x0=x0) for x0 in points) if s.success]
     k_ref = placement.study.host.reference_stiffness
     searched = min(_full_beam_peak(s.absorbers, pair, k_ref) for s in sols)
-    ranked = _full_beam_peak(row["solution"].absorbers, pair, k_ref)
+    return searched, _full_beam_peak(row["solution"].absorbers, pair, k_ref)
+
+
+@pytest.mark.parametrize("pair", [("w5", "w6"), ("w9", "w10")])
+def test_a_hinf_placements_value_is_not_a_local_optimum(pair):
+    """beam_modal's beam, hinf over 15-60 Hz, 2 absorbers among w5-w10: the pair (w5, w6)
+    (once ranked 0.59 % above the search: both absorbers started on the one in-band mode,
+    alike) and the kept pair (w9, w10) are no worse than a 16-point Sobol multistart."""
+    from absorber_opt.design.placement import Placement
+
+    placement = Placement.of_study(_hinf_study(), SPEC, CANDIDATES, 2)
+    searched, ranked = _searched_and_ranked(placement, pair)
     assert ranked <= searched * (1 + 1e-6)
+
+
+@pytest.mark.slow
+def test_every_hinf_placement_reaches_the_multistart():
+    """All 15 pairs of the same placement, each against its own 16-point Sobol search."""
+    from absorber_opt.design.placement import Placement
+
+    placement = Placement.of_study(_hinf_study(), SPEC, CANDIDATES, 2)
+    for pair in placement.placements():
+        searched, ranked = _searched_and_ranked(placement, pair)
+        assert ranked <= searched * (1 + 1e-6), pair
 
 
 def _hinf_study():

@@ -16,9 +16,11 @@ tuning to a host mode its dof moves much, for its start mass over that mode's mo
 at the dof. On ``beam_modal``'s beam, 2 absorbers among w5-w10, these 7 starts per pair
 reach the 8-start multistart optimum on all 15 pairs (a single start missed it on 6, the
 best pair (w9, w10) at 0.149 against 0.127), at 4x a single start's CPU (half the 8-start
-multistart's). The kept placement is solved again from its winning start. A
-``"multistart"`` (or registered) first method is run once per placement, with its own
-starts.
+multistart's). Under ``hinf`` over one mode both absorbers have one target; started
+alike and staggered across it both ways ([`staggered`][]), the 4 starts reach a 16-point
+Sobol multistart on all 15 pairs (two alike starts missed it on (w5, w6) by 0.59 %).
+The kept placement is solved again from its winning start. A ``"multistart"`` (or
+registered) first method is run once per placement, with its own starts.
 """
 
 from __future__ import annotations
@@ -222,7 +224,9 @@ def starts(problem, placed: Sequence[int], max_starts: int = MAX_STARTS) -> list
 
     Each start gives every placed absorber one of its [`targets`][] (different absorbers
     different targets, or any when there are fewer targets than absorbers); the other
-    quantities and absorbers keep the default start's values. Repeated starts are dropped.
+    quantities and absorbers keep the default start's values. Where no distinct assignment
+    exists, absorbers given one host mode also start staggered across it
+    ([`staggered`][]). Repeated starts are dropped.
 
     Parameters
     ----------
@@ -243,19 +247,83 @@ def starts(problem, placed: Sequence[int], max_starts: int = MAX_STARTS) -> list
     options = [targets(problem, i) or [(None, {})] for i in placed]
     for distinct in (True, False):  # any assignment only if no distinct one exists
         for combo in itertools.product(*options):
-            if len(out) >= max_starts:
-                return out
             if distinct and len({label for label, _ in combo}) < len(combo):
                 continue
-            s = out[0].copy()
-            for i, (_, values) in zip(placed, combo, strict=True):
-                for q, value in values.items():
-                    if (j := index.get((i, q))) is not None:
-                        s[j] = min(max(problem.variables[j].scaled(value), 0.0), 1.0)
-            if not any(np.array_equal(s, t) for t in out):
-                out.append(s)
+            given = [dict(values) for _, values in combo]
+            tries = [given] if distinct else [given, *staggered(problem, placed, combo)]
+            for values in tries:
+                if len(out) >= max_starts:
+                    return out
+                s = _with_values(problem, out[0], placed, values, index)
+                if not any(np.array_equal(s, t) for t in out):
+                    out.append(s)
         if len(out) > 1:
             break
+    return out
+
+
+def _with_values(problem, s0: np.ndarray, placed, values: list[dict], index: dict) -> np.ndarray:
+    """``s0`` with each placed absorber's quantities set to its ``values`` (physical units),
+    clipped to the variables' ranges (a quantity that is not a variable is skipped)."""
+    s = s0.copy()
+    for i, given in zip(placed, values, strict=True):
+        for q, value in given.items():
+            if (j := index.get((i, q))) is not None:
+                s[j] = min(max(problem.variables[j].scaled(value), 0.0), 1.0)
+    return s
+
+
+def staggered(problem, placed: Sequence[int], combo) -> list[list[dict]]:
+    """Starts of absorbers that share a host-mode target, their tunings spread over it.
+
+    Absorbers tuned alike to one mode split at the optimum, one below and one above (on
+    beam_modal's beam, hinf over 15-60 Hz, the pair (w5, w6): the better optimum tunes
+    w5 to 22.1 Hz and w6 to 18.9 Hz, the worse the other way round). So the absorbers of
+    each shared mode ``r`` are tuned evenly between the two fixed points of Den Hartog's
+    design for their combined modal mass ratio ``mu`` (each absorber's mass times
+    ``phi_r^2`` at its dof): ``f_r sqrt((1 -+ sqrt(mu / (2 + mu))) / (1 + mu))``, once in
+    the order of ``placed`` and once reversed; their other values stay the target's.
+
+    Parameters
+    ----------
+    problem : ModalDesignProblem
+        The placement's problem.
+    placed : sequence of int
+        The indices of its placed absorbers.
+    combo : sequence of (tuple, dict)
+        One [`targets`][] entry per placed absorber.
+
+    Returns
+    -------
+    list of list of dict
+        Zero or two assignments, one values dict per placed absorber (none without a
+        mode shared by two absorbers).
+    """
+    host = problem.host
+    q = problem.quantities(problem.start())
+    groups: dict[int, list[int]] = {}
+    for k, (label, _) in enumerate(combo):
+        if label is not None and label[0] == "mode":
+            groups.setdefault(int(label[1]), []).append(k)
+    shared = {r: ks for r, ks in groups.items() if len(ks) > 1}
+    if not shared:
+        return []
+    out = []
+    for reverse in (False, True):
+        values = [dict(v) for _, v in combo]
+        for r, ks in shared.items():
+            mu = sum(
+                q[placed[k]]["mass_ratio"]
+                * problem.host_mass
+                * float(host.shapes[host.index(problem.at[placed[k]])][r]) ** 2
+                for k in ks
+            )
+            w = np.sqrt(mu / (2 + mu))
+            f_r = float(host.frequencies_hz[r])
+            f = f_r * np.sqrt((1 + np.linspace(-w, w, len(ks))) / (1 + mu))
+            for k, f_k in zip(ks, f[::-1] if reverse else f, strict=True):
+                values[k]["tuning_hz"] = float(f_k)
+        out.append(values)
     return out
 
 

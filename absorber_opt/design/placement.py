@@ -299,8 +299,6 @@ def staggered(problem, placed: Sequence[int], combo) -> list[list[dict]]:
         Zero or two assignments, one values dict per placed absorber (none without a
         mode shared by two absorbers).
     """
-    host = problem.host
-    q = problem.quantities(problem.start())
     groups: dict[int, list[int]] = {}
     for k, (label, _) in enumerate(combo):
         if label is not None and label[0] == "mode":
@@ -308,7 +306,7 @@ def staggered(problem, placed: Sequence[int], combo) -> list[list[dict]]:
     shared = {r: ks for r, ks in groups.items() if len(ks) > 1}
     if not shared:
         return []
-    out = []
+    host, q, out = problem.host, problem.quantities(problem.start()), []
     for reverse in (False, True):
         values = [dict(v) for _, v in combo]
         for r, ks in shared.items():

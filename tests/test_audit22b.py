@@ -1,6 +1,7 @@
 """Audit 22b of issue 22 (after f472426): what a user meets that the library gets wrong.
 
-Each test is a strict xfail until the library is fixed; its oracle is computed here.
+Each test was a strict xfail until the library was fixed (one still is); its oracle is
+computed here.
 """
 
 from __future__ import annotations

@@ -1428,6 +1428,8 @@ class ModalDesignProblem(DesignProblem):
             opts |= WARM_OPTIONS | TIED_START | {"ipopt.max_iter": TRACKED_ITERATIONS}
             opts["ipopt.max_resto_iter"] = 0
         opts |= self.options
+        if len(tracked):  # a user's max_iter lowers a tracked round's cap, never raises it
+            opts["ipopt.max_iter"] = min(TRACKED_ITERATIONS, opts["ipopt.max_iter"])
         if "derivatives" in nlp:  # built by blocks (_blocked_nlp)
             opts |= nlp["derivatives"]
         elif any(n[0] in DERIVATIVE_ROWS for n in nlp["names"]):

@@ -279,10 +279,12 @@ def staggered(problem, placed: Sequence[int], combo) -> list[list[dict]]:
     Absorbers tuned alike to one mode split at the optimum, one below and one above (on
     beam_modal's beam, hinf over 15-60 Hz, the pair (w5, w6): the better optimum tunes
     w5 to 22.1 Hz and w6 to 18.9 Hz, the worse the other way round). So the absorbers of
-    each shared mode ``r`` are tuned evenly between the two fixed points of Den Hartog's
-    design for their combined modal mass ratio ``mu`` (each absorber's mass times
-    ``phi_r^2`` at its dof): ``f_r sqrt((1 -+ sqrt(mu / (2 + mu))) / (1 + mu))``, once in
-    the order of ``placed`` and once reversed; their other values stay the target's.
+    each shared mode ``r`` are tuned evenly in squared frequency between the two fixed
+    points of Den Hartog's design for their combined modal mass ratio ``mu`` (each
+    absorber's mass times ``phi_r^2`` at its dof),
+    ``f_r sqrt((1 -+ sqrt(mu / (2 + mu))) / (1 + mu))``, once in the order of ``placed``
+    and once reversed (of three or more, only those two orders; several shared modes are
+    reversed together); their other values stay the target's.
 
     Parameters
     ----------

@@ -22,6 +22,27 @@ DEFAULT_OPTIONS = {
 }
 
 
+def over_budget(iterations: int, max_iterations: float) -> str:
+    """The status of a design stopped at the user's ``max_iter``.
+
+    Parameters
+    ----------
+    iterations : int
+        IPOPT iterations it spent over every solve (its start, rounds and fallback).
+    max_iterations : float
+        The user's ``ipopt.max_iter``.
+
+    Returns
+    -------
+    str
+        One line, ending in IPOPT's own status for it (``Maximum_Iterations_Exceeded``).
+    """
+    return (
+        f"stopped at max_iter = {max_iterations:g}: {iterations} IPOPT iterations over its "
+        "solves (Maximum_Iterations_Exceeded)"
+    )
+
+
 def bound_multipliers(problem, s, lam_x, obj_scale: float = 1.0) -> tuple:
     """The active bounds of a design, with ``d(objective)/d(bound)`` per physical unit.
 

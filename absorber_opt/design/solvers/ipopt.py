@@ -46,7 +46,12 @@ import numpy as np
 
 from absorber_opt.design.problem import DesignProblem
 from absorber_opt.design.result import ActiveConstraint, Solution, solution
-from absorber_opt.design.solvers.base import DEFAULT_OPTIONS, bound_multipliers, polish
+from absorber_opt.design.solvers.base import (
+    DEFAULT_OPTIONS,
+    bound_multipliers,
+    over_budget,
+    polish,
+)
 
 #: wall-time cap (s) of one ``hinf``/``h2`` solve by :func:`solve_ipopt`, tracking and its
 #: fallback together (IPOPT's ``max_wall_time`` per solve, checked between rounds): a
@@ -252,7 +257,15 @@ def _active(problem: DesignProblem, s, lam_x, lam_g, budget_index, obj_scale: fl
     return tuple(out)
 
 
-def refined_rounds(engine, state, x, max_rounds: int, deadline: float = math.inf):
+def refined_rounds(
+    engine,
+    state,
+    x,
+    max_rounds: int,
+    deadline: float = math.inf,
+    max_iterations: float = math.inf,
+    spent: int = 0,
+):
     """The refined IPOPT loop of every host.
 
     Solve on the state, let the engine refine it (true peaks on the grid, a re-graded
@@ -274,6 +287,12 @@ def refined_rounds(engine, state, x, max_rounds: int, deadline: float = math.inf
         Most solves.
     deadline : float, optional
         A `time.perf_counter` value (s) after which no round starts; default none.
+    max_iterations : float, optional
+        The user's ``max_iter``: IPOPT iterations over every round and the ``spent``
+        ones before it, after which no round starts; a loop done beyond them fails, as
+        IPOPT would have stopped. Default none.
+    spent : int, optional
+        IPOPT iterations the solve took before this loop (a start, a failed tracking).
 
     Returns
     -------
@@ -307,6 +326,11 @@ def refined_rounds(engine, state, x, max_rounds: int, deadline: float = math.inf
         if time.perf_counter() > deadline:
             status = f"refined epigraph stopped at the time cap ({WALL_TIME_S:g} s): {status}"
             break
+        if spent + iterations >= max_iterations:  # the user's max_iter: no round more
+            ok, status = False, over_budget(spent + iterations, max_iterations)
+            break
+    if ok and spent + iterations > max_iterations:  # done, but IPOPT would have stopped
+        ok, status = False, over_budget(spent + iterations, max_iterations)
     return r, x, ok, status, iterations, rounds
 
 
@@ -360,13 +384,16 @@ class _Refined:
         return "again", ref.state, (np.append(s, ref.start_t) if obj.epigraph else s), ref.status
 
 
-def _solve_refined(problem: DesignProblem, x0, options, deadline: float = math.inf):
+def _solve_refined(problem: DesignProblem, x0, options, deadline: float = math.inf, spent: int = 0):
     """Solve, let the objective refine its state, re-solve from the last design until the
-    objective says the optimised value is the true one ([`refined_rounds`][]).
+    objective says the optimised value is the true one ([`refined_rounds`][]; ``spent``:
+    IPOPT iterations already taken from the user's ``max_iter``).
     Returns the last compiled solver, its result, success, status, iterations and extra."""
     engine = _Refined(problem, options, deadline)
     state, x, max_rounds = engine.ipopt_start(x0)
-    r, _, ok, status, iterations, rounds = refined_rounds(engine, state, x, max_rounds, deadline)
+    r, _, ok, status, iterations, rounds = refined_rounds(
+        engine, state, x, max_rounds, deadline, _budget(options), spent
+    )
     extra = {"refinement_rounds": rounds, **engine.info} if max_rounds > 1 else {}
     return engine.comp, r, ok, status, iterations, extra
 
@@ -635,8 +662,7 @@ def solve_ipopt(
     obj = problem.objective
     _check_engine(engine)
     given = x0 is not None
-    cap = float((options or {}).get("ipopt.max_wall_time", WALL_TIME_S))
-    deadline = t0 + cap
+    deadline = t0 + float((options or {}).get("ipopt.max_wall_time", WALL_TIME_S))
     x0 = problem.start() if x0 is None else np.asarray(x0, dtype=float)
     tracked = _uses_tracking(problem, engine)
     if not tracked and engine == "auto" and (one := one_mode_problem(problem)) is not None:
@@ -645,10 +671,12 @@ def solve_ipopt(
     if tracked:
         x0, comp, r, ok, status, iterations, extra = _tracked(problem, x0, given, options, deadline)
         s, scale = r["s"], obj.epigraph_scale(r["t"])
-        fallback = not ok and engine == "auto"
+        fallback = not ok and engine == "auto" and iterations < _budget(options)  # some left
     if not tracked or fallback:
         done = iterations if fallback else 0
-        comp, r, ok, status, iterations, extra = _solve_refined(problem, x0, options, deadline)
+        comp, r, ok, status, iterations, extra = _solve_refined(
+            problem, x0, options, deadline, done
+        )
         iterations += done  # the work of a failed tracking counts
         if fallback:
             extra = {**extra, "engine": "refined epigraph (peak tracking failed)"}
@@ -695,10 +723,15 @@ def _via_tmd_start(problem: DesignProblem, one, t0: float, x0, given: bool, opti
 
     label, pre, start = _tmd_start(problem, options)
     tied = {**WARM_OPTIONS, **TIED_START, **(options or {})}
-    warm = tied if label != "middle of the box" else options
+    warm = dict(tied if label != "middle of the box" else options or {})
+    budget = _budget(options)
+    if math.isfinite(budget):  # the start's iterations count against the user's max_iter
+        warm["ipopt.max_iter"] = max(int(budget) - pre, 0)
     sol = via_one_mode(problem, one, "ipopt", t0, x0=start, options=warm)
     extra = {**sol.extra, "start": f"the equal TMDs' {label}"}
-    return _replace(sol, iterations=sol.iterations + pre, extra=extra)
+    total = sol.iterations + pre
+    status = over_budget(total, budget) if not sol.success and total >= budget else sol.status
+    return _replace(sol, iterations=total, status=status, extra=extra)
 
 
 def _tmd_start(problem: DesignProblem, options) -> tuple[str, int, np.ndarray]:
@@ -753,7 +786,7 @@ def _modal(problem, x0, options, rtol) -> Solution:
         return sol
     # a stroke limit is not convex: IPOPT's restoration can stop at a local minimum of
     # its violation. Heavier, more damped absorbers move less: one more start there.
-    again = _modal_from(problem, stroke_start(problem), rtol, t0)
+    again = _modal_from(problem, stroke_start(problem), rtol, t0, spent=sol.iterations)
     iterations = sol.iterations + again.iterations  # both runs' work, either way
     if not again.success:
         note = f"the heaviest, most damped start ended too: {again.status}"
@@ -767,10 +800,14 @@ def _modal(problem, x0, options, rtol) -> Solution:
 INFEASIBLE = "Infeasible_Problem_Detected"
 
 
-def _modal_from(problem, x0, rtol, t0: float) -> Solution:
-    """One run of the modal problem's refined rounds from ``x0`` (None: its default)."""
+def _modal_from(problem, x0, rtol, t0: float, spent: int = 0) -> Solution:
+    """One run of the modal problem's refined rounds from ``x0`` (None: its default),
+    within the user's ``max_iter`` less the ``spent`` iterations of an earlier run."""
     state, x, rounds = problem.ipopt_start(x0, **({} if rtol is None else {"rtol": rtol}))
-    r, x, ok, status, iterations, _ = refined_rounds(problem, state, x, rounds)
+    budget = _budget(problem.options)
+    r, x, ok, status, iterations, _ = refined_rounds(
+        problem, state, x, rounds, max_iterations=budget, spent=spent
+    )
     return problem.ipopt_solution(r, x, ok, status, iterations, time.perf_counter() - t0)
 
 
@@ -804,11 +841,21 @@ def _tracked(problem: DesignProblem, x0, given: bool, options, deadline: float =
     from absorber_opt.design.solvers.peak_tracking import solve_tracked
 
     start, pre, x0 = ("given", 0, x0) if given else _warm_start(problem, x0, options)
-    budget = (options or {}).get("ipopt.max_iter", math.inf)  # the user's, over every solve
     comp, r, ok, status, iterations, extra = solve_tracked(
-        problem, x0, _capped(options, deadline), deadline=deadline, max_iterations=budget - pre
+        problem,
+        x0,
+        _capped(options, deadline),
+        deadline=deadline,
+        max_iterations=_budget(options),
+        spent=pre,
     )
     return x0, comp, r, ok, status, iterations + pre, {**extra, "start": start}
+
+
+def _budget(options: dict | None) -> float:
+    """The user's ``ipopt.max_iter``: IPOPT iterations over every solve of one design
+    (its start, rounds and fallback), infinite if not given."""
+    return float((options or {}).get("ipopt.max_iter", math.inf))
 
 
 def _warm_start(problem: DesignProblem, x0, options):

@@ -85,7 +85,8 @@ OPTIONS: dict[str, tuple[Option, ...]] = {
             "max_iter",
             int,
             1000,
-            "most IPOPT iterations per solve (ipopt.max_iter)",
+            "most IPOPT iterations of one design, its start and rounds included "
+            "(ipopt.max_iter; unset, each IPOPT solve stops at 1000)",
             1,
             target="options:ipopt.max_iter",
         ),

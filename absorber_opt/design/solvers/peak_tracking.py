@@ -55,7 +55,7 @@ import casadi as cs
 import numpy as np
 
 from absorber_opt.design.problem import DesignProblem
-from absorber_opt.design.solvers.base import DEFAULT_OPTIONS
+from absorber_opt.design.solvers.base import DEFAULT_OPTIONS, over_budget
 
 TWO_PI = 2 * math.pi
 #: constraints per slot after its transmissibilities: Z, dZ/dr, d2Z/dr2 (re, im),
@@ -82,6 +82,8 @@ MIN_LIFTED = 3
 MIN_CHAINED = 12
 #: IPOPT iterations per round (see TrackedNLP)
 ROUND_ITERATIONS = 60
+#: IPOPT's failures after which tracking goes on to another round
+ROUND_GOES_ON = ("Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded")
 #: IPOPT's options of every round, which starts from the last round's design (the first
 #: from the mean-square optimum, many of its variables at their bounds): IPOPT's cold
 #: start (barrier 0.1, variables pushed 1e-2 off their bounds) threw that design away:
@@ -733,13 +735,17 @@ class TrackedNLP:
         # short rounds: a slot per peak only helps once the peak exists, so re-seeding
         # after ROUND_ITERATIONS steps (from a far start, peaks appear as the damping
         # falls) halved the iterations for 16 absorbers (589 against 1261)
-        opts["ipopt.max_iter"] = ROUND_ITERATIONS
+        options = dict(options or {})
+        # a user's max_iter lowers the rounds' cap, never raises it (rounds of 1000 would
+        # no longer re-seed at the peaks); the total is solve_tracked's max_iterations
+        cap = min(ROUND_ITERATIONS, options.pop("ipopt.max_iter", ROUND_ITERATIONS))
+        opts["ipopt.max_iter"] = cap
         opts.update(_derivatives(x, blocks))
-        opts.update(options or {})
+        opts.update(options)
         nlp = {"x": x, "f": t, "g": cs.vertcat(*[blk.g for blk in blocks])}
         self._cold = (nlp, opts)  # built on first use: every round starts warm now
-        self._options = dict(options or {})
-        warm = {**opts, **WARM_OPTIONS, **(options or {})}
+        self._options = options
+        warm = {**opts, **WARM_OPTIONS, **options}
         self.warm_solver = cs.nlpsol("hinf_tracked_warm", "ipopt", nlp, warm)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
 
@@ -986,15 +992,12 @@ def _unconverged(
     rounds: int, last: str, iterations: int, max_iterations: float, deadline: float
 ) -> tuple[str, bool]:
     """The status of an unconverged tracking after ``rounds`` solves, and whether to stop:
-    at the time cap (``deadline``, a `time.perf_counter` value) or once the rounds' IPOPT
-    iterations reach ``max_iterations`` (a round's own cap is only ``ROUND_ITERATIONS``:
-    without a total, ``max_iter = 2`` ran 12 resumed rounds and reported success)."""
+    at the time cap (``deadline``, a `time.perf_counter` value) or once the IPOPT
+    iterations (its start's included) reach ``max_iterations`` (a round's own cap is at
+    most ``ROUND_ITERATIONS``: without a total, ``max_iter = 2`` ran 12 resumed rounds
+    and reported success)."""
     if iterations >= max_iterations:
-        return (
-            f"hinf peak tracking stopped at max_iter = {max_iterations:g} IPOPT iterations "
-            f"after {rounds} solves (Maximum_Iterations_Exceeded)",
-            True,
-        )
+        return over_budget(iterations, max_iterations), True
     if time.perf_counter() > deadline:
         return f"hinf peak tracking stopped at its time cap after {rounds} solves", True
     return f"hinf peak tracking not converged after {rounds} solves ({last})", False
@@ -1007,6 +1010,7 @@ def solve_tracked(
     max_rounds: int = 20,
     deadline: float = math.inf,
     max_iterations: float = math.inf,
+    spent: int = 0,
 ):
     """Local-reduction solve of a ``hinf`` problem from the scaled start ``x0``.
 
@@ -1024,9 +1028,10 @@ def solve_tracked(
         Extra ``nlpsol`` options.
     max_rounds : int, optional
         Most rounds (solves), default 20.
-    deadline, max_iterations : float, optional
-        A `time.perf_counter` value (s), and IPOPT iterations over every round (the
-        user's ``max_iter``), after which no round starts; the status says which.
+    deadline, max_iterations, spent : float, optional
+        A `time.perf_counter` value (s), and the user's ``max_iter`` over every round
+        and the start, which took ``spent``: after either no round starts (the status
+        says which), and a tracking done beyond ``max_iterations`` fails.
 
     Returns
     -------
@@ -1049,18 +1054,15 @@ def solve_tracked(
     nlp = TrackedNLP(
         problem, slot_counts(problem), options, lift_fixed=len(problem.specs) >= MIN_LIFTED
     )
-    iterations, ok, status, r = 0, False, "peak tracking did not converge", None
-    rounds, prev = 0, None
+    iterations, rounds, ok, r, prev = 0, 0, False, None, None
+    status = "peak tracking did not converge"
     fp, ap = obj.peaks(host, problem.absorbers_at(s))
     for rounds in range(1, max_rounds + 1):
         u0, used = nlp.seeds(fp)
         lam, prev = _resume(r, used, prev), used  # from the true level, warm (WARM_OPTIONS)
         r = nlp.solve(s, float(ap.max()) ** 2, u0, used, lam=lam, warm=True)
         iterations += r["iterations"]
-        if not r["success"] and r["status"] not in (
-            "Infeasible_Problem_Detected",
-            "Maximum_Iterations_Exceeded",
-        ):
+        if not r["success"] and r["status"] not in ROUND_GOES_ON:
             status = r["status"]
             break
         s = np.clip(r["s"], 0.0, 1.0)
@@ -1069,13 +1071,12 @@ def solve_tracked(
         if r["success"] and exact and r["blocking"] <= BLOCKING * (1 + abs(r["t"])):
             ok, status = True, r["status"]
             break
-        status, stop = _unconverged(rounds, r["status"], iterations, max_iterations, deadline)
+        total = spent + iterations
+        status, stop = _unconverged(rounds, r["status"], total, max_iterations, deadline)
         if stop:
             break
-    extra = {
-        "refinement_rounds": rounds,
-        "engine": "peak tracking",
-        "epigraph_value": math.sqrt(max(r["t"], 0.0)) if r else math.nan,
-        "peak_slots": int(nlp.ns),
-    }
-    return nlp, r, ok, status, iterations, extra
+    if ok and spent + iterations > max_iterations:  # IPOPT itself would have stopped
+        ok, status = False, over_budget(spent + iterations, max_iterations)
+    value = math.sqrt(max(r["t"], 0.0)) if r else math.nan
+    extra = {"refinement_rounds": rounds, "engine": "peak tracking", "epigraph_value": value}
+    return nlp, r, ok, status, iterations, {**extra, "peak_slots": int(nlp.ns)}

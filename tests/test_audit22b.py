@@ -97,7 +97,7 @@ def _hinf_study():
 
     from absorber_opt.design.study import load_study
 
-    text = pathlib.Path("studies/beam_modal.toml").read_text()
+    text = (pathlib.Path(__file__).parents[1] / "studies" / "beam_modal.toml").read_text()
     text = text.replace('kind = "drive"', f'kind = "hinf"\nband_hz = [{BAND[0]}, {BAND[1]}]')
     with tempfile.TemporaryDirectory() as d:
         path = pathlib.Path(d) / "beam_modal_hinf.toml"

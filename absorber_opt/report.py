@@ -216,6 +216,10 @@ def _run_in_subprocess(name: str, out_dir: str, case: str | None) -> StudyRun:
 
 
 # --------------------------------------------------------------------------- worker processes
+#: after Ctrl-C, the process ends with 130 this long after the interruption at the latest (s)
+CTRL_C_EXIT_S = 5.0
+
+
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel the queued studies and kill the running ones at once (Ctrl-C, errors)."""
     # no public way to end running workers before Python 3.14 (terminate_workers); take
@@ -225,8 +229,30 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
     for p in procs:
         with contextlib.suppress(OSError, ValueError):
             p.kill()
+    deadline = time.monotonic() + 3.0  # killed: they are gone within milliseconds
     for p in procs:
-        p.join(timeout=5)
+        p.join(timeout=max(deadline - time.monotonic(), 0.0))
+
+
+def _exit_after(seconds: float, code: int) -> None:
+    """End this process with ``code`` if it still runs ``seconds`` from now (a daemon timer).
+
+    Why: once, in CI, ``reproduce`` was still running 10 s after Ctrl-C (not reproduced in
+    38 runs here); after the workers are killed and the output folder is cleaned up, the
+    interpreter's exit still joins the pool's manager thread, without a timeout. The normal
+    exit comes first whenever it can; this bounds the wait.
+    """
+    import threading
+
+    def end() -> None:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code)
+
+    timer = threading.Timer(seconds, end)
+    timer.daemon = True
+    timer.start()
 
 
 def _run_parallel(
@@ -251,7 +277,9 @@ def _run_parallel(
             except Exception as exc:  # the worker itself died
                 runs[name] = StudyRun(name, 0.0, error=f"worker failed: {exc}")
             say(_status_line(runs[name], done, len(names)))
-    except BaseException:  # Ctrl-C (KeyboardInterrupt), SystemExit: stop now, not after all
+    except BaseException as exc:  # Ctrl-C (KeyboardInterrupt), SystemExit: stop now
+        if isinstance(exc, KeyboardInterrupt):
+            _exit_after(CTRL_C_EXIT_S, 130)  # the CLI's exit status for Ctrl-C
         _stop_pool(pool)
         raise
     pool.shutdown()

@@ -116,3 +116,25 @@ def test_ctrl_c_stops_promptly_and_leaves_nothing(driver):
     assert "Traceback" not in err
     assert not _wait_gone(workers, 5.0)
     assert not out.exists(), f"left behind: {list(out.rglob('*'))}"
+
+
+def test_ctrl_c_ends_the_process_even_when_stopping_hangs(tmp_path, driver):
+    """The bound on a Ctrl-C (report.CTRL_C_EXIT_S): with the pool's stop made to hang
+    (here a 60 s sleep), the process still ends with 130 within 10 s, its workers with it
+    (they die with their parent)."""
+    start, _ = driver
+    (tmp_path / "driver.py").write_text(  # the fixture's driver, its pool's stop hung
+        "import time\nimport absorber_opt.report as report\n"
+        "report._stop_pool = lambda pool: time.sleep(60)\n" + DRIVER
+    )
+    proc, workers = start()
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail("Ctrl-C with a hung stop did not end reproduce within 10 s")
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 130
+    assert not _wait_gone(workers, 5.0)

@@ -1425,8 +1425,7 @@ class ModalDesignProblem(DesignProblem):
         # automatic choice (measured on the tail boom, 8 absorbers)
         opts = dict(DEFAULT_OPTIONS) | {"ipopt.mumps_pivot_order": 0}
         if len(tracked):  # started from the last round's design: warm, and capped
-            opts |= WARM_OPTIONS | TIED_START | {"ipopt.max_iter": TRACKED_ITERATIONS}
-            opts["ipopt.max_resto_iter"] = 0
+            opts |= WARM_OPTIONS | TIED_START | {"ipopt.max_resto_iter": 0}
         opts |= self.options
         if len(tracked):  # a user's max_iter lowers a tracked round's cap, never raises it
             opts["ipopt.max_iter"] = min(TRACKED_ITERATIONS, opts["ipopt.max_iter"])

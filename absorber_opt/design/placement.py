@@ -308,18 +308,13 @@ def staggered(problem, placed: Sequence[int], combo) -> list[list[dict]]:
     shared = {r: ks for r, ks in groups.items() if len(ks) > 1}
     if not shared:
         return []
-    host, q, out = problem.host, problem.quantities(problem.start()), []
+    q, out = problem.quantities(problem.start()), []
     for reverse in (False, True):
         values = [dict(v) for _, v in combo]
         for r, ks in shared.items():
-            mu = sum(
-                q[placed[k]]["mass_ratio"]
-                * problem.host_mass
-                * float(host.shapes[host.index(problem.at[placed[k]])][r]) ** 2
-                for k in ks
-            )
+            mu = sum(_modal_mass_ratio(problem, q, placed[k], r) for k in ks)
             w = np.sqrt(mu / (2 + mu))
-            f_r = float(host.frequencies_hz[r])
+            f_r = float(problem.host.frequencies_hz[r])
             f = f_r * np.sqrt((1 + np.linspace(-w, w, len(ks))) / (1 + mu))
             for k, f_k in zip(ks, f[::-1] if reverse else f, strict=True):
                 values[k]["tuning_hz"] = float(f_k)
@@ -361,20 +356,27 @@ def targets(problem, i: int) -> list[tuple[tuple, dict]]:
     loads = sorted({f for c in problem.load_cases for f in c.frequencies_hz})
     if problem.kind == "drive" and len(loads) <= MAX_NOTCHES:
         out += [(("load", f), {"tuning_hz": f, "damping_ratio": zeta_low}) for f in loads]
-    host = problem.host
+    host, q = problem.host, problem.quantities(problem.start())
     phi = host.shapes[host.index(problem.at[i])]
-    mass_kg = problem.quantities(problem.start())[i]["mass_ratio"] * problem.host_mass
     modes = []
     for r in np.argsort(-(phi**2), kind="stable"):
         f_r = float(host.frequencies_hz[r])
         if phi[r] == 0 or not _in_bands(problem.bands_hz, f_r):
             continue
-        dh = den_hartog(mass_kg * float(phi[r]) ** 2)
+        dh = den_hartog(_modal_mass_ratio(problem, q, i, int(r)))
         if low <= f_r * dh.tuning_ratio <= high:
             values = {"tuning_hz": f_r * dh.tuning_ratio, "damping_ratio": dh.damping_ratio}
             modes.append((("mode", int(r)), values))
     out += modes[:MODES_PER_ABSORBER]
     return [(label, {q: v for q, v in values.items() if v is not None}) for label, values in out]
+
+
+def _modal_mass_ratio(problem, q: list, i: int, r: int) -> float:
+    """Absorber ``i``'s start mass (``q``: the start's quantities) over host mode ``r``'s
+    modal mass at its dof, ``m phi_r^2`` (the host's shapes are mass-normalised)."""
+    host = problem.host
+    phi = float(host.shapes[host.index(problem.at[i])][r])
+    return q[i]["mass_ratio"] * problem.host_mass * phi**2
 
 
 def _in_bands(bands_hz, f_hz: float) -> bool:

@@ -396,14 +396,10 @@ class _Block:
         The positions in ``x`` of each instance's variables, shape ``(K, n_local)``.
     n_vars : int
         How many of ``rows``' inputs are variables.
-    hess_rows : sequence of int, optional
-        The rows whose second derivatives enter the Hessian (default all, the exact
-        Hessian, as every caller now takes it: a modal host's tracked peaks keep their
-        derivative rows, see ``absorber_opt.design.modal_problem._peak_function``).
     """
 
-    def __init__(self, rows, args: list, idx: np.ndarray, n_vars: int, hess_rows=None):
-        funs = rows if isinstance(rows, tuple) else block_functions(rows, n_vars, hess_rows)
+    def __init__(self, rows, args: list, idx: np.ndarray, n_vars: int):
+        funs = rows if isinstance(rows, tuple) else block_functions(rows, n_vars)
         k = idx.shape[0]
         mapped = [f.map(k) if k > 1 else f for f in funs]
         self.args, self.idx, self.n_rows = args, idx, funs[0].numel_out(0)
@@ -420,13 +416,14 @@ class _Block:
         return self._hess(*self.args, cs.reshape(lam, self.n_rows, self.idx.shape[0]))
 
 
-def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
+def block_functions(rows: cs.Function, n_vars: int) -> tuple:
     """A `_Block`'s rows differentiated: ``(rows, jacobian, hessian)``, the last two
     Functions of ``rows``' inputs (and the rows' multipliers) giving the Jacobian in its
     first ``n_vars`` inputs (and the rows, its second output) and the upper triangle of
-    the Hessian of the multipliers
-    times the rows (only the rows ``hess_rows``, default all). A caller that builds the
-    same rows again (a modal host's next round) passes them back to `_Block` as they are.
+    the exact Hessian of the multipliers times the rows (every row: a modal host's tracked
+    peaks keep their derivative rows, see
+    ``absorber_opt.design.modal_problem._peak_function``). A caller that builds the same
+    rows again (a modal host's next round) passes them back to `_Block` as they are.
 
     Parameters
     ----------
@@ -434,8 +431,6 @@ def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
         One instance's rows (SX), its variables first.
     n_vars : int
         How many of its inputs are variables.
-    hess_rows : sequence of int, optional
-        The rows whose second derivatives enter the Hessian.
 
     Returns
     -------
@@ -446,8 +441,7 @@ def block_functions(rows: cs.Function, n_vars: int, hess_rows=None) -> tuple:
     g = rows(*loc)
     lam = cs.SX.sym("lam", g.numel())
     jac = cs.Function(rows.name() + "_jac", loc, [cs.jacobian(g, z), g])
-    kept = slice(None) if hess_rows is None else list(hess_rows)
-    lag = cs.dot(lam[kept], g[kept])
+    lag = cs.dot(lam, g)
     hess = cs.Function(rows.name() + "_hess", [*loc, lam], [cs.triu(cs.hessian(lag, z)[0])])
     return rows, jac, hess
 

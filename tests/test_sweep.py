@@ -66,8 +66,11 @@ def test_a_cut_journal_line_is_run_again(tmp_path):
 
 @pytest.mark.slow
 def test_a_killed_sweep_resumes_to_the_same_table(tmp_path):
+    # 120 speeds: on the fast path a task takes milliseconds, and 6 had all finished
+    # between two looks at the journal before the kill (once in CI)
+    n = 120
     cmd = [sys.executable, "-m", "absorber_opt", "sweep", "beam_absorbers", "--engine", "serial"]
-    cmd += ["--over", "excitation.rpm=1100:1300:6"]
+    cmd += ["--over", f"excitation.rpm=1100:1300:{n}"]
     full = tmp_path / "full"
     subprocess.run([*cmd, "--out", str(full)], check=True, capture_output=True)
     cut = tmp_path / "cut"
@@ -78,11 +81,11 @@ def test_a_killed_sweep_resumes_to_the_same_table(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     finished = read_journal(cut / JOURNAL)
-    assert 2 <= len(finished) < 6 and not (cut / TABLE).exists()
+    assert 2 <= len(finished) < n and not (cut / TABLE).exists()
     r = subprocess.run([*cmd, "--out", str(cut), "--json"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (cut / TABLE).read_text() == (full / TABLE).read_text()
-    assert len(json.loads(r.stdout)["rows"]) == 6
+    assert len(json.loads(r.stdout)["rows"]) == n
 
 
 def test_a_bad_key_is_one_line_before_any_solve(tmp_path):

@@ -453,7 +453,10 @@ class DesignProblem:
             ``scipy.optimize.minimize``, a callable ``solver(problem, **options)`` that
             returns a [`Solution`][].
         **options
-            The solver's options ([`absorber_opt.design.solvers.options_of`][]).
+            The solver's options: by their declared keys
+            ([`absorber_opt.design.solvers.options_of`][], as a study's
+            ``[solver.<method>]`` table gives them: ``starts``, ``max_iter``) or as the
+            solver's own keywords (``starts_count``, ``options``).
 
         Returns
         -------
@@ -461,10 +464,12 @@ class DesignProblem:
             The design, or a failed solve with ``success`` false.
         """
         from absorber_opt.design.solvers import get
+        from absorber_opt.design.solvers.options import keywords
 
         self.check()
-        solver = method if callable(method) else get(method)
-        return solver(self, **options)
+        if callable(method):
+            return method(self, **options)
+        return get(method)(self, **keywords(method, options))
 
     # ------------------------------------------------------------------ structure
     def check(self) -> None:

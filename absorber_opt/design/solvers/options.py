@@ -198,6 +198,49 @@ def parse(method: str, table) -> dict:
     return out
 
 
+def keywords(method: str, given: dict) -> dict:
+    """Solver keywords from options given by their declared keys or as the solver's own.
+
+    ``prob.solve("multistart", starts=4)`` is ``starts_count=4`` and
+    ``prob.solve("ipopt", max_iter=30)`` is ``options={"ipopt.max_iter": 30}``, as the
+    study table's keys are (the keys this page documents); the solver's own keywords pass
+    as they are.
+
+    Parameters
+    ----------
+    method : str
+        The solver's name (a key of `OPTIONS`).
+    given : dict
+        The keyword arguments given to ``solve``.
+
+    Returns
+    -------
+    dict
+        The solver's keyword arguments.
+
+    Raises
+    ------
+    TypeError
+        An option given twice, by its key and by the solver's keyword.
+    """
+    out = dict(given)
+    for opt in OPTIONS.get(method, ()):
+        target = opt.target or opt.key
+        if opt.key == target or opt.key not in out:
+            continue
+        value = out.pop(opt.key)
+        if target.startswith("options:"):
+            name = target.removeprefix("options:")
+            if name in out.get("options", {}):
+                raise TypeError(f"{opt.key} and options[{name!r}] are one option: give one")
+            out["options"] = {**out.get("options", {}), name: value}
+        elif target in out:
+            raise TypeError(f"{opt.key} and {target} are one option: give one")
+        else:
+            out[target] = value
+    return out
+
+
 def help_text() -> str:
     """The options of every solver, one line each, for ``absorber-opt design --help``.
 
@@ -240,7 +283,8 @@ def markdown() -> str:
         for o in opts:
             default = "solver's choice" if o.default is None else f"`{o.default!r}`"
             lines.append(
-                f"| {method} | `{o.key}` | {o.type.__name__} | {o.bounds_text()} | {default} "
+                f"| {method} | `{o.key}` | {o.type.__name__} | "
+                f"{o.bounds_text().replace('|', chr(92) + '|')} | {default} "
                 f"| {o.doc} |"
             )
     return "\n".join(lines) + "\n"

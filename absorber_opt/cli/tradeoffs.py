@@ -198,7 +198,7 @@ def _robustness(args: argparse.Namespace) -> int:
             f"{st.source}: [constraints] stroke_m: --robust: the scenario-robust design takes "
             "no stroke limit (leave out --robust for the Monte Carlo)"
         )
-    sol = prob.solve(st.methods[0], **st.solver_options.get(st.methods[0], {}))
+    sol = st.solve(st.methods[0])  # a modal study's design is checked on the full model
     if not sol.success:
         raise SolveError(f"the nominal design failed: {sol.status}")
     designs = {"optimum": sol.absorbers}
@@ -208,6 +208,9 @@ def _robustness(args: argparse.Namespace) -> int:
     if args.robust:
         fac = scenarios(args.robust, len(st.specs), tol, args.seed + 1)
         robust, value, ok, status = robust_design(prob, fac, percentile=args.percentile)
+        if ok and prob.is_modal:  # checked on the full model as the nominal design is
+            _, why = st.verdict(robust)
+            ok, status = why is None, why or status
         if not ok:
             raise SolveError(f"the robust design failed: {status}")
         designs["robust"] = robust

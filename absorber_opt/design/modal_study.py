@@ -14,6 +14,9 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
 
     [excitation]                  # optional: rpm for load cases given by orders
     rpm = 1200.0
+    # orders = [1, 2]; amplitudes_N = [1.0, 0.5]   # as in a 1-DOF study, instead of
+    #   [[load_cases]]: a unit force at the reference dof at n rpm / 60, each order weighted
+    #   by its amplitude (drive only; default 1), and hinf's speed_range_rpm takes them
 
     [objective]
     kind = "drive"                # "drive" | "hinf" (max) | "h2" (sum): every load case
@@ -31,7 +34,7 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     #   (band_hz), "table" (file = CSV of frequency_hz, psd): keys as the 1-DOF study's
 
     [[absorbers]]
-    at = "n24.uy"                 # dof label; several absorbers may share a point
+    at = "n24.uy"                 # dof label (default the reference dof); several may share one
     mass_ratio = [0.2, 0.25]      # relative to the reference mass
     damping_ratio = [0.005, 0.5]
     tuning_hz = [15.0, 25.0]
@@ -73,6 +76,18 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     band_hz = [5.0, 80.0]
     points = 200
 
+    [reference]                   # optional: a published design, evaluated as given
+    label = "thesis"              # one [[reference.absorbers]] per [[absorbers]] table (TMDs)
+    [[reference.absorbers]]
+    mass_kg = 0.2248
+    stiffness_N_per_m = 3549.9
+    damping_Ns_per_m = 0.2825
+
+So a 1-DOF study runs on a modal host once its ``[host]`` is made modal: its
+``[excitation]``, ``[[absorbers]]`` and ``[reference]`` keep their meaning (the mass ratios
+then refer to the reference mass, by default the modal mass of the lowest mode at the
+reference dof, not the 1-DOF reduction's mass).
+
 Hub frame of the rotor model: x downstream (along the boom, rearward), z the tail-rotor
 thrust (the boom's lateral +y), y = z x x (the boom's -z, downward). The rotor's hub
 forces per order are the complex Fourier coefficients of one revolution, so the lateral
@@ -97,11 +112,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from absorber_opt.absorber import Absorber
 from absorber_opt.design.modal_host import ModalHost, coupled_response, modal_host, modes_host
 from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem
 from absorber_opt.design.problem import ABSORBER_PARAMETERS
 from absorber_opt.design.result import Solution
-from absorber_opt.design.study import device_keys
+from absorber_opt.design.study import _reference as study_reference
+from absorber_opt.design.study import device_keys, outside_bounds
 from absorber_opt.io import limits
 from absorber_opt.io.files import Table
 from absorber_opt.modal_model import ModalModel
@@ -176,11 +193,11 @@ class ModalStudy:
     solver_options : dict, optional
         Method to its keyword arguments: the study's ``[solver.<method>]`` tables, read
         and checked as a 1-DOF study's are (default empty).
-    reference_absorbers : None, optional
-        Always None: a modal study prints no reference design (kept so every study
-        answers it).
+    reference_absorbers : tuple of Absorber, optional
+        A published design to evaluate beside the optima (``[reference]``, as in a 1-DOF
+        study), one absorber per ``[[absorbers]]`` table and at its dof; default None.
     reference_label : str, optional
-        How outputs would name a reference design (default ``"reference"``).
+        How the outputs name the reference design (default ``"reference"``).
     placement : dict or None, optional
         The absorbers still to be placed: ``spec`` (as in ``specs``, without ``at``),
         ``candidates`` (tuple of dof labels) and ``count``; else None (default). ``design``
@@ -218,7 +235,7 @@ class ModalStudy:
     check_tolerance: float = CHECK_TOLERANCE
     warnings: tuple[str, ...] = ()
     solver_options: dict = field(default_factory=dict)
-    reference_absorbers: None = None
+    reference_absorbers: tuple[Absorber, ...] | None = None
     reference_label: str = "reference"
     placement: dict | None = None
     output_quantity: str = "displacement"
@@ -281,7 +298,8 @@ class ModalStudy:
         return prob
 
     def solve(self, method: str) -> Solution:
-        """Solve a fresh [`problem`][] by one method.
+        """Solve a fresh [`problem`][] by one method, and check the design on the full
+        model ([`checked`][absorber_opt.design.modal_study.ModalStudy.checked]).
 
         Parameters
         ----------
@@ -291,9 +309,59 @@ class ModalStudy:
         Returns
         -------
         Solution
-            That method's design (``success`` false if it failed).
+            That method's design (``success`` false if it failed, or if its full-model
+            check did); ``extra["full_model_check"]``: the check of a solved design.
         """
-        return self.problem().solve(method, **self.solver_options.get(method, {}))
+        return self.checked(self.problem().solve(method, **self.solver_options.get(method, {})))
+
+    def checked(self, sol: Solution) -> Solution:
+        """A solved design with its [`full_model_check`][] (in ``extra``); failed, with the
+        reason, if the modal prediction differs from the full model by more than
+        ``check_tolerance``. Every route to a modal design (design, sweep, Pareto fronts,
+        robustness) passes through here.
+
+        Parameters
+        ----------
+        sol : Solution
+            A solution of this study's problem; returned as it is if it failed.
+
+        Returns
+        -------
+        Solution
+            The solution, checked.
+        """
+        if not sol.success:
+            return sol
+        c, why = self.verdict(sol.absorbers)
+        extra = {**sol.extra, "full_model_check": c}
+        if why is None:
+            return replace(sol, extra=extra)
+        return replace(sol, success=False, status=why, extra=extra)
+
+    def verdict(self, absorbers) -> tuple[dict, str | None]:
+        """A design's [`full_model_check`][] and, if it fails, why (else None).
+
+        Parameters
+        ----------
+        absorbers : sequence of Absorber
+            The design, at the study's attachment points.
+
+        Returns
+        -------
+        check : dict
+            The full-model check.
+        reason : str or None
+            ``"full-model check failed: ..."`` when the modal prediction differs by more
+            than ``check_tolerance``; None when it holds.
+        """
+        c = full_model_check(self, absorbers)
+        if c["max_rel_diff"] <= self.check_tolerance:
+            return c, None
+        return c, (
+            f"full-model check failed: the modal prediction differs by {c['max_rel_diff']:.3g} "
+            f"(> {self.check_tolerance:g}, [check] tolerance) over "
+            f"{c['band_hz'][0]:g}-{c['band_hz'][1]:g} Hz"
+        )
 
     def host_without_residual(self) -> ModalHost:
         """The study's host at the same points, without residual flexibility.
@@ -319,23 +387,19 @@ class ModalStudy:
             The JSON-ready result: study, title, objective kind, host (with its retained
             modes, Hz), solutions by method (each absorber with its ``at``), load cases,
             outputs, ``best`` (the best successful method, or None) and the best design's
-            ``full_model_check``.
+            ``full_model_check`` (with none, the first checked one's: a failed check is
+            shown too; each solution also carries its own).
         solutions : dict of str to Solution
             The solutions by method, after the check.
         """
         from absorber_opt.design.study import best_method, host_dict
 
         solutions = {m: self.solve(m) for m in self.methods}
-        checks = {m: full_model_check(self, s.absorbers) for m, s in solutions.items() if s.success}
-        for m, c in checks.items():
-            if c["max_rel_diff"] > self.check_tolerance:  # the prediction is not the structure
-                solutions[m] = replace(
-                    solutions[m],
-                    success=False,
-                    status=f"full-model check failed: the modal prediction differs by "
-                    f"{c['max_rel_diff']:.3g} (> {self.check_tolerance:g}, [check] tolerance) "
-                    f"over {c['band_hz'][0]:g}-{c['band_hz'][1]:g} Hz",
-                )
+        checks = {
+            m: s.extra["full_model_check"]
+            for m, s in solutions.items()
+            if s.extra.get("full_model_check")
+        }
         sols = {}
         for m, s in solutions.items():
             d = s.as_dict()
@@ -360,10 +424,27 @@ class ModalStudy:
             out["objective_measures"] = _measures(self.output_quantity)
         if self.mount is not None:
             out["mount"] = {"stiffness_N_m": self.mount[0], "damping_N_s_m": self.mount[1]}
+        if self.reference_absorbers is not None:
+            out["reference"] = self._reference_dict()
         out["best"] = best_method(solutions)
-        if out["best"] is not None:
-            out["full_model_check"] = checks[out["best"]]
+        shown = out["best"] or next(iter(checks), None)  # a failed check is shown too
+        if shown is not None:
+            out["full_model_check"] = checks[shown]
         return out, solutions
+
+    def _reference_dict(self) -> dict:
+        """The reference design as the design JSON gives it: label, absorbers (each with
+        its ``at``), objective on this problem, and where it leaves the study's bounds."""
+        ref, m_ref = self.reference_absorbers or (), self.host.reference_mass
+        absorbers = [
+            a.as_dict(m_ref) | {"at": sp["at"]} for a, sp in zip(ref, self.specs, strict=True)
+        ]
+        return {
+            "label": self.reference_label,
+            "absorbers": absorbers,
+            "objective": self.problem().evaluate(ref),
+            "outside_bounds": outside_bounds(ref, self.specs, m_ref),
+        }
 
 
 def _measures(quantity: str) -> str:
@@ -851,13 +932,36 @@ def _rotor_cases(t: Table, mck: MCK | ModalModel, reference: str) -> list[LoadCa
     return [LoadCase(c.forces, c.frequencies_hz, (c.scale_N / top,), c.name) for c in cases]
 
 
+def _excitation(root: Table, reference: str) -> tuple[float | None, LoadCase | None]:
+    """``[excitation]``: its ``rpm``, and the load case its ``orders`` give as a 1-DOF
+    study's do (a unit force at the reference dof at ``n rpm / 60``, each order weighted
+    by its ``amplitudes_N``, default 1), or None without orders."""
+    from absorber_opt.design.study import _orders
+
+    if not root.has("excitation"):
+        return None, None
+    e = root.table("excitation")
+    rpm = e.number("rpm", positive=True)
+    e.integer("blades", None, min=1)
+    case = None
+    if e.has("orders"):
+        orders = _orders(e)
+        amps = e.numbers("amplitudes_N", [1.0] * len(orders), positive=True, length=len(orders))
+        kind = root.data.get("objective", {}).get("kind")
+        if e.has("amplitudes_N") and kind != "drive":
+            raise e.fail("amplitudes_N", "applies to the drive objective only (hinf is a peak)")
+        if root.has("load_cases"):
+            raise e.fail("orders", "the [[load_cases]] give the loads: drop orders here")
+        freqs = tuple(n * rpm / 60.0 for n in orders)
+        case = LoadCase({reference: 1.0}, freqs, tuple(amps), "excitation")
+    e.done()
+    return rpm, case
+
+
 def _load_cases(root: Table, mck: MCK | ModalModel, reference: str) -> list[LoadCase]:
-    rpm = None
-    if root.has("excitation"):
-        e = root.table("excitation")
-        rpm = e.number("rpm", positive=True)
-        e.integer("blades", None, min=1)
-        e.done()
+    rpm, case = _excitation(root, reference)
+    if case is not None:
+        return [case]
     cases: list[LoadCase] = []
     for i, t in enumerate(root.tables("load_cases")):
         if t.has("rotor"):
@@ -946,9 +1050,12 @@ def _study_host(h: Table, structure, pts, opts: dict, cases) -> tuple[ModalHost,
     return host, _with_base_forces(cases, host)
 
 
-def _absorbers(root: Table, mck: MCK | ModalModel) -> tuple[tuple[dict, ...], dict | None]:
-    """The absorbers at given dofs, and the placement (``at`` a list of candidate dofs with
-    ``count``: spec, candidates, count) if a table gives one."""
+def _absorbers(
+    root: Table, mck: MCK | ModalModel, reference: str
+) -> tuple[tuple[dict, ...], dict | None]:
+    """The absorbers at given dofs (default the reference dof, where a 1-DOF study's
+    absorbers sit), and the placement (``at`` a list of candidate dofs with ``count``:
+    spec, candidates, count) if a table gives one."""
     specs, placement = [], None
     for a in root.tables("absorbers"):
         if isinstance(a.data.get("at"), list):
@@ -957,7 +1064,7 @@ def _absorbers(root: Table, mck: MCK | ModalModel) -> tuple[tuple[dict, ...], di
             placement = _placement(a, mck)
             spec = placement["spec"]
         else:
-            spec = {"at": _dof(a, "at", mck)}
+            spec = {"at": _dof(a, "at", mck, reference)}
         spec.update(device_keys(a))
         if a.has("inerter_to"):
             if spec.get("device") != "tmdi" or placement is not None and spec is placement["spec"]:
@@ -1044,7 +1151,7 @@ def _objective(root: Table) -> tuple[str, tuple, str, object, tuple | None]:
         from absorber_opt.design.objectives import merge_bands
         from absorber_opt.design.study import _bands
 
-        given = _speed_bands(t) if t.has("speed_range_rpm") else _bands(t, "band_hz")
+        given = _speed_bands(t, root) if t.has("speed_range_rpm") else _bands(t, "band_hz")
         bands = tuple(merge_bands(given))  # a union: overlaps counted once
     t.done()
     return kind, bands, quantity, None, mount
@@ -1147,9 +1254,10 @@ def _check_tool_point(root: Table, kind: str, outputs: dict, cases) -> None:
             )
 
 
-def _speed_bands(t: Table) -> list[tuple[float, float]]:
+def _speed_bands(t: Table, root: Table) -> list[tuple[float, float]]:
     """The bands (Hz) rotor ``orders`` sweep over ``speed_range_rpm`` (``[objective]``);
-    they overlap for a wide speed range (order 2's low end below order 1's high end)."""
+    they overlap for a wide speed range (order 2's low end below order 1's high end). The
+    orders are ``[objective] orders``, else ``[excitation] orders`` (a 1-DOF study's)."""
     from absorber_opt.design.objectives import speed_bands_hz
     from absorber_opt.design.study import _orders
 
@@ -1158,6 +1266,9 @@ def _speed_bands(t: Table) -> list[tuple[float, float]]:
         raise t.fail("speed_range_rpm", f"range is empty or inverted: [{lo:g}, {hi:g}]")
     if t.has("band_hz"):
         raise t.fail("band_hz", "given twice: here and by speed_range_rpm")
+    e = root.data.get("excitation")
+    if not t.has("orders") and isinstance(e, dict) and "orders" in e:
+        return speed_bands_hz((lo, hi), _orders(root.table("excitation")))
     if not t.has("orders"):
         raise t.fail("orders", "speed_range_rpm needs the rotor orders, e.g. orders = [1, 2]")
     return speed_bands_hz((lo, hi), _orders(t))
@@ -1284,12 +1395,13 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     structure, model_path = _model(h)
     opts = _host_spec(h, structure)
     h.done()
-    specs, placement = _absorbers(root, structure)
+    specs, placement = _absorbers(root, structure, opts["reference"])
     cases = _load_cases(root, structure, opts["reference"])
     kind, bands, quantity, objective, mount = _objective(root)
     outputs = _outputs(root, structure, opts["reference"], quantity, (specs, cases, placement))
     stroke, total = _constraints(root)
     methods, options = _solver(root)
+    reference, label = _reference(root, specs, placement)
     check, points, tol = _check_table(root, cases, bands)
     root.done()
     _check_combinations(root, kind, outputs, cases)
@@ -1327,4 +1439,21 @@ def load_modal_study(p, root: Table) -> ModalStudy:
         check_tolerance=tol,
         placement=placement,
         objective_object=objective,
+        reference_absorbers=reference,
+        reference_label=label or "reference",
     )
+
+
+def _reference(root: Table, specs, placement) -> tuple[tuple[Absorber, ...] | None, str]:
+    """``[reference]``, read as a 1-DOF study's: one absorber per ``[[absorbers]]`` table,
+    at its dof."""
+    ref, label = study_reference(root)
+    if ref is None:
+        return None, label
+    if placement is not None:
+        raise root.fail("reference", "a study that places its absorbers has no reference design")
+    if len(ref) != len(specs) or any(s.get("device", "tmd") != "tmd" for s in specs):
+        raise root.fail(
+            "reference", f"needs one absorber per [[absorbers]] table ({len(specs)}), all TMDs"
+        )
+    return ref, label

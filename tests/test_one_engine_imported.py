@@ -34,6 +34,8 @@ import pyuff  # noqa: E402  (a dependency)
 import scipy.linalg
 import scipy.optimize
 
+import absorber_opt as ao
+
 REPO = Path(__file__).resolve().parents[1]
 # pyuff's sample files sit in ../shared/data beside the repository (or beside the folder of
 # git worktrees that holds it)
@@ -598,8 +600,9 @@ def share_of_other_modes(uff: Path, zeta, dof: str, band) -> float:
 
 @needs_uff55
 def test_a_one_mode_host_warns_once_when_the_other_modes_matter(tmp_path):
+    # the band stops short of the next mode (12 Hz), whose nearness still shows
     model = uff55_model(tmp_path)
-    band = (5.0, 12.9)
+    band = (5.0, 11.5)
     study = one_mode_study(tmp_path, "one_mode", model.name, "g4.T1", band, (5.0, 15.0))
     proc, out = design(study)
     assert proc.returncode == 0, proc.stderr
@@ -621,3 +624,58 @@ def test_a_one_mode_host_of_the_beam_does_not_warn(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "warning" not in proc.stderr
     assert out["solutions"]["ipopt"]["success"]
+
+
+@needs_uff55
+@pytest.mark.parametrize(
+    ("file", "dof", "band", "inside_hz"),
+    [
+        ("uff55", "g4.T1", (5.0, 12.9), 12.0),
+        # issue 20's case: 0.045 reported over [2000, 3000] Hz, 0.680 over all the modes
+        ("beam", "g11.T2", (2000.0, 3000.0), 2674.59),
+    ],
+)
+def test_a_one_mode_host_refuses_a_band_holding_another_mode(tmp_path, file, dof, band, inside_hz):
+    """hinf over a band that holds another of the file's resonances at the point, which the
+    one-mode host does not see, is refused in one line naming objective.band_hz. Oracle:
+    pyuff's read of the file, where that mode's phi^2 at the dof is more than 10 % of the
+    host resonance's (the lowest moving mode with its partners of the same frequency)."""
+    if file == "uff55":
+        uff, model = UFF55, str(uff55_model(tmp_path))
+    else:
+        uff, model = BEAM_UFF, str(REPO / "models" / "beam_modes_uff.toml")
+    freqs, phi = pyuff_modes(uff)
+    first = first_resonance(freqs, phi[dof])
+    (r,) = np.flatnonzero(np.isclose(freqs, inside_hz) & (phi[dof] ** 2 > 1e-12))[:1]
+    assert phi[dof][r] ** 2 > 0.1 * np.sum(phi[dof][first] ** 2)
+    tuning = (0.5 * band[0], band[1])
+    study = one_mode_study(tmp_path, "holds", model, dof, band, tuning)
+    proc, out = design(study)
+    assert proc.returncode == 2 and out is None
+    (line,) = proc.stderr.strip().splitlines()
+    assert str(study) in line and "objective.band_hz" in line
+    assert f"{inside_hz:.6g} Hz" in line and "Traceback" not in proc.stderr
+
+
+@needs_uff55
+@pytest.mark.parametrize(("n_modes", "band"), [(1, (8.0, 12.0)), (None, (8.0, 20.0))])
+def test_the_api_refuses_a_band_beyond_the_retained_modes(tmp_path, n_modes, band):
+    """``modes_host`` of a file's modes, truncated (one mode: they end at the first, 10 Hz)
+    or all of them (the file's end at 13 Hz): a hinf band beyond is refused by the
+    problem, as a study's is (found by a red-team pass: 3.92 reported, 6.18 true)."""
+    freqs, _ = pyuff_modes(UFF55)
+    top = freqs[0] if n_modes == 1 else freqs[-1]
+    assert band[1] > top
+    host = ao.modes_host(ao.load_model(uff55_model(tmp_path)), ["g4.T1"], n_modes=n_modes)
+    assert host.valid_to_hz == pytest.approx(top, rel=1e-12)
+    prob = ao.DesignProblem(host)
+    prob.add_absorber("g4.T1", mass_ratio=0.05, damping_ratio=(0.01, 0.5), tuning_hz=(5.0, 15.0))
+    prob.add_load_case({"g4.T1": 1.0}, [10.0])
+    prob.minimize("hinf", [band])
+    with pytest.raises(ValueError, match=f"reaches {band[1]:g} Hz, beyond {top:.6g} Hz"):
+        prob.solve("ipopt")
+    inside = ao.DesignProblem(host)  # a band the retained modes cover solves
+    inside.add_absorber("g4.T1", mass_ratio=0.05, damping_ratio=(0.01, 0.5), tuning_hz=(5, 15))
+    inside.add_load_case({"g4.T1": 1.0}, [10.0])
+    inside.minimize("hinf", [(band[0], float(top))])
+    assert inside.solve("ipopt").success

@@ -29,13 +29,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "bench",
         help="benchmarks: FRF against python-control, the design sweep, N-absorber designs "
         "(1 BLAS thread)",
-        description="Measure, in one run on one BLAS thread, the FRF engine at 404 and 6404 "
+        description="Measure, in one run on one BLAS thread: the FRF engine at 404 and 6404 "
         "states (2000 frequencies) against the division-limited bound measured on this "
-        "machine and against python-control, the tail boom FE model at ~6400 states, and the "
-        "design sweep (designs per second, IPOPT warm-started against SLSQP), and one hinf and "
-        "one h2 design with 1-16 absorbers on a 1-DOF host. Times are the "
-        "best of a few repetitions in CPU time; ratios are of the best times, with the "
-        "range of the per-repetition ratios.",
+        "machine and against python-control, the tail boom FE model at ~6400 states and a "
+        "25,000-state modal model; the commands users run (design, sweep against a "
+        "warm-started SLSQP loop, frf, reproduce) as subprocesses; hinf (against SLSQP on a "
+        "grid, with its true peak) and h2 designs with 1-64 absorbers on a 1-DOF host; the "
+        "modal design of the tail boom with 4-32 absorbers; each device and output against "
+        "the TMD; and the time-domain checks. Every target row is measured and reported, a "
+        "verdict given only on what was measured. Times are medians of the repetitions in "
+        "CPU time, with their range; rows carry their iteration counts.",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(

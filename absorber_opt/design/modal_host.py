@@ -83,6 +83,12 @@ class ModalHost:
     base
         Labels of the base-excitation pseudo-points among ``points`` (``"base.uy"``; module
         docstring); empty by default.
+    valid_to_hz
+        Hz: how far up the retained modes represent the structure, for a host built from a
+        larger set of modes: the highest retained mode of a truncated set, or the range
+        the file's modes are known to when all are retained. A hinf, h2 or chatter band
+        beyond it is refused (the structure's next resonances would be missing, unseen).
+        None (the default): the host is the whole model, as one built by hand is.
     """
 
     frequencies_hz: np.ndarray
@@ -93,6 +99,7 @@ class ModalHost:
     reference: str
     reference_mass: float
     base: tuple[str, ...] = ()
+    valid_to_hz: float | None = None
 
     @property
     def n_modes(self) -> int:
@@ -346,7 +353,9 @@ def modal_host(
         shapes, R = _with_base(mck, V, w, idx, base, float(reference_mass), R if residual else None)
         labels = (*labels, *(BASE_PREFIX + d for d in base))
     pseudo = tuple(BASE_PREFIX + d for d in base)
-    return ModalHost(freqs, zeta, shapes, labels, R, ref, float(reference_mass), pseudo)
+    top = None if len(freqs) == mck.n else float(np.max(freqs))  # all modes: the whole model
+    m_ref = float(reference_mass)
+    return ModalHost(freqs, zeta, shapes, labels, R, ref, m_ref, pseudo, valid_to_hz=top)
 
 
 def component(label: str) -> str:
@@ -517,12 +526,19 @@ def modes_host(
         R = (V[:, ~keep] / w[~keep] ** 2) @ V[:, ~keep].T
     m_ref = reference_mass if reference_mass is not None else _modes_reference_mass(flex, ref)
     zeta = np.asarray(flex.damping_ratios, float)[keep]
+    # the file's modes end where they are known; a truncated set at its highest mode
+    top = float(flex.known_to_hz) if keep.all() else float(np.max(freqs[keep]))
     if not base:
-        return ModalHost(freqs[keep], zeta, V[:, keep], labels, R, ref, float(m_ref))
+        return ModalHost(
+            freqs[keep], zeta, V[:, keep], labels, R, ref, float(m_ref), valid_to_hz=top
+        )
     gamma = _file_participation(flex, base)
     shapes, R = _modes_base(V, gamma, w, keep, float(m_ref), R, residual)
     pseudo = tuple(BASE_PREFIX + d for d in base)
-    return ModalHost(freqs[keep], zeta, shapes, (*labels, *pseudo), R, ref, float(m_ref), pseudo)
+    points_all = (*labels, *pseudo)
+    return ModalHost(
+        freqs[keep], zeta, shapes, points_all, R, ref, float(m_ref), pseudo, valid_to_hz=top
+    )
 
 
 def _retained(freqs: np.ndarray, n_modes: int | None, band_hz) -> np.ndarray:

@@ -585,6 +585,21 @@ class ModalDesignProblem(DesignProblem):
             from absorber_opt.design.modal_objectives import check_chatter
 
             check_chatter(self)
+        self._check_band_covered()
+
+    def _check_band_covered(self) -> None:
+        """Refuse a band beyond where the host's retained modes represent the structure
+        (``ModalHost.valid_to_hz``): the design would not see the resonances there. The
+        study files' own refusal says the same with the file and key."""
+        top = max((hi for _, hi in self.bands_hz), default=None)
+        valid = self.host.valid_to_hz
+        if top is None or valid is None or top <= valid * (1 + 1e-12):
+            return
+        raise ValueError(
+            f"the {self.kind} band reaches {top:g} Hz, beyond {valid:.6g} Hz, where the host's "
+            f"{self.host.n_modes} retained modes end: retain modes beyond the band (n_modes "
+            "or band_hz of the host)"
+        )
 
     def constraint_violation(self, s) -> float:
         """Largest relative violation of a bound, the stroke or the mass limit (0 if none).

@@ -387,6 +387,7 @@ def _imported_host_checks(root: Table, host: Host, info: dict, objective: Object
         raise root.table("objective").fail(
             "band_hz", f"reaches {top:g} Hz, beyond the modes the file holds ({model.range_text()})"
         )
+    _refuse_unseen_modes(root, model, host, info, band)
     f = _objective_band(objective, f_top)
     h_all = model.frf(f, info["dof"], info["dof"])
     share = float(np.max(np.abs(h_all - receptance(f, host))) / np.max(np.abs(h_all)))
@@ -398,6 +399,29 @@ def _imported_host_checks(root: Table, host: Host, info: dict, objective: Object
         f"(more than {ONE_MODE_SHARE:.0%}), and the one-mode host does not see them; "
         f'[host] kind = "modal" designs on all the file\'s modes',
     )
+
+
+def _refuse_unseen_modes(root: Table, model: ModalModel, host: Host, info: dict, band) -> None:
+    """Refuse a hinf or h2 band that holds another of the file's modes moving the
+    attachment dof (its ``phi^2`` there more than `ONE_MODE_SHARE` of the host mode's): the
+    one-mode host does not see that resonance, so the design's peak there is unknown (an
+    imported 1-DOF host reported 0.045 over [2000, 3000] Hz against 0.680 over all the
+    file's modes)."""
+    if not band:
+        return
+    phi2 = model.shape_at(info["dof"]) ** 2
+    f = np.asarray(model.frequencies_hz, float)
+    f_host = f[np.argmin(np.abs(f - host.natural_frequency_hz))]
+    # the host's resonance: its modes of one frequency (one_mode_host adds their phi^2)
+    own = np.abs(f - f_host) <= 1e-6 * f_host
+    for r in np.flatnonzero((phi2 > ONE_MODE_SHARE * phi2[own].sum()) & ~own):
+        if any(lo <= f[r] <= hi for lo, hi in band):
+            raise root.table("objective").fail(
+                "band_hz",
+                f"holds the mode at {f[r]:.6g} Hz of {info['model']}, which moves {info['dof']} "
+                f"and which the one-mode host does not see: keep the band below it, or "
+                f'[host] kind = "modal" designs on all the file\'s modes',
+            )
 
 
 def _objective_kind_and_speed_range(root: Table) -> tuple[object, bool]:

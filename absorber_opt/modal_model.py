@@ -518,12 +518,52 @@ def attached_frf(model: ModalModel, freq_hz, out_dof, in_dof, placements) -> np.
     """
     f = np.atleast_1d(np.asarray(freq_hz, float))
 
-    def columns(inp, outs):
-        return np.stack([model.frf(f, o, inp) for o in outs])
+    def label(d):
+        return model.dofs[model.index(d)]
 
-    return attached_receptance(
-        columns, f, out_dof, in_dof, placements, lambda d: model.dofs[model.index(d)]
+    wr, w = TWO_PI * np.asarray(model.frequencies_hz, float), TWO_PI * f[:, None]
+    pole = (wr**2 - w**2 + 2j * model.damping_ratios * wr * w == 0).any(axis=1)
+    h = np.empty(f.shape, complex)
+    if pole.any():  # an undamped mode's own frequency: the bare H is infinite there
+        h[pole] = _on_modes(model, f[pole], out_dof, in_dof, placements, label)
+    if (~pole).any():
+        g = f[~pole]
+
+        def columns(inp, outs):
+            return np.stack([model.frf(g, o, inp) for o in outs])
+
+        h[~pole] = attached_receptance(columns, g, out_dof, in_dof, placements, label)
+    return h
+
+
+def _on_modes(model: ModalModel, f, out_dof, in_dof, placements, label) -> np.ndarray:
+    """The attached receptance by the coupled modal equations
+    ``(diag(w_r^2 - w^2 + 2 i zeta_r w_r w) - Phi_P^T D Phi_P) q = phi_in``,
+    ``H = phi_out q``: finite at an undamped mode's frequency, where the absorbers hold the
+    structure (the elimination through the bare ``H`` divides by zero there)."""
+    ends, points, D = _points_and_stiffness(f, placements, label)
+    by = {label(d): d for _, a, t in ends for d in (a, t) if d is not None}
+    P = np.stack([model.shape_at(by[p]) for p in points])  # (n_points, n_modes)
+    wr, w = TWO_PI * np.asarray(model.frequencies_hz, float), TWO_PI * f[:, None]
+    lam = wr**2 - w**2 + 2j * model.damping_ratios * wr * w
+    A = lam[:, :, None] * np.eye(len(wr)) - P.T @ D @ P
+    q = np.linalg.solve(A, np.broadcast_to(model.shape_at(in_dof), (len(f), len(wr)))[..., None])
+    return (model.shape_at(out_dof) @ q)[:, 0]
+
+
+def _points_and_stiffness(f, placements, label):
+    """The placements as ``(absorber, dof, inerter_to)``, the distinct points they touch
+    (labels) and ``D`` there ([`_added_stiffness`][])."""
+    ends = [(p[0], p[1], p[2] if len(p) > 2 else None) for p in placements]
+    points = list(dict.fromkeys(label(d) for _, a, t in ends for d in (a, t) if d is not None))
+    D = _added_stiffness(
+        f,
+        ends,
+        [points.index(label(d)) for _, d, _ in ends],
+        [None if t is None else points.index(label(t)) for _, _, t in ends],
+        len(points),
     )
+    return ends, points, D
 
 
 def attached_receptance(columns, freq_hz, out_dof, in_dof, placements, label=str) -> np.ndarray:
@@ -560,16 +600,8 @@ def attached_receptance(columns, freq_hz, out_dof, in_dof, placements, label=str
         Complex receptance with the absorbers attached, m/N, ``(n_freq,)``.
     """
     f = np.atleast_1d(np.asarray(freq_hz, float))
-    ends = [(p[0], p[1], p[2] if len(p) > 2 else None) for p in placements]
-    points = list(dict.fromkeys(label(d) for _, a, t in ends for d in (a, t) if d is not None))
+    ends, points, D = _points_and_stiffness(f, placements, label)
     by = {label(d): d for _, a, t in ends for d in (a, t) if d is not None}
-    D = _added_stiffness(
-        f,
-        ends,
-        [points.index(label(d)) for _, d, _ in ends],
-        [None if t is None else points.index(label(t)) for _, _, t in ends],
-        len(points),
-    )
     H_pp = np.stack([columns(by[q], [by[p] for p in points]) for q in points], axis=-1)
     H_op = np.stack([columns(by[p], [out_dof])[0] for p in points], axis=-1)[:, None, :]
     H_pi = columns(in_dof, [by[p] for p in points]).T[:, :, None]

@@ -679,3 +679,56 @@ def test_the_api_refuses_a_band_beyond_the_retained_modes(tmp_path, n_modes, ban
     inside.add_load_case({"g4.T1": 1.0}, [10.0])
     inside.minimize("hinf", [(band[0], float(top))])
     assert inside.solve("ipopt").success
+
+
+def test_frf_at_an_undamped_mode_is_the_coupled_solve():
+    """The shipped beam_modes file is undamped: at a mode's own frequency the bare
+    receptance is infinite, but with an absorber at the tip the structure's response is
+    finite (a red-team pass found ``frf --design`` printing nan there). Oracle: the
+    coupled equations of the file's modes (pyuff's read) and the absorber's mass, solved
+    directly: ``(w_r^2 - w^2) q_r + phi_r(a) s (x_a - y) = phi_r(a)``, ``x_a = phi(a) q``,
+    ``-w^2 m y = s (x_a - y)``, ``s = k + i w c``."""
+    from absorber_opt.modal_model import attached_frf
+    from absorber_opt.structures import load_structure
+
+    freqs, phi = pyuff_modes(BEAM_UFF)
+    p = phi["g11.T2"]
+    m, f_a, zeta = 0.07, 450.0, 0.1
+    a = ao.Absorber(m, (TWO_PI * f_a) ** 2 * m, 2 * zeta * TWO_PI * f_a * m)
+    model = load_structure(str(REPO / "models" / "beam_modes_uff.toml")).flexible()
+    assert not np.any(model.damping_ratios)
+    f = np.array([freqs[1], freqs[2], 300.0])  # two of the file's modes, and off them
+    got = attached_frf(model, f, "g11.T2", "g11.T2", [(a, "g11.T2")])
+    n = len(freqs)
+    for fk, g in zip(f, got, strict=True):
+        w = TWO_PI * fk
+        s = a.stiffness + 1j * w * a.damping
+        A = np.zeros((n + 1, n + 1), complex)
+        A[:n, :n] = np.diag((TWO_PI * freqs) ** 2 - w * w) + s * np.outer(p, p)
+        A[:n, n] = -s * p
+        A[n, :n] = -s * p
+        A[n, n] = s - w * w * m
+        q = np.linalg.solve(A, np.append(p, 0.0))
+        assert np.isfinite(g) and g == pytest.approx(p @ q[:n], rel=1e-9)
+
+
+@needs_uff55
+def test_a_load_frequency_on_an_undamped_mode_is_refused_in_one_line(tmp_path):
+    shutil.copy(UFF55, tmp_path / UFF55.name)
+    (tmp_path / "undamped.toml").write_text(
+        f'[modes]\nfile = "{UFF55.name}"\nunits = "SI"\nmass_normalised = true\n'
+        'attachment_dof = "g4.T1"\n'
+    )
+    freqs, _ = pyuff_modes(UFF55)
+    study = tmp_path / "on_mode.toml"
+    study.write_text(
+        '[host]\nkind = "modal"\nmodel = "undamped.toml"\nreference = "g4.T1"\n'
+        '[objective]\nkind = "drive"\n[[absorbers]]\nat = "g4.T1"\nmass_ratio = 0.05\n'
+        "damping_ratio = [0.01, 0.5]\ntuning_hz = [8.0, 15.0]\n[[load_cases]]\n"
+        f'forces = [{{dof = "g4.T1", amplitude_N = 1.0}}]\nfrequencies_hz = [{float(freqs[1])!r}]\n'
+    )
+    proc, out = design(study)
+    assert proc.returncode == 2 and out is None
+    (line,) = proc.stderr.strip().splitlines()
+    assert str(study) in line and "load_cases[0].frequencies_hz" in line
+    assert f"undamped mode at {freqs[1]:.6g} Hz" in line

@@ -586,6 +586,14 @@ class ModalDesignProblem(DesignProblem):
 
             check_chatter(self)
         self._check_band_covered()
+        self._check_off_undamped_modes()
+
+    def _check_off_undamped_modes(self) -> None:
+        """Refuse a load frequency or band edge on an undamped retained mode
+        ([`on_undamped_mode`][])."""
+        hit = on_undamped_mode(self.host, self.load_cases, self.bands_hz)
+        if hit is not None:
+            raise ValueError(hit[1])
 
     def _check_band_covered(self) -> None:
         """Refuse a band beyond where the host's retained modes represent the structure
@@ -2247,3 +2255,45 @@ def _hessian_without(nlp: dict, names, first: bool = False):
         ["x", "p", "lam_f", "lam_g"],
         ["triu_hess_gamma_x_x"],
     )
+
+
+def on_undamped_mode(host, load_cases, bands_hz) -> tuple[str, str] | None:
+    """A load frequency or band edge on an undamped retained mode, or None.
+
+    Imported modes often carry no damping; at such a mode's own frequency the modal form
+    divides by zero, though the absorbers' response is finite (IPOPT stopped with
+    Invalid_Number_Detected), so the problem is refused there in one line.
+
+    Parameters
+    ----------
+    host : ModalHost
+        The retained modes (Hz, damping ratios).
+    load_cases : sequence of LoadCase
+        Their frequencies, Hz.
+    bands_hz : sequence of (float, float)
+        The objective's bands, Hz.
+
+    Returns
+    -------
+    (str, str) or None
+        The key that gives the frequency (``load_cases[i].frequencies_hz`` or
+        ``objective.band_hz``) and the reason, or None if no frequency falls on one.
+    """
+    f_r = np.asarray(host.frequencies_hz)[np.asarray(host.damping_ratios) == 0]
+    if not f_r.size:
+        return None
+    given = [
+        (f"load_cases[{i}].frequencies_hz", "load frequency", f)
+        for i, c in enumerate(load_cases)
+        for f in c.frequencies_hz
+    ]
+    given += [("objective.band_hz", "band edge", f) for band in bands_hz for f in band]
+    for key, what, f in given:
+        on = f_r[np.abs(f_r - f) <= 1e-12 * f_r]
+        if on.size:
+            return key, (
+                f"the {what} {f:g} Hz falls on the undamped mode at {on[0]:.6g} Hz, where the "
+                "modal form divides by zero: give the modes damping (the model file's "
+                "[damping] ratios) or move the frequency off the mode"
+            )
+    return None

@@ -114,7 +114,7 @@ import numpy as np
 
 from absorber_opt.absorber import Absorber
 from absorber_opt.design.modal_host import ModalHost, coupled_response, modal_host, modes_host
-from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem
+from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem, on_undamped_mode
 from absorber_opt.design.problem import ABSORBER_PARAMETERS
 from absorber_opt.design.result import Solution
 from absorber_opt.design.study import _reference as study_reference
@@ -1412,6 +1412,8 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     pts = list(dict.fromkeys(ends + candidates + forced + dofs))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
+    if (hit := on_undamped_mode(host, cases, bands)) is not None:
+        raise Table({}, h.file, "").fail(*hit)
     placed = (placement["spec"],) * placement["count"] if placement else ()  # all in play
     _check_budget(root, (*specs, *placed), host.reference_mass, total)
     info = _host_info(model_path, opts, host, structure)

@@ -343,4 +343,4 @@ def test_identify_design_refuses_a_modal_study_in_one_line(measured, tmp_path, c
     path = frf.write_uff(tmp_path / "chain_frf.uff", binary=True)
     assert main(["identify", str(path), "--design", "tail_boom_modal"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "tail_boom_modal" in err[0] and "modal_model()" in err[0], err
+    assert len(err) == 1 and "tail_boom_modal" in err[0] and "--write-modes" in err[0], err

@@ -29,6 +29,12 @@ imaginary parts, and the Rayleigh fit. --compare runs both and prints one table;
 (mode --host-mode, default 1: m = 1/phi_p^2, k = omega^2 m, c = 2 zeta omega m) and on the
 study's own host, side by side.
 
+--write-modes DIR writes the identified modes (mass-normalised: LSCF with the driving point
+measured) as a structure of their own: DIR/identified_modes.uff (UFF 55, SI, by pyuff, six
+significant digits) and the model file DIR/identified.toml, whose dofs are g<node>.T<dir>
+of the measured channels and whose attachment dof is the driving point. A modal study then
+designs on every identified mode: [host] kind = "modal", model = "DIR/identified.toml".
+
 JSON (--json): {"source", "frf": {...}, "method", "band_hz", "points", "driving_point",
  "modes": [{"mode", "frequency_hz", "damping_ratio", "shape": {point: value} (where there
  is one), "shape_normalisation", "modal_mass_kg" (LSCF with a driving point)}],
@@ -57,6 +63,9 @@ def register(subparsers) -> None:
     p.add_argument("--model-modes", metavar="MODES.uff", help="model shapes (UFF 55) for MAC")
     p.add_argument("--design", metavar="STUDY", help="design on the identified host too")
     p.add_argument("--host-mode", type=int, default=1, help="mode of the host (1)")
+    p.add_argument(
+        "--write-modes", metavar="DIR", help="write the identified modes as a model file"
+    )
     add_estimation_arguments(p)
     add_driving_point_argument(p)
     p.add_argument("--plot", metavar="FILE", help="stabilisation chart (lscf) or FRF PNG")
@@ -80,6 +89,10 @@ def _check(args) -> None:
         raise InputError(f"--f-window: must be > 0 Hz, got {args.f_window:g}")
     if args.host_mode < 1:
         raise InputError(f"--host-mode: must be >= 1, got {args.host_mode}")
+    if args.write_modes is not None:
+        from absorber_opt.io.files import check_output_dir
+
+        check_output_dir(args.write_modes, "--write-modes")  # before any work: new or ours
 
 
 def _designs(args, ident) -> dict:
@@ -91,9 +104,9 @@ def _designs(args, ident) -> dict:
     if getattr(study.problem(), "is_modal", False):
         # its points are the FE model's dofs, not the measured ones: no mapping to guess
         raise InputError(
-            f"{args.design}: --design takes a 1-DOF study; on a modal study design on the "
-            "identified modes in Python: modes_host(ident.modal_model(), points) "
-            "(docs/examples/ex07_identified_modes.py)"
+            f"{args.design}: --design takes a 1-DOF study; for a modal study write the "
+            "identified modes with --write-modes DIR and name DIR/identified.toml as the "
+            "study's [host] model (its dofs are the measured points)"
         )
     host = identified_host(ident, args.host_mode - 1)
     method = study.methods[0]
@@ -105,6 +118,66 @@ def _designs(args, ident) -> dict:
             raise SolveError(f"{args.design}: the design on the {label} host: {sol.status}")
         out["designs"][label] = sol.as_dict()
     return out
+
+
+#: UFF's directions 1-6 as the dof components of a model file's labels
+_COMPONENTS = ("T1", "T2", "T3", "R1", "R2", "R3")
+
+
+def _identified_model(ident, frf):
+    """The identified modes on dofs ``g<node>.<component>`` of the measured channels (a
+    channel measured in a negative direction flips its shapes' sign)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    model = ident.modal_model()  # refuses shapes that are not mass-normalised
+    by_name = {c.name: c for c in frf.responses}
+    labels, signs = [], []
+    for d in model.dofs:
+        c = by_name.get(d)
+        if c is None or not c.node or not 1 <= abs(c.direction or 0) <= 6:
+            raise InputError(
+                f"{frf.source}: --write-modes: channel {d!r} names no node and direction "
+                "(UFF 58 records do)"
+            )
+        labels.append(f"g{int(c.node)}.{_COMPONENTS[abs(c.direction) - 1]}")
+        signs.append(1.0 if c.direction > 0 else -1.0)
+    if len(set(labels)) < len(labels):
+        raise InputError(f"{frf.source}: --write-modes: two channels measure one dof")
+    hub = labels[list(model.dofs).index(model.attachment_dof)]
+    shapes = model.shapes * np.array(signs)[:, None]
+    return replace(model, dofs=tuple(labels), shapes=shapes, meta={"attachment_dof": hub})
+
+
+def _write_modes(dest: str, ident, frf) -> None:
+    """``--write-modes``: the UFF 55 file and the model file naming it, as one folder."""
+    from pathlib import Path
+
+    from absorber_opt.io.export import toml_text
+    from absorber_opt.io.files import atomic_dir, write_text_atomic
+    from absorber_opt.io.uff import write_uff_modes
+
+    model = _identified_model(ident, frf)
+    doc = {
+        "meta": {
+            "title": f"modes identified from {Path(frf.source).name} ({ident.method})",
+            "source": str(frf.source),
+        },
+        "modes": {
+            "file": "identified_modes.uff",
+            "units": "SI",
+            "attachment_dof": model.attachment_dof,
+        },
+    }
+    notes = [
+        "Modes identified by absorber_opt from the records [meta] source names: mass-",
+        "normalised shapes at the measured points, the driving point as attachment dof; the",
+        "damping ratios are the identified ones (in the UFF file). Only these modes are known.",
+    ]
+    with atomic_dir(dest, "--write-modes") as tmp:
+        write_uff_modes(tmp / "identified_modes.uff", model)
+        write_text_atomic(tmp / "identified.toml", toml_text(doc, notes))
 
 
 @singular_as_input("records")
@@ -138,6 +211,8 @@ def handler(args) -> int:
         model_f, model_phi = read_uff_modes(args.model_modes, frf.responses)
     rows = comparison_table(results, model_f, model_phi)
     extra = _designs(args, ident) if args.design else {}
+    if args.write_modes is not None:
+        _write_modes(args.write_modes, ident, frf)
     if args.plot:
         if ident.stabilisation is not None:
             plot_stabilisation(ident, frf, args.plot)

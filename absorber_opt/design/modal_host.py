@@ -528,17 +528,13 @@ def modes_host(
     zeta = np.asarray(flex.damping_ratios, float)[keep]
     # the file's modes end where they are known; a truncated set at its highest mode
     top = float(flex.known_to_hz) if keep.all() else float(np.max(freqs[keep]))
-    if not base:
-        return ModalHost(
-            freqs[keep], zeta, V[:, keep], labels, R, ref, float(m_ref), valid_to_hz=top
-        )
-    gamma = _file_participation(flex, base)
-    shapes, R = _modes_base(V, gamma, w, keep, float(m_ref), R, residual)
-    pseudo = tuple(BASE_PREFIX + d for d in base)
+    shapes, pseudo = V[:, keep], ()
+    if base:
+        gamma = _file_participation(flex, base)
+        shapes, R = _modes_base(V, gamma, w, keep, float(m_ref), R, residual)
+        pseudo = tuple(BASE_PREFIX + d for d in base)
     points_all = (*labels, *pseudo)
-    return ModalHost(
-        freqs[keep], zeta, shapes, points_all, R, ref, float(m_ref), pseudo, valid_to_hz=top
-    )
+    return ModalHost(freqs[keep], zeta, shapes, points_all, R, ref, float(m_ref), pseudo, top)
 
 
 def _retained(freqs: np.ndarray, n_modes: int | None, band_hz) -> np.ndarray:

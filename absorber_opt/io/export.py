@@ -458,6 +458,26 @@ def _toml_table(lines: list[str], path: str, d: dict[str, Any]) -> None:
                 _toml_table(lines, sub, item)
 
 
+def toml_text(data: dict[str, Any], comments: Sequence[str] = ()) -> str:
+    """A TOML document of nested dicts (numbers, strings, lists, tables, arrays of tables).
+
+    Parameters
+    ----------
+    data : dict
+        The document's top-level table.
+    comments : sequence of str, optional
+        Comment lines written first (without the ``#``).
+
+    Returns
+    -------
+    str
+        The document, ending in a newline.
+    """
+    lines = [f"# {c}" for c in comments]
+    _toml_table(lines, "", data)
+    return "\n".join(lines) + "\n"
+
+
 def _toml_text(data: dict[str, Any]) -> str:
     lines = [
         f"# Absorber design, format {FORMAT}, written by absorber_opt.",

@@ -79,10 +79,10 @@ def first_frequency(f_h: float) -> float:
     return math.sqrt(scipy.linalg.eigh(K * f_h**2, M, eigvals_only=True)[0])
 
 
-def peak(fac, zeta: float, f_t: float, n: int = 4001) -> float:
+def peak(fac, zeta: float, f_t: float, n: int = 4001, band=BAND) -> float:
     """True hinf of the scenario: a dense grid, the band ends and a golden-section search
     in every bracketed interior maximum of every curve (all brackets at once)."""
-    f = np.linspace(*BAND, n)
+    f = np.linspace(*band, n)
     y = curves(f, fac, zeta, f_t)
     rows, js = np.nonzero((y[:, 1:-1] >= y[:, :-2]) & (y[:, 1:-1] >= y[:, 2:]))
     a, b = f[js], f[js + 2]  # the grid neighbours of each maximum f[js + 1]
@@ -333,3 +333,23 @@ def test_a_stroke_limit_is_refused_in_one_line_not_ignored(tmp_path, capsys):
     assert main(["robustness", str(path), "--robust", "3", "--samples", "5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "[constraints] stroke_m" in err[0] and str(path) in err[0], err
+
+
+def test_the_rotor_speed_moves_a_modal_hinf_band():
+    """--rpm-tol on a modal hinf study: each scenario's band is the nominal one times its
+    rotor speed factor, as on a 1-DOF host (a red-team pass found it ignored); the
+    oracle's peak over that band, and the scenario NLP's band, agree."""
+    from absorber_opt.design.tradeoffs import _ModalScenario, perturbed, scenario_value
+
+    prob = problem("hinf")
+    prob.check()
+    design = prob.absorbers_at(np.full(len(prob.variables), 0.5))
+    zeta, f_t = design_of(design)
+    factors = scenarios(4, 1, Tolerances(0.05, 0.03, 0.2, 0.1), seed=5)
+    assert np.ptp(factors[:, 1]) > 0.05  # the speeds spread
+    for fac in factors:
+        host, absorbers = perturbed(prob.host, design, fac)
+        band = (BAND[0] * fac[1], BAND[1] * fac[1])
+        oracle = peak((fac[0], fac[1], fac[2], fac[3]), zeta, f_t, band=band)
+        assert scenario_value(prob, host, absorbers, fac[1]) == pytest.approx(oracle, rel=1e-7)
+        np.testing.assert_allclose(_ModalScenario(prob, fac).problem.bands_hz, [band], rtol=1e-15)

@@ -41,7 +41,8 @@ percentiles and in the worst scenario, and "red. p5": the reduction 1 - J/J_bare
 --robust N adds the design that minimises the worst case over N scenarios in one NLP
 (drive, hinf or h2, on a 1-DOF or a modal study), or with --percentile P their P-th percentile,
 evaluated under the same Monte Carlo. The rotor speed scales the drive frequencies and a
-1-DOF hinf objective's bands. --json prints {"tolerances", "samples", "designs", "robust"}.
+hinf objective's bands, on a 1-DOF or a modal study. --json prints {"tolerances",
+"samples", "designs", "robust"}.
 Exit code 0; 1 if a solve fails; 2 for bad input.
 """
 

@@ -187,8 +187,8 @@ class Tolerances:
     damping_tol : float, optional
         Of each absorber's damping ratio, independently (default 0.2).
     rpm_tol : float, optional
-        Of the rotor speed, which scales a drive objective's frequencies and, on a 1-DOF
-        host, a hinf objective's bands; ``h2`` ignores it (default 0).
+        Of the rotor speed, which scales a drive objective's frequencies and a hinf
+        objective's bands (either host); ``h2`` ignores it (default 0).
     """
 
     host_frequency_tol: float = 0.05
@@ -281,8 +281,8 @@ def scenario_value(problem, host, absorbers: Sequence[Absorber], rpm_factor: flo
     absorbers : sequence of Absorber
         The scenario's absorbers (empty: the bare host).
     rpm_factor : float
-        Scale of the drive frequencies and, on a 1-DOF host, of the hinf bands (rotor
-        speed over nominal); ignored by ``h2``.
+        Scale of the drive frequencies and of the hinf bands (rotor speed over nominal),
+        on either host; ignored by ``h2``.
 
     Returns
     -------
@@ -300,6 +300,8 @@ def scenario_value(problem, host, absorbers: Sequence[Absorber], rpm_factor: flo
             dataclasses.replace(c, frequencies_hz=tuple(f * rpm_factor for f in c.frequencies_hz))
             for c in problem.load_cases
         ]
+    if problem.kind == "hinf" and rpm_factor != 1.0:  # as on a 1-DOF host: the bands move
+        scenario.bands_hz = tuple((a * rpm_factor, b * rpm_factor) for a, b in problem.bands_hz)
     return float(scenario.evaluate(absorbers))
 
 
@@ -526,7 +528,8 @@ def _scenario_links(links: list, fz: np.ndarray) -> list:
 class _ModalScenario:
     """One scenario's objective on a modal host, as the scenario NLP takes it: the modal
     problem on the scenario's host (every mode and the residual scaled, [`perturbed`][];
-    ``drive``: its frequencies times the rotor speed factor), each absorber mistuned by the
+    ``drive``: its frequencies, ``hinf``: its bands, times the rotor speed factor), each
+    absorber mistuned by the
     scenario's factors, as [`scenario_value`][] evaluates it.
 
     ``drive`` is one exact term. ``hinf`` is an epigraph: the squared weighted amplitude
@@ -557,6 +560,10 @@ class _ModalScenario:
                 )
                 for c in problem.load_cases
             ]
+        if problem.kind == "hinf":  # the bands move with the rotor speed (scenario_value)
+            self.problem.bands_hz = tuple(
+                (a * factors[1], b * factors[1]) for a, b in problem.bands_hz
+            )
         default = {"hinf": 1e-6, "h2": 1e-8}.get(problem.kind, 0.0)  # the modal solve's
         self.rtol = float(getattr(problem.objective, "rtol", default))
         self.max_rounds = int(getattr(problem.objective, "max_rounds", 30))

@@ -169,3 +169,19 @@ def test_shipped_samples_still_read(tmp_path):
     shutil.copyfile(HOUSING, tmp_path / "h.uff")
     with pytest.raises(InputError, match="no normal-mode shapes"):  # a temperature field
         read_uff(tmp_path / "h.uff")
+
+
+def test_a_shape_no_structure_has_is_refused_in_one_line(tmp_path):
+    """A mass-normalised translation of 1e30 kg^-1/2 (a modal mass of 1e-60 kg at a point,
+    below the lightest host's 1e-6 kg) patched into uff55_translation.uff: refused where
+    it is read (a red-team pass found it surfacing as "no flexible mode moves g4.T1")."""
+    text = MODES55.read_text()
+    first = " -1.46518e+00 -1.46518e+00 -1.46518e+00\n"
+    assert text.count(first) == 1  # mode 1, node 1
+    bad = tmp_path / "big.uff"
+    bad.write_text(text.replace(first, "  1.00000e+30 -1.46518e+00 -1.46518e+00\n"))
+    with pytest.raises(InputError, match=r"mode 1 \(10 Hz\): shape 1e\+30 kg\^-1/2 at node 1 T1"):
+        read_uff(bad, units="SI", mass_normalised=True)
+    # the unpatched file's largest shape is a plausible modal mass at a point
+    model = read_uff(MODES55, units="SI", mass_normalised=True)
+    assert 1.0 / np.max(np.abs(model.shapes)) ** 2 > 1e-6

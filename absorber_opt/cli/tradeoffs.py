@@ -37,6 +37,10 @@ absorber tuning (--tuning-tol, 2 %), absorber damping (--damping-tol, 20 %) and 
 speed (--rpm-tol, 0). The table gives the objective J nominal, at the 50th and 95th
 percentiles and in the worst scenario, and "red. p5": the reduction 1 - J/J_bare at the
 5th percentile (95 % of the scenarios reduce the bare host's response by at least this).
+J is each scenario's own dimensionless amplification, |X| k / F with k the scenario's host
+stiffness (on a modal host the reference stiffness of its perturbed lowest mode): a
+stiffer host is not counted as a smaller response; the reductions compare designs within
+each scenario.
 
 --robust N adds the design that minimises the worst case over N scenarios in one NLP
 (drive, hinf or h2, on a 1-DOF or a modal study), or with --percentile P their P-th percentile,

@@ -121,7 +121,10 @@ def _units(p: Path, sets: list[dict], units: str | None) -> UnitSystem:
                 )
         return system
     if units is None:
-        raise InputError(f"{p}: no unit system: the file has no dataset 164; state units")
+        raise InputError(
+            f"{p}: no unit system: the file has no dataset 164; state its units in a model "
+            f'file: [modes] file = "{p.name}", units = "SI" (README: imported structures)'
+        )
     return unit_system(units, f"{p}: units")
 
 
@@ -245,6 +248,24 @@ def _check_disp_cs(p: Path, sets: list[dict], nodes: np.ndarray, disp: dict[int,
     return used
 
 
+def _check_shape_scale(p: Path, freqs, nodes, shapes) -> None:
+    """Refuse a mass-normalised translation whose modal mass at its point, ``1 / phi^2``,
+    lies below the lightest host of `limits.RANGES` (``host_mass``): a value no structure
+    has (a shape of 1e30 would be a modal mass of 1e-60 kg), which would only surface later
+    as a misleading refusal. ``shapes``: (modes, nodes, components), kg^-1/2."""
+    from absorber_opt.io.limits import RANGES
+
+    low = RANGES["host_mass"].low
+    t = np.abs(shapes[..., :3])
+    if t.size and t.max() > 1.0 / math.sqrt(low):
+        i, j, c = np.unravel_index(int(np.argmax(t)), t.shape)
+        raise InputError(
+            f"{p}: mode {i + 1} ({freqs[i]:.6g} Hz): shape {shapes[i, j, c]:.6g} kg^-1/2 at "
+            f"node {int(nodes[j])} T{c + 1}: a modal mass of {1.0 / t.max() ** 2:.3g} kg at a "
+            f"point, below {low:g} kg (the lightest host)"
+        )
+
+
 def _check_plausible(p: Path, freqs, zeta, gm_kg, rigid_below: float) -> None:
     """The file's modal values face the same plausible ranges as a host given by hand."""
     from absorber_opt.io.limits import check
@@ -321,6 +342,7 @@ def read_uff(
     shapes = vals / np.sqrt(gm)[:, None, None] / math.sqrt(system.mass_kg)
     if width == 6:
         shapes[..., 3:] /= system.length_m
+    _check_shape_scale(p, freqs, nodes, shapes)
     xyz_all, disp = _nodes(p, sets)
     disp_cs = _check_disp_cs(p, sets, nodes, disp)
     xyz = np.array([xyz_all.get(int(n), np.full(3, np.nan)) for n in nodes]) * system.length_m

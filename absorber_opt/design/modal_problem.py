@@ -591,7 +591,9 @@ class ModalDesignProblem(DesignProblem):
     def _check_off_undamped_modes(self) -> None:
         """Refuse a load frequency or band edge on an undamped retained mode
         ([`on_undamped_mode`][])."""
-        hit = on_undamped_mode(self.host, self.load_cases, self.bands_hz)
+        # load frequencies count where they are evaluated: drive, and a stroke limit
+        evaluated = self.kind == "drive" or self.stroke_m is not None
+        hit = on_undamped_mode(self.host, self.load_cases if evaluated else (), self.bands_hz)
         if hit is not None:
             raise ValueError(hit[1])
 

@@ -1412,7 +1412,8 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     pts = list(dict.fromkeys(ends + candidates + forced + dofs))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
-    if (hit := on_undamped_mode(host, cases, bands)) is not None:
+    evaluated = cases if kind == "drive" or stroke is not None else ()  # as check() does
+    if (hit := on_undamped_mode(host, evaluated, bands)) is not None:
         raise Table({}, h.file, "").fail(*hit)
     placed = (placement["spec"],) * placement["count"] if placement else ()  # all in play
     _check_budget(root, (*specs, *placed), host.reference_mass, total)

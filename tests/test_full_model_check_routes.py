@@ -92,3 +92,26 @@ def test_robustness_refuses_the_nominal_design(one_mode):
     assert r.returncode == 1
     (line,) = r.stderr.strip().splitlines()
     assert "full-model check failed" in line
+
+
+def test_an_undamped_modes_own_frequency_is_said_not_compared(tmp_path):
+    """beam_modes' file is undamped; a hinf study's load case at its first mode (456.66 Hz,
+    the frequency the file gives) is not evaluated by the objective, but the full-model
+    check solved there: neither response is a number, and the check said 0.0 (a review
+    found NaN read as agreement). Now it compares every other frequency, names that one,
+    and a design still passes on the rest."""
+    f_mode = 456.66
+    model = ROOT / "models" / "beam_modes_uff.toml"
+    (tmp_path / "s.toml").write_text(
+        f'[host]\nkind = "modal"\nmodel = "{model}"\nmodes = 2\n[objective]\nkind = "hinf"\n'
+        'band_hz = [300.0, 440.0]\n[[absorbers]]\nat = "g11.T2"\nmass_ratio = 0.05\n'
+        "damping_ratio = [0.01, 0.5]\ntuning_hz = [300.0, 600.0]\n[[load_cases]]\n"
+        f'forces = [{{dof = "g11.T2", amplitude_N = 1.0}}]\nfrequencies_hz = [{f_mode}]\n'
+        '[check]\nband_hz = [300.0, 440.0]\n[solver]\nmethods = ["ipopt"]\n'
+    )
+    r = _run("design", str(tmp_path / "s.toml"), "--json")
+    assert r.returncode == 0, r.stderr
+    assert "RuntimeWarning" not in r.stderr
+    c = json.loads(r.stdout)["full_model_check"]
+    assert c["not_compared_hz"] == [f_mode]
+    assert 0.0 < c["max_rel_diff"] < 0.01  # the band is compared (2 of the 10 modes kept)

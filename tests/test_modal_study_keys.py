@@ -146,3 +146,46 @@ def test_a_one_dof_key_that_cannot_hold_is_refused_in_one_line(tmp_path, edit, k
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     (line,) = r.stderr.strip().splitlines()
     assert str(path) in line and key in line
+
+
+def test_a_speed_range_without_rpm_takes_its_middle_speed(tmp_path):
+    # beam_robust without rpm: as a 1-DOF study, the orders' load case at the range's
+    # middle (1200 rpm: 20 and 40 Hz); an rpm outside the range is refused as there
+    path = on_modal_host("beam_robust", tmp_path)
+    text = path.read_text()
+    assert "rpm = 1200.0\n" in text
+    path.write_text(text.replace("rpm = 1200.0\n", "", 1))
+    (case,) = ao.load_study(path).load_cases
+    assert case.frequencies_hz == pytest.approx((20.0, 40.0), rel=1e-14)
+    path.write_text(text.replace("rpm = 1200.0\n", "rpm = 1500.0\n", 1))
+    r = _design(path)
+    assert r.returncode == 2 and "excitation.rpm: 1500 is outside" in r.stderr
+
+
+def test_a_band_objective_without_loads_is_a_unit_force_at_the_reference(tmp_path):
+    # a 1-DOF hinf study names no loads: on the modes, a unit force at the reference dof
+    text = (
+        MODAL_HOST + 'model = "test_beam"\n[objective]\nkind = "hinf"\nband_hz = [12.0, 30.0]\n'
+        "[[absorbers]]\nmass_ratio = 0.2\ndamping_ratio = [0.01, 0.5]\ntuning_hz = [15.0, 25.0]\n"
+        '[solver]\nmethods = ["ipopt"]\n'
+    )
+    (tmp_path / "h.toml").write_text(text)
+    st = ao.load_study(tmp_path / "h.toml")
+    (case,) = st.load_cases
+    assert case.forces == {"w10": 1.0} and case.frequencies_hz == ()
+    sol = st.solve("ipopt")
+    assert sol.success, sol.status
+    f = np.linspace(12.0, 30.0, 20001)
+    peak = max(drive_oracle(st.host, sol.absorbers, [x], [1.0]) for x in f)
+    assert sol.objective >= peak * (1 - 1e-12)
+    assert sol.objective == pytest.approx(peak, rel=1e-6)  # the grid's own resolution
+
+
+def test_objective_weights_weigh_the_orders(tmp_path):
+    path = on_modal_host("beam_absorbers", tmp_path)
+    text = path.read_text().split("[reference]")[0]
+    path.write_text(text.replace('kind = "drive"', 'kind = "drive"\nweights = [2.0, 0.5]'))
+    st = ao.load_study(path)
+    design = (ao.Absorber(0.2, 3100.0, 0.3), ao.Absorber(0.21, 13000.0, 0.6))
+    expect = drive_oracle(st.host, design, (20.0, 40.0), (2.0, 0.5))
+    assert st.problem().evaluate(design) == pytest.approx(expect, rel=1e-12)

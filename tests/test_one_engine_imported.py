@@ -730,5 +730,5 @@ def test_a_load_frequency_on_an_undamped_mode_is_refused_in_one_line(tmp_path):
     proc, out = design(study)
     assert proc.returncode == 2 and out is None
     (line,) = proc.stderr.strip().splitlines()
-    assert str(study) in line and "load_cases[0].frequencies_hz" in line
+    assert str(study) in line and "load_cases: the load frequency of case" in line
     assert f"undamped mode at {freqs[1]:.6g} Hz" in line

@@ -37,8 +37,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "grid, with its true peak) and h2 designs with 1-64 absorbers on a 1-DOF host; the "
         "modal design of the tail boom with 4-32 absorbers; each device and output against "
         "the TMD; and the time-domain checks. Every target row is measured and reported, a "
-        "verdict given only on what was measured. Times are medians of the repetitions in "
-        "CPU time, with their range; rows carry their iteration counts.",
+        "verdict given only on what was measured. Times are CPU times over repetitions (the "
+        "median or the best, as each row says), with their range; rows carry their "
+        "iteration counts.",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(

@@ -133,6 +133,9 @@ def _text(out: dict) -> str:
             f"{c['max_rel_diff']:.2e} with residual flexibility, "
             f"{c['max_rel_diff_without_residual']:.2e} without"
         )
+        if c.get("not_compared_hz"):  # neither response a number: an undamped mode's own
+            hz = ", ".join(f"{f:g}" for f in c["not_compared_hz"])
+            lines.append(f"  not compared at {hz} Hz: an undamped mode's own frequency")
     return "\n".join(lines)
 
 

@@ -606,9 +606,10 @@ class ModalDesignProblem(DesignProblem):
         if top is None or valid is None or top <= valid * (1 + 1e-12):
             return
         raise ValueError(
-            f"the {self.kind} band reaches {top:g} Hz, beyond {valid:.6g} Hz, where the host's "
-            f"{self.host.n_modes} retained modes end: retain modes beyond the band (n_modes "
-            "or band_hz of the host)"
+            f"the {self.kind} band reaches {top:g} Hz, beyond {valid:.6g} Hz, where the modes "
+            f"the host holds ({self.host.n_modes}) represent the structure: keep the band "
+            "below it, or retain modes beyond it (n_modes or band_hz of the host) if the "
+            "structure has them"
         )
 
     def constraint_violation(self, s) -> float:
@@ -2259,7 +2260,7 @@ def _hessian_without(nlp: dict, names, first: bool = False):
     )
 
 
-def on_undamped_mode(host, load_cases, bands_hz) -> tuple[str, str] | None:
+def on_undamped_mode(host, load_cases, bands_hz) -> tuple[int | None, str] | None:
     """A load frequency or band edge on an undamped retained mode, or None.
 
     Imported modes often carry no damping; at such a mode's own frequency the modal form
@@ -2271,29 +2272,29 @@ def on_undamped_mode(host, load_cases, bands_hz) -> tuple[str, str] | None:
     host : ModalHost
         The retained modes (Hz, damping ratios).
     load_cases : sequence of LoadCase
-        Their frequencies, Hz.
+        The load cases whose frequencies (Hz) are evaluated.
     bands_hz : sequence of (float, float)
         The objective's bands, Hz.
 
     Returns
     -------
-    (str, str) or None
-        The key that gives the frequency (``load_cases[i].frequencies_hz`` or
-        ``objective.band_hz``) and the reason, or None if no frequency falls on one.
+    (int or None, str) or None
+        The index of the load case that gives the frequency (None: a band edge) and the
+        reason, or None if no frequency falls on one.
     """
     f_r = np.asarray(host.frequencies_hz)[np.asarray(host.damping_ratios) == 0]
     if not f_r.size:
         return None
-    given = [
-        (f"load_cases[{i}].frequencies_hz", "load frequency", f)
+    given: list[tuple[int | None, str, float]] = [
+        (i, f"load frequency of case {c.name!r}", f)
         for i, c in enumerate(load_cases)
         for f in c.frequencies_hz
     ]
-    given += [("objective.band_hz", "band edge", f) for band in bands_hz for f in band]
-    for key, what, f in given:
+    given += [(None, "band edge", f) for band in bands_hz for f in band]
+    for i, what, f in given:
         on = f_r[np.abs(f_r - f) <= 1e-12 * f_r]
         if on.size:
-            return key, (
+            return i, (
                 f"the {what} {f:g} Hz falls on the undamped mode at {on[0]:.6g} Hz, where the "
                 "modal form divides by zero: give the modes damping (the model file's "
                 "[damping] ratios) or move the frequency off the mode"

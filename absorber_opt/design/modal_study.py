@@ -15,8 +15,11 @@ A study whose ``[host]`` says ``kind = "modal"`` is read here (the other keys as
     [excitation]                  # optional: rpm for load cases given by orders
     rpm = 1200.0
     # orders = [1, 2]; amplitudes_N = [1.0, 0.5]   # as in a 1-DOF study, instead of
-    #   [[load_cases]]: a unit force at the reference dof at n rpm / 60, each order weighted
-    #   by its amplitude (drive only; default 1), and hinf's speed_range_rpm takes them
+    #   [[load_cases]]: a unit force at the reference dof at n rpm / 60 (rpm default: the
+    #   middle of speed_range_rpm), each order weighted by [objective] weights, else its
+    #   amplitude (drive only; default 1); hinf's speed_range_rpm takes these orders.
+    #   Without [[load_cases]] or orders, a hinf or h2 objective has a unit force at the
+    #   reference dof.
 
     [objective]
     kind = "drive"                # "drive" | "hinf" (max) | "h2" (sum): every load case
@@ -691,34 +694,39 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
         ``max_rel_diff`` (-, with residual flexibility, over the drive frequencies and the
         band) and ``max_rel_diff_without_residual``; ``with_residual`` and
         ``without_residual`` (each ``{drive, band}``); ``band_hz``, ``band_points``,
-        ``model_dofs``, ``full_model`` (how the full model was solved) and
-        ``wall_time_s`` (s).
+        ``not_compared_hz`` (frequencies, Hz, where neither response is finite: an
+        undamped mode's own), ``model_dofs``, ``full_model`` (how the full model was
+        solved) and ``wall_time_s`` (s).
     """
     t0 = time.perf_counter()
-    strokes = study.output_quantity == "stroke"  # then the measured strokes are compared
-    outs = [study.host.reference] if strokes else list(study.outputs)
-    at = [s["at"] for s in study.specs]
-    to = [s.get("inerter_to") for s in study.specs]
     band = np.linspace(*study.check_band_hz, study.check_points)
+    grids = [
+        (c, which, f)
+        for c in study.load_cases
+        for which, f in (("drive", c.frequencies_hz), ("band", band))
+    ]
+    with np.errstate(invalid="ignore", divide="ignore"):  # an undamped mode: said below
+        full = [_full_response(study, absorbers, c, f) for c, _, f in grids]  # one each
     hosts = {"residual": study.host, "no_residual": study.host_without_residual()}
     res: dict = {}
+    skipped: set[float] = set()
     for label, host in hosts.items():
-        drive_err, band_err = 0.0, 0.0
+        err = {"drive": 0.0, "band": 0.0}
         prob = study.problem(host)
-        for c in study.load_cases:
-            for which, f in (("drive", c.frequencies_hz), ("band", band)):
+        for (c, which, f), (x_f, s_f) in zip(grids, full, strict=True):
+            with np.errstate(invalid="ignore", divide="ignore"):
                 x_m, s_m = prob.response(absorbers, f, c)
-                x_f, s_f = full_model_response(
-                    study.structure, absorbers, at, c.forces, f, outs, c.support, c.absolute, to
-                )
-                if strokes:
-                    x_m, x_f = s_m[list(study.outputs)], s_f[list(study.outputs)]
+            if study.output_quantity == "stroke":  # then the measured strokes are compared
+                x_m, x_f = s_m[list(study.outputs)], s_f[list(study.outputs)]
+            with np.errstate(invalid="ignore", divide="ignore"):
                 e = np.max(np.abs(x_m - x_f), axis=0) / np.max(np.abs(x_f), axis=0)
-                if which == "drive":
-                    drive_err = max(drive_err, float(e.max()))
-                else:
-                    band_err = max(band_err, float(e.max()))
-        res[label] = {"drive": drive_err, "band": band_err}
+            # at an undamped mode's own frequency neither response is a number: not
+            # compared (and said); one of the two alone not a number fails the check
+            bad_m, bad_f = (~np.all(np.isfinite(x), axis=0) for x in (x_m, x_f))
+            skipped.update(float(x) for x in np.asarray(f)[bad_m & bad_f])
+            e = np.where(bad_m & bad_f, 0.0, np.where(bad_m | bad_f, np.inf, e))
+            err[which] = max(err[which], float(np.max(e, initial=0.0)))
+        res[label] = err
     return {
         "max_rel_diff": max(res["residual"].values()),
         "max_rel_diff_without_residual": max(res["no_residual"].values()),
@@ -726,10 +734,23 @@ def full_model_check(study: ModalStudy, absorbers) -> dict:
         "without_residual": res["no_residual"],
         "band_hz": list(study.check_band_hz),
         "band_points": study.check_points,
+        "not_compared_hz": sorted(skipped),
         "model_dofs": len(study.structure.dofs),
         "full_model": _full_model_kind(study.structure),
         "wall_time_s": time.perf_counter() - t0,
     }
+
+
+def _full_response(study: ModalStudy, absorbers, case: LoadCase, f) -> tuple:
+    """The full structure's response to one load case at ``f`` (Hz), with the absorbers:
+    the outputs (or the reference point, for strokes) and the strokes."""
+    strokes = study.output_quantity == "stroke"
+    outs = [study.host.reference] if strokes else list(study.outputs)
+    at = [s["at"] for s in study.specs]
+    to = [s.get("inerter_to") for s in study.specs]
+    return full_model_response(
+        study.structure, absorbers, at, case.forces, f, outs, case.support, case.absolute, to
+    )
 
 
 # --------------------------------------------------------------------------- parsing
@@ -934,34 +955,64 @@ def _rotor_cases(t: Table, mck: MCK | ModalModel, reference: str) -> list[LoadCa
 
 def _excitation(root: Table, reference: str) -> tuple[float | None, LoadCase | None]:
     """``[excitation]``: its ``rpm``, and the load case its ``orders`` give as a 1-DOF
-    study's do (a unit force at the reference dof at ``n rpm / 60``, each order weighted
-    by its ``amplitudes_N``, default 1), or None without orders."""
+    study's do: a unit force at the reference dof at ``n rpm / 60``, each order weighted by
+    ``[objective] weights``, else its ``amplitudes_N``, else 1 (the drive objective's
+    weights); or None without orders. Without ``rpm``, a speed range's middle speed."""
     from absorber_opt.design.study import _orders
 
     if not root.has("excitation"):
         return None, None
     e = root.table("excitation")
-    rpm = e.number("rpm", positive=True)
+    rpm = e.number("rpm", None, positive=True)
     e.integer("blades", None, min=1)
     case = None
     if e.has("orders"):
         orders = _orders(e)
-        amps = e.numbers("amplitudes_N", [1.0] * len(orders), positive=True, length=len(orders))
-        kind = root.data.get("objective", {}).get("kind")
-        if e.has("amplitudes_N") and kind != "drive":
-            raise e.fail("amplitudes_N", "applies to the drive objective only (hinf is a peak)")
         if root.has("load_cases"):
             raise e.fail("orders", "the [[load_cases]] give the loads: drop orders here")
-        freqs = tuple(n * rpm / 60.0 for n in orders)
-        case = LoadCase({reference: 1.0}, freqs, tuple(amps), "excitation")
+        rpm_used = _speed(root, e, rpm)
+        freqs = tuple(n * rpm_used / 60.0 for n in orders)
+        case = LoadCase({reference: 1.0}, freqs, _order_weights(root, e, len(orders)), "excitation")
     e.done()
     return rpm, case
+
+
+def _speed(root: Table, e: Table, rpm: float | None) -> float:
+    """The rotor speed (rpm) of ``[excitation] orders``: ``rpm``, inside the objective's
+    ``speed_range_rpm`` if it gives one (as a 1-DOF study checks), else its middle."""
+    o = root.data.get("objective")
+    band = o.get("speed_range_rpm") if isinstance(o, dict) else None
+    if isinstance(band, list) and len(band) == 2 and all(isinstance(x, int | float) for x in band):
+        lo, hi = (float(x) for x in band)
+        if rpm is None:
+            return 0.5 * (lo + hi)
+        if not lo <= rpm <= hi:
+            raise e.fail("rpm", f"{rpm:g} is outside objective.speed_range_rpm [{lo:g}, {hi:g}]")
+    if rpm is None:
+        raise e.fail("rpm", "missing: the orders' frequencies are n rpm / 60")
+    return rpm
+
+
+def _order_weights(root: Table, e: Table, n: int) -> tuple[float, ...]:
+    """Each order's weight: ``[objective] weights`` (drive), else ``amplitudes_N``, else 1."""
+    kind = root.data.get("objective", {}).get("kind")
+    amps = e.numbers("amplitudes_N", [1.0] * n, positive=True, length=n)
+    if e.has("amplitudes_N") and kind != "drive":
+        raise e.fail("amplitudes_N", f"applies to the drive objective only, not {kind!r}")
+    o = root.table("objective")
+    weights = o.numbers("weights", amps, nonnegative=True, length=n)
+    if not any(weights):
+        raise o.fail("weights", "all weights are zero")
+    return tuple(weights)
 
 
 def _load_cases(root: Table, mck: MCK | ModalModel, reference: str) -> list[LoadCase]:
     rpm, case = _excitation(root, reference)
     if case is not None:
         return [case]
+    kind = root.data.get("objective", {}).get("kind")
+    if not root.has("load_cases") and kind != "drive":  # as a 1-DOF study's hinf or h2
+        return [LoadCase({reference: 1.0}, (), (), "unit force at the reference dof")]
     cases: list[LoadCase] = []
     for i, t in enumerate(root.tables("load_cases")):
         if t.has("rotor"):
@@ -1146,6 +1197,11 @@ def _objective(root: Table) -> tuple[str, tuple, str, object, tuple | None]:
     if kind in ("chatter", "psd_h2"):
         bands, objective = _spectral_objective(t, kind, quantity)
         return kind, bands, quantity, objective, mount
+    e = root.data.get("excitation")
+    if t.has("weights"):  # read with [excitation] orders (_order_weights); none elsewhere
+        if kind != "drive" or not (isinstance(e, dict) and "orders" in e):
+            raise t.fail("weights", "weighs [excitation] orders of a drive objective only")
+        t._used.add("weights")
     bands: tuple = ()
     if kind in ("hinf", "h2"):
         from absorber_opt.design.objectives import merge_bands
@@ -1322,6 +1378,16 @@ def _check_bands(h: Table, structure, host: ModalHost, bands) -> None:
     )
 
 
+def _check_undamped(root: Table, host: ModalHost, evaluated, bands) -> None:
+    """Refuse a frequency the design evaluates (``evaluated``: the load cases of a drive
+    objective or a stroke limit, as ``check()`` counts them) or a band edge on an undamped
+    mode ([`absorber_opt.design.modal_problem.on_undamped_mode`][]), naming its key."""
+    if (hit := on_undamped_mode(host, evaluated, bands)) is not None:
+        i, why = hit  # a case of [[load_cases]], or the one [excitation] orders give
+        key = "load_cases" if root.has("load_cases") else "excitation.orders"
+        raise root.fail("objective.band_hz" if i is None else key, why)
+
+
 def _check_table(root: Table, cases, bands) -> tuple[tuple[float, float], int, float]:
     """``[check]``: the full-model check's band (Hz), grid size and tolerance."""
     freqs = [f for c in cases for f in c.frequencies_hz]
@@ -1412,9 +1478,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     pts = list(dict.fromkeys(ends + candidates + forced + dofs))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
-    evaluated = cases if kind == "drive" or stroke is not None else ()  # as check() does
-    if (hit := on_undamped_mode(host, evaluated, bands)) is not None:
-        raise Table({}, h.file, "").fail(*hit)
+    _check_undamped(root, host, cases if kind == "drive" or stroke is not None else (), bands)
     placed = (placement["spec"],) * placement["count"] if placement else ()  # all in play
     _check_budget(root, (*specs, *placed), host.reference_mass, total)
     info = _host_info(model_path, opts, host, structure)

@@ -254,8 +254,12 @@ def perturbed(host, absorbers: Sequence[Absorber], factors: np.ndarray):
     if isinstance(host, Host):
         h = Host(host.mass, host.stiffness * fh**2, host.damping * fh)  # same damping ratio
     else:
+        valid = None if host.valid_to_hz is None else host.valid_to_hz * fh  # moves along
         h = dataclasses.replace(
-            host, frequencies_hz=host.frequencies_hz * fh, residual=host.residual / fh**2
+            host,
+            frequencies_hz=host.frequencies_hz * fh,
+            residual=host.residual / fh**2,
+            valid_to_hz=valid,
         )
     out = []
     for a, ft, fz in zip(absorbers, factors[2 : 2 + n], factors[2 + n :], strict=True):

@@ -863,9 +863,6 @@ def _warm_start(problem: DesignProblem, x0, options):
     (hook; ``hinf`` gives the mean square over all frequencies, see its docstring) on the
     same bounds and mass budget, when that solves; else ``x0``. Returns ``(label,
     iterations, scaled start)``."""
-    closed = _closed_form_start(problem)
-    if closed is not None:
-        return "Nishihara-Asami closed form", 0, closed
     hook = getattr(problem.objective, "start_objective", None)
     if hook is None:
         return "middle of the box", 0, x0
@@ -877,32 +874,6 @@ def _warm_start(problem: DesignProblem, x0, options):
     if not sol.success:
         return "middle of the box", sol.iterations, x0
     return f"{start.kind} optimum", sol.iterations, problem.scaled_from(sol.absorbers)
-
-
-def _closed_form_start(problem: DesignProblem):
-    """One TMD on a 1-DOF host, hinf of its displacement under a force: the exact optimum of
-    an undamped host (Nishihara & Asami) at the largest mass ratio the bounds and budget
-    allow, clipped to the box, as the scaled start; None for any other problem. Half the
-    iterations of the H2 start (18 against 37 on the bench's N = 1) at the same optimum."""
-    from absorber_opt.absorber import Absorber
-    from absorber_opt.design.closed_form import nishihara_asami_hinf
-
-    obj = problem.objective
-    if problem.is_modal or len(problem.specs) != 1 or getattr(obj, "kind", None) != "hinf":
-        return None
-    (spec,) = problem.specs
-    if spec.get("device", "tmd") != "tmd" or getattr(obj, "response", None) is not None:
-        return None
-    mu = spec["mass_ratio"] if not isinstance(spec["mass_ratio"], tuple) else spec["mass_ratio"][1]
-    if problem.budget is not None:
-        mu = min(mu, problem.budget.limit)
-    host = problem.host
-    if not mu > 0 or not host.mass > 0:
-        return None
-    d = nishihara_asami_hinf(mu)
-    m, w = mu * host.mass, 2.0 * math.pi * host.natural_frequency_hz * d.tuning_ratio
-    a = Absorber(m, w * w * m, 2.0 * d.damping_ratio * w * m)
-    return np.clip(problem.scaled_from([a]), 0.0, 1.0)
 
 
 def _with_objective(problem: DesignProblem, objective) -> DesignProblem:

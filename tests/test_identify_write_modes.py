@@ -114,3 +114,27 @@ def test_a_folder_the_user_wrote_is_kept(tmp_path):
     r = _run("identify", str(RECORDS), "--write-modes", str(mine), cwd=tmp_path)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert (mine / "notes.txt").read_text() == "mine" and len(list(mine.iterdir())) == 1
+
+
+def test_a_channel_measured_in_a_negative_direction_is_the_same_dof(tmp_path, written):
+    """The same measurement spelled another way: node 8's channels patched (with pyuff) to
+    direction -2 and its FRF negated, the physical response unchanged. The model written
+    holds the same modes at g8.T2 (the sign flipped back), to the file's digits."""
+    tmp, _ = written
+    sets = pyuff.UFF(str(RECORDS)).read_sets()
+    patched = 0
+    for s in sets:
+        if s["type"] == 58 and s["rsp_node"] == 8 and s["func_type"] in (4, 6):
+            s["rsp_dir"] = -2
+            if s["func_type"] == 4:  # the FRF; its coherence is unsigned
+                s["data"] = -np.asarray(s["data"])
+            patched += 1
+    assert patched == 2
+    pyuff.UFF(str(tmp_path / "neg.uff")).write_sets(sets, mode="add")
+    r = _run("identify", "neg.uff", "--write-modes", "m", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    f0, z0, phi0 = pyuff_modes(tmp / "modes" / "identified_modes.uff")
+    f1, z1, phi1 = pyuff_modes(tmp_path / "m" / "identified_modes.uff")
+    np.testing.assert_allclose(f1, f0, rtol=1e-5)
+    for dof in ("g8.T2", "g16.T2", "g24.T2"):
+        np.testing.assert_allclose(phi1[dof], phi0[dof], rtol=1e-4)

@@ -10,7 +10,8 @@ at the three measured points, with every identified mode.
 One absorber at the hub (5 % of the first mode's modal mass there) is tuned against the
 first lateral mode: the objective is the peak hub amplification ``|x| k_ref / F`` over
 40-80 Hz. The same command line identification: ``absorber-opt identify
-studies/records/tail_boom_shaker_frf.uff``.
+studies/records/tail_boom_shaker_frf.uff``; with ``--write-modes DIR`` it writes these modes
+as a model file, ``DIR/identified.toml``, that a ``[host] kind = "modal"`` study names.
 
 Run: ``python docs/examples/ex07_identified_modes.py`` (about ten seconds).
 """

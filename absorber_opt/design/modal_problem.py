@@ -591,9 +591,7 @@ class ModalDesignProblem(DesignProblem):
     def _check_off_undamped_modes(self) -> None:
         """Refuse a load frequency or band edge on an undamped retained mode
         ([`on_undamped_mode`][])."""
-        # load frequencies count where they are evaluated: drive, and a stroke limit
-        evaluated = self.kind == "drive" or self.stroke_m is not None
-        hit = on_undamped_mode(self.host, self.load_cases if evaluated else (), self.bands_hz)
+        hit = on_undamped_mode(self.host, self.kind, self.stroke_m, self.load_cases, self.bands_hz)
         if hit is not None:
             raise ValueError(hit[1])
 
@@ -2260,7 +2258,9 @@ def _hessian_without(nlp: dict, names, first: bool = False):
     )
 
 
-def on_undamped_mode(host, load_cases, bands_hz) -> tuple[int | None, str] | None:
+def on_undamped_mode(
+    host, kind: str, stroke_m, load_cases, bands_hz
+) -> tuple[int | None, str] | None:
     """A load frequency or band edge on an undamped retained mode, or None.
 
     Imported modes often carry no damping; at such a mode's own frequency the modal form
@@ -2271,8 +2271,13 @@ def on_undamped_mode(host, load_cases, bands_hz) -> tuple[int | None, str] | Non
     ----------
     host : ModalHost
         The retained modes (Hz, damping ratios).
+    kind : str
+        The objective's kind; its load frequencies count for ``drive`` only, or with a
+        stroke limit (where they are evaluated).
+    stroke_m : float or None
+        The stroke limit, m (None: none).
     load_cases : sequence of LoadCase
-        The load cases whose frequencies (Hz) are evaluated.
+        The load cases (frequencies, Hz).
     bands_hz : sequence of (float, float)
         The objective's bands, Hz.
 
@@ -2285,6 +2290,8 @@ def on_undamped_mode(host, load_cases, bands_hz) -> tuple[int | None, str] | Non
     f_r = np.asarray(host.frequencies_hz)[np.asarray(host.damping_ratios) == 0]
     if not f_r.size:
         return None
+    if kind != "drive" and stroke_m is None:  # a band objective does not evaluate them
+        load_cases = ()
     given: list[tuple[int | None, str, float]] = [
         (i, f"load frequency of case {c.name!r}", f)
         for i, c in enumerate(load_cases)

@@ -120,8 +120,12 @@ from absorber_opt.design.modal_host import ModalHost, coupled_response, modal_ho
 from absorber_opt.design.modal_problem import LoadCase, ModalDesignProblem, on_undamped_mode
 from absorber_opt.design.problem import ABSORBER_PARAMETERS
 from absorber_opt.design.result import Solution
+from absorber_opt.design.study import (
+    _objective_kind_and_speed_range,
+    device_keys,
+    outside_bounds,
+)
 from absorber_opt.design.study import _reference as study_reference
-from absorber_opt.design.study import device_keys, outside_bounds
 from absorber_opt.io import limits
 from absorber_opt.io.files import Table
 from absorber_opt.modal_model import ModalModel
@@ -995,7 +999,7 @@ def _speed(root: Table, e: Table, rpm: float | None) -> float:
 
 def _order_weights(root: Table, e: Table, n: int) -> tuple[float, ...]:
     """Each order's weight: ``[objective] weights`` (drive), else ``amplitudes_N``, else 1."""
-    kind = root.data.get("objective", {}).get("kind")
+    kind, _ = _objective_kind_and_speed_range(root)
     amps = e.numbers("amplitudes_N", [1.0] * n, positive=True, length=n)
     if e.has("amplitudes_N") and kind != "drive":
         raise e.fail("amplitudes_N", f"applies to the drive objective only, not {kind!r}")
@@ -1010,7 +1014,7 @@ def _load_cases(root: Table, mck: MCK | ModalModel, reference: str) -> list[Load
     rpm, case = _excitation(root, reference)
     if case is not None:
         return [case]
-    kind = root.data.get("objective", {}).get("kind")
+    kind, _ = _objective_kind_and_speed_range(root)
     if not root.has("load_cases") and kind != "drive":  # as a 1-DOF study's hinf or h2
         return [LoadCase({reference: 1.0}, (), (), "unit force at the reference dof")]
     cases: list[LoadCase] = []
@@ -1363,9 +1367,9 @@ def _check_bands(h: Table, structure, host: ModalHost, bands) -> None:
     if not bands:
         return
     top, f_max = bands[-1][1], float(np.max(host.frequencies_hz))
-    every = not structure.has_matrices and _mode_count(structure) == host.n_modes
-    if top <= (structure.known_to_hz if every else f_max):
+    if host.valid_to_hz is None or top <= host.valid_to_hz * (1 + 1e-12):  # as check()'s
         return
+    every = not structure.has_matrices and _mode_count(structure) == host.n_modes
     key = "band_hz" if h.has("band_hz") else "modes"
     if every:
         why = f"beyond the modes the file holds ({structure.range_text()})"
@@ -1378,11 +1382,10 @@ def _check_bands(h: Table, structure, host: ModalHost, bands) -> None:
     )
 
 
-def _check_undamped(root: Table, host: ModalHost, evaluated, bands) -> None:
-    """Refuse a frequency the design evaluates (``evaluated``: the load cases of a drive
-    objective or a stroke limit, as ``check()`` counts them) or a band edge on an undamped
-    mode ([`absorber_opt.design.modal_problem.on_undamped_mode`][]), naming its key."""
-    if (hit := on_undamped_mode(host, evaluated, bands)) is not None:
+def _check_undamped(root: Table, host: ModalHost, kind: str, stroke, cases, bands) -> None:
+    """Refuse a frequency the design evaluates, or a band edge, on an undamped mode
+    ([`absorber_opt.design.modal_problem.on_undamped_mode`][]), naming its key."""
+    if (hit := on_undamped_mode(host, kind, stroke, cases, bands)) is not None:
         i, why = hit  # a case of [[load_cases]], or the one [excitation] orders give
         key = "load_cases" if root.has("load_cases") else "excitation.orders"
         raise root.fail("objective.band_hz" if i is None else key, why)
@@ -1478,7 +1481,7 @@ def load_modal_study(p, root: Table) -> ModalStudy:
     pts = list(dict.fromkeys(ends + candidates + forced + dofs))
     host, cases = _study_host(h, structure, pts, opts, cases)
     _check_bands(h, structure, host, bands)
-    _check_undamped(root, host, cases if kind == "drive" or stroke is not None else (), bands)
+    _check_undamped(root, host, kind, stroke, cases, bands)
     placed = (placement["spec"],) * placement["count"] if placement else ()  # all in play
     _check_budget(root, (*specs, *placed), host.reference_mass, total)
     info = _host_info(model_path, opts, host, structure)
